@@ -1,0 +1,77 @@
+"""The ``towerskel`` command line.
+
+Each sub-command lives in its own module ``cmd_<name>.py`` in this package and
+defines::
+
+    NAME = "run"                     # the sub-command
+    HELP = "one line for --help"
+    ORDER = 10                       # position in --help (smaller first)
+    def add_arguments(parser): ...   # argparse.ArgumentParser for the sub-command
+    def run(args) -> int: ...        # exit status
+
+Modules are discovered automatically.  A :class:`TowerSkelError` raised by a
+command is printed as one ``error: ...`` line with exit status 2; no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import pkgutil
+import sys
+
+from .. import __version__
+from ..errors import Cancelled, TowerSkelError
+
+EPILOG = """\
+examples:
+  towerskel demo                         generate the default tower and run the whole pipeline on it
+  towerskel run cloud.ply -r 0.05 -t 5   voxel side 5 cm, keep voxels with >= 5 points
+  towerskel sweep cloud.ply -r 0.05 0.1 -t 1 5 10
+  towerskel <command> --help             everything a command takes
+"""
+
+
+def _commands():
+    mods = []
+    for info in pkgutil.iter_modules(__path__):
+        if info.name.startswith("cmd_"):
+            mods.append(importlib.import_module(f"{__name__}.{info.name}"))
+    return sorted(mods, key=lambda m: (getattr(m, "ORDER", 100), m.NAME))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="towerskel",
+        description="Turn a point cloud of a steel lattice tower into a lattice of nodes and beams.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"towerskel {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for mod in _commands():
+        p = sub.add_parser(mod.NAME, help=mod.HELP, description=getattr(mod, "DESCRIPTION", mod.HELP),
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
+        mod.add_arguments(p)
+        p.set_defaults(_run=mod.run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "_run", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args._run(args) or 0)
+    except TowerSkelError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except (Cancelled, KeyboardInterrupt):
+        print("cancelled", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

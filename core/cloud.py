@@ -1,0 +1,77 @@
+"""The point cloud as every stage sees it.
+
+Coordinates are float64 and *local*: ``xyz = global - offset``.  The offset is
+kept in float64 beside the points and added back on export, so clouds in
+national grids (10^5..10^6 m) lose nothing, and Blender (float32) only ever
+sees small local numbers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+#: A cloud whose coordinates reach beyond this (metres) gets a local offset.
+OFFSET_TRIGGER_M = 1000.0
+
+
+def choose_offset(global_xyz: np.ndarray) -> np.ndarray:
+    """Offset for a cloud in global coordinates.
+
+    The minimum corner rounded down to whole metres when any coordinate lies
+    farther than :data:`OFFSET_TRIGGER_M` from the origin, else zero.  Whole
+    metres keep the subtraction exact in float64.
+    """
+    if global_xyz.size == 0:
+        return np.zeros(3)
+    lo = global_xyz.min(axis=0)
+    hi = global_xyz.max(axis=0)
+    if max(np.abs(lo).max(), np.abs(hi).max()) <= OFFSET_TRIGGER_M:
+        return np.zeros(3)
+    return np.floor(lo)
+
+
+@dataclass
+class PointCloud:
+    """Points in local float64 coordinates plus optional per-point attributes."""
+
+    xyz: np.ndarray  # (N, 3) float64, local = global - offset
+    offset: np.ndarray = field(default_factory=lambda: np.zeros(3))  # (3,) float64
+    source: str = ""
+    colors: np.ndarray | None = None  # (N, 3) uint8
+    intensity: np.ndarray | None = None  # (N,)
+    classification: np.ndarray | None = None  # (N,) uint8
+    dropped_nonfinite: int = 0  # points dropped by the reader for NaN/inf
+    crs: str | None = None  # e.g. "EPSG:28992" when the file says so
+
+    def __post_init__(self):
+        self.xyz = np.ascontiguousarray(self.xyz, dtype=np.float64).reshape(-1, 3)
+        self.offset = np.asarray(self.offset, dtype=np.float64).reshape(3)
+
+    @classmethod
+    def from_global(cls, global_xyz: np.ndarray, offset: np.ndarray | None = None, **attrs) -> "PointCloud":
+        """Build from global coordinates, choosing the offset unless given."""
+        g = np.asarray(global_xyz, dtype=np.float64).reshape(-1, 3)
+        off = choose_offset(g) if offset is None else np.asarray(offset, dtype=np.float64)
+        return cls(xyz=g - off, offset=off, **attrs)
+
+    def __len__(self) -> int:
+        return len(self.xyz)
+
+    def global_xyz(self) -> np.ndarray:
+        return self.xyz + self.offset
+
+    def subset(self, mask: np.ndarray) -> "PointCloud":
+        """The points where ``mask`` is true (or at the given indices)."""
+        pick = lambda a: None if a is None else a[mask]  # noqa: E731
+        return PointCloud(
+            xyz=self.xyz[mask],
+            offset=self.offset.copy(),
+            source=self.source,
+            colors=pick(self.colors),
+            intensity=pick(self.intensity),
+            classification=pick(self.classification),
+            dropped_nonfinite=self.dropped_nonfinite,
+            crs=self.crs,
+        )

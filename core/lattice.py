@@ -1,0 +1,164 @@
+"""The lattice: nodes (joints) and beams (members) with their geometry.
+
+One data structure serves the raw skeleton graph, the cleaned lattice, the
+ground truth of a synthetic tower and a lattice read back from a file or from
+Blender.  Coordinates are local float64 (``global = local + offset``).
+
+Conventions
+-----------
+* Node ids are the row indices ``0..M-1`` of :attr:`Lattice.nodes`.
+* ``edges[k] = (a, b)`` joins node ``a`` and node ``b``; parallel edges
+  between the same two nodes are allowed (a multigraph), self-loops are not.
+* ``edge_paths[k]`` is the polyline the beam follows from node ``a`` to node
+  ``b``, endpoints included (``path[0] == nodes[a]``, ``path[-1] == nodes[b]``);
+  for a straight member it is just the two endpoints.
+* ``edge_class[k]`` is one of :data:`MEMBER_CLASSES` or ``""`` (unclassified).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+#: Member classes, in the order used for DXF layers and Blender colours.
+MEMBER_CLASSES = ("leg", "diagonal", "horizontal", "plan", "other")
+
+#: Node kinds stored in :attr:`Lattice.node_kind`.
+NODE_OTHER, NODE_END, NODE_JUNCTION, NODE_JOINT = 0, 1, 2, 3
+NODE_KIND_NAMES = {NODE_OTHER: "other", NODE_END: "end", NODE_JUNCTION: "junction", NODE_JOINT: "joint"}
+
+
+def _as_nodes(a) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.float64).reshape(-1, 3)
+
+
+def _as_edges(a) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.int64).reshape(-1, 2)
+
+
+@dataclass
+class Lattice:
+    nodes: np.ndarray  # (M, 3) float64 local coordinates
+    edges: np.ndarray  # (K, 2) int64 node indices
+    offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    node_points: np.ndarray | None = None  # (M,) int64 cloud points in the node's voxels
+    node_kind: np.ndarray | None = None  # (M,) int8, NODE_* codes
+    edge_paths: list[np.ndarray] | None = None  # K polylines (L_k, 3), local
+    edge_voxels: np.ndarray | None = None  # (K,) int64 skeleton voxels in the chain
+    edge_class: list[str] | None = None  # K member classes ("" = unclassified)
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.nodes = _as_nodes(self.nodes)
+        self.edges = _as_edges(self.edges)
+        self.offset = np.asarray(self.offset, dtype=np.float64).reshape(3)
+        m, k = len(self.nodes), len(self.edges)
+        if self.node_points is None:
+            self.node_points = np.zeros(m, dtype=np.int64)
+        if self.node_kind is None:
+            self.node_kind = np.zeros(m, dtype=np.int8)
+        if self.edge_paths is None:
+            self.edge_paths = [self.nodes[[a, b]] for a, b in self.edges]
+        if self.edge_voxels is None:
+            self.edge_voxels = np.zeros(k, dtype=np.int64)
+        if self.edge_class is None:
+            self.edge_class = [""] * k
+        self.node_points = np.asarray(self.node_points, dtype=np.int64)
+        self.node_kind = np.asarray(self.node_kind, dtype=np.int8)
+        self.edge_voxels = np.asarray(self.edge_voxels, dtype=np.int64)
+        self.edge_paths = [_as_nodes(p) for p in self.edge_paths]
+        self.edge_class = list(self.edge_class)
+
+    # ------------------------------------------------------------------ sizes
+    @property
+    def n_nodes(self) -> int:
+        return len(self.nodes)
+
+    @property
+    def n_edges(self) -> int:
+        return len(self.edges)
+
+    @classmethod
+    def empty(cls, offset=None, meta=None) -> "Lattice":
+        return cls(np.zeros((0, 3)), np.zeros((0, 2), dtype=np.int64),
+                   offset=np.zeros(3) if offset is None else offset, meta=dict(meta or {}))
+
+    # -------------------------------------------------------------- geometry
+    def degree(self) -> np.ndarray:
+        """Number of edge ends at each node (parallel edges count each)."""
+        return np.bincount(self.edges.ravel(), minlength=self.n_nodes).astype(np.int64)
+
+    def edge_lengths(self) -> np.ndarray:
+        """Straight node-to-node length of each edge, metres."""
+        if self.n_edges == 0:
+            return np.zeros(0)
+        d = self.nodes[self.edges[:, 1]] - self.nodes[self.edges[:, 0]]
+        return np.sqrt((d * d).sum(axis=1))
+
+    def path_lengths(self) -> np.ndarray:
+        """Length of each edge's followed polyline, metres."""
+        return np.array([np.sqrt((np.diff(p, axis=0) ** 2).sum(axis=1)).sum() for p in self.edge_paths])
+
+    def global_nodes(self) -> np.ndarray:
+        return self.nodes + self.offset
+
+    def validate(self) -> None:
+        """Raise ValueError when the structure is inconsistent."""
+        m, k = self.n_nodes, self.n_edges
+        if k and (self.edges.min() < 0 or self.edges.max() >= m):
+            raise ValueError("edge refers to a node that does not exist")
+        if k and np.any(self.edges[:, 0] == self.edges[:, 1]):
+            raise ValueError("self-loop edge")
+        for name, n, arr in (("node_points", m, self.node_points), ("node_kind", m, self.node_kind),
+                             ("edge_paths", k, self.edge_paths), ("edge_voxels", k, self.edge_voxels),
+                             ("edge_class", k, self.edge_class)):
+            if len(arr) != n:
+                raise ValueError(f"{name} has {len(arr)} entries, expected {n}")
+        if not np.all(np.isfinite(self.nodes)):
+            raise ValueError("non-finite node coordinate")
+
+    # -------------------------------------------------------------- networkx
+    def to_networkx(self):
+        """A ``networkx.MultiGraph``: node attrs pos/points/kind, edge attrs id/path/voxels/cls/length."""
+        import networkx as nx
+
+        g = nx.MultiGraph()
+        for i in range(self.n_nodes):
+            g.add_node(i, pos=self.nodes[i].copy(), points=int(self.node_points[i]), kind=int(self.node_kind[i]))
+        lengths = self.edge_lengths()
+        for k, (a, b) in enumerate(self.edges):
+            g.add_edge(int(a), int(b), key=k, id=k, path=self.edge_paths[k], voxels=int(self.edge_voxels[k]),
+                       cls=self.edge_class[k], length=float(lengths[k]))
+        g.graph["offset"] = self.offset.copy()
+        g.graph["meta"] = dict(self.meta)
+        return g
+
+    @classmethod
+    def from_networkx(cls, g) -> "Lattice":
+        """Inverse of :meth:`to_networkx`; nodes are renumbered 0..M-1 in sorted order."""
+        order = sorted(g.nodes)
+        index = {n: i for i, n in enumerate(order)}
+        nodes = np.array([g.nodes[n]["pos"] for n in order], dtype=np.float64).reshape(-1, 3)
+        edges, paths, voxels, classes = [], [], [], []
+        for a, b, data in sorted(g.edges(data=True), key=lambda e: e[2].get("id", 0)):
+            ia, ib = index[a], index[b]
+            path = np.asarray(data.get("path", nodes[[ia, ib]]), dtype=np.float64)
+            if len(path) >= 2 and np.allclose(path[0], nodes[ib]) and not np.allclose(path[0], nodes[ia]):
+                path = path[::-1]  # networkx may hand the ends back swapped
+            edges.append((ia, ib))
+            paths.append(path)
+            voxels.append(data.get("voxels", 0))
+            classes.append(data.get("cls", ""))
+        return cls(
+            nodes=nodes,
+            edges=np.array(edges, dtype=np.int64).reshape(-1, 2),
+            offset=g.graph.get("offset", np.zeros(3)),
+            node_points=[g.nodes[n].get("points", 0) for n in order],
+            node_kind=[g.nodes[n].get("kind", 0) for n in order],
+            edge_paths=paths,
+            edge_voxels=voxels,
+            edge_class=classes,
+            meta=dict(g.graph.get("meta", {})),
+        )
