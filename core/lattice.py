@@ -55,6 +55,8 @@ class Lattice:
         self.edges = _as_edges(self.edges)
         self.offset = np.asarray(self.offset, dtype=np.float64).reshape(3)
         m, k = len(self.nodes), len(self.edges)
+        if k and (self.edges.min() < 0 or self.edges.max() >= m):
+            raise ValueError(f"an edge refers to a node outside 0..{m - 1}")
         if self.node_points is None:
             self.node_points = np.zeros(m, dtype=np.int64)
         if self.node_kind is None:
@@ -129,7 +131,7 @@ class Lattice:
             g.add_node(i, pos=self.nodes[i].copy(), points=int(self.node_points[i]), kind=int(self.node_kind[i]))
         lengths = self.edge_lengths()
         for k, (a, b) in enumerate(self.edges):
-            g.add_edge(int(a), int(b), key=k, id=k, path=self.edge_paths[k], voxels=int(self.edge_voxels[k]),
+            g.add_edge(int(a), int(b), key=k, id=k, a=int(a), b=int(b), path=self.edge_paths[k], voxels=int(self.edge_voxels[k]),
                        cls=self.edge_class[k], length=float(lengths[k]))
         g.graph["offset"] = self.offset.copy()
         g.graph["meta"] = dict(self.meta)
@@ -143,6 +145,8 @@ class Lattice:
         nodes = np.array([g.nodes[n]["pos"] for n in order], dtype=np.float64).reshape(-1, 3)
         edges, paths, voxels, classes = [], [], [], []
         for a, b, data in sorted(g.edges(data=True), key=lambda e: e[2].get("id", 0)):
+            if data.get("a") == b and data.get("b") == a:
+                a, b = b, a  # networkx hands an undirected edge back in either order
             ia, ib = index[a], index[b]
             path = np.asarray(data.get("path", nodes[[ia, ib]]), dtype=np.float64)
             if len(path) >= 2 and np.allclose(path[0], nodes[ib]) and not np.allclose(path[0], nodes[ia]):

@@ -36,4 +36,4 @@ def test_validate_rejects_self_loop_and_bad_index():
     with pytest.raises(ValueError):
         Lattice(np.zeros((2, 3)), [[0, 0]]).validate()
     with pytest.raises(ValueError):
-        Lattice(np.zeros((2, 3)), [[0, 5]]).validate()
+        Lattice(np.zeros((2, 3)), [[0, 5]])
