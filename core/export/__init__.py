@@ -1,0 +1,1 @@
+"""Writers (and readers) of lattice files: the TowerSkel text format and DXF."""

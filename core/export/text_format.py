@@ -1,0 +1,392 @@
+"""The TowerSkel lattice text format (``.txt``), version 1.
+
+A plain, line-oriented file meant for awk, pandas, spreadsheets and people.
+It round-trips: :func:`read_lattice_text` gives back the :class:`Lattice`
+that :func:`write_lattice_text` wrote (same nodes to better than 1e-9 m, same
+edges in the same order and orientation, classes, node kinds, point and voxel
+counts, followed paths, offset and meta header).
+
+Layout
+------
+* Line 1 is the signature ``# towerskel-lattice 1`` (format name, version).
+* Header lines ``#: key = value``; ``value`` is JSON (numbers, ``"strings"``,
+  lists, objects).  Structural keys: ``format``, ``version``, ``units``
+  (always ``"m"``), ``coordinates`` (always ``"global"``), ``offset``
+  (``[ox, oy, oz]``), ``nodes``, ``beams``, ``path_points`` (row counts,
+  checked on reading when present -- delete a count line after editing rows
+  by hand).  Every other key is a meta entry (parameters, source file, ...);
+  a meta key that clashes with a structural one is written as ``meta.<key>``.
+* Other lines starting with ``#`` are comments; blank lines are ignored.
+* Data rows: one per line, whitespace-separated, first word the row type::
+
+      node  id x y z degree points kind
+      beam  id a b length voxels class
+      path  beam seq x y z
+
+  ``x y z`` are real-world (global) metres written with full float64
+  precision (``repr``): ``local = global - offset``.  ``kind`` is
+  ``end | junction | joint | other``; ``class`` is a member class
+  (``leg``, ``diagonal``, ...) or ``-`` when unclassified.  ``degree`` and
+  ``length`` (straight node-to-node, metres) are informational: they are
+  recomputed on reading.  ``path`` rows give a beam's followed polyline,
+  ends included, in ``seq`` order; a beam with no path rows is the straight
+  segment between its nodes (straight beams are not written as paths).
+
+Node and beam ids need not be ``0..n-1`` (hand-edited files): rows are sorted
+by id and renumbered; beams refer to node ids, paths to beam ids.
+
+Reading with pandas::
+
+    import pandas as pd
+    t = pd.read_csv("lattice.txt", sep=r"\\s+", comment="#", header=None, names=range(8))
+    nodes = t[t[0] == "node"].iloc[:, 1:8]
+    nodes.columns = ["id", "x", "y", "z", "degree", "points", "kind"]
+
+With awk: ``awk '$1 == "beam" && $7 == "leg" {s += $5} END {print s}' lattice.txt``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputFileError
+from ..lattice import NODE_KIND_NAMES, Lattice
+
+FORMAT_NAME = "towerskel-lattice"
+FORMAT_VERSION = 1
+SIGNATURE = f"# {FORMAT_NAME} {FORMAT_VERSION}"
+
+#: Header keys that describe the file itself rather than the lattice's meta.
+STRUCTURAL_KEYS = ("format", "version", "units", "coordinates", "offset", "nodes", "beams", "path_points")
+
+NO_CLASS = "-"
+_KIND_CODES = {name: code for code, name in NODE_KIND_NAMES.items()}
+
+
+# ------------------------------------------------------------------ helpers
+def _json_default(o: Any):
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, (Path, os.PathLike)):
+        return os.fspath(o)
+    if isinstance(o, (set, frozenset, tuple)):
+        return list(o)
+    raise TypeError(f"cannot write a value of type {type(o).__name__} in the header")
+
+
+def _dumps(value: Any) -> str:
+    return json.dumps(value, default=_json_default, ensure_ascii=False, separators=(", ", ": "))
+
+
+def _f(x: float) -> str:
+    """Shortest text that reads back as the same float64."""
+    return repr(float(x))
+
+
+def _header_key(key: str) -> str:
+    key = str(key)
+    if not key or any(c.isspace() for c in key) or "=" in key:
+        raise ValueError(f"header key {key!r} must be a non-empty word without '=' or spaces")
+    if key in STRUCTURAL_KEYS or key.startswith("meta."):
+        return "meta." + key
+    return key
+
+
+# ------------------------------------------------------------------ writer
+def write_lattice_text(lattice: Lattice, path, header: dict | None = None, include_paths: bool = True) -> Path:
+    """Write ``lattice`` to ``path`` in the TowerSkel text format.
+
+    ``header`` entries (parameters, source file, ...) are written after the
+    lattice's own ``meta`` and win over it on equal keys; reading the file
+    back gives ``meta == {**lattice.meta, **header}`` (JSON-normalised: tuples
+    become lists, numpy scalars Python numbers).  Paths are written for every
+    beam whose polyline is not just its two end nodes, unless
+    ``include_paths`` is false.  Returns the path written.
+    """
+    path = Path(path)
+    lat = lattice
+    lat.validate()
+    meta = {**lat.meta, **(header or {})}
+    off = lat.offset
+    gnodes = lat.nodes + off
+    deg = lat.degree()
+    lengths = lat.edge_lengths()
+
+    path_rows: list[str] = []
+    if include_paths:
+        for k, (a, b) in enumerate(lat.edges):
+            p = lat.edge_paths[k]
+            if len(p) == 2 and np.array_equal(p[0], lat.nodes[a]) and np.array_equal(p[1], lat.nodes[b]):
+                continue
+            gp = p + off
+            path_rows.extend(f"path {k} {s} {_f(x)} {_f(y)} {_f(z)}" for s, (x, y, z) in enumerate(gp))
+
+    for c in lat.edge_class:
+        if c and (any(ch.isspace() for ch in c) or c == NO_CLASS or c.startswith("#")):
+            raise ValueError(f"member class {c!r} cannot be written (spaces, '#' or '-')")
+
+    lines = [
+        SIGNATURE,
+        "# TowerSkel lattice: nodes (joints) and beams (members). Specification: README, 'Lattice text format'.",
+        "# Coordinates are real-world (global) metres; local = global - offset.",
+        f"#: format = {_dumps(FORMAT_NAME)}",
+        f"#: version = {FORMAT_VERSION}",
+        '#: units = "m"',
+        '#: coordinates = "global"',
+        f"#: offset = [{_f(off[0])}, {_f(off[1])}, {_f(off[2])}]",
+        f"#: nodes = {lat.n_nodes}",
+        f"#: beams = {lat.n_edges}",
+        f"#: path_points = {len(path_rows)}",
+    ]
+    for key, value in meta.items():
+        text = _dumps(value)
+        if "\n" in text or "\r" in text:
+            raise ValueError(f"header value for {key!r} spans lines")
+        lines.append(f"#: {_header_key(key)} = {text}")
+
+    lines.append("#")
+    lines.append("# node id x y z degree points kind")
+    kinds = lat.node_kind
+    for i in range(lat.n_nodes):
+        x, y, z = gnodes[i]
+        kind = NODE_KIND_NAMES.get(int(kinds[i]), str(int(kinds[i])))
+        lines.append(f"node {i} {_f(x)} {_f(y)} {_f(z)} {deg[i]} {lat.node_points[i]} {kind}")
+    lines.append("#")
+    lines.append("# beam id a b length voxels class")
+    for k, (a, b) in enumerate(lat.edges):
+        cls = lat.edge_class[k] or NO_CLASS
+        lines.append(f"beam {k} {a} {b} {lengths[k]:.6f} {lat.edge_voxels[k]} {cls}")
+    if path_rows:
+        lines.append("#")
+        lines.append("# path beam seq x y z")
+        lines.extend(path_rows)
+
+    tmp = path.with_name(path.name + ".part")
+    try:
+        with open(tmp, "w", encoding="utf-8", newline="\n") as fh:
+            fh.write("\n".join(lines))
+            fh.write("\n")
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+# ------------------------------------------------------------------ reader
+class _Bad(Exception):
+    def __init__(self, lineno: int, message: str):
+        self.lineno, self.message = lineno, message
+
+
+def _num(tok: str, what: str, lineno: int, integer: bool = False):
+    try:
+        if integer:
+            v = int(tok)
+        else:
+            v = float(tok)
+            if not math.isfinite(v):
+                raise ValueError
+    except ValueError:
+        raise _Bad(lineno, f"{what} {tok!r} is not {'an integer' if integer else 'a finite number'}") from None
+    return v
+
+
+def read_lattice_text(path) -> Lattice:
+    """Read a file written by :func:`write_lattice_text` (or by hand, same rules).
+
+    Raises :class:`InputFileError` naming the file and the line for a missing,
+    foreign or malformed file.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise InputFileError("no such file", path)
+    if path.is_dir():
+        raise InputFileError("is a folder, expected a TowerSkel lattice text file", path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise InputFileError("not a text file (not UTF-8)", path) from None
+    except OSError as exc:
+        raise InputFileError(f"cannot read: {exc.strerror or exc}", path) from None
+    try:
+        return _parse(text.splitlines())
+    except _Bad as bad:
+        raise InputFileError(f"line {bad.lineno}: {bad.message}", path) from None
+
+
+def _parse(lines: list[str]) -> Lattice:
+    if not lines or not lines[0].strip():
+        raise _Bad(1, "empty file, expected the signature line '# towerskel-lattice 1'")
+    sig = lines[0].split()
+    if len(sig) < 3 or sig[0] != "#" or sig[1] != FORMAT_NAME:
+        raise _Bad(1, f"not a TowerSkel lattice text file (first line should be {SIGNATURE!r})")
+    try:
+        version = int(sig[2])
+    except ValueError:
+        raise _Bad(1, f"format version {sig[2]!r} is not a number") from None
+    if version > FORMAT_VERSION or version < 1:
+        raise _Bad(1, f"format version {version} is not supported (this TowerSkel reads version {FORMAT_VERSION})")
+
+    header: dict[str, tuple[int, Any]] = {}
+    nodes: dict[int, tuple[int, list]] = {}
+    beams: dict[int, tuple[int, list]] = {}
+    paths: dict[int, list[tuple[int, int, tuple]]] = {}
+    n_path_points = 0
+
+    for lineno, raw in enumerate(lines[1:], start=2):
+        line = raw.strip()
+        if not line:
+            continue
+        if line.startswith("#:"):
+            body = line[2:]
+            if "=" not in body:
+                raise _Bad(lineno, "header line needs 'key = value'")
+            key, _, value = body.partition("=")
+            key = key.strip()
+            if not key:
+                raise _Bad(lineno, "header line without a key")
+            if key in header:
+                raise _Bad(lineno, f"header key {key!r} appears twice (first on line {header[key][0]})")
+            try:
+                header[key] = (lineno, json.loads(value.strip()))
+            except json.JSONDecodeError:
+                raise _Bad(lineno, f"header value for {key!r} is not valid JSON: {value.strip()[:60]!r}") from None
+            continue
+        if line.startswith("#"):
+            continue
+        tok = line.split()
+        kind = tok[0]
+        if kind == "node":
+            if len(tok) < 5:
+                raise _Bad(lineno, f"node row needs at least 'node id x y z', got {len(tok)} fields")
+            nid = _num(tok[1], "node id", lineno, integer=True)
+            if nid in nodes:
+                raise _Bad(lineno, f"node id {nid} appears twice (first on line {nodes[nid][0]})")
+            xyz = [_num(t, "coordinate", lineno) for t in tok[2:5]]
+            points = _num(tok[6], "points", lineno, integer=True) if len(tok) > 6 else 0
+            if len(tok) > 5:
+                _num(tok[5], "degree", lineno, integer=True)
+            kname = tok[7] if len(tok) > 7 else "other"
+            if kname in _KIND_CODES:
+                kcode = _KIND_CODES[kname]
+            else:
+                try:
+                    kcode = int(kname)
+                except ValueError:
+                    raise _Bad(lineno, f"node kind {kname!r} is not one of {', '.join(_KIND_CODES)}") from None
+            if len(tok) > 8:
+                raise _Bad(lineno, f"node row has {len(tok)} fields, expected 8")
+            nodes[nid] = (lineno, [xyz, points, kcode])
+        elif kind == "beam":
+            if len(tok) < 4:
+                raise _Bad(lineno, f"beam row needs at least 'beam id a b', got {len(tok)} fields")
+            if len(tok) > 7:
+                raise _Bad(lineno, f"beam row has {len(tok)} fields, expected 7")
+            bid = _num(tok[1], "beam id", lineno, integer=True)
+            if bid in beams:
+                raise _Bad(lineno, f"beam id {bid} appears twice (first on line {beams[bid][0]})")
+            a = _num(tok[2], "node id", lineno, integer=True)
+            b = _num(tok[3], "node id", lineno, integer=True)
+            if len(tok) > 4:
+                _num(tok[4], "length", lineno)
+            voxels = _num(tok[5], "voxels", lineno, integer=True) if len(tok) > 5 else 0
+            cls = tok[6] if len(tok) > 6 else NO_CLASS
+            beams[bid] = (lineno, [a, b, voxels, "" if cls == NO_CLASS else cls])
+        elif kind == "path":
+            if len(tok) != 6:
+                raise _Bad(lineno, f"path row needs 'path beam seq x y z', got {len(tok)} fields")
+            bid = _num(tok[1], "beam id", lineno, integer=True)
+            seq = _num(tok[2], "seq", lineno, integer=True)
+            xyz = tuple(_num(t, "coordinate", lineno) for t in tok[3:6])
+            paths.setdefault(bid, []).append((seq, lineno, xyz))
+            n_path_points += 1
+        else:
+            raise _Bad(lineno, f"unknown row type {kind!r} (expected node, beam, path, or a '#' comment)")
+
+    # header
+    def hget(key, default=None):
+        return header[key][1] if key in header else default
+
+    if "offset" in header:
+        lineno, off = header["offset"]
+        if not (isinstance(off, list) and len(off) == 3 and all(isinstance(v, (int, float)) and math.isfinite(v) for v in off)):
+            raise _Bad(lineno, "offset must be three finite numbers, e.g. [155000.0, 463000.0, 0.0]")
+        offset = np.array(off, dtype=np.float64)
+    else:
+        offset = np.zeros(3)
+    units = hget("units", "m")
+    if units != "m":
+        raise _Bad(header["units"][0], f"units {units!r} are not supported (only metres, \"m\")")
+    coords = hget("coordinates", "global")
+    if coords not in ("global", "local"):
+        raise _Bad(header["coordinates"][0], f"coordinates must be \"global\" or \"local\", not {coords!r}")
+    for key, have in (("nodes", len(nodes)), ("beams", len(beams)), ("path_points", n_path_points)):
+        if key in header:
+            lineno, want = header[key]
+            if want != have:
+                raise _Bad(lineno, f"header says {want} {key.replace('_', ' ')} but the file has {have} "
+                                   f"(truncated? after editing rows by hand, fix or delete this line)")
+
+    meta = {}
+    for key, (_, value) in header.items():
+        if key in STRUCTURAL_KEYS:
+            continue
+        meta[key[5:] if key.startswith("meta.") else key] = value
+
+    # nodes, renumbered by id
+    node_ids = sorted(nodes)
+    index = {nid: i for i, nid in enumerate(node_ids)}
+    shift = offset if coords == "global" else np.zeros(3)
+    xyz = np.array([nodes[n][1][0] for n in node_ids], dtype=np.float64).reshape(-1, 3) - shift
+    node_points = np.array([nodes[n][1][1] for n in node_ids], dtype=np.int64)
+    node_kind = np.array([nodes[n][1][2] for n in node_ids], dtype=np.int8)
+
+    beam_ids = sorted(beams)
+    edges, voxels, classes, epaths = [], [], [], []
+    for bid in beam_ids:
+        lineno, (a, b, vox, cls) = beams[bid]
+        for end in (a, b):
+            if end not in index:
+                raise _Bad(lineno, f"beam {bid} refers to node {end}, which is not in the file")
+        if a == b:
+            raise _Bad(lineno, f"beam {bid} joins node {a} to itself")
+        ia, ib = index[a], index[b]
+        edges.append((ia, ib))
+        voxels.append(vox)
+        classes.append(cls)
+        rows = paths.pop(bid, None)
+        if rows is None:
+            epaths.append(xyz[[ia, ib]])
+        else:
+            rows.sort()
+            seqs = [r[0] for r in rows]
+            if len(set(seqs)) != len(seqs):
+                dup = next(r for r, s in zip(rows, seqs) if seqs.count(s) > 1)
+                raise _Bad(dup[1], f"path of beam {bid} repeats seq {dup[0]}")
+            if len(rows) < 2:
+                raise _Bad(rows[0][1], f"path of beam {bid} has a single point; a path needs at least two")
+            epaths.append(np.array([r[2] for r in rows], dtype=np.float64) - shift)
+    if paths:
+        bid, rows = next(iter(paths.items()))
+        raise _Bad(min(r[1] for r in rows), f"path rows for beam {bid}, which is not in the file")
+
+    return Lattice(
+        nodes=xyz,
+        edges=np.array(edges, dtype=np.int64).reshape(-1, 2),
+        offset=offset,
+        node_points=node_points,
+        node_kind=node_kind,
+        edge_paths=epaths,
+        edge_voxels=np.array(voxels, dtype=np.int64),
+        edge_class=classes,
+        meta=meta,
+    )
