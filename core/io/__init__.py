@@ -1,9 +1,13 @@
 """Point-cloud readers and the PLY writer.
 
-``read_cloud(path)`` picks the reader from the extension (or folder layout);
-``write_ply(path, cloud)`` writes binary little-endian PLY in global coordinates.
+``read_cloud(path, classes=None)`` picks the reader from the extension (or the
+COLMAP folder layout) and returns a :class:`~towerskel.core.cloud.PointCloud`
+in local float64 coordinates with its offset; ``write_ply(path, cloud)``
+writes binary little-endian PLY (double xyz) in global coordinates.
 """
 
+from .common import MIN_POINTS
 from .ply_write import write_ply
+from .read import SUPPORTED_EXTENSIONS, read_cloud, supported_formats_text
 
-__all__ = ["write_ply"]
+__all__ = ["read_cloud", "write_ply", "SUPPORTED_EXTENSIONS", "MIN_POINTS", "supported_formats_text"]

@@ -1,0 +1,143 @@
+"""What every reader shares: the raw result, class filter, NaN policy, checks.
+
+A format reader returns a :class:`RawCloud` (global float64 coordinates plus
+whatever attributes the file holds); :func:`finish` turns it into the
+:class:`~towerskel.core.cloud.PointCloud` every stage sees:
+
+1. class filter (``classes=[15]``): keep the points whose classification code
+   is listed; an empty result names the classes the file does hold;
+2. NaN/inf policy: points with any non-finite coordinate are *dropped* and
+   counted in ``PointCloud.dropped_nonfinite``; a file with no finite point
+   at all is refused;
+3. at least :data:`MIN_POINTS` points must remain;
+4. optional ``max_points``: a deterministic (seed 0) random subset, in file order;
+5. local offset: ``PointCloud.from_global`` (whole-metre minimum corner when
+   the cloud lies farther than 1 km from the origin).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..cloud import PointCloud
+from ..errors import InputFileError
+
+#: Fewer points than this cannot make a lattice worth computing.
+MIN_POINTS = 5
+
+
+@dataclass
+class RawCloud:
+    xyz: np.ndarray  # (N, 3) float64, global coordinates as stored in the file
+    colors: np.ndarray | None = None  # (N, 3) uint8
+    intensity: np.ndarray | None = None  # (N,)
+    classification: np.ndarray | None = None  # (N,) uint8
+    crs: str | None = None
+
+
+def fail(path, message: str) -> InputFileError:
+    """An InputFileError for ``path`` (caller raises it)."""
+    return InputFileError(message, path)
+
+
+def check_file(path) -> None:
+    """Refuse a missing, unreadable or empty file with a clear message."""
+    p = os.fspath(path)
+    if not os.path.exists(p):
+        raise fail(p, "file not found")
+    if os.path.isdir(p):
+        return
+    try:
+        size = os.path.getsize(p)
+    except OSError as exc:
+        raise fail(p, f"cannot read file: {exc.strerror or exc}") from None
+    if size == 0:
+        raise fail(p, "file is empty (0 bytes)")
+    if not os.access(p, os.R_OK):
+        raise fail(p, "file is not readable (permission denied)")
+
+
+def _classes_present(codes: np.ndarray) -> str:
+    vals, counts = np.unique(codes, return_counts=True)
+    shown = ", ".join(f"{int(v)} ({int(c)} pts)" for v, c in zip(vals[:20], counts[:20]))
+    return shown + (", ..." if len(vals) > 20 else "") if len(vals) else "none"
+
+
+def _subset(raw: RawCloud, keep: np.ndarray) -> RawCloud:
+    pick = lambda a: None if a is None else a[keep]  # noqa: E731
+    return RawCloud(raw.xyz[keep], pick(raw.colors), pick(raw.intensity), pick(raw.classification), raw.crs)
+
+
+def finish(path, raw: RawCloud, classes=None, max_points: int | None = None,
+           min_points: int = MIN_POINTS) -> PointCloud:
+    """Apply class filter, NaN policy and size checks; return the PointCloud."""
+    p = os.fspath(path)
+    xyz = raw.xyz
+    if xyz.ndim != 2 or xyz.shape[1] != 3:
+        raise fail(p, f"internal: reader produced coordinates of shape {xyz.shape}")
+    n_file = len(xyz)
+    if n_file == 0:
+        raise fail(p, "file holds no points")
+
+    if classes is not None:
+        wanted = np.unique(np.asarray(list(np.atleast_1d(classes)), dtype=np.int64))
+        if raw.classification is None:
+            raise fail(p, f"a class filter ({', '.join(map(str, wanted))}) was given "
+                          "but the file has no classification")
+        keep = np.isin(raw.classification, wanted)
+        n_keep = int(keep.sum())
+        if n_keep == 0:
+            raise fail(p, f"no points of class {', '.join(map(str, wanted))} "
+                          f"(classes in file: {_classes_present(raw.classification)})")
+        if n_keep < n_file:
+            raw = _subset(raw, keep)
+        xyz = raw.xyz
+
+    finite = np.isfinite(xyz).all(axis=1)
+    n_finite = int(finite.sum())
+    dropped = len(xyz) - n_finite
+    if n_finite == 0:
+        raise fail(p, f"all {len(xyz)} points have NaN or infinite coordinates")
+    if dropped:
+        raw = _subset(raw, finite)
+
+    n = len(raw.xyz)
+    if n < min_points:
+        extra = f" ({dropped} NaN/inf points dropped)" if dropped else ""
+        raise fail(p, f"only {n} point{'s' if n != 1 else ''}{extra}; at least {min_points} are needed")
+
+    if max_points is not None and n > max_points:
+        if max_points < min_points:
+            raise fail(p, f"max_points={max_points} is below the minimum of {min_points} points")
+        idx = np.sort(np.random.default_rng(0).choice(n, size=int(max_points), replace=False))
+        raw = _subset(raw, idx)
+
+    return PointCloud.from_global(
+        raw.xyz,
+        source=p,
+        colors=raw.colors,
+        intensity=raw.intensity,
+        classification=raw.classification,
+        dropped_nonfinite=dropped,
+        crs=raw.crs,
+    )
+
+
+def colors_to_uint8(r, g, b) -> np.ndarray:
+    """Stack colour channels into (N, 3) uint8, rescaling 16-bit or 0..1 float data."""
+    c = np.stack([np.asarray(r), np.asarray(g), np.asarray(b)], axis=1)
+    if c.dtype == np.uint8:
+        return np.ascontiguousarray(c)
+    if np.issubdtype(c.dtype, np.floating):
+        finite = c[np.isfinite(c)]
+        hi = float(finite.max()) if finite.size else 0.0
+        scale = 255.0 if hi <= 1.0 else (255.0 / 65535.0 if hi > 255 else 1.0)
+        return np.clip(np.rint(np.nan_to_num(c) * scale), 0, 255).astype(np.uint8)
+    c = c.astype(np.int64)
+    hi = int(c.max()) if c.size else 0
+    if hi > 255:  # 16-bit colour (LAS, ushort PLY)
+        c = c >> 8
+    return np.clip(c, 0, 255).astype(np.uint8)

@@ -1,0 +1,104 @@
+"""LAS / LAZ reader (laspy, LAZ through the lazrs backend).
+
+Coordinates are the scaled values (``X * scale + offset``) in float64.
+Classification, intensity and RGB (16-bit scaled to 8-bit) are kept; the
+class filter itself is applied by :func:`..common.finish`.  The CRS is
+reported as ``"EPSG:NNNN"`` when the WKT or GeoTIFF VLR names an EPSG code
+(for a compound CRS, the horizontal one); otherwise ``None``.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+
+import numpy as np
+
+from .common import RawCloud, colors_to_uint8, fail
+
+
+def read_las(path: str | os.PathLike) -> RawCloud:
+    p = os.fspath(path)
+    try:
+        import laspy
+    except ImportError:  # a dependency of the project; say so plainly
+        raise fail(p, "reading LAS/LAZ needs the 'laspy' package (pip install laspy lazrs)") from None
+    try:
+        las = laspy.read(p)
+    except Exception as exc:  # laspy raises many kinds (LaspyException, ValueError, struct.error, ...)
+        raise fail(p, f"cannot read LAS/LAZ file: {_one_line(exc)}") from None
+    try:
+        n_header = int(las.header.point_count)
+        xyz = np.empty((len(las.points), 3), dtype=np.float64)
+        xyz[:, 0], xyz[:, 1], xyz[:, 2] = las.x, las.y, las.z
+        dims = set(las.point_format.dimension_names)
+        colors = colors_to_uint8(las.red, las.green, las.blue) if {"red", "green", "blue"} <= dims else None
+        intensity = np.asarray(las.intensity) if "intensity" in dims else None
+        cls = np.asarray(las.classification).astype(np.uint8) if "classification" in dims else None
+    except Exception as exc:
+        raise fail(p, f"cannot decode LAS/LAZ points: {_one_line(exc)}") from None
+    if len(xyz) < n_header:
+        raise fail(p, f"truncated LAS/LAZ: the header declares {n_header} points but only {len(xyz)} could be read")
+    return RawCloud(xyz=xyz, colors=colors, intensity=intensity, classification=cls, crs=_crs(las.header))
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text[:200]
+
+
+def _crs(header) -> str | None:
+    """Best effort "EPSG:NNNN" from the header's VLRs/EVLRs; None when unknown."""
+    try:
+        records = list(header.vlrs) + list(getattr(header, "evlrs", None) or [])
+        for v in records:
+            wkt = getattr(v, "string", None)
+            if isinstance(wkt, bytes):
+                wkt = wkt.decode("ascii", "replace")
+            if isinstance(wkt, str) and wkt.strip():
+                code = epsg_from_wkt(wkt)
+                if code:
+                    return f"EPSG:{code}"
+        for v in records:
+            keys = getattr(v, "geo_keys", None)
+            if keys:
+                found = {int(k.id): int(k.value_offset) for k in keys}
+                for key in (3072, 2048):  # ProjectedCSTypeGeoKey, GeographicTypeGeoKey
+                    code = found.get(key)
+                    if code and 0 < code < 32767:
+                        return f"EPSG:{code}"
+    except Exception:  # the CRS is a courtesy: never fail a read for it
+        return None
+    return None
+
+
+_AUTH = re.compile(r'\s*(?:AUTHORITY|ID)\s*\[\s*"EPSG"\s*,\s*"?(\d+)"?', re.I)
+
+
+def epsg_from_wkt(wkt: str) -> int | None:
+    """EPSG code of the horizontal CRS in a WKT1/WKT2 string, or None.
+
+    For COMPD_CS / COMPOUNDCRS the projected (else geographic) component is
+    taken, so AHN's "RD New + NAP height" gives 28992.
+    """
+    for kw in ("PROJCS", "PROJCRS", "PROJECTEDCRS", "GEOGCS", "GEOGCRS", "GEOGRAPHICCRS"):
+        m = re.search(rf"\b{kw}\s*\[", wkt, re.I)
+        if not m:
+            continue
+        start = m.end()
+        depth, i = 1, start
+        last = None
+        while i < len(wkt) and depth:
+            ch = wkt[i]
+            if ch == "[":
+                depth += 1
+            elif ch == "]":
+                depth -= 1
+            elif ch == "," and depth == 1:
+                a = _AUTH.match(wkt, i + 1)
+                if a:
+                    last = int(a.group(1))
+            i += 1
+        if last:
+            return last
+    return None

@@ -1,0 +1,77 @@
+"""``read_cloud``: pick the reader from the extension or the folder layout."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from ..cloud import PointCloud
+from ..errors import InputFileError
+from .common import MIN_POINTS, check_file, fail, finish
+
+#: extension -> format name (what the user sees in messages and the README)
+SUPPORTED_EXTENSIONS = {
+    ".ply": "PLY (ascii / binary)",
+    ".las": "LAS",
+    ".laz": "LAZ",
+    ".xyz": "text x y z",
+    ".txt": "text x y z",
+    ".csv": "text x,y,z",
+    ".pts": "text x y z",
+    ".npy": "NumPy N x 3",
+}
+#: besides files: a COLMAP model folder (points3D.bin/.txt) or workspace (sparse/0, dense/fused.ply)
+COLMAP_FOLDER = "COLMAP model or workspace folder"
+
+
+def supported_formats_text() -> str:
+    return ", ".join(SUPPORTED_EXTENSIONS) + f", or a {COLMAP_FOLDER}"
+
+
+def _reader_for(path: Path):
+    from . import colmap, las, ply, xyz
+
+    if path.is_dir():
+        return colmap.read_colmap
+    if path.name.lower() in ("points3d.bin", "points3d.txt"):
+        return lambda p: colmap.read_model(Path(p).parent)
+    ext = path.suffix.lower()
+    return {
+        ".ply": ply.read_ply,
+        ".las": las.read_las,
+        ".laz": las.read_las,
+        ".xyz": xyz.read_xyz,
+        ".txt": xyz.read_xyz,
+        ".csv": xyz.read_xyz,
+        ".pts": xyz.read_xyz,
+        ".npy": xyz.read_npy,
+    }.get(ext)
+
+
+def read_cloud(path: str | os.PathLike, classes=None, max_points: int | None = None,
+               min_points: int = MIN_POINTS) -> PointCloud:
+    """Read a point cloud file (or COLMAP folder) into a :class:`PointCloud`.
+
+    ``classes``: keep only points whose classification code is listed (LAS/LAZ,
+    or a PLY with a ``classification`` property).  Points with NaN/inf
+    coordinates are dropped and counted in ``dropped_nonfinite``.
+    ``max_points``: keep a deterministic random subset of at most that many.
+    ``min_points``: refuse clouds with fewer points (default 5).
+    Every problem is an :class:`InputFileError` naming the file.
+    """
+    p = Path(os.fspath(path)).expanduser()
+    check_file(p)
+    reader = _reader_for(p)
+    if reader is None:
+        ext = p.suffix or "(none)"
+        raise fail(p, f"unknown file type '{ext}': supported are {supported_formats_text()}")
+    try:
+        raw = reader(p)
+        return finish(p, raw, classes=classes, max_points=max_points, min_points=min_points)
+    except InputFileError:
+        raise
+    except MemoryError:
+        raise fail(p, "not enough memory to read this cloud (try max_points or a smaller file)") from None
+    except Exception as exc:  # anything unexpected from numpy/laspy/pycolmap: one line, with the file
+        text = " ".join(str(exc).split())[:200] or type(exc).__name__
+        raise fail(p, f"cannot read {type(exc).__name__}: {text}") from None

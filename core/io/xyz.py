@@ -1,0 +1,119 @@
+"""Plain-text clouds (.xyz .txt .csv .pts) and NumPy arrays (.npy).
+
+Text: one point per line, separated by whitespace, commas or semicolons
+(guessed from the first data line).  An optional header line is detected
+when the first line is not numeric; when it names ``x y z`` those columns are
+used (any order, e.g. ``id,x,y,z``) and ``r g b`` / ``red green blue`` and
+``intensity`` columns are kept.  Without a header the first three columns
+are x, y, z and the rest is ignored.  A first line holding a single integer
+(the point count some exporters write) is skipped.  Lines starting with
+``#`` or ``//`` are comments.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+
+import numpy as np
+
+from .common import RawCloud, colors_to_uint8, fail
+
+_NUM = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$|^[+-]?(nan|inf|infinity)$", re.I)
+
+
+def _split(line: str, delim: str | None) -> list[str]:
+    return [t.strip() for t in line.split(delim)] if delim else line.split()
+
+
+def read_xyz(path: str | os.PathLike) -> RawCloud:
+    p = os.fspath(path)
+    try:
+        with open(p, "r", encoding="utf-8", errors="replace") as f:
+            head_lines = []
+            for line in f:
+                head_lines.append(line)
+                s = line.strip()
+                if s and not s.startswith(("#", "//")):
+                    break
+                if len(head_lines) > 1000:
+                    break
+    except OSError as exc:
+        raise fail(p, f"cannot read file: {exc.strerror or exc}") from None
+    skip = len(head_lines) - 1  # comment/blank lines before the first content line
+    first = head_lines[-1].strip() if head_lines else ""
+    if not first or first.startswith(("#", "//")):
+        raise fail(p, "text file holds no data lines")
+    delim = ";" if ";" in first else ("," if "," in first else None)
+    toks = _split(first, delim)
+    names = None
+    if not all(_NUM.match(t) for t in toks if t):
+        names = [t.strip().strip('"').strip("'").lower() for t in toks]
+        skip += 1
+    elif len(toks) == 1 and re.fullmatch(r"\d+", toks[0]):
+        skip += 1  # point count line
+    cols = {"xyz": [0, 1, 2]}
+    if names is not None:
+        idx = {n: k for k, n in enumerate(names)}
+        if all(k in idx for k in ("x", "y", "z")):
+            cols["xyz"] = [idx["x"], idx["y"], idx["z"]]
+        for trio in (("r", "g", "b"), ("red", "green", "blue")):
+            if all(k in idx for k in trio):
+                cols["rgb"] = [idx[k] for k in trio]
+                break
+        for k in ("intensity", "i", "scalar_intensity"):
+            if k in idx:
+                cols["intensity"] = [idx[k]]
+                break
+    use = sorted({c for v in cols.values() for c in v})
+    try:
+        table = np.loadtxt(p, delimiter=delim, skiprows=skip, usecols=use, comments=("#", "//"),
+                           dtype=np.float64, ndmin=2, encoding="utf-8")
+    except ValueError as exc:
+        raise fail(p, _explain(str(exc), skip)) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise fail(p, f"cannot read text cloud: {exc}") from None
+    where = {c: k for k, c in enumerate(use)}
+    xyz = np.ascontiguousarray(table[:, [where[c] for c in cols["xyz"]]])
+    colors = None
+    if "rgb" in cols:
+        rgb = table[:, [where[c] for c in cols["rgb"]]]
+        colors = colors_to_uint8(rgb[:, 0], rgb[:, 1], rgb[:, 2])
+    inten = table[:, where[cols["intensity"][0]]].astype(np.float32) if "intensity" in cols else None
+    return RawCloud(xyz=xyz, colors=colors, intensity=inten)
+
+
+def _explain(msg: str, skip: int) -> str:
+    """Turn numpy's loadtxt message into one line with a file line number."""
+    msg = " ".join(msg.split())
+    m = re.search(r"could not convert string '([^']*)' to float64 at row (\d+), column (\d+)", msg)
+    if m:
+        return f"non-numeric value '{m.group(1)[:20]}' on line {int(m.group(2)) + skip + 1}, column {m.group(3)}"
+    m = re.search(r"invalid column index (\d+) at row (\d+) with (\d+) columns", msg)
+    if m:
+        return (f"line {int(m.group(2)) + skip + 1} has only {m.group(3)} columns, "
+                f"at least {int(m.group(1)) + 1} are needed (x y z)")
+    m = re.search(r"the number of columns changed from (\d+) to (\d+) at row (\d+)", msg)
+    if m:
+        return f"line {int(m.group(3)) + skip + 1} has {m.group(2)} columns, earlier lines {m.group(1)}"
+    return f"cannot parse text cloud: {msg[:160]}"
+
+
+def read_npy(path: str | os.PathLike) -> RawCloud:
+    """An (N, >=3) numeric array (first three columns are x, y, z) or a structured array with x, y, z."""
+    p = os.fspath(path)
+    try:
+        arr = np.load(p, allow_pickle=False, mmap_mode="r")
+    except (ValueError, OSError, EOFError) as exc:
+        raise fail(p, f"not a valid .npy file: {' '.join(str(exc).split())[:160]}") from None
+    if arr.dtype.names:
+        low = {n.lower(): n for n in arr.dtype.names}
+        if not all(k in low for k in "xyz"):
+            raise fail(p, f".npy structured array has no x, y, z fields (fields: {', '.join(arr.dtype.names)})")
+        xyz = np.stack([np.asarray(arr[low[k]], dtype=np.float64).reshape(-1) for k in "xyz"], axis=1)
+        return RawCloud(xyz=xyz)
+    if not (np.issubdtype(arr.dtype, np.number) or arr.dtype == bool) or np.issubdtype(arr.dtype, np.complexfloating):
+        raise fail(p, f".npy array has non-numeric dtype {arr.dtype}")
+    if arr.ndim != 2 or arr.shape[1] < 3:
+        raise fail(p, f".npy array must be N x 3 (or wider), got shape {arr.shape}")
+    return RawCloud(xyz=np.array(arr[:, :3], dtype=np.float64))
