@@ -192,7 +192,11 @@ def read_dxf(path, tolerance: float = 1e-6) -> Lattice:
     except ezdxf.DXFStructureError as exc:
         raise InputFileError(f"not a valid DXF file ({str(exc).splitlines()[0] if str(exc) else 'structure error'})",
                              path) from None
-    except (OSError, UnicodeDecodeError, ValueError) as exc:
+    except OSError as exc:
+        if "not a DXF file" in str(exc):
+            raise InputFileError("not a DXF file", path) from None
+        raise InputFileError(f"cannot read: {exc.strerror or exc}", path) from None
+    except (UnicodeDecodeError, ValueError) as exc:
         raise InputFileError(f"cannot read as DXF ({type(exc).__name__})", path) from None
 
     offset = None
