@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..cloud import PointCloud
+from ..cloud import PointCloud, choose_offset
 from ..errors import InputFileError
 
 #: Fewer points than this cannot make a lattice worth computing.
@@ -96,13 +96,17 @@ def finish(path, raw: RawCloud, classes=None, max_points: int | None = None,
             raw = _subset(raw, keep)
         xyz = raw.xyz
 
-    finite = np.isfinite(xyz).all(axis=1)
-    n_finite = int(finite.sum())
-    dropped = len(xyz) - n_finite
-    if n_finite == 0:
-        raise fail(p, f"all {len(xyz)} points have NaN or infinite coordinates")
-    if dropped:
+    # NaN/inf: min and max propagate them, so a finite bounding box means every point is finite
+    lo, hi = _bounds(xyz)
+    dropped = 0
+    if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
+        finite = np.isfinite(xyz).all(axis=1)
+        n_finite = int(finite.sum())
+        dropped = len(xyz) - n_finite
+        if n_finite == 0:
+            raise fail(p, f"all {len(xyz)} points have NaN or infinite coordinates")
         raw = _subset(raw, finite)
+        lo, hi = _bounds(raw.xyz)
 
     n = len(raw.xyz)
     if n < min_points:
@@ -114,9 +118,19 @@ def finish(path, raw: RawCloud, classes=None, max_points: int | None = None,
             raise fail(p, f"max_points={max_points} is below the minimum of {min_points} points")
         idx = np.sort(np.random.default_rng(0).choice(n, size=int(max_points), replace=False))
         raw = _subset(raw, idx)
+        lo, hi = _bounds(raw.xyz)
 
-    return PointCloud.from_global(
-        raw.xyz,
+    # same offset rule as PointCloud.from_global, computed from the bounds already known,
+    # subtracted in place (the reader's array is ours): one pass less over millions of points
+    xyz = raw.xyz
+    if xyz.dtype != np.float64 or not xyz.flags.c_contiguous or not xyz.flags.owndata:
+        xyz = np.array(xyz, dtype=np.float64, order="C")
+    offset = choose_offset(np.stack([lo, hi]))
+    if offset.any():
+        xyz -= offset
+    return PointCloud(
+        xyz=xyz,
+        offset=offset,
         source=p,
         colors=raw.colors,
         intensity=raw.intensity,
@@ -124,6 +138,13 @@ def finish(path, raw: RawCloud, classes=None, max_points: int | None = None,
         dropped_nonfinite=dropped,
         crs=raw.crs,
     )
+
+
+def _bounds(xyz: np.ndarray):
+    """Per-axis min and max (column by column: 4x faster than axis=0 on (N, 3))."""
+    lo = np.array([xyz[:, k].min() for k in range(3)])
+    hi = np.array([xyz[:, k].max() for k in range(3)])
+    return lo, hi
 
 
 def colors_to_uint8(r, g, b) -> np.ndarray:

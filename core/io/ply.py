@@ -311,7 +311,7 @@ def _read_ascii(path, data: bytes, hdr: Header) -> RawCloud:
 
     def get(n):
         c = table[:, col[n]]
-        return c if types[n][0] == "f" else c.astype(types[n])
+        return c if types[n] == "f8" else c.astype(types[n])  # 'float' means float32, as in binary
 
     return _raw_from_fields(path, get, names)
 
