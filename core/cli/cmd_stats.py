@@ -1,0 +1,60 @@
+"""``towerskel stats``: the voxel statistics of a cloud, fast (no skeleton)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from . import common
+
+NAME = "stats"
+HELP = "voxel statistics of a cloud per resolution (grid size, active voxels, points per voxel)"
+ORDER = 30
+DESCRIPTION = f"""\
+Voxelize the cloud at one or more resolutions and print the method's
+statistics row for each: grid dimensions X x Y x Z (voxels), active voxels
+(holding at least one point), mean and max points per active voxel.
+No skeleton is computed, so this is quick: use it to pick the resolution and
+the threshold (a threshold near the mean points per voxel removes noise;
+much higher opens gaps in thin members).
+
+examples:
+  towerskel stats tower.ply                      default resolution 0.05 m
+  towerskel stats tower.laz -r 0.03 0.05 0.1     three resolutions
+  towerskel stats pylon.laz --classes 15 -r 0.2 --csv stats.csv
+
+{common.UNITS_NOTE}
+"""
+
+
+def add_arguments(parser) -> None:
+    common.add_cloud_argument(parser)
+    parser.add_argument("-r", "--resolution", metavar="R", type=common.number, nargs="+", default=[0.05],
+                        help="voxel side(s) in metres (default 0.05)")
+    parser.add_argument("--csv", metavar="FILE", help="also write the table as CSV to FILE")
+    parser.add_argument("--force", action="store_true", help="overwrite FILE even if edited by hand")
+    common.add_quiet_argument(parser)
+
+
+def run(args) -> int:
+    from ..export.outputs import OutputSet
+    from ..voxels import voxelize
+
+    resolutions = common.check_resolutions(args.resolution)
+    common.check_cloud_path(args.cloud)
+    outputs = OutputSet([args.csv], force=args.force, protect=[args.cloud]) if args.csv else None
+    if outputs:
+        outputs.check()
+    rows = []
+    with common.make_progress(args) as progress:
+        cloud = common.read_input(args, progress)
+        for r in resolutions:
+            with progress.step(f"voxelize {r:g}"):
+                rows.append(common.voxel_row(voxelize(cloud.xyz, r).stats()))
+    common.out(common.describe_cloud(cloud))
+    common.out(common.voxel_table(rows))
+    if outputs:
+        outputs.prepare()
+        common.write_csv(Path(args.csv), common.VOXEL_CSV, rows)
+        outputs.record()
+        common.out(f"wrote {args.csv}")
+    return 0
