@@ -65,7 +65,7 @@ def _crs(header) -> str | None:
                 found = {int(k.id): int(k.value_offset) for k in keys}
                 for key in (3072, 2048):  # ProjectedCSTypeGeoKey, GeographicTypeGeoKey
                     code = found.get(key)
-                    if code and 0 < code < 32767:
+                    if code and 1024 <= code <= 32766:  # EPSG range per GeoTIFF 1.1
                         return f"EPSG:{code}"
     except Exception:  # the CRS is a courtesy: never fail a read for it
         return None
