@@ -1,0 +1,140 @@
+"""The cloud object: a mesh of vertices at a local origin, shown as points.
+
+Blender stores coordinates in float32, which at national-grid coordinates
+(10^5..10^6 m) loses decimetres.  The cloud therefore sits at the local origin
+chosen by the core (``PointCloud.offset``) and the offset is kept on the
+object in float64 (ID property ``towerskel_offset``, three doubles).  The
+object also keeps the source path and read options, so the pipeline can
+re-read every point at full precision even when the display is thinned.
+"""
+
+from __future__ import annotations
+
+import os
+
+import bpy
+import numpy as np
+
+from ..core.cloud import PointCloud
+from ..core.errors import InputFileError, TowerSkelError
+from . import display
+
+KIND_KEY = "towerskel_kind"
+OFFSET_KEY = "towerskel_offset"
+
+
+def parse_classes(text: str) -> list[int] | None:
+    """"1, 6" -> [1, 6]; "" -> None (keep every point)."""
+    text = (text or "").strip()
+    if not text:
+        return None
+    try:
+        out = [int(t) for t in text.replace(";", ",").split(",") if t.strip()]
+    except ValueError:
+        raise TowerSkelError(f"class filter {text!r}: expected comma-separated integers such as 1,6") from None
+    if any(c < 0 or c > 255 for c in out):
+        raise TowerSkelError(f"class filter {text!r}: classification codes are 0..255")
+    return out or None
+
+
+def read_cloud_file(path: str, classes: list[int] | None) -> PointCloud:
+    """The core's reader (every format it knows), with a clear error for a missing file."""
+    from ..core.io import read_cloud
+
+    if not os.path.exists(path):
+        raise InputFileError("file not found", path)
+    return read_cloud(path, classes=classes)
+
+
+def get_offset(obj) -> np.ndarray:
+    v = obj.get(OFFSET_KEY)
+    return np.zeros(3) if v is None else np.array([float(x) for x in v], dtype=np.float64)
+
+
+def set_offset(obj, offset) -> None:
+    obj[OFFSET_KEY] = [float(x) for x in np.asarray(offset, dtype=np.float64).reshape(3)]
+
+
+def is_cloud(obj) -> bool:
+    return obj is not None and obj.type == "MESH" and obj.get(KIND_KEY) == "cloud"
+
+
+def thin_indices(n: int, max_points: int) -> np.ndarray | None:
+    """Evenly spread, reproducible subset of at most ``max_points`` of ``n`` (None: keep all)."""
+    if max_points <= 0 or n <= max_points:
+        return None
+    rng = np.random.default_rng(0)
+    return np.sort(rng.choice(n, size=max_points, replace=False))
+
+
+def create_cloud_object(context, cloud: PointCloud, name: str, *, display_max_points: int = 0,
+                        point_radius: float = 0.01, source: str = "", classes: list[int] | None = None):
+    """Mesh object holding the (optionally thinned) points; all arrays set in bulk."""
+    pick = thin_indices(len(cloud), display_max_points)
+    xyz = cloud.xyz if pick is None else cloud.xyz[pick]
+    colors = cloud.colors if pick is None or cloud.colors is None else cloud.colors[pick]
+    me = bpy.data.meshes.new(name)
+    n = len(xyz)
+    me.vertices.add(n)
+    me.attributes["position"].data.foreach_set("vector", np.ascontiguousarray(xyz, dtype=np.float32).ravel())
+    if colors is not None and len(colors) == n:
+        col = me.color_attributes.new("Col", "BYTE_COLOR", "POINT")
+        rgba = np.empty((n, 4), dtype=np.float32)
+        c = np.asarray(colors)
+        rgba[:, :3] = c[:, :3] / (65535.0 if c.dtype == np.uint16 or c.max(initial=0) > 255 else 255.0)
+        rgba[:, 3] = 1.0
+        # byte colours take sRGB floats
+        col.data.foreach_set("color_srgb", rgba.ravel())
+    if cloud.classification is not None and len(cloud.classification) == len(cloud.xyz):
+        cl = cloud.classification if pick is None else cloud.classification[pick]
+        attr = me.attributes.new("classification", "INT", "POINT")
+        attr.data.foreach_set("value", np.ascontiguousarray(cl, dtype=np.int32))
+    me.update()
+    obj = bpy.data.objects.new(name, me)
+    obj[KIND_KEY] = "cloud"
+    set_offset(obj, cloud.offset)
+    obj["towerskel_source"] = os.path.abspath(source) if source else ""
+    obj["towerskel_classes"] = ",".join(str(c) for c in classes) if classes else ""
+    obj["towerskel_points_total"] = int(len(cloud))
+    obj["towerskel_points_shown"] = int(n)
+    if cloud.crs:
+        obj["towerskel_crs"] = str(cloud.crs)
+    mat = display.cloud_material(colors is not None)
+    me.materials.append(mat)
+    display.add_points_modifier(obj, point_radius, mat)
+    context.collection.objects.link(obj)
+    return obj
+
+
+def cloud_from_object(obj, source: str = "FILE") -> PointCloud:
+    """Points for the pipeline: re-read the file (full precision) or take the mesh vertices."""
+    offset = get_offset(obj)
+    path = obj.get("towerskel_source", "")
+    if source == "FILE" and path:
+        classes = parse_classes(obj.get("towerskel_classes", ""))
+        cloud = read_cloud_file(bpy.path.abspath(path), classes)
+        if not np.allclose(cloud.offset, offset, rtol=0, atol=1e-9):
+            # same points, expressed at the object's origin
+            cloud = PointCloud(xyz=cloud.xyz + (cloud.offset - offset), offset=offset, source=cloud.source,
+                               colors=cloud.colors, intensity=cloud.intensity,
+                               classification=cloud.classification, crs=cloud.crs)
+        return _apply_transform(obj, cloud)
+    me = obj.data
+    n = len(me.vertices)
+    xyz = np.empty(n * 3, dtype=np.float32)
+    me.attributes["position"].data.foreach_get("vector", xyz)
+    cloud = PointCloud(xyz=xyz.reshape(-1, 3).astype(np.float64), offset=offset, source=obj.name)
+    return _apply_transform(obj, cloud)
+
+
+def matrix_world64(obj) -> np.ndarray:
+    return np.array([list(row) for row in obj.matrix_world], dtype=np.float64)
+
+
+def _apply_transform(obj, cloud: PointCloud) -> PointCloud:
+    """Points in the scene's frame (object moved/rotated by the user), still local to the offset."""
+    m = matrix_world64(obj)
+    if np.allclose(m, np.eye(4), rtol=0, atol=0):
+        return cloud
+    cloud.xyz = cloud.xyz @ m[:3, :3].T + m[:3, 3]
+    return cloud

@@ -1,0 +1,191 @@
+"""Materials and Geometry Nodes that make clouds and lattices visible.
+
+* Cloud: a mesh of loose vertices does not render, so the cloud object gets a
+  Geometry Nodes modifier "TowerSkel Points" (Mesh to Points, radius from the
+  modifier) and a material that shows the points' colours when the file had
+  them.
+* Lattice: loose edges do not render either, so the lattice object gets a
+  modifier "TowerSkel Tubes" (split edges -> curve -> tube of a circle
+  profile, plus a small sphere at every node) with one material per member
+  class, chosen from the edge attribute ``member_class``.  The mesh itself
+  stays a plain mesh of vertices and edges: Edit Mode edits it, the modifier
+  follows.
+"""
+
+from __future__ import annotations
+
+import bpy
+
+from ..core.lattice import MEMBER_CLASSES
+
+#: Display colours (linear RGBA): unclassified first, then MEMBER_CLASSES.
+CLASS_COLORS = {
+    "": (1.0, 0.55, 0.05, 1.0),  # raw skeleton / unclassified: orange
+    "leg": (0.85, 0.05, 0.05, 1.0),  # red
+    "diagonal": (0.05, 0.25, 0.9, 1.0),  # blue
+    "horizontal": (0.05, 0.65, 0.1, 1.0),  # green
+    "plan": (0.75, 0.1, 0.8, 1.0),  # magenta
+    "other": (0.55, 0.55, 0.55, 1.0),  # grey
+}
+NODE_COLOR = (0.02, 0.02, 0.02, 1.0)
+CLOUD_COLOR = (0.62, 0.66, 0.72, 1.0)
+
+#: Stored in the edge attribute ``member_class``: 0 unclassified / drawn by hand, k+1 = MEMBER_CLASSES[k].
+CLASS_CODES = ("",) + tuple(MEMBER_CLASSES)
+
+POINTS_GROUP = "TowerSkel Points"
+TUBES_GROUP = "TowerSkel Tubes"
+
+
+def _material(name: str, color, use_attribute: str | None = None) -> bpy.types.Material:
+    mat = bpy.data.materials.get(name)
+    if mat is None:
+        mat = bpy.data.materials.new(name)
+    mat.diffuse_color = color  # Workbench / Solid view colour
+    mat.use_nodes = True
+    tree = mat.node_tree
+    bsdf = next((n for n in tree.nodes if n.type == "BSDF_PRINCIPLED"), None)
+    if bsdf is not None:
+        bsdf.inputs["Base Color"].default_value = color
+        if use_attribute:
+            attr = tree.nodes.get("TowerSkel colour") or tree.nodes.new("ShaderNodeAttribute")
+            attr.name = "TowerSkel colour"
+            attr.attribute_name = use_attribute
+            attr.location = (bsdf.location.x - 250, bsdf.location.y)
+            tree.links.new(attr.outputs["Color"], bsdf.inputs["Base Color"])
+    return mat
+
+
+def class_material(cls: str) -> bpy.types.Material:
+    return _material(f"TowerSkel {cls or 'unclassified'}", CLASS_COLORS.get(cls, CLASS_COLORS["other"]))
+
+
+def node_material() -> bpy.types.Material:
+    return _material("TowerSkel node", NODE_COLOR)
+
+
+def cloud_material(with_colors: bool) -> bpy.types.Material:
+    if with_colors:
+        return _material("TowerSkel cloud (colours)", CLOUD_COLOR, use_attribute="Col")
+    return _material("TowerSkel cloud", CLOUD_COLOR)
+
+
+def _socket(group, name, in_out, socket_type, default=None, min_value=None):
+    s = group.interface.new_socket(name=name, in_out=in_out, socket_type=socket_type)
+    if default is not None:
+        s.default_value = default
+    if min_value is not None:
+        s.min_value = min_value
+    return s
+
+
+def points_group() -> bpy.types.NodeTree:
+    """Mesh vertices -> points of a given radius."""
+    g = bpy.data.node_groups.get(POINTS_GROUP)
+    if g is not None:
+        return g
+    g = bpy.data.node_groups.new(POINTS_GROUP, "GeometryNodeTree")
+    _socket(g, "Geometry", "INPUT", "NodeSocketGeometry")
+    _socket(g, "Radius", "INPUT", "NodeSocketFloat", 0.01, 0.0)
+    _socket(g, "Material", "INPUT", "NodeSocketMaterial")
+    _socket(g, "Geometry", "OUTPUT", "NodeSocketGeometry")
+    n, link = g.nodes, g.links.new
+    gi, go = n.new("NodeGroupInput"), n.new("NodeGroupOutput")
+    m2p = n.new("GeometryNodeMeshToPoints")
+    setm = n.new("GeometryNodeSetMaterial")
+    link(gi.outputs["Geometry"], m2p.inputs["Mesh"])
+    link(gi.outputs["Radius"], m2p.inputs["Radius"])
+    link(m2p.outputs["Points"], setm.inputs["Geometry"])
+    link(gi.outputs["Material"], setm.inputs["Material"])
+    link(setm.outputs["Geometry"], go.inputs[0])
+    for i, node in enumerate((gi, m2p, setm, go)):
+        node.location = (i * 220, 0)
+    return g
+
+
+def tubes_group() -> bpy.types.NodeTree:
+    """Loose edges -> tubes coloured by member class, plus a sphere at each node."""
+    g = bpy.data.node_groups.get(TUBES_GROUP)
+    if g is not None:
+        return g
+    g = bpy.data.node_groups.new(TUBES_GROUP, "GeometryNodeTree")
+    _socket(g, "Geometry", "INPUT", "NodeSocketGeometry")
+    _socket(g, "Tube Radius", "INPUT", "NodeSocketFloat", 0.02, 0.0)
+    _socket(g, "Node Radius", "INPUT", "NodeSocketFloat", 0.04, 0.0)
+    _socket(g, "Geometry", "OUTPUT", "NodeSocketGeometry")
+    n, link = g.nodes, g.links.new
+    gi, go = n.new("NodeGroupInput"), n.new("NodeGroupOutput")
+    split = n.new("GeometryNodeSplitEdges")
+    m2c = n.new("GeometryNodeMeshToCurve")
+    circle = n.new("GeometryNodeCurvePrimitiveCircle")
+    circle.inputs["Resolution"].default_value = 8
+    c2m = n.new("GeometryNodeCurveToMesh")
+    link(gi.outputs["Geometry"], split.inputs["Mesh"])
+    link(split.outputs["Mesh"], m2c.inputs["Mesh"])
+    link(gi.outputs["Tube Radius"], circle.inputs["Radius"])
+    link(m2c.outputs["Curve"], c2m.inputs["Curve"])
+    link(circle.outputs["Curve"], c2m.inputs["Profile Curve"])
+    cls_attr = n.new("GeometryNodeInputNamedAttribute")
+    cls_attr.data_type = "INT"
+    cls_attr.inputs["Name"].default_value = "member_class"
+    geom = c2m.outputs["Mesh"]
+    for code, cls in enumerate(CLASS_CODES):
+        cmp = n.new("FunctionNodeCompare")
+        cmp.data_type = "INT"
+        cmp.operation = "EQUAL"
+        cmp_b = [s for s in cmp.inputs if s.name == "B" and s.type == "INT"][0]
+        cmp_a = [s for s in cmp.inputs if s.name == "A" and s.type == "INT"][0]
+        link(cls_attr.outputs["Attribute"], cmp_a)
+        cmp_b.default_value = code
+        setm = n.new("GeometryNodeSetMaterial")
+        setm.inputs["Material"].default_value = class_material(cls)
+        link(geom, setm.inputs["Geometry"])
+        link(cmp.outputs["Result"], setm.inputs["Selection"])
+        geom = setm.outputs["Geometry"]
+        cmp.location, setm.location = (800 + code * 200, -250), (800 + code * 200, 0)
+    # spheres at nodes (not at intermediate path vertices)
+    path_attr = n.new("GeometryNodeInputNamedAttribute")
+    path_attr.data_type = "BOOLEAN"
+    path_attr.inputs["Name"].default_value = "path_vertex"
+    notp = n.new("FunctionNodeBooleanMath")
+    notp.operation = "NOT"
+    link(path_attr.outputs["Attribute"], notp.inputs[0])
+    m2p = n.new("GeometryNodeMeshToPoints")
+    link(gi.outputs["Geometry"], m2p.inputs["Mesh"])
+    link(notp.outputs[0], m2p.inputs["Selection"])
+    link(gi.outputs["Node Radius"], m2p.inputs["Radius"])
+    setn = n.new("GeometryNodeSetMaterial")
+    setn.inputs["Material"].default_value = node_material()
+    link(m2p.outputs["Points"], setn.inputs["Geometry"])
+    join = n.new("GeometryNodeJoinGeometry")
+    link(geom, join.inputs["Geometry"])
+    link(setn.outputs["Geometry"], join.inputs["Geometry"])
+    link(join.outputs["Geometry"], go.inputs[0])
+    gi.location, split.location, m2c.location, c2m.location = (0, 0), (200, 0), (400, 0), (600, 0)
+    circle.location, cls_attr.location = (400, -250), (600, -250)
+    m2p.location, setn.location, join.location, go.location = (600, -500), (800, -500), (2200, 0), (2400, 0)
+    return g
+
+
+def _input_id(group, name: str) -> str:
+    for item in group.interface.items_tree:
+        if getattr(item, "in_out", None) == "INPUT" and item.name == name:
+            return item.identifier
+    raise KeyError(name)
+
+
+def add_points_modifier(obj, radius: float, material) -> None:
+    g = points_group()
+    mod = obj.modifiers.new(POINTS_GROUP, "NODES")
+    mod.node_group = g
+    mod[_input_id(g, "Radius")] = float(radius)
+    mod[_input_id(g, "Material")] = material
+
+
+def add_tubes_modifier(obj, tube_radius: float, node_radius: float) -> None:
+    g = tubes_group()
+    mod = obj.modifiers.new(TUBES_GROUP, "NODES")
+    mod.node_group = g
+    mod[_input_id(g, "Tube Radius")] = float(tube_radius)
+    mod[_input_id(g, "Node Radius")] = float(node_radius)
+    mod.show_in_editmode = False  # Edit Mode shows the plain vertices and edges

@@ -1,0 +1,256 @@
+"""The lattice object: one mesh, vertices = nodes, edges = beams.
+
+Mesh attributes (all written in bulk):
+
+* point ``node_points`` (INT): cloud points in the node's voxels
+* point ``degree`` (INT): beams meeting at the node (as built)
+* point ``node_kind`` (INT): 1 end, 2 junction, 3 joint, 0 other
+* point ``path_vertex`` (BOOLEAN): an intermediate vertex of a followed path,
+  not a node (vertices you add are nodes: the default is False)
+* edge ``beam_id`` (INT): 1 + the beam's index in the built lattice (0: an
+  edge you drew)
+* edge ``beam_length`` (FLOAT): the beam's length along its path, metres
+* edge ``member_class`` (INT): 0 unclassified or drawn by hand, k+1 for
+  ``MEMBER_CLASSES[k]``; the names are on the object as ``towerskel_classes``
+
+Object ID properties: ``towerskel_kind = "lattice"``, ``towerskel_offset``
+(3 doubles, global = world + offset), ``towerskel_fingerprint`` of the mesh as
+built (to detect hand edits), ``towerskel_cloud`` (source object name),
+``towerskel_params`` (JSON).
+
+:func:`lattice_from_object` reads the mesh back as the user left it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+
+import bpy
+import numpy as np
+
+from ..core.lattice import MEMBER_CLASSES, Lattice
+from . import display
+from .cloud_object import KIND_KEY, get_offset, matrix_world64, set_offset
+
+FINGERPRINT_KEY = "towerskel_fingerprint"
+
+
+def _class_code(cls: str) -> int:
+    return MEMBER_CLASSES.index(cls) + 1 if cls in MEMBER_CLASSES else 0
+
+
+def lattice_mesh_arrays(lat: Lattice, include_paths: bool):
+    """Vertices, edges and attribute arrays of the mesh for ``lat``."""
+    m = lat.n_nodes
+    verts = [lat.nodes]
+    path_flag = [np.zeros(m, dtype=bool)]
+    edges: list[tuple[int, int]] = []
+    beam_of_edge: list[int] = []
+    nxt = m
+    seen_pairs: set[tuple[int, int]] = set()
+    for k, (a, b) in enumerate(lat.edges):
+        a, b = int(a), int(b)
+        inner = lat.edge_paths[k][1:-1] if include_paths else np.zeros((0, 3))
+        pair = (min(a, b), max(a, b))
+        if len(inner) == 0 and pair in seen_pairs:
+            # a parallel beam: a mesh can hold one edge per vertex pair, so route it
+            # through its path's middle point (or the chord's midpoint)
+            p = lat.edge_paths[k]
+            inner = p[len(p) // 2][None] if len(p) > 2 else (0.5 * (lat.nodes[a] + lat.nodes[b]))[None]
+        if len(inner) == 0:
+            seen_pairs.add(pair)
+        chain = [a] + list(range(nxt, nxt + len(inner))) + [b]
+        if len(inner):
+            verts.append(inner)
+            path_flag.append(np.ones(len(inner), dtype=bool))
+            nxt += len(inner)
+        edges.extend(zip(chain[:-1], chain[1:]))
+        beam_of_edge.extend([k] * (len(chain) - 1))
+    verts = np.concatenate(verts) if verts else np.zeros((0, 3))
+    edges_a = np.array(edges, dtype=np.int64).reshape(-1, 2)
+    beam_of_edge = np.array(beam_of_edge, dtype=np.int64)
+    degree = np.zeros(len(verts), dtype=np.int64)
+    degree[:m] = lat.degree()
+    node_points = np.zeros(len(verts), dtype=np.int64)
+    node_points[:m] = lat.node_points
+    node_kind = np.zeros(len(verts), dtype=np.int64)
+    node_kind[:m] = lat.node_kind
+    lengths = lat.path_lengths() if lat.n_edges else np.zeros(0)
+    codes = np.array([_class_code(c) for c in lat.edge_class], dtype=np.int64)
+    return dict(
+        verts=verts, edges=edges_a, path_vertex=np.concatenate(path_flag),
+        degree=degree, node_points=node_points, node_kind=node_kind,
+        beam_id=beam_of_edge + 1,
+        beam_length=lengths[beam_of_edge] if len(beam_of_edge) else np.zeros(0),
+        member_class=codes[beam_of_edge] if len(beam_of_edge) else np.zeros(0, dtype=np.int64),
+    )
+
+
+def _set_attr(me, name, domain, kind, values):
+    attr = me.attributes.get(name) or me.attributes.new(name, kind, domain)
+    field = {"INT": "value", "FLOAT": "value", "BOOLEAN": "value"}[kind]
+    dtype = {"INT": np.int32, "FLOAT": np.float32, "BOOLEAN": bool}[kind]
+    attr.data.foreach_set(field, np.ascontiguousarray(values, dtype=dtype))
+
+
+def fill_mesh(me, lat: Lattice, include_paths: bool) -> None:
+    arr = lattice_mesh_arrays(lat, include_paths)
+    me.clear_geometry()
+    me.vertices.add(len(arr["verts"]))
+    me.edges.add(len(arr["edges"]))
+    me.attributes["position"].data.foreach_set("vector", np.ascontiguousarray(arr["verts"], dtype=np.float32).ravel())
+    me.edges.foreach_set("vertices", np.ascontiguousarray(arr["edges"], dtype=np.int32).ravel())
+    for name in ("node_points", "degree", "node_kind"):
+        _set_attr(me, name, "POINT", "INT", arr[name])
+    _set_attr(me, "path_vertex", "POINT", "BOOLEAN", arr["path_vertex"])
+    _set_attr(me, "beam_id", "EDGE", "INT", arr["beam_id"])
+    _set_attr(me, "beam_length", "EDGE", "FLOAT", arr["beam_length"])
+    _set_attr(me, "member_class", "EDGE", "INT", arr["member_class"])
+    me.update()
+
+
+def mesh_fingerprint(obj) -> str:
+    """Hash of positions, edges and transform: changes with any hand edit."""
+    if obj.mode == "EDIT":
+        obj.update_from_editmode()
+    me = obj.data
+    pos = np.empty(len(me.vertices) * 3, dtype=np.float32)
+    me.attributes["position"].data.foreach_get("vector", pos)
+    ed = np.empty(len(me.edges) * 2, dtype=np.int32)
+    me.edges.foreach_get("vertices", ed)
+    h = hashlib.sha256()
+    h.update(np.int64([len(me.vertices), len(me.edges)]).tobytes())
+    h.update(pos.tobytes())
+    h.update(ed.tobytes())
+    h.update(np.float32(matrix_world64(obj)).tobytes())
+    return h.hexdigest()
+
+
+def is_lattice(obj) -> bool:
+    return obj is not None and obj.type == "MESH" and obj.get(KIND_KEY) == "lattice"
+
+
+def is_edited(obj) -> bool:
+    """True when the mesh or its transform differs from what was built."""
+    return obj.get(FINGERPRINT_KEY) != mesh_fingerprint(obj)
+
+
+def create_lattice_object(context, lat: Lattice, name: str, *, include_paths: bool, cloud_obj=None,
+                          params: dict | None = None, replace_obj=None, tube_radius: float = 0.015):
+    """New lattice object (or ``replace_obj`` refilled); the object sits where the cloud sits."""
+    if replace_obj is not None:
+        obj = replace_obj
+        fill_mesh(obj.data, lat, include_paths)
+    else:
+        me = bpy.data.meshes.new(name)
+        fill_mesh(me, lat, include_paths)
+        obj = bpy.data.objects.new(name, me)
+        display.add_tubes_modifier(obj, tube_radius, tube_radius * 2.0)
+        coll = cloud_obj.users_collection[0] if cloud_obj is not None and cloud_obj.users_collection else context.collection
+        coll.objects.link(obj)
+    obj[KIND_KEY] = "lattice"
+    set_offset(obj, lat.offset)
+    obj["towerskel_classes"] = ",".join(MEMBER_CLASSES)
+    obj["towerskel_cloud"] = cloud_obj.name if cloud_obj is not None else ""
+    obj["towerskel_params"] = json.dumps(params or {}, default=str)
+    obj["towerskel_nodes"] = int(lat.n_nodes)
+    obj["towerskel_beams"] = int(lat.n_edges)
+    if replace_obj is not None:
+        obj.matrix_world.identity()  # nodes are in the scene frame (the cloud's transform applied)
+    obj[FINGERPRINT_KEY] = mesh_fingerprint(obj)
+    return obj
+
+
+def _attr(me, name, domain_len, default, dtype):
+    a = me.attributes.get(name)
+    if a is None or len(a.data) != domain_len:
+        return np.full(domain_len, default, dtype=dtype)
+    out = np.empty(domain_len, dtype=dtype if dtype is not bool else bool)
+    a.data.foreach_get("value", out)
+    return out
+
+
+def lattice_from_object(obj) -> Lattice:
+    """The lattice as the user left it, in the scene frame, offset kept (global = nodes + offset).
+
+    Nodes are the vertices that are not intermediate path vertices, plus any
+    path vertex whose degree is no longer 2; each chain of edges between two
+    nodes is one beam (its polyline kept as ``edge_paths``).  Deleted,
+    added and moved vertices and edges are taken as they are.
+    """
+    if obj.mode == "EDIT":
+        obj.update_from_editmode()
+    me = obj.data
+    nv, ne = len(me.vertices), len(me.edges)
+    pos32 = np.empty(nv * 3, dtype=np.float32)
+    me.attributes["position"].data.foreach_get("vector", pos32)
+    m = matrix_world64(obj)
+    pos = pos32.reshape(-1, 3).astype(np.float64) @ m[:3, :3].T + m[:3, 3]
+    ed = np.empty(ne * 2, dtype=np.int32)
+    me.edges.foreach_get("vertices", ed)
+    ed = ed.reshape(-1, 2).astype(np.int64)
+    path_v = _attr(me, "path_vertex", nv, False, bool)
+    npts = _attr(me, "node_points", nv, 0, np.int32)
+    kind = _attr(me, "node_kind", nv, 0, np.int32)
+    cls_code = _attr(me, "member_class", ne, 0, np.int32)
+    beam_id = _attr(me, "beam_id", ne, 0, np.int32)
+    deg = np.bincount(ed.ravel(), minlength=nv)
+    is_node = ~path_v | (deg != 2)
+    adj: list[list[tuple[int, int]]] = [[] for _ in range(nv)]
+    for e, (a, b) in enumerate(ed):
+        adj[a].append((b, e))
+        adj[b].append((a, e))
+    used = np.zeros(ne, dtype=bool)
+    chains: list[tuple[list[int], int]] = []  # (vertex chain, first edge)
+
+    def walk(start: int, first_edge: int, nbr: int) -> list[int]:
+        chain = [start]
+        cur, e = nbr, first_edge
+        used[e] = True
+        while True:
+            chain.append(cur)
+            if is_node[cur]:
+                return chain
+            nxt = [(v, f) for v, f in adj[cur] if not used[f]]
+            if not nxt:
+                return chain
+            cur, e = nxt[0]
+            used[e] = True
+
+    for v in np.flatnonzero(is_node):
+        for nbr, e in adj[v]:
+            if not used[e]:
+                chains.append((walk(int(v), e, nbr), e))
+    for e in np.flatnonzero(~used):  # a closed loop of path vertices only
+        if used[e]:
+            continue
+        a, b = ed[e]
+        is_node[a] = True
+        chains.append((walk(int(a), int(e), int(b)), int(e)))
+    split: list[tuple[list[int], int]] = []
+    for chain, e in chains:
+        if chain[0] == chain[-1] and len(chain) > 3:
+            # a loop back to its own node: split at its middle vertex, which becomes a node
+            h = len(chain) // 2
+            is_node[chain[h]] = True
+            split += [(chain[:h + 1], e), (chain[h:], e)]
+        elif chain[0] != chain[-1]:
+            split.append((chain, e))
+    node_idx = np.flatnonzero(is_node)
+    remap = -np.ones(nv, dtype=np.int64)
+    remap[node_idx] = np.arange(len(node_idx))
+    edges, paths, classes, ids = [], [], [], []
+    for chain, e in split:
+        a, b = remap[chain[0]], remap[chain[-1]]
+        edges.append((a, b))
+        paths.append(pos[chain])
+        code = int(cls_code[e])
+        classes.append(MEMBER_CLASSES[code - 1] if 1 <= code <= len(MEMBER_CLASSES) else "")
+        ids.append(int(beam_id[e]))
+    lat = Lattice(
+        nodes=pos[node_idx], edges=np.array(edges, dtype=np.int64).reshape(-1, 2), offset=get_offset(obj),
+        node_points=npts[node_idx], node_kind=kind[node_idx], edge_paths=paths, edge_class=classes,
+        meta={"source": f"Blender object {obj.name}", "beam_ids": ids},
+    )
+    return lat

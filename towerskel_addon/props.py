@@ -1,0 +1,122 @@
+"""Scene settings of TowerSkel (``scene.towerskel``)."""
+
+from __future__ import annotations
+
+import bpy
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
+
+
+class TOWERSKEL_PG_settings(bpy.types.PropertyGroup):
+    # ---------------------------------------------------------------- import
+    import_classes: StringProperty(
+        name="Classes",
+        description=("Keep only points of these classification codes (LAS/LAZ), comma separated, e.g. "
+                     "\"1,6\". Empty keeps every point. Applied when reading, so the pipeline sees the "
+                     "same filtered points"),
+        default="",
+    )
+    display_max_points: IntProperty(
+        name="Display points",
+        description=("Thin the cloud object to at most this many points for display (0 keeps all). "
+                     "The pipeline still reads every point from the file; only 'Points from: Cloud "
+                     "object' uses the thinned points"),
+        default=0, min=0, soft_max=10_000_000,
+    )
+    point_radius: FloatProperty(
+        name="Point size",
+        description="Radius of the cloud points in the viewport and in renders, metres",
+        default=0.01, min=0.0001, soft_max=0.1, unit="LENGTH", precision=4,
+    )
+    # -------------------------------------------------------------- pipeline
+    resolution: FloatProperty(
+        name="Resolution",
+        description=("Voxel edge length, metres. Smaller keeps thin members apart but needs denser "
+                     "points (a member must stay connected at this size); larger merges nearby members "
+                     "and moves nodes by up to half a voxel"),
+        default=0.05, min=0.001, soft_min=0.005, soft_max=0.5, unit="LENGTH", precision=3, step=1,
+    )
+    threshold: IntProperty(
+        name="Threshold",
+        description=("Voxels with fewer points than this are emptied before thinning. Higher removes "
+                     "noise and sky blobs but can cut thin or sparsely sampled members; a value near the "
+                     "mean points per voxel (see the statistics) is a good start"),
+        default=1, min=1, soft_max=1000,
+    )
+    min_branch_length: FloatProperty(
+        name="Branch pruning",
+        description=("Remove end branches (spurs) shorter than this, metres; 0 keeps every branch. "
+                     "Spurs come from noise; too large a value also removes short real members"),
+        default=0.0, min=0.0, soft_max=2.0, unit="LENGTH", precision=3,
+    )
+    points_source: EnumProperty(
+        name="Points from",
+        description="Which points the pipeline and the sweep use",
+        items=(
+            ("FILE", "Source file", "Re-read the cloud's file at full float64 precision with its import "
+                                    "options (every point, even when the display is thinned)"),
+            ("MESH", "Cloud object", "Use the cloud object's vertices as they are now (your deletions "
+                                     "count; float32 local precision, thinned if the display is thinned)"),
+        ),
+        default="FILE",
+    )
+    output_raw: BoolProperty(
+        name="Raw skeleton",
+        description="Build the raw skeleton graph as a lattice object (one beam per voxel chain)",
+        default=True,
+    )
+    output_clean: BoolProperty(
+        name="Clean lattice",
+        description=("Also build the cleaned lattice (straight members meeting at joints, classified), "
+                     "when the core provides it"),
+        default=False,
+    )
+    include_paths: BoolProperty(
+        name="Followed paths",
+        description=("Give each beam the voxel path it follows as intermediate vertices. Off: one straight "
+                     "edge per beam (easier to edit)"),
+        default=False,
+    )
+    replace: BoolProperty(
+        name="Replace previous",
+        description=("Replace the lattice built last time from this cloud instead of making a new object. "
+                     "A lattice you edited is never replaced without an explicit confirmation"),
+        default=False,
+    )
+    # ----------------------------------------------------------------- export
+    export_text: BoolProperty(
+        name="Also text format",
+        description="Write the TowerSkel text format (.txt) beside the DXF",
+        default=True,
+    )
+    # ------------------------------------------------------------------ sweep
+    sweep_resolutions: StringProperty(
+        name="Resolutions",
+        description="Voxel sizes to try, metres, comma separated",
+        default="0.03, 0.05, 0.08",
+    )
+    sweep_thresholds: StringProperty(
+        name="Thresholds",
+        description="Thresholds to try, comma separated integers",
+        default="1, 2, 5, 10",
+    )
+    sweep_csv: StringProperty(
+        name="CSV",
+        description="Where the sweep tables are written (// means beside the .blend file)",
+        default="//towerskel_sweep.csv", subtype="FILE_PATH",
+    )
+    # ---------------------------------------------------------------- results
+    last_report: StringProperty(name="Last report", description="JSON report of the last run", default="")
+    sweep_report: StringProperty(name="Sweep", description="JSON tables of the last sweep", default="")
+    status: StringProperty(name="Status", default="")
+
+
+classes = (TOWERSKEL_PG_settings,)
+
+
+def register():
+    bpy.types.Scene.towerskel = PointerProperty(type=TOWERSKEL_PG_settings)
+
+
+def unregister():
+    if hasattr(bpy.types.Scene, "towerskel"):
+        del bpy.types.Scene.towerskel
