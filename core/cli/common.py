@@ -214,3 +214,179 @@ def check_cloud_path(path) -> None:
 def elapsed(t0: float) -> float:
     return time.perf_counter() - t0
 
+
+
+# ----------------------------------------------------------------- the main job
+FORMATS = ("dxf", "txt", "json")
+
+
+def add_pipeline_arguments(parser, resolution_default="0.05", threshold_default="1") -> None:
+    g = parser.add_argument_group("pipeline parameters")
+    g.add_argument("-r", "--resolution", metavar="R", default=resolution_default,
+                   help=f"voxel side in metres (default {resolution_default}); about the member width or less")
+    g.add_argument("-t", "--threshold", metavar="T", default=threshold_default,
+                   help=f"keep voxels with at least T points (default {threshold_default}); 0 or 1 keeps every "
+                        "occupied voxel, a value near the mean points per voxel removes noise, too high opens gaps")
+    g.add_argument("--min-branch", metavar="N", type=number, default=0,
+                   help="prune branches ending in an end node that are at most N voxels long (default 0: keep all)")
+
+
+def add_format_arguments(parser) -> None:
+    parser.add_argument("--formats", metavar="FMT", nargs="+", choices=FORMATS, default=list(FORMATS),
+                        help="outputs to write: dxf (CAD, metres, real-world coordinates), txt (TowerSkel lattice "
+                             "text format), json (report) (default: all three)")
+
+
+def parse_auto(value, check, name: str):
+    """``value`` checked by ``check``, or the string "auto"."""
+    if isinstance(value, str) and value.strip().lower() == "auto":
+        return "auto"
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a number or 'auto', got {value!r}") from None
+    return check(v)
+
+
+def resolve_parameters(cloud, resolution, threshold, progress):
+    """Turn "auto" values into numbers (H7's choose_parameters); returns (r, t, reason or None)."""
+    if resolution != "auto" and threshold != "auto":
+        return resolution, threshold, None
+    from ..autoparams import choose_parameters  # noqa: PLC0415
+
+    with progress.step("auto params"):
+        r_auto, t_auto, reason = choose_parameters(cloud)
+    if resolution != "auto" and threshold == "auto":
+        # the automatic threshold belongs to the automatic resolution; at a user resolution use the mean rule
+        from ..voxels import voxelize
+
+        stats = voxelize(cloud.xyz, resolution).stats()
+        t = max(1, int(round(stats["mean_points_per_voxel"])))
+        return resolution, t, f"threshold {t} = mean points per voxel at r = {resolution:g} m"
+    return (r_auto, t_auto if threshold == "auto" else threshold, reason)
+
+
+def output_paths(outdir: Path, stem: str, formats, clean: bool) -> dict[str, Path]:
+    paths = {}
+    if "dxf" in formats:
+        paths["dxf"] = outdir / f"{stem}_lattice.dxf"
+    if "txt" in formats:
+        paths["txt"] = outdir / f"{stem}_lattice.txt"
+    if clean and "dxf" in formats:
+        paths["clean_dxf"] = outdir / f"{stem}_clean.dxf"
+    if clean and "txt" in formats:
+        paths["clean_txt"] = outdir / f"{stem}_clean.txt"
+    if "json" in formats:
+        paths["json"] = outdir / f"{stem}_report.json"
+    return paths
+
+
+def lattice_header(cloud, params: dict, stage: str) -> dict:
+    from .. import __version__
+
+    return {"stage": stage, "source": cloud.source, "points": len(cloud), "crs": cloud.crs,
+            "resolution": params["resolution"], "threshold": params["threshold"],
+            "min_branch_length": params["min_branch_length"], "tool": f"towerskel {__version__}"}
+
+
+def run_job(cloud, resolution, threshold, min_branch, paths: dict[str, Path], outputs, progress,
+            clean: bool = False, extra_report: dict | None = None, read_seconds: float | None = None):
+    """Pipeline (+ optional cleaning) on ``cloud`` and every output in ``paths``. Returns (result, clean, report)."""
+    from ..export.dxf import write_dxf
+    from ..export.text_format import write_lattice_text
+    from ..pipeline import PipelineParams, run_pipeline
+    from ..report import json_safe, write_json_report
+
+    params = PipelineParams(resolution=resolution, threshold=threshold, min_branch_length=min_branch)
+    result = run_pipeline(cloud, params, progress=progress)
+    raw = result.lattice
+    cleaned = None
+    clean_seconds = None
+    if clean:
+        from ..clean import clean_lattice
+
+        t0 = time.perf_counter()
+        cleaned = clean_lattice(raw, cloud, None, progress=progress)
+        progress("clean", 1.0)
+        clean_seconds = time.perf_counter() - t0
+    pdict = {"resolution": float(resolution), "threshold": int(threshold), "min_branch_length": int(min_branch)}
+
+    outputs.prepare()
+    t0 = time.perf_counter()
+    with progress.step("write"):
+        if "dxf" in paths:
+            write_dxf(raw, paths["dxf"])
+        if "txt" in paths:
+            write_lattice_text(raw, paths["txt"], header=lattice_header(cloud, pdict, "raw skeleton graph"))
+        if cleaned is not None and "clean_dxf" in paths:
+            write_dxf(cleaned, paths["clean_dxf"])
+        if cleaned is not None and "clean_txt" in paths:
+            write_lattice_text(cleaned, paths["clean_txt"], header=lattice_header(cloud, pdict, "clean lattice"))
+    write_seconds = time.perf_counter() - t0
+
+    report = json_safe(result.report())
+    report.setdefault("cloud", {}).update({"source": cloud.source, "points": len(cloud),
+                                           "dropped_nonfinite": cloud.dropped_nonfinite,
+                                           "offset": cloud.offset.tolist(), "crs": cloud.crs})
+    timings = report.setdefault("timings", {})
+    if isinstance(timings, dict):
+        if read_seconds is not None:
+            report["timings"] = timings = {"read": read_seconds, **timings}
+        if clean_seconds is not None:
+            timings["clean"] = clean_seconds
+        timings["write"] = write_seconds
+    if cleaned is not None:
+        report["clean"] = {"nodes": cleaned.n_nodes, "beams": cleaned.n_edges,
+                           "beams_by_class": _class_counts(cleaned), "meta": json_safe(cleaned.meta)}
+    report["outputs"] = {k: os.fspath(p) for k, p in paths.items()}
+    report.update(json_safe(extra_report or {}))
+    if "json" in paths:
+        write_json_report(report, paths["json"])
+    outputs.record()
+    return result, cleaned, report
+
+
+def _class_counts(lat) -> dict:
+    counts: dict[str, int] = {}
+    for c in lat.edge_class:
+        counts[c or "unclassified"] = counts.get(c or "unclassified", 0) + 1
+    return counts
+
+
+def print_run_summary(cloud, result, cleaned, report, paths, t_start: float) -> None:
+    out(describe_cloud(cloud))
+    out()
+    out(voxel_table([voxel_row(result.voxel_stats)]))
+    out()
+    fs = as_dict(result.filter_stats)
+    row = {"resolution": as_dict(result.voxel_stats).get("resolution"), "threshold": fs.get("threshold"),
+           "accepted_points": fs.get("accepted_points", 0), "rejected_points": fs.get("rejected_points", 0),
+           "nodes": result.lattice.n_nodes, "beams": result.lattice.n_edges}
+    out(count_table([count_row(row)]))
+    if cleaned is not None:
+        out()
+        by = _class_counts(cleaned)
+        out(f"clean lattice: {cleaned.n_nodes} joints, {cleaned.n_edges} members ("
+            + ", ".join(f"{k} {v}" for k, v in sorted(by.items())) + ")")
+    for w in getattr(result, "warnings", None) or []:
+        warn(w)
+    if result.lattice.n_edges == 0 and not getattr(result, "warnings", None):
+        warn(empty_graph_hint(result))
+    timings = report.get("timings", {}) if isinstance(report.get("timings"), dict) else {}
+    if timings:
+        out()
+        parts = [f"{k} {v:.2f} s" for k, v in timings.items() if isinstance(v, (int, float))]
+        out("seconds: " + ", ".join(parts) + f"; total {elapsed(t_start):.2f} s")
+    out()
+    for p in paths.values():
+        out(f"wrote {p}")
+
+
+def empty_graph_hint(result) -> str:
+    fs = as_dict(result.filter_stats)
+    vs = as_dict(result.voxel_stats)
+    t, mx = fs.get("threshold"), vs.get("max_points_per_voxel")
+    if fs.get("kept_voxels", 1) == 0 or (t is not None and mx is not None and t > mx):
+        return (f"no voxel holds {t} or more points (the fullest holds {mx}): the graph is empty; "
+                f"lower the threshold -t or use a coarser resolution -r")
+    return "the skeleton has no beams (the kept voxels are too few or isolated); lower -t or use a coarser -r"
