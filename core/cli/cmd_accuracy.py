@@ -1,0 +1,66 @@
+"""``towerskel accuracy``: RMSE of measured points against surveyed ones."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+NAME = "accuracy"
+HELP = "RMSE x/y/z/xy/total (cm) of measured points against surveyed check points"
+ORDER = 61
+DESCRIPTION = """\
+Compare MEASURED points with the SURVEYED ones of the same id.  MEASURED is
+either already in the survey frame, or in the cloud frame with --transform
+(a JSON written by `towerskel georef --save-transform`, or a 4x4 matrix).
+Points without a role count as check points (CP).  Per set (GCP, CP, and per
+strip when a strip column is given): count, RMSE_x, RMSE_y, RMSE_z,
+RMSE_xy = sqrt(RMSE_x^2 + RMSE_y^2), RMSE = sqrt(RMSE_x^2 + RMSE_y^2 + RMSE_z^2),
+in cm, with RMSE_x = sqrt(mean((x_P - x_T)^2)); residuals per point; and the
+GSA level of detail the check-point RMSE meets.
+
+examples:
+  towerskel accuracy survey.csv picked_in_survey_frame.csv
+  towerskel accuracy survey.csv picked.csv --transform T.json --csv acc.csv --json acc.json
+"""
+
+
+def add_arguments(p):
+    p.add_argument("surveyed", help="CSV of surveyed points (id, x, y, z [, role] [, strip])")
+    p.add_argument("measured", help="CSV of the measured points, same ids")
+    p.add_argument("--transform", "-t", metavar="T.json", help="apply this transform to MEASURED first")
+    p.add_argument("--default-role", choices=("CP", "GCP"), default="CP",
+                   help="role of points whose role is not given (default CP)")
+    p.add_argument("--json", metavar="REPORT.json", help="write RMSE table, residuals and level as JSON")
+    p.add_argument("--csv", metavar="RMSE.csv", help="write the RMSE table; residuals go to <name>_residuals.csv")
+
+
+def run(args) -> int:
+    from ..survey import RESIDUAL_COLUMNS, RMSE_COLUMNS, check_accuracy, format_table, load_transform, read_points
+    from ..survey.accuracy import write_rows_csv
+
+    t = load_transform(args.transform) if args.transform else None
+    pairs, rep = check_accuracy(read_points(args.surveyed), read_points(args.measured), transform=t,
+                                default_role=args.default_role)
+    if pairs.unmatched_surveyed:
+        print(f"surveyed but not measured (ignored): {', '.join(pairs.unmatched_surveyed)}")
+    print(format_table(rep.residuals, RESIDUAL_COLUMNS))
+    print()
+    print(format_table(rep.rows, RMSE_COLUMNS))
+    print()
+    for n in rep.notes:
+        print(f"note: {n}")
+    print(f"level of detail ({rep.lod_basis}): {rep.lod['text']}")
+    if args.csv:
+        base = Path(args.csv)
+        write_rows_csv(base, rep.rows, RMSE_COLUMNS)
+        res = base.with_name(base.stem + "_residuals" + (base.suffix or ".csv"))
+        write_rows_csv(res, rep.residuals, RESIDUAL_COLUMNS)
+        print(f"wrote {base} and {res}")
+    if args.json:
+        d = rep.to_dict()
+        d["unmatched_surveyed"] = pairs.unmatched_surveyed
+        if t is not None:
+            d["transform"] = t.to_dict()
+        Path(args.json).write_text(json.dumps(d, indent=2) + "\n", encoding="utf-8")
+        print(f"wrote {args.json}")
+    return 0

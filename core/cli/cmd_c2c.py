@@ -1,0 +1,67 @@
+"""``towerskel c2c``: cloud-to-cloud distances between adjacent strips."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+NAME = "c2c"
+HELP = "cloud-to-cloud distances (mean, RMS, ...) between adjacent strips"
+ORDER = 62
+DESCRIPTION = """\
+For each adjacent pair of clouds (1-2, 2-3, ..., and last-first with
+--closed): for every point of the first cloud of the pair, the distance to
+the nearest point of the second (CloudCompare's C2C), over the overlap:
+points inside the second cloud's bounding box (grown by --max-dist), and
+within --max-dist of it when given.  Reports count, mean, RMS, median, std,
+95th percentile and max in cm.  Clouds with different offsets are compared
+in one frame.  --both also compares each pair the other way round.
+
+examples:
+  towerskel c2c strip1.laz strip2.laz strip3.laz strip4.laz --closed --max-dist 0.2
+  towerskel c2c a.ply b.ply --csv c2c.csv --json c2c.json
+"""
+
+
+def add_arguments(p):
+    p.add_argument("clouds", nargs="+", help="two or more clouds, in flight order")
+    p.add_argument("--closed", action="store_true", help="also compare the last strip with the first")
+    p.add_argument("--max-dist", type=float, metavar="M", help="overlap = nearest neighbour within M metres")
+    p.add_argument("--both", action="store_true", help="compare each pair in both directions")
+    p.add_argument("--classes", type=int, nargs="+", metavar="C", help="LAS classes to keep when reading")
+    p.add_argument("--json", metavar="C2C.json", help="write the table as JSON")
+    p.add_argument("--csv", metavar="C2C.csv", help="write the table as CSV")
+
+
+def run(args) -> int:
+    from ..errors import ParameterError
+    from ..io import read_cloud
+    from ..survey import C2C_COLUMNS, compare_strips, format_table
+    from ..survey.accuracy import write_rows_csv
+
+    if len(args.clouds) < 2:
+        raise ParameterError("c2c needs at least two clouds")
+    if args.closed and len(args.clouds) < 3:
+        raise ParameterError("--closed needs at least three clouds (with two, last-first is the same pair)")
+    t0 = time.perf_counter()
+    clouds = [read_cloud(c, classes=args.classes) for c in args.clouds]
+    t_read = time.perf_counter() - t0
+    names = [Path(c).name for c in args.clouds]
+    if len(set(names)) < len(names):
+        names = list(args.clouds)
+    print(f"read {len(clouds)} clouds ({sum(len(c) for c in clouds):,} points) in {t_read:.1f} s")
+    rows = compare_strips(clouds, names=names, closed=args.closed, max_dist=args.max_dist, both=args.both)
+    print(format_table(rows, C2C_COLUMNS))
+    if args.max_dist:
+        print(f"overlap: points within {args.max_dist} m of the reference (and inside its box grown by that)")
+    else:
+        print("overlap: points inside the reference cloud's bounding box (use --max-dist to restrict further)")
+    if args.csv:
+        write_rows_csv(args.csv, rows, C2C_COLUMNS)
+        print(f"wrote {args.csv}")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"max_dist_m": args.max_dist, "closed": args.closed, "pairs": rows},
+                                              indent=2) + "\n", encoding="utf-8")
+        print(f"wrote {args.json}")
+    return 0

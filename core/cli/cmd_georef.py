@@ -1,0 +1,162 @@
+"""``towerskel georef``: fit the cloud-to-survey similarity from control points or a calibrated bar."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputFileError, ParameterError
+
+NAME = "georef"
+HELP = "scale / georeference a cloud from surveyed control points or a calibrated bar"
+ORDER = 60
+DESCRIPTION = """\
+Fit the 7-parameter similarity (scale, rotation, translation) that takes the
+cloud's frame to the survey frame, from ground control points (GCPs) surveyed
+in SURVEYED and picked in the cloud in MEASURED (CSV: id, x, y, z [, role]
+[, strip]; role GCP or CP; no role = GCP).  GCPs whose leave-one-out residual
+exceeds --outlier metres are excluded one at a time.  Prints the transform,
+the accuracy table (GCP / CP RMSE in cm) and the level of detail reached.
+
+With --bar (and no SURVEYED/MEASURED) only the scale is fixed, from a
+calibrated bar: its two ends in the cloud and its known length.
+
+examples:
+  towerskel georef survey.csv picked.csv --save-transform T.json
+  towerskel georef survey.csv picked.csv --outlier 0.05 --apply tower.ply -o tower_geo.ply
+  towerskel georef --bar 0.1 0.2 0.0 1.3 0.2 0.1 1.000 --apply cloud.ply -o scaled.ply
+  towerskel georef --bar-ids B1 B2 1.000 picked.csv --save-transform bar.json
+"""
+
+
+def add_arguments(p):
+    p.add_argument("surveyed", nargs="?", help="CSV of surveyed points (survey frame)")
+    p.add_argument("measured", nargs="?", help="CSV of the same ids measured in the cloud's frame")
+    p.add_argument("--outlier", type=float, default=0.1, metavar="M",
+                   help="exclude GCPs whose leave-one-out residual exceeds M metres (default 0.1)")
+    p.add_argument("--no-outlier", action="store_true", help="use every GCP, reject nothing")
+    p.add_argument("--bar", type=float, nargs=7, metavar=("X1", "Y1", "Z1", "X2", "Y2", "Z2", "LENGTH"),
+                   help="calibrated bar: its ends in the cloud frame and its length (m); fixes scale only")
+    p.add_argument("--bar-ids", nargs=3, metavar=("ID1", "ID2", "LENGTH"),
+                   help="calibrated bar whose ends are points ID1 and ID2 of the one CSV given")
+    p.add_argument("--bar-centre", type=float, nargs=3, metavar=("X", "Y", "Z"),
+                   help="scale about this point (default: the bar's midpoint)")
+    p.add_argument("--apply", metavar="CLOUD_OR_LATTICE",
+                   help="transform this cloud (any readable format) or lattice (.dxf / lattice .txt)")
+    p.add_argument("-o", "--output", metavar="OUT", help="where --apply writes (cloud: .ply; lattice: .dxf or .txt)")
+    p.add_argument("--save-transform", "-t", metavar="T.json",
+                   help="write the transform (JSON with centred parameters and 4x4 matrix; .txt = matrix only)")
+    p.add_argument("--matrix", metavar="M.txt", help="also write the 4x4 matrix as plain text (CloudCompare style)")
+    p.add_argument("--json", metavar="REPORT.json", help="write transform, residuals, RMSE table and level as JSON")
+    p.add_argument("--csv", metavar="RMSE.csv", help="write the RMSE table; residuals go to <name>_residuals.csv")
+
+
+def _bar(args):
+    from ..survey import bar_scale, read_points
+
+    centre = args.bar_centre
+    if args.bar:
+        v = args.bar
+        return bar_scale(v[0:3], v[3:6], v[6], centre=centre)
+    id1, id2, length = args.bar_ids
+    src = args.surveyed or args.measured
+    if not src:
+        raise ParameterError("--bar-ids needs the CSV holding the bar's end points")
+    pts = read_points(src)
+    idx = pts.index()
+    for pid in (id1, id2):
+        if pid not in idx:
+            raise InputFileError(f"bar end {pid!r} is not in the file", src)
+    try:
+        length_m = float(length)
+    except ValueError:
+        raise ParameterError(f"--bar-ids length {length!r} is not a number") from None
+    return bar_scale(pts.xyz[idx[id1]], pts.xyz[idx[id2]], length_m, centre=centre, path=src)
+
+
+def _print_transform(t):
+    s = t.summary()
+    ppm = f"  ({s['scale_ppm']:+.1f} ppm)" if abs(t.scale - 1.0) < 0.01 else ""
+    print(f"scale          {t.scale:.9f}{ppm}")
+    ax = ", ".join(f"{v:.4f}" for v in s["rotation_axis"])
+    print(f"rotation       {s['rotation_deg']:.6f} deg about ({ax})")
+    print("omega/phi/kappa " + " ".join(f"{v:.6f}" for v in s["omega_phi_kappa_deg"]) + " deg  (R = Rz(k) Ry(p) Rx(o))")
+    print("translation    " + " ".join(f"{v:.4f}" for v in s["translation"]))
+
+
+def run(args) -> int:
+    from ..survey import (RESIDUAL_COLUMNS, RMSE_COLUMNS, format_table, georeference, read_points, save_transform,
+                          transform_cloud, transform_lattice)
+    from ..survey.accuracy import write_rows_csv
+    from ..survey.files import read_cloud_or_lattice, write_cloud_or_lattice
+    from ..lattice import Lattice
+
+    if args.apply and not args.output:
+        raise ParameterError("--apply needs -o OUT (the transformed file is never written over the input)")
+    if args.output and not args.apply:
+        raise ParameterError("-o is the output of --apply; give --apply CLOUD_OR_LATTICE")
+    if args.apply and args.output and Path(args.apply).resolve() == Path(args.output).resolve():
+        raise ParameterError("-o must differ from the --apply input (it is never overwritten)")
+    report: dict = {}
+    bar = args.bar or args.bar_ids
+    if bar and args.surveyed and args.measured:
+        raise ParameterError("give either SURVEYED MEASURED (control points) or a bar, not both")
+    if bar:
+        t = _bar(args)
+        b = t.meta["bar"]
+        print(f"bar: measured {b['measured_length']:.6f} m in the cloud, calibrated {b['length_m']:.6f} m")
+        _print_transform(t)
+        report = {"transform": t.to_dict()}
+    else:
+        if not (args.surveyed and args.measured):
+            raise ParameterError("give SURVEYED and MEASURED point files (or --bar / --bar-ids)")
+        threshold = None if args.no_outlier else args.outlier
+        g = georeference(read_points(args.surveyed), read_points(args.measured), threshold=threshold)
+        t = g.transform
+        n_used = int(g.fit.used.sum())
+        print(f"{n_used} GCP(s) used, {len(g.fit.excluded)} excluded"
+              + (f" (outlier threshold {threshold} m, leave-one-out)" if threshold else " (no outlier test)"))
+        for e in g.fit.excluded:
+            print(f"  excluded {e['id']} (row {e['row']}): the other GCPs put it {e['loo_residual_m']:.3f} m away")
+        for w in g.fit.warnings:
+            print(f"  warning: {w}")
+        if g.pairs.unmatched_surveyed:
+            print(f"  surveyed but not measured (ignored): {', '.join(g.pairs.unmatched_surveyed)}")
+        _print_transform(t)
+        print()
+        print(format_table(g.report.residuals, RESIDUAL_COLUMNS))
+        print()
+        print(format_table(g.report.rows, RMSE_COLUMNS))
+        print()
+        print(f"level of detail ({g.report.lod_basis}): {g.report.lod['text']}")
+        report = g.to_dict()
+        if args.csv:
+            base = Path(args.csv)
+            write_rows_csv(base, g.report.rows, RMSE_COLUMNS)
+            res = base.with_name(base.stem + "_residuals" + (base.suffix or ".csv"))
+            write_rows_csv(res, g.report.residuals, RESIDUAL_COLUMNS)
+            print(f"wrote {base} and {res}")
+    if args.save_transform:
+        save_transform(args.save_transform, t)
+        print(f"wrote {args.save_transform}")
+    if args.matrix:
+        np.savetxt(args.matrix, t.matrix(), fmt="%.12f")
+        print(f"wrote {args.matrix}")
+    if args.apply:
+        obj = read_cloud_or_lattice(args.apply)
+        if isinstance(obj, Lattice):
+            out = transform_lattice(obj, t)
+            what = f"lattice of {out.n_nodes} nodes, {out.n_edges} beams"
+        else:
+            out = transform_cloud(obj, t)
+            what = f"cloud of {len(out)} points"
+        write_cloud_or_lattice(args.output, out)
+        print(f"wrote {args.output}: {what}, offset {' '.join(f'{v:.0f}' for v in out.offset)}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(report, indent=2, default=float) + "\n", encoding="utf-8")
+        print(f"wrote {args.json}")
+    if not (args.save_transform or args.json or args.apply or args.matrix or args.csv):
+        print("(nothing written: add --save-transform T.json, --json, --csv or --apply)")
+    return 0

@@ -1,0 +1,357 @@
+"""The 7-parameter similarity (Helmert) transform and its estimation.
+
+A :class:`Similarity` maps cloud-frame points ``x`` to survey-frame points::
+
+    y = s * R @ (x - c_src) + c_dst
+
+It is stored *centred* (the centroids ``c_src`` / ``c_dst`` of the points it
+was fitted on, float64) rather than as ``s*R*x + t``, so that applying it to
+clouds at national-grid coordinates (10^5..10^6 m) never subtracts two large
+nearly-equal numbers.  The equivalent 4x4 matrix is available for other
+tools (CloudCompare, Blender) in :meth:`Similarity.matrix`.
+
+Estimation is the closed-form least-squares solution of Umeyama (1991) /
+Horn (1987): centre both point sets, take the SVD of their cross-covariance,
+``R = U diag(1, 1, det(U V^T)) V^T`` (a proper rotation, never a mirror),
+``s = trace(diag(S) D) / sum |x - c_src|^2``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputFileError, ParameterError, TowerSkelError
+
+FORMAT = "towerskel.similarity"
+
+#: Two point sets whose second singular value is below this fraction of the
+#: first are treated as collinear (no rotation about their line is defined).
+COLLINEAR_RATIO = 1e-6
+
+
+@dataclass
+class Similarity:
+    scale: float = 1.0
+    rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+    src_centre: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    dst_centre: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.scale = float(self.scale)
+        self.rotation = np.asarray(self.rotation, dtype=np.float64).reshape(3, 3)
+        self.src_centre = np.asarray(self.src_centre, dtype=np.float64).reshape(3)
+        self.dst_centre = np.asarray(self.dst_centre, dtype=np.float64).reshape(3)
+
+    # ----------------------------------------------------------- applying
+    def apply(self, xyz: np.ndarray, offset=None) -> np.ndarray:
+        """Transform points; with ``offset`` the input is local (global = xyz + offset)."""
+        x = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
+        shift = -self.src_centre if offset is None else np.asarray(offset, dtype=np.float64) - self.src_centre
+        return self.scale * ((x + shift) @ self.rotation.T) + self.dst_centre
+
+    def apply_local(self, xyz: np.ndarray, offset, new_offset) -> np.ndarray:
+        """Local points (``global = xyz + offset``) -> local points about ``new_offset``.
+
+        Nothing of global magnitude is formed: ``offset - c_src`` and
+        ``c_dst - new_offset`` are differences of nearby numbers.
+        """
+        x = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
+        shift = np.asarray(offset, dtype=np.float64) - self.src_centre
+        out = self.scale * ((x + shift) @ self.rotation.T)
+        out += self.dst_centre - np.asarray(new_offset, dtype=np.float64)
+        return out
+
+    def inverse(self) -> "Similarity":
+        return Similarity(1.0 / self.scale, self.rotation.T.copy(), self.dst_centre.copy(), self.src_centre.copy(),
+                          meta={"inverse_of": self.meta.get("name", "")})
+
+    def compose(self, first: "Similarity") -> "Similarity":
+        """``self ∘ first`` (apply ``first``, then ``self``)."""
+        # y = s2 R2 (s1 R1 (x - a1) + b1 - a2) + b2 ; keep centre a1
+        c = self.apply(first.dst_centre)
+        return Similarity(self.scale * first.scale, self.rotation @ first.rotation, first.src_centre.copy(), c)
+
+    # ----------------------------------------------------------- describing
+    @property
+    def translation(self) -> np.ndarray:
+        """``t`` of ``y = s R x + t`` (a large number at georeferenced targets)."""
+        return self.dst_centre - self.scale * self.rotation @ self.src_centre
+
+    def matrix(self) -> np.ndarray:
+        m = np.eye(4)
+        m[:3, :3] = self.scale * self.rotation
+        m[:3, 3] = self.translation
+        return m
+
+    def rotation_angle_axis(self) -> tuple[float, np.ndarray]:
+        """Rotation angle (degrees) and unit axis."""
+        r = self.rotation
+        cos = np.clip((np.trace(r) - 1.0) / 2.0, -1.0, 1.0)
+        angle = math.acos(cos)
+        axis = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+        n = np.linalg.norm(axis)
+        if n < 1e-12:
+            if angle < 1e-6:
+                axis = np.array([0.0, 0.0, 1.0])
+            else:  # 180 degrees: axis from the symmetric part
+                w, v = np.linalg.eigh((r + np.eye(3)) / 2.0)
+                axis = v[:, np.argmax(w)]
+        else:
+            axis = axis / n
+        return math.degrees(angle), axis
+
+    def omega_phi_kappa(self) -> tuple[float, float, float]:
+        """Angles (degrees) with ``R = Rz(kappa) @ Ry(phi) @ Rx(omega)``."""
+        r = self.rotation
+        phi = math.asin(float(np.clip(-r[2, 0], -1.0, 1.0)))
+        omega = math.atan2(r[2, 1], r[2, 2])
+        kappa = math.atan2(r[1, 0], r[0, 0])
+        return math.degrees(omega), math.degrees(phi), math.degrees(kappa)
+
+    def summary(self) -> dict:
+        angle, axis = self.rotation_angle_axis()
+        om, ph, ka = self.omega_phi_kappa()
+        return {"scale": self.scale, "scale_ppm": (self.scale - 1.0) * 1e6, "rotation_deg": angle,
+                "rotation_axis": axis.tolist(), "omega_phi_kappa_deg": [om, ph, ka],
+                "translation": self.translation.tolist()}
+
+    # ----------------------------------------------------------- JSON
+    def to_dict(self) -> dict:
+        d = {"format": FORMAT, "version": 1,
+             "definition": "y = scale * rotation @ (x - src_centre) + dst_centre  (x: cloud frame, y: survey frame)",
+             "scale": self.scale, "rotation": self.rotation.tolist(),
+             "src_centre": self.src_centre.tolist(), "dst_centre": self.dst_centre.tolist(),
+             "matrix": self.matrix().tolist()}
+        d.update(self.summary())
+        if self.meta:
+            d["meta"] = self.meta
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict, path=None) -> "Similarity":
+        try:
+            if "rotation" in d and "scale" in d:
+                return cls(float(d["scale"]), np.array(d["rotation"], float), np.array(d.get("src_centre", [0, 0, 0]), float),
+                           np.array(d.get("dst_centre", [0, 0, 0]), float), meta=dict(d.get("meta", {})))
+            if "matrix" in d:
+                return cls.from_matrix(np.array(d["matrix"], float), path=path)
+        except (TypeError, ValueError) as exc:
+            raise InputFileError(f"not a similarity transform: {exc}", path) from None
+        raise InputFileError("not a similarity transform (needs scale + rotation, or matrix)", path)
+
+    @classmethod
+    def from_matrix(cls, m, path=None, tol: float = 1e-6) -> "Similarity":
+        """From a 4x4 (or 3x4) matrix ``[sR | t]``; refuses shear, mirror or non-uniform scale."""
+        m = np.asarray(m, dtype=np.float64)
+        if m.shape not in ((4, 4), (3, 4)) or not np.all(np.isfinite(m)):
+            raise InputFileError(f"matrix of shape {m.shape} is not a finite 4x4 or 3x4 matrix", path)
+        a = m[:3, :3]
+        det = np.linalg.det(a)
+        if det <= 0:
+            raise InputFileError("matrix mirrors or collapses space (determinant <= 0), not a similarity", path)
+        s = det ** (1.0 / 3.0)
+        r = a / s
+        if np.abs(r @ r.T - np.eye(3)).max() > tol:
+            raise InputFileError("matrix has shear or unequal axis scales, not a similarity", path)
+        u, _, vt = np.linalg.svd(r)
+        r = u @ vt  # re-orthonormalise
+        return cls(s, r, np.zeros(3), m[:3, 3].copy())
+
+
+def save_transform(path: str | os.PathLike, t: Similarity, extra: dict | None = None) -> None:
+    """JSON with the centred parameters, the 4x4 matrix and a summary; ``.txt`` = 4x4 matrix only."""
+    path = Path(path)
+    if path.suffix.lower() == ".txt":
+        np.savetxt(path, t.matrix(), fmt="%.12f")
+        return
+    d = t.to_dict()
+    if extra:
+        d.update(extra)
+    path.write_text(json.dumps(d, indent=2) + "\n", encoding="utf-8")
+
+
+def load_transform(path: str | os.PathLike) -> Similarity:
+    """Read what :func:`save_transform` wrote, a JSON ``{"matrix": 4x4}`` or a plain-text 4x4 matrix."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputFileError("transform file not found", path) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputFileError(f"cannot read: {exc}", path) from None
+    s = text.lstrip()
+    if s.startswith("{") or s.startswith("["):
+        try:
+            d = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise InputFileError(f"bad JSON at line {exc.lineno}: {exc.msg}", path) from None
+        if isinstance(d, list):
+            return Similarity.from_matrix(np.array(d, float), path=path)
+        return Similarity.from_dict(d, path=path)
+    try:
+        m = np.array([[float(v) for v in line.replace(",", " ").split()] for line in text.splitlines() if line.strip()
+                      and not line.lstrip().startswith("#")])
+    except ValueError:
+        raise InputFileError("neither JSON nor a plain-text 4x4 matrix", path) from None
+    return Similarity.from_matrix(m, path=path)
+
+
+# ----------------------------------------------------------------- fitting
+def check_geometry(xyz: np.ndarray, what: str = "points", path=None, names: str = "") -> None:
+    """Raise unless there are >= 3 points not on one line."""
+    n = len(xyz)
+    if n < 3:
+        raise TowerSkelError(f"{n} {what} given, at least 3 (not on one line) are needed for a similarity fit", path)
+    c = xyz - xyz.mean(axis=0)
+    sv = np.linalg.svd(c, compute_uv=False)
+    if sv[0] == 0.0:
+        raise TowerSkelError(f"the {what} {names} all coincide".replace("  ", " "), path)
+    if sv[1] <= COLLINEAR_RATIO * sv[0]:
+        raise TowerSkelError(f"the {what} {names} are collinear: the rotation about their line is undetermined; "
+                             "add a point off that line".replace("  ", " "), path)
+
+
+def fit_similarity(src: np.ndarray, dst: np.ndarray, weights: np.ndarray | None = None,
+                   fix_scale: float | None = None) -> Similarity:
+    """Least-squares similarity with ``dst ≈ s R (src - c_src) + c_dst`` (Umeyama 1991).
+
+    Raises :class:`TowerSkelError` for fewer than 3 or collinear points.
+    ``fix_scale`` fixes ``s`` (a rigid fit when 1.0).
+    """
+    src = np.asarray(src, dtype=np.float64).reshape(-1, 3)
+    dst = np.asarray(dst, dtype=np.float64).reshape(-1, 3)
+    if len(src) != len(dst):
+        raise ValueError("src and dst differ in length")
+    check_geometry(src, "measured points")
+    check_geometry(dst, "surveyed points")
+    w = np.ones(len(src)) if weights is None else np.asarray(weights, dtype=np.float64)
+    w = w / w.sum()
+    cs = w @ src
+    cd = w @ dst
+    a = src - cs
+    b = dst - cd
+    cov = (b * w[:, None]).T @ a  # sum w b a^T
+    u, sv, vt = np.linalg.svd(cov)
+    d = np.ones(3)
+    if np.linalg.det(u) * np.linalg.det(vt) < 0:
+        d[2] = -1.0
+    r = (u * d) @ vt
+    if fix_scale is not None:
+        s = float(fix_scale)
+    else:
+        var = float((w * (a * a).sum(axis=1)).sum())
+        s = float((sv * d).sum() / var)
+    return Similarity(s, r, cs, cd)
+
+
+@dataclass
+class GeorefResult:
+    """A robust similarity fit and the book-keeping a surveyor wants to see."""
+
+    transform: Similarity
+    used: np.ndarray  # (N,) bool over the GCPs given: used in the final fit
+    excluded: list[dict]  # [{"id", "row", "loo_residual_m", "iteration"}] in order of exclusion
+    residuals: np.ndarray  # (N, 3) transformed measured - surveyed, all GCPs given
+    loo_residuals: np.ndarray  # (N,) leave-one-out residual norm of each GCP (final fit); nan for excluded
+    threshold: float | None
+    warnings: list[str] = field(default_factory=list)
+
+
+def _loo_norms(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
+    """For each point: |fit-without-it(src_i) - dst_i|.  Points <= 3 give nan."""
+    n = len(src)
+    out = np.full(n, np.nan)
+    if n <= 3:
+        return out
+    keep = np.ones(n, dtype=bool)
+    for i in range(n):
+        keep[i] = False
+        try:
+            t = fit_similarity(src[keep], dst[keep])
+            out[i] = float(np.linalg.norm(t.apply(src[i:i + 1])[0] - dst[i]))
+        except TowerSkelError:
+            out[i] = np.inf  # the others alone are degenerate: this point is essential
+        keep[i] = True
+    return out
+
+
+def fit_robust(src: np.ndarray, dst: np.ndarray, threshold: float | None = 0.1, ids=None, rows=None,
+               min_points: int = 3, fix_scale: float | None = None) -> GeorefResult:
+    """Similarity fit with iterative rejection of mis-identified points.
+
+    Each round fits the points still in use and computes every point's
+    *leave-one-out* residual: the distance between its surveyed position and
+    where the fit from all the *other* points puts it.  A blunder cannot
+    hide in its own fit this way.  If the largest such residual exceeds
+    ``threshold`` (metres) that one point is excluded and the round repeats,
+    until every leave-one-out residual is within the threshold or fewer than
+    ``max(min_points, 3)`` points would remain (a warning then says so).
+    With 3 points left nothing can be checked (a warning says so too).  ``threshold=None`` disables rejection.
+    The final transform is the plain least-squares fit of the points kept.
+    """
+    src = np.asarray(src, dtype=np.float64).reshape(-1, 3)
+    dst = np.asarray(dst, dtype=np.float64).reshape(-1, 3)
+    n = len(src)
+    ids = [str(i) for i in (ids if ids is not None else range(n))]
+    rows = list(rows) if rows is not None else [None] * n
+    if threshold is not None and not threshold > 0:
+        raise ParameterError(f"outlier threshold must be > 0 m, got {threshold}")
+    used = np.ones(n, dtype=bool)
+    excluded: list[dict] = []
+    warnings: list[str] = []
+    it = 0
+    while True:
+        idx = np.flatnonzero(used)
+        t = fit_similarity(src[idx], dst[idx], fix_scale=fix_scale)
+        loo = _loo_norms(src[idx], dst[idx]) if threshold is not None else np.full(len(idx), np.nan)
+        if threshold is None:
+            break
+        finite = np.where(np.isfinite(loo), loo, -1.0)
+        worst = int(np.argmax(finite))
+        if finite[worst] <= threshold:
+            break
+        if len(idx) - 1 < max(min_points, 3):
+            warnings.append(f"GCP {ids[idx[worst]]} misses the fit of the others by {finite[worst]:.3f} m "
+                            f"(> {threshold} m) but only {len(idx)} GCPs are left: not excluded")
+            break
+        it += 1
+        i = int(idx[worst])
+        excluded.append({"id": ids[i], "row": rows[i], "loo_residual_m": float(finite[worst]), "iteration": it})
+        used[i] = False
+    if threshold is not None and len(np.flatnonzero(used)) <= 3:
+        warnings.append(f"only {int(used.sum())} GCPs in the fit: no redundancy, a mis-identified point cannot be detected")
+    full_loo = np.full(n, np.nan)
+    full_loo[np.flatnonzero(used)] = loo
+    residuals = t.apply(src) - dst
+    t.meta = {"gcp_used": [ids[i] for i in np.flatnonzero(used)], "gcp_excluded": [e["id"] for e in excluded]}
+    return GeorefResult(transform=t, used=used, excluded=excluded, residuals=residuals, loo_residuals=full_loo,
+                        threshold=threshold, warnings=warnings)
+
+
+def bar_scale(p1, p2, length: float, centre=None, path=None) -> Similarity:
+    """Scale-only transform from a calibrated bar.
+
+    ``p1``/``p2`` are the bar's ends in the cloud frame, ``length`` its
+    calibrated length (metres).  The scale ``s = length / |p2 - p1|`` is
+    applied about ``centre`` (default: the bar's midpoint, which therefore
+    stays where it is; pass the cloud's centroid to keep the cloud centred):
+    ``y = s (x - centre) + centre``.  No rotation, no translation otherwise.
+    """
+    p1 = np.asarray(p1, dtype=np.float64).reshape(3)
+    p2 = np.asarray(p2, dtype=np.float64).reshape(3)
+    if not (np.isfinite(length) and length > 0):
+        raise ParameterError(f"bar length must be > 0 m, got {length}", path)
+    d = float(np.linalg.norm(p2 - p1))
+    if not d > 0:
+        raise ParameterError("the two bar ends coincide in the cloud: the scale is undefined", path)
+    c = (p1 + p2) / 2.0 if centre is None else np.asarray(centre, dtype=np.float64).reshape(3)
+    return Similarity(length / d, np.eye(3), c, c.copy(),
+                      meta={"bar": {"p1": p1.tolist(), "p2": p2.tolist(), "length_m": float(length),
+                                    "measured_length": d}})

@@ -1,0 +1,118 @@
+"""towerskel georef / accuracy / c2c end to end, through files."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from towerskel.core.cli import main
+from towerskel.core.cloud import PointCloud
+from towerskel.core.export.text_format import read_lattice_text, write_lattice_text
+from towerskel.core.io import read_cloud, write_ply
+from towerskel.core.lattice import Lattice
+
+S = 0.5
+A = np.radians(30)
+R = np.array([[np.cos(A), -np.sin(A), 0], [np.sin(A), np.cos(A), 0], [0, 0, 1]])
+T = np.array([229_100.0, 579_200.0, 15.0])
+
+
+def survey(x):
+    return S * np.asarray(x) @ R.T + T
+
+
+@pytest.fixture
+def files(tmp_path):
+    rng = np.random.default_rng(0)
+    cloud_pts = rng.uniform([-10, -10, 0], [10, 10, 60], (12, 3))
+    true = survey(cloud_pts)
+    picked = cloud_pts + rng.normal(0, 0.002, cloud_pts.shape)
+    picked[3] += [2.0, 0, 0]  # a mis-identified GCP: 1 m in the survey frame
+    roles = ["GCP"] * 8 + ["CP"] * 4
+    with open(tmp_path / "survey.csv", "w") as fh:
+        fh.write("id;east;north;h;role\n")
+        for i, (p, r) in enumerate(zip(true, roles)):
+            fh.write(f"T{i};" + ";".join(f"{v:.4f}".replace(".", ",") for v in p) + f";{r}\n")
+    with open(tmp_path / "picked.csv", "w") as fh:
+        for i, p in enumerate(picked):
+            fh.write(f"T{i} {p[0]:.5f} {p[1]:.5f} {p[2]:.5f}\n")
+    write_ply(tmp_path / "cloud.ply", PointCloud(rng.uniform(-10, 10, (500, 3))))
+    return tmp_path
+
+
+def test_georef_then_accuracy_then_apply(files, capsys):
+    d = files
+    rc = main(["georef", str(d / "survey.csv"), str(d / "picked.csv"), "--outlier", "0.1",
+               "--save-transform", str(d / "T.json"), "--json", str(d / "rep.json"), "--csv", str(d / "rmse.csv"),
+               "--matrix", str(d / "M.txt"), "--apply", str(d / "cloud.ply"), "-o", str(d / "geo.ply")])
+    out = capsys.readouterr().out
+    assert rc == 0
+    assert "excluded T3 (row 5)" in out and "rmse_xy_cm" in out and "level of detail" in out
+    rep = json.loads((d / "rep.json").read_text())
+    assert rep["excluded"][0]["id"] == "T3"
+    assert rep["transform"]["scale"] == pytest.approx(S, rel=1e-3)
+    with open(d / "rmse.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["set"] for r in rows] == ["GCP", "CP", "GCP excluded"]
+    assert rows[0]["count"] == "7" and float(rows[1]["rmse_cm"]) < 1.0
+    assert (d / "rmse_residuals.csv").read_text().count("\n") == 13
+    src = read_cloud(d / "cloud.ply")
+    geo = read_cloud(d / "geo.ply")
+    assert np.abs(geo.global_xyz() - survey(src.global_xyz())).max() < 0.01
+    assert np.loadtxt(d / "M.txt").shape == (4, 4)
+    # accuracy of the picked points through the saved transform: same CP table
+    rc = main(["accuracy", str(d / "survey.csv"), str(d / "picked.csv"), "--transform", str(d / "T.json"),
+               "--json", str(d / "acc.json")])
+    assert rc == 0
+    acc = json.loads((d / "acc.json").read_text())
+    cp = [r for r in acc["rmse"] if r["set"] == "CP"][0]
+    assert cp["rmse_cm"] == pytest.approx(float(rows[1]["rmse_cm"]), abs=1e-3)
+    assert [r["set"] for r in acc["rmse"]] == ["GCP", "CP", "GCP excluded"]  # exclusions travel in T.json
+
+
+def test_apply_to_a_lattice_file(files, capsys):
+    d = files
+    assert main(["georef", str(d / "survey.csv"), str(d / "picked.csv"), "-t", str(d / "T.json")]) == 0
+    lat = Lattice(np.array([[0, 0, 0], [0, 0, 10.0], [3, 0, 10]]), [[0, 1], [1, 2]])
+    write_lattice_text(lat, d / "lat.txt")
+    assert main(["georef", str(d / "survey.csv"), str(d / "picked.csv"), "--apply", str(d / "lat.txt"),
+                 "-o", str(d / "lat_geo.txt")]) == 0
+    back = read_lattice_text(d / "lat_geo.txt")
+    assert np.abs(back.global_nodes() - survey(lat.nodes)).max() < 0.01
+    assert np.allclose(back.edge_lengths(), S * lat.edge_lengths(), rtol=1e-3)
+
+
+def test_bar_scaling_from_ids(files, tmp_path, capsys):
+    (tmp_path / "bar.csv").write_text("B1,0,0,0\nB2,0,2,0\n")
+    assert main(["georef", "--bar-ids", "B1", "B2", "1.0", str(tmp_path / "bar.csv"),
+                 "-t", str(tmp_path / "bar.json")]) == 0
+    assert json.loads((tmp_path / "bar.json").read_text())["scale"] == pytest.approx(0.5)
+    assert "calibrated 1.000000 m" in capsys.readouterr().out
+
+
+def test_cli_errors_are_one_line(files, tmp_path, capsys):
+    (tmp_path / "bad.csv").write_text("id,x,y,z\nT0,1,2,3\nT1,1,2\n")
+    assert main(["georef", str(files / "survey.csv"), str(tmp_path / "bad.csv")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "bad.csv: row 3" in err and err.count("\n") == 1
+    assert main(["georef", str(files / "survey.csv"), str(files / "picked.csv"), "--apply", str(files / "cloud.ply")]) == 2
+    assert "-o" in capsys.readouterr().err
+
+
+def test_c2c_command(tmp_path, capsys):
+    rng = np.random.default_rng(1)
+    xy = rng.uniform(0, 1, (40_000, 2))
+    for k in range(3):
+        g = np.c_[xy + rng.normal(0, 1e-4, xy.shape), np.full(len(xy), 0.005 * k)] + [229_000.0, 579_000.0, 5.0]
+        write_ply(tmp_path / f"s{k}.ply", PointCloud.from_global(g))
+    args = ["c2c"] + [str(tmp_path / f"s{k}.ply") for k in range(3)] + ["--closed", "--max-dist", "0.05",
+                                                                         "--csv", str(tmp_path / "c.csv")]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "s2.ply" in out and "mean_cm" in out
+    with open(tmp_path / "c.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["pair"] for r in rows] == ["1-2", "2-3", "3-1"]
+    assert [float(r["mean_cm"]) for r in rows] == pytest.approx([0.5, 0.5, 1.0], rel=0.1)
+    assert main(["c2c", str(tmp_path / "s0.ply"), str(tmp_path / "s1.ply"), "--closed"]) == 2
