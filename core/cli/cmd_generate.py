@@ -1,0 +1,152 @@
+"""``towerskel generate``: a synthetic lattice tower as a noisy cloud plus its ground truth."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from . import common
+
+NAME = "generate"
+HELP = "write a synthetic lattice tower: an SfM-like cloud (PLY) and its ground-truth lattice"
+ORDER = 50
+
+
+def _preset_lines() -> str:
+    from ..synthetic.presets import PRESETS
+
+    return "\n".join(f"  {name}" for name in PRESETS)
+
+
+DESCRIPTION = """\
+Generate a synthetic steel lattice tower and sample it as a noisy
+Structure-from-Motion-like point cloud.  The default is the case study:
+35 m tall, 4 x 3.57 m at the ground, tapering over five levels to 1.80 m,
+then four levels of equal size, X bracing on the four faces, horizontals at
+the level joints, plan bracing at four levels, an antenna pole 3 m above the
+top with three panel antennas on arms, and a ladder inside; 6.2 M points
+with 1.5 cm jitter, fuzzy blobs, outliers, uneven density and occlusion gaps.
+
+Files written to DIR (NAME defaults to "tower"):
+  NAME.ply         the cloud, binary PLY, real-world double coordinates
+  NAME_truth.txt   the ground truth in the TowerSkel lattice text format:
+                   true joints (nodes) and members (beams) with their class
+                   (leg, diagonal, horizontal, plan; other = pole, arms,
+                   antennas, ladder: ancillary items)
+  NAME_truth.dxf   the same truth as DXF, one layer per member class
+  NAME.json        the tower's parameters, the cloud options, counts, seconds
+
+The same --seed gives the same cloud.  Score a lattice against the truth
+with `towerskel score DIR/NAME_truth.txt LATTICE`.
+
+presets (--preset):
+{presets}
+
+examples:
+  towerskel generate -o towers/default                      the case study, 6.2 M points
+  towerskel generate --preset k-brace --points 1e6 --seed 3 -o towers/k
+  towerskel generate --preset triangular --noise 0.03 --tilt 2 -o towers/tri
+  towerskel generate --georef 500000 5400000 100 -o towers/utm
+"""
+
+
+def add_arguments(parser) -> None:
+    from ..synthetic.presets import PRESETS
+
+    parser.description = DESCRIPTION.format(presets="\n".join(f"  {n}" for n in PRESETS))
+    parser.add_argument("-o", "--outdir", metavar="DIR", required=True, help="output folder (created if missing)")
+    parser.add_argument("--preset", metavar="NAME", default="default",
+                        help=f"tower preset: {', '.join(PRESETS)} (default: default)")
+    parser.add_argument("--points", metavar="N", type=common.number, default=6_200_000,
+                        help="number of points (default 6200000, the case study; 1e6 is accepted)")
+    parser.add_argument("--seed", metavar="S", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--name", metavar="NAME", default="tower", help="file name stem (default: tower)")
+    g = parser.add_argument_group("cloud options (default: the preset's)")
+    g.add_argument("--noise", metavar="M", type=common.number, help="gaussian jitter per axis, metres (default 0.015)")
+    g.add_argument("--blobs", metavar="F", type=common.number, help="share of points in fuzzy blobs (default 0.03)")
+    g.add_argument("--outliers", metavar="F", type=common.number,
+                   help="share of points scattered in the bounding box (default 0.005)")
+    g.add_argument("--gaps", metavar="F", type=common.number,
+                   help="share of members with an occlusion gap (default 0.12)")
+    g.add_argument("--falloff", metavar="F", type=common.number,
+                   help="density loss from the ground to the top, 0..1 (default 0.5: half the density at the top)")
+    t = parser.add_argument_group("tower options (override the preset)")
+    t.add_argument("--height", metavar="M", type=common.number, help="tower height without the pole, metres")
+    t.add_argument("--bracing", metavar="P", nargs="+", help="X, K or single, for all faces or one per face")
+    t.add_argument("--section", choices=("rectangular", "square", "triangular"), help="section shape")
+    t.add_argument("--tilt", metavar="DEG", type=common.number, help="tilt of the tower axis from vertical, degrees")
+    t.add_argument("--georef", metavar=("X", "Y", "Z"), type=common.number, nargs=3,
+                   help="real-world position of the base centre, e.g. 500000 5400000 100")
+    parser.add_argument("--no-dxf", action="store_true", help="do not write the truth as DXF")
+    parser.add_argument("--force", action="store_true",
+                        help="overwrite existing files even if edited by hand or not written by towerskel")
+    common.add_quiet_argument(parser)
+
+
+def run(args) -> int:
+    from dataclasses import replace
+
+    from ..errors import ParameterError
+    from ..export.outputs import OutputSet
+    from ..synthetic import build_tower, get_preset, write_tower
+
+    n = args.points
+    if n != int(n) or n < 1:
+        raise ParameterError(f"--points must be a whole number >= 1, got {n:g}")
+    spec = get_preset(args.preset)
+    changes = {}
+    if args.height is not None:
+        changes["height"] = args.height
+    if args.bracing:
+        changes["bracing"] = tuple(args.bracing) if len(args.bracing) > 1 else args.bracing[0]
+    if args.section:
+        changes["section"] = args.section
+        if args.section == "triangular" and spec.section != "triangular":
+            changes.setdefault("base", (spec.base[0], spec.base[0]))
+            changes.setdefault("top", (spec.top[0], spec.top[0]))
+    if args.tilt is not None:
+        changes["tilt_deg"] = args.tilt
+    if args.georef is not None:
+        changes["origin"] = tuple(args.georef)
+    for opt, field in (("noise", "noise"), ("blobs", "blob_fraction"), ("outliers", "outlier_fraction"),
+                       ("gaps", "gap_fraction"), ("falloff", "density_falloff")):
+        v = getattr(args, opt)
+        if v is not None:
+            changes[field] = v
+    if changes:
+        spec = replace(spec, **changes)
+        preset = f"{args.preset} (modified)"
+    else:
+        preset = args.preset
+    build_tower(spec)  # fails fast on a bad combination
+
+    out = Path(args.outdir)
+    names = [out / f"{args.name}.ply", out / f"{args.name}_truth.txt", out / f"{args.name}.json"]
+    if not args.no_dxf:
+        names.append(out / f"{args.name}_truth.dxf")
+    outputs = OutputSet(names, force=args.force)
+    outputs.prepare()
+    t0 = time.perf_counter()
+    with common.make_progress(args) as progress:
+        progress("generate", 0.0)
+        res = write_tower(out, spec, n_points=int(n), seed=args.seed, dxf=not args.no_dxf, name=args.name,
+                          preset_name=preset)
+        progress("generate", 1.0)
+    outputs.record()
+    truth = res["truth_lattice"]
+    items = truth.meta["member_item"]
+    counts = {c: truth.edge_class.count(c) for c in ("leg", "diagonal", "horizontal", "plan", "other")}
+    from ..synthetic import truth_joints
+
+    common.out(f"tower '{preset}': {spec.height:g} m, {spec.n_legs} legs, {spec.n_levels} levels, bracing "
+               f"{'/'.join(sorted(set(spec.bracing)))}, seed {args.seed}")
+    common.out(f"truth: {truth.n_nodes} nodes ({len(truth_joints(truth))} true joints), {truth.n_edges} members: "
+               + ", ".join(f"{k} {v}" for k, v in counts.items()) + f" ({len(set(items))} item kinds)")
+    common.out(f"cloud: {res['n_points']:,} points, noise {spec.noise:g} m")
+    sec = res["seconds"]
+    common.out("seconds: " + ", ".join(f"{k} {v:.2f}" for k, v in sec.items())
+               + f"; total {time.perf_counter() - t0:.2f}")
+    for key in ("cloud", "truth", "truth_dxf", "info"):
+        if res.get(key):
+            common.out(f"wrote {res[key]}")
+    return 0

@@ -1,0 +1,106 @@
+"""``towerskel score``: compare a lattice with a ground truth."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+from . import common
+
+NAME = "score"
+HELP = "score a lattice (text format or DXF) against a ground truth: recall, precision, joints, pieces, classes"
+ORDER = 55
+DESCRIPTION = """\
+Compare a lattice with a ground truth (e.g. the *_truth.txt a `towerskel
+generate` run writes) in real-world coordinates, and print:
+
+  recall              share of true member length within the tolerance of the lattice
+  precision           share of lattice length within the tolerance of a true member
+                      or an ancillary item (pole, arms, antennas, ladder: class other)
+  members >= 80 %     share of true members at least 80 % covered
+  joints found        share of true joints (3 or more members meet) with a lattice
+                      node within the tolerance; RMSE and max of their distances
+  pieces per member   lattice edges per true member (an edge belongs to the member
+                      holding most of its length), over members with at least one
+  class accuracy      share of covered true length whose matching lattice edge has
+                      the member's class (when the lattice is classified)
+
+Recall and the per-member figures count the structural members (leg,
+diagonal, horizontal, plan); the truth's class-"other" items only excuse
+lattice length near them.  Lattice beams are measured along their followed
+paths (use --straight for node-to-node lines).
+
+examples:
+  towerskel score towers/default/tower_truth.txt out/tower_clean.txt
+  towerskel score truth.txt lattice.dxf --tolerance 0.03 --sweep 0.02 0.05 0.1 --json score.json
+"""
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("truth", metavar="TRUTH", help="ground-truth lattice: .txt (TowerSkel text format) or .dxf")
+    parser.add_argument("lattice", metavar="LATTICE", help="lattice to score: .txt or .dxf")
+    parser.add_argument("--tolerance", metavar="M", type=common.number, default=0.05,
+                        help="distance within which a member counts as found, metres (default 0.05, GSA level 1)")
+    parser.add_argument("--sweep", metavar="M", type=common.number, nargs="+",
+                        help="also score at these tolerances (one column each)")
+    parser.add_argument("--step", metavar="M", type=common.number, default=0.01,
+                        help="sampling step along members, metres (default 0.01)")
+    parser.add_argument("--straight", action="store_true", help="measure lattice beams as straight node-to-node lines")
+    parser.add_argument("--json", metavar="FILE", help="also write the figures as JSON to FILE")
+    parser.add_argument("--force", action="store_true", help="overwrite FILE even if edited by hand")
+
+
+def load_lattice(path):
+    """A lattice from a .txt (TowerSkel text format) or .dxf file; clear errors otherwise."""
+    from ..errors import InputFileError
+
+    p = Path(os.fspath(path))
+    if not p.exists():
+        raise InputFileError("file not found", p)
+    ext = p.suffix.lower()
+    if ext == ".txt":
+        from ..export.text_format import read_lattice_text
+
+        return read_lattice_text(p)
+    if ext == ".dxf":
+        from ..export.dxf import read_dxf
+
+        return read_dxf(p)
+    raise InputFileError(f"unknown lattice file type {ext or '(none)'!r}: expected .txt (TowerSkel text format) or .dxf", p)
+
+
+def run(args) -> int:
+    from ..errors import ParameterError
+    from ..export.outputs import OutputSet
+    from ..score import format_score, score_lattice
+
+    tols = [args.tolerance] + list(args.sweep or [])
+    if any(t <= 0 for t in tols):
+        raise ParameterError(f"tolerances must be positive metres, got {', '.join(f'{t:g}' for t in tols)}")
+    if args.step <= 0:
+        raise ParameterError(f"--step must be positive metres, got {args.step:g}")
+    outputs = OutputSet([args.json], force=args.force, protect=[args.truth, args.lattice]) if args.json else None
+    if outputs:
+        outputs.check()
+    truth = load_lattice(args.truth)
+    lattice = load_lattice(args.lattice)
+    try:
+        result = score_lattice(truth, lattice, tolerance=args.tolerance,
+                               tolerances=sorted(set(tols)) if args.sweep else None,
+                               step=args.step, use_paths=not args.straight)
+    except ParameterError as exc:
+        raise ParameterError(exc.problem, args.truth) from None
+    result["truth_file"] = os.fspath(args.truth)
+    result["lattice_file"] = os.fspath(args.lattice)
+    common.out(f"truth {args.truth} vs lattice {args.lattice}")
+    common.out(format_score(result))
+    if outputs:
+        outputs.prepare()
+        p = Path(args.json)
+        tmp = p.with_name(p.name + ".part")
+        tmp.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
+        os.replace(tmp, p)
+        outputs.record()
+        common.out(f"wrote {p}")
+    return 0

@@ -1,0 +1,48 @@
+"""Named towers: the case study and variants for testing across shapes and noise.
+
+``PRESETS[name]`` is a :class:`TowerSpec`; :func:`get_preset` returns a copy
+(with optional overrides) and raises :class:`ParameterError` for an unknown name.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from ..errors import ParameterError
+from .tower import TowerSpec
+
+PRESETS: dict[str, TowerSpec] = {
+    # the case study: 35 m, 4 x 3.57 m at the ground, five tapering levels to 1.80 m, four straight ones
+    "default": TowerSpec(),
+    # three legs, 4 m sides tapering to 1.8 m, Y plan bracing
+    "triangular": TowerSpec(section="triangular", base=(4.0, 4.0), top=(1.8, 1.8)),
+    # K bracing: both diagonals of a panel meet at mid-height of a leg
+    "k-brace": TowerSpec(bracing="K"),
+    # one diagonal per panel, alternating direction from panel to panel
+    "single-diagonal": TowerSpec(bracing="single"),
+    # 50 m, square 3.5 m base to 1.2 m, 6 + 6 levels
+    "tall-slender": TowerSpec(height=50.0, base=(3.5, 3.5), top=(1.2, 1.2), section="square", taper_levels=6,
+                              straight_levels=6, taper_height_share=0.55, plan_levels=(3, 6, 9, 12),
+                              leg_width=(0.11, 0.07)),
+    # 20 m, 6 m square base to 3 m, 3 + 2 levels, K bracing low and X high is not possible per face: mixed faces
+    "short-wide": TowerSpec(height=20.0, base=(6.0, 6.0), top=(3.0, 3.0), section="square", taper_levels=3,
+                            straight_levels=2, taper_height_share=0.65, plan_levels=(2, 3, 5),
+                            leg_width=(0.14, 0.10), bracing=("X", "K", "X", "K")),
+    # a tilted axis (3 degrees) and the faces turned 25 degrees
+    "tilted": TowerSpec(tilt_deg=3.0, tilt_azimuth_deg=40.0, azimuth_deg=25.0),
+    # georeferenced: base centre at UTM-like coordinates
+    "georef": TowerSpec(origin=(500000.0, 5400000.0, 100.0)),
+    # a poor reconstruction: 3 cm noise, many blobs and outliers, more gaps
+    "noisy": TowerSpec(noise=0.03, blob_fraction=0.08, outlier_fraction=0.02, gap_fraction=0.25,
+                       gap_length=(0.15, 0.5), density_falloff=0.7, density_variation=0.5),
+    # an ideal one: 5 mm noise, no blobs, outliers or gaps, even density
+    "clean": TowerSpec(noise=0.005, blob_fraction=0.0, outlier_fraction=0.0, gap_fraction=0.0,
+                       density_falloff=0.0, density_variation=0.0),
+}
+
+
+def get_preset(name: str, **overrides) -> TowerSpec:
+    key = str(name).strip().lower().replace("_", "-")
+    if key not in PRESETS:
+        raise ParameterError(f"unknown tower preset {name!r}; choose one of {', '.join(PRESETS)}")
+    return replace(PRESETS[key], **overrides) if overrides else replace(PRESETS[key])
