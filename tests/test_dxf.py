@@ -140,3 +140,32 @@ def test_read_dxf_bad_files(tmp_path):
     with pytest.raises(InputFileError) as exc:
         read_dxf(bad)
     assert str(bad) in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_handles_unique_and_below_handseed(tmp_path):
+    lat = _lattice()
+    doc = ezdxf.readfile(write_dxf(lat, tmp_path / "h.dxf"))
+    handles = [int(e.dxf.handle, 16) for e in doc.entitydb.values()]
+    assert len(handles) == len(set(handles))
+    assert max(handles) < int(doc.header["$HANDSEED"], 16)
+    msp_owner = doc.modelspace().block_record_handle
+    assert all(e.dxf.owner == msp_owner for e in doc.modelspace())
+    # the fast writer's entities are what ezdxf itself would create: editing and re-saving works
+    doc.modelspace().add_line((0, 0, 0), (1, 1, 1), dxfattribs={"layer": "BEAMS"})
+    doc.saveas(tmp_path / "h2.dxf")
+    assert not ezdxf.readfile(tmp_path / "h2.dxf").audit().has_errors
+
+
+def test_large_lattice_writes_quickly_and_reads_back(tmp_path):
+    rng = np.random.default_rng(1)
+    n, k = 2000, 3000
+    nodes = rng.uniform(0, 35, size=(n, 3))
+    a = rng.integers(0, n, size=k)
+    b = (a + 1 + rng.integers(0, n - 1, size=k)) % n
+    edges = np.c_[a, b]
+    paths = [np.vstack([nodes[i], rng.uniform(0, 35, size=(8, 3)), nodes[j]]) for i, j in edges]
+    lat = Lattice(nodes, edges, offset=OFFSET, edge_paths=paths)
+    back = read_dxf(write_dxf(lat, tmp_path / "big.dxf"))
+    assert back.n_nodes == n and back.n_edges == k
+    assert np.abs(back.nodes - lat.nodes).max() < 1e-9
+    assert all(len(p) == 10 for p in back.edge_paths)

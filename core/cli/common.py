@@ -252,18 +252,21 @@ def resolve_parameters(cloud, resolution, threshold, progress):
     """Turn "auto" values into numbers (H7's choose_parameters); returns (r, t, reason or None)."""
     if resolution != "auto" and threshold != "auto":
         return resolution, threshold, None
-    from ..autoparams import choose_parameters  # noqa: PLC0415
-
-    with progress.step("auto params"):
-        r_auto, t_auto, reason = choose_parameters(cloud)
-    if resolution != "auto" and threshold == "auto":
-        # the automatic threshold belongs to the automatic resolution; at a user resolution use the mean rule
+    if resolution != "auto":
+        # a threshold for the user's resolution: the method's rule, near the mean points per voxel
         from ..voxels import voxelize
 
-        stats = voxelize(cloud.xyz, resolution).stats()
+        with progress.step("auto params"):
+            stats = voxelize(cloud.xyz, resolution).stats()
         t = max(1, int(round(stats["mean_points_per_voxel"])))
-        return resolution, t, f"threshold {t} = mean points per voxel at r = {resolution:g} m"
-    return (r_auto, t_auto if threshold == "auto" else threshold, reason)
+        return resolution, t, f"threshold = mean points per voxel at r = {resolution:g} m"
+    try:
+        from ..autoparams import choose_parameters
+    except ImportError:
+        raise ParameterError("automatic resolution is not available in this installation; give -r R") from None
+    with progress.step("auto params"):
+        r_auto, t_auto, reason = choose_parameters(cloud)
+    return r_auto, (t_auto if threshold == "auto" else threshold), reason
 
 
 def output_paths(outdir: Path, stem: str, formats, clean: bool) -> dict[str, Path]:

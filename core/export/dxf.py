@@ -35,6 +35,7 @@ LINEs gives one beam per 3-D POLYLINE instead.
 
 from __future__ import annotations
 
+import io
 import os
 from pathlib import Path
 
@@ -123,28 +124,77 @@ def write_dxf(lattice: Lattice, path, include_paths: bool = True, by_class: bool
         doc.header["$EXTMIN"] = _tup(gnodes.min(axis=0))
         doc.header["$EXTMAX"] = _tup(gnodes.max(axis=0))
 
-    msp = doc.modelspace()
-    for i in range(lat.n_nodes):
-        e = msp.add_point(_tup(gnodes[i]), dxfattribs={"layer": NODE_LAYER})
-        e.set_xdata(APPID, [(1000, "node"), (1071, i), (1071, int(lat.node_points[i])),
-                            (1071, int(lat.node_kind[i]))])
-    for k, (a, b) in enumerate(lat.edges):
-        e = msp.add_line(_tup(gnodes[a]), _tup(gnodes[b]), dxfattribs={"layer": beam_layers[k]})
-        e.set_xdata(APPID, [(1000, "beam"), (1071, k), (1071, int(lat.edge_voxels[k]))])
+    msp_owner = doc.modelspace().block_record_handle
+    handles = doc.entitydb.handles
+    n_handles = lat.n_nodes + lat.n_edges
     if include_paths:
-        for k, p in enumerate(lat.edge_paths):
-            gp = p + off
-            e = msp.add_polyline3d([_tup(q) for q in gp], dxfattribs={"layer": PATH_LAYER})
-            e.set_xdata(APPID, [(1000, "path"), (1071, k)])
+        n_handles += sum(len(p) + 2 for p in lat.edge_paths)
+    first = int(handles.next(), 16)
+    handles.reset("%X" % (first + n_handles))  # $HANDSEED lies beyond every entity we add
+    entities = _entities_text(lat, gnodes, beam_layers, include_paths, first, msp_owner)
 
+    buf = io.StringIO()
+    doc.write(buf)
+    text = buf.getvalue()
+    marker = "\nENTITIES\n"
+    at = text.find(marker)
+    if at < 0:
+        raise RuntimeError("ezdxf wrote no ENTITIES section")
+    at += len(marker)
     tmp = path.with_name(path.name + ".part")
     try:
-        doc.saveas(tmp)
+        with open(tmp, "w", encoding="utf-8", newline="\r\n" if "\r\n" in text[:200] else "\n") as fh:
+            fh.write(text[:at])
+            fh.write(entities)
+            fh.write(text[at:])
         os.replace(tmp, path)
     finally:
         if tmp.exists():
             tmp.unlink()
     return path
+
+
+def _entities_text(lat: Lattice, gnodes: np.ndarray, beam_layers: list[str], include_paths: bool,
+                   first_handle: int, owner: str) -> str:
+    """The DXF tags of every POINT, LINE and 3-D POLYLINE, as ezdxf would write them (but fast).
+
+    ezdxf's object model costs ~0.2 ms per polyline vertex; big raw graphs have
+    tens of thousands, so the entities are formatted directly.  The layout
+    (subclass markers, owners, XDATA) is the one ezdxf writes for R2010.
+    """
+    r = repr
+    out: list[str] = []
+    h = first_handle
+    for i in range(lat.n_nodes):
+        x, y, z = gnodes[i].tolist()
+        out.append(f"  0\nPOINT\n  5\n{h:X}\n330\n{owner}\n100\nAcDbEntity\n  8\n{NODE_LAYER}\n100\nAcDbPoint\n"
+                   f" 10\n{r(x)}\n 20\n{r(y)}\n 30\n{r(z)}\n"
+                   f"1001\n{APPID}\n1000\nnode\n1071\n{i}\n1071\n{int(lat.node_points[i])}\n"
+                   f"1071\n{int(lat.node_kind[i])}\n")
+        h += 1
+    g = gnodes.tolist()
+    for k, (a, b) in enumerate(lat.edges.tolist()):
+        (x1, y1, z1), (x2, y2, z2) = g[a], g[b]
+        out.append(f"  0\nLINE\n  5\n{h:X}\n330\n{owner}\n100\nAcDbEntity\n  8\n{beam_layers[k]}\n100\nAcDbLine\n"
+                   f" 10\n{r(x1)}\n 20\n{r(y1)}\n 30\n{r(z1)}\n 11\n{r(x2)}\n 21\n{r(y2)}\n 31\n{r(z2)}\n"
+                   f"1001\n{APPID}\n1000\nbeam\n1071\n{k}\n1071\n{int(lat.edge_voxels[k])}\n")
+        h += 1
+    if include_paths:
+        off = np.asarray(lat.offset, dtype=np.float64)
+        vhead = f"  0\nVERTEX\n  5\n%X\n330\n{owner}\n100\nAcDbEntity\n  8\n{PATH_LAYER}\n100\nAcDbVertex\n" \
+                "100\nAcDb3dPolylineVertex\n 10\n%r\n 20\n%r\n 30\n%r\n 70\n32\n"
+        for k, p in enumerate(lat.edge_paths):
+            ph = h
+            out.append(f"  0\nPOLYLINE\n  5\n{ph:X}\n330\n{owner}\n100\nAcDbEntity\n  8\n{PATH_LAYER}\n"
+                       "100\nAcDb3dPolyline\n 66\n1\n 10\n0.0\n 20\n0.0\n 30\n0.0\n 70\n8\n"
+                       f"1001\n{APPID}\n1000\npath\n1071\n{k}\n")
+            h += 1
+            gp = (p + off).tolist()
+            out.append("".join(vhead % (h + j, x, y, z) for j, (x, y, z) in enumerate(gp)))
+            h += len(gp)
+            out.append(f"  0\nSEQEND\n  5\n{h:X}\n330\n{ph:X}\n100\nAcDbEntity\n  8\n{PATH_LAYER}\n")
+            h += 1
+    return "".join(out)
 
 
 # ---------------------------------------------------------------- reading
