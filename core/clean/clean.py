@@ -1,0 +1,107 @@
+"""``clean_lattice``: from the raw skeleton graph to straight members between joints."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..cloud import PointCloud
+from ..errors import ParameterError
+from ..lattice import NODE_END, NODE_JOINT, Lattice
+from ..progress import as_progress
+from .chains import build_chain_graph, remove_spurs
+from .classify import classify_members
+from .joints import build_edges, find_joints, prune
+from .members import merge_pieces
+from .params import CleanParams
+from .pieces import fit_pieces, split_chains
+
+
+def raw_resolution(raw: Lattice) -> float:
+    """Voxel side of a raw lattice: its meta, else the median step of its paths."""
+    for key in ("resolution", "voxel_size"):
+        v = raw.meta.get(key) if raw.meta else None
+        if isinstance(v, (int, float)) and v > 0:
+            return float(v)
+    params = (raw.meta or {}).get("params")
+    if isinstance(params, dict) and isinstance(params.get("resolution"), (int, float)) and params["resolution"] > 0:
+        return float(params["resolution"])
+    steps = [np.linalg.norm(np.diff(p, axis=0), axis=1) for p in raw.edge_paths if len(p) > 2]
+    if steps:
+        s = np.concatenate(steps)
+        s = s[s > 0]
+        if len(s):
+            # voxel chains step by r, r*sqrt(2) or r*sqrt(3): the smallest common step is r
+            return float(np.percentile(s, 25))
+    raise ParameterError("clean: the raw lattice does not say its voxel resolution; give CleanParams(resolution=...)")
+
+
+def clean_lattice(raw: Lattice, cloud: PointCloud | None, params: CleanParams | None = None, progress=None) -> Lattice:
+    """Turn a raw skeleton graph into a lattice of straight, classified members.
+
+    ``cloud`` must be in the same local frame as ``raw`` (same offset); it may be
+    None, in which case lines are fitted on the graph's own paths.
+    """
+    prog = as_progress(progress)
+    params = params or CleanParams()
+    res = params.resolution if params.resolution else raw_resolution(raw)
+    p = params.resolved(res)
+    t0 = time.perf_counter()
+    timings = {}
+    stats = {"raw_nodes": raw.n_nodes, "raw_edges": raw.n_edges}
+    xyz = np.zeros((0, 3))
+    if cloud is not None and len(cloud):
+        xyz = cloud.xyz
+        if not np.allclose(cloud.offset, raw.offset):
+            xyz = xyz + (cloud.offset - raw.offset)
+        if len(xyz) > p.max_fit_points:
+            rng = np.random.default_rng(12345)
+            xyz = xyz[rng.choice(len(xyz), p.max_fit_points, replace=False)]
+    prog("clean", 0.0)
+
+    def tick(name, frac):
+        timings[name] = round(time.perf_counter() - t0 - sum(timings.values()), 4)
+        prog("clean", frac)
+
+    cg = build_chain_graph(raw, p.joint_radius)
+    stats["chains"] = len(cg.chains)
+    stats["hubs"] = len(cg.hub_pos)
+    if p.remove_spurs:
+        stats.update(remove_spurs(cg, p.spur_length, p.min_component_length))
+    tick("chains", 0.1)
+    hub_pos, pieces = split_chains(cg, p.split_deviation, p.split_angle, min_length=p.joint_radius,
+                                   enabled=p.split_bends)
+    hub_degree = np.bincount(np.concatenate([pieces.hub_a, pieces.hub_b]), minlength=len(hub_pos)) if len(pieces) else np.zeros(len(hub_pos), dtype=np.int64)
+    stats["pieces"] = len(pieces)
+    fit_pieces(pieces, hub_pos, hub_degree, xyz, p, use_cloud=p.fit_lines)
+    tick("fit", 0.5)
+    members = merge_pieces(pieces, hub_pos, hub_degree, p)
+    stats["members"] = len(members)
+    stats["merges"] = members.merges
+    stats["gaps_bridged"] = members.gaps_bridged
+    tick("merge", 0.7)
+    keep = (members.tmax - members.tmin) >= p.min_member_length
+    stats["members_kept"] = int(keep.sum())
+    jpos, jsets = find_joints(members, keep, p)
+    stats["joints"] = len(jpos)
+    tick("joints", 0.85)
+    nodes, is_joint, edges, emem = build_edges(members, keep, jpos, jsets, p)
+    used, edges, emem, pruned = prune(nodes, edges, emem, p.spur_length, p.min_component_length, p.remove_spurs)
+    nodes, is_joint = nodes[used], is_joint[used]
+    stats["edges_pruned"] = pruned
+    deg = np.bincount(edges.ravel(), minlength=len(nodes)) if len(edges) else np.zeros(len(nodes), dtype=np.int64)
+    kind = np.where(is_joint & (deg >= 2), NODE_JOINT, NODE_END).astype(np.int8)
+    meta = {"clean_params": p.as_dict(), "resolution": p.resolution}
+    classes = [""] * len(edges)
+    if p.classify and len(edges):
+        classes, info = classify_members(nodes, edges, emem, members, cloud_xyz=xyz, params=p)
+        meta["classification"] = info
+    tick("classify", 1.0)
+    stats["nodes"] = len(nodes)
+    stats["edges"] = len(edges)
+    meta["clean_stats"] = stats
+    meta["clean_timings"] = timings
+    meta["clean_seconds"] = round(time.perf_counter() - t0, 4)
+    return Lattice(nodes=nodes, edges=edges, offset=raw.offset.copy(), node_kind=kind,
+                   edge_class=classes, meta=meta)

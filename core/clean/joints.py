@@ -1,0 +1,181 @@
+"""Joints where members meet (least-squares intersection of their lines) and
+the output lattice of straight members between joints."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .chains import DisjointSet
+from .geometry import intersect_lines, point_line_distance
+from .members import Members
+from .pieces import Pieces
+
+
+def _solve_joint(members: Members, mset, prior, radius):
+    """LS intersection of the member lines in ``mset``; drops lines farther than ``radius``."""
+    ms = sorted(mset)
+    while len(ms) >= 2:
+        x = intersect_lines(members.centre[ms], members.dir[ms], prior)
+        d = np.array([point_line_distance(x, members.centre[m], members.dir[m]) for m in ms])
+        k = int(np.argmax(d))
+        if d[k] <= radius:
+            return x, set(ms)
+        del ms[k]
+    return None, set(ms)
+
+
+def _merge_close(members, pos, sets, R):
+    ds = DisjointSet(len(pos))
+    for i, j in cKDTree(pos).query_pairs(R):
+        ds.union(int(i), int(j))
+    roots = ds.roots()
+    out_pos, out_sets = [], []
+    for r in np.unique(roots):
+        idx = np.flatnonzero(roots == r)
+        if len(idx) == 1:
+            out_pos.append(pos[idx[0]]); out_sets.append(sets[idx[0]])
+            continue
+        ms = set().union(*[sets[i] for i in idx])
+        x, keep = _solve_joint(members, ms, pos[idx].mean(axis=0), R)
+        if x is None:
+            x, keep = pos[idx].mean(axis=0), ms
+        out_pos.append(x); out_sets.append(keep)
+    return np.array(out_pos).reshape(-1, 3), out_sets
+
+
+def pair_candidates(members: Members, keep: np.ndarray, params):
+    """Pairs of member lines that come within the joint tolerance near both members.
+
+    Returns (i, j, point) arrays: member indices and the midpoint of their
+    closest approach, for pairs at more than 2 degrees to each other whose
+    closest points lie on both members (extended by ``max_gap`` at the ends).
+    """
+    idx = np.flatnonzero(keep)
+    if len(idx) < 2:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3))
+    c, d = members.centre[idx], members.dir[idx]
+    lo, hi = members.tmin[idx], members.tmax[idx]
+    iu, ju = np.triu_indices(len(idx), k=1)
+    # cheap pre-filter: bounding spheres of the extended segments
+    mid = c + (0.5 * (lo + hi))[:, None] * d
+    rad = 0.5 * (hi - lo) + params.max_gap + params.joint_radius
+    close = np.linalg.norm(mid[iu] - mid[ju], axis=1) <= rad[iu] + rad[ju]
+    iu, ju = iu[close], ju[close]
+    b = (d[iu] * d[ju]).sum(axis=1)
+    den = 1.0 - b * b
+    ok = den > np.sin(np.radians(2.0)) ** 2
+    iu, ju, b, den = iu[ok], ju[ok], b[ok], den[ok]
+    w = c[iu] - c[ju]
+    dd = (d[iu] * w).sum(axis=1)
+    e = (d[ju] * w).sum(axis=1)
+    t1 = (b * e - dd) / den
+    t2 = (e - b * dd) / den
+    p1 = c[iu] + t1[:, None] * d[iu]
+    p2 = c[ju] + t2[:, None] * d[ju]
+    gap = np.linalg.norm(p1 - p2, axis=1)
+    G = params.max_gap if params.bridge_gaps else params.joint_radius
+    on1 = (t1 >= lo[iu] - G) & (t1 <= hi[iu] + G)
+    on2 = (t2 >= lo[ju] - G) & (t2 <= hi[ju] + G)
+    sel = (gap <= params.merge_offset + params.resolution) & on1 & on2
+    return idx[iu[sel]], idx[ju[sel]], 0.5 * (p1[sel] + p2[sel])
+
+
+def find_joints(members: Members, keep: np.ndarray, params):
+    """Joints where the kept members' lines meet: (positions (J,3), member sets)."""
+    I, Jm, pts = pair_candidates(members, keep, params)
+    R = params.joint_radius
+    if len(pts) == 0:
+        return np.zeros((0, 3)), []
+    ds = DisjointSet(len(pts))
+    for a, b in cKDTree(pts).query_pairs(R):
+        ds.union(int(a), int(b))
+    roots = ds.roots()
+    pos, sets = [], []
+    for r in np.unique(roots):
+        sel = np.flatnonzero(roots == r)
+        ms = set(I[sel].tolist()) | set(Jm[sel].tolist())
+        prior = pts[sel].mean(axis=0)
+        if params.place_joints:
+            x, keep_ms = _solve_joint(members, ms, prior, R)
+            if x is None:
+                continue
+        else:
+            x, keep_ms = prior, ms
+        pos.append(x); sets.append(keep_ms)
+    pos = np.array(pos).reshape(-1, 3)
+    if len(pos) > 1:
+        pos, sets = _merge_close(members, pos, sets, R)
+    return pos, sets
+
+
+def build_edges(members: Members, keep: np.ndarray, pos: np.ndarray, sets: list, params):
+    """Nodes and straight edges: every kept member runs from joint to joint along its line.
+
+    A member's stretch beyond its last joint stays (with an end node) when it
+    is longer than the spur length (or than the joint radius with spur removal off).
+    Returns (nodes (N,3), is_joint (N,), edges (K,2), edge_member (K,)).
+    """
+    nodes = [p for p in pos]
+    is_joint = [True] * len(nodes)
+    on_member = [[] for _ in range(len(members))]
+    for j, s in enumerate(sets):
+        for m in s:
+            on_member[m].append((float((pos[j] - members.centre[m]) @ members.dir[m]), j))
+    edges, emem, seen = [], [], set()
+    overhang = params.spur_length if params.remove_spurs else params.joint_radius
+    for m in np.flatnonzero(keep):
+        lst = sorted(on_member[m])
+        tmin, tmax = members.tmin[m], members.tmax[m]
+        seq = [j for _, j in lst]
+        if not lst:
+            seq = [len(nodes), len(nodes) + 1]
+            nodes += [members.point(m, tmin), members.point(m, tmax)]
+            is_joint += [False, False]
+        else:
+            if lst[0][0] - tmin > overhang:
+                nodes.append(members.point(m, tmin)); is_joint.append(False)
+                seq.insert(0, len(nodes) - 1)
+            if tmax - lst[-1][0] > overhang:
+                nodes.append(members.point(m, tmax)); is_joint.append(False)
+                seq.append(len(nodes) - 1)
+        for a, b in zip(seq[:-1], seq[1:]):
+            if a == b:
+                continue
+            key = (min(a, b), max(a, b))
+            if key in seen:
+                continue
+            seen.add(key)
+            edges.append((a, b)); emem.append(int(m))
+    return (np.array(nodes).reshape(-1, 3), np.array(is_joint, dtype=bool),
+            np.array(edges, dtype=np.int64).reshape(-1, 2), np.array(emem, dtype=np.int64))
+
+
+def prune(nodes, edges, emem, spur_length, min_component_length, remove_spurs=True):
+    """Remove dangling edges shorter than ``spur_length`` and small components; renumber."""
+    alive = np.ones(len(edges), dtype=bool)
+    L = np.linalg.norm(nodes[edges[:, 1]] - nodes[edges[:, 0]], axis=1) if len(edges) else np.zeros(0)
+    removed = 0
+    if remove_spurs:
+        changed = True
+        while changed:
+            changed = False
+            deg = np.bincount(edges[alive].ravel(), minlength=len(nodes))
+            dangling = alive & (L < spur_length) & ((deg[edges[:, 0]] == 1) ^ (deg[edges[:, 1]] == 1))
+            if dangling.any():
+                alive &= ~dangling
+                removed += int(dangling.sum())
+                changed = True
+        ds = DisjointSet(len(nodes))
+        for a, b in edges[alive]:
+            ds.union(int(a), int(b))
+        roots = ds.roots() if len(nodes) else np.zeros(0, dtype=np.int64)
+        comp = np.bincount(roots[edges[alive, 0]], weights=L[alive], minlength=len(nodes)) if alive.any() else np.zeros(len(nodes))
+        small = alive & (comp[roots[edges[:, 0]]] < min_component_length) if len(edges) else alive
+        removed += int(small.sum())
+        alive &= ~small
+    edges, emem = edges[alive], emem[alive]
+    used = np.unique(edges.ravel())
+    remap = -np.ones(len(nodes), dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    return used, remap[edges] if len(edges) else edges, emem, removed

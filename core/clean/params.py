@@ -1,0 +1,128 @@
+"""Parameters of the lattice cleaning, each with a meaning in metres or degrees.
+
+Every step can be switched off.  A length left at ``None`` is derived from
+the voxel resolution of the raw graph (``raw.meta["resolution"]``, or the
+spacing of its paths) when :func:`clean_lattice` runs; the values actually
+used are written to ``lattice.meta["clean_params"]``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields, replace
+
+from ..errors import ParameterError
+
+
+@dataclass
+class CleanParams:
+    #: voxel side of the raw graph (m); None: taken from the raw lattice
+    resolution: float | None = None
+
+    # -- line fitting -------------------------------------------------------
+    #: fit each chain with a robust least-squares line on its cloud points;
+    #: off: the straight line through the chain's own path vertices
+    fit_lines: bool = True
+    #: cloud points within this distance of a chain's path support its line (m); None: 2.5 x resolution
+    point_radius: float | None = None
+    #: at most this many cloud points (a random subset) are used for fitting
+    max_fit_points: int = 1_500_000
+    #: robust fit: drop points farther than trim_factor x the median distance, per iteration
+    trim_factor: float = 2.0
+    fit_iterations: int = 3
+
+    # -- splitting at bends -------------------------------------------------
+    #: split a chain where it deviates from a straight line (Douglas-Peucker)
+    split_bends: bool = True
+    #: max deviation of a chain from its chord before it is split (m); None: 2 x resolution
+    split_deviation: float | None = None
+    #: a split is kept only where the chain turns by more than this (degrees)
+    split_angle: float = 8.0
+
+    # -- merging collinear pieces -------------------------------------------
+    #: join consecutive pieces (also through junction clusters) that continue straight
+    merge_collinear: bool = True
+    #: max angle between two pieces that are one member (degrees)
+    merge_angle: float = 6.0
+    #: max lateral offset between two pieces that are one member (m); None: 2 x resolution
+    merge_offset: float | None = None
+
+    # -- joints --------------------------------------------------------------
+    #: place joints at the least-squares intersection of the members that meet
+    place_joints: bool = True
+    #: junction nodes closer than this are one joint; joints closer than this merge (m);
+    #: None: max(3 x resolution, 0.1)
+    joint_radius: float | None = None
+
+    #: members shorter than this are fragments of a junction cluster and are dropped;
+    #: the long members are extended to the joints instead (m); None: max(8 x resolution, 0.4)
+    min_member_length: float | None = None
+
+    # -- spurs and noise -----------------------------------------------------
+    #: remove dangling pieces shorter than spur_length and small isolated parts
+    remove_spurs: bool = True
+    #: dangling pieces shorter than this are spurs (m); None: max(6 x resolution, 0.25)
+    spur_length: float | None = None
+    #: connected parts with less total member length than this are noise (m)
+    min_component_length: float = 1.0
+
+    # -- gaps ----------------------------------------------------------------
+    #: bridge gaps where the cloud was thin: collinear dangling ends facing each
+    #: other, or a dangling end pointing at a member or joint
+    bridge_gaps: bool = True
+    #: longest gap that is bridged (m)
+    max_gap: float = 1.0
+    #: max angle between a gap and the members it joins (degrees)
+    gap_angle: float = 10.0
+
+    # -- classification ------------------------------------------------------
+    #: classify members as leg / diagonal / horizontal / plan / other
+    classify: bool = True
+    #: a leg is within this angle of the tower axis (degrees)
+    leg_angle: float = 15.0
+    #: a horizontal or plan brace is within this angle of the plane across the axis (degrees)
+    horizontal_angle: float = 10.0
+    #: a member lies in a face when both ends are this close to the face plane (m);
+    #: None: max(4 x resolution, 0.15)
+    face_tolerance: float | None = None
+    #: the tower axis as a direction (x, y, z); None: estimated from the cloud and members
+    axis: tuple | None = None
+
+    def resolved(self, resolution: float) -> "CleanParams":
+        """A copy with every None length filled in from ``resolution``."""
+        r = float(resolution)
+        if not r > 0:
+            raise ParameterError(f"clean: resolution must be > 0, got {resolution}")
+        out = replace(
+            self,
+            resolution=r,
+            point_radius=self.point_radius if self.point_radius is not None else 2.5 * r,
+            split_deviation=self.split_deviation if self.split_deviation is not None else 2.0 * r,
+            merge_offset=self.merge_offset if self.merge_offset is not None else 2.0 * r,
+            joint_radius=self.joint_radius if self.joint_radius is not None else max(3.0 * r, 0.1),
+            min_member_length=self.min_member_length if self.min_member_length is not None else max(8.0 * r, 0.4),
+            spur_length=self.spur_length if self.spur_length is not None else max(6.0 * r, 0.25),
+            face_tolerance=self.face_tolerance if self.face_tolerance is not None else max(4.0 * r, 0.15),
+        )
+        out.check()
+        return out
+
+    def check(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, bool) or v is None or f.name == "axis":
+                continue
+            if isinstance(v, (int, float)) and v < 0:
+                raise ParameterError(f"clean: {f.name} must be >= 0, got {v}")
+        for name in ("merge_angle", "split_angle", "gap_angle", "leg_angle", "horizontal_angle"):
+            if not 0 <= getattr(self, name) < 90:
+                raise ParameterError(f"clean: {name} must be in degrees between 0 and 90, got {getattr(self, name)}")
+        if self.fit_iterations > 20:
+            raise ParameterError("clean: fit_iterations must be <= 20")
+        if self.axis is not None and (len(self.axis) != 3 or sum(float(a) ** 2 for a in self.axis) == 0):
+            raise ParameterError(f"clean: axis must be a non-zero (x, y, z) direction, got {self.axis}")
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        if d["axis"] is not None:
+            d["axis"] = [float(a) for a in d["axis"]]
+        return d

@@ -1,0 +1,180 @@
+"""Straight pieces: chains split at bends, each fitted with a robust line on
+the cloud points around it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .chains import ChainGraph, DisjointSet, polyline_length
+from .geometry import douglas_peucker, fit_lines_grouped, turn_angle, unit
+
+
+@dataclass
+class Pieces:
+    hub_a: np.ndarray  # (P,) hub ids
+    hub_b: np.ndarray
+    paths: list  # P polylines
+    centre: np.ndarray | None = None  # (P, 3) a point on the fitted line
+    dir: np.ndarray | None = None  # (P, 3) unit, from hub_a towards hub_b
+    ta: np.ndarray | None = None  # (P,) line parameter of the a end
+    tb: np.ndarray | None = None
+    support: np.ndarray | None = None  # (P,) inlier cloud points
+    spread: np.ndarray | None = None  # (P,) median distance of inliers to the line (m)
+    point_xyz: np.ndarray | None = None  # the fitting points (subset of the cloud)
+    point_label: np.ndarray | None = None  # piece of each fitting point (-1: none)
+
+    def __len__(self):
+        return len(self.hub_a)
+
+    def end(self, i: int, which: int) -> np.ndarray:
+        t = self.ta[i] if which == 0 else self.tb[i]
+        return self.centre[i] + t * self.dir[i]
+
+
+def split_chains(cg: ChainGraph, deviation: float, angle: float, min_length: float,
+                 enabled: bool = True) -> tuple[np.ndarray, Pieces]:
+    """Split chains at bends; returns the (possibly grown) hub positions and the pieces.
+
+    A bend is a Douglas-Peucker vertex (tolerance ``deviation``) where the
+    polyline turns by more than ``angle`` degrees.  Pieces shorter than
+    ``min_length`` are folded into the hub at their end.
+    """
+    hub_pos = [p for p in cg.hub_pos]
+    ha, hb, paths = [], [], []
+    for a, b, path in cg.chains:
+        if not enabled or len(path) < 3:
+            cuts = [0, len(path) - 1]
+        else:
+            cuts = douglas_peucker(path, deviation)
+            changed = True
+            while changed and len(cuts) > 2:
+                changed = False
+                angs = [turn_angle(path[cuts[i - 1]], path[cuts[i]], path[cuts[i + 1]]) for i in range(1, len(cuts) - 1)]
+                k = int(np.argmin(angs))
+                if angs[k] < angle:
+                    del cuts[k + 1]
+                    changed = True
+        hubs = [a]
+        for c in cuts[1:-1]:
+            hub_pos.append(path[c].copy())
+            hubs.append(len(hub_pos) - 1)
+        hubs.append(b)
+        for i in range(len(cuts) - 1):
+            ha.append(hubs[i])
+            hb.append(hubs[i + 1])
+            paths.append(path[cuts[i]:cuts[i + 1] + 1])
+    hub_pos = np.array(hub_pos).reshape(-1, 3)
+    # fold very short pieces into a hub (a kink right at a junction)
+    n_raw = len(cg.hub_pos)
+    ds = DisjointSet(len(hub_pos))
+    keep = []
+    for i in range(len(paths)):
+        if polyline_length(paths[i]) < min_length and ha[i] != hb[i]:
+            # the new (split) hub joins the raw hub, so the raw position wins
+            ds.union(ha[i], hb[i])
+        else:
+            keep.append(i)
+    roots = ds.roots()
+    # a root keeps its position when it is a raw hub; merged split hubs average
+    pos = hub_pos.copy()
+    for r in np.unique(roots):
+        members = np.flatnonzero(roots == r)
+        if len(members) > 1:
+            raw_members = members[members < n_raw]
+            pos[r] = hub_pos[raw_members].mean(axis=0) if len(raw_members) else hub_pos[members].mean(axis=0)
+    pieces = Pieces(hub_a=roots[np.array([ha[i] for i in keep], dtype=np.int64)] if keep else np.zeros(0, np.int64),
+                    hub_b=roots[np.array([hb[i] for i in keep], dtype=np.int64)] if keep else np.zeros(0, np.int64),
+                    paths=[paths[i] for i in keep])
+    loops = pieces.hub_a == pieces.hub_b
+    if np.any(loops):  # a piece folded onto itself carries no direction: drop it
+        idx = np.flatnonzero(~loops)
+        pieces = Pieces(hub_a=pieces.hub_a[idx], hub_b=pieces.hub_b[idx], paths=[pieces.paths[i] for i in idx])
+    return pos, pieces
+
+
+def _densify(path: np.ndarray, step: float) -> np.ndarray:
+    seg = np.diff(path, axis=0)
+    L = np.linalg.norm(seg, axis=1)
+    out = [path[:1]]
+    for k in range(len(seg)):
+        n = max(int(np.ceil(L[k] / step)), 1)
+        t = (np.arange(1, n + 1) / n)[:, None]
+        out.append(path[k] + t * seg[k])
+    return np.vstack(out)
+
+
+def assign_points(pieces: Pieces, hub_pos: np.ndarray, hub_degree: np.ndarray, xyz: np.ndarray,
+                  radius: float, step: float, exclude: float) -> np.ndarray:
+    """Label each point with the piece whose path is nearest (within ``radius``), -1 otherwise.
+
+    Points nearer than ``exclude`` to a hub where several pieces meet are left
+    out (label -1): the blob of a joint belongs to no single member.
+    """
+    samples, labels = [], []
+    for i, path in enumerate(pieces.paths):
+        s = _densify(path, step)
+        lab = np.full(len(s), i, dtype=np.int64)
+        L = polyline_length(path)
+        e = min(exclude, 0.25 * L)
+        for h in (pieces.hub_a[i], pieces.hub_b[i]):
+            if hub_degree[h] >= 2 and e > 0:
+                lab[np.linalg.norm(s - hub_pos[h], axis=1) < e] = -1
+        if np.all(lab < 0):
+            lab[len(lab) // 2] = i
+        samples.append(s)
+        labels.append(lab)
+    if not samples or len(xyz) == 0:
+        return np.full(len(xyz), -1, dtype=np.int64)
+    S = np.vstack(samples)
+    Lb = np.concatenate(labels)
+    dist, idx = cKDTree(S).query(xyz, distance_upper_bound=radius, workers=-1)
+    out = np.full(len(xyz), -1, dtype=np.int64)
+    ok = np.isfinite(dist)
+    out[ok] = Lb[idx[ok]]
+    return out
+
+
+def fit_pieces(pieces: Pieces, hub_pos, hub_degree, xyz, params, use_cloud: bool = True) -> None:
+    """Fill in the fitted line of every piece (robust TLS on its cloud points)."""
+    P = len(pieces)
+    r = params.resolution
+    if P == 0:
+        pieces.centre = np.zeros((0, 3)); pieces.dir = np.zeros((0, 3))
+        pieces.ta = pieces.tb = pieces.support = pieces.spread = np.zeros(0)
+        pieces.point_xyz = np.zeros((0, 3)); pieces.point_label = np.zeros(0, dtype=np.int64)
+        return
+    # the path's own straight line: fallback and orientation
+    pa = np.array([p[0] for p in pieces.paths])
+    pb = np.array([p[-1] for p in pieces.paths])
+    chord = unit(pb - pa)
+    if use_cloud and len(xyz):
+        lab = assign_points(pieces, hub_pos, hub_degree, xyz, params.point_radius, 0.5 * r, params.joint_radius)
+        sel = lab >= 0
+        pts, pl = xyz[sel], lab[sel]
+        centre, d, cnt, spread = fit_lines_grouped(pts, pl, P, params.fit_iterations, params.trim_factor, floor=0.5 * r)
+        pieces.point_xyz, pieces.point_label = pts, pl
+    else:
+        centre = np.full((P, 3), np.nan); d = np.full((P, 3), np.nan)
+        cnt = np.zeros(P); spread = np.full(P, np.nan)
+        pieces.point_xyz, pieces.point_label = np.zeros((0, 3)), np.zeros(0, dtype=np.int64)
+    # fallback: TLS on the path vertices
+    bad = ~(cnt >= 8) | ~np.all(np.isfinite(d), axis=1)
+    for i in np.flatnonzero(bad):
+        p = pieces.paths[i]
+        c = p.mean(axis=0)
+        if len(p) >= 3:
+            _, _, vt = np.linalg.svd(p - c, full_matrices=False)
+            dd = vt[0]
+        else:
+            dd = chord[i]
+        centre[i], d[i] = c, dd
+    # a line fitted on too short a support can tilt: for short pieces fall back on the chord direction
+    flip = (d * chord).sum(axis=1) < 0
+    d[flip] *= -1
+    pieces.centre, pieces.dir = centre, unit(d)
+    pieces.ta = ((pa - centre) * pieces.dir).sum(axis=1)
+    pieces.tb = ((pb - centre) * pieces.dir).sum(axis=1)
+    pieces.support, pieces.spread = cnt, spread
