@@ -1,0 +1,248 @@
+"""The method end to end: cloud -> voxels -> filter -> skeleton -> graph.
+
+:func:`run_pipeline` runs the four stages in order, timing each and calling
+``progress(stage, 0.0)`` / ``progress(stage, 1.0)`` around it (stages:
+``voxelize``, ``filter``, ``skeletonize``, ``graph``); a :class:`Cancelled`
+raised by the callback propagates.  The result holds every statistic of the
+method and the raw skeleton graph as a :class:`Lattice` in the cloud's local
+coordinates (its offset is the cloud's).
+
+Input rules: a cloud with fewer than :data:`MIN_POINTS` points is refused
+with a :class:`TowerSkelError` (no graph can come of it).  A run that ends
+with an empty volume or an empty skeleton (threshold above the largest
+count, a cloud too sparse for the resolution) is *not* an error: the result
+carries an empty lattice and a warning saying why.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from .cloud import PointCloud
+from .errors import ParameterError, TowerSkelError
+from .graph import SkeletonGraph, graph_to_lattice, skeleton_graph
+from .lattice import Lattice
+from .progress import ProgressFn, as_progress
+from .skeleton import Skeleton, skeletonize_voxels
+from .voxels import FilteredVoxels, VoxelGrid, check_resolution, check_threshold, voxelize
+
+#: A cloud needs at least this many points for a graph (two end nodes).
+MIN_POINTS = 2
+
+STAGES = ("voxelize", "filter", "skeletonize", "graph")
+
+
+@dataclass
+class PipelineParams:
+    """Parameters of the method.
+
+    resolution: voxel side r in metres.
+    threshold: minimum points for a voxel to be kept (0 and 1 keep every occupied voxel).
+    min_branch_length: Skel2Graph3D's THR, in voxels; 0 keeps every branch.
+    """
+
+    resolution: float | None = 0.05
+    threshold: int = 1
+    min_branch_length: int = 0
+
+    def validate(self) -> "PipelineParams":
+        if self.resolution is not None:
+            self.resolution = check_resolution(self.resolution)
+        self.threshold = check_threshold(self.threshold)
+        mbl = self.min_branch_length
+        try:
+            ok = float(mbl) == int(mbl) and int(mbl) >= 0
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise ParameterError(f"min_branch_length must be a whole number of voxels >= 0, got {mbl!r}")
+        self.min_branch_length = int(mbl)
+        return self
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class PipelineResult:
+    params: PipelineParams
+    voxel_stats: dict
+    filter_stats: dict
+    lattice: Lattice
+    timings: dict = field(default_factory=dict)  # stage -> seconds
+    warnings: list = field(default_factory=list)
+    skeleton_stats: dict = field(default_factory=dict)
+    graph_stats: dict = field(default_factory=dict)
+    source: str = ""
+    n_points: int = 0
+    offset: Any = None
+    # intermediate products, for callers that want to look deeper (not in the report)
+    grid: VoxelGrid | None = field(default=None, repr=False)
+    skeleton: Skeleton | None = field(default=None, repr=False)
+    graph: SkeletonGraph | None = field(default=None, repr=False)
+
+    @property
+    def n_nodes(self) -> int:
+        return self.lattice.n_nodes
+
+    @property
+    def n_beams(self) -> int:
+        return self.lattice.n_edges
+
+    def report(self) -> dict:
+        """Every statistic and the seconds per stage, as plain JSON-able values."""
+        return _jsonable({
+            "source": self.source,
+            "points": self.n_points,
+            "offset": None if self.offset is None else list(np.asarray(self.offset, dtype=float)),
+            "params": self.params.as_dict(),
+            "voxels": self.voxel_stats,
+            "filter": self.filter_stats,
+            "skeleton": self.skeleton_stats,
+            "graph": self.graph_stats,
+            "timings": self.timings,
+            "total_seconds": sum(self.timings.values()),
+            "warnings": list(self.warnings),
+        })
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return [_jsonable(v) for v in x.tolist()]
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, np.floating):
+        return float(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    return x
+
+
+class _Stages:
+    """Times stages and reports progress."""
+
+    def __init__(self, progress: ProgressFn | None):
+        self.progress = as_progress(progress)
+        self.timings: dict[str, float] = {}
+
+    def run(self, stage: str, fn: Callable, *args, **kwargs):
+        self.progress(stage, 0.0)
+        t0 = time.perf_counter()
+        out = fn(*args, **kwargs)
+        self.timings[stage] = self.timings.get(stage, 0.0) + time.perf_counter() - t0
+        self.progress(stage, 1.0)
+        return out
+
+
+def check_cloud(cloud: PointCloud) -> None:
+    if len(cloud) < MIN_POINTS:
+        raise TowerSkelError(f"the cloud has {len(cloud)} point(s); a graph needs at least {MIN_POINTS}",
+                             path=cloud.source or None)
+
+
+def skeleton_stats(skel: Skeleton) -> dict:
+    return {"skeleton_voxels": skel.n_voxels, "box": [int(v) for v in skel.box_shape]}
+
+
+def graph_from_skeleton(grid: VoxelGrid, skel: Skeleton, min_branch_length: int, offset, meta: dict
+                        ) -> tuple[SkeletonGraph, Lattice]:
+    """Skel2Graph3D graph of ``skel`` placed at the centres of mass of the points in its voxels."""
+    sg = skeleton_graph(skel.ijk, min_branch_length, presorted=True)
+    act = grid.active_index(sg.ijk)
+    if len(act) and act.min() < 0:
+        raise AssertionError("a skeleton voxel holds no point")
+    lat = graph_to_lattice(sg, grid.voxel_sums()[act], grid.counts[act], offset=offset, meta=meta)
+    return sg, lat
+
+
+def graph_stats(lattice: Lattice) -> dict:
+    deg = lattice.degree()
+    kinds = lattice.node_kind
+    from .lattice import NODE_END, NODE_JUNCTION
+
+    out = {
+        "nodes": lattice.n_nodes,
+        "beams": lattice.n_edges,
+        "end_nodes": int((kinds == NODE_END).sum()),
+        "junction_nodes": int((kinds == NODE_JUNCTION).sum()),
+        "nodes_without_beams": int((deg == 0).sum()),
+        "beam_voxels": int(lattice.edge_voxels.sum()),
+        "total_path_length_m": float(lattice.path_lengths().sum()) if lattice.n_edges else 0.0,
+    }
+    for key in ("isolated_voxels", "ignored_loops", "self_loops", "pruned_branches"):
+        out[key] = int(lattice.meta.get(f"graph_{key}", 0))
+    return out
+
+
+def empty_warnings(filtered: FilteredVoxels, skel: Skeleton | None, lattice: Lattice | None) -> list[str]:
+    g = filtered.grid
+    if filtered.n_kept == 0:
+        mx = int(g.counts.max()) if g.n_active else 0
+        return [f"threshold {filtered.threshold} is above the largest voxel count ({mx} points): "
+                f"no voxel is kept and the graph is empty; use a threshold of at most {mx}"]
+    out = []
+    if lattice is not None and lattice.n_edges == 0:
+        out.append(f"the skeleton ({0 if skel is None else skel.n_voxels} voxels) gave no beams: "
+                   "the kept voxels are too few or too scattered at this resolution and threshold")
+    if lattice is not None:
+        loops = int(lattice.meta.get("graph_ignored_loops", 0))
+        if loops:
+            out.append(f"{loops} closed loop(s) of skeleton voxels without a junction were ignored "
+                       "(as Skel2Graph3D does)")
+    return out
+
+
+def run_stages(grid: VoxelGrid, params: PipelineParams, stages: _Stages, offset, source: str = ""):
+    """Filter, skeletonize and graph an existing grid (shared by the pipeline and the sweep)."""
+    filtered = stages.run("filter", grid.filter, params.threshold)
+    fstats = filtered.stats().as_dict()
+    meta = {"resolution": grid.resolution, "threshold": params.threshold,
+            "min_branch_length": params.min_branch_length, "source": source, "stage": "raw skeleton"}
+    if filtered.n_kept == 0:
+        stages.progress("skeletonize", 0.0)
+        stages.progress("skeletonize", 1.0)
+        stages.progress("graph", 0.0)
+        stages.progress("graph", 1.0)
+        stages.timings.setdefault("skeletonize", 0.0)
+        stages.timings.setdefault("graph", 0.0)
+        lat = Lattice.empty(offset=offset, meta=meta)
+        return filtered, fstats, None, None, lat, empty_warnings(filtered, None, None)
+    skel = stages.run("skeletonize", skeletonize_voxels, filtered)
+    sg, lat = stages.run("graph", graph_from_skeleton, grid, skel, params.min_branch_length, offset, meta)
+    return filtered, fstats, skel, sg, lat, empty_warnings(filtered, skel, lat)
+
+
+def run_pipeline(cloud: PointCloud, params: PipelineParams | None = None,
+                 progress: ProgressFn | None = None) -> PipelineResult:
+    """Run voxelize -> filter -> skeletonize -> graph on ``cloud``."""
+    params = (params or PipelineParams()).validate()
+    if params.resolution is None:
+        raise ParameterError("resolution is required (automatic resolution is not available)")
+    check_cloud(cloud)
+    stages = _Stages(progress)
+    grid = stages.run("voxelize", voxelize, cloud.xyz, params.resolution)
+    filtered, fstats, skel, sg, lat, warnings = run_stages(grid, params, stages, cloud.offset, cloud.source)
+    return PipelineResult(
+        params=params,
+        voxel_stats=grid.stats(),
+        filter_stats=fstats,
+        lattice=lat,
+        timings=dict(stages.timings),
+        warnings=warnings,
+        skeleton_stats=skeleton_stats(skel) if skel is not None else {"skeleton_voxels": 0, "box": [0, 0, 0]},
+        graph_stats=graph_stats(lat),
+        source=cloud.source,
+        n_points=len(cloud),
+        offset=cloud.offset.copy(),
+        grid=grid,
+        skeleton=skel,
+        graph=sg,
+    )

@@ -1,0 +1,340 @@
+"""Stage 1 and 2 of the method: count points per voxel, keep the dense ones.
+
+Voxelization follows the method exactly: ``r`` is the voxel side, the grid
+origin is the cloud's minimum corner, a point ``(x, y, z)`` falls in voxel
+``i = floor((x - min x) / r)`` (same for ``j``, ``k``) and the grid has
+``floor((max - min) / r) + 1`` voxels along each axis.  A voxel's value is
+the number of points in it.
+
+The grid is never stored densely as floats.  :class:`VoxelGrid` holds the
+*active* voxels only (sorted linear indices ``(i * ny + j) * nz + k`` and their
+counts) plus, for every point, the number of its active voxel, so later
+stages can gather per-voxel sums of coordinates without another pass over a
+dense volume.  A resolution whose grid is too large for the 3-D thinning to
+fit in memory is refused before anything is allocated.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import ParameterError
+
+#: Bytes per grid voxel that the 3-D thinning needs at its peak (the bool
+#: volume of kept voxels, the padded uint8 working copy of scikit-image and
+#: its output).  Used to refuse resolutions up front.
+SKELETON_BYTES_PER_VOXEL = 3
+
+#: Above this many grid voxels the counts are computed by sorting the
+#: points' voxel indices instead of a dense ``bincount`` over the grid
+#: (which needs 12 bytes per grid voxel for the counts and the lookup).
+DENSE_COUNT_MAX_VOXELS = 64_000_000
+
+
+def memory_limit_bytes() -> int:
+    """The memory a single run may plan to use: half the physical RAM.
+
+    ``TOWERSKEL_MEMORY_LIMIT_GB`` overrides it (tests, shared machines).
+    """
+    env = os.environ.get("TOWERSKEL_MEMORY_LIMIT_GB")
+    if env:
+        try:
+            return int(float(env) * 1e9)
+        except ValueError:
+            pass
+    try:
+        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        total = 8_000_000_000
+    return int(total // 2)
+
+
+def _fmt_bytes(n: float) -> str:
+    for unit, scale in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if n >= scale:
+            return f"{n / scale:.3g} {unit}"
+    return f"{int(n)} B"
+
+
+def _fmt_count(n: int) -> str:
+    for unit, scale in (("T", 1e12), ("G", 1e9), ("M", 1e6), ("k", 1e3)):
+        if n >= scale:
+            return f"{n / scale:.3g} {unit}"
+    return str(n)
+
+
+def check_resolution(resolution) -> float:
+    """The resolution as a float, or :class:`ParameterError` when not a positive finite number."""
+    try:
+        r = float(resolution)
+    except (TypeError, ValueError):
+        raise ParameterError(f"resolution must be a number of metres, got {resolution!r}") from None
+    if not np.isfinite(r) or r <= 0:
+        raise ParameterError(f"resolution must be a positive number of metres, got {resolution!r}")
+    return r
+
+
+def check_threshold(threshold) -> int:
+    """The threshold as an int >= 0, or :class:`ParameterError`."""
+    try:
+        t = float(threshold)
+    except (TypeError, ValueError):
+        raise ParameterError(f"threshold must be a whole number of points >= 0, got {threshold!r}") from None
+    if not np.isfinite(t) or t < 0 or t != int(t):
+        raise ParameterError(f"threshold must be a whole number of points >= 0, got {threshold!r}")
+    return int(t)
+
+
+def grid_dims(lo: np.ndarray, hi: np.ndarray, resolution: float) -> tuple[int, int, int]:
+    """``floor((max - min) / r) + 1`` per axis, as Python ints (no overflow)."""
+    ext = (np.asarray(hi, dtype=np.float64) - np.asarray(lo, dtype=np.float64)) / resolution
+    if not np.all(np.isfinite(ext)):
+        raise ParameterError(f"resolution {resolution:g} m is too small for this cloud's extent")
+    return tuple(int(v) + 1 for v in np.floor(ext))
+
+
+def check_grid_fits(dims, resolution: float, limit: int | None = None) -> None:
+    """Refuse a grid whose 3-D thinning would not fit in memory."""
+    nx, ny, nz = (int(d) for d in dims)
+    nvox = nx * ny * nz
+    need = nvox * SKELETON_BYTES_PER_VOXEL
+    limit = memory_limit_bytes() if limit is None else int(limit)
+    if need <= limit:
+        return
+    coarser = resolution * (need / limit) ** (1.0 / 3.0) * 1.01
+    raise ParameterError(
+        f"resolution {resolution:g} m gives a grid of {nx}×{ny}×{nz} = {_fmt_count(nvox)} voxels, "
+        f"which would need about {_fmt_bytes(need)} for the 3-D thinning (limit {_fmt_bytes(limit)}); "
+        f"use a coarser resolution (at least {coarser:.3g} m)"
+    )
+
+
+@dataclass
+class FilterStats:
+    threshold: int
+    kept_voxels: int
+    accepted_points: int
+    rejected_points: int
+
+    def as_dict(self) -> dict:
+        return {"threshold": self.threshold, "kept_voxels": self.kept_voxels,
+                "accepted_points": self.accepted_points, "rejected_points": self.rejected_points}
+
+
+@dataclass
+class FilteredVoxels:
+    """The voxels of a grid that hold at least ``threshold`` points."""
+
+    grid: "VoxelGrid"
+    threshold: int
+    keep: np.ndarray  # (K,) int64 indices into grid.linear / grid.counts, ascending
+
+    @property
+    def n_kept(self) -> int:
+        return len(self.keep)
+
+    def stats(self) -> FilterStats:
+        accepted = int(self.grid.counts[self.keep].sum()) if self.n_kept else 0
+        return FilterStats(self.threshold, self.n_kept, accepted, self.grid.n_points - accepted)
+
+    def ijk(self) -> np.ndarray:
+        """(K, 3) int64 grid indices of the kept voxels."""
+        return self.grid.ijk(self.keep)
+
+
+@dataclass
+class VoxelGrid:
+    """Active voxels of a cloud at one resolution (never a dense float grid)."""
+
+    origin: np.ndarray  # (3,) float64 minimum corner of the cloud (local coordinates)
+    resolution: float
+    dims: tuple[int, int, int]  # (nx, ny, nz)
+    linear: np.ndarray  # (A,) int64 sorted linear indices (i * ny + j) * nz + k of active voxels
+    counts: np.ndarray  # (A,) int64 points per active voxel
+    point_voxel: np.ndarray  # (N,) int32/int64 index into linear/counts for every point
+    n_points: int
+    xyz: np.ndarray | None = field(default=None, repr=False)  # the points (local), for centres of mass
+    _sums: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def n_active(self) -> int:
+        return len(self.linear)
+
+    @property
+    def n_voxels(self) -> int:
+        nx, ny, nz = self.dims
+        return nx * ny * nz
+
+    def ijk(self, which=None) -> np.ndarray:
+        """(A, 3) int64 grid indices of the active voxels (or of ``which`` of them)."""
+        lin = self.linear if which is None else self.linear[which]
+        _, ny, nz = self.dims
+        k = lin % nz
+        t = lin // nz
+        return np.stack([t // ny, t % ny, k], axis=1)
+
+    def linear_index(self, ijk: np.ndarray) -> np.ndarray:
+        ijk = np.asarray(ijk, dtype=np.int64).reshape(-1, 3)
+        _, ny, nz = self.dims
+        return (ijk[:, 0] * ny + ijk[:, 1]) * nz + ijk[:, 2]
+
+    def active_index(self, ijk: np.ndarray) -> np.ndarray:
+        """Index into the active arrays of each grid voxel ``ijk`` (-1 where not active)."""
+        lin = self.linear_index(ijk)
+        pos = np.searchsorted(self.linear, lin)
+        pos = np.minimum(pos, max(self.n_active - 1, 0))
+        ok = self.n_active > 0
+        hit = (self.linear[pos] == lin) if ok else np.zeros(len(lin), bool)
+        return np.where(hit, pos, -1)
+
+    def voxel_sums(self) -> np.ndarray:
+        """(A, 3) float64 sum of the local coordinates of the points in each active voxel (cached)."""
+        if self._sums is None:
+            if self.xyz is None:
+                raise ValueError("this VoxelGrid was built without its points")
+            self._sums = np.empty((self.n_active, 3))
+            for c in range(3):
+                self._sums[:, c] = np.bincount(self.point_voxel, weights=self.xyz[:, c], minlength=self.n_active)
+        return self._sums
+
+    def sums_of(self, which: np.ndarray) -> np.ndarray:
+        """(len(which), 3) sum of the local coordinates of the points in the active voxels ``which``.
+
+        Uses the cached :meth:`voxel_sums` when present, else gathers only
+        the points of these voxels (one pass over the per-point voxel ids).
+        """
+        which = np.asarray(which, dtype=np.int64)
+        if self._sums is not None:
+            return self._sums[which]
+        if self.xyz is None:
+            raise ValueError("this VoxelGrid was built without its points")
+        lut = np.full(self.n_active, -1, dtype=np.int32 if len(which) < 2**31 else np.int64)
+        lut[which] = np.arange(len(which), dtype=lut.dtype)
+        lab = lut[self.point_voxel]
+        sel = np.flatnonzero(lab >= 0)
+        lab = lab[sel]
+        out = np.empty((len(which), 3))
+        for c in range(3):
+            out[:, c] = np.bincount(lab, weights=self.xyz[sel, c], minlength=len(which))
+        return out
+
+    def centres_of_mass(self, which: np.ndarray) -> np.ndarray:
+        """(len(which), 3) mean point of each active voxel in ``which``."""
+        return self.voxel_sums()[which] / self.counts[which, None]
+
+    def voxel_centres(self, ijk: np.ndarray) -> np.ndarray:
+        return self.origin + (np.asarray(ijk, dtype=np.float64) + 0.5) * self.resolution
+
+    def stats(self) -> dict:
+        """The method's statistics row for this resolution (JSON-able)."""
+        nx, ny, nz = self.dims
+        a = self.n_active
+        return {
+            "resolution": self.resolution,
+            "dims": [nx, ny, nz],
+            "dims_text": f"{nx}×{ny}×{nz}",
+            "grid_voxels": nx * ny * nz,
+            "active_voxels": a,
+            "mean_points_per_voxel": (self.n_points / a) if a else 0.0,
+            "max_points_per_voxel": int(self.counts.max()) if a else 0,
+            "points": self.n_points,
+        }
+
+    def filter(self, threshold) -> FilteredVoxels:
+        """Keep the voxels with ``count >= threshold`` (0 keeps every active voxel)."""
+        t = check_threshold(threshold)
+        if t <= 1:
+            keep = np.arange(self.n_active, dtype=np.int64)
+        else:
+            keep = np.flatnonzero(self.counts >= t)
+        return FilteredVoxels(self, t, keep)
+
+
+_CHUNK = 1 << 16  # points per block: a block's coordinates stay in cache
+
+
+def _min_max(xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-axis min and max of an (N, 3) array in one contiguous pass.
+
+    ``xyz.min(axis=0)`` iterates with an inner loop of length 3 and is slow;
+    folding 1024 rows into one row of 3072 values gives long inner loops.
+    """
+    n = len(xyz)
+    fold = 1024
+    k = (n // fold) * fold
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
+    if k:
+        a = np.ascontiguousarray(xyz[:k]).reshape(-1, 3 * fold)
+        lo = a.min(axis=0).reshape(fold, 3).min(axis=0)
+        hi = a.max(axis=0).reshape(fold, 3).max(axis=0)
+    if k < n:
+        lo = np.minimum(lo, xyz[k:].min(axis=0))
+        hi = np.maximum(hi, xyz[k:].max(axis=0))
+    return lo, hi
+
+
+def _linear_index(xyz: np.ndarray, lo: np.ndarray, r: float, ny: int, nz: int) -> np.ndarray:
+    """``(i * ny + j) * nz + k`` with ``i = floor((x - min x) / r)`` etc., block by block."""
+    n = len(xyz)
+    lin = np.empty(n, dtype=np.int64)
+    t = np.empty((min(n, _CHUNK), 3))
+    ijk = np.empty((min(n, _CHUNK), 3), dtype=np.int64)
+    for s in range(0, n, _CHUNK):
+        e = min(n, s + _CHUNK)
+        tt, ii, out = t[:e - s], ijk[:e - s], lin[s:e]
+        np.subtract(xyz[s:e], lo, out=tt)
+        tt /= r
+        ii[...] = tt  # tt >= 0, so the truncating cast is the floor
+        np.multiply(ii[:, 0], ny, out=out)
+        out += ii[:, 1]
+        out *= nz
+        out += ii[:, 2]
+    return lin
+
+
+def voxelize(xyz, resolution, *, memory_limit: int | None = None) -> VoxelGrid:
+    """Count the points of ``xyz`` (N×3, local metres) per voxel of side ``resolution``.
+
+    Raises :class:`ParameterError` for a resolution that is not a positive
+    number or whose grid would not fit in memory, and for an empty cloud.
+    """
+    r = check_resolution(resolution)
+    xyz = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
+    n = len(xyz)
+    if n == 0:
+        raise ParameterError("the cloud has no points to voxelize")
+    lo, hi = _min_max(xyz)  # NaN and inf propagate into the extremes
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+        raise ParameterError("the cloud has NaN or infinite coordinates")
+    dims = grid_dims(lo, hi, r)
+    check_grid_fits(dims, r, memory_limit)
+    nx, ny, nz = dims
+    nvox = nx * ny * nz
+    lin = _linear_index(xyz, lo, r, ny, nz)
+
+    index_dtype = np.int32 if n < 2**31 else np.int64
+    if nvox <= DENSE_COUNT_MAX_VOXELS:
+        dense = np.bincount(lin, minlength=nvox)
+        linear = np.flatnonzero(dense)
+        counts = dense[linear]
+        del dense
+        lut = np.zeros(nvox, dtype=index_dtype)
+        lut[linear] = np.arange(len(linear), dtype=index_dtype)
+        point_voxel = lut[lin]
+        del lut
+    else:
+        order = np.argsort(lin, kind="stable")
+        s = lin[order]
+        start = np.flatnonzero(np.r_[True, s[1:] != s[:-1]])
+        linear = s[start]
+        counts = np.diff(np.r_[start, n])
+        rank = np.repeat(np.arange(len(linear), dtype=index_dtype), counts)
+        point_voxel = np.empty(n, dtype=index_dtype)
+        point_voxel[order] = rank
+        del order, s, rank
+    return VoxelGrid(origin=lo, resolution=r, dims=dims, linear=linear.astype(np.int64, copy=False),
+                     counts=counts.astype(np.int64, copy=False), point_voxel=point_voxel, n_points=n, xyz=xyz)
