@@ -228,15 +228,151 @@ def _merge(points: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
     return rank[labels].astype(np.int64), first[order]
 
 
-def read_dxf(path, tolerance: float = 1e-6) -> Lattice:
-    """Rebuild a lattice from a DXF file (see the module notes for the rules)."""
+class _Entities:
+    """What :func:`read_dxf` takes from a DXF file (global coordinates)."""
+
+    def __init__(self):
+        self.offset = None
+        self.point_xyz, self.point_info = [], []
+        self.lines, self.line_info, self.line_cls = [], [], []
+        self.polys, self.poly_info, self.poly_layers = [], [], []
+
+    def add_point(self, xyz, xdata):
+        self.point_xyz.append(xyz)
+        self.point_info.append(xdata if xdata and xdata[0] == "node" and len(xdata) >= 4 else None)
+
+    def add_line(self, start, end, layer, xdata):
+        if layer.upper() == PATH_LAYER:
+            return
+        self.lines.append((start, end))
+        self.line_info.append(xdata if xdata and xdata[0] == "beam" and len(xdata) >= 3 else None)
+        self.line_cls.append(layer_class(layer))
+
+    def add_polyline(self, pts, layer, xdata):
+        pts = np.asarray(pts, dtype=np.float64).reshape(-1, 3)
+        if len(pts) < 2:
+            return
+        self.polys.append(pts)
+        self.poly_layers.append(layer)
+        self.poly_info.append(int(xdata[1]) if xdata and xdata[0] == "path" and len(xdata) >= 2 else None)
+
+    def set_offset(self, text):
+        try:
+            off = np.array([float(v) for v in str(text).split()], dtype=np.float64)
+        except ValueError:
+            return
+        if off.shape == (3,) and np.all(np.isfinite(off)):
+            self.offset = off
+
+
+def _scan_ascii(text: str) -> _Entities | None:
+    """Walk the tags of an ASCII DXF directly (ezdxf's loader is ~20x slower on big files).
+
+    Returns None when the file is not the plain ASCII layout this expects;
+    the caller then falls back to ezdxf, which also gives the error messages.
+    """
+    raw = text.split("\n")
+    if len(raw) < 4:
+        return None
+    codes = raw[0::2]
+    values = raw[1::2]
+    n = min(len(codes), len(values))
+    ents = _Entities()
+    i = 0
+    try:
+        # header: only the offset property
+        while i < n:
+            c, v = codes[i].strip(), values[i].strip()
+            if c == "2" and v == "ENTITIES" and i and values[i - 1].strip() == "SECTION":
+                break
+            if c == "9" and v == "$CUSTOMPROPERTYTAG" and i + 2 < n and values[i + 1].strip() == OFFSET_PROPERTY:
+                if values[i + 2].strip() == "$CUSTOMPROPERTY" and i + 3 < n:
+                    ents.set_offset(values[i + 3])
+            i += 1
+        else:
+            return ents if any(values[j].strip() == "EOF" for j in range(max(0, n - 3), n)) else None
+        i += 1
+        poly = None  # (points, layer, xdata) of the POLYLINE being read
+        while i < n:
+            kind = values[i].strip()
+            if codes[i].strip() != "0":
+                return None
+            if kind == "ENDSEC":
+                break
+            i += 1
+            layer, xyz, end, flags, paper = "0", [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], 0, False
+            xdata, in_xdata = [], False
+            while i < n:
+                c = codes[i].strip()
+                if c == "0":
+                    break
+                v = values[i]
+                if in_xdata:
+                    if c == "1001":
+                        in_xdata = v.strip() == APPID
+                    elif c == "1000":
+                        xdata.append(v.strip())
+                    elif c == "1071" or c == "1070":
+                        xdata.append(int(v))
+                elif c == "1001":
+                    in_xdata = v.strip() == APPID
+                elif c == "8":
+                    layer = v.strip()
+                elif c == "10":
+                    xyz[0] = float(v)
+                elif c == "20":
+                    xyz[1] = float(v)
+                elif c == "30":
+                    xyz[2] = float(v)
+                elif c == "11":
+                    end[0] = float(v)
+                elif c == "21":
+                    end[1] = float(v)
+                elif c == "31":
+                    end[2] = float(v)
+                elif c == "70":
+                    flags = int(v)
+                elif c == "67":
+                    paper = int(v) == 1
+                i += 1
+            if paper:
+                continue
+            if kind == "POINT":
+                ents.add_point(tuple(xyz), xdata)
+            elif kind == "LINE":
+                ents.add_line(tuple(xyz), tuple(end), layer, xdata)
+            elif kind == "POLYLINE":
+                poly = ([], layer, xdata) if flags & 8 else None
+            elif kind == "VERTEX":
+                if poly is not None:
+                    poly[0].append(tuple(xyz))
+            elif kind == "SEQEND":
+                if poly is not None:
+                    ents.add_polyline(poly[0], poly[1], poly[2])
+                poly = None
+        return ents
+    except (ValueError, IndexError):
+        return None
+
+
+def _scan_ezdxf(doc) -> _Entities:
+    ents = _Entities()
+    if doc.header.custom_vars.has_tag(OFFSET_PROPERTY):
+        ents.set_offset(doc.header.custom_vars.get(OFFSET_PROPERTY))
+    msp = doc.modelspace()
+    for e in msp.query("POINT"):
+        ents.add_point(_tup(e.dxf.location), _xdata(e))
+    for e in msp.query("LINE"):
+        ents.add_line(_tup(e.dxf.start), _tup(e.dxf.end), e.dxf.layer, _xdata(e))
+    for e in msp.query("POLYLINE"):
+        if e.is_3d_polyline:
+            ents.add_polyline([_tup(v.dxf.location) for v in e.vertices], e.dxf.layer, _xdata(e))
+    return ents
+
+
+def _read_with_ezdxf(path: Path) -> _Entities:
     import ezdxf
 
-    path = Path(path)
-    if not path.exists():
-        raise InputFileError("no such file", path)
-    if path.is_dir():
-        raise InputFileError("is a folder, expected a DXF file", path)
     try:
         doc = ezdxf.readfile(path)
     except ezdxf.DXFStructureError as exc:
@@ -248,41 +384,34 @@ def read_dxf(path, tolerance: float = 1e-6) -> Lattice:
         raise InputFileError(f"cannot read: {exc.strerror or exc}", path) from None
     except (UnicodeDecodeError, ValueError) as exc:
         raise InputFileError(f"cannot read as DXF ({type(exc).__name__})", path) from None
+    return _scan_ezdxf(doc)
 
-    offset = None
-    if doc.header.custom_vars.has_tag(OFFSET_PROPERTY):
-        try:
-            offset = np.array([float(v) for v in doc.header.custom_vars.get(OFFSET_PROPERTY).split()], dtype=np.float64)
-            if offset.shape != (3,) or not np.all(np.isfinite(offset)):
-                offset = None
-        except ValueError:
-            offset = None
 
-    msp = doc.modelspace()
-    point_xyz, point_info = [], []
-    for e in msp.query("POINT"):
-        point_xyz.append(_tup(e.dxf.location))
-        x = _xdata(e)
-        point_info.append(x if x and x[0] == "node" and len(x) >= 4 else None)
-    lines, line_info, line_cls = [], [], []
-    for e in msp.query("LINE"):
-        if e.dxf.layer.upper() == PATH_LAYER:
-            continue
-        lines.append((_tup(e.dxf.start), _tup(e.dxf.end)))
-        x = _xdata(e)
-        line_info.append(x if x and x[0] == "beam" and len(x) >= 3 else None)
-        line_cls.append(layer_class(e.dxf.layer))
-    polys, poly_info, poly_layers = [], [], []
-    for e in msp.query("POLYLINE"):
-        if not e.is_3d_polyline:
-            continue
-        pts = np.array([_tup(v.dxf.location) for v in e.vertices], dtype=np.float64).reshape(-1, 3)
-        if len(pts) < 2:
-            continue
-        polys.append(pts)
-        poly_layers.append(e.dxf.layer)
-        x = _xdata(e)
-        poly_info.append(int(x[1]) if x and x[0] == "path" and len(x) >= 2 else None)
+def read_dxf(path, tolerance: float = 1e-6) -> Lattice:
+    """Rebuild a lattice from a DXF file (see the module notes for the rules)."""
+    path = Path(path)
+    if not path.exists():
+        raise InputFileError("no such file", path)
+    if path.is_dir():
+        raise InputFileError("is a folder, expected a DXF file", path)
+    ents = None
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise InputFileError(f"cannot read: {exc.strerror or exc}", path) from None
+    if not data.startswith(b"AutoCAD Binary DXF"):
+        text = data.decode("utf-8", errors="replace").replace("\r\n", "\n")
+        ents = _scan_ascii(text)
+    if ents is None:
+        ents = _read_with_ezdxf(path)
+    return _build_lattice(ents, path, tolerance)
+
+
+def _build_lattice(ents: _Entities, path: Path, tolerance: float) -> Lattice:
+    offset = ents.offset
+    point_xyz, point_info = ents.point_xyz, ents.point_info
+    lines, line_info, line_cls = ents.lines, ents.line_info, ents.line_cls
+    polys, poly_info, poly_layers = ents.polys, ents.poly_info, ents.poly_layers
     if not lines and polys:  # a file of polylines only: each one is a beam
         for p, layer in zip(polys, poly_layers):
             lines.append((_tup(p[0]), _tup(p[-1])))
