@@ -28,7 +28,7 @@ CLASS_COLORS = {
     "other": (0.55, 0.55, 0.55, 1.0),  # grey
 }
 NODE_COLOR = (0.02, 0.02, 0.02, 1.0)
-CLOUD_COLOR = (0.62, 0.66, 0.72, 1.0)
+CLOUD_COLOR = (0.16, 0.19, 0.24, 1.0)  # dark blue-grey: the coloured tubes stand out
 
 #: Stored in the edge attribute ``member_class``: 0 unclassified / drawn by hand, k+1 = MEMBER_CLASSES[k].
 CLASS_CODES = ("",) + tuple(MEMBER_CLASSES)

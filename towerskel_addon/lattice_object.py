@@ -110,9 +110,9 @@ def fill_mesh(me, lat: Lattice, include_paths: bool) -> None:
     me.update()
 
 
-def mesh_fingerprint(obj) -> str:
+def mesh_fingerprint(obj, sync: bool = True) -> str:
     """Hash of positions, edges and transform: changes with any hand edit."""
-    if obj.mode == "EDIT":
+    if sync and obj.mode == "EDIT":
         obj.update_from_editmode()
     me = obj.data
     pos = np.empty(len(me.vertices) * 3, dtype=np.float32)
@@ -131,9 +131,9 @@ def is_lattice(obj) -> bool:
     return obj is not None and obj.type == "MESH" and obj.get(KIND_KEY) == "lattice"
 
 
-def is_edited(obj) -> bool:
-    """True when the mesh or its transform differs from what was built."""
-    return obj.get(FINGERPRINT_KEY) != mesh_fingerprint(obj)
+def is_edited(obj, sync: bool = True) -> bool:
+    """True when the mesh or its transform differs from what was built (``sync``: include Edit Mode changes)."""
+    return obj.get(FINGERPRINT_KEY) != mesh_fingerprint(obj, sync)
 
 
 def create_lattice_object(context, lat: Lattice, name: str, *, include_paths: bool, cloud_obj=None,

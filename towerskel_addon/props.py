@@ -42,11 +42,12 @@ class TOWERSKEL_PG_settings(bpy.types.PropertyGroup):
                      "mean points per voxel (see the statistics) is a good start"),
         default=1, min=1, soft_max=1000,
     )
-    min_branch_length: FloatProperty(
+    min_branch_length: IntProperty(
         name="Branch pruning",
-        description=("Remove end branches (spurs) shorter than this, metres; 0 keeps every branch. "
-                     "Spurs come from noise; too large a value also removes short real members"),
-        default=0.0, min=0.0, soft_max=2.0, unit="LENGTH", precision=3,
+        description=("Remove end branches (spurs) shorter than this many voxels (x resolution = metres); "
+                     "0 keeps every branch. Spurs come from noise; too large a value also removes short "
+                     "real members"),
+        default=0, min=0, soft_max=50,
     )
     points_source: EnumProperty(
         name="Points from",

@@ -1,0 +1,301 @@
+#!/usr/bin/env python3
+"""TowerSkel batch job: cloud(s) -> .blend with cloud and lattice, DXF, text, PNG.
+
+Two ways to run it, same options::
+
+    blender --background --python scripts/batch.py -- CLOUD [CLOUD|FOLDER ...] [options]
+    .venv/bin/python scripts/batch.py CLOUD [CLOUD|FOLDER ...] [options]     # the bpy module
+    .venv/bin/python scripts/batch.py --default-tower [options]             # the README's main job
+
+For each cloud (a folder stands for every supported cloud file in it) the
+script starts from an empty scene, imports the cloud with the add-on's
+import operator, runs the pipeline operator, exports the lattice with the
+export operator (DXF + text format), writes the run's JSON report, saves
+``<stem>.blend`` and, with ``--render``, ``<stem>.png`` (Workbench, lattice as
+coloured tubes over the grey cloud).  A file that fails is reported and the
+others still run; the exit status is 1 when any failed (2 for bad options).
+
+How the add-on is found, in this order:
+1. ``import towerskel`` -- the package installed from the repository
+   (``pip install -e .``, what ``scripts/dev.py`` does): the bpy-module case;
+2. an installed and enabled extension ``bl_ext.<repo>.towerskel`` -- the
+   real-Blender case (install the archive from ``scripts/build_extension.py``
+   first: it carries the wheels scipy, scikit-image, ezdxf... that Blender
+   lacks); it is enabled if installed but disabled;
+3. the repository this script sits in, loaded as package ``towerskel`` with
+   ``importlib`` (no ``sys.path`` change) -- works under any Python that has
+   the dependencies.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import importlib.util
+import json
+import math
+import os
+import sys
+import time
+import traceback
+from pathlib import Path
+
+import bpy
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def script_args(argv: list[str]) -> list[str]:
+    """Arguments meant for this script: after ``--`` under Blender, else after the script name."""
+    if "--" in argv:
+        return argv[argv.index("--") + 1:]
+    if bpy.app.binary_path and Path(bpy.app.binary_path).name.lower().startswith("blender") and "--python" in argv:
+        return []
+    return argv[1:]
+
+
+def load_towerskel():
+    """The TowerSkel package (add-on registered). See the module doc for the search order."""
+    try:
+        pkg = importlib.import_module("towerskel")
+        if hasattr(pkg, "register"):
+            pkg.register()
+            return pkg, "installed package 'towerskel'"
+    except ImportError:
+        pass
+    import addon_utils
+
+    for mod in addon_utils.modules(refresh=False):
+        name = mod.__name__
+        if name.startswith("bl_ext.") and name.endswith(".towerskel"):
+            addon_utils.enable(name, default_set=True)
+            return importlib.import_module(name), f"Blender extension {name}"
+    init = ROOT / "__init__.py"
+    if (ROOT / "blender_manifest.toml").is_file() and init.is_file():
+        spec = importlib.util.spec_from_file_location("towerskel", init, submodule_search_locations=[str(ROOT)])
+        pkg = importlib.util.module_from_spec(spec)
+        sys.modules["towerskel"] = pkg
+        spec.loader.exec_module(pkg)
+        pkg.register()
+        return pkg, f"source tree {ROOT}"
+    raise SystemExit("error: TowerSkel not found: install the extension or run from the repository")
+
+
+def parse(argv: list[str]) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(prog="batch.py", description="TowerSkel batch: cloud -> .blend, DXF, text, PNG")
+    ap.add_argument("clouds", nargs="*", help="cloud files or folders of clouds")
+    ap.add_argument("--default-tower", action="store_true",
+                    help="generate the default synthetic tower into the output folder and process it")
+    ap.add_argument("--points", type=int, default=6_200_000, help="points of the generated tower (default 6.2 M)")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the generated tower")
+    ap.add_argument("--preset", default="default", help="tower preset of the generator")
+    ap.add_argument("-o", "--out", type=Path, default=None,
+                    help="output folder (default: demo_output/ with --default-tower, else out/)")
+    ap.add_argument("-r", "--resolution", type=float, default=0.05, help="voxel size, metres (default 0.05)")
+    ap.add_argument("-t", "--threshold", type=int, default=None,
+                    help="minimum points per voxel (default 1; with --default-tower 5)")
+    ap.add_argument("--min-branch", type=int, default=0, help="prune end branches shorter than this many voxels")
+    ap.add_argument("--clean", action="store_true", help="also build, export and save the clean lattice")
+    ap.add_argument("--paths", action="store_true", help="followed paths as intermediate vertices in Blender")
+    ap.add_argument("--classes", default="", help="keep only these classification codes, e.g. 1,6")
+    ap.add_argument("--display-points", type=int, default=0,
+                    help="thin the cloud object to this many points (0 keeps all; the pipeline uses all)")
+    ap.add_argument("--render", action="store_true", help="render <stem>.png (on by default with --default-tower)")
+    ap.add_argument("--no-render", action="store_true", help="no PNG even with --default-tower")
+    ap.add_argument("--no-blend", action="store_true", help="do not save the .blend")
+    args = ap.parse_args(argv)
+    if not args.clouds and not args.default_tower:
+        ap.error("give at least one cloud (file or folder), or --default-tower")
+    if args.out is None:
+        args.out = ROOT / ("demo_output" if args.default_tower else "out")
+    if args.threshold is None:
+        args.threshold = 5 if args.default_tower else 1
+    args.render = (args.render or args.default_tower) and not args.no_render
+    return args
+
+
+def expand(clouds: list[str], exts) -> list[Path]:
+    out = []
+    for c in clouds:
+        p = Path(c)
+        if p.is_dir() and not (p / "points3D.bin").exists() and not (p / "sparse").is_dir():
+            found = sorted(q for q in p.iterdir() if q.is_file() and q.suffix.lower() in exts)
+            out.extend(found or [p])  # an empty folder is reported as a failure below
+        else:
+            out.append(p)
+    return out
+
+
+# ------------------------------------------------------------------ render
+def _bounds(objs):
+    import numpy as np
+
+    pts = []
+    for o in objs:
+        me = o.data
+        n = len(me.vertices)
+        if n == 0:
+            continue
+        a = np.empty(n * 3, dtype=np.float32)
+        me.attributes["position"].data.foreach_get("vector", a)
+        a = a.reshape(-1, 3)
+        pts.append(np.vstack([a.min(axis=0), a.max(axis=0)]))
+    allp = np.vstack(pts)
+    return allp.min(axis=0), allp.max(axis=0)
+
+
+def render_png(scene, cloud_obj, lattice_objs, path: Path, width: int = 1200) -> None:
+    """Workbench render: orthographic three-quarter view, white background, tubes over a grey cloud."""
+    import numpy as np
+    from mathutils import Vector
+
+    lo, hi = _bounds([cloud_obj] + lattice_objs)
+    size = hi - lo
+    height = float(max(size.max(), 1e-3))
+    for lat in lattice_objs:  # fatter tubes for the picture only (the .blend keeps them thin)
+        for mod in lat.modifiers:
+            if mod.type == "NODES" and mod.node_group and mod.node_group.name.startswith("TowerSkel Tubes"):
+                for item in mod.node_group.interface.items_tree:
+                    if getattr(item, "in_out", "") == "INPUT" and item.name == "Tube Radius":
+                        mod[item.identifier] = max(0.012, height / 1100)
+                    if getattr(item, "in_out", "") == "INPUT" and item.name == "Node Radius":
+                        mod[item.identifier] = max(0.02, height / 600)
+    for mod in cloud_obj.modifiers:  # points big enough to see at this scale
+        if mod.type == "NODES" and mod.node_group and mod.node_group.name.startswith("TowerSkel Points"):
+            for item in mod.node_group.interface.items_tree:
+                if getattr(item, "in_out", "") == "INPUT" and item.name == "Radius":
+                    mod[item.identifier] = max(float(mod[item.identifier]), height / 2500)
+    centre = Vector(((lo + hi) / 2).tolist())
+    direction = Vector((1.0, -1.35, 0.45)).normalized()
+    cam_data = bpy.data.cameras.new("TowerSkel camera")
+    cam_data.type = "ORTHO"
+    cam = bpy.data.objects.new("TowerSkel camera", cam_data)
+    scene.collection.objects.link(cam)
+    cam.location = centre + direction * (height * 3)
+    cam.rotation_euler = (-direction).to_track_quat("-Z", "Y").to_euler()
+    # fit the box: extents along the camera's right and up axes
+    rot = cam.rotation_euler.to_matrix()
+    right, up = rot.col[0], rot.col[1]
+    corners = [Vector((x, y, z)) - centre for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+    w = 2 * max(abs(c.dot(right)) for c in corners)
+    h = 2 * max(abs(c.dot(up)) for c in corners)
+    aspect = max(w, 1e-3) / max(h, 1e-3)
+    scene.render.resolution_x = width if aspect >= 1 else max(64, int(width * aspect * 1.0) // 2 * 2)
+    scene.render.resolution_y = int(width / aspect) // 2 * 2 if aspect >= 1 else width
+    scene.render.resolution_x = max(scene.render.resolution_x, 320)
+    cam_data.ortho_scale = max(w, h) * 1.08
+    cam_data.clip_end = height * 10
+    scene.camera = cam
+    scene.render.engine = "BLENDER_WORKBENCH"
+    shading = scene.display.shading
+    shading.light = "STUDIO"
+    shading.color_type = "MATERIAL"
+    shading.show_cavity = False
+    if scene.world is None:
+        scene.world = bpy.data.worlds.new("TowerSkel world")
+    scene.world.color = (1.0, 1.0, 1.0)
+    scene.render.film_transparent = False
+    scene.view_settings.view_transform = "Standard"  # white stays white
+    scene.render.image_settings.file_format = "PNG"
+    scene.render.filepath = str(path)
+    bpy.ops.render.render(write_still=True)
+    bpy.data.objects.remove(cam)
+    bpy.data.cameras.remove(cam_data)
+
+
+# -------------------------------------------------------------------- job
+def process(cloud_path: Path, args, out_dir: Path, log) -> dict:
+    """One cloud end to end; raises on failure (the caller reports and goes on)."""
+    bpy.ops.wm.read_homefile(use_empty=True)
+    scene = bpy.context.scene
+    s = scene.towerskel
+    s.resolution, s.threshold, s.min_branch_length = args.resolution, args.threshold, args.min_branch
+    s.output_raw, s.output_clean, s.include_paths = True, bool(args.clean), bool(args.paths)
+    s.import_classes, s.display_max_points = args.classes, args.display_points
+    stem = cloud_path.stem if cloud_path.is_file() else cloud_path.name
+    t0 = time.perf_counter()
+    bpy.ops.towerskel.import_cloud(filepath=str(cloud_path), classes=args.classes,
+                                   display_max_points=args.display_points)
+    cloud_obj = bpy.context.active_object
+    t_import = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    bpy.ops.towerskel.run()
+    t_run = time.perf_counter() - t0
+    lattices = [o for o in bpy.context.selected_objects if o.get("towerskel_kind") == "lattice"]
+    files = {}
+    for lat in lattices:
+        suffix = "_clean" if "clean" in lat.get("towerskel_params", "") and lat.name.endswith("clean") else "_lattice"
+        for o in bpy.context.view_layer.objects:
+            o.select_set(False)
+        lat.select_set(True)
+        bpy.context.view_layer.objects.active = lat
+        dxf = out_dir / f"{stem}{suffix}.dxf"
+        bpy.ops.towerskel.export_dxf(filepath=str(dxf), also_text=True)
+        files[f"dxf{suffix}"] = str(dxf)
+        files[f"txt{suffix}"] = str(dxf.with_suffix(".txt"))
+    report = json.loads(s.last_report) if s.last_report else {}
+    report["blender"] = {"import_seconds": t_import, "run_seconds": t_run, "objects": [o.name for o in lattices]}
+    rep_path = out_dir / f"{stem}_report.json"
+    rep_path.write_text(json.dumps(report, indent=1))
+    files["report"] = str(rep_path)
+    if args.render:
+        png = out_dir / f"{stem}.png"
+        render_png(scene, cloud_obj, lattices, png)
+        files["png"] = str(png)
+    if not args.no_blend:
+        blend = out_dir / f"{stem}.blend"
+        bpy.ops.wm.save_as_mainfile(filepath=str(blend), check_existing=False, compress=False)
+        files["blend"] = str(blend)
+    g = report.get("graph", {})
+    log(f"  {stem}: {report.get('points', 0):,} points, {g.get('nodes', '?')} nodes, {g.get('beams', '?')} beams "
+        f"(import {t_import:.1f} s, run {t_run:.1f} s)")
+    return files
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = script_args(sys.argv if argv is None else argv)
+    try:
+        args = parse(argv)
+    except SystemExit as ex:
+        return int(ex.code or 0) if isinstance(ex.code, int) else 2
+
+    def log(msg):
+        print(f"[batch] {msg}", flush=True)
+
+    pkg, how = load_towerskel()
+    log(f"TowerSkel from {how}")
+    core = importlib.import_module(pkg.__name__ + ".core")
+    io_mod = importlib.import_module(core.__name__ + ".io")
+    out_dir = args.out.resolve()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    clouds = expand(args.clouds, set(io_mod.SUPPORTED_EXTENSIONS))
+    if args.default_tower:
+        synth = importlib.import_module(core.__name__ + ".synthetic")
+        t0 = time.perf_counter()
+        log(f"generating the default tower ({args.points:,} points, seed {args.seed}) into {out_dir}")
+        made = synth.write_tower(out_dir, spec=args.preset, n_points=args.points, seed=args.seed)
+        log(f"  {made['cloud']} and truth {made['truth']} in {time.perf_counter() - t0:.1f} s")
+        clouds.insert(0, Path(made["cloud"]))
+    failed = []
+    for path in clouds:
+        log(f"{path}")
+        try:
+            files = process(path, args, out_dir, log)
+            for k, v in files.items():
+                log(f"    {k}: {v}")
+        except RuntimeError as ex:  # an operator's error report
+            msg = str(ex).strip().replace("Error: ", "").splitlines()
+            failed.append((path, msg[0] if msg else "failed"))
+            log(f"  FAILED {path}: {failed[-1][1]}")
+        except Exception as ex:  # keep going past anything else too
+            traceback.print_exc()
+            failed.append((path, f"{type(ex).__name__}: {ex}"))
+            log(f"  FAILED {path}: {failed[-1][1]}")
+    log(f"done: {len(clouds) - len(failed)} of {len(clouds)} clouds processed, outputs in {out_dir}")
+    for path, msg in failed:
+        log(f"  failed: {path}: {msg}")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,110 @@
+"""File > Import > Point Cloud (TowerSkel), and the panel's import button."""
+
+from __future__ import annotations
+
+import os
+import time
+
+import bpy
+from bpy.props import IntProperty, FloatProperty, StringProperty
+from bpy_extras.io_utils import ImportHelper
+
+from ..core.errors import TowerSkelError
+from . import cloud_object as co
+from .jobs import error_text
+
+
+def _glob() -> str:
+    try:
+        from ..core.io import SUPPORTED_EXTENSIONS
+        exts = list(SUPPORTED_EXTENSIONS)
+    except ImportError:
+        exts = [".ply", ".las", ".laz", ".xyz", ".txt", ".csv", ".pts", ".npy"]
+    return ";".join(f"*{e}" for e in exts) + ";points3D.bin;points3D.txt"
+
+
+def import_cloud(context, path: str, *, classes_text: str = "", display_max_points: int = 0,
+                 point_radius: float = 0.01):
+    """Read ``path`` with the core's reader and make the cloud object (active and selected)."""
+    from .ops_run import cached_read
+
+    classes = co.parse_classes(classes_text)
+    path = os.path.abspath(bpy.path.abspath(path))
+    t0 = time.perf_counter()
+    cloud = cached_read(path, classes)
+    t_read = time.perf_counter() - t0
+    name = os.path.basename(path.rstrip("/\\")) or "cloud"
+    stem = os.path.splitext(name)[0] if not os.path.isdir(path) else name
+    obj = co.create_cloud_object(context, cloud, stem, display_max_points=display_max_points,
+                                 point_radius=point_radius, source=path, classes=classes)
+    for o in context.view_layer.objects:
+        o.select_set(False)
+    obj.select_set(True)
+    context.view_layer.objects.active = obj
+    return obj, cloud, t_read, time.perf_counter() - t0 - t_read
+
+
+class TOWERSKEL_OT_import_cloud(bpy.types.Operator, ImportHelper):
+    """Import a point cloud (PLY, LAS/LAZ, text, NumPy, COLMAP) as a TowerSkel cloud object"""
+
+    bl_idname = "towerskel.import_cloud"
+    bl_label = "Import Point Cloud (TowerSkel)"
+    bl_options = {"REGISTER", "UNDO", "PRESET"}
+
+    filename_ext = ""
+    filter_glob: StringProperty(default=_glob(), options={"HIDDEN"})
+    classes: StringProperty(
+        name="Classes",
+        description="Keep only these classification codes (LAS/LAZ), comma separated; empty keeps all",
+        default="")
+    display_max_points: IntProperty(
+        name="Display points",
+        description="Thin the displayed cloud to at most this many points (0 keeps all); the pipeline "
+                    "re-reads every point from the file",
+        default=0, min=0)
+    point_radius: FloatProperty(name="Point size", description="Point radius in the viewport and renders",
+                                default=0.01, min=0.0001, unit="LENGTH", precision=4)
+
+    def invoke(self, context, event):
+        s = context.scene.towerskel
+        self.classes, self.display_max_points, self.point_radius = (
+            s.import_classes, s.display_max_points, s.point_radius)
+        return ImportHelper.invoke(self, context, event)
+
+    def execute(self, context):
+        if not self.filepath:
+            self.report({"ERROR"}, "no file chosen")
+            return {"CANCELLED"}
+        try:
+            obj, cloud, t_read, t_mesh = import_cloud(
+                context, self.filepath, classes_text=self.classes,
+                display_max_points=self.display_max_points, point_radius=self.point_radius)
+        except TowerSkelError as ex:
+            self.report({"ERROR"}, str(ex))
+            return {"CANCELLED"}
+        except Exception as ex:
+            self.report({"ERROR"}, error_text(ex))
+            return {"CANCELLED"}
+        shown = obj["towerskel_points_shown"]
+        extra = f" (showing {shown:,})" if shown != len(cloud) else ""
+        off = cloud.offset
+        self.report({"INFO"}, f"{len(cloud):,} points{extra} from {os.path.basename(self.filepath)} in "
+                              f"{t_read + t_mesh:.1f} s; offset ({off[0]:.3f}, {off[1]:.3f}, {off[2]:.3f})")
+        if cloud.dropped_nonfinite:
+            self.report({"WARNING"}, f"{cloud.dropped_nonfinite} points with NaN/inf coordinates were dropped")
+        return {"FINISHED"}
+
+
+def menu_import(self, context):
+    self.layout.operator(TOWERSKEL_OT_import_cloud.bl_idname, text="Point Cloud (TowerSkel)")
+
+
+classes = (TOWERSKEL_OT_import_cloud,)
+
+
+def register():
+    bpy.types.TOPBAR_MT_file_import.append(menu_import)
+
+
+def unregister():
+    bpy.types.TOPBAR_MT_file_import.remove(menu_import)

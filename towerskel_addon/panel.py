@@ -1,0 +1,164 @@
+"""View3D > Sidebar > TowerSkel."""
+
+from __future__ import annotations
+
+import json
+
+import bpy
+
+from . import cloud_object as co
+from . import lattice_object as lo
+
+SPACE, REGION, CATEGORY = "VIEW_3D", "UI", "TowerSkel"
+
+
+def _load(text: str):
+    try:
+        return json.loads(text) if text else None
+    except ValueError:
+        return None
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.3g}" if abs(v) < 1e4 else f"{v:,.0f}"
+    if isinstance(v, int):
+        return f"{v:,}"
+    return str(v)
+
+
+def _table(layout, header: list[str], rows: list[list]):
+    box = layout.box()
+    col = box.column(align=True)
+    flow = col.grid_flow(row_major=True, columns=len(header), even_columns=True, align=True)
+    for h in header:
+        flow.label(text=h)
+    for r in rows:
+        for v in r:
+            flow.label(text=_fmt(v))
+
+
+class TOWERSKEL_PT_main(bpy.types.Panel):
+    bl_space_type, bl_region_type, bl_category = SPACE, REGION, CATEGORY
+    bl_label = "TowerSkel"
+    bl_idname = "TOWERSKEL_PT_main"
+
+    def draw(self, context):
+        s = context.scene.towerskel
+        layout = self.layout
+        obj = context.active_object
+        col = layout.column(align=True)
+        col.operator("towerskel.import_cloud", text="Import Point Cloud", icon="IMPORT")
+        row = col.row(align=True)
+        row.prop(s, "import_classes")
+        row.prop(s, "display_max_points", text="Show")
+        if co.is_cloud(obj):
+            off = co.get_offset(obj)
+            box = layout.box()
+            box.label(text=f"Cloud: {obj.name}  ({obj.get('towerskel_points_total', 0):,} points)", icon="POINTCLOUD_DATA")
+            box.label(text=f"Offset: {off[0]:.3f}, {off[1]:.3f}, {off[2]:.3f}")
+        elif lo.is_lattice(obj):
+            box = layout.box()
+            state = "  (editing)" if obj.mode == "EDIT" else ("  (edited)" if lo.is_edited(obj, sync=False) else "")
+            box.label(text=f"Lattice: {obj.name}{state}", icon="MESH_DATA")
+            box.label(text=f"{len(obj.data.vertices)} vertices, {len(obj.data.edges)} edges")
+
+
+class TOWERSKEL_PT_params(bpy.types.Panel):
+    bl_space_type, bl_region_type, bl_category = SPACE, REGION, CATEGORY
+    bl_label = "Pipeline"
+    bl_parent_id = "TOWERSKEL_PT_main"
+
+    def draw(self, context):
+        s = context.scene.towerskel
+        layout = self.layout
+        col = layout.column()
+        col.prop(s, "resolution")
+        col.prop(s, "threshold")
+        col.prop(s, "min_branch_length")
+        col.operator("towerskel.auto_params", icon="AUTO")
+        col.prop(s, "points_source")
+        col.separator()
+        col.label(text="Outputs")
+        row = col.row(align=True)
+        row.prop(s, "output_raw", toggle=True)
+        row.prop(s, "output_clean", toggle=True)
+        col.prop(s, "include_paths")
+        col.prop(s, "replace")
+        col.separator()
+        col.operator("towerskel.run", icon="PLAY")
+        if s.status:
+            col.label(text=s.status, icon="INFO")
+
+
+class TOWERSKEL_PT_stats(bpy.types.Panel):
+    bl_space_type, bl_region_type, bl_category = SPACE, REGION, CATEGORY
+    bl_label = "Statistics"
+    bl_parent_id = "TOWERSKEL_PT_main"
+
+    def draw(self, context):
+        rep = _load(context.scene.towerskel.last_report)
+        layout = self.layout
+        if not rep:
+            layout.label(text="Run the pipeline to see statistics")
+            return
+        v, f, g = rep.get("voxels", {}), rep.get("filter", {}), rep.get("graph", {})
+        layout.label(text="Voxels")
+        _table(layout, ["r (m)", "grid", "active", "mean/voxel", "max/voxel"],
+               [[v.get("resolution", ""), v.get("dims_text", ""), v.get("active_voxels", ""),
+                 v.get("mean_points_per_voxel", ""), v.get("max_points_per_voxel", "")]])
+        layout.label(text="Threshold")
+        _table(layout, ["threshold", "accepted", "rejected", "nodes", "beams"],
+               [[f.get("threshold", ""), f.get("accepted_points", ""), f.get("rejected_points", ""),
+                 g.get("nodes", ""), g.get("beams", "")]])
+        if rep.get("clean"):
+            layout.label(text=f"Clean lattice: {rep['clean']['nodes']} joints, {rep['clean']['beams']} members")
+        t = rep.get("timings", {})
+        if t:
+            layout.label(text="Seconds: " + ", ".join(f"{k} {x:.1f}" for k, x in t.items()))
+        for w in rep.get("warnings", []):
+            layout.label(text=w, icon="ERROR")
+
+
+class TOWERSKEL_PT_export(bpy.types.Panel):
+    bl_space_type, bl_region_type, bl_category = SPACE, REGION, CATEGORY
+    bl_label = "Export"
+    bl_parent_id = "TOWERSKEL_PT_main"
+
+    def draw(self, context):
+        s = context.scene.towerskel
+        col = self.layout.column()
+        col.prop(s, "export_text")
+        col.operator("towerskel.export_dxf", text="Export Lattice DXF", icon="EXPORT")
+
+
+class TOWERSKEL_PT_sweep(bpy.types.Panel):
+    bl_space_type, bl_region_type, bl_category = SPACE, REGION, CATEGORY
+    bl_label = "Sweep"
+    bl_parent_id = "TOWERSKEL_PT_main"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        s = context.scene.towerskel
+        layout = self.layout
+        col = layout.column()
+        col.prop(s, "sweep_resolutions")
+        col.prop(s, "sweep_thresholds")
+        col.prop(s, "sweep_csv")
+        col.operator("towerskel.sweep", icon="SORTSIZE")
+        rep = _load(s.sweep_report)
+        if not rep:
+            return
+        vox = rep.get("voxels", [])
+        if vox:
+            cols = [c for c in ("resolution", "dims_text", "active_voxels", "mean_points_per_voxel",
+                                "max_points_per_voxel") if c in vox[0]]
+            _table(layout, cols, [[r.get(c, "") for c in cols] for r in vox])
+        counts = rep.get("counts", [])
+        if counts:
+            cols = [c for c in ("resolution", "threshold", "accepted_points", "rejected_points", "nodes", "beams")
+                    if c in counts[0]] or list(counts[0])[:6]
+            _table(layout, cols, [[r.get(c, "") for c in cols] for r in counts])
+
+
+classes = (TOWERSKEL_PT_main, TOWERSKEL_PT_params, TOWERSKEL_PT_stats, TOWERSKEL_PT_export, TOWERSKEL_PT_sweep)
