@@ -66,7 +66,7 @@ class TowerSpec:
     bracing: str | tuple[str, ...] = "X"  # X | K | single, for all faces or one per face
     horizontals: bool = True  # a horizontal on every face at each level joint (not at the ground)
     base_horizontals: bool = False  # also at ground level
-    plan_levels: tuple[int, ...] = (3, 5, 7, 9)  # level joints (1 = top of level 1) with plan bracing
+    plan_levels: tuple[int, ...] | None = None  # level joints (1 = top of level 1) with plan bracing; None: auto
     # --- member sizes (outer width of the angle / box / tube section)
     leg_width: tuple[float, float] = (0.12, 0.08)  # at the base, at the top
     diagonal_width: float = 0.06
@@ -110,7 +110,8 @@ class TowerSpec:
         self.top = tuple(float(v) for v in np.broadcast_to(self.top, 2))
         self.origin = tuple(float(v) for v in self.origin)
         self.leg_width = tuple(float(v) for v in np.broadcast_to(self.leg_width, 2))
-        self.plan_levels = tuple(int(v) for v in self.plan_levels)
+        if self.plan_levels is not None:
+            self.plan_levels = tuple(int(v) for v in self.plan_levels)
         if self.level_heights is not None:
             self.level_heights = tuple(float(v) for v in self.level_heights)
         self.bracing = _normalise_bracing(self.bracing, self.n_legs)
@@ -152,6 +153,15 @@ class TowerSpec:
             h = np.full(self.n_levels, self.height / self.n_levels)
         return np.r_[0.0, np.cumsum(h)]
 
+    def plan_joints(self) -> tuple[int, ...]:
+        """Level joints with plan bracing: ``plan_levels``, or by default every second joint
+        from the third, the top of the taper and the top (3, 5, 7, 9 for the case study)."""
+        if self.plan_levels is not None:
+            return self.plan_levels
+        nl = self.n_levels
+        auto = set(range(3, nl + 1, 2)) | {nl} | ({self.taper_levels} if self.taper_levels else set())
+        return tuple(sorted(j for j in auto if j >= 1))
+
     def to_dict(self) -> dict:
         d = asdict(self)
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in d.items()}
@@ -176,8 +186,8 @@ def _normalise_bracing(bracing, n_faces: int) -> tuple[str, ...]:
         if key is None:
             raise ParameterError(f"bracing must be X, K or single (single-diagonal), not {b!r}")
         out.append(key)
-    if len(out) == 1:
-        out = out * n_faces
+    if len(set(out)) == 1:  # one pattern for every face (also after changing the number of legs)
+        out = out[:1] * n_faces
     if len(out) != n_faces:
         raise ParameterError(f"bracing needs one pattern or {n_faces} (one per face), got {len(out)}")
     return tuple(out)
@@ -321,7 +331,7 @@ def build_tower(spec: TowerSpec | None = None) -> Lattice:
                        spec.horizontal_width, prof)
 
     # plan bracing: X (4 legs) or Y (3 legs) with a joint on the axis
-    for j in spec.plan_levels:
+    for j in spec.plan_joints():
         if not 0 <= j <= nl:
             raise ParameterError(f"plan level {j} is outside 0..{nl}")
         ic = B.node(("axis", j), [0.0, 0.0, zl[j]])

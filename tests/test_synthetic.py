@@ -1,0 +1,266 @@
+"""The synthetic tower generator: geometry of the truth, the sampled cloud, files and the command."""
+
+import math
+
+import numpy as np
+import pytest
+
+from towerskel.core.cli import main
+from towerskel.core.errors import ParameterError
+from towerskel.core.export.text_format import read_lattice_text
+from towerskel.core.io import read_cloud
+from towerskel.core.lattice import MEMBER_CLASSES
+from towerskel.core.score import _SegmentIndex
+from towerskel.core.synthetic import (LABEL_BLOB, LABEL_OUTLIER, PRESETS, TowerSpec, build_tower, default_tower,
+                                      get_preset, sample_cloud, truth_joints, write_tower)
+
+
+def _by_class(lat, cls):
+    return np.array([c == cls for c in lat.edge_class])
+
+
+def _lengths(lat):
+    return lat.edge_lengths()
+
+
+# ------------------------------------------------------------------ the truth
+def test_default_tower_matches_the_case_study():
+    t = build_tower(get_preset("default"))
+    spec = get_preset("default")
+    z = np.array(t.meta["levels_z"])
+    assert len(z) == 10 and z[0] == 0 and z[-1] == pytest.approx(35.0)  # 9 levels
+    assert set(t.edge_class) == set(MEMBER_CLASSES)
+    legs = _by_class(t, "leg")
+    assert legs.sum() == 4 * 9  # 4 legs split at each of the 9 level joints
+    # ground section 4 x 3.57 m, top section 1.80 m, constant over the four upper levels
+    ground = t.nodes[(np.abs(t.nodes[:, 2]) < 1e-9) & (t.node_kind == 3)]
+    assert np.ptp(ground[:, 0]) == pytest.approx(4.0) and np.ptp(ground[:, 1]) == pytest.approx(3.57)
+    leg_ends = t.nodes[t.edges[legs].ravel()]
+    for zz in z[5:]:
+        ring = np.unique(leg_ends[np.abs(leg_ends[:, 2] - zz) < 1e-9], axis=0)
+        assert len(ring) == 4
+        assert np.ptp(ring[:, 0]) == pytest.approx(1.80) and np.ptp(ring[:, 1]) == pytest.approx(1.80)
+    ring4 = np.unique(leg_ends[np.abs(leg_ends[:, 2] - z[3]) < 1e-9], axis=0)
+    assert 1.80 < np.ptp(ring4[:, 0]) < 4.0  # still tapering below the fifth level
+    # antenna pole ends 3 m above the top, three arms, a ladder
+    assert t.nodes[:, 2].max() == pytest.approx(spec.height + 3.0)
+    items = t.meta["member_item"]
+    assert items.count("arm") == 3 and items.count("antenna") == 6
+    assert items.count("ladder_rail") > 100 and items.count("ladder_rung") > 100
+    # true joints: structural degree >= 3; X crossings are degree-4 joints in the middle of two diagonals
+    deg = t.degree()
+    joints = truth_joints(t)
+    assert len(joints) < 100 and np.all(deg[joints] >= 3)
+    diag = t.edges[_by_class(t, "diagonal")]
+    dcount = np.bincount(diag.ravel(), minlength=t.n_nodes)
+    crossings = np.flatnonzero((dcount == 4) & (deg == 4))
+    assert len(crossings) == 9 * 4  # one per panel and face
+    # a crossing splits both diagonals into collinear halves
+    c = crossings[0]
+    nb = [b if a == c else a for a, b in diag if c in (a, b)]
+    dirs = t.nodes[nb] - t.nodes[c]
+    dirs /= np.linalg.norm(dirs, axis=1)[:, None]
+    assert sorted(np.round(dirs @ dirs.T, 9).ravel())[:4] == pytest.approx([-1, -1, -1, -1])
+    t.validate()
+
+
+def test_triangular_has_three_legs_and_y_plan_bracing():
+    t = build_tower(get_preset("triangular"))
+    legs = _by_class(t, "leg")
+    assert legs.sum() == 3 * 9
+    ground = t.nodes[np.abs(t.nodes[:, 2]) < 1e-9]
+    ground_legs = np.unique(t.nodes[t.edges[legs].ravel()][np.abs(t.nodes[t.edges[legs].ravel()][:, 2]) < 1e-9], axis=0)
+    assert len(ground_legs) == 3
+    sides = np.linalg.norm(ground_legs - np.roll(ground_legs, 1, axis=0), axis=1)
+    assert sides == pytest.approx([4.0, 4.0, 4.0])
+    assert len(ground) >= 3
+    plan = t.edges[_by_class(t, "plan")]
+    centre_deg = np.bincount(plan.ravel(), minlength=t.n_nodes)
+    assert np.all(centre_deg[centre_deg > 1] == 3)  # Y: three plan members meet on the axis
+
+
+def test_k_and_single_diagonal_bracing():
+    k = build_tower(get_preset("k-brace"))
+    assert _by_class(k, "diagonal").sum() == 9 * 4 * 2
+    assert _by_class(k, "leg").sum() == 4 * 9 * 2  # each leg split at its K joints (one per level)
+    legs = k.edges[_by_class(k, "leg")]
+    diag = k.edges[_by_class(k, "diagonal")]
+    mid = np.flatnonzero(np.bincount(diag.ravel(), minlength=k.n_nodes) == 2)
+    mid = [m for m in mid if np.bincount(legs.ravel(), minlength=k.n_nodes)[m] == 2 and k.degree()[m] == 4]
+    assert len(mid) == 9 * 4  # mid-height leg joints with two diagonals: the K
+    s = build_tower(get_preset("single-diagonal"))
+    d = s.edges[_by_class(s, "diagonal")]
+    assert len(d) == 9 * 4
+    # alternating: on the front face (y < 0) the diagonals lean left and right by turns, level by level
+    lo_hi = [(a, b) if s.nodes[a, 2] < s.nodes[b, 2] else (b, a) for a, b in d]
+    front = sorted((s.nodes[a, 2], np.sign(s.nodes[b, 0] - s.nodes[a, 0])) for a, b in lo_hi
+                   if s.nodes[a, 1] < 0 and s.nodes[b, 1] < 0)
+    assert len(front) == 9
+    signs = [sg for _, sg in front]
+    assert all(signs[i] == -signs[i + 1] for i in range(8))
+
+
+def test_mixed_bracing_per_face_and_heights():
+    t = build_tower(TowerSpec(bracing=("X", "K", "single", "X"), height=20.0, taper_levels=3, straight_levels=2))
+    assert len(t.meta["levels_z"]) == 6 and t.meta["levels_z"][-1] == pytest.approx(20.0)
+    tall = build_tower(get_preset("tall-slender"))
+    assert tall.nodes[:, 2].max() == pytest.approx(53.0)
+    assert _by_class(tall, "leg").sum() == 4 * 12
+
+
+def test_tilt_moves_the_axis():
+    spec = TowerSpec(tilt_deg=3.0, tilt_azimuth_deg=90.0, ladder=False)
+    t = build_tower(spec)
+    axis = np.array(t.meta["axis"])
+    assert math.degrees(math.acos(axis[2])) == pytest.approx(3.0)
+    top = t.nodes[np.argmax(t.nodes[:, 2])]
+    assert top[1] == pytest.approx(38.0 * math.sin(math.radians(3.0)))  # leans towards +y
+    assert abs(top[0]) < 1e-9
+    assert build_tower(TowerSpec()).meta["axis"] == [0.0, 0.0, 1.0]
+
+
+def test_bad_specs_are_refused():
+    with pytest.raises(ParameterError):
+        TowerSpec(section="hexagonal")
+    with pytest.raises(ParameterError):
+        TowerSpec(bracing="W")
+    with pytest.raises(ParameterError):
+        TowerSpec(bracing=("X", "K"))
+    with pytest.raises(ParameterError):
+        TowerSpec(noise=-1)
+    with pytest.raises(ParameterError):
+        get_preset("eiffel")
+    with pytest.raises(ParameterError):
+        build_tower(TowerSpec(plan_levels=(12,)))
+    assert set(PRESETS) >= {"default", "triangular", "k-brace", "single-diagonal", "tall-slender", "short-wide",
+                            "noisy", "clean"}
+    for name in PRESETS:
+        build_tower(get_preset(name)).validate()
+
+
+# ------------------------------------------------------------------ the cloud
+SMALL = TowerSpec(height=12.0, taper_levels=2, straight_levels=1, base=(3.0, 2.8), top=(1.6, 1.6),
+                  plan_levels=(2, 3), rung_spacing=0.6)
+
+
+def test_cloud_is_deterministic_and_exact_in_size():
+    t = build_tower(SMALL)
+    a = sample_cloud(t, 30_000, seed=5)
+    b = sample_cloud(t, 30_000, seed=5)
+    c = sample_cloud(t, 30_000, seed=6)
+    assert np.array_equal(a.xyz, b.xyz)
+    assert not np.array_equal(a.xyz, c.xyz)
+    for n in (1, 999, 12_345):
+        assert len(sample_cloud(t, n, seed=1)) == n
+    with pytest.raises(ParameterError):
+        sample_cloud(t, 0)
+
+
+def test_points_lie_on_members_with_the_requested_noise():
+    t = build_tower(SMALL)
+    cloud, labels = sample_cloud(t, 40_000, seed=2, noise=0.0, blob_fraction=0.0, outlier_fraction=0.0,
+                                 with_labels=True)
+    assert np.all(labels >= 0)
+    width = np.array(t.meta["member_width"])
+    depth = np.array(t.meta["member_depth"])
+    a, b = t.nodes[t.edges[labels, 0]], t.nodes[t.edges[labels, 1]]
+    ab = b - a
+    s = np.clip(((cloud.xyz - a) * ab).sum(1) / (ab * ab).sum(1), 0, 1)
+    dist = np.linalg.norm(cloud.xyz - (a + s[:, None] * ab), axis=1)
+    half_diag = np.hypot(width[labels], depth[labels]) * 0.75  # angle sections sit off-centre
+    assert np.all(dist <= half_diag + 1e-9)
+    assert np.median(dist / width[labels]) > 0.2  # on the surface, not on the axis
+    # jitter: with 2 cm noise the spread grows by about that much
+    noisy = sample_cloud(t, 40_000, seed=2, noise=0.02, blob_fraction=0.0, outlier_fraction=0.0)
+    idx = _SegmentIndex(t.nodes[t.edges[:, 0]], t.nodes[t.edges[:, 1]], 0.01)
+    d0, _ = idx.query(cloud.xyz, 1.0)
+    d1, _ = idx.query(noisy.xyz, 1.0)
+    # two of the three jitter components are across the member: mean squared distance grows by 2 sigma^2
+    assert np.mean(d1 ** 2) - np.mean(d0 ** 2) == pytest.approx(2 * 0.02 ** 2, rel=0.3)
+
+
+def test_blobs_outliers_density_and_gaps():
+    t = build_tower(SMALL)
+    n = 60_000
+    cloud, labels = sample_cloud(t, n, seed=3, blob_fraction=0.05, outlier_fraction=0.01, with_labels=True)
+    assert (labels == LABEL_BLOB).sum() == round(0.05 * n)
+    assert (labels == LABEL_OUTLIER).sum() == round(0.01 * n)
+    lo, hi = t.nodes.min(0) - 1.0, t.nodes.max(0) + 1.0
+    out = cloud.xyz[labels == LABEL_OUTLIER]
+    assert np.all((out >= lo) & (out <= hi))
+    idx = _SegmentIndex(t.nodes[t.edges[:, 0]], t.nodes[t.edges[:, 1]], 0.01)
+    d_blob, _ = idx.query(cloud.xyz[labels == LABEL_BLOB], 2.0)
+    assert np.median(d_blob) < 0.15  # blobs hug the members
+    # density falls with height: the legs' points per square metre of surface, bottom level vs top level
+    legs = np.flatnonzero(_by_class(t, "leg"))
+    z = np.array(t.meta["levels_z"])
+    width = np.array(t.meta["member_width"])
+    level_legs = [[e for e in legs if abs(t.nodes[t.edges[e], 2].min() - z[lev]) < 1e-9] for lev in (0, 2)]
+
+    def per_area(lab):
+        return [np.isin(lab, ids).sum() / (_lengths(t)[ids] * width[ids]).sum() for ids in level_legs]
+
+    falling = per_area(labels)
+    assert falling[1] < 0.85 * falling[0]
+    flat, flat_labels = sample_cloud(t, n, seed=3, density_falloff=0.0, density_variation=0.0, gap_fraction=0.0,
+                                     blob_fraction=0.0, outlier_fraction=0.0, with_labels=True)
+    even = per_area(flat_labels)
+    assert even[1] / even[0] == pytest.approx(1.0, rel=0.1)
+
+    # occlusion gaps: with every member gapped, long members show a stretch without points
+    def longest_gap(cl, lab, e):
+        a, b = t.nodes[t.edges[e]]
+        s = np.sort((cl.xyz[lab == e] - a) @ (b - a) / np.dot(b - a, b - a)) * np.linalg.norm(b - a)
+        return np.diff(s).max()
+
+    long = [e for e in legs][:4]
+    gapped, gl = sample_cloud(t, n, seed=4, gap_fraction=1.0, gap_length=(0.3, 0.3), blob_fraction=0.0,
+                              outlier_fraction=0.0, noise=0.0, with_labels=True)
+    assert all(longest_gap(gapped, gl, e) > 0.25 for e in long)
+    assert all(longest_gap(flat, flat_labels, e) < 0.1 for e in long)
+
+
+def test_georeferenced_tower_keeps_local_coordinates_small():
+    spec = get_preset("georef").with_(ladder=False)
+    cloud, truth = default_tower(20_000, seed=1, spec=spec)
+    assert np.allclose(truth.offset, [500000.0, 5400000.0, 100.0])
+    assert np.all(np.abs(cloud.offset) > 95) and np.abs(cloud.xyz).max() < 100
+    g = cloud.global_xyz()
+    assert g[:, 0].min() > 499_990 and g[:, 1].max() < 5_400_010 and g[:, 2].min() > 98
+
+
+def test_write_tower_round_trip(tmp_path):
+    res = write_tower(tmp_path, SMALL, n_points=5_000, seed=7)
+    cloud = read_cloud(res["cloud"])
+    truth = read_lattice_text(res["truth"])
+    mem_cloud, mem_truth = default_tower(5_000, seed=7, spec=SMALL)
+    assert len(cloud) == 5_000
+    assert np.allclose(cloud.global_xyz(), mem_cloud.global_xyz(), atol=1e-9)
+    assert truth.edge_class == mem_truth.edge_class
+    assert np.allclose(truth.global_nodes(), mem_truth.global_nodes(), atol=1e-9)
+    assert "member_width" not in truth.meta and truth.meta["spec"]["height"] == 12.0
+    assert res["truth_dxf"] is not None and res["truth_dxf"].exists() and res["info"].exists()
+    # a truth read back from the file still drives the sampler (spec in the header)
+    assert len(sample_cloud(truth, 1000, seed=1)) == 1000
+
+
+def test_generate_command(tmp_path, capsys):
+    out = tmp_path / "k"
+    assert main(["generate", "--preset", "k-brace", "--points", "2e4", "--seed", "3", "-o", str(out), "-q"]) == 0
+    text = capsys.readouterr().out
+    assert "true joints" in text and (out / "tower.ply").exists() and (out / "tower_truth.txt").exists()
+    first = (out / "tower.ply").read_bytes()
+    assert main(["generate", "--preset", "k-brace", "--points", "2e4", "--seed", "3", "-o", str(out), "-q"]) == 0
+    assert (out / "tower.ply").read_bytes() == first  # same seed, same cloud; own outputs are replaced
+    (out / "tower_truth.txt").write_text("edited by hand\n")
+    assert main(["generate", "--points", "1000", "-o", str(out), "-q"]) == 2
+    assert "refusing to overwrite" in capsys.readouterr().err
+    assert (out / "tower_truth.txt").read_text() == "edited by hand\n"
+    assert main(["generate", "--preset", "nope", "-o", str(tmp_path / "x")]) == 2
+    assert "unknown tower preset" in capsys.readouterr().err
+    assert main(["generate", "--points", "0", "-o", str(tmp_path / "x")]) == 2
+    assert main(["generate", "--section", "triangular", "--tilt", "2", "--noise", "0.03", "--points", "3000",
+                 "--georef", "500000", "5400000", "100", "--no-dxf", "-o", str(tmp_path / "t"), "-q"]) == 0
+    t = read_lattice_text(tmp_path / "t" / "tower_truth.txt")
+    assert sum(c == "leg" for c in t.edge_class) == 27 and t.meta["spec"]["tilt_deg"] == 2.0
+    assert not (tmp_path / "t" / "tower_truth.dxf").exists()
