@@ -68,6 +68,14 @@ def read_model(model_dir: str | os.PathLike) -> RawCloud:
         import pycolmap
     except ImportError:
         raise fail(p, "reading a COLMAP model needs the 'pycolmap' package (pip install pycolmap)") from None
+    for ext in (".bin", ".txt"):
+        if os.path.isfile(os.path.join(p, "points3D" + ext)):
+            missing = [f + ext for f in ("cameras", "images") if not os.path.isfile(os.path.join(p, f + ext))]
+            if missing:
+                raise fail(p, f"incomplete COLMAP model: {', '.join(missing)} missing beside points3D{ext}")
+            break
+    if os.path.isfile(os.path.join(p, "points3D.bin")):
+        check_points3d_bin(os.path.join(p, "points3D.bin"))
     try:
         rec = pycolmap.Reconstruction(p)
     except Exception as exc:  # pycolmap raises ValueError/RuntimeError with C++ file:line prefixes
@@ -84,3 +92,32 @@ def read_model(model_dir: str | os.PathLike) -> RawCloud:
         xyz[k] = pt.xyz
         colors[k] = pt.color
     return RawCloud(xyz=xyz, colors=colors)
+
+
+def check_points3d_bin(path: str) -> None:
+    """Walk the records of a binary points3D file and refuse it when cut short or overlong.
+
+    pycolmap can spend minutes on a truncated points3D.bin (it reads garbage
+    track lengths), so the layout is checked first: uint64 count, then per
+    point id (u64), xyz (3 f64), rgb (3 u8), error (f64), track length (u64)
+    and that many (u32 image id, u32 point2D index) pairs.
+    """
+    import struct
+
+    with open(path, "rb") as f:
+        data = f.read()
+    if len(data) < 8:
+        raise fail(path, "truncated points3D.bin: shorter than its 8-byte point count")
+    (n,) = struct.unpack_from("<Q", data, 0)
+    o, size = 8, len(data)
+    unpack = struct.Struct("<Q").unpack_from
+    for i in range(n):
+        if o + 51 > size:
+            raise fail(path, f"truncated points3D.bin: it declares {n} points but ends after {i}")
+        (track,) = unpack(data, o + 43)
+        o += 51 + 8 * track
+        if o > size:
+            raise fail(path, f"truncated points3D.bin: it declares {n} points but ends inside point {i + 1}")
+    if o != size:
+        raise fail(path, f"points3D.bin declares {n} points but holds {size - o} more bytes: "
+                         "the count understates the data")

@@ -24,9 +24,19 @@ def read_las(path: str | os.PathLike) -> RawCloud:
     except ImportError:  # a dependency of the project; say so plainly
         raise fail(p, "reading LAS/LAZ needs the 'laspy' package (pip install laspy lazrs)") from None
     try:
-        las = laspy.read(p)
+        with laspy.open(p) as reader:
+            header = reader.header
     except Exception as exc:  # laspy raises many kinds (LaspyException, ValueError, struct.error, ...)
-        raise fail(p, f"cannot read LAS/LAZ file: {_one_line(exc)}") from None
+        raise fail(p, f"not a valid LAS/LAZ file: {_one_line(exc)}") from None
+    _check_size(p, header)
+    try:
+        las = laspy.read(p)
+    except Exception as exc:
+        text = _one_line(exc)
+        if "fill whole buffer" in text or "unexpected end" in text.lower():
+            raise fail(p, f"truncated LAZ: the compressed points end early (the header declares "
+                          f"{header.point_count} points)") from None
+        raise fail(p, f"cannot read LAS/LAZ points: {text}") from None
     try:
         n_header = int(las.header.point_count)
         xyz = np.empty((len(las.points), 3), dtype=np.float64)
@@ -40,6 +50,25 @@ def read_las(path: str | os.PathLike) -> RawCloud:
     if len(xyz) < n_header:
         raise fail(p, f"truncated LAS/LAZ: the header declares {n_header} points but only {len(xyz)} could be read")
     return RawCloud(xyz=xyz, colors=colors, intensity=intensity, classification=cls, crs=_crs(las.header))
+
+
+def _check_size(path, header) -> None:
+    """For uncompressed LAS, compare the file size with what the header declares."""
+    if header.are_points_compressed:
+        return
+    n = int(header.point_count)
+    rec = int(header.point_format.size)
+    start = int(header.offset_to_point_data)
+    size = os.path.getsize(path)
+    evlr = int(getattr(header, "start_of_first_evlr", 0) or 0)
+    end = evlr if evlr > start else size
+    have = max(0, end - start) // rec if rec else 0
+    if have < n:
+        raise fail(path, f"truncated LAS: the header declares {n} points but the file holds only {have} "
+                         "(cut short, or the header overstates the count)")
+    if have > n and evlr <= start:
+        raise fail(path, f"the LAS header declares {n} points but the file holds {have}: "
+                         "the header understates the point count")
 
 
 def _one_line(exc: BaseException) -> str:

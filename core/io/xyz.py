@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import os
 import re
+import warnings
 
 import numpy as np
 
@@ -29,7 +30,7 @@ def _split(line: str, delim: str | None) -> list[str]:
 def read_xyz(path: str | os.PathLike) -> RawCloud:
     p = os.fspath(path)
     try:
-        with open(p, "r", encoding="utf-8", errors="replace") as f:
+        with open(p, "r", encoding="latin-1") as f:
             head_lines = []
             for line in f:
                 head_lines.append(line)
@@ -40,6 +41,8 @@ def read_xyz(path: str | os.PathLike) -> RawCloud:
                     break
     except OSError as exc:
         raise fail(p, f"cannot read file: {exc.strerror or exc}") from None
+    if any("\x00" in ln for ln in head_lines):
+        raise fail(p, "not a text point cloud (the file holds binary data)")
     skip = len(head_lines) - 1  # comment/blank lines before the first content line
     first = head_lines[-1].strip() if head_lines else ""
     if not first or first.startswith(("#", "//")):
@@ -67,12 +70,16 @@ def read_xyz(path: str | os.PathLike) -> RawCloud:
                 break
     use = sorted({c for v in cols.values() for c in v})
     try:
-        table = np.loadtxt(p, delimiter=delim, skiprows=skip, usecols=use, comments=("#", "//"),
-                           dtype=np.float64, ndmin=2, encoding="utf-8")
-    except ValueError as exc:
-        raise fail(p, _explain(str(exc), skip)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise fail(p, f"cannot read text cloud: {exc}") from None
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # "input contained no data": handled below
+            table = np.loadtxt(p, delimiter=delim, skiprows=skip, usecols=use, comments=("#", "//"),
+                               dtype=np.float64, ndmin=2, encoding="latin-1")
+    except ValueError:
+        raise fail(p, _first_bad_line(p, skip, delim, use)) from None
+    except OSError as exc:
+        raise fail(p, f"cannot read text cloud: {exc.strerror or exc}") from None
+    if len(table) == 0:
+        raise fail(p, "text file has a header but no data lines")
     where = {c: k for k, c in enumerate(use)}
     xyz = np.ascontiguousarray(table[:, [where[c] for c in cols["xyz"]]])
     colors = None
@@ -83,20 +90,23 @@ def read_xyz(path: str | os.PathLike) -> RawCloud:
     return RawCloud(xyz=xyz, colors=colors, intensity=inten)
 
 
-def _explain(msg: str, skip: int) -> str:
-    """Turn numpy's loadtxt message into one line with a file line number."""
-    msg = " ".join(msg.split())
-    m = re.search(r"could not convert string '([^']*)' to float64 at row (\d+), column (\d+)", msg)
-    if m:
-        return f"non-numeric value '{m.group(1)[:20]}' on line {int(m.group(2)) + skip + 1}, column {m.group(3)}"
-    m = re.search(r"invalid column index (\d+) at row (\d+) with (\d+) columns", msg)
-    if m:
-        return (f"line {int(m.group(2)) + skip + 1} has only {m.group(3)} columns, "
-                f"at least {int(m.group(1)) + 1} are needed (x y z)")
-    m = re.search(r"the number of columns changed from (\d+) to (\d+) at row (\d+)", msg)
-    if m:
-        return f"line {int(m.group(3)) + skip + 1} has {m.group(2)} columns, earlier lines {m.group(1)}"
-    return f"cannot parse text cloud: {msg[:160]}"
+def _first_bad_line(path, skip: int, delim, use) -> str:
+    """Find the first line numpy could not parse (error path only) and say what is wrong."""
+    need = max(use) + 1
+    with open(path, "r", encoding="latin-1") as f:
+        for lineno, line in enumerate(f, start=1):
+            s = line.strip()
+            if lineno <= skip or not s or s.startswith(("#", "//")):
+                continue
+            toks = _split(s, delim)
+            if len(toks) < need:
+                return f"line {lineno} has {len(toks)} column{'s' if len(toks) != 1 else ''}, {need} are needed"
+            for c in use:
+                try:
+                    float(toks[c])
+                except ValueError:
+                    return f"non-numeric value '{toks[c][:20]}' on line {lineno}, column {c + 1}"
+    return "cannot parse the text cloud (inconsistent columns)"
 
 
 def read_npy(path: str | os.PathLike) -> RawCloud:
