@@ -282,3 +282,16 @@ def test_colmap_corrupt_points_file(tmp_path):
     (model / "points3D.bin").write_bytes(data)
     (model / "cameras.bin").write_bytes(b"\x07" * 5)
     expect_error(model, "cannot read COLMAP model")
+
+
+# ------------------------------------------------------ unexpected errors ----
+
+def test_unexpected_library_errors_are_wrapped(good_ply, monkeypatch):
+    import towerskel.core.io.ply as ply_module
+
+    def explode(path):
+        raise RuntimeError("deep inside\na C++ library")
+
+    monkeypatch.setattr(ply_module, "read_ply", explode)
+    msg = expect_error(good_ply, r"cannot read the file \(RuntimeError: deep inside a C\+\+ library\)")
+    assert "\n" not in msg

@@ -249,14 +249,18 @@ def _read_binary(path, data: bytes, hdr: Header) -> RawCloud:
 # ----------------------------------------------------------------- ascii ----
 
 def _read_ascii(path, data: bytes, hdr: Header) -> RawCloud:
-    body = data[hdr.data_start:]
-    if b"\r" in body:
-        body = body.replace(b"\r", b"")
-    if b"\n\n" in body or body.startswith(b"\n"):
+    base = hdr.data_start
+    clean = (data.find(b"\r", base) == -1 and data.find(b"\n\n", base) == -1
+             and not data.startswith(b"\n", base) and data.endswith(b"\n"))
+    if clean:  # the common case: no copy of the body
+        body = data
+    else:
+        body = data[base:].replace(b"\r", b"")
         body = re.sub(rb"\n[ \t]*(?=\n)", b"", body).lstrip(b"\n")  # blank lines carry no rows
-    if not body.endswith(b"\n"):
-        body += b"\n"
-    nl = np.flatnonzero(np.frombuffer(body, np.uint8) == 10)
+        if not body.endswith(b"\n"):
+            body += b"\n"
+        base = 0
+    nl = np.flatnonzero(np.frombuffer(body, np.uint8, offset=base) == 10) + base
     n_lines = len(nl)
     declared = sum(el.count for el in hdr.elements)
     line0 = 0
@@ -281,7 +285,7 @@ def _read_ascii(path, data: bytes, hdr: Header) -> RawCloud:
         raise fail(path, "ascii PLY vertex element with list properties is not supported")
     if el.count == 0:
         return RawCloud(np.zeros((0, 3)))
-    start = 0 if first == 0 else int(nl[first - 1]) + 1
+    start = base if first == 0 else int(nl[first - 1]) + 1
     stop = int(nl[first + el.count - 1])
     block = body[start:stop]
     nprop = len(el.props)

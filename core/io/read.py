@@ -74,4 +74,4 @@ def read_cloud(path: str | os.PathLike, classes=None, max_points: int | None = N
         raise fail(p, "not enough memory to read this cloud (try max_points or a smaller file)") from None
     except Exception as exc:  # anything unexpected from numpy/laspy/pycolmap: one line, with the file
         text = " ".join(str(exc).split())[:200] or type(exc).__name__
-        raise fail(p, f"cannot read {type(exc).__name__}: {text}") from None
+        raise fail(p, f"cannot read the file ({type(exc).__name__}: {text})") from None
