@@ -139,6 +139,13 @@ def test_text_named_columns_in_any_order_with_rgb_and_intensity(tmp_path):
     np.testing.assert_array_equal(c.intensity, 10.0 * k)
 
 
+def test_text_cloudcompare_commented_header(tmp_path):
+    lines = ["//X,Y,Z,R,G,B"] + [",".join(map(repr, p)) + ",10,20,30" for p in PTS]
+    c = read_cloud(write_text(tmp_path / "cc.txt", lines))
+    np.testing.assert_array_equal(c.global_xyz(), PTS)
+    assert c.colors.tolist() == [[10, 20, 30]] * len(PTS)
+
+
 def test_text_comments_count_line_and_blank_lines(tmp_path):
     lines = ["# exported by hand", "// another comment", str(len(PTS))]
     lines += [" ".join(map(repr, p)) for p in PTS[:3]] + [""] + [" ".join(map(repr, p)) for p in PTS[3:]]

@@ -7,7 +7,8 @@ used (any order, e.g. ``id,x,y,z``) and ``r g b`` / ``red green blue`` and
 ``intensity`` columns are kept.  Without a header the first three columns
 are x, y, z and the rest is ignored.  A first line holding a single integer
 (the point count some exporters write) is skipped.  Lines starting with
-``#`` or ``//`` are comments.
+``#`` or ``//`` are comments; a comment line just before the data that names
+the columns (CloudCompare's ``//X,Y,Z,R,G,B``) counts as a header.
 """
 
 from __future__ import annotations
@@ -55,6 +56,12 @@ def read_xyz(path: str | os.PathLike) -> RawCloud:
         skip += 1
     elif len(toks) == 1 and re.fullmatch(r"\d+", toks[0]):
         skip += 1  # point count line
+    if names is None and len(head_lines) > 1:
+        # a commented header such as CloudCompare's "//X,Y,Z,R,G,B" names the columns too
+        comment = head_lines[-2].strip().lstrip("#/").strip()
+        cand = [t.strip().strip('"').strip("'").lower() for t in _split(comment, delim)]
+        if len(cand) == len(toks) and all(k in cand for k in ("x", "y", "z")):
+            names = cand
     cols = {"xyz": [0, 1, 2]}
     if names is not None:
         idx = {n: k for k, n in enumerate(names)}
