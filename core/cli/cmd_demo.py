@@ -26,7 +26,7 @@ Files in DIR (default ./demo_output):
 examples:
   towerskel demo                                  the case study's 6.2 M points
   towerskel demo --points 500000 -o small_demo    a quick one
-  towerskel demo --seed 3 -r 0.1                  another noise draw, 10 cm voxels
+  towerskel demo --seed 3 -r 0.1 -t 2             another noise draw, 10 cm voxels
 
 {common.UNITS_NOTE}
 """
@@ -42,7 +42,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--seed", metavar="S", type=int, default=0, help="random seed of the cloud (default 0)")
     parser.add_argument("--preset", metavar="NAME", default="default",
                         help="tower preset of the generator (default: the case study; see `towerskel generate --help`)")
-    common.add_pipeline_arguments(parser, resolution_default="0.05", threshold_default="auto")
+    common.add_pipeline_arguments(parser)
     parser.add_argument("--no-clean", dest="clean", action="store_false", help="skip the clean lattice")
     parser.add_argument("--tolerance", metavar="M", type=common.number, default=0.05,
                         help="scoring tolerance in metres (default 0.05)")
@@ -100,10 +100,11 @@ def run(args) -> int:
         with progress.step("read"):
             cloud = read_cloud(made["cloud"])
         read_seconds = time.perf_counter() - t0
-        resolution, threshold, reason = common.resolve_parameters(cloud, resolution, threshold, progress)
+        resolution, threshold, reason, measured = common.resolve_parameters(cloud, resolution, threshold,
+                                                                            progress)
         result, cleaned, report = common.run_job(
             cloud, resolution, threshold, min_branch, paths, outputs, progress, clean=args.clean,
-            extra_report={"parameters_reason": reason, "demo": {"preset": args.preset, "points": args.points,
+            extra_report={"parameters_reason": reason, "auto_measurements": measured, "demo": {"preset": args.preset, "points": args.points,
                                                                "seed": args.seed}},
             read_seconds=read_seconds)
         truth = made["truth_lattice"]

@@ -29,10 +29,10 @@ Existing files are only replaced when towerskel wrote them and nobody changed
 them since; anything else (a lattice edited by hand) needs --force.
 
 examples:
-  towerskel run tower.ply                          r = 0.05 m, threshold 1
-  towerskel run tower.ply -r 0.05 -t 5 -o out      keep voxels with >= 5 points
+  towerskel run tower.ply                      parameters measured from the cloud
+  towerskel run tower.ply -r 0.05 -t 5 -o out  voxel side 5 cm, keep voxels with >= 5 points
+  towerskel run tower.ply --clean              also the clean lattice of classified members
   towerskel run pylon.laz --classes 15 -r 0.25 -t 1 --min-branch 2
-  towerskel run tower.ply -r auto -t auto --clean  parameters chosen from the cloud
 
 {common.UNITS_NOTE}
 """
@@ -66,8 +66,9 @@ def run(args) -> int:
         t0 = time.perf_counter()
         cloud = common.read_input(args, progress)
         read_seconds = time.perf_counter() - t0
-        resolution, threshold, reason = common.resolve_parameters(cloud, resolution, threshold, progress)
-        extra = {"parameters_reason": reason} if reason else {}
+        resolution, threshold, reason, measured = common.resolve_parameters(cloud, resolution, threshold,
+                                                                            progress)
+        extra = {"parameters_reason": reason, "auto_measurements": measured} if reason else {}
         result, cleaned, report = common.run_job(cloud, resolution, threshold, min_branch, paths, outputs, progress,
                                                  clean=args.clean, extra_report=extra, read_seconds=read_seconds)
     if reason:

@@ -138,7 +138,11 @@ COUNT_COLUMNS = [
 
 def voxel_row(stats) -> dict:
     d = as_dict(stats)
-    dims = [int(v) for v in d.get("dims", (0, 0, 0))]
+    if all(k in d for k in ("nx", "ny", "nz")):
+        dims = [int(d["nx"]), int(d["ny"]), int(d["nz"])]
+    else:
+        dims = [int(v) for v in d.get("dims", (0, 0, 0))]
+    d["dims"] = dims
     return {
         "resolution": float(d.get("resolution")),
         "dims": _dims_text(d),
@@ -220,13 +224,15 @@ def elapsed(t0: float) -> float:
 FORMATS = ("dxf", "txt", "json")
 
 
-def add_pipeline_arguments(parser, resolution_default="0.05", threshold_default="1") -> None:
+def add_pipeline_arguments(parser, resolution_default="auto", threshold_default="auto") -> None:
     g = parser.add_argument_group("pipeline parameters")
     g.add_argument("-r", "--resolution", metavar="R", default=resolution_default,
-                   help=f"voxel side in metres (default {resolution_default}); about the member width or less")
+                   help=f"voxel side in metres, or 'auto' (default {resolution_default}): about half the member "
+                        "width and at least 3 point spacings, measured from the cloud")
     g.add_argument("-t", "--threshold", metavar="T", default=threshold_default,
-                   help=f"keep voxels with at least T points (default {threshold_default}); 0 or 1 keeps every "
-                        "occupied voxel, a value near the mean points per voxel removes noise, too high opens gaps")
+                   help=f"keep voxels with at least T points, or 'auto' (default {threshold_default}: a tenth of "
+                        "the mean points per occupied voxel); 0 or 1 keeps every occupied voxel, a value near the "
+                        "mean removes noise, too high opens gaps in thin members")
     g.add_argument("--min-branch", metavar="N", type=number, default=0,
                    help="prune branches ending in an end node that are at most N voxels long (default 0: keep all)")
 
@@ -249,24 +255,18 @@ def parse_auto(value, check, name: str):
 
 
 def resolve_parameters(cloud, resolution, threshold, progress):
-    """Turn "auto" values into numbers (H7's choose_parameters); returns (r, t, reason or None)."""
-    if resolution != "auto" and threshold != "auto":
-        return resolution, threshold, None
-    if resolution != "auto":
-        # a threshold for the user's resolution: the method's rule, near the mean points per voxel
-        from ..voxels import voxelize
+    """Turn "auto" values into numbers with :func:`towerskel.core.autoparams.choose_parameters`.
 
-        with progress.step("auto params"):
-            stats = voxelize(cloud.xyz, resolution).stats()
-        t = max(1, int(round(stats["mean_points_per_voxel"])))
-        return resolution, t, f"threshold = mean points per voxel at r = {resolution:g} m"
-    try:
-        from ..autoparams import choose_parameters
-    except ImportError:
-        raise ParameterError("automatic resolution is not available in this installation; give -r R") from None
+    Returns ``(resolution, threshold, reason or None, measurements or None)``.
+    """
+    if resolution != "auto" and threshold != "auto":
+        return resolution, threshold, None, None
+    from ..autoparams import choose_parameters
+
     with progress.step("auto params"):
-        r_auto, t_auto, reason = choose_parameters(cloud)
-    return r_auto, (t_auto if threshold == "auto" else threshold), reason
+        auto = choose_parameters(cloud, resolution=None if resolution == "auto" else resolution,
+                                 threshold=None if threshold == "auto" else threshold)
+    return auto.resolution, auto.threshold, auto.reason, getattr(auto, "measurements", None)
 
 
 def output_paths(outdir: Path, stem: str, formats, clean: bool) -> dict[str, Path]:
