@@ -11,8 +11,9 @@ on densely sampled segment points).
 Truth members of class ``leg``, ``diagonal``, ``horizontal`` or ``plan`` are
 *structural*; class ``other`` (pole, arms, antennas, ladder) are *ancillary*:
 lattice length near them counts as correct for precision, but recall and the
-per-member figures ask only for structural members.  True joints are nodes
-where three or more structural members meet.
+per-member figures ask only for structural members (a truth without any
+classes counts every member as structural).  True joints are nodes where
+three or more structural members meet.
 
 Metrics, for a tolerance ``tol`` (metres):
 
@@ -169,6 +170,8 @@ def score_lattice(truth: Lattice, lattice: Lattice, tolerance: float = DEFAULT_T
         raise ParameterError(f"sampling step must be positive, got {step}")
     tcls = np.array(truth.edge_class if truth.n_edges else [], dtype=object)
     structural_edge = np.isin(tcls, STRUCTURAL)
+    if truth.n_edges and not any(truth.edge_class):
+        structural_edge[:] = True  # an unclassified truth: every member is structural
     if not structural_edge.any():
         raise ParameterError("the truth lattice has no structural members (classes leg, diagonal, horizontal, plan)")
     max_tol = max(tols)
@@ -199,7 +202,7 @@ def score_lattice(truth: Lattice, lattice: Lattice, tolerance: float = DEFAULT_T
     t_len = np.bincount(tedge, weights=np.sqrt(((tB - tA) ** 2).sum(axis=1)), minlength=truth.n_edges)
     l_edge_len = np.bincount(l_edge, weights=l_w, minlength=lattice.n_edges)
     lcls = np.array(lattice.edge_class if lattice.n_edges else [], dtype=object)
-    has_classes = bool(lattice.n_edges) and any(c for c in lattice.edge_class)
+    has_classes = bool(lattice.n_edges) and any(lattice.edge_class) and any(truth.edge_class)
 
     def metrics(tol: float) -> dict:
         cov = d_t <= tol

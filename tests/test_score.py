@@ -155,6 +155,10 @@ def test_empty_and_bad_input(truth):
         score_lattice(truth, truth, tolerance=0)
     with pytest.raises(ParameterError):
         score_lattice(Lattice(np.zeros((2, 3)) + [[0, 0, 0], [1, 0, 0]], [[0, 1]], edge_class=["other"]), truth)
+    bare = _copy(truth, classes=[""] * truth.n_edges)  # an unclassified truth: every member is structural
+    rb = score_lattice(bare, truth)
+    assert rb["truth_members"] == truth.n_edges and rb["recall"] == pytest.approx(1.0)
+    assert rb["class_accuracy"] is None
 
 
 def test_sweep_is_monotonic_on_a_jittered_lattice(truth):

@@ -12,12 +12,6 @@ HELP = "write a synthetic lattice tower: an SfM-like cloud (PLY) and its ground-
 ORDER = 50
 
 
-def _preset_lines() -> str:
-    from ..synthetic.presets import PRESETS
-
-    return "\n".join(f"  {name}" for name in PRESETS)
-
-
 DESCRIPTION = """\
 Generate a synthetic steel lattice tower and sample it as a noisy
 Structure-from-Motion-like point cloud.  The default is the case study:
@@ -51,9 +45,11 @@ examples:
 
 
 def add_arguments(parser) -> None:
-    from ..synthetic.presets import PRESETS
+    from ..synthetic.presets import PRESET_NOTES, PRESETS
 
-    parser.description = DESCRIPTION.format(presets="\n".join(f"  {n}" for n in PRESETS))
+    width = max(len(n) for n in PRESETS)
+    parser.description = DESCRIPTION.format(
+        presets="\n".join(f"  {n:<{width}}  {PRESET_NOTES.get(n, '')}" for n in PRESETS))
     parser.add_argument("-o", "--outdir", metavar="DIR", required=True, help="output folder (created if missing)")
     parser.add_argument("--preset", metavar="NAME", default="default",
                         help=f"tower preset: {', '.join(PRESETS)} (default: default)")
@@ -74,7 +70,8 @@ def add_arguments(parser) -> None:
     t.add_argument("--height", metavar="M", type=common.number, help="tower height without the pole, metres")
     t.add_argument("--bracing", metavar="P", nargs="+", help="X, K or single, for all faces or one per face")
     t.add_argument("--section", choices=("rectangular", "square", "triangular"), help="section shape")
-    t.add_argument("--tilt", metavar="DEG", type=common.number, help="tilt of the tower axis from vertical, degrees")
+    t.add_argument("--tilt", metavar="DEG", type=common.number,
+                   help="tilt of the tower axis from vertical, degrees (towards +x unless the preset says otherwise)")
     t.add_argument("--georef", metavar=("X", "Y", "Z"), type=common.number, nargs=3,
                    help="real-world position of the base centre, e.g. 500000 5400000 100")
     parser.add_argument("--no-dxf", action="store_true", help="do not write the truth as DXF")

@@ -40,6 +40,20 @@ PRESETS: dict[str, TowerSpec] = {
                        density_falloff=0.0, density_variation=0.0),
 }
 
+#: One line per preset for --help.
+PRESET_NOTES: dict[str, str] = {
+    "default": "the case study: 35 m, 4 x 3.57 m to 1.80 m over 5 levels + 4 straight, X bracing",
+    "triangular": "three legs, 4 m sides to 1.8 m, Y plan bracing",
+    "k-brace": "K bracing: a panel's diagonals meet at mid-height of a leg",
+    "single-diagonal": "one diagonal per panel, alternating direction",
+    "tall-slender": "50 m, square 3.5 m to 1.2 m, 6 + 6 levels",
+    "short-wide": "20 m, square 6 m to 3 m, 3 + 2 levels, X and K on alternate faces",
+    "tilted": "axis tilted 3 degrees, faces turned 25 degrees",
+    "georef": "base centre at 500000 5400000 100 (georeferenced coordinates)",
+    "noisy": "3 cm noise, 8 % blobs, 2 % outliers, gaps in 25 % of members",
+    "clean": "5 mm noise, no blobs, outliers or gaps, even density",
+}
+
 
 def get_preset(name: str, **overrides) -> TowerSpec:
     key = str(name).strip().lower().replace("_", "-")
