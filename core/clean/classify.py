@@ -142,10 +142,31 @@ def classify_members(nodes, edges, emem, members, cloud_xyz=None, params=None):
         nid = np.unique(edges[tracks[c]].ravel())
         o = np.argsort(h[nid])
         legs.append((h[nid][o], P[nid][o]))
-    az = [np.arctan2(*(np.median(p, axis=0) - centre)[::-1]) for _, p in legs]
+    az = np.array([np.arctan2(*(np.median(p, axis=0) - centre)[::-1]) for _, p in legs])
     order = np.argsort(az)
     legs = [legs[i] for i in order]
+    az = az[order]
+    # tracks of one leg broken by a gap share its azimuth: join them
+    groups = [[0]]
+    for i in range(1, len(legs)):
+        if abs(az[i] - az[groups[-1][-1]]) < np.radians(20.0):
+            groups[-1].append(i)
+        else:
+            groups.append([i])
+    if len(groups) > 1 and (az[groups[0][0]] + 2 * np.pi - az[groups[-1][-1]]) < np.radians(20.0):
+        groups[0] = groups.pop() + groups[0]
+    merged = []
+    for g in groups:
+        hs = np.concatenate([legs[i][0] for i in g])
+        ps = np.vstack([legs[i][1] for i in g])
+        o = np.argsort(hs)
+        merged.append((hs[o], ps[o]))
+    legs = merged
     nL = len(legs)
+    info["legs"] = nL
+    if nL < 3:
+        info["note"] = "fewer than 3 legs found: faces not built"
+        return list(classes), info
 
     def leg_at(i, hh):
         hs, ps = legs[i]

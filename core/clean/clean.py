@@ -56,8 +56,7 @@ def clean_lattice(raw: Lattice, cloud: PointCloud | None, params: CleanParams | 
         if not np.allclose(cloud.offset, raw.offset):
             xyz = xyz + (cloud.offset - raw.offset)
         if len(xyz) > p.max_fit_points:
-            rng = np.random.default_rng(12345)
-            xyz = xyz[rng.choice(len(xyz), p.max_fit_points, replace=False)]
+            xyz = xyz[:: int(np.ceil(len(xyz) / p.max_fit_points))]  # an even subset, cheap
     prog("clean", 0.0)
 
     def tick(name, frac):

@@ -80,8 +80,8 @@ def fit_lines_grouped(xyz: np.ndarray, labels: np.ndarray, n: int, iterations: i
 
     Returns ``(centre (n,3), direction (n,3), inliers (n,), spread (n,))``:
     the centroid and principal direction of each group's inlier points, the
-    number of inliers and their median distance to the line.  Each iteration
-    drops points farther than ``trim_factor`` x the group's median distance
+    number of inliers and their mean distance to the line.  Each iteration
+    drops points farther than ``trim_factor`` x the group's mean inlier distance
     (never closer than ``floor``), which discards blobs at joints and points
     of crossing members.  Groups without points get NaN.
     """
@@ -97,8 +97,9 @@ def fit_lines_grouped(xyz: np.ndarray, labels: np.ndarray, n: int, iterations: i
         centre, direction = mean, d
         along = (c * d[labels]).sum(axis=1)
         resid = np.sqrt(np.maximum((c * c).sum(axis=1) - along * along, 0.0))
-        inl = w > 0
-        med = group_medians(resid[inl], labels[inl], n)
+        # robust scale: mean distance of the current inliers (a median per group costs a sort)
+        med = np.bincount(labels, weights=w * resid, minlength=n) / np.maximum(np.bincount(labels, weights=w, minlength=n), 1e-12)
+        med[np.bincount(labels, weights=w, minlength=n) <= 0] = np.nan
         spread = med
         if it == iterations:
             break

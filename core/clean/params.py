@@ -25,8 +25,8 @@ class CleanParams:
     #: cloud points within this distance of a chain's path support its line (m); None: 2.5 x resolution
     point_radius: float | None = None
     #: at most this many cloud points (a random subset) are used for fitting
-    max_fit_points: int = 1_500_000
-    #: robust fit: drop points farther than trim_factor x the median distance, per iteration
+    max_fit_points: int = 250_000
+    #: robust fit: drop points farther than trim_factor x the mean inlier distance, per iteration
     trim_factor: float = 2.0
     fit_iterations: int = 3
 

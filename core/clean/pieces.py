@@ -95,15 +95,21 @@ def split_chains(cg: ChainGraph, deviation: float, angle: float, min_length: flo
     return pos, pieces
 
 
-def _densify(path: np.ndarray, step: float) -> np.ndarray:
-    seg = np.diff(path, axis=0)
-    L = np.linalg.norm(seg, axis=1)
-    out = [path[:1]]
-    for k in range(len(seg)):
-        n = max(int(np.ceil(L[k] / step)), 1)
-        t = (np.arange(1, n + 1) / n)[:, None]
-        out.append(path[k] + t * seg[k])
-    return np.vstack(out)
+def _samples(pieces: Pieces, step: float):
+    """Points every ``step`` along all piece paths: (samples (S,3), piece (S,))."""
+    P = np.vstack(pieces.paths)
+    n_per = np.array([len(p) for p in pieces.paths])
+    owner = np.repeat(np.arange(len(pieces.paths)), n_per)
+    same = owner[1:] == owner[:-1]
+    a, b, own = P[:-1][same], P[1:][same], owner[1:][same]
+    L = np.linalg.norm(b - a, axis=1)
+    k = np.maximum(np.ceil(L / step).astype(np.int64), 1)
+    seg = np.repeat(np.arange(len(a)), k)
+    start = np.repeat(np.cumsum(k) - k, k)
+    t = ((np.arange(len(seg)) - start + 1) / k[seg])[:, None]
+    S = np.vstack([P[np.cumsum(n_per) - n_per], a[seg] + t * (b[seg] - a[seg])])
+    lab = np.concatenate([np.arange(len(pieces.paths)), own[seg]])
+    return S, lab
 
 
 def assign_points(pieces: Pieces, hub_pos: np.ndarray, hub_degree: np.ndarray, xyz: np.ndarray,
@@ -113,27 +119,23 @@ def assign_points(pieces: Pieces, hub_pos: np.ndarray, hub_degree: np.ndarray, x
     Points nearer than ``exclude`` to a hub where several pieces meet are left
     out (label -1): the blob of a joint belongs to no single member.
     """
-    samples, labels = [], []
-    for i, path in enumerate(pieces.paths):
-        s = _densify(path, step)
-        lab = np.full(len(s), i, dtype=np.int64)
-        L = polyline_length(path)
-        e = min(exclude, 0.25 * L)
-        for h in (pieces.hub_a[i], pieces.hub_b[i]):
-            if hub_degree[h] >= 2 and e > 0:
-                lab[np.linalg.norm(s - hub_pos[h], axis=1) < e] = -1
-        if np.all(lab < 0):
-            lab[len(lab) // 2] = i
-        samples.append(s)
-        labels.append(lab)
-    if not samples or len(xyz) == 0:
+    if len(pieces) == 0 or len(xyz) == 0:
         return np.full(len(xyz), -1, dtype=np.int64)
-    S = np.vstack(samples)
-    Lb = np.concatenate(labels)
+    S, lab = _samples(pieces, step)
+    L = np.array([polyline_length(p) for p in pieces.paths])
+    e = np.minimum(exclude, 0.25 * L)[lab]
+    out_lab = lab.copy()
+    for hubs in (pieces.hub_a, pieces.hub_b):
+        h = hubs[lab]
+        near = (hub_degree[h] >= 2) & (np.linalg.norm(S - hub_pos[h], axis=1) < e)
+        out_lab[near] = -1
+    # a piece that lost every sample keeps the ones farthest from its hubs
+    has = np.bincount(out_lab[out_lab >= 0], minlength=len(pieces)) > 0
+    out_lab[~has[lab]] = lab[~has[lab]]
     dist, idx = cKDTree(S).query(xyz, distance_upper_bound=radius, workers=-1)
     out = np.full(len(xyz), -1, dtype=np.int64)
     ok = np.isfinite(dist)
-    out[ok] = Lb[idx[ok]]
+    out[ok] = out_lab[idx[ok]]
     return out
 
 

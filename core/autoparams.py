@@ -1,0 +1,143 @@
+"""Automatic voxel resolution and threshold, measured from the cloud.
+
+The method's authors chose both by trial.  Here they come from three
+measurements on an even subset of the cloud (never more than
+``sample`` points, so a 6 M point cloud costs well under a second):
+
+* **point spacing** ``s``: median distance from a point to its nearest
+  neighbour (``scipy.spatial.cKDTree`` on the subset, rescaled to the full
+  density: spacing grows as 1/sqrt(density) on surfaces);
+* **member thickness** ``T`` and **noise** ``n``: principal component analysis
+  of the neighbourhood (radius ``0.15 m``) of a few thousand points; where the
+  neighbourhood is line-like (a member), the spread across the line gives the
+  width (``sqrt(12 x second eigenvalue)``, the width of a uniform band), and
+  the smallest spread is the noise plus the flange thickness;
+* **points per voxel**: a trial voxelization at the chosen resolution.
+
+Resolution: ``r = clip(T / 1.6, 3 s, 0.15 m)``, rounded to 5 mm — about half
+a member's width, so the voxels of a member form a solid bar whose skeleton
+runs along its middle, and at least three point spacings so the bar has no
+holes.  Threshold: ``max(1, round(mean points per occupied voxel / 10))`` —
+the method's rule (a threshold near the mean count) keeps only the densest
+voxels and cuts members where the cloud is thin; a tenth of the mean removes
+the isolated outlier voxels (one or two points) and keeps every member voxel.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .cloud import PointCloud
+from .errors import TowerSkelError
+
+#: measurement subset size
+SAMPLE = 300_000
+#: neighbourhood radius for the thickness measurement (m)
+NEIGHBOURHOOD = 0.15
+
+
+@dataclass
+class AutoParams:
+    resolution: float
+    threshold: int
+    reason: str
+    measurements: dict = field(default_factory=dict)
+
+    def __iter__(self):  # allows ``r, t, reason = choose_parameters(cloud)``
+        return iter((self.resolution, self.threshold, self.reason))
+
+
+def _subset(xyz: np.ndarray, n: int) -> np.ndarray:
+    return xyz if len(xyz) <= n else xyz[:: int(np.ceil(len(xyz) / n))]
+
+
+def measure_spacing(xyz: np.ndarray, sample: int = SAMPLE, queries: int = 20_000) -> float:
+    """Median nearest-neighbour distance of the full cloud (estimated on a subset)."""
+    sub = _subset(xyz, sample)
+    tree = cKDTree(sub)
+    q = sub[:: max(1, len(sub) // queries)]
+    d, _ = tree.query(q, k=2)
+    s = float(np.median(d[:, 1]))
+    # on surfaces the spacing scales with 1 / sqrt(density)
+    return s * np.sqrt(len(sub) / len(xyz))
+
+
+def measure_thickness(xyz: np.ndarray, sample: int = SAMPLE, queries: int = 4000,
+                      radius: float = NEIGHBOURHOOD) -> dict:
+    """Width of line-like neighbourhoods (members) and the smallest spread (noise), metres."""
+    sub = _subset(xyz, sample)
+    tree = cKDTree(sub)
+    q = sub[:: max(1, len(sub) // queries)]
+    nb = tree.query_ball_point(q, radius, workers=-1)
+    counts = np.array([len(v) for v in nb])
+    ok = counts >= 12
+    if ok.sum() < 10:
+        return {"thickness": float("nan"), "noise": float("nan"), "line_like": 0}
+    idx = np.concatenate([np.asarray(v) for v, good in zip(nb, ok) if good])
+    grp = np.repeat(np.arange(ok.sum()), counts[ok])
+    pts = sub[idx]
+    cnt = counts[ok].astype(np.float64)
+    mean = np.stack([np.bincount(grp, weights=pts[:, k]) for k in range(3)], axis=1) / cnt[:, None]
+    c = pts - mean[grp]
+    cov = np.empty((len(cnt), 3, 3))
+    for a in range(3):
+        for b in range(a, 3):
+            cov[:, a, b] = cov[:, b, a] = np.bincount(grp, weights=c[:, a] * c[:, b]) / cnt
+    vals = np.linalg.eigvalsh(cov)  # ascending
+    l1, l2, l3 = vals[:, 2], vals[:, 1], vals[:, 0]
+    line = l1 > 8.0 * l2  # elongated: a member, not a joint or a blob
+    if line.sum() < 10:
+        line = np.ones(len(l1), dtype=bool)
+    width = np.sqrt(12.0 * np.maximum(l2[line], 0))
+    noise = np.sqrt(np.maximum(l3[line], 0))
+    return {"thickness": float(np.median(width)), "noise": float(np.median(noise)),
+            "line_like": int(line.sum()), "neighbourhoods": int(len(l1))}
+
+
+def mean_points_per_voxel(xyz: np.ndarray, resolution: float, sample: int = 2_000_000) -> dict:
+    """Mean and median points per occupied voxel (a trial voxelization on a subset, rescaled)."""
+    sub = _subset(xyz, sample)
+    scale = len(xyz) / len(sub)
+    ijk = np.floor((sub - sub.min(axis=0)) / resolution).astype(np.int64)
+    dims = ijk.max(axis=0) + 1
+    lin = (ijk[:, 0] * dims[1] + ijk[:, 1]) * dims[2] + ijk[:, 2]
+    _, counts = np.unique(lin, return_counts=True)
+    return {"mean": float(counts.mean() * scale), "median": float(np.median(counts) * scale),
+            "occupied": int(len(counts))}
+
+
+def choose_parameters(cloud: PointCloud, resolution: float | None = None, threshold: int | None = None) -> AutoParams:
+    """Resolution and threshold for ``cloud`` (either may be given to override it)."""
+    xyz = cloud.xyz if isinstance(cloud, PointCloud) else np.asarray(cloud, dtype=np.float64).reshape(-1, 3)
+    src = getattr(cloud, "source", "") or None
+    if len(xyz) < 100:
+        raise TowerSkelError(f"the cloud has {len(xyz)} points; automatic parameters need at least 100", path=src)
+    spacing = measure_spacing(xyz)
+    th = measure_thickness(xyz)
+    T = th["thickness"]
+    meas = {"points": int(len(xyz)), "spacing": round(spacing, 5), "thickness": round(T, 4) if np.isfinite(T) else None,
+            "noise": round(th["noise"], 4) if np.isfinite(th["noise"]) else None, "line_like_neighbourhoods": th["line_like"]}
+    why = []
+    if resolution is None:
+        r_thick = T / 1.6 if np.isfinite(T) else 0.05
+        r = min(max(r_thick, 3.0 * spacing), 0.15)
+        r = max(round(r / 0.005) * 0.005, 0.005)
+        resolution = float(r)
+        limit = "member width / 1.6" if r_thick >= 3.0 * spacing else "3 x point spacing"
+        why.append(f"resolution {resolution:g} m from {limit} (width {T:.3f} m, spacing {spacing:.4f} m)")
+    else:
+        resolution = float(resolution)
+        why.append(f"resolution {resolution:g} m given")
+    vox = mean_points_per_voxel(xyz, resolution)
+    meas.update({"mean_points_per_voxel": round(vox["mean"], 2), "median_points_per_voxel": round(vox["median"], 2)})
+    if threshold is None:
+        threshold = int(max(1, round(vox["mean"] / 10.0)))
+        why.append(f"threshold {threshold} = a tenth of the mean {vox['mean']:.1f} points per occupied voxel")
+    else:
+        why.append(f"threshold {int(threshold)} given")
+    meas["resolution"] = resolution
+    meas["threshold"] = int(threshold)
+    return AutoParams(resolution=resolution, threshold=int(threshold), reason="; ".join(why), measurements=meas)
