@@ -227,6 +227,7 @@ def test_las_garbage(tmp_path, ext):
     ("# comment\nx y z\n", "has a header but no data lines"),
     ("# only a comment\n\n", "holds no data lines"),
     ("x;y;z\n1;2;3\n4;5;6\n7;8;nine\n1;1;1\n", r"non-numeric value 'nine' on line 4, column 3"),
+    ("1,5;2,25;3\n4;5;6\n", "decimal commas"),
 ])
 def test_text_bad_content(tmp_path, text, pattern):
     (tmp_path / "p.xyz").write_text(text)

@@ -85,6 +85,21 @@ def test_las_crs_from_geotiff_keys_and_absent(tmp_path):
     assert read_cloud(write_las(tmp_path / "n.las", pts)).crs is None
 
 
+@pytest.mark.parametrize("version, fmt", [("1.2", 3), ("1.2", 1), ("1.3", 3), ("1.4", 8)])
+def test_las_older_versions_and_formats(tmp_path, version, fmt):
+    pts = georef_points()
+    header = laspy.LasHeader(point_format=fmt, version=version)
+    header.scales = [0.001] * 3
+    header.offsets = [228000.0, 578000.0, 0.0]
+    las = laspy.LasData(header)
+    las.x, las.y, las.z = pts.T
+    las.classification = np.full(len(pts), 6, np.uint8)
+    las.write(str(tmp_path / "old.las"))
+    c = read_cloud(tmp_path / "old.las", classes=[6])
+    np.testing.assert_allclose(c.global_xyz(), pts, atol=1e-9)
+    assert (c.colors is not None) == (fmt in (3, 8))
+
+
 def test_las_point_format_without_rgb(tmp_path):
     c = read_cloud(write_las(tmp_path / "p.las", georef_points(), fmt=6))
     assert c.colors is None and c.classification is not None

@@ -60,13 +60,15 @@ def _check_size(path, header) -> None:
     rec = int(header.point_format.size)
     start = int(header.offset_to_point_data)
     size = os.path.getsize(path)
-    evlr = int(getattr(header, "start_of_first_evlr", 0) or 0)
-    end = evlr if evlr > start else size
+    # records that may follow the points: LAS 1.4 EVLRs, LAS 1.3 internal waveform packets
+    after = [int(getattr(header, a, 0) or 0) for a in ("start_of_first_evlr", "start_of_waveform_data_packet_record")]
+    after = [a for a in after if start < a <= size]
+    end = min(after) if after else size
     have = max(0, end - start) // rec if rec else 0
     if have < n:
         raise fail(path, f"truncated LAS: the header declares {n} points but the file holds only {have} "
                          "(cut short, or the header overstates the count)")
-    if have > n and evlr <= start:
+    if have > n and not after:
         raise fail(path, f"the LAS header declares {n} points but the file holds {have}: "
                          "the header understates the point count")
 

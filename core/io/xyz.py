@@ -51,6 +51,8 @@ def read_xyz(path: str | os.PathLike) -> RawCloud:
     delim = ";" if ";" in first else ("," if "," in first else None)
     toks = _split(first, delim)
     names = None
+    if delim == ";" and any(re.fullmatch(r"[+-]?\d+,\d+", t) for t in toks):
+        raise fail(p, "numbers with decimal commas (e.g. '1,5') are not supported: use '.' as decimal mark")
     if not all(_NUM.match(t) for t in toks if t):
         names = [t.strip().strip('"').strip("'").lower() for t in toks]
         skip += 1
