@@ -100,13 +100,17 @@ def run(args) -> int:
         with progress.step("read"):
             cloud = read_cloud(made["cloud"])
         read_seconds = time.perf_counter() - t0
+        t0 = time.perf_counter()
         resolution, threshold, reason, measured = common.resolve_parameters(cloud, resolution, threshold,
                                                                             progress)
+        pre = {"read": read_seconds}
+        if reason:
+            pre["auto_params"] = time.perf_counter() - t0
         result, cleaned, report = common.run_job(
             cloud, resolution, threshold, min_branch, paths, outputs, progress, clean=args.clean,
             extra_report={"parameters_reason": reason, "auto_measurements": measured, "demo": {"preset": args.preset, "points": args.points,
                                                                "seed": args.seed}},
-            read_seconds=read_seconds)
+            pre_timings=pre)
         truth = made["truth_lattice"]
         with progress.step("score"):
             scores = {"raw": _score(truth, result.lattice, args.tolerance)}

@@ -66,11 +66,15 @@ def run(args) -> int:
         t0 = time.perf_counter()
         cloud = common.read_input(args, progress)
         read_seconds = time.perf_counter() - t0
+        t0 = time.perf_counter()
         resolution, threshold, reason, measured = common.resolve_parameters(cloud, resolution, threshold,
                                                                             progress)
+        pre = {"read": read_seconds}
+        if reason:
+            pre["auto_params"] = time.perf_counter() - t0
         extra = {"parameters_reason": reason, "auto_measurements": measured} if reason else {}
         result, cleaned, report = common.run_job(cloud, resolution, threshold, min_branch, paths, outputs, progress,
-                                                 clean=args.clean, extra_report=extra, read_seconds=read_seconds)
+                                                 clean=args.clean, extra_report=extra, pre_timings=pre)
     if reason:
         common.out(f"parameters: r = {resolution:g} m, t = {threshold} ({reason})")
     common.print_run_summary(cloud, result, cleaned, report, paths, t_start)

@@ -293,7 +293,7 @@ def lattice_header(cloud, params: dict, stage: str) -> dict:
 
 
 def run_job(cloud, resolution, threshold, min_branch, paths: dict[str, Path], outputs, progress,
-            clean: bool = False, extra_report: dict | None = None, read_seconds: float | None = None):
+            clean: bool = False, extra_report: dict | None = None, pre_timings: dict | None = None):
     """Pipeline (+ optional cleaning) on ``cloud`` and every output in ``paths``. Returns (result, clean, report)."""
     from ..export.dxf import write_dxf
     from ..export.text_format import write_lattice_text
@@ -333,8 +333,8 @@ def run_job(cloud, resolution, threshold, min_branch, paths: dict[str, Path], ou
                                            "offset": cloud.offset.tolist(), "crs": cloud.crs})
     timings = report.setdefault("timings", {})
     if isinstance(timings, dict):
-        if read_seconds is not None:
-            report["timings"] = timings = {"read": read_seconds, **timings}
+        if pre_timings:
+            report["timings"] = timings = {**pre_timings, **timings}
         if clean_seconds is not None:
             timings["clean"] = clean_seconds
         timings["write"] = write_seconds
@@ -369,8 +369,14 @@ def print_run_summary(cloud, result, cleaned, report, paths, t_start: float) -> 
     if cleaned is not None:
         out()
         by = _class_counts(cleaned)
-        out(f"clean lattice: {cleaned.n_nodes} joints, {cleaned.n_edges} members ("
-            + ", ".join(f"{k} {v}" for k, v in sorted(by.items())) + ")")
+        if cleaned.n_edges:
+            out(f"clean lattice: {cleaned.n_nodes} joints, {cleaned.n_edges} members ("
+                + ", ".join(f"{k} {v}" for k, v in sorted(by.items())) + ")")
+        else:
+            out("clean lattice: empty")
+            if result.lattice.n_edges:
+                warn(f"the cleaning kept none of the raw graph's {result.lattice.n_edges} beams "
+                     "(too sparse or too fragmented: every piece looked like a spur or noise)")
     for w in getattr(result, "warnings", None) or []:
         warn(w)
     if result.lattice.n_edges == 0 and not getattr(result, "warnings", None):
