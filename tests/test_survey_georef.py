@@ -57,6 +57,18 @@ def test_rotation_is_proper_even_for_a_mirrored_point_set():
     y = x * np.array([1, 1, -1])  # a mirror: no rotation reproduces it
     fit = fit_similarity(x, y)
     assert np.linalg.det(fit.rotation) == pytest.approx(1.0)
+    assert any("mirror" in w for w in fit_robust(x, y, threshold=None).warnings)
+
+
+def test_coplanar_gcps_on_the_ground_are_enough():
+    rng = np.random.default_rng(6)
+    s, r, t, f = truth()
+    x = np.c_[rng.uniform(-20, 20, (5, 2)), np.zeros(5)]  # targets on flat ground
+    fit = fit_robust(x, f(x), threshold=0.1)
+    assert fit.warnings == [] and fit.excluded == []
+    assert abs(fit.transform.scale / s - 1) < 1e-9 and np.abs(fit.transform.rotation - r).max() < 1e-9
+    probe = tower_points(20, rng)  # the tower above them follows
+    assert np.abs(fit.transform.apply(probe) - f(probe)).max() < 1e-6
 
 
 def _noisy_setup(seed, n_gcp=20, n_cp=30, sigma=0.01):

@@ -243,12 +243,13 @@ def fit_similarity(src: np.ndarray, dst: np.ndarray, weights: np.ndarray | None 
     if np.linalg.det(u) * np.linalg.det(vt) < 0:
         d[2] = -1.0
     r = (u * d) @ vt
+    mirrored = d[2] < 0 and sv[2] > 0.1 * sv[1]  # a real mirror, not the sign ambiguity of planar points
     if fix_scale is not None:
         s = float(fix_scale)
     else:
         var = float((w * (a * a).sum(axis=1)).sum())
         s = float((sv * d).sum() / var)
-    return Similarity(s, r, cs, cd)
+    return Similarity(s, r, cs, cd, meta={"mirrored_data": True} if mirrored else {})
 
 
 @dataclass
@@ -327,10 +328,13 @@ def fit_robust(src: np.ndarray, dst: np.ndarray, threshold: float | None = 0.1, 
         used[i] = False
     if threshold is not None and len(np.flatnonzero(used)) <= 3:
         warnings.append(f"only {int(used.sum())} GCPs in the fit: no redundancy, a mis-identified point cannot be detected")
+    if t.meta.get("mirrored_data"):
+        warnings.append("the measured points are a mirror image of the surveyed ones (left/right or up/down "
+                        "swapped?): no rotation fits them; check the axes of the cloud or of the survey")
     full_loo = np.full(n, np.nan)
     full_loo[np.flatnonzero(used)] = loo
     residuals = t.apply(src) - dst
-    t.meta = {"gcp_used": [ids[i] for i in np.flatnonzero(used)], "gcp_excluded": [e["id"] for e in excluded]}
+    t.meta.update({"gcp_used": [ids[i] for i in np.flatnonzero(used)], "gcp_excluded": [e["id"] for e in excluded]})
     return GeorefResult(transform=t, used=used, excluded=excluded, residuals=residuals, loo_residuals=full_loo,
                         threshold=threshold, warnings=warnings)
 
