@@ -79,7 +79,9 @@ def _json_default(o: Any):
         return os.fspath(o)
     if isinstance(o, (set, frozenset, tuple)):
         return list(o)
-    raise TypeError(f"cannot write a value of type {type(o).__name__} in the header")
+    if hasattr(o, "as_dict"):
+        return o.as_dict()
+    return str(o)  # anything else is kept as its text
 
 
 def _dumps(value: Any) -> str:
