@@ -35,7 +35,8 @@ def test_layers_entities_units_and_audit(tmp_path):
     lines = msp.query("LINE")
     polys = [e for e in msp.query("POLYLINE") if e.is_3d_polyline]
     assert len(points) == 5 and all(e.dxf.layer == NODE_LAYER for e in points)
-    assert len(lines) == 6 and len(polys) == 6
+    assert len(lines) == 6
+    assert len(polys) == 1  # only the curved path; straight beams are their LINE
     assert all(e.dxf.layer == PATH_LAYER for e in polys)
     assert [e.dxf.layer for e in lines] == ["BEAMS_LEG", "BEAMS_DIAGONAL", BEAM_LAYER, "BEAMS_PLAN", "BEAMS_OTHER",
                                             "BEAMS_HORIZONTAL"]
@@ -43,7 +44,8 @@ def test_layers_entities_units_and_audit(tmp_path):
                                                  "BEAMS_OTHER")}
     assert len(colours) == 5  # distinct colour per member class
     assert doc.layers.get("BEAMS_LEG").color == LAYER_COLOURS["BEAMS_LEG"]
-    assert len(list(polys[4].vertices)) == 4
+    assert len(list(polys[0].vertices)) == 4
+    assert polys[0].get_xdata("TOWERSKEL")[1].value == 4  # beam id
 
 
 def test_coordinates_are_real_world_to_the_millimetre(tmp_path):
@@ -56,7 +58,7 @@ def test_coordinates_are_real_world_to_the_millimetre(tmp_path):
     line = msp.query("LINE")[1]
     assert np.abs(np.array(tuple(line.dxf.start)) - want[1]).max() < 1e-9
     assert np.abs(np.array(tuple(line.dxf.end)) - want[2]).max() < 1e-9
-    poly = [e for e in msp.query("POLYLINE")][4]
+    poly = [e for e in msp.query("POLYLINE")][0]
     verts = np.array([tuple(v.dxf.location) for v in poly.vertices])
     assert np.abs(verts - (lat.edge_paths[4] + OFFSET)).max() < 1e-9
     assert got[:, 0].min() > 1.5e6
@@ -189,3 +191,12 @@ def test_fast_scanner_agrees_with_ezdxf_and_binary_dxf_reads(tmp_path):
     back = read_dxf(tmp_path / "b.dxf")
     assert np.array_equal(back.edges, lat.edges) and back.edge_class == lat.edge_class
     assert np.abs(back.nodes - lat.nodes).max() < 1e-9
+
+
+def test_straight_lattice_has_no_paths_layer(tmp_path):
+    nodes = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 2.0]])
+    lat = Lattice(nodes, [[0, 1], [1, 2]], edge_class=["horizontal", "leg"])
+    doc = ezdxf.readfile(write_dxf(lat, tmp_path / "c.dxf"))
+    assert PATH_LAYER not in doc.layers
+    assert len(doc.modelspace().query("POLYLINE")) == 0
+    assert [e.dxf.layer for e in doc.modelspace().query("LINE")] == ["BEAMS_HORIZONTAL", "BEAMS_LEG"]

@@ -18,8 +18,10 @@ Layers
     6 magenta, 8 grey); a class outside :data:`MEMBER_CLASSES` gets
     ``BEAMS_<CLASS>`` in colour 9.
 ``PATHS``
-    with ``include_paths=True``, each beam's followed polyline (the centres
-    of mass of its skeleton voxels) as a 3-D POLYLINE (colour 2, yellow).
+    with ``include_paths=True``, the followed polyline of each beam that is
+    not straight (the centres of mass of its skeleton voxels) as a 3-D
+    POLYLINE (colour 2, yellow).  A straight beam -- every member of a clean
+    lattice -- is its LINE only, so a clean lattice has no ``PATHS`` layer.
 
 Each entity carries XDATA under the application name ``TOWERSKEL``
 (node id, points, kind; beam id and voxels; path's beam id) and the offset is
@@ -111,11 +113,12 @@ def write_dxf(lattice: Lattice, path, include_paths: bool = True, by_class: bool
         doc.header.custom_vars.append("TOWERSKEL_SOURCE", str(lat.meta["source"])[:250])
     doc.appids.add(APPID)
 
+    paths = _curved_paths(lat) if include_paths else []
     classified = by_class and any(lat.edge_class)
     beam_layers = [class_layer(c) if classified else BEAM_LAYER for c in lat.edge_class]
     wanted = [NODE_LAYER, BEAM_LAYER] + [class_layer(c) for c in MEMBER_CLASSES if classified]
     wanted += sorted(set(beam_layers) - set(wanted))
-    if include_paths:
+    if paths:
         wanted.append(PATH_LAYER)
     for name in wanted:
         doc.layers.add(name, color=LAYER_COLOURS.get(name, OTHER_CLASS_COLOUR))
@@ -127,11 +130,10 @@ def write_dxf(lattice: Lattice, path, include_paths: bool = True, by_class: bool
     msp_owner = doc.modelspace().block_record_handle
     handles = doc.entitydb.handles
     n_handles = lat.n_nodes + lat.n_edges
-    if include_paths:
-        n_handles += sum(len(p) + 2 for p in lat.edge_paths)
+    n_handles += sum(len(lat.edge_paths[k]) + 2 for k in paths)
     first = int(handles.next(), 16)
     handles.reset("%X" % (first + n_handles))  # $HANDSEED lies beyond every entity we add
-    entities = _entities_text(lat, gnodes, beam_layers, include_paths, first, msp_owner)
+    entities = _entities_text(lat, gnodes, beam_layers, paths, first, msp_owner)
 
     buf = io.StringIO()
     doc.write(buf)
@@ -154,7 +156,17 @@ def write_dxf(lattice: Lattice, path, include_paths: bool = True, by_class: bool
     return path
 
 
-def _entities_text(lat: Lattice, gnodes: np.ndarray, beam_layers: list[str], include_paths: bool,
+def _curved_paths(lat: Lattice) -> list[int]:
+    """Beams whose path is more than the straight segment between their nodes."""
+    out = []
+    for k, (a, b) in enumerate(lat.edges):
+        p = lat.edge_paths[k]
+        if not (len(p) == 2 and np.array_equal(p[0], lat.nodes[a]) and np.array_equal(p[1], lat.nodes[b])):
+            out.append(k)
+    return out
+
+
+def _entities_text(lat: Lattice, gnodes: np.ndarray, beam_layers: list[str], paths: list[int],
                    first_handle: int, owner: str) -> str:
     """The DXF tags of every POINT, LINE and 3-D POLYLINE, as ezdxf would write them (but fast).
 
@@ -179,11 +191,12 @@ def _entities_text(lat: Lattice, gnodes: np.ndarray, beam_layers: list[str], inc
                    f" 10\n{r(x1)}\n 20\n{r(y1)}\n 30\n{r(z1)}\n 11\n{r(x2)}\n 21\n{r(y2)}\n 31\n{r(z2)}\n"
                    f"1001\n{APPID}\n1000\nbeam\n1071\n{k}\n1071\n{int(lat.edge_voxels[k])}\n")
         h += 1
-    if include_paths:
+    if paths:
         off = np.asarray(lat.offset, dtype=np.float64)
         vhead = f"  0\nVERTEX\n  5\n%X\n330\n{owner}\n100\nAcDbEntity\n  8\n{PATH_LAYER}\n100\nAcDbVertex\n" \
                 "100\nAcDb3dPolylineVertex\n 10\n%r\n 20\n%r\n 30\n%r\n 70\n32\n"
-        for k, p in enumerate(lat.edge_paths):
+        for k in paths:
+            p = lat.edge_paths[k]
             ph = h
             out.append(f"  0\nPOLYLINE\n  5\n{ph:X}\n330\n{owner}\n100\nAcDbEntity\n  8\n{PATH_LAYER}\n"
                        "100\nAcDb3dPolyline\n 66\n1\n 10\n0.0\n 20\n0.0\n 30\n0.0\n 70\n8\n"
