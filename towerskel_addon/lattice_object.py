@@ -5,6 +5,11 @@ Mesh attributes (all written in bulk):
 * point ``node_points`` (INT): cloud points in the node's voxels
 * point ``degree`` (INT): beams meeting at the node (as built)
 * point ``node_kind`` (INT): 1 end, 2 junction, 3 joint, 0 other
+* point ``position_built`` / ``position_residual`` (FLOAT_VECTOR): the float32
+  position as built and what float32 rounding took off it; an export adds
+  the residual back to every vertex still at its built position, so
+  untouched nodes leave Blender with their float64 coordinates (moved or
+  added vertices have float32 local precision, about a micrometre)
 * point ``path_vertex`` (BOOLEAN): an intermediate vertex of a followed path,
   not a node (vertices you add are nodes: the default is False)
 * edge ``beam_id`` (INT): 1 + the beam's index in the built lattice (0: an
@@ -89,9 +94,9 @@ def lattice_mesh_arrays(lat: Lattice, include_paths: bool):
 
 def _set_attr(me, name, domain, kind, values):
     attr = me.attributes.get(name) or me.attributes.new(name, kind, domain)
-    field = {"INT": "value", "FLOAT": "value", "BOOLEAN": "value"}[kind]
-    dtype = {"INT": np.int32, "FLOAT": np.float32, "BOOLEAN": bool}[kind]
-    attr.data.foreach_set(field, np.ascontiguousarray(values, dtype=dtype))
+    field = {"INT": "value", "FLOAT": "value", "BOOLEAN": "value", "FLOAT_VECTOR": "vector"}[kind]
+    dtype = {"INT": np.int32, "FLOAT": np.float32, "BOOLEAN": bool, "FLOAT_VECTOR": np.float32}[kind]
+    attr.data.foreach_set(field, np.ascontiguousarray(values, dtype=dtype).ravel())
 
 
 def fill_mesh(me, lat: Lattice, include_paths: bool) -> None:
@@ -99,7 +104,10 @@ def fill_mesh(me, lat: Lattice, include_paths: bool) -> None:
     me.clear_geometry()
     me.vertices.add(len(arr["verts"]))
     me.edges.add(len(arr["edges"]))
-    me.attributes["position"].data.foreach_set("vector", np.ascontiguousarray(arr["verts"], dtype=np.float32).ravel())
+    pos32 = np.ascontiguousarray(arr["verts"], dtype=np.float32)
+    me.attributes["position"].data.foreach_set("vector", pos32.ravel())
+    _set_attr(me, "position_built", "POINT", "FLOAT_VECTOR", pos32)
+    _set_attr(me, "position_residual", "POINT", "FLOAT_VECTOR", arr["verts"] - pos32.astype(np.float64))
     me.edges.foreach_set("vertices", np.ascontiguousarray(arr["edges"], dtype=np.int32).ravel())
     for name in ("node_points", "degree", "node_kind"):
         _set_attr(me, name, "POINT", "INT", arr[name])
@@ -185,8 +193,19 @@ def lattice_from_object(obj) -> Lattice:
     nv, ne = len(me.vertices), len(me.edges)
     pos32 = np.empty(nv * 3, dtype=np.float32)
     me.attributes["position"].data.foreach_get("vector", pos32)
+    pos32 = pos32.reshape(-1, 3)
+    pos = pos32.astype(np.float64)
+    built, resid = me.attributes.get("position_built"), me.attributes.get("position_residual")
+    if built is not None and resid is not None and len(built.data) == nv and len(resid.data) == nv:
+        b = np.empty(nv * 3, dtype=np.float32)
+        r = np.empty(nv * 3, dtype=np.float32)
+        built.data.foreach_get("vector", b)
+        resid.data.foreach_get("vector", r)
+        same = np.all(b.reshape(-1, 3) == pos32, axis=1)
+        pos[same] += r.reshape(-1, 3)[same].astype(np.float64)
     m = matrix_world64(obj)
-    pos = pos32.reshape(-1, 3).astype(np.float64) @ m[:3, :3].T + m[:3, 3]
+    if not np.array_equal(m, np.eye(4)):
+        pos = pos @ m[:3, :3].T + m[:3, 3]
     ed = np.empty(ne * 2, dtype=np.int32)
     me.edges.foreach_get("vertices", ed)
     ed = ed.reshape(-1, 2).astype(np.int64)

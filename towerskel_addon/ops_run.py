@@ -166,8 +166,9 @@ class TOWERSKEL_OT_run(JobOperator, bpy.types.Operator):
         report["clean"] = None if clean is None else {"nodes": clean.n_nodes, "beams": clean.n_edges}
         settings.last_report = json.dumps(report)
         if result.lattice.n_nodes == 0:
-            why = "; ".join(result.warnings) or "the filtered volume is empty"
-            raise TowerSkelError(f"no lattice: {why} (lower the threshold or coarsen the resolution)")
+            why = "; ".join(result.warnings) or ("the filtered volume is empty: lower the threshold or "
+                                                 "coarsen the resolution")
+            raise TowerSkelError(f"no lattice: {why}")
         cloud_obj = bpy.data.objects.get(self._cloud_name)
         target = bpy.data.objects.get(self._target_name) if self._target_name else None
         params = {**result.params.as_dict(), "points_source": settings.points_source}

@@ -40,7 +40,7 @@ def _plain(x):
 
 def sweep_tables(result) -> tuple[list[dict], list[dict]]:
     """(voxel statistics rows, count rows) from whatever run_sweep returns."""
-    for a, b in (("stats_rows", "count_rows"), ("voxel_rows", "count_rows"), ("stats", "counts")):
+    for a, b in (("resolution_rows", "threshold_rows"), ("stats_rows", "count_rows"), ("stats", "counts")):
         if hasattr(result, a) and hasattr(result, b):
             return _plain(getattr(result, a)), _plain(getattr(result, b))
         if isinstance(result, dict) and a in result and b in result:

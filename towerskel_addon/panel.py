@@ -151,7 +151,7 @@ class TOWERSKEL_PT_sweep(bpy.types.Panel):
             return
         vox = rep.get("voxels", [])
         if vox:
-            cols = [c for c in ("resolution", "dims_text", "active_voxels", "mean_points_per_voxel",
+            cols = [c for c in ("resolution", "dims", "active_voxels", "mean_points_per_voxel",
                                 "max_points_per_voxel") if c in vox[0]]
             _table(layout, cols, [[r.get(c, "") for c in cols] for r in vox])
         counts = rep.get("counts", [])

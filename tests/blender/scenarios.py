@@ -1,0 +1,432 @@
+"""Blender scenarios for tests/blender/test_blender_*.py, each run in its own process.
+
+    python tests/blender/scenarios.py NAME WORKDIR
+
+Blender's state is global, so every scenario starts a fresh interpreter with
+the real ``bpy`` module (no mocks), registers the add-on from the installed
+package ``towerskel`` (or, for ``installed_extension``, uses the extension
+installed into the user folder named by BLENDER_USER_RESOURCES) and asserts
+what it checks; a failed assert exits non-zero with the traceback.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+UTM = np.array([512_345.0, 5_801_234.0, 87.0])  # a UTM-sized shift
+
+
+def fresh_scene():
+    import bpy
+
+    bpy.ops.wm.read_homefile(use_empty=True)
+
+
+def register():
+    import towerskel
+
+    towerskel.register()
+    return towerskel
+
+
+def small_cloud(workdir: Path, shift=None, name="tower") -> Path:
+    """A small synthetic tower (H4's generator), optionally shifted, as binary PLY."""
+    from towerskel.core.io import write_ply
+    from towerskel.core.synthetic import get_preset, build_tower, sample_cloud
+
+    truth = build_tower(get_preset("default"))
+    cloud = sample_cloud(truth, 60_000, seed=3)
+    g = cloud.global_xyz()
+    if shift is not None:
+        g = g + shift
+    path = workdir / f"{name}.ply"
+    write_ply(path, g)
+    return path
+
+
+def objects_state():
+    import bpy
+
+    return sorted(o.name for o in bpy.data.objects), sorted(m.name for m in bpy.data.meshes)
+
+
+def core_result(path: Path, r: float, t: int):
+    from towerskel.core.io import read_cloud
+    from towerskel.core.pipeline import PipelineParams, run_pipeline
+
+    return run_pipeline(read_cloud(path), PipelineParams(resolution=r, threshold=t))
+
+
+def import_and_run(path: Path, r=0.08, t=1, **settings):
+    import bpy
+
+    s = bpy.context.scene.towerskel
+    s.resolution, s.threshold = r, t
+    for k, v in settings.items():
+        setattr(s, k, v)
+    bpy.ops.towerskel.import_cloud(filepath=str(path))
+    cloud = bpy.context.active_object
+    bpy.ops.towerskel.run()
+    return cloud, bpy.context.active_object
+
+
+# ---------------------------------------------------------------- scenarios
+def scenario_register(workdir: Path):
+    import bpy
+
+    tk = register()
+    tk.register()  # twice: still fine
+    assert hasattr(bpy.types.Scene, "towerskel")
+    assert "towerskel.import_cloud" in [f"{c.bl_idname}" for c in bpy.types.Operator.__subclasses__()
+                                        if hasattr(c, "bl_idname")]
+    names = [f.__name__ for f in bpy.types.TOPBAR_MT_file_import._dyn_ui_initialize()]
+    assert names.count("menu_import") == 1, names
+    tk.unregister()
+    assert not hasattr(bpy.types.Scene, "towerskel")
+    assert not hasattr(bpy.types, "TOWERSKEL_OT_run")
+    names = [f.__name__ for f in bpy.types.TOPBAR_MT_file_import._dyn_ui_initialize()]
+    assert "menu_import" not in names
+    names = [f.__name__ for f in bpy.types.TOPBAR_MT_file_export._dyn_ui_initialize()]
+    assert "menu_export" not in names
+    tk.register()
+    assert hasattr(bpy.types, "TOWERSKEL_OT_run") and hasattr(bpy.types.Scene, "towerskel")
+
+
+def _check_counts_and_coords(path: Path, r=0.08, t=1):
+    from towerskel.towerskel_addon.lattice_object import lattice_from_object
+    from towerskel.towerskel_addon.cloud_object import get_offset
+
+    res = core_result(path, r, t)
+    cloud_obj, lat_obj = import_and_run(path, r, t)
+    core_lat = res.lattice
+    assert core_lat.n_nodes > 20, core_lat.n_nodes
+    assert lat_obj["towerskel_nodes"] == core_lat.n_nodes and lat_obj["towerskel_beams"] == core_lat.n_edges
+    back = lattice_from_object(lat_obj)
+    assert back.n_nodes == core_lat.n_nodes, (back.n_nodes, core_lat.n_nodes)
+    assert back.n_edges == core_lat.n_edges, (back.n_edges, core_lat.n_edges)
+    np.testing.assert_array_equal(get_offset(cloud_obj), core_lat.offset)
+    err = np.abs(back.global_nodes() - core_lat.global_nodes()).max()
+    assert err < 1e-6, err
+    ours = sorted(tuple(sorted(map(int, e))) for e in back.edges)
+    theirs = sorted(tuple(sorted(map(int, e))) for e in core_lat.edges)
+    assert ours == theirs
+    # attributes as documented
+    me = lat_obj.data
+    deg = np.empty(len(me.vertices), dtype=np.int32)
+    me.attributes["degree"].data.foreach_get("value", deg)
+    np.testing.assert_array_equal(deg[:core_lat.n_nodes], core_lat.degree())
+    pts = np.empty(len(me.vertices), dtype=np.int32)
+    me.attributes["node_points"].data.foreach_get("value", pts)
+    np.testing.assert_array_equal(pts[:core_lat.n_nodes], core_lat.node_points)
+    bid = np.empty(len(me.edges), dtype=np.int32)
+    me.attributes["beam_id"].data.foreach_get("value", bid)
+    assert set(bid.tolist()) == set(range(1, core_lat.n_edges + 1))
+    # the report shown in the panel
+    import bpy
+    rep = json.loads(bpy.context.scene.towerskel.last_report)
+    assert rep["graph"]["nodes"] == core_lat.n_nodes and rep["voxels"]["active_voxels"] == res.voxel_stats["active_voxels"]
+    return cloud_obj, lat_obj, core_lat, err
+
+
+def scenario_counts(workdir: Path):
+    register()
+    path = small_cloud(workdir)
+    _, lat_obj, core_lat, err = _check_counts_and_coords(path)
+    print(json.dumps({"nodes": core_lat.n_nodes, "beams": core_lat.n_edges, "max_err": err}))
+
+
+def scenario_counts_utm(workdir: Path):
+    import bpy
+
+    register()
+    path = small_cloud(workdir, shift=UTM, name="tower_utm")
+    cloud_obj, lat_obj, core_lat, err = _check_counts_and_coords(path)
+    off = np.array(cloud_obj["towerskel_offset"], dtype=np.float64)
+    assert np.all(np.abs(off - UTM) < 100), off  # a local origin near the data, stored in float64
+    me = cloud_obj.data
+    pos = np.empty(len(me.vertices) * 3, dtype=np.float32)
+    me.attributes["position"].data.foreach_get("vector", pos)
+    assert np.abs(pos).max() < 100, "cloud must sit at a local origin"
+    # with the followed paths as intermediate vertices the counts still match
+    s = bpy.context.scene.towerskel
+    s.include_paths = True
+    bpy.context.view_layer.objects.active = cloud_obj
+    bpy.ops.towerskel.run()
+    from towerskel.towerskel_addon.lattice_object import lattice_from_object
+
+    with_paths = bpy.context.active_object
+    assert with_paths != lat_obj and len(with_paths.data.vertices) > core_lat.n_nodes
+    back = lattice_from_object(with_paths)
+    assert (back.n_nodes, back.n_edges) == (core_lat.n_nodes, core_lat.n_edges)
+    assert np.abs(back.global_nodes() - core_lat.global_nodes()).max() < 1e-6
+    print(json.dumps({"nodes": core_lat.n_nodes, "max_err": err, "offset": off.tolist()}))
+
+
+def scenario_edit_roundtrip(workdir: Path):
+    """Delete an edge, add a vertex and an edge, move a vertex; the DXF shows exactly that."""
+    import bpy
+    import bmesh
+    import ezdxf
+
+    register()
+    path = small_cloud(workdir, shift=UTM, name="tower_edit")
+    res = core_result(path, 0.08, 1)
+    core = res.lattice
+    off = core.offset
+    cloud_obj, lat = import_and_run(path, 0.08, 1)
+    g = core.global_nodes()
+    m = core.n_nodes
+    bpy.context.view_layer.objects.active = lat
+    bpy.ops.object.mode_set(mode="EDIT")
+    bm = bmesh.from_edit_mesh(lat.data)
+    bm.verts.ensure_lookup_table()
+    bm.edges.ensure_lookup_table()
+    # the edge to delete: between two nodes, unique pair
+    pairs = [tuple(sorted(map(int, e))) for e in core.edges]
+    k_del = next(k for k, p in enumerate(pairs) if pairs.count(p) == 1)
+    a_del, b_del = pairs[k_del]
+    e_del = next(e for e in bm.edges if sorted(v.index for v in e.verts) == [a_del, b_del])
+    bmesh.ops.delete(bm, geom=[e_del], context="EDGES")
+    bm.verts.ensure_lookup_table()
+    # add a vertex 1.5 m beside node c, and an edge from it to c
+    c = int(core.edges[(k_del + 7) % core.n_edges][0])
+    new_local = core.nodes[c] + np.array([1.5, 0.0, 0.25])
+    v_c = bm.verts[c]
+    v_new = bm.verts.new(new_local.tolist())
+    bm.edges.new((v_new, v_c))
+    bm.verts.ensure_lookup_table()
+    # move node d by 0.3 m along y
+    d = next(i for i in range(m) if i not in (a_del, b_del, c) and core.degree()[i] >= 2)
+    bm.verts[d].co.y += 0.3
+    bmesh.update_edit_mesh(lat.data)
+    bpy.ops.object.mode_set(mode="OBJECT")
+    dxf = workdir / "edited.dxf"
+    bpy.ops.towerskel.export_dxf(filepath=str(dxf), also_text=True)
+    assert (workdir / "edited.txt").is_file()
+
+    # expected segments in real-world coordinates
+    moved = g.copy()
+    moved[d, 1] += 0.3
+    exp = []
+    for k, (a, b) in enumerate(core.edges):
+        if k != k_del:
+            exp.append((moved[a], moved[b]))
+    exp.append((new_local + off, moved[c]))
+    doc = ezdxf.readfile(dxf)
+    lines = [(np.array(e.dxf.start), np.array(e.dxf.end)) for e in doc.modelspace().query("LINE")]
+    points = [np.array(e.dxf.location) for e in doc.modelspace().query("POINT")]
+    assert len(lines) == len(exp), (len(lines), len(exp))
+    assert len(points) == m + 1, (len(points), m + 1)
+
+    def match(got, want, tol=1e-5):
+        """One-to-one matching of segments (either direction) within ``tol`` metres."""
+        G = np.array([np.concatenate(x) for x in got])
+        left = list(range(len(G)))
+        for p, q in want:
+            w1, w2 = np.concatenate([p, q]), np.concatenate([q, p])
+            if not left:
+                return False
+            cand = np.array(left, dtype=np.int64)
+            d = np.minimum(np.abs(G[cand] - w1).max(axis=1), np.abs(G[cand] - w2).max(axis=1))
+            j = int(np.argmin(d))
+            if d[j] > tol:
+                return False
+            left.remove(int(cand[j]))
+        return not left
+    assert match(lines, exp)
+    # the deleted edge is gone, and the unedited file would have had it
+    assert not match(lines, exp + [(g[a_del], g[b_del])])
+    # untouched nodes keep float64 coordinates; the moved and the new one are float32-local precise
+    pts = np.array(points)
+    for want, tol in ((g[(d + 1) % m], 1e-6), (moved[d], 1e-5), (new_local + off, 1e-5)):
+        assert np.abs(pts - want).max(axis=1).min() < tol, want
+    assert np.abs(pts - g[d]).max(axis=1).min() > 1e-4  # the old position of the moved node is gone
+    # the offset in the DXF header
+    assert "TOWERSKEL_OFFSET" in [k for k, _ in doc.header.custom_vars]
+
+
+def scenario_rerun_keeps_edits(workdir: Path):
+    import bpy
+    import bmesh
+    from towerskel.towerskel_addon import lattice_object as lo
+
+    register()
+    path = small_cloud(workdir)
+    cloud_obj, lat = import_and_run(path, 0.08, 1)
+    s = bpy.context.scene.towerskel
+    # unedited + replace: same object refilled, nothing new
+    s.replace = True
+    before = objects_state()
+    bpy.context.view_layer.objects.active = cloud_obj
+    s.threshold = 2
+    bpy.ops.towerskel.run()
+    assert bpy.context.active_object == lat and objects_state() == before
+    assert not lo.is_edited(lat)
+    # edit it (move one vertex)
+    bm = bmesh.new()
+    bm.from_mesh(lat.data)
+    bm.verts.ensure_lookup_table()
+    bm.verts[0].co.x += 0.5
+    bm.to_mesh(lat.data)
+    bm.free()
+    assert lo.is_edited(lat)
+    snap = lo.mesh_fingerprint(lat)
+    # replace requested: refused with an error, lattice untouched
+    bpy.context.view_layer.objects.active = cloud_obj
+    try:
+        bpy.ops.towerskel.run()
+    except RuntimeError as ex:
+        assert "edited by hand" in str(ex), ex
+    else:
+        raise AssertionError("replacing an edited lattice must be refused")
+    assert lo.mesh_fingerprint(lat) == snap and objects_state() == before
+    # no replace: a new object, the edited one untouched
+    s.replace = False
+    bpy.context.view_layer.objects.active = cloud_obj
+    bpy.ops.towerskel.run()
+    new = bpy.context.active_object
+    assert new != lat and lo.is_lattice(new) and lo.mesh_fingerprint(lat) == snap
+    # replace with explicit confirmation: allowed
+    s.replace = True
+    bpy.context.view_layer.objects.active = cloud_obj
+    cloud_obj["towerskel_lattice"] = lat.name
+    bpy.ops.towerskel.run(overwrite_edited=True)
+    assert bpy.context.active_object == lat and not lo.is_edited(lat)
+
+
+def scenario_bad_input(workdir: Path):
+    import bpy
+
+    register()
+    path = small_cloud(workdir)
+    cloud_obj, lat = import_and_run(path, 0.08, 1)
+    before = objects_state()
+    snap = lat.data.vertices[0].co.copy(), len(lat.data.edges)
+
+    def expect_error(fn, words):
+        try:
+            fn()
+        except RuntimeError as ex:
+            msg = str(ex)
+            assert any(w in msg for w in words), msg
+            assert "Traceback" not in msg, msg
+            return msg
+        raise AssertionError(f"no error for {fn}")
+
+    msgs = [expect_error(lambda: bpy.ops.towerskel.import_cloud(filepath=str(workdir / "missing.ply")),
+                         ["not found", "missing.ply"])]
+    empty = workdir / "empty.xyz"
+    empty.write_text("")
+    msgs.append(expect_error(lambda: bpy.ops.towerskel.import_cloud(filepath=str(empty)), ["empty.xyz"]))
+    garbage = workdir / "garbage.ply"
+    garbage.write_bytes(b"ply\nformat nonsense\n\x00\x01")
+    msgs.append(expect_error(lambda: bpy.ops.towerskel.import_cloud(filepath=str(garbage)), ["garbage.ply"]))
+    s = bpy.context.scene.towerskel
+    s.threshold = 1_000_000
+    bpy.context.view_layer.objects.active = cloud_obj
+    msgs.append(expect_error(lambda: bpy.ops.towerskel.run(), ["no lattice"]))
+    s.threshold = 1
+    # source file gone: the run says so (nothing created)
+    os.replace(path, workdir / "moved.ply")
+    msgs.append(expect_error(lambda: bpy.ops.towerskel.run(), ["not found"]))
+    # nothing created, nothing lost
+    assert objects_state() == before
+    assert (lat.data.vertices[0].co.copy(), len(lat.data.edges)) == snap
+    # the export refuses a non-lattice
+    bpy.context.view_layer.objects.active = cloud_obj
+    assert not bpy.ops.towerskel.export_dxf.poll()
+    print(json.dumps(msgs))
+
+
+def scenario_sweep_and_jobs(workdir: Path):
+    import bpy
+    from towerskel.core.errors import Cancelled
+    from towerskel.towerskel_addon.jobs import _Job
+
+    register()
+    # the threaded job: progress seen, Esc (cancel) raises Cancelled inside the work
+    seen = []
+
+    def work(progress):
+        for i in range(1000):
+            progress("loop", i / 1000)
+            seen.append(i)
+            import time
+            time.sleep(0.001)
+        return "done"
+    job = _Job(work)
+    job.thread.start()
+    while not seen:
+        pass
+    job.cancel.set()
+    job.thread.join(5)
+    assert isinstance(job.error, Cancelled) and job.result is None and len(seen) < 1000
+    # the pipeline itself stops on Cancelled from its progress callback
+    path = small_cloud(workdir)
+    from towerskel.core.io import read_cloud
+    from towerskel.core.pipeline import PipelineParams, run_pipeline
+
+    def cancel_at_skeleton(stage, frac):
+        if stage == "skeletonize":
+            raise Cancelled()
+    try:
+        run_pipeline(read_cloud(path), PipelineParams(resolution=0.08), progress=cancel_at_skeleton)
+    except Cancelled:
+        pass
+    else:
+        raise AssertionError("pipeline ignored Cancelled")
+    try:
+        import towerskel.core.sweep  # noqa: F401
+    except ImportError:
+        print(json.dumps({"sweep": "core.sweep not available"}))
+        return
+    bpy.ops.towerskel.import_cloud(filepath=str(path))
+    s = bpy.context.scene.towerskel
+    s.sweep_resolutions, s.sweep_thresholds = "0.08, 0.12", "1, 3"
+    s.sweep_csv = str(workdir / "sweep.csv")
+    bpy.ops.towerskel.sweep()
+    rep = json.loads(s.sweep_report)
+    assert len(rep["counts"]) == 4 and len(rep["voxels"]) == 2, rep
+    assert (workdir / "sweep_counts.csv").is_file() and (workdir / "sweep_voxels.csv").is_file()
+
+
+def scenario_installed_extension(workdir: Path):
+    """Run inside BLENDER_USER_RESOURCES=<user dir> after Blender's installer put the extension there."""
+    import bpy
+    import addon_utils
+
+    name = "bl_ext.user_default.towerskel"
+    enabled = {a.module for a in bpy.context.preferences.addons}
+    if name not in enabled:
+        addon_utils.enable(name, default_set=True)
+    enabled = {a.module for a in bpy.context.preferences.addons}
+    assert name in enabled, enabled
+    mod = sys.modules[name]
+    assert Path(mod.__file__).resolve().is_relative_to(Path(os.environ["BLENDER_USER_RESOURCES"]).resolve()), mod.__file__
+    assert hasattr(bpy.types, "TOWERSKEL_OT_run") and hasattr(bpy.types.Scene, "towerskel")
+    path = Path(sys.argv[3])
+    bpy.ops.wm.read_homefile(use_empty=True)
+    s = bpy.context.scene.towerskel
+    s.resolution, s.threshold = 0.08, 1
+    bpy.ops.towerskel.import_cloud(filepath=str(path))
+    bpy.ops.towerskel.run()
+    lat = bpy.context.active_object
+    assert lat.get("towerskel_kind") == "lattice" and len(lat.data.edges) > 10
+    bpy.ops.towerskel.export_dxf(filepath=str(workdir / "installed.dxf"))
+    assert (workdir / "installed.dxf").stat().st_size > 1000
+    # the add-on's core is the installed copy, not the repository
+    core = sys.modules[name + ".core.pipeline"]
+    assert Path(core.__file__).resolve().is_relative_to(Path(os.environ["BLENDER_USER_RESOURCES"]).resolve())
+    addon_utils.disable(name, default_set=True)
+    assert not hasattr(bpy.types, "TOWERSKEL_OT_run")
+
+
+if __name__ == "__main__":
+    fn = globals()[f"scenario_{sys.argv[1]}"]
+    fn(Path(sys.argv[2]))
+    print(f"scenario {sys.argv[1]}: ok")

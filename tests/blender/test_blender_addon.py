@@ -1,0 +1,40 @@
+"""The add-on in real headless Blender (bpy 5.0.1 module), one process per scenario."""
+
+import json
+
+
+from blender_helpers import run_scenario
+
+
+def test_register_twice_and_unregister_clean(tmp_path):
+    run_scenario("register", tmp_path)
+
+
+def test_counts_and_coordinates_equal_the_core(tmp_path):
+    out = run_scenario("counts", tmp_path)
+    info = json.loads(out.splitlines()[-2])
+    assert info["nodes"] > 20 and info["max_err"] < 1e-6
+
+
+def test_counts_and_coordinates_at_utm_coordinates(tmp_path):
+    out = run_scenario("counts_utm", tmp_path)
+    info = json.loads([l for l in out.splitlines() if l.startswith("{")][-1])
+    assert info["max_err"] < 1e-6 and info["offset"][1] > 5_000_000
+
+
+def test_edit_round_trip_through_dxf(tmp_path):
+    run_scenario("edit_roundtrip", tmp_path)
+
+
+def test_rerun_never_overwrites_an_edited_lattice(tmp_path):
+    run_scenario("rerun_keeps_edits", tmp_path)
+
+
+def test_bad_input_reports_and_changes_nothing(tmp_path):
+    out = run_scenario("bad_input", tmp_path)
+    msgs = json.loads([l for l in out.splitlines() if l.startswith("[")][-1])
+    assert len(msgs) == 5 and all("Traceback" not in m for m in msgs)
+
+
+def test_sweep_operator_and_cancellation(tmp_path):
+    run_scenario("sweep_and_jobs", tmp_path)

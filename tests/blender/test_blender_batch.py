@@ -1,0 +1,89 @@
+"""scripts/batch.py in both forms on a small cloud (plus a bad file in a folder)."""
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+from blender_helpers import ROOT, SCENARIOS, run_py
+
+BATCH = ROOT / "scripts" / "batch.py"
+
+CHECK_BLEND = """
+import sys, bpy
+bpy.ops.wm.open_mainfile(filepath=sys.argv[1])
+kinds = sorted(o.get('towerskel_kind', '') for o in bpy.data.objects)
+assert kinds.count('cloud') == 1 and kinds.count('lattice') >= 1, kinds
+lat = [o for o in bpy.data.objects if o.get('towerskel_kind') == 'lattice'][0]
+assert len(lat.data.edges) > 10 and len(lat['towerskel_offset']) == 3
+print('blend ok')
+"""
+
+
+def _cloud(folder: Path) -> Path:
+    res = run_py(["-c", "import sys; sys.path.insert(0, sys.argv[1]); import scenarios as s; "
+                        "from pathlib import Path; print(s.small_cloud(Path(sys.argv[2]), name='good'))",
+                  SCENARIOS.parent, folder])
+    assert res.returncode == 0, res.stderr
+    return folder / "good.ply"
+
+
+def _check_outputs(out: Path, stem: str, png: bool):
+    for suffix in (".blend", "_lattice.dxf", "_lattice.txt", "_report.json"):
+        assert (out / f"{stem}{suffix}").stat().st_size > 500, suffix
+    assert (out / f"{stem}.png").exists() == png
+    res = run_py(["-c", CHECK_BLEND, out / f"{stem}.blend"])
+    assert res.returncode == 0 and "blend ok" in res.stdout, res.stdout + res.stderr
+
+
+def test_batch_python_form_folder_with_bad_file_and_render(tmp_path):
+    clouds = tmp_path / "clouds"
+    clouds.mkdir()
+    _cloud(clouds)
+    (clouds / "bad.ply").write_bytes(b"ply\nthis is not a ply file\n")
+    out = tmp_path / "out"
+    res = run_py([BATCH, clouds, "-o", out, "-r", "0.08", "--render"])
+    text = res.stdout + res.stderr
+    assert res.returncode == 1, text[-4000:]  # one file failed
+    assert "failed:" in text and "bad.ply" in text and "1 of 2 clouds processed" in text, text[-4000:]
+    _check_outputs(out, "good", png=True)
+    # the picture shows both the lattice (orange tubes) and the cloud (dark points) on white
+    from PIL import Image
+    import numpy as np
+
+    img = np.asarray(Image.open(out / "good.png").convert("RGB")).astype(int)
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    orange = (r > 150) & (g > 60) & (g < 200) & (b < 90)
+    dark = (r < 90) & (g < 90) & (b < 110)
+    white = (r > 240) & (g > 240) & (b > 240)
+    n = img.shape[0] * img.shape[1]
+    assert orange.sum() > 0.002 * n and dark.sum() > 0.002 * n and white.sum() > 0.5 * n, (
+        orange.sum() / n, dark.sum() / n, white.sum() / n)
+
+
+def test_batch_blender_form(tmp_path):
+    """``blender --background --python scripts/batch.py -- CLOUD ...``: the argv Blender gives the script.
+
+    With no ``blender`` binary on this machine the same script runs under the bpy module with
+    Blender's argv emulated (sys.argv = blender ... --python batch.py -- args); with one, for real too.
+    """
+    cloud = _cloud(tmp_path)
+    out = tmp_path / "out"
+    code = ("import runpy, sys; sys.argv = ['blender', '--background', '--python', sys.argv[1], '--'] + sys.argv[2:]; "
+            "runpy.run_path(sys.argv[3], run_name='__main__')")
+    res = run_py(["-c", code, BATCH, cloud, "-o", out, "-r", "0.08"])
+    assert res.returncode == 0, (res.stdout + res.stderr)[-4000:]
+    assert "1 of 1 clouds processed" in res.stdout
+    _check_outputs(out, "good", png=False)
+    blender = shutil.which("blender")
+    if blender:
+        out2 = tmp_path / "out_blender"
+        res = subprocess.run([blender, "--background", "--factory-startup", "--python", str(BATCH), "--",
+                              str(cloud), "-o", str(out2), "-r", "0.08"], capture_output=True, text=True, timeout=300)
+        assert res.returncode == 0, (res.stdout + res.stderr)[-4000:]
+        assert (out2 / "good_lattice.dxf").is_file()
+
+
+def test_batch_usage_error(tmp_path):
+    res = run_py([BATCH])
+    assert res.returncode == 2 and "give at least one cloud" in res.stderr
