@@ -154,6 +154,12 @@ def test_cloud_is_deterministic_and_exact_in_size():
         assert len(sample_cloud(t, n, seed=1)) == n
     with pytest.raises(ParameterError):
         sample_cloud(t, 0)
+    coloured, labels = sample_cloud(t, 30_000, seed=5, colors=True, with_labels=True)
+    assert np.array_equal(coloured.xyz, a.xyz) and a.colors is None  # colours do not change the points
+    assert coloured.colors.shape == (30_000, 3) and coloured.colors.dtype == np.uint8
+    blue = coloured.colors[labels == LABEL_BLOB].astype(int)
+    steel = coloured.colors[labels >= 0].astype(int)
+    assert (blue[:, 2] - blue[:, 0]).mean() > 30 > (steel[:, 2] - steel[:, 0]).mean()
 
 
 def test_points_lie_on_members_with_the_requested_noise():
@@ -259,8 +265,9 @@ def test_generate_command(tmp_path, capsys):
     assert main(["generate", "--preset", "nope", "-o", str(tmp_path / "x")]) == 2
     assert "unknown tower preset" in capsys.readouterr().err
     assert main(["generate", "--points", "0", "-o", str(tmp_path / "x")]) == 2
-    assert main(["generate", "--section", "triangular", "--tilt", "2", "--noise", "0.03", "--points", "3000",
+    assert main(["generate", "--section", "triangular", "--tilt", "2", "--noise", "0.03", "--points", "3000", "--colors",
                  "--georef", "500000", "5400000", "100", "--no-dxf", "-o", str(tmp_path / "t"), "-q"]) == 0
     t = read_lattice_text(tmp_path / "t" / "tower_truth.txt")
     assert sum(c == "leg" for c in t.edge_class) == 27 and t.meta["spec"]["tilt_deg"] == 2.0
     assert not (tmp_path / "t" / "tower_truth.dxf").exists()
+    assert read_cloud(tmp_path / "t" / "tower.ply").colors is not None

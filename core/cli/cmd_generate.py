@@ -74,6 +74,8 @@ def add_arguments(parser) -> None:
                    help="tilt of the tower axis from vertical, degrees (towards +x unless the preset says otherwise)")
     t.add_argument("--georef", metavar=("X", "Y", "Z"), type=common.number, nargs=3,
                    help="real-world position of the base centre, e.g. 500000 5400000 100")
+    g.add_argument("--colors", action="store_true",
+                   help="give the points RGB colours (steel grey, blue-grey blobs), like a photogrammetric cloud")
     parser.add_argument("--no-dxf", action="store_true", help="do not write the truth as DXF")
     parser.add_argument("--force", action="store_true",
                         help="overwrite existing files even if edited by hand or not written by towerskel")
@@ -126,8 +128,9 @@ def run(args) -> int:
     t0 = time.perf_counter()
     with common.make_progress(args) as progress:
         progress("generate", 0.0)
+        extra = {"colors": True} if args.colors else {}
         res = write_tower(out, spec, n_points=int(n), seed=args.seed, dxf=not args.no_dxf, name=args.name,
-                          preset_name=preset)
+                          preset_name=preset, **extra)
         progress("generate", 1.0)
     outputs.record()
     truth = res["truth_lattice"]

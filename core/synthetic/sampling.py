@@ -104,6 +104,7 @@ def sample_cloud(
     density_variation: float | None = None,
     shuffle: bool = True,
     with_labels: bool = False,
+    colors: bool = False,
     source: str = "synthetic tower",
 ):
     """An SfM-like cloud of ``n_points`` points sampled from ``truth``.
@@ -116,6 +117,10 @@ def sample_cloud(
     ground density), ``density_variation`` (amplitude of the smooth variation
     around the tower).  The cloud is in the truth's global frame (``truth.offset``
     added), with its own local offset chosen by :func:`choose_offset`.
+
+    With ``colors`` the cloud carries RGB like a photogrammetric one: steel
+    grey on members (a little darker low down), sky blue-grey in the blobs,
+    random colours for outliers.
 
     Returns a :class:`PointCloud`, or ``(cloud, labels)`` with ``with_labels``:
     ``labels[i]`` is the member (edge index) point ``i`` was sampled from, or
@@ -161,7 +166,7 @@ def sample_cloud(
     n_blob = int(round(n_points * blob_fraction))
     n_surface = n_points - n_outlier - n_blob
     xyz = np.empty((n_points, 3), dtype=np.float64)
-    labels = np.empty(n_points, dtype=np.int32) if with_labels else None
+    labels = np.empty(n_points, dtype=np.int32) if (with_labels or colors) else None
 
     # ---- member surfaces.  Members are drawn in proportion to surface area x mean density
     # (minus their gap); along a member, points are thinned against the density field
@@ -263,13 +268,27 @@ def sample_cloud(
         if labels is not None:
             labels = labels[perm]
 
+    rgb = None
+    if colors:
+        shade = rng.integers(-25, 26, n_points, dtype=np.int16)
+        height = (np.clip((xyz[:, 2] - z0) / zspan, 0, 1) * 30).astype(np.int16)
+        grey = (125 + height + shade).astype(np.int16)
+        rgb = np.stack([grey, grey + 3, grey + 8], axis=1)
+        blob = labels == LABEL_BLOB
+        rgb[blob] = np.array([170, 190, 215], dtype=np.int16) + shade[blob, None]
+        out = labels == LABEL_OUTLIER
+        rgb[out] = rng.integers(0, 256, (int(out.sum()), 3), dtype=np.int16)
+        rgb = np.clip(rgb, 0, 255).astype(np.uint8)
+        if not with_labels:
+            labels = None
+
     origin = truth.offset
     lo, hi = xyz.min(axis=0) + origin, xyz.max(axis=0) + origin
     offset = choose_offset(np.stack([lo, hi]))
     shift = origin - offset
     if np.any(shift != 0):
         xyz += shift
-    cloud = PointCloud(xyz=xyz, offset=offset, source=source)
+    cloud = PointCloud(xyz=xyz, offset=offset, source=source, colors=rgb)
     return (cloud, labels) if with_labels else cloud
 
 
