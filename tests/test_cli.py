@@ -265,6 +265,17 @@ def test_console_progress_modes():
     assert s.getvalue() == ""
 
 
+def test_console_progress_says_nothing_done_for_a_failed_stage():
+    s = io.StringIO()
+    with pytest.raises(RuntimeError):
+        with ConsoleProgress(stream=s, tty=True, show_after=0.0) as p:
+            p("read", 0.0)
+            p("read", 0.3)
+            raise RuntimeError("boom")
+    assert "done" not in s.getvalue()
+    assert s.getvalue().endswith("\r\x1b[K")  # the updating line is cleared for the error message
+
+
 def test_format_table_aligns_numbers_right():
     t = format_table(["name", "n"], [["a", 5], ["bbb", 1234]]).splitlines()
     assert t[0].startswith("name") and t[2].endswith("   5") and t[3].endswith("1234")

@@ -176,3 +176,15 @@ def test_failed_write_leaves_no_file(tmp_path):
     with pytest.raises(ValueError):
         write_lattice_text(lat, tmp_path / "x.txt")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_local_coordinates_file_is_read_with_its_offset(tmp_path):
+    f = tmp_path / "local.txt"
+    f.write_text(SIGNATURE + "\n"
+                 '#: coordinates = "local"\n'
+                 "#: offset = [1000.0, 2000.0, 0.0]\n"
+                 "node 0 1 2 3\nnode 1 4 5 6\nbeam 0 0 1 0 0 leg\n")
+    lat = read_lattice_text(f)
+    assert lat.nodes.tolist() == [[1, 2, 3], [4, 5, 6]]
+    assert lat.global_nodes()[0].tolist() == [1001, 2002, 3]
+    assert lat.edge_class == ["leg"]

@@ -60,9 +60,13 @@ class ConsoleProgress:
             else:
                 self._draw(now)
 
-    def close(self) -> None:
-        """End the current stage (if any) and stop the ticker."""
+    def close(self, failed: bool = False) -> None:
+        """End the current stage (if any) and stop the ticker; ``failed``: say nothing about it."""
         with self._lock:
+            if failed:
+                self._clear()
+                self.stream.flush()
+                self.stage = None
             self._finish(time.perf_counter())
         self._stop.set()
         if self._ticker is not None:
@@ -72,8 +76,8 @@ class ConsoleProgress:
     def __enter__(self):
         return self
 
-    def __exit__(self, *exc):
-        self.close()
+    def __exit__(self, exc_type, exc, tb):
+        self.close(failed=exc_type is not None)
         return False
 
     @contextmanager
