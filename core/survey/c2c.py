@@ -5,7 +5,7 @@ point ``a`` of the *compared* cloud A, its distance to the nearest point of
 the *reference* cloud B.  Only points in the overlap count:
 
 * ``a`` lies inside B's axis-aligned bounding box (grown by ``max_dist``
-  when that is given), and
+  when that is given, else by 1 µm against rounding), and
 * when ``max_dist`` is given, its nearest-neighbour distance is at most
   ``max_dist`` (points farther away are treated as outside the overlap —
   CloudCompare would clamp them to ``max_dist``; we drop them and report
@@ -30,6 +30,10 @@ from ..errors import ParameterError
 from ..progress import as_progress
 
 CHUNK = 500_000
+
+#: The reference box is always grown by at least this (metres), so points on its faces that moved by
+#: rounding (a transformed copy of the same cloud) still count as overlapping.
+BOX_EPS = 1e-6
 
 C2C_COLUMNS = ("pair", "compared", "reference", "points", "overlap", "mean_cm", "rms_cm", "median_cm",
                "std_cm", "p95_cm", "max_cm", "seconds")
@@ -57,7 +61,7 @@ def c2c_distances(compared: PointCloud, reference: PointCloud, max_dist: float |
     if n == 0 or len(reference) == 0:
         return dist, np.zeros(n, dtype=bool)
     b = reference.xyz + (reference.offset - compared.offset)
-    grow = 0.0 if max_dist is None else float(max_dist)
+    grow = BOX_EPS if max_dist is None else max(float(max_dist), BOX_EPS)
     blo, bhi = _bbox(b)
     blo, bhi = blo - grow, bhi + grow
     if max_dist is not None:  # the tree only needs B near A
