@@ -34,7 +34,7 @@ from .cloud import PointCloud
 from .errors import TowerSkelError
 
 #: measurement subset size
-SAMPLE = 300_000
+SAMPLE = 150_000
 #: neighbourhood radius for the thickness measurement (m)
 NEIGHBOURHOOD = 0.15
 
@@ -65,7 +65,7 @@ def measure_spacing(xyz: np.ndarray, sample: int = SAMPLE, queries: int = 20_000
     return s * np.sqrt(len(sub) / len(xyz))
 
 
-def measure_thickness(xyz: np.ndarray, sample: int = SAMPLE, queries: int = 4000,
+def measure_thickness(xyz: np.ndarray, sample: int = SAMPLE, queries: int = 3000,
                       radius: float = NEIGHBOURHOOD) -> dict:
     """Width of line-like neighbourhoods (members) and the smallest spread (noise), metres."""
     sub = _subset(xyz, sample)
@@ -97,7 +97,7 @@ def measure_thickness(xyz: np.ndarray, sample: int = SAMPLE, queries: int = 4000
             "line_like": int(line.sum()), "neighbourhoods": int(len(l1))}
 
 
-def mean_points_per_voxel(xyz: np.ndarray, resolution: float, sample: int = 2_000_000) -> dict:
+def mean_points_per_voxel(xyz: np.ndarray, resolution: float, sample: int = 1_000_000) -> dict:
     """Mean and median points per occupied voxel (a trial voxelization on a subset, rescaled)."""
     sub = _subset(xyz, sample)
     scale = len(xyz) / len(sub)

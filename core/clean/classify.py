@@ -9,7 +9,7 @@ Rules (angles in degrees, lengths in metres; see :class:`CleanParams`):
 2. **Legs**: near-axis members (within ``leg_angle``) that are connected
    end to end form tracks; a track is a leg when it spans at least a quarter
    of the tallest track's height and lies on the outside of the section
-   (at least 0.75 of the largest distance from the axis at its height).
+   (on the convex hull, in plan, of the near-axis members at its height).
    The pole (on the axis), ladder rails (inside) and antennas (short) are not legs.
 3. **Faces**: the planes through two legs adjacent in azimuth.  A member with
    both ends within ``face_tolerance`` of a face (and between its legs) is a
@@ -111,17 +111,25 @@ def classify_members(nodes, edges, emem, members, cloud_xyz=None, params=None):
     h_lo = hm[cand_edges].min()
     low = cand_edges[hm[cand_edges] <= h_lo + 0.2 * top_span]
     # plan positions drift with height when the axis is a little off: correct with the candidates' trend
-    centre = 0.5 * (Pm[low].min(axis=0) + Pm[low].max(axis=0))
-    r = np.linalg.norm(Pm - centre, axis=1)
+    centre = Pm[low].mean(axis=0)
     window = max(0.1 * top_span, 1.0)
+    tol_hull = params.face_tolerance
     leg_tracks = []
     for c in cand:
         ks = np.array(tracks[c])
         ok = 0.0
         for k in ks:
+            # a leg lies on the outer hull of the near-axis members at its height
             near = cand_edges[np.abs(hm[cand_edges] - hm[k]) <= window]
-            R = r[near].max()
-            if r[k] >= 0.75 * R:
+            pts = Pm[near]
+            try:
+                from scipy.spatial import ConvexHull
+
+                eq = ConvexHull(pts).equations
+                on_hull = float((eq[:, :2] @ Pm[k] + eq[:, 2]).max()) >= -tol_hull
+            except Exception:  # fewer than 3 points or all collinear: every one is on the hull
+                on_hull = True
+            if on_hull:
                 ok += L[k]
         if ok >= 0.5 * L[ks].sum():
             leg_tracks.append(c)

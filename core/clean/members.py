@@ -70,7 +70,7 @@ def merge_pieces(pieces: Pieces, hub_pos: np.ndarray, hub_degree: np.ndarray, pa
         group_pts[g] = (pts, w)
         return True
 
-    # ends at each hub: (piece, which end, outward direction)
+    # ends at each hub: (piece, which end, direction from the hub into the piece)
     ends = {}
     for i in range(P):
         ends.setdefault(int(pieces.hub_a[i]), []).append((i, 0, pieces.dir[i]))
@@ -104,7 +104,7 @@ def merge_pieces(pieces: Pieces, hub_pos: np.ndarray, hub_degree: np.ndarray, pa
                     continue
                 g = pos[y] - pos[x]
                 L = np.linalg.norm(g)
-                if L > params.joint_radius and (float(ui @ g) / L < cos_g or -float(uj @ g) / L < cos_g):
+                if L > params.joint_radius and (-float(ui @ g) / L < cos_g or float(uj @ g) / L < cos_g):
                     continue
                 cands.append((L, i, j))
             cands.sort()

@@ -1,0 +1,178 @@
+"""Hand-built raw-like lattices with known answers: X panel, K panel, a leg with a gap, a spur."""
+
+import numpy as np
+import pytest
+
+from towerskel.core.cloud import PointCloud
+from towerskel.core.clean import CleanParams, clean_lattice
+from towerskel.core.errors import ParameterError
+from towerskel.core.lattice import NODE_JOINT, Lattice
+
+R = 0.05  # the raw graph's voxel side
+
+
+def sample_members(segments, n_per_m=4000, radius=0.03, noise=0.005, seed=0, gaps=()):
+    """Points on thin tubes around the segments; ``gaps`` = [(segment, t0, t1)] left empty."""
+    rng = np.random.default_rng(seed)
+    pts = []
+    for k, (a, b) in enumerate(segments):
+        a, b = np.asarray(a, float), np.asarray(b, float)
+        L = np.linalg.norm(b - a)
+        n = int(n_per_m * L)
+        t = rng.random(n)
+        for s, t0, t1 in gaps:
+            if s == k:
+                t = t[(t < t0) | (t > t1)]
+        d = (b - a) / L
+        u = np.cross(d, [0.3, 0.5, 0.8]); u /= np.linalg.norm(u); v = np.cross(d, u)
+        ang = rng.random(len(t)) * 2 * np.pi
+        p = a + t[:, None] * (b - a) + radius * (np.cos(ang)[:, None] * u + np.sin(ang)[:, None] * v)
+        pts.append(p + rng.normal(0, noise, p.shape))
+    return PointCloud(np.vstack(pts))
+
+
+def raw_like(segments, seed=0, step=R, jitter=0.01, split_every=0.3, gaps=(), spurs=()):
+    """A fragmented raw graph: every segment a chain of short links with jittered voxel-like paths,
+    a node every ``split_every`` m, junction nodes jittered near the true crossings."""
+    rng = np.random.default_rng(seed)
+    nodes, edges, paths = [], [], []
+
+    def node(p):
+        nodes.append(np.asarray(p, float) + rng.normal(0, jitter, 3))
+        return len(nodes) - 1
+
+    ends = {}
+    for k, (a, b) in enumerate(segments):
+        a, b = np.asarray(a, float), np.asarray(b, float)
+        L = np.linalg.norm(b - a)
+        pieces = [(0.0, 1.0)]
+        for s, t0, t1 in gaps:
+            if s == k:
+                pieces = [(0.0, t0), (t1, 1.0)]
+        for (t0, t1) in pieces:
+            m = max(int(np.ceil((t1 - t0) * L / split_every)), 1)
+            ts = np.linspace(t0, t1, m + 1)
+            ids = []
+            for i, t in enumerate(ts):
+                key = tuple(np.round(a + t * (b - a), 6))
+                if key in ends:
+                    ids.append(ends[key])
+                else:
+                    ids.append(node(a + t * (b - a)))
+                    if i in (0, m):
+                        ends[key] = ids[-1]
+            for i in range(m):
+                pa, pb = nodes[ids[i]], nodes[ids[i + 1]]
+                n = max(int(np.linalg.norm(pb - pa) / step), 1)
+                tt = np.linspace(0, 1, n + 1)[1:-1, None]
+                inner = pa + tt * (pb - pa) + rng.normal(0, jitter, (len(tt), 3))
+                edges.append((ids[i], ids[i + 1]))
+                paths.append(np.vstack([pa, inner, pb]))
+    for at, direction, length in spurs:
+        base = int(np.argmin(np.linalg.norm(np.array(nodes) - at, axis=1)))
+        tip = node(nodes[base] + length * np.asarray(direction, float) / np.linalg.norm(direction))
+        edges.append((base, tip))
+        paths.append(np.vstack([nodes[base], nodes[tip]]))
+    return Lattice(np.array(nodes), np.array(edges), edge_paths=paths, meta={"resolution": R})
+
+
+def nearest(lat, p):
+    d = np.linalg.norm(lat.nodes - np.asarray(p, float), axis=1)
+    return float(d.min()), int(d.argmin())
+
+
+def covered(lat, a, b, tol=0.03, n=50):
+    """Share of the segment a-b within tol of the lattice's straight edges."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    q = a + np.linspace(0, 1, n)[:, None] * (b - a)
+    A, B = lat.nodes[lat.edges[:, 0]], lat.nodes[lat.edges[:, 1]]
+    ab = B - A
+    t = np.clip(((q[:, None, :] - A) * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-12), 0, 1)
+    d = np.linalg.norm(q[:, None, :] - (A + t[..., None] * ab), axis=-1).min(axis=1)
+    return float((d <= tol).mean())
+
+
+X_PANEL = [((0, 0, 0), (0, 0, 3)), ((2, 0, 0), (2, 0, 3)),  # two legs
+           ((0, 0, 0), (2, 0, 3)), ((2, 0, 0), (0, 0, 3)),  # crossing diagonals
+           ((0, 0, 3), (2, 0, 3))]  # top horizontal
+
+
+def test_x_panel_straight_members_and_crossing_joint():
+    raw = raw_like(X_PANEL)
+    cloud = sample_members(X_PANEL)
+    lat = clean_lattice(raw, cloud, CleanParams(classify=False))
+    lat.validate()
+    assert raw.n_edges > 3 * len(X_PANEL)  # the input is fragmented
+    # the crossing is a joint of degree 4 at the true intersection
+    d, i = nearest(lat, (1, 0, 1.5))
+    assert d < 0.02
+    assert lat.degree()[i] == 4 and lat.node_kind[i] == NODE_JOINT
+    # the top corners are joints where leg, diagonal and horizontal meet
+    for corner in ((0, 0, 3), (2, 0, 3)):
+        d, i = nearest(lat, corner)
+        assert d < 0.03 and lat.degree()[i] == 3
+    for a, b in X_PANEL:
+        assert covered(lat, a, b) > 0.95
+    # straight edges only, and no more pieces than members + the split at the crossing
+    assert all(len(p) == 2 for p in lat.edge_paths)
+    assert lat.n_edges == len(X_PANEL) + 2
+    assert lat.meta["clean_params"]["resolution"] == R
+
+
+def test_k_panel_joint_at_mid_height_of_leg():
+    K = [((0, 0, 0), (0, 0, 4)), ((2, 0, 0), (2, 0, 4)),
+         ((0, 0, 2), (2, 0, 0)), ((0, 0, 2), (2, 0, 4)),  # both diagonals meet the left leg at mid-height
+         ((0, 0, 4), (2, 0, 4))]
+    raw = raw_like(K, seed=1)
+    lat = clean_lattice(raw, sample_members(K, seed=1), CleanParams(classify=False))
+    d, i = nearest(lat, (0, 0, 2))
+    assert d < 0.03
+    assert lat.degree()[i] == 4  # leg below, leg above, two diagonals
+    for a, b in K:
+        assert covered(lat, a, b) > 0.95
+    assert lat.n_edges == len(K) + 1  # the left leg is split at the K joint
+
+
+def test_leg_with_gap_is_bridged():
+    seg = [((0, 0, 0), (0, 0, 6)), ((0, 0, 6), (1.5, 0, 6))]
+    gaps = [(0, 0.45, 0.55)]  # 0.6 m with neither points nor skeleton
+    raw = raw_like(seg, gaps=gaps, seed=2)
+    cloud = sample_members(seg, gaps=gaps, seed=2)
+    lat = clean_lattice(raw, cloud, CleanParams(classify=False))
+    assert covered(lat, (0, 0, 0), (0, 0, 6)) > 0.98
+    assert lat.n_edges == 2
+    # with gap bridging off the leg stays in two pieces with a hole
+    off = clean_lattice(raw, cloud, CleanParams(classify=False, bridge_gaps=False))
+    assert covered(off, (0, 0, 0), (0, 0, 6)) < 0.95
+
+
+def test_spur_is_removed():
+    seg = [((0, 0, 0), (0, 0, 4)), ((0, 0, 4), (2, 0, 4))]
+    spur = [((0, 0, 2.0), (1, 0.3, 0), 0.15)]
+    raw = raw_like(seg, spurs=spur, seed=3)
+    cloud = sample_members(seg, seed=3)
+    lat = clean_lattice(raw, cloud, CleanParams(classify=False))
+    assert lat.n_edges == 2
+    mids = 0.5 * (lat.nodes[lat.edges[:, 0]] + lat.nodes[lat.edges[:, 1]])
+    assert np.all(np.abs(mids[:, 1]) < 0.02)
+    kept = clean_lattice(raw, cloud, CleanParams(classify=False, remove_spurs=False, min_member_length=0.1))
+    assert kept.n_edges > lat.n_edges
+
+
+def test_without_cloud_lines_fit_the_paths():
+    raw = raw_like(X_PANEL, seed=4)
+    lat = clean_lattice(raw, None, CleanParams(classify=False))
+    d, _ = nearest(lat, (1, 0, 1.5))
+    assert d < 0.04
+    for a, b in X_PANEL:
+        assert covered(lat, a, b, tol=0.05) > 0.9
+
+
+def test_parameters_are_checked():
+    raw = raw_like(X_PANEL)
+    with pytest.raises(ParameterError):
+        clean_lattice(raw, None, CleanParams(merge_angle=120))
+    with pytest.raises(ParameterError):
+        clean_lattice(raw, None, CleanParams(max_gap=-1))
+    with pytest.raises(ParameterError):
+        CleanParams().resolved(0)
