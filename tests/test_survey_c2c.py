@@ -68,3 +68,18 @@ def test_strip_pairs_and_closing_pair():
         compare_strips(strips[:1])
     with pytest.raises(ParameterError):
         c2c(strips[0], strips[1], max_dist=0)
+
+
+def test_chunked_query_gives_the_same_distances(monkeypatch):
+    import towerskel.core.survey.c2c as mod
+
+    rng = np.random.default_rng(3)
+    a, b = _plane(30_000, rng, 0.0, side=0.5), _plane(30_000, rng, 0.004, side=0.5)
+    whole, ok = c2c_distances(a, b, max_dist=0.02)
+    monkeypatch.setattr(mod, "CHUNK", 997)
+    parts, ok2 = c2c_distances(a, b, max_dist=0.02)
+    assert np.array_equal(ok, ok2) and np.array_equal(whole, parts)
+    from scipy.spatial import distance
+    sample = rng.choice(np.flatnonzero(ok), 200, replace=False)
+    brute = distance.cdist(a.xyz[sample], b.xyz + (b.offset - a.offset)).min(axis=1)
+    assert np.allclose(whole[sample], brute)
