@@ -298,3 +298,26 @@ def test_output_set_never_writes_over_the_input(tmp_path):
 
     with pytest.raises(TowerSkelError, match="input cloud"):
         OutputSet([cloud], force=True, protect=[cloud]).check()
+
+
+def test_convert_text_to_dxf_and_back(tmp_path, capsys):
+    from towerskel.core.export.text_format import write_lattice_text
+    from towerskel.core.lattice import Lattice
+
+    nodes = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 2.0]]) + 0.25
+    lat = Lattice(nodes, [[0, 1], [1, 2]], offset=OFFSET, edge_class=["horizontal", "leg"],
+                  edge_paths=[np.array([nodes[0], [0.5, 0.1, 0.2], nodes[1]]), nodes[[1, 2]]])
+    src = write_lattice_text(lat, tmp_path / "a.txt")
+    code, stdout, _ = _run(capsys, "convert", src, tmp_path / "a.dxf")
+    assert code == 0 and "3 nodes, 2 beams (classes: horizontal, leg)" in stdout
+    code, _, _ = _run(capsys, "convert", tmp_path / "a.dxf", tmp_path / "b.txt")
+    assert code == 0
+    back = read_lattice_text(tmp_path / "b.txt")
+    assert np.abs(back.nodes - lat.nodes).max() < 1e-9 and np.array_equal(back.offset, lat.offset)
+    assert back.edge_class == lat.edge_class and len(back.edge_paths[0]) == 3
+    # the output is protected like every other
+    (tmp_path / "b.txt").write_text((tmp_path / "b.txt").read_text() + "# edited\n")
+    code, _, err = _run(capsys, "convert", tmp_path / "a.dxf", tmp_path / "b.txt")
+    assert code == 2 and "refusing to overwrite" in err
+    code, _, err = _run(capsys, "convert", src, tmp_path / "a.obj")
+    assert code == 2 and "unknown lattice file type '.obj'" in err
