@@ -71,7 +71,9 @@ def test_strip_pairs_and_closing_pair():
 
 
 def test_chunked_query_gives_the_same_distances(monkeypatch):
-    import towerskel.core.survey.c2c as mod
+    import sys
+
+    mod = sys.modules["towerskel.core.survey.c2c"]  # the package exports a function of the same name
 
     rng = np.random.default_rng(3)
     a, b = _plane(30_000, rng, 0.0, side=0.5), _plane(30_000, rng, 0.004, side=0.5)
