@@ -338,6 +338,7 @@ def run_job(cloud, resolution, threshold, min_branch, paths: dict[str, Path], ou
         if clean_seconds is not None:
             timings["clean"] = clean_seconds
         timings["write"] = write_seconds
+        report["total_seconds"] = sum(v for v in timings.values() if isinstance(v, (int, float)))
     if cleaned is not None:
         report["clean"] = {"nodes": cleaned.n_nodes, "beams": cleaned.n_edges,
                            "beams_by_class": _class_counts(cleaned), "meta": json_safe(cleaned.meta)}
