@@ -197,16 +197,16 @@ def sample_cloud(
         need = n_surface - have
         m = int(min(_CHUNK, need / max(accept_rate, 0.05) * 1.02 + 256))
         e = np.repeat(order, rng.multinomial(m, p_order))
-        t = rng.random(m)
+        t = rng.random(m, dtype=np.float32).astype(np.float64)
         keep = (t < gap_lo[e]) | (t > gap_hi[e])
         px = a[e, 0] + t * d[e, 0]
         py = a[e, 1] + t * d[e, 1]
         pz = a[e, 2] + t * d[e, 2]
-        keep &= rng.random(m) * dmax[e] < density(px, py, pz)
+        keep &= rng.random(m, dtype=np.float32) * dmax[e] < density(px, py, pz)
         accept_rate = max(float(keep.mean()), 0.01)
         idx = np.flatnonzero(keep)[:need]
         e, t, n_new = e[idx], t[idx], len(idx)
-        s_ = rng.random(n_new)
+        s_ = rng.random(n_new, dtype=np.float32).astype(np.float64)
         pu = np.empty(n_new)
         pv = np.empty(n_new)
         codes = prof[e]
@@ -222,7 +222,9 @@ def sample_cloud(
         out += pu[:, None] * u[e]
         out += pv[:, None] * v[e]
         if noise > 0:
-            out += rng.normal(0.0, noise, (n_new, 3))
+            jitter = rng.standard_normal((n_new, 3), dtype=np.float32)
+            jitter *= np.float32(noise)
+            out += jitter
         if labels is not None:
             labels[have:have + n_new] = e
         have += n_new
