@@ -32,6 +32,9 @@ SKELETON_BYTES_PER_VOXEL = 3
 #: points' voxel indices instead of a dense ``bincount`` over the grid
 #: (which needs 12 bytes per grid voxel for the counts and the lookup).
 DENSE_COUNT_MAX_VOXELS = 64_000_000
+#: ... and when the grid has more than this many voxels per point (sorting
+#: N indices is then cheaper than sweeping the whole grid).
+DENSE_COUNT_VOXELS_PER_POINT = 20
 
 
 def memory_limit_bytes() -> int:
@@ -53,13 +56,15 @@ def memory_limit_bytes() -> int:
 
 
 def _fmt_bytes(n: float) -> str:
-    for unit, scale in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+    for unit, scale in (("EB", 1e18), ("PB", 1e15), ("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
         if n >= scale:
             return f"{n / scale:.3g} {unit}"
     return f"{int(n)} B"
 
 
 def _fmt_count(n: int) -> str:
+    if n >= 1e15:
+        return f"{n:.3g}"
     for unit, scale in (("T", 1e12), ("G", 1e9), ("M", 1e6), ("k", 1e3)):
         if n >= scale:
             return f"{n / scale:.3g} {unit}"
@@ -317,7 +322,7 @@ def voxelize(xyz, resolution, *, memory_limit: int | None = None) -> VoxelGrid:
     lin = _linear_index(xyz, lo, r, ny, nz)
 
     index_dtype = np.int32 if n < 2**31 else np.int64
-    if nvox <= DENSE_COUNT_MAX_VOXELS:
+    if nvox <= min(DENSE_COUNT_MAX_VOXELS, DENSE_COUNT_VOXELS_PER_POINT * n):
         dense = np.bincount(lin, minlength=nvox)
         linear = np.flatnonzero(dense)
         counts = dense[linear]

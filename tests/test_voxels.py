@@ -1,0 +1,129 @@
+"""Voxelization and filtering against hand-computed answers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import towerskel.core.voxels as voxels
+from towerskel.core.errors import ParameterError
+from towerskel.core.voxels import check_grid_fits, voxelize
+
+
+def _reference(xyz, r):
+    lo = xyz.min(axis=0)
+    ijk = np.floor((xyz - lo) / r).astype(np.int64)
+    dims = tuple(int(v) for v in np.floor((xyz.max(axis=0) - lo) / r) + 1)
+    lin = (ijk[:, 0] * dims[1] + ijk[:, 1]) * dims[2] + ijk[:, 2]
+    return dims, lin
+
+
+def test_tiny_cloud_index_formula_and_dims():
+    # min corner (1, 2, 3); r = 0.5 -> i = floor((x - 1) / 0.5) ...
+    xyz = np.array([[1.0, 2.0, 3.0],    # (0, 0, 0)
+                    [1.49, 2.2, 3.1],   # (0, 0, 0)
+                    [1.5, 2.0, 3.0],    # (1, 0, 0)
+                    [2.6, 2.99, 4.0]])  # (3, 1, 2) and the max corner
+    g = voxelize(xyz, 0.5)
+    assert g.dims == (4, 2, 3)  # floor((2.6-1)/.5)+1, floor((2.99-2)/.5)+1, floor((4-3)/.5)+1
+    np.testing.assert_array_equal(g.origin, [1.0, 2.0, 3.0])
+    np.testing.assert_array_equal(g.ijk(), [[0, 0, 0], [1, 0, 0], [3, 1, 2]])
+    np.testing.assert_array_equal(g.counts, [2, 1, 1])
+    np.testing.assert_array_equal(g.point_voxel, [0, 0, 1, 2])
+    s = g.stats()
+    assert s["dims"] == [4, 2, 3] and s["dims_text"] == "4×2×3" and s["grid_voxels"] == 24
+    assert s["active_voxels"] == 3 and s["max_points_per_voxel"] == 2 and s["points"] == 4
+    assert s["mean_points_per_voxel"] == pytest.approx(4 / 3)
+    assert s["resolution"] == 0.5
+
+
+def test_point_on_the_boundary_goes_up_exactly_as_the_formula_says():
+    xyz = np.array([[0.0, 0, 0], [0.1, 0, 0], [0.3, 0, 0]])
+    g = voxelize(xyz, 0.1)
+    dims, lin = _reference(xyz, 0.1)
+    assert g.dims == dims
+    np.testing.assert_array_equal(g.linear[g.point_voxel], lin)
+
+
+@pytest.mark.parametrize("dense", [True, False])
+@pytest.mark.parametrize("r", [0.1, 0.037, 0.5])
+def test_random_cloud_matches_reference_on_both_code_paths(monkeypatch, dense, r):
+    rng = np.random.default_rng(3)
+    xyz = rng.random((70_000, 3)) * [3.0, 2.0, 5.0] - [1.0, 7.0, 0.5]
+    if not dense:
+        monkeypatch.setattr(voxels, "DENSE_COUNT_MAX_VOXELS", 0)
+    g = voxelize(xyz, r)
+    dims, lin = _reference(xyz, r)
+    u, c = np.unique(lin, return_counts=True)
+    assert g.dims == dims
+    np.testing.assert_array_equal(g.linear, u)
+    np.testing.assert_array_equal(g.counts, c)
+    np.testing.assert_array_equal(g.linear[g.point_voxel], lin)
+    assert g.counts.sum() == len(xyz)
+
+
+def test_centres_of_mass_and_sums():
+    rng = np.random.default_rng(0)
+    xyz = rng.random((5000, 3))
+    g = voxelize(xyz, 0.25)
+    which = np.array([0, 5, g.n_active - 1])
+    expect = np.array([xyz[g.point_voxel == w].mean(axis=0) for w in which])
+    np.testing.assert_allclose(g.centres_of_mass(which), expect)
+    np.testing.assert_allclose(g.sums_of(which), g.voxel_sums()[which])  # cached and uncached agree
+    assert np.all(g.active_index(g.ijk(which)) == which)
+    assert g.active_index(np.array([[99, 99, 99]]))[0] == -1
+
+
+def test_filter_thresholds():
+    xyz = np.repeat(np.array([[0.05, 0.05, 0.05], [0.15, 0.05, 0.05], [0.25, 0.05, 0.05]]), [1, 3, 6], axis=0)
+    xyz[0] = 0.0
+    g = voxelize(xyz, 0.1)
+    assert list(g.counts) == [1, 3, 6]
+    for t, kept, acc in ((0, 3, 10), (1, 3, 10), (2, 2, 9), (3, 2, 9), (4, 1, 6), (6, 1, 6), (7, 0, 0)):
+        f = g.filter(t)
+        st = f.stats()
+        assert (st.kept_voxels, st.accepted_points, st.rejected_points) == (kept, acc, 10 - acc), t
+        assert st.threshold == t
+    np.testing.assert_array_equal(g.filter(4).ijk(), [[2, 0, 0]])
+
+
+@pytest.mark.parametrize("bad", [0, -0.1, float("nan"), float("inf"), "abc", None])
+def test_bad_resolution_is_refused(bad):
+    with pytest.raises(ParameterError, match="resolution"):
+        voxelize(np.zeros((3, 3)), bad)
+
+
+@pytest.mark.parametrize("bad", [-1, 1.5, float("nan"), "x"])
+def test_bad_threshold_is_refused(bad):
+    g = voxelize(np.random.default_rng(0).random((10, 3)), 0.5)
+    with pytest.raises(ParameterError, match="threshold"):
+        g.filter(bad)
+
+
+def test_empty_and_nonfinite_clouds_are_refused():
+    with pytest.raises(ParameterError, match="no points"):
+        voxelize(np.zeros((0, 3)), 0.1)
+    xyz = np.zeros((4, 3))
+    xyz[2, 1] = np.nan
+    with pytest.raises(ParameterError, match="NaN"):
+        voxelize(xyz, 0.1)
+    xyz[2, 1] = -np.inf
+    with pytest.raises(ParameterError, match="NaN or infinite"):
+        voxelize(xyz, 0.1)
+
+
+def test_huge_grid_refused_up_front_with_its_size():
+    xyz = np.array([[0.0, 0.0, 0.0], [40.0, 36.0, 380.0]])
+    with pytest.raises(ParameterError) as e:
+        voxelize(xyz, 0.0001, memory_limit=2_000_000_000)
+    msg = str(e.value)
+    assert "400001×360001×3800001 = 5.47e+17 voxels" in msg and "1.64 EB" in msg
+    assert "coarser resolution" in msg and "limit 2 GB" in msg
+    # the suggested resolution is accepted
+    suggested = float(msg.split("at least ")[1].split(" m")[0])
+    check_grid_fits(voxels.grid_dims(xyz.min(0), xyz.max(0), suggested), suggested, 2_000_000_000)
+
+
+def test_message_names_size_in_bytes():
+    with pytest.raises(ParameterError, match=r"4000×3600×38000 = 547 G voxels, which would need about 1\.64 TB"):
+        check_grid_fits((4000, 3600, 38000), 0.01, 10**10)
