@@ -343,8 +343,10 @@ class TOWERSKEL_OT_survey_place(bpy.types.Operator):
     bl_label = "Place Point at Cursor"
     bl_options = {"REGISTER", "UNDO"}
 
-    point_id: StringProperty(name="Point id", default="", description="Id to place; empty = the active list item")
-    all_missing: BoolProperty(name="All missing", default=False,
+    # SKIP_SAVE: a button that sets no id must not reuse the id of the last click (e.g. a bar end)
+    point_id: StringProperty(name="Point id", default="", options={"SKIP_SAVE"},
+                             description="Id to place; empty = the active list item")
+    all_missing: BoolProperty(name="All missing", default=False, options={"SKIP_SAVE"},
                               description="Create an empty for every surveyed id that has none, in a row from the cursor")
 
     def execute(self, context):

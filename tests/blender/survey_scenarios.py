@@ -210,6 +210,12 @@ def scenario_bar(tmp_path: Path):
     bpy.ops.towerskel.survey_place(point_id="BAR_A")
     bpy.context.scene.cursor.location = (0.0, 2.0, 0.0)
     bpy.ops.towerskel.survey_place(point_id="BAR_B")
+    # the plain Place button (no id given) places the active list item, not the last bar end
+    bpy.ops.towerskel.survey_load()
+    s.active_index = 3
+    assert bpy.ops.towerskel.survey_place() == {"FINISHED"}
+    assert "P3" in bpy.data.objects and bpy.data.objects["BAR_B"].location[1] == pytest.approx(2.0)
+    bpy.data.objects.remove(bpy.data.objects["P3"])
     s.bar_length = 1.0
     assert bpy.ops.towerskel.survey_bar() == {"FINISHED"}
     res = json.loads(s.result)
