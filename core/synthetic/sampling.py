@@ -284,8 +284,12 @@ def sample_cloud(
         if not with_labels:
             labels = None
 
+    # the cloud's offset from a box that surely holds every point (outliers reach 1 m beyond the
+    # truth; members, blobs and jitter far less), so 6 M points need not be scanned
     origin = truth.offset
-    lo, hi = xyz.min(axis=0) + origin, xyz.max(axis=0) + origin
+    margin = 1.0 + float(width.max()) + 10 * noise
+    lo = truth.nodes.min(axis=0) - margin + origin
+    hi = truth.nodes.max(axis=0) + margin + origin
     offset = choose_offset(np.stack([lo, hi]))
     shift = origin - offset
     if np.any(shift != 0):
