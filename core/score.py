@@ -342,4 +342,14 @@ def format_score(result: dict) -> str:
     if by:
         lines.append(f"recall by class at {100 * result['tolerance']:.1f} cm: "
                      + ", ".join(f"{c} {100 * v:.1f} %" for c, v in by.items()))
+    conf = result.get("class_confusion")
+    if conf:
+        got = sorted({c for row in conf.values() for c in row} | set(conf),
+                     key=lambda c: (STRUCTURAL + ("other",)).index(c) if c in STRUCTURAL + ("other",) else 99)
+        lines.append("")
+        lines.append(f"class confusion at {100 * result['tolerance']:.1f} cm (covered metres; rows: truth, columns: lattice)")
+        w = max(10, *(len(c) for c in got))
+        lines.append(" " * 12 + "".join(c.rjust(w + 2) for c in got))
+        for t, row in conf.items():
+            lines.append(t.ljust(12) + "".join((f"{row[c]:.1f}" if c in row else ".").rjust(w + 2) for c in got))
     return "\n".join(lines)
