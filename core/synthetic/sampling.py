@@ -150,7 +150,7 @@ def sample_cloud(
     k = truth.n_edges
     z0 = truth.nodes[:, 2].min()
     zspan = max(truth.nodes[:, 2].max() - z0, 1e-9)
-    centre = truth.nodes.mean(axis=0)
+    centre = 0.5 * (truth.nodes.min(axis=0) + truth.nodes.max(axis=0))
     phase = rng.uniform(0, 2 * math.pi)
 
     # occlusion gaps: one stretch per chosen member, at most 30 % of its length, away from its ends
