@@ -91,11 +91,15 @@ def parse(argv: list[str]) -> argparse.Namespace:
     ap.add_argument("--preset", default="default", help="tower preset of the generator")
     ap.add_argument("-o", "--out", type=Path, default=None,
                     help="output folder (default: demo_output/ with --default-tower, else out/)")
-    ap.add_argument("-r", "--resolution", type=float, default=0.05, help="voxel size, metres (default 0.05)")
-    ap.add_argument("-t", "--threshold", type=int, default=None,
-                    help="minimum points per voxel (default 1; with --default-tower 5)")
+    ap.add_argument("-r", "--resolution", type=float, default=None, help="voxel size, metres (default 0.05)")
+    ap.add_argument("-t", "--threshold", type=int, default=None, help="minimum points per voxel (default 1)")
+    ap.add_argument("--auto", action="store_true",
+                    help="choose resolution and threshold from the cloud (default with --default-tower "
+                         "unless -r/-t are given); an -r or -t given is kept")
     ap.add_argument("--min-branch", type=int, default=0, help="prune end branches shorter than this many voxels")
-    ap.add_argument("--clean", action="store_true", help="also build, export and save the clean lattice")
+    ap.add_argument("--clean", action="store_true",
+                    help="also build, export and save the clean lattice (default with --default-tower)")
+    ap.add_argument("--no-clean", action="store_true", help="no clean lattice even with --default-tower")
     ap.add_argument("--paths", action="store_true", help="followed paths as intermediate vertices in Blender")
     ap.add_argument("--classes", default="", help="keep only these classification codes, e.g. 1,6")
     ap.add_argument("--display-points", type=int, default=0,
@@ -108,8 +112,8 @@ def parse(argv: list[str]) -> argparse.Namespace:
         ap.error("give at least one cloud (file or folder), or --default-tower")
     if args.out is None:
         args.out = ROOT / ("demo_output" if args.default_tower else "out")
-    if args.threshold is None:
-        args.threshold = 5 if args.default_tower else 1
+    args.auto = args.auto or (args.default_tower and args.resolution is None and args.threshold is None)
+    args.clean = (args.clean or args.default_tower) and not args.no_clean
     args.render = (args.render or args.default_tower) and not args.no_render
     return args
 
@@ -144,8 +148,40 @@ def _bounds(objs):
     return allp.min(axis=0), allp.max(axis=0)
 
 
-def render_png(scene, cloud_obj, lattice_objs, path: Path, width: int = 1200) -> None:
-    """Workbench render: orthographic three-quarter view, white background, tubes over a grey cloud."""
+def _render_proxy(cloud_obj, max_points: int):
+    """A thinned stand-in for a big cloud (software GL draws millions of points slowly), or None."""
+    import numpy as np
+
+    n = len(cloud_obj.data.vertices)
+    if n <= max_points:
+        return None
+    pos = np.empty(n * 3, dtype=np.float32)
+    cloud_obj.data.attributes["position"].data.foreach_get("vector", pos)
+    pick = np.sort(np.random.default_rng(0).choice(n, size=max_points, replace=False))
+    me = bpy.data.meshes.new("TowerSkel render proxy")
+    me.vertices.add(max_points)
+    me.attributes["position"].data.foreach_set("vector", pos.reshape(-1, 3)[pick].ravel())
+    for mat in cloud_obj.data.materials:
+        me.materials.append(mat)
+    proxy = bpy.data.objects.new("TowerSkel render proxy", me)
+    proxy.matrix_world = cloud_obj.matrix_world.copy()
+    for mod in cloud_obj.modifiers:
+        if mod.type == "NODES":
+            new = proxy.modifiers.new(mod.name, "NODES")
+            new.node_group = mod.node_group
+            for key in mod.keys():
+                new[key] = mod[key]
+    for coll in cloud_obj.users_collection:
+        coll.objects.link(proxy)
+    cloud_obj.hide_render = True
+    return proxy
+
+
+def render_png(scene, cloud_obj, lattice_objs, path: Path, width: int = 1200, max_points: int = 400_000) -> None:
+    """Workbench render: orthographic three-quarter view, white background, tubes over a grey cloud.
+
+    Clouds above ``max_points`` are drawn from an evenly thinned copy (the .blend keeps every point).
+    """
     import numpy as np
     from mathutils import Vector
 
@@ -198,9 +234,17 @@ def render_png(scene, cloud_obj, lattice_objs, path: Path, width: int = 1200) ->
     scene.view_settings.view_transform = "Standard"  # white stays white
     scene.render.image_settings.file_format = "PNG"
     scene.render.filepath = str(path)
-    bpy.ops.render.render(write_still=True)
-    bpy.data.objects.remove(cam)
-    bpy.data.cameras.remove(cam_data)
+    proxy = _render_proxy(cloud_obj, max_points)
+    try:
+        bpy.ops.render.render(write_still=True)
+    finally:
+        if proxy is not None:
+            me = proxy.data
+            bpy.data.objects.remove(proxy)
+            bpy.data.meshes.remove(me)
+            cloud_obj.hide_render = False
+        bpy.data.objects.remove(cam)
+        bpy.data.cameras.remove(cam_data)
 
 
 # -------------------------------------------------------------------- job
@@ -209,7 +253,9 @@ def process(cloud_path: Path, args, out_dir: Path, log) -> dict:
     bpy.ops.wm.read_homefile(use_empty=True)
     scene = bpy.context.scene
     s = scene.towerskel
-    s.resolution, s.threshold, s.min_branch_length = args.resolution, args.threshold, args.min_branch
+    s.resolution = 0.05 if args.resolution is None else args.resolution
+    s.threshold = 1 if args.threshold is None else args.threshold
+    s.min_branch_length = args.min_branch
     s.output_raw, s.output_clean, s.include_paths = True, bool(args.clean), bool(args.paths)
     s.import_classes, s.display_max_points = args.classes, args.display_points
     stem = cloud_path.stem if cloud_path.is_file() else cloud_path.name
@@ -218,13 +264,23 @@ def process(cloud_path: Path, args, out_dir: Path, log) -> dict:
                                    display_max_points=args.display_points)
     cloud_obj = bpy.context.active_object
     t_import = time.perf_counter() - t0
+    auto = None
+    if args.auto:
+        bpy.ops.towerskel.auto_params()
+        if args.resolution is not None:
+            s.resolution = args.resolution
+        if args.threshold is not None:
+            s.threshold = args.threshold
+        auto = {"resolution": s.resolution, "threshold": s.threshold}
+        log(f"  automatic parameters: resolution {s.resolution:g} m, threshold {s.threshold}")
     t0 = time.perf_counter()
     bpy.ops.towerskel.run()
     t_run = time.perf_counter() - t0
     lattices = [o for o in bpy.context.selected_objects if o.get("towerskel_kind") == "lattice"]
     files = {}
     for lat in lattices:
-        suffix = "_clean" if "clean" in lat.get("towerskel_params", "") and lat.name.endswith("clean") else "_lattice"
+        stage = json.loads(lat.get("towerskel_params", "{}") or "{}").get("stage", "")
+        suffix = "_clean" if stage == "clean lattice" else "_lattice"
         for o in bpy.context.view_layer.objects:
             o.select_set(False)
         lat.select_set(True)
@@ -234,7 +290,8 @@ def process(cloud_path: Path, args, out_dir: Path, log) -> dict:
         files[f"dxf{suffix}"] = str(dxf)
         files[f"txt{suffix}"] = str(dxf.with_suffix(".txt"))
     report = json.loads(s.last_report) if s.last_report else {}
-    report["blender"] = {"import_seconds": t_import, "run_seconds": t_run, "objects": [o.name for o in lattices]}
+    report["blender"] = {"import_seconds": t_import, "run_seconds": t_run, "objects": [o.name for o in lattices],
+                         "auto_parameters": auto}
     rep_path = out_dir / f"{stem}_report.json"
     rep_path.write_text(json.dumps(report, indent=1))
     files["report"] = str(rep_path)
@@ -247,8 +304,10 @@ def process(cloud_path: Path, args, out_dir: Path, log) -> dict:
         bpy.ops.wm.save_as_mainfile(filepath=str(blend), check_existing=False, compress=False)
         files["blend"] = str(blend)
     g = report.get("graph", {})
-    log(f"  {stem}: {report.get('points', 0):,} points, {g.get('nodes', '?')} nodes, {g.get('beams', '?')} beams "
-        f"(import {t_import:.1f} s, run {t_run:.1f} s)")
+    cl = report.get("clean") or {}
+    extra = f"; clean {cl['nodes']} joints, {cl['beams']} members" if cl else ""
+    log(f"  {stem}: {report.get('points', 0):,} points, raw {g.get('nodes', '?')} nodes, {g.get('beams', '?')} beams"
+        f"{extra} (import {t_import:.1f} s, run {t_run:.1f} s)")
     return files
 
 
