@@ -43,16 +43,22 @@ class PipelineParams:
     resolution: voxel side r in metres.
     threshold: minimum points for a voxel to be kept (0 and 1 keep every occupied voxel).
     min_branch_length: Skel2Graph3D's THR, in voxels; 0 keeps every branch.
+    resolution / threshold None: chosen from the cloud (towerskel.core.autoparams).
+    clean: also build the clean lattice (towerskel.core.clean) into ``result.clean_lattice``;
+    clean_params: a ``CleanParams`` (None: the defaults).
     """
 
     resolution: float | None = 0.05
-    threshold: int = 1
+    threshold: int | None = 1
     min_branch_length: int = 0
+    clean: bool = False
+    clean_params: Any = None
 
     def validate(self) -> "PipelineParams":
         if self.resolution is not None:
             self.resolution = check_resolution(self.resolution)
-        self.threshold = check_threshold(self.threshold)
+        if self.threshold is not None:
+            self.threshold = check_threshold(self.threshold)
         mbl = self.min_branch_length
         try:
             ok = float(mbl) == int(mbl) and int(mbl) >= 0
@@ -64,7 +70,10 @@ class PipelineParams:
         return self
 
     def as_dict(self) -> dict:
-        return asdict(self)
+        d = {k: v for k, v in asdict(self).items() if k != "clean_params"}
+        if self.clean_params is not None:
+            d["clean_params"] = self.clean_params.as_dict()
+        return d
 
 
 @dataclass
@@ -84,6 +93,8 @@ class PipelineResult:
     grid: VoxelGrid | None = field(default=None, repr=False)
     skeleton: Skeleton | None = field(default=None, repr=False)
     graph: SkeletonGraph | None = field(default=None, repr=False)
+    clean_lattice: Lattice | None = None  # with params.clean
+    auto: dict | None = None  # automatic parameters: resolution, threshold, reason, measurements
 
     @property
     def n_nodes(self) -> int:
@@ -107,6 +118,10 @@ class PipelineResult:
             "timings": self.timings,
             "total_seconds": sum(self.timings.values()),
             "warnings": list(self.warnings),
+            **({"auto": self.auto} if self.auto else {}),
+            **({"clean": {"nodes": self.clean_lattice.n_nodes, "beams": self.clean_lattice.n_edges,
+                          "stats": self.clean_lattice.meta.get("clean_stats", {})}}
+               if self.clean_lattice is not None else {}),
         })
 
 
@@ -149,7 +164,8 @@ def check_cloud(cloud: PointCloud) -> None:
 
 
 def skeleton_stats(skel: Skeleton) -> dict:
-    return {"skeleton_voxels": skel.n_voxels, "box": [int(v) for v in skel.box_shape]}
+    return {"skeleton_voxels": skel.n_voxels, "box": [int(v) for v in skel.box_shape],
+            "restored_pieces": int(skel.restored_pieces), "grafted_branches": int(skel.grafted_branches)}
 
 
 def graph_from_skeleton(grid: VoxelGrid, skel: Skeleton, min_branch_length: int, offset, meta: dict
@@ -159,7 +175,7 @@ def graph_from_skeleton(grid: VoxelGrid, skel: Skeleton, min_branch_length: int,
     act = grid.active_index(sg.ijk)
     if len(act) and act.min() < 0:
         raise AssertionError("a skeleton voxel holds no point")
-    lat = graph_to_lattice(sg, grid.voxel_sums()[act], grid.counts[act], offset=offset, meta=meta)
+    lat = graph_to_lattice(sg, grid.sums_of(act), grid.counts[act], offset=offset, meta=meta)
     return sg, lat
 
 
@@ -224,12 +240,30 @@ def run_pipeline(cloud: PointCloud, params: PipelineParams | None = None,
                  progress: ProgressFn | None = None) -> PipelineResult:
     """Run voxelize -> filter -> skeletonize -> graph on ``cloud``."""
     params = (params or PipelineParams()).validate()
-    if params.resolution is None:
-        raise ParameterError("resolution is required (automatic resolution is not available)")
     check_cloud(cloud)
     stages = _Stages(progress)
+    auto = None
+    if params.resolution is None or params.threshold is None:
+        from .autoparams import choose_parameters
+
+        ap = stages.run("autoparams", choose_parameters, cloud, params.resolution, params.threshold)
+        params.resolution, params.threshold = ap.resolution, ap.threshold
+        auto = {"resolution": ap.resolution, "threshold": ap.threshold, "reason": ap.reason,
+                "measurements": ap.measurements}
     grid = stages.run("voxelize", voxelize, cloud.xyz, params.resolution)
     filtered, fstats, skel, sg, lat, warnings = run_stages(grid, params, stages, cloud.offset, cloud.source)
+    cleaned = None
+    if params.clean:
+        from .clean import clean_lattice
+
+        cp = params.clean_params
+        if cp is None or cp.resolution is None:
+            from dataclasses import replace as _replace
+
+            from .clean import CleanParams
+
+            cp = _replace(cp or CleanParams(), resolution=params.resolution)
+        cleaned = stages.run("clean", clean_lattice, lat, cloud, cp) if lat.n_edges else lat
     return PipelineResult(
         params=params,
         voxel_stats=grid.stats(),
@@ -245,4 +279,6 @@ def run_pipeline(cloud: PointCloud, params: PipelineParams | None = None,
         grid=grid,
         skeleton=skel,
         graph=sg,
+        clean_lattice=cleaned,
+        auto=auto,
     )

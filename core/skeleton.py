@@ -9,11 +9,22 @@ back as sparse grid indices.
 scikit-image's 3-D thinning (ported from ImageJ's Skeletonize3D) can delete
 a whole connected piece whose cross-section is an even number of voxels
 (a 2×2 or 4×4 bar vanishes; scikit-image issue #3757, still open in 0.26).
-Thinning never legitimately removes a piece entirely, so every piece of the
-volume left without a skeleton voxel gets one back: a compact piece its
-most central voxel, an elongated piece the shortest 26-connected path
-through its voxels between its two geodesically farthest voxels (what the
-thinning gives for a bar).  The number of pieces restored is reported.
+The same flaw eats free-ending branches: while re-checking its candidates
+in scan order it removes voxels that have just become end points, so an
+even-thick arm whose free end comes first in the scan (low indices) is
+eaten back to the junction (the two low arms of a 2×2 plus vanish).  Two
+repairs, both reported:
+
+* every piece of the volume left without a skeleton voxel gets one back (a
+  compact piece its most central voxel, an elongated piece the shortest
+  26-connected path along its long axis, which is what the thinning gives
+  for a bar);
+* the volume is thinned a second time in reversed scan order (all axes
+  flipped), which eats the *other* free ends, and every free-ending branch
+  of that second skeleton that reaches more than one voxel beyond the first
+  skeleton is grafted onto it (the run from the branch tip back to where it
+  comes within two voxels of the first skeleton, joined to it through the
+  voxel between them).
 """
 
 from __future__ import annotations
@@ -40,6 +51,7 @@ class Skeleton:
     box_lo: np.ndarray  # (3,) int64 grid index of the cropped box's first voxel
     box_shape: tuple[int, int, int]  # shape of the thinned volume
     restored_pieces: int = 0  # pieces the thinning deleted and that were put back
+    grafted_branches: int = 0  # free-ending branches taken from the reversed-order thinning
 
     @property
     def n_voxels(self) -> int:
@@ -85,45 +97,107 @@ def _piece_axis(coords: np.ndarray) -> np.ndarray:
     return coords[np.array(path[::-1])]
 
 
-def restore_deleted_pieces(volume: np.ndarray, skeleton: np.ndarray) -> int:
+def restore_deleted_pieces(volume: np.ndarray, skeleton: np.ndarray, flat: np.ndarray | None = None) -> int:
     """Put back a skeleton for every 26-connected piece of ``volume`` that has none.
 
     ``skeleton`` (C-contiguous bool, same shape) is changed in place; returns
-    the number of pieces restored.
+    the number of pieces restored.  ``flat`` may give the volume's voxels as
+    ascending flat indices (saves a pass over the volume).
     """
     if not skeleton.flags.c_contiguous or skeleton.shape != volume.shape:
         raise ValueError("skeleton must be a C-contiguous array of the volume's shape")
     lab, n = ndimage.label(volume, structure=_STRUCT26)
     if n == 0:
         return 0
+    if flat is None:
+        flat = np.flatnonzero(volume)
+    lv = lab.reshape(-1)[flat]  # the piece of every voxel
+    del lab
+    sk = skeleton.reshape(-1)  # a view: skeleton is C-contiguous
     has = np.zeros(n + 1, dtype=bool)
-    has[lab[skeleton]] = True
+    has[lv[sk[flat]]] = True
     has[0] = True
     missing = np.flatnonzero(~has)
     if len(missing) == 0:
         return 0
-    size = np.bincount(lab.ravel(), minlength=n + 1)
-    small = missing[size[missing] <= _SMALL_PIECE]
+    size = np.bincount(lv, minlength=n + 1)
+    lost = np.zeros(n + 1, dtype=np.int8)
+    lost[missing] = 1
+    lost[missing[size[missing] > _SMALL_PIECE]] = 2
+    where = lost[lv]
+    # a tiny piece thins to one voxel (which the graph ignores anyway): keep its first voxel
+    small = np.flatnonzero(where == 1)
     if len(small):
-        # a tiny piece thins to one voxel (which the graph ignores anyway): keep its first voxel
-        is_small = np.zeros(n + 1, dtype=bool)
-        is_small[small] = True
-        flat = np.flatnonzero(is_small[lab.ravel()])
-        _, first = np.unique(lab.ravel()[flat], return_index=True)
-        skeleton.reshape(-1)[flat[first]] = True  # skeleton is C-contiguous: a view
-    large = missing[size[missing] > _SMALL_PIECE]
-    if len(large):
-        boxes = ndimage.find_objects(lab)
-        for c in large:
-            sl = boxes[c - 1]
-            sub = np.argwhere(lab[sl] == c) + np.array([s.start for s in sl])
-            axis = _piece_axis(sub)
-            skeleton[tuple(axis.T)] = True
+        _, first = np.unique(lv[small], return_index=True)
+        sk[flat[small[first]]] = True
+    big = np.flatnonzero(where == 2)
+    if len(big):
+        order = big[np.argsort(lv[big], kind="stable")]
+        cut = np.flatnonzero(np.diff(lv[order])) + 1
+        for part in np.split(order, cut):
+            coords = np.stack(np.unravel_index(flat[part], volume.shape), axis=1).astype(np.int64)
+            skeleton[tuple(_piece_axis(coords).T)] = True
     return len(missing)
 
 
-def thin_volume(volume: np.ndarray, return_restored: bool = False):
-    """Lee 1994 3-D thinning of a boolean volume (scikit-image), deleted pieces restored."""
+def graft_free_branches(volume: np.ndarray, base: np.ndarray, other: np.ndarray, min_extra: int = 2) -> int:
+    """Graft onto ``base`` (in place) the free-ending branches of ``other`` that ``base`` lacks.
+
+    Both are skeletons of ``volume``.  For every link of ``other`` that ends
+    in an end node, the run of voxels from that tip back to the last voxel
+    within Chebyshev distance 2 of ``base`` is added when it is longer than
+    ``min_extra`` voxels, plus the voxel bridging a one-voxel gap.  Returns
+    the number of branches grafted.
+    """
+    from scipy.spatial import cKDTree
+
+    from .graph import skeleton_graph
+
+    p1 = np.argwhere(base)
+    sg = skeleton_graph(other)
+    if sg.n_links == 0 or len(p1) == 0:
+        return 0
+    dist, nearest = cKDTree(p1).query(sg.ijk, p=np.inf, distance_upper_bound=2.5)
+    is_end = sg.node_end_cluster
+    ijk = sg.ijk
+
+    def node_voxels(node, touch):
+        vox = sg.node_vox[sg.node_ptr[node]:sg.node_ptr[node + 1]]
+        if is_end[node]:
+            return vox
+        return vox[np.abs(ijk[vox] - ijk[touch]).max(axis=1) <= 1][:1]  # the junction voxel it leaves from
+
+    grafted = 0
+    for k in np.flatnonzero(is_end[sg.links[:, 0]] | is_end[sg.links[:, 1]]):
+        a, b = sg.links[k]
+        chain = sg.link_voxels(k)
+        first_b = sg.node_vox[sg.node_ptr[b]]
+        first_a = sg.node_vox[sg.node_ptr[a]]
+        seq = np.concatenate([node_voxels(a, chain[0] if len(chain) else first_b), chain,
+                              node_voxels(b, chain[-1] if len(chain) else first_a)])
+        near = np.flatnonzero(dist[seq] <= 2)
+        if len(near) == 0:
+            continue  # nowhere near the base skeleton: a whole piece, restored separately
+        for tip_is_end, run in ((is_end[b], seq[near[-1]:]), (is_end[a], seq[:near[0] + 1][::-1])):
+            if not tip_is_end or len(run) - 1 < min_extra:
+                continue
+            base[tuple(ijk[run].T)] = True
+            if dist[run[0]] == 2:  # one empty voxel between the graft and the base: bridge it
+                mid = np.rint((ijk[run[0]] + p1[nearest[run[0]]]) / 2.0).astype(np.int64)
+                if volume[tuple(mid)]:
+                    base[tuple(mid)] = True
+            grafted += 1
+    return grafted
+
+
+def thin_volume(volume: np.ndarray, return_restored: bool = False, repair: bool = True,
+                flat: np.ndarray | None = None):
+    """Lee 1994 3-D thinning of a boolean volume (scikit-image), repaired as described above.
+
+    With ``return_restored`` also returns ``(pieces restored, branches grafted)``.
+    ``repair=False`` gives scikit-image's result untouched.  ``flat`` may give
+    the volume's voxels as ascending flat indices.
+    """
     from skimage.morphology import skeletonize
 
     volume = np.asarray(volume, dtype=bool)
@@ -131,10 +205,16 @@ def thin_volume(volume: np.ndarray, return_restored: bool = False):
         raise ValueError("thin_volume needs a 3-D volume")
     if not volume.any():
         out = np.zeros_like(volume)
-        return (out, 0) if return_restored else out
+        return (out, (0, 0)) if return_restored else out
     out = np.ascontiguousarray(skeletonize(volume, method="lee"), dtype=bool)
-    restored = restore_deleted_pieces(volume, out)
-    return (out, restored) if return_restored else out
+    if not repair:
+        return (out, (0, 0)) if return_restored else out
+    flipped = np.ascontiguousarray(volume[::-1, ::-1, ::-1])
+    other = np.ascontiguousarray(skeletonize(flipped, method="lee")[::-1, ::-1, ::-1], dtype=bool)
+    del flipped
+    restored = restore_deleted_pieces(volume, out, flat)
+    grafted = graft_free_branches(volume, out, other)
+    return (out, (restored, grafted)) if return_restored else out
 
 
 def skeletonize_voxels(filtered: FilteredVoxels) -> Skeleton:
@@ -148,9 +228,10 @@ def skeletonize_voxels(filtered: FilteredVoxels) -> Skeleton:
     vol = np.zeros(shape, dtype=bool)
     rel = ijk - lo
     vol[rel[:, 0], rel[:, 1], rel[:, 2]] = True
+    flat = np.ravel_multi_index(tuple(rel.T), shape)  # ascending: the kept voxels are in grid order
     del rel, ijk
-    sk, restored = thin_volume(vol, return_restored=True)
+    sk, (restored, grafted) = thin_volume(vol, return_restored=True, flat=flat)
     del vol
     flat = np.flatnonzero(sk)  # C order == grid linear order inside the box
     sub = np.stack(np.unravel_index(flat, shape), axis=1).astype(np.int64) + lo
-    return Skeleton(sub, lo.astype(np.int64), shape, restored)
+    return Skeleton(sub, lo.astype(np.int64), shape, restored, grafted)

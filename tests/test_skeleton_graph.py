@@ -216,3 +216,19 @@ def test_thinning_of_odd_thick_plus_keeps_all_arms():
     v[20:23, 2:42, 2:5] = True
     lat = voxel_lattice(skeleton_graph(thin_volume(v)))
     assert (lat.n_nodes, lat.n_edges) == (5, 4)
+
+
+@pytest.mark.parametrize("w", [2, 4])
+def test_thinning_keeps_every_arm_of_an_even_thick_plus(w):
+    v = np.zeros((44, 44, w + 4), bool)
+    v[2:42, 20:20 + w, 2:2 + w] = True
+    v[20:20 + w, 2:42, 2:2 + w] = True
+    sk, (restored, grafted) = thin_volume(v, return_restored=True)
+    lat = voxel_lattice(skeleton_graph(sk))
+    assert (lat.n_nodes, lat.n_edges) == (5, 4) and grafted == 2
+    ends = lat.nodes[lat.degree() == 1]
+    assert ends[:, 0].min() < 6 and ends[:, 1].min() < 7 and ends[:, 0].max() > 37 and ends[:, 1].max() > 37
+    # scikit-image alone eats the two arms whose free ends come first in its scan (if this
+    # starts failing, scikit-image fixed its thinning and the repair can go)
+    raw = voxel_lattice(skeleton_graph(thin_volume(v, repair=False)))
+    assert raw.n_edges == 1
