@@ -12,7 +12,7 @@ from ..lattice import NODE_END, NODE_JOINT, Lattice
 from ..progress import as_progress
 from .chains import build_chain_graph, remove_spurs
 from .classify import classify_members
-from .joints import build_edges, find_joints, prune
+from .joints import build_edges, dissolve_straight, drop_duplicates, find_joints, prune
 from .members import merge_pieces
 from .params import CleanParams
 from .pieces import fit_pieces, split_chains
@@ -81,12 +81,22 @@ def clean_lattice(raw: Lattice, cloud: PointCloud | None, params: CleanParams | 
     stats["gaps_bridged"] = members.gaps_bridged
     tick("merge", 0.7)
     keep = (members.tmax - members.tmin) >= p.min_member_length
+    if p.merge_collinear:
+        keep = drop_duplicates(members, keep, p)
     stats["members_kept"] = int(keep.sum())
     jpos, jsets = find_joints(members, keep, p)
     stats["joints"] = len(jpos)
     tick("joints", 0.85)
     nodes, is_joint, edges, emem = build_edges(members, keep, jpos, jsets, p)
     used, edges, emem, pruned = prune(nodes, edges, emem, p.spur_length, p.min_component_length, p.remove_spurs)
+    if p.merge_collinear and len(edges):
+        edges, emem, joined = dissolve_straight(nodes[used], edges, emem, p.split_angle, 0.5 * p.resolution)
+        stats["straight_nodes_dissolved"] = joined
+        u2 = np.unique(edges.ravel())
+        remap = -np.ones(len(used), dtype=np.int64)
+        remap[u2] = np.arange(len(u2))
+        edges = remap[edges]
+        used = used[u2]
     nodes, is_joint = nodes[used], is_joint[used]
     stats["edges_pruned"] = pruned
     deg = np.bincount(edges.ravel(), minlength=len(nodes)) if len(edges) else np.zeros(len(nodes), dtype=np.int64)

@@ -29,9 +29,11 @@ def douglas_peucker(path: np.ndarray, tolerance: float) -> list[int]:
         L = np.linalg.norm(seg)
         rel = path[i + 1:j] - a
         if L > 0:
-            d = np.linalg.norm(np.cross(rel, seg / L), axis=1)
+            u = seg / L
+            along = rel @ u
+            d = np.sqrt(np.maximum((rel * rel).sum(axis=1) - along * along, 0.0))
         else:
-            d = np.linalg.norm(rel, axis=1)
+            d = np.sqrt((rel * rel).sum(axis=1))
         k = int(np.argmax(d))
         if d[k] > tolerance:
             m = i + 1 + k
@@ -75,7 +77,8 @@ def group_medians(values: np.ndarray, labels: np.ndarray, n: int) -> np.ndarray:
 
 
 def fit_lines_grouped(xyz: np.ndarray, labels: np.ndarray, n: int, iterations: int = 3,
-                      trim_factor: float = 2.0, floor: float = 0.0):
+                      trim_factor: float = 2.0, floor: float = 0.0, weights: np.ndarray | None = None,
+                      return_weights: bool = False):
     """Robust total-least-squares line per group.
 
     Returns ``(centre (n,3), direction (n,3), inliers (n,), spread (n,))``:
@@ -85,7 +88,7 @@ def fit_lines_grouped(xyz: np.ndarray, labels: np.ndarray, n: int, iterations: i
     (never closer than ``floor``), which discards blobs at joints and points
     of crossing members.  Groups without points get NaN.
     """
-    w = np.ones(len(xyz))
+    w = np.ones(len(xyz)) if weights is None else np.asarray(weights, dtype=np.float64).copy()
     centre = np.full((n, 3), np.nan)
     direction = np.full((n, 3), np.nan)
     spread = np.full(n, np.nan)
@@ -112,6 +115,8 @@ def fit_lines_grouped(xyz: np.ndarray, labels: np.ndarray, n: int, iterations: i
     empty = cnt <= 0
     centre[empty] = np.nan
     direction[empty] = np.nan
+    if return_weights:
+        return centre, unit(direction), cnt, spread, w
     return centre, unit(direction), cnt, spread
 
 

@@ -44,6 +44,40 @@ def _merge_close(members, pos, sets, R):
     return np.array(out_pos).reshape(-1, 3), out_sets
 
 
+def drop_duplicates(members: Members, keep: np.ndarray, params) -> np.ndarray:
+    """Members that lie along a longer member (a second skeleton branch of the same bar)."""
+    keep = keep.copy()
+    idx = np.flatnonzero(keep)
+    if len(idx) < 2:
+        return keep
+    c, d = members.centre[idx], members.dir[idx]
+    lo, hi = members.tmin[idx], members.tmax[idx]
+    L = hi - lo
+    a = c + lo[:, None] * d
+    b = c + hi[:, None] * d
+    iu, ju = np.triu_indices(len(idx), k=1)
+    par = np.abs((d[iu] * d[ju]).sum(axis=1)) > np.cos(np.radians(2 * params.merge_angle))
+    iu, ju = iu[par], ju[par]
+    # long = the longer of the pair, short = the other
+    swap = L[iu] < L[ju]
+    lg = np.where(swap, ju, iu)
+    sh = np.where(swap, iu, ju)
+    tol = params.merge_offset + params.resolution
+    out = np.zeros(len(idx), dtype=bool)
+    for end in (a, b):
+        r = end[sh] - c[lg]
+        t = (r * d[lg]).sum(axis=1)
+        dist = np.sqrt(np.maximum((r * r).sum(axis=1) - t * t, 0))
+        ok = (dist <= tol) & (t >= lo[lg] - params.joint_radius) & (t <= hi[lg] + params.joint_radius)
+        if end is a:
+            inside = ok
+        else:
+            inside &= ok
+    out[sh[inside]] = True
+    keep[idx[out]] = False
+    return keep
+
+
 def pair_candidates(members: Members, keep: np.ndarray, params):
     """Pairs of member lines that come within the joint tolerance near both members.
 
@@ -149,6 +183,49 @@ def build_edges(members: Members, keep: np.ndarray, pos: np.ndarray, sets: list,
             edges.append((a, b)); emem.append(int(m))
     return (np.array(nodes).reshape(-1, 3), np.array(is_joint, dtype=bool),
             np.array(edges, dtype=np.int64).reshape(-1, 2), np.array(emem, dtype=np.int64))
+
+
+def dissolve_straight(nodes, edges, emem, angle, max_offset):
+    """Join the two edges at a node of degree 2 that continue within ``angle`` degrees
+    and pass within ``max_offset`` of the node."""
+    edges = [tuple(e) for e in edges]
+    emem = list(emem)
+    alive = [True] * len(edges)
+    inc = {}
+    for k, (a, b) in enumerate(edges):
+        inc.setdefault(a, []).append(k)
+        inc.setdefault(b, []).append(k)
+    cos_a = np.cos(np.radians(angle))
+    joined = 0
+    for n in list(inc):
+        ks = [k for k in inc[n] if alive[k]]
+        if len(ks) != 2:
+            continue
+        k1, k2 = ks
+        o1 = edges[k1][0] if edges[k1][1] == n else edges[k1][1]
+        o2 = edges[k2][0] if edges[k2][1] == n else edges[k2][1]
+        if o1 == o2:
+            continue
+        u, v = nodes[n] - nodes[o1], nodes[o2] - nodes[n]
+        nu, nv = np.linalg.norm(u), np.linalg.norm(v)
+        if nu == 0 or nv == 0 or float(u @ v) / (nu * nv) < cos_a:
+            continue
+        w = nodes[o2] - nodes[o1]
+        off = np.linalg.norm(np.cross(nodes[n] - nodes[o1], w)) / max(np.linalg.norm(w), 1e-12)
+        if off > max_offset:
+            continue
+        alive[k1] = alive[k2] = False
+        edges.append((o1, o2))
+        emem.append(emem[k1] if nu >= nv else emem[k2])
+        alive.append(True)
+        k = len(edges) - 1
+        inc[o1] = [x for x in inc[o1] if x != k1] + [k]
+        inc[o2] = [x for x in inc[o2] if x != k2] + [k]
+        inc[n] = []
+        joined += 1
+    E = np.array([e for e, ok in zip(edges, alive) if ok], dtype=np.int64).reshape(-1, 2)
+    M = np.array([m for m, ok in zip(emem, alive) if ok], dtype=np.int64)
+    return E, M, joined
 
 
 def prune(nodes, edges, emem, spur_length, min_component_length, remove_spurs=True):

@@ -117,8 +117,9 @@ def merge_pieces(pieces: Pieces, hub_pos: np.ndarray, hub_degree: np.ndarray, pa
     # refit each member on all its points (robust), fall back on its pieces' geometry
     if pieces.point_label is not None and len(pieces.point_label):
         lab = pm[pieces.point_label]
-        centre, d, cnt, _ = fit_lines_grouped(pieces.point_xyz, lab, M, params.fit_iterations,
-                                              params.trim_factor, floor=0.5 * params.resolution)
+        # the pieces' inliers start the fit: one more trimming pass is enough
+        centre, d, cnt, _ = fit_lines_grouped(pieces.point_xyz, lab, M, 1, params.trim_factor,
+                                              floor=0.5 * params.resolution, weights=pieces.point_weight)
     else:
         centre = np.full((M, 3), np.nan); d = np.full((M, 3), np.nan); cnt = np.zeros(M)
     hubs = [set() for _ in range(M)]

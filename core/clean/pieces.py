@@ -25,6 +25,7 @@ class Pieces:
     spread: np.ndarray | None = None  # (P,) median distance of inliers to the line (m)
     point_xyz: np.ndarray | None = None  # the fitting points (subset of the cloud)
     point_label: np.ndarray | None = None  # piece of each fitting point (-1: none)
+    point_weight: np.ndarray | None = None  # 1 for the inliers of the piece's robust fit
 
     def __len__(self):
         return len(self.hub_a)
@@ -156,8 +157,9 @@ def fit_pieces(pieces: Pieces, hub_pos, hub_degree, xyz, params, use_cloud: bool
         lab = assign_points(pieces, hub_pos, hub_degree, xyz, params.point_radius, 0.5 * r, params.joint_radius)
         sel = lab >= 0
         pts, pl = xyz[sel], lab[sel]
-        centre, d, cnt, spread = fit_lines_grouped(pts, pl, P, params.fit_iterations, params.trim_factor, floor=0.5 * r)
-        pieces.point_xyz, pieces.point_label = pts, pl
+        centre, d, cnt, spread, w = fit_lines_grouped(pts, pl, P, params.fit_iterations, params.trim_factor,
+                                                      floor=0.5 * r, return_weights=True)
+        pieces.point_xyz, pieces.point_label, pieces.point_weight = pts, pl, w
     else:
         centre = np.full((P, 3), np.nan); d = np.full((P, 3), np.nan)
         cnt = np.zeros(P); spread = np.full(P, np.nan)

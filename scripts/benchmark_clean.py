@@ -1,0 +1,131 @@
+"""Benchmark the clean lattice against the raw skeleton graph on synthetic towers.
+
+For every preset and seed: generate the tower (H4's generator), choose the
+parameters automatically, run the raw pipeline, clean it, and score both
+against the truth at 5 cm (H4's scorer).  Prints one table (raw and clean
+figures side by side, from the same run) and optionally writes it as
+Markdown.
+
+    .venv/bin/python scripts/benchmark_clean.py                      # all presets, 6.2 M points, seed 0
+    .venv/bin/python scripts/benchmark_clean.py --points 1000000 --presets default k-brace --seeds 0 1 2
+    .venv/bin/python scripts/benchmark_clean.py --markdown /tmp/bench.md
+
+Timings: "raw s" is voxelize + filter + skeletonize + graph; "auto s" the
+automatic parameter choice; "clean s" the cleaning; ratio = clean / raw.
+The machine is shared and noisy: compare the ratio, not the seconds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+
+from towerskel.core.clean import CleanParams
+from towerskel.core.pipeline import PipelineParams, run_pipeline
+from towerskel.core.score import score_lattice
+from towerskel.core.synthetic import PRESETS, default_tower
+
+METRICS = [("recall", "recall", "{:.3f}"), ("precision", "precision", "{:.3f}"),
+           ("members_covered", "m>=80%", "{:.3f}"), ("joints_found", "joints", "{:.3f}"),
+           ("joint_rmse", "rmse cm", "{:.2f}"), ("pieces_per_member", "pieces", "{:.2f}"),
+           ("class_accuracy", "class", "{:.3f}")]
+RAW_STAGES = ("voxelize", "filter", "skeletonize", "graph")
+
+
+def one(preset: str, seed: int, points: int, tolerance: float):
+    cloud, truth = default_tower(n_points=points, seed=seed, spec=preset)
+    res = run_pipeline(cloud, PipelineParams(resolution=None, threshold=None, clean=True, clean_params=CleanParams()))
+    raw_s = sum(res.timings.get(k, 0.0) for k in RAW_STAGES)
+    sr = score_lattice(truth, res.lattice, tolerance=tolerance)
+    sc = score_lattice(truth, res.clean_lattice, tolerance=tolerance)
+    return {"preset": preset, "seed": seed, "points": points, "r": res.params.resolution, "t": res.params.threshold,
+            "raw": sr, "clean": sc, "raw_s": raw_s, "auto_s": res.timings.get("autoparams", 0.0),
+            "clean_s": res.timings.get("clean", 0.0), "raw_edges": res.lattice.n_edges,
+            "clean_edges": res.clean_lattice.n_edges}
+
+
+def fmt(v, f):
+    if v is None:
+        return "-"
+    if f == "{:.2f}" and v is not None and abs(v) < 1 and "rmse" in f:
+        return f.format(v)
+    return f.format(v)
+
+
+def table(rows):
+    head = ["preset", "seed", "points", "r m", "t", "graph"] + [h for _, h, _ in METRICS] + ["edges", "raw s", "auto s", "clean s", "ratio"]
+    lines = []
+    for row in rows:
+        for which in ("raw", "clean"):
+            s = row[which]
+            vals = []
+            for key, _, f in METRICS:
+                v = s.get(key)
+                if key == "joint_rmse" and v is not None:
+                    v = 100 * v
+                vals.append(fmt(v, f))
+            timing = ([f"{row['raw_s']:.2f}", f"{row['auto_s']:.2f}", f"{row['clean_s']:.2f}",
+                       f"{row['clean_s'] / max(row['raw_s'], 1e-9):.2f}"] if which == "clean" else ["", "", "", ""])
+            lines.append([row["preset"] if which == "raw" else "", str(row["seed"]) if which == "raw" else "",
+                          f"{row['points']:,}" if which == "raw" else "", f"{row['r']:g}" if which == "raw" else "",
+                          str(row["t"]) if which == "raw" else "", which] + vals
+                         + [str(row["raw_edges"] if which == "raw" else row["clean_edges"])] + timing)
+    return head, lines
+
+
+def render_text(head, lines):
+    w = [max(len(h), *(len(l[i]) for l in lines)) for i, h in enumerate(head)]
+    out = ["  ".join(h.ljust(w[i]) for i, h in enumerate(head)), "  ".join("-" * x for x in w)]
+    out += ["  ".join(c.rjust(w[i]) if i >= 6 else c.ljust(w[i]) for i, c in enumerate(l)) for l in lines]
+    return "\n".join(out)
+
+
+def render_md(head, lines):
+    out = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
+    out += ["| " + " | ".join(l) + " |" for l in lines]
+    return "\n".join(out)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--presets", nargs="+", default=[p for p in PRESETS if p != "georef"] + ["georef"])
+    ap.add_argument("--seeds", nargs="+", type=int, default=[0])
+    ap.add_argument("--points", type=int, default=6_200_000)
+    ap.add_argument("--tolerance", type=float, default=0.05)
+    ap.add_argument("--markdown", metavar="FILE")
+    args = ap.parse_args(argv)
+    rows = []
+    t0 = time.perf_counter()
+    for preset in args.presets:
+        for seed in args.seeds:
+            row = one(preset, seed, args.points, args.tolerance)
+            rows.append(row)
+            c = row["clean"]
+            print(f"# {preset} seed {seed}: clean recall {c['recall']:.3f} precision {c['precision']:.3f} "
+                  f"joints {c['joints_found']:.3f} pieces {c['pieces_per_member']:.2f} class {c['class_accuracy']:.3f} "
+                  f"ratio {row['clean_s'] / max(row['raw_s'], 1e-9):.2f}", file=sys.stderr, flush=True)
+    head, lines = table(rows)
+    print(render_text(head, lines))
+    cl = [r["clean"] for r in rows]
+    summary = {
+        "recall>=0.98": sum(c["recall"] >= 0.98 for c in cl), "precision>=0.98": sum(c["precision"] >= 0.98 for c in cl),
+        "joints>=0.95": sum(c["joints_found"] >= 0.95 for c in cl), "rmse<=2cm": sum((c["joint_rmse"] or 1) <= 0.02 for c in cl),
+        "pieces<=1.1": sum(c["pieces_per_member"] <= 1.1 for c in cl), "class>=0.95": sum((c["class_accuracy"] or 0) >= 0.95 for c in cl),
+        "ratio<=0.5": sum(r["clean_s"] <= 0.5 * r["raw_s"] for r in rows),
+    }
+    print(f"\ntargets met (of {len(rows)} runs): " + ", ".join(f"{k} {v}" for k, v in summary.items()))
+    total_raw = sum(r["raw_s"] for r in rows)
+    total_clean = sum(r["clean_s"] for r in rows)
+    print(f"total raw pipeline {total_raw:.1f} s, cleaning {total_clean:.1f} s (ratio {total_clean / max(total_raw, 1e-9):.2f}); "
+          f"benchmark {time.perf_counter() - t0:.0f} s")
+    if args.markdown:
+        with open(args.markdown, "w", encoding="utf-8") as fh:
+            fh.write(render_md(head, lines) + "\n\n" + ", ".join(f"{k}: {v}/{len(rows)}" for k, v in summary.items()) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
