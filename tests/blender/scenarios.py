@@ -395,6 +395,35 @@ def scenario_sweep_and_jobs(workdir: Path):
     assert (workdir / "sweep_counts.csv").is_file() and (workdir / "sweep_voxels.csv").is_file()
 
 
+def scenario_colors_and_thinning(workdir: Path):
+    """File colours reach the cloud's Col attribute; a thinned display keeps every point for the run."""
+    import bpy
+    from towerskel.core.io import write_ply
+    from towerskel.core.synthetic import build_tower, get_preset, sample_cloud
+
+    register()
+    truth = build_tower(get_preset("default"))
+    cloud = sample_cloud(truth, 30_000, seed=2, colors=True)
+    path = workdir / "coloured.ply"
+    write_ply(path, cloud.global_xyz(), colors=cloud.colors)
+    bpy.ops.towerskel.import_cloud(filepath=str(path), display_max_points=5000)
+    obj = bpy.context.active_object
+    assert len(obj.data.vertices) == 5000 and obj["towerskel_points_total"] == 30_000
+    col = obj.data.color_attributes["Col"]
+    rgba = np.empty(len(col.data) * 4, dtype=np.float32)
+    col.data.foreach_get("color_srgb", rgba)
+    assert 0.05 < rgba.reshape(-1, 4)[:, :3].mean() < 0.95 and np.ptp(rgba.reshape(-1, 4)[:, 0]) > 0.05
+    s = bpy.context.scene.towerskel
+    s.resolution = 0.1
+    bpy.ops.towerskel.run()
+    rep = json.loads(s.last_report)
+    assert rep["points"] == 30_000, rep["points"]  # the file's points, not the 5000 shown
+    s.points_source = "MESH"
+    bpy.context.view_layer.objects.active = obj
+    bpy.ops.towerskel.run()
+    assert json.loads(s.last_report)["points"] == 5000
+
+
 def scenario_installed_extension(workdir: Path):
     """Run inside BLENDER_USER_RESOURCES=<user dir> after Blender's installer put the extension there."""
     import bpy

@@ -38,3 +38,7 @@ def test_bad_input_reports_and_changes_nothing(tmp_path):
 
 def test_sweep_operator_and_cancellation(tmp_path):
     run_scenario("sweep_and_jobs", tmp_path)
+
+
+def test_colours_and_display_thinning(tmp_path):
+    run_scenario("colors_and_thinning", tmp_path)
