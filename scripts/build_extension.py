@@ -225,6 +225,13 @@ def main(argv: list[str] | None = None) -> int:
         log("error: no platform has a complete set of wheels")
         return 1
     built_platforms = [p for p in platforms if p in wheels_by_platform]
+    # a universal2 wheel counts for both macOS platforms in Blender's builder: use it for both,
+    # so no archive carries two wheels of one distribution
+    if "macos-arm64" in wheels_by_platform and "macos-x64" in wheels_by_platform:
+        for dist in BUNDLED:
+            for a, b in (("macos-arm64", "macos-x64"), ("macos-x64", "macos-arm64")):
+                if wheels_by_platform[a][dist].name.endswith("_universal2.whl"):
+                    wheels_by_platform[b][dist] = wheels_by_platform[a][dist]
 
     out_dir = args.output_dir.resolve()
     stage = out_dir / "stage"

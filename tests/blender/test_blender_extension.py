@@ -36,6 +36,7 @@ def test_archive_contents_and_validator(archive):
     assert manifest["id"] == "towerskel" and manifest["platforms"] == ["linux-x64"]
     wheels = [Path(w).name for w in manifest["wheels"]]
     dists = {w.split("-")[0].lower() for w in wheels}
+    assert len(dists) == len(wheels), "two wheels of one distribution in one archive"
     assert {"scipy", "scikit_image", "networkx", "ezdxf", "laspy", "lazrs"} <= dists
     assert "numpy" not in dists and "pycolmap" not in dists
     assert all(w.endswith(("-any.whl", "x86_64.whl")) and ("cp311" in w or "py3" in w) for w in wheels), wheels
