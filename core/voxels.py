@@ -23,10 +23,11 @@ import numpy as np
 
 from .errors import ParameterError
 
-#: Bytes per grid voxel that the 3-D thinning needs at its peak (the bool
-#: volume of kept voxels, the padded uint8 working copy of scikit-image and
-#: its output).  Used to refuse resolutions up front.
-SKELETON_BYTES_PER_VOXEL = 3
+#: Bytes per grid voxel that the 3-D thinning needs at its peak: the bool
+#: volume of kept voxels and its flipped copy, scikit-image's padded working
+#: copy, the two skeletons and the int32 piece labels of the repair step.
+#: Used to refuse resolutions up front.
+SKELETON_BYTES_PER_VOXEL = 10
 
 #: Above this many grid voxels the counts are computed by sorting the
 #: points' voxel indices instead of a dense ``bincount`` over the grid
