@@ -176,3 +176,35 @@ def test_parameters_are_checked():
         clean_lattice(raw, None, CleanParams(max_gap=-1))
     with pytest.raises(ParameterError):
         CleanParams().resolved(0)
+
+
+def test_empty_and_tiny_inputs():
+    out = clean_lattice(Lattice.empty(meta={"resolution": R}), None)
+    assert out.n_nodes == 0 and out.n_edges == 0
+    bar = Lattice(np.array([[0, 0, 0], [0, 0, 2.0]]), np.array([[0, 1]]), meta={"resolution": R})
+    out = clean_lattice(bar, sample_members([((0, 0, 0), (0, 0, 2))], n_per_m=200))
+    assert out.n_edges == 1
+    with pytest.raises(ParameterError):
+        clean_lattice(Lattice.empty(), None)  # no resolution anywhere
+
+
+def test_cloud_in_another_frame_is_shifted_to_the_lattice():
+    raw = raw_like(X_PANEL, seed=5)
+    raw.offset = np.array([1000.0, 2000.0, 0.0])
+    cloud = sample_members(X_PANEL, seed=5)
+    cloud = PointCloud(cloud.xyz + [1000.0, 2000.0, 0.0] - [999.0, 1999.0, 0.0], offset=[999.0, 1999.0, 0.0])
+    lat = clean_lattice(raw, cloud, CleanParams(classify=False))
+    d, _ = nearest(lat, (1, 0, 1.5))
+    assert d < 0.02
+    assert np.allclose(lat.offset, raw.offset)
+
+
+def test_cancel_from_progress():
+    from towerskel.core.errors import Cancelled
+
+    def stop(stage, frac):
+        if frac > 0.3:
+            raise Cancelled()
+
+    with pytest.raises(Cancelled):
+        clean_lattice(raw_like(X_PANEL), sample_members(X_PANEL), progress=stop)

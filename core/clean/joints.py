@@ -143,6 +143,41 @@ def find_joints(members: Members, keep: np.ndarray, params):
     return pos, sets
 
 
+def trim_extensions(members: Members, pos: np.ndarray, sets: list, params):
+    """A member reaches past its end to the first joint only, and not at all when a joint
+    is already at its end; joints left with fewer than two members disappear."""
+    R = params.joint_radius
+    on_member = [[] for _ in range(len(members))]
+    for j, s in enumerate(sets):
+        for m in s:
+            on_member[m].append((float((pos[j] - members.centre[m]) @ members.dir[m]), j))
+    sets = [set(s) for s in sets]
+    changed = set()
+    for m, lst in enumerate(on_member):
+        if not lst:
+            continue
+        lo, hi = members.tmin[m], members.tmax[m]
+        for sgn, end in ((1.0, hi), (-1.0, lo)):
+            beyond = sorted((sgn * (t - end), j) for t, j in lst if sgn * (t - end) > R)
+            at_end = any(abs(t - end) <= R for t, _ in lst)
+            drop = beyond if at_end else beyond[1:]
+            for _, j in drop:
+                sets[j].discard(m)
+                changed.add(j)
+    out_pos, out_sets = [], []
+    for j, s in enumerate(sets):
+        if len(s) < 2:
+            continue
+        x = pos[j]
+        if j in changed and params.place_joints:
+            x2, keep = _solve_joint(members, s, pos[j], R)
+            if x2 is None:
+                continue
+            x, s = x2, keep
+        out_pos.append(x); out_sets.append(s)
+    return np.array(out_pos).reshape(-1, 3), out_sets
+
+
 def build_edges(members: Members, keep: np.ndarray, pos: np.ndarray, sets: list, params):
     """Nodes and straight edges: every kept member runs from joint to joint along its line.
 
