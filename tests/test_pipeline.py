@@ -243,3 +243,22 @@ def test_real_pylon_runs_with_documented_parameters(shared_data):
     assert z.max() - z.min() > 0.8 * height  # one connected frame from the foot to the top
     lo, hi = cloud.xyz.min(0), cloud.xyz.max(0)
     assert np.all(lat.nodes >= lo - 1e-9) and np.all(lat.nodes <= hi + 1e-9)
+
+
+def test_small_default_tower_gives_one_frame_from_foot_to_top():
+    from towerskel.core.synthetic import default_tower
+
+    cloud, truth = default_tower(n_points=400_000, seed=3)
+    res = run_pipeline(cloud, PipelineParams(resolution=0.10, threshold=2))
+    lat = res.lattice
+    lat.validate()
+    biggest = max(nx.connected_components(lat.to_networkx()), key=len)
+    z = lat.nodes[list(biggest), 2]
+    tower_height = truth.nodes[:, 2].max() - truth.nodes[:, 2].min()
+    assert z.max() - z.min() > 0.8 * tower_height
+    assert len(biggest) > 0.8 * lat.n_nodes
+    assert res.graph_stats["junction_nodes"] > 100 and lat.n_edges > 250
+    # every node lies among the cloud's points (centres of mass of points in its voxels)
+    from scipy.spatial import cKDTree
+
+    assert cKDTree(cloud.xyz).query(lat.nodes)[0].max() < 0.10 * np.sqrt(3)
