@@ -191,6 +191,11 @@ def test_blobs_outliers_density_and_gaps():
     cloud, labels = sample_cloud(t, n, seed=3, blob_fraction=0.05, outlier_fraction=0.01, with_labels=True)
     assert (labels == LABEL_BLOB).sum() == round(0.05 * n)
     assert (labels == LABEL_OUTLIER).sum() == round(0.01 * n)
+    # mixed: the first fifth of the cloud is a fair sample of it
+    head = labels[: n // 5]
+    assert (head == LABEL_BLOB).mean() == pytest.approx(0.05, rel=0.25)
+    assert (head == LABEL_OUTLIER).mean() == pytest.approx(0.01, rel=0.4)
+    assert len(np.unique(head[head >= 0])) > 0.9 * t.n_edges
     lo, hi = t.nodes.min(0) - 1.0, t.nodes.max(0) + 1.0
     out = cloud.xyz[labels == LABEL_OUTLIER]
     assert np.all((out >= lo) & (out <= hi))

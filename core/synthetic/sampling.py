@@ -204,7 +204,9 @@ def sample_cloud(
         pz = a[e, 2] + t * d[e, 2]
         keep &= rng.random(m, dtype=np.float32) * dmax[e] < density(px, py, pz)
         accept_rate = max(float(keep.mean()), 0.01)
-        idx = np.flatnonzero(keep)[:need]
+        idx = np.flatnonzero(keep)
+        if len(idx) > need:  # drop a random surplus (candidates are grouped by member: never cut the tail)
+            idx = np.sort(rng.choice(idx, need, replace=False))
         e, t, n_new = e[idx], t[idx], len(idx)
         s_ = rng.random(n_new, dtype=np.float32).astype(np.float64)
         pu = np.empty(n_new)
@@ -265,10 +267,7 @@ def sample_cloud(
             labels[n_points - n_outlier:] = LABEL_OUTLIER
 
     if shuffle:
-        perm = rng.permutation(n_points)
-        xyz = xyz[perm]
-        if labels is not None:
-            labels = labels[perm]
+        _shuffle(xyz, labels, n_surface, rng)
 
     rgb = None
     if colors:
@@ -296,6 +295,33 @@ def sample_cloud(
         xyz += shift
     cloud = PointCloud(xyz=xyz, offset=offset, source=source, colors=rgb)
     return (cloud, labels) if with_labels else cloud
+
+
+def _shuffle(xyz: np.ndarray, labels, n_surface: int, rng, block: int = _CHUNK) -> None:
+    """Mix the points in place, so that any stretch of the cloud is a fair sample of it.
+
+    Every chunk of surface points already covers all members, so a global
+    permutation (slow: cache misses over 6 M rows) is not needed: the blob and
+    outlier points at the end are swapped into uniformly random places, then
+    each block of ``block`` points is permuted.
+    """
+    n = len(xyz)
+    n_extra = n - n_surface
+    if n_extra and n_surface:
+        pos = rng.permutation(np.unique(rng.integers(0, n_surface, n_extra)))  # unsorted: blobs and outliers alike
+        src = np.arange(n_surface, n_surface + len(pos))
+        tmp = xyz[pos].copy()
+        xyz[pos] = xyz[src]
+        xyz[src] = tmp
+        if labels is not None:
+            lt = labels[pos].copy()
+            labels[pos] = labels[src]
+            labels[src] = lt
+    for s in range(0, n, block):
+        perm = rng.permutation(min(block, n - s)) + s
+        xyz[s:s + len(perm)] = xyz[perm]
+        if labels is not None:
+            labels[s:s + len(perm)] = labels[perm]
 
 
 def _norm(w: np.ndarray) -> np.ndarray:
