@@ -276,3 +276,20 @@ def test_generate_command(tmp_path, capsys):
     assert sum(c == "leg" for c in t.edge_class) == 27 and t.meta["spec"]["tilt_deg"] == 2.0
     assert not (tmp_path / "t" / "tower_truth.dxf").exists()
     assert read_cloud(tmp_path / "t" / "tower.ply").colors is not None
+
+
+def test_every_member_gets_points_in_proportion_to_its_surface():
+    from towerskel.core.synthetic.sampling import _member_geometry, _perimeter
+
+    t = build_tower(SMALL)
+    n = 80_000
+    _, labels = sample_cloud(t, n, seed=9, blob_fraction=0.0, outlier_fraction=0.0, gap_fraction=0.0,
+                             density_falloff=0.0, density_variation=0.0, with_labels=True)
+    _, _, length, width, depth, prof, _, _ = _member_geometry(t)
+    area = length * _perimeter(prof, width, depth)
+    expected = n * area / area.sum()
+    got = np.bincount(labels, minlength=t.n_edges)
+    big = expected >= 100
+    assert big.sum() > 0.5 * t.n_edges
+    assert np.all(np.abs(got[big] - expected[big]) < 5 * np.sqrt(expected[big]))  # multinomial spread
+    assert np.all(got[expected >= 20] > 0)
