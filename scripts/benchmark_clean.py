@@ -11,8 +11,10 @@ Markdown.
     .venv/bin/python scripts/benchmark_clean.py --markdown /tmp/bench.md
 
 Timings: "raw s" is voxelize + filter + skeletonize + graph; "auto s" the
-automatic parameter choice; "clean s" the cleaning; ratio = clean / raw.
-The machine is shared and noisy: compare the ratio, not the seconds.
+automatic parameter choice; "clean s" the cleaning (run on its own after the
+pipeline); ratio = clean / raw in wall-clock seconds, "cpu ratio" the same
+in process CPU seconds (steadier on a shared machine).  Compare ratios, not
+seconds.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ import time
 
 import numpy as np
 
-from towerskel.core.clean import CleanParams
+from towerskel.core.clean import CleanParams, clean_lattice
 from towerskel.core.pipeline import PipelineParams, run_pipeline
 from towerskel.core.score import score_lattice
 from towerskel.core.synthetic import PRESETS, default_tower
@@ -37,14 +39,21 @@ RAW_STAGES = ("voxelize", "filter", "skeletonize", "graph")
 
 def one(preset: str, seed: int, points: int, tolerance: float):
     cloud, truth = default_tower(n_points=points, seed=seed, spec=preset)
-    res = run_pipeline(cloud, PipelineParams(resolution=None, threshold=None, clean=True, clean_params=CleanParams()))
+    c0 = time.process_time()
+    res = run_pipeline(cloud, PipelineParams(resolution=None, threshold=None))
+    raw_cpu = time.process_time() - c0
     raw_s = sum(res.timings.get(k, 0.0) for k in RAW_STAGES)
+    auto_s = res.timings.get("autoparams", 0.0)
+    raw_cpu -= auto_s  # close enough: the parameter choice is single-threaded numpy
+    c0, w0 = time.process_time(), time.perf_counter()
+    clean = clean_lattice(res.lattice, cloud, CleanParams(resolution=res.params.resolution))
+    clean_cpu, clean_s = time.process_time() - c0, time.perf_counter() - w0
     sr = score_lattice(truth, res.lattice, tolerance=tolerance)
-    sc = score_lattice(truth, res.clean_lattice, tolerance=tolerance)
+    sc = score_lattice(truth, clean, tolerance=tolerance)
     return {"preset": preset, "seed": seed, "points": points, "r": res.params.resolution, "t": res.params.threshold,
-            "raw": sr, "clean": sc, "raw_s": raw_s, "auto_s": res.timings.get("autoparams", 0.0),
-            "clean_s": res.timings.get("clean", 0.0), "raw_edges": res.lattice.n_edges,
-            "clean_edges": res.clean_lattice.n_edges}
+            "raw": sr, "clean": sc, "raw_s": raw_s, "auto_s": auto_s, "clean_s": clean_s,
+            "raw_cpu": raw_cpu, "clean_cpu": clean_cpu, "raw_edges": res.lattice.n_edges,
+            "clean_edges": clean.n_edges}
 
 
 def fmt(v, f):
@@ -56,7 +65,7 @@ def fmt(v, f):
 
 
 def table(rows):
-    head = ["preset", "seed", "points", "r m", "t", "graph"] + [h for _, h, _ in METRICS] + ["edges", "raw s", "auto s", "clean s", "ratio"]
+    head = ["preset", "seed", "points", "r m", "t", "graph"] + [h for _, h, _ in METRICS] + ["edges", "raw s", "auto s", "clean s", "ratio", "cpu ratio"]
     lines = []
     for row in rows:
         for which in ("raw", "clean"):
@@ -68,7 +77,8 @@ def table(rows):
                     v = 100 * v
                 vals.append(fmt(v, f))
             timing = ([f"{row['raw_s']:.2f}", f"{row['auto_s']:.2f}", f"{row['clean_s']:.2f}",
-                       f"{row['clean_s'] / max(row['raw_s'], 1e-9):.2f}"] if which == "clean" else ["", "", "", ""])
+                       f"{row['clean_s'] / max(row['raw_s'], 1e-9):.2f}",
+                       f"{row['clean_cpu'] / max(row['raw_cpu'], 1e-9):.2f}"] if which == "clean" else [""] * 5)
             lines.append([row["preset"] if which == "raw" else "", str(row["seed"]) if which == "raw" else "",
                           f"{row['points']:,}" if which == "raw" else "", f"{row['r']:g}" if which == "raw" else "",
                           str(row["t"]) if which == "raw" else "", which] + vals
@@ -119,7 +129,10 @@ def main(argv=None):
     print(f"\ntargets met (of {len(rows)} runs): " + ", ".join(f"{k} {v}" for k, v in summary.items()))
     total_raw = sum(r["raw_s"] for r in rows)
     total_clean = sum(r["clean_s"] for r in rows)
+    cpu_raw = sum(r["raw_cpu"] for r in rows)
+    cpu_clean = sum(r["clean_cpu"] for r in rows)
     print(f"total raw pipeline {total_raw:.1f} s, cleaning {total_clean:.1f} s (ratio {total_clean / max(total_raw, 1e-9):.2f}); "
+          f"CPU {cpu_raw:.1f} s vs {cpu_clean:.1f} s (ratio {cpu_clean / max(cpu_raw, 1e-9):.2f}); "
           f"benchmark {time.perf_counter() - t0:.0f} s")
     if args.markdown:
         with open(args.markdown, "w", encoding="utf-8") as fh:

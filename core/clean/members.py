@@ -20,7 +20,6 @@ class Members:
     dir: np.ndarray  # (M, 3) unit
     tmin: np.ndarray  # (M,) extent along the line
     tmax: np.ndarray
-    hubs: list  # per member: set of hubs its pieces touch
     support: np.ndarray  # (M,) inlier points
     merges: int = 0
     gaps_bridged: int = 0
@@ -122,17 +121,19 @@ def merge_pieces(pieces: Pieces, hub_pos: np.ndarray, hub_degree: np.ndarray, pa
                                               floor=0.5 * params.resolution, weights=pieces.point_weight)
     else:
         centre = np.full((M, 3), np.nan); d = np.full((M, 3), np.nan); cnt = np.zeros(M)
-    hubs = [set() for _ in range(M)]
-    tmin = np.zeros(M); tmax = np.zeros(M)
-    for m in range(M):
-        idx = np.flatnonzero(pm == m)
+    # members whose cloud fit is weak (few points for their pieces) use their pieces' geometry
+    npieces = np.bincount(pm, minlength=M)
+    weak = ~((cnt >= 8) & np.all(np.isfinite(d), axis=1)) | ((npieces > 1) & (cnt < 8 * npieces))
+    for m in np.flatnonzero(weak):
         pts, w = group_pts[uniq[m]]
-        if not (cnt[m] >= 8 and np.all(np.isfinite(d[m]))) or len(idx) > 1 and cnt[m] < 8 * len(idx):
-            c, dd, _ = _line_through(pts, w)
-            centre[m], d[m] = c, dd
-        t = (pts - centre[m]) @ d[m]
-        tmin[m], tmax[m] = t.min(), t.max()
-        for i in idx:
-            hubs[m].add(int(pieces.hub_a[i])); hubs[m].add(int(pieces.hub_b[i]))
-    return Members(piece_member=pm, centre=centre, dir=unit(d), tmin=tmin, tmax=tmax, hubs=hubs,
+        centre[m], d[m], _ = _line_through(pts, w)
+    d = unit(d)
+    # extent: the pieces' fitted ends projected on the member line
+    ends = np.vstack([pieces.centre + pieces.ta[:, None] * pieces.dir, pieces.centre + pieces.tb[:, None] * pieces.dir])
+    own = np.concatenate([pm, pm])
+    t = ((ends - centre[own]) * d[own]).sum(axis=1)
+    tmin = np.full(M, np.inf); tmax = np.full(M, -np.inf)
+    np.minimum.at(tmin, own, t)
+    np.maximum.at(tmax, own, t)
+    return Members(piece_member=pm, centre=centre, dir=d, tmin=tmin, tmax=tmax,
                    support=cnt, merges=merges, gaps_bridged=gaps)

@@ -25,7 +25,7 @@ class CleanParams:
     #: cloud points within this distance of a chain's path support its line (m); None: 2.5 x resolution
     point_radius: float | None = None
     #: at most this many cloud points (a random subset) are used for fitting
-    max_fit_points: int = 150_000
+    max_fit_points: int = 100_000
     #: robust fit: drop points farther than trim_factor x the mean inlier distance, per iteration
     trim_factor: float = 2.0
     #: trimming passes of the robust fit
