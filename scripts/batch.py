@@ -54,31 +54,51 @@ def script_args(argv: list[str]) -> list[str]:
     return argv[1:]
 
 
-def load_towerskel():
-    """The TowerSkel package (add-on registered). See the module doc for the search order."""
+def _from_package():
     try:
         pkg = importlib.import_module("towerskel")
-        if hasattr(pkg, "register"):
-            pkg.register()
-            return pkg, "installed package 'towerskel'"
     except ImportError:
-        pass
+        return None
+    if not hasattr(pkg, "register"):
+        return None
+    pkg.register()
+    return pkg, "installed package 'towerskel'"
+
+
+def _from_extension():
     import addon_utils
 
-    for mod in addon_utils.modules(refresh=False):
+    for mod in addon_utils.modules():
         name = mod.__name__
         if name.startswith("bl_ext.") and name.endswith(".towerskel"):
             addon_utils.enable(name, default_set=True)
+            if not hasattr(bpy.types, "TOWERSKEL_OT_run"):
+                raise SystemExit(f"error: the extension {name} did not enable (see the messages above)")
             return importlib.import_module(name), f"Blender extension {name}"
+    return None
+
+
+def _from_source():
     init = ROOT / "__init__.py"
-    if (ROOT / "blender_manifest.toml").is_file() and init.is_file():
-        spec = importlib.util.spec_from_file_location("towerskel", init, submodule_search_locations=[str(ROOT)])
-        pkg = importlib.util.module_from_spec(spec)
-        sys.modules["towerskel"] = pkg
-        spec.loader.exec_module(pkg)
-        pkg.register()
-        return pkg, f"source tree {ROOT}"
-    raise SystemExit("error: TowerSkel not found: install the extension or run from the repository")
+    if not ((ROOT / "blender_manifest.toml").is_file() and init.is_file()):
+        return None
+    spec = importlib.util.spec_from_file_location("towerskel", init, submodule_search_locations=[str(ROOT)])
+    pkg = importlib.util.module_from_spec(spec)
+    sys.modules["towerskel"] = pkg
+    spec.loader.exec_module(pkg)
+    pkg.register()
+    return pkg, f"source tree {ROOT}"
+
+
+def load_towerskel(how: str = "auto"):
+    """The TowerSkel package (add-on registered). See the module doc for the search order."""
+    order = {"auto": (_from_package, _from_extension, _from_source), "package": (_from_package,),
+             "extension": (_from_extension,), "source": (_from_source,)}[how]
+    for fn in order:
+        got = fn()
+        if got is not None:
+            return got
+    raise SystemExit(f"error: TowerSkel not found ({how}): install the extension or run from the repository")
 
 
 def parse(argv: list[str]) -> argparse.Namespace:
@@ -107,6 +127,9 @@ def parse(argv: list[str]) -> argparse.Namespace:
     ap.add_argument("--render", action="store_true", help="render <stem>.png (on by default with --default-tower)")
     ap.add_argument("--no-render", action="store_true", help="no PNG even with --default-tower")
     ap.add_argument("--no-blend", action="store_true", help="do not save the .blend")
+    ap.add_argument("--addon", choices=("auto", "package", "extension", "source"), default="auto",
+                    help="where the add-on comes from: the installed package, the installed Blender "
+                         "extension, this source tree, or the first that works (default)")
     args = ap.parse_args(argv)
     if not args.clouds and not args.default_tower:
         ap.error("give at least one cloud (file or folder), or --default-tower")
@@ -321,7 +344,7 @@ def main(argv: list[str] | None = None) -> int:
     def log(msg):
         print(f"[batch] {msg}", flush=True)
 
-    pkg, how = load_towerskel()
+    pkg, how = load_towerskel(args.addon)
     log(f"TowerSkel from {how}")
     core = importlib.import_module(pkg.__name__ + ".core")
     io_mod = importlib.import_module(core.__name__ + ".io")

@@ -424,6 +424,38 @@ def scenario_colors_and_thinning(workdir: Path):
     assert json.loads(s.last_report)["points"] == 5000
 
 
+def scenario_clean_classes(workdir: Path):
+    """The clean lattice's edges carry the member class, are drawn in the class colours and export per class."""
+    import bpy
+    import ezdxf
+    from towerskel.core.lattice import MEMBER_CLASSES
+    from towerskel.towerskel_addon.lattice_object import lattice_from_object
+
+    register()
+    path = small_cloud(workdir)
+    s = bpy.context.scene.towerskel
+    s.resolution, s.threshold, s.output_raw, s.output_clean = 0.08, 1, False, True
+    bpy.ops.towerskel.import_cloud(filepath=str(path))
+    bpy.ops.towerskel.run()
+    obj = bpy.context.active_object
+    assert obj.name.endswith("clean") and len(bpy.context.selected_objects) == 1
+    me = obj.data
+    codes = np.empty(len(me.edges), dtype=np.int32)
+    me.attributes["member_class"].data.foreach_get("value", codes)
+    back = lattice_from_object(obj)
+    classes = set(back.edge_class)
+    assert {"leg", "diagonal", "horizontal"} <= classes, classes
+    assert set(codes.tolist()) == {MEMBER_CLASSES.index(c) + 1 for c in classes}
+    ev = obj.evaluated_get(bpy.context.evaluated_depsgraph_get()).data
+    used = {ev.materials[p.material_index].name for p in ev.polygons}
+    assert used == {f"TowerSkel {c}" for c in classes}, used
+    cols = {bpy.data.materials[f"TowerSkel {c}"].diffuse_color[:] for c in classes}
+    assert len(cols) == len(classes)  # one colour per class
+    bpy.ops.towerskel.export_dxf(filepath=str(workdir / "clean.dxf"))
+    layers = {e.dxf.layer for e in ezdxf.readfile(workdir / "clean.dxf").modelspace().query("LINE")}
+    assert {f"BEAMS_{c.upper()}" for c in classes} == layers, layers
+
+
 def scenario_installed_extension(workdir: Path):
     """Run inside BLENDER_USER_RESOURCES=<user dir> after Blender's installer put the extension there."""
     import bpy

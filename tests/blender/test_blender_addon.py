@@ -42,3 +42,7 @@ def test_sweep_operator_and_cancellation(tmp_path):
 
 def test_colours_and_display_thinning(tmp_path):
     run_scenario("colors_and_thinning", tmp_path)
+
+
+def test_clean_lattice_classes_colours_and_layers(tmp_path):
+    run_scenario("clean_classes", tmp_path)

@@ -67,6 +67,13 @@ def test_install_enable_and_run_from_isolated_user_folder(archive, tmp_path):
                   Path(__file__).parent, cloud])
     assert gen.returncode == 0, gen.stderr
     run_scenario("installed_extension", tmp_path, cloud / "tower.ply", env=env)
+    # the batch script on the installed extension (the real-Blender route)
+    out = tmp_path / "batch"
+    res = run_py([ROOT / "scripts" / "batch.py", cloud / "tower.ply", "--addon", "extension", "-o", out,
+                  "-r", "0.08", "--no-blend"], env=env)
+    assert res.returncode == 0 and "Blender extension bl_ext.user_default.towerskel" in res.stdout, (
+        res.stdout + res.stderr)[-3000:]
+    assert (out / "tower_lattice.dxf").is_file()
 
 
 def test_bundled_wheels_and_numpy_alone_run_the_core(archive, tmp_path):
