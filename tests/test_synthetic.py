@@ -11,7 +11,7 @@ from towerskel.core.export.text_format import read_lattice_text
 from towerskel.core.io import read_cloud
 from towerskel.core.lattice import MEMBER_CLASSES
 from towerskel.core.score import _SegmentIndex
-from towerskel.core.synthetic import (LABEL_BLOB, LABEL_OUTLIER, PRESETS, TowerSpec, build_tower, default_tower,
+from towerskel.core.synthetic import (LABEL_BLOB, LABEL_GROUND, LABEL_OUTLIER, PRESETS, TowerSpec, build_tower, default_tower,
                                       get_preset, sample_cloud, truth_joints, write_tower)
 
 
@@ -293,3 +293,16 @@ def test_every_member_gets_points_in_proportion_to_its_surface():
     assert big.sum() > 0.5 * t.n_edges
     assert np.all(np.abs(got[big] - expected[big]) < 5 * np.sqrt(expected[big]))  # multinomial spread
     assert np.all(got[expected >= 20] > 0)
+
+
+def test_ground_around_the_base():
+    t = build_tower(SMALL)
+    cloud, labels = sample_cloud(t, 20_000, seed=1, ground_fraction=0.2, with_labels=True)
+    g = cloud.xyz[labels == LABEL_GROUND]
+    assert len(g) == 4000
+    assert np.abs(g[:, 2]).max() < 0.2  # rough, but on the base plane
+    assert np.ptp(g[:, 0]) > 3.0 + 2 * 2.9 and np.ptp(g[:, 1]) > 2.8 + 2 * 2.9  # 3 m beyond the base
+    assert not (sample_cloud(t, 20_000, seed=1, with_labels=True)[1] == LABEL_GROUND).any()  # none by default
+    with pytest.raises(ParameterError):
+        sample_cloud(t, 100, ground_fraction=0.9, blob_fraction=0.2)
+    assert get_preset("site").ground_fraction > 0

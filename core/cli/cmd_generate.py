@@ -62,6 +62,8 @@ def add_arguments(parser) -> None:
     g.add_argument("--blobs", metavar="F", type=common.number, help="share of points in fuzzy blobs (default 0.03)")
     g.add_argument("--outliers", metavar="F", type=common.number,
                    help="share of points scattered in the bounding box (default 0.005)")
+    g.add_argument("--ground", metavar="F", type=common.number,
+                   help="share of points on the ground around the base (default 0: no ground; preset site: 0.15)")
     g.add_argument("--gaps", metavar="F", type=common.number,
                    help="share of members with an occlusion gap (default 0.12)")
     g.add_argument("--falloff", metavar="F", type=common.number,
@@ -107,7 +109,7 @@ def run(args) -> int:
         changes["tilt_deg"] = args.tilt
     if args.georef is not None:
         changes["origin"] = tuple(args.georef)
-    for opt, field in (("noise", "noise"), ("blobs", "blob_fraction"), ("outliers", "outlier_fraction"),
+    for opt, field in (("noise", "noise"), ("blobs", "blob_fraction"), ("outliers", "outlier_fraction"), ("ground", "ground_fraction"),
                        ("gaps", "gap_fraction"), ("falloff", "density_falloff")):
         v = getattr(args, opt)
         if v is not None:

@@ -8,11 +8,11 @@
 
 from .files import CASE_STUDY_POINTS, default_tower, truth_for_file, write_tower
 from .presets import PRESETS, get_preset
-from .sampling import LABEL_BLOB, LABEL_OUTLIER, sample_cloud
+from .sampling import LABEL_BLOB, LABEL_GROUND, LABEL_OUTLIER, sample_cloud
 from .tower import BRACINGS, SECTIONS, STRUCTURAL_CLASSES, TowerSpec, build_tower, truth_joints
 
 __all__ = [
-    "BRACINGS", "CASE_STUDY_POINTS", "LABEL_BLOB", "LABEL_OUTLIER", "PRESETS", "SECTIONS", "STRUCTURAL_CLASSES",
+    "BRACINGS", "CASE_STUDY_POINTS", "LABEL_BLOB", "LABEL_GROUND", "LABEL_OUTLIER", "PRESETS", "SECTIONS", "STRUCTURAL_CLASSES",
     "TowerSpec", "build_tower", "default_tower", "get_preset", "sample_cloud", "truth_for_file", "truth_joints",
     "write_tower",
 ]

@@ -35,6 +35,8 @@ PRESETS: dict[str, TowerSpec] = {
     # a poor reconstruction: 3 cm noise, many blobs and outliers, more gaps
     "noisy": TowerSpec(noise=0.03, blob_fraction=0.08, outlier_fraction=0.02, gap_fraction=0.25,
                        gap_length=(0.15, 0.5), density_falloff=0.7, density_variation=0.5),
+    # the tower on its site: ground around the base (15 % of the points), 2 cm noise, more blobs
+    "site": TowerSpec(ground_fraction=0.15, noise=0.02, blob_fraction=0.05),
     # an ideal one: 5 mm noise, no blobs, outliers or gaps, even density
     "clean": TowerSpec(noise=0.005, blob_fraction=0.0, outlier_fraction=0.0, gap_fraction=0.0,
                        density_falloff=0.0, density_variation=0.0),
@@ -51,6 +53,7 @@ PRESET_NOTES: dict[str, str] = {
     "tilted": "axis tilted 3 degrees, faces turned 25 degrees",
     "georef": "base centre at 500000 5400000 100 (georeferenced coordinates)",
     "noisy": "3 cm noise, 8 % blobs, 2 % outliers, gaps in 25 % of members",
+    "site": "ground around the base (15 % of the points), 2 cm noise, 5 % blobs",
     "clean": "5 mm noise, no blobs, outliers or gaps, even density",
 }
 

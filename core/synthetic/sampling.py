@@ -28,7 +28,7 @@ _PROFILE_CODE = {"angle": 0, "box": 1, "round": 2}
 _CHUNK = 1_000_000
 
 #: Labels returned with ``with_labels=True`` for points not on a member.
-LABEL_BLOB, LABEL_OUTLIER = -1, -2
+LABEL_BLOB, LABEL_OUTLIER, LABEL_GROUND = -1, -2, -3
 
 
 def _member_geometry(truth: Lattice):
@@ -98,6 +98,7 @@ def sample_cloud(
     noise: float | None = None,
     blob_fraction: float | None = None,
     outlier_fraction: float | None = None,
+    ground_fraction: float | None = None,
     gap_fraction: float | None = None,
     gap_length: tuple[float, float] | None = None,
     density_falloff: float | None = None,
@@ -111,7 +112,9 @@ def sample_cloud(
 
     Parameters left as ``None`` come from the tower's spec (``truth.meta["spec"]``)
     or the :class:`TowerSpec` defaults: ``noise`` (gaussian sigma per axis, m),
-    ``blob_fraction`` and ``outlier_fraction`` (shares of the points),
+    ``blob_fraction``, ``outlier_fraction`` and ``ground_fraction`` (shares of
+    the points; ground points lie on a gently rough surface around the base,
+    ``ground_margin`` metres beyond the base section),
     ``gap_fraction`` (share of members with one occlusion gap of a length drawn
     from ``gap_length``), ``density_falloff`` (top density = (1 - falloff) x
     ground density), ``density_variation`` (amplitude of the smooth variation
@@ -136,12 +139,14 @@ def sample_cloud(
     noise = float(pick(noise, "noise"))
     blob_fraction = float(pick(blob_fraction, "blob_fraction"))
     outlier_fraction = float(pick(outlier_fraction, "outlier_fraction"))
+    ground_fraction = float(pick(ground_fraction, "ground_fraction"))
     gap_fraction = float(pick(gap_fraction, "gap_fraction"))
     gap_length = tuple(pick(gap_length, "gap_length"))
     falloff = float(pick(density_falloff, "density_falloff"))
     variation = float(pick(density_variation, "density_variation"))
-    if noise < 0 or not 0 <= blob_fraction < 1 or not 0 <= outlier_fraction < 1 or blob_fraction + outlier_fraction >= 1:
-        raise ParameterError("noise must be >= 0 and blob + outlier fractions below 1")
+    if noise < 0 or min(blob_fraction, outlier_fraction, ground_fraction) < 0 \
+            or blob_fraction + outlier_fraction + ground_fraction >= 1:
+        raise ParameterError("noise must be >= 0 and blob + outlier + ground fractions in [0, 1)")
     if not 0 <= falloff < 1 or variation < 0 or not 0 <= gap_fraction <= 1:
         raise ParameterError("density_falloff must lie in [0, 1), density_variation >= 0, gap_fraction in [0, 1]")
 
@@ -164,7 +169,8 @@ def sample_cloud(
 
     n_outlier = int(round(n_points * outlier_fraction))
     n_blob = int(round(n_points * blob_fraction))
-    n_surface = n_points - n_outlier - n_blob
+    n_ground = int(round(n_points * ground_fraction))
+    n_surface = n_points - n_outlier - n_blob - n_ground
     xyz = np.empty((n_points, 3), dtype=np.float64)
     labels = np.empty(n_points, dtype=np.int32) if (with_labels or colors) else None
 
@@ -258,6 +264,20 @@ def sample_cloud(
         if labels is not None:
             labels[n_surface:n_surface + n_blob] = LABEL_BLOB
 
+    # ---- ground: a rough, gently undulating patch around the base, in the base's plane
+    if n_ground:
+        legs_low = truth.nodes[truth.nodes[:, 2] < z0 + 0.3]  # the base (a tilted base is not level)
+        c0 = 0.5 * (legs_low.min(axis=0) + legs_low.max(axis=0)) if len(legs_low) else centre
+        half = 0.5 * np.ptp(legs_low[:, :2], axis=0) + spec.ground_margin if len(legs_low) else np.array([4.0, 4.0])
+        gx = c0[0] + (2 * rng.random(n_ground) - 1) * half[0]
+        gy = c0[1] + (2 * rng.random(n_ground) - 1) * half[1]
+        k1, k2 = rng.uniform(0.3, 0.8, 2)
+        gz = z0 + 0.04 * np.sin(k1 * gx + 1.0) * np.cos(k2 * gy) + rng.normal(0.0, max(noise, 0.01) * 1.5, n_ground)
+        s0 = n_surface + n_blob
+        xyz[s0:s0 + n_ground, 0], xyz[s0:s0 + n_ground, 1], xyz[s0:s0 + n_ground, 2] = gx, gy, gz
+        if labels is not None:
+            labels[s0:s0 + n_ground] = LABEL_GROUND
+
     # ---- sparse outliers in the bounding box (1 m margin)
     if n_outlier:
         lo = truth.nodes.min(axis=0) - 1.0
@@ -277,6 +297,8 @@ def sample_cloud(
         rgb = np.stack([grey, grey + 3, grey + 8], axis=1)
         blob = labels == LABEL_BLOB
         rgb[blob] = np.array([170, 190, 215], dtype=np.int16) + shade[blob, None]
+        ground = labels == LABEL_GROUND
+        rgb[ground] = np.array([105, 100, 70], dtype=np.int16) + shade[ground, None]
         out = labels == LABEL_OUTLIER
         rgb[out] = rng.integers(0, 256, (int(out.sum()), 3), dtype=np.int16)
         rgb = np.clip(rgb, 0, 255).astype(np.uint8)
@@ -286,7 +308,7 @@ def sample_cloud(
     # the cloud's offset from a box that surely holds every point (outliers reach 1 m beyond the
     # truth; members, blobs and jitter far less), so 6 M points need not be scanned
     origin = truth.offset
-    margin = 1.0 + float(width.max()) + 10 * noise
+    margin = 1.0 + float(width.max()) + 10 * noise + (spec.ground_margin if n_ground else 0.0)
     lo = truth.nodes.min(axis=0) - margin + origin
     hi = truth.nodes.max(axis=0) + margin + origin
     offset = choose_offset(np.stack([lo, hi]))

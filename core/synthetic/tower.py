@@ -94,6 +94,8 @@ class TowerSpec:
     noise: float = 0.015  # gaussian jitter, metres (standard deviation per axis)
     blob_fraction: float = 0.03  # share of points in fuzzy blobs near members
     outlier_fraction: float = 0.005  # share of points scattered in the bounding box
+    ground_fraction: float = 0.0  # share of points on the ground around the base (0: no ground)
+    ground_margin: float = 3.0  # the ground patch reaches this far beyond the base section, metres
     gap_fraction: float = 0.12  # share of members with an occlusion gap
     gap_length: tuple[float, float] = (0.10, 0.35)  # gap length range, metres
     density_falloff: float = 0.5  # density at the top is (1 - falloff) of the density at the ground
@@ -124,10 +126,11 @@ class TowerSpec:
                 raise ParameterError(f"level_heights needs {self.n_levels} positive values")
         if not 0 < self.taper_height_share < 1 and self.taper_levels and self.straight_levels:
             raise ParameterError("taper_height_share must lie strictly between 0 and 1")
-        if self.noise < 0 or not 0 <= self.blob_fraction < 1 or not 0 <= self.outlier_fraction < 1:
-            raise ParameterError("noise must be >= 0 and blob/outlier fractions in [0, 1)")
-        if self.blob_fraction + self.outlier_fraction >= 1:
-            raise ParameterError("blob_fraction + outlier_fraction must stay below 1")
+        if self.noise < 0 or not 0 <= self.blob_fraction < 1 or not 0 <= self.outlier_fraction < 1 \
+                or not 0 <= self.ground_fraction < 1:
+            raise ParameterError("noise must be >= 0 and blob/outlier/ground fractions in [0, 1)")
+        if self.blob_fraction + self.outlier_fraction + self.ground_fraction >= 1:
+            raise ParameterError("blob_fraction + outlier_fraction + ground_fraction must stay below 1")
         if not 0 <= self.density_falloff < 1:
             raise ParameterError("density_falloff must lie in [0, 1)")
 
