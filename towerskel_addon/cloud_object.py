@@ -106,6 +106,26 @@ def create_cloud_object(context, cloud: PointCloud, name: str, *, display_max_po
     return obj
 
 
+class MeshData:
+    """The object's mesh as plain data, also in Edit Mode (where attributes live in the BMesh)."""
+
+    def __init__(self, obj, sync: bool = True):
+        self.copy = None
+        if obj.mode == "EDIT":
+            if sync:
+                obj.update_from_editmode()
+            self.copy = obj.data.copy()  # a copy is not in Edit Mode: its attributes are readable
+        self.me = self.copy if self.copy is not None else obj.data
+
+    def __enter__(self):
+        return self.me
+
+    def __exit__(self, *exc):
+        if self.copy is not None:
+            bpy.data.meshes.remove(self.copy)
+
+
+
 def cloud_from_object(obj, source: str = "FILE") -> PointCloud:
     """Points for the pipeline: re-read the file (full precision) or take the mesh vertices."""
     offset = get_offset(obj)
@@ -119,10 +139,10 @@ def cloud_from_object(obj, source: str = "FILE") -> PointCloud:
                                colors=cloud.colors, intensity=cloud.intensity,
                                classification=cloud.classification, crs=cloud.crs)
         return _apply_transform(obj, cloud)
-    me = obj.data
-    n = len(me.vertices)
-    xyz = np.empty(n * 3, dtype=np.float32)
-    me.attributes["position"].data.foreach_get("vector", xyz)
+    with MeshData(obj) as me:
+        n = len(me.vertices)
+        xyz = np.empty(n * 3, dtype=np.float32)
+        me.attributes["position"].data.foreach_get("vector", xyz)
     cloud = PointCloud(xyz=xyz.reshape(-1, 3).astype(np.float64), offset=offset, source=obj.name)
     return _apply_transform(obj, cloud)
 

@@ -82,8 +82,8 @@ class JobOperator:
     def _start(self, context, modal: bool):
         try:
             work = self.prepare(context)
-        except TowerSkelError as ex:
-            self.report({"ERROR"}, str(ex))
+        except Exception as ex:
+            self.report({"ERROR"}, error_text(ex))
             return {"CANCELLED"}
         if work is None:
             return {"CANCELLED"}
@@ -148,8 +148,9 @@ class JobOperator:
             return {"CANCELLED"}
         try:
             out = self.finish(context, job.result)
-        except TowerSkelError as ex:
-            self.report({"ERROR"}, str(ex))
+        except Exception as ex:  # TowerSkelError: one line; anything else: one line + console traceback
+            settings.status = f"{self.job_label}: failed"
+            self.report({"ERROR"}, error_text(ex))
             return {"CANCELLED"}
         settings.status = f"{self.job_label}: done in {time.perf_counter() - job.t0:.1f} s"
         return out

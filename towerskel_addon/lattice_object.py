@@ -36,7 +36,7 @@ import numpy as np
 
 from ..core.lattice import MEMBER_CLASSES, Lattice
 from . import display
-from .cloud_object import KIND_KEY, get_offset, matrix_world64, set_offset
+from .cloud_object import KIND_KEY, MeshData as _MeshData, get_offset, matrix_world64, set_offset
 
 FINGERPRINT_KEY = "towerskel_fingerprint"
 
@@ -120,9 +120,11 @@ def fill_mesh(me, lat: Lattice, include_paths: bool) -> None:
 
 def mesh_fingerprint(obj, sync: bool = True) -> str:
     """Hash of positions, edges and transform: changes with any hand edit."""
-    if sync and obj.mode == "EDIT":
-        obj.update_from_editmode()
-    me = obj.data
+    with _MeshData(obj, sync) as me:
+        return _fingerprint(me, obj)
+
+
+def _fingerprint(me, obj) -> str:
     pos = np.empty(len(me.vertices) * 3, dtype=np.float32)
     me.attributes["position"].data.foreach_get("vector", pos)
     ed = np.empty(len(me.edges) * 2, dtype=np.int32)
@@ -187,9 +189,11 @@ def lattice_from_object(obj) -> Lattice:
     nodes is one beam (its polyline kept as ``edge_paths``).  Deleted,
     added and moved vertices and edges are taken as they are.
     """
-    if obj.mode == "EDIT":
-        obj.update_from_editmode()
-    me = obj.data
+    with _MeshData(obj) as me:
+        return _lattice_from_mesh(me, obj)
+
+
+def _lattice_from_mesh(me, obj) -> Lattice:
     nv, ne = len(me.vertices), len(me.edges)
     pos32 = np.empty(nv * 3, dtype=np.float32)
     me.attributes["position"].data.foreach_get("vector", pos32)

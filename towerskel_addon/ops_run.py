@@ -52,6 +52,9 @@ def cloud_loader(obj, source: str):
     m = co.matrix_world64(obj)
     path = bpy.path.abspath(obj.get("towerskel_source", ""))
     if source == "FILE" and path:
+        if not os.path.exists(path):
+            raise TowerSkelError("the cloud's source file was not found (moved or deleted?); set 'Points from' "
+                                 "to 'Cloud object' to run on the object's vertices", path)
         classes = co.parse_classes(obj.get("towerskel_classes", ""))
 
         def load():

@@ -204,9 +204,13 @@ def scenario_edit_roundtrip(workdir: Path):
     d = next(i for i in range(m) if i not in (a_del, b_del, c) and core.degree()[i] >= 2)
     bm.verts[d].co.y += 0.3
     bmesh.update_edit_mesh(lat.data)
+    # exported while still in Edit Mode: the edits count
+    bpy.ops.towerskel.export_dxf(filepath=str(workdir / "in_editmode.dxf"), also_text=False)
     bpy.ops.object.mode_set(mode="OBJECT")
     dxf = workdir / "edited.dxf"
     bpy.ops.towerskel.export_dxf(filepath=str(dxf), also_text=True)
+    n_edit = len(ezdxf.readfile(workdir / "in_editmode.dxf").modelspace().query("LINE"))
+    assert n_edit == core.n_edges, (n_edit, core.n_edges)  # one deleted, one added
     assert (workdir / "edited.txt").is_file()
 
     # expected segments in real-world coordinates
