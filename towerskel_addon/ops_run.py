@@ -91,22 +91,24 @@ class TOWERSKEL_OT_run(JobOperator, bpy.types.Operator):
         description="Replace the previous lattice even though it was edited by hand (its edits are lost)",
         default=False, options={"SKIP_SAVE"},
     )
+    confirmed: BoolProperty(default=False, options={"HIDDEN", "SKIP_SAVE"})  # set by invoke's dialog
 
     def invoke(self, context, event):
         try:
             target = self._replace_target(context)
         except TowerSkelError:
             target = None
-        if target is not None and lo.is_edited(target) and not self.overwrite_edited:
-            self._confirmed = True
+        interactive = not bpy.app.background and context.window is not None
+        if interactive and target is not None and lo.is_edited(target) and not self.overwrite_edited:
+            self.overwrite_edited = True  # only reaches execute() if the user confirms
+            self.confirmed = True
             return context.window_manager.invoke_confirm(
                 self, event, title="Replace an edited lattice?", icon="WARNING", confirm_text="Replace",
                 message=f"'{target.name}' was edited by hand; replacing it loses those edits.")
         return super().invoke(context, event)
 
     def execute(self, context):
-        if getattr(self, "_confirmed", False):  # the user confirmed the dialog of invoke()
-            self.overwrite_edited = True
+        if self.confirmed:  # the user confirmed the dialog of invoke(): run as invoke would have
             return self._start(context, modal=not bpy.app.background and context.window is not None)
         return self._start(context, modal=False)
 

@@ -289,6 +289,13 @@ def scenario_rerun_keeps_edits(workdir: Path):
     else:
         raise AssertionError("replacing an edited lattice must be refused")
     assert lo.mesh_fingerprint(lat) == snap and objects_state() == before
+    try:  # the UI route (invoke) refuses too when nobody can confirm
+        bpy.ops.towerskel.run("INVOKE_DEFAULT")
+    except RuntimeError as ex:
+        assert "edited by hand" in str(ex), ex
+    else:
+        raise AssertionError("invoke replaced an edited lattice without confirmation")
+    assert lo.mesh_fingerprint(lat) == snap and objects_state() == before
     # no replace: a new object, the edited one untouched
     s.replace = False
     bpy.context.view_layer.objects.active = cloud_obj
