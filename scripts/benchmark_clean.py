@@ -25,6 +25,7 @@ import time
 
 import numpy as np
 
+from towerskel.core.autoparams import choose_parameters
 from towerskel.core.clean import CleanParams, clean_lattice
 from towerskel.core.pipeline import PipelineParams, run_pipeline
 from towerskel.core.score import score_lattice
@@ -39,12 +40,13 @@ RAW_STAGES = ("voxelize", "filter", "skeletonize", "graph")
 
 def one(preset: str, seed: int, points: int, tolerance: float):
     cloud, truth = default_tower(n_points=points, seed=seed, spec=preset)
+    w0 = time.perf_counter()
+    auto = choose_parameters(cloud)
+    auto_s = time.perf_counter() - w0
     c0 = time.process_time()
-    res = run_pipeline(cloud, PipelineParams(resolution=None, threshold=None))
+    res = run_pipeline(cloud, PipelineParams(resolution=auto.resolution, threshold=auto.threshold))
     raw_cpu = time.process_time() - c0
     raw_s = sum(res.timings.get(k, 0.0) for k in RAW_STAGES)
-    auto_s = res.timings.get("autoparams", 0.0)
-    raw_cpu -= auto_s  # close enough: the parameter choice is single-threaded numpy
     c0, w0 = time.process_time(), time.perf_counter()
     clean = clean_lattice(res.lattice, cloud, CleanParams(resolution=res.params.resolution))
     clean_cpu, clean_s = time.process_time() - c0, time.perf_counter() - w0

@@ -12,7 +12,7 @@ from ..lattice import NODE_END, NODE_JOINT, Lattice
 from ..progress import as_progress
 from .chains import build_chain_graph, remove_spurs
 from .classify import classify_members
-from .joints import build_edges, dissolve_straight, drop_duplicates, find_joints, prune, trim_extensions
+from .joints import absorb_fragments, build_edges, dissolve_straight, drop_duplicates, find_joints, prune, trim_extensions
 from .members import merge_pieces
 from .params import CleanParams
 from .pieces import fit_pieces, split_chains
@@ -83,6 +83,8 @@ def clean_lattice(raw: Lattice, cloud: PointCloud | None, params: CleanParams | 
     keep = (members.tmax - members.tmin) >= p.min_member_length
     if p.merge_collinear:
         keep = drop_duplicates(members, keep, p)
+    if p.bridge_gaps:
+        stats["fragments_absorbed"] = absorb_fragments(members, keep, p)
     stats["members_kept"] = int(keep.sum())
     jpos, jsets = find_joints(members, keep, p)
     jpos, jsets = trim_extensions(members, jpos, jsets, p)

@@ -78,6 +78,48 @@ def drop_duplicates(members: Members, keep: np.ndarray, params) -> np.ndarray:
     return keep
 
 
+def absorb_fragments(members: Members, keep: np.ndarray, params) -> int:
+    """Extend kept members over the short fragments that continue them across a gap.
+
+    A dropped fragment (shorter than ``min_member_length``) whose two ends lie
+    within ``merge_offset`` of a kept member's line, at less than ``gap_angle``
+    to it and no farther than ``max_gap`` beyond its end, is a piece of that
+    member seen through a thin stretch of cloud: the member's extent grows to
+    cover it.  Returns the number of fragments absorbed.
+    """
+    frag = np.flatnonzero(~keep & ((members.tmax - members.tmin) >= 2 * params.resolution) & (members.support >= 10))
+    kept = np.flatnonzero(keep)
+    if len(frag) == 0 or len(kept) == 0:
+        return 0
+    fa = members.centre[frag] + members.tmin[frag, None] * members.dir[frag]
+    fb = members.centre[frag] + members.tmax[frag, None] * members.dir[frag]
+    c, d = members.centre[kept], members.dir[kept]
+    cos_g = np.cos(np.radians(params.gap_angle))
+    par = np.abs(members.dir[frag] @ d.T) > cos_g  # (F, K)
+    tol = params.merge_offset
+    ok = par.copy()
+    ts = []
+    for e in (fa, fb):
+        r = e[:, None, :] - c[None]
+        t = (r * d[None]).sum(axis=2)
+        dist = np.sqrt(np.maximum((r * r).sum(axis=2) - t * t, 0))
+        ok &= dist <= tol
+        ts.append(t)
+    # the fragment's nearer end lies within max_gap of the member
+    ok &= (np.maximum(ts[0], ts[1]) >= members.tmin[kept][None] - params.max_gap)
+    ok &= (np.minimum(ts[0], ts[1]) <= members.tmax[kept][None] + params.max_gap)
+    n = 0
+    for f, k in zip(*np.nonzero(ok)):
+        m = kept[k]
+        # one member per fragment: the first (nearest lines come first only by index; all are within tol)
+        lo = min(ts[0][f, k], ts[1][f, k])
+        hi = max(ts[0][f, k], ts[1][f, k])
+        members.tmin[m] = min(members.tmin[m], lo)
+        members.tmax[m] = max(members.tmax[m], hi)
+        n += 1
+    return n
+
+
 def pair_candidates(members: Members, keep: np.ndarray, params):
     """Pairs of member lines that come within the joint tolerance near both members.
 
