@@ -1,0 +1,60 @@
+"""``towerskel clean`` on the command line: from a cloud, from a raw lattice, switches, errors."""
+
+import numpy as np
+import pytest
+
+from towerskel.core.cli import main
+from towerskel.core.export.text_format import read_lattice_text
+from towerskel.core.io import write_ply
+from towerskel.core.score import score_lattice
+from towerskel.core.synthetic import default_tower
+
+
+@pytest.fixture(scope="module")
+def tower(tmp_path_factory):
+    d = tmp_path_factory.mktemp("tower")
+    cloud, truth = default_tower(n_points=200_000, seed=4)
+    write_ply(d / "tower.ply", cloud)
+    return d, truth
+
+
+def test_clean_from_cloud_writes_classified_lattice(tower, capsys):
+    d, truth = tower
+    out = d / "out"
+    assert main(["clean", str(d / "tower.ply"), "-o", str(out), "-q"]) == 0
+    text = capsys.readouterr().out
+    assert "parameters: r = " in text and "clean lattice:" in text
+    lat = read_lattice_text(out / "tower_clean.txt")
+    assert (out / "tower_clean.dxf").is_file()
+    assert set(lat.edge_class) <= {"leg", "diagonal", "horizontal", "plan", "other"}
+    s = score_lattice(truth, lat)
+    assert s["recall"] > 0.93 and s["joints_found"] > 0.85
+    # a second run over untouched outputs is allowed; a hand-edited file is protected
+    assert main(["clean", str(d / "tower.ply"), "-o", str(out), "-q", "-r", "0.06", "-t", "1"]) == 0
+    with open(out / "tower_clean.txt", "a") as fh:
+        fh.write("# edited by hand\n")
+    assert main(["clean", str(d / "tower.ply"), "-o", str(out), "-q"]) == 2
+    assert "edited by hand" in (out / "tower_clean.txt").read_text()
+
+
+def test_clean_from_raw_lattice_with_switches(tower, capsys):
+    d, truth = tower
+    raw_out = d / "raw"
+    assert main(["run", str(d / "tower.ply"), "-o", str(raw_out), "-q", "--formats", "txt"]) == 0
+    raw_txt = next(raw_out.glob("*_lattice.txt"))
+    out = d / "from_raw"
+    assert main(["clean", "--raw", str(raw_txt), "--cloud", str(d / "tower.ply"), "-o", str(out), "-q",
+                 "--no-classify", "--max-gap", "0.5", "--formats", "txt"]) == 0
+    lat = read_lattice_text(next(out.glob("*_clean.txt")))
+    assert set(lat.edge_class) == {""}
+    raw = read_lattice_text(raw_txt)
+    assert lat.n_edges < raw.n_edges
+
+
+def test_clean_errors(tower, capsys):
+    d, _ = tower
+    assert main(["clean"]) == 2
+    assert "give a CLOUD" in capsys.readouterr().err
+    assert main(["clean", str(d / "tower.ply"), "--merge-angle", "95", "-o", str(d / "x")]) == 2
+    assert "merge_angle" in capsys.readouterr().err
+    assert main(["clean", str(d / "missing.ply"), "-o", str(d / "y")]) == 2
