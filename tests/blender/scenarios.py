@@ -164,6 +164,15 @@ def scenario_counts_utm(workdir: Path):
     back = lattice_from_object(with_paths)
     assert (back.n_nodes, back.n_edges) == (core_lat.n_nodes, core_lat.n_edges)
     assert np.abs(back.global_nodes() - core_lat.global_nodes()).max() < 1e-6
+    # the object's transform is applied on export (rotate 90 degrees about z, then move)
+    import math
+    lat_obj.rotation_euler = (0.0, 0.0, math.pi / 2)
+    lat_obj.location = (10.0, -4.0, 2.5)
+    bpy.context.view_layer.update()
+    moved = lattice_from_object(lat_obj)
+    loc = core_lat.nodes
+    want = np.column_stack([-loc[:, 1] + 10.0, loc[:, 0] - 4.0, loc[:, 2] + 2.5]) + core_lat.offset
+    assert np.abs(moved.global_nodes() - want).max() < 1e-4, np.abs(moved.global_nodes() - want).max()
     print(json.dumps({"nodes": core_lat.n_nodes, "max_err": err, "offset": off.tolist()}))
 
 
