@@ -12,6 +12,11 @@ from .members import Members
 from .pieces import Pieces
 
 
+def line_tol(params) -> float:
+    """How far a member's line may pass from its joint (m): the lateral merge tolerance."""
+    return params.merge_offset
+
+
 def _solve_joint(members: Members, mset, prior, radius):
     """LS intersection of the member lines in ``mset``; drops lines farther than ``radius``."""
     ms = sorted(mset)
@@ -25,7 +30,7 @@ def _solve_joint(members: Members, mset, prior, radius):
     return None, set(ms)
 
 
-def _merge_close(members, pos, sets, R):
+def _merge_close(members, pos, sets, R, params):
     ds = DisjointSet(len(pos))
     for i, j in cKDTree(pos).query_pairs(R):
         ds.union(int(i), int(j))
@@ -37,7 +42,7 @@ def _merge_close(members, pos, sets, R):
             out_pos.append(pos[idx[0]]); out_sets.append(sets[idx[0]])
             continue
         ms = set().union(*[sets[i] for i in idx])
-        x, keep = _solve_joint(members, ms, pos[idx].mean(axis=0), R)
+        x, keep = _solve_joint(members, ms, pos[idx].mean(axis=0), line_tol(params))
         if x is None:
             x, keep = pos[idx].mean(axis=0), ms
         out_pos.append(x); out_sets.append(keep)
@@ -105,17 +110,21 @@ def absorb_fragments(members: Members, keep: np.ndarray, params) -> int:
         dist = np.sqrt(np.maximum((r * r).sum(axis=2) - t * t, 0))
         ok &= dist <= tol
         ts.append(t)
-    # the fragment's nearer end lies within max_gap of the member
-    ok &= (np.maximum(ts[0], ts[1]) >= members.tmin[kept][None] - params.max_gap)
-    ok &= (np.minimum(ts[0], ts[1]) <= members.tmax[kept][None] + params.max_gap)
+    lo_t, hi_t = np.minimum(ts[0], ts[1]), np.maximum(ts[0], ts[1])
+    mlo, mhi = members.tmin[kept][None], members.tmax[kept][None]
+    R = params.joint_radius
+    # wholly beyond one end of the member, its nearer end within max_gap of it
+    above = (lo_t >= mhi - R) & (lo_t <= mhi + params.max_gap)
+    below = (hi_t <= mlo + R) & (hi_t >= mlo - params.max_gap)
+    ok &= above | below
     n = 0
-    for f, k in zip(*np.nonzero(ok)):
+    gap = np.where(above, lo_t - mhi, mlo - hi_t)
+    gap = np.where(ok, gap, np.inf)
+    for f in np.flatnonzero(ok.any(axis=1)):
+        k = int(np.argmin(gap[f]))  # one member per fragment: the nearest end
         m = kept[k]
-        # one member per fragment: the first (nearest lines come first only by index; all are within tol)
-        lo = min(ts[0][f, k], ts[1][f, k])
-        hi = max(ts[0][f, k], ts[1][f, k])
-        members.tmin[m] = min(members.tmin[m], lo)
-        members.tmax[m] = max(members.tmax[m], hi)
+        members.tmin[m] = min(members.tmin[m], lo_t[f, k])
+        members.tmax[m] = max(members.tmax[m], hi_t[f, k])
         n += 1
     return n
 
@@ -153,7 +162,7 @@ def pair_candidates(members: Members, keep: np.ndarray, params):
     G = params.max_gap if params.bridge_gaps else params.joint_radius
     on1 = (t1 >= lo[iu] - G) & (t1 <= hi[iu] + G)
     on2 = (t2 >= lo[ju] - G) & (t2 <= hi[ju] + G)
-    sel = (gap <= params.merge_offset + params.resolution) & on1 & on2
+    sel = (gap <= line_tol(params)) & on1 & on2
     return idx[iu[sel]], idx[ju[sel]], 0.5 * (p1[sel] + p2[sel])
 
 
@@ -173,7 +182,7 @@ def find_joints(members: Members, keep: np.ndarray, params):
         ms = set(I[sel].tolist()) | set(Jm[sel].tolist())
         prior = pts[sel].mean(axis=0)
         if params.place_joints:
-            x, keep_ms = _solve_joint(members, ms, prior, R)
+            x, keep_ms = _solve_joint(members, ms, prior, line_tol(params))
             if x is None:
                 continue
         else:
@@ -181,7 +190,7 @@ def find_joints(members: Members, keep: np.ndarray, params):
         pos.append(x); sets.append(keep_ms)
     pos = np.array(pos).reshape(-1, 3)
     if len(pos) > 1:
-        pos, sets = _merge_close(members, pos, sets, R)
+        pos, sets = _merge_close(members, pos, sets, R, params)
     return pos, sets
 
 
@@ -212,7 +221,7 @@ def trim_extensions(members: Members, pos: np.ndarray, sets: list, params):
             continue
         x = pos[j]
         if j in changed and params.place_joints:
-            x2, keep = _solve_joint(members, s, pos[j], R)
+            x2, keep = _solve_joint(members, s, pos[j], line_tol(params))
             if x2 is None:
                 continue
             x, s = x2, keep
