@@ -23,7 +23,6 @@ import argparse
 import sys
 import time
 
-import numpy as np
 
 from towerskel.core.autoparams import choose_parameters
 from towerskel.core.clean import CleanParams, clean_lattice
@@ -59,11 +58,7 @@ def one(preset: str, seed: int, points: int, tolerance: float):
 
 
 def fmt(v, f):
-    if v is None:
-        return "-"
-    if f == "{:.2f}" and v is not None and abs(v) < 1 and "rmse" in f:
-        return f.format(v)
-    return f.format(v)
+    return "-" if v is None else f.format(v)
 
 
 def table(rows):

@@ -8,8 +8,10 @@
    least-squares line on its cloud points (:mod:`.pieces`);
 3. merging pieces that continue straight, also through junction clusters
    and across gaps (:mod:`.members`);
-4. joints at the least-squares intersection of the members that meet, gaps
-   to a joint or member bridged (:mod:`.joints`);
+4. keeping the real members (fragments of junction clusters and duplicate
+   branches dropped, fragments across a gap absorbed), joints where member
+   lines meet, at the least-squares intersection of all of them, and
+   straight edges from joint to joint (:mod:`.joints`);
 5. classification by the tower's axis, legs and faces (:mod:`.classify`).
 """
 

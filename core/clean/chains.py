@@ -43,6 +43,18 @@ class DisjointSet:
             self.parent = np.concatenate([self.parent, np.arange(old, n)])
 
 
+def components(n: int, pairs) -> np.ndarray:
+    """Connected-component label (0..) of ``n`` items joined by ``pairs`` (k, 2)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    g = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    return connected_components(g, directed=False)[1].astype(np.int64)
+
+
 def polyline_length(p: np.ndarray) -> float:
     return float(np.sqrt((np.diff(p, axis=0) ** 2).sum(axis=1)).sum()) if len(p) > 1 else 0.0
 
@@ -184,11 +196,7 @@ def remove_spurs(cg: ChainGraph, spur_length: float, min_component_length: float
                 changed = True
     # small isolated components
     H = len(cg.hub_pos)
-    ds = DisjointSet(H)
-    for k, (a, b, _) in enumerate(cg.chains):
-        if alive[k]:
-            ds.union(a, b)
-    roots = ds.roots() if H else np.zeros(0, dtype=np.int64)
+    roots = components(H, [(a, b) for k, (a, b, _) in enumerate(cg.chains) if alive[k]])
     comp_len = {}
     for k, (a, _, _) in enumerate(cg.chains):
         if alive[k]:

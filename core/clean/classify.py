@@ -41,7 +41,7 @@ def estimate_axis(nodes, edges, cloud_xyz=None, given=None):
     a = np.array([0.0, 0.0, 1.0])
     pts = cloud_xyz if cloud_xyz is not None and len(cloud_xyz) > 100 else nodes
     if len(pts) > 10:
-        sub = pts[:: max(1, len(pts) // 200_000)]
+        sub = pts[:: max(1, len(pts) // 20_000)]
         c = sub - sub.mean(axis=0)
         vals, vecs = np.linalg.eigh(c.T @ c / len(c))
         if vals[2] > 2.0 * vals[1]:

@@ -12,7 +12,8 @@ from ..lattice import NODE_END, NODE_JOINT, Lattice
 from ..progress import as_progress
 from .chains import build_chain_graph, remove_spurs
 from .classify import classify_members
-from .joints import absorb_fragments, build_edges, dissolve_straight, drop_duplicates, find_joints, prune, trim_extensions
+from .joints import (absorb_fragments, build_edges, dissolve_straight, drop_duplicates, find_joints, prune,
+                     trim_extensions)
 from .members import merge_pieces
 from .params import CleanParams
 from .pieces import fit_pieces, split_chains

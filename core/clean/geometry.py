@@ -62,20 +62,6 @@ def _group_cov(xyz, labels, w, n):
     return cnt, mean, cov, c
 
 
-def group_medians(values: np.ndarray, labels: np.ndarray, n: int) -> np.ndarray:
-    """Median of ``values`` per label 0..n-1 (NaN where a label has none)."""
-    out = np.full(n, np.nan)
-    if len(values) == 0:
-        return out
-    order = np.lexsort((values, labels))
-    lab = labels[order]
-    counts = np.bincount(lab, minlength=n)
-    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    has = counts > 0
-    out[has] = values[order][starts[has] + counts[has] // 2]
-    return out
-
-
 def fit_lines_grouped(xyz: np.ndarray, labels: np.ndarray, n: int, iterations: int = 3,
                       trim_factor: float = 2.0, floor: float = 0.0, weights: np.ndarray | None = None,
                       return_weights: bool = False):

@@ -6,10 +6,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .chains import DisjointSet
+from .chains import components
 from .geometry import intersect_lines, point_line_distance
 from .members import Members
-from .pieces import Pieces
 
 
 def line_tol(params) -> float:
@@ -31,10 +30,7 @@ def _solve_joint(members: Members, mset, prior, radius):
 
 
 def _merge_close(members, pos, sets, R, params):
-    ds = DisjointSet(len(pos))
-    for i, j in cKDTree(pos).query_pairs(R):
-        ds.union(int(i), int(j))
-    roots = ds.roots()
+    roots = components(len(pos), cKDTree(pos).query_pairs(R, output_type="ndarray"))
     out_pos, out_sets = [], []
     for r in np.unique(roots):
         idx = np.flatnonzero(roots == r)
@@ -172,13 +168,11 @@ def find_joints(members: Members, keep: np.ndarray, params):
     R = params.joint_radius
     if len(pts) == 0:
         return np.zeros((0, 3)), []
-    ds = DisjointSet(len(pts))
-    for a, b in cKDTree(pts).query_pairs(R):
-        ds.union(int(a), int(b))
-    roots = ds.roots()
+    roots = components(len(pts), cKDTree(pts).query_pairs(R, output_type="ndarray"))
+    order = np.argsort(roots, kind="stable")
+    bounds = np.flatnonzero(np.diff(roots[order])) + 1
     pos, sets = [], []
-    for r in np.unique(roots):
-        sel = np.flatnonzero(roots == r)
+    for sel in np.split(order, bounds):
         ms = set(I[sel].tolist()) | set(Jm[sel].tolist())
         prior = pts[sel].mean(axis=0)
         if params.place_joints:
@@ -329,10 +323,7 @@ def prune(nodes, edges, emem, spur_length, min_component_length, remove_spurs=Tr
                 alive &= ~dangling
                 removed += int(dangling.sum())
                 changed = True
-        ds = DisjointSet(len(nodes))
-        for a, b in edges[alive]:
-            ds.union(int(a), int(b))
-        roots = ds.roots() if len(nodes) else np.zeros(0, dtype=np.int64)
+        roots = components(len(nodes), edges[alive])
         comp = np.bincount(roots[edges[alive, 0]], weights=L[alive], minlength=len(nodes)) if alive.any() else np.zeros(len(nodes))
         small = alive & (comp[roots[edges[:, 0]]] < min_component_length) if len(edges) else alive
         removed += int(small.sum())

@@ -44,14 +44,16 @@ class CleanParams:
     merge_collinear: bool = True
     #: max angle between two pieces that are one member (degrees)
     merge_angle: float = 6.0
-    #: max lateral offset between two pieces that are one member (m); None: 2 x resolution
+    #: max lateral offset between two pieces that are one member, and how far a member's
+    #: line may pass from the joint it meets (m); None: 2 x resolution
     merge_offset: float | None = None
 
     # -- joints --------------------------------------------------------------
     #: place joints at the least-squares intersection of the members that meet
+    #: (off: at the mean of the members' closest-approach points)
     place_joints: bool = True
-    #: junction nodes closer than this are one joint; joints closer than this merge (m);
-    #: None: max(3 x resolution, 0.1)
+    #: junction nodes closer than this are one cluster; joint candidates and joints
+    #: closer than this are one joint (m); None: max(3 x resolution, 0.1)
     joint_radius: float | None = None
 
     #: members shorter than this are fragments of a junction cluster and are dropped;
@@ -68,7 +70,7 @@ class CleanParams:
 
     # -- gaps ----------------------------------------------------------------
     #: bridge gaps where the cloud was thin: collinear dangling ends facing each
-    #: other, or a dangling end pointing at a member or joint
+    #: other, short fragments continuing a member, member ends up to max_gap short of a joint
     bridge_gaps: bool = True
     #: longest gap that is bridged (m)
     max_gap: float = 1.0

@@ -175,7 +175,7 @@ def fit_pieces(pieces: Pieces, hub_pos, hub_degree, xyz, params, use_cloud: bool
         else:
             dd = chord[i]
         centre[i], d[i] = c, dd
-    # a line fitted on too short a support can tilt: for short pieces fall back on the chord direction
+    # orient every line from the piece's a end towards its b end
     flip = (d * chord).sum(axis=1) < 0
     d[flip] *= -1
     pieces.centre, pieces.dir = centre, unit(d)
