@@ -33,10 +33,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from scipy import ndimage
-from scipy import sparse
-from scipy.sparse import csgraph
-
 from .voxels import FilteredVoxels
 
 _STRUCT26 = np.ones((3, 3, 3), dtype=bool)
@@ -60,6 +56,9 @@ class Skeleton:
 
 def _piece_axis(coords: np.ndarray) -> np.ndarray:
     """Voxels standing for a deleted piece: its central voxel, or a path along its long axis."""
+    from scipy import ndimage, sparse
+    from scipy.sparse import csgraph
+
     from .graph import _neighbour_pairs, sort_voxels
 
     coords = sort_voxels(coords)
@@ -104,6 +103,8 @@ def restore_deleted_pieces(volume: np.ndarray, skeleton: np.ndarray, flat: np.nd
     the number of pieces restored.  ``flat`` may give the volume's voxels as
     ascending flat indices (saves a pass over the volume).
     """
+    from scipy import ndimage
+
     if not skeleton.flags.c_contiguous or skeleton.shape != volume.shape:
         raise ValueError("skeleton must be a C-contiguous array of the volume's shape")
     lab, n = ndimage.label(volume, structure=_STRUCT26)
@@ -190,6 +191,68 @@ def graft_free_branches(volume: np.ndarray, base: np.ndarray, other: np.ndarray,
     return grafted
 
 
+_KERNEL = None
+
+
+def _lee_kernel():
+    """scikit-image's compiled Lee thinning, ``_compute_thin_image(padded) -> padded``.
+
+    It is loaded from its extension file without running
+    ``skimage.morphology``'s ``__init__`` (which imports scipy.ndimage and most
+    of scikit-image: about half a second per process); when that fails the
+    normal import is used.  The kernel thins a C-contiguous volume with a
+    one-voxel empty border in place, exactly what ``skeletonize(method="lee")``
+    calls after padding.
+    """
+    global _KERNEL
+    if _KERNEL is None:
+        name = "skimage.morphology._skeletonize_lee_cy"
+        try:
+            import importlib.machinery
+            import importlib.util
+            import os
+            import sys
+
+            mod = sys.modules.get(name)
+            if mod is None:
+                spec = importlib.util.find_spec("skimage")
+                folder = os.path.join(spec.submodule_search_locations[0], "morphology")
+                for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+                    path = os.path.join(folder, "_skeletonize_lee_cy" + suffix)
+                    if os.path.exists(path):
+                        break
+                else:
+                    raise ImportError(name)
+                loader = importlib.machinery.ExtensionFileLoader(name, path)
+                spec = importlib.util.spec_from_file_location(name, path, loader=loader)
+                mod = importlib.util.module_from_spec(spec)
+                loader.exec_module(mod)
+            _KERNEL = mod._compute_thin_image
+        except Exception:  # any layout surprise: the public route
+            from skimage.morphology._skeletonize_lee_cy import _compute_thin_image
+
+            _KERNEL = _compute_thin_image
+    return _KERNEL
+
+
+def _thin_padded(padded: np.ndarray) -> np.ndarray:
+    """Lee-thin a C-contiguous bool volume whose outer layer is empty (in place; returns it)."""
+    out = np.asarray(_lee_kernel()(padded))
+    return out if out.dtype == bool else out.astype(bool)
+
+
+def _lee(volume: np.ndarray) -> np.ndarray:
+    """``skimage.morphology.skeletonize(volume, method="lee")`` for a 3-D bool volume."""
+    padded = np.pad(np.asarray(volume, dtype=bool), 1)
+    return np.ascontiguousarray(_thin_padded(padded)[1:-1, 1:-1, 1:-1])
+
+
+def _repair(volume: np.ndarray, out: np.ndarray, other: np.ndarray, flat=None) -> tuple[int, int]:
+    restored = restore_deleted_pieces(volume, out, flat)
+    grafted = graft_free_branches(volume, out, other)
+    return restored, grafted
+
+
 def thin_volume(volume: np.ndarray, return_restored: bool = False, repair: bool = True,
                 flat: np.ndarray | None = None):
     """Lee 1994 3-D thinning of a boolean volume (scikit-image), repaired as described above.
@@ -198,40 +261,51 @@ def thin_volume(volume: np.ndarray, return_restored: bool = False, repair: bool 
     ``repair=False`` gives scikit-image's result untouched.  ``flat`` may give
     the volume's voxels as ascending flat indices.
     """
-    from skimage.morphology import skeletonize
-
     volume = np.asarray(volume, dtype=bool)
     if volume.ndim != 3:
         raise ValueError("thin_volume needs a 3-D volume")
     if not volume.any():
         out = np.zeros_like(volume)
         return (out, (0, 0)) if return_restored else out
-    out = np.ascontiguousarray(skeletonize(volume, method="lee"), dtype=bool)
+    out = _lee(volume)
     if not repair:
         return (out, (0, 0)) if return_restored else out
-    flipped = np.ascontiguousarray(volume[::-1, ::-1, ::-1])
-    other = np.ascontiguousarray(skeletonize(flipped, method="lee")[::-1, ::-1, ::-1], dtype=bool)
-    del flipped
-    restored = restore_deleted_pieces(volume, out, flat)
-    grafted = graft_free_branches(volume, out, other)
-    return (out, (restored, grafted)) if return_restored else out
+    other = np.ascontiguousarray(_lee(volume[::-1, ::-1, ::-1])[::-1, ::-1, ::-1])
+    counts = _repair(volume, out, other, flat)
+    return (out, counts) if return_restored else out
 
 
 def skeletonize_voxels(filtered: FilteredVoxels) -> Skeleton:
-    """Thin the kept voxels of ``filtered`` (cropped to their bounding box)."""
+    """Thin the kept voxels of ``filtered`` (cropped to their bounding box).
+
+    The same as :func:`thin_volume` on the cropped volume, but the two padded
+    volumes the kernel needs (the box and its reversed copy) are written
+    straight from the voxel indices, with no padding or flipping copies.
+    """
     if filtered.n_kept == 0:
         return Skeleton(np.zeros((0, 3), dtype=np.int64), np.zeros(3, dtype=np.int64), (0, 0, 0))
     ijk = filtered.ijk()
     lo = ijk.min(axis=0)
     hi = ijk.max(axis=0)
     shape = tuple(int(v) for v in (hi - lo + 1))
-    vol = np.zeros(shape, dtype=bool)
-    rel = ijk - lo
+    padded_shape = tuple(v + 2 for v in shape)
+    rel = ijk - (lo - 1)  # padded coordinates
+    del ijk
+    vol = np.zeros(padded_shape, dtype=bool)
     vol[rel[:, 0], rel[:, 1], rel[:, 2]] = True
-    flat = np.ravel_multi_index(tuple(rel.T), shape)  # ascending: the kept voxels are in grid order
-    del rel, ijk
-    sk, (restored, grafted) = thin_volume(vol, return_restored=True, flat=flat)
-    del vol
+    flat = np.ravel_multi_index(tuple(rel.T), padded_shape)  # ascending: the kept voxels are in grid order
+    rev = np.zeros(padded_shape, dtype=bool)  # the box with every axis reversed
+    rev.reshape(-1)[vol.size - 1 - flat] = True
+    inner = (slice(1, -1),) * 3
+    sk = np.ascontiguousarray(_thin_padded(vol.copy())[inner])
+    other = np.ascontiguousarray(_thin_padded(rev)[::-1, ::-1, ::-1][inner])
+    del rev, flat
+    # the repair works in box coordinates (its rounding is not shift-invariant)
+    vol = np.ascontiguousarray(vol[inner])
+    flat = np.ravel_multi_index(tuple((rel - 1).T), shape)
+    del rel
+    restored, grafted = _repair(vol, sk, other, flat)
+    del vol, other
     flat = np.flatnonzero(sk)  # C order == grid linear order inside the box
     sub = np.stack(np.unravel_index(flat, shape), axis=1).astype(np.int64) + lo
     return Skeleton(sub, lo.astype(np.int64), shape, restored, grafted)

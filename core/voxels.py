@@ -30,8 +30,8 @@ from .errors import ParameterError
 SKELETON_BYTES_PER_VOXEL = 10
 
 #: Above this many grid voxels the counts are computed by sorting the
-#: points' voxel indices instead of a dense ``bincount`` over the grid
-#: (which needs 12 bytes per grid voxel for the counts and the lookup).
+#: points' voxel indices instead of a dense occupancy mask and lookup over
+#: the grid (5 bytes per grid voxel).
 DENSE_COUNT_MAX_VOXELS = 64_000_000
 #: ... and when the grid has more than this many voxels per point (sorting
 #: N indices is then cheaper than sweeping the whole grid).
@@ -217,14 +217,16 @@ class VoxelGrid:
             return self._sums[which]
         if self.xyz is None:
             raise ValueError("this VoxelGrid was built without its points")
-        lut = np.full(self.n_active, -1, dtype=np.int32 if len(which) < 2**31 else np.int64)
+        mark = np.zeros(self.n_active, dtype=bool)
+        mark[which] = True
+        sel = np.flatnonzero(mark[self.point_voxel])  # the points in these voxels
+        lut = np.zeros(self.n_active, dtype=np.int32 if len(which) < 2**31 else np.int64)
         lut[which] = np.arange(len(which), dtype=lut.dtype)
-        lab = lut[self.point_voxel]
-        sel = np.flatnonzero(lab >= 0)
-        lab = lab[sel]
+        lab = lut[self.point_voxel[sel]]
+        pts = self.xyz[sel]  # (P, 3): one gather, then contiguous columns
         out = np.empty((len(which), 3))
         for c in range(3):
-            out[:, c] = np.bincount(lab, weights=self.xyz[sel, c], minlength=len(which))
+            out[:, c] = np.bincount(lab, weights=pts[:, c], minlength=len(which))
         return out
 
     def centres_of_mass(self, which: np.ndarray) -> np.ndarray:
@@ -283,22 +285,31 @@ def _min_max(xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
-def _linear_index(xyz: np.ndarray, lo: np.ndarray, r: float, ny: int, nz: int) -> np.ndarray:
-    """``(i * ny + j) * nz + k`` with ``i = floor((x - min x) / r)`` etc., block by block."""
+def _linear_index(xyz: np.ndarray, lo: np.ndarray, r: float, ny: int, nz: int, dtype=np.int64) -> np.ndarray:
+    """``(i * ny + j) * nz + k`` with ``i = floor((x - min x) / r)`` etc., block by block.
+
+    ``dtype`` is the integer type of the result and of the per-block
+    temporaries (int32 when the grid has fewer than 2**31 voxels: half the
+    memory traffic).  The division stays in float64, so every point falls in
+    exactly the voxel the formula gives.
+    """
     n = len(xyz)
-    lin = np.empty(n, dtype=np.int64)
-    t = np.empty((min(n, _CHUNK), 3))
-    ijk = np.empty((min(n, _CHUNK), 3), dtype=np.int64)
+    lin = np.empty(n, dtype=dtype)
+    m = min(n, _CHUNK)
+    t = np.empty(m)
+    idx = np.empty(m, dtype=dtype)
     for s in range(0, n, _CHUNK):
         e = min(n, s + _CHUNK)
-        tt, ii, out = t[:e - s], ijk[:e - s], lin[s:e]
-        np.subtract(xyz[s:e], lo, out=tt)
-        tt /= r
-        ii[...] = tt  # tt >= 0, so the truncating cast is the floor
-        np.multiply(ii[:, 0], ny, out=out)
-        out += ii[:, 1]
-        out *= nz
-        out += ii[:, 2]
+        tt, ii, out = t[:e - s], idx[:e - s], lin[s:e]
+        for axis, size in ((0, None), (1, ny), (2, nz)):  # one axis at a time: short-lived, cache-sized blocks
+            np.subtract(xyz[s:e, axis], lo[axis], out=tt)
+            tt /= r
+            if size is None:
+                out[...] = tt  # tt >= 0, so the truncating cast is the floor
+            else:
+                ii[...] = tt
+                out *= size
+                out += ii
     return lin
 
 
@@ -307,6 +318,11 @@ def voxelize(xyz, resolution, *, memory_limit: int | None = None) -> VoxelGrid:
 
     Raises :class:`ParameterError` for a resolution that is not a positive
     number or whose grid would not fit in memory, and for an empty cloud.
+
+    On a grid of moderate size (the usual case) the active voxels are found
+    with a dense one-byte occupancy mask and a dense int32 lookup (5 bytes
+    per grid voxel, no sort); the counts are then a ``bincount`` over the
+    active voxels only.  Larger sparse grids sort the points' voxel indices.
     """
     r = check_resolution(resolution)
     xyz = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
@@ -320,18 +336,20 @@ def voxelize(xyz, resolution, *, memory_limit: int | None = None) -> VoxelGrid:
     check_grid_fits(dims, r, memory_limit)
     nx, ny, nz = dims
     nvox = nx * ny * nz
-    lin = _linear_index(xyz, lo, r, ny, nz)
+    lin_dtype = np.int32 if nvox < 2**31 else np.int64
+    lin = _linear_index(xyz, lo, r, ny, nz, lin_dtype)
 
     index_dtype = np.int32 if n < 2**31 else np.int64
     if nvox <= min(DENSE_COUNT_MAX_VOXELS, DENSE_COUNT_VOXELS_PER_POINT * n):
-        dense = np.bincount(lin, minlength=nvox)
-        linear = np.flatnonzero(dense)
-        counts = dense[linear]
-        del dense
-        lut = np.zeros(nvox, dtype=index_dtype)
+        occupied = np.zeros(nvox, dtype=bool)
+        occupied[lin] = True
+        linear = np.flatnonzero(occupied)
+        del occupied
+        lut = np.empty(nvox, dtype=index_dtype)  # only read at occupied voxels
         lut[linear] = np.arange(len(linear), dtype=index_dtype)
         point_voxel = lut[lin]
-        del lut
+        del lut, lin
+        counts = np.bincount(point_voxel, minlength=len(linear))
     else:
         order = np.argsort(lin, kind="stable")
         s = lin[order]

@@ -141,9 +141,25 @@ def finish(path, raw: RawCloud, classes=None, max_points: int | None = None,
 
 
 def _bounds(xyz: np.ndarray):
-    """Per-axis min and max (column by column: 4x faster than axis=0 on (N, 3))."""
-    lo = np.array([xyz[:, k].min() for k in range(3)])
-    hi = np.array([xyz[:, k].max() for k in range(3)])
+    """Per-axis min and max (NaN propagates) in one contiguous pass each.
+
+    ``xyz.min(axis=0)`` runs an inner loop of length 3; folding 1024 rows
+    into one row of 3072 values gives long inner loops (about 3x faster).
+    """
+    n = len(xyz)
+    fold = 1024
+    k = (n // fold) * fold
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
+    if k and xyz.flags.c_contiguous:
+        a = xyz[:k].reshape(-1, 3 * fold)
+        lo = a.min(axis=0).reshape(fold, 3).min(axis=0)
+        hi = a.max(axis=0).reshape(fold, 3).max(axis=0)
+    else:
+        k = 0
+    if k < n:
+        lo = np.minimum(lo, np.array([xyz[k:, c].min() for c in range(3)]))
+        hi = np.maximum(hi, np.array([xyz[k:, c].max() for c in range(3)]))
     return lo, hi
 
 

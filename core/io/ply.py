@@ -7,6 +7,8 @@ float64), ``red green blue`` (uint8; 16-bit or 0..1 float colours rescaled),
 elements (faces, edges, ...) are skipped, before or after the vertices,
 including their list properties.  Binary data are read with one structured
 ``np.frombuffer``; ascii with one ``np.fromstring`` over the vertex block.
+The usual big file (binary, native byte order, only ``double x y z``) is
+read straight into the float64 array the pipeline uses, with no other copy.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import InputFileError
 from .common import RawCloud, colors_to_uint8, fail
 
 SCALAR_TYPES = {
@@ -328,11 +331,46 @@ def _is_number(tok: bytes) -> bool:
         return False
 
 
+def _read_plain_xyz(path, f, size: int, head: bytes) -> RawCloud | None:
+    """The common big file -- binary, native byte order, one ``vertex`` element of
+    exactly ``double x, y, z`` -- read straight into its (N, 3) float64 array
+    (no intermediate buffer, no column copies).  ``None`` when the file is not
+    like that (or is damaged: the general reader then words the error)."""
+    if re.search(rb"end_header[ \t]*\r?\n", head[:MAX_HEADER_BYTES]) is None:
+        return None
+    try:
+        hdr = parse_header(path, head)
+    except InputFileError:
+        return None
+    order = FORMATS[hdr.fmt]
+    native = "<" if np.little_endian else ">"
+    if order != native or len(hdr.elements) != 1:
+        return None
+    el = hdr.elements[0]
+    if el.name != "vertex" or [(p.name, p.dtype, p.count_dtype) for p in el.props] != \
+            [("x", "f8", None), ("y", "f8", None), ("z", "f8", None)]:
+        return None
+    extra = size - hdr.data_start - el.count * 24
+    if el.count == 0 or extra < 0 or extra >= 24:  # truncated or overlong: let the general reader say so
+        return None
+    xyz = np.empty((el.count, 3), dtype=np.float64)
+    f.seek(hdr.data_start)
+    if f.readinto(memoryview(xyz).cast("B")) != xyz.nbytes:
+        return None
+    return RawCloud(xyz=xyz)
+
+
 def read_ply(path: str | os.PathLike) -> RawCloud:
     """Read the vertex element of a PLY file (ascii or binary)."""
     p = os.fspath(path)
     try:
         with open(p, "rb") as f:
+            size = os.fstat(f.fileno()).st_size
+            head = f.read(min(size, 1 << 16))
+            raw = _read_plain_xyz(p, f, size, head) if size > len(head) else None
+            if raw is not None:
+                return raw
+            f.seek(0)
             data = f.read()
     except OSError as exc:
         raise fail(p, f"cannot read file: {exc.strerror or exc}") from None
