@@ -55,6 +55,18 @@ def components(n: int, pairs) -> np.ndarray:
     return connected_components(g, directed=False)[1].astype(np.int64)
 
 
+def polyline_lengths(paths) -> np.ndarray:
+    """Length of every polyline in ``paths`` (vectorized)."""
+    if not len(paths):
+        return np.zeros(0)
+    n = np.array([len(p) for p in paths])
+    P = np.vstack(paths)
+    seg = np.sqrt((np.diff(P, axis=0) ** 2).sum(axis=1))
+    owner = np.repeat(np.arange(len(paths)), n)
+    same = owner[1:] == owner[:-1]
+    return np.bincount(owner[1:][same], weights=seg[same], minlength=len(paths))
+
+
 def polyline_length(p: np.ndarray) -> float:
     return float(np.sqrt((np.diff(p, axis=0) ** 2).sum(axis=1)).sum()) if len(p) > 1 else 0.0
 
@@ -175,7 +187,7 @@ def remove_spurs(cg: ChainGraph, spur_length: float, min_component_length: float
     """Drop dangling chains shorter than ``spur_length`` (repeatedly) and
     connected parts shorter in total than ``min_component_length``."""
     removed = 0
-    lengths = [polyline_length(p) for _, _, p in cg.chains]
+    lengths = polyline_lengths([p for _, _, p in cg.chains]).tolist()
     alive = [True] * len(cg.chains)
     changed = True
     while changed:

@@ -31,12 +31,6 @@ class Members:
         return self.centre[m] + t * self.dir[m]
 
 
-def _samples(pieces: Pieces, i: int, n: int = 5):
-    t = np.linspace(pieces.ta[i], pieces.tb[i], n)
-    L = abs(pieces.tb[i] - pieces.ta[i])
-    return pieces.centre[i] + t[:, None] * pieces.dir[i], np.full(n, max(L, 1e-6) / n)
-
-
 def _line_through(pts, w):
     c = (pts * w[:, None]).sum(0) / w.sum()
     x = (pts - c) * np.sqrt(w)[:, None]
@@ -51,7 +45,11 @@ def _line_through(pts, w):
 def merge_pieces(pieces: Pieces, hub_pos: np.ndarray, hub_degree: np.ndarray, params) -> Members:
     P = len(pieces)
     ds = DisjointSet(P)
-    group_pts = {i: _samples(pieces, i) for i in range(P)}
+    # each piece is represented by 5 points along its fitted segment, weighted by its length
+    t = pieces.ta[:, None] + (pieces.tb - pieces.ta)[:, None] * np.linspace(0.0, 1.0, 5)[None]
+    S = pieces.centre[:, None, :] + t[..., None] * pieces.dir[:, None, :]
+    W = np.repeat((np.maximum(np.abs(pieces.tb - pieces.ta), 1e-6) / 5)[:, None], 5, axis=1)
+    group_pts = {i: (S[i], W[i]) for i in range(P)}
     cos_m = np.cos(np.radians(params.merge_angle))
     merges = gaps = 0
 

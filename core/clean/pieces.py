@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .chains import ChainGraph, DisjointSet, polyline_length
+from .chains import ChainGraph, components, polyline_lengths
 from .geometry import douglas_peucker, fit_lines_grouped, turn_angle, unit
 
 
@@ -70,24 +70,21 @@ def split_chains(cg: ChainGraph, deviation: float, angle: float, min_length: flo
     hub_pos = np.array(hub_pos).reshape(-1, 3)
     # fold very short pieces into a hub (a kink right at a junction)
     n_raw = len(cg.hub_pos)
-    ds = DisjointSet(len(hub_pos))
-    keep = []
-    for i in range(len(paths)):
-        if polyline_length(paths[i]) < min_length and ha[i] != hb[i]:
-            # the new (split) hub joins the raw hub, so the raw position wins
-            ds.union(ha[i], hb[i])
-        else:
-            keep.append(i)
-    roots = ds.roots()
-    # a root keeps its position when it is a raw hub; merged split hubs average
-    pos = hub_pos.copy()
-    for r in np.unique(roots):
-        members = np.flatnonzero(roots == r)
-        if len(members) > 1:
-            raw_members = members[members < n_raw]
-            pos[r] = hub_pos[raw_members].mean(axis=0) if len(raw_members) else hub_pos[members].mean(axis=0)
-    pieces = Pieces(hub_a=roots[np.array([ha[i] for i in keep], dtype=np.int64)] if keep else np.zeros(0, np.int64),
-                    hub_b=roots[np.array([hb[i] for i in keep], dtype=np.int64)] if keep else np.zeros(0, np.int64),
+    ha, hb = np.array(ha, dtype=np.int64), np.array(hb, dtype=np.int64)
+    L = polyline_lengths(paths)
+    fold = (L < min_length) & (ha != hb)
+    roots = components(len(hub_pos), np.stack([ha[fold], hb[fold]], axis=1))
+    keep = list(np.flatnonzero(~fold))
+    # a merged hub sits at its raw hubs' mean (the junction cluster), else at its split points' mean
+    is_raw = np.arange(len(hub_pos)) < n_raw
+    has_raw = np.bincount(roots, weights=is_raw, minlength=len(hub_pos)) > 0
+    w = np.where(is_raw | ~has_raw[roots], 1.0, 0.0)
+    cnt = np.bincount(roots, weights=w, minlength=len(hub_pos))
+    pos = np.stack([np.bincount(roots, weights=w * hub_pos[:, k], minlength=len(hub_pos)) for k in range(3)], axis=1)
+    pos = np.where(cnt[:, None] > 0, pos / np.maximum(cnt, 1e-12)[:, None], hub_pos)
+    # hub ids are the component labels from here on
+    pieces = Pieces(hub_a=roots[ha[keep]] if keep else np.zeros(0, np.int64),
+                    hub_b=roots[hb[keep]] if keep else np.zeros(0, np.int64),
                     paths=[paths[i] for i in keep])
     loops = pieces.hub_a == pieces.hub_b
     if np.any(loops):  # a piece folded onto itself carries no direction: drop it
@@ -123,7 +120,7 @@ def assign_points(pieces: Pieces, hub_pos: np.ndarray, hub_degree: np.ndarray, x
     if len(pieces) == 0 or len(xyz) == 0:
         return np.full(len(xyz), -1, dtype=np.int64)
     S, lab = _samples(pieces, step)
-    L = np.array([polyline_length(p) for p in pieces.paths])
+    L = polyline_lengths(pieces.paths)
     e = np.minimum(exclude, 0.25 * L)[lab]
     out_lab = lab.copy()
     for hubs in (pieces.hub_a, pieces.hub_b):
