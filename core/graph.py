@@ -29,10 +29,11 @@ method used), reimplemented with whole-array operations:
   reference's final ``ep`` flag).
 
 Neighbours are found by binary search among the sorted voxel keys (13
-half-neighbourhood offsets, no dense volume), clusters and chains with
-``scipy.sparse.csgraph.connected_components`` and the order of the voxels
-along every chain with one breadth-first search from a virtual source tied
-to each chain's first voxel.
+half-neighbourhood offsets, no dense volume), clusters and chains as
+connected components by label hooking and pointer jumping, and the order of
+the voxels along every chain by list ranking (pointer jumping along the
+chain from its first voxel) -- all numpy, no per-voxel Python loop and no
+scipy import.
 """
 
 from __future__ import annotations
@@ -40,9 +41,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import sparse
-from scipy.sparse import csgraph
-
 from .lattice import NODE_END, NODE_JUNCTION, Lattice
 
 KIND_ISOLATED, KIND_END, KIND_LINK, KIND_JUNCTION = 0, 1, 2, 3
@@ -133,9 +131,89 @@ def _neighbour_pairs(ijk: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(us), np.concatenate(vs)
 
 
-def _components(n: int, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    g = sparse.coo_matrix((np.ones(len(u), np.int8), (u, v)), shape=(n, n)).tocsr()
-    return csgraph.connected_components(g, directed=False)[1]
+def connected_labels(n: int, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Component labels 0..C-1 of the graph on ``n`` vertices with edges ``(u, v)``.
+
+    Components are numbered in the order of their lowest vertex (as
+    ``scipy.sparse.csgraph.connected_components`` numbers them).  Roots are
+    hooked onto the smallest neighbouring root, then every label jumps to
+    its root; a few rounds suffice even for long chains.
+    """
+    lab = np.arange(n, dtype=np.int64)
+    u = np.asarray(u, dtype=np.int64)
+    v = np.asarray(v, dtype=np.int64)
+    while len(u):
+        lu, lv = lab[u], lab[v]
+        differ = lu != lv
+        if not differ.any():
+            break
+        u, v, lu, lv = u[differ], v[differ], lu[differ], lv[differ]  # equal labels stay equal
+        np.minimum.at(lab, np.maximum(lu, lv), np.minimum(lu, lv))  # every label is a root here
+        while True:
+            nxt = lab[lab]
+            if np.array_equal(nxt, lab):
+                break
+            lab = nxt
+    root = lab == np.arange(n)
+    rank = np.cumsum(root) - 1
+    return rank[lab]
+
+
+_components = connected_labels
+
+
+def _chain_order(n: int, u: np.ndarray, v: np.ndarray, start: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Position of every voxel along its chain, counted from the chain's ``start`` voxel.
+
+    ``(u, v)`` are the edges among the chains' voxels (each chain a simple
+    path, ``start`` one of its two end voxels).  Returns ``(voxels, position)``
+    for every voxel of these chains.  List ranking by pointer jumping on the
+    directed edges: the edge ``p -> x`` is followed by ``x -> y`` with ``y`` the
+    other neighbour of ``x``.
+    """
+    e = len(u)
+    src = np.concatenate([u, v]).astype(np.int64)
+    dst = np.concatenate([v, u]).astype(np.int64)
+    # the (at most two) directed edges leaving each voxel
+    order = np.argsort(src, kind="stable")
+    cnt = np.bincount(src, minlength=n)
+    ptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(cnt, out=ptr[1:])
+    if cnt.max(initial=0) > 2:
+        raise AssertionError("a chain voxel with more than two chain neighbours")
+    out1 = np.full(n, -1, dtype=np.int64)
+    out2 = np.full(n, -1, dtype=np.int64)
+    has = cnt > 0
+    out1[has] = order[ptr[:-1][has]]
+    two = cnt == 2
+    out2[two] = order[ptr[:-1][two] + 1]
+    # predecessor of p -> x: the edge w -> p with w != x (none when p is an end of its chain)
+    d = np.arange(2 * e)
+    p = src
+    first_in = out1[p]  # an edge leaving p; its reverse enters p
+    rev = np.where(first_in >= e, first_in - e, first_in + e)  # reverse of out1[p]: dst -> p
+    alt = out2[p]
+    rev2 = np.where(alt >= e, alt - e, alt + e)
+    pred = np.where(dst[first_in] != dst, rev, np.where(alt >= 0, rev2, -1))
+    pred[(alt < 0) & (dst[first_in] == dst)] = -1
+    # pointer jumping: distance to the head of each edge's list, and the head
+    dist = (pred >= 0).astype(np.int64)
+    head = np.where(pred >= 0, pred, d)
+    jump = pred.copy()
+    while True:
+        ok = jump >= 0
+        if not ok.any():
+            break
+        j = jump[ok]
+        dist[ok] += dist[j]
+        head[ok] = head[j]
+        jump[ok] = jump[j]
+    is_start = np.zeros(n, dtype=bool)
+    is_start[start] = True
+    forward = is_start[src[head]]  # lists that begin at a chain's start voxel
+    vox = np.concatenate([np.asarray(start, dtype=np.int64), dst[forward]])
+    pos = np.concatenate([np.zeros(len(start), dtype=np.int64), dist[forward] + 1])
+    return vox, pos
 
 
 def _csr(groups: np.ndarray, values: np.ndarray, n_groups: int) -> tuple[np.ndarray, np.ndarray]:
@@ -244,20 +322,15 @@ def skeleton_graph(skeleton, min_branch_length: int = 0, *, presorted: bool = Fa
     info["pruned_branches"] = int((~self_loop & ~keep).sum())
     chain, start, n1, n2 = chain[keep], start[keep], n1[keep], n2[keep]
 
-    # order the voxels of every kept chain: BFS from a virtual source tied to each chain's start
+    # order the voxels of every kept chain from its start voxel
     kept_chain = np.zeros(n_comp, dtype=bool)
     kept_chain[chain] = True
     in_kept = kept_chain[comp] & (kind == KIND_LINK)
     ll = in_kept[u] & in_kept[v]
-    src = n
-    gu = np.concatenate([u[ll], np.full(len(start), src)])
-    gv = np.concatenate([v[ll], start])
-    g = sparse.coo_matrix((np.ones(len(gu), np.int8), (gu, gv)), shape=(n + 1, n + 1)).tocsr()
-    bfs = csgraph.breadth_first_order(g, src, directed=False, return_predecessors=False)[1:]
+    vox, pos = _chain_order(n, u[ll], v[ll], start)
     rank = np.full(n_comp, -1, dtype=np.int64)
     rank[chain] = np.arange(len(chain))
-    vox_rank = rank[comp[bfs]]
-    link_vox = bfs[np.argsort(vox_rank, kind="stable")]
+    link_vox = vox[np.lexsort((pos, rank[comp[vox]]))]
     lens = comp_size[chain]
 
     # direct end voxel - junction voxel stubs (only when THR == 0, as in the reference)

@@ -35,7 +35,6 @@ import numpy as np
 
 from .voxels import FilteredVoxels
 
-_STRUCT26 = np.ones((3, 3, 3), dtype=bool)
 _SMALL_PIECE = 8  # voxels; a deleted piece this small is restored as a single voxel
 
 
@@ -103,17 +102,19 @@ def restore_deleted_pieces(volume: np.ndarray, skeleton: np.ndarray, flat: np.nd
     the number of pieces restored.  ``flat`` may give the volume's voxels as
     ascending flat indices (saves a pass over the volume).
     """
-    from scipy import ndimage
+    from .graph import _neighbour_pairs, connected_labels
 
     if not skeleton.flags.c_contiguous or skeleton.shape != volume.shape:
         raise ValueError("skeleton must be a C-contiguous array of the volume's shape")
-    lab, n = ndimage.label(volume, structure=_STRUCT26)
-    if n == 0:
-        return 0
     if flat is None:
         flat = np.flatnonzero(volume)
-    lv = lab.reshape(-1)[flat]  # the piece of every voxel
-    del lab
+    if len(flat) == 0:
+        return 0
+    coords = np.stack(np.unravel_index(flat, volume.shape), axis=1).astype(np.int64)  # sorted: flat ascends
+    u, v = _neighbour_pairs(coords)
+    lv = connected_labels(len(flat), u, v) + 1  # the piece (1..n) of every voxel, 26-connected
+    n = int(lv.max())
+    del u, v
     sk = skeleton.reshape(-1)  # a view: skeleton is C-contiguous
     has = np.zeros(n + 1, dtype=bool)
     has[lv[sk[flat]]] = True
@@ -136,9 +137,73 @@ def restore_deleted_pieces(volume: np.ndarray, skeleton: np.ndarray, flat: np.nd
         order = big[np.argsort(lv[big], kind="stable")]
         cut = np.flatnonzero(np.diff(lv[order])) + 1
         for part in np.split(order, cut):
-            coords = np.stack(np.unravel_index(flat[part], volume.shape), axis=1).astype(np.int64)
-            skeleton[tuple(_piece_axis(coords).T)] = True
+            skeleton[tuple(_piece_axis(coords[part]).T)] = True
     return len(missing)
+
+
+def _chebyshev_near(p1: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Chebyshev distance (0, 1, 2 or inf) from each voxel of ``q`` to the voxels ``p1`` (sorted, as
+    ``np.argwhere`` gives them) and the index of the nearest, as ``cKDTree.query(p=inf,
+    distance_upper_bound=2.5)`` returns them, plus a flag where several voxels of ``p1`` are
+    equally near (the index is then the first of them; cKDTree may pick another:
+    :func:`_kdtree_nearest`).  Lookups of the 125 offsets among the sorted keys.
+    """
+    lo = np.minimum(p1.min(axis=0), q.min(axis=0)) - 2
+    span = np.maximum(p1.max(axis=0), q.max(axis=0)) - lo + 3
+    s1, s2 = span[1] * span[2], span[2]
+    key = (p1[:, 0] - lo[0]) * s1 + (p1[:, 1] - lo[1]) * s2 + (p1[:, 2] - lo[2])
+    qk = (q[:, 0] - lo[0]) * s1 + (q[:, 1] - lo[1]) * s2 + (q[:, 2] - lo[2])
+    m = len(key)
+    dist = np.full(len(q), np.inf)
+    nearest = np.full(len(q), m, dtype=np.int64)
+    ties = np.zeros(len(q), dtype=bool)
+    for d in (0, 1, 2):
+        r = np.arange(-d, d + 1)
+        offs = np.stack(np.meshgrid(r, r, r, indexing="ij"), axis=-1).reshape(-1, 3)
+        offs = offs[np.abs(offs).max(axis=1) == d]
+        todo = np.flatnonzero(np.isinf(dist))
+        if len(todo) == 0:
+            break
+        found = np.zeros(len(todo), dtype=np.int64)
+        first = np.full(len(todo), m, dtype=np.int64)
+        for a, b, c in offs:
+            want = qk[todo] + (a * s1 + b * s2 + c)
+            pos = np.minimum(np.searchsorted(key, want), m - 1)
+            hit = key[pos] == want
+            found += hit
+            first = np.where(hit & (first == m), pos, first)
+        got = found > 0
+        dist[todo[got]] = d
+        nearest[todo[got]] = first[got]
+        ties[todo[found > 1]] = True
+    return dist, nearest, ties
+
+
+def _bridge(volume, base, p1, tip, nearest):
+    """The voxel halfway between the graft's ``tip`` and its nearest base voxel (two away), when
+    it belongs to the volume and is not in ``base`` yet; else None.
+
+    ``nearest`` None: several base voxels are two away.  When they all lead to
+    the same outcome that is it; otherwise the one cKDTree returns decides
+    (the rule this repair was written with).
+    """
+    def outcome(b):
+        mid = tuple(int(v) for v in np.rint((tip + p1[b]) / 2.0))
+        return mid if volume[mid] and not base[mid] else None
+
+    if nearest is not None:
+        return outcome(nearest)
+    outcomes = {outcome(b) for b in np.flatnonzero(np.abs(p1 - tip).max(axis=1) == 2)}
+    if len(outcomes) == 1:
+        return outcomes.pop()
+    return outcome(_kdtree_nearest(p1, tip))
+
+
+def _kdtree_nearest(p1: np.ndarray, q: np.ndarray) -> int:
+    """cKDTree's nearest voxel of ``p1`` to ``q`` (Chebyshev), where several are equally near."""
+    from scipy.spatial import cKDTree
+
+    return int(cKDTree(p1).query(q[None, :], p=np.inf, distance_upper_bound=2.5)[1][0])
 
 
 def graft_free_branches(volume: np.ndarray, base: np.ndarray, other: np.ndarray, min_extra: int = 2) -> int:
@@ -150,15 +215,13 @@ def graft_free_branches(volume: np.ndarray, base: np.ndarray, other: np.ndarray,
     ``min_extra`` voxels, plus the voxel bridging a one-voxel gap.  Returns
     the number of branches grafted.
     """
-    from scipy.spatial import cKDTree
-
     from .graph import skeleton_graph
 
     p1 = np.argwhere(base)
     sg = skeleton_graph(other)
     if sg.n_links == 0 or len(p1) == 0:
         return 0
-    dist, nearest = cKDTree(p1).query(sg.ijk, p=np.inf, distance_upper_bound=2.5)
+    dist, nearest, ties = _chebyshev_near(p1, sg.ijk)
     is_end = sg.node_end_cluster
     ijk = sg.ijk
 
@@ -184,9 +247,9 @@ def graft_free_branches(volume: np.ndarray, base: np.ndarray, other: np.ndarray,
                 continue
             base[tuple(ijk[run].T)] = True
             if dist[run[0]] == 2:  # one empty voxel between the graft and the base: bridge it
-                mid = np.rint((ijk[run[0]] + p1[nearest[run[0]]]) / 2.0).astype(np.int64)
-                if volume[tuple(mid)]:
-                    base[tuple(mid)] = True
+                mid = _bridge(volume, base, p1, ijk[run[0]], None if ties[run[0]] else nearest[run[0]])
+                if mid is not None:
+                    base[mid] = True
             grafted += 1
     return grafted
 

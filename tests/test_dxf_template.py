@@ -41,8 +41,11 @@ def _lattice() -> Lattice:
 def test_template_is_what_the_installed_ezdxf_writes():
     assert _dxf_template.EZDXF_VERSION == ezdxf.__version__, \
         "regenerate core/export/_dxf_template.py: dxf.write_template_module()"
+    # in a fresh process, as it was generated: ezdxf orders its CLASSES section by what the process used
+    code = "from towerskel.core.export.dxf import template_module_text; print(template_module_text(), end='')"
+    text = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout
     ns: dict = {}
-    exec(dxf.template_module_text(), ns)
+    exec(text, ns)
     assert ns["MODEL_SPACE"] == _dxf_template.MODEL_SPACE
     assert _normalise(ns["TEXT"]) == _normalise(_dxf_template.TEXT)
 
