@@ -55,3 +55,17 @@ def test_steps_can_be_switched_off():
     assert set(lat.edge_class) == {""}
     assert lat.meta["clean_params"]["merge_collinear"] is False
     assert lat.meta["clean_stats"]["merges"] == 0
+
+
+def test_ground_around_the_base_is_dropped():
+    cloud, truth = default_tower(n_points=300_000, seed=0, spec="site")
+    res = run_pipeline(cloud, PipelineParams(resolution=None, threshold=None))
+    from towerskel.core.clean import clean_lattice
+
+    cp = CleanParams(resolution=res.params.resolution)
+    lat = clean_lattice(res.lattice, cloud, cp)
+    kept = clean_lattice(res.lattice, cloud, CleanParams(resolution=res.params.resolution, drop_ground=False))
+    assert lat.meta["clean_stats"]["ground_edges_dropped"] > 0
+    s, s_kept = score_lattice(truth, lat), score_lattice(truth, kept)
+    assert s["precision"] >= 0.95 and s["precision"] > s_kept["precision"] + 0.02
+    assert s["recall"] >= s_kept["recall"] - 0.005  # the legs' feet and base members stay

@@ -38,6 +38,26 @@ def raw_resolution(raw: Lattice) -> float:
     raise ParameterError("clean: the raw lattice does not say its voxel resolution; give CleanParams(resolution=...)")
 
 
+def _drop_ground(nodes, edges, classes, kind, info, p):
+    """Remove "other" and "plan" edges lying wholly at the legs' foot or below: the skeleton of
+    the ground (whose medial axis runs from the centre to the corners, like plan bracing)."""
+    a = np.asarray(info["axis"])
+    h = nodes @ a
+    foot = info["legs_height"][0] + p.ground_band
+    cls = np.asarray(classes, dtype=object)
+    drop = np.isin(cls, ("other", "plan")) & (np.maximum(h[edges[:, 0]], h[edges[:, 1]]) <= foot)
+    if not drop.any():
+        return nodes, edges, classes, kind, 0
+    edges = edges[~drop]
+    cls = cls[~drop]
+    used = np.unique(edges.ravel())
+    remap = -np.ones(len(nodes), dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    deg = np.bincount(remap[edges].ravel(), minlength=len(used))
+    kind = np.where((kind[used] == NODE_JOINT) & (deg >= 2), NODE_JOINT, NODE_END).astype(np.int8)
+    return nodes[used], remap[edges], list(cls), kind, int(drop.sum())
+
+
 def clean_lattice(raw: Lattice, cloud: PointCloud | None, params: CleanParams | None = None, progress=None) -> Lattice:
     """Turn a raw skeleton graph into a lattice of straight, classified members.
 
@@ -110,6 +130,9 @@ def clean_lattice(raw: Lattice, cloud: PointCloud | None, params: CleanParams | 
     if p.classify and len(edges):
         classes, info = classify_members(nodes, edges, emem, members, cloud_xyz=xyz, params=p)
         meta["classification"] = info
+        if p.drop_ground and "legs_height" in info:
+            nodes, edges, classes, kind, n = _drop_ground(nodes, edges, classes, kind, info, p)
+            stats["ground_edges_dropped"] = n
     tick("classify", 1.0)
     stats["nodes"] = len(nodes)
     stats["edges"] = len(edges)

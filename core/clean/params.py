@@ -89,6 +89,10 @@ class CleanParams:
     face_tolerance: float | None = None
     #: the tower axis as a direction (x, y, z); None: estimated from the cloud and members
     axis: tuple | None = None
+    #: drop "other" and "plan" members lying at the legs' foot or below (the ground around the base)
+    drop_ground: bool = True
+    #: how far above the legs' foot the ground band reaches (m)
+    ground_band: float = 0.3
 
     def resolved(self, resolution: float) -> "CleanParams":
         """A copy with every None length filled in from ``resolution``."""

@@ -48,10 +48,11 @@ _FLOATS = [
     ("--leg-angle", "leg_angle", "legs are within this angle of the tower axis (deg; default 15)"),
     ("--horizontal-angle", "horizontal_angle", "horizontal / plan members within this angle of the plane across the axis (deg; default 10)"),
     ("--face-tolerance", "face_tolerance", "max distance of a member's ends from a face plane (m; default max(4 r, 0.15))"),
+    ("--ground-band", "ground_band", "'other'/'plan' members this close above the legs' foot or below are ground (m; default 0.3)"),
 ]
 _SWITCHES = [("--no-fit", "fit_lines"), ("--no-split", "split_bends"), ("--no-merge", "merge_collinear"),
              ("--no-joints", "place_joints"), ("--no-spurs", "remove_spurs"), ("--no-gaps", "bridge_gaps"),
-             ("--no-classify", "classify")]
+             ("--no-classify", "classify"), ("--keep-ground", "drop_ground")]
 
 
 def add_arguments(parser) -> None:
