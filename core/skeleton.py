@@ -95,6 +95,31 @@ def _piece_axis(coords: np.ndarray) -> np.ndarray:
     return coords[np.array(path[::-1])]
 
 
+def _piece_labels(volume: np.ndarray, coords: np.ndarray) -> np.ndarray:
+    """26-connected piece (0..n-1, in order of first voxel) of every voxel ``coords`` (sorted) of
+    ``volume``: neighbour pairs looked up in the dense volume (padded by one voxel), then
+    :func:`~towerskel.core.graph.connected_labels`."""
+    from .graph import _HALF_OFFSETS, connected_labels
+
+    padded = np.pad(volume, 1)
+    ps = padded.shape
+    s1, s2 = ps[1] * ps[2], ps[2]
+    pflat = (coords[:, 0] + 1) * s1 + (coords[:, 1] + 1) * s2 + (coords[:, 2] + 1)  # ascending
+    dense = padded.reshape(-1)
+    us, vs = [], []
+    for a, b, c in _HALF_OFFSETS:
+        nb = pflat + (a * s1 + b * s2 + c)
+        hit = np.flatnonzero(dense[nb])
+        us.append(hit)
+        vs.append(nb[hit])
+    del padded, dense
+    index = np.empty(len(pflat) and int(pflat[-1]) + 1, dtype=np.int32 if len(pflat) < 2**31 else np.int64)
+    index[pflat] = np.arange(len(pflat), dtype=index.dtype)  # only read at the voxels
+    u = np.concatenate(us)
+    v = index[np.concatenate(vs)]  # the neighbour's number among the voxels
+    return connected_labels(len(coords), u, v)
+
+
 def restore_deleted_pieces(volume: np.ndarray, skeleton: np.ndarray, flat: np.ndarray | None = None) -> int:
     """Put back a skeleton for every 26-connected piece of ``volume`` that has none.
 
@@ -102,8 +127,6 @@ def restore_deleted_pieces(volume: np.ndarray, skeleton: np.ndarray, flat: np.nd
     the number of pieces restored.  ``flat`` may give the volume's voxels as
     ascending flat indices (saves a pass over the volume).
     """
-    from .graph import _neighbour_pairs, connected_labels
-
     if not skeleton.flags.c_contiguous or skeleton.shape != volume.shape:
         raise ValueError("skeleton must be a C-contiguous array of the volume's shape")
     if flat is None:
@@ -111,10 +134,8 @@ def restore_deleted_pieces(volume: np.ndarray, skeleton: np.ndarray, flat: np.nd
     if len(flat) == 0:
         return 0
     coords = np.stack(np.unravel_index(flat, volume.shape), axis=1).astype(np.int64)  # sorted: flat ascends
-    u, v = _neighbour_pairs(coords)
-    lv = connected_labels(len(flat), u, v) + 1  # the piece (1..n) of every voxel, 26-connected
+    lv = _piece_labels(volume, coords) + 1  # the piece (1..n) of every voxel, 26-connected
     n = int(lv.max())
-    del u, v
     sk = skeleton.reshape(-1)  # a view: skeleton is C-contiguous
     has = np.zeros(n + 1, dtype=bool)
     has[lv[sk[flat]]] = True

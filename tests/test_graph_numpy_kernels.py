@@ -19,7 +19,7 @@ from scipy.sparse import csgraph
 from scipy.spatial import cKDTree
 
 from towerskel.core.graph import _chain_order, _neighbour_pairs, connected_labels, sort_voxels
-from towerskel.core.skeleton import _chebyshev_near, _lee, restore_deleted_pieces, thin_volume
+from towerskel.core.skeleton import _chebyshev_near, _lee, _piece_labels, restore_deleted_pieces, thin_volume
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -74,6 +74,7 @@ def test_piece_labels_equal_ndimage_label():
     ours = connected_labels(len(flat), u, v) + 1
     lab, _ = ndimage.label(vol, structure=np.ones((3, 3, 3), bool))
     np.testing.assert_array_equal(ours, lab.reshape(-1)[flat])
+    np.testing.assert_array_equal(_piece_labels(vol, coords) + 1, lab.reshape(-1)[flat])  # dense lookups
 
 
 def test_restore_deleted_pieces_still_restores_even_bars():
