@@ -24,6 +24,12 @@ _VOLATILE = ("$TDCREATE", "$TDUPDATE", "$FINGERPRINTGUID", "$VERSIONGUID", "$HAN
 
 
 def _normalise(text: str) -> str:
+    # ezdxf writes its CLASSES in an order that varies between processes (set iteration): sort them
+    head, sep, rest = text.partition("  2\nCLASSES\n")
+    if sep:
+        body, end, tail = rest.partition("  0\nENDSEC\n")
+        entries = sorted(body.split("  0\nCLASS\n"))
+        text = head + sep + "  0\nCLASS\n".join(entries) + end + tail
     text = re.sub(r"(\$(?:TDCREATE|TDUPDATE)\n 40\n)[^\n]*", r"\1T", text)
     text = re.sub(r"\{[0-9A-F-]{36}\}", "{GUID}", text)
     return re.sub(r"(\d+\.\d+\.\d+) @ [^\n]*", r"\1 @ STAMP", text)
@@ -41,7 +47,7 @@ def _lattice() -> Lattice:
 def test_template_is_what_the_installed_ezdxf_writes():
     assert _dxf_template.EZDXF_VERSION == ezdxf.__version__, \
         "regenerate core/export/_dxf_template.py: dxf.write_template_module()"
-    # in a fresh process, as it was generated: ezdxf orders its CLASSES section by what the process used
+    # in a fresh process, as the template was generated
     code = "from towerskel.core.export.dxf import template_module_text; print(template_module_text(), end='')"
     text = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout
     ns: dict = {}

@@ -1,4 +1,9 @@
-"""DXF export (and import) of a lattice, with ezdxf.
+"""DXF export (and import) of a lattice, in ezdxf's R2010 layout.
+
+Writing needs no ezdxf import: the document around the entities is a stored
+copy of what ezdxf writes for a new drawing (``_dxf_template.py``) and the
+entities are formatted directly.  Reading uses ezdxf where the fast scanner
+cannot.
 
 The file is 3-D, in metres (``$INSUNITS = 6``) and in real-world coordinates:
 every coordinate is ``local + offset`` computed in float64 and written with
