@@ -1,10 +1,13 @@
 """Stage 3 of the method: thin the kept voxels to a one-voxel-wide skeleton.
 
 The kept voxels are written into a boolean volume cropped to their bounding
-box (the rest of the grid is empty and would only cost time), thinned with
-scikit-image's ``skeletonize`` (Lee, Kashyap & Chu 1994, the 3-D medial
-axis thinning; scikit-image pads the volume by one voxel itself) and read
-back as sparse grid indices.
+box plus a one-voxel empty border (the rest of the grid is empty and would
+only cost time: the thinning sweeps the whole box on every pass), thinned
+with scikit-image's compiled Lee thinning (Lee, Kashyap & Chu 1994, the 3-D
+medial axis thinning; exactly what ``skeletonize(method="lee")`` runs after
+padding, loaded without importing ``skimage.morphology``) and read back as
+sparse grid indices.  The repair below uses numpy only (scipy is imported
+just for the rare cases noted in its functions).
 
 scikit-image's 3-D thinning (ported from ImageJ's Skeletonize3D) can delete
 a whole connected piece whose cross-section is an even number of voxels
