@@ -21,7 +21,8 @@ interleaved repeat by repeat, so that all of them see the same machine load:
   own peak memory);
 * two *baselines*: ``python -c "import numpy"`` (interpreter and numpy
   start-up), and a numpy work unit on the same file: ``np.fromfile`` of its
-  vertex block plus one ``np.bincount`` over a per-point voxel index.
+  vertex block plus one ``np.bincount`` over a per-point index (for a file
+  that is not binary PLY: its bytes, read and counted the same way).
 
 The table shows the minimum and median seconds over ``--repeat`` runs and,
 per row, the ratio of its median to the median of a baseline (imports and
@@ -94,12 +95,18 @@ def baseline_child(cloud_path: str, resolution: float) -> dict:
     with open(cloud_path, "rb") as fh:
         head = fh.read(1 << 16)
     at = head.find(b"end_header")
-    start = head.index(b"\n", at) + 1
     t0 = time.perf_counter()
-    xyz = np.fromfile(cloud_path, dtype=np.float64, offset=start).reshape(-1, 3)
+    if head.startswith(b"ply") and at >= 0 and b"binary_little_endian" in head[:at]:
+        start = head.index(b"\n", at) + 1
+        data = np.fromfile(cloud_path, dtype=np.uint8, offset=start)
+        xyz = data[: len(data) // 24 * 24].view(np.float64).reshape(-1, 3)  # as if double x y z only
+    else:  # another format: the file's bytes as the work (same size, same read)
+        xyz = np.fromfile(cloud_path, dtype=np.uint8).astype(np.float64).reshape(-1, 1)
     t1 = time.perf_counter()
-    z = xyz[:, 2]
-    idx = ((z - z.min()) / resolution).astype(np.int32) * 4096 + (np.arange(len(z), dtype=np.int32) & 4095)
+    z = xyz[:, -1]
+    z = np.nan_to_num(z, nan=0.0, posinf=0.0, neginf=0.0)
+    idx = (np.clip((z - z.min()) / resolution, 0, 4095)).astype(np.int32) * 4096 \
+        + (np.arange(len(z), dtype=np.int32) & 4095)
     t2 = time.perf_counter()
     counts = np.bincount(idx)
     t3 = time.perf_counter()
