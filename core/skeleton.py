@@ -314,6 +314,7 @@ def _lee_kernel():
                 spec = importlib.util.spec_from_file_location(name, path, loader=loader)
                 mod = importlib.util.module_from_spec(spec)
                 loader.exec_module(mod)
+                sys.modules[name] = mod  # a later ``import skimage.morphology`` reuses it
             _KERNEL = mod._compute_thin_image
         except Exception:  # any layout surprise: the public route
             from skimage.morphology._skeletonize_lee_cy import _compute_thin_image

@@ -123,3 +123,14 @@ def test_default_run_imports_no_scipy_skimage_package_or_ezdxf(tmp_path):
             "bad = [m for m in ('scipy', 'ezdxf', 'skimage.morphology', 'networkx') if m in sys.modules]\n"
             "assert not bad, bad\n")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_kernel_loaded_first_then_scikit_image_imports_normally():
+    code = ("import sys, numpy as np\n"
+            "from towerskel.core.skeleton import _lee\n"
+            "v = np.zeros((6, 6, 12), bool); v[2:4, 2, 1:11] = True\n"
+            "ours = _lee(v)\n"
+            "assert 'skimage.morphology' not in sys.modules\n"
+            "from skimage.morphology import skeletonize\n"
+            "assert (skeletonize(v, method='lee') == ours).all()\n")
+    subprocess.run([sys.executable, "-c", code], check=True)
