@@ -14,7 +14,21 @@ measurements on an even subset of the cloud (never more than
   the smallest spread is the noise plus the flange thickness;
 * **points per voxel**: a trial voxelization at the chosen resolution.
 
-Resolution: ``r = clip(T / 1.6, 3 s, 0.15 m)``, rounded to 5 mm — about half
+Two regimes:
+
+* **dense** (drone SfM, terrestrial scans: members sampled across their
+  width, so the width is measurable and the spacing is well under half of it);
+* **sparse** (airborne laser scanning: 0.1-0.5 m spacing, members a few cm
+  thick, so no neighbourhood shows a member's width, or the spacing exceeds
+  half the width measured).  A voxel then cannot follow a member's width; it
+  must bridge the holes between the points along it.  The resolution is the
+  smallest on a ladder (5 % steps from 1.5 x spacing) at which the occupied
+  voxels form one dominant 26-connected component holding at least
+  ``SPARSE_SHARE`` of the points, tested on the very grid the pipeline will
+  use (origin at the cloud's minimum corner); the threshold is 1 (with about
+  one point per voxel, any higher threshold cuts the members).
+
+Dense resolution: ``r = clip(T / 1.6, 3 s, 0.15 m)``, rounded to 5 mm — about half
 a member's width, so the voxels of a member form a solid bar whose skeleton
 runs along its middle, and at least three point spacings so the bar has no
 holes.  Threshold: ``max(1, round(mean points per occupied voxel / 10))`` —
@@ -30,6 +44,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import cKDTree
 
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
 from .cloud import PointCloud
 from .errors import TowerSkelError
 
@@ -37,6 +54,15 @@ from .errors import TowerSkelError
 SAMPLE = 150_000
 #: neighbourhood radius for the thickness measurement (m)
 NEIGHBOURHOOD = 0.15
+#: sparse regime: the spacing exceeds this share of the measured member width
+SPARSE_SPACING = 0.5
+#: sparse regime: the dominant voxel component must hold this share of the points
+SPARSE_SHARE = 0.9
+#: sparse regime: the ladder starts at this multiple of the spacing and grows by SPARSE_STEP
+SPARSE_START = 1.5
+SPARSE_STEP = 1.05
+#: sparse regime: at most this many rungs are tried
+SPARSE_RUNGS = 60
 
 
 @dataclass
@@ -89,12 +115,70 @@ def measure_thickness(xyz: np.ndarray, sample: int = SAMPLE, queries: int = 3000
     vals = np.linalg.eigvalsh(cov)  # ascending
     l1, l2, l3 = vals[:, 2], vals[:, 1], vals[:, 0]
     line = l1 > 8.0 * l2  # elongated: a member, not a joint or a blob
-    if line.sum() < 10:
+    n_line = int(line.sum())
+    if n_line < 10:
         line = np.ones(len(l1), dtype=bool)
     width = np.sqrt(12.0 * np.maximum(l2[line], 0))
     noise = np.sqrt(np.maximum(l3[line], 0))
     return {"thickness": float(np.median(width)), "noise": float(np.median(noise)),
-            "line_like": int(line.sum()), "neighbourhoods": int(len(l1))}
+            "line_like": n_line, "neighbourhoods": int(len(l1))}
+
+
+def voxel_components(xyz: np.ndarray, resolution: float) -> dict:
+    """26-connected components of the occupied voxels (grid origin at the minimum corner, as the
+    pipeline's): their number and the share of the points in the largest."""
+    ijk = np.floor((xyz - xyz.min(axis=0)) / resolution).astype(np.int64) + 1  # +1: neighbours stay >= 0
+    dims = ijk.max(axis=0) + 2
+    lin = (ijk[:, 0] * dims[1] + ijk[:, 1]) * dims[2] + ijk[:, 2]
+    keys, inv, counts = np.unique(lin, return_inverse=True, return_counts=True)
+    n = len(keys)
+    rows, cols = [np.arange(n)], [np.arange(n)]
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            for dk in (-1, 0, 1):
+                step = (di * dims[1] + dj) * dims[2] + dk
+                if step <= 0:  # each neighbour pair once
+                    continue
+                pos = np.searchsorted(keys, keys + step)
+                pos = np.minimum(pos, n - 1)
+                hit = keys[pos] == keys + step
+                rows.append(np.flatnonzero(hit))
+                cols.append(pos[hit])
+    r, c = np.concatenate(rows), np.concatenate(cols)
+    m = coo_matrix((np.ones(len(r), dtype=np.int8), (r, c)), shape=(n, n))
+    ncomp, lab = connected_components(m, directed=False)
+    pts = np.bincount(lab, weights=counts, minlength=ncomp)
+    return {"components": int(ncomp), "largest_share": float(pts.max() / len(xyz)), "occupied": int(n),
+            "mean_points_per_voxel": float(len(xyz) / n)}
+
+
+def sparse_resolution(xyz: np.ndarray, spacing: float, share: float = SPARSE_SHARE) -> dict:
+    """Smallest resolution on a 5 % ladder from ``SPARSE_START`` x spacing at which the occupied voxels
+    form one component holding ``share`` of the points (else the rung with the largest share)."""
+    ext = float((xyz.max(axis=0) - xyz.min(axis=0)).max())
+    r0 = max(SPARSE_START * spacing, 0.01)
+    rungs = []
+    for k in range(SPARSE_RUNGS):
+        r = round(max(round(r0 * SPARSE_STEP ** k / 0.005) * 0.005, 0.005), 4)
+        if rungs and r <= rungs[-1]:
+            continue
+        if r > max(ext / 4.0, r0):
+            break
+        rungs.append(r)
+    best = None
+    for r in rungs:
+        vc = voxel_components(xyz, r)
+        vc["resolution"] = float(r)
+        vc["rungs_tried"] = rungs.index(r) + 1
+        if best is None or vc["largest_share"] > best["largest_share"] + 1e-9:
+            best = vc
+        if vc["largest_share"] >= share:
+            vc["connected"] = True
+            return vc
+    best = dict(best or {"resolution": float(r0), "largest_share": 0.0, "components": 0})
+    best["connected"] = False
+    best["rungs_tried"] = len(rungs)
+    return best
 
 
 def mean_points_per_voxel(xyz: np.ndarray, resolution: float, sample: int = 1_000_000) -> dict:
@@ -121,7 +205,26 @@ def choose_parameters(cloud: PointCloud, resolution: float | None = None, thresh
     meas = {"points": int(len(xyz)), "spacing": round(spacing, 5), "thickness": round(T, 4) if np.isfinite(T) else None,
             "noise": round(th["noise"], 4) if np.isfinite(th["noise"]) else None, "line_like_neighbourhoods": th["line_like"]}
     why = []
-    if resolution is None:
+    reliable = th["line_like"] >= 10 and np.isfinite(T)
+    sparse = not reliable or spacing > SPARSE_SPACING * T
+    meas["regime"] = "sparse" if sparse else "dense"
+    if sparse:
+        seen = (f"spacing {spacing:.3f} m > {SPARSE_SPACING:g} x member width {T:.3f} m" if reliable
+                else f"spacing {spacing:.3f} m, member width not measurable")
+        why.append(f"sparse cloud ({seen})")
+    if resolution is None and sparse:
+        sp = sparse_resolution(xyz, spacing)
+        resolution = sp["resolution"]
+        meas.update({"sparse_largest_share": round(sp["largest_share"], 4), "sparse_components": sp["components"],
+                     "sparse_rungs_tried": sp["rungs_tried"]})
+        if sp["connected"]:
+            why.append(f"resolution {resolution:g} m = the smallest on a 5 % ladder from {SPARSE_START:g} x spacing "
+                       f"at which one 26-connected voxel component holds {100 * sp['largest_share']:.1f} % of the points")
+        else:
+            why.append(f"resolution {resolution:g} m: no rung of the ladder gives one component with "
+                       f"{100 * SPARSE_SHARE:.0f} % of the points; the largest share was "
+                       f"{100 * sp['largest_share']:.1f} % here")
+    elif resolution is None:
         r_thick = T / 1.6 if np.isfinite(T) else 0.05
         r = min(max(r_thick, 3.0 * spacing), 0.15)
         r = max(round(r / 0.005) * 0.005, 0.005)
@@ -133,7 +236,11 @@ def choose_parameters(cloud: PointCloud, resolution: float | None = None, thresh
         why.append(f"resolution {resolution:g} m given")
     vox = mean_points_per_voxel(xyz, resolution)
     meas.update({"mean_points_per_voxel": round(vox["mean"], 2), "median_points_per_voxel": round(vox["median"], 2)})
-    if threshold is None:
+    if threshold is None and sparse:
+        threshold = 1
+        why.append(f"threshold 1: every occupied voxel is kept (sparse cloud, mean {vox['mean']:.1f} points "
+                   "per occupied voxel; a higher threshold cuts the members)")
+    elif threshold is None:
         threshold = int(max(1, round(vox["mean"] / 10.0)))
         why.append(f"threshold {threshold} = a tenth of the mean {vox['mean']:.1f} points per occupied voxel")
     else:

@@ -73,3 +73,81 @@ def test_override_and_errors():
     assert "given" in c.reason
     with pytest.raises(TowerSkelError):
         choose_parameters(PointCloud(np.zeros((10, 3))))
+
+
+# --- sparse clouds: airborne laser scanning, members thinner than the point spacing ---------------
+
+def sparse_frame(spacing=0.3, seed=0):
+    """A 24 m two-leg braced frame of thin bars sampled every ~spacing along each bar (like ALS)."""
+    rng = np.random.default_rng(seed)
+    segs = [((0, 0, 0), (0, 0, 24)), ((3, 0, 0), (3, 0, 24))]
+    segs += [((0, 0, z), (3, 0, z)) for z in range(0, 25, 4)]
+    segs += [((0, 0, z), (3, 0, z + 4)) for z in range(0, 21, 4)]
+    pts = []
+    for a, b in segs:
+        a, b = np.asarray(a, float), np.asarray(b, float)
+        n = int(np.linalg.norm(b - a) / spacing) + 1
+        t = np.sort(rng.random(n))
+        pts.append(a + t[:, None] * (b - a) + rng.normal(0, 0.02, (n, 3)))
+    return np.vstack(pts)
+
+
+def test_sparse_regime_is_detected_and_resolution_comes_from_the_spacing():
+    from towerskel.core.autoparams import voxel_components
+
+    xyz = sparse_frame(0.3)
+    c = choose_parameters(PointCloud(xyz))
+    assert c.measurements["regime"] == "sparse" and c.reason.startswith("sparse cloud")
+    assert c.threshold == 1
+    # the chosen grid holds one dominant component ...
+    assert voxel_components(xyz, c.resolution)["largest_share"] >= 0.9
+    assert c.measurements["sparse_largest_share"] >= 0.9
+    # ... and it scales with the spacing, not with the (invisible) member width
+    assert 0.3 <= c.resolution <= 1.2
+    coarse = choose_parameters(PointCloud(sparse_frame(0.6, seed=1)))
+    assert coarse.measurements["regime"] == "sparse"
+    assert coarse.resolution > c.resolution
+
+
+def test_voxel_components_counts_26_neighbours():
+    from towerskel.core.autoparams import voxel_components
+
+    # two points diagonal across a voxel corner are one component; a far one is another
+    xyz = np.array([[0.05, 0.05, 0.05], [0.15, 0.15, 0.15], [0.95, 0.95, 0.95]])
+    vc = voxel_components(xyz, 0.1)
+    assert vc["components"] == 2 and vc["largest_share"] == pytest.approx(2 / 3)
+    assert voxel_components(xyz, 0.5)["components"] == 1
+
+
+def test_dense_tower_stays_in_the_dense_regime():
+    c = choose_parameters(default_tower(n_points=200_000, seed=0)[0])
+    assert c.measurements["regime"] == "dense" and "sparse" not in c.reason
+    assert c.resolution == 0.055
+
+
+def _largest_component(lat, height):
+    import networkx as nx
+
+    L = lat.path_lengths() if len(lat.edge_paths) else lat.edge_lengths()
+    best = (0.0, 0.0)
+    for comp in nx.connected_components(lat.to_networkx()):
+        nodes = np.fromiter(comp, dtype=np.int64)
+        on = np.isin(lat.edges[:, 0], nodes)
+        share = float(L[on].sum() / L.sum())
+        if share > best[0]:
+            best = (share, float(np.ptp(lat.nodes[nodes, 2]) / height))
+    return best
+
+
+def test_ahn_pylon_automatic_choice_gives_a_connected_raw_graph(shared_data):
+    from towerskel.core.io import read_cloud
+    from towerskel.core.pipeline import PipelineParams, run_pipeline
+
+    cloud = read_cloud(shared_data / "ahn_transmission_corridor" / "07CZ2_14.laz", classes=[15])
+    assert len(cloud) == 1229
+    c = choose_parameters(cloud)
+    assert c.measurements["regime"] == "sparse" and c.threshold == 1
+    assert 0.3 <= c.resolution <= 1.2
+    res = run_pipeline(cloud, PipelineParams(resolution=c.resolution, threshold=c.threshold))
+    share, span = _largest_component(res.lattice, np.ptp(cloud.xyz[:, 2]))
+    assert share >= 0.9 and span >= 0.9

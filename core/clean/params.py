@@ -4,6 +4,14 @@ Every step can be switched off.  A length left at ``None`` is derived from
 the voxel resolution of the raw graph (``raw.meta["resolution"]``, or the
 spacing of its paths) when :func:`clean_lattice` runs; the values actually
 used are written to ``lattice.meta["clean_params"]``.
+
+Two scales.  Up to :data:`SPARSE_RESOLUTION` (0.15 m, the largest resolution
+the automatic choice makes for a dense cloud) a voxel is about half a
+member's width, and the lengths are the multiples written beside each field.
+Above it the cloud is sparse (airborne laser scanning): the voxel stands for
+the holes between the points along a member, not for its width, and the
+multiples of the dense scale would swallow whole members (8 r = 6 m at
+r = 0.75 m); the sparse multiples are smaller (:data:`SPARSE_MULTIPLES`).
 """
 
 from __future__ import annotations
@@ -11,6 +19,13 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, fields, replace
 
 from ..errors import ParameterError
+
+#: above this resolution (m) the lengths follow the sparse multiples
+SPARSE_RESOLUTION = 0.15
+#: lengths as multiples of the resolution for a sparse cloud (r > SPARSE_RESOLUTION)
+SPARSE_MULTIPLES = {"point_radius": 1.0, "split_deviation": 1.0, "merge_offset": 2.0, "joint_radius": 2.0,
+                    "min_member_length": 2.5, "spur_length": 1.5, "face_tolerance": 1.5, "max_gap": 3.0,
+                    "min_component_length": 4.0}
 
 
 @dataclass
@@ -65,15 +80,15 @@ class CleanParams:
     remove_spurs: bool = True
     #: dangling pieces shorter than this are spurs (m); None: max(6 x resolution, 0.25)
     spur_length: float | None = None
-    #: connected parts with less total member length than this are noise (m)
-    min_component_length: float = 1.0
+    #: connected parts with less total member length than this are noise (m); None: 1.0
+    min_component_length: float | None = None
 
     # -- gaps ----------------------------------------------------------------
     #: bridge gaps where the cloud was thin: collinear dangling ends facing each
     #: other, short fragments continuing a member, member ends up to max_gap short of a joint
     bridge_gaps: bool = True
-    #: longest gap that is bridged (m)
-    max_gap: float = 1.0
+    #: longest gap that is bridged (m); None: 1.0
+    max_gap: float | None = None
     #: max angle between a gap and the members it joins (degrees)
     gap_angle: float = 10.0
 
@@ -99,17 +114,15 @@ class CleanParams:
         r = float(resolution)
         if not r > 0:
             raise ParameterError(f"clean: resolution must be > 0, got {resolution}")
-        out = replace(
-            self,
-            resolution=r,
-            point_radius=self.point_radius if self.point_radius is not None else 2.5 * r,
-            split_deviation=self.split_deviation if self.split_deviation is not None else 2.0 * r,
-            merge_offset=self.merge_offset if self.merge_offset is not None else 2.0 * r,
-            joint_radius=self.joint_radius if self.joint_radius is not None else max(3.0 * r, 0.1),
-            min_member_length=self.min_member_length if self.min_member_length is not None else max(8.0 * r, 0.4),
-            spur_length=self.spur_length if self.spur_length is not None else max(6.0 * r, 0.25),
-            face_tolerance=self.face_tolerance if self.face_tolerance is not None else max(4.0 * r, 0.15),
-        )
+        if r > SPARSE_RESOLUTION:
+            derived = {k: m * r for k, m in SPARSE_MULTIPLES.items()}
+        else:
+            derived = {"point_radius": 2.5 * r, "split_deviation": 2.0 * r, "merge_offset": 2.0 * r,
+                       "joint_radius": max(3.0 * r, 0.1), "min_member_length": max(8.0 * r, 0.4),
+                       "spur_length": max(6.0 * r, 0.25), "face_tolerance": max(4.0 * r, 0.15),
+                       "max_gap": 1.0, "min_component_length": 1.0}
+        given = {k: getattr(self, k) for k in derived if getattr(self, k) is not None}
+        out = replace(self, resolution=r, **{**derived, **given})
         out.check()
         return out
 
