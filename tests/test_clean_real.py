@@ -49,7 +49,7 @@ def test_ahn_pylon_clean_lattice_is_one_frame_with_legs(shared_data):
     assert np.all(lat.nodes >= lo) and np.all(lat.nodes <= hi)
     # the sparse lengths were used (the dense multiples would drop every member at this resolution)
     p = lat.meta["clean_params"]
-    assert p["min_member_length"] == pytest.approx(2.5 * res.params.resolution)
+    assert p["min_member_length"] == pytest.approx(2.0 * res.params.resolution)
 
 
 def test_pylon_file_and_tile_give_the_same_choice(shared_data):
@@ -69,7 +69,7 @@ def test_cranes_give_a_connected_lattice(shared_data, k):
     lat.validate()
     assert lat.n_edges >= 10
     share, _ = largest_component(lat)
-    assert share >= 0.5
+    assert share >= 0.8
 
 
 def test_dense_lengths_unchanged_below_the_sparse_scale():
@@ -77,5 +77,5 @@ def test_dense_lengths_unchanged_below_the_sparse_scale():
     assert p.min_member_length == pytest.approx(0.44) and p.joint_radius == pytest.approx(0.165)
     assert p.max_gap == 1.0 and p.min_component_length == 1.0 and p.merge_offset == pytest.approx(0.11)
     s = CleanParams().resolved(0.8)
-    assert s.min_member_length == pytest.approx(2.0) and s.max_gap == pytest.approx(2.4)
+    assert s.min_member_length == pytest.approx(1.6) and s.max_gap == pytest.approx(3.2)
     assert CleanParams(max_gap=0.5).resolved(0.8).max_gap == 0.5  # given values win

@@ -24,7 +24,7 @@ from ..errors import ParameterError
 SPARSE_RESOLUTION = 0.15
 #: lengths as multiples of the resolution for a sparse cloud (r > SPARSE_RESOLUTION)
 SPARSE_MULTIPLES = {"point_radius": 1.0, "split_deviation": 1.0, "merge_offset": 2.0, "joint_radius": 2.0,
-                    "min_member_length": 2.5, "spur_length": 1.5, "face_tolerance": 1.5, "max_gap": 3.0,
+                    "min_member_length": 2.0, "spur_length": 1.5, "face_tolerance": 1.5, "max_gap": 4.0,
                     "min_component_length": 4.0}
 
 

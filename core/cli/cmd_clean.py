@@ -27,6 +27,9 @@ Every step can be switched off (--no-fit, --no-split, --no-merge,
 --no-joints, --no-spurs, --no-gaps, --no-classify) and every length is in
 metres, every angle in degrees (see towerskel clean --help).
 
+"sparse r": a resolution above 0.15 m (sparse airborne laser clouds, where a voxel stands
+for the point spacing, not the member width) scales the lengths by smaller multiples.
+
 examples:
   towerskel clean tower.ply                       automatic parameters, clean lattice
   towerskel clean tower.ply -r 0.05 -t 4 --max-gap 0.5
@@ -34,20 +37,20 @@ examples:
 """
 
 _FLOATS = [
-    ("--point-radius", "point_radius", "cloud points within this distance of a chain support its line (m; default 2.5 x r)"),
-    ("--split-deviation", "split_deviation", "split a chain deviating more than this from its chord (m; default 2 x r)"),
+    ("--point-radius", "point_radius", "cloud points within this distance of a chain support its line (m; default 2.5 x r, sparse r: 1 x r)"),
+    ("--split-deviation", "split_deviation", "split a chain deviating more than this from its chord (m; default 2 x r, sparse r: 1 x r)"),
     ("--split-angle", "split_angle", "keep a split only where the chain turns by more than this (deg; default 8)"),
     ("--merge-angle", "merge_angle", "max angle between pieces of one member (deg; default 6)"),
     ("--merge-offset", "merge_offset", "max lateral offset between pieces of one member (m; default 2 x r)"),
-    ("--joint-radius", "joint_radius", "junction nodes / joints closer than this are one joint (m; default max(3 r, 0.1))"),
-    ("--min-member", "min_member_length", "members shorter than this are junction fragments (m; default max(8 r, 0.4))"),
-    ("--spur-length", "spur_length", "dangling pieces shorter than this are spurs (m; default max(6 r, 0.25))"),
-    ("--min-component", "min_component_length", "parts with less total length are noise (m; default 1)"),
-    ("--max-gap", "max_gap", "longest gap bridged along a member (m; default 1)"),
+    ("--joint-radius", "joint_radius", "junction nodes / joints closer than this are one joint (m; default max(3 r, 0.1), sparse r: 2 r)"),
+    ("--min-member", "min_member_length", "members shorter than this are junction fragments (m; default max(8 r, 0.4), sparse r: 2 r)"),
+    ("--spur-length", "spur_length", "dangling pieces shorter than this are spurs (m; default max(6 r, 0.25), sparse r: 1.5 r)"),
+    ("--min-component", "min_component_length", "parts with less total length are noise (m; default 1, sparse r: 4 r)"),
+    ("--max-gap", "max_gap", "longest gap bridged along a member (m; default 1, sparse r: 4 r)"),
     ("--gap-angle", "gap_angle", "max angle between a gap and its members (deg; default 10)"),
     ("--leg-angle", "leg_angle", "legs are within this angle of the tower axis (deg; default 15)"),
     ("--horizontal-angle", "horizontal_angle", "horizontal / plan members within this angle of the plane across the axis (deg; default 10)"),
-    ("--face-tolerance", "face_tolerance", "max distance of a member's ends from a face plane (m; default max(4 r, 0.15))"),
+    ("--face-tolerance", "face_tolerance", "max distance of a member's ends from a face plane (m; default max(4 r, 0.15), sparse r: 1.5 r)"),
     ("--ground-band", "ground_band", "'other'/'plan' members this close above the legs' foot or below are ground (m; default 0.3)"),
 ]
 _SWITCHES = [("--no-fit", "fit_lines"), ("--no-split", "split_bends"), ("--no-merge", "merge_collinear"),
