@@ -37,11 +37,21 @@ def test_ahn_pylon_clean_lattice_is_one_frame_with_legs(shared_data):
     assert 15 <= lat.n_edges <= 120  # a few dozen members, not the raw graph's chains
     share, span = largest_component(lat)
     assert share >= 0.8 and span >= 0.8 * height
+    # at the resolution that connects the points along the legs (about 1 m apart) the body, 2.5 x 4 m,
+    # is 3-5 voxels across: its skeleton runs up the body as leg tracks (below and above the lowest
+    # cross-arm), not as four separate legs; the arms come out as "other"
     info = lat.meta["classification"]
     assert info["legs"] >= 2
     legs = np.array([c == "leg" for c in lat.edge_class])
-    L = lat.edge_lengths()
-    assert L[legs].sum() >= 0.5 * height  # near-vertical tracks along most of the body
+    assert 0 < legs.sum() < 0.5 * lat.n_edges
+    zl = np.sort(lat.nodes[lat.edges[legs]][:, :, 2], axis=1)  # each leg edge's height interval
+    zl = zl[np.argsort(zl[:, 0])]
+    covered, top = 0.0, -np.inf
+    for lo, hi in zl:  # union of the intervals
+        covered += max(0.0, hi - max(lo, top))
+        top = max(top, hi)
+    assert covered >= 0.6 * height  # leg tracks along most of the height
+    assert "other" in lat.edge_class  # the cross-arms
     # every leg edge is near-vertical, every member sits inside the cloud's box
     d = lat.nodes[lat.edges[legs, 1]] - lat.nodes[lat.edges[legs, 0]]
     assert np.all(np.abs(d[:, 2]) / np.linalg.norm(d, axis=1) > np.cos(np.radians(16)))
