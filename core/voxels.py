@@ -16,6 +16,7 @@ fit in memory is refused before anything is allocated.
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass, field
 
@@ -56,16 +57,25 @@ def memory_limit_bytes() -> int:
     return int(total // 2)
 
 
+def _g3(n) -> str:
+    """``n`` to 3 significant digits, also an int far beyond float range (an absurd resolution's grid)."""
+    try:
+        return f"{float(n):.3g}"
+    except OverflowError:
+        e = len(str(int(n))) - 1
+        return f"{int(n) // 10 ** (e - 2) / 100:.3g}e+{e}"
+
+
 def _fmt_bytes(n: float) -> str:
-    for unit, scale in (("EB", 1e18), ("PB", 1e15), ("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+    for unit, scale in (("EB", 10**18), ("PB", 10**15), ("TB", 10**12), ("GB", 10**9), ("MB", 10**6), ("kB", 10**3)):
         if n >= scale:
-            return f"{n / scale:.3g} {unit}"
+            return f"{_g3(n / scale) if n < 1e300 else _g3(int(n) // scale)} {unit}"
     return f"{int(n)} B"
 
 
 def _fmt_count(n: int) -> str:
     if n >= 1e15:
-        return f"{n:.3g}"
+        return _g3(n)
     for unit, scale in (("T", 1e12), ("G", 1e9), ("M", 1e6), ("k", 1e3)):
         if n >= scale:
             return f"{n / scale:.3g} {unit}"
@@ -110,9 +120,10 @@ def check_grid_fits(dims, resolution: float, limit: int | None = None) -> None:
     limit = memory_limit_bytes() if limit is None else int(limit)
     if need <= limit:
         return
-    coarser = resolution * (need / limit) ** (1.0 / 3.0) * 1.01
+    # in logarithms: ``need`` is an exact int that may be far beyond float range
+    coarser = resolution * math.exp((math.log(need) - math.log(limit)) / 3.0) * 1.01
     raise ParameterError(
-        f"resolution {resolution:g} m gives a grid of {nx}×{ny}×{nz} = {_fmt_count(nvox)} voxels, "
+        f"resolution {resolution:g} m gives a grid of {'×'.join(str(d) if d < 10**12 else _g3(d) for d in (nx, ny, nz))} = {_fmt_count(nvox)} voxels, "
         f"which would need about {_fmt_bytes(need)} for the 3-D thinning (limit {_fmt_bytes(limit)}); "
         f"use a coarser resolution (at least {coarser:.3g} m)"
     )

@@ -127,3 +127,13 @@ def test_huge_grid_refused_up_front_with_its_size():
 def test_message_names_size_in_bytes():
     with pytest.raises(ParameterError, match=r"4000×3600×38000 = 547 G voxels, which would need about 5\.47 TB"):
         check_grid_fits((4000, 3600, 38000), 0.01, 10**10)
+
+
+@pytest.mark.parametrize("r", [1e-200, 1e-300])
+def test_absurdly_fine_resolution_is_refused_not_an_overflow(r):
+    # the grid's voxel count is a Python int far beyond float range: the message must still be built
+    xyz = np.array([[0.0, 0.0, 0.0], [40.0, 36.0, 380.0]])
+    with pytest.raises(ParameterError, match="coarser resolution") as e:
+        voxelize(xyz, r, memory_limit=2_000_000_000)
+    suggested = float(str(e.value).split("at least ")[1].split(" m")[0])
+    check_grid_fits(voxels.grid_dims(xyz.min(0), xyz.max(0), suggested), suggested, 2_000_000_000)
