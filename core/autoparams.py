@@ -49,6 +49,7 @@ from scipy.sparse.csgraph import connected_components
 
 from .cloud import PointCloud
 from .errors import TowerSkelError
+from .voxels import check_grid_fits, check_resolution, grid_dims
 
 #: measurement subset size
 SAMPLE = 150_000
@@ -231,8 +232,9 @@ def choose_parameters(cloud: PointCloud, resolution: float | None = None, thresh
         resolution = float(r)
         limit = "member width / 1.6" if r_thick >= 3.0 * spacing else "3 x point spacing"
         why.append(f"resolution {resolution:g} m from {limit} (width {T:.3f} m, spacing {spacing:.4f} m)")
-    else:
-        resolution = float(resolution)
+    else:  # refused here as voxelize would refuse it, before the trial voxelization below
+        resolution = check_resolution(resolution)
+        check_grid_fits(grid_dims(xyz.min(axis=0), xyz.max(axis=0), resolution), resolution)
         why.append(f"resolution {resolution:g} m given")
     vox = mean_points_per_voxel(xyz, resolution)
     meas.update({"mean_points_per_voxel": round(vox["mean"], 2), "median_points_per_voxel": round(vox["median"], 2)})

@@ -151,3 +151,20 @@ def test_ahn_pylon_automatic_choice_gives_a_connected_raw_graph(shared_data):
     res = run_pipeline(cloud, PipelineParams(resolution=c.resolution, threshold=c.threshold))
     share, span = _largest_component(res.lattice, np.ptp(cloud.xyz[:, 2]))
     assert share >= 0.9 and span >= 0.9
+
+
+def test_a_given_resolution_too_fine_for_memory_is_refused_before_the_trial_voxelization():
+    # the threshold is chosen from a trial voxelization at the given resolution: an absurd one must be
+    # refused with the grid's size (as voxelize does), not overflow the trial's voxel index
+    import warnings
+
+    from towerskel.core.cloud import PointCloud
+    from towerskel.core.errors import ParameterError
+
+    rng = np.random.default_rng(0)
+    cloud = PointCloud(rng.uniform(0, 30, (2000, 3)))
+    for r in (1e-6, 1e-200):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            with pytest.raises(ParameterError, match="coarser resolution"):
+                choose_parameters(cloud, resolution=r)
