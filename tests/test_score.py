@@ -198,3 +198,7 @@ def test_score_command(tmp_path, truth, capsys):
     assert "unknown lattice file type" in capsys.readouterr().err
     assert main(["score", str(tpath), str(lpath), "--tolerance", "-1"]) == 2
     assert "positive" in capsys.readouterr().err
+    # NaN is refused by the command like any bad tolerance (not blamed on the truth file)
+    assert main(["score", str(tpath), str(lpath), "--tolerance", "nan"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: tolerances must be positive metres, got nan") and str(tpath) not in err

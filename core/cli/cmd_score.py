@@ -76,7 +76,7 @@ def run(args) -> int:
     from ..score import format_score, score_lattice
 
     tols = [args.tolerance] + list(args.sweep or [])
-    if any(t <= 0 for t in tols):
+    if any(not 0 < t < float("inf") for t in tols):  # also NaN
         raise ParameterError(f"tolerances must be positive metres, got {', '.join(f'{t:g}' for t in tols)}")
     if args.step <= 0:
         raise ParameterError(f"--step must be positive metres, got {args.step:g}")
