@@ -176,6 +176,14 @@ def test_parameters_are_checked():
         clean_lattice(raw, None, CleanParams(max_gap=-1))
     with pytest.raises(ParameterError):
         CleanParams().resolved(0)
+    # NaN compares false with everything: it must be refused, not slip through every check
+    for bad in (dict(max_gap=float("nan")), dict(merge_angle=float("nan")), dict(point_radius=float("nan")),
+                dict(axis=(float("nan"), 0.0, 1.0)), dict(axis=(0.0, float("inf"), 1.0))):
+        with pytest.raises(ParameterError):
+            clean_lattice(raw, None, CleanParams(**bad))
+    for r in (float("nan"), float("inf")):
+        with pytest.raises(ParameterError):
+            CleanParams().resolved(r)
 
 
 def test_empty_and_tiny_inputs():

@@ -112,7 +112,7 @@ class CleanParams:
     def resolved(self, resolution: float) -> "CleanParams":
         """A copy with every None length filled in from ``resolution``."""
         r = float(resolution)
-        if not r > 0:
+        if not 0 < r < float("inf"):
             raise ParameterError(f"clean: resolution must be > 0, got {resolution}")
         if r > SPARSE_RESOLUTION:
             derived = {k: m * r for k, m in SPARSE_MULTIPLES.items()}
@@ -131,14 +131,14 @@ class CleanParams:
             v = getattr(self, f.name)
             if isinstance(v, bool) or v is None or f.name == "axis":
                 continue
-            if isinstance(v, (int, float)) and v < 0:
+            if isinstance(v, (int, float)) and not v >= 0:  # also NaN
                 raise ParameterError(f"clean: {f.name} must be >= 0, got {v}")
         for name in ("merge_angle", "split_angle", "gap_angle", "leg_angle", "horizontal_angle"):
             if not 0 <= getattr(self, name) < 90:
                 raise ParameterError(f"clean: {name} must be in degrees between 0 and 90, got {getattr(self, name)}")
         if self.fit_iterations > 20:
             raise ParameterError("clean: fit_iterations must be <= 20")
-        if self.axis is not None and (len(self.axis) != 3 or sum(float(a) ** 2 for a in self.axis) == 0):
+        if self.axis is not None and (len(self.axis) != 3 or not 0 < sum(float(a) ** 2 for a in self.axis) < float("inf")):
             raise ParameterError(f"clean: axis must be a non-zero (x, y, z) direction, got {self.axis}")
 
     def as_dict(self) -> dict:
