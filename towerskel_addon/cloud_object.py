@@ -47,8 +47,25 @@ def read_cloud_file(path: str, classes: list[int] | None) -> PointCloud:
 
 
 def get_offset(obj) -> np.ndarray:
+    """The object's float64 offset (global = local + offset).
+
+    A TowerSkel cloud or lattice always has one; if it was deleted or damaged
+    (e.g. in Custom Properties) its coordinates cannot be put back into the
+    real world, so that is an error, never a silent zero. Other objects: zero.
+    """
     v = obj.get(OFFSET_KEY)
-    return np.zeros(3) if v is None else np.array([float(x) for x in v], dtype=np.float64)
+    kind = obj.get(KIND_KEY)
+    if v is None and kind not in ("cloud", "lattice"):
+        return np.zeros(3)
+    try:
+        off = np.array([float(x) for x in v], dtype=np.float64)
+        if off.shape != (3,) or not np.all(np.isfinite(off)):
+            raise ValueError
+    except (TypeError, ValueError):
+        raise TowerSkelError(f"{kind or 'object'} '{obj.name}' has lost its '{OFFSET_KEY}' property (its georeferencing "
+                             "offset, three numbers) or it is damaged: its real-world position is unknown. Restore "
+                             "it in Object Properties > Custom Properties (Undo), or import and run again") from None
+    return off
 
 
 def set_offset(obj, offset) -> None:

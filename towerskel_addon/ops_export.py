@@ -25,18 +25,36 @@ def export_lattice(obj, dxf_path: str, *, text: bool = True, include_paths: bool
     folder = os.path.dirname(dxf_path)
     if not os.path.isdir(folder):
         raise TowerSkelError("the folder does not exist", folder)
-    written = [write_dxf(lat, dxf_path, include_paths=include_paths)]
-    if text:
-        header = {"blender_object": obj.name, "params": obj.get("towerskel_params", "")}
-        written.append(write_lattice_text(lat, os.path.splitext(dxf_path)[0] + ".txt", header=header,
-                                          include_paths=include_paths))
+    txt_path = os.path.splitext(dxf_path)[0] + ".txt"
+    for p in [dxf_path] + ([txt_path] if text else []):
+        if os.path.isdir(p):
+            raise TowerSkelError("is a folder: give a file name to export to", p)
+    written = []
+    try:
+        written.append(write_dxf(lat, dxf_path, include_paths=include_paths))
+        if text:
+            header = {"blender_object": obj.name, "params": obj.get("towerskel_params", "")}
+            written.append(write_lattice_text(lat, txt_path, header=header, include_paths=include_paths))
+    except OSError as ex:  # permissions, full disk...: one line naming the file
+        raise TowerSkelError(f"cannot write: {ex.strerror or ex}", ex.filename or dxf_path) from None
     return lat, [str(p) for p in written]
 
 
 def active_lattice(context):
+    """The active object if it is a TowerSkel lattice, else a clear error.
+
+    A mesh that is not a lattice (a default cube, the cloud, a mesh you modelled)
+    is refused rather than exported: it has no georeferencing offset, so its
+    "real-world" coordinates would silently be scene coordinates. Beams you
+    model belong in the lattice's own Edit Mode (add vertices, F for an edge).
+    """
     obj = context.active_object
+    if obj is None:
+        raise TowerSkelError("no active object: select a TowerSkel lattice object (made by Run TowerSkel)")
     if not lo.is_lattice(obj):
-        raise TowerSkelError("select a TowerSkel lattice object (made by Run TowerSkel)")
+        what = "a TowerSkel point cloud" if obj.get("towerskel_kind") == "cloud" else f"a {obj.type.lower()} object"
+        raise TowerSkelError(f"'{obj.name}' is {what}, not a TowerSkel lattice: select the lattice made by Run "
+                             "TowerSkel (model missing beams in the lattice's Edit Mode)")
     return obj
 
 
@@ -54,11 +72,14 @@ class TOWERSKEL_OT_export_dxf(bpy.types.Operator, ExportHelper):
     include_paths: BoolProperty(name="Paths", default=True,
                                 description="Write each beam's followed polyline on the PATHS layer")
 
-    @classmethod
-    def poll(cls, context):
-        return lo.is_lattice(context.active_object)
+    # no poll(): a failing poll only says "context is incorrect"; execute/invoke report what is wrong
 
     def invoke(self, context, event):
+        try:
+            active_lattice(context)  # say what is wrong before opening the file browser
+        except TowerSkelError as ex:
+            self.report({"ERROR"}, str(ex))
+            return {"CANCELLED"}
         self.also_text = context.scene.towerskel.export_text
         obj = context.active_object
         if obj is not None and not self.filepath:

@@ -184,8 +184,13 @@ class TOWERSKEL_OT_run(JobOperator, bpy.types.Operator):
                 cloud_obj=cloud_obj, params={**params, "stage": "raw skeleton"}, replace_obj=target))
         if clean is not None:
             tgt = bpy.data.objects.get(cloud_obj.get("towerskel_clean", "")) if settings.replace and cloud_obj else None
-            if tgt is not None and (not lo.is_lattice(tgt) or (lo.is_edited(tgt) and not self.overwrite_edited)):
-                tgt = None  # never overwrite an edited clean lattice silently: make a new one
+            if tgt is not None and not lo.is_lattice(tgt):
+                tgt = None
+            if tgt is not None and lo.is_edited(tgt) and not self.overwrite_edited:
+                # never overwrite an edited clean lattice: keep it, make a new one, and say so
+                self.report({"WARNING"}, f"'{tgt.name}' was edited by hand: kept as it is, the new clean lattice "
+                                         "is a new object")
+                tgt = None
             made.append(lo.create_lattice_object(
                 context, clean, f"{self._cloud_name} clean", include_paths=False,
                 cloud_obj=cloud_obj, params={**params, "stage": "clean lattice"}, replace_obj=tgt))

@@ -6,6 +6,7 @@ import json
 
 import bpy
 
+from ..core.errors import TowerSkelError
 from . import cloud_object as co
 from . import lattice_object as lo
 
@@ -53,10 +54,13 @@ class TOWERSKEL_PT_main(bpy.types.Panel):
         row.prop(s, "import_classes")
         row.prop(s, "display_max_points", text="Show")
         if co.is_cloud(obj):
-            off = co.get_offset(obj)
             box = layout.box()
             box.label(text=f"Cloud: {obj.name}  ({obj.get('towerskel_points_total', 0):,} points)", icon="POINTCLOUD_DATA")
-            box.label(text=f"Offset: {off[0]:.3f}, {off[1]:.3f}, {off[2]:.3f}")
+            try:
+                off = co.get_offset(obj)
+                box.label(text=f"Offset: {off[0]:.3f}, {off[1]:.3f}, {off[2]:.3f}")
+            except TowerSkelError:
+                box.label(text="Offset missing or damaged: real-world position unknown", icon="ERROR")
         elif lo.is_lattice(obj):
             box = layout.box()
             state = "  (editing)" if obj.mode == "EDIT" else ("  (edited)" if lo.is_edited(obj, sync=False) else "")

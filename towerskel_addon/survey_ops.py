@@ -414,7 +414,11 @@ class TOWERSKEL_OT_survey_export_measured(bpy.types.Operator):
         if not s.measured_path:
             self.report({"ERROR"}, "choose the measured CSV path first")
             return {"CANCELLED"}
-        pts = measured_from_empties(context)
+        try:
+            pts = measured_from_empties(context)
+        except Exception as ex:  # noqa: BLE001
+            self.report({"ERROR"}, _err(ex))
+            return {"CANCELLED"}
         if len(pts) == 0:
             self.report({"ERROR"}, "no point empties in the scene")
             return {"CANCELLED"}

@@ -357,10 +357,155 @@ def scenario_bad_input(workdir: Path):
     # nothing created, nothing lost
     assert objects_state() == before
     assert (lat.data.vertices[0].co.copy(), len(lat.data.edges)) == snap
-    # the export refuses a non-lattice
+    # the export refuses a non-lattice with a report saying why (scenario export_refusals has more)
     bpy.context.view_layer.objects.active = cloud_obj
-    assert not bpy.ops.towerskel.export_dxf.poll()
+    msgs.append(expect_error(lambda: bpy.ops.towerskel.export_dxf(filepath=str(workdir / "cloud.dxf")),
+                             ["is a TowerSkel point cloud, not a TowerSkel lattice"]))
+    assert not (workdir / "cloud.dxf").exists()
     print(json.dumps(msgs))
+
+
+def _expect_report(fn, words):
+    """``fn`` (an operator call) must fail with a one-line Blender error report containing ``words``."""
+    try:
+        fn()
+    except RuntimeError as ex:
+        msg = str(ex).strip()
+        assert words in msg, msg
+        assert "Traceback" not in msg and "internal error" not in msg and "poll()" not in msg, msg
+        return msg
+    raise AssertionError(f"no error report (expected {words!r})")
+
+
+def scenario_export_refusals(workdir: Path):
+    """Export with nothing / a cube / a cloud active, a lattice or cloud without its offset, a folder as
+    the file name: each a clear error report, no file written, nothing changed."""
+    import bpy
+    import ezdxf
+    from towerskel.towerskel_addon.lattice_object import is_edited
+
+    register()
+    path = small_cloud(workdir, shift=UTM, name="tower_refuse")
+    cloud_obj, lat = import_and_run(path, 0.1, 1)
+    off = np.array(lat["towerskel_offset"], dtype=np.float64)
+    out = workdir / "x.dxf"
+    msgs = []
+    bpy.context.view_layer.objects.active = None
+    msgs.append(_expect_report(lambda: bpy.ops.towerskel.export_dxf(filepath=str(out)), "no active object"))
+    bpy.ops.mesh.primitive_cube_add(size=2.0, location=(0.0, 0.0, 0.0))
+    cube = bpy.context.active_object
+    before = objects_state()
+    msgs.append(_expect_report(lambda: bpy.ops.towerskel.export_dxf(filepath=str(out)),
+                               f"'{cube.name}' is a mesh object, not a TowerSkel lattice"))
+    # the UI route (invoke) says so before any file browser opens
+    msgs.append(_expect_report(lambda: bpy.ops.towerskel.export_dxf("INVOKE_DEFAULT"), "not a TowerSkel lattice"))
+    bpy.context.view_layer.objects.active = cloud_obj
+    msgs.append(_expect_report(lambda: bpy.ops.towerskel.export_dxf(filepath=str(out)), "point cloud"))
+    # a lattice whose offset property was deleted / damaged: refused, never exported at local coordinates
+    bpy.context.view_layer.objects.active = lat
+    saved = list(lat["towerskel_offset"])
+    del lat["towerskel_offset"]
+    msgs.append(_expect_report(lambda: bpy.ops.towerskel.export_dxf(filepath=str(out)), "has lost its 'towerskel_offset'"))
+    lat["towerskel_offset"] = "oops"
+    msgs.append(_expect_report(lambda: bpy.ops.towerskel.export_dxf(filepath=str(out)), "has lost its 'towerskel_offset'"))
+    lat["towerskel_offset"] = saved
+    # the same for the cloud: the run is refused (a lattice at 5.8e6 m in float32 would lose centimetres)
+    csaved = list(cloud_obj["towerskel_offset"])
+    del cloud_obj["towerskel_offset"]
+    bpy.context.view_layer.objects.active = cloud_obj
+    msgs.append(_expect_report(lambda: bpy.ops.towerskel.run(), f"cloud '{cloud_obj.name}' has lost its"))
+    cloud_obj["towerskel_offset"] = csaved
+    # a folder given as the file name
+    bpy.context.view_layer.objects.active = lat
+    (workdir / "folder.dxf").mkdir()
+    msgs.append(_expect_report(lambda: bpy.ops.towerskel.export_dxf(filepath=str(workdir / "folder.dxf")),
+                               "is a folder"))
+    assert not out.exists() and objects_state() == before and not is_edited(lat)
+    print(json.dumps(msgs))
+
+
+def scenario_merge_edit_clean(workdir: Path):
+    """Merge two vertices of the clean lattice (plus delete/add/move): the DXF holds exactly the edited mesh
+    in real-world coordinates, each beam on its class layer; a rerun keeps the edited lattice and says so."""
+    import bpy
+    import bmesh
+    import ezdxf
+    from towerskel.core.lattice import MEMBER_CLASSES
+    from towerskel.towerskel_addon import lattice_object as lo
+
+    register()
+    path = small_cloud(workdir, shift=UTM, name="tower_merge")
+    s = bpy.context.scene.towerskel
+    cloud_obj, lat = import_and_run(path, 0.08, 1, output_raw=False, output_clean=True)
+    off = np.array(lat["towerskel_offset"], dtype=np.float64)
+    n0, e0 = len(lat.data.vertices), len(lat.data.edges)
+    bpy.context.view_layer.objects.active = lat
+    bpy.ops.object.mode_set(mode="EDIT")
+    bm = bmesh.from_edit_mesh(lat.data)
+    bm.verts.ensure_lookup_table()
+    bm.edges.ensure_lookup_table()
+    # merge the two ends of one edge into the first end (Merge > At First)
+    e = bm.edges[3]
+    va, vb = e.verts
+    keep = va.co.copy()
+    gone = vb.co.copy()
+    bmesh.ops.pointmerge(bm, verts=[va, vb], merge_co=keep)
+    bm.verts.ensure_lookup_table()
+    bm.edges.ensure_lookup_table()
+    bmesh.ops.delete(bm, geom=[bm.edges[0]], context="EDGES")
+    bm.verts.ensure_lookup_table()
+    v_new = bm.verts.new((0.5, -2.0, 1.0))
+    bm.verts.ensure_lookup_table()
+    bm.edges.new((v_new, bm.verts[10]))
+    bm.verts[12].co.z += 0.25
+    bmesh.update_edit_mesh(lat.data)
+    bpy.ops.object.mode_set(mode="OBJECT")
+    assert lo.is_edited(lat)
+    me = lat.data
+    nv, ne = len(me.vertices), len(me.edges)
+    assert nv == n0 and ne < e0, (nv, n0, ne, e0)  # one merged away, one added; edges: merged, deleted, doubles
+    pos = np.empty(nv * 3, np.float32)
+    me.attributes["position"].data.foreach_get("vector", pos)
+    pos = pos.reshape(-1, 3).astype(np.float64)
+    ed = np.empty(ne * 2, np.int32)
+    me.edges.foreach_get("vertices", ed)
+    ed = ed.reshape(-1, 2)
+    codes = np.empty(ne, np.int32)
+    me.attributes["member_class"].data.foreach_get("value", codes)
+    dxf = workdir / "merged.dxf"
+    assert bpy.ops.towerskel.export_dxf(filepath=str(dxf), also_text=False) == {"FINISHED"}
+    doc = ezdxf.readfile(dxf)
+    got = [(np.array(l.dxf.start), np.array(l.dxf.end), l.dxf.layer) for l in doc.modelspace().query("LINE")]
+    assert len(got) == ne, (len(got), ne)
+    G = np.array([np.concatenate([p, q]) for p, q, _ in got])
+    layers = [lay for *_, lay in got]
+    left = set(range(len(G)))
+    for (a, b), c in zip(ed, codes):
+        # untouched vertices carry float64 residuals: compare at 1e-5 m against the float32 mesh + offset
+        w1 = np.concatenate([pos[a], pos[b]]) + np.tile(off, 2)
+        w2 = np.concatenate([pos[b], pos[a]]) + np.tile(off, 2)
+        cand = np.array(sorted(left))
+        d = np.minimum(np.abs(G[cand] - w1).max(1), np.abs(G[cand] - w2).max(1))
+        j = int(cand[np.argmin(d)])
+        assert d.min() < 1e-5, d.min()
+        want = f"BEAMS_{MEMBER_CLASSES[c - 1].upper()}" if c > 0 else "BEAMS"
+        assert layers[j] == want, (layers[j], want)
+        left.remove(j)
+    assert not left
+    pts = np.array([list(p.dxf.location) for p in doc.modelspace().query("POINT")])
+    assert len(pts) == nv
+    g_keep, g_gone = np.array(keep[:]) + off, np.array(gone[:]) + off
+    assert np.abs(pts - g_keep).max(axis=1).min() < 1e-5
+    assert np.abs(pts - g_gone).max(axis=1).min() > 1e-3  # the merged-away vertex is gone
+    assert np.abs(pts - (np.array([0.5, -2.0, 1.0]) + off)).max(axis=1).min() < 1e-5
+    # rerun with Replace previous: the edited clean lattice is kept and a new one made (with a warning)
+    snap = lo.mesh_fingerprint(lat)
+    s.replace = True
+    bpy.context.view_layer.objects.active = cloud_obj
+    assert bpy.ops.towerskel.run() == {"FINISHED"}
+    new = bpy.context.active_object
+    assert new != lat and lo.is_lattice(new) and lo.mesh_fingerprint(lat) == snap
+    assert cloud_obj["towerskel_clean"] == new.name
 
 
 def scenario_sweep_and_jobs(workdir: Path):

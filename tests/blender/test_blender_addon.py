@@ -33,7 +33,7 @@ def test_rerun_never_overwrites_an_edited_lattice(tmp_path):
 def test_bad_input_reports_and_changes_nothing(tmp_path):
     out = run_scenario("bad_input", tmp_path)
     msgs = json.loads([l for l in out.splitlines() if l.startswith("[")][-1])
-    assert len(msgs) == 5 and all("Traceback" not in m for m in msgs)
+    assert len(msgs) == 6 and all("Traceback" not in m for m in msgs)
 
 
 def test_sweep_operator_and_cancellation(tmp_path):
@@ -46,3 +46,13 @@ def test_colours_and_display_thinning(tmp_path):
 
 def test_clean_lattice_classes_colours_and_layers(tmp_path):
     run_scenario("clean_classes", tmp_path)
+
+
+def test_export_refusals_and_lost_offsets(tmp_path):
+    out = run_scenario("export_refusals", tmp_path)
+    msgs = json.loads([l for l in out.splitlines() if l.startswith("[")][-1])
+    assert len(msgs) == 8 and all("internal error" not in m for m in msgs)
+
+
+def test_merge_edit_of_clean_lattice_through_dxf(tmp_path):
+    run_scenario("merge_edit_clean", tmp_path)
