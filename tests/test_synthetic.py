@@ -306,3 +306,27 @@ def test_ground_around_the_base():
     with pytest.raises(ParameterError):
         sample_cloud(t, 100, ground_fraction=0.9, blob_fraction=0.2)
     assert get_preset("site").ground_fraction > 0
+
+
+@pytest.mark.parametrize("field", ["height", "noise", "tilt_deg", "origin", "base", "blob_fraction", "gap_length"])
+def test_non_finite_spec_values_are_refused(field):
+    # NaN compares false with every bound: each number of the spec must be checked as finite
+    value = {"origin": (math.nan, 0.0, 0.0), "base": (4.0, math.inf), "gap_length": (0.1, math.nan)}.get(field, math.nan)
+    with pytest.raises(ParameterError, match=field):
+        TowerSpec(**{field: value})
+
+
+def test_generate_command_refuses_non_finite_numbers(tmp_path, capsys):
+    for args in (["--points", "nan"], ["--tilt", "nan"], ["--noise", "nan"], ["--georef", "nan", "0", "0"]):
+        assert main(["generate", *args, "--points" if args[0] != "--points" else "--seed", "1000", "-q",
+                     "-o", str(tmp_path / "g")]) == 2, args
+        err = capsys.readouterr().err
+        assert err.startswith("error: ") and "Traceback" not in err, (args, err)
+    assert not (tmp_path / "g").exists()
+
+
+def test_sample_cloud_refuses_nan_noise():
+    truth = build_tower(TowerSpec())
+    for kw in ({"noise": math.nan}, {"noise": math.inf}, {"blob_fraction": math.nan}):
+        with pytest.raises(ParameterError):
+            sample_cloud(truth, 1000, seed=0, **kw)

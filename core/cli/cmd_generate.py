@@ -92,7 +92,7 @@ def run(args) -> int:
     from ..synthetic import build_tower, get_preset, write_tower
 
     n = args.points
-    if n != int(n) or n < 1:
+    if not (n >= 1 and n < float("inf") and n == int(n)):  # also NaN and inf
         raise ParameterError(f"--points must be a whole number >= 1, got {n:g}")
     spec = get_preset(args.preset)
     changes = {}

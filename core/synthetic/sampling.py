@@ -144,8 +144,8 @@ def sample_cloud(
     gap_length = tuple(pick(gap_length, "gap_length"))
     falloff = float(pick(density_falloff, "density_falloff"))
     variation = float(pick(density_variation, "density_variation"))
-    if noise < 0 or min(blob_fraction, outlier_fraction, ground_fraction) < 0 \
-            or blob_fraction + outlier_fraction + ground_fraction >= 1:
+    if not noise >= 0 or not min(blob_fraction, outlier_fraction, ground_fraction) >= 0 \
+            or not blob_fraction + outlier_fraction + ground_fraction < 1 or not np.isfinite(noise):
         raise ParameterError("noise must be >= 0 and blob + outlier + ground fractions in [0, 1)")
     if not 0 <= falloff < 1 or variation < 0 or not 0 <= gap_fraction <= 1:
         raise ParameterError("density_falloff must lie in [0, 1), density_variation >= 0, gap_fraction in [0, 1]")

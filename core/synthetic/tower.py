@@ -117,6 +117,11 @@ class TowerSpec:
         if self.level_heights is not None:
             self.level_heights = tuple(float(v) for v in self.level_heights)
         self.bracing = _normalise_bracing(self.bracing, self.n_legs)
+        for f in fields(self):  # NaN passes every bound below (comparisons are false): refuse it first
+            v = getattr(self, f.name)
+            vals = v if isinstance(v, tuple) else (v,)
+            if any(isinstance(x, float) and not math.isfinite(x) for x in vals):
+                raise ParameterError(f"{f.name} must be finite, got {v}")
         if self.height <= 0 or min(self.base) <= 0 or min(self.top) <= 0:
             raise ParameterError("height, base and top sizes must be positive")
         if self.taper_levels < 0 or self.straight_levels < 0 or self.n_levels < 1:
