@@ -291,3 +291,11 @@ def test_transform_lattice_moves_nodes_and_paths():
     assert np.allclose(out.path_lengths(), 2.0 * lat.path_lengths())
     assert out.edge_class == ["leg", "diagonal"] and "georef" in out.meta
     out.validate()
+
+
+def test_bar_with_non_finite_ends_or_centre_is_refused_as_such():
+    p1, p2 = np.zeros(3), np.array([1.0, 0, 0])
+    with pytest.raises(ParameterError, match="finite"):
+        bar_scale([np.nan, 0, 0], p2, 1.0)  # not "the two bar ends coincide"
+    with pytest.raises(ParameterError, match="finite"):
+        bar_scale(p1, p2, 1.0, centre=[np.nan, 0, 0])  # not a transform with a NaN translation

@@ -352,10 +352,12 @@ def bar_scale(p1, p2, length: float, centre=None, path=None) -> Similarity:
     p2 = np.asarray(p2, dtype=np.float64).reshape(3)
     if not (np.isfinite(length) and length > 0):
         raise ParameterError(f"bar length must be > 0 m, got {length}", path)
+    c = (p1 + p2) / 2.0 if centre is None else np.asarray(centre, dtype=np.float64).reshape(3)
+    if not (np.all(np.isfinite(p1)) and np.all(np.isfinite(p2)) and np.all(np.isfinite(c))):
+        raise ParameterError("the bar ends and centre must be finite coordinates", path)
     d = float(np.linalg.norm(p2 - p1))
     if not d > 0:
         raise ParameterError("the two bar ends coincide in the cloud: the scale is undefined", path)
-    c = (p1 + p2) / 2.0 if centre is None else np.asarray(centre, dtype=np.float64).reshape(3)
     return Similarity(length / d, np.eye(3), c, c.copy(),
                       meta={"bar": {"p1": p1.tolist(), "p2": p2.tolist(), "length_m": float(length),
                                     "measured_length": d}})
