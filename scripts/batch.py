@@ -209,6 +209,8 @@ def render_png(scene, cloud_obj, lattice_objs, path: Path, width: int = 1200, ma
     from mathutils import Vector
 
     lo, hi = _bounds([cloud_obj] + lattice_objs)
+    saved = [(mod, key, mod[key]) for o in [cloud_obj] + lattice_objs for mod in o.modifiers
+             if mod.type == "NODES" for key in mod.keys()]  # put back after the render: the .blend stays as built
     size = hi - lo
     height = float(max(size.max(), 1e-3))
     for lat in lattice_objs:  # fatter tubes for the picture only (the .blend keeps them thin)
@@ -219,11 +221,6 @@ def render_png(scene, cloud_obj, lattice_objs, path: Path, width: int = 1200, ma
                         mod[item.identifier] = max(0.012, height / 1100)
                     if getattr(item, "in_out", "") == "INPUT" and item.name == "Node Radius":
                         mod[item.identifier] = max(0.02, height / 600)
-    for mod in cloud_obj.modifiers:  # points big enough to see at this scale
-        if mod.type == "NODES" and mod.node_group and mod.node_group.name.startswith("TowerSkel Points"):
-            for item in mod.node_group.interface.items_tree:
-                if getattr(item, "in_out", "") == "INPUT" and item.name == "Radius":
-                    mod[item.identifier] = max(float(mod[item.identifier]), height / 2500)
     centre = Vector(((lo + hi) / 2).tolist())
     direction = Vector((1.0, -1.35, 0.45)).normalized()
     cam_data = bpy.data.cameras.new("TowerSkel camera")
@@ -243,6 +240,16 @@ def render_png(scene, cloud_obj, lattice_objs, path: Path, width: int = 1200, ma
     scene.render.resolution_y = int(width / aspect) // 2 * 2 if aspect >= 1 else width
     scene.render.resolution_x = max(scene.render.resolution_x, 320)
     cam_data.ortho_scale = max(w, h) * 1.08
+    # points big enough to see: about a pixel across for a dense cloud, up to 3 px for a sparse one
+    # (an airborne scan of a pylon has ~1000 points; at a fraction of a pixel they vanish into the white)
+    pixel = cam_data.ortho_scale / max(scene.render.resolution_x, scene.render.resolution_y)
+    n_pts = len(cloud_obj.data.vertices)
+    px_radius = 1.5 if n_pts < 20_000 else (0.8 if n_pts < 100_000 else 0.5)
+    for mod in cloud_obj.modifiers:
+        if mod.type == "NODES" and mod.node_group and mod.node_group.name.startswith("TowerSkel Points"):
+            for item in mod.node_group.interface.items_tree:
+                if getattr(item, "in_out", "") == "INPUT" and item.name == "Radius":
+                    mod[item.identifier] = max(float(mod[item.identifier]), height / 2500, px_radius * pixel)
     cam_data.clip_end = height * 10
     scene.camera = cam
     scene.render.engine = "BLENDER_WORKBENCH"
@@ -261,6 +268,8 @@ def render_png(scene, cloud_obj, lattice_objs, path: Path, width: int = 1200, ma
     try:
         bpy.ops.render.render(write_still=True)
     finally:
+        for mod, key, value in saved:
+            mod[key] = value
         if proxy is not None:
             me = proxy.data
             bpy.data.objects.remove(proxy)

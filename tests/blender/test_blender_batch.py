@@ -5,6 +5,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from blender_helpers import ROOT, SCENARIOS, run_py
 
 BATCH = ROOT / "scripts" / "batch.py"
@@ -16,6 +18,14 @@ kinds = sorted(o.get('towerskel_kind', '') for o in bpy.data.objects)
 assert kinds.count('cloud') == 1 and kinds.count('lattice') >= 1, kinds
 lat = [o for o in bpy.data.objects if o.get('towerskel_kind') == 'lattice'][0]
 assert len(lat.data.edges) > 10 and len(lat['towerskel_offset']) == 3
+# the render's fatter tubes and points are put back: the .blend holds the sizes as built
+def socket_value(obj, group, name):
+    mod = obj.modifiers[group]
+    ident = [i.identifier for i in mod.node_group.interface.items_tree if getattr(i, 'in_out', '') == 'INPUT' and i.name == name][0]
+    return mod[ident]
+cloud = [o for o in bpy.data.objects if o.get('towerskel_kind') == 'cloud'][0]
+assert abs(socket_value(lat, 'TowerSkel Tubes', 'Tube Radius') - 0.015) < 1e-6
+assert abs(socket_value(cloud, 'TowerSkel Points', 'Radius') - 0.01) < 1e-6
 print('blend ok')
 """
 
@@ -87,3 +97,20 @@ def test_batch_blender_form(tmp_path):
 def test_batch_usage_error(tmp_path):
     res = run_py([BATCH])
     assert res.returncode == 2 and "give at least one cloud" in res.stderr
+
+
+def test_batch_render_of_a_sparse_airborne_scan_shows_the_points(tmp_path):
+    """1,229 ALS points of a 40 m pylon: the render draws them a few pixels wide, not lost in the white."""
+    laz = ROOT.parent / "shared" / "data" / "ahn_transmission_corridor" / "pylon_07CZ2_14.laz"
+    if not laz.parent.is_dir():
+        pytest.skip(f"shared data folder {laz.parent} is absent")
+    out = tmp_path / "out"
+    res = run_py([BATCH, laz, "-o", out, "--auto", "--render", "--no-blend"])
+    assert res.returncode == 0, (res.stdout + res.stderr)[-4000:]
+    from PIL import Image
+    import numpy as np
+
+    img = np.asarray(Image.open(out / "pylon_07CZ2_14.png").convert("RGB")).astype(int)
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    dark = (r < 90) & (g < 90) & (b < 110)  # the dark cloud points (and node spheres)
+    assert dark.mean() > 0.0015, dark.mean()  # was 0.0004 with sub-pixel points
