@@ -170,7 +170,7 @@ class TOWERSKEL_OT_run(JobOperator, bpy.types.Operator):
         report = result.report()
         report["clean"] = None if clean is None else {"nodes": clean.n_nodes, "beams": clean.n_edges}
         settings.last_report = json.dumps(report)
-        if result.lattice.n_nodes == 0:
+        if result.lattice.n_nodes == 0 or result.lattice.n_edges == 0:  # lone nodes are no lattice either
             why = "; ".join(result.warnings) or ("the filtered volume is empty: lower the threshold or "
                                                  "coarsen the resolution")
             raise TowerSkelError(f"no lattice: {why}")

@@ -351,6 +351,20 @@ def scenario_bad_input(workdir: Path):
     bpy.context.view_layer.objects.active = cloud_obj
     msgs.append(expect_error(lambda: bpy.ops.towerskel.run(), ["no lattice"]))
     s.threshold = 1
+    # a blob whose skeleton is one node and no beam: no lattice either (no object of lone vertices)
+    from towerskel.core.io import write_ply
+    write_ply(workdir / "blob.ply", np.random.default_rng(0).normal(0.0, 0.3, (5000, 3)))
+    bpy.ops.towerskel.import_cloud(filepath=str(workdir / "blob.ply"))
+    blob = bpy.context.active_object
+    before_blob = objects_state()
+    s.resolution = 1.0
+    msgs.append(expect_error(lambda: bpy.ops.towerskel.run(), ["no lattice"]))
+    assert objects_state() == before_blob
+    blob_mesh = blob.data
+    bpy.data.objects.remove(blob)
+    bpy.data.meshes.remove(blob_mesh)
+    s.resolution = 0.08
+    bpy.context.view_layer.objects.active = cloud_obj
     # source file gone: the run says so (nothing created)
     os.replace(path, workdir / "moved.ply")
     msgs.append(expect_error(lambda: bpy.ops.towerskel.run(), ["not found"]))

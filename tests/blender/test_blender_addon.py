@@ -33,7 +33,7 @@ def test_rerun_never_overwrites_an_edited_lattice(tmp_path):
 def test_bad_input_reports_and_changes_nothing(tmp_path):
     out = run_scenario("bad_input", tmp_path)
     msgs = json.loads([l for l in out.splitlines() if l.startswith("[")][-1])
-    assert len(msgs) == 6 and all("Traceback" not in m for m in msgs)
+    assert len(msgs) == 7 and all("Traceback" not in m for m in msgs)
 
 
 def test_sweep_operator_and_cancellation(tmp_path):
