@@ -69,3 +69,27 @@ def test_ground_around_the_base_is_dropped():
     s, s_kept = score_lattice(truth, lat), score_lattice(truth, kept)
     assert s["precision"] >= 0.95 and s["precision"] > s_kept["precision"] + 0.02
     assert s["recall"] >= s_kept["recall"] - 0.005  # the legs' feet and base members stay
+
+
+def test_clean_lattice_does_not_depend_on_where_the_tower_stands():
+    # the same tower at georeferenced coordinates: the cloud's local xyz differ only by float64 rounding
+    # (about 1e-9 m), so every node must come out in the same place; exact ties in the cleaning's
+    # decisions (a sample exactly at the hub exclusion distance, coincident samples of pieces meeting at a
+    # hub) used to be broken by that rounding and moved joints by centimetres
+    import numpy as np
+
+    from towerskel.core.cloud import PointCloud
+
+    cloud, _ = default_tower(n_points=100_000, seed=0)
+    shift = np.array([500_000.0, 5_400_000.0, 100.0])
+    far = PointCloud.from_global(cloud.xyz + cloud.offset + shift)
+    params = PipelineParams(resolution=0.06, threshold=1, clean=True)
+    a = run_pipeline(cloud, params)
+    b = run_pipeline(far, params)
+    ga = a.lattice.nodes + a.lattice.offset
+    gb = b.lattice.nodes + b.lattice.offset - shift
+    assert ga.shape == gb.shape and np.abs(ga - gb).max() < 1e-6  # the raw graph is already exact
+    ca = a.clean_lattice.nodes + a.clean_lattice.offset
+    cb = b.clean_lattice.nodes + b.clean_lattice.offset - shift
+    assert ca.shape == cb.shape and np.array_equal(a.clean_lattice.edges, b.clean_lattice.edges)
+    assert np.abs(ca - cb).max() < 1e-6

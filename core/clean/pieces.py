@@ -93,6 +93,10 @@ def split_chains(cg: ChainGraph, deviation: float, angle: float, min_length: flo
     return pos, pieces
 
 
+#: metres: distances this close to a bound count as on it (ties decided alike at any offset)
+TIE_M = 1e-6
+
+
 def _samples(pieces: Pieces, step: float):
     """Points every ``step`` along all piece paths: (samples (S,3), piece (S,))."""
     P = np.vstack(pieces.paths)
@@ -125,11 +129,19 @@ def assign_points(pieces: Pieces, hub_pos: np.ndarray, hub_degree: np.ndarray, x
     out_lab = lab.copy()
     for hubs in (pieces.hub_a, pieces.hub_b):
         h = hubs[lab]
-        near = (hub_degree[h] >= 2) & (np.linalg.norm(S - hub_pos[h], axis=1) < e)
+        # TIE_M: a sample exactly at distance e (the sample at a quarter of a straight two-vertex piece,
+        # or one a whole number of steps from the hub) is decided the same way whatever the rounding
+        near = (hub_degree[h] >= 2) & (np.linalg.norm(S - hub_pos[h], axis=1) < e - TIE_M)
         out_lab[near] = -1
     # a piece that lost every sample keeps the ones farthest from its hubs
     has = np.bincount(out_lab[out_lab >= 0], minlength=len(pieces)) > 0
     out_lab[~has[lab]] = lab[~has[lab]]
+    # samples at one place (every piece's first sample at a shared hub) get one label, so which of the
+    # coincident samples the tree returns cannot matter: a piece's label before -1, then the lowest
+    order = np.lexsort((out_lab, out_lab < 0, S[:, 2], S[:, 1], S[:, 0]))
+    So = S[order]
+    first = np.r_[True, np.any(So[1:] != So[:-1], axis=1)]
+    S, out_lab = So[first], out_lab[order][first]
     dist, idx = cKDTree(S).query(xyz, distance_upper_bound=radius, workers=-1)
     out = np.full(len(xyz), -1, dtype=np.int64)
     ok = np.isfinite(dist)
