@@ -296,8 +296,21 @@ def test_output_set_never_writes_over_the_input(tmp_path):
     cloud.write_text("1 2 3\n")
     from towerskel.core.errors import TowerSkelError
 
-    with pytest.raises(TowerSkelError, match="input cloud"):
+    with pytest.raises(TowerSkelError, match="would overwrite the command's input"):
         OutputSet([cloud], force=True, protect=[cloud]).check()
+
+
+def test_convert_onto_its_own_input_is_refused_in_convert_terms(tmp_path, capsys):
+    # convert has no -o and its input is a lattice: the message must not speak of a cloud or of -o
+    from towerskel.core.export.text_format import write_lattice_text
+    from towerskel.core.lattice import Lattice
+
+    f = write_lattice_text(Lattice(np.array([[0.0, 0, 0], [1, 0, 0]]), np.array([[0, 1]])), tmp_path / "l.txt")
+    before = f.read_bytes()
+    assert main(["convert", str(f), str(f), "--force"]) == 2
+    err = capsys.readouterr().err
+    assert "overwrite the command's input" in err and "cloud" not in err and " -o " not in err
+    assert f.read_bytes() == before
 
 
 def test_convert_text_to_dxf_and_back(tmp_path, capsys):

@@ -62,7 +62,8 @@ class OutputSet:
         for p in self.paths:
             rp = p.resolve()
             if rp in self.protect:
-                raise TowerSkelError("the output would overwrite the input cloud; choose another folder with -o", p)
+                raise TowerSkelError("the output would overwrite the command's input (never done, even with --force); "
+                                     "write it to another file or folder", p)
             if p.is_dir():
                 raise TowerSkelError("an output file name is taken by a folder", p)
             if p.exists() and not self.force and not written_by_towerskel(p):
