@@ -115,12 +115,18 @@ def tubes_group() -> bpy.types.NodeTree:
     _socket(g, "Geometry", "OUTPUT", "NodeSocketGeometry")
     n, link = g.nodes, g.links.new
     gi, go = n.new("NodeGroupInput"), n.new("NodeGroupOutput")
+    # faces (a mesh joined in, an extruded edge) are not drawn, and are dropped first: Split Edges on a
+    # mesh with faces and UV corner data corrupts memory in Blender 5.0.1 (crash after Ctrl+J of a cube)
+    nofaces = n.new("GeometryNodeDeleteGeometry")
+    nofaces.domain = "FACE"
+    nofaces.mode = "ONLY_FACE"
     split = n.new("GeometryNodeSplitEdges")
     m2c = n.new("GeometryNodeMeshToCurve")
     circle = n.new("GeometryNodeCurvePrimitiveCircle")
     circle.inputs["Resolution"].default_value = 8
     c2m = n.new("GeometryNodeCurveToMesh")
-    link(gi.outputs["Geometry"], split.inputs["Mesh"])
+    link(gi.outputs["Geometry"], nofaces.inputs["Geometry"])
+    link(nofaces.outputs["Geometry"], split.inputs["Mesh"])
     link(split.outputs["Mesh"], m2c.inputs["Mesh"])
     link(gi.outputs["Tube Radius"], circle.inputs["Radius"])
     link(m2c.outputs["Curve"], c2m.inputs["Curve"])
@@ -161,7 +167,8 @@ def tubes_group() -> bpy.types.NodeTree:
     link(geom, join.inputs["Geometry"])
     link(setn.outputs["Geometry"], join.inputs["Geometry"])
     link(join.outputs["Geometry"], go.inputs[0])
-    gi.location, split.location, m2c.location, c2m.location = (0, 0), (200, 0), (400, 0), (600, 0)
+    gi.location, split.location, m2c.location, c2m.location = (-200, 0), (200, 0), (400, 0), (600, 0)
+    nofaces.location = (0, 0)
     circle.location, cls_attr.location = (400, -250), (600, -250)
     m2p.location, setn.location, join.location, go.location = (600, -500), (800, -500), (2200, 0), (2400, 0)
     return g

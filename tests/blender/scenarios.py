@@ -393,7 +393,8 @@ def _expect_report(fn, words):
 
 def scenario_export_refusals(workdir: Path):
     """Export with nothing / a cube / a cloud active, a lattice or cloud without its offset, a folder as
-    the file name: each a clear error report, no file written, nothing changed."""
+    the file name: each a clear error report, no file written, nothing changed. A cube joined into the
+    lattice is drawn and exported as beams."""
     import bpy
     import ezdxf
     from towerskel.towerskel_addon.lattice_object import is_edited
@@ -435,6 +436,26 @@ def scenario_export_refusals(workdir: Path):
     msgs.append(_expect_report(lambda: bpy.ops.towerskel.export_dxf(filepath=str(workdir / "folder.dxf")),
                                "is a folder"))
     assert not out.exists() and objects_state() == before and not is_edited(lat)
+    # a cube joined into the lattice (Ctrl+J): drawn without crashing Blender (the tubes drop faces
+    # before Split Edges; with the faces' UV corners Blender 5.0.1 corrupted memory here) and its
+    # 12 edges exported as beams in the lattice's frame + offset
+    n_beams = lat["towerskel_beams"]
+    cube.location = (3.0, 4.0, 5.0)
+    bpy.ops.object.select_all(action="DESELECT")
+    cube.select_set(True)
+    lat.select_set(True)
+    bpy.context.view_layer.objects.active = lat
+    bpy.ops.object.join()
+    for _ in range(4):
+        lat.data.update()
+        bpy.context.view_layer.update()
+        assert len(lat.evaluated_get(bpy.context.evaluated_depsgraph_get()).data.vertices) > 0
+    assert bpy.ops.towerskel.export_dxf(filepath=str(out), also_text=False) == {"FINISHED"}
+    doc = ezdxf.readfile(out)
+    assert len(doc.modelspace().query("LINE")) == n_beams + 12
+    pts = np.array([list(e.dxf.location) for e in doc.modelspace().query("POINT")])
+    for c in np.array([[x, y, z] for x in (2, 4) for y in (3, 5) for z in (4, 6)], dtype=float) + off:
+        assert np.abs(pts - c).max(axis=1).min() < 1e-5, c
     print(json.dumps(msgs))
 
 
