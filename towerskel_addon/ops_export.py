@@ -46,7 +46,9 @@ def active_lattice(context):
     A mesh that is not a lattice (a default cube, the cloud, a mesh you modelled)
     is refused rather than exported: it has no georeferencing offset, so its
     "real-world" coordinates would silently be scene coordinates. Beams you
-    model belong in the lattice's own Edit Mode (add vertices, F for an edge).
+    model belong in the lattice's own Edit Mode (add vertices, F for an edge),
+    or join your mesh into the lattice (Ctrl+J, lattice active): its edges
+    become beams in the lattice's frame.
     """
     obj = context.active_object
     if obj is None:
@@ -54,7 +56,7 @@ def active_lattice(context):
     if not lo.is_lattice(obj):
         what = "a TowerSkel point cloud" if obj.get("towerskel_kind") == "cloud" else f"a {obj.type.lower()} object"
         raise TowerSkelError(f"'{obj.name}' is {what}, not a TowerSkel lattice: select the lattice made by Run "
-                             "TowerSkel (model missing beams in the lattice's Edit Mode)")
+                             "TowerSkel (model missing beams in the lattice's Edit Mode, or join your mesh into it with Ctrl+J)")
     return obj
 
 
