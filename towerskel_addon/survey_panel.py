@@ -8,6 +8,10 @@ from . import survey_ops as so
 
 SPACE, REGION, CATEGORY = "VIEW_3D", "UI", "TowerSkel"
 
+#: The residual table's columns (RMSE in cm), as surveyors report them: x, y, z, xy (planimetric), total.
+RMSE_HEADER = ("set", "n", "x cm", "y cm", "z cm", "xy cm", "total")
+RMSE_KEYS = ("rmse_x_cm", "rmse_y_cm", "rmse_z_cm", "rmse_xy_cm", "rmse_cm")
+
 
 class TOWERSKEL_UL_survey_points(bpy.types.UIList):
     """Surveyed points: id, role, whether placed, residual after the last solve."""
@@ -79,14 +83,14 @@ class TOWERSKEL_PT_survey(bpy.types.Panel):
         if res.get("excluded"):
             box.label(text="excluded: " + ", ".join(f"{e['id']} ({e['loo_residual_m']:.3f} m)" for e in res["excluded"]),
                       icon="ERROR")
-        grid = box.grid_flow(row_major=True, columns=6, even_columns=True, align=True)
-        for h in ("set", "n", "x cm", "y cm", "z cm", "total"):
+        grid = box.grid_flow(row_major=True, columns=len(RMSE_HEADER), even_columns=True, align=True)
+        for h in RMSE_HEADER:
             grid.label(text=h)
         for r in res["rmse"]:
             name = r["set"] if r["strip"] == "all" else f"  {r['strip']}"
             grid.label(text=name)
             grid.label(text=str(r["count"]))
-            for k in ("rmse_x_cm", "rmse_y_cm", "rmse_z_cm", "rmse_cm"):
+            for k in RMSE_KEYS:
                 grid.label(text=f"{r[k]:.2f}")
         lod = res.get("level_of_detail") or {}
         if lod:

@@ -46,6 +46,11 @@ def scenario_registered(workdir: Path):
     assert bpy.types.TOWERSKEL_PT_survey.bl_parent_id == "TOWERSKEL_PT_main"
     assert bpy.types.TOWERSKEL_PT_survey_bar.bl_parent_id == "TOWERSKEL_PT_survey"
     assert hasattr(bpy.types.Scene, "towerskel_survey")
+    # the residual table shows every column surveyors report, xy included, from the core's rows
+    from towerskel.core.survey.accuracy import RMSE_COLUMNS
+    from towerskel.towerskel_addon.survey_panel import RMSE_HEADER, RMSE_KEYS
+    assert RMSE_KEYS == tuple(c for c in RMSE_COLUMNS if c.startswith("rmse_")) and "xy cm" in RMSE_HEADER
+    assert len(RMSE_HEADER) == 2 + len(RMSE_KEYS)
     for op in ("survey_load", "survey_place", "survey_import_measured", "survey_export_measured",
                "survey_solve", "survey_bar", "survey_apply"):
         assert hasattr(bpy.ops.towerskel, op)
