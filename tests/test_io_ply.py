@@ -209,3 +209,23 @@ def test_large_binary_file_is_read_vectorized(tmp_path):
     c = read_cloud(tmp_path / "big.ply")
     assert len(c) == 300_000
     np.testing.assert_array_equal(c.xyz, pts.astype(np.float32).astype(np.float64))
+
+
+def test_write_ply_interrupted_leaves_the_earlier_file_and_no_part(tmp_path, monkeypatch):
+    import towerskel.core.io.ply_write as pw
+    from towerskel.core.io import read_cloud, write_ply
+
+    path = tmp_path / "c.ply"
+    write_ply(path, np.zeros((5, 3)), binary=False)
+    before = path.read_bytes()
+
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(pw.np, "savetxt", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        write_ply(path, np.ones((5, 3)), binary=False)
+    assert path.read_bytes() == before and not list(tmp_path.glob("*.part"))
+    monkeypatch.undo()
+    write_ply(path, np.ones((5, 3)))
+    assert np.array_equal(read_cloud(path).global_xyz(), np.ones((5, 3)))

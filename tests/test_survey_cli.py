@@ -116,3 +116,44 @@ def test_c2c_command(tmp_path, capsys):
     assert [r["pair"] for r in rows] == ["1-2", "2-3", "3-1"]
     assert [float(r["mean_cm"]) for r in rows] == pytest.approx([0.5, 0.5, 1.0], rel=0.1)
     assert main(["c2c", str(tmp_path / "s0.ply"), str(tmp_path / "s1.ply"), "--closed"]) == 2
+
+
+def test_survey_outputs_never_overwrite_an_input_or_a_hand_edited_file(files, capsys):
+    # the surveyed CSV, a strip cloud or a hand-edited file named as an output used to be written over
+    d = files
+    sv, pk = d / "survey.csv", d / "picked.csv"
+    inputs = {p: p.read_bytes() for p in (sv, pk, d / "cloud.ply")}
+    write_ply(d / "strip2.ply", PointCloud(read_cloud(d / "cloud.ply").xyz + [0.0, 0.0, 0.01]))
+    refused = [["accuracy", str(sv), str(pk), "--csv", str(sv)],
+               ["accuracy", str(sv), str(pk), "--json", str(pk), "--force"],
+               ["georef", str(sv), str(pk), "--json", str(sv), "--force"],
+               ["georef", str(sv), str(pk), "--save-transform", str(pk)],
+               ["georef", str(sv), str(pk), "--apply", str(d / "cloud.ply"), "-o", str(sv)],
+               ["c2c", str(d / "cloud.ply"), str(d / "strip2.ply"), "--csv", str(d / "cloud.ply"), "--force"]]
+    for args in refused:
+        assert main(args) == 2, args
+        err = capsys.readouterr().err
+        assert err.startswith("error: ") and "input" in err, (args, err)
+    assert {p: p.read_bytes() for p in inputs} == inputs
+    # a file edited by hand needs --force; an output of an earlier run is simply refreshed
+    edited = d / "notes.json"
+    edited.write_text("my notes\n")
+    assert main(["c2c", str(d / "cloud.ply"), str(d / "strip2.ply"), "--json", str(edited)]) == 2
+    assert "refusing to overwrite" in capsys.readouterr().err and edited.read_text() == "my notes\n"
+    for _ in range(2):
+        assert main(["c2c", str(d / "cloud.ply"), str(d / "strip2.ply"), "--json", str(d / "c.json"),
+                     "--csv", str(d / "c.csv")]) == 0
+    assert main(["c2c", str(d / "cloud.ply"), str(d / "strip2.ply"), "--json", str(edited), "--force"]) == 0
+    json.loads(edited.read_text())
+    assert not list(d.glob("*.part"))
+
+
+def test_c2c_json_is_strict_when_a_pair_does_not_overlap(tmp_path, capsys):
+    # no overlap gives NaN statistics: the JSON says null (NaN is not JSON)
+    write_ply(tmp_path / "a.ply", PointCloud(np.random.default_rng(0).uniform(0, 1, (200, 3))))
+    write_ply(tmp_path / "b.ply", PointCloud(np.random.default_rng(1).uniform(5, 6, (200, 3))))
+    assert main(["c2c", str(tmp_path / "a.ply"), str(tmp_path / "b.ply"), "--json", str(tmp_path / "c.json")]) == 0
+    text = (tmp_path / "c.json").read_text()
+    assert "NaN" not in text
+    pair = json.loads(text)["pairs"][0]
+    assert pair["overlap"] == 0 and pair["mean_cm"] is None

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 NAME = "accuracy"
@@ -32,12 +31,19 @@ def add_arguments(p):
                    help="role of points whose role is not given (default CP)")
     p.add_argument("--json", metavar="REPORT.json", help="write RMSE table, residuals and level as JSON")
     p.add_argument("--csv", metavar="RMSE.csv", help="write the RMSE table; residuals go to <name>_residuals.csv")
+    p.add_argument("--force", action="store_true", help="overwrite output files even if edited by hand")
 
 
 def run(args) -> int:
     from ..survey import RESIDUAL_COLUMNS, RMSE_COLUMNS, check_accuracy, format_table, load_transform, read_points
-    from ..survey.accuracy import write_rows_csv
+    from ..export.outputs import OutputSet
+    from ..report import write_json_report
+    from ..survey.accuracy import residuals_path, write_rows_csv
 
+    targets = [args.json] + ([args.csv, residuals_path(args.csv)] if args.csv else [])
+    outputs = OutputSet([f for f in targets if f], force=args.force,
+                        protect=[args.surveyed, args.measured, args.transform])
+    outputs.prepare()  # before any work: never over an input or a hand-edited file
     t = load_transform(args.transform) if args.transform else None
     pairs, rep = check_accuracy(read_points(args.surveyed), read_points(args.measured), transform=t,
                                 default_role=args.default_role)
@@ -53,7 +59,7 @@ def run(args) -> int:
     if args.csv:
         base = Path(args.csv)
         write_rows_csv(base, rep.rows, RMSE_COLUMNS)
-        res = base.with_name(base.stem + "_residuals" + (base.suffix or ".csv"))
+        res = residuals_path(base)
         write_rows_csv(res, rep.residuals, RESIDUAL_COLUMNS)
         print(f"wrote {base} and {res}")
     if args.json:
@@ -61,6 +67,7 @@ def run(args) -> int:
         d["unmatched_surveyed"] = pairs.unmatched_surveyed
         if t is not None:
             d["transform"] = t.to_dict()
-        Path(args.json).write_text(json.dumps(d, indent=2) + "\n", encoding="utf-8")
+        write_json_report(d, args.json)
         print(f"wrote {args.json}")
+    outputs.record()
     return 0

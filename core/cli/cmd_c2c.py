@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
@@ -32,11 +31,14 @@ def add_arguments(p):
     p.add_argument("--classes", type=int, nargs="+", metavar="C", help="LAS classes to keep when reading")
     p.add_argument("--json", metavar="C2C.json", help="write the table as JSON")
     p.add_argument("--csv", metavar="C2C.csv", help="write the table as CSV")
+    p.add_argument("--force", action="store_true", help="overwrite output files even if edited by hand")
 
 
 def run(args) -> int:
     from ..errors import ParameterError
+    from ..export.outputs import OutputSet
     from ..io import read_cloud
+    from ..report import write_json_report
     from ..survey import C2C_COLUMNS, compare_strips, format_table
     from ..survey.accuracy import write_rows_csv
 
@@ -44,6 +46,8 @@ def run(args) -> int:
         raise ParameterError("c2c needs at least two clouds")
     if args.closed and len(args.clouds) < 3:
         raise ParameterError("--closed needs at least three clouds (with two, last-first is the same pair)")
+    outputs = OutputSet([f for f in (args.csv, args.json) if f], force=args.force, protect=args.clouds)
+    outputs.prepare()  # before any work: never over an input or a hand-edited file
     t0 = time.perf_counter()
     clouds = [read_cloud(c, classes=args.classes) for c in args.clouds]
     t_read = time.perf_counter() - t0
@@ -61,7 +65,7 @@ def run(args) -> int:
         write_rows_csv(args.csv, rows, C2C_COLUMNS)
         print(f"wrote {args.csv}")
     if args.json:
-        Path(args.json).write_text(json.dumps({"max_dist_m": args.max_dist, "closed": args.closed, "pairs": rows},
-                                              indent=2) + "\n", encoding="utf-8")
+        write_json_report({"max_dist_m": args.max_dist, "closed": args.closed, "pairs": rows}, args.json)
         print(f"wrote {args.json}")
+    outputs.record()
     return 0

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -51,6 +50,7 @@ def add_arguments(p):
     p.add_argument("--matrix", metavar="M.txt", help="also write the 4x4 matrix as plain text (CloudCompare style)")
     p.add_argument("--json", metavar="REPORT.json", help="write transform, residuals, RMSE table and level as JSON")
     p.add_argument("--csv", metavar="RMSE.csv", help="write the RMSE table; residuals go to <name>_residuals.csv")
+    p.add_argument("--force", action="store_true", help="overwrite output files even if edited by hand")
 
 
 def _bar(args):
@@ -89,9 +89,11 @@ def _print_transform(t):
 def run(args) -> int:
     from ..survey import (RESIDUAL_COLUMNS, RMSE_COLUMNS, format_table, georeference, read_points, save_transform,
                           transform_cloud, transform_lattice)
-    from ..survey.accuracy import write_rows_csv
-    from ..survey.files import read_cloud_or_lattice, write_cloud_or_lattice
+    from ..export.outputs import OutputSet, atomic_output
     from ..lattice import Lattice
+    from ..report import write_json_report
+    from ..survey.accuracy import residuals_path, write_rows_csv
+    from ..survey.files import read_cloud_or_lattice, write_cloud_or_lattice
 
     if args.apply and not args.output:
         raise ParameterError("--apply needs -o OUT (the transformed file is never written over the input)")
@@ -99,6 +101,10 @@ def run(args) -> int:
         raise ParameterError("-o is the output of --apply; give --apply CLOUD_OR_LATTICE")
     if args.apply and args.output and Path(args.apply).resolve() == Path(args.output).resolve():
         raise ParameterError("-o must differ from the --apply input (it is never overwritten)")
+    targets = [args.save_transform, args.matrix, args.output, args.json]
+    targets += [args.csv, residuals_path(args.csv)] if args.csv else []
+    outputs = OutputSet([f for f in targets if f], force=args.force, protect=[args.surveyed, args.measured, args.apply])
+    outputs.prepare()  # before any work: never over an input or a hand-edited file
     report: dict = {}
     bar = args.bar or args.bar_ids
     if bar and args.surveyed and args.measured:
@@ -135,14 +141,15 @@ def run(args) -> int:
         if args.csv:
             base = Path(args.csv)
             write_rows_csv(base, g.report.rows, RMSE_COLUMNS)
-            res = base.with_name(base.stem + "_residuals" + (base.suffix or ".csv"))
+            res = residuals_path(base)
             write_rows_csv(res, g.report.residuals, RESIDUAL_COLUMNS)
             print(f"wrote {base} and {res}")
     if args.save_transform:
         save_transform(args.save_transform, t)
         print(f"wrote {args.save_transform}")
     if args.matrix:
-        np.savetxt(args.matrix, t.matrix(), fmt="%.12f")
+        with atomic_output(args.matrix, "w", encoding="utf-8") as fh:
+            np.savetxt(fh, t.matrix(), fmt="%.12f")
         print(f"wrote {args.matrix}")
     if args.apply:
         obj = read_cloud_or_lattice(args.apply)
@@ -155,8 +162,9 @@ def run(args) -> int:
         write_cloud_or_lattice(args.output, out)
         print(f"wrote {args.output}: {what}, offset {' '.join(f'{v:.0f}' for v in out.offset)}")
     if args.json:
-        Path(args.json).write_text(json.dumps(report, indent=2, default=float) + "\n", encoding="utf-8")
+        write_json_report(report, args.json)
         print(f"wrote {args.json}")
+    outputs.record()
     if not (args.save_transform or args.json or args.apply or args.matrix or args.csv):
         print("(nothing written: add --save-transform T.json, --json, --csv or --apply)")
     return 0

@@ -14,6 +14,7 @@ import numpy as np
 
 from ..cloud import PointCloud
 from ..errors import InputFileError
+from ..export.outputs import atomic_output
 
 
 def write_ply(
@@ -67,7 +68,7 @@ def write_ply(
     header += ["end_header"]
     head = ("\n".join(header) + "\n").encode("ascii")
     try:
-        with open(path, "wb") as f:
+        with atomic_output(path, "wb") as f:  # <name>.part, renamed when complete
             f.write(head)
             if binary:
                 f.write(rec.tobytes())

@@ -20,6 +20,7 @@ from __future__ import annotations
 import csv
 import os
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -105,8 +106,16 @@ def accuracy_report(pairs: PointPairs, measured_in_survey: np.ndarray, used: np.
     return AccuracyReport(rows=rows, residuals=residuals, lod=lod, lod_basis=basis, notes=notes)
 
 
+def residuals_path(csv_path) -> Path:
+    """Where the residuals go beside an RMSE table written to ``csv_path``: ``<name>_residuals.csv``."""
+    base = Path(csv_path)
+    return base.with_name(base.stem + "_residuals" + (base.suffix or ".csv"))
+
+
 def write_rows_csv(path: str | os.PathLike, rows: list[dict], columns) -> None:
-    with open(path, "w", newline="", encoding="utf-8") as fh:
+    from ..export.outputs import atomic_output
+
+    with atomic_output(path, "w", newline="", encoding="utf-8") as fh:
         w = csv.DictWriter(fh, fieldnames=list(columns), extrasaction="ignore")
         w.writeheader()
         for r in rows:

@@ -167,14 +167,18 @@ class Similarity:
 
 def save_transform(path: str | os.PathLike, t: Similarity, extra: dict | None = None) -> None:
     """JSON with the centred parameters, the 4x4 matrix and a summary; ``.txt`` = 4x4 matrix only."""
+    from ..export.outputs import atomic_output
+
     path = Path(path)
     if path.suffix.lower() == ".txt":
-        np.savetxt(path, t.matrix(), fmt="%.12f")
+        with atomic_output(path, "w", encoding="utf-8") as fh:
+            np.savetxt(fh, t.matrix(), fmt="%.12f")
         return
     d = t.to_dict()
     if extra:
         d.update(extra)
-    path.write_text(json.dumps(d, indent=2) + "\n", encoding="utf-8")
+    with atomic_output(path, "w", encoding="utf-8") as fh:
+        fh.write(json.dumps(d, indent=2) + "\n")
 
 
 def load_transform(path: str | os.PathLike) -> Similarity:
