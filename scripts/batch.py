@@ -141,12 +141,27 @@ def parse(argv: list[str]) -> argparse.Namespace:
     return args
 
 
+LATTICE_TEXT_SIGNATURE = b"# towerskel-lattice"  # first line of TowerSkel's own lattice text files
+
+
+def _is_lattice_text(path: Path) -> bool:
+    """A TowerSkel lattice text file (an output, a ground truth): a .txt that is not a cloud."""
+    try:
+        with open(path, "rb") as fh:
+            return fh.read(len(LATTICE_TEXT_SIGNATURE)) == LATTICE_TEXT_SIGNATURE
+    except OSError:
+        return False
+
+
 def expand(clouds: list[str], exts) -> list[Path]:
+    """Cloud files from files and folders. In a folder, TowerSkel's own lattice text files
+    (``*_lattice.txt``, ``*_clean.txt``, ``*_truth.txt`` of an earlier run) are not clouds and are left out."""
     out = []
     for c in clouds:
         p = Path(c)
         if p.is_dir() and not (p / "points3D.bin").exists() and not (p / "sparse").is_dir():
-            found = sorted(q for q in p.iterdir() if q.is_file() and q.suffix.lower() in exts)
+            found = sorted(q for q in p.iterdir() if q.is_file() and q.suffix.lower() in exts
+                           and not _is_lattice_text(q))
             out.extend(found or [p])  # an empty folder is reported as a failure below
         else:
             out.append(p)

@@ -114,3 +114,15 @@ def test_batch_render_of_a_sparse_airborne_scan_shows_the_points(tmp_path):
     r, g, b = img[..., 0], img[..., 1], img[..., 2]
     dark = (r < 90) & (g < 90) & (b < 110)  # the dark cloud points (and node spheres)
     assert dark.mean() > 0.0015, dark.mean()  # was 0.0004 with sub-pixel points
+
+
+def test_batch_rerun_over_a_folder_holding_its_own_outputs(tmp_path):
+    """Outputs written into the clouds' folder: a second run does not take its lattice text files for clouds."""
+    folder = tmp_path / "clouds"
+    folder.mkdir()
+    _cloud(folder)
+    for _ in range(2):
+        res = run_py([BATCH, folder, "-o", folder, "-r", "0.1", "--no-blend"])
+        text = res.stdout + res.stderr
+        assert res.returncode == 0 and "1 of 1 clouds processed" in text, text[-3000:]
+    assert (folder / "good_lattice.txt").is_file()
