@@ -155,5 +155,6 @@ def test_c2c_json_is_strict_when_a_pair_does_not_overlap(tmp_path, capsys):
     assert main(["c2c", str(tmp_path / "a.ply"), str(tmp_path / "b.ply"), "--json", str(tmp_path / "c.json")]) == 0
     text = (tmp_path / "c.json").read_text()
     assert "NaN" not in text
+    assert "warning: pair 1-2: no point of a.ply is in the overlap" in capsys.readouterr().err
     pair = json.loads(text)["pairs"][0]
     assert pair["overlap"] == 0 and pair["mean_cm"] is None

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 
@@ -60,7 +61,13 @@ def run(args) -> int:
     if args.max_dist:
         print(f"overlap: points within {args.max_dist} m of the reference (and inside its box grown by that)")
     else:
-        print("overlap: points inside the reference cloud's bounding box (use --max-dist to restrict further)")
+        print("overlap: points inside the reference cloud's bounding box (--max-dist M grows it by M and drops "
+              "points farther than M)")
+    for r in rows:
+        if r["overlap"] == 0:
+            hint = "" if args.max_dist else "; strips that are flat or thin along an axis need --max-dist M"
+            print(f"warning: pair {r['pair']}: no point of {r['compared']} is in the overlap with {r['reference']}"
+                  f" (statistics are empty){hint}", file=sys.stderr)
     if args.csv:
         write_rows_csv(args.csv, rows, C2C_COLUMNS)
         print(f"wrote {args.csv}")
