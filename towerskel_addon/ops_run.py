@@ -176,6 +176,11 @@ class TOWERSKEL_OT_run(JobOperator, bpy.types.Operator):
             raise TowerSkelError(f"no lattice: {why}")
         cloud_obj = bpy.data.objects.get(self._cloud_name)
         target = bpy.data.objects.get(self._target_name) if self._target_name else None
+        if target is not None and (not lo.is_lattice(target) or (lo.is_edited(target) and not self.overwrite_edited)):
+            # edited while the run was working in the background (checked again here, on the main thread)
+            self.report({"WARNING"}, f"'{target.name}' was edited during the run: kept as it is, the new lattice "
+                                     "is a new object")
+            target = None
         params = {**result.params.as_dict(), "points_source": settings.points_source}
         made = []
         if want_raw:

@@ -311,6 +311,27 @@ def scenario_rerun_keeps_edits(workdir: Path):
     bpy.ops.towerskel.run()
     new = bpy.context.active_object
     assert new != lat and lo.is_lattice(new) and lo.mesh_fingerprint(lat) == snap
+    # edited while a (UI, threaded) run works: finish() checks again and keeps the edits. The edit is
+    # made from inside the pipeline call, i.e. after prepare() checked, as a user would during a long run
+    import towerskel.core.pipeline as pipeline
+    s.replace = True
+    cloud_obj["towerskel_lattice"] = new.name
+    assert not lo.is_edited(new)
+    real = pipeline.run_pipeline
+
+    def run_and_user_edits(*a, **k):
+        out = real(*a, **k)
+        new.data.vertices[1].co.z += 0.2  # the user's edit, in the middle of the run
+        return out
+    pipeline.run_pipeline = run_and_user_edits
+    try:
+        bpy.context.view_layer.objects.active = cloud_obj
+        n_obj = len(bpy.data.objects)
+        assert bpy.ops.towerskel.run() == {"FINISHED"}
+    finally:
+        pipeline.run_pipeline = real
+    assert lo.is_edited(new) and len(bpy.data.objects) == n_obj + 1 and bpy.context.active_object != new
+    assert abs(new.data.vertices[1].co.z - new.data.attributes["position_built"].data[1].vector.z - 0.2) < 1e-5
     # replace with explicit confirmation: allowed
     s.replace = True
     bpy.context.view_layer.objects.active = cloud_obj
