@@ -44,6 +44,7 @@ class PointCloud:
     classification: np.ndarray | None = None  # (N,) uint8
     dropped_nonfinite: int = 0  # points dropped by the reader for NaN/inf
     crs: str | None = None  # e.g. "EPSG:28992" when the file says so
+    warnings: list = field(default_factory=list)  # reader's notes on the data (e.g. float32 rounding)
 
     def __post_init__(self):
         self.xyz = np.ascontiguousarray(self.xyz, dtype=np.float64).reshape(-1, 3)
@@ -74,4 +75,5 @@ class PointCloud:
             classification=pick(self.classification),
             dropped_nonfinite=self.dropped_nonfinite,
             crs=self.crs,
+            warnings=list(self.warnings),
         )

@@ -229,3 +229,24 @@ def test_write_ply_interrupted_leaves_the_earlier_file_and_no_part(tmp_path, mon
     monkeypatch.undo()
     write_ply(path, np.ones((5, 3)))
     assert np.array_equal(read_cloud(path).global_xyz(), np.ones((5, 3)))
+
+
+def test_float32_coordinates_far_from_the_origin_are_flagged(tmp_path, capsys):
+    # a float PLY at georeferenced coordinates has lost its millimetres in the file: say so, and how much
+    from towerskel.core.cli import main
+
+    rng = np.random.default_rng(0)
+    local = rng.uniform(0, 3, (500, 3))
+    far = local + [512_345.0, 5_412_345.0, 100.0]
+    write_ply(tmp_path / "far32.ply", far, binary=True, double=False)
+    write_ply(tmp_path / "far32a.ply", far, binary=False, double=False)
+    np.save(tmp_path / "far32.npy", far.astype(np.float32))
+    for name in ("far32.ply", "far32a.ply", "far32.npy"):
+        c = read_cloud(tmp_path / name)
+        assert len(c.warnings) == 1 and "32-bit" in c.warnings[0] and "500 mm" in c.warnings[0], (name, c.warnings)
+    for name, xyz, double in (("near32.ply", local, False), ("far64.ply", far, True)):
+        write_ply(tmp_path / name, xyz, double=double)
+        assert read_cloud(tmp_path / name).warnings == []
+    assert read_cloud(tmp_path / "far32.ply").subset(np.arange(10)).warnings  # carried along
+    assert main(["stats", str(tmp_path / "far32.ply"), "-r", "0.5"]) == 0
+    assert "warning: " in capsys.readouterr().err

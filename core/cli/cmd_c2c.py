@@ -52,6 +52,9 @@ def run(args) -> int:
     t0 = time.perf_counter()
     clouds = [read_cloud(c, classes=args.classes) for c in args.clouds]
     t_read = time.perf_counter() - t0
+    for c in clouds:
+        for w in c.warnings:
+            print(f"warning: {c.source}: {w}", file=sys.stderr)
     names = [Path(c).name for c in args.clouds]
     if len(set(names)) < len(names):
         names = list(args.clouds)

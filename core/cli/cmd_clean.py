@@ -118,12 +118,16 @@ def run(args) -> int:
             with progress.step("read"):
                 raw = read_dxf(args.raw) if str(args.raw).lower().endswith(".dxf") else read_lattice_text(args.raw)
                 cloud = read_cloud(args.fit_cloud, classes=args.classes) if args.fit_cloud else None
+            for w in cloud.warnings if cloud is not None else []:
+                common.warn(f"{cloud.source}: {w}")
             if args.resolution != "auto":
                 cp.resolution = check_resolution(float(args.resolution))
             lat = clean_lattice(raw, cloud, cp, progress=progress)
         else:
             with progress.step("read"):
                 cloud = read_cloud(args.cloud, classes=args.classes)
+            for w in cloud.warnings:
+                common.warn(f"{cloud.source}: {w}")
             r = None if args.resolution == "auto" else check_resolution(float(args.resolution))
             t = None if args.threshold == "auto" else check_threshold(float(args.threshold))
             res = run_pipeline(cloud, PipelineParams(resolution=r, threshold=t, clean=True, clean_params=cp),

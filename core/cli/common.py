@@ -84,6 +84,8 @@ def read_input(args, progress) -> Any:
 
     with progress.step("read"):
         cloud = read_cloud(args.cloud, classes=args.classes)
+    for w in cloud.warnings:
+        warn(f"{cloud.source}: {w}")
     return cloud
 
 
@@ -330,6 +332,7 @@ def run_job(cloud, resolution, threshold, min_branch, paths: dict[str, Path], ou
     report = json_safe(result.report())
     report.setdefault("cloud", {}).update({"source": cloud.source, "points": len(cloud),
                                            "dropped_nonfinite": cloud.dropped_nonfinite,
+                                           "warnings": list(cloud.warnings),
                                            "offset": cloud.offset.tolist(), "crs": cloud.crs})
     timings = report.setdefault("timings", {})
     if isinstance(timings, dict):

@@ -36,6 +36,7 @@ class RawCloud:
     intensity: np.ndarray | None = None  # (N,)
     classification: np.ndarray | None = None  # (N,) uint8
     crs: str | None = None
+    float32_coords: bool = False  # the file stores x, y, z in single (or half) precision
 
 
 def fail(path, message: str) -> InputFileError:
@@ -68,7 +69,8 @@ def _classes_present(codes: np.ndarray) -> str:
 
 def _subset(raw: RawCloud, keep: np.ndarray) -> RawCloud:
     pick = lambda a: None if a is None else a[keep]  # noqa: E731
-    return RawCloud(raw.xyz[keep], pick(raw.colors), pick(raw.intensity), pick(raw.classification), raw.crs)
+    return RawCloud(raw.xyz[keep], pick(raw.colors), pick(raw.intensity), pick(raw.classification), raw.crs,
+                    raw.float32_coords)
 
 
 def finish(path, raw: RawCloud, classes=None, max_points: int | None = None,
@@ -137,7 +139,22 @@ def finish(path, raw: RawCloud, classes=None, max_points: int | None = None,
         classification=raw.classification,
         dropped_nonfinite=dropped,
         crs=raw.crs,
+        warnings=_precision_warnings(raw, lo, hi),
     )
+
+
+def _precision_warnings(raw: RawCloud, lo, hi) -> list[str]:
+    """A note when single-precision coordinates are rounded coarser than a millimetre in the file."""
+    if not raw.float32_coords:
+        return []
+    reach = float(np.max(np.abs(np.stack([lo, hi]))))
+    if not reach > 0:
+        return []
+    step = 2.0 ** (np.floor(np.log2(reach)) - 23)  # spacing of float32 values just below ``reach``
+    if step <= 1e-3:
+        return []
+    return [f"coordinates are stored as 32-bit floats: at {reach:,.0f} m they are rounded to {step * 1000:.0f} mm "
+            "steps in the file (store double precision, or coordinates in a local frame)"]
 
 
 def _bounds(xyz: np.ndarray):

@@ -126,8 +126,11 @@ def _raw_from_fields(path, get, names) -> RawCloud:
     if None in xyz_names:
         raise fail(path, f"PLY vertex element has no x, y, z properties (it has: {', '.join(names)})")
     xyz = np.empty((len(get(xyz_names[0])), 3), dtype=np.float64)
+    single = False
     for k, n in enumerate(xyz_names):
-        xyz[:, k] = get(n)
+        col = np.asarray(get(n))
+        single |= col.dtype.kind == "f" and col.dtype.itemsize < 8
+        xyz[:, k] = col
     colors = None
     for trio in _COLOR_NAMES:
         found = [_find(names, (c,)) for c in trio]
@@ -141,6 +144,7 @@ def _raw_from_fields(path, get, names) -> RawCloud:
         colors=colors,
         intensity=None if inten is None else np.asarray(get(inten), dtype=np.float32),
         classification=None if cls is None else np.asarray(get(cls)).astype(np.uint8),
+        float32_coords=single,
     )
 
 

@@ -135,4 +135,5 @@ def read_npy(path: str | os.PathLike) -> RawCloud:
         raise fail(p, f".npy array has non-numeric dtype {arr.dtype}")
     if arr.ndim != 2 or arr.shape[1] < 3:
         raise fail(p, f".npy array must be N x 3 (or wider), got shape {arr.shape}")
-    return RawCloud(xyz=np.array(arr[:, :3], dtype=np.float64))
+    return RawCloud(xyz=np.array(arr[:, :3], dtype=np.float64),
+                    float32_coords=arr.dtype.kind == "f" and arr.dtype.itemsize < 8)
