@@ -25,7 +25,7 @@ lines are fitted on the raw paths).  Writes <name>_clean.txt and
 
 Every step can be switched off (--no-fit, --no-split, --no-merge,
 --no-joints, --no-spurs, --no-gaps, --no-classify) and every length is in
-metres, every angle in degrees (see towerskel clean --help).
+metres, every angle in degrees (all listed below).
 
 "sparse r": a resolution above 0.15 m (sparse airborne laser clouds, where a voxel stands
 for the point spacing, not the member width) scales the lengths by smaller multiples.
