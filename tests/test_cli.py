@@ -334,3 +334,11 @@ def test_convert_text_to_dxf_and_back(tmp_path, capsys):
     assert code == 2 and "refusing to overwrite" in err
     code, _, err = _run(capsys, "convert", src, tmp_path / "a.obj")
     assert code == 2 and "unknown lattice file type '.obj'" in err
+
+
+def test_unknown_option_is_reported_with_the_sub_command_usage(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["stats", "cloud.ply", "-r", "0.1", "-t", "1"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert "usage: towerskel stats" in err and "towerskel stats: error: unrecognized arguments: -t 1" in err
