@@ -342,3 +342,15 @@ def test_unknown_option_is_reported_with_the_sub_command_usage(capsys):
     assert e.value.code == 2
     err = capsys.readouterr().err
     assert "usage: towerskel stats" in err and "towerskel stats: error: unrecognized arguments: -t 1" in err
+
+
+def test_output_folder_blocked_by_a_file_names_the_file(tmp_path):
+    from towerskel.core.errors import TowerSkelError
+
+    f = tmp_path / "tower.ply"
+    f.write_text("not a folder\n")
+    for out in (f, f / "sub"):
+        with pytest.raises(TowerSkelError, match="a file of that name is in the way") as e:
+            OutputSet([out / "x.txt"]).prepare()
+        assert str(e.value).startswith(str(f))
+    assert f.read_text() == "not a folder\n"

@@ -75,6 +75,9 @@ class OutputSet:
         """Check, then create the output folders."""
         self.check()
         for folder in {p.parent for p in self.paths}:
+            blocker = next((q for q in (folder, *folder.parents) if q.exists()), None)
+            if blocker is not None and not blocker.is_dir():
+                raise TowerSkelError("cannot create the output folder: a file of that name is in the way", blocker)
             try:
                 folder.mkdir(parents=True, exist_ok=True)
             except OSError as exc:
