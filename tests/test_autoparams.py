@@ -168,3 +168,10 @@ def test_a_given_resolution_too_fine_for_memory_is_refused_before_the_trial_voxe
             warnings.simplefilter("error")
             with pytest.raises(ParameterError, match="coarser resolution"):
                 choose_parameters(cloud, resolution=r)
+
+
+def test_too_few_points_for_automatic_parameters_says_what_to_do():
+    from towerskel.core.cloud import PointCloud
+
+    with pytest.raises(TowerSkelError, match="at least 100 .*give the resolution and the threshold yourself"):
+        choose_parameters(PointCloud(np.random.default_rng(0).uniform(0, 1, (50, 3)), source="c.ply"))
