@@ -199,7 +199,8 @@ def choose_parameters(cloud: PointCloud, resolution: float | None = None, thresh
     xyz = cloud.xyz if isinstance(cloud, PointCloud) else np.asarray(cloud, dtype=np.float64).reshape(-1, 3)
     src = getattr(cloud, "source", "") or None
     if len(xyz) < 100:
-        raise TowerSkelError(f"the cloud has {len(xyz)} points; automatic parameters need at least 100 (give the resolution and the threshold yourself)", path=src)
+        raise TowerSkelError(f"the cloud has {len(xyz)} points; automatic parameters need at least 100 "
+                             "(give the resolution and the threshold yourself)", path=src)
     spacing = measure_spacing(xyz)
     th = measure_thickness(xyz)
     T = th["thickness"]
