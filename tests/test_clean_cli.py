@@ -58,3 +58,16 @@ def test_clean_errors(tower, capsys):
     assert main(["clean", str(d / "tower.ply"), "--merge-angle", "95", "-o", str(d / "x")]) == 2
     assert "merge_angle" in capsys.readouterr().err
     assert main(["clean", str(d / "missing.ply"), "-o", str(d / "y")]) == 2
+
+
+def test_clean_non_numeric_resolution_or_threshold_is_a_one_line_error(tmp_path, capsys):
+    from towerskel.core.cli import main
+    from towerskel.core.export.text_format import write_lattice_text
+    from towerskel.core.lattice import Lattice
+
+    raw = write_lattice_text(Lattice(np.array([[0.0, 0, 0], [0, 0, 2]]), np.array([[0, 1]])), tmp_path / "raw.txt")
+    np.save(tmp_path / "c.npy", np.random.default_rng(0).uniform(0, 1, (200, 3)))
+    for args in (["--raw", str(raw), "-r", "abc"], [str(tmp_path / "c.npy"), "-r", "0.1", "-t", "abc"]):
+        assert main(["clean", *args, "-q", "-o", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("error: ") and "must be a" in err, err

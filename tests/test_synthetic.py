@@ -330,3 +330,13 @@ def test_sample_cloud_refuses_nan_noise():
     for kw in ({"noise": math.nan}, {"noise": math.inf}, {"blob_fraction": math.nan}):
         with pytest.raises(ParameterError):
             sample_cloud(truth, 1000, seed=0, **kw)
+
+
+def test_negative_seed_is_a_one_line_error(tmp_path, capsys):
+    with pytest.raises(ParameterError, match="seed"):
+        sample_cloud(build_tower(TowerSpec()), 1000, seed=-1)
+    for cmd in ("generate", "demo"):
+        assert main([cmd, "--points", "1000", "--seed", "-1", "-q", "-o", str(tmp_path / cmd)]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("error: seed must be a whole number >= 0") and "Traceback" not in err
+        assert not any((tmp_path / cmd).glob("*.ply"))

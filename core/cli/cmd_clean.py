@@ -121,15 +121,15 @@ def run(args) -> int:
             for w in cloud.warnings if cloud is not None else []:
                 common.warn(f"{cloud.source}: {w}")
             if args.resolution != "auto":
-                cp.resolution = check_resolution(float(args.resolution))
+                cp.resolution = check_resolution(args.resolution)
             lat = clean_lattice(raw, cloud, cp, progress=progress)
         else:
             with progress.step("read"):
                 cloud = read_cloud(args.cloud, classes=args.classes)
             for w in cloud.warnings:
                 common.warn(f"{cloud.source}: {w}")
-            r = None if args.resolution == "auto" else check_resolution(float(args.resolution))
-            t = None if args.threshold == "auto" else check_threshold(float(args.threshold))
+            r = None if args.resolution == "auto" else check_resolution(args.resolution)
+            t = None if args.threshold == "auto" else check_threshold(args.threshold)
             res = run_pipeline(cloud, PipelineParams(resolution=r, threshold=t, clean=True, clean_params=cp),
                                progress=progress)
             lat = res.clean_lattice

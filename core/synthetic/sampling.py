@@ -150,6 +150,8 @@ def sample_cloud(
     if not 0 <= falloff < 1 or variation < 0 or not 0 <= gap_fraction <= 1:
         raise ParameterError("density_falloff must lie in [0, 1), density_variation >= 0, gap_fraction in [0, 1]")
 
+    if seed is not None and not (isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) and seed >= 0):
+        raise ParameterError(f"seed must be a whole number >= 0, got {seed!r}")
     rng = np.random.default_rng(seed)
     a, d, length, width, depth, prof, u, v = _member_geometry(truth)
     k = truth.n_edges
