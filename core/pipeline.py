@@ -62,7 +62,7 @@ class PipelineParams:
         mbl = self.min_branch_length
         try:
             ok = float(mbl) == int(mbl) and int(mbl) >= 0
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):  # also NaN and inf
             ok = False
         if not ok:
             raise ParameterError(f"min_branch_length must be a whole number of voxels >= 0, got {mbl!r}")

@@ -216,3 +216,12 @@ def test_cancel_from_progress():
 
     with pytest.raises(Cancelled):
         clean_lattice(raw_like(X_PANEL), sample_members(X_PANEL), progress=stop)
+
+
+def test_a_given_axis_of_huge_components_is_still_a_direction():
+    # (1e300, 0, 1e300) overflowed the length check; it is the direction (1, 0, 1)
+    raw = raw_like(X_PANEL)
+    a = clean_lattice(raw, None, CleanParams(axis=(1.0, 0.0, 1.0)))
+    b = clean_lattice(raw, None, CleanParams(axis=(1e300, 0.0, 1e300)))
+    assert a.meta["classification"]["axis"] == pytest.approx(b.meta["classification"]["axis"])
+    assert list(a.edge_class) == list(b.edge_class)

@@ -354,3 +354,13 @@ def test_output_folder_blocked_by_a_file_names_the_file(tmp_path):
             OutputSet([out / "x.txt"]).prepare()
         assert str(e.value).startswith(str(f))
     assert f.read_text() == "not a folder\n"
+
+
+@pytest.mark.parametrize("cmd", ["run", "sweep"])
+def test_min_branch_nan_or_inf_is_a_one_line_error(tmp_path, capsys, cmd):
+    np.save(tmp_path / "c.npy", np.random.default_rng(0).uniform(0, 1, (200, 3)))
+    for v in ("nan", "inf"):
+        assert main([cmd, str(tmp_path / "c.npy"), "-r", "0.2", "-t", "1", "--min-branch", v, "-q",
+                     "-o", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("error: --min-branch must be a whole number") and "Traceback" not in err

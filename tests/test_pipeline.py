@@ -262,3 +262,11 @@ def test_small_default_tower_gives_one_frame_from_foot_to_top():
     from scipy.spatial import cKDTree
 
     assert cKDTree(cloud.xyz).query(lat.nodes)[0].max() < 0.10 * np.sqrt(3)
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -1, 1.5])
+def test_min_branch_length_nan_or_inf_is_a_parameter_error(bad):
+    from towerskel.core.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="min_branch_length"):
+        PipelineParams(resolution=0.1, threshold=1, min_branch_length=bad).validate()

@@ -340,3 +340,15 @@ def test_negative_seed_is_a_one_line_error(tmp_path, capsys):
         err = capsys.readouterr().err
         assert err.startswith("error: seed must be a whole number >= 0") and "Traceback" not in err
         assert not any((tmp_path / cmd).glob("*.ply"))
+
+
+def test_absurd_sizes_and_point_counts_are_refused_up_front(tmp_path, capsys):
+    for h in (1e-300, 0.5, 1e300):
+        with pytest.raises(ParameterError, match="height"):
+            TowerSpec(height=h)
+    with pytest.raises(ParameterError, match="points would need"):
+        sample_cloud(build_tower(TowerSpec()), 10**15, seed=0)
+    for args in (["--points", "1e300"], ["--points", "1000", "--height", "1e300"], ["--points", "1000", "--height", "1e-300"]):
+        assert main(["generate", *args, "-q", "-o", str(tmp_path / "g")]) == 2, args
+        err = capsys.readouterr().err
+        assert err.startswith("error: ") and "Traceback" not in err, (args, err)

@@ -36,7 +36,8 @@ def _principal(dirs, w):
 
 def estimate_axis(nodes, edges, cloud_xyz=None, given=None):
     if given is not None:
-        a = unit(np.asarray(given, dtype=np.float64))
+        g = np.asarray(given, dtype=np.float64)
+        a = unit(g / np.abs(g).max())  # scaled first: (1e300, 0, 1) is a direction too
         return a if a[2] >= 0 else -a
     a = np.array([0.0, 0.0, 1.0])
     pts = cloud_xyz if cloud_xyz is not None and len(cloud_xyz) > 100 else nodes

@@ -16,6 +16,8 @@ r = 0.75 m); the sparse multiples are smaller (:data:`SPARSE_MULTIPLES`).
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import asdict, dataclass, fields, replace
 
 from ..errors import ParameterError
@@ -138,7 +140,8 @@ class CleanParams:
                 raise ParameterError(f"clean: {name} must be in degrees between 0 and 90, got {getattr(self, name)}")
         if self.fit_iterations > 20:
             raise ParameterError("clean: fit_iterations must be <= 20")
-        if self.axis is not None and (len(self.axis) != 3 or not 0 < sum(float(a) ** 2 for a in self.axis) < float("inf")):
+        if self.axis is not None and (len(self.axis) != 3 or not all(math.isfinite(float(a)) for a in self.axis)
+                                      or not any(float(a) for a in self.axis)):
             raise ParameterError(f"clean: axis must be a non-zero (x, y, z) direction, got {self.axis}")
 
     def as_dict(self) -> dict:

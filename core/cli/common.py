@@ -46,7 +46,7 @@ def check_thresholds(values) -> list[int]:
 def check_min_branch(value) -> int:
     if value is None:
         return 0
-    if value < 0 or value != int(value):
+    if not (0 <= value < float("inf")) or value != int(value):  # also NaN
         raise ParameterError(f"--min-branch must be a whole number of voxels >= 0, got {value:g}")
     return int(value)
 

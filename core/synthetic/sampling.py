@@ -91,6 +91,10 @@ def _perimeter(code, w, dd):
     return np.where(code == 0, 4 * w, np.where(code == 1, 2 * (w + dd), math.pi * w))
 
 
+#: generous peak bytes per sampled point (coordinates, labels, temporaries)
+SAMPLING_BYTES_PER_POINT = 160
+
+
 def sample_cloud(
     truth: Lattice,
     n_points: int,
@@ -132,6 +136,12 @@ def sample_cloud(
     n_points = int(n_points)
     if n_points < 1:
         raise ParameterError(f"the cloud needs at least one point, got {n_points}")
+    from ..voxels import memory_limit_bytes
+
+    if n_points * SAMPLING_BYTES_PER_POINT > memory_limit_bytes():  # refused up front, not by numpy midway
+        most = memory_limit_bytes() // SAMPLING_BYTES_PER_POINT
+        raise ParameterError(f"{n_points:.3g} points would need about {n_points * SAMPLING_BYTES_PER_POINT / 1e9:.3g} GB "
+                             f"to sample; at most {most:,} fit in this machine's memory limit")
     if truth.n_edges == 0:
         raise ParameterError("the truth lattice has no members to sample")
     spec = TowerSpec.from_dict(truth.meta["spec"]) if "spec" in (truth.meta or {}) else TowerSpec()

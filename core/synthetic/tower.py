@@ -124,6 +124,9 @@ class TowerSpec:
                 raise ParameterError(f"{f.name} must be finite, got {v}")
         if self.height <= 0 or min(self.base) <= 0 or min(self.top) <= 0:
             raise ParameterError("height, base and top sizes must be positive")
+        if not (1.0 <= self.height <= 1000.0 and max(self.base) <= 100.0 and max(self.top) <= 100.0):
+            raise ParameterError(f"height must be 1-1000 m and base/top sizes at most 100 m, got height {self.height:g} m, "
+                                 f"base {self.base}, top {self.top}")
         if self.taper_levels < 0 or self.straight_levels < 0 or self.n_levels < 1:
             raise ParameterError("the tower needs at least one level")
         if self.level_heights is not None:
