@@ -139,7 +139,8 @@ def test_survey_outputs_never_overwrite_an_input_or_a_hand_edited_file(files, ca
     edited = d / "notes.json"
     edited.write_text("my notes\n")
     assert main(["c2c", str(d / "cloud.ply"), str(d / "strip2.ply"), "--json", str(edited)]) == 2
-    assert "refusing to overwrite" in capsys.readouterr().err and edited.read_text() == "my notes\n"
+    err = capsys.readouterr().err
+    assert "refusing to overwrite" in err and " -o " not in err and edited.read_text() == "my notes\n"
     for _ in range(2):
         assert main(["c2c", str(d / "cloud.ply"), str(d / "strip2.ply"), "--json", str(d / "c.json"),
                      "--csv", str(d / "c.csv")]) == 0

@@ -69,7 +69,7 @@ class OutputSet:
                 raise TowerSkelError("an output file name is taken by a folder", p)
             if p.exists() and not self.force and not written_by_towerskel(p):
                 raise TowerSkelError("exists and was not written by this tool or was edited since; "
-                                     "refusing to overwrite it (use --force, or -o for another folder)", p)
+                                     "refusing to overwrite it (use --force, or write to another file or folder)", p)
 
     def prepare(self) -> None:
         """Check, then create the output folders."""
