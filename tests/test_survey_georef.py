@@ -299,3 +299,16 @@ def test_bar_with_non_finite_ends_or_centre_is_refused_as_such():
         bar_scale([np.nan, 0, 0], p2, 1.0)  # not "the two bar ends coincide"
     with pytest.raises(ParameterError, match="finite"):
         bar_scale(p1, p2, 1.0, centre=[np.nan, 0, 0])  # not a transform with a NaN translation
+
+
+def test_point_file_that_is_a_folder_or_not_utf8_says_so(tmp_path):
+    from towerskel.core.survey import load_transform, read_points
+
+    (tmp_path / "d.csv").mkdir()
+    (tmp_path / "u16.csv").write_bytes("id,x,y,z\nA,1,2,3\n".encode("utf-16"))
+    with pytest.raises(InputFileError, match="is a folder, expected a point CSV"):
+        read_points(tmp_path / "d.csv")
+    with pytest.raises(InputFileError, match="not UTF-8 text"):
+        read_points(tmp_path / "u16.csv")
+    with pytest.raises(InputFileError, match="is a folder, expected a transform file"):
+        load_transform(tmp_path / "d.csv")

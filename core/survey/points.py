@@ -155,8 +155,12 @@ def read_points(path: str | os.PathLike) -> ControlPoints:
         text = path.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
         raise InputFileError("file not found", path) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputFileError(f"cannot read: {exc}", path) from None
+    except IsADirectoryError:
+        raise InputFileError("is a folder, expected a point CSV", path) from None
+    except UnicodeDecodeError:
+        raise InputFileError("not UTF-8 text (save it as UTF-8 or plain ASCII)", path) from None
+    except OSError as exc:
+        raise InputFileError(f"cannot read: {exc.strerror or exc}", path) from None
     return parse_points(text, path)
 
 

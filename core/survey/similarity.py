@@ -188,8 +188,12 @@ def load_transform(path: str | os.PathLike) -> Similarity:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise InputFileError("transform file not found", path) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputFileError(f"cannot read: {exc}", path) from None
+    except IsADirectoryError:
+        raise InputFileError("is a folder, expected a transform file", path) from None
+    except UnicodeDecodeError:
+        raise InputFileError("not UTF-8 text (save it as UTF-8 or plain ASCII)", path) from None
+    except OSError as exc:
+        raise InputFileError(f"cannot read: {exc.strerror or exc}", path) from None
     s = text.lstrip()
     if s.startswith("{") or s.startswith("["):
         try:
