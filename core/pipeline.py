@@ -206,8 +206,13 @@ def empty_warnings(filtered: FilteredVoxels, skel: Skeleton | None, lattice: Lat
                 f"no voxel is kept and the graph is empty; use a threshold of at most {mx}"]
     out = []
     if lattice is not None and lattice.n_edges == 0:
-        out.append(f"the skeleton ({0 if skel is None else skel.n_voxels} voxels) gave no beams: "
-                   "the kept voxels are too few or too scattered at this resolution and threshold")
+        if g.n_active == 1:
+            out.append(f"all points fall in one voxel of {g.resolution:g} m (grid {'x'.join(map(str, g.dims))}): "
+                       "no beams; use a finer resolution")
+        else:
+            nv = 0 if skel is None else skel.n_voxels
+            out.append(f"the skeleton ({nv} voxel{'' if nv == 1 else 's'}) gave no beams: "
+                       "the kept voxels are too few or too scattered at this resolution and threshold")
     if lattice is not None:
         loops = int(lattice.meta.get("graph_ignored_loops", 0))
         if loops:

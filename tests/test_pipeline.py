@@ -270,3 +270,13 @@ def test_min_branch_length_nan_or_inf_is_a_parameter_error(bad):
 
     with pytest.raises(ParameterError, match="min_branch_length"):
         PipelineParams(resolution=0.1, threshold=1, min_branch_length=bad).validate()
+
+
+def test_all_points_in_one_voxel_says_to_use_a_finer_resolution():
+    from towerskel.core.cloud import PointCloud
+
+    cloud = PointCloud(np.random.default_rng(0).uniform(0, 1, (500, 3)))
+    res = run_pipeline(cloud, PipelineParams(resolution=10.0, threshold=1))
+    assert res.lattice.n_edges == 0
+    w = res.report()["warnings"]
+    assert any("all points fall in one voxel of 10 m (grid 1x1x1)" in x and "finer resolution" in x for x in w), w
