@@ -128,7 +128,7 @@ def test_survey_outputs_never_overwrite_an_input_or_a_hand_edited_file(files, ca
                ["accuracy", str(sv), str(pk), "--json", str(pk), "--force"],
                ["georef", str(sv), str(pk), "--json", str(sv), "--force"],
                ["georef", str(sv), str(pk), "--save-transform", str(pk)],
-               ["georef", str(sv), str(pk), "--apply", str(d / "cloud.ply"), "-o", str(sv)],
+               ["georef", str(sv), str(pk), "--csv", str(pk), "--force"],
                ["c2c", str(d / "cloud.ply"), str(d / "strip2.ply"), "--csv", str(d / "cloud.ply"), "--force"]]
     for args in refused:
         assert main(args) == 2, args
@@ -159,3 +159,19 @@ def test_c2c_json_is_strict_when_a_pair_does_not_overlap(tmp_path, capsys):
     assert "warning: pair 1-2: no point of a.ply is in the overlap" in capsys.readouterr().err
     pair = json.loads(text)["pairs"][0]
     assert pair["overlap"] == 0 and pair["mean_cm"] is None
+
+
+def test_apply_output_name_must_say_its_format(files, capsys):
+    d = files
+    lat = write_lattice_text(Lattice(np.array([[0.0, 0, 0], [1, 0, 0]]), np.array([[0, 1]])), d / "lat.txt")
+    base = ["georef", "--bar", "0", "0", "0", "1", "0", "0", "2"]
+    assert main(base + ["--apply", str(lat), "-o", str(d / "geo_out")]) == 2
+    assert "give a .ply name for a cloud, .dxf or .txt for a lattice" in capsys.readouterr().err
+    assert not (d / "geo_out").exists()
+    from towerskel.core.survey.files import write_cloud_or_lattice
+    from towerskel.core.errors import InputFileError
+
+    with pytest.raises(InputFileError, match="lattice is written as .dxf or lattice text .txt"):
+        write_cloud_or_lattice(d / "x.ply", read_lattice_text(lat))
+    assert main(base + ["--apply", str(lat), "-o", str(d / "geo.txt")]) == 0
+    assert read_lattice_text(d / "geo.txt").global_nodes()[1, 0] == pytest.approx(1.5)

@@ -99,6 +99,8 @@ def run(args) -> int:
         raise ParameterError("--apply needs -o OUT (the transformed file is never written over the input)")
     if args.output and not args.apply:
         raise ParameterError("-o is the output of --apply; give --apply CLOUD_OR_LATTICE")
+    if args.output and Path(args.output).suffix.lower() not in (".ply", ".dxf", ".txt"):
+        raise ParameterError(f"-o {args.output}: give a .ply name for a cloud, .dxf or .txt for a lattice")
     if args.apply and args.output and Path(args.apply).resolve() == Path(args.output).resolve():
         raise ParameterError("-o must differ from the --apply input (it is never overwritten)")
     targets = [args.save_transform, args.matrix, args.output, args.json]

@@ -49,6 +49,9 @@ def read_cloud_or_lattice(path: str | os.PathLike) -> PointCloud | Lattice:
 def write_cloud_or_lattice(path: str | os.PathLike, obj: PointCloud | Lattice) -> Path:
     p = Path(path)
     if isinstance(obj, Lattice):
+        if p.suffix.lower() not in (".dxf", ".txt"):
+            raise InputFileError("a transformed lattice is written as .dxf or lattice text .txt: give an output name "
+                                 "ending in one of them", p)
         if p.suffix.lower() == ".dxf":
             from ..export.dxf import write_dxf
             write_dxf(obj, p)
