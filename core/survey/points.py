@@ -148,20 +148,24 @@ def _header_columns(fields: list[str], path, row: int) -> dict[str, int]:
     return cols
 
 
-def read_points(path: str | os.PathLike) -> ControlPoints:
-    """Read a point CSV (see the module docstring for the format)."""
+def read_text_file(path: str | os.PathLike, what: str) -> str:
+    """The text of a small UTF-8 input file; every failure is one InputFileError naming ``what`` was expected."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8-sig")
+        return path.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
-        raise InputFileError("file not found", path) from None
+        raise InputFileError(f"{what} not found", path) from None
     except IsADirectoryError:
-        raise InputFileError("is a folder, expected a point CSV", path) from None
+        raise InputFileError(f"is a folder, expected a {what}", path) from None
     except UnicodeDecodeError:
         raise InputFileError("not UTF-8 text (save it as UTF-8 or plain ASCII)", path) from None
     except OSError as exc:
         raise InputFileError(f"cannot read: {exc.strerror or exc}", path) from None
-    return parse_points(text, path)
+
+
+def read_points(path: str | os.PathLike) -> ControlPoints:
+    """Read a point CSV (see the module docstring for the format)."""
+    return parse_points(read_text_file(path, "point CSV"), Path(path))
 
 
 def parse_points(text: str, path: str | os.PathLike = "<text>") -> ControlPoints:

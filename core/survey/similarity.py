@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputFileError, ParameterError, TowerSkelError
+from .points import read_text_file
 
 FORMAT = "towerskel.similarity"
 
@@ -184,16 +185,7 @@ def save_transform(path: str | os.PathLike, t: Similarity, extra: dict | None = 
 def load_transform(path: str | os.PathLike) -> Similarity:
     """Read what :func:`save_transform` wrote, a JSON ``{"matrix": 4x4}`` or a plain-text 4x4 matrix."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputFileError("transform file not found", path) from None
-    except IsADirectoryError:
-        raise InputFileError("is a folder, expected a transform file", path) from None
-    except UnicodeDecodeError:
-        raise InputFileError("not UTF-8 text (save it as UTF-8 or plain ASCII)", path) from None
-    except OSError as exc:
-        raise InputFileError(f"cannot read: {exc.strerror or exc}", path) from None
+    text = read_text_file(path, "transform file")
     s = text.lstrip()
     if s.startswith("{") or s.startswith("["):
         try:
