@@ -99,13 +99,9 @@ def run(args) -> int:
         t0 = time.perf_counter()
         with progress.step("read"):
             cloud = read_cloud(made["cloud"])
-        read_seconds = time.perf_counter() - t0
-        t0 = time.perf_counter()
+        pre = {"read": time.perf_counter() - t0}
         resolution, threshold, reason, measured = common.resolve_parameters(cloud, resolution, threshold,
-                                                                            progress)
-        pre = {"read": read_seconds}
-        if reason:
-            pre["auto_params"] = time.perf_counter() - t0
+                                                                            progress, timings=pre)
         result, cleaned, report = common.run_job(
             cloud, resolution, threshold, min_branch, paths, outputs, progress, clean=args.clean,
             extra_report={"parameters_reason": reason, "auto_measurements": measured, "demo": {"preset": args.preset, "points": args.points,

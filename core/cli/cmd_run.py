@@ -65,13 +65,9 @@ def run(args) -> int:
     with common.make_progress(args) as progress:
         t0 = time.perf_counter()
         cloud = common.read_input(args, progress)
-        read_seconds = time.perf_counter() - t0
-        t0 = time.perf_counter()
+        pre = {"read": time.perf_counter() - t0}
         resolution, threshold, reason, measured = common.resolve_parameters(cloud, resolution, threshold,
-                                                                            progress)
-        pre = {"read": read_seconds}
-        if reason:
-            pre["auto_params"] = time.perf_counter() - t0
+                                                                            progress, timings=pre)
         extra = {"parameters_reason": reason, "auto_measurements": measured} if reason else {}
         result, cleaned, report = common.run_job(cloud, resolution, threshold, min_branch, paths, outputs, progress,
                                                  clean=args.clean, extra_report=extra, pre_timings=pre)

@@ -256,18 +256,22 @@ def parse_auto(value, check, name: str):
     return check(v)
 
 
-def resolve_parameters(cloud, resolution, threshold, progress):
+def resolve_parameters(cloud, resolution, threshold, progress, timings: dict | None = None):
     """Turn "auto" values into numbers with :func:`towerskel.core.autoparams.choose_parameters`.
 
-    Returns ``(resolution, threshold, reason or None, measurements or None)``.
+    Returns ``(resolution, threshold, reason or None, measurements or None)``; when a choice was
+    made and ``timings`` is given, its seconds go in ``timings["auto_params"]``.
     """
     if resolution != "auto" and threshold != "auto":
         return resolution, threshold, None, None
     from ..autoparams import choose_parameters
 
+    t0 = time.perf_counter()
     with progress.step("auto params"):
         auto = choose_parameters(cloud, resolution=None if resolution == "auto" else resolution,
                                  threshold=None if threshold == "auto" else threshold)
+    if timings is not None:
+        timings["auto_params"] = time.perf_counter() - t0
     return auto.resolution, auto.threshold, auto.reason, getattr(auto, "measurements", None)
 
 
