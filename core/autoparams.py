@@ -44,7 +44,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .cloud import PointCloud
+from .cloud import PointCloud, even_step
 from .errors import TowerSkelError, about
 from .voxel_parts import neighbour_pairs, voxel_parts
 from .voxels import VoxelGrid, check_grid_fits, check_resolution, grid_dims, min_max, voxelize
@@ -102,8 +102,15 @@ class AutoParams:
                 "regime": self.regime, "min_part_extent": self.min_part_extent, "measurements": self.measurements}
 
 
-def _subset(xyz: np.ndarray, n: int) -> np.ndarray:
-    return xyz if len(xyz) <= n else xyz[:: int(np.ceil(len(xyz) / n))]
+def _subset(xyz, n: int) -> np.ndarray:
+    """Every k-th point, at most ``n`` (``xyz``: an (N, 3) array or a :class:`PointCloud`, also a sample)."""
+    if isinstance(xyz, PointCloud):
+        return xyz.even_subset(n)
+    return xyz[:: even_step(len(xyz), n)]
+
+
+def _total(xyz) -> int:
+    return xyz.n_total if isinstance(xyz, PointCloud) else len(xyz)
 
 
 def measure_spacing(xyz: np.ndarray, sample: int = SAMPLE, queries: int = 20_000) -> float:
@@ -114,7 +121,7 @@ def measure_spacing(xyz: np.ndarray, sample: int = SAMPLE, queries: int = 20_000
     d, _ = tree.query(q, k=2)
     s = float(np.median(d[:, 1]))
     # on surfaces the spacing scales with 1 / sqrt(density)
-    return s * np.sqrt(len(sub) / len(xyz))
+    return s * np.sqrt(len(sub) / _total(xyz))
 
 
 def measure_thickness(xyz: np.ndarray, sample: int = SAMPLE, queries: int = 3000,
@@ -197,12 +204,24 @@ def mean_points_per_voxel(xyz: np.ndarray, resolution: float, sample: int = 1_00
             "occupied": int(len(counts))}
 
 
+def _members_sample(radius: float) -> int:
+    """Points of the subset :func:`measure_members` measures at ``radius``: a larger neighbourhood holds
+    more points, so the subset is thinned to keep it as cheap."""
+    return int(SAMPLE * RADII[0] / radius)
+
+
+def sample_sizes() -> tuple[int, ...]:
+    """The even subsets (of at most so many points) the automatic choice measures: what a sample of
+    a cloud read in blocks must hold (``towerskel.core.stream``)."""
+    return (SAMPLE,) + tuple(_members_sample(r) for r in RADII)
+
+
 def measure_members(xyz: np.ndarray) -> dict:
     """:func:`measure_thickness` at the smallest neighbourhood radius (of ``RADII``) at which the cloud
     shows line-like neighbourhoods: a blurred cloud needs a larger one to see its members as lines."""
     th = {}
-    for radius in RADII:  # a larger neighbourhood holds more points: thin the subset to keep it as cheap
-        th = measure_thickness(xyz, sample=int(SAMPLE * RADII[0] / radius), radius=radius)
+    for radius in RADII:
+        th = measure_thickness(xyz, sample=_members_sample(radius), radius=radius)
         th["radius"] = radius
         if th["line_like"] >= max(10, LINE_LIKE_SHARE * th.get("neighbourhoods", 0)):
             return th
@@ -308,25 +327,45 @@ def choose_threshold(grid: VoxelGrid, min_extent: float) -> tuple[int, str, dict
     return int(t), why, meas
 
 
-def choose_parameters(cloud: PointCloud, resolution: float | None = None, threshold: int | None = None) -> AutoParams:
-    """Resolution and threshold for ``cloud`` (either may be given to override it)."""
+class NeedsWholeCloud(TowerSkelError):
+    """The choice needs every point in memory (a sparse cloud), and it was given a sample."""
+
+
+def choose_parameters(cloud: PointCloud, resolution: float | None = None, threshold: int | None = None,
+                      *, grid_at=None) -> AutoParams:
+    """Resolution and threshold for ``cloud`` (either may be given to override it).
+
+    ``cloud`` may be an even sample of a cloud read in chunks (:attr:`PointCloud.is_sample`, made by
+    ``towerskel.core.stream``); ``grid_at(resolution)`` then gives the whole cloud's grid, and the
+    choice is the one the whole cloud in memory gets.  A sparse cloud's choice needs every point:
+    :class:`NeedsWholeCloud` is raised for a sample of one.
+    """
     with about(getattr(cloud, "source", "") or None):
-        return _choose(cloud, resolution, threshold)
+        return _choose(cloud, resolution, threshold, grid_at)
 
 
-def _choose(cloud, resolution, threshold) -> AutoParams:
-    xyz = cloud.xyz if isinstance(cloud, PointCloud) else np.asarray(cloud, dtype=np.float64).reshape(-1, 3)
+def _choose(cloud, resolution, threshold, grid_at=None) -> AutoParams:
+    if isinstance(cloud, PointCloud):
+        xyz, n_points, whole = cloud, cloud.n_total, not cloud.is_sample
+        pts = cloud.xyz
+    else:
+        xyz = pts = np.asarray(cloud, dtype=np.float64).reshape(-1, 3)
+        n_points, whole = len(xyz), True
+    if grid_at is None:
+        if not whole:
+            raise ValueError("a sample of a cloud needs grid_at, the whole cloud's grid")
+        grid_at = lambda r: voxelize(pts, r)  # noqa: E731
     src = getattr(cloud, "source", "") or None
-    if len(xyz) < 100:
-        raise TowerSkelError(f"the cloud has {len(xyz)} points; automatic parameters need at least 100 "
+    if n_points < 100:
+        raise TowerSkelError(f"the cloud has {n_points} points; automatic parameters need at least 100 "
                              "(give the resolution and the threshold yourself)", path=src)
-    lo, hi = min_max(xyz)
+    lo, hi = min_max(pts)
     if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
         raise TowerSkelError("the cloud has NaN or infinite coordinates", path=src)
     spacing = measure_spacing(xyz)
     th = measure_members(xyz)
     T, noise = th["thickness"], th["noise"]
-    meas = {"points": int(len(xyz)), "spacing": round(spacing, 5), "thickness": round(T, 4) if np.isfinite(T) else None,
+    meas = {"points": int(n_points), "spacing": round(spacing, 5), "thickness": round(T, 4) if np.isfinite(T) else None,
             "noise": round(noise, 4) if np.isfinite(noise) else None, "line_like_neighbourhoods": th["line_like"],
             "neighbourhood_radius": th.get("radius")}
     why = []
@@ -343,8 +382,11 @@ def _choose(cloud, resolution, threshold) -> AutoParams:
     meas["regime"] = "sparse" if sparse else "dense"
     meas["regime_evidence"] = evidence
     why.append(f"{meas['regime']} cloud ({evidence})")
+    if sparse and not whole and (resolution is None or threshold is None):
+        raise NeedsWholeCloud(f"a sparse cloud ({evidence}): the automatic parameters need every point in memory",
+                              path=src)
     if resolution is None and sparse:
-        sp = sparse_resolution(xyz, spacing)
+        sp = sparse_resolution(pts, spacing)
         resolution = sp["resolution"]
         meas.update({"sparse_largest_share": round(sp["largest_share"], 4), "sparse_components": sp["components"],
                      "sparse_rungs_tried": sp["rungs_tried"]})
@@ -360,17 +402,18 @@ def _choose(cloud, resolution, threshold) -> AutoParams:
         why.append(text)
     else:  # refused here as voxelize would refuse it, before the trial voxelization below
         resolution = check_resolution(resolution)
-        check_grid_fits(grid_dims(lo, hi, resolution), resolution)
+        if whole:  # a sample's bounds are not the cloud's: the stream's grid checks its own
+            check_grid_fits(grid_dims(lo, hi, resolution), resolution)
         why.append(f"resolution {resolution:g} m given")
     grid = None
     if threshold is None and sparse:
-        vox = mean_points_per_voxel(xyz, resolution)
+        vox = mean_points_per_voxel(pts, resolution)
         meas.update({"mean_points_per_voxel": round(vox["mean"], 2), "median_points_per_voxel": round(vox["median"], 2)})
         threshold = 1
         why.append(f"threshold 1: every occupied voxel is kept (sparse cloud, mean {vox['mean']:.1f} points "
                    "per occupied voxel; a higher threshold cuts the members)")
     elif threshold is None:
-        grid = voxelize(xyz, resolution)
+        grid = grid_at(resolution)
         meas.update({"mean_points_per_voxel": round(grid.n_points / grid.n_active, 2),
                      "median_points_per_voxel": float(np.median(grid.counts))})
         threshold, text, tm = choose_threshold(grid, MIN_PART_EXTENT)

@@ -33,6 +33,12 @@ def choose_offset(global_xyz: np.ndarray) -> np.ndarray:
     return np.floor(lo)
 
 
+def even_step(n_total: int, n: int) -> int:
+    """Stride of the even subset of at most ``n`` of ``n_total`` points (1: all of them)."""
+    n_total, n = int(n_total), max(int(n), 1)
+    return 1 if n_total <= n else -(-n_total // n)
+
+
 @dataclass
 class PointCloud:
     """Points in local float64 coordinates plus optional per-point attributes."""
@@ -46,6 +52,11 @@ class PointCloud:
     dropped_nonfinite: int = 0  # points dropped by the reader for NaN/inf
     crs: str | None = None  # e.g. "EPSG:28992" when the file says so
     warnings: list = field(default_factory=list)  # reader's notes on the data (e.g. float32 rounding)
+    #: When this cloud is an even *sample* of a larger one (a cloud read in chunks, see
+    #: ``towerskel.core.stream``): the number of points of the whole cloud, and each kept point's
+    #: index in it.  0 / None: this is the whole cloud.
+    total_points: int = 0
+    sample_index: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self):
         self.xyz = np.ascontiguousarray(self.xyz, dtype=np.float64).reshape(-1, 3)
@@ -60,6 +71,30 @@ class PointCloud:
 
     def __len__(self) -> int:
         return len(self.xyz)
+
+    @property
+    def n_total(self) -> int:
+        """Points of the whole cloud (``len(self)`` unless this is a sample of a larger one)."""
+        return int(self.total_points) if self.sample_index is not None else len(self.xyz)
+
+    @property
+    def is_sample(self) -> bool:
+        return self.sample_index is not None
+
+    def even_subset(self, n: int) -> np.ndarray:
+        """The local coordinates of every k-th point of the whole cloud, ``k = ceil(N / n)`` (all of them
+        when ``N <= n``): the one rule for an even subset of at most ``n`` points.
+
+        A sample cloud answers from the points it holds, which must include that subset (the stream
+        collects the subsets its consumers ask for, see ``towerskel.core.stream``).
+        """
+        step = even_step(self.n_total, n)
+        if self.sample_index is None:
+            return self.xyz if step == 1 else self.xyz[::step]
+        pick = self.sample_index % step == 0
+        if int(pick.sum()) != -(-self.n_total // step):
+            raise ValueError(f"this sample of {self.n_total} points does not hold every {step}-th point")
+        return self.xyz[pick]
 
     def global_xyz(self) -> np.ndarray:
         return self.xyz + self.offset

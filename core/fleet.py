@@ -50,6 +50,7 @@ class FleetOptions:
     formats: tuple = ("dxf", "txt", "json")
     classes: list | None = None
     force: bool = False
+    stream: bool | None = None  # read in blocks (JobSpec.stream)
 
 
 @dataclass
@@ -173,7 +174,7 @@ def process_tower(source: str, outdir: str, options: FleetOptions) -> dict:
             paths = output_paths(Path(outdir) / name, name, options.formats, clean=options.clean)
             job = run_job(JobSpec(
                 cloud=path, classes=options.classes, clean=options.clean, outputs=paths, force=options.force,
-                protect=(path,), min_part_extent=options.min_part_extent,
+                protect=(path,), min_part_extent=options.min_part_extent, stream=options.stream,
                 params=PipelineParams(resolution=options.resolution, threshold=options.threshold,
                                       min_branch_length=options.min_branch_length)))
         p = job.pipeline

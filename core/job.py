@@ -94,7 +94,11 @@ class JobSpec:
         automatic choice recommends when it chose the parameters (1 m for a dense cloud), else
         ``params.min_part_extent``;
     bim: how the IFC, OpenSees and STAAD outputs model the clean lattice
-        (:class:`~towerskel.core.export.bim.BimOptions`; None: its defaults).
+        (:class:`~towerskel.core.export.bim.BimOptions`; None: its defaults);
+    stream: read a cloud file in blocks and voxelize it incrementally (``towerskel.core.stream``:
+        memory grows with the occupied voxels, not the points; the same lattices); None: when the
+        file declares at least ``stream.STREAM_MIN_POINTS`` points.  A format that is not read in
+        blocks (ascii PLY, COLMAP) is read whole, with a warning when streaming was asked for.
     """
 
     cloud: Any = None
@@ -110,6 +114,7 @@ class JobSpec:
     before_report: Callable[["JobResult"], dict] | None = None
     min_part_extent: float | None = None
     bim: Any = None
+    stream: bool | None = None
 
 
 @dataclass
@@ -135,7 +140,7 @@ def lattice_header(cloud: PointCloud | None, params: dict, stage: str, source: s
     from . import __version__
 
     return {"stage": stage, "source": cloud.source if cloud is not None else source,
-            "points": len(cloud) if cloud is not None else None, "crs": cloud.crs if cloud is not None else None,
+            "points": cloud.n_total if cloud is not None else None, "crs": cloud.crs if cloud is not None else None,
             "resolution": params.get("resolution"), "threshold": params.get("threshold"),
             "min_branch_length": params.get("min_branch_length"), "tool": f"towerskel {__version__}"}
 
@@ -148,6 +153,34 @@ def _load_cloud(source, classes) -> PointCloud:
     from .io import read_cloud
 
     return read_cloud(source, classes=classes)
+
+
+def _open_cloud(spec: JobSpec, progress=None):
+    """(the cloud, None) read whole, or (an even sample of it, its :class:`~.stream.StreamedCloud`)."""
+    src = spec.cloud
+    if isinstance(src, PointCloud) or callable(src) or spec.stream is False:
+        return _load_cloud(src, spec.classes), None
+    from . import stream
+
+    want = spec.stream
+    if want is None:
+        from .io.chunks import declared_points
+
+        n = declared_points(src)
+        want = n is not None and n >= stream.STREAM_MIN_POINTS
+    if not want:
+        return _load_cloud(src, spec.classes), None
+    from .autoparams import sample_sizes
+
+    sizes = sample_sizes() + (_clean_params(spec, None).max_fit_points, stream.SAMPLE_POINTS)
+    try:
+        sc = stream.StreamedCloud.open(src, spec.classes, sample_sizes=sizes, progress=progress)
+    except stream.NotStreamable:
+        cloud = _load_cloud(src, spec.classes)
+        cloud.warnings.append("read whole: this format is not read in blocks (LAS/LAZ, binary PLY, .npy and "
+                              "text are)")
+        return cloud, None
+    return sc.sample(sizes, progress), sc
 
 
 def _load_raw(raw) -> Lattice:
@@ -194,12 +227,19 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
         result = _clean_raw(spec, params, stages)
     else:
         with stages.stage("read"):
-            cloud = _load_cloud(spec.cloud, spec.classes)
+            cloud, streamed = _open_cloud(spec, lambda f: stages.progress("read", f))
         auto = None
         if params.resolution is None or params.threshold is None:
-            from .autoparams import choose_parameters
+            from .autoparams import NeedsWholeCloud, choose_parameters
 
-            auto = stages.run("auto_params", choose_parameters, cloud, params.resolution, params.threshold)
+            try:
+                auto = stages.run("auto_params", choose_parameters, cloud, params.resolution, params.threshold,
+                                  grid_at=None if streamed is None else
+                                  lambda r: streamed.voxelize(r, progress=lambda f: stages.progress("auto_params", f)))
+            except NeedsWholeCloud:  # a sparse cloud: small, and its choice needs every point
+                with stages.stage("read_whole"):
+                    cloud, streamed = _load_cloud(spec.cloud, spec.classes), None
+                auto = stages.run("auto_params", choose_parameters, cloud, params.resolution, params.threshold)
             params = replace(params, resolution=auto.resolution, threshold=auto.threshold)
             if spec.min_part_extent is None:
                 params = replace(params, min_part_extent=auto.min_part_extent)
@@ -207,8 +247,11 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
             params = replace(params, min_part_extent=spec.min_part_extent)
         if spec.clean:
             params = replace(params, clean=True, clean_params=spec.clean_params)
-        pr = run_pipeline(cloud, params.validate(), progress=stages.progress,
-                          grid=auto.grid if auto is not None else None)
+        grid = auto.grid if auto is not None else None
+        if grid is None and streamed is not None:
+            grid = stages.run("voxelize", streamed.voxelize, params.validate().resolution,
+                              progress=lambda f: stages.progress("voxelize", f))
+        pr = run_pipeline(cloud, params.validate(), progress=stages.progress, grid=grid)
         if auto is not None:
             auto.grid = None  # the pipeline result holds it
         stages.timings.update(pr.timings)
@@ -276,7 +319,7 @@ def _clean_raw(spec: JobSpec, params: PipelineParams, stages: StageTimer) -> Job
 
     with stages.stage("read"):
         raw = _load_raw(spec.raw)
-        cloud = _load_cloud(spec.cloud, spec.classes) if spec.cloud is not None else None
+        cloud = _open_cloud(spec)[0] if spec.cloud is not None else None
     if cloud is not None and raw.n_nodes:
         _check_same_place(raw, cloud, spec)
     cp = _clean_params(spec, params.resolution)
@@ -367,10 +410,12 @@ def build_report(spec: JobSpec, result: JobResult) -> dict:
                                                                            if not isinstance(spec.raw, Lattice)
                                                                            else "", "params": {}}
     if cloud is not None:
-        report.setdefault("cloud", {}).update({"source": cloud.source, "points": len(cloud),
+        report.setdefault("cloud", {}).update({"source": cloud.source, "points": cloud.n_total,
                                                "dropped_nonfinite": cloud.dropped_nonfinite,
                                                "warnings": list(cloud.warnings),
                                                "offset": cloud.offset.tolist(), "crs": cloud.crs})
+        if cloud.is_sample:  # read in blocks: what stood in for the points
+            report["cloud"].update({"read_in_blocks": True, "sample_points": len(cloud)})
     report["timings"] = dict(result.timings)
     report["total_seconds"] = sum(v for v in result.timings.values() if isinstance(v, (int, float)))
     if result.clean is not None:

@@ -272,7 +272,7 @@ def _run_pipeline(cloud, params, progress, grid) -> PipelineResult:
         params.resolution, params.threshold = ap.resolution, ap.threshold
         auto = ap.as_dict()
         grid = ap.grid
-    if grid is not None and grid.resolution == params.resolution and grid.n_points == len(cloud):
+    if grid is not None and grid.resolution == params.resolution and grid.n_points == cloud.n_total:
         stages.skip("voxelize")
     else:
         grid = stages.run("voxelize", voxelize, cloud.xyz, params.resolution)
@@ -297,7 +297,7 @@ def _run_pipeline(cloud, params, progress, grid) -> PipelineResult:
         skeleton_stats=skeleton_stats(st.skeleton) if st.skeleton is not None else SkeletonStats.empty(),
         graph_stats=graph_stats(st.lattice),
         source=cloud.source,
-        n_points=len(cloud),
+        n_points=cloud.n_total,
         offset=cloud.offset.copy(),
         grid=grid,
         filtered=st.filtered,

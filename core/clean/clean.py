@@ -78,9 +78,9 @@ def clean_lattice(raw: Lattice, cloud: PointCloud | None, params: CleanParams | 
                    min(len(cloud), p.max_fit_points) if cloud is not None else 0)
     xyz = np.zeros((0, 3))
     if cloud is not None and len(cloud):
-        xyz = cloud.xyz_at(raw.offset)
-        if len(xyz) > p.max_fit_points:
-            xyz = xyz[:: int(np.ceil(len(xyz) / p.max_fit_points))]  # an even subset, cheap
+        xyz = cloud.even_subset(p.max_fit_points)  # an even subset, cheap (also of a sample: see PointCloud)
+        if not np.array_equal(cloud.offset, raw.offset):
+            xyz = xyz + (cloud.offset - raw.offset)
     prog("clean", 0.0)
 
     def tick(name, frac):

@@ -99,6 +99,8 @@ def plots_wanted(args) -> bool:
 
 
 def add_pipeline_arguments(parser, resolution_default="auto", threshold_default="auto") -> None:
+    from ..stream import STREAM_MIN_POINTS
+
     g = parser.add_argument_group("pipeline parameters")
     g.add_argument("-r", "--resolution", metavar="R", default=resolution_default,
                    help=f"voxel side in metres, or 'auto' (default {resolution_default}): about half the member "
@@ -112,6 +114,10 @@ def add_pipeline_arguments(parser, resolution_default="auto", threshold_default=
                    help="noise removal before thinning: drop parts of the kept voxels shorter than M metres "
                         "(0: off, the method as published; default auto: 1 m when the parameters are chosen "
                         "for a dense cloud, else off)")
+    g.add_argument("--stream", action=argparse.BooleanOptionalAction, default=None,
+                   help="read the cloud file in blocks and voxelize it as it is read: memory grows with the "
+                        "occupied voxels, not the points (LAS/LAZ, binary PLY, .npy, text; the same lattice). "
+                        f"Default: for files of {STREAM_MIN_POINTS // 1_000_000} M points or more")
     g.add_argument("--min-branch", metavar="N", type=number, default=0,
                    help="prune branches ending in an end node that are at most N voxels long (default 0: keep all)")
 

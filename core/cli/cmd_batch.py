@@ -67,7 +67,8 @@ def run(args) -> int:
     summary_out.check()
     options = FleetOptions(resolution=params.resolution, threshold=params.threshold,
                            min_branch_length=params.min_branch_length, clean=args.clean,
-                           min_part_extent=arguments.min_part(args), classes=args.classes, force=args.force)
+                           min_part_extent=arguments.min_part(args), classes=args.classes, force=args.force,
+                           stream=args.stream)
     bar = _progress_bar(len(sources), args.quiet)
 
     def on_result(row, done, total):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import time
 from pathlib import Path
 
@@ -65,6 +66,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--classes", metavar="CODE", type=int, nargs="+", help="keep only these LAS classification codes")
     parser.add_argument("-r", "--resolution", default="auto", help="voxel side in metres, or auto (default)")
     parser.add_argument("-t", "--threshold", default="auto", help="min points per voxel, or auto (default)")
+    parser.add_argument("--stream", action=argparse.BooleanOptionalAction, default=None,
+                        help="read the cloud in blocks (memory grows with the occupied voxels, not the points; "
+                             "the same lattice); default: for very large files")
     parser.add_argument("--min-part", metavar="M", default="auto",
                         help="drop parts of the kept voxels shorter than M metres before thinning (0: off; "
                              "default auto: 1 m when the parameters are chosen for a dense cloud)")
@@ -116,7 +120,7 @@ def run(args) -> int:
     spec = JobSpec(cloud=args.fit_cloud if args.raw else args.cloud, raw=args.raw, classes=args.classes,
                    params=params, clean=True, clean_params=cp, outputs=paths, force=args.force,
                    min_part_extent=None if args.raw else arguments.min_part(args),
-                   protect=tuple(p for p in (args.cloud, args.raw, args.fit_cloud) if p))
+                   protect=tuple(p for p in (args.cloud, args.raw, args.fit_cloud) if p), stream=args.stream)
     t_start = time.perf_counter()
     with arguments.make_progress(args) as progress:
         job = run_job(spec, progress)

@@ -101,7 +101,8 @@ def run(args) -> int:
         else:
             spec = JobSpec(cloud=args.input, classes=args.classes, params=arguments.pipeline_params(args), clean=True,
                            outputs={"clean_txt": outdir / f"{stem}_clean.txt"}, force=args.force,
-                           min_part_extent=arguments.min_part(args), protect=protect)
+                           min_part_extent=arguments.min_part(args), protect=protect,
+                           stream=args.stream)
             job = run_job(spec, progress)
             lattice, cloud = job.clean, job.cloud
             written = list(job.written.values())

@@ -78,7 +78,8 @@ def run(args) -> int:
     formats = list(args.formats) + (["png"] if arguments.plots_wanted(args) else [])
     paths = output_paths(outdir, arguments.cloud_stem(args.cloud), formats, clean=args.clean)
     spec = JobSpec(cloud=args.cloud, classes=args.classes, params=params, clean=args.clean, outputs=paths,
-                   force=args.force, protect=(args.cloud,), min_part_extent=min_part, bim=bim_options)
+                   force=args.force, protect=(args.cloud,), min_part_extent=min_part, bim=bim_options,
+                   stream=args.stream)
     with arguments.make_progress(args) as progress:
         job = run_job(spec, progress)
     summary.warn_cloud(job.cloud)

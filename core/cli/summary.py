@@ -40,7 +40,7 @@ def elapsed(t0: float) -> float:
 
 def describe_cloud(cloud) -> str:
     off = cloud.offset
-    text = f"{cloud.source or 'cloud'}: {len(cloud):,} points"
+    text = f"{cloud.source or 'cloud'}: {cloud.n_total:,} points"
     if cloud.dropped_nonfinite:
         text += f" ({cloud.dropped_nonfinite:,} with NaN/inf coordinates dropped)"
     if any(off):

@@ -81,8 +81,12 @@ def check_file(path) -> None:
         raise fail(p, "file is not readable (permission denied)")
 
 
-def _classes_present(codes: np.ndarray) -> str:
-    vals, counts = np.unique(codes, return_counts=True)
+def _classes_present(codes: np.ndarray, counts: np.ndarray | None = None) -> str:
+    """"2 (10 pts), 6 (3 pts)": the codes present (with ``counts``: the codes and their point counts)."""
+    if counts is None:
+        vals, counts = np.unique(codes, return_counts=True)
+    else:
+        vals, counts = np.asarray(codes), np.asarray(counts)
     shown = ", ".join(f"{int(v)} ({int(c)} pts)" for v, c in zip(vals[:20], counts[:20]))
     return shown + (", ..." if len(vals) > 20 else "") if len(vals) else "none"
 

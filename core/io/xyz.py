@@ -16,6 +16,7 @@ from __future__ import annotations
 import os
 import re
 import warnings
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -28,7 +29,18 @@ def _split(line: str, delim: str | None) -> list[str]:
     return [t.strip() for t in line.split(delim)] if delim else line.split()
 
 
-def read_xyz(path: str | os.PathLike) -> RawCloud:
+@dataclass
+class TextLayout:
+    """Where a text cloud's numbers are: lines to skip, the delimiter, the columns read and their roles."""
+
+    skip: int
+    delim: str | None
+    use: list
+    cols: dict  # "xyz" -> 3 column numbers, "rgb" -> 3, "intensity" -> 1
+
+
+def text_layout(path) -> TextLayout:
+    """The layout of a text cloud, from its first lines (see the module doc); errors name the file."""
     p = os.fspath(path)
     try:
         with open(p, "r", encoding="latin-1") as f:
@@ -81,18 +93,13 @@ def read_xyz(path: str | os.PathLike) -> RawCloud:
                 cols["intensity"] = [idx[k]]
                 break
     use = sorted({c for v in cols.values() for c in v})
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", UserWarning)  # "input contained no data": handled below
-            table = np.loadtxt(p, delimiter=delim, skiprows=skip, usecols=use, comments=("#", "//"),
-                               dtype=np.float64, ndmin=2, encoding="latin-1")
-    except ValueError:
-        raise fail(p, _first_bad_line(p, skip, delim, use)) from None
-    except OSError as exc:
-        raise fail(p, f"cannot read text cloud: {exc.strerror or exc}") from None
-    if len(table) == 0:
-        raise fail(p, "text file has a header but no data lines")
-    where = {c: k for k, c in enumerate(use)}
+    return TextLayout(skip=skip, delim=delim, use=use, cols=cols)
+
+
+def rows_to_raw(table: np.ndarray, layout: TextLayout) -> RawCloud:
+    """The parsed columns ``layout.use`` of a text cloud as a RawCloud."""
+    cols = layout.cols
+    where = {c: k for k, c in enumerate(layout.use)}
     xyz = np.ascontiguousarray(table[:, [where[c] for c in cols["xyz"]]])
     colors = None
     if "rgb" in cols:
@@ -100,6 +107,23 @@ def read_xyz(path: str | os.PathLike) -> RawCloud:
         colors = colors_to_uint8(rgb[:, 0], rgb[:, 1], rgb[:, 2])
     inten = table[:, where[cols["intensity"][0]]].astype(np.float32) if "intensity" in cols else None
     return RawCloud(xyz=xyz, colors=colors, intensity=inten)
+
+
+def read_xyz(path: str | os.PathLike) -> RawCloud:
+    p = os.fspath(path)
+    layout = text_layout(p)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # "input contained no data": handled below
+            table = np.loadtxt(p, delimiter=layout.delim, skiprows=layout.skip, usecols=layout.use,
+                               comments=("#", "//"), dtype=np.float64, ndmin=2, encoding="latin-1")
+    except ValueError:
+        raise fail(p, _first_bad_line(p, layout.skip, layout.delim, layout.use)) from None
+    except OSError as exc:
+        raise fail(p, f"cannot read text cloud: {exc.strerror or exc}") from None
+    if len(table) == 0:
+        raise fail(p, "text file has a header but no data lines")
+    return rows_to_raw(table, layout)
 
 
 def _first_bad_line(path, skip: int, delim, use) -> str:

@@ -1,0 +1,311 @@
+"""A cloud too large to hold: read in blocks, voxelized incrementally, sampled evenly.
+
+Memory grows with the occupied voxels, not with the points or the bounding box.  A
+:class:`StreamedCloud` reads its file (``towerskel.core.io.chunks``) once to learn what the
+whole-file reader would: the points kept (class filter, NaN/inf, coordinates beyond the Earth),
+their bounds, the local offset and the reader's warnings.  After that:
+
+* :meth:`StreamedCloud.sample` reads it again and keeps every k-th point for each subset size asked
+  for (the automatic parameters' measurements, the clean stage's line fits, the pictures): a
+  :class:`~towerskel.core.cloud.PointCloud` marked as a sample (``total_points``, ``sample_index``)
+  whose :meth:`~towerskel.core.cloud.PointCloud.even_subset` gives exactly the subsets the whole
+  cloud gives;
+* :meth:`StreamedCloud.voxelize` reads it again and accumulates, block by block, every occupied
+  voxel's count and sum of coordinates: the :class:`~towerskel.core.voxels.VoxelGrid` of the whole
+  cloud, without its points.  The sums are added point by point in file order (``np.add.at``), as
+  the in-memory grid's ``bincount`` adds them, so the centres of mass -- and so the nodes, beams
+  and members -- are the same to the last bit.
+
+Voxel keys go through a dense int32 table over the grid when the grid is small enough
+(:data:`~towerskel.core.voxels.DENSE_COUNT_MAX_VOXELS`), else through sorted keys.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .cloud import PointCloud, choose_offset, even_step
+from .errors import InputFileError, about
+from .voxels import (DENSE_COUNT_MAX_VOXELS, VoxelGrid, _linear_index, check_grid_fits, check_resolution, grid_dims,
+                     min_max)
+
+#: Clouds whose file declares at least this many points are read in blocks by default
+#: (``JobSpec.stream`` None); below it the whole cloud is read, which is faster.
+STREAM_MIN_POINTS = 20_000_000
+#: Points of the even sample kept as the stand-in for the whole cloud (pictures, member sizes).
+SAMPLE_POINTS = 2_000_000
+
+
+class NotStreamable(InputFileError):
+    """The file's format is read whole (ascii PLY, COLMAP, unusual layouts)."""
+
+
+@dataclass
+class StreamedCloud:
+    """A cloud file read in blocks; see the module doc."""
+
+    path: str
+    classes: list | None = None
+    n_points: int = 0
+    lo: np.ndarray = field(default_factory=lambda: np.zeros(3))  # local bounds (global - offset)
+    hi: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    crs: str | None = None
+    dropped_nonfinite: int = 0
+    warnings: list = field(default_factory=list)
+    passes: int = 0  # reads of the file so far
+    _file: object = field(default=None, repr=False)
+    _sample: tuple | None = field(default=None, repr=False)  # (sizes, local xyz, indices) from the first pass
+
+    @classmethod
+    def open(cls, path, classes=None, min_points: int | None = None, chunk_points: int | None = None,
+             sample_sizes=None, progress=None) -> "StreamedCloud":
+        """Read ``path`` once for its counts, bounds and offset (the checks of ``read_cloud``).
+
+        ``sample_sizes``: also collect :meth:`sample` for them in that pass, where the file declares
+        its point count and keeps every point (else :meth:`sample` reads the file again).
+        ``progress(fraction)``: called after each block (here and in :meth:`sample`, :meth:`voxelize`)."""
+        from .io.chunks import CHUNK_POINTS, open_chunked
+        from .io.common import MIN_POINTS, check_file
+
+        p = os.fspath(path)
+        check_file(p)
+        with about(p):
+            cf = open_chunked(p, chunk_points or CHUNK_POINTS)
+        if cf is None:
+            raise NotStreamable("this format is read whole, not in blocks", p)
+        self = cls(path=p, classes=None if classes is None else list(np.atleast_1d(classes)), crs=cf.crs, _file=cf)
+        self._scan(MIN_POINTS if min_points is None else int(min_points), sample_sizes, progress)
+        return self
+
+    # -------------------------------------------------------------- reading
+
+    def _filtered(self):
+        """(global xyz, (points of the wanted classes, of them finite, of them kept), classification),
+        block by block: the points ``read_cloud`` keeps, in file order."""
+        from .io.common import MAX_COORDINATE
+
+        wanted = None if self.classes is None else np.unique(np.asarray(self.classes, dtype=np.int64))
+        for raw in self._file.blocks():
+            xyz = raw.xyz
+            if wanted is None:  # the usual block: finite bounds on Earth mean every point is kept
+                lo, hi = min_max(xyz)
+                if np.isfinite(lo).all() and np.isfinite(hi).all() and max(-lo.min(), hi.max()) <= MAX_COORDINATE:
+                    yield xyz, (len(xyz),) * 3, raw.classification
+                    continue
+            keep = None
+            if wanted is not None:
+                if raw.classification is None:
+                    raise InputFileError(f"a class filter ({', '.join(map(str, wanted))}) was given "
+                                         "but the file has no classification", self.path)
+                keep = np.isin(raw.classification, wanted)
+            finite = np.isfinite(xyz).all(axis=1)
+            near = (np.abs(np.where(finite[:, None], xyz, 0.0)) <= MAX_COORDINATE).all(axis=1)
+            ok = finite & near if keep is None else keep & finite & near
+            counts = (len(xyz) if keep is None else int(keep.sum()),
+                      int((finite if keep is None else keep & finite).sum()), int(ok.sum()))
+            yield (xyz if ok.all() else xyz[ok]), counts, raw.classification
+
+    def _scan(self, min_points: int, sample_sizes=None, progress=None) -> None:
+        from .io.common import MAX_COORDINATE, _classes_present, _precision_warnings
+
+        n_class = n_finite = n = 0
+        lo = np.full(3, np.inf)
+        hi = np.full(3, -np.inf)
+        present = np.zeros(256, dtype=np.int64)  # points per class code (uint8)
+        declared = self._file.declared_points
+        picker = _Picker(declared, sample_sizes) if sample_sizes and declared and self.classes is None else None
+        for xyz, (c, f, k), cls in self._filtered():
+            n_class, n_finite, n = n_class + c, n_finite + f, n + k
+            if self.classes is not None and cls is not None:
+                present += np.bincount(cls, minlength=256)
+            if len(xyz):
+                blo, bhi = min_max(xyz)
+                lo, hi = np.minimum(lo, blo), np.maximum(hi, bhi)
+                if picker is not None:
+                    picker.add(xyz)  # global for now: shifted to the offset once it is known
+            if progress is not None and declared:
+                progress(min(n_class / declared, 1.0) if self.classes is None else 0.5)
+        self.passes += 1
+        p = self.path
+        if self.classes is not None and n_class == 0:
+            codes = np.flatnonzero(present)
+            raise InputFileError(f"no points of class {', '.join(map(str, sorted(set(self.classes))))} "
+                                 f"(classes in file: {_classes_present(codes, present[codes])})", p)
+        if n_class and n_finite == 0:
+            raise InputFileError(f"all {n_class} points have NaN or infinite coordinates", p)
+        if n_finite and n == 0:
+            raise InputFileError(f"every point has a coordinate beyond ±{MAX_COORDINATE:.0e} m: not a point cloud "
+                                 "on Earth (wrong units or a corrupt file?)", p)
+        if n_class == 0:
+            raise InputFileError("file holds no points", p)
+        self.dropped_nonfinite = n_class - n_finite
+        far = n_finite - n
+        if n < min_points:
+            extra = f" ({self.dropped_nonfinite} NaN/inf points dropped)" if self.dropped_nonfinite else ""
+            raise InputFileError(f"only {n} point{'s' if n != 1 else ''}{extra}; at least {min_points} are needed", p)
+        self.n_points = n
+        self.offset = choose_offset(np.stack([lo, hi]))
+        self.lo, self.hi = lo - self.offset, hi - self.offset
+        if picker is not None and n == declared:  # every declared point kept: the sample is the one asked for
+            xyz, idx = picker.result()
+            if self.offset.any():
+                xyz -= self.offset  # in place, as the reader does
+            self._sample = (tuple(sample_sizes), xyz, idx)
+
+        class _Raw:  # what the reader's precision note looks at
+            float32_coords = self._file.float32_coords
+
+        self.warnings = _precision_warnings(_Raw, lo, hi) + (
+            [f"{far} point{'s' if far != 1 else ''} with a coordinate beyond ±{MAX_COORDINATE:.0e} m dropped "
+             "(not on Earth: a corrupt value or wrong units)"] if far else [])
+
+    def local_blocks(self, progress=None):
+        """The kept points' local coordinates (``global - offset``, as ``read_cloud`` gives), block by block."""
+        off = self.offset
+        shift = bool(off.any())
+        seen = 0
+        for xyz, _, _ in self._filtered():
+            if shift:
+                xyz = np.array(xyz, dtype=np.float64)  # our own copy, then in place as the reader does
+                xyz -= off
+            yield xyz
+            seen += len(xyz)
+            if progress is not None:
+                progress(min(seen / max(self.n_points, 1), 1.0))
+        self.passes += 1
+
+    # ----------------------------------------------------------- products
+
+    def sample(self, sizes=(SAMPLE_POINTS,), progress=None) -> PointCloud:
+        """An even sample holding, for every ``n`` in ``sizes``, every ``ceil(N / n)``-th point."""
+        if self._sample is not None and self._sample[0] == tuple(sizes):
+            _, xyz, idx = self._sample
+        else:
+            picker = _Picker(self.n_points, sizes)
+            with about(self.path):
+                for block in self.local_blocks(progress):
+                    picker.add(block)
+            if picker.seen != self.n_points:
+                raise InputFileError(f"the file changed while it was read ({self.n_points} points, then "
+                                     f"{picker.seen})", self.path)
+            xyz, idx = picker.result()
+        return PointCloud(xyz=xyz, offset=self.offset.copy(), source=self.path, crs=self.crs,
+                          dropped_nonfinite=self.dropped_nonfinite, warnings=list(self.warnings),
+                          total_points=self.n_points, sample_index=idx)
+
+    def voxelize(self, resolution, *, memory_limit: int | None = None,
+                 dense_table_max: int = DENSE_COUNT_MAX_VOXELS, progress=None) -> VoxelGrid:
+        """The whole cloud's grid at ``resolution`` (counts and coordinate sums; no points).
+
+        ``dense_table_max``: grids of up to so many voxels find a point's voxel through a dense int32
+        table (4 bytes per grid voxel), larger ones through sorted keys."""
+        r = check_resolution(resolution)
+        dims = grid_dims(self.lo, self.hi, r)
+        check_grid_fits(dims, r, memory_limit)
+        acc = _Accumulator(dims, dense_table_max)
+        with about(self.path):
+            for xyz in self.local_blocks(progress):
+                acc.add(xyz, _linear_index(xyz, self.lo, r, dims[1], dims[2], np.int64))
+        if acc.n_points != self.n_points:
+            raise InputFileError(f"the file changed while it was read ({self.n_points} points, then {acc.n_points})",
+                                 self.path)
+        linear, counts, sums = acc.result()
+        return VoxelGrid(origin=self.lo.copy(), resolution=r, dims=dims, linear=linear, counts=counts,
+                         point_voxel=None, n_points=self.n_points, xyz=None, _sums=sums)
+
+
+class _Picker:
+    """Every ``ceil(N / n)``-th point for each ``n`` of ``sizes``, collected block by block."""
+
+    def __init__(self, n_total: int, sizes):
+        self.steps = sorted({even_step(n_total, n) for n in sizes})
+        self.seen = 0
+        self.xyz, self.idx = [], []
+
+    def add(self, xyz: np.ndarray) -> None:
+        n = len(xyz)
+        pick = np.zeros(n, dtype=bool)
+        for s in self.steps:
+            pick[(-self.seen) % s:: s] = True  # the global indices that are multiples of s
+        self.xyz.append(xyz[pick])
+        self.idx.append(np.flatnonzero(pick) + self.seen)
+        self.seen += n
+
+    def result(self):
+        xyz = np.concatenate(self.xyz) if self.xyz else np.zeros((0, 3))
+        idx = np.concatenate(self.idx) if self.idx else np.zeros(0, dtype=np.int64)
+        return xyz, idx.astype(np.int64, copy=False)
+
+
+class _Accumulator:
+    """Counts and coordinate sums of the occupied voxels, grown block by block."""
+
+    def __init__(self, dims, dense_table_max: int):
+        nvox = int(dims[0]) * int(dims[1]) * int(dims[2])
+        self.lut = np.full(nvox, -1, dtype=np.int32) if nvox <= dense_table_max else None
+        self.sorted_keys = np.zeros(0, dtype=np.int64)  # sparse path: the keys in order, and their slots
+        self.sorted_slots = np.zeros(0, dtype=np.int64)
+        self.n = 0  # occupied voxels so far (slots 0..n-1, in order of first appearance)
+        self.keys = np.zeros(1024, dtype=np.int64)
+        self.counts = np.zeros(1024, dtype=np.int64)
+        self.sums = np.zeros((3, 1024))
+        self.n_points = 0
+
+    def _grow(self, new_keys: np.ndarray) -> np.ndarray:
+        """Slots for keys not seen before (appended)."""
+        k = len(new_keys)
+        need = self.n + k
+        if need > len(self.keys):
+            cap = max(need, 2 * len(self.keys))
+            self.keys = np.resize(self.keys, cap)
+            self.counts = np.concatenate([self.counts[: self.n], np.zeros(cap - self.n, dtype=np.int64)])
+            sums = np.zeros((3, cap))
+            sums[:, : self.n] = self.sums[:, : self.n]
+            self.sums = sums
+        slots = np.arange(self.n, need, dtype=np.int64)
+        self.keys[self.n: need] = new_keys
+        self.n = need
+        return slots
+
+    def _slots(self, lin: np.ndarray) -> np.ndarray:
+        if self.lut is not None:
+            slot = self.lut[lin]
+            new = slot < 0
+            if new.any():
+                fresh = np.unique(lin[new])
+                self.lut[fresh] = self._grow(fresh)
+                slot[new] = self.lut[lin[new]]
+            return slot
+        u, inv = np.unique(lin, return_inverse=True)
+        pos = np.searchsorted(self.sorted_keys, u)
+        hit = pos < len(self.sorted_keys)
+        hit[hit] = self.sorted_keys[pos[hit]] == u[hit]
+        slot_u = np.empty(len(u), dtype=np.int64)
+        slot_u[hit] = self.sorted_slots[pos[hit]]
+        if not hit.all():
+            fresh = u[~hit]
+            slot_u[~hit] = self._grow(fresh)
+            at = np.searchsorted(self.sorted_keys, fresh)
+            self.sorted_keys = np.insert(self.sorted_keys, at, fresh)
+            self.sorted_slots = np.insert(self.sorted_slots, at, slot_u[~hit])
+        return slot_u[inv.reshape(-1)]
+
+    def add(self, xyz: np.ndarray, lin: np.ndarray) -> None:
+        if not len(lin):
+            return
+        slot = self._slots(lin)
+        self.counts[: self.n] += np.bincount(slot, minlength=self.n)
+        for c in range(3):  # point by point in order: the same sums as one bincount over the whole cloud
+            np.add.at(self.sums[c], slot, xyz[:, c])
+        self.n_points += len(lin)
+
+    def result(self):
+        order = np.argsort(self.keys[: self.n], kind="stable")
+        linear = self.keys[: self.n][order]
+        counts = self.counts[: self.n][order]
+        sums = np.ascontiguousarray(self.sums[:, : self.n][:, order].T)
+        return linear, counts, sums

@@ -1,0 +1,136 @@
+#!/usr/bin/env python3
+"""Time and peak memory of ``towerskel run --clean`` against the cloud's size and the resolution,
+read in blocks (``--stream``) and whole (``--no-stream``).
+
+    .venv/bin/python scripts/benchmark_scale.py                          # 0.5 M -> 62 M points at 5 cm
+    .venv/bin/python scripts/benchmark_scale.py --points 5e5 2e6 --repeat 3
+    .venv/bin/python scripts/benchmark_scale.py --points --resolutions 0.2 0.1 0.05 0.03 0.02 0.01
+
+The clouds are the default generated tower (6.2 M points; fewer for the smaller sizes), and above
+6.2 M points that tower repeated with 3 mm of fresh jitter per copy (a denser survey of the same
+tower), written as binary PLY under ``--cache`` in blocks (the script never holds the big cloud).
+Every run is a fresh ``towerskel run CLOUD --clean --no-plots`` process; its peak resident memory
+comes from ``os.wait4``; the two modes run alternately so that the shared machine's drift hits both.
+The table prints seconds, peak MB, seconds per million points (flat = time linear in the points)
+and the ratio of the two modes; the outputs of the two modes are compared (lattice and clean text
+files, header comments aside) and the column ``same`` says whether they are identical.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+DEFAULT_POINTS = 6_200_000
+
+
+def towerskel() -> list[str]:
+    exe = Path(sys.executable).with_name("towerskel")
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "towerskel"]
+
+
+def make_cloud(cache: Path, n: int) -> Path:
+    """The default tower with ``n`` points (binary PLY, double x y z), made once."""
+    path = cache / f"scale-tower-{n}.ply"
+    if path.exists():
+        return path
+    sys.path.insert(0, str(ROOT.parent))
+    from towerskel.core.synthetic.files import default_tower
+
+    cloud, _ = default_tower(n_points=min(n, DEFAULT_POINTS), seed=0)
+    base = cloud.global_xyz()
+    rng = np.random.default_rng(1)
+    tmp = path.with_suffix(".part")
+    with open(tmp, "wb") as f:
+        f.write((f"ply\nformat binary_{sys.byteorder}_endian 1.0\nelement vertex {n}\n"
+                 "property double x\nproperty double y\nproperty double z\nend_header\n").encode())
+        left, copy = n, 0
+        while left:
+            k = min(left, len(base))
+            block = base[:k] if copy == 0 else base[:k] + rng.normal(0.0, 0.003, (k, 3))
+            np.ascontiguousarray(block, dtype=np.float64).tofile(f)
+            left -= k
+            copy += 1
+    os.replace(tmp, path)
+    return path
+
+
+def run(cloud: Path, out: Path, mode: str, resolution: str) -> tuple[float, float]:
+    """(wall seconds, peak MB) of one ``towerskel run`` in a fresh process."""
+    cmd = towerskel() + ["run", str(cloud), "--clean", f"--{mode}", "-r", resolution, "-o", str(out),
+                         "--no-plots", "-q", "--force"]
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t0
+    err = proc.stderr.read().decode(errors="replace")
+    proc.stderr.close()
+    if os.waitstatus_to_exitcode(status) != 0:
+        raise SystemExit(f"failed: {' '.join(cmd)}\n{err[-2000:]}")
+    return wall, usage.ru_maxrss / 1024.0
+
+
+def same_outputs(a: Path, b: Path) -> bool:
+    files = sorted(p.name for p in a.glob("*.txt"))
+    if not files:
+        return False
+    for name in files:
+        body = [[ln for ln in (d / name).read_text().splitlines() if not ln.startswith("#")] for d in (a, b)]
+        if body[0] != body[1]:
+            return False
+    return True
+
+
+def table(cases, repeat: int, label: str) -> None:
+    print(f"\n{label:>12}  {'points':>6}  {'stream s':>8}  {'whole s':>8}  {'stream MB':>9}  {'whole MB':>8}  "
+          f"{'s / M pts':>9}  {'time ratio':>10}  {'same':>4}")
+    for key, cloud, n, resolution in cases:
+        times = {"stream": [], "no-stream": []}
+        peaks = {"stream": [], "no-stream": []}
+        with tempfile.TemporaryDirectory(prefix="ts-scale-") as tmp:
+            outs = {m: Path(tmp) / m for m in times}
+            for _ in range(repeat):
+                for mode in times:
+                    wall, peak = run(cloud, outs[mode], mode, resolution)
+                    times[mode].append(wall)
+                    peaks[mode].append(peak)
+            same = same_outputs(outs["stream"], outs["no-stream"])
+        ts, tw = statistics.median(times["stream"]), statistics.median(times["no-stream"])
+        print(f"{key:>12}  {n / 1e6:>5.1f}M  {ts:>8.2f}  {tw:>8.2f}  {max(peaks['stream']):>9.0f}  "
+              f"{max(peaks['no-stream']):>8.0f}  {ts / (n / 1e6):>9.3f}  {ts / tw:>10.2f}  {'yes' if same else 'NO':>4}",
+              flush=True)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--points", type=float, nargs="*", default=[5e5, 2e6, 6.2e6, 2e7, 6.2e7])
+    ap.add_argument("--resolutions", type=float, nargs="*", default=[],
+                    help="also time these resolutions on the 6.2 M-point tower (e.g. 0.2 0.1 0.05 0.03 0.02 0.01)")
+    ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--cache", default=os.path.join(tempfile.gettempdir(), "towerskel-bench"))
+    args = ap.parse_args(argv)
+    cache = Path(args.cache)
+    cache.mkdir(parents=True, exist_ok=True)
+    if args.points:
+        cases = []
+        for n in sorted(int(p) for p in args.points):
+            cases.append(("auto r", make_cloud(cache, n), n, "auto"))
+        table(cases, args.repeat, "resolution")
+    if args.resolutions:
+        cloud = make_cloud(cache, DEFAULT_POINTS)
+        table([(f"r {r:g} m", cloud, DEFAULT_POINTS, f"{r:g}") for r in args.resolutions], args.repeat, "resolution")
+    print(f"\nload average at the end: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
