@@ -5,6 +5,7 @@ read in blocks (``--stream``) and whole (``--no-stream``).
     .venv/bin/python scripts/benchmark_scale.py                          # 0.5 M -> 62 M points at 5 cm
     .venv/bin/python scripts/benchmark_scale.py --points 5e5 2e6 --repeat 3
     .venv/bin/python scripts/benchmark_scale.py --points --resolutions 0.2 0.1 0.05 0.03 0.02 0.01
+    .venv/bin/python scripts/benchmark_scale.py --code /tmp/checkout   # a folder holding towerskel/ (a clone)
 
 The clouds are the default generated tower (6.2 M points; fewer for the smaller sizes), and above
 6.2 M points that tower repeated with 3 mm of fresh jitter per copy (a denser survey of the same
@@ -33,9 +34,19 @@ ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_POINTS = 6_200_000
 
 
+CODE: str | None = None  # --code: a folder holding the towerskel source tree to time
+
+
 def towerskel() -> list[str]:
     exe = Path(sys.executable).with_name("towerskel")
-    return [str(exe)] if exe.exists() else [sys.executable, "-m", "towerskel"]
+    return [str(exe)] if exe.exists() and CODE is None else [sys.executable, "-m", "towerskel"]
+
+
+def child_env() -> dict:
+    env = dict(os.environ)
+    if CODE:
+        env["PYTHONPATH"] = CODE + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    return env
 
 
 def make_cloud(cache: Path, n: int) -> Path:
@@ -69,7 +80,7 @@ def run(cloud: Path, out: Path, mode: str, resolution: str) -> tuple[float, floa
     cmd = towerskel() + ["run", str(cloud), "--clean", f"--{mode}", "-r", resolution, "-o", str(out),
                          "--no-plots", "-q", "--force"]
     t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=child_env())
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - t0
     err = proc.stderr.read().decode(errors="replace")
@@ -117,7 +128,10 @@ def main(argv=None) -> int:
                     help="also time these resolutions on the 6.2 M-point tower (e.g. 0.2 0.1 0.05 0.03 0.02 0.01)")
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--cache", default=os.path.join(tempfile.gettempdir(), "towerskel-bench"))
+    ap.add_argument("--code", help="time the towerskel source tree in this folder (one holding towerskel/)")
     args = ap.parse_args(argv)
+    global CODE
+    CODE = os.path.abspath(args.code) if args.code else None
     cache = Path(args.cache)
     cache.mkdir(parents=True, exist_ok=True)
     if args.points:
@@ -128,6 +142,8 @@ def main(argv=None) -> int:
     if args.resolutions:
         cloud = make_cloud(cache, DEFAULT_POINTS)
         table([(f"r {r:g} m", cloud, DEFAULT_POINTS, f"{r:g}") for r in args.resolutions], args.repeat, "resolution")
+    if CODE:
+        print(f"code from {CODE}")
     print(f"\nload average at the end: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     return 0
 
