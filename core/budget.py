@@ -25,7 +25,8 @@ The bytes per voxel come from the peaks ``tracemalloc`` sees in
 skeleton voxels and a blurred tower at 1.5 cm): about 100 bytes per kept
 voxel for skeletonize on top of one byte per box voxel (the stage keeps a
 single dense bool box, freed before the repair: see
-:mod:`towerskel.core.skeleton`), about 290 bytes per skeleton voxel for the
+:mod:`towerskel.core.skeleton`; it thins in a second box at the same time
+only when that box fits the limit as well), about 290 bytes per skeleton voxel for the
 graph.  The constants add the thinning kernel's own candidate lists (at most
 24 bytes per kept voxel, not traced) and a margin.
 """

@@ -45,12 +45,9 @@ import numpy as np
 
 from .budget import check_graph
 from .lattice import NODE_END, NODE_JUNCTION, Lattice
+from .voxel_parts import forward_hits
 
 KIND_ISOLATED, KIND_END, KIND_LINK, KIND_JUNCTION = 0, 1, 2, 3
-
-# the 13 offsets of the 26-neighbourhood that come after (0, 0, 0) in lexicographic order
-_HALF_OFFSETS = np.array([(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)
-                          if (a, b, c) > (0, 0, 0)], dtype=np.int64)
 
 
 @dataclass
@@ -122,16 +119,7 @@ def _neighbour_pairs(ijk: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     s1, s2 = span[1] * span[2], span[2]
     rel = ijk - lo
     key = rel[:, 0] * s1 + rel[:, 1] * s2 + rel[:, 2]  # ascending because ijk is sorted
-    n = len(key)
-    us, vs = [], []
-    for a, b, c in _HALF_OFFSETS:
-        q = key + (a * s1 + b * s2 + c)
-        pos = np.searchsorted(key, q)
-        np.minimum(pos, n - 1, out=pos)
-        hit = np.flatnonzero(key[pos] == q)
-        us.append(hit)
-        vs.append(pos[hit])
-    return np.concatenate(us), np.concatenate(vs)
+    return forward_hits(key, int(s1), int(s2))
 
 
 def connected_labels(n: int, u: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -6,10 +6,12 @@ only cost time: the thinning sweeps the whole box on every pass), thinned
 with scikit-image's compiled Lee thinning (Lee, Kashyap & Chu 1994, the 3-D
 medial axis thinning; exactly what ``skeletonize(method="lee")`` runs after
 padding, loaded without importing ``skimage.morphology``) and read back as
-sparse grid indices.  One dense box is allocated for the whole stage: it
-holds the kept voxels, is thinned in place, emptied at the skeleton voxels,
-refilled in reversed order for the second thinning and finally holds the
-kept voxels again for the repair's look-ups.  The repair works on sorted
+sparse grid indices.  The two thinnings (the second in reversed scan order,
+see below) run at the same time on two cores, each in its own dense box
+(scikit-image's kernel releases the GIL); on one core, or for a box too big
+to have twice, one dense box serves both in turn: it holds the kept voxels,
+is thinned in place, emptied at the skeleton voxels and refilled in reversed
+order for the second thinning.  The boxes are freed before the repair.  The repair works on sorted
 voxel lists with whole-array numpy operations (its cost grows with the
 voxels, not the box, and with no Python loop per piece, link or voxel);
 scipy is imported only for the rare cases noted in its functions.
@@ -40,6 +42,7 @@ repairs, both reported:
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass, field
 
@@ -634,14 +637,67 @@ def thin_volume(volume: np.ndarray, return_restored: bool = False, repair: bool 
     return (out, (restored, grafted)) if return_restored else out
 
 
+#: Largest thinning box (voxels, border included) thinned in two boxes at once, one per thread;
+#: a bigger box is thinned twice in one box (the second box would double the stage's memory).
+PARALLEL_MAX_BOX_VOXELS = 256_000_000
+
+
+def _thin_both(shape, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Both Lee thinnings of the bordered box ``shape`` holding the voxels ``keys`` (ascending flat
+    indices): the skeleton's keys in scan order and in reversed scan order (every axis flipped),
+    both ascending.
+
+    scikit-image's kernel releases the GIL, so with two cores and a box of at
+    most :data:`PARALLEL_MAX_BOX_VOXELS` whose second copy fits the memory
+    limit, the two thinnings run at the same time, each in its own box (each
+    thinning is the same computation on the same input as before: the results
+    are those of the sequential route).  Otherwise one box serves both in turn:
+    thinned in place, read back, emptied at the skeleton voxels and refilled
+    reversed.
+    """
+    from .budget import SKELETONIZE_BYTES_PER_KEPT_VOXEL
+    from .voxels import memory_limit_bytes
+
+    size = int(np.prod(shape))
+    parallel = ((os.cpu_count() or 1) > 1 and size <= PARALLEL_MAX_BOX_VOXELS
+                and 2 * size + SKELETONIZE_BYTES_PER_KEPT_VOXEL * len(keys) <= memory_limit_bytes())
+    if parallel:
+        from concurrent.futures import ThreadPoolExecutor
+
+        def thin_reversed():
+            dense = np.zeros(shape, dtype=bool)
+            dense.reshape(-1)[size - 1 - keys] = True  # the box with every axis reversed
+            return np.flatnonzero(_thin_in_place(dense))
+
+        _lee_kernel()  # loaded once, before the threads
+        with ThreadPoolExecutor(max_workers=1) as pool:
+            rev = pool.submit(thin_reversed)
+            dense = np.zeros(shape, dtype=bool)
+            dense.reshape(-1)[keys] = True
+            base = np.flatnonzero(_thin_in_place(dense))
+            del dense
+            other = rev.result()
+    else:
+        dense = np.zeros(shape, dtype=bool)
+        flat = dense.reshape(-1)  # a view
+        flat[keys] = True
+        base = np.flatnonzero(_thin_in_place(dense))
+        flat[base] = False
+        rev = size - 1 - keys  # the box with every axis reversed
+        flat[rev] = True
+        del rev
+        other = np.flatnonzero(_thin_in_place(dense))
+        del dense, flat
+    return base, (size - 1 - other)[::-1]
+
+
 def skeletonize_voxels(filtered: FilteredVoxels) -> Skeleton:
     """Thin the kept voxels of ``filtered`` (cropped to their bounding box).
 
     The same as :func:`thin_volume` on the cropped volume, with one dense
-    bool box for both thinnings: the kernel thins the bordered box in place,
-    the skeleton is read back as keys and cleared (the box is empty again),
-    the kept voxels are written reversed for the second thinning, and the box
-    is freed before the repair, which works on keys only.
+    bool box per thinning (:func:`_thin_both`: the two thinnings at once on two
+    cores, or one box for both in turn), freed before the repair, which works
+    on keys only.
     :func:`~towerskel.core.budget.check_skeletonize` refuses a box or a voxel
     count beyond the limits before the box is allocated.
     """
@@ -656,17 +712,7 @@ def skeletonize_voxels(filtered: FilteredVoxels) -> Skeleton:
     box.keys = box.key(ijk - lo)  # ascending: the kept voxels are in grid order
     del ijk
     t0 = time.perf_counter()
-    dense = np.zeros(box.padded_shape, dtype=bool)
-    flat = dense.reshape(-1)  # a view
-    flat[box.keys] = True
-    base = np.flatnonzero(_thin_in_place(dense))
-    flat[base] = False
-    rev = flat.size - 1 - box.keys  # the box with every axis reversed
-    flat[rev] = True
-    del rev
-    other = np.flatnonzero(_thin_in_place(dense))
-    del dense, flat
-    other = (np.prod(box.padded_shape) - 1 - other)[::-1]
+    base, other = _thin_both(box.padded_shape, box.keys)
     t1 = time.perf_counter()
     # the repair works in box coordinates (its rounding is not shift-invariant)
     keys, restored, grafted = _repair_keys(box, base, other)

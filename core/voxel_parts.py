@@ -46,19 +46,51 @@ def neighbour_pairs(ijk: np.ndarray, dims=None, presorted: bool = False) -> np.n
         dims = np.asarray(dims, dtype=np.int64) + 2
     keys = (p[:, 0] * dims[1] + p[:, 1]) * dims[2] + p[:, 2]
     if presorted:
-        order, skeys = np.arange(n), keys
+        order, skeys = None, keys
     else:
         order = np.argsort(keys, kind="stable")
         skeys = keys[order]
-    rows, cols = [], []
-    for di, dj, dk in FORWARD_OFFSETS:
-        step = (di * dims[1] + dj) * dims[2] + dk
-        want = skeys + step
-        pos = np.minimum(np.searchsorted(skeys, want), n - 1)
-        hit = skeys[pos] == want
-        rows.append(order[hit])
-        cols.append(order[pos[hit]])
-    return np.stack([np.concatenate(rows), np.concatenate(cols)], axis=1)
+    rows, cols = forward_hits(skeys, int(dims[1]) * int(dims[2]), int(dims[2]))
+    out = np.empty((len(rows), 2), dtype=np.int64)
+    if order is None:
+        out[:, 0], out[:, 1] = rows, cols
+    else:
+        out[:, 0], out[:, 1] = order[rows], order[cols]
+    return out
+
+
+def forward_hits(keys: np.ndarray, s1: int, s2: int) -> tuple[np.ndarray, np.ndarray]:
+    """The 26-adjacent pairs ``(u, v)`` of voxels with ascending, distinct keys ``i * s1 + j * s2 + k``
+    (a layout with an empty layer around the voxels: no step of one voxel wraps around).
+
+    The pairs come offset by offset in the order of :data:`FORWARD_OFFSETS`
+    (``keys[v] = keys[u] + step``), each offset's pairs by ascending ``u``:
+    what one ``searchsorted`` per offset gives.  The three offsets that differ
+    only in their last step (``dk`` = -1, 0, 1) need one search between them:
+    the keys are distinct and ascending, so the voxel one step further along
+    the row is the next key or absent; the first offset, ``(0, 0, 1)``, needs
+    none.
+    """
+    n = len(keys)
+    if n < 2:
+        z = np.zeros(0, dtype=np.int64)
+        return z, z
+    ext = np.empty(n + 1, dtype=np.int64)  # a sentinel past the end: every position below is valid
+    ext[:n] = keys
+    ext[n] = np.iinfo(np.int64).max
+    rows = [np.flatnonzero(keys[1:] == keys[:-1] + 1)]
+    cols = [rows[0] + 1]
+    for di, dj in ((0, 1), (1, -1), (1, 0), (1, 1)):
+        want = keys + (di * s1 + dj * s2 - 1)
+        pos = np.searchsorted(keys, want)
+        for _ in range(3):  # dk = -1, 0, 1
+            hit = ext[pos] == want
+            u = np.flatnonzero(hit)
+            rows.append(u)
+            cols.append(pos[u])
+            pos += hit
+            want += 1
+    return np.concatenate(rows), np.concatenate(cols)
 
 
 @dataclass(frozen=True)
