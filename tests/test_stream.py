@@ -196,3 +196,11 @@ def test_cli_stream_flag_same_outputs(tower_files, tmp_path, capsys):
         assert body[0] == body[1] and len(body[0]) > 100
     rep = json.loads((outs["--stream"] / "t_report.json").read_text())
     assert rep["cloud"]["read_in_blocks"] is True and rep["cloud"]["points"] == 150_000
+
+
+def test_stats_in_blocks_prints_the_same_table(tower_files, capsys):
+    tables = []
+    for flag in ("--stream", "--no-stream"):
+        assert main(["stats", str(tower_files / "t.laz"), "-r", "0.05", "0.2", flag]) == 0
+        tables.append(capsys.readouterr().out)
+    assert tables[0] == tables[1] and "150,000 points" in tables[0] and "active voxels" in tables[0]

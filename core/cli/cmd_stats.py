@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 
 from . import arguments, summary
@@ -30,6 +31,9 @@ def add_arguments(parser) -> None:
     arguments.add_cloud_argument(parser)
     parser.add_argument("-r", "--resolution", metavar="R", type=arguments.number, nargs="+", default=[0.05],
                         help="voxel side(s) in metres (default 0.05)")
+    parser.add_argument("--stream", action=argparse.BooleanOptionalAction, default=None,
+                        help="read the cloud in blocks, once per resolution: memory grows with the occupied "
+                             "voxels, not the points (default: for files of 20 M points or more)")
     parser.add_argument("--csv", metavar="FILE", help="also write the table as CSV to FILE")
     parser.add_argument("--force", action="store_true", help="overwrite FILE even if edited by hand")
     arguments.add_quiet_argument(parser)
@@ -48,11 +52,13 @@ def run(args) -> int:
         outputs.check()
     rows = []
     with arguments.make_progress(args) as progress:
-        cloud = arguments.read_input(args, progress)
+        streamed = _open_streamed(args, progress)
+        cloud = arguments.read_input(args, progress) if streamed is None else streamed.sample((1,))
         for r in resolutions:
             with progress.step(f"voxelize {r:g}"):
                 with about(cloud.source):
-                    rows.append(summary.voxel_row(voxelize(cloud.xyz, r).stats()))
+                    grid = voxelize(cloud.xyz, r) if streamed is None else streamed.voxelize(r)
+                    rows.append(summary.voxel_row(grid.stats()))
     summary.out(summary.describe_cloud(cloud))
     summary.out(summary.voxel_table(rows))
     if outputs:
@@ -61,3 +67,24 @@ def run(args) -> int:
         outputs.record()
         summary.out(f"wrote {args.csv}")
     return 0
+
+
+def _open_streamed(args, progress):
+    """The cloud as a :class:`~towerskel.core.stream.StreamedCloud` when it is read in blocks, else None."""
+    from .. import stream
+    from ..io.chunks import declared_points
+    from .summary import warn_cloud
+
+    want = args.stream
+    if want is None:
+        n = declared_points(args.cloud)
+        want = n is not None and n >= stream.STREAM_MIN_POINTS
+    if not want:
+        return None
+    try:
+        with progress.step("read"):
+            sc = stream.StreamedCloud.open(args.cloud, args.classes, sample_sizes=(1,))
+    except stream.NotStreamable:
+        return None
+    warn_cloud(sc.sample((1,)))
+    return sc
