@@ -86,7 +86,7 @@ class StreamedCloud:
     def _filtered(self):
         """(global xyz, (points of the wanted classes, of them finite, of them kept), classification),
         block by block: the points ``read_cloud`` keeps, in file order."""
-        from .io.common import MAX_COORDINATE
+        from .io.common import MAX_COORDINATE, no_classification
 
         wanted = None if self.classes is None else np.unique(np.asarray(self.classes, dtype=np.int64))
         for raw in self._file.blocks():
@@ -99,8 +99,7 @@ class StreamedCloud:
             keep = None
             if wanted is not None:
                 if raw.classification is None:
-                    raise InputFileError(f"a class filter ({', '.join(map(str, wanted))}) was given "
-                                         "but the file has no classification", self.path)
+                    raise no_classification(self.path, wanted)
                 keep = np.isin(raw.classification, wanted)
             finite = np.isfinite(xyz).all(axis=1)
             near = (np.abs(np.where(finite[:, None], xyz, 0.0)) <= MAX_COORDINATE).all(axis=1)
@@ -110,7 +109,8 @@ class StreamedCloud:
             yield (xyz if ok.all() else xyz[ok]), counts, raw.classification
 
     def _scan(self, min_points: int, sample_sizes=None, progress=None) -> None:
-        from .io.common import MAX_COORDINATE, _classes_present, _precision_warnings
+        from .io.common import (_classes_present, _precision_warnings, all_far, all_nonfinite, far_warnings,
+                                no_class_points, too_few)
 
         n_class = n_finite = n = 0
         lo = np.full(3, np.inf)
@@ -133,20 +133,17 @@ class StreamedCloud:
         p = self.path
         if self.classes is not None and n_class == 0:
             codes = np.flatnonzero(present)
-            raise InputFileError(f"no points of class {', '.join(map(str, sorted(set(self.classes))))} "
-                                 f"(classes in file: {_classes_present(codes, present[codes])})", p)
+            raise no_class_points(p, sorted(set(self.classes)), _classes_present(codes, present[codes]))
         if n_class and n_finite == 0:
-            raise InputFileError(f"all {n_class} points have NaN or infinite coordinates", p)
+            raise all_nonfinite(p, n_class)
         if n_finite and n == 0:
-            raise InputFileError(f"every point has a coordinate beyond ±{MAX_COORDINATE:.0e} m: not a point cloud "
-                                 "on Earth (wrong units or a corrupt file?)", p)
+            raise all_far(p)
         if n_class == 0:
             raise InputFileError("file holds no points", p)
         self.dropped_nonfinite = n_class - n_finite
         far = n_finite - n
         if n < min_points:
-            extra = f" ({self.dropped_nonfinite} NaN/inf points dropped)" if self.dropped_nonfinite else ""
-            raise InputFileError(f"only {n} point{'s' if n != 1 else ''}{extra}; at least {min_points} are needed", p)
+            raise too_few(p, n, self.dropped_nonfinite, min_points)
         self.n_points = n
         self.offset = choose_offset(np.stack([lo, hi]))
         self.lo, self.hi = lo - self.offset, hi - self.offset
@@ -155,13 +152,7 @@ class StreamedCloud:
             if self.offset.any():
                 xyz -= self.offset  # in place, as the reader does
             self._sample = (tuple(sample_sizes), xyz, idx)
-
-        class _Raw:  # what the reader's precision note looks at
-            float32_coords = self._file.float32_coords
-
-        self.warnings = _precision_warnings(_Raw, lo, hi) + (
-            [f"{far} point{'s' if far != 1 else ''} with a coordinate beyond ±{MAX_COORDINATE:.0e} m dropped "
-             "(not on Earth: a corrupt value or wrong units)"] if far else [])
+        self.warnings = _precision_warnings(self._file.float32_coords, lo, hi) + far_warnings(far)
 
     def local_blocks(self, progress=None):
         """The kept points' local coordinates (``global - offset``, as ``read_cloud`` gives), block by block."""

@@ -204,3 +204,14 @@ def test_stats_in_blocks_prints_the_same_table(tower_files, capsys):
         assert main(["stats", str(tower_files / "t.laz"), "-r", "0.05", "0.2", flag]) == 0
         tables.append(capsys.readouterr().out)
     assert tables[0] == tables[1] and "150,000 points" in tables[0] and "active voxels" in tables[0]
+
+
+def test_truncated_laz_read_in_blocks_says_what_the_whole_reader_says(tower_files, tmp_path):
+    p = tmp_path / "cut.laz"
+    data = (tower_files / "t.laz").read_bytes()
+    p.write_bytes(data[: len(data) * 2 // 3])
+    with pytest.raises(InputFileError) as whole:
+        read_cloud(p)
+    with pytest.raises(InputFileError) as streamed:
+        StreamedCloud.open(p, chunk_points=BLOCK)
+    assert str(streamed.value) == str(whole.value) and "cut.laz" in str(whole.value)

@@ -91,7 +91,7 @@ def open_chunked(path, chunk_points: int = CHUNK_POINTS) -> ChunkedFile | None:
 def _las(p: str, n: int) -> ChunkedFile:
     import laspy
 
-    from .las import _check_scales, _check_size, _crs, _one_line
+    from .las import _check_scales, _check_size, _crs, _one_line, points_error, short_error
 
     try:
         with laspy.open(p) as reader:
@@ -116,13 +116,9 @@ def _las(p: str, n: int) -> ChunkedFile:
         except GeneratorExit:
             raise
         except Exception as exc:
-            text = _one_line(exc)
-            if "fill whole buffer" in text or "unexpected end" in text.lower():
-                raise fail(p, f"truncated LAZ: the compressed points end early (the header declares "
-                              f"{declared} points)") from None
-            raise fail(p, f"cannot read LAS/LAZ points: {text}") from None
+            raise points_error(p, exc, declared) from None
         if got < declared:
-            raise fail(p, f"truncated LAS/LAZ: the header declares {declared} points but only {got} could be read")
+            raise short_error(p, declared, got)
 
     return ChunkedFile(p, "las", declared, _crs(header), False, has_cls, blocks)
 

@@ -111,13 +111,11 @@ def finish(path, raw: RawCloud, classes=None, max_points: int | None = None,
     if classes is not None:
         wanted = np.unique(np.asarray(list(np.atleast_1d(classes)), dtype=np.int64))
         if raw.classification is None:
-            raise fail(p, f"a class filter ({', '.join(map(str, wanted))}) was given "
-                          "but the file has no classification")
+            raise no_classification(p, wanted)
         keep = np.isin(raw.classification, wanted)
         n_keep = int(keep.sum())
         if n_keep == 0:
-            raise fail(p, f"no points of class {', '.join(map(str, wanted))} "
-                          f"(classes in file: {_classes_present(raw.classification)})")
+            raise no_class_points(p, wanted, _classes_present(raw.classification))
         if n_keep < n_file:
             raw = _subset(raw, keep)
         xyz = raw.xyz
@@ -130,7 +128,7 @@ def finish(path, raw: RawCloud, classes=None, max_points: int | None = None,
         n_finite = int(finite.sum())
         dropped = len(xyz) - n_finite
         if n_finite == 0:
-            raise fail(p, f"all {len(xyz)} points have NaN or infinite coordinates")
+            raise all_nonfinite(p, len(xyz))
         raw = _subset(raw, finite)
         lo, hi = _bounds(raw.xyz)
 
@@ -139,14 +137,12 @@ def finish(path, raw: RawCloud, classes=None, max_points: int | None = None,
         near = (np.abs(raw.xyz) <= MAX_COORDINATE).all(axis=1)
         far = len(raw.xyz) - int(near.sum())
         if far == len(raw.xyz):
-            raise fail(p, f"every point has a coordinate beyond ±{MAX_COORDINATE:.0e} m: not a point cloud on Earth "
-                          "(wrong units or a corrupt file?)")
+            raise all_far(p)
         raw = _subset(raw, near)
         lo, hi = _bounds(raw.xyz)
     n = len(raw.xyz)
     if n < min_points:
-        extra = f" ({dropped} NaN/inf points dropped)" if dropped else ""
-        raise fail(p, f"only {n} point{'s' if n != 1 else ''}{extra}; at least {min_points} are needed")
+        raise too_few(p, n, dropped, min_points)
 
     if max_points is not None and n > max_points:
         if max_points < min_points:
@@ -172,15 +168,41 @@ def finish(path, raw: RawCloud, classes=None, max_points: int | None = None,
         classification=raw.classification,
         dropped_nonfinite=dropped,
         crs=raw.crs,
-        warnings=_precision_warnings(raw, lo, hi) + (
-            [f"{far} point{'s' if far != 1 else ''} with a coordinate beyond ±{MAX_COORDINATE:.0e} m dropped "
-             "(not on Earth: a corrupt value or wrong units)"] if far else []),
+        warnings=_precision_warnings(raw.float32_coords, lo, hi) + far_warnings(far),
     )
 
 
-def _precision_warnings(raw: RawCloud, lo, hi) -> list[str]:
+# the reader's words for what it drops and refuses (also said by ``towerskel.core.stream``)
+def no_classification(path, wanted) -> InputFileError:
+    return fail(path, f"a class filter ({', '.join(map(str, wanted))}) was given but the file has no classification")
+
+
+def no_class_points(path, wanted, present: str) -> InputFileError:
+    return fail(path, f"no points of class {', '.join(map(str, wanted))} (classes in file: {present})")
+
+
+def all_nonfinite(path, n: int) -> InputFileError:
+    return fail(path, f"all {n} points have NaN or infinite coordinates")
+
+
+def all_far(path) -> InputFileError:
+    return fail(path, f"every point has a coordinate beyond ±{MAX_COORDINATE:.0e} m: not a point cloud on Earth "
+                      "(wrong units or a corrupt file?)")
+
+
+def too_few(path, n: int, dropped: int, min_points: int) -> InputFileError:
+    extra = f" ({dropped} NaN/inf points dropped)" if dropped else ""
+    return fail(path, f"only {n} point{'s' if n != 1 else ''}{extra}; at least {min_points} are needed")
+
+
+def far_warnings(far: int) -> list[str]:
+    return ([f"{far} point{'s' if far != 1 else ''} with a coordinate beyond ±{MAX_COORDINATE:.0e} m dropped "
+             "(not on Earth: a corrupt value or wrong units)"] if far else [])
+
+
+def _precision_warnings(float32_coords: bool, lo, hi) -> list[str]:
     """A note when single-precision coordinates are rounded coarser than a millimetre in the file."""
-    if not raw.float32_coords:
+    if not float32_coords:
         return []
     reach = float(np.max(np.abs(np.stack([lo, hi]))))
     if not reach > 0:

@@ -33,11 +33,7 @@ def read_las(path: str | os.PathLike) -> RawCloud:
     try:
         las = laspy.read(p)
     except Exception as exc:
-        text = _one_line(exc)
-        if "fill whole buffer" in text or "unexpected end" in text.lower():
-            raise fail(p, f"truncated LAZ: the compressed points end early (the header declares "
-                          f"{header.point_count} points)") from None
-        raise fail(p, f"cannot read LAS/LAZ points: {text}") from None
+        raise points_error(p, exc, header.point_count) from None
     try:
         n_header = int(las.header.point_count)
         xyz = np.empty((len(las.points), 3), dtype=np.float64)
@@ -49,8 +45,20 @@ def read_las(path: str | os.PathLike) -> RawCloud:
     except Exception as exc:
         raise fail(p, f"cannot decode LAS/LAZ points: {_one_line(exc)}") from None
     if len(xyz) < n_header:
-        raise fail(p, f"truncated LAS/LAZ: the header declares {n_header} points but only {len(xyz)} could be read")
+        raise short_error(p, n_header, len(xyz))
     return RawCloud(xyz=xyz, colors=colors, intensity=intensity, classification=cls, crs=_crs(las.header))
+
+
+def points_error(path, exc: BaseException, declared: int):
+    """The reader's words for laspy failing on the points (a truncated LAZ, or anything else)."""
+    text = _one_line(exc)
+    if "fill whole buffer" in text or "unexpected end" in text.lower():
+        return fail(path, f"truncated LAZ: the compressed points end early (the header declares {declared} points)")
+    return fail(path, f"cannot read LAS/LAZ points: {text}")
+
+
+def short_error(path, declared: int, got: int):
+    return fail(path, f"truncated LAS/LAZ: the header declares {declared} points but only {got} could be read")
 
 
 def _check_scales(path, header) -> None:
