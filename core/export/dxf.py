@@ -4,6 +4,9 @@ The document is ezdxf's (``ezdxf.new("R2010")``): header, tables, layers,
 the ``TOWERSKEL`` application id and the custom header properties are made
 and written by ezdxf, and files are read with ezdxf's ``recover`` loader, so
 every file passes ezdxf's audit and damaged files are repaired where ezdxf can.
+:func:`write_dxf` takes the document's text from a stored copy of what ezdxf
+writes (:mod:`.dxf_template`, checked against ezdxf by the tests), which
+saves importing ezdxf (about 0.15 s) where the copy applies.
 
 The file is 3-D, in metres (``$INSUNITS = 6``) and in real-world coordinates:
 every coordinate is ``local + offset`` computed in float64 and written with
@@ -151,8 +154,24 @@ def _path_xdata(k: int) -> list:
     return [(1000, "path"), (1071, k)]
 
 
+def offset_text(offset) -> str:
+    """The ``TOWERSKEL_OFFSET`` property's value: the three offsets, full float64 precision."""
+    return " ".join(repr(float(v)) for v in offset)
+
+
+def source_text(source) -> str:
+    """The ``TOWERSKEL_SOURCE`` property's value: one line of at most 250 characters."""
+    return " ".join(str(source).splitlines())[:250]
+
+
 def new_document(layers=(), offset=None, source: str = "", extents=None):
     """An ezdxf R2010 drawing in metres with the TOWERSKEL appid, ``layers`` (name, colour), the offset property."""
+    return _new_document(layers, None if offset is None else offset_text(offset),
+                         source_text(source) if source else None, extents)
+
+
+def _new_document(layers, offset_value: str | None, source_value: str | None, extents):
+    """:func:`new_document` with the custom properties' values as written (None: no property)."""
     import ezdxf
 
     doc = ezdxf.new("R2010", setup=False)
@@ -160,16 +179,33 @@ def new_document(layers=(), offset=None, source: str = "", extents=None):
     doc.header["$MEASUREMENT"] = 1  # metric
     doc.header["$LUNITS"] = 2  # decimal
     doc.appids.add(APPID)
-    if offset is not None:
-        doc.header.custom_vars.append(OFFSET_PROPERTY, " ".join(repr(float(v)) for v in offset))
-    if source:
-        doc.header.custom_vars.append(SOURCE_PROPERTY, " ".join(str(source).splitlines())[:250])
+    if offset_value is not None:
+        doc.header.custom_vars.append(OFFSET_PROPERTY, offset_value)
+    if source_value is not None:
+        doc.header.custom_vars.append(SOURCE_PROPERTY, source_value)
     for name, colour in layers:
         doc.layers.add(name, color=colour)
     if extents is not None:  # lets CAD programs "zoom extents" straight away ($EXTMIN / $EXTMAX)
         msp = doc.modelspace()
         msp.dxf.extmin, msp.dxf.extmax = extents
     return doc
+
+
+def ezdxf_document_text(layers, offset_value: str | None, source_value: str | None, extents,
+                        n_handles: int) -> tuple[str, int, str]:
+    """The document ezdxf writes for :func:`write_dxf` with an empty model space whose entities will
+    take ``n_handles`` handles: ``(text, first entity handle, model space block record handle)``.
+
+    The entities take the handles from the first free one on; ezdxf's own
+    records written on save come after them.
+    """
+    doc = _new_document(layers, offset_value, source_value, extents)
+    handles = doc.entitydb.handles
+    first = int(str(handles), 16)
+    handles.reset(f"{first + n_handles:X}")
+    buf = io.StringIO()
+    doc.write(buf)
+    return buf.getvalue(), first, doc.modelspace().block_record_handle
 
 
 def add_lattice_entities(layout, lattice: Lattice, include_paths: bool = True, by_class: bool = True) -> None:
@@ -195,28 +231,24 @@ def write_dxf(lattice: Lattice, path, include_paths: bool = True, by_class: bool
     The file is written to ``<name>.part`` and renamed, so a failure never
     leaves half a file (nor clobbers an existing one).
     """
-    from . import dxf_fast
+    from . import dxf_fast, dxf_template
 
     path = Path(path)
     plan = _Layout(lattice, include_paths, by_class)
     lat = plan.lat
     extents = (tuple(plan.gnodes.min(axis=0).tolist()), tuple(plan.gnodes.max(axis=0).tolist())) \
         if lat.n_nodes else None
-    doc = new_document(plan.layers, plan.offset, lat.meta.get("source") or "", extents)
-    # the entities take the next handles; ezdxf's own (written on save) come after them
-    handles = doc.entitydb.handles
-    first = int(str(handles), 16)
-    handles.reset(f"{first + plan.n_handles():X}")
-    buf = io.StringIO()
-    doc.write(buf)
-    text = buf.getvalue()
+    source = lat.meta.get("source") or ""
+    args = (plan.layers, offset_text(plan.offset), source_text(source) if source else None, extents, plan.n_handles())
+    made = dxf_template.document_text(*args)  # the same text without importing ezdxf, where it can
+    text, first, owner = made if made is not None else ezdxf_document_text(*args)
     at = text.find(dxf_fast.ENTITIES_HEAD)
     if at < 0:
         raise RuntimeError("ezdxf wrote no ENTITIES section")
     at += len(dxf_fast.ENTITIES_HEAD)
     with atomic_output(path, "w", encoding="utf-8", newline="\n") as fh:
         fh.write(text[:at])
-        fh.write(dxf_fast.entity_tags(plan, first, doc.modelspace().block_record_handle))
+        fh.write(dxf_fast.entity_tags(plan, first, owner))
         fh.write(text[at:])
     return path
 
