@@ -10,7 +10,8 @@ read in blocks (``--stream``) and whole (``--no-stream``).
 The clouds are the default generated tower (6.2 M points; fewer for the smaller sizes), and above
 6.2 M points that tower repeated with 3 mm of fresh jitter per copy (a denser survey of the same
 tower), written as binary PLY under ``--cache`` in blocks (the script never holds the big cloud).
-Every run is a fresh ``towerskel run CLOUD --clean --no-plots`` process; its peak resident memory
+Every run is a fresh ``towerskel run CLOUD --clean --no-plots`` process (without ``--clean`` in the
+resolution table: at 1-2 cm the raw graph is too crowded for the clean stage, which refuses it); its peak resident memory
 comes from ``os.wait4``; the two modes run alternately so that the shared machine's drift hits both.
 The table prints seconds, peak MB, seconds per million points (flat = time linear in the points)
 and the ratio of the two modes; the outputs of the two modes are compared (lattice and clean text
@@ -75,10 +76,10 @@ def make_cloud(cache: Path, n: int) -> Path:
     return path
 
 
-def run(cloud: Path, out: Path, mode: str, resolution: str) -> tuple[float, float]:
+def run(cloud: Path, out: Path, mode: str, resolution: str, clean: bool) -> tuple[float, float]:
     """(wall seconds, peak MB) of one ``towerskel run`` in a fresh process."""
-    cmd = towerskel() + ["run", str(cloud), "--clean", f"--{mode}", "-r", resolution, "-o", str(out),
-                         "--no-plots", "-q", "--force"]
+    cmd = towerskel() + ["run", str(cloud), f"--{mode}", "-r", resolution, "-o", str(out),
+                         "--no-plots", "-q", "--force"] + (["--clean"] if clean else [])
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=child_env())
     _, status, usage = os.wait4(proc.pid, 0)
@@ -101,7 +102,7 @@ def same_outputs(a: Path, b: Path) -> bool:
     return True
 
 
-def table(cases, repeat: int, label: str) -> None:
+def table(cases, repeat: int, label: str, clean: bool) -> None:
     print(f"\n{label:>12}  {'points':>6}  {'stream s':>8}  {'whole s':>8}  {'stream MB':>9}  {'whole MB':>8}  "
           f"{'s / M pts':>9}  {'time ratio':>10}  {'same':>4}")
     for key, cloud, n, resolution in cases:
@@ -111,7 +112,7 @@ def table(cases, repeat: int, label: str) -> None:
             outs = {m: Path(tmp) / m for m in times}
             for _ in range(repeat):
                 for mode in times:
-                    wall, peak = run(cloud, outs[mode], mode, resolution)
+                    wall, peak = run(cloud, outs[mode], mode, resolution, clean)
                     times[mode].append(wall)
                     peaks[mode].append(peak)
             same = same_outputs(outs["stream"], outs["no-stream"])
@@ -138,10 +139,12 @@ def main(argv=None) -> int:
         cases = []
         for n in sorted(int(p) for p in args.points):
             cases.append(("auto r", make_cloud(cache, n), n, "auto"))
-        table(cases, args.repeat, "resolution")
+        table(cases, args.repeat, "resolution", clean=True)
     if args.resolutions:
         cloud = make_cloud(cache, DEFAULT_POINTS)
-        table([(f"r {r:g} m", cloud, DEFAULT_POINTS, f"{r:g}") for r in args.resolutions], args.repeat, "resolution")
+        print("\nthe raw lattice only (no --clean: at 1-2 cm the clean stage refuses the crowded raw graph)")
+        table([(f"r {r:g} m", cloud, DEFAULT_POINTS, f"{r:g}") for r in args.resolutions], args.repeat, "resolution",
+              clean=False)
     if CODE:
         print(f"code from {CODE}")
     print(f"\nload average at the end: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
