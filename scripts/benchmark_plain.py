@@ -4,6 +4,7 @@
     .venv/bin/python scripts/benchmark_plain.py --repeat 5            # 6.2 M-point default tower, 5 cm, t = 5
     .venv/bin/python scripts/benchmark_plain.py --points 2e5 --repeat 1   # a quick check on a small tower
     .venv/bin/python scripts/benchmark_plain.py --code /tmp/old_checkout  # TowerSkel from another source tree
+    .venv/bin/python scripts/benchmark_plain.py --compare /tmp/old_checkout  # ... and this tree, side by side
 
 The *plain method* is the pipeline done the straightforward way, with the
 libraries a researcher would reach for:
@@ -154,6 +155,8 @@ def main(argv=None) -> int:
                     help="folder for the generated tower and the bytecode cache (kept between runs)")
     ap.add_argument("--code", help="run TowerSkel from the source tree in this folder (a folder holding a "
                                    "'towerskel' package), e.g. an older checkout")
+    ap.add_argument("--compare", metavar="DIR", help="also time TowerSkel from this source tree (rows marked "
+                                                    "'other'), e.g. a checkout from before a change")
     ap.add_argument("--no-warmup", action="store_true", help="skip the untimed first round")
     ap.add_argument("--json", help="also write the raw results here")
     ap.add_argument("--plain-child", nargs=4, help=argparse.SUPPRESS)
@@ -171,14 +174,18 @@ def main(argv=None) -> int:
     workdir = Path(args.workdir)
     cloud = Path(args.cloud) if args.cloud else bp.make_cloud(workdir, int(args.points), args.seed)
     cloud = cloud.resolve()
-    env = bp._env(args.code)
-    env.pop("PYTHONDONTWRITEBYTECODE", None)
-    env["PYTHONPYCACHEPREFIX"] = str(workdir / "towerskel_bench_pycache")
+    envs = {}
+    for which, code in (("", args.code), ("other ", args.compare)):
+        env = bp._env(code)
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
+        env["PYTHONPYCACHEPREFIX"] = str(workdir / "towerskel_bench_pycache")
+        envs[which] = env
+    env = envs[""]
     r, t = args.resolution, args.threshold
-    kinds = ("numpy", "unit", "plain", "raw", "clean")
+    kinds = ("numpy", "unit", "plain", "raw", "clean") + (("other raw", "other clean") if args.compare else ())
     walls = {k: [] for k in kinds}
     peaks = {k: [] for k in kinds}
-    plain_runs, ts_runs, unit_runs = [], {"raw": [], "clean": []}, []
+    plain_runs, ts_runs, unit_runs = [], {k: [] for k in kinds if k.endswith(("raw", "clean"))}, []
     load0 = os.getloadavg()
     with tempfile.TemporaryDirectory() as out:
         def one(kind: str) -> tuple[float, float, object]:
@@ -193,8 +200,9 @@ def main(argv=None) -> int:
                 wall, peak, text = bp._timed([sys.executable, __file__, "--plain-child", str(cloud), str(r), str(t),
                                               os.path.join(out, "plain.dxf")], env, cwd=out)
                 return wall, peak, json.loads(text.strip().splitlines()[-1])
-            dest = os.path.join(out, kind)
-            wall, peak, _ = bp._timed(_towerskel_cmd(cloud, r, t, dest, kind == "clean"), env, cwd=out)
+            dest = os.path.join(out, kind.replace(" ", "_"))
+            wall, peak, _ = bp._timed(_towerskel_cmd(cloud, r, t, dest, kind.endswith("clean")),
+                                      envs["other " if kind.startswith("other") else ""], cwd=out)
             return wall, peak, _report(dest)
 
         if not args.no_warmup:
@@ -215,7 +223,8 @@ def main(argv=None) -> int:
 
     p0, c0 = plain_runs[0], ts_runs["clean"][0]
     print(f"\ncloud: {cloud} ({c0['points']:,} points), r = {r:g} m, t = {t}; {args.repeat} runs of each, every "
-          f"one a fresh process timed from start to exit{'; TowerSkel from ' + args.code if args.code else ''}")
+          f"one a fresh process timed from start to exit{'; TowerSkel from ' + args.code if args.code else ''}"
+          f"{'; other: TowerSkel from ' + args.compare if args.compare else ''}")
     print(f"plain: grid {p0['dims']}, {p0['kept']:,} kept voxels, {p0['skeleton_voxels']:,} skeleton voxels, "
           f"{p0['branches']:,} branches between {p0['branch_nodes']:,} branch points")
     print(f"towerskel: grid {c0['voxels']['dims_text']}, {c0['filter']['kept_voxels']:,} kept voxels, "
@@ -228,6 +237,9 @@ def main(argv=None) -> int:
             ("plain method (numpy, skimage, skan, ezdxf)", "plain"),
             ("towerskel run --no-plots (raw graph)", "raw"),
             ("towerskel run --no-plots --clean", "clean")]
+    if args.compare:
+        rows += [("other: towerskel run --no-plots (raw graph)", "other raw"),
+                 ("other: towerskel run --no-plots --clean", "other clean")]
     print(f"  {'whole process, start to exit':<44} {'min s':>7} {'median s':>8} {'peak MB':>8} {'plain / row':>11}")
     for label, kind in rows:
         ratio = plain_med / statistics.median(walls[kind])
@@ -236,7 +248,7 @@ def main(argv=None) -> int:
           f"np.bincount {statistics.median(u['bincount'] for u in unit_runs):.3f} s (medians)")
     print("  plain method, median seconds per step: " + ", ".join(
         f"{k} {statistics.median(run['seconds'][k] for run in plain_runs):.3f}" for k in plain_runs[0]["seconds"]))
-    for kind in ("raw", "clean"):
+    for kind in ts_runs:
         timings = ts_runs[kind][0]["timings"]
         print(f"  towerskel {kind}, median seconds per stage: " + ", ".join(
             f"{k} {statistics.median(run['timings'][k] for run in ts_runs[kind]):.3f}" for k in timings))
