@@ -659,7 +659,8 @@ def _thin_both(shape, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     from .voxels import memory_limit_bytes
 
     size = int(np.prod(shape))
-    parallel = ((os.cpu_count() or 1) > 1 and size <= PARALLEL_MAX_BOX_VOXELS
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    parallel = (cpus > 1 and size <= PARALLEL_MAX_BOX_VOXELS
                 and 2 * size + SKELETONIZE_BYTES_PER_KEPT_VOXEL * len(keys) <= memory_limit_bytes())
     if parallel:
         from concurrent.futures import ThreadPoolExecutor
