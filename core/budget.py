@@ -39,7 +39,8 @@ from dataclasses import dataclass
 from .errors import ParameterError
 from .voxels import _fmt_bytes, _fmt_count, memory_limit_bytes
 
-#: skeletonize: bytes per voxel of the bordered thinning box (one dense bool box).
+#: skeletonize: bytes per voxel of the bordered thinning box (one dense bool box; the skeleton stage
+#: thins in a second one at the same time only when both fit the memory limit).
 SKELETONIZE_BYTES_PER_BOX_VOXEL = 1
 #: skeletonize: bytes per kept voxel (keys, piece labels and run pairs of the repair, both
 #: skeletons and the graph of the reversed-order one).
