@@ -172,8 +172,11 @@ def _classify_braces(edges, fr: TowerFrame, legs: Legs, rest, leg_edges, leg_h_l
 
 
 # ------------------------------------------------------------------ all together
-def classify_members(nodes, edges, emem, members, cloud_xyz=None, params=None):
-    """Class of every output edge, and a dict describing the tower found."""
+def classify_members(nodes, edges, emem, members, cloud_xyz=None, params=None, detail=None):
+    """Class of every output edge, and a dict describing the tower found.
+
+    ``detail``: a dict that, when the faces are built, receives the tower frame (``"frame"``), the
+    legs (``"legs"``, a :class:`.legs.Legs`) and their height range (``"legs_height"``)."""
     classes = np.array(["other"] * len(edges), dtype=object)
     a = _tower_axis(nodes, edges, cloud_xyz, params)
     fr = tower_frame(nodes, edges, a)
@@ -204,4 +207,6 @@ def classify_members(nodes, edges, emem, members, cloud_xyz=None, params=None):
     rest = np.flatnonzero(classes != "leg")
     classes[rest] = _classify_braces(edges, fr, legs, rest, leg_edges, leg_h_lo, leg_h_hi, params)
     info["faces"] = legs.n
+    if detail is not None:
+        detail.update(frame=fr, legs=legs, legs_height=(leg_h_lo, leg_h_hi))
     return list(classes), info

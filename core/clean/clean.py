@@ -15,6 +15,7 @@ from .chains import build_chain_graph, remove_spurs
 from .classify import classify_members
 from .joints import (absorb_fragments, build_edges, dissolve_straight, drop_duplicates, find_joints, prune,
                      trim_extensions)
+from .legfill import fill_leg_gaps, splice
 from .members import merge_pieces
 from .params import CleanParams
 from .pieces import fit_pieces, split_chains
@@ -110,10 +111,43 @@ def clean_lattice(raw: Lattice, cloud: PointCloud | None, params: CleanParams | 
     if p.bridge_gaps:
         stats["fragments_absorbed"] = absorb_fragments(members, keep, p)
     stats["members_kept"] = int(keep.sum())
+    nodes, kind, edges, classes, info = _build(members, keep, p, xyz, stats, tick)
+    if p.fill_legs and p.bridge_gaps and p.classify and info.get("_detail"):
+        filled = fill_leg_gaps(members, keep, nodes, edges, info["_emem"], classes, info["_detail"], xyz, p)
+        if filled is not None:
+            n_before = len(members)
+            members, keep, splices = filled
+            stats["leg_members_filled"] = len(members) - n_before
+            nodes, kind, edges, classes, info = _build(members, keep, p, xyz, stats, None, splices)
+    info.pop("_detail", None)
+    info.pop("_emem", None)
+    meta = {"clean_params": p.as_dict(), "resolution": p.resolution}
+    if info:
+        meta["classification"] = info
+        if p.drop_ground and "legs_height" in info:
+            nodes, edges, classes, kind, n = _drop_ground(nodes, edges, classes, kind, info, p)
+            stats["ground_edges_dropped"] = n
+    tick("classify", 1.0)
+    stats["nodes"] = len(nodes)
+    stats["edges"] = len(edges)
+    meta["clean_stats"] = stats
+    meta["clean_timings"] = timings
+    meta["clean_seconds"] = round(time.perf_counter() - t0, 4)
+    return Lattice(nodes=nodes, edges=edges, offset=raw.offset.copy(), node_kind=kind,
+                   edge_class=classes, meta=meta)
+
+
+def _build(members, keep, p, xyz, stats, tick, splices=()):
+    """Joints, straight edges and classes from the kept members: (nodes, node kinds, edges, classes,
+    classification info; with ``_emem``, the member of each edge, and ``_detail``, what the
+    classification found, for :func:`.legfill.fill_leg_gaps`)."""
     jpos, jsets = find_joints(members, keep, p)
     jpos, jsets = trim_extensions(members, jpos, jsets, p)
+    if len(splices):
+        jpos, jsets = splice(jpos, jsets, splices, p)
     stats["joints"] = len(jpos)
-    tick("joints", 0.85)
+    if tick:
+        tick("joints", 0.85)
     nodes, is_joint, edges, emem = build_edges(members, keep, jpos, jsets, p)
     used, edges, emem, pruned = prune(nodes, edges, emem, p.spur_length, p.min_component_length, p.remove_spurs)
     if p.merge_collinear and len(edges):
@@ -128,19 +162,9 @@ def clean_lattice(raw: Lattice, cloud: PointCloud | None, params: CleanParams | 
     stats["edges_pruned"] = pruned
     deg = np.bincount(edges.ravel(), minlength=len(nodes)) if len(edges) else np.zeros(len(nodes), dtype=np.int64)
     kind = np.where(is_joint & (deg >= 2), NODE_JOINT, NODE_END).astype(np.int8)
-    meta = {"clean_params": p.as_dict(), "resolution": p.resolution}
-    classes = [""] * len(edges)
+    classes, info = [""] * len(edges), {}
     if p.classify and len(edges):
-        classes, info = classify_members(nodes, edges, emem, members, cloud_xyz=xyz, params=p)
-        meta["classification"] = info
-        if p.drop_ground and "legs_height" in info:
-            nodes, edges, classes, kind, n = _drop_ground(nodes, edges, classes, kind, info, p)
-            stats["ground_edges_dropped"] = n
-    tick("classify", 1.0)
-    stats["nodes"] = len(nodes)
-    stats["edges"] = len(edges)
-    meta["clean_stats"] = stats
-    meta["clean_timings"] = timings
-    meta["clean_seconds"] = round(time.perf_counter() - t0, 4)
-    return Lattice(nodes=nodes, edges=edges, offset=raw.offset.copy(), node_kind=kind,
-                   edge_class=classes, meta=meta)
+        detail = {}
+        classes, info = classify_members(nodes, edges, emem, members, cloud_xyz=xyz, params=p, detail=detail)
+        info["_detail"], info["_emem"] = detail, emem
+    return nodes, kind, edges, classes, info

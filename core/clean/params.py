@@ -27,7 +27,7 @@ SPARSE_RESOLUTION = 0.15
 #: lengths as multiples of the resolution for a sparse cloud (r > SPARSE_RESOLUTION)
 SPARSE_MULTIPLES = {"point_radius": 1.0, "split_deviation": 1.0, "merge_offset": 2.0, "joint_radius": 2.0,
                     "min_member_length": 2.0, "spur_length": 1.5, "face_tolerance": 1.5, "max_gap": 4.0,
-                    "min_component_length": 4.0}
+                    "min_component_length": 4.0, "leg_fill_step": 4.0}
 
 
 @dataclass
@@ -141,6 +141,14 @@ class CleanParams:
     #: leg pieces at least this long make a leg's line; shorter ones are leg members when they
     #: lie along it (m)
     leg_piece_length: float = 2.0
+    #: fill in the stretches of legs the lattice lost (a wide or box-section leg thins to a net of
+    #: short pieces, dropped as fragments) where the cloud shows the leg along its line, and build
+    #: the lattice again with them (needs ``bridge_gaps`` and ``classify``)
+    fill_legs: bool = True
+    #: a stretch is filled in when the points of its line cover at least this share of it ...
+    leg_fill_coverage: float = 0.8
+    #: ... in steps of this length (m); None: 5 x resolution
+    leg_fill_step: float | None = None
     #: a plan member's line passes near the axis when it is within
     #: max(face_tolerance, plan_axis_share x the distance from the axis to a leg)
     plan_axis_share: float = 0.15
@@ -156,7 +164,7 @@ class CleanParams:
             derived = {"point_radius": 2.5 * r, "split_deviation": 2.0 * r, "merge_offset": 2.0 * r,
                        "joint_radius": max(3.0 * r, 0.1), "min_member_length": max(8.0 * r, 0.4),
                        "spur_length": max(6.0 * r, 0.25), "face_tolerance": max(4.0 * r, 0.15),
-                       "max_gap": 1.0, "min_component_length": 1.0}
+                       "max_gap": 1.0, "min_component_length": 1.0, "leg_fill_step": 5.0 * r}
         given = {k: getattr(self, k) for k in derived if getattr(self, k) is not None}
         out = replace(self, resolution=r, **{**derived, **given})
         out.check()
@@ -176,9 +184,12 @@ class CleanParams:
         if not isinstance(angles, (tuple, list)) or not all(
                 isinstance(a, (int, float)) and not isinstance(a, bool) and 0 <= a < 90 for a in angles):
             raise ParameterError(f"clean: axis_refine_angles must be angles in degrees between 0 and 90, got {angles}")
-        for name in ("leg_gap_share", "leg_span_share", "hull_window_share", "leg_hull_share", "plan_axis_share"):
+        for name in ("leg_gap_share", "leg_span_share", "hull_window_share", "leg_hull_share", "plan_axis_share",
+                     "leg_fill_coverage"):
             if not 0 <= getattr(self, name) <= 1:
                 raise ParameterError(f"clean: {name} must be a share between 0 and 1, got {getattr(self, name)}")
+        if self.leg_fill_step is not None and not self.leg_fill_step > 0:
+            raise ParameterError(f"clean: leg_fill_step must be > 0, got {self.leg_fill_step}")
         if not self.axis_elongation >= 1:
             raise ParameterError(f"clean: axis_elongation must be a ratio >= 1, got {self.axis_elongation}")
         n = self.axis_sample_points
