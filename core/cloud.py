@@ -55,6 +55,7 @@ class PointCloud:
     #: When this cloud is an even *sample* of a larger one (a cloud read in chunks, see
     #: ``towerskel.core.stream``): the number of points of the whole cloud, and each kept point's
     #: index in it.  0 / None: this is the whole cloud.
+    source_unit: str | None = None  # the file's length unit when it was not metres (scaled to metres on reading)
     total_points: int = 0
     sample_index: np.ndarray | None = field(default=None, repr=False)
 

@@ -51,6 +51,7 @@ class FleetOptions:
     classes: list | None = None
     force: bool = False
     stream: bool | None = None  # read in blocks (JobSpec.stream)
+    units: str | None = None  # the clouds' length unit (JobSpec.units)
 
 
 @dataclass
@@ -175,6 +176,7 @@ def process_tower(source: str, outdir: str, options: FleetOptions) -> dict:
             job = run_job(JobSpec(
                 cloud=path, classes=options.classes, clean=options.clean, outputs=paths, force=options.force,
                 protect=(path,), min_part_extent=options.min_part_extent, stream=options.stream,
+                units=options.units,
                 params=PipelineParams(resolution=options.resolution, threshold=options.threshold,
                                       min_branch_length=options.min_branch_length)))
         p = job.pipeline

@@ -98,7 +98,9 @@ class JobSpec:
     stream: read a cloud file in blocks and voxelize it incrementally (``towerskel.core.stream``:
         memory grows with the occupied voxels, not the points; the same lattices); None: when the
         file declares at least ``stream.STREAM_MIN_POINTS`` points.  A format that is not read in
-        blocks (ascii PLY, COLMAP) is read whole, with a warning when streaming was asked for.
+        blocks (ascii PLY, COLMAP) is read whole, with a warning when streaming was asked for;
+    units: the cloud file's length unit (``towerskel.core.units``), scaled to metres as it is read;
+        None: what a LAS/LAZ file's CRS declares, else metres.
     """
 
     cloud: Any = None
@@ -115,6 +117,7 @@ class JobSpec:
     min_part_extent: float | None = None
     bim: Any = None
     stream: bool | None = None
+    units: str | None = None
 
 
 @dataclass
@@ -145,21 +148,21 @@ def lattice_header(cloud: PointCloud | None, params: dict, stage: str, source: s
             "min_branch_length": params.get("min_branch_length"), "tool": f"towerskel {__version__}"}
 
 
-def _load_cloud(source, classes) -> PointCloud:
+def _load_cloud(source, classes, units=None) -> PointCloud:
     if isinstance(source, PointCloud):
         return source
     if callable(source):
         return source()
     from .io import read_cloud
 
-    return read_cloud(source, classes=classes)
+    return read_cloud(source, classes=classes, units=units)
 
 
 def _open_cloud(spec: JobSpec, progress=None):
     """(the cloud, None) read whole, or (an even sample of it, its :class:`~.stream.StreamedCloud`)."""
     src = spec.cloud
     if isinstance(src, PointCloud) or callable(src) or spec.stream is False:
-        return _load_cloud(src, spec.classes), None
+        return _load_cloud(src, spec.classes, spec.units), None
     from . import stream
 
     want = spec.stream
@@ -169,14 +172,14 @@ def _open_cloud(spec: JobSpec, progress=None):
         n = declared_points(src)
         want = n is not None and n >= stream.STREAM_MIN_POINTS
     if not want:
-        return _load_cloud(src, spec.classes), None
+        return _load_cloud(src, spec.classes, spec.units), None
     from .autoparams import sample_sizes
 
     sizes = sample_sizes() + (_clean_params(spec, None).max_fit_points, stream.SAMPLE_POINTS)
     try:
-        sc = stream.StreamedCloud.open(src, spec.classes, sample_sizes=sizes, progress=progress)
+        sc = stream.StreamedCloud.open(src, spec.classes, sample_sizes=sizes, progress=progress, units=spec.units)
     except stream.NotStreamable:
-        cloud = _load_cloud(src, spec.classes)
+        cloud = _load_cloud(src, spec.classes, spec.units)
         cloud.warnings.append("read whole: this format is not read in blocks (LAS/LAZ, binary PLY, .npy and "
                               "text are)")
         return cloud, None
@@ -213,6 +216,9 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
     if spec.raw is not None and not spec.clean:
         raise ParameterError("a raw lattice given to a job is only cleaned: set clean")
     params = replace(spec.params).validate()
+    from .units import check_units
+
+    check_units(spec.units)
     outputs = OutputSet(spec.outputs.values(), force=spec.force, protect=spec.protect)
     outputs.check()  # before any work: a refused run costs nothing
     if "png" in spec.outputs:
@@ -238,7 +244,7 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
                                   lambda r: streamed.voxelize(r, progress=lambda f: stages.progress("auto_params", f)))
             except NeedsWholeCloud:  # a sparse cloud: small, and its choice needs every point
                 with stages.stage("read_whole"):
-                    cloud, streamed = _load_cloud(spec.cloud, spec.classes), None
+                    cloud, streamed = _load_cloud(spec.cloud, spec.classes, spec.units), None
                 auto = stages.run("auto_params", choose_parameters, cloud, params.resolution, params.threshold)
             params = replace(params, resolution=auto.resolution, threshold=auto.threshold)
             if spec.min_part_extent is None:
@@ -413,7 +419,8 @@ def build_report(spec: JobSpec, result: JobResult) -> dict:
         report.setdefault("cloud", {}).update({"source": cloud.source, "points": cloud.n_total,
                                                "dropped_nonfinite": cloud.dropped_nonfinite,
                                                "warnings": list(cloud.warnings),
-                                               "offset": cloud.offset.tolist(), "crs": cloud.crs})
+                                               "offset": cloud.offset.tolist(), "crs": cloud.crs,
+                                               "source_unit": cloud.source_unit or "m"})
         if cloud.is_sample:  # read in blocks: what stood in for the points
             report["cloud"].update({"read_in_blocks": True, "sample_points": len(cloud)})
     report["timings"] = dict(result.timings)

@@ -59,18 +59,24 @@ class StreamedCloud:
     passes: int = 0  # reads of the file so far
     _file: object = field(default=None, repr=False)
     _sample: tuple | None = field(default=None, repr=False)  # (sizes, local xyz, indices) from the first pass
+    source_unit: str | None = None  # the file's length unit when not metres (scaled to metres as read)
+    _scale: float = 1.0
+    _unit_notes: list = field(default_factory=list, repr=False)
 
     @classmethod
     def open(cls, path, classes=None, min_points: int | None = None, chunk_points: int | None = None,
-             sample_sizes=None, progress=None) -> "StreamedCloud":
+             sample_sizes=None, progress=None, units: str | None = None) -> "StreamedCloud":
         """Read ``path`` once for its counts, bounds and offset (the checks of ``read_cloud``).
 
         ``sample_sizes``: also collect :meth:`sample` for them in that pass, where the file declares
         its point count and keeps every point (else :meth:`sample` reads the file again).
-        ``progress(fraction)``: called after each block (here and in :meth:`sample`, :meth:`voxelize`)."""
+        ``progress(fraction)``: called after each block (here and in :meth:`sample`, :meth:`voxelize`);
+        ``units``: the coordinates' length unit, as for ``read_cloud``."""
         from .io.chunks import CHUNK_POINTS, open_chunked
-        from .io.common import MIN_POINTS, check_file
+        from .io.common import MIN_POINTS, check_file, length_unit
+        from .units import check_units
 
+        check_units(units)
         p = os.fspath(path)
         check_file(p)
         with about(p):
@@ -78,6 +84,7 @@ class StreamedCloud:
         if cf is None:
             raise NotStreamable("this format is read whole, not in blocks", p)
         self = cls(path=p, classes=None if classes is None else list(np.atleast_1d(classes)), crs=cf.crs, _file=cf)
+        self.source_unit, self._scale, self._unit_notes = length_unit(units, cf.unit)
         self._scan(MIN_POINTS if min_points is None else int(min_points), sample_sizes, progress)
         return self
 
@@ -90,7 +97,7 @@ class StreamedCloud:
 
         wanted = None if self.classes is None else np.unique(np.asarray(self.classes, dtype=np.int64))
         for raw in self._file.blocks():
-            xyz = raw.xyz
+            xyz = raw.xyz if self._scale == 1.0 else raw.xyz * self._scale  # in metres, as read_cloud scales
             if wanted is None:  # the usual block: finite bounds on Earth mean every point is kept
                 lo, hi = min_max(xyz)
                 if np.isfinite(lo).all() and np.isfinite(hi).all() and max(-lo.min(), hi.max()) <= MAX_COORDINATE:
@@ -152,7 +159,8 @@ class StreamedCloud:
             if self.offset.any():
                 xyz -= self.offset  # in place, as the reader does
             self._sample = (tuple(sample_sizes), xyz, idx)
-        self.warnings = _precision_warnings(self._file.float32_coords, lo, hi) + far_warnings(far)
+        self.warnings = (self._unit_notes + _precision_warnings(self._file.float32_coords, lo, hi)
+                         + far_warnings(far))
 
     def local_blocks(self, progress=None):
         """The kept points' local coordinates (``global - offset``, as ``read_cloud`` gives), block by block."""
@@ -186,7 +194,7 @@ class StreamedCloud:
             xyz, idx = picker.result()
         return PointCloud(xyz=xyz, offset=self.offset.copy(), source=self.path, crs=self.crs,
                           dropped_nonfinite=self.dropped_nonfinite, warnings=list(self.warnings),
-                          total_points=self.n_points, sample_index=idx)
+                          source_unit=self.source_unit, total_points=self.n_points, sample_index=idx)
 
     def voxelize(self, resolution, *, memory_limit: int | None = None,
                  dense_table_max: int = DENSE_COUNT_MAX_VOXELS, progress=None) -> VoxelGrid:

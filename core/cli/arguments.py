@@ -67,6 +67,16 @@ def add_cloud_argument(parser) -> None:
                         help="point cloud: .ply .las .laz .xyz .txt .csv .pts .npy, or a COLMAP model/workspace folder")
     parser.add_argument("--classes", metavar="CODE", type=int, nargs="+",
                         help="keep only points of these classification codes (LAS/LAZ), e.g. --classes 15 for pylons")
+    add_units_argument(parser)
+
+
+def add_units_argument(parser) -> None:
+    from ..units import UNITS
+
+    parser.add_argument("--units", metavar="U", choices=list(UNITS),
+                        help=f"the cloud's length unit ({', '.join(UNITS)}), scaled to metres as it is read (every "
+                             "output is then in metres); default: what a LAS/LAZ file's CRS says (a US State Plane "
+                             "CRS in feet is scaled), else metres")
 
 
 def add_output_arguments(parser, default_hint: str) -> None:
@@ -210,6 +220,6 @@ def read_input(args, progress):
     from .summary import warn_cloud
 
     with progress.step("read"):
-        cloud = read_cloud(args.cloud, classes=args.classes)
+        cloud = read_cloud(args.cloud, classes=args.classes, units=getattr(args, "units", None))
     warn_cloud(cloud)
     return cloud

@@ -39,6 +39,7 @@ examples:
 def add_arguments(parser) -> None:
     parser.add_argument("clouds", metavar="CLOUD", nargs="+", help="files, folders, globs, @list files or URLs")
     parser.add_argument("--classes", metavar="CODE", type=int, nargs="+", help="keep only these classification codes")
+    arguments.add_units_argument(parser)
     arguments.add_pipeline_arguments(parser)
     parser.add_argument("--no-clean", dest="clean", action="store_false", help="skip the clean lattice")
     g = parser.add_argument_group("Dask")
@@ -68,7 +69,7 @@ def run(args) -> int:
     options = FleetOptions(resolution=params.resolution, threshold=params.threshold,
                            min_branch_length=params.min_branch_length, clean=args.clean,
                            min_part_extent=arguments.min_part(args), classes=args.classes, force=args.force,
-                           stream=args.stream)
+                           stream=args.stream, units=args.units)
     bar = _progress_bar(len(sources), args.quiet)
 
     def on_result(row, done, total):

@@ -64,6 +64,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--raw", metavar="LATTICE", help="raw lattice (.txt or .dxf) instead of running the pipeline")
     parser.add_argument("--cloud", dest="fit_cloud", metavar="CLOUD", help="with --raw: the cloud for the line fits")
     parser.add_argument("--classes", metavar="CODE", type=int, nargs="+", help="keep only these LAS classification codes")
+    arguments.add_units_argument(parser)
     parser.add_argument("-r", "--resolution", default="auto", help="voxel side in metres, or auto (default)")
     parser.add_argument("-t", "--threshold", default="auto", help="min points per voxel, or auto (default)")
     parser.add_argument("--stream", action=argparse.BooleanOptionalAction, default=None,
@@ -120,7 +121,8 @@ def run(args) -> int:
     spec = JobSpec(cloud=args.fit_cloud if args.raw else args.cloud, raw=args.raw, classes=args.classes,
                    params=params, clean=True, clean_params=cp, outputs=paths, force=args.force,
                    min_part_extent=None if args.raw else arguments.min_part(args),
-                   protect=tuple(p for p in (args.cloud, args.raw, args.fit_cloud) if p), stream=args.stream)
+                   protect=tuple(p for p in (args.cloud, args.raw, args.fit_cloud) if p), stream=args.stream,
+                   units=args.units)
     t_start = time.perf_counter()
     with arguments.make_progress(args) as progress:
         job = run_job(spec, progress)

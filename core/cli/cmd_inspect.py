@@ -40,6 +40,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--cloud", dest="fit_cloud", metavar="CLOUD",
                         help="with a LATTICE: its cloud (leg bow, member widths and support, antennas)")
     parser.add_argument("--classes", metavar="CODE", type=int, nargs="+", help="keep only these LAS classification codes")
+    arguments.add_units_argument(parser)
     arguments.add_pipeline_arguments(parser)
     g = parser.add_argument_group("tolerances (default TIA-222)")
     g.add_argument("--plumb-ratio", metavar="N", type=arguments.number, default=400.0,
@@ -95,14 +96,14 @@ def run(args) -> int:
 
             progress("read", 0.0)
             lattice = check_coordinates(_load_raw(args.input), args.input)
-            cloud = _load_cloud(args.fit_cloud, args.classes) if args.fit_cloud else None
+            cloud = _load_cloud(args.fit_cloud, args.classes, args.units) if args.fit_cloud else None
             progress("read", 1.0)
             written = []
         else:
             spec = JobSpec(cloud=args.input, classes=args.classes, params=arguments.pipeline_params(args), clean=True,
                            outputs={"clean_txt": outdir / f"{stem}_clean.txt"}, force=args.force,
                            min_part_extent=arguments.min_part(args), protect=protect,
-                           stream=args.stream)
+                           stream=args.stream, units=args.units)
             job = run_job(spec, progress)
             lattice, cloud = job.clean, job.cloud
             written = list(job.written.values())

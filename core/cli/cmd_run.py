@@ -79,7 +79,7 @@ def run(args) -> int:
     paths = output_paths(outdir, arguments.cloud_stem(args.cloud), formats, clean=args.clean)
     spec = JobSpec(cloud=args.cloud, classes=args.classes, params=params, clean=args.clean, outputs=paths,
                    force=args.force, protect=(args.cloud,), min_part_extent=min_part, bim=bim_options,
-                   stream=args.stream)
+                   stream=args.stream, units=args.units)
     with arguments.make_progress(args) as progress:
         job = run_job(spec, progress)
     summary.warn_cloud(job.cloud)

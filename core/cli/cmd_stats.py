@@ -83,7 +83,7 @@ def _open_streamed(args, progress):
         return None
     try:
         with progress.step("read"):
-            sc = stream.StreamedCloud.open(args.cloud, args.classes, sample_sizes=(1,))
+            sc = stream.StreamedCloud.open(args.cloud, args.classes, sample_sizes=(1,), units=args.units)
     except stream.NotStreamable:
         return None
     warn_cloud(sc.sample((1,)))

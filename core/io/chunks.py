@@ -48,6 +48,7 @@ class ChunkedFile:
     float32_coords: bool
     has_classification: bool
     _blocks: Callable[[], Iterator[RawCloud]]
+    unit: str | None = None  # the length unit the file's CRS declares (None: metres)
 
     def blocks(self) -> Iterator[RawCloud]:
         """The points in file order, in blocks (global coordinates, float64)."""
@@ -91,7 +92,7 @@ def open_chunked(path, chunk_points: int = CHUNK_POINTS) -> ChunkedFile | None:
 def _las(p: str, n: int) -> ChunkedFile:
     import laspy
 
-    from .las import _check_scales, _check_size, _crs, _one_line, points_error, short_error
+    from .las import _check_scales, _check_size, _crs, _one_line, crs_unit, points_error, short_error
 
     try:
         with laspy.open(p) as reader:
@@ -120,7 +121,7 @@ def _las(p: str, n: int) -> ChunkedFile:
         if got < declared:
             raise short_error(p, declared, got)
 
-    return ChunkedFile(p, "las", declared, _crs(header), False, has_cls, blocks)
+    return ChunkedFile(p, "las", declared, _crs(header), False, has_cls, blocks, crs_unit(header))
 
 
 # ------------------------------------------------------------------ PLY ----

@@ -19,6 +19,7 @@ whatever attributes the file holds); :func:`finish` turns it into the
 from __future__ import annotations
 
 import errno
+import dataclasses
 import os
 from dataclasses import dataclass
 
@@ -42,6 +43,7 @@ class RawCloud:
     classification: np.ndarray | None = None  # (N,) uint8
     crs: str | None = None
     float32_coords: bool = False  # the file stores x, y, z in single (or half) precision
+    unit: str | None = None  # the length unit the file's CRS declares (towerskel.core.units key; None: metres)
 
 
 def fail(path, message: str) -> InputFileError:
@@ -94,13 +96,16 @@ def _classes_present(codes: np.ndarray, counts: np.ndarray | None = None) -> str
 def _subset(raw: RawCloud, keep: np.ndarray) -> RawCloud:
     pick = lambda a: None if a is None else a[keep]  # noqa: E731
     return RawCloud(raw.xyz[keep], pick(raw.colors), pick(raw.intensity), pick(raw.classification), raw.crs,
-                    raw.float32_coords)
+                    raw.float32_coords, raw.unit)
 
 
 def finish(path, raw: RawCloud, classes=None, max_points: int | None = None,
-           min_points: int = MIN_POINTS) -> PointCloud:
-    """Apply class filter, NaN policy and size checks; return the PointCloud."""
+           min_points: int = MIN_POINTS, units: str | None = None) -> PointCloud:
+    """Apply the unit, class filter, NaN policy and size checks; return the PointCloud."""
     p = os.fspath(path)
+    unit, factor, unit_notes = length_unit(units, raw.unit)
+    if factor != 1.0:
+        raw = dataclasses.replace(raw, xyz=raw.xyz * factor)
     xyz = raw.xyz
     if xyz.ndim != 2 or xyz.shape[1] != 3:
         raise fail(p, f"internal: reader produced coordinates of shape {xyz.shape}")
@@ -168,8 +173,23 @@ def finish(path, raw: RawCloud, classes=None, max_points: int | None = None,
         classification=raw.classification,
         dropped_nonfinite=dropped,
         crs=raw.crs,
-        warnings=_precision_warnings(raw.float32_coords, lo, hi) + far_warnings(far),
+        warnings=unit_notes + _precision_warnings(raw.float32_coords, lo, hi) + far_warnings(far),
+        source_unit=unit,
     )
+
+
+def length_unit(units: str | None, declared: str | None) -> tuple[str | None, float, list[str]]:
+    """(unit, metres per unit, the note for the report) of a cloud: ``units`` as given, else what the file's
+    CRS declares (see ``towerskel.core.units``); (None, 1.0, []) for metres."""
+    from ..units import UNITS, check_units, long_name
+
+    given = check_units(units)
+    unit = given if given is not None else declared
+    if unit in (None, "m"):
+        return None, 1.0, []
+    why = "as given" if given is not None else "the file's CRS says so"
+    return unit, UNITS[unit], [f"coordinates in {long_name(unit)} ({why}): scaled to metres (x {UNITS[unit]:.10g}); "
+                               "every output is in metres"]
 
 
 # the reader's words for what it drops and refuses (also said by ``towerskel.core.stream``)

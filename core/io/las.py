@@ -46,7 +46,8 @@ def read_las(path: str | os.PathLike) -> RawCloud:
         raise fail(p, f"cannot decode LAS/LAZ points: {_one_line(exc)}") from None
     if len(xyz) < n_header:
         raise short_error(p, n_header, len(xyz))
-    return RawCloud(xyz=xyz, colors=colors, intensity=intensity, classification=cls, crs=_crs(las.header))
+    return RawCloud(xyz=xyz, colors=colors, intensity=intensity, classification=cls, crs=_crs(las.header),
+                    unit=crs_unit(las.header))
 
 
 def points_error(path, exc: BaseException, declared: int):
@@ -120,6 +121,27 @@ def _crs(header) -> str | None:
                     if code and 1024 <= code <= 32766:  # EPSG range per GeoTIFF 1.1
                         return f"EPSG:{code}"
     except Exception:  # the CRS is a courtesy: never fail a read for it
+        return None
+    return None
+
+
+def crs_unit(header) -> str | None:
+    """The linear unit of the header's projected CRS (``towerskel.core.units`` key; None: metres or unknown)."""
+    from ..units import unit_from_geokeys, unit_from_wkt
+
+    try:
+        records = list(header.vlrs) + list(getattr(header, "evlrs", None) or [])
+        for v in records:
+            wkt = getattr(v, "string", None)
+            if isinstance(wkt, bytes):
+                wkt = wkt.decode("ascii", "replace")
+            if isinstance(wkt, str) and wkt.strip():
+                return unit_from_wkt(wkt)
+        for v in records:
+            keys = getattr(v, "geo_keys", None)
+            if keys:
+                return unit_from_geokeys({int(k.id): int(k.value_offset) for k in keys})
+    except Exception:  # like the CRS itself: never fail a read for it
         return None
     return None
 

@@ -49,7 +49,7 @@ def _reader_for(path: Path):
 
 
 def read_cloud(path: str | os.PathLike, classes=None, max_points: int | None = None,
-               min_points: int = MIN_POINTS) -> PointCloud:
+               min_points: int = MIN_POINTS, units: str | None = None) -> PointCloud:
     """Read a point cloud file (or COLMAP folder) into a :class:`PointCloud`.
 
     ``classes``: keep only points whose classification code is listed (LAS/LAZ,
@@ -57,8 +57,13 @@ def read_cloud(path: str | os.PathLike, classes=None, max_points: int | None = N
     coordinates are dropped and counted in ``dropped_nonfinite``.
     ``max_points``: keep a deterministic random subset of at most that many.
     ``min_points``: refuse clouds with fewer points (default 5).
+    ``units``: the coordinates' length unit (``towerskel.core.units.UNITS``: m, cm, mm, ft, us-ft, in),
+    scaled to metres; None: what a LAS/LAZ file's CRS declares, else metres.
     Every problem is an :class:`InputFileError` naming the file.
     """
+    from ..units import check_units
+
+    check_units(units)  # a bad unit is the caller's mistake, said before the file is read
     p = Path(os.fspath(path)).expanduser()
     check_file(p)
     reader = _reader_for(p)
@@ -67,7 +72,7 @@ def read_cloud(path: str | os.PathLike, classes=None, max_points: int | None = N
         raise fail(p, f"unknown file type '{ext}': supported are {supported_formats_text()}")
     try:
         raw = reader(p)
-        return finish(p, raw, classes=classes, max_points=max_points, min_points=min_points)
+        return finish(p, raw, classes=classes, max_points=max_points, min_points=min_points, units=units)
     except InputFileError:
         raise
     except MemoryError:

@@ -1,0 +1,84 @@
+"""Length units of a cloud's coordinates: everything after reading works in metres.
+
+The automatic parameters, the noise removal, the clean lattice's lengths and the member sizes are
+in metres.  A cloud in another unit -- a LAS file in a US State Plane CRS (US survey feet), a
+scanner's export in millimetres -- is scaled to metres as it is read (``read_cloud(units=...)``,
+``--units``), so every output is in metres (the DXF says so in its header).  For LAS/LAZ the unit of
+the file's horizontal CRS is found in its WKT (``UNIT`` / ``LENGTHUNIT`` of the projected CRS) or its
+GeoTIFF keys (ProjLinearUnitsGeoKey) and applied unless ``units`` says otherwise.
+"""
+
+from __future__ import annotations
+
+import re
+
+from .errors import ParameterError
+
+#: unit name -> metres per unit (the names ``--units`` accepts)
+UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "ft": 0.3048, "us-ft": 1200.0 / 3937.0, "in": 0.0254}
+_LONG_NAMES = {"m": "metres", "cm": "centimetres", "mm": "millimetres", "ft": "feet", "us-ft": "US survey feet",
+               "in": "inches"}
+#: EPSG unit codes of GeoTIFF's ProjLinearUnitsGeoKey
+_EPSG_UNITS = {9001: None, 9002: "ft", 9003: "us-ft"}
+
+
+def check_units(units) -> str | None:
+    """``units`` as a key of :data:`UNITS` (None stays None: the file decides), or ParameterError."""
+    if units is None:
+        return None
+    key = str(units).strip().lower()
+    if key not in UNITS:
+        raise ParameterError(f"unknown length unit {units!r}: use one of {', '.join(UNITS)}")
+    return key
+
+
+def long_name(unit: str) -> str:
+    return _LONG_NAMES.get(unit, unit)
+
+
+def unit_from_factor(name: str, factor: float) -> str | None:
+    """The :data:`UNITS` key of a CRS's linear unit (its name and metres per unit), None for metres
+    or a unit not known here."""
+    for key, f in UNITS.items():
+        if abs(factor - f) <= 1e-6 * f:
+            return None if key == "m" else key
+    low = name.lower()
+    if "survey" in low and "f" in low:
+        return "us-ft"
+    if "foot" in low or "feet" in low:
+        return "ft"
+    return None
+
+
+_UNIT = re.compile(r'\b(?:LENGTHUNIT|UNIT)\s*\[\s*"([^"]+)"\s*,\s*([0-9.eE+-]+)', re.I)
+_ANGULAR = ("degree", "radian", "grad", "arc", "second", "minute")
+
+
+def unit_from_wkt(wkt: str) -> str | None:
+    """The linear unit of the projected CRS in a WKT1/WKT2 string, as a :data:`UNITS` key (None:
+    metres, no projected CRS, or not found).  Only the projected part counts: a compound CRS with a
+    vertical datum in feet over a metre grid is read as metres."""
+    m = re.search(r"\b(PROJCS|PROJCRS|PROJECTEDCRS)\s*\[", wkt, re.I)
+    if not m:
+        return None
+    depth, i = 1, m.end()
+    while i < len(wkt) and depth:
+        depth += {"[": 1, "]": -1}.get(wkt[i], 0)
+        i += 1
+    block = wkt[m.end(): i]
+    for u in _UNIT.finditer(block):
+        name = u.group(1)
+        if any(a in name.lower() for a in _ANGULAR):
+            continue
+        try:
+            factor = float(u.group(2))
+        except ValueError:
+            continue
+        return unit_from_factor(name, factor)
+    return None
+
+
+def unit_from_geokeys(keys: dict) -> str | None:
+    """The unit of GeoTIFF's ProjLinearUnitsGeoKey (3076), when a projected CRS is declared."""
+    code = keys.get(3076)
+    return _EPSG_UNITS.get(int(code)) if code else None
