@@ -203,3 +203,19 @@ def test_degenerate_sparse_clouds_are_no_pylon(shape):
            "box": rng.uniform(0, 10, (600, 3))}[shape]
     with pytest.raises(NotAPylon):
         fit_structure(PointCloud(xyz))
+
+
+def test_a_dense_pylon_is_fitted_on_a_bounded_subset():
+    """Fifteen jittered copies of an airborne pylon (a dense scan of it): the faces are searched on at
+    most MAX_FIT_POINTS body points, so the fit stays as quick as on the sparse scan, and as right."""
+    import time
+
+    from towerskel.core.sparse import fit as fit_module
+
+    cloud, truth, wires = pylon_points("donau", 0)
+    rng = np.random.default_rng(3)
+    dense = np.concatenate([cloud.xyz + rng.normal(0, 0.03, cloud.xyz.shape) for _ in range(15)])
+    assert len(dense) > fit_module.MAX_FIT_POINTS
+    fit = fit_structure(PointCloud(dense, offset=cloud.offset))
+    assert fit.report["face_search_points"] <= fit_module.MAX_FIT_POINTS  # unbounded: minutes on such clouds
+    assert min(truth_checks(fit.lattice, truth, wires)["legs"]) >= 0.8

@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..cloud import PointCloud
+from ..cloud import PointCloud, even_step
 from ..lattice import Lattice
 from .arms import arm_bands, find_arms
 from .bracing import diagonals, horizontals, level_heights, merge_levels, plan_braces
@@ -43,6 +43,10 @@ from .wires import classify_wires
 
 #: a pylon needs at least this many points, spanning at least this height (m)
 MIN_POINTS, MIN_HEIGHT = 150, 5.0
+#: The faces are searched on an even subset of at most so many body points: an airborne pylon's body holds
+#: 10^3 - 10^4, and the search's cost grows with the points (a dense cloud taken for a sparse one -- a
+#: cloud in feet read as metres -- would otherwise take minutes).
+MAX_FIT_POINTS = 10_000
 #: ASPRS class of transmission towers: a classified cloud with these (and others) is fitted on them
 PYLON_CLASS = 15
 
@@ -111,10 +115,11 @@ def _fit(cloud: PointCloud, spacing: float | None, p: SparseParams) -> Structure
     utz = frame.to_frame(xyz)
     rest = ~on_ground
     body_utz = utz[body & rest]
+    face_utz = body_utz[:: even_step(len(body_utz), MAX_FIT_POINTS)]  # the face search: a bounded cost
     try:
-        faces = fit_faces(body_utz, frame.foot, frame.top, p, ground=frame.ground is not None)
+        faces = fit_faces(face_utz, frame.foot, frame.top, p, ground=frame.ground is not None)
         levels = find_arms(utz[rest], faces, p, spacing, faces.lower_top)
-        faces = fit_faces(body_utz, frame.foot, frame.top, p, arm_bands(levels, p.arm_band),
+        faces = fit_faces(face_utz, frame.foot, frame.top, p, arm_bands(levels, p.arm_band),
                           ground=frame.ground is not None)
     except ValueError as exc:
         raise NotAPylon(f"no four faces of a body: {exc}") from None
@@ -164,6 +169,7 @@ def _fit(cloud: PointCloud, spacing: float | None, p: SparseParams) -> Structure
             a["clamp"] = (frame.from_frame(np.array(a["clamp"]))[0] + cloud.offset).tolist()
     report = _report(frame, faces, top, levels, z_levels, kept_h, panels, plan, attachments, labels, which,
                      share, p, spacing, cloud.offset)
+    report["face_search_points"] = int(len(face_utz))
     report["seconds"] = round(time.perf_counter() - t0, 3)
     lattice.meta = {"stage": "structure fit", "structure": report,
                     "classification": {"axis": [0.0, 0.0, 1.0], "legs": 4,
