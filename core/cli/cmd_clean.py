@@ -25,7 +25,7 @@ lines are fitted on the raw paths).  Writes <name>_clean.txt and
 <name>_clean.dxf (one layer per class).
 
 Every step can be switched off (--no-fit, --no-split, --no-merge,
---no-joints, --no-spurs, --no-gaps, --no-classify) and every length is in
+--no-joints, --no-spurs, --no-gaps, --no-classify, --no-leg-fill) and every length is in
 metres, every angle in degrees (all listed below).
 
 "sparse r": a resolution above 0.15 m (sparse airborne laser clouds, where a voxel stands
@@ -56,7 +56,7 @@ _FLOATS = [
 ]
 _SWITCHES = [("--no-fit", "fit_lines"), ("--no-split", "split_bends"), ("--no-merge", "merge_collinear"),
              ("--no-joints", "place_joints"), ("--no-spurs", "remove_spurs"), ("--no-gaps", "bridge_gaps"),
-             ("--no-classify", "classify"), ("--keep-ground", "drop_ground")]
+             ("--no-classify", "classify"), ("--keep-ground", "drop_ground"), ("--no-leg-fill", "fill_legs")]
 
 
 def add_arguments(parser) -> None:

@@ -100,26 +100,36 @@ def _one_line(exc: BaseException) -> str:
     return text[:200]
 
 
+def _crs_records(header) -> tuple[list[str], list[dict]]:
+    """The header's CRS descriptions: the WKT strings and the GeoTIFF key sets (key id -> value), VLRs
+    then EVLRs."""
+    records = list(header.vlrs) + list(getattr(header, "evlrs", None) or [])
+    wkts, keysets = [], []
+    for v in records:
+        wkt = getattr(v, "string", None)
+        if isinstance(wkt, bytes):
+            wkt = wkt.decode("ascii", "replace")
+        if isinstance(wkt, str) and wkt.strip():
+            wkts.append(wkt)
+        keys = getattr(v, "geo_keys", None)
+        if keys:
+            keysets.append({int(k.id): int(k.value_offset) for k in keys})
+    return wkts, keysets
+
+
 def _crs(header) -> str | None:
     """Best effort "EPSG:NNNN" from the header's VLRs/EVLRs; None when unknown."""
     try:
-        records = list(header.vlrs) + list(getattr(header, "evlrs", None) or [])
-        for v in records:
-            wkt = getattr(v, "string", None)
-            if isinstance(wkt, bytes):
-                wkt = wkt.decode("ascii", "replace")
-            if isinstance(wkt, str) and wkt.strip():
-                code = epsg_from_wkt(wkt)
-                if code:
+        wkts, keysets = _crs_records(header)
+        for wkt in wkts:
+            code = epsg_from_wkt(wkt)
+            if code:
+                return f"EPSG:{code}"
+        for found in keysets:
+            for key in (3072, 2048):  # ProjectedCSTypeGeoKey, GeographicTypeGeoKey
+                code = found.get(key)
+                if code and 1024 <= code <= 32766:  # EPSG range per GeoTIFF 1.1
                     return f"EPSG:{code}"
-        for v in records:
-            keys = getattr(v, "geo_keys", None)
-            if keys:
-                found = {int(k.id): int(k.value_offset) for k in keys}
-                for key in (3072, 2048):  # ProjectedCSTypeGeoKey, GeographicTypeGeoKey
-                    code = found.get(key)
-                    if code and 1024 <= code <= 32766:  # EPSG range per GeoTIFF 1.1
-                        return f"EPSG:{code}"
     except Exception:  # the CRS is a courtesy: never fail a read for it
         return None
     return None
@@ -130,17 +140,11 @@ def crs_unit(header) -> str | None:
     from ..units import unit_from_geokeys, unit_from_wkt
 
     try:
-        records = list(header.vlrs) + list(getattr(header, "evlrs", None) or [])
-        for v in records:
-            wkt = getattr(v, "string", None)
-            if isinstance(wkt, bytes):
-                wkt = wkt.decode("ascii", "replace")
-            if isinstance(wkt, str) and wkt.strip():
-                return unit_from_wkt(wkt)
-        for v in records:
-            keys = getattr(v, "geo_keys", None)
-            if keys:
-                return unit_from_geokeys({int(k.id): int(k.value_offset) for k in keys})
+        wkts, keysets = _crs_records(header)
+        if wkts:
+            return unit_from_wkt(wkts[0])
+        if keysets:
+            return unit_from_geokeys(keysets[0])
     except Exception:  # like the CRS itself: never fail a read for it
         return None
     return None
