@@ -37,13 +37,20 @@ def parse_classes(text: str) -> list[int] | None:
     return out or None
 
 
-def read_cloud_file(path: str, classes: list[int] | None) -> PointCloud:
-    """The core's reader (every format it knows), with a clear error for a missing file."""
+def read_cloud_file(path: str, classes: list[int] | None, units: str | None = None) -> PointCloud:
+    """The core's reader (every format it knows), with a clear error for a missing file.
+
+    ``units``: the file's length unit (``towerskel.core.units``), None: what a LAS file's CRS says."""
     from ..core.io import read_cloud
 
     if not os.path.exists(path):
         raise InputFileError("file not found", path)
-    return read_cloud(path, classes=classes)
+    return read_cloud(path, classes=classes, units=units)
+
+
+def object_units(obj) -> str | None:
+    """The length unit a cloud object's file was read with (None: the file's own, or metres)."""
+    return obj.get("towerskel_units") or None
 
 
 def get_offset(obj) -> np.ndarray:
@@ -106,7 +113,8 @@ def thin_indices(n: int, max_points: int) -> np.ndarray | None:
 
 
 def create_cloud_object(context, cloud: PointCloud, name: str, *, display_max_points: int = 0,
-                        point_radius: float = 0.01, source: str = "", classes: list[int] | None = None):
+                        point_radius: float = 0.01, source: str = "", classes: list[int] | None = None,
+                        units: str | None = None):
     """Mesh object holding the (optionally thinned) points; all arrays set in bulk."""
     pick = thin_indices(len(cloud), display_max_points)
     xyz = cloud.xyz if pick is None else cloud.xyz[pick]
@@ -133,6 +141,7 @@ def create_cloud_object(context, cloud: PointCloud, name: str, *, display_max_po
     set_offset(obj, cloud.offset)
     obj["towerskel_source"] = os.path.abspath(source) if source else ""
     obj["towerskel_classes"] = ",".join(str(c) for c in classes) if classes else ""
+    obj["towerskel_units"] = units or ""  # re-read with the same unit (empty: the file's own)
     obj["towerskel_points_total"] = int(len(cloud))
     obj["towerskel_points_shown"] = int(n)
     if cloud.crs:
@@ -170,7 +179,7 @@ def cloud_from_object(obj, source: str = "FILE") -> PointCloud:
     path = obj.get("towerskel_source", "")
     if source == "FILE" and path:
         classes = parse_classes(obj.get("towerskel_classes", ""))
-        cloud = read_cloud_file(bpy.path.abspath(path), classes).rebased(offset)  # at the object's origin
+        cloud = read_cloud_file(bpy.path.abspath(path), classes, object_units(obj)).rebased(offset)  # object's origin
         return _apply_transform(obj, cloud)
     with MeshData(obj) as me:
         n = len(me.vertices)

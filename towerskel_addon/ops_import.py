@@ -6,11 +6,12 @@ import os
 import time
 
 import bpy
-from bpy.props import IntProperty, FloatProperty, StringProperty
+from bpy.props import EnumProperty, FloatProperty, IntProperty, StringProperty
 from bpy_extras.io_utils import ImportHelper
 
 from ..core.errors import TowerSkelError
 from . import cloud_object as co
+from .props import UNIT_ITEMS
 from .jobs import error_text
 
 
@@ -24,19 +25,19 @@ def _glob() -> str:
 
 
 def import_cloud(context, path: str, *, classes_text: str = "", display_max_points: int = 0,
-                 point_radius: float = 0.01):
+                 point_radius: float = 0.01, units: str | None = None):
     """Read ``path`` with the core's reader and make the cloud object (active and selected)."""
     from .ops_run import cached_read
 
     classes = co.parse_classes(classes_text)
     path = os.path.abspath(bpy.path.abspath(path))
     t0 = time.perf_counter()
-    cloud = cached_read(path, classes)
+    cloud = cached_read(path, classes, units)
     t_read = time.perf_counter() - t0
     name = os.path.basename(path.rstrip("/\\")) or "cloud"
     stem = os.path.splitext(name)[0] if not os.path.isdir(path) else name
     obj = co.create_cloud_object(context, cloud, stem, display_max_points=display_max_points,
-                                 point_radius=point_radius, source=path, classes=classes)
+                                 point_radius=point_radius, source=path, classes=classes, units=units)
     for o in context.view_layer.objects:
         o.select_set(False)
     obj.select_set(True)
@@ -64,11 +65,14 @@ class TOWERSKEL_OT_import_cloud(bpy.types.Operator, ImportHelper):
         default=0, min=0)
     point_radius: FloatProperty(name="Point size", description="Point radius in the viewport and renders",
                                 default=0.01, min=0.0001, unit="LENGTH", precision=4)
+    units: EnumProperty(name="Units", description="The file's length unit, scaled to metres as it is read",
+                        items=UNIT_ITEMS, default="FILE")
 
     def invoke(self, context, event):
         s = context.scene.towerskel
         self.classes, self.display_max_points, self.point_radius = (
             s.import_classes, s.display_max_points, s.point_radius)
+        self.units = s.import_units
         return ImportHelper.invoke(self, context, event)
 
     def execute(self, context):
@@ -77,10 +81,12 @@ class TOWERSKEL_OT_import_cloud(bpy.types.Operator, ImportHelper):
             return {"CANCELLED"}
         radius = self.point_radius if self.properties.is_property_set("point_radius") else (
             context.scene.towerskel.point_radius)  # from a script: the panel's point size
+        units = self.units if self.properties.is_property_set("units") else context.scene.towerskel.import_units
         try:
             obj, cloud, t_read, t_mesh = import_cloud(
                 context, self.filepath, classes_text=self.classes,
-                display_max_points=self.display_max_points, point_radius=radius)
+                display_max_points=self.display_max_points, point_radius=radius,
+                units=None if units == "FILE" else units)
         except TowerSkelError as ex:
             self.report({"ERROR"}, str(ex))
             return {"CANCELLED"}
@@ -92,6 +98,8 @@ class TOWERSKEL_OT_import_cloud(bpy.types.Operator, ImportHelper):
         off = cloud.offset
         self.report({"INFO"}, f"{len(cloud):,} points{extra} from {os.path.basename(self.filepath)} in "
                               f"{t_read + t_mesh:.1f} s; offset ({off[0]:.3f}, {off[1]:.3f}, {off[2]:.3f})")
+        if cloud.source_unit:
+            self.report({"WARNING"}, next(w for w in cloud.warnings if "scaled to metres" in w))
         if cloud.dropped_nonfinite:
             self.report({"WARNING"}, f"{cloud.dropped_nonfinite} points with NaN/inf coordinates were dropped")
         return {"FINISHED"}

@@ -16,20 +16,20 @@ from . import lattice_object as lo
 from .jobs import JobOperator, error_text
 from .props import typed_value
 
-_CACHE: dict = {}  # the last file read: (path, mtime, size, classes) -> PointCloud
+_CACHE: dict = {}  # the last file read: (path, mtime, size, classes, units) -> PointCloud
 
 
-def cached_read(path: str, classes) -> PointCloud:
+def cached_read(path: str, classes, units: str | None = None) -> PointCloud:
     """Read once per file version; repeated runs and sweeps on 6 M points start at once."""
     try:
         st = os.stat(path)
     except OSError:
-        return co.read_cloud_file(path, classes)  # raises the "file not found" error
-    key = (path, st.st_mtime_ns, st.st_size, tuple(classes or ()))
+        return co.read_cloud_file(path, classes, units)  # raises the "file not found" error
+    key = (path, st.st_mtime_ns, st.st_size, tuple(classes or ()), units)
     hit = _CACHE.get(key)
     if hit is None:
         _CACHE.clear()
-        hit = co.read_cloud_file(path, classes)
+        hit = co.read_cloud_file(path, classes, units)
         _CACHE[key] = hit
     return hit.copy()
 
@@ -56,9 +56,10 @@ def cloud_loader(obj, source: str):
             raise TowerSkelError("the cloud's source file was not found (moved or deleted?); set 'Points from' "
                                  "to 'Cloud object' to run on the object's vertices", path)
         classes = co.parse_classes(obj.get("towerskel_classes", ""))
+        units = co.object_units(obj)
 
         def load():
-            cloud = cached_read(path, classes).rebased(offset)
+            cloud = cached_read(path, classes, units).rebased(offset)
             if not np.array_equal(m, np.eye(4)):
                 cloud.xyz = cloud.xyz @ m[:3, :3].T + m[:3, 3]
             return cloud

@@ -57,6 +57,7 @@ class TOWERSKEL_PT_main(bpy.types.Panel):
         col.operator("towerskel.import_cloud", text="Import Point Cloud", icon="IMPORT")
         row = col.row(align=True)
         row.prop(s, "import_classes")
+        row.prop(s, "import_units", text="")
         row.prop(s, "display_max_points", text="Show")
         if co.is_cloud(obj):
             box = layout.box()

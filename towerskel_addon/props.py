@@ -29,6 +29,17 @@ def _display_update(self, context):
     display.apply_display(context.scene)
 
 
+def _unit_items() -> list:
+    """The Units choices: the file's own (a LAS file's CRS, else metres), then every unit the core knows."""
+    from ..core.units import UNITS, long_name
+
+    return [("FILE", "From the file", "A LAS/LAZ file's CRS unit (feet in a US State Plane CRS), else metres")] + [
+        (key, long_name(key).capitalize(), f"The coordinates are in {long_name(key)}") for key in UNITS]
+
+
+UNIT_ITEMS = _unit_items()
+
+
 class TOWERSKEL_PG_settings(bpy.types.PropertyGroup):
     # ---------------------------------------------------------------- import
     import_classes: StringProperty(
@@ -37,6 +48,11 @@ class TOWERSKEL_PG_settings(bpy.types.PropertyGroup):
                      "\"1,6\". Empty keeps every point. Applied when reading, so the pipeline sees the "
                      "same filtered points"),
         default="",
+    )
+    import_units: EnumProperty(
+        name="Units",
+        description="The cloud file's length unit, scaled to metres as it is read (every output is in metres)",
+        items=UNIT_ITEMS, default="FILE",
     )
     display_max_points: IntProperty(
         name="Display points",

@@ -183,6 +183,36 @@ def scenario_counts_utm(workdir: Path):
     return {"nodes": core_lat.n_nodes, "max_err": float(err), "offset": off.tolist()}
 
 
+def scenario_units(workdir: Path):
+    """A cloud in feet: imported with Units 'Feet' it sits in metres, the run re-reads the file in feet
+    and gives the lattice of the same cloud in metres; 'From the file' reads the numbers as metres."""
+    import bpy
+
+    from towerskel.core.io import read_cloud, write_ply
+    from towerskel.core.pipeline import PipelineParams, run_pipeline
+
+    register()
+    metres = small_cloud(workdir, shift=UTM, name="metres")
+    feet = workdir / "feet.ply"
+    write_ply(feet, read_cloud(metres).global_xyz() / 0.3048)
+    s = bpy.context.scene.towerskel
+    s.import_units = "ft"
+    cloud_obj, lat_obj = import_and_run(feet, 0.08, 1)
+    assert cloud_obj["towerskel_units"] == "ft"
+    core = run_pipeline(read_cloud(feet, units="ft"), PipelineParams(resolution=0.08, threshold=1)).lattice
+    assert lat_obj["towerskel_nodes"] == core.n_nodes and lat_obj["towerskel_beams"] == core.n_edges
+    off = np.array(cloud_obj["towerskel_offset"], dtype=np.float64)
+    assert np.all(np.abs(off - UTM) < 100), off  # metres, not feet
+    height = float(np.ptp(np.array([v.co.z for v in cloud_obj.data.vertices])))
+    s.import_units = "FILE"
+    bpy.ops.towerskel.import_cloud(filepath=str(feet))
+    as_metres = bpy.context.active_object
+    assert as_metres["towerskel_units"] == ""
+    height_as_m = float(np.ptp(np.array([v.co.z for v in as_metres.data.vertices])))
+    assert abs(height_as_m / height - 1 / 0.3048) < 1e-3, (height, height_as_m)
+    return {"nodes": core.n_nodes, "height": height}
+
+
 def scenario_edit_roundtrip(workdir: Path):
     """Delete an edge, add a vertex and an edge, move a vertex; the DXF shows exactly that."""
     import bpy

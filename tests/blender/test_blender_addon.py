@@ -21,6 +21,11 @@ def test_counts_and_coordinates_at_utm_coordinates(tmp_path):
     assert info["nodes"] > 20 and info["max_err"] < 1e-6 and info["offset"][1] > 5_000_000
 
 
+def test_a_cloud_in_feet_is_imported_and_run_in_metres(tmp_path):
+    info = run_scenario("units", tmp_path)
+    assert info["nodes"] > 20 and 30 < info["height"] < 40  # the 35 m tower, in metres
+
+
 def test_edit_round_trip_through_dxf(tmp_path):
     run_scenario("edit_roundtrip", tmp_path)
 
