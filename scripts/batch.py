@@ -78,6 +78,9 @@ def parse(argv: list[str]) -> argparse.Namespace:
     ap.add_argument("--no-clean", action="store_true", help="no clean lattice even with --default-tower")
     ap.add_argument("--paths", action="store_true", help="followed paths as intermediate vertices in Blender")
     ap.add_argument("--classes", default="", help="keep only these classification codes, e.g. 1,6")
+    ap.add_argument("--units", default="FILE", choices=["FILE", "m", "cm", "mm", "ft", "us-ft", "in"],
+                    help="the clouds' length unit, scaled to metres as read (default FILE: a LAS file's CRS "
+                         "unit, else metres)")
     ap.add_argument("--display-points", type=int, default=0,
                     help="thin the cloud object to this many points (0 keeps all; the pipeline uses all)")
     ap.add_argument("--render", action="store_true", help="render <stem>.png (on by default with --default-tower)")
@@ -259,7 +262,7 @@ def process(cloud_path: Path, args, out_dir: Path, log) -> dict:
     s.threshold = 1 if args.threshold is None else args.threshold
     s.min_branch_length = args.min_branch
     s.output_raw, s.output_clean, s.include_paths = True, bool(args.clean), bool(args.paths)
-    s.import_classes, s.display_max_points = args.classes, args.display_points
+    s.import_classes, s.display_max_points, s.import_units = args.classes, args.display_points, args.units
     stem = cloud_path.stem if cloud_path.is_file() else cloud_path.name
     t0 = time.perf_counter()
     bpy.ops.towerskel.import_cloud(filepath=str(cloud_path), classes=args.classes,

@@ -123,3 +123,35 @@ def test_batch_rerun_over_a_folder_holding_its_own_outputs(tmp_path):
         text = res.stdout + res.stderr
         assert res.returncode == 0 and "1 of 1 clouds processed" in text, text[-3000:]
     assert (folder / "good_lattice.txt").is_file()
+
+
+def test_batch_units_in_feet(tmp_path):
+    """A cloud in feet with --units ft: the lattice in metres (the 35 m tower), its report says so."""
+    import json
+
+    import numpy as np
+
+    clouds = tmp_path / "clouds"
+    clouds.mkdir()
+    good = _cloud(clouds)
+    res = run_py(["-c", "import sys, numpy as np; from towerskel.core.io import read_cloud, write_ply; "
+                        "write_ply(sys.argv[2], read_cloud(sys.argv[1]).global_xyz() / 0.3048)",
+                  good, clouds / "feet.ply"])
+    assert res.returncode == 0, res.stderr
+    good.unlink()
+    out = tmp_path / "out"
+    res = run_py([BATCH, clouds, "-o", out, "-r", "0.08", "--units", "ft", "--no-blend"])
+    assert res.returncode == 0, (res.stdout + res.stderr)[-4000:]
+    lines = [ln.split() for ln in (out / "feet_lattice.txt").read_text().splitlines()
+             if ln.strip() and not ln.startswith("#")]
+    z = np.array([float(t[4]) for t in lines if t[0] == "node"])  # node ID X Y Z ...
+    report = json.loads((out / "feet_report.json").read_text())
+    assert report["cloud"]["source_unit"] == "ft", report["cloud"]
+    assert z.size > 20 and 30 < np.ptp(z) < 40, np.ptp(z)  # metres: a 35 m tower, not 115 "m"
+
+
+def test_batch_units_choices_are_the_cores():
+    from towerskel.core.units import UNITS
+
+    text = BATCH.read_text()
+    assert f'choices=["FILE", {", ".join(repr(k).replace(chr(39), chr(34)) for k in UNITS)}]' in text
