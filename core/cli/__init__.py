@@ -40,7 +40,9 @@ def _commands():
     return sorted(mods, key=lambda m: (getattr(m, "ORDER", 100), m.NAME))
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The whole command line; ``only``: the sub-command about to run, the only one whose arguments are
+    built (the others' can import heavy modules to word their help: the generator's presets)."""
     parser = argparse.ArgumentParser(
         prog="towerskel",
         description="Turn a point cloud of a steel lattice tower into a lattice of nodes and beams.",
@@ -52,13 +54,16 @@ def build_parser() -> argparse.ArgumentParser:
     for mod in _commands():
         p = sub.add_parser(mod.NAME, help=mod.HELP, description=getattr(mod, "DESCRIPTION", mod.HELP),
                            formatter_class=argparse.RawDescriptionHelpFormatter)
-        mod.add_arguments(p)
+        if only is None or only == mod.NAME:
+            mod.add_arguments(p)
         p.set_defaults(_run=mod.run, _parser=p)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    words = sys.argv[1:] if argv is None else list(argv)
+    first = next((w for w in words if not w.startswith("-")), None)
+    parser = build_parser(only=first if first and "-h" not in words[: words.index(first)] else None)
     args, extra = parser.parse_known_args(argv)
     if extra:  # said by the sub-command, with its own usage line (not the top-level one)
         getattr(args, "_parser", parser).error(f"unrecognized arguments: {' '.join(extra)}")
