@@ -179,6 +179,22 @@ def _along_new(members: Members, keep, new, p):
     return drop
 
 
+def _fit_stretch(xyz, fr: TowerFrame, legs: Legs, i, x0, x1, p):
+    """The leg's members across one stretch: one line from ``x0`` to ``x1`` when the cloud shows it
+    (:func:`_fit_gap`), else the two halves, split at the leg's line halfway up, each in turn (a
+    long stretch may hold a bend of the leg where it tapers, or a hole in the cloud), down to
+    halves of ``min_member_length``.  Returns ``[(fit, start, end)]`` from ``x0`` upwards."""
+    f = _fit_gap(xyz, fr, x0, x1, p)
+    if f is not None:
+        return [(f, x0, x1)]
+    h0, h1 = float(x0 @ fr.a), float(x1 @ fr.a)
+    if h1 - h0 < 2.0 * p.min_member_length:
+        return []
+    hm = 0.5 * (h0 + h1)
+    xm = _to_xyz(fr.a, hm, legs.at(i, np.array([hm]))[0])
+    return _fit_stretch(xyz, fr, legs, i, x0, xm, p) + _fit_stretch(xyz, fr, legs, i, xm, x1, p)
+
+
 def fill_leg_gaps(members: Members, keep, nodes, edges, emem, classes, detail, xyz, p):
     """Members for the stretches of legs the lattice lost and the cloud shows (module docstring).
 
@@ -190,13 +206,15 @@ def fill_leg_gaps(members: Members, keep, nodes, edges, emem, classes, detail, x
         return None
     fits, joins = [], []
     for i, x0, x1, m0, m1 in leg_gaps(nodes, edges, emem, classes, fr, legs, p):
-        f = _fit_gap(xyz, fr, x0, x1, p)
-        if f is None:
-            continue
-        n = len(members) + len(fits)
-        fits.append(f)
-        joins += [(n, x0, m0)] if m0 >= 0 else []
-        joins += [(n, x1, m1)] if m1 >= 0 else []
+        # each piece joins what it continues: the leg member below x0, the piece ending where it
+        # starts, the leg member above x1
+        prev, last = m0, x0
+        for f, a, b in _fit_stretch(xyz, fr, legs, i, x0, x1, p):
+            n = len(members) + len(fits)
+            fits.append(f)
+            joins += [(n, a, prev)] if prev >= 0 and a is last else []
+            prev, last = n, b
+        joins += [(prev, x1, m1)] if m1 >= 0 and prev >= len(members) and last is x1 else []
     if not fits:
         return None
     out = _append(members, fits, p.resolution)

@@ -155,6 +155,36 @@ def _crossing_pairs(pieces: Pieces, ends: dict, hub_degree: np.ndarray, used: se
     return out
 
 
+def _bubble_pairs(pieces: Pieces, ends: dict, used: set, cos_m: float, bubble_length: float) -> list:
+    """Pairs of piece ends that continue straight across a *bubble*: two or more pieces shorter
+    than ``bubble_length`` joining the same two hubs, the skeleton of one member split around a
+    hole in its blob (an occlusion, a blurred joint).  Each side of the bubble is a bent piece
+    fitted on few points, so the member's parts on either side merge through neither; the ends
+    at the two hubs (other than the bubble's, not used yet) facing each other within the merge
+    angle are paired, straightest first.  Returns ``(piece, end, piece, end)``."""
+    L = np.abs(pieces.tb - pieces.ta)
+    a, b = np.minimum(pieces.hub_a, pieces.hub_b), np.maximum(pieces.hub_a, pieces.hub_b)
+    short = (a != b) & (L < bubble_length)
+    count = {}
+    for k in np.flatnonzero(short):
+        count.setdefault((int(a[k]), int(b[k])), []).append(int(k))
+    out = []
+    for (h1, h2), ks in sorted(count.items()):
+        if len(ks) < 2:
+            continue
+        inner = set(ks)
+        e1 = [(i, e, u) for i, e, u in ends.get(h1, []) if i not in inner and (i, e) not in used]
+        e2 = [(i, e, u) for i, e, u in ends.get(h2, []) if i not in inner and (i, e) not in used]
+        cands = sorted((float(ui @ uj), i, ei, j, ej) for i, ei, ui in e1 for j, ej, uj in e2
+                       if i != j and -float(ui @ uj) > cos_m)
+        taken = set()
+        for _, i, ei, j, ej in cands:
+            if (i, ei) not in taken and (j, ej) not in taken:
+                taken.update(((i, ei), (j, ej)))
+                out.append((i, ei, j, ej))
+    return out
+
+
 def merge_pieces(pieces: Pieces, hub_pos: np.ndarray, hub_degree: np.ndarray, params) -> Members:
     P = len(pieces)
     ds = DisjointSet(P)
@@ -210,6 +240,13 @@ def merge_pieces(pieces: Pieces, hub_pos: np.ndarray, hub_degree: np.ndarray, pa
                         cands.append((-c, i, ei, j, ej))
         cands.sort()
         for _, i, ei, j, ej in cands:
+            if (i, ei) in used or (j, ej) in used:
+                continue
+            if try_union(i, j):
+                used.add((i, ei)); used.add((j, ej))
+                merges += 1
+        # then across the small loops the skeleton of one member makes around a hole in its blob
+        for i, ei, j, ej in _bubble_pairs(pieces, ends, used, cos_m, params.min_member_length):
             if (i, ei) in used or (j, ej) in used:
                 continue
             if try_union(i, j):

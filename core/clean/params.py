@@ -41,8 +41,11 @@ class CleanParams:
     fit_lines: bool = True
     #: cloud points within this distance of a chain's path support its line (m); None: 2.5 x resolution
     point_radius: float | None = None
-    #: at most this many cloud points (a random subset) are used for fitting
-    max_fit_points: int = 100_000
+    #: at most this many cloud points (an even subset) are used for fitting.  A line is known to
+    #: about scatter x sqrt(12 / n) / length: on a blurred cloud (5 cm scatter) 100 k points of a
+    #: 2 M cloud left the short pieces of a crowded panel 3-35 points, directions off by more than
+    #: the merge angle, and the pieces never became members (docs/clean-lattice.md)
+    max_fit_points: int = 1_000_000
     #: robust fit: drop points farther than trim_factor x the mean inlier distance, per iteration
     trim_factor: float = 2.0
     #: trimming passes of the robust fit
