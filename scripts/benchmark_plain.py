@@ -139,10 +139,6 @@ def _report(out: str) -> dict:
     return json.loads(path.read_text())
 
 
-def _fmt(vals: list[float]) -> str:
-    return f"{min(vals):7.3f} {statistics.median(vals):8.3f}"
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--cloud", help="binary PLY to use instead of the default tower")
@@ -243,7 +239,7 @@ def main(argv=None) -> int:
     print(f"  {'whole process, start to exit':<44} {'min s':>7} {'median s':>8} {'peak MB':>8} {'plain / row':>11}")
     for label, kind in rows:
         ratio = plain_med / statistics.median(walls[kind])
-        print(f"  {label:<44} {_fmt(walls[kind])} {max(peaks[kind]):8.0f} {ratio:10.2f}x")
+        print(f"  {label:<44} {bp._fmt(walls[kind])} {max(peaks[kind]):8.0f} {ratio:10.2f}x")
     print(f"\n  baseline B inside its process: np.fromfile {statistics.median(u['fromfile'] for u in unit_runs):.3f} s, "
           f"np.bincount {statistics.median(u['bincount'] for u in unit_runs):.3f} s (medians)")
     print("  plain method, median seconds per step: " + ", ".join(
