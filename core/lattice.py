@@ -13,6 +13,9 @@ Conventions
   ``b``, endpoints included (``path[0] == nodes[a]``, ``path[-1] == nodes[b]``);
   for a straight member it is just the two endpoints.
 * ``edge_class[k]`` is one of :data:`MEMBER_CLASSES` or ``""`` (unclassified).
+* ``edge_attrs[name][k]`` is a named per-edge column (a numpy array of length K: numbers, or strings held
+  as an object array), e.g. the evidence of each member (:mod:`towerskel.core.evidence` names its keys and
+  types); every format that stores a lattice carries them, and :meth:`Lattice.select_edges` keeps them.
 """
 
 from __future__ import annotations
@@ -38,6 +41,17 @@ def _as_edges(a) -> np.ndarray:
     return np.ascontiguousarray(a, dtype=np.int64).reshape(-1, 2)
 
 
+def as_edge_column(values) -> np.ndarray:
+    """A per-edge column as :attr:`Lattice.edge_attrs` holds it: numbers as a 1-D numpy array, strings as a
+    1-D object array of ``str`` (an object array cannot cut a longer string short, as a fixed-width one would)."""
+    a = np.asarray(values)
+    if a.dtype.kind in "USO":
+        out = np.empty(a.size, dtype=object)
+        out[:] = [str(v) for v in a.reshape(-1).tolist()]
+        return out
+    return a.reshape(-1)
+
+
 @dataclass
 class Lattice:
     nodes: np.ndarray  # (M, 3) float64 local coordinates
@@ -49,6 +63,7 @@ class Lattice:
     edge_voxels: np.ndarray | None = None  # (K,) int64 skeleton voxels in the chain
     edge_class: list[str] | None = None  # K member classes ("" = unclassified)
     meta: dict[str, Any] = field(default_factory=dict)
+    edge_attrs: dict[str, np.ndarray] = field(default_factory=dict)  # name -> (K,) per-edge column
 
     def __post_init__(self):
         self.nodes = _as_nodes(self.nodes)
@@ -72,6 +87,10 @@ class Lattice:
         self.edge_voxels = np.asarray(self.edge_voxels, dtype=np.int64)
         self.edge_paths = [_as_nodes(p) for p in self.edge_paths]
         self.edge_class = list(self.edge_class)
+        self.edge_attrs = {str(name): as_edge_column(v) for name, v in (self.edge_attrs or {}).items()}
+        for name, v in self.edge_attrs.items():
+            if len(v) != k:
+                raise ValueError(f"edge attribute {name!r} has {len(v)} entries, expected {k}")
 
     # ------------------------------------------------------------------ sizes
     @property
@@ -113,6 +132,27 @@ class Lattice:
     def global_nodes(self) -> np.ndarray:
         return self.nodes + self.offset
 
+    # ------------------------------------------------------------- subsets
+    def select_edges(self, keep, drop_unused_nodes: bool = True) -> "Lattice":
+        """A new lattice of the edges ``keep`` (a boolean mask of length K or edge indices, in that order),
+        with their paths, voxels, classes and :attr:`edge_attrs`; nodes no kept edge uses are dropped (and
+        the rest renumbered in order) unless ``drop_unused_nodes`` is False. ``meta`` is copied."""
+        keep = np.asarray(keep)
+        idx = np.flatnonzero(keep) if keep.dtype == bool else keep.astype(np.int64).reshape(-1)
+        if keep.dtype == bool and len(keep) != self.n_edges:
+            raise ValueError(f"select_edges: a mask of {len(keep)} entries for {self.n_edges} edges")
+        edges = self.edges[idx]
+        nodes_keep = np.arange(self.n_nodes)
+        if drop_unused_nodes:
+            nodes_keep = np.unique(edges.ravel())
+        remap = -np.ones(self.n_nodes, dtype=np.int64)
+        remap[nodes_keep] = np.arange(len(nodes_keep))
+        return Lattice(nodes=self.nodes[nodes_keep], edges=remap[edges], offset=self.offset.copy(),
+                       node_points=self.node_points[nodes_keep], node_kind=self.node_kind[nodes_keep],
+                       edge_paths=[self.edge_paths[i] for i in idx.tolist()], edge_voxels=self.edge_voxels[idx],
+                       edge_class=[self.edge_class[i] for i in idx.tolist()], meta=dict(self.meta),
+                       edge_attrs={n: v[idx] for n, v in self.edge_attrs.items()})
+
     def validate(self) -> None:
         """Raise ValueError when the structure is inconsistent."""
         m, k = self.n_nodes, self.n_edges
@@ -122,7 +162,8 @@ class Lattice:
             raise ValueError("self-loop edge")
         for name, n, arr in (("node_points", m, self.node_points), ("node_kind", m, self.node_kind),
                              ("edge_paths", k, self.edge_paths), ("edge_voxels", k, self.edge_voxels),
-                             ("edge_class", k, self.edge_class)):
+                             ("edge_class", k, self.edge_class),
+                             *((f"edge attribute {n!r}", k, v) for n, v in self.edge_attrs.items())):
             if len(arr) != n:
                 raise ValueError(f"{name} has {len(arr)} entries, expected {n}")
         if not np.all(np.isfinite(self.nodes)):
@@ -130,7 +171,9 @@ class Lattice:
 
     # -------------------------------------------------------------- networkx
     def to_networkx(self):
-        """A ``networkx.MultiGraph``: node attrs pos/points/kind, edge attrs id/path/voxels/cls/length."""
+        """A ``networkx.MultiGraph``: node attrs pos/points/kind, edge attrs id/path/voxels/cls/length and
+        ``attrs`` (the edge's :attr:`edge_attrs` values by name; their names and dtypes in
+        ``graph["edge_attr_dtypes"]``)."""
         import networkx as nx
 
         g = nx.MultiGraph()
@@ -139,8 +182,10 @@ class Lattice:
         lengths = self.edge_lengths()
         for k, (a, b) in enumerate(self.edges):
             g.add_edge(int(a), int(b), key=k, id=k, a=int(a), b=int(b), path=self.edge_paths[k], voxels=int(self.edge_voxels[k]),
-                       cls=self.edge_class[k], length=float(lengths[k]))
+                       cls=self.edge_class[k], length=float(lengths[k]),
+                       attrs={n: v[k] for n, v in self.edge_attrs.items()})
         g.graph["offset"] = self.offset.copy()
+        g.graph["edge_attr_dtypes"] = {n: v.dtype for n, v in self.edge_attrs.items()}
         g.graph["meta"] = dict(self.meta)
         return g
 
@@ -151,6 +196,8 @@ class Lattice:
         index = {n: i for i, n in enumerate(order)}
         nodes = np.array([g.nodes[n]["pos"] for n in order], dtype=np.float64).reshape(-1, 3)
         edges, paths, voxels, classes = [], [], [], []
+        dtypes = dict(g.graph.get("edge_attr_dtypes", {}))
+        attrs: dict[str, list] = {n: [] for n in dtypes}
         for a, b, data in sorted(g.edges(data=True), key=lambda e: e[2].get("id", 0)):
             if data.get("a") == b and data.get("b") == a:
                 a, b = b, a  # networkx hands an undirected edge back in either order
@@ -162,6 +209,15 @@ class Lattice:
             paths.append(path)
             voxels.append(data.get("voxels", 0))
             classes.append(data.get("cls", ""))
+            for n in data.get("attrs", {}):
+                attrs.setdefault(n, [None] * (len(edges) - 1))
+            for n, col in attrs.items():
+                col.append(data.get("attrs", {}).get(n))
+        edge_attrs = {}
+        for n, col in attrs.items():  # an edge without a value gets the column's empty one: "", NaN or 0
+            dt = np.dtype(dtypes.get(n, object))
+            fill = "" if dt.kind in "USO" else np.nan if dt.kind == "f" else 0
+            edge_attrs[n] = np.array([fill if v is None else v for v in col], dtype=dt)
         return cls(
             nodes=nodes,
             edges=np.array(edges, dtype=np.int64).reshape(-1, 2),
@@ -172,6 +228,7 @@ class Lattice:
             edge_voxels=voxels,
             edge_class=classes,
             meta=dict(g.graph.get("meta", {})),
+            edge_attrs=edge_attrs,
         )
 
 
