@@ -43,7 +43,12 @@ tips, a share of their points near the pylon labelled as pylon).  Files:
 NAME.laz (global coordinates, classes 2 ground, 3/5 vegetation, 14 wires,
 15 pylon), NAME_truth.txt / .dxf (the pylon's members: leg, diagonal,
 horizontal, plan, arm) and NAME.json (the scorer's truth: body, arm levels,
-attachment points).  Pylon types:
+attachment points).  With --scan uav the pylon is scanned by a drone's
+LiDAR instead: a rotating line scanner flown along the line on --passes
+flight lines (--offsets beside the pylon, --heights above its top), so
+members are lines of points 0.1-0.3 m apart, 2-3 cm range noise, all four
+faces seen, the two sides at different density, a near member hiding the
+one behind it (docs/generator-and-scoring.md).  Pylon types:
 {pylons}
 
 presets (--preset):
@@ -57,7 +62,17 @@ examples:
   towerskel generate --georef 500000 5400000 100 -o towers/utm
   towerskel generate --pylon donau --density 20 --seed 1 -o pylons/donau
                                                             an airborne scan of a pylon
+  towerskel generate --pylon barrel --scan uav --passes 2 -o pylons/uav
+                                                            a UAV LiDAR scan of a pylon
+  towerskel generate --pylon single --scan uav --offsets 25 --heights 12 -o pylons/one
+                                                            one flight line 25 m beside it
 """
+
+
+def _default_passes():
+    from ..synthetic.uav import DEFAULT_PASSES
+
+    return DEFAULT_PASSES
 
 
 def add_arguments(parser) -> None:
@@ -125,14 +140,42 @@ def add_arguments(parser) -> None:
                         "cloud's look; the tower options above still apply")
     g.add_argument("--colors", action="store_true",
                    help="give the points RGB colours (steel grey, blue-grey blobs), like a photogrammetric cloud")
-    a = parser.add_argument_group("airborne pylon (instead of a tower)")
+    a = parser.add_argument_group("transmission pylon (instead of a tower)")
     a.add_argument("--pylon", metavar="TYPE", choices=PYLON_TYPES,
-                   help=f"an airborne laser scan of a transmission pylon: {', '.join(PYLON_TYPES)} (with "
-                        "--random-tower its sizes, heights and spans drawn by --seed)")
+                   help=f"a laser scan of a transmission pylon: {', '.join(PYLON_TYPES)} (with "
+                        "--random-tower its sizes, heights and spans, and a UAV scan's flight, drawn by --seed)")
     a.add_argument("--density", metavar="D", type=arguments.number,
                    help="pulses per square metre of the airborne scan (default 20; 10-40 is typical)")
     a.add_argument("--mislabel", metavar="F", type=arguments.number,
-                   help="share of the wire points near the pylon labelled as pylon (default 0.6)")
+                   help="share of the wire points near the pylon labelled as pylon (default 0.6; --scan uav: 0.3)")
+    a.add_argument("--scan", choices=("airborne", "uav"), default=None,
+                   help="how the pylon is scanned: airborne (default: an aircraft's sparse scan) or uav (a drone's "
+                        "LiDAR flown along the line)")
+    u = parser.add_argument_group("UAV scan of a pylon (--pylon TYPE --scan uav; defaults: two passes, "
+                                  "22 m and 32 m either side, 15 and 22 m above the top)")
+    u.add_argument("--passes", metavar="N", type=int,
+                   help=f"flight lines along the line, 1-{len(_default_passes())}, alternating sides and "
+                        "directions: " + ", ".join(f"({o:g} m, {h:g} m)" for o, h in _default_passes()))
+    u.add_argument("--offsets", metavar="M", type=arguments.number, nargs="+",
+                   help="each pass's lateral offset from the pylon's axis along the arms, metres (+ one side, "
+                        "- the other, 0 right above)")
+    u.add_argument("--heights", metavar="M", type=arguments.number, nargs="+",
+                   help="each pass's height above the pylon's top, metres (one for all, or one per pass)")
+    u.add_argument("--speed", metavar="V", type=arguments.number, help="flying speed, m/s (default 6)")
+    u.add_argument("--line-rate", metavar="F", type=arguments.number, help="scan lines a second (default 50)")
+    u.add_argument("--pulse-rate", metavar="F", type=arguments.number,
+                   help="pulses a second over the mirror's full turn (default 60000: 5.2 mrad between pulses)")
+    u.add_argument("--scan-pitch", metavar="DEG", type=arguments.number,
+                   help="scan plane tilted forward from vertical, degrees (default 0)")
+    u.add_argument("--scan-yaw", metavar="DEG", type=arguments.number,
+                   help="scan lines turned from perpendicular to the flight, degrees (default 0)")
+    u.add_argument("--range-noise", metavar="M", type=arguments.number,
+                   help="range noise sigma along the ray, metres (default 0.025)")
+    u.add_argument("--divergence", metavar="RAD", type=arguments.number,
+                   help="beam divergence, radians (default 0.0005)")
+    u.add_argument("--dropout", metavar="F", type=arguments.number,
+                   help="share of the returns lost at random (default 0.05)")
+    u.add_argument("--max-returns", metavar="N", type=int, help="returns per pulse, 1-8 (default 4; 1: first only)")
     parser.add_argument("--no-dxf", action="store_true", help="do not write the truth as DXF")
     parser.add_argument("--force", action="store_true",
                         help="overwrite existing files even if edited by hand or not written by towerskel")
@@ -151,6 +194,11 @@ def run(args) -> int:
         return _run_pylon(args)
     if args.density is not None or args.mislabel is not None:
         raise ParameterError("--density and --mislabel are options of an airborne pylon: add --pylon TYPE")
+    uav = [f"--{k.replace('_', '-')}" for k in UAV_OPTIONS if getattr(args, k) is not None]
+    if args.scan is not None or uav:
+        opts = (["--scan"] if args.scan else []) + uav
+        raise ParameterError(f"{', '.join(opts)} {'is an option' if len(opts) == 1 else 'are options'} of a pylon's "
+                             "scan: add --pylon TYPE")
     n = args.points if args.points is not None else PRESET_POINTS.get(args.preset.strip().lower(), 6_200_000)
     if not (n >= 1 and n < float("inf") and n == int(n)):  # also NaN and inf
         raise ParameterError(f"--points must be a whole number >= 1, got {n:g}")
@@ -234,8 +282,38 @@ TOWER_ONLY = ("points", "noise", "blobs", "outliers", "ground", "gaps", "falloff
               "bow_level", "downtilt", "georef", "cut_height", "missing_face")
 
 
+#: options of a pylon's UAV scan (argparse names) and the :class:`UavScan` fields they set
+UAV_OPTIONS = {"passes": None, "offsets": None, "heights": None, "speed": "speed", "line_rate": "line_rate",
+               "pulse_rate": "pulse_rate", "scan_pitch": "pitch", "scan_yaw": "yaw", "range_noise": "noise",
+               "divergence": "divergence", "dropout": "dropout", "max_returns": "max_returns"}
+
+
+def _uav_passes(args, default):
+    """The passes --passes / --offsets / --heights ask for (``default``: the spec's, when none is given)."""
+    from ..errors import ParameterError
+    from ..synthetic.uav import DEFAULT_PASSES
+
+    if args.passes is None and args.offsets is None and args.heights is None:
+        return default
+    n = args.passes
+    if n is not None and not 1 <= n <= len(DEFAULT_PASSES):
+        raise ParameterError(f"--passes must be 1-{len(DEFAULT_PASSES)}, got {n}")
+    if args.offsets is not None and n is not None and len(args.offsets) != n:
+        raise ParameterError(f"--offsets gives {len(args.offsets)} offsets for --passes {n}")
+    n = n or (len(args.offsets) if args.offsets is not None else
+              len(args.heights) if args.heights is not None and len(args.heights) > 1 else len(default))
+    if n > len(DEFAULT_PASSES):
+        raise ParameterError(f"at most {len(DEFAULT_PASSES)} passes, got {n}")
+    if args.heights is not None and len(args.heights) not in (1, n):
+        raise ParameterError(f"--heights gives {len(args.heights)} heights for {n} passes (give one, or one a pass)")
+    base = (list(default) + list(DEFAULT_PASSES[len(default):]))[:n] if n > len(default) else list(default[:n])
+    offsets = list(args.offsets) if args.offsets is not None else [o for o, _ in base]
+    heights = [h for _, h in base] if args.heights is None else list(args.heights) * (n if len(args.heights) == 1 else 1)
+    return tuple(zip(offsets, heights))
+
+
 def _run_pylon(args) -> int:
-    """``generate --pylon TYPE``: the airborne scan of a pylon and its truth."""
+    """``generate --pylon TYPE``: the airborne (or, with ``--scan uav``, drone) scan of a pylon and its truth."""
     from ..errors import ParameterError
     from ..export.outputs import OutputSet
     from ..synthetic.pylons import pylon_spec, write_pylon
@@ -248,6 +326,15 @@ def _run_pylon(args) -> int:
     if given:
         raise ParameterError(f"{', '.join(given)} shape a tower's cloud, not an airborne pylon's (--pylon): leave "
                              "them out (the pylon takes --density, --mislabel, --seed, --random-tower)")
+    uav = args.scan == "uav"
+    if uav:
+        if args.density is not None:
+            raise ParameterError("--density is the airborne scan's (pulses per square metre); a UAV scan's density "
+                                 "follows from --speed, --line-rate, --pulse-rate and the passes")
+        return _run_uav_pylon(args)
+    asked = [f"--{k.replace('_', '-')}" for k in UAV_OPTIONS if getattr(args, k) is not None]
+    if asked:
+        raise ParameterError(f"{', '.join(asked)} shape a UAV scan: add --scan uav")
     changes = {k: getattr(args, k) for k in ("density", "mislabel") if getattr(args, k) is not None}
     spec = pylon_spec(args.pylon, args.seed if args.random_tower else None, **changes)
     name = args.name if args.name != "tower" else "pylon"
@@ -274,6 +361,56 @@ def _run_pylon(args) -> int:
     summary.out(f"scan: {info['points']:,} points at {spec.density:g} pulses/m2: pylon {by.get(15, 0):,} "
                 f"({info['pylon_points']:,} on its members), wires {by.get(14, 0):,}, ground {by.get(2, 0):,}, "
                 f"vegetation {by.get(3, 0) + by.get(5, 0):,}")
+    summary.out("seconds: " + ", ".join(f"{k} {v:.2f}" for k, v in res["seconds"].items())
+                + f"; total {time.perf_counter() - t0:.2f}")
+    for key in ("cloud", "truth", "truth_dxf", "info"):
+        if res.get(key):
+            summary.out(f"wrote {res[key]}")
+    return 0
+
+
+def _run_uav_pylon(args) -> int:
+    """``generate --pylon TYPE --scan uav``: a drone's LiDAR scan of a pylon and its truth."""
+    from ..export.outputs import OutputSet
+    from ..synthetic.uav import uav_pylon_spec, write_uav_pylon
+
+    spec = uav_pylon_spec(args.pylon, args.seed if args.random_tower else None)
+    changes = {field: getattr(args, opt) for opt, field in UAV_OPTIONS.items()
+               if field and getattr(args, opt) is not None}
+    if args.mislabel is not None:
+        changes["mislabel"] = args.mislabel
+    passes = _uav_passes(args, spec.scan.passes)
+    if passes != spec.scan.passes:
+        changes["passes"] = passes
+    if changes:
+        spec = uav_pylon_spec(args.pylon, pylon=spec.pylon, scan=spec.scan, **changes)
+    name = args.name if args.name != "tower" else "pylon"
+    out = Path(args.outdir)
+    names = [out / f"{name}.laz", out / f"{name}_truth.txt", out / f"{name}.json"]
+    if not args.no_dxf:
+        names.append(out / f"{name}_truth.dxf")
+    outputs = OutputSet(names, force=args.force)
+    outputs.prepare()
+    t0 = time.perf_counter()
+    with arguments.make_progress(args) as progress:
+        progress("generate", 0.0)
+        res = write_uav_pylon(out, spec, seed=args.seed, dxf=not args.no_dxf, name=name,
+                              type_name=f"{args.pylon}{' random' if args.random_tower else ''}")
+        progress("generate", 1.0)
+    outputs.record()
+    info, truth, scan = res["info_dict"], res["truth_lattice"], spec.scan
+    arms = ", ".join(f"{a['height']:.1f} m (+-{a['span'][0]:.1f} m)" for a in truth.meta["pylon"]["arms"])
+    summary.out(f"pylon '{args.pylon}': {spec.pylon.height:.1f} m, arms at {arms}, seed {args.seed}")
+    summary.out(f"truth: {truth.n_nodes} nodes, {truth.n_edges} members: "
+                + ", ".join(f"{k} {v}" for k, v in truth.class_counts().items())
+                + f"; {len(truth.meta['pylon']['attachments'])} attachment points")
+    summary.out(f"UAV scan: {len(scan.passes)} pass{'es' if len(scan.passes) > 1 else ''} "
+                + ", ".join(f"{o:+.0f} m / {h:.0f} m above" for o, h in scan.passes)
+                + f"; {scan.speed:.3g} m/s, {scan.line_rate:.3g} lines/s ({scan.line_spacing:.2f} m apart), "
+                f"{scan.angular_step * 1000:.1f} mrad between pulses, noise {scan.noise:.3g} m")
+    by = info["points_by_class"]
+    summary.out(f"scan: {info['points']:,} points: pylon {by.get(15, 0):,} ({info['pylon_points']:,} on its members), "
+                f"wires {by.get(14, 0):,}, ground {by.get(2, 0):,}, vegetation {by.get(3, 0) + by.get(5, 0):,}")
     summary.out("seconds: " + ", ".join(f"{k} {v:.2f}" for k, v in res["seconds"].items())
                 + f"; total {time.perf_counter() - t0:.2f}")
     for key in ("cloud", "truth", "truth_dxf", "info"):

@@ -457,22 +457,31 @@ def sample_pylon(spec: PylonSpec | str = "donau", seed: int = 0, with_labels: bo
 
 def write_pylon(out_dir, spec: PylonSpec | str = "donau", seed: int = 0, dxf: bool = True, name: str = "pylon",
                 type_name: str | None = None) -> dict:
-    """Scan a pylon and write ``<name>.laz`` (global coordinates, classification), ``<name>_truth.txt``
-    (the members, class column), ``<name>_truth.dxf`` and ``<name>.json`` (the spec, the counts per
-    class and the scorer's truth: body, arm levels, attachment points).  Returns the paths, the
-    truth lattice, the point count and the seconds."""
+    """Scan a pylon from the air and write ``<name>.laz`` (global coordinates, classification),
+    ``<name>_truth.txt`` (the members, class column), ``<name>_truth.dxf`` and ``<name>.json`` (the
+    spec, the counts per class and the scorer's truth: body, arm levels, attachment points).  Returns
+    the paths, the truth lattice, the point count and the seconds."""
+    spec = pylon_spec(spec) if isinstance(spec, str) else spec
+    return write_scanned_pylon(out_dir, spec, seed, lambda: sample_pylon(spec, seed, with_labels=True), dxf=dxf,
+                               name=name, type_name=type_name)
+
+
+def write_scanned_pylon(out_dir, spec, seed: int, sample, dxf: bool = True, name: str = "pylon",
+                        type_name: str | None = None, scan: dict | None = None) -> dict:
+    """Write what ``sample()`` returns (``(cloud, truth, wires, labels)`` of any scanner) as
+    :func:`write_pylon` does; ``scan`` (the scanner's knobs) goes into the JSON file and the truth's
+    header when given."""
     from ..export.text_format import write_lattice_text
     from ..io.las_write import write_las
     from ..atomic_write import atomic_output
 
-    spec = pylon_spec(spec) if isinstance(spec, str) else spec
     out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputFileError(f"cannot create the output folder: {exc.strerror or exc}", out) from None
     t0 = time.perf_counter()
-    cloud, truth, wires, labels = sample_pylon(spec, seed, with_labels=True)
+    cloud, truth, wires, labels = sample()
     seconds = {"scan": time.perf_counter() - t0}
     t0 = time.perf_counter()
     paths = {"cloud": out / f"{name}.laz", "truth": out / f"{name}_truth.txt", "info": out / f"{name}.json"}
@@ -480,8 +489,10 @@ def write_pylon(out_dir, spec: PylonSpec | str = "donau", seed: int = 0, dxf: bo
     meta = {k: v for k, v in truth.meta.items() if k not in PYLON_MEMBER_KEYS and k != "pylon"}
     file_truth = Lattice(truth.nodes, truth.edges, truth.offset, node_kind=truth.node_kind,
                          edge_class=truth.edge_class, meta=meta)
-    write_lattice_text(file_truth, paths["truth"], header={"source": "towerskel generate --pylon",
-                                                           "pylon": spec.kind, "seed": int(seed)})
+    header = {"source": "towerskel generate --pylon", "pylon": spec.kind, "seed": int(seed)}
+    if scan is not None:
+        header["scan"] = scan.get("kind", "")
+    write_lattice_text(file_truth, paths["truth"], header=header)
     paths["truth_dxf"] = None
     if dxf:
         from ..export.dxf import write_dxf
@@ -495,6 +506,8 @@ def write_pylon(out_dir, spec: PylonSpec | str = "donau", seed: int = 0, dxf: bo
             "truth": truth.meta["pylon"], "members": truth.n_edges,
             "members_by_class": truth.class_counts(),
             "files": {k: Path(v).name if v else None for k, v in paths.items()}}
+    if scan is not None:
+        info["scan"] = scan
     with atomic_output(paths["info"], "w", encoding="utf-8") as fh:
         fh.write(json.dumps(info, indent=2) + "\n")
     seconds["write"] = time.perf_counter() - t0
