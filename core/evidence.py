@@ -41,9 +41,11 @@ Every member carries an ``origin``: ``measured``, or why it is *inferred* (:data
 ``symmetry`` (placed as the mirror image of what the points show), ``template`` (from a tower type's
 pattern), ``bridge`` (joining parts across what the cloud does not show), ``extrapolated`` (continued
 beyond its points), ``unsupported`` (fitted, but the points back under :data:`MEASURED_SHARE` of it) and
-``hand`` (added by a modeller).  Code that builds a member without points says why in the lattice's
-``edge_attrs["origin"]``; :func:`attach_evidence` keeps a specific reason and marks a member as
-``unsupported`` (or back as ``measured``) from its support otherwise.
+``hand`` (added by a modeller).  Code that builds a member without looking at its points says why in
+the lattice's ``edge_attrs["origin"]``; :func:`attach_evidence` then decides from the support: a member
+the points back (``support >= measured_share``) is ``measured`` -- the cloud shows it, however it was
+placed -- and one they do not is inferred, for the builder's reason when it gave one, else
+``unsupported``.  ``hand`` is the modeller's word and stays whatever the support.
 
 Points: an (N, 3) array in the lattice's local frame, or a :class:`~towerskel.core.cloud.PointCloud`
 (moved to the lattice's offset).  Millions of points are measured on an even subset
@@ -377,6 +379,20 @@ def origins(lattice) -> np.ndarray:
     return o
 
 
+def decide_origins(given: np.ndarray, support: np.ndarray, measured_share: float = MEASURED_SHARE) -> np.ndarray:
+    """The origins from the builders' reasons ``given`` and the ``support`` (module doc): ``hand`` stays;
+    a supported member is ``measured``; an unsupported one keeps a specific reason, else ``unsupported``."""
+    out = np.empty(len(given), dtype=object)
+    for k, (o, s) in enumerate(zip(given.tolist(), np.asarray(support).tolist())):
+        if o == "hand":
+            out[k] = o
+        elif s >= measured_share:
+            out[k] = MEASURED
+        else:
+            out[k] = o if o in INFERRED_ORIGINS else "unsupported"
+    return out
+
+
 def inferred_mask(lattice) -> np.ndarray:
     """True for the members whose origin is not ``measured``."""
     return np.array([v != MEASURED for v in origins(lattice).tolist()], dtype=bool)
@@ -442,8 +458,7 @@ def attach_evidence(lattice, xyz, tol: float, measured_share: float = MEASURED_S
                     z_range=None, max_points: int = MAX_POINTS, spacing: float | None = None, how: str = ""):
     """Measure the evidence of ``lattice``'s members in ``xyz`` and write it on the lattice (in place, and
     returned): ``edge_attrs`` ``support``, ``support_points``, ``residual``, ``longest_gap``, ``origin``
-    (a builder's specific reason kept; otherwise ``measured`` when ``support >= measured_share``, else
-    ``unsupported``) and the summary :func:`evidence_summary` in ``meta["evidence"]`` (``how``: how the
+    (:func:`decide_origins`) and the summary :func:`evidence_summary` in ``meta["evidence"]`` (``how``: how the
     tolerance was chosen, in words)."""
     t0 = time.perf_counter()
     tol = float(tol)
@@ -453,9 +468,7 @@ def attach_evidence(lattice, xyz, tol: float, measured_share: float = MEASURED_S
     asg = _assign(lattice, pts, tol, segs)
     ev = _member_evidence(lattice, pts, tol, step, segs, asg)
     cov = _coverage(pts, asg, z_range, n_total, sstep)
-    origin = origins(lattice)
-    decided = np.array([o in (MEASURED, "unsupported") for o in origin.tolist()], dtype=bool)
-    origin[decided] = np.where(ev.support[decided] >= measured_share, MEASURED, "unsupported")
+    origin = decide_origins(origins(lattice), ev.support, measured_share)
     lattice.edge_attrs.update(ev.as_attrs())
     lattice.edge_attrs["origin"] = origin
     summary = evidence_summary(lattice, ev, cov, origin, measured_share)

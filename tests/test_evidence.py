@@ -112,23 +112,27 @@ def test_followed_path_is_sampled():
     assert member_evidence(chord, pts, 0.08).support[0] < 0.2
 
 
-def test_specific_origin_kept_and_unsupported_decided_again():
+def test_origins_decided_from_the_builders_reasons_and_the_support():
     rng = np.random.default_rng(4)
     lat = _frame()
     origin = np.array([MEASURED] * lat.n_edges, dtype=object)
-    origin[0], origin[5] = "symmetry", "bridge"
+    origin[5] = "bridge"  # no points: stays inferred, for the builder's reason
+    origin[1] = "symmetry"  # placed by symmetry, but the points back it: measured
     origin[2] = "unsupported"  # a previous run's verdict: decided again from the support
+    origin[3] = "hand"  # the modeller's word stands
     lat.edge_attrs["origin"] = origin
-    attach_evidence(lat, _cloud(lat, rng), 0.08)
+    pts = _cloud(lat, rng, without=(0, 5))
+    attach_evidence(lat, pts, 0.08)
     o = lat.edge_attrs["origin"]
-    assert o[0] == "symmetry" and o[5] == "bridge" and o[2] == MEASURED
-    assert list(inferred_mask(lat)) == [True] + [False] * 4 + [True, False, False]
-    assert lat.meta["evidence"]["origins"] == {"symmetry": 1, "measured": 6, "bridge": 1}
+    assert list(o) == ["unsupported", MEASURED, MEASURED, "hand", MEASURED, "bridge", MEASURED, MEASURED]
+    assert list(inferred_mask(lat)) == [True, False, False, True, False, True, False, False]
+    assert lat.meta["evidence"]["origins"] == {"unsupported": 1, "measured": 5, "hand": 1, "bridge": 1}
+    assert lat.meta["evidence"]["inferred"]["by_class"]["leg"] == {"count": 2, "length_m": 4.0}
     m = measured_only(lat)
-    assert m.n_edges == 6 and set(m.edge_attrs["origin"]) == {MEASURED}
-    assert m.meta["measured_only"]["inferred_members_left_out"] == 2
-    assert m.meta["measured_only"]["inferred_length_left_out_m"] == pytest.approx(4.0)
-    assert measured_only(m).n_edges == 6
+    assert m.n_edges == 5 and set(m.edge_attrs["origin"]) == {MEASURED}
+    assert m.meta["measured_only"]["inferred_members_left_out"] == 3
+    assert m.meta["measured_only"]["inferred_length_left_out_m"] == pytest.approx(6.0)
+    assert measured_only(m).n_edges == 5
 
 
 def test_coverage_and_body_coverage():

@@ -12,20 +12,24 @@ from __future__ import annotations
 import numpy as np
 
 from ..lattice import NODE_END, NODE_JOINT, Lattice
-from .faces import Faces
+from .faces import LEG_FACES, Faces
 
 #: a top section narrower than this closes in one node (m)
 POINT_TOP = 0.4
+#: a face with fewer height slices with a point on it than this share of its opposite face's is shadowed
+SHADOWED = 0.5
 
 
 class LatticeBuilder:
-    """Nodes by key (one node per key), edges with their class."""
+    """Nodes by key (one node per key), edges with their class and origin (``measured``, or why the member
+    is drawn without its own points: see :mod:`towerskel.core.evidence`)."""
 
     def __init__(self):
         self.keys: dict = {}
         self.pos: list = []
         self.edges: list = []
         self.cls: list = []
+        self.origin: list = []
 
     def node(self, key, p) -> int:
         if key not in self.keys:
@@ -33,10 +37,20 @@ class LatticeBuilder:
             self.pos.append(np.asarray(p, dtype=np.float64).reshape(3))
         return self.keys[key]
 
-    def edge(self, a: int, b: int, cls: str) -> None:
+    def edge(self, a: int, b: int, cls: str, origin: str = "measured") -> None:
         if a != b and np.linalg.norm(self.pos[a] - self.pos[b]) > 1e-6:
             self.edges.append((a, b))
             self.cls.append(cls)
+            self.origin.append(origin)
+
+
+def _leg_origins(faces: Faces) -> list[str]:
+    """Each leg's origin: ``symmetry`` for a leg on a face the points barely show (height slices with a
+    point on it under :data:`SHADOWED` of its opposite face's: a shadowed face follows its opposite, see
+    :mod:`.faces`), else ``measured`` -- the evidence then decides whether its points back it."""
+    sup = np.asarray(faces.support, dtype=np.float64)
+    shadowed = [bool(sup[f] < SHADOWED * sup[(f + 2) % 4]) for f in range(4)]
+    return ["symmetry" if any(shadowed[f] for f in LEG_FACES[leg]) else "measured" for leg in range(4)]
 
 
 def _crossing(p0, p1, q0, q1) -> np.ndarray:
@@ -69,8 +83,8 @@ def assemble(faces: Faces, foot: float, top: float, levels, kept_h: dict, panels
     for (f, k) in sorted(kept_h):
         B.edge(leg_node(f, z[k]), leg_node((f + 1) % 4, z[k]), "horizontal")
     if not point_top:
-        for f in range(4):  # the body's closing frame at its top
-            B.edge(leg_node(f, top), leg_node((f + 1) % 4, top), "horizontal")
+        for f in range(4):  # the body's closing frame at its top (drawn whatever the points show)
+            B.edge(leg_node(f, top), leg_node((f + 1) % 4, top), "horizontal", "template")
     for p in panels:
         a, b = p.face, (p.face + 1) % 4
         lo, hi = p.z
@@ -108,6 +122,7 @@ def assemble(faces: Faces, foot: float, top: float, levels, kept_h: dict, panels
                 for leg, t in zip(legs, tips):
                     B.edge(leg_node(leg, lev.bottom), t, "arm")
     bends = [k for k in faces.knots if foot < k < top] + [foot, top]
+    leg_origin = _leg_origins(faces)
     for leg in range(4):  # each leg a chain through the heights where members meet it and its bends
         for zb in bends:
             leg_node(leg, zb)
@@ -116,7 +131,7 @@ def assemble(faces: Faces, foot: float, top: float, levels, kept_h: dict, panels
         if point_top:
             ids.append(B.keys[("apex",)])
         for a, b in zip(ids[:-1], ids[1:]):
-            B.edge(a, b, "leg")
+            B.edge(a, b, "leg", leg_origin[leg])
     nodes = frame.from_frame(np.array(B.pos)) if B.pos else np.zeros((0, 3))
     edges = np.array(B.edges, dtype=np.int64).reshape(-1, 2)
     used = np.unique(edges.ravel())
@@ -127,4 +142,4 @@ def assemble(faces: Faces, foot: float, top: float, levels, kept_h: dict, panels
     deg = np.bincount(edges.ravel(), minlength=len(nodes))
     kind = np.where(deg >= 2, NODE_JOINT, NODE_END).astype(np.int8)
     return Lattice(nodes=nodes, edges=edges, offset=np.asarray(offset, dtype=np.float64), node_kind=kind,
-                   edge_class=list(B.cls))
+                   edge_class=list(B.cls), edge_attrs={"origin": list(B.origin)})

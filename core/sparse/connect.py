@@ -46,6 +46,7 @@ def keep_connected(clean: Lattice, raw: Lattice, tol: float, max_bridges: int = 
     tree = cKDTree(rn)
     near = tree.query_ball_point(clean.nodes, tol)  # raw nodes near each clean node
     nodes, edges, classes = [clean.nodes], [clean.edges], list(clean.edge_class)
+    origin = list(clean.edge_attrs.get("origin", ["measured"] * clean.n_edges))  # towerskel.core.evidence
     kind = [clean.node_kind]
     added, n_nodes = 0, clean.n_nodes
     lat = clean
@@ -84,7 +85,8 @@ def keep_connected(clean: Lattice, raw: Lattice, tol: float, max_bridges: int = 
         pairs = [(a, b) for a, b in zip(chain[:-1], chain[1:])]
         edges.append(np.array(pairs, dtype=np.int64))
         classes += ["other"] * len(pairs)
+        origin += ["bridge"] * len(pairs)
         added += 1
         lat = Lattice(np.vstack(nodes), np.vstack(edges), offset=clean.offset, node_kind=np.concatenate(kind),
-                      edge_class=classes, meta=clean.meta)
+                      edge_class=classes, meta=clean.meta, edge_attrs={"origin": origin})
     return lat, added
