@@ -138,6 +138,13 @@ def add_arguments(parser) -> None:
                    help="draw the tower's shape from the family of real-world towers by --seed (height 20-60 m, "
                         "section, base, taper, levels, bracing, profile, ancillary items); the preset gives the "
                         "cloud's look; the tower options above still apply")
+    ap = parser.add_argument_group("appliances (panel antennas, radio units, dishes, omni antennas; see docs/inspection.md)")
+    ap.add_argument("--appliances", metavar="LAYOUT",
+                    help="operators' appliances on their mounts: busy (27 panels, 13 radio units, 8 dishes, 5 omni "
+                         "antennas, 4 operators), random (1-4 operators), light (one operator); their truth goes to "
+                         "NAME_appliances.json (default: the preset's; busy-telecom: busy)")
+    ap.add_argument("--appliance-seed", metavar="S", type=int,
+                    help="seed of the appliance layout (default: --seed)")
     g.add_argument("--colors", action="store_true",
                    help="give the points RGB colours (steel grey, blue-grey blobs), like a photogrammetric cloud")
     a = parser.add_argument_group("transmission pylon (instead of a tower)")
@@ -203,11 +210,21 @@ def run(args) -> int:
     if not (n >= 1 and n < float("inf") and n == int(n)):  # also NaN and inf
         raise ParameterError(f"--points must be a whole number >= 1, got {n:g}")
     spec = get_preset(args.preset)
+    layout = spec.appliances
     if args.random_tower:
         from ..synthetic.family import random_spec
 
         spec = random_spec(args.seed, base=spec)
     changes = {}
+    carried = {}  # the preset's appliances, drawn by --seed: not a modification of the preset
+    if args.appliances is not None:
+        changes["appliances"] = args.appliances
+    elif layout:
+        carried["appliances"] = layout
+    if args.appliance_seed is not None:
+        changes["appliance_seed"] = args.appliance_seed
+    elif changes.get("appliances") or layout:
+        carried["appliance_seed"] = args.seed
     if args.height is not None:
         changes["height"] = args.height
     if args.bracing:
@@ -234,8 +251,8 @@ def run(args) -> int:
         v = getattr(args, opt)
         if v is not None:
             changes[field] = v
-    if changes:
-        spec = replace(spec, **changes)
+    if changes or carried:
+        spec = replace(spec, **carried, **changes)
     preset = f"random {args.seed} ({args.preset} cloud)" if args.random_tower else args.preset
     if changes:
         preset += " (modified)"
@@ -245,6 +262,10 @@ def run(args) -> int:
     names = [out / f"{args.name}.ply", out / f"{args.name}_truth.txt", out / f"{args.name}.json"]
     if not args.no_dxf:
         names.append(out / f"{args.name}_truth.dxf")
+    from ..synthetic.files import has_appliances
+
+    if has_appliances(spec):
+        names.append(out / f"{args.name}_appliances.json")
     outputs = OutputSet(names, force=args.force)
     outputs.prepare()
     t0 = time.perf_counter()
@@ -266,11 +287,21 @@ def run(args) -> int:
                 f"bracing {'/'.join(sorted(set(spec.bracing)))}, {spec.profile} members{partial}, seed {args.seed}")
     summary.out(f"truth: {truth.n_nodes} nodes ({len(truth_joints(truth))} true joints), {truth.n_edges} members: "
                + ", ".join(f"{k} {v}" for k, v in counts.items()) + f" ({len(set(items))} item kinds)")
+    if spec.appliances:
+        from collections import Counter
+
+        from ..synthetic.appliances import appliance_records
+
+        recs = appliance_records(truth)
+        kinds = Counter(r.type for r in recs)
+        summary.out(f"appliances '{spec.appliances}' (seed {spec.appliance_seed}): "
+                    + ", ".join(f"{kinds[k]} {k}" for k in ("panel", "rru", "dish", "omni", "other") if kinds[k])
+                    + f" of {len({r.operator for r in recs})} operators")
     summary.out(f"cloud: {res['n_points']:,} points, noise {spec.noise:g} m")
     sec = res["seconds"]
     summary.out("seconds: " + ", ".join(f"{k} {v:.2f}" for k, v in sec.items())
                + f"; total {time.perf_counter() - t0:.2f}")
-    for key in ("cloud", "truth", "truth_dxf", "info"):
+    for key in ("cloud", "truth", "truth_dxf", "appliances", "info"):
         if res.get(key):
             summary.out(f"wrote {res[key]}")
     return 0
@@ -279,7 +310,7 @@ def run(args) -> int:
 #: options of a tower that an airborne pylon does not take
 TOWER_ONLY = ("points", "noise", "blobs", "outliers", "ground", "gaps", "falloff", "vegetation", "fuzz", "spacing",
               "quantize", "height", "bracing", "section", "tilt", "tilt_azimuth", "twist", "bow", "bow_leg",
-              "bow_level", "downtilt", "georef", "cut_height", "missing_face")
+              "bow_level", "downtilt", "georef", "cut_height", "missing_face", "appliances", "appliance_seed")
 
 
 #: options of a pylon's UAV scan (argparse names) and the :class:`UavScan` fields they set

@@ -37,8 +37,9 @@ def default_tower(n_points: int = CASE_STUDY_POINTS, seed: int = 0, spec="defaul
 
 
 def truth_for_file(truth: Lattice) -> Lattice:
-    """A copy of ``truth`` without the per-member meta lists (kept out of the file header)."""
-    meta = {k: v for k, v in truth.meta.items() if k not in MEMBER_META_KEYS}
+    """A copy of ``truth`` without the per-member meta lists and the appliances (kept out of the file header;
+    the appliances go to ``NAME_appliances.json``)."""
+    meta = {k: v for k, v in truth.meta.items() if k not in MEMBER_META_KEYS + ("appliances",)}
     return Lattice(truth.nodes, truth.edges, truth.offset, truth.node_points, truth.node_kind, truth.edge_paths,
                    truth.edge_voxels, truth.edge_class, meta)
 
@@ -88,6 +89,11 @@ def write_tower(out_dir, spec="default", n_points: int = CASE_STUDY_POINTS, seed
         if write_dxf is not None:
             dxf_path = out / f"{name}_truth.dxf"
             write_dxf(truth, dxf_path)
+    appliances_path = None
+    if has_appliances(s):
+        from .appliances import write_appliance_truth
+
+        appliances_path = write_appliance_truth(truth, out / f"{name}_appliances.json")
     info_path = out / f"{name}.json"
     items = truth.meta["member_item"]
     info = {
@@ -96,11 +102,19 @@ def write_tower(out_dir, spec="default", n_points: int = CASE_STUDY_POINTS, seed
         "members": len(items), "nodes": truth.n_nodes,
         "members_by_item": {i: items.count(i) for i in sorted(set(items))},
         "inspection_truth": truth.meta.get("inspection_truth"),
-        "files": {"cloud": cloud_path.name, "truth": truth_path.name, "truth_dxf": dxf_path.name if dxf_path else None},
+        "files": {"cloud": cloud_path.name, "truth": truth_path.name, "truth_dxf": dxf_path.name if dxf_path else None,
+                  **({"appliances": appliances_path.name} if appliances_path else {})},
         "seconds": seconds,
     }
     text = json.dumps(info, indent=2) + "\n"
     with atomic_output(info_path, "w", encoding="utf-8") as fh:
         fh.write(text)
     return dict(cloud=cloud_path, truth=truth_path, truth_dxf=dxf_path, info=info_path, seconds=seconds,
-                truth_lattice=truth, n_points=len(cloud))
+                truth_lattice=truth, n_points=len(cloud), appliances=appliances_path)
+
+
+def has_appliances(spec: TowerSpec) -> bool:
+    """Whether the tower of ``spec`` carries appliances (a layout, or panels on its own arms): then
+    :func:`write_tower` writes ``NAME_appliances.json``."""
+    arms = spec.pole and spec.arms and 0 < spec.arm_height < spec.pole_length and spec.pole_length > 0
+    return bool(spec.appliances or arms)

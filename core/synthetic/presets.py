@@ -72,6 +72,12 @@ PRESETS: dict[str, TowerSpec] = {
                                  straight_levels=10, taper_height_share=0.6, bracing="K", profile="round",
                                  leg_width=(0.20, 0.12), diagonal_width=0.08, horizontal_width=0.08, plan_width=0.06,
                                  pole_length=4.0),
+    # --- appliances of operators (see .appliances)
+    # a busy telecom tower: 4 operators (a platform at the top, T-arms, the pole), 27 panels, 13 radio units,
+    # 8 dishes, 5 omni antennas, a cable tray
+    "busy-telecom": TowerSpec(appliances="busy"),
+    # a telecom tower of 1-4 operators drawn from the appliance seed
+    "telecom": TowerSpec(appliances="random"),
     # a 45 m triangular mast of constant 1.2 m section, zig-zag single diagonals of round tubes, no ladder
     "mast": TowerSpec(height=45.0, section="triangular", base=(1.2, 1.2), top=(1.2, 1.2), taper_levels=0,
                       straight_levels=30, bracing="single", profile="round", leg_width=(0.09, 0.09),
@@ -103,6 +109,8 @@ PRESET_NOTES: dict[str, str] = {
     "las-mm": "georeferenced, coordinates rounded to 1 mm as a LAS file stores them",
     "tall-triangular": "60 m, three legs of round tubes, 6 m to 1.5 m, 10 + 10 levels, K bracing",
     "mast": "45 m triangular mast, constant 1.2 m section, 30 levels, zig-zag diagonals",
+    "busy-telecom": "the default tower with 4 operators: 27 panels, 13 radio units, 8 dishes, 5 omni antennas",
+    "telecom": "the default tower with 1-4 operators' appliances drawn from --appliance-seed (--seed)",
 }
 
 

@@ -31,8 +31,9 @@ from .spacing import SpacedFill
 from .surfaces import CHUNK, DensityField, OverlapMerge, occlusion_gaps, sample_surfaces
 from .tower import CLOUD_FIELDS, TowerSpec
 
-#: Labels returned with ``with_labels=True`` for points not on a member.
-LABEL_BLOB, LABEL_OUTLIER, LABEL_GROUND, LABEL_VEGETATION = -1, -2, -3, -4
+#: Labels returned with ``with_labels=True`` for points not on a member (LABEL_APPLIANCE: on an appliance's
+#: body, see :mod:`.appliances`).
+LABEL_BLOB, LABEL_OUTLIER, LABEL_GROUND, LABEL_VEGETATION, LABEL_APPLIANCE = -1, -2, -3, -4, -5
 
 #: Peak bytes per point while sampling, with a margin: coordinates and the chunks' temporaries (60 M
 #: points measured at 1.6 GB), colours (60 M: 3.2 GB in all), per-point labels, and a minimum spacing
@@ -161,6 +162,7 @@ def sample_cloud(
     gap_lo, gap_hi = occlusion_gaps(rng, geom.length, o.gap_fraction, o.gap_length)
 
     n_surface, n_blob, n_ground, n_veg, n_outlier = _split_counts(n_points, o)
+    shells, n_shell = _appliance_part(truth, geom, density, gap_lo, gap_hi, rng, o, n_surface)
     xyz = np.empty((n_points, 3), dtype=np.float64)
     labels = np.empty(n_points, dtype=np.int32) if (with_labels or colors) else None
     merge = OverlapMerge(truth, geom) if o.merge_overlaps else None
@@ -171,7 +173,10 @@ def sample_cloud(
         sample_surfaces(rng, geom, density, gap_lo, gap_hi, o.noise, out, lab, merge, (o.fuzz_fraction, o.fuzz_sigma))
 
     part = _Parts(xyz, labels)
-    _fill(spaced, rng, draw_members, *part.take(n_surface), "members")
+    _fill(spaced, rng, draw_members, *part.take(n_surface - n_shell), "members")
+    if n_shell:
+        _fill(spaced, rng, lambda out, _: shells.draw(rng, out, o.noise, (o.fuzz_fraction, o.fuzz_sigma)),
+              *part.take(n_shell, LABEL_APPLIANCE), "appliances")
     if n_blob:
         blobs = Blobs(rng, truth, geom, z0, zspan, o.blob_sigma, o.blob_spacing, o.blob_offset, n_blob)
         _fill(spaced, rng, lambda out, _: blobs.draw(rng, out), *part.take(n_blob, LABEL_BLOB), "blobs")
@@ -183,7 +188,7 @@ def sample_cloud(
         sample_outliers(rng, truth, o.outlier_margin, part.take(n_outlier, LABEL_OUTLIER)[0])
 
     if shuffle:
-        _shuffle(xyz, labels, n_surface, rng)
+        _shuffle(xyz, labels, n_surface - n_shell, rng)
     rgb = _colours(rng, xyz, labels, z0, zspan) if colors else None
     if colors and not with_labels:
         labels = None
@@ -197,6 +202,23 @@ def sample_cloud(
         _quantize(xyz, offset, o.quantize)
     cloud = PointCloud(xyz=xyz, offset=offset, source=source, colors=rgb)
     return (cloud, labels) if with_labels else cloud
+
+
+def _appliance_part(truth: Lattice, geom, density, gap_lo, gap_hi, rng, o: TowerSpec, n_surface: int):
+    """(the appliances' :class:`~.appliances.Shells`, their share of the ``n_surface`` surface points): by
+    area x density against the members'; (None, 0) for a truth without appliance bodies (the generator's
+    draws are then those of a tower without appliances)."""
+    if not (truth.meta or {}).get("appliances"):
+        return None, 0
+    from .appliances import appliance_shells
+    from .surfaces import member_weights
+
+    shells = appliance_shells(truth, density, rng, o.gap_fraction, o.gap_length)
+    if shells is None:
+        return None, 0
+    wm = float(member_weights(geom, density, gap_lo, gap_hi)[0].sum())
+    ws = shells.total_weight
+    return shells, int(round(n_surface * ws / (wm + ws)))
 
 
 class _Parts:
@@ -258,6 +280,8 @@ def _colours(rng: np.random.Generator, xyz: np.ndarray, labels: np.ndarray, z0: 
     rgb[ground] = np.array([105, 100, 70], dtype=np.int16) + shade[ground, None]
     leaves = labels == LABEL_VEGETATION
     rgb[leaves] = np.array([70, 115, 45], dtype=np.int16) + shade[leaves, None]
+    body = labels == LABEL_APPLIANCE  # radomes and housings: light grey
+    rgb[body] = np.array([200, 202, 205], dtype=np.int16) + shade[body, None]
     out = labels == LABEL_OUTLIER
     rgb[out] = rng.integers(0, 256, (int(out.sum()), 3), dtype=np.int16)
     return np.clip(rgb, 0, 255).astype(np.uint8)

@@ -106,6 +106,10 @@ class TowerSpec:
     ladder: bool = True
     ladder_width: float = 0.40
     rung_spacing: float = 0.30
+    # --- appliances of operators (see .appliances): a layout name ("" none, busy, random, light) and its seed;
+    # with a layout the pole carries no arms of its own (the layout's mounts replace them)
+    appliances: str = ""
+    appliance_seed: int = 0
     # --- placement
     azimuth_deg: float = 0.0
     tilt_deg: float = 0.0
@@ -161,6 +165,13 @@ class TowerSpec:
         if self.level_heights is not None:
             self.level_heights = tuple(float(v) for v in self.level_heights)
         self.bracing = _normalise_bracing(self.bracing, self.n_legs)
+        from .appliances import check_layout
+
+        self.appliances = check_layout(self.appliances)
+        if isinstance(self.appliance_seed, bool) or int(self.appliance_seed) != self.appliance_seed \
+                or self.appliance_seed < 0:
+            raise ParameterError(f"appliance_seed must be a whole number >= 0, got {self.appliance_seed!r}")
+        self.appliance_seed = int(self.appliance_seed)
         for f in fields(self):  # NaN passes every bound below (comparisons are false): refuse it first
             v = getattr(self, f.name)
             vals = v if isinstance(v, tuple) else (v,)
@@ -419,7 +430,7 @@ def build_tower(spec: TowerSpec | None = None) -> Lattice:
     if spec.pole and spec.pole_length > 0:
         base = B.node(("axis", nl), [0.0, 0.0, H])
         top = B.node(("pole", "top"), [0.0, 0.0, H + spec.pole_length])
-        if spec.arms and 0 < spec.arm_height < spec.pole_length:
+        if spec.arms and 0 < spec.arm_height < spec.pole_length and not spec.appliances:
             mid = B.node(("pole", "arms"), [0.0, 0.0, H + spec.arm_height])
             B.edge(base, mid, "other", "pole", spec.pole_width, "round")
             B.edge(mid, top, "other", "pole", spec.pole_width, "round")
@@ -448,6 +459,15 @@ def build_tower(spec: TowerSpec | None = None) -> Lattice:
                 B.edge(ia, ib, "other", "ladder_rail", 0.06, "box", depth=0.012, uhint=[1.0, 0.0, 0.0])
         for i in range(1, len(zs) - 1):
             B.edge(B.keys[("rail", 0, i)], B.keys[("rail", 1, i)], "other", "ladder_rung", 0.025, "round")
+
+    plan = None
+    if spec.appliances:  # the operators' mounts: members of class "other" (their bodies are surfaces, see .appliances)
+        from .appliances import plan_appliances
+
+        plan = plan_appliances(spec)
+        for k, bar in enumerate(plan.bars):
+            ends = [B.node(("app",) + tuple(np.round(p, 4).tolist()), p) for p in (bar.a, bar.b)]
+            B.edge(ends[0], ends[1], "other", bar.item, bar.width, bar.profile, depth=bar.depth, uhint=bar.uhint)
 
     nodes = np.array(B.pos)
     edges = np.array(B.edges, dtype=np.int64)
@@ -485,7 +505,12 @@ def build_tower(spec: TowerSpec | None = None) -> Lattice:
     lat.validate()
     from .deform import deform_tower
 
-    return deform_tower(lat, spec)
+    lat = deform_tower(lat, replace(spec, antenna_downtilt_deg=0.0) if spec.appliances else spec)
+    if plan is not None:  # (a layout's panels carry their own tilts; antenna_downtilt_deg is for the pole's arms)
+        from .appliances import attach_appliances
+
+        attach_appliances(lat, spec, plan)
+    return lat
 
 
 #: Per-member meta keys (one entry per edge); dropped from the text file's header.
