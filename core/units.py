@@ -82,3 +82,54 @@ def unit_from_geokeys(keys: dict) -> str | None:
     """The unit of GeoTIFF's ProjLinearUnitsGeoKey (3076), when a projected CRS is declared."""
     code = keys.get(3076)
     return _EPSG_UNITS.get(int(code)) if code else None
+
+
+#: heights (m) between which a cloud is taken for a lattice tower, pylon or mast as TowerSkel knows
+#: them (telecom towers and transmission pylons are 10-100 m; the generator's presets 20-60 m).  A cloud
+#: taller than TOWER_HEIGHT_MAX once in metres is most likely in another unit: a 35 m tower in feet reads
+#: as 115 m, in inches as 1378 m, in millimetres as 35 km.
+TOWER_HEIGHT_MAX = 100.0
+#: a unit is suggested when the height it would give falls in this range (m)
+TOWER_HEIGHT_LIKELY = (5.0, 100.0)
+
+
+def size_warning(height: float, unit: str | None = None) -> str | None:
+    """One line when a cloud ``height`` metres tall (its z extent, after scaling from ``unit``, None:
+    metres) is implausible for a tower, naming the units that would make it one; else None.
+
+    The rule of the whole project (the command line's warnings and Blender's import and Choose
+    Parameters say it alike): taller than :data:`TOWER_HEIGHT_MAX` is flagged.  Smaller clouds are not
+    (a cut-out panel, a test cloud), nor is a cloud whose height is not finite."""
+    try:
+        h = float(height)
+    except (TypeError, ValueError):
+        return None
+    if not (h == h and h not in (float("inf"), float("-inf"))) or h <= TOWER_HEIGHT_MAX:
+        return None
+    here = UNITS.get(unit or "m", 1.0)
+    raw = h / here  # the height in the file's own numbers
+    lo, hi = TOWER_HEIGHT_LIKELY
+    # one suggestion per factor (feet and US survey feet differ by 2 ppm: the plain foot stands for both)
+    seen, maybe = set(), []
+    for key, factor in UNITS.items():
+        if key == (unit or "m") or key == "us-ft" or not lo <= raw * factor <= hi or factor in seen:
+            continue
+        seen.add(factor)
+        maybe.append(f"{long_name(key)} ({key}: {raw * factor:.1f} m)")
+    read_as = f"read as {long_name(unit)}" if unit and unit != "m" else "read as metres"
+    text = (f"the cloud is {h:,.1f} m tall ({read_as}), taller than a lattice tower or pylon "
+            f"(at most {TOWER_HEIGHT_MAX:g} m as a rule): check its length unit")
+    if maybe:
+        text += "; if the coordinates are in " + " or ".join(maybe) + ", give that unit (--units, Blender's Units)"
+    return text
+
+
+def cloud_size_warning(cloud) -> str | None:
+    """:func:`size_warning` of a :class:`~towerskel.core.cloud.PointCloud` (its z extent and source unit)."""
+    xyz = getattr(cloud, "xyz", None)
+    if xyz is None or len(xyz) == 0:
+        return None
+    import numpy as np
+
+    z = np.asarray(xyz)[:, 2]
+    return size_warning(float(np.nanmax(z) - np.nanmin(z)), getattr(cloud, "source_unit", None))

@@ -51,8 +51,12 @@ def describe_cloud(cloud) -> str:
 
 
 def warn_cloud(cloud) -> None:
-    """The reader's notes on the data (e.g. float32 rounding far from the origin)."""
-    for w in cloud.warnings if cloud is not None else ():
+    """The reader's notes on the data (e.g. float32 rounding far from the origin), and a height that is
+    implausible for a tower in the unit read (``towerskel.core.units.size_warning``)."""
+    from ..units import cloud_size_warning
+
+    size = cloud_size_warning(cloud) if cloud is not None else None
+    for w in (list(cloud.warnings) + ([size] if size else [])) if cloud is not None else ():
         warn(f"{cloud.source}: {w}")
 
 
