@@ -3,6 +3,8 @@ moments, (weighted) least-squares intersection of 3-D lines, pairs of segments t
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -52,22 +54,71 @@ def turn_angle(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
     return float(np.degrees(np.arccos(np.clip(np.dot(u, v), -1.0, 1.0))))
 
 
-def _group_cov(xyz, labels, w, n):
+@dataclass
+class Cells:
+    """Fitting points gathered into small cubes: each cell's point count, centroid and the
+    covariance of its points about that centroid (``cov``: xx, yy, zz, xy, xz, yz).  A sum over
+    cells of ``count x (centroid moments + cov)`` is exactly the sum over their points, so a line
+    fitted on cells is the least-squares line of all the points of those cells."""
+
+    xyz: np.ndarray  # (K, 3) centroids
+    count: np.ndarray  # (K,) float64 points per cell
+    cov: np.ndarray  # (K, 6) float64
+
+    def __len__(self):
+        return len(self.count)
+
+
+def cell_moments(xyz: np.ndarray, size: float) -> Cells:
+    """The points of ``xyz`` gathered into cubes of side ``size`` (see :class:`Cells`); cells in
+    the order of their grid keys, sums added in point order (the same cells for the same points)."""
+    from ..voxels import voxelize
+
+    xyz = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
+    if len(xyz) == 0:
+        return Cells(np.zeros((0, 3)), np.zeros(0), np.zeros((0, 6)))
+    g = voxelize(xyz, size, memory_limit=1 << 62)  # no thinning box is made of this grid
+    lab, k = g.point_voxel, g.n_active
+    cnt = g.counts.astype(np.float64)
+    mean = np.empty((k, 3))
+    for a in range(3):
+        mean[:, a] = np.bincount(lab, weights=xyz[:, a], minlength=k) / cnt
+    c = xyz - mean[lab]
+    cov = np.empty((k, 6))
+    for col, (a, b) in enumerate(_PAIRS):
+        cov[:, col] = np.bincount(lab, weights=c[:, a] * c[:, b], minlength=k) / cnt
+    return Cells(mean, cnt, cov)
+
+
+#: the (a, b) index pairs of a packed symmetric 3 x 3 matrix
+_PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
+
+
+def _quad(cov6: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """``d^T C d`` row by row for packed covariances ``cov6`` (K, 6) and directions ``d`` (K, 3)."""
+    dd = np.empty((len(d), 6))
+    np.multiply(d, d, out=dd[:, :3])
+    np.multiply(d[:, [0, 0, 1]], d[:, [1, 2, 2]], out=dd[:, 3:])
+    dd[:, 3:] *= 2.0
+    return np.einsum("ij,ij->i", cov6, dd)
+
+
+def _group_cov(xyz, labels, w, n, inner=None):
     cnt = np.bincount(labels, weights=w, minlength=n)
     safe = np.where(cnt > 0, cnt, 1.0)
     mean = np.stack([np.bincount(labels, weights=w * xyz[:, k], minlength=n) for k in range(3)], axis=1) / safe[:, None]
     c = xyz - mean[labels]
     cov = np.empty((n, 3, 3))
-    for a in range(3):
-        for b in range(a, 3):
-            s = np.bincount(labels, weights=w * c[:, a] * c[:, b], minlength=n) / safe
-            cov[:, a, b] = cov[:, b, a] = s
+    for col, (a, b) in enumerate(_PAIRS):
+        wp = w * c[:, a] * c[:, b] if inner is None else w * (c[:, a] * c[:, b] + inner[:, col])
+        s = np.bincount(labels, weights=wp, minlength=n) / safe
+        cov[:, a, b] = cov[:, b, a] = s
     return cnt, mean, cov, c
 
 
 def fit_lines_grouped(xyz: np.ndarray, labels: np.ndarray, n: int, iterations: int = 3,
                       trim_factor: float = 2.0, floor: float = 0.0, weights: np.ndarray | None = None,
-                      return_weights: bool = False):
+                      return_weights: bool = False, cells: Cells | None = None):
     """Robust total-least-squares line per group.
 
     Returns ``(centre (n,3), direction (n,3), inliers (n,), spread (n,))``:
@@ -76,29 +127,42 @@ def fit_lines_grouped(xyz: np.ndarray, labels: np.ndarray, n: int, iterations: i
     drops points farther than ``trim_factor`` x the group's mean inlier distance
     (never closer than ``floor``), which discards blobs at joints and points
     of crossing members.  Groups without points get NaN.
+
+    ``cells``: ``xyz`` are the centroids of these :class:`Cells` (one row each, in the same order):
+    each counts as its points (``count`` of them, spread by ``cov``), and a cell's distance to the
+    line is the root mean square of its points' distances; ``weights`` then are 0/1 inlier flags of
+    the cells, and the inliers are counted in points.
     """
     w = np.ones(len(xyz)) if weights is None else np.asarray(weights, dtype=np.float64).copy()
+    mult = None if cells is None else cells.count
+    inner = None if cells is None else cells.cov
     centre = np.full((n, 3), np.nan)
     direction = np.full((n, 3), np.nan)
     spread = np.full(n, np.nan)
     cnt = np.zeros(n)
     for it in range(iterations + 1):
-        cnt, mean, cov, c = _group_cov(xyz, labels, w, n)
+        ww = w if mult is None else w * mult
+        cnt, mean, cov, c = _group_cov(xyz, labels, ww, n, inner)
         vals, vecs = np.linalg.eigh(cov)
         d = vecs[:, :, 2]
         centre, direction = mean, d
-        along = (c * d[labels]).sum(axis=1)
-        resid = np.sqrt(np.maximum((c * c).sum(axis=1) - along * along, 0.0))
+        dl = d[labels]
+        along = (c * dl).sum(axis=1)
+        r2 = (c * c).sum(axis=1) - along * along
+        if inner is not None:  # the mean square distance of the cell's points: centroid + spread about it
+            r2 = r2 + inner[:, 0] + inner[:, 1] + inner[:, 2] - _quad(inner, dl)
+        resid = np.sqrt(np.maximum(r2, 0.0))
         # robust scale: mean distance of the current inliers (a median per group costs a sort)
-        med = np.bincount(labels, weights=w * resid, minlength=n) / np.maximum(np.bincount(labels, weights=w, minlength=n), 1e-12)
-        med[np.bincount(labels, weights=w, minlength=n) <= 0] = np.nan
+        wsum = np.bincount(labels, weights=ww, minlength=n)
+        med = np.bincount(labels, weights=ww * resid, minlength=n) / np.maximum(wsum, 1e-12)
+        med[wsum <= 0] = np.nan
         spread = med
         if it == iterations:
             break
         lim = np.maximum(trim_factor * np.nan_to_num(med, nan=np.inf), floor)
         w_new = (resid <= lim[labels]).astype(np.float64)
         # never empty a group completely
-        keep_cnt = np.bincount(labels, weights=w_new, minlength=n)
+        keep_cnt = np.bincount(labels, weights=w_new if mult is None else w_new * mult, minlength=n)
         w_new[keep_cnt[labels] < 3] = w[keep_cnt[labels] < 3]
         w = w_new
     empty = cnt <= 0
@@ -110,20 +174,28 @@ def fit_lines_grouped(xyz: np.ndarray, labels: np.ndarray, n: int, iterations: i
 
 
 def line_moments(xyz: np.ndarray, labels: np.ndarray, n: int, centre: np.ndarray, direction: np.ndarray,
-                 weights: np.ndarray | None = None):
+                 weights: np.ndarray | None = None, cells: Cells | None = None):
     """Second moments of each group's points about its line ``centre + t direction``.
 
     Returns ``(along (n,), across (n,))``: the weighted mean of ``t**2`` (the
     spread of the points along the line about ``centre``) and the weighted
     mean squared distance to the line.  Groups without weight get NaN.
+    ``cells``: as for :func:`fit_lines_grouped` (exact: each cell's points' own moments).
     """
     w = np.ones(len(xyz)) if weights is None else np.asarray(weights, dtype=np.float64)
     c = xyz - centre[labels]
-    t = (c * direction[labels]).sum(axis=1)
-    d2 = np.maximum((c * c).sum(axis=1) - t * t, 0.0)
+    dl = direction[labels]
+    t = (c * dl).sum(axis=1)
+    t2 = t * t
+    d2 = np.maximum((c * c).sum(axis=1) - t2, 0.0)
+    if cells is not None:
+        w = w * cells.count
+        q = _quad(cells.cov, dl)
+        t2 = t2 + q
+        d2 = d2 + np.maximum(cells.cov[:, 0] + cells.cov[:, 1] + cells.cov[:, 2] - q, 0.0)
     cnt = np.bincount(labels, weights=w, minlength=n)
     safe = np.where(cnt > 0, cnt, np.nan)
-    along = np.bincount(labels, weights=w * t * t, minlength=n) / safe
+    along = np.bincount(labels, weights=w * t2, minlength=n) / safe
     return along, np.bincount(labels, weights=w * d2, minlength=n) / safe
 
 

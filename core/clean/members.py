@@ -288,9 +288,11 @@ def merge_pieces(pieces: Pieces, hub_pos: np.ndarray, hub_degree: np.ndarray, pa
         # the pieces' inliers start the fit: one more trimming pass is enough
         w0 = np.ones(len(lab)) if pieces.point_weight is None else pieces.point_weight
         w0 = np.where(stub[pieces.point_label], 0.0, w0)
+        cells = pieces.point_cells
         centre, d, cnt, _, w = fit_lines_grouped(pieces.point_xyz, lab, M, 1, params.trim_factor,
-                                                 floor=0.5 * params.resolution, weights=w0, return_weights=True)
-        along, across = line_moments(pieces.point_xyz, lab, M, centre, d, w)
+                                                 floor=0.5 * params.resolution, weights=w0, return_weights=True,
+                                                 cells=cells)
+        along, across = line_moments(pieces.point_xyz, lab, M, centre, d, w, cells=cells)
     else:
         centre = np.full((M, 3), np.nan); d = np.full((M, 3), np.nan); cnt = np.zeros(M)
         along, across = np.full(M, np.nan), np.full(M, np.nan)

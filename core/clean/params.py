@@ -46,6 +46,11 @@ class CleanParams:
     #: 2 M cloud left the short pieces of a crowded panel 3-35 points, directions off by more than
     #: the merge angle, and the pieces never became members (docs/clean-lattice.md)
     max_fit_points: int = 1_000_000
+    #: the fitting points are gathered into cubes of this side (in voxels), each fitted as its points
+    #: (count, centroid, covariance: the same least-squares line) and assigned and trimmed as one;
+    #: 0: point by point.  1 voxel: the clean stage 2-5 x faster, the scores of 32 towers (presets,
+    #: noise kinds, random towers) the same on average (docs/benchmarks.md "Line fits on cells")
+    fit_cell: float = 1.0
     #: robust fit: drop points farther than trim_factor x the mean inlier distance, per iteration
     trim_factor: float = 2.0
     #: trimming passes of the robust fit

@@ -9,7 +9,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .chains import ChainGraph, components, polyline_lengths
-from .geometry import douglas_peucker, fit_lines_grouped, turn_angle, unit
+from .geometry import Cells, cell_moments, douglas_peucker, fit_lines_grouped, turn_angle, unit
 
 
 @dataclass
@@ -26,6 +26,7 @@ class Pieces:
     point_xyz: np.ndarray | None = None  # the fitting points (subset of the cloud)
     point_label: np.ndarray | None = None  # piece of each fitting point (-1: none)
     point_weight: np.ndarray | None = None  # 1 for the inliers of the piece's robust fit
+    point_cells: Cells | None = None  # the fitting points are these cells' centroids (params.fit_cell)
 
     def __len__(self):
         return len(self.hub_a)
@@ -163,12 +164,17 @@ def fit_pieces(pieces: Pieces, hub_pos, hub_degree, xyz, params, use_cloud: bool
     pb = np.array([p[-1] for p in pieces.paths])
     chord = unit(pb - pa)
     if use_cloud and len(xyz):
-        lab = assign_points(pieces, hub_pos, hub_degree, xyz, params.point_radius, 0.5 * r, params.joint_radius)
+        # the points gathered into small cells (their counts and moments: the same least-squares lines,
+        # a fraction of the work), each cell assigned and trimmed as one
+        cells = cell_moments(xyz, params.fit_cell * r) if params.fit_cell > 0 else None
+        fx = xyz if cells is None else cells.xyz
+        lab = assign_points(pieces, hub_pos, hub_degree, fx, params.point_radius, 0.5 * r, params.joint_radius)
         sel = lab >= 0
-        pts, pl = xyz[sel], lab[sel]
+        pts, pl = fx[sel], lab[sel]
+        sub = None if cells is None else Cells(pts, cells.count[sel], cells.cov[sel])
         centre, d, cnt, spread, w = fit_lines_grouped(pts, pl, P, params.fit_iterations, params.trim_factor,
-                                                      floor=0.5 * r, return_weights=True)
-        pieces.point_xyz, pieces.point_label, pieces.point_weight = pts, pl, w
+                                                      floor=0.5 * r, return_weights=True, cells=sub)
+        pieces.point_xyz, pieces.point_label, pieces.point_weight, pieces.point_cells = pts, pl, w, sub
     else:
         centre = np.full((P, 3), np.nan); d = np.full((P, 3), np.nan)
         cnt = np.zeros(P); spread = np.full(P, np.nan)
