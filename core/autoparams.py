@@ -46,7 +46,7 @@ from scipy.spatial import cKDTree
 
 from .cloud import PointCloud, even_step
 from .errors import TowerSkelError, about
-from .voxel_parts import neighbour_pairs, voxel_parts
+from .voxel_parts import voxel_parts
 from .voxels import VoxelGrid, check_grid_fits, check_resolution, grid_dims, min_max, voxelize
 
 #: measurement subset size
@@ -244,8 +244,8 @@ def otsu_threshold(counts: np.ndarray) -> int:
 
 
 def grid_pairs(grid: VoxelGrid) -> np.ndarray:
-    """The 26-adjacent pairs of the grid's occupied voxels."""
-    return neighbour_pairs(grid.ijk(), dims=grid.dims, presorted=True)
+    """The 26-adjacent pairs of the grid's occupied voxels (computed once per grid)."""
+    return grid.neighbour_pairs()
 
 
 def threshold_evidence(grid: VoxelGrid, thresholds, min_extent: float, pairs: np.ndarray | None = None) -> list[dict]:

@@ -341,11 +341,9 @@ def _assess(result: JobResult) -> dict:
     meas = result.auto.measurements if result.auto is not None else None
     isolated = None
     if pr.grid is not None and pr.grid.n_active:
-        from .voxel_parts import neighbour_pairs
-
         g = pr.grid
         touched = np.zeros(g.n_active, dtype=bool)
-        touched[neighbour_pairs(g.ijk(), dims=g.dims, presorted=True).ravel()] = True
+        touched[g.neighbour_pairs().ravel()] = True  # the pairs the automatic threshold found, when it ran
         isolated = int(g.counts[~touched].sum())
     return assess(result.raw, result.clean, pr.params.resolution, dropped, pr.n_points, meas, isolated_points=isolated)
 

@@ -151,7 +151,7 @@ def remove_small_parts(filtered, min_extent: float, min_points: int = 0):
 
     grid = filtered.grid
     keep = filtered.keep
-    parts = voxel_parts(grid.ijk(keep), grid.counts[keep], grid.resolution)
+    parts = voxel_parts(grid.ijk(keep), grid.counts[keep], grid.resolution, pairs=grid.pairs_within(keep))
     small = (parts.extent < min_extent) | (parts.points < min_points)
     drop = small[parts.labels] if parts.n_parts else np.zeros(0, dtype=bool)
     out = FilteredVoxels(grid=grid, threshold=filtered.threshold, keep=keep[~drop])

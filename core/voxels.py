@@ -172,6 +172,7 @@ class VoxelGrid:
     n_points: int
     xyz: np.ndarray | None = field(default=None, repr=False)  # the points (local), for centres of mass
     _sums: np.ndarray | None = field(default=None, repr=False)
+    _pairs: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def n_active(self) -> int:
@@ -189,6 +190,28 @@ class VoxelGrid:
         k = lin % nz
         t = lin // nz
         return np.stack([t // ny, t % ny, k], axis=1)
+
+    def neighbour_pairs(self) -> np.ndarray:
+        """(m, 2) indices of the 26-adjacent pairs of active voxels, each once (computed once per grid:
+        the automatic threshold, the noise removal and the quality check all use them)."""
+        if self._pairs is None:
+            from .voxel_parts import neighbour_pairs
+
+            self._pairs = neighbour_pairs(self.ijk(), dims=self.dims, presorted=True)
+        return self._pairs
+
+    def pairs_within(self, which: np.ndarray) -> np.ndarray:
+        """The 26-adjacent pairs among the active voxels ``which`` (ascending indices), as indices into
+        ``which``: the grid's pairs whose two voxels are both in it, when the grid has them already."""
+        which = np.asarray(which, dtype=np.int64)
+        if self._pairs is None:
+            from .voxel_parts import neighbour_pairs
+
+            return neighbour_pairs(self.ijk(which), dims=self.dims, presorted=True)
+        remap = np.full(self.n_active, -1, dtype=np.int64)
+        remap[which] = np.arange(len(which))
+        pp = remap[self._pairs]
+        return pp[(pp[:, 0] >= 0) & (pp[:, 1] >= 0)]
 
     def linear_index(self, ijk: np.ndarray) -> np.ndarray:
         ijk = np.asarray(ijk, dtype=np.int64).reshape(-1, 3)
