@@ -25,7 +25,8 @@ It is compared with ``towerskel run CLOUD -r R -t T --no-plots`` (the raw
 skeleton graph: DXF with nodes, beams and paths, the lattice text file and
 the JSON report) and the same with ``--clean`` (also the clean lattice's DXF
 and text file, and its quality check).  ``--no-plots``: the preview PNG is not
-drawn.  Both baselines of ``scripts/benchmark_pipeline.py`` are printed too:
+drawn.  The row *default* is what a new user types, ``towerskel run CLOUD --clean``:
+automatic resolution and threshold, the clean lattice and the preview picture.  Both baselines of ``scripts/benchmark_pipeline.py`` are printed too:
 **A** ``python -c "import numpy"`` and **B** ``np.fromfile`` + one
 ``np.bincount`` over the points (reading the file and one binning pass).
 
@@ -129,7 +130,9 @@ def plain_child(cloud_path: str, resolution: float, threshold: int, out_path: st
             "skeleton_voxels": int(skel.sum()), "branches": int(len(branches)), "branch_nodes": int(len(nodes))}
 
 
-def _towerskel_cmd(cloud: Path, r: float, t: int, out: str, clean: bool) -> list[str]:
+def _towerskel_cmd(cloud: Path, r: float, t: int, out: str, clean: bool, default: bool = False) -> list[str]:
+    if default:  # what a new user types: automatic parameters, the clean lattice, the preview picture
+        return [sys.executable, "-m", "towerskel", "run", str(cloud), "--clean", "-o", out, "--force", "-q"]
     return [sys.executable, "-m", "towerskel", "run", str(cloud), "-r", f"{r:g}", "-t", str(t),
             "--no-plots", "-o", out, "--force", "-q"] + (["--clean"] if clean else [])
 
@@ -178,10 +181,11 @@ def main(argv=None) -> int:
         envs[which] = env
     env = envs[""]
     r, t = args.resolution, args.threshold
-    kinds = ("numpy", "unit", "plain", "raw", "clean") + (("other raw", "other clean") if args.compare else ())
+    kinds = ("numpy", "unit", "plain", "raw", "clean", "default") + (("other raw", "other clean", "other default")
+                                                                       if args.compare else ())
     walls = {k: [] for k in kinds}
     peaks = {k: [] for k in kinds}
-    plain_runs, ts_runs, unit_runs = [], {k: [] for k in kinds if k.endswith(("raw", "clean"))}, []
+    plain_runs, ts_runs, unit_runs = [], {k: [] for k in kinds if k.endswith(("raw", "clean", "default"))}, []
     load0 = os.getloadavg()
     with tempfile.TemporaryDirectory() as out:
         def one(kind: str) -> tuple[float, float, object]:
@@ -197,7 +201,7 @@ def main(argv=None) -> int:
                                               os.path.join(out, "plain.dxf")], env, cwd=out)
                 return wall, peak, json.loads(text.strip().splitlines()[-1])
             dest = os.path.join(out, kind.replace(" ", "_"))
-            wall, peak, _ = bp._timed(_towerskel_cmd(cloud, r, t, dest, kind.endswith("clean")),
+            wall, peak, _ = bp._timed(_towerskel_cmd(cloud, r, t, dest, kind.endswith("clean"), kind.endswith("default")),
                                       envs["other " if kind.startswith("other") else ""], cwd=out)
             return wall, peak, _report(dest)
 
@@ -232,10 +236,12 @@ def main(argv=None) -> int:
             ("baseline B: np.fromfile + np.bincount", "unit"),
             ("plain method (numpy, skimage, skan, ezdxf)", "plain"),
             ("towerskel run --no-plots (raw graph)", "raw"),
-            ("towerskel run --no-plots --clean", "clean")]
+            ("towerskel run --no-plots --clean", "clean"),
+            ("towerskel run --clean (default: auto, preview)", "default")]
     if args.compare:
         rows += [("other: towerskel run --no-plots (raw graph)", "other raw"),
-                 ("other: towerskel run --no-plots --clean", "other clean")]
+                 ("other: towerskel run --no-plots --clean", "other clean"),
+                 ("other: towerskel run --clean (default)", "other default")]
     print(f"  {'whole process, start to exit':<44} {'min s':>7} {'median s':>8} {'peak MB':>8} {'plain / row':>11}")
     for label, kind in rows:
         ratio = plain_med / statistics.median(walls[kind])

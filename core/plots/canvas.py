@@ -35,21 +35,29 @@ def require_matplotlib() -> None:
         raise TowerSkelError(MISSING)
 
 
-def figure(width: float, height: float):
-    """A matplotlib Figure of ``width`` x ``height`` inches on the Agg canvas (no pyplot, no window)."""
+def figure(width: float, height: float, layout: str | None = "constrained"):
+    """A matplotlib Figure of ``width`` x ``height`` inches on the Agg canvas (no pyplot, no window).
+
+    ``layout``: matplotlib's layout engine; None: the caller places the axes itself (the constrained
+    layout measures every text's box on each draw: most of a picture's time)."""
     try:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
     except ImportError:
         raise TowerSkelError(MISSING) from None
-    fig = Figure(figsize=(width, height), dpi=DPI, layout="constrained")
+    fig = Figure(figsize=(width, height), dpi=DPI, layout=layout)
     FigureCanvasAgg(fig)
     return fig
+
+
+#: zlib level of the PNG files: 1 writes a picture of a tower 4-5 x faster than the default 6, for a
+#: file about a third larger
+PNG_COMPRESS_LEVEL = 1
 
 
 def save_png(fig, path) -> Path:
     """Write ``fig`` to ``path`` as PNG, all at once or not at all. Returns the path."""
     path = Path(path)
     with atomic_output(path, "wb") as fh:
-        fig.savefig(fh, format="png", dpi=DPI)
+        fig.savefig(fh, format="png", dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
     return path

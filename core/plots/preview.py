@@ -8,7 +8,7 @@ import numpy as np
 
 from ..lattice import MEMBER_CLASSES
 from .canvas import CLASS_COLOURS, CLOUD_COLOUR, figure, save_png
-from .views import Views, beam_segments, extent
+from .views import CLOUD_POINTS, Views, beam_segments, extent
 
 #: The preview's size in inches (pixels: 100 x these).
 SIZE = (14.0, 9.0)
@@ -25,15 +25,18 @@ def _legend_line(colour, label, width=2.5):
 def write_preview(path, lattice, cloud=None, title: str = "") -> Path:
     """Draw ``lattice`` (clean members coloured by class; a raw graph's beams along their paths) over
     every k-th point of ``cloud`` in front, side and plan view, and write it as PNG to ``path``."""
-    fig = figure(*SIZE)
+    fig = figure(*SIZE, layout=None)  # the views place themselves (views.FIXED_MARGINS): no layout engine
     gnodes = lattice.nodes + np.asarray(lattice.offset, dtype=np.float64)
-    xyz = cloud.xyz + np.asarray(cloud.offset, dtype=np.float64) if cloud is not None and len(cloud) else None
+    n_cloud = len(cloud) if cloud is not None else 0
+    # only the points drawn (views.cloud's every k-th point) are moved to real-world coordinates
+    thin = max(1, -(-n_cloud // CLOUD_POINTS))
+    xyz = cloud.xyz[::thin] + np.asarray(cloud.offset, dtype=np.float64) if n_cloud else None
     if lattice.n_nodes:
         lo, hi = extent(gnodes)
     else:  # nothing found: frame the cloud (its middle 98 %, past stray points)
         lo, hi = extent(np.percentile(xyz, [1, 99], axis=0)) if xyz is not None else extent()
     views = Views(fig, lo, hi)
-    step = views.cloud(xyz)
+    step = views.cloud(xyz) * thin
     classified = any(lattice.edge_class)
     seg, beam = beam_segments(lattice, paths=not classified)
     handles = []
@@ -65,9 +68,9 @@ def write_preview(path, lattice, cloud=None, title: str = "") -> Path:
                               label=f"isolated nodes ({lone.sum():,})"))
     if step:
         handles.append(Line2D([], [], marker="o", linestyle="", color=CLOUD_COLOUR, markersize=4,
-                              label=f"cloud (1 in {step:,} of {len(xyz):,} points)" if step > 1
-                              else f"cloud ({len(xyz):,} points)"))
-    fig.legend(handles=handles, loc="outside lower center", ncols=min(len(handles), 4), fontsize=10,
+                              label=f"cloud (1 in {step:,} of {n_cloud:,} points)" if step > 1
+                              else f"cloud ({n_cloud:,} points)"))
+    fig.legend(handles=handles, loc="lower center", ncols=min(len(handles), 4), fontsize=10,
                frameon=False)
     what = "clean lattice" if classified else "raw skeleton graph"
     fig.suptitle(f"{title + ': ' if title else ''}{what}, {lattice.n_nodes:,} nodes, {lattice.n_edges:,} beams",

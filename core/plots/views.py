@@ -16,6 +16,9 @@ VIEWS = (("front (looking +y)", 0, 2), ("side (looking -x)", 1, 2), ("plan (from
 AXIS_NAMES = "xyz"
 #: at most this many cloud points are drawn in each view
 CLOUD_POINTS = 60_000
+#: the panels' place on a figure without a layout engine (figure fractions; ``wspace``: the gaps
+#: between panels, as a fraction of a panel's width)
+FIXED_MARGINS = {"left": 0.045, "right": 0.99, "bottom": 0.12, "top": 0.9, "wspace": 0.16}
 
 
 class Views:
@@ -29,7 +32,11 @@ class Views:
         pad = np.r_[[0.08 * span[:2].max()] * 2, 0.03 * span[2]]
         self.lo, self.hi = lo - self.origin - pad, hi - self.origin + pad
         w = np.maximum([span[0] / span[2], span[1] / span[2]], 0.22)  # elevations: width / height
-        grid = fig.add_gridspec(1, 3, width_ratios=[w[0], w[1], max(1.6, w.sum())])
+        ratios = [w[0], w[1], max(1.6, w.sum())]
+        if fig.get_layout_engine() is None:  # placed here: room for the titles above, the legend below
+            grid = fig.add_gridspec(1, 3, width_ratios=ratios, **FIXED_MARGINS)
+        else:
+            grid = fig.add_gridspec(1, 3, width_ratios=ratios)
         self.axes = []
         for k, (title, h, v) in enumerate(VIEWS):
             ax = fig.add_subplot(grid[0, k])
