@@ -60,7 +60,6 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 #: a member is supported (measured) when points lie within the tolerance of it along this share of its length
 MEASURED_SHARE = 0.7
@@ -263,6 +262,8 @@ def _assign(lattice, pts: np.ndarray, tol: float, segs=None) -> _Assignment:
     a, b, edge, arc0, seg_len, total = segs
     if not len(a):
         return out
+    from scipy.spatial import cKDTree
+
     fine = tol / 4.0
     per = np.maximum(1, np.ceil(seg_len / fine)).astype(np.int64) + 1  # both ends of every segment
     sid = np.repeat(np.arange(len(a)), per)
@@ -296,6 +297,8 @@ def _member_evidence(lattice, pts, tol, step, segs, asg) -> MemberEvidence:
     u = lo[e_id] + (j + 0.5) * (eff / n_s)[e_id]
     pos, _ = _sample(lattice, segs, e_id, u)
     if len(pts) and len(pos):
+        from scipy.spatial import cKDTree
+
         d, _ = cKDTree(pts).query(pos, k=1, distance_upper_bound=tol, workers=-1)
         ok = np.isfinite(d)
     else:
@@ -374,7 +377,9 @@ def origins(lattice) -> np.ndarray:
         o = np.empty(lattice.n_edges, dtype=object)
         o[:] = MEASURED
         return o
-    o = o.copy()
+    from .lattice import as_edge_column
+
+    o = as_edge_column(o).copy()
     o[[not v for v in o.tolist()]] = MEASURED
     return o
 
@@ -469,8 +474,8 @@ def attach_evidence(lattice, xyz, tol: float, measured_share: float = MEASURED_S
     ev = _member_evidence(lattice, pts, tol, step, segs, asg)
     cov = _coverage(pts, asg, z_range, n_total, sstep)
     origin = decide_origins(origins(lattice), ev.support, measured_share)
-    lattice.edge_attrs.update(ev.as_attrs())
-    lattice.edge_attrs["origin"] = origin
+    cols = {**ev.as_attrs(), "origin": origin}  # the evidence first, in EVIDENCE_KEYS order, then the rest
+    lattice.edge_attrs = {**cols, **{n: v for n, v in lattice.edge_attrs.items() if n not in cols}}
     summary = evidence_summary(lattice, ev, cov, origin, measured_share)
     if how:
         summary["tolerance_how"] = how

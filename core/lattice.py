@@ -154,8 +154,10 @@ class Lattice:
                        edge_attrs={n: v[idx] for n, v in self.edge_attrs.items()})
 
     def validate(self) -> None:
-        """Raise ValueError when the structure is inconsistent."""
+        """Raise ValueError when the structure is inconsistent (and hold every edge attribute as a column,
+        :func:`as_edge_column`, also one set after the lattice was made)."""
         m, k = self.n_nodes, self.n_edges
+        self.edge_attrs = {str(n): as_edge_column(v) for n, v in self.edge_attrs.items()}
         if k and (self.edges.min() < 0 or self.edges.max() >= m):
             raise ValueError("edge refers to a node that does not exist")
         if k and np.any(self.edges[:, 0] == self.edges[:, 1]):

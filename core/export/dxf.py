@@ -25,6 +25,12 @@ Layers
     on the layer of its member class (colours 1 red, 3 green, 5 blue,
     6 magenta, 8 grey); a class outside :data:`MEMBER_CLASSES` gets
     ``BEAMS_<CLASS>`` in colour 9.
+``<BEAM LAYER>_INFERRED`` (``BEAMS_LEG_INFERRED``, ..., ``BEAMS_INFERRED``)
+    the LINE of each *inferred* member (its ``edge_attrs["origin"]`` is not
+    ``measured``: placed by symmetry, a template, a bridge, ... -- see
+    :mod:`towerskel.core.evidence`) goes on the inferred layer of its class,
+    all in colour 30 (orange), so a CAD user can show, hide or select what the
+    points do not back apart from the measured members.
 ``PATHS``
     with ``include_paths=True``, the followed polyline of each beam that is
     not straight (the centres of mass of its skeleton voxels) as a 3-D
@@ -32,7 +38,10 @@ Layers
     lattice -- is its LINE only, so a clean lattice has no ``PATHS`` layer.
 
 Each entity carries XDATA under the application name ``TOWERSKEL``
-(node id, points, kind; beam id and voxels; path's beam id) and the offset is
+(node id, points, kind; beam id and voxels, then the beam's attributes --
+the evidence ``support`` (1040 real), ``support_points`` (1071 long),
+``residual`` (1040), ``longest_gap`` (1040), ``origin`` (1000 string) -- as
+pairs of a 1000 name and its value, a NaN left out; path's beam id) and the offset is
 stored as the custom header property ``TOWERSKEL_OFFSET``, so
 :func:`read_dxf` restores the lattice exactly.  CAD programs ignore both.
 :func:`add_lattice_entities` adds the same entities to any ezdxf layout.
@@ -40,7 +49,10 @@ stored as the custom header property ``TOWERSKEL_OFFSET``, so
 :func:`read_dxf` also reads DXF files from elsewhere (or edited in CAD):
 LINEs (on any layer but ``PATHS``) become beams, their endpoints merged into
 nodes within ``tolerance`` (default 1e-6 m), POINTs become nodes too, and
-the member class comes from a ``BEAMS_<CLASS>`` layer name; a file without
+the member class comes from a ``BEAMS_<CLASS>`` (or ``BEAMS_<CLASS>_INFERRED``)
+layer name; the beams' attributes come from their XDATA, and in a file whose
+beams carry them a LINE without TOWERSKEL XDATA (drawn in CAD) gets the
+origin ``hand``; a file without
 LINEs gives one beam per 3-D POLYLINE instead.  A file cut short, or one with
 nothing a lattice is made of (no entities, only block references or only
 faces), is refused with one line; what ezdxf had to repair or what was left
@@ -93,6 +105,11 @@ LAYER_COLOURS = {
     "BEAMS_OTHER": 8,
 }
 OTHER_CLASS_COLOUR = 9
+#: the layer of an inferred member is its class's with this suffix, all in this colour (orange)
+INFERRED_SUFFIX = "_INFERRED"
+INFERRED_COLOUR = 30
+#: XDATA group codes of the beam attributes' values, by numpy kind
+_ATTR_CODES = {"f": 1040, "i": 1071, "u": 1071, "b": 1071, "O": 1000, "U": 1000, "S": 1000}
 
 def class_layer(cls: str) -> str:
     """Layer name for the beams of member class ``cls`` (``""`` -> ``BEAMS``)."""
@@ -103,8 +120,10 @@ def class_layer(cls: str) -> str:
 
 
 def layer_class(layer: str) -> str:
-    """Member class of a beam layer (inverse of :func:`class_layer`)."""
+    """Member class of a beam layer (inverse of :func:`class_layer`; an inferred layer's too)."""
     up = layer.upper()
+    if up.endswith(INFERRED_SUFFIX):
+        up = up[: -len(INFERRED_SUFFIX)]
     if up.startswith(CLASS_LAYER_PREFIX) and len(up) > len(CLASS_LAYER_PREFIX):
         return up[len(CLASS_LAYER_PREFIX):].lower()
     return ""
@@ -122,11 +141,18 @@ class _Layout:
         self.paths = _curved_paths(lat) if include_paths else []
         classified = by_class and any(lat.edge_class)
         self.beam_layers = [class_layer(c) if classified else BEAM_LAYER for c in lat.edge_class]
+        if "origin" in lat.edge_attrs:
+            from ..evidence import inferred_mask
+
+            self.beam_layers = [name + INFERRED_SUFFIX if inf else name
+                                for name, inf in zip(self.beam_layers, inferred_mask(lat).tolist())]
         wanted = [NODE_LAYER, BEAM_LAYER] + [class_layer(c) for c in MEMBER_CLASSES if classified]
         wanted += sorted(set(self.beam_layers) - set(wanted))
         if self.paths:
             wanted.append(PATH_LAYER)
-        self.layers = [(name, LAYER_COLOURS.get(name, OTHER_CLASS_COLOUR)) for name in wanted]
+        self.layers = [(name, INFERRED_COLOUR if name.endswith(INFERRED_SUFFIX)
+                        else LAYER_COLOURS.get(name, OTHER_CLASS_COLOUR)) for name in wanted]
+        self.attr_cols = _attr_columns(lat)
 
     def n_handles(self) -> int:
         return self.lat.n_nodes + self.lat.n_edges + sum(len(self.lat.edge_paths[k]) + 2 for k in self.paths)
@@ -146,8 +172,28 @@ def _node_xdata(lat: Lattice, i: int) -> list:
     return [(1000, "node"), (1071, i), (1071, int(lat.node_points[i])), (1071, int(lat.node_kind[i]))]
 
 
-def _beam_xdata(lat: Lattice, k: int) -> list:
-    return [(1000, "beam"), (1071, k), (1071, int(lat.edge_voxels[k]))]
+def _attr_columns(lat: Lattice) -> list:
+    """(name, XDATA group code, values as Python objects) of each beam attribute."""
+    cols = []
+    for name, col in lat.edge_attrs.items():
+        code = _ATTR_CODES.get(col.dtype.kind)
+        if code is None:
+            continue
+        conv = float if code == 1040 else int if code == 1071 else str
+        cols.append((str(name), code, [conv(v) for v in col.tolist()]))
+    return cols
+
+
+def _beam_xdata(lat: Lattice, k: int, attr_cols=()) -> list:
+    out = [(1000, "beam"), (1071, k), (1071, int(lat.edge_voxels[k]))]
+    for name, code, values in attr_cols:
+        v = values[k]
+        if code == 1040 and v != v:  # NaN: left out (read back as NaN)
+            continue
+        if code == 1000 and not v:  # an empty string: left out (read back as "")
+            continue
+        out += [(1000, name), (code, v)]
+    return out
 
 
 def _path_xdata(k: int) -> list:
@@ -219,7 +265,8 @@ def add_lattice_entities(layout, lattice: Lattice, include_paths: bool = True, b
     for i in range(lat.n_nodes):
         layout.add_point(g[i], dxfattribs={"layer": NODE_LAYER}).set_xdata(APPID, _node_xdata(lat, i))
     for k, (a, b) in enumerate(lat.edges.tolist()):
-        layout.add_line(g[a], g[b], dxfattribs={"layer": plan.beam_layers[k]}).set_xdata(APPID, _beam_xdata(lat, k))
+        layout.add_line(g[a], g[b], dxfattribs={"layer": plan.beam_layers[k]}).set_xdata(
+            APPID, _beam_xdata(lat, k, plan.attr_cols))
     for k in plan.paths:
         pts = (lat.edge_paths[k] + plan.offset).tolist()
         layout.add_polyline3d(pts, dxfattribs={"layer": PATH_LAYER}).set_xdata(APPID, _path_xdata(k))
@@ -265,11 +312,13 @@ class _Entities:
         self.line_ends = np.zeros((0, 2, 3))
         self.line_layers: list[str] = []
         self.line_info = np.zeros((0, 2), dtype=np.int64)  # (m, 2) beam id, voxels (-1 without beam XDATA)
+        self.line_attrs: list = []  # per line: {name: (group code, value)} of its beam attributes, or None
         self.polys: list[np.ndarray] = []
         self.poly_layers: list[str] = []
         self.poly_keys: list[int | None] = []
         self.ignored: Counter = Counter()  # model-space entities of other types
         self.warnings: list[str] = []
+        self.insunits = 0  # the header's $INSUNITS (see dxf_rules)
 
     def set_offset(self, text) -> None:
         self.ours = True
@@ -285,10 +334,14 @@ class _Entities:
         if len(xdata.label) and np.all(xdata.label == "node") and np.all(xdata.ints[:, :3] >= 0):
             self.point_info = xdata.ints[:, :3]
 
-    def set_lines(self, ends, layers, xdata: "_XData") -> None:
+    def set_lines(self, ends, layers, xdata: "_XData", attrs=None) -> None:
+        """``attrs``: per line, the TOWERSKEL XDATA tags after a beam's id and voxels ([(code, value)] or None)."""
         keep = np.array([layer.upper() != PATH_LAYER for layer in layers], dtype=bool)
         self.line_ends = np.asarray(ends, dtype=np.float64).reshape(-1, 2, 3)[keep]
         self.line_layers = [layer for layer, k in zip(layers, keep) if k]
+        attrs = attrs if attrs is not None else [None] * len(layers)
+        self.line_attrs = [_attr_pairs(a) if a and lab == "beam" else None
+                           for a, lab, k in zip(attrs, xdata.label.tolist(), keep.tolist()) if k]
         beam = (xdata.label[keep] == "beam")[:, None] & (xdata.ints[keep, :2] >= 0)
         self.line_info = np.where(beam.all(axis=1)[:, None], xdata.ints[keep, :2], -1).reshape(-1, 2)
 
@@ -330,11 +383,11 @@ class _XData:
 
 def read_dxf(path, tolerance: float = 1e-6) -> Lattice:
     """Rebuild a lattice from a DXF file (see the module notes for the rules)."""
-    from . import dxf_damage as damage, dxf_fast
+    from ..io.common import check_file
+    from . import dxf_damage as damage, dxf_fast, dxf_rules as rules
 
     path = Path(path)
-    if not path.exists():
-        raise InputFileError("no such file", path)
+    check_file(path, "a DXF file", missing="no such file", empty_ok=True)  # never open a pipe or a device
     if path.is_dir():
         raise InputFileError("is a folder, expected a DXF file", path)
     try:
@@ -349,7 +402,11 @@ def read_dxf(path, tolerance: float = 1e-6) -> Lattice:
         ents.warnings += damage.repairs(auditor, logged)
     damage.check_usable(ents, path)
     ents.warnings += damage.left_out(ents)
+    ents.warnings += rules.to_metres(ents, ents.insunits)
+    rules.check_coordinates(ents, path)
     lat = _build_lattice(ents, path, tolerance)
+    lat, notes = rules.drop_repeated(lat, len(ents.line_ends) or len(ents.polys), tolerance, len(ents.point_xyz) > 0)
+    ents.warnings += notes
     if ents.warnings:
         lat.meta["warnings"] = ents.warnings
         for w in ents.warnings:  # on stderr when the program set up no logging (the command line)
@@ -368,12 +425,60 @@ def _xdata(entity) -> list | None:
     return [t.value for t in entity.get_xdata(APPID)] or None
 
 
+def _xdata_tail(entity) -> list | None:
+    """The entity's TOWERSKEL XDATA tags after the label and two integers, as (code, value)."""
+    if not entity.has_xdata(APPID):
+        return None
+    tags = [(t.code, t.value) for t in entity.get_xdata(APPID)]
+    return tags[3:] or None
+
+
+def _attr_pairs(tags) -> dict:
+    """``{name: (code, value)}`` from XDATA tags that alternate a 1000 name and its value; values as text
+    (the fast reader) are converted by their group code."""
+    out = {}
+    for (c1, name), (code, value) in zip(tags[0::2], tags[1::2]):
+        if c1 != 1000 or code not in (1000, 1040, 1070, 1071):
+            continue
+        try:
+            value = float(value) if code == 1040 else int(value) if code in (1070, 1071) else str(value).strip()
+        except ValueError:
+            continue
+        out[str(name).strip()] = (1071 if code == 1070 else code, value)
+    return out
+
+
+def _attr_arrays(ents: "_Entities", keep: np.ndarray, tagged: np.ndarray) -> dict:
+    """The beams' attributes (``edge_attrs``) from their lines' XDATA, in the order ``keep``; a line without
+    TowerSkel's beam XDATA (drawn in CAD) in a file whose beams carry attributes gets origin ``hand``."""
+    found = [ents.line_attrs[j] if j < len(ents.line_attrs) else None for j in keep.tolist()]
+    names: dict = {}
+    for a in found:
+        for name, (code, _) in (a or {}).items():
+            names.setdefault(name, code)
+    if not names:
+        return {}
+    out = {}
+    for name, code in names.items():
+        empty = float("nan") if code == 1040 else 0 if code == 1071 else ""
+        col = [a[name][1] if a and name in a and a[name][0] == code else empty for a in found]
+        if name == "origin" and code == 1000:
+            col = [v if t else "hand" for v, t in zip(col, tagged[keep].tolist())]
+        arr = np.empty(len(col), dtype=np.float64 if code == 1040 else np.int64 if code == 1071 else object)
+        arr[:] = col
+        out[name] = arr
+    return out
+
+
 def _from_document(doc) -> _Entities:
     """The model space of an ezdxf document as :class:`_Entities`."""
+    from .dxf_rules import insunits_code
+
     ents = _Entities()
+    ents.insunits = insunits_code(doc.header)
     if doc.header.custom_vars.has_tag(OFFSET_PROPERTY):
         ents.set_offset(doc.header.custom_vars.get(OFFSET_PROPERTY))
-    points, pinfo, ends, layers, linfo = [], [], [], [], []
+    points, pinfo, ends, layers, linfo, lattrs = [], [], [], [], [], []
     for e in doc.modelspace():
         kind = e.dxftype()
         if kind == "POINT":
@@ -383,13 +488,14 @@ def _from_document(doc) -> _Entities:
             ends.append((tuple(e.dxf.start), tuple(e.dxf.end)))
             layers.append(e.dxf.layer)
             linfo.append(_xdata(e))
+            lattrs.append(_xdata_tail(e))
         elif kind == "POLYLINE" and e.is_3d_polyline:
             key = _XData.of([_xdata(e)]).path_key(0)
             ents.add_polyline([tuple(v.dxf.location) for v in e.vertices], e.dxf.layer, key)
         else:
             ents.ignored[_polyline_name(e.dxf.flags) if kind == "POLYLINE" else kind] += 1
     ents.set_points(points, _XData.of(pinfo))
-    ents.set_lines(ends, layers, _XData.of(linfo))
+    ents.set_lines(ends, layers, _XData.of(linfo), lattrs)
     return ents
 
 
@@ -474,4 +580,5 @@ def _build_lattice(ents: _Entities, path: Path, tolerance: float) -> Lattice:
         edge_voxels=np.where(tagged[keep], line_info[keep, 1], 0),
         edge_class=[line_cls[j] for j in keep.tolist()],
         meta={"source": os.fspath(path)},
+        edge_attrs=_attr_arrays(ents, keep, tagged) if poly_for_line is None else {},
     )

@@ -25,6 +25,7 @@ import numpy as np
 
 from . import dxf
 from .dxf_damage import BINARY, ENDSEC, SECTION_HEAD, recover_document, repairs
+from .dxf_rules import insunits_code
 
 ENTITIES_HEAD = "  0\nSECTION\n  2\nENTITIES\n"
 
@@ -47,7 +48,7 @@ def entity_tags(plan, first_handle: int, owner: str) -> str:
         (x1, y1, z1), (x2, y2, z2) = g[a], g[b]
         out.append(f"  0\nLINE\n  5\n{h:X}\n330\n{owner}\n100\nAcDbEntity\n  8\n{plan.beam_layers[k]}\n100\nAcDbLine\n"
                    f" 10\n{r(x1)}\n 20\n{r(y1)}\n 30\n{r(z1)}\n 11\n{r(x2)}\n 21\n{r(y2)}\n 31\n{r(z2)}\n"
-                   + xdata(dxf._beam_xdata(lat, k)))
+                   + xdata(dxf._beam_xdata(lat, k, plan.attr_cols)))
         h += 1
     vertex = (f"  0\nVERTEX\n  5\n%X\n330\n{owner}\n100\nAcDbEntity\n  8\n{dxf.PATH_LAYER}\n100\nAcDbVertex\n"
               "100\nAcDb3dPolylineVertex\n 10\n%r\n 20\n%r\n 30\n%r\n 70\n32\n")
@@ -88,6 +89,7 @@ def read_fast(data: bytes, path: Path):
         return None
     if doc.header.custom_vars.has_tag(dxf.OFFSET_PROPERTY):
         ents.set_offset(doc.header.custom_vars.get(dxf.OFFSET_PROPERTY))
+    ents.insunits = insunits_code(doc.header)
     ents.warnings += repairs(auditor, logged)
     return ents
 
@@ -142,6 +144,7 @@ def parse_entities(body: str):
         info = _xdata_of(codes, values, ent, starts)
     except ValueError:
         return None
+    tails = _xdata_tails(codes, values, ent, starts)
 
     # vertices belong to the POLYLINE before them (until its SEQEND)
     idx = np.arange(len(starts))
@@ -154,7 +157,8 @@ def parse_entities(body: str):
     pts = np.flatnonzero((kind == 1) & model)
     ents.set_points(xyz[pts, :3], info[pts])
     lns = np.flatnonzero((kind == 2) & model)
-    ents.set_lines(xyz[lns].reshape(-1, 2, 3), layer[lns].tolist(), info[lns])
+    ents.set_lines(xyz[lns].reshape(-1, 2, 3), layer[lns].tolist(), info[lns],
+                   [tails.get(int(i)) for i in lns] if tails else None)
     verts = np.flatnonzero(owner >= 0)
     by_owner = np.split(verts, np.flatnonzero(np.diff(owner[verts])) + 1) if len(verts) else []
     vertices = {int(owner[v[0]]): xyz[v, :3] for v in by_owner}
@@ -185,3 +189,25 @@ def _xdata_of(codes: np.ndarray, values: list[str], ent: np.ndarray, starts: np.
     num = tags[(rank >= 1) & (rank <= 3) & (codes[tags] != 1000) & (label[ent[tags]] != "")]
     ints[ent[num], rank[np.searchsorted(tags, num)] - 1] = list(map(int, (values[i] for i in num)))
     return dxf._XData(label, ints)
+
+
+def _xdata_tails(codes: np.ndarray, values: list[str], ent: np.ndarray, starts: np.ndarray) -> dict:
+    """Entity -> its TOWERSKEL XDATA tags after the label and two integers, [(code, text)] (a beam's
+    attributes, :func:`~.dxf._attr_pairs`); only the entities that have such tags."""
+    apps = np.flatnonzero(codes == 1001)
+    if not len(apps):
+        return {}
+    ours = np.zeros(len(codes), dtype=bool)
+    ours[apps] = [values[i].strip() == dxf.APPID for i in apps]
+    app_of = np.maximum.accumulate(np.where(codes == 1001, np.arange(len(codes)), -1))
+    tags = np.flatnonzero(np.isin(codes, (1000, 1040, 1070, 1071)) & (app_of >= 0))
+    tags = tags[ours[app_of[tags]] & (app_of[tags] >= starts[ent[tags]])]
+    if not len(tags):
+        return {}
+    e = ent[tags]
+    pos = np.arange(len(tags))
+    first = np.maximum.accumulate(np.where(np.r_[True, e[1:] != e[:-1]], pos, 0))
+    out: dict = {}
+    for i in tags[pos - first >= 3].tolist():
+        out.setdefault(int(ent[i]), []).append((int(codes[i]), values[i]))
+    return out

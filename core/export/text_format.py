@@ -22,6 +22,7 @@ Layout
       node  id x y z degree points kind
       beam  id a b length voxels class
       path  beam seq x y z
+      attr  beam <value per declared attribute>
 
   ``x y z`` are real-world (global) metres written with full float64
   precision (``repr``): ``local = global - offset``.  ``kind`` is
@@ -31,6 +32,16 @@ Layout
   recomputed on reading.  ``path`` rows give a beam's followed polyline,
   ends included, in ``seq`` order; a beam with no path rows is the straight
   segment between its nodes (straight beams are not written as paths).
+* Per-beam attributes (:attr:`Lattice.edge_attrs`, e.g. each member's evidence:
+  ``support support_points residual longest_gap origin``, see
+  :mod:`towerskel.core.evidence`) are declared in the header line
+  ``#: beam_attrs = {"support": "float", ..., "origin": "str"}`` (name -> type,
+  in column order; types ``float``, ``int``, ``str``) and given in one ``attr``
+  row per beam: ``attr beam v1 v2 ...``.  Floats are written exactly (``repr``;
+  ``nan`` for none), a ``str`` value is one word (``-`` for empty).  A file
+  without them is read as before; a beam without an ``attr`` row gets empty
+  values (``nan``, ``0``, ``""``).  The beam rows themselves never change, so
+  scripts that read them keep working.
 
 Node and beam ids need not be ``0..n-1`` (hand-edited files): rows are sorted
 by id and renumbered; beams refer to node ids, paths to beam ids.
@@ -64,7 +75,10 @@ FORMAT_VERSION = 1
 SIGNATURE = f"# {FORMAT_NAME} {FORMAT_VERSION}"
 
 #: Header keys that describe the file itself rather than the lattice's meta.
-STRUCTURAL_KEYS = ("format", "version", "units", "coordinates", "offset", "nodes", "beams", "path_points")
+STRUCTURAL_KEYS = ("format", "version", "units", "coordinates", "offset", "nodes", "beams", "path_points",
+                   "beam_attrs")
+#: the types a beam attribute may have, and how each is written
+ATTR_TYPES = ("float", "int", "str")
 
 NO_CLASS = "-"
 _KIND_CODES = {name: code for code, name in NODE_KIND_NAMES.items()}
@@ -87,6 +101,23 @@ def _header_key(key: str) -> str:
     if key in STRUCTURAL_KEYS or key.startswith("meta."):
         return "meta." + key
     return key
+
+
+def _attr_type(col: np.ndarray) -> str:
+    return "str" if col.dtype.kind in "USO" else "int" if col.dtype.kind in "iub" else "float"
+
+
+def _attr_word(value, typ: str, name: str) -> str:
+    if typ == "float":
+        return _f(value) if math.isfinite(float(value)) else "nan"
+    if typ == "int":
+        return str(int(value))
+    text = str(value)
+    if not text:
+        return NO_CLASS
+    if any(ch.isspace() for ch in text) or text == NO_CLASS or text.startswith("#"):
+        raise ValueError(f"beam attribute {name} value {text!r} cannot be written (spaces, '#' or '-')")
+    return text
 
 
 # ------------------------------------------------------------------ writer
@@ -122,6 +153,12 @@ def write_lattice_text(lattice: Lattice, path, header: dict | None = None, inclu
         if c and (any(ch.isspace() for ch in c) or c == NO_CLASS or c.startswith("#")):
             raise ValueError(f"member class {c!r} cannot be written (spaces, '#' or '-')")
 
+    attr_names = list(lat.edge_attrs)
+    for name in attr_names:
+        if not name or any(ch.isspace() for ch in name) or "=" in name or name.startswith("#"):
+            raise ValueError(f"beam attribute name {name!r} cannot be written (spaces, '=' or '#')")
+    attr_types = {n: _attr_type(lat.edge_attrs[n]) for n in attr_names}
+
     lines = [
         SIGNATURE,
         "# TowerSkel lattice: nodes (joints) and beams (members). Specification: docs/formats.md (towerskel).",
@@ -135,6 +172,8 @@ def write_lattice_text(lattice: Lattice, path, header: dict | None = None, inclu
         f"#: beams = {lat.n_edges}",
         f"#: path_points = {len(path_rows)}",
     ]
+    if attr_names:
+        lines.append(f"#: beam_attrs = {_dumps(attr_types)}")
     for key, value in meta.items():
         text = _dumps(value)
         if "\n" in text or "\r" in text:
@@ -157,6 +196,12 @@ def write_lattice_text(lattice: Lattice, path, header: dict | None = None, inclu
         lines.append("#")
         lines.append("# path beam seq x y z")
         lines.extend(path_rows)
+    if attr_names:
+        lines.append("#")
+        lines.append("# attr beam " + " ".join(attr_names))
+        cols = [(lat.edge_attrs[n].tolist(), attr_types[n], n) for n in attr_names]
+        for k in range(lat.n_edges):
+            lines.append(f"attr {k} " + " ".join(_attr_word(c[k], t, n) for c, t, n in cols))
 
     with atomic_output(path, "w", encoding="utf-8", newline="\n") as fh:
         fh.write("\n".join(lines))
@@ -189,13 +234,14 @@ def read_lattice_text(path) -> Lattice:
     Raises :class:`InputFileError` naming the file and the line for a missing,
     foreign or malformed file.
     """
+    from ..io.common import check_file
+
     path = Path(path)
-    if not path.exists():
-        raise InputFileError("no such file", path)
+    check_file(path, "a TowerSkel lattice text file", missing="no such file", empty_ok=True)  # never open a pipe
     if path.is_dir():
         raise InputFileError("is a folder, expected a TowerSkel lattice text file", path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")  # a byte order mark (Windows editors) is not part of line 1
     except UnicodeDecodeError:
         raise InputFileError("not a text file (not UTF-8)", path) from None
     except OSError as exc:
@@ -220,12 +266,13 @@ def _parse(lines: list[str]) -> Lattice:
             tok = line.split()
             read_row = _ROW_READERS.get(tok[0])
             if read_row is None:
-                raise _Bad(lineno, f"unknown row type {tok[0]!r} (expected node, beam, path, or a '#' comment)")
+                raise _Bad(lineno, f"unknown row type {tok[0]!r} (expected node, beam, path, attr, or a '#' comment)")
             read_row(lineno, tok, rows)
     offset, coords = _check_header(rows)
     shift = offset if coords == "global" else np.zeros(3)
     index, xyz, node_points, node_kind = _node_arrays(rows.nodes, shift)
     edges, voxels, classes, epaths = _beam_arrays(rows, index, xyz, shift)
+    edge_attrs = _attr_arrays(rows)
     return Lattice(
         nodes=xyz,
         edges=np.array(edges, dtype=np.int64).reshape(-1, 2),
@@ -236,6 +283,7 @@ def _parse(lines: list[str]) -> Lattice:
         edge_voxels=np.array(voxels, dtype=np.int64),
         edge_class=classes,
         meta=_meta(rows.header),
+        edge_attrs=edge_attrs,
     )
 
 
@@ -249,6 +297,7 @@ class _Rows:
         self.beams: dict[int, tuple[int, list]] = {}  # id -> (line, [a, b, voxels, class])
         self.paths: dict[int, list[tuple[int, int, tuple]]] = {}  # beam id -> [(seq, line, xyz)]
         self.n_path_points = 0
+        self.attrs: dict[int, tuple[int, list[str]]] = {}  # beam id -> (line, the value words)
 
 
 def _check_signature(lines: list[str]) -> None:
@@ -336,7 +385,61 @@ def _path_row(lineno: int, tok: list[str], rows: _Rows) -> None:
     rows.n_path_points += 1
 
 
-_ROW_READERS = {"node": _node_row, "beam": _beam_row, "path": _path_row}
+def _attr_row(lineno: int, tok: list[str], rows: _Rows) -> None:
+    """``attr beam v1 v2 ...`` (checked against the header's ``beam_attrs`` once all lines are read)."""
+    if len(tok) < 2:
+        raise _Bad(lineno, "attr row needs 'attr beam' and the values")
+    bid = _num(tok[1], "beam id", lineno, integer=True)
+    if bid in rows.attrs:
+        raise _Bad(lineno, f"attr row for beam {bid} appears twice (first on line {rows.attrs[bid][0]})")
+    rows.attrs[bid] = (lineno, tok[2:])
+
+
+_ROW_READERS = {"node": _node_row, "beam": _beam_row, "path": _path_row, "attr": _attr_row}
+
+
+def _attr_value(word: str, typ: str, name: str, lineno: int):
+    if typ == "str":
+        return "" if word == NO_CLASS else word
+    if typ == "int":
+        return _num(word, name, lineno, integer=True)
+    if word.lower() == "nan":
+        return float("nan")
+    return _num(word, name, lineno)
+
+
+def _attr_arrays(rows: _Rows) -> dict:
+    """The beams' attributes declared by ``beam_attrs``, in beam id order (empty values for a beam without
+    an ``attr`` row)."""
+    if "beam_attrs" not in rows.header:
+        if rows.attrs:
+            lineno = min(line for line, _ in rows.attrs.values())
+            raise _Bad(lineno, "attr rows without a '#: beam_attrs = {...}' header line declaring their columns")
+        return {}
+    hline, decl = rows.header["beam_attrs"]
+    if not (isinstance(decl, dict) and all(isinstance(t, str) and t in ATTR_TYPES for t in decl.values())):
+        raise _Bad(hline, 'beam_attrs must map each attribute to its type ("float", "int" or "str"), e.g. '
+                          '{"support": "float", "origin": "str"}')
+    names, types = list(decl), list(decl.values())
+    empty = {"float": float("nan"), "int": 0, "str": ""}
+    cols: list[list] = [[] for _ in names]
+    for bid, (lineno, words) in rows.attrs.items():
+        if bid not in rows.beams:
+            raise _Bad(lineno, f"attr row for beam {bid}, which is not in the file")
+        if len(words) != len(names):
+            raise _Bad(lineno, f"attr row has {len(words)} values, the header declares {len(names)} "
+                               f"({' '.join(names)})")
+    for bid in sorted(rows.beams):
+        got = rows.attrs.get(bid)
+        for j, (name, typ) in enumerate(zip(names, types)):
+            cols[j].append(empty[typ] if got is None else _attr_value(got[1][j], typ, name, got[0]))
+    dtypes = {"float": np.float64, "int": np.int64, "str": object}
+    out = {}
+    for name, typ, col in zip(names, types, cols):
+        arr = np.empty(len(col), dtype=dtypes[typ])
+        arr[:] = col
+        out[name] = arr
+    return out
 
 
 def _check_header(rows: _Rows):

@@ -1,0 +1,200 @@
+"""The evidence per member and measured vs inferred through every output: text, DXF, IFC, JSON report."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from towerskel.core.evidence import EVIDENCE_KEYS, attach_evidence, inferred_mask
+from towerskel.core.export import dxf, dxf_fast
+from towerskel.core.export.text_format import SIGNATURE, read_lattice_text, write_lattice_text
+from towerskel.core.errors import InputFileError
+from towerskel.core.lattice import Lattice
+
+OFFSET = np.array([155000.0, 463000.0, 2.0])
+
+
+def _cloud_along(lat, skip=(), per_metre=150, seed=0):
+    rng = np.random.default_rng(seed)
+    pts = []
+    for k, (a, b) in enumerate(lat.edges):
+        if k in skip:
+            continue
+        p, q = lat.nodes[a], lat.nodes[b]
+        t = rng.random(int(per_metre * np.linalg.norm(q - p)))[:, None]
+        pts.append(p + t * (q - p) + rng.normal(0, 0.01, (len(t), 3)))
+    return np.vstack(pts)
+
+
+def evidence_lattice() -> Lattice:
+    """A 2 x 2 x 6 m tower: four legs, horizontals at 0, 3 and 6 m, a diagonal per face in the lower panel;
+    the points miss the top horizontal of face 0 (unsupported) and a leg placed by symmetry."""
+    nodes, edges, cls = [], [], []
+    corners = np.array([[0, 0], [2, 0], [2, 2], [0, 2]], float)
+    for z in (0.0, 3.0, 6.0):
+        for c in corners:
+            nodes.append([c[0], c[1], z])
+    for leg in range(4):
+        for lev in range(2):
+            edges.append((lev * 4 + leg, (lev + 1) * 4 + leg)); cls.append("leg")
+    for lev in range(3):
+        for f in range(4):
+            edges.append((lev * 4 + f, lev * 4 + (f + 1) % 4)); cls.append("horizontal")
+    for f in range(4):
+        edges.append((f, 4 + (f + 1) % 4)); cls.append("diagonal")
+    lat = Lattice(np.array(nodes), edges, offset=OFFSET, edge_class=cls)
+    origin = ["measured"] * lat.n_edges
+    origin[7] = "symmetry"  # leg 3's upper piece
+    lat.edge_attrs["origin"] = origin
+    top0 = 8 + 2 * 4  # the top horizontal of face 0
+    attach_evidence(lat, _cloud_along(lat, skip=(7, top0)), 0.1)
+    assert lat.edge_attrs["origin"][top0] == "unsupported" and lat.edge_attrs["origin"][7] == "symmetry"
+    return lat
+
+
+def _same_attrs(a: Lattice, b: Lattice):
+    assert list(a.edge_attrs) == list(b.edge_attrs)
+    for name, col in a.edge_attrs.items():
+        got = b.edge_attrs[name]
+        assert got.dtype == col.dtype, name
+        if col.dtype == np.float64:
+            assert np.array_equal(got, col, equal_nan=True), name
+        else:
+            assert got.tolist() == col.tolist(), name
+
+
+# ------------------------------------------------------------------------------------- text format
+def test_text_round_trip_exact(tmp_path):
+    lat = evidence_lattice()
+    assert np.isnan(lat.edge_attrs["residual"]).any()  # NaN for the members without points survives
+    back = read_lattice_text(write_lattice_text(lat, tmp_path / "a.txt"))
+    _same_attrs(lat, back)
+    assert back.meta["evidence"]["inferred"]["count"] == 2
+    assert inferred_mask(back).tolist() == inferred_mask(lat).tolist()
+    text = (tmp_path / "a.txt").read_text()
+    assert text.splitlines()[0] == SIGNATURE  # still version 1: the beam rows are unchanged
+    assert '#: beam_attrs = {"support": "float", "support_points": "int", "residual": "float", ' \
+           '"longest_gap": "float", "origin": "str"}' in text
+    row = next(ln.split() for ln in text.splitlines() if ln.startswith("attr 16 "))
+    assert row[3:5] == ["0", "nan"] and row[6] == "unsupported"
+
+
+def test_text_old_files_and_scripts_still_work(tmp_path):
+    import pandas as pd
+
+    lat = evidence_lattice()
+    f = write_lattice_text(lat, tmp_path / "a.txt")
+    # the documented pandas recipe reads it, the beam rows as before; the attr rows have their own type
+    t = pd.read_csv(f, sep=r"\s+", comment="#", header=None, names=range(8))
+    beams = t[t[0] == "beam"]
+    assert len(beams) == lat.n_edges and set(beams[6]) == {"leg", "horizontal", "diagonal"}
+    attrs = t[t[0] == "attr"]
+    assert attrs[6].tolist() == list(lat.edge_attrs["origin"])
+    # a file without attributes (every file before) reads without any
+    plain = Lattice(lat.nodes, lat.edges, offset=lat.offset, edge_class=lat.edge_class)
+    assert read_lattice_text(write_lattice_text(plain, tmp_path / "b.txt")).edge_attrs == {}
+    # a beam added by hand without an attr row gets empty values
+    lines = f.read_text().splitlines()
+    lines = [ln for ln in lines if not ln.startswith("#: beams =")]
+    lines.insert(next(i for i, ln in enumerate(lines) if ln.startswith("# attr")) - 1, "beam 99 0 5")
+    (tmp_path / "c.txt").write_text("\n".join(lines) + "\n")
+    c = read_lattice_text(tmp_path / "c.txt")
+    assert c.n_edges == lat.n_edges + 1
+    assert c.edge_attrs["origin"][-1] == "" and np.isnan(c.edge_attrs["support"][-1])
+
+
+@pytest.mark.parametrize("body,line,words", [
+    ("node 0 0 0 0\nnode 1 1 0 0\nbeam 0 0 1\nattr 0 1.0\n", 5, "without a '#: beam_attrs"),
+    ('#: beam_attrs = {"support": "float"}\nnode 0 0 0 0\nnode 1 1 0 0\nbeam 0 0 1\nattr 0 1.0 2\n', 6,
+     "2 values, the header declares 1"),
+    ('#: beam_attrs = {"support": "real"}\nnode 0 0 0 0\n', 2, "beam_attrs must map"),
+    ('#: beam_attrs = {"n": "int"}\nnode 0 0 0 0\nnode 1 1 0 0\nbeam 0 0 1\nattr 0 x\n', 6, "'x' is not an integer"),
+    ('#: beam_attrs = {"n": "int"}\nnode 0 0 0 0\nnode 1 1 0 0\nbeam 0 0 1\nattr 3 1\n', 6, "beam 3, which is not"),
+])
+def test_text_bad_attr_rows_give_one_line(tmp_path, body, line, words):
+    f = tmp_path / "bad.txt"
+    f.write_text(SIGNATURE + "\n" + body)
+    with pytest.raises(InputFileError) as err:
+        read_lattice_text(f)
+    assert f"line {line}" in str(err.value) and words in str(err.value) and "bad.txt" in str(err.value)
+
+
+# ------------------------------------------------------------------------------------------- DXF
+def test_dxf_inferred_layers_xdata_and_round_trip(tmp_path):
+    import ezdxf
+
+    lat = evidence_lattice()
+    f = dxf.write_dxf(lat, tmp_path / "a.dxf")
+    doc = ezdxf.readfile(f)
+    assert not doc.audit().errors
+    colours = {la.dxf.name: la.dxf.color for la in doc.layers}
+    assert colours["BEAMS_LEG_INFERRED"] == dxf.INFERRED_COLOUR == 30
+    assert colours["BEAMS_HORIZONTAL_INFERRED"] == 30 and "BEAMS_DIAGONAL_INFERRED" not in colours
+    lines = [e for e in doc.modelspace() if e.dxftype() == "LINE"]
+    inf = inferred_mask(lat)
+    for k, e in enumerate(lines):
+        layer = dxf.class_layer(lat.edge_class[k]) + ("_INFERRED" if inf[k] else "")
+        assert e.dxf.layer == layer
+    xd = [(t.code, t.value) for t in lines[16].get_xdata(dxf.APPID)]
+    assert xd[:3] == [(1000, "beam"), (1071, 16), (1071, 0)]
+    assert dict(zip([v for _, v in xd[3::2]], xd[4::2])) == {
+        "support": (1040, lat.edge_attrs["support"][16]), "support_points": (1071, 0),
+        "longest_gap": (1040, lat.edge_attrs["longest_gap"][16]), "origin": (1000, "unsupported")}  # no NaN residual
+    back = dxf.read_dxf(f)
+    _same_attrs(lat, back)
+    assert back.edge_class == lat.edge_class  # the class from an inferred layer too
+    assert back.meta.get("warnings") is None
+
+
+def test_dxf_fast_path_is_ezdxfs_own_and_both_readers_agree(tmp_path):
+    import ezdxf
+    from ezdxf import recover
+
+    lat = evidence_lattice()
+    fast = dxf.write_dxf(lat, tmp_path / "fast.dxf")
+    plan = dxf._Layout(lat, True, True)
+    doc = dxf.new_document(plan.layers, plan.offset, lat.meta.get("source", ""))
+    dxf.add_lattice_entities(doc.modelspace(), lat)
+    doc.saveas(tmp_path / "ezdxf.dxf")
+
+    def entities(d):
+        return [(e.dxftype(), e.dxf.layer, [(t.code, t.value) for t in e.get_xdata(dxf.APPID)])
+                for e in d.modelspace()]
+
+    assert entities(ezdxf.readfile(fast)) == entities(ezdxf.readfile(tmp_path / "ezdxf.dxf"))
+    assert dxf_fast.read_fast(fast.read_bytes(), fast) is not None  # the fast reader reads it ...
+    rdoc, _ = recover.readfile(fast)
+    ents = dxf._from_document(rdoc)  # ... and ezdxf alone gives the same attributes
+    slow = dxf._build_lattice(ents, fast, 1e-6)
+    _same_attrs(dxf.read_dxf(fast), slow)
+    # a binary DXF (read by ezdxf) too
+    ezdxf.readfile(fast).saveas(tmp_path / "b.dxf", fmt="bin")
+    _same_attrs(lat, dxf.read_dxf(tmp_path / "b.dxf"))
+
+
+def test_dxf_line_drawn_in_cad_is_a_hand_member(tmp_path):
+    import ezdxf
+
+    lat = evidence_lattice()
+    f = dxf.write_dxf(lat, tmp_path / "a.dxf")
+    doc = ezdxf.readfile(f)
+    doc.modelspace().add_line(tuple(lat.nodes[0] + OFFSET), tuple(lat.nodes[6] + OFFSET),
+                              dxfattribs={"layer": "BEAMS_DIAGONAL"})
+    doc.saveas(tmp_path / "edited.dxf")
+    back = dxf.read_dxf(tmp_path / "edited.dxf")
+    assert back.n_edges == lat.n_edges + 1
+    assert back.edge_attrs["origin"][-1] == "hand" and np.isnan(back.edge_attrs["support"][-1])
+    assert back.edge_attrs["origin"][:-1].tolist() == lat.edge_attrs["origin"].tolist()
+
+
+def test_dxf_without_attributes_unchanged(tmp_path):
+    lat = evidence_lattice()
+    plain = Lattice(lat.nodes, lat.edges, offset=lat.offset, edge_class=lat.edge_class)
+    back = dxf.read_dxf(dxf.write_dxf(plain, tmp_path / "a.dxf"))
+    assert back.edge_attrs == {}
+    assert not any(name.endswith("_INFERRED") for name, _ in dxf._Layout(plain, True, True).layers)
+
+
+def test_evidence_keys_are_the_stored_columns():
+    lat = evidence_lattice()
+    assert list(lat.edge_attrs) == list(EVIDENCE_KEYS)
