@@ -222,9 +222,10 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
     outputs = OutputSet(spec.outputs.values(), force=spec.force, protect=spec.protect)
     outputs.check()  # before any work: a refused run costs nothing
     if "png" in spec.outputs:
-        from .plots import require_matplotlib
+        from .plots import preload, require_matplotlib
 
         require_matplotlib()
+        preload()  # matplotlib's imports beside the first stages
     if any(f"clean_{k}" in spec.outputs for k in BIM_FORMATS):
         _check_bim(spec)
     stages = StageTimer(progress)
