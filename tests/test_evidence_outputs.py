@@ -198,3 +198,40 @@ def test_dxf_without_attributes_unchanged(tmp_path):
 def test_evidence_keys_are_the_stored_columns():
     lat = evidence_lattice()
     assert list(lat.edge_attrs) == list(EVIDENCE_KEYS)
+
+
+# ------------------------------------------------------------------------------------------- IFC
+@pytest.mark.parametrize("schema", ["IFC4X3_ADD2", "IFC4"])
+def test_ifc_evidence_property_set_read_back(tmp_path, schema):
+    import ifcopenshell
+    import ifcopenshell.util.element
+
+    from towerskel.core.export.ifc import EVIDENCE_PSET, read_ifc, validate_ifc, write_ifc
+
+    lat = evidence_lattice()
+    lat.meta["crs"] = "EPSG:28992"
+    path = write_ifc(lat, tmp_path / "a.ifc", schema=schema, structural=False)
+    f = ifcopenshell.open(str(path))
+    members = sorted(f.by_type("IfcMember"), key=lambda m: int(m.Tag))
+    assert len(members) == lat.n_edges
+    inf = inferred_mask(lat)
+    for k, m in enumerate(members):
+        ps = ifcopenshell.util.element.get_psets(m)[EVIDENCE_PSET]
+        assert ps["Support"] == pytest.approx(lat.edge_attrs["support"][k])
+        assert ps["SupportPoints"] == lat.edge_attrs["support_points"][k]
+        assert ps["LongestGap"] == pytest.approx(lat.edge_attrs["longest_gap"][k])
+        assert ps["Origin"] == lat.edge_attrs["origin"][k] and ps["Inferred"] == bool(inf[k])
+        if np.isfinite(lat.edge_attrs["residual"][k]):
+            assert ps["Residual"] == pytest.approx(lat.edge_attrs["residual"][k])
+        else:
+            assert "Residual" not in ps  # no points: no residual
+    layers = {la.Name: len(la.AssignedItems) for la in f.by_type("IfcPresentationLayerAssignment")}
+    assert layers["BEAMS_LEG_INFERRED"] == 1 and layers["BEAMS_HORIZONTAL_INFERRED"] == 1
+    assert layers["BEAMS_LEG"] == 7 and layers["BEAMS_HORIZONTAL"] == 11
+    assert "TowerSkel inferred" in {s.Name for s in f.by_type("IfcSurfaceStyle")}
+    back = read_ifc(path)
+    assert back.edge_attrs["origin"].tolist() == lat.edge_attrs["origin"].tolist()
+    assert np.allclose(back.edge_attrs["support"], lat.edge_attrs["support"])
+    assert np.array_equal(np.isnan(back.edge_attrs["residual"]), np.isnan(lat.edge_attrs["residual"]))
+    assert back.edge_attrs["support_points"].tolist() == lat.edge_attrs["support_points"].tolist()
+    assert validate_ifc(path) == []

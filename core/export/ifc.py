@@ -32,6 +32,14 @@ What a file holds
   points, fit residual, axis offset, assumed wall thickness, beam and node
   ids), ``Pset_MemberCommon`` (Reference = section, LoadBearing, IsExternal)
   and ``Qto_MemberBaseQuantities`` (length, area, volume, weight);
+* per member, when the lattice carries the evidence of its members
+  (:mod:`towerskel.core.evidence`), the property set :data:`EVIDENCE_PSET`
+  (``TowerSkel_Evidence``; the ``Pset_`` prefix is buildingSMART's own):
+  ``Support`` (the share of the member's length with points near it),
+  ``SupportPoints``, ``Residual`` (m, when it has points), ``LongestGap`` (m),
+  ``Origin`` (``measured``, or why it is inferred) and ``Inferred``;
+  inferred members get their own style (amber, half transparent) and
+  presentation layer (``BEAMS_<CLASS>_INFERRED``, as in the DXF);
 * **joints**: at every node where members meet, ``IfcRelConnectsElements``
   from the first member to each other one, named ``joint <node>``, with the
   point on both members (``IfcConnectionPointGeometry``);
@@ -75,6 +83,14 @@ PREDEFINED_TYPE = {"leg": "CHORD", "diagonal": "BRACE", "horizontal": "STRUT", "
 CLASS_OF_TYPE = {"CHORD": "leg", "BRACE": "diagonal", "STRUT": "horizontal", "MEMBER": "other"}
 #: the TowerSkel property set of every member
 PSET = "TowerSkel_Member"
+#: the evidence property set of every member (when the lattice has the evidence), and its properties:
+#: name -> (edge attribute, IFC value type)
+EVIDENCE_PSET = "TowerSkel_Evidence"
+EVIDENCE_PROPS = {"Support": ("support", "IfcNormalisedRatioMeasure"), "SupportPoints": ("support_points", "IfcInteger"),
+                  "Residual": ("residual", "IfcLengthMeasure"), "LongestGap": ("longest_gap", "IfcLengthMeasure"),
+                  "Origin": ("origin", "IfcLabel")}
+#: the surface colour (sRGB) and transparency of inferred members
+INFERRED_COLOUR, INFERRED_TRANSPARENCY = (1.0, 0.7, 0.0), 0.5
 #: surface colours (sRGB 0..1) by class, as in Blender and the DXF
 COLOURS = {"leg": (0.85, 0.05, 0.05), "diagonal": (0.05, 0.25, 0.9), "horizontal": (0.05, 0.65, 0.1),
            "plan": (0.75, 0.1, 0.8), "other": (0.55, 0.55, 0.55), "": (1.0, 0.55, 0.05)}
@@ -250,12 +266,14 @@ def _member_key(cls: str, a, b) -> str:
 
 
 def write_ifc(lattice: Lattice, path, measures=None, model=None, crs: str | None = None,
-              schema: str = DEFAULT_SCHEMA, name: str = "", structural: bool = True) -> Path:
+              schema: str = DEFAULT_SCHEMA, name: str = "", structural: bool = True,
+              crs_source: str = "from the point cloud") -> Path:
     """Write ``lattice`` as an IFC file (see the module doc); returns the path.
 
     ``measures``: :class:`~towerskel.core.structural.measure.MemberMeasures` (None: class defaults);
     ``model``: the :class:`~towerskel.core.structural.model.FrameModel` of the structural view and its
-    supports (None: built with the defaults); ``crs``: e.g. ``"EPSG:28992"`` (None: ``lattice.meta["crs"]``).
+    supports (None: built with the defaults); ``crs``: e.g. ``"EPSG:28992"`` (None: ``lattice.meta["crs"]``);
+    ``crs_source``: where it came from (``IfcProjectedCRS.Description``).
     """
     from ..structural.measure import MemberMeasures
     from ..structural.model import build_frame_model
@@ -301,7 +319,7 @@ def write_ifc(lattice: Lattice, path, measures=None, model=None, crs: str | None
     w.e("IfcRelAggregates", GlobalId=w.guid("aggregates/project"), RelatingObject=project, RelatedObjects=[site])
     w.e("IfcRelAggregates", GlobalId=w.guid("aggregates/site"), RelatingObject=site, RelatedObjects=[facility])
     if crs:
-        target = w.e("IfcProjectedCRS", Name=crs, Description="from the point cloud", MapUnit=metre)
+        target = w.e("IfcProjectedCRS", Name=crs, Description=crs_source or None, MapUnit=metre)
         w.e("IfcMapConversion", SourceCRS=ctx, TargetCRS=target, Eastings=float(off[0]), Northings=float(off[1]),
             OrthogonalHeight=float(off[2]), XAxisAbscissa=1.0, XAxisOrdinate=0.0, Scale=1.0)
 
@@ -320,6 +338,12 @@ def write_ifc(lattice: Lattice, path, measures=None, model=None, crs: str | None
         colour = w.e("IfcColourRgb", Name=None, Red=rgb[0], Green=rgb[1], Blue=rgb[2])
         styles[cls] = w.e("IfcSurfaceStyle", Name=f"TowerSkel {_class_word(cls)}", Side="BOTH",
                           Styles=[w.e("IfcSurfaceStyleShading", SurfaceColour=colour, Transparency=0.0)])
+    evidence = _evidence_columns(lattice)
+    if evidence is not None:
+        colour = w.e("IfcColourRgb", Name=None, Red=INFERRED_COLOUR[0], Green=INFERRED_COLOUR[1],
+                     Blue=INFERRED_COLOUR[2])
+        styles["inferred"] = w.e("IfcSurfaceStyle", Name="TowerSkel inferred", Side="BOTH", Styles=[
+            w.e("IfcSurfaceStyleShading", SurfaceColour=colour, Transparency=INFERRED_TRANSPARENCY)])
 
     z_dir = w.direction((0.0, 0.0, 1.0))
     frames = member_frames(lattice)
@@ -340,10 +364,11 @@ def write_ifc(lattice: Lattice, path, measures=None, model=None, crs: str | None
                    RepresentationType="Curve3D",
                    Items=[w.e("IfcPolyline", Points=[origin, w.point((0.0, 0.0, L))])])
         solid = w.e("IfcExtrudedAreaSolid", SweptArea=profiles[sec_of[k]], ExtrudedDirection=z_dir, Depth=L)
-        w.e("IfcStyledItem", Item=solid, Styles=[styles.get(cls, styles["other"])])
+        inferred = evidence is not None and bool(evidence["Inferred"][k])
+        w.e("IfcStyledItem", Item=solid, Styles=[styles["inferred"] if inferred else styles.get(cls, styles["other"])])
         body = w.e("IfcShapeRepresentation", ContextOfItems=body_ctx, RepresentationIdentifier="Body",
                    RepresentationType="SweptSolid", Items=[solid])
-        layers.setdefault(cls, []).append(body)
+        layers.setdefault((cls, inferred), []).append(body)
         m = w.e("IfcMember", GlobalId=w.guid(key), Name=f"{_class_word(cls)} {k}", ObjectType=_class_word(cls),
                 ObjectPlacement=pl, Representation=w.e("IfcProductDefinitionShape", Representations=[axis, body]),
                 Tag=str(k), PredefinedType=PREDEFINED_TYPE[cls])
@@ -364,6 +389,8 @@ def write_ifc(lattice: Lattice, path, measures=None, model=None, crs: str | None
             if np.isfinite(arr[k]):
                 props.append(w.prop(pname, "IfcLengthMeasure", float(arr[k])))
         w.pset(key, PSET, props, [m])
+        if evidence is not None:
+            w.pset(f"evidence/{key}", EVIDENCE_PSET, _evidence_props(w, evidence, k), [m])
         area = s.area
         qto = w.e("IfcElementQuantity", GlobalId=w.guid(f"qto/{key}"), Name="Qto_MemberBaseQuantities", Quantities=[
             w.e("IfcQuantityLength", Name="Length", LengthValue=L),
@@ -381,14 +408,50 @@ def write_ifc(lattice: Lattice, path, measures=None, model=None, crs: str | None
         w.pset(f"common/{sections[i].name}", "Pset_MemberCommon", [
             w.prop("Reference", "IfcIdentifier", sections[i].name), w.prop("LoadBearing", "IfcBoolean", True),
             w.prop("IsExternal", "IfcBoolean", True)], objs)
-    for cls, reps in layers.items():
-        w.e("IfcPresentationLayerAssignment", Name=f"BEAMS_{_class_word(cls).upper()}", AssignedItems=reps)
+    for (cls, inferred), reps in layers.items():
+        w.e("IfcPresentationLayerAssignment", Name=f"BEAMS_{_class_word(cls).upper()}" + ("_INFERRED" if inferred else ""),
+            AssignedItems=reps)
     _joints(w, lattice, members, lengths)
     if structural and model.n_elements:
         _structural(w, model, members, fac_pl, ref_ctx, facility, profile_sets, sections, sec_of)
     with atomic_output(path, "w", encoding="utf-8", newline="\n") as fh:
         fh.write(f.to_string())
     return path
+
+
+def _evidence_columns(lattice: Lattice) -> dict | None:
+    """The evidence of each member by property name (and ``Inferred``), or None without it."""
+    attrs = lattice.edge_attrs
+    if not any(attr in attrs for attr, _ in EVIDENCE_PROPS.values()):
+        return None
+    from ..evidence import inferred_mask
+
+    cols = {name: attrs[attr].tolist() for name, (attr, _) in EVIDENCE_PROPS.items() if attr in attrs}
+    cols["Inferred"] = inferred_mask(lattice).tolist()
+    return cols
+
+
+def _evidence_props(w: _Writer, cols: dict, k: int) -> list:
+    props = []
+    for name, (_, kind) in EVIDENCE_PROPS.items():
+        if name not in cols:
+            continue
+        v = cols[name][k]
+        if kind == "IfcInteger":
+            v = int(v)
+        elif kind == "IfcLabel":
+            v = str(v)
+            if not v:
+                continue
+        else:
+            v = float(v)
+            if not math.isfinite(v):  # no points: no residual
+                continue
+            if kind == "IfcNormalisedRatioMeasure":
+                v = min(max(v, 0.0), 1.0)
+        props.append(w.prop(name, kind, v))
+    props.append(w.prop("Inferred", "IfcBoolean", bool(cols["Inferred"][k])))
+    return props
 
 
 def _joints(w: _Writer, lattice: Lattice, members: dict, lengths: np.ndarray) -> None:
@@ -490,6 +553,7 @@ class IfcMembers:
     guids: list
     beams: list  # the pset's Beam (lattice edge), or None
     psets: list  # the TowerSkel property set of each member ({} when absent)
+    evidence: list  # the evidence property set of each member ({} when absent)
     crs: str | None
     schema: str
     plain_offset: bool = True  # the map conversion only shifts (no rotation, scale 1) or there is none
@@ -498,19 +562,77 @@ class IfcMembers:
         return len(self.start)
 
 
-def _map_conversion(f):
-    """(offset, 2x2 rotation x scale, z scale) of the file's first IfcMapConversion, or None."""
+def _map_conversion(f, unit: float):
+    """(offset in metres, 2x2 rotation x scale, z scale, CRS name) of the file's first map conversion, or None,
+    for coordinates already in metres (``unit``: metres per project length unit).
+
+    As IfcOpenShell's ``util.geolocation`` reads it: map = Scale x R x local (project units) + (Eastings,
+    Northings, OrthogonalHeight), in the map unit (the target CRS's MapUnit, else the project's length unit).
+    A missing Scale where the two units differ is taken to be their ratio (what the schema says Scale is
+    for; Revit leaves it out).  IFC2X3 has no IfcMapConversion: its ``ePSet_MapConversion`` on the project
+    (buildingSMART's georeferencing guide) is read instead."""
+    import ifcopenshell.util.unit
+
+    mc = _conversion_values(f)
+    if mc is None:
+        return None
+    map_unit = unit
+    if mc.get("MapUnit") is not None:
+        try:
+            map_unit = float(ifcopenshell.util.unit.get_named_unit_scale(mc["MapUnit"]))
+        except Exception:  # a unit IfcOpenShell cannot scale: the project's
+            map_unit = unit
+    scale = mc.get("Scale")
+    scale = float(scale) if scale is not None else unit / map_unit
+    ax = mc.get("XAxisAbscissa")
+    ay = mc.get("XAxisOrdinate")
+    ax, ay = (1.0 if ax is None else float(ax)), (0.0 if ay is None else float(ay))
+    n = math.hypot(ax, ay) or 1.0
+    c, s = ax / n, ay / n
+    metric = scale * map_unit / unit  # metres of the map per metre of the model
+    if abs(metric - 1.0) < 1e-12:
+        metric = 1.0  # a unit conversion that cancels: the model's metres are the map's
+    offset = np.array([mc.get("Eastings") or 0.0, mc.get("Northings") or 0.0, mc.get("OrthogonalHeight") or 0.0],
+                      dtype=np.float64) * map_unit
+    return offset, metric * np.array([[c, -s], [s, c]]), metric, mc.get("CRS")
+
+
+def _conversion_values(f) -> dict | None:
+    """The map conversion's attributes (and the target CRS's name and MapUnit) as a dict, or None."""
+    if f.schema == "IFC2X3":
+        import ifcopenshell.util.element
+
+        projects = f.by_type("IfcProject")
+        conv = ifcopenshell.util.element.get_pset(projects[0], "ePSet_MapConversion") if projects else None
+        if not conv:
+            return None
+        crs = ifcopenshell.util.element.get_pset(projects[0], "ePSet_ProjectedCRS") or {}
+        return {**conv, "CRS": crs.get("Name"), "MapUnit": None}
     mcs = f.by_type("IfcMapConversion")
     if not mcs:
         return None
     mc = mcs[0]
-    ax = mc.XAxisAbscissa if mc.XAxisAbscissa is not None else 1.0
-    ay = mc.XAxisOrdinate if mc.XAxisOrdinate is not None else 0.0
-    n = math.hypot(ax, ay) or 1.0
-    c, s = ax / n, ay / n
-    scale = mc.Scale if mc.Scale is not None else 1.0
-    return (np.array([mc.Eastings, mc.Northings, mc.OrthogonalHeight], dtype=np.float64),
-            scale * np.array([[c, -s], [s, c]]), scale, mc.TargetCRS.Name if mc.TargetCRS is not None else None)
+    target = mc.TargetCRS
+    return {"Eastings": mc.Eastings, "Northings": mc.Northings, "OrthogonalHeight": mc.OrthogonalHeight,
+            "XAxisAbscissa": mc.XAxisAbscissa, "XAxisOrdinate": mc.XAxisOrdinate, "Scale": mc.Scale,
+            "CRS": target.Name if target is not None else None,
+            "MapUnit": getattr(target, "MapUnit", None) if target is not None else None}
+
+
+def check_ifc_complete(path) -> None:
+    """Refuse a STEP file that does not end with ``END-ISO-10303-21;``: it was cut short, and IfcOpenShell
+    would read the members it holds as if they were all."""
+    with open(path, "rb") as fh:
+        head = fh.read(64)
+        fh.seek(0, 2)
+        size = fh.tell()
+        fh.seek(max(size - 256, 0))
+        tail = fh.read()
+    if not head.lstrip(b"\xef\xbb\xbf \t\r\n").startswith(b"ISO-10303-21;"):
+        raise InputFileError("not an IFC file (a STEP file starts with ISO-10303-21;)", path)
+    if not tail.rstrip(b" \t\r\n\x00\x1a").endswith(b"END-ISO-10303-21;"):
+        raise InputFileError("the file is cut short: it does not end with END-ISO-10303-21; refusing to read an "
+                             "incomplete lattice (copy or export the file again)", path)
 
 
 def _profile_of(member):
@@ -535,13 +657,17 @@ def read_ifc_members(path) -> IfcMembers:
     import ifcopenshell.util.placement
     import ifcopenshell.util.unit
 
+    from ..io.common import check_file
+
     path = Path(path)
+    check_file(path, "an IFC file", folder_ok=False, missing="no such file")  # never open a pipe or a device
+    check_ifc_complete(path)
     try:
         f = ios.open(str(path))
     except Exception as exc:  # IfcOpenShell raises its own errors for unreadable files
         raise InputFileError(f"cannot read as IFC: {' '.join(str(exc).split())[:200] or type(exc).__name__}", path) from None
     unit = ifcopenshell.util.unit.calculate_unit_scale(f)
-    mc = _map_conversion(f)
+    mc = _map_conversion(f, unit)
     rows = []
     for m in f.by_type("IfcMember"):
         axis = next((r for r in (m.Representation.Representations if m.Representation else ())
@@ -556,9 +682,10 @@ def read_ifc_members(path) -> IfcMembers:
             ends.append((matrix @ q)[:3] * unit)
         psets = ifcopenshell.util.element.get_psets(m)
         ours = psets.get(PSET, {})
-        cls = ours.get("Class") or m.ObjectType or CLASS_OF_TYPE.get(m.PredefinedType or "", "")
+        cls = ours.get("Class") or m.ObjectType or CLASS_OF_TYPE.get(getattr(m, "PredefinedType", None) or "", "")
         cls = "" if cls == "unclassified" else cls
-        rows.append((ends, cls, _profile_of(m), m.Name or "", m.GlobalId, ours.get("Beam"), ours))
+        rows.append((ends, cls, _profile_of(m), m.Name or "", m.GlobalId, ours.get("Beam"), ours,
+                     psets.get(EVIDENCE_PSET, {})))
     k = len(rows)
     local_a = np.array([r[0][0] for r in rows], dtype=np.float64).reshape(k, 3)
     local_b = np.array([r[0][1] for r in rows], dtype=np.float64).reshape(k, 3)
@@ -578,7 +705,8 @@ def read_ifc_members(path) -> IfcMembers:
                       profile_width=np.array([r[2][1] for r in rows], dtype=np.float64),
                       profile_thickness=np.array([r[2][2] for r in rows], dtype=np.float64),
                       profile_name=[r[2][3] for r in rows], names=[r[3] for r in rows], guids=[r[4] for r in rows],
-                      beams=[r[5] for r in rows], psets=[r[6] for r in rows], crs=crs, schema=f.schema,
+                      beams=[r[5] for r in rows], psets=[r[6] for r in rows], evidence=[r[7] for r in rows],
+                      crs=crs, schema=f.schema,
                       plain_offset=plain and mc is not None)
 
 
@@ -602,6 +730,14 @@ def read_ifc(path, tol: float = 1e-6) -> Lattice:
         world = np.vstack([im.start, im.end])
         offset = choose_offset(world)
         local = world - offset
+    from ..lattice import MAX_COORDINATE
+
+    world = local + offset
+    bad = ~(np.abs(world) <= MAX_COORDINATE).all(axis=1)  # NaN fails the comparison too
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise InputFileError(f"a member end lies at {world[i].tolist()}: not a finite coordinate within "
+                             f"±{MAX_COORDINATE:.0e} m ({int(bad.sum())} such; a damaged file or wrong units)", path)
     pairs = cKDTree(local).query_pairs(tol, output_type="ndarray")
     label = component_labels(len(local), pairs)
     uniq, first = np.unique(label, return_index=True)
@@ -613,11 +749,30 @@ def read_ifc(path, tol: float = 1e-6) -> Lattice:
             "member_profiles": [{"kind": kd, "width": float(wd), "thickness": float(th), "name": nm}
                                 for kd, wd, th, nm in zip(im.profile_kind, im.profile_width, im.profile_thickness,
                                                           im.profile_name)]}
-    lat = Lattice(nodes=nodes, edges=edges, offset=offset, edge_class=list(im.classes), meta=meta)
+    lat = Lattice(nodes=nodes, edges=edges, offset=offset, edge_class=list(im.classes), meta=meta,
+                  edge_attrs=_evidence_attrs(im.evidence))
     loops = lat.edges[:, 0] == lat.edges[:, 1]
     if loops.any():
         raise InputFileError(f"{int(loops.sum())} member(s) shorter than {tol:g} m: their ends are one node", path)
     return lat
+
+
+def _evidence_attrs(evidence: list) -> dict:
+    """The members' evidence (``edge_attrs``) from their evidence property sets; {} when none has one. A
+    member without the set (added in a BIM tool) gets the empty values and origin ``hand``."""
+    if not any(evidence):
+        return {}
+    empty = {"IfcNormalisedRatioMeasure": float("nan"), "IfcInteger": 0, "IfcLengthMeasure": float("nan"),
+             "IfcLabel": ""}
+    dtypes = {"IfcNormalisedRatioMeasure": np.float64, "IfcInteger": np.int64, "IfcLengthMeasure": np.float64,
+              "IfcLabel": object}
+    out = {}
+    for name, (attr, kind) in EVIDENCE_PROPS.items():
+        col = np.empty(len(evidence), dtype=dtypes[kind])
+        col[:] = [e.get(name, empty[kind]) if e else ("hand" if attr == "origin" else empty[kind])
+                  for e in evidence]
+        out[attr] = col
+    return out
 
 
 def measures_from_ifc(lattice: Lattice):
