@@ -26,6 +26,32 @@ from .errors import TowerSkelError
 before_replace_hooks: list = []
 
 
+#: The longest file name most file systems take (bytes); ``os.pathconf`` says it where it can.
+NAME_MAX = 255
+
+
+def fit_name(name: str, limit: int, suffix: str = "") -> str:
+    """``name + suffix`` when it is at most ``limit`` bytes long; else ``name`` cut to fit, then ``~`` and
+    a hash of the whole name (two long names stay apart), then ``suffix``."""
+    import hashlib
+
+    if len(os.fsencode(name + suffix)) <= limit:
+        return name + suffix
+    tag = "~" + hashlib.sha1(os.fsencode(name)).hexdigest()[:10] + suffix
+    head = os.fsencode(name)[: max(limit - len(os.fsencode(tag)), 1)].decode("utf-8", "ignore")  # whole characters
+    return head + tag
+
+
+def part_path(path: Path) -> Path:
+    """``<name>.part`` beside ``path``; for a name so long that ``.part`` would pass the file system's limit,
+    the name cut to fit (see :func:`fit_name`)."""
+    try:
+        limit = int(os.pathconf(path.parent if str(path.parent) else ".", "PC_NAME_MAX"))
+    except (OSError, ValueError, AttributeError):
+        limit = NAME_MAX
+    return path.with_name(fit_name(path.name, limit, ".part"))
+
+
 @contextmanager
 def atomic_output(path, mode: str = "w", **open_kwargs):
     """Open ``<path>.part`` for writing (``open(..., mode, **open_kwargs)``); it becomes ``path`` when the block completes.
@@ -36,7 +62,7 @@ def atomic_output(path, mode: str = "w", **open_kwargs):
     propagates unchanged, with the same clean-up.
     """
     path = Path(path)
-    tmp = path.with_name(path.name + ".part")
+    tmp = part_path(path)
     try:
         try:
             with open(tmp, mode, **open_kwargs) as fh:
@@ -45,9 +71,27 @@ def atomic_output(path, mode: str = "w", **open_kwargs):
                 hook(path, tmp)
             os.replace(tmp, path)
         except OSError as exc:
-            raise TowerSkelError(f"cannot write: {exc.strerror or exc}", path) from None
+            raise TowerSkelError(f"cannot write: {_reason(exc, path)}", path) from None
     finally:
         try:
             tmp.unlink()
         except OSError:
             pass  # renamed (the usual case), never created, or its folder is gone
+
+
+def _reason(exc: OSError, path: Path) -> str:
+    """The OSError's reason; for a name too long, how long and what the limit is."""
+    import errno
+
+    if exc.errno == errno.ENAMETOOLONG:
+        return name_too_long_text(path)
+    return exc.strerror or str(exc)
+
+
+def name_too_long_text(path) -> str:
+    """Why the file system refuses ``path`` as too long: a name of it, or the whole path."""
+    longest = max((len(os.fsencode(part)) for part in Path(path).parts), default=0)
+    if longest > NAME_MAX:
+        return (f"file name too long ({longest} bytes in one name, the file system allows {NAME_MAX}; "
+                "give a shorter name or folder)")
+    return f"path too long ({len(os.fsencode(os.fspath(path)))} bytes; give a shorter name or folder)"

@@ -62,6 +62,7 @@ class StreamedCloud:
     source_unit: str | None = None  # the file's length unit when not metres (scaled to metres as read)
     _scale: float = 1.0
     _unit_notes: list = field(default_factory=list, repr=False)
+    _class_problem: str | None = field(default=None, repr=False)  # why the classification is left out
 
     @classmethod
     def open(cls, path, classes=None, min_points: int | None = None, chunk_points: int | None = None,
@@ -97,6 +98,8 @@ class StreamedCloud:
 
         wanted = None if self.classes is None else np.unique(np.asarray(self.classes, dtype=np.int64))
         for raw in self._file.blocks():
+            if raw.class_problem and self._class_problem is None:
+                self._class_problem = raw.class_problem  # the whole reader's warning, from the first such block
             xyz = raw.xyz if self._scale == 1.0 else raw.xyz * self._scale  # in metres, as read_cloud scales
             if wanted is None:  # the usual block: finite bounds on Earth mean every point is kept
                 lo, hi = min_max(xyz)
@@ -106,7 +109,7 @@ class StreamedCloud:
             keep = None
             if wanted is not None:
                 if raw.classification is None:
-                    raise no_classification(self.path, wanted)
+                    raise no_classification(self.path, wanted, raw.class_problem)
                 keep = np.isin(raw.classification, wanted)
             finite = np.isfinite(xyz).all(axis=1)
             near = (np.abs(np.where(finite[:, None], xyz, 0.0)) <= MAX_COORDINATE).all(axis=1)
@@ -116,8 +119,8 @@ class StreamedCloud:
             yield (xyz if ok.all() else xyz[ok]), counts, raw.classification
 
     def _scan(self, min_points: int, sample_sizes=None, progress=None) -> None:
-        from .io.common import (_classes_present, _precision_warnings, all_far, all_nonfinite, far_warnings,
-                                no_class_points, too_few)
+        from .io.common import (_classes_present, _precision_warnings, all_far, all_nonfinite, check_extent,
+                                class_warnings, far_warnings, no_class_points, too_few)
 
         n_class = n_finite = n = 0
         lo = np.full(3, np.inf)
@@ -151,6 +154,7 @@ class StreamedCloud:
         far = n_finite - n
         if n < min_points:
             raise too_few(p, n, self.dropped_nonfinite, min_points)
+        check_extent(p, n, lo, hi)
         self.n_points = n
         self.offset = choose_offset(np.stack([lo, hi]))
         self.lo, self.hi = lo - self.offset, hi - self.offset
@@ -159,8 +163,8 @@ class StreamedCloud:
             if self.offset.any():
                 xyz -= self.offset  # in place, as the reader does
             self._sample = (tuple(sample_sizes), xyz, idx)
-        self.warnings = (self._unit_notes + _precision_warnings(self._file.float32_coords, lo, hi)
-                         + far_warnings(far))
+        self.warnings = (self._unit_notes + _precision_warnings(self._file.float_bits, lo, hi)
+                         + far_warnings(far) + class_warnings(self._class_problem))
 
     def local_blocks(self, progress=None):
         """The kept points' local coordinates (``global - offset``, as ``read_cloud`` gives), block by block."""

@@ -227,8 +227,9 @@ def test_write_ply_interrupted_leaves_the_earlier_file_and_no_part(tmp_path, mon
         write_ply(path, np.ones((5, 3)), binary=False)
     assert path.read_bytes() == before and not list(tmp_path.glob("*.part"))
     monkeypatch.undo()
-    write_ply(path, np.ones((5, 3)))
-    assert np.array_equal(read_cloud(path).global_xyz(), np.ones((5, 3)))
+    pts = np.arange(15.0).reshape(5, 3)
+    write_ply(path, pts)
+    assert np.array_equal(read_cloud(path).global_xyz(), pts)
 
 
 def test_float32_coordinates_far_from_the_origin_are_flagged(tmp_path, capsys):

@@ -169,10 +169,22 @@ def bim_options(args):
                       schema=getattr(args, "ifc_schema", "IFC4X3_ADD2")).validate()
 
 
+#: Output names are ``<stem><suffix>``: a stem of at most so many bytes leaves room for the longest suffix
+#: (``_clean_opensees.py.part``) within the 255 bytes file systems allow a name.
+MAX_STEM_BYTES = 200
+
+
 def cloud_stem(path) -> str:
+    """The outputs' name stem: the cloud's name without its extension, cut (with a hash) when so long that
+    the output names would pass the file system's limit."""
+    from ..atomic_write import fit_name
+
     p = Path(os.fspath(path))
-    stem = p.name if p.is_dir() else p.stem
-    return stem or "cloud"
+    try:
+        stem = p.name if p.is_dir() else p.stem
+    except OSError:  # a name the file system refuses: the reader says so
+        stem = p.stem
+    return fit_name(stem or "cloud", MAX_STEM_BYTES)
 
 
 def default_outdir(cloud_path) -> Path:

@@ -152,17 +152,29 @@ class OutputSet:
         self._hook = None
 
     def check(self) -> None:
-        """Raise :class:`TowerSkelError` if writing would clobber something worth keeping."""
+        """Raise :class:`TowerSkelError` if writing would clobber something worth keeping (or the file system
+        refuses the name)."""
         for p in self.paths:
-            rp = p.resolve()
-            if rp in self.protect:
-                raise TowerSkelError("the output would overwrite the command's input (never done, even with --force); "
-                                     "write it to another file or folder", p)
-            if p.is_dir():
-                raise TowerSkelError("an output file name is taken by a folder", p)
-            if p.exists() and not self.force and not written_by_towerskel(p):
-                raise TowerSkelError("exists and was not written by this tool or was edited since; "
-                                     "refusing to overwrite it (use --force, or write to another file or folder)", p)
+            try:
+                self._check_one(p)
+            except OSError as exc:  # a name too long, a folder we may not look into, ...
+                import errno
+
+                from ..atomic_write import name_too_long_text
+
+                why = name_too_long_text(p) if exc.errno == errno.ENAMETOOLONG else exc.strerror or str(exc)
+                raise TowerSkelError(f"cannot write: {why}", p) from None
+
+    def _check_one(self, p: Path) -> None:
+        rp = p.resolve()
+        if rp in self.protect:
+            raise TowerSkelError("the output would overwrite the command's input (never done, even with --force); "
+                                 "write it to another file or folder", p)
+        if p.is_dir():
+            raise TowerSkelError("an output file name is taken by a folder", p)
+        if p.exists() and not self.force and not written_by_towerskel(p):
+            raise TowerSkelError("exists and was not written by this tool or was edited since; "
+                                 "refusing to overwrite it (use --force, or write to another file or folder)", p)
 
     def prepare(self) -> None:
         """Check, create the output folders and lock them for this process until :meth:`record` (or

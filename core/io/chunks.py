@@ -29,7 +29,7 @@ from typing import Callable, Iterator
 
 import numpy as np
 
-from .common import RawCloud, fail
+from .common import RawCloud, fail, float_bits
 
 #: Points per block: 24 MB of float64 coordinates, large enough that per-block overheads vanish.
 CHUNK_POINTS = 1 << 20
@@ -45,7 +45,7 @@ class ChunkedFile:
     kind: str  # "las", "ply", "npy", "text"
     declared_points: int | None  # what the header says (None: text, counted while reading)
     crs: str | None
-    float32_coords: bool
+    float_bits: int  # mantissa bits of the file's float coordinates narrower than double (0: not)
     has_classification: bool
     _blocks: Callable[[], Iterator[RawCloud]]
     unit: str | None = None  # the length unit the file's CRS declares (None: metres)
@@ -71,7 +71,10 @@ def declared_points(path) -> int | None:
 
 def open_chunked(path, chunk_points: int = CHUNK_POINTS) -> ChunkedFile | None:
     """A :class:`ChunkedFile` for ``path``, or None when its format is read whole (see the module doc)."""
+    from .common import check_file
+
     p = Path(os.fspath(path))
+    check_file(p)  # never open a pipe or a device (it would block), say what an empty or missing file is
     if p.is_dir():
         return None
     ext = p.suffix.lower()
@@ -92,15 +95,9 @@ def open_chunked(path, chunk_points: int = CHUNK_POINTS) -> ChunkedFile | None:
 def _las(p: str, n: int) -> ChunkedFile:
     import laspy
 
-    from .las import _check_scales, _check_size, _crs, _one_line, crs_unit, points_error, short_error
+    from .las import _crs, crs_unit, is_lazrs_panic, open_header, points_error, short_error
 
-    try:
-        with laspy.open(p) as reader:
-            header = reader.header
-    except Exception as exc:
-        raise fail(p, f"not a valid LAS/LAZ file: {_one_line(exc)}") from None
-    _check_size(p, header)
-    _check_scales(p, header)
+    header, layout = open_header(p)
     declared = int(header.point_count)
     has_cls = "classification" in set(header.point_format.dimension_names)
 
@@ -116,12 +113,14 @@ def _las(p: str, n: int) -> ChunkedFile:
                     yield RawCloud(xyz=xyz, classification=cls)
         except GeneratorExit:
             raise
-        except Exception as exc:
-            raise points_error(p, exc, declared) from None
+        except BaseException as exc:
+            if not (isinstance(exc, Exception) or is_lazrs_panic(exc)):
+                raise
+            raise points_error(p, exc, declared, layout) from None
         if got < declared:
             raise short_error(p, declared, got)
 
-    return ChunkedFile(p, "las", declared, _crs(header), False, has_cls, blocks, crs_unit(header))
+    return ChunkedFile(p, "las", declared, _crs(header), 0, has_cls, blocks, crs_unit(header))
 
 
 # ------------------------------------------------------------------ PLY ----
@@ -162,7 +161,8 @@ def _ply(p: str, n: int) -> ChunkedFile | None:
                     raise fail(p, f"truncated PLY: the file ends inside the vertex element (row {s})")
                 yield _raw_from_fields(p, lambda name: rows[key[name]], names)
 
-    return ChunkedFile(p, "ply", int(el.count), None, probe.float32_coords, probe.classification is not None, blocks)
+    has_cls = probe.classification is not None or probe.class_problem is not None
+    return ChunkedFile(p, "ply", int(el.count), None, probe.float_bits, has_cls, blocks)
 
 
 # ------------------------------------------------------------------ npy ----
@@ -178,10 +178,13 @@ def _npy(p: str, n: int) -> ChunkedFile | None:
     if (dtype.names or dtype.hasobject or fortran or len(shape) != 2 or shape[1] < 3
             or not (np.issubdtype(dtype, np.number) or dtype == bool) or np.issubdtype(dtype, np.complexfloating)):
         return None
+    from .xyz import check_npy_shape
+
+    check_npy_shape(p, shape)  # a transposed array: the whole reader's words
     rows, cols = int(shape[0]), int(shape[1])
     if os.path.getsize(p) < start + rows * cols * dtype.itemsize:
         return None
-    single = dtype.kind == "f" and dtype.itemsize < 8
+    bits = float_bits(dtype)
 
     def blocks():
         with open(p, "rb") as f:
@@ -192,20 +195,23 @@ def _npy(p: str, n: int) -> ChunkedFile | None:
                 view = memoryview(part).cast("B")
                 if f.readinto(view) != len(view):
                     raise fail(p, f"truncated .npy: the file ends at row {s}")
-                yield RawCloud(xyz=np.array(part[:, :3], dtype=np.float64), float32_coords=single)
+                yield RawCloud(xyz=np.array(part[:, :3], dtype=np.float64), float_bits=bits)
 
-    return ChunkedFile(p, "npy", rows, None, single, False, blocks)
+    return ChunkedFile(p, "npy", rows, None, bits, False, blocks)
 
 
 # ----------------------------------------------------------------- text ----
 
 def _text(p: str, block_bytes: int) -> ChunkedFile:
-    from .xyz import _first_bad_line, rows_to_raw, text_layout
+    from .xyz import _COMMENTS, BOM, _first_bad_line, check_count, rows_to_raw, text_layout
 
     layout = text_layout(p)
 
     def blocks():
+        rows = [0]
         with open(p, "rb") as f:
+            if layout.bom:
+                f.read(len(BOM))
             for _ in range(layout.skip):
                 f.readline()
             rest = b""
@@ -219,19 +225,21 @@ def _text(p: str, block_bytes: int) -> ChunkedFile:
                     rest = data
                     continue
                 rest = data[cut:]
-                yield from _parse(data[:cut])
+                yield from _parse(data[:cut], rows)
             if rest.strip():
-                yield from _parse(rest)
+                yield from _parse(rest, rows)
+        check_count(p, layout, rows[0])
 
-    def _parse(chunk: bytes):
+    def _parse(chunk: bytes, rows: list):
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", UserWarning)  # a block of comment lines holds no data
                 table = np.loadtxt(io.StringIO(chunk.decode("latin-1")), delimiter=layout.delim,
-                                   usecols=layout.use, comments=("#", "//"), dtype=np.float64, ndmin=2)
+                                   usecols=layout.use, comments=_COMMENTS, dtype=np.float64, ndmin=2)
         except ValueError:
             raise fail(p, _first_bad_line(p, layout.skip, layout.delim, layout.use)) from None
+        rows[0] += len(table)
         if len(table):
             yield rows_to_raw(table, layout)
 
-    return ChunkedFile(p, "text", None, None, False, False, blocks)
+    return ChunkedFile(p, "text", None, None, 0, False, blocks)

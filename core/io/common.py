@@ -33,6 +33,8 @@ MIN_POINTS = 5
 #: Points with a coordinate beyond this (metres) are not on Earth (projected grids and Earth-centred
 #: coordinates stay within 10^7 m): dropped, counted and said, like NaN points.
 MAX_COORDINATE = 1e8
+#: A cloud all of whose points lie closer together than this (metres, on every axis) is refused.
+MIN_EXTENT = 1e-3
 
 
 @dataclass
@@ -42,8 +44,26 @@ class RawCloud:
     intensity: np.ndarray | None = None  # (N,)
     classification: np.ndarray | None = None  # (N,) uint8
     crs: str | None = None
-    float32_coords: bool = False  # the file stores x, y, z in single (or half) precision
+    float_bits: int = 0  # the file stores x, y, z as floats of this many mantissa bits (23 single, 10 half; 0: not)
     unit: str | None = None  # the length unit the file's CRS declares (towerskel.core.units key; None: metres)
+    class_problem: str | None = None  # why the file's classification was left out (values that are not codes)
+
+
+def class_codes(path, values, name: str = "classification"):
+    """(uint8 codes, None) of a classification column, or (None, the problem) when it holds values that are
+    not class codes 0-255 (a float property of 271 would wrap to 15)."""
+    v = np.asarray(values)
+    if v.dtype == np.uint8 or not len(v):
+        return v.astype(np.uint8, copy=False), None
+    if v.dtype.kind == "b":
+        return v.astype(np.uint8), None
+    ok = (v >= 0) & (v <= 255)
+    if v.dtype.kind == "f":
+        ok &= v == np.floor(v)  # NaN fails every comparison
+    if ok.all():
+        return v.astype(np.uint8), None
+    bad = v[np.flatnonzero(~ok)[0]]
+    return None, f"its '{name}' values are not class codes 0-255 (e.g. {bad:g})"
 
 
 def fail(path, message: str) -> InputFileError:
@@ -51,8 +71,32 @@ def fail(path, message: str) -> InputFileError:
     return InputFileError(message, path)
 
 
-def check_file(path) -> None:
-    """Refuse a missing, unreadable, empty or special (pipe, device) file with a clear message."""
+def name_too_long(path) -> str | None:
+    """What is too long about ``path`` (a name beyond the file system's limit), or None."""
+    p = os.fspath(path)
+    limit = _name_max(os.path.dirname(p) or ".")
+    for part in p.replace("\\", "/").split("/"):
+        n = len(os.fsencode(part))
+        if n > limit:
+            return f"a name in the path is {n} bytes long, more than the {limit} the file system allows"
+    return None
+
+
+def _name_max(folder: str) -> int:
+    try:
+        return int(os.pathconf(folder, "PC_NAME_MAX"))
+    except (OSError, ValueError, AttributeError):  # no such folder (yet), or Windows
+        return 255
+
+
+def check_file(path, what: str = "a point cloud file", folder_ok: bool = True, missing: str = "file not found",
+               empty_ok: bool = False) -> None:
+    """Refuse, before anything opens it, a missing, unreadable, empty or special file (a pipe would block
+    the reader, a device never ends, a kernel pseudo-file has no size), with one line naming the file.
+
+    ``what``: what the caller expects (said when the path is something else); ``folder_ok``: a folder is
+    accepted (a COLMAP workspace) or refused; ``missing``: the words for a path that does not exist;
+    ``empty_ok``: an empty file is left to the reader (whose format may say what it lacks)."""
     import stat
 
     p = os.fspath(path)
@@ -61,26 +105,40 @@ def check_file(path) -> None:
     except OSError as exc:
         if exc.errno == errno.ELOOP:
             raise fail(p, "symbolic link loop: the path never reaches a file") from None
+        if exc.errno == errno.ENAMETOOLONG:
+            raise fail(p, f"file name too long: {name_too_long(p) or exc.strerror}") from None
         if os.path.islink(p):
             raise fail(p, "broken symbolic link: the file it points to was not found") from None
         if exc.errno in (errno.ENOENT, errno.ENOTDIR):
-            raise fail(p, "file not found") from None
+            raise fail(p, missing) from None
         raise fail(p, f"cannot read file: {exc.strerror or exc}") from None
     if stat.S_ISDIR(st.st_mode):
-        return
+        if folder_ok:
+            return
+        raise fail(p, f"is a folder, not {what}")
     if not stat.S_ISREG(st.st_mode):
         kind = ("a named pipe (FIFO)" if stat.S_ISFIFO(st.st_mode) else
                 "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode) else
                 "a socket" if stat.S_ISSOCK(st.st_mode) else "a special file")
-        raise fail(p, f"is {kind}, not a regular file: give a point cloud file")
-    try:
-        size = os.path.getsize(p)
-    except OSError as exc:
-        raise fail(p, f"cannot read file: {exc.strerror or exc}") from None
-    if size == 0:
-        raise fail(p, "file is empty (0 bytes)")
+        raise fail(p, f"is {kind}, not a regular file: give {what}")
     if not os.access(p, os.R_OK):
         raise fail(p, "file is not readable (permission denied)")
+    if st.st_size == 0:
+        if _holds_data(p):  # /proc, /sys: size 0, content made when read
+            target = os.path.realpath(p)
+            raise fail(p, f"is a pseudo-file of the operating system ({target}: its size is not known, it is made "
+                          f"as it is read), not {what}")
+        if not empty_ok:
+            raise fail(p, "file is empty (0 bytes)")
+
+
+def _holds_data(p: str) -> bool:
+    """A regular file whose size is 0 but which gives bytes when read (a kernel pseudo-file)."""
+    try:
+        with open(p, "rb") as fh:
+            return bool(fh.read(1))
+    except OSError:
+        return False
 
 
 def _classes_present(codes: np.ndarray, counts: np.ndarray | None = None) -> str:
@@ -95,8 +153,8 @@ def _classes_present(codes: np.ndarray, counts: np.ndarray | None = None) -> str
 
 def _subset(raw: RawCloud, keep: np.ndarray) -> RawCloud:
     pick = lambda a: None if a is None else a[keep]  # noqa: E731
-    return RawCloud(raw.xyz[keep], pick(raw.colors), pick(raw.intensity), pick(raw.classification), raw.crs,
-                    raw.float32_coords, raw.unit)
+    return dataclasses.replace(raw, xyz=raw.xyz[keep], colors=pick(raw.colors), intensity=pick(raw.intensity),
+                               classification=pick(raw.classification))
 
 
 def finish(path, raw: RawCloud, classes=None, max_points: int | None = None,
@@ -116,7 +174,7 @@ def finish(path, raw: RawCloud, classes=None, max_points: int | None = None,
     if classes is not None:
         wanted = np.unique(np.asarray(list(np.atleast_1d(classes)), dtype=np.int64))
         if raw.classification is None:
-            raise no_classification(p, wanted)
+            raise no_classification(p, wanted, raw.class_problem)
         keep = np.isin(raw.classification, wanted)
         n_keep = int(keep.sum())
         if n_keep == 0:
@@ -148,6 +206,7 @@ def finish(path, raw: RawCloud, classes=None, max_points: int | None = None,
     n = len(raw.xyz)
     if n < min_points:
         raise too_few(p, n, dropped, min_points)
+    check_extent(p, n, lo, hi)
 
     if max_points is not None and n > max_points:
         if max_points < min_points:
@@ -173,7 +232,8 @@ def finish(path, raw: RawCloud, classes=None, max_points: int | None = None,
         classification=raw.classification,
         dropped_nonfinite=dropped,
         crs=raw.crs,
-        warnings=unit_notes + _precision_warnings(raw.float32_coords, lo, hi) + far_warnings(far),
+        warnings=(unit_notes + _precision_warnings(raw.float_bits, lo, hi) + far_warnings(far)
+                  + class_warnings(raw.class_problem)),
         source_unit=unit,
     )
 
@@ -193,8 +253,15 @@ def length_unit(units: str | None, declared: str | None) -> tuple[str | None, fl
 
 
 # the reader's words for what it drops and refuses (also said by ``towerskel.core.stream``)
-def no_classification(path, wanted) -> InputFileError:
+def no_classification(path, wanted, problem: str | None = None) -> InputFileError:
+    if problem:
+        return fail(path, f"a class filter ({', '.join(map(str, wanted))}) was given but {problem}: the classes "
+                          "cannot be told apart")
     return fail(path, f"a class filter ({', '.join(map(str, wanted))}) was given but the file has no classification")
+
+
+def class_warnings(problem: str | None) -> list[str]:
+    return [f"the classification is left out: {problem}"] if problem else []
 
 
 def no_class_points(path, wanted, present: str) -> InputFileError:
@@ -215,22 +282,40 @@ def too_few(path, n: int, dropped: int, min_points: int) -> InputFileError:
     return fail(path, f"only {n} point{'s' if n != 1 else ''}{extra}; at least {min_points} are needed")
 
 
+def check_extent(path, n: int, lo, hi) -> None:
+    """Refuse a cloud whose points all lie within :data:`MIN_EXTENT` of each other: nothing to skeletonize,
+    and the neighbour searches of the automatic parameters would meet every point at once (60 k identical
+    points took 7 GB there)."""
+    size = np.asarray(hi, dtype=np.float64) - np.asarray(lo, dtype=np.float64)
+    if float(size.max()) < MIN_EXTENT:
+        what = "at one place" if not size.any() else f"within {size.max():.3g} m ({' x '.join(f'{v:.3g}' for v in size)} m)"
+        raise fail(path, f"all {n:,} points lie {what}: nothing to build a lattice from (identical points, "
+                         "or coordinates scaled to nothing)")
+
+
 def far_warnings(far: int) -> list[str]:
     return ([f"{far} point{'s' if far != 1 else ''} with a coordinate beyond ±{MAX_COORDINATE:.0e} m dropped "
              "(not on Earth: a corrupt value or wrong units)"] if far else [])
 
 
-def _precision_warnings(float32_coords: bool, lo, hi) -> list[str]:
-    """A note when single-precision coordinates are rounded coarser than a millimetre in the file."""
-    if not float32_coords:
+def float_bits(dtype) -> int:
+    """The mantissa bits of a floating-point coordinate type narrower than double (23, 10), else 0."""
+    dtype = np.dtype(dtype)
+    return int(np.finfo(dtype).nmant) if dtype.kind == "f" and dtype.itemsize < 8 else 0
+
+
+def _precision_warnings(bits: int, lo, hi) -> list[str]:
+    """A note when single- or half-precision coordinates are rounded coarser than a millimetre in the file."""
+    if not bits:
         return []
     reach = float(np.max(np.abs(np.stack([lo, hi]))))
     if not reach > 0:
         return []
-    step = 2.0 ** (np.floor(np.log2(reach)) - 23)  # spacing of float32 values just below ``reach``
+    step = 2.0 ** (np.floor(np.log2(reach)) - bits)  # spacing of the file's floats just below ``reach``
     if step <= 1e-3:
         return []
-    return [f"coordinates are stored as 32-bit floats: at {reach:,.0f} m they are rounded to {step * 1000:.0f} mm "
+    kind = {23: "32-bit", 10: "16-bit"}.get(bits, f"{bits + 1}-bit-mantissa")
+    return [f"coordinates are stored as {kind} floats: at {reach:,.0f} m they are rounded to {step * 1000:.0f} mm "
             "steps in the file (store double precision, or coordinates in a local frame)"]
 
 

@@ -15,6 +15,7 @@ import re
 import numpy as np
 
 from .common import RawCloud, colors_to_uint8, fail
+from .las_layout import LasLayout, check_layout
 
 
 def read_las(path: str | os.PathLike) -> RawCloud:
@@ -23,17 +24,13 @@ def read_las(path: str | os.PathLike) -> RawCloud:
         import laspy
     except ImportError:  # a dependency of the project; say so plainly
         raise fail(p, "reading LAS/LAZ needs the 'laspy' package (pip install laspy lazrs)") from None
-    try:
-        with laspy.open(p) as reader:
-            header = reader.header
-    except Exception as exc:  # laspy raises many kinds (LaspyException, ValueError, struct.error, ...)
-        raise fail(p, f"not a valid LAS/LAZ file: {_one_line(exc)}") from None
-    _check_size(p, header)
-    _check_scales(p, header)
+    header, layout = open_header(p)
     try:
         las = laspy.read(p)
-    except Exception as exc:
-        raise points_error(p, exc, header.point_count) from None
+    except BaseException as exc:
+        if not is_lazrs_panic(exc) and not isinstance(exc, Exception):
+            raise
+        raise points_error(p, exc, header.point_count, layout) from None
     try:
         n_header = int(las.header.point_count)
         xyz = np.empty((len(las.points), 3), dtype=np.float64)
@@ -50,26 +47,65 @@ def read_las(path: str | os.PathLike) -> RawCloud:
                     unit=crs_unit(las.header))
 
 
-def points_error(path, exc: BaseException, declared: int):
-    """The reader's words for laspy failing on the points (a truncated LAZ, or anything else)."""
+def open_header(p: str):
+    """(laspy's header, the :class:`~.las_layout.LasLayout`) of ``p``: the layout is checked first, so laspy
+    and lazrs never loop over counts the file cannot hold nor allocate what a damaged chunk table says."""
+    import laspy
+
+    layout = check_layout(p)
+    try:
+        with laspy.open(p) as reader:
+            header = reader.header
+    except BaseException as exc:  # laspy raises many kinds (LaspyException, ValueError, struct.error, ...)
+        if not is_lazrs_panic(exc) and not isinstance(exc, Exception):
+            raise
+        raise fail(p, f"not a valid LAS/LAZ file: {_one_line(exc)}") from None
+    _check_size(p, header)
+    _check_scales(p, header)
+    return header, layout
+
+
+def is_lazrs_panic(exc: BaseException) -> bool:
+    """lazrs (Rust, through pyo3) reports a panic as ``pyo3_runtime.PanicException``, a BaseException that
+    no ``except Exception`` catches; the module exists only once a panic happened, so it is known by name."""
+    kind = type(exc)
+    return kind.__name__ == "PanicException" and kind.__module__ == "pyo3_runtime"
+
+
+def points_error(path, exc: BaseException, declared: int, layout: "LasLayout | None" = None):
+    """The reader's words for laspy failing on the points: a LAZ cut short, or one whose layout is whole
+    (its chunk table accounts for every byte) but whose compressed points do not decode."""
     text = _one_line(exc)
-    if "fill whole buffer" in text or "unexpected end" in text.lower():
-        return fail(path, f"truncated LAZ: the compressed points end early (the header declares {declared} points)")
-    return fail(path, f"cannot read LAS/LAZ points: {text}")
+    whole = layout is not None and layout.chunks_checked
+    if is_lazrs_panic(exc) or whole or "fill whole buffer" not in text and "unexpected end" not in text.lower():
+        if whole or is_lazrs_panic(exc):
+            return fail(path, f"corrupt LAZ: the compressed points do not decode ({text}); the file is complete "
+                              "(its chunk table accounts for every byte), so bytes inside it are damaged")
+        return fail(path, f"cannot read LAS/LAZ points: {text}")
+    return fail(path, f"truncated LAZ: the compressed points end early (the header declares {declared} points)")
 
 
 def short_error(path, declared: int, got: int):
     return fail(path, f"truncated LAS/LAZ: the header declares {declared} points but only {got} could be read")
 
 
+#: The smallest LAS scale accepted (metres, or the CRS's unit, per integer step): below it the whole int32
+#: range of a coordinate spans less than a millimetre, so every point of the axis would be one point.
+MIN_SCALE = 1e-3 / 2.0 ** 32
+
+
 def _check_scales(path, header) -> None:
-    """A zero, negative or non-finite scale would collapse or scramble every coordinate of its axis."""
+    """A zero, negative, non-finite or vanishing scale would collapse or scramble every coordinate of its axis."""
     scales = np.asarray(header.scales, dtype=np.float64)
     offsets = np.asarray(header.offsets, dtype=np.float64)
     for axis, sc, off in zip("xyz", scales, offsets):
         if not (np.isfinite(sc) and sc > 0):
             raise fail(path, f"impossible LAS header: the {axis} scale is {sc:g} (it must be a positive number; "
                              f"with it every {axis} would be {off:g})")
+        if sc < MIN_SCALE:
+            raise fail(path, f"impossible LAS header: the {axis} scale is {sc:g}, so every {axis} of the file lies "
+                             f"within {sc * 2.0 ** 32:.2g} of the offset {off:g} (a damaged header; usual scales are "
+                             "0.01 to 0.0001)")
         if not np.isfinite(off):
             raise fail(path, f"impossible LAS header: the {axis} offset is {off:g}")
 

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputFileError
-from .common import RawCloud, colors_to_uint8, fail
+from .common import RawCloud, class_codes, colors_to_uint8, fail, float_bits
 
 SCALAR_TYPES = {
     "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1",
@@ -63,17 +63,21 @@ class Header:
     n_lines: int  # header lines (for ascii line numbers)
 
 
+#: The header's last line: ``end_header`` on a line of its own (a comment may mention the word).
+END_HEADER = re.compile(rb"(?:^|\n)end_header[ \t]*\r?\n")
+_END_HEADER_AT_END = re.compile(rb"(?:^|\n)end_header[ \t]*\r?$")
+
+
 def parse_header(path, blob: bytes) -> Header:
     if not blob.startswith(b"ply"):
         raise fail(path, "not a PLY file (it does not start with 'ply')")
-    m = re.search(rb"end_header[ \t]*\r?\n", blob[:MAX_HEADER_BYTES])
+    m = END_HEADER.search(blob[:MAX_HEADER_BYTES])
     if m is None:
-        if re.search(rb"end_header[ \t]*$", blob[:MAX_HEADER_BYTES]):
-            m = re.search(rb"end_header[ \t]*$", blob)
-        else:
+        m = _END_HEADER_AT_END.search(blob[:MAX_HEADER_BYTES])
+        if m is None or m.end() != len(blob):
             raise fail(path, "malformed PLY header: no 'end_header' line")
     try:
-        text = blob[: m.start()].decode("ascii")
+        text = blob[: m.start() + 1].decode("ascii")  # through the newline before end_header
     except UnicodeDecodeError:
         raise fail(path, "malformed PLY header: non-ASCII bytes before 'end_header'") from None
     lines = text.replace("\r", "").split("\n")
@@ -129,10 +133,10 @@ def _raw_from_fields(path, get, names) -> RawCloud:
     if None in xyz_names:
         raise fail(path, f"PLY vertex element has no x, y, z properties (it has: {', '.join(names)})")
     xyz = np.empty((len(get(xyz_names[0])), 3), dtype=np.float64)
-    single = False
+    bits = 0
     for k, n in enumerate(xyz_names):
         col = np.asarray(get(n))
-        single |= col.dtype.kind == "f" and col.dtype.itemsize < 8
+        bits = max(bits, float_bits(col.dtype))
         xyz[:, k] = col
     colors = None
     for trio in _COLOR_NAMES:
@@ -142,12 +146,14 @@ def _raw_from_fields(path, get, names) -> RawCloud:
             break
     inten = _find(names, _INTENSITY_NAMES)
     cls = _find(names, _CLASS_NAMES)
+    codes, problem = (None, None) if cls is None else class_codes(path, get(cls), cls)
     return RawCloud(
         xyz=xyz,
         colors=colors,
         intensity=None if inten is None else np.asarray(get(inten), dtype=np.float32),
-        classification=None if cls is None else np.asarray(get(cls)).astype(np.uint8),
-        float32_coords=single,
+        classification=codes,
+        float_bits=bits,
+        class_problem=problem,
     )
 
 
@@ -318,6 +324,11 @@ def _read_ascii(path, data: bytes, hdr: Header) -> RawCloud:
                 raise fail(path, f"non-numeric value '{bad.decode(errors='replace')[:20]}' on vertex line "
                                  f"{i + 1} (file line {hdr.n_lines + first + i})") from None
         raise fail(path, f"vertex data hold {values.size} numbers, expected {expected}")
+    ragged = _first_ragged_line(block, nprop)
+    if ragged is not None:  # the right total, spread over lines of other lengths: the columns would shift
+        i, k = ragged
+        raise fail(path, f"vertex line {i + 1} (file line {hdr.n_lines + first + i}) has {k} values, the header "
+                         f"declares {nprop} properties")
     table = values.reshape(el.count, nprop)
     names = [p.name for p in el.props]
     col = {p.name: k for k, p in enumerate(el.props)}
@@ -328,6 +339,31 @@ def _read_ascii(path, data: bytes, hdr: Header) -> RawCloud:
         return c if types[n] == "f8" else c.astype(types[n])  # 'float' means float32, as in binary
 
     return _raw_from_fields(path, get, names)
+
+
+def _first_ragged_line(block: bytes, nprop: int, piece: int = 1 << 24):
+    """(line index, values on it) of the first line of ``block`` (lines joined by newlines) that does not hold
+    ``nprop`` values, or None; vectorized, ``piece`` bytes at a time (cut at line ends)."""
+    a = np.frombuffer(block, np.uint8)
+    pos, line0 = 0, 0
+    while pos < len(a):
+        end = len(a) if pos + piece >= len(a) else pos + piece
+        if end < len(a):
+            nl = block.rfind(b"\n", pos, end)
+            end = nl + 1 if nl >= pos else block.find(b"\n", end) + 1 or len(a)
+        part = a[pos:end]
+        space = (part == 32) | (part == 9) | (part == 10) | (part == 13)
+        token = ~space
+        token[1:] &= space[:-1]  # the first byte of each value
+        starts = np.concatenate([[0], np.flatnonzero(part == 10) + 1])
+        starts = starts[starts < len(part)]
+        counts = np.add.reduceat(token.view(np.uint8), starts, dtype=np.int64)
+        bad = np.flatnonzero(counts != nprop)
+        if len(bad):
+            return line0 + int(bad[0]), int(counts[bad[0]])
+        line0 += len(starts)
+        pos = end
+    return None
 
 
 def _is_number(tok: bytes) -> bool:
@@ -343,7 +379,7 @@ def _read_plain_xyz(path, f, size: int, head: bytes) -> RawCloud | None:
     exactly ``double x, y, z`` -- read straight into its (N, 3) float64 array
     (no intermediate buffer, no column copies).  ``None`` when the file is not
     like that (or is damaged: the general reader then words the error)."""
-    if re.search(rb"end_header[ \t]*\r?\n", head[:MAX_HEADER_BYTES]) is None:
+    if END_HEADER.search(head[:MAX_HEADER_BYTES]) is None:
         return None
     try:
         hdr = parse_header(path, head)

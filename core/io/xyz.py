@@ -13,6 +13,7 @@ the columns (CloudCompare's ``//X,Y,Z,R,G,B``) counts as a header.
 
 from __future__ import annotations
 
+import io
 import os
 import re
 import warnings
@@ -20,13 +21,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .common import RawCloud, colors_to_uint8, fail
+from .common import RawCloud, colors_to_uint8, fail, float_bits
 
 _NUM = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$|^[+-]?(nan|inf|infinity)$", re.I)
 
 
 def _split(line: str, delim: str | None) -> list[str]:
     return [t.strip() for t in line.split(delim)] if delim else line.split()
+
+
+#: A UTF-8 byte order mark (Excel and Windows tools write one): skipped, never part of the first value or name.
+BOM = b"\xef\xbb\xbf"
+_COMMENTS = ("#", "//")
+#: Column names read as x, y and z besides the letters themselves.
+_AXIS_NAMES = {"x": ("x", "easting", "east"), "y": ("y", "northing", "north"),
+               "z": ("z", "height", "elevation", "elev", "altitude", "alt")}
 
 
 @dataclass
@@ -37,18 +46,40 @@ class TextLayout:
     delim: str | None
     use: list
     cols: dict  # "xyz" -> 3 column numbers, "rgb" -> 3, "intensity" -> 1
+    bom: bool = False  # the file starts with a UTF-8 byte order mark (3 bytes to skip)
+    declared: int | None = None  # the point count of a count line (PTS), checked against the rows read
+    count_line: int = 0  # its line number
+
+
+def _uncomment(line: str) -> str:
+    """The line without an inline comment (``1 2 3 # note``): numbers hold neither '#' nor '//'."""
+    for mark in _COMMENTS:
+        k = line.find(mark)
+        if k >= 0:
+            line = line[:k]
+    return line.strip()
+
+
+def open_text(p: str):
+    """The file for reading as text (latin-1: any byte is a character), past a UTF-8 byte order mark."""
+    f = open(p, "rb")
+    if f.read(3) != BOM:
+        f.seek(0)
+    return io.TextIOWrapper(f, encoding="latin-1", newline=None)
 
 
 def text_layout(path) -> TextLayout:
     """The layout of a text cloud, from its first lines (see the module doc); errors name the file."""
     p = os.fspath(path)
     try:
-        with open(p, "r", encoding="latin-1") as f:
+        with open(p, "rb") as raw:
+            bom = raw.read(3) == BOM
+        with open_text(p) as f:
             head_lines = []
             for line in f:
                 head_lines.append(line)
-                s = line.strip()
-                if s and not s.startswith(("#", "//")):
+                s = _uncomment(line)
+                if s:
                     break
                 if len(head_lines) > 1000:
                     break
@@ -57,8 +88,8 @@ def text_layout(path) -> TextLayout:
     if any("\x00" in ln for ln in head_lines):
         raise fail(p, "not a text point cloud (the file holds binary data)")
     skip = len(head_lines) - 1  # comment/blank lines before the first content line
-    first = head_lines[-1].strip() if head_lines else ""
-    if not first or first.startswith(("#", "//")):
+    first = _uncomment(head_lines[-1]) if head_lines else ""
+    if not first:
         raise fail(p, "text file holds no data lines")
     delim = ";" if ";" in first else ("," if "," in first else None)
     toks = _split(first, delim)
@@ -68,11 +99,13 @@ def text_layout(path) -> TextLayout:
     ws = first.split()
     if len(ws) >= 3 and all(re.fullmatch(r"[+-]?\d+(,\d+)?", t) for t in ws) and any("," in t for t in ws):
         raise fail(p, "numbers with decimal commas (e.g. '165,8') are not supported: use '.' as decimal mark")
+    declared, count_line = None, 0
     if not all(_NUM.match(t) for t in toks if t):
         names = [t.strip().strip('"').strip("'").lower() for t in toks]
         skip += 1
     elif len(toks) == 1 and re.fullmatch(r"\d+", toks[0]):
         skip += 1  # point count line
+        declared, count_line = int(toks[0]), skip
     if names is None and len(head_lines) > 1:
         # a commented header such as CloudCompare's "//X,Y,Z,R,G,B" names the columns too
         comment = head_lines[-2].strip().lstrip("#/").strip()
@@ -82,8 +115,13 @@ def text_layout(path) -> TextLayout:
     cols = {"xyz": [0, 1, 2]}
     if names is not None:
         idx = {n: k for k, n in enumerate(names)}
-        if all(k in idx for k in ("x", "y", "z")):
-            cols["xyz"] = [idx["x"], idx["y"], idx["z"]]
+        axes = [next((idx[a] for a in _AXIS_NAMES[axis] if a in idx), None) for axis in "xyz"]
+        if None not in axes:
+            cols["xyz"] = axes
+        elif any(a is not None for a in axes):  # some axes named, not all: which column is the rest?
+            missing = [axis for axis, a in zip("xyz", axes) if a is None]
+            raise fail(p, f"the header line names no {' and no '.join(missing)} column (it has: "
+                          f"{', '.join(names)[:120]}): name the x, y and z columns")
         for trio in (("r", "g", "b"), ("red", "green", "blue")):
             if all(k in idx for k in trio):
                 cols["rgb"] = [idx[k] for k in trio]
@@ -93,7 +131,18 @@ def text_layout(path) -> TextLayout:
                 cols["intensity"] = [idx[k]]
                 break
     use = sorted({c for v in cols.values() for c in v})
-    return TextLayout(skip=skip, delim=delim, use=use, cols=cols)
+    return TextLayout(skip=skip, delim=delim, use=use, cols=cols, bom=bom, declared=declared, count_line=count_line)
+
+
+def check_count(path, layout: TextLayout, rows: int) -> None:
+    """A count line (PTS) must give the number of rows that follow it."""
+    if layout.declared is None or layout.declared == rows:
+        return
+    if rows < layout.declared:
+        raise fail(path, f"line {layout.count_line} declares {layout.declared:,} points but the file holds "
+                         f"{rows:,}: it is cut short, or the count is wrong")
+    raise fail(path, f"line {layout.count_line} declares {layout.declared:,} points but the file holds {rows:,} "
+                     "(several scans in one file, or a wrong count): fix or delete the count line")
 
 
 def rows_to_raw(table: np.ndarray, layout: TextLayout) -> RawCloud:
@@ -113,26 +162,27 @@ def read_xyz(path: str | os.PathLike) -> RawCloud:
     p = os.fspath(path)
     layout = text_layout(p)
     try:
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), open_text(p) as f:
             warnings.simplefilter("ignore", UserWarning)  # "input contained no data": handled below
-            table = np.loadtxt(p, delimiter=layout.delim, skiprows=layout.skip, usecols=layout.use,
-                               comments=("#", "//"), dtype=np.float64, ndmin=2, encoding="latin-1")
+            table = np.loadtxt(f, delimiter=layout.delim, skiprows=layout.skip, usecols=layout.use,
+                               comments=_COMMENTS, dtype=np.float64, ndmin=2)
     except ValueError:
         raise fail(p, _first_bad_line(p, layout.skip, layout.delim, layout.use)) from None
     except OSError as exc:
         raise fail(p, f"cannot read text cloud: {exc.strerror or exc}") from None
     if len(table) == 0:
         raise fail(p, "text file has a header but no data lines")
+    check_count(p, layout, len(table))
     return rows_to_raw(table, layout)
 
 
 def _first_bad_line(path, skip: int, delim, use) -> str:
     """Find the first line numpy could not parse (error path only) and say what is wrong."""
     need = max(use) + 1
-    with open(path, "r", encoding="latin-1") as f:
+    with open_text(os.fspath(path)) as f:
         for lineno, line in enumerate(f, start=1):
-            s = line.strip()
-            if lineno <= skip or not s or s.startswith(("#", "//")):
+            s = _uncomment(line)
+            if lineno <= skip or not s:
                 continue
             toks = _split(s, delim)
             if len(toks) < need:
@@ -160,7 +210,18 @@ def read_npy(path: str | os.PathLike) -> RawCloud:
         return RawCloud(xyz=xyz)
     if not (np.issubdtype(arr.dtype, np.number) or arr.dtype == bool) or np.issubdtype(arr.dtype, np.complexfloating):
         raise fail(p, f".npy array has non-numeric dtype {arr.dtype}")
-    if arr.ndim != 2 or arr.shape[1] < 3:
-        raise fail(p, f".npy array must be N x 3 (or wider), got shape {arr.shape}")
-    return RawCloud(xyz=np.array(arr[:, :3], dtype=np.float64),
-                    float32_coords=arr.dtype.kind == "f" and arr.dtype.itemsize < 8)
+    check_npy_shape(p, arr.shape)
+    return RawCloud(xyz=np.array(arr[:, :3], dtype=np.float64), float_bits=float_bits(arr.dtype))
+
+
+#: A 2-D array with more columns than this and fewer rows than columns holds its points in columns.
+NPY_MAX_COLUMNS = 16
+
+
+def check_npy_shape(p, shape) -> None:
+    """An N x 3 (or wider) array of one point per row; a 3 x N one is said to be transposed."""
+    if len(shape) == 2 and shape[0] >= 3 and shape[1] > max(shape[0], NPY_MAX_COLUMNS):
+        raise fail(p, f".npy array is {shape[0]} x {shape[1]}: one point per column, it looks transposed "
+                      f"(save the array's .T: N x 3, one point per row)")
+    if len(shape) != 2 or shape[1] < 3:
+        raise fail(p, f".npy array must be N x 3 (or wider), got shape {tuple(shape)}")
