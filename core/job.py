@@ -221,14 +221,21 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
     check_units(spec.units)
     outputs = OutputSet(spec.outputs.values(), force=spec.force, protect=spec.protect)
     outputs.check()  # before any work: a refused run costs nothing
+    modules = []  # imported beside the first stages (towerskel.core.preload): what the job will need
+    if spec.clean or (spec.raw is None and (params.resolution is None or params.threshold is None)):
+        modules.append("scipy.spatial")  # the automatic parameters' and the clean stage's KD-trees
     if "png" in spec.outputs:
-        from .plots import preload, require_matplotlib
+        from .plots import MODULES, require_matplotlib
 
         require_matplotlib()
-        preload()  # matplotlib's imports beside the first stages
+        modules += MODULES
     if any(f"clean_{k}" in spec.outputs for k in BIM_FORMATS):
         _check_bim(spec)
     stages = StageTimer(progress)
+    if modules:
+        from .preload import preload
+
+        preload(*modules)
 
     if spec.raw is not None:
         result = _clean_raw(spec, params, stages)

@@ -13,10 +13,10 @@ no window), written atomically.  Without matplotlib each function raises one
 (:data:`MISSING`); :func:`have_matplotlib` tells beforehand.
 """
 
-from .canvas import MISSING, have_matplotlib, preload, require_matplotlib
+from .canvas import MISSING, MODULES, have_matplotlib, require_matplotlib
 from .preview import write_preview
 from .score_plot import write_score_plot
 from .sweep_chart import write_sweep_chart
 
-__all__ = ["MISSING", "have_matplotlib", "preload", "require_matplotlib", "write_preview", "write_score_plot",
+__all__ = ["MISSING", "MODULES", "have_matplotlib", "require_matplotlib", "write_preview", "write_score_plot",
            "write_sweep_chart"]

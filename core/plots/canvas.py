@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import threading
 from pathlib import Path
 
 from ..atomic_write import atomic_output
@@ -24,7 +23,7 @@ CLOUD_COLOUR = "#b8b8b8"
 
 def have_matplotlib() -> bool:
     """Whether matplotlib is installed (found, not imported: importing it takes 0.1-0.3 s, which
-    :func:`preload` spends beside the job's own work; a broken install is reported by :func:`figure`)."""
+    a job spends beside its first stages, see :data:`MODULES`; a broken install is reported by :func:`figure`)."""
     import importlib.util
 
     try:
@@ -33,28 +32,15 @@ def have_matplotlib() -> bool:
         return False
 
 
-def preload() -> threading.Thread:
-    """Import matplotlib's Figure and Agg canvas in a thread of their own, beside the job's first
-    stages (reading, voxelizing: numpy work that lets the thread run), so the picture at the end
-    finds them loaded.  An import error is left for :func:`figure` to report.  Not a daemon: a job
-    that ends early waits for the imports rather than stopping the interpreter under them."""
-
-    def _load():
-        try:
-            import matplotlib.backends.backend_agg  # noqa: F401
-            import matplotlib.figure  # noqa: F401
-        except Exception:  # noqa: BLE001 - figure() imports again and says what is wrong
-            pass
-
-    t = threading.Thread(target=_load, name="towerskel-preload-matplotlib")
-    t.start()
-    return t
-
-
 def require_matplotlib() -> None:
     """Raise the one-line error (before any work) when matplotlib is missing."""
     if not have_matplotlib():
         raise TowerSkelError(MISSING)
+
+
+#: the modules :func:`figure` imports, for a job to load beside its first stages
+#: (:func:`towerskel.core.preload.preload`)
+MODULES = ("matplotlib.figure", "matplotlib.backends.backend_agg")
 
 
 def figure(width: float, height: float, layout: str | None = "constrained"):

@@ -1,0 +1,33 @@
+"""Modules a job needs, imported beside its first stages (towerskel.core.preload)."""
+
+import subprocess
+import sys
+
+from towerskel.core.preload import preload
+
+
+def test_preload_imports_in_a_thread_and_ignores_what_fails():
+    t = preload("json.decoder", "towerskel_no_such_module_xyz", "colorsys")
+    t.join(30)
+    assert not t.is_alive()
+    assert "json.decoder" in sys.modules and "colorsys" in sys.modules  # past the failing one too
+    assert "towerskel_no_such_module_xyz" not in sys.modules
+
+
+def test_a_job_preloads_only_what_it_needs(tmp_path):
+    """A raw run with given parameters and no picture needs neither scipy.spatial nor matplotlib, and
+    loads neither (a preload of what a job does not need costs its import time)."""
+    code = (
+        "import sys, numpy as np\n"
+        "from towerskel.core.cloud import PointCloud\n"
+        "from towerskel.core.job import JobSpec, run_job\n"
+        "from towerskel.core.pipeline import PipelineParams\n"
+        "rng = np.random.default_rng(0)\n"
+        "t = rng.uniform(0, 3, 20000)\n"
+        "xyz = np.c_[np.zeros_like(t), np.zeros_like(t), t] + rng.normal(scale=0.01, size=(20000, 3))\n"
+        "run_job(JobSpec(cloud=PointCloud(xyz), params=PipelineParams(resolution=0.05, threshold=2)))\n"
+        "print(sorted(m for m in ('scipy.spatial', 'matplotlib.figure') if m in sys.modules))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().splitlines()[-1] == "[]"
