@@ -1,6 +1,6 @@
 """Evidence per member: how well the cloud backs each member of a lattice, and measured vs inferred.
 
-The cloud itself is the yardstick (issue 22): a member is *supported* when points lie within the
+The cloud itself is the yardstick: a member is *supported* when points lie within the
 tolerance ``tol`` of it along at least :data:`MEASURED_SHARE` (70 %) of its length; the *body coverage*
 is the share of the points in the lower half of the tower that lie within ``tol`` of some member.
 
@@ -444,7 +444,7 @@ def evidence_summary(lattice, ev: MemberEvidence, cov: dict, origin: np.ndarray,
         # the share of the lattice's length with points within tol, and of it in members found supported
         "length_supported_share": round(float((ev.support * L).sum() / total), 4) if total else None,
         "supported_members_length_share": round(float(L[supported].sum() / total), 4) if total else None,
-        # the measured members' length far from any point (the issue's '<= 3 % of the measured length')
+        # the measured members' length far from any point (a target: at most 3 % of the measured length)
         "measured_length_unsupported_share": round(float(((1 - ev.support) * L)[~inf].sum() / meas_len), 4)
         if meas_len else None,
         "longest_gap_m": round(float(ev.longest_gap.max()), 3) if lattice.n_edges else None,

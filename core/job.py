@@ -100,7 +100,9 @@ class JobSpec:
         file declares at least ``stream.STREAM_MIN_POINTS`` points.  A format that is not read in
         blocks (ascii PLY, COLMAP) is read whole, with a warning when streaming was asked for;
     units: the cloud file's length unit (``towerskel.core.units``), scaled to metres as it is read;
-        None: what a LAS/LAZ file's CRS declares, else metres.
+        None: what a LAS/LAZ file's CRS declares, else metres;
+    measured_only: the clean outputs (DXF, text, IFC, FE models, preview) hold the measured members only
+        (:func:`towerskel.core.evidence.measured_only`); the report still counts the inferred ones.
     """
 
     cloud: Any = None
@@ -118,6 +120,7 @@ class JobSpec:
     bim: Any = None
     stream: bool | None = None
     units: str | None = None
+    measured_only: bool = False
 
 
 @dataclass
@@ -282,6 +285,8 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
 
             result.quality = structure_quality(result.quality, result.clean)
 
+    if result.clean is not None and result.cloud is not None:  # every member's evidence in the points
+        stages.run("evidence", _attach_evidence, result)
     result.timings = stages.timings
     if not spec.outputs:
         result.report = build_report(spec, result)
@@ -323,7 +328,7 @@ def _write_bim(spec: JobSpec, result: JobResult, source: str) -> dict:
     cloud = result.cloud
     crs = cloud.crs if cloud is not None and cloud.crs else result.clean.meta.get("crs") or result.raw.meta.get("crs")
     title = cloud.source if cloud is not None and cloud.source else source
-    written, result.bim = write_bim_outputs(result.clean, outs, cloud=cloud, crs=crs, options=spec.bim,
+    written, result.bim = write_bim_outputs(_clean_output(spec, result), outs, cloud=cloud, crs=crs, options=spec.bim,
                                             title=os.path.basename(os.fspath(title)) if title else "")
     return {f"clean_{k}": p for k, p in written.items()}
 
@@ -391,7 +396,8 @@ def _write_lattices(spec: JobSpec, result: JobResult) -> dict:
     pdict = _run_params(result)
     source = os.fspath(spec.raw) if spec.raw is not None and not isinstance(spec.raw, Lattice) else ""
     written = {}
-    for kind, lattice, stage in (("", result.raw, "raw skeleton graph"), ("clean_", result.clean, "clean lattice")):
+    for kind, lattice, stage in (("", result.raw, "raw skeleton graph"),
+                                 ("clean_", _clean_output(spec, result), "clean lattice")):
         if lattice is None or (kind == "" and spec.raw is not None):
             continue
         if f"{kind}dxf" in spec.outputs:
@@ -410,7 +416,7 @@ def _write_preview(spec: JobSpec, result: JobResult):
     """Three views of the clean lattice (else the raw graph) over the thinned cloud."""
     from .plots import write_preview
 
-    lattice = result.clean if result.clean is not None else result.raw
+    lattice = _clean_output(spec, result) if result.clean is not None else result.raw
     name = os.path.basename(os.fspath(result.cloud.source)) if result.cloud is not None and result.cloud.source else ""
     return write_preview(spec.outputs["png"], lattice, result.cloud, title=name)
 
@@ -437,6 +443,8 @@ def build_report(spec: JobSpec, result: JobResult) -> dict:
     report["outputs"] = {k: os.fspath(p) for k, p in spec.outputs.items()}
     if result.quality is not None:
         report["quality"] = result.quality
+    if result.clean is not None and result.clean.meta.get("evidence"):
+        report["evidence"] = dict(result.clean.meta["evidence"], measured_only_outputs=bool(spec.measured_only))
     if result.bim is not None:
         report["bim"] = result.bim
     if result.auto is not None:
@@ -446,3 +454,43 @@ def build_report(spec: JobSpec, result: JobResult) -> dict:
     if spec.before_report is not None:
         report.update(spec.before_report(result))
     return json_safe(report)
+
+def _clean_output(spec: JobSpec, result: JobResult):
+    """The clean lattice the outputs hold: its measured members only with ``spec.measured_only``."""
+    if not spec.measured_only or result.clean is None:
+        return result.clean
+    from .evidence import measured_only
+
+    return measured_only(result.clean)
+
+
+def _attach_evidence(result: JobResult) -> None:
+    """The evidence of every member of the clean lattice (:func:`towerskel.core.evidence.attach_evidence`),
+    the tolerance from the automatic choice's measurements (measured on the cloud when the parameters were
+    given), on the points the lattice was made of (a sparse cloud's: its pylon class without the ground, as
+    the structure fit takes them; a dense cloud's: all, an even subset of a large one); the quality then
+    counts the inferred members apart (:func:`towerskel.core.quality.with_evidence`)."""
+    from .evidence import attach_evidence, measure_tolerance, tolerance_from_measurements
+    from .quality import with_evidence
+
+    cloud, clean = result.cloud, result.clean
+    meas = result.auto.measurements if result.auto is not None else None
+    if not (meas and meas.get("spacing")):
+        meas = measure_tolerance(cloud)[2]
+    pts = cloud
+    if meas.get("regime") == "sparse" and not cloud.is_sample:
+        try:  # the structure fit's points and their spacing (towerskel.core.sparse.fit.fitted_points)
+            from .sparse.fit import fitted_points
+
+            xyz, _, spacing = fitted_points(cloud)
+            pts = xyz + (cloud.offset - clean.offset)
+            meas = dict(meas, spacing=spacing) if spacing > 0 else meas
+        except (ImportError, ValueError):
+            pts = cloud
+    tol, how = tolerance_from_measurements(meas)
+    choice = clean.meta.get("lattice_choice") or {}
+    if choice.get("tolerance_m"):  # the sparse mode chose the lattice by the evidence: the same tolerance
+        tol = float(choice["tolerance_m"])
+        how = f"the tolerance the lattice was chosen with: {how}"
+    attach_evidence(clean, pts, tol, spacing=meas.get("spacing"), how=how)
+    result.quality = with_evidence(result.quality, clean)

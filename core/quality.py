@@ -127,3 +127,33 @@ def assess(raw, clean, resolution: float, rejected_points: int, points: int, aut
                                f"{100 * (q['noise_share'] or 0):.0f} % of the points were dropped as noise")
     q.update({"verdict": verdict, "verdict_text": text})
     return q
+
+
+def with_evidence(quality: dict | None, clean) -> dict | None:
+    """``quality`` with the clean lattice's evidence (:mod:`towerskel.core.evidence`, ``meta["evidence"]``):
+    the measured and inferred members counted apart (``measured_members``, ``inferred_members``,
+    ``inferred_by_origin``), the median support and the body coverage, and a sentence saying so appended to
+    the verdict's text -- inferred members are never mixed in silently with the measured ones."""
+    ev = (clean.meta.get("evidence") if clean is not None else None) or {}
+    if quality is None or not ev:
+        return quality
+    q = dict(quality)
+    inferred = {o: n for o, n in ev.get("origins", {}).items() if o != "measured"}
+    n_inf, n_all = ev["inferred"]["count"], ev["members"]
+    q.update({"measured_members": ev["measured"]["count"], "inferred_members": n_inf,
+              "inferred_by_origin": inferred, "inferred_length_m": ev["inferred"]["length_m"],
+              "median_support": ev.get("median_support"), "body_coverage": ev.get("body_coverage"),
+              "evidence_tolerance_m": ev.get("tolerance_m")})
+    bc = ev.get("body_coverage")
+    cover = f"; {100 * bc:.0f} % of the lower body's points lie on a member" if bc is not None else ""
+    if n_inf:
+        why = ", ".join(f"{n} {o}" for o, n in sorted(inferred.items(), key=lambda kv: -kv[1]))
+        hand = ", or a modeller added them" if "hand" in inferred else ""
+        text = (f"{n_inf} of {n_all} members are inferred ({why}: points within {ev['tolerance_m']:.2f} m along "
+                f"less than {100 * ev['measured_share']:.0f} % of their length{hand}), drawn apart (own layer and "
+                f"colour): check them{cover}")
+    else:
+        text = f"every member is backed by the points (within {ev['tolerance_m']:.2f} m){cover}"
+    q["evidence_text"] = text
+    q["verdict_text"] = f"{q.get('verdict_text', '')}. Evidence: {text}".lstrip(". ")
+    return q

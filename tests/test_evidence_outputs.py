@@ -235,3 +235,69 @@ def test_ifc_evidence_property_set_read_back(tmp_path, schema):
     assert np.array_equal(np.isnan(back.edge_attrs["residual"]), np.isnan(lat.edge_attrs["residual"]))
     assert back.edge_attrs["support_points"].tolist() == lat.edge_attrs["support_points"].tolist()
     assert validate_ifc(path) == []
+
+
+# ------------------------------------------------------------------------------------ the job
+def test_job_report_and_outputs_hold_the_evidence(tmp_path):
+    """A small dense tower: every clean member's evidence computed in the job, in its report (summary), its
+    quality (measured and inferred counted apart), its text and DXF outputs and its timings."""
+    from towerskel.core.job import JobSpec, output_paths, run_job
+    from towerskel.core.synthetic import default_tower
+
+    cloud, _ = default_tower(n_points=150_000, seed=0)
+    paths = output_paths(tmp_path, "t", ["txt", "dxf", "json"], clean=True)
+    job = run_job(JobSpec(cloud=cloud, clean=True, outputs=paths))
+    ev = job.report["evidence"]
+    assert set(EVIDENCE_KEYS) <= set(job.clean.edge_attrs)
+    assert ev["members"] == job.clean.n_edges and ev["measured_only_outputs"] is False
+    assert 0.05 <= ev["tolerance_m"] <= 0.15 and "spacing" in ev["tolerance_how"]
+    assert ev["median_support"] >= 0.95 and ev["body_coverage"] >= 0.8
+    assert ev["measured"]["count"] + ev["inferred"]["count"] == job.clean.n_edges
+    q = job.quality
+    assert q["measured_members"] == ev["measured"]["count"] and q["inferred_members"] == ev["inferred"]["count"]
+    assert "Evidence: " in q["verdict_text"] and q["median_support"] == ev["median_support"]
+    assert "evidence" in job.timings
+    import json
+
+    on_disk = json.loads(paths["json"].read_text())
+    assert on_disk["evidence"]["median_support"] == ev["median_support"]
+    txt = read_lattice_text(paths["clean_txt"])
+    _same_attrs(job.clean, txt)
+    assert dxf.read_dxf(paths["clean_dxf"]).edge_attrs["origin"].tolist() == job.clean.edge_attrs["origin"].tolist()
+
+
+def test_job_measured_only_outputs_and_the_report_counts_the_rest(tmp_path, capsys):
+    """An airborne pylon (shadowed side, members the points do not back): --measured-only writes the measured
+    members only; the report still counts the inferred ones; the default writes them on their own layers."""
+    from towerskel.core.cli import main
+    from towerskel.core.job import JobSpec, output_paths, run_job
+    from towerskel.core.synthetic.pylons import CLASS_PYLON, sample_pylon
+
+    cloud, _, _ = sample_pylon("donau", 0)
+    keep = cloud.classification == CLASS_PYLON
+    from towerskel.core.cloud import PointCloud
+
+    pylon = PointCloud(cloud.xyz[keep], offset=cloud.offset, classification=cloud.classification[keep])
+    runs = {}
+    for mo in (False, True):
+        paths = output_paths(tmp_path / str(mo), "p", ["txt", "dxf", "json"], clean=True)
+        runs[mo] = (run_job(JobSpec(cloud=pylon, clean=True, outputs=paths, measured_only=mo)), paths)
+    job, paths = runs[False]
+    n_inf = job.report["evidence"]["inferred"]["count"]
+    assert n_inf >= 1 and job.quality["inferred_members"] == n_inf
+    assert sum(job.quality["inferred_by_origin"].values()) == n_inf
+    full = read_lattice_text(paths["clean_txt"])
+    assert full.n_edges == job.clean.n_edges and inferred_mask(full).sum() == n_inf
+    layers = set(dxf.read_dxf(paths["clean_dxf"]).edge_class)
+    assert layers  # classes read back from the inferred layers too
+    job_m, paths_m = runs[True]
+    only = read_lattice_text(paths_m["clean_txt"])
+    assert only.n_edges == job_m.clean.n_edges - job_m.report["evidence"]["inferred"]["count"]
+    assert set(only.edge_attrs["origin"]) == {"measured"}
+    assert only.meta["measured_only"]["inferred_members_left_out"] == job_m.report["evidence"]["inferred"]["count"]
+    assert job_m.report["evidence"]["measured_only_outputs"] is True
+    back = dxf.read_dxf(paths_m["clean_dxf"])
+    assert back.n_edges == only.n_edges and not inferred_mask(back).any()
+    # the command line: --measured-only needs --clean
+    assert main(["run", str(paths["clean_txt"]), "--measured-only", "-o", str(tmp_path / "x")]) == 2
+    assert "--measured-only chooses the clean lattice's members: add --clean" in capsys.readouterr().err

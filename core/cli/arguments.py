@@ -132,6 +132,13 @@ def add_pipeline_arguments(parser, resolution_default="auto", threshold_default=
                    help="prune branches ending in an end node that are at most N voxels long (default 0: keep all)")
 
 
+def add_measured_only_argument(parser) -> None:
+    parser.add_argument("--measured-only", action="store_true",
+                        help="write only the measured members to the clean outputs (DXF, text, IFC, FE models, "
+                             "preview): leave out those the points do not back (placed by symmetry, a template or "
+                             "a bridge, or unsupported); the report still counts them")
+
+
 def add_format_arguments(parser) -> None:
     parser.add_argument("--formats", metavar="FMT", nargs="+", choices=FORMATS + CLEAN_FORMATS, default=list(FORMATS),
                         help="outputs to write: dxf (CAD, metres, real-world coordinates), txt (TowerSkel lattice "

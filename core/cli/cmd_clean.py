@@ -81,6 +81,7 @@ def add_arguments(parser) -> None:
     for flag, dest in _SWITCHES:
         s.add_argument(flag, dest=dest, action="store_false", default=True, help=f"turn off: {dest.replace('_', ' ')}")
     parser.add_argument("--formats", nargs="+", choices=("txt", "dxf"), default=["txt", "dxf"], help="outputs (default both)")
+    arguments.add_measured_only_argument(parser)
     arguments.add_output_arguments(parser, "<name>_towerskel")
     arguments.add_quiet_argument(parser)
 
@@ -122,7 +123,7 @@ def run(args) -> int:
                    params=params, clean=True, clean_params=cp, outputs=paths, force=args.force,
                    min_part_extent=None if args.raw else arguments.min_part(args),
                    protect=tuple(p for p in (args.cloud, args.raw, args.fit_cloud) if p), stream=args.stream,
-                   units=args.units)
+                   units=args.units, measured_only=args.measured_only)
     t_start = time.perf_counter()
     with arguments.make_progress(args) as progress:
         job = run_job(spec, progress)

@@ -56,6 +56,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--clean", action="store_true",
                         help="also build the clean lattice (straight, classified members between joints)")
     arguments.add_format_arguments(parser)
+    arguments.add_measured_only_argument(parser)
     arguments.add_bim_arguments(parser)
     arguments.add_output_arguments(parser, "./<cloud name>_towerskel")
     arguments.add_plots_argument(parser, "the preview image <name>_preview.png")
@@ -71,6 +72,8 @@ def run(args) -> int:
     if bim and not args.clean:
         raise ParameterError(f"--formats {' '.join(bim)} write models of the clean lattice: add --clean")
     bim_options = arguments.bim_options(args) if bim else None
+    if args.measured_only and not args.clean:
+        raise ParameterError("--measured-only chooses the clean lattice's members: add --clean")
     params = arguments.pipeline_params(args)
     min_part = arguments.min_part(args)
     arguments.check_cloud_path(args.cloud)
@@ -79,7 +82,7 @@ def run(args) -> int:
     paths = output_paths(outdir, arguments.cloud_stem(args.cloud), formats, clean=args.clean)
     spec = JobSpec(cloud=args.cloud, classes=args.classes, params=params, clean=args.clean, outputs=paths,
                    force=args.force, protect=(args.cloud,), min_part_extent=min_part, bim=bim_options,
-                   stream=args.stream, units=args.units)
+                   stream=args.stream, units=args.units, measured_only=args.measured_only)
     with arguments.make_progress(args) as progress:
         job = run_job(spec, progress)
     summary.warn_cloud(job.cloud)
