@@ -301,3 +301,30 @@ def test_job_measured_only_outputs_and_the_report_counts_the_rest(tmp_path, caps
     # the command line: --measured-only needs --clean
     assert main(["run", str(paths["clean_txt"]), "--measured-only", "-o", str(tmp_path / "x")]) == 2
     assert "--measured-only chooses the clean lattice's members: add --clean" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------------------------ the preview
+def test_preview_draws_inferred_members_apart(tmp_path, monkeypatch):
+    from PIL import Image
+
+    from towerskel.core.cloud import PointCloud
+    from towerskel.core.plots import preview
+
+    figs = []
+    save = preview.save_png
+    monkeypatch.setattr(preview, "save_png", lambda fig, path: (figs.append(fig), save(fig, path))[1])
+    lat = evidence_lattice()
+    cloud = PointCloud(_cloud_along(lat, skip=(7, 16)), offset=OFFSET)
+    amber = np.array([int(preview.INFERRED_COLOUR[i:i + 2], 16) for i in (1, 3, 5)])
+
+    def amber_pixels(path):
+        img = np.asarray(Image.open(path).convert("RGB")).astype(int)
+        return int((np.abs(img - amber).max(axis=2) <= 30).sum())
+
+    assert amber_pixels(preview.write_preview(tmp_path / "a.png", lat, cloud)) > 100
+    labels = [t.get_text() for t in figs[-1].legends[0].get_texts()]
+    assert "inferred (2: 1 symmetry, 1 unsupported)" in labels
+    assert "leg (7)" in labels and "horizontal (11)" in labels  # the measured members of each class
+    plain = Lattice(lat.nodes, lat.edges, offset=lat.offset, edge_class=lat.edge_class)
+    assert amber_pixels(preview.write_preview(tmp_path / "b.png", plain, cloud)) < 20
+    assert not any(t.get_text().startswith("inferred") for t in figs[-1].legends[0].get_texts())

@@ -65,8 +65,9 @@ class Views:
                        zorder=1)
         return step
 
-    def segments(self, seg: np.ndarray, colour, width: float, zorder: int = 3, alpha: float = 1.0) -> None:
-        """Draw (n, 2, 3) global segments in every view."""
+    def segments(self, seg: np.ndarray, colour, width: float, zorder: int = 3, alpha: float = 1.0,
+                 linestyle="solid") -> None:
+        """Draw (n, 2, 3) global segments in every view (``linestyle``: matplotlib's, e.g. ``(0, (4, 2))``)."""
         if not len(seg):
             return
         from matplotlib.collections import LineCollection
@@ -74,7 +75,7 @@ class Views:
         s = seg - self.origin
         for ax, (_, h, v) in zip(self.axes, VIEWS):
             ax.add_collection(LineCollection(s[:, :, [h, v]], colors=colour, linewidths=width, zorder=zorder,
-                                             alpha=alpha, capstyle="round"))
+                                             alpha=alpha, capstyle="round", linestyles=linestyle))
 
     def points(self, xyz_global: np.ndarray, colour, size: float, zorder: int = 4) -> None:
         if not len(xyz_global):
