@@ -273,3 +273,188 @@ def inspection_truth(lat: Lattice, spec, antennas: list | None = None, bow_info=
                       "depth_m": spec.antenna_size[2]})
     truth["antennas"] = items
     return truth
+
+
+# ------------------------------------------------------------------ changes between two surveys
+#
+# A later survey of the same tower is generated from a changed copy of the earlier truth:
+# :func:`plant_changes` applies a list of changes and records them (``meta["planted_changes"]``, global
+# frame) for the comparison's tests and benchmark (towerskel.core.compare).  Members are named by their
+# index in the truth's edges (:func:`find_member` picks one by class and length); appliances by their id in
+# ``meta["appliances"]`` (the records of :mod:`.appliances`, whose bodies the sampled cloud follows).
+#
+# * ``{"kind": "bow", "member": k, "rise_m": 0.02, "turn_deg": 0}`` -- member ``k`` split into
+#   :data:`BOW_SEGMENTS` members along a parabola rising to ``rise_m`` at mid-member, perpendicular to it,
+#   outward from the tower's axis (turned by ``turn_deg`` about the member);
+# * ``{"kind": "missing", "member": k}`` -- member ``k`` taken out (the cloud then shows no points there);
+# * ``{"kind": "move", "appliance": id, "delta": (dx, dy, dz)}`` -- an appliance moved (m, global axes);
+# * ``{"kind": "turn", "appliance": id, "azimuth_deg": a, "tilt_deg": t}`` -- re-aimed / re-tilted;
+# * ``{"kind": "add", "record": ApplianceRecord or its dict}`` -- an appliance added (global frame);
+# * ``{"kind": "remove", "appliance": id}`` -- an appliance taken away.
+
+PLANTED_KINDS = ("bow", "missing", "move", "turn", "add", "remove")
+
+
+def find_member(truth: Lattice, cls: str, length_m: float | None = None, z_m: float | None = None) -> int:
+    """The index of a member of class ``cls`` of ``truth``: the one whose length is nearest ``length_m``
+    (and, among equals, whose mid-point height above the lowest node is nearest ``z_m``)."""
+    classes = np.asarray(truth.edge_class, dtype=object)
+    cand = np.flatnonzero(classes == cls)
+    if len(cand) == 0:
+        raise ParameterError(f"the tower has no member of class {cls!r}")
+    L = truth.edge_lengths()[cand]
+    z = 0.5 * (truth.nodes[truth.edges[cand, 0], 2] + truth.nodes[truth.edges[cand, 1], 2]) - truth.nodes[:, 2].min()
+    cost = (np.abs(L - length_m) if length_m is not None else 0.0) * 1000.0 + \
+           (np.abs(z - z_m) if z_m is not None else 0.0)
+    return int(cand[np.argmin(cost + 1e-9 * np.arange(len(cand)))])
+
+
+def _member_meta(truth: Lattice, keep: np.ndarray, extra_src: list) -> dict:
+    """The truth's meta with its per-member lists taken for the edges ``keep`` then ``extra_src``."""
+    from .tower import MEMBER_META_KEYS
+
+    meta = dict(truth.meta)
+    src = list(np.flatnonzero(keep)) + list(extra_src)
+    for key in MEMBER_META_KEYS:
+        if key in meta and len(meta[key]) == truth.n_edges:
+            meta[key] = [meta[key][k] for k in src]
+    return meta
+
+
+def _node_kinds(nodes, edges, classes) -> np.ndarray:
+    from ..lattice import NODE_END, NODE_JOINT, NODE_OTHER
+    from .tower import STRUCTURAL_CLASSES
+
+    structural = np.isin(np.array(classes, dtype=object), STRUCTURAL_CLASSES)
+    sdeg = np.bincount(edges[structural].ravel(), minlength=len(nodes))
+    deg = np.bincount(edges.ravel(), minlength=len(nodes))
+    return np.where(sdeg >= 3, NODE_JOINT, np.where(deg == 1, NODE_END, NODE_OTHER)).astype(np.int8)
+
+
+def _check_member(truth: Lattice, k) -> int:
+    if isinstance(k, bool) or int(k) != k or not 0 <= int(k) < truth.n_edges:
+        raise ParameterError(f"member must be an edge index 0-{truth.n_edges - 1} of the truth, got {k!r}")
+    return int(k)
+
+
+def _bow_direction(truth: Lattice, k: int, turn_deg: float) -> np.ndarray:
+    a, b = truth.nodes[truth.edges[k]]
+    u = (b - a) / np.linalg.norm(b - a)
+    axis = np.asarray(truth.meta.get("axis", (0.0, 0.0, 1.0)), dtype=np.float64)
+    mid = 0.5 * (a + b)
+    out = mid - (mid @ axis) * axis  # from the tower's axis (the base centre is the local origin)
+    out = out - (out @ u) * u
+    if np.linalg.norm(out) < 1e-6:  # a member through the axis (a plan brace): bow it upward
+        out = axis - (axis @ u) * u
+    out /= np.linalg.norm(out)
+    th = math.radians(turn_deg)
+    return math.cos(th) * out + math.sin(th) * np.cross(u, out)
+
+
+def _plant_bow(truth: Lattice, k: int, rise: float, turn_deg: float) -> tuple[Lattice, dict]:
+    if not 0 < rise <= 1:
+        raise ParameterError(f"a planted bow's rise must lie in (0, 1] m, got {rise:g}")
+    a, b = (int(v) for v in truth.edges[k])
+    out = _bow_direction(truth, k, turn_deg)
+    pa, pb = truth.nodes[a], truth.nodes[b]
+    t = np.arange(1, BOW_SEGMENTS) / BOW_SEGMENTS
+    inner = pa + np.outer(t, pb - pa) + rise * (4 * t * (1 - t))[:, None] * out
+    nodes = np.vstack([truth.nodes, inner])
+    ids = [a] + list(range(truth.n_nodes, truth.n_nodes + len(inner))) + [b]
+    keep = np.ones(truth.n_edges, dtype=bool)
+    keep[k] = False
+    new = np.array(list(zip(ids[:-1], ids[1:])), dtype=np.int64)
+    edges = np.vstack([truth.edges[keep], new])
+    classes = [c for c, kk in zip(truth.edge_class, keep) if kk] + [truth.edge_class[k]] * len(new)
+    meta = _member_meta(truth, keep, [k] * len(new))
+    lat = Lattice(nodes, edges, offset=truth.offset.copy(), node_kind=_node_kinds(nodes, edges, classes),
+                  edge_class=classes, meta=meta)
+    rec = {"kind": "bow", "class": truth.edge_class[k], "rise_m": float(rise), "length_m": float(np.linalg.norm(pb - pa)),
+           "from": (pa + truth.offset).tolist(), "to": (pb + truth.offset).tolist(), "direction": out.tolist()}
+    return lat, rec
+
+
+def _plant_missing(truth: Lattice, k: int) -> tuple[Lattice, dict]:
+    keep = np.ones(truth.n_edges, dtype=bool)
+    keep[k] = False
+    a, b = truth.nodes[truth.edges[k]]
+    edges = truth.edges[keep]
+    classes = [c for c, kk in zip(truth.edge_class, keep) if kk]
+    lat = Lattice(truth.nodes.copy(), edges, offset=truth.offset.copy(),
+                  node_kind=_node_kinds(truth.nodes, edges, classes), edge_class=classes,
+                  meta=_member_meta(truth, keep, []))
+    rec = {"kind": "missing", "class": truth.edge_class[k], "length_m": float(np.linalg.norm(b - a)),
+           "from": (a + truth.offset).tolist(), "to": (b + truth.offset).tolist()}
+    return lat, rec
+
+
+def plant_changes(truth: Lattice, changes) -> Lattice:
+    """A copy of ``truth`` with ``changes`` made (see the section's comment); ``meta["planted_changes"]``
+    lists what was made, in the global frame.  Member indices refer to ``truth`` as given (they are applied
+    from the highest index down, so one change does not renumber another's member)."""
+    from . import appliances as app
+
+    changes = [dict(c) for c in changes]
+    for c in changes:
+        if c.get("kind") not in PLANTED_KINDS:
+            raise ParameterError(f"unknown planted change {c.get('kind')!r}; choose from {', '.join(PLANTED_KINDS)}")
+    lat = Lattice(truth.nodes.copy(), truth.edges.copy(), offset=truth.offset.copy(), node_kind=truth.node_kind.copy(),
+                  edge_class=list(truth.edge_class), meta=dict(truth.meta))
+    if "appliances" in lat.meta:
+        lat.meta["appliances"] = [dict(d) for d in lat.meta["appliances"]]
+    records = list(lat.meta.get("planted_changes", []))
+    member_changes = [c for c in changes if c["kind"] in ("bow", "missing")]
+    for c in member_changes:
+        c["member"] = _check_member(truth, c.get("member"))
+    if len({c["member"] for c in member_changes}) < len(member_changes):
+        raise ParameterError("two planted changes name the same member")
+    for c in sorted(member_changes, key=lambda c: -c["member"]):
+        if c["kind"] == "bow":
+            lat, rec = _plant_bow(lat, c["member"], float(c.get("rise_m", 0.02)), float(c.get("turn_deg", 0.0)))
+        else:
+            lat, rec = _plant_missing(lat, c["member"])
+        rec["member"] = c["member"]
+        records.append(rec)
+    for c in changes:
+        if c["kind"] in ("bow", "missing"):
+            continue
+        if c["kind"] != "add" and "appliances" not in lat.meta:
+            lat.meta["appliances"] = [r.to_dict() for r in app.appliance_records(lat)]
+        if c["kind"] == "move":
+            before = _appliance(lat, c["appliance"])
+            app.move_appliance(lat, c["appliance"], c["delta"])
+            records.append({"kind": "move", "appliance": c["appliance"], "type": before["type"],
+                            "delta": [float(v) for v in c["delta"]], "from": list(before["centre"]),
+                            "to": list(_appliance(lat, c["appliance"])["centre"])})
+        elif c["kind"] == "turn":
+            before = _appliance(lat, c["appliance"])
+            app.turn_appliance(lat, c["appliance"], float(c.get("azimuth_deg", 0.0)), float(c.get("tilt_deg", 0.0)))
+            after = _appliance(lat, c["appliance"])
+            records.append({"kind": "turn", "appliance": c["appliance"], "type": before["type"],
+                            "azimuth_deg": float(c.get("azimuth_deg", 0.0)), "tilt_deg": float(c.get("tilt_deg", 0.0)),
+                            "at": list(after["centre"]), "azimuth_before_deg": before.get("azimuth_deg"),
+                            "azimuth_after_deg": after.get("azimuth_deg"), "tilt_before_deg": before.get("tilt_deg"),
+                            "tilt_after_deg": after.get("tilt_deg")})
+        elif c["kind"] == "add":
+            from ..inventory.record import ApplianceRecord
+
+            rec = c["record"] if isinstance(c["record"], ApplianceRecord) else ApplianceRecord.from_dict(c["record"])
+            if "appliances" not in lat.meta:
+                lat.meta["appliances"] = [r.to_dict() for r in app.appliance_records(lat)]
+            ident = app.add_appliance(lat, rec)
+            records.append({"kind": "add", "appliance": ident, "type": rec.type, "at": list(rec.centre)})
+        else:
+            before = _appliance(lat, c["appliance"])
+            app.remove_appliance(lat, c["appliance"])
+            records.append({"kind": "remove", "appliance": c["appliance"], "type": before["type"],
+                            "at": list(before["centre"])})
+    lat.meta["planted_changes"] = records
+    lat.validate()
+    return lat
+
+
+def _appliance(truth: Lattice, ident: str) -> dict:
+    for d in truth.meta.get("appliances", []):
+        if d.get("id") == ident:
+            return d
+    raise ParameterError(f"no appliance {ident!r} in the truth")

@@ -1,0 +1,151 @@
+"""``towerskel compare``: what changed on a tower between two surveys (members and appliances)."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from . import arguments, summary
+
+NAME = "compare"
+HELP = "change between two surveys: members missing, added, displaced or bent; appliances added, removed, moved, " \
+       "re-aimed or re-tilted"
+ORDER = 18
+DESCRIPTION = """\
+Compare two surveys of one tower, the earlier SURVEY_A and the later SURVEY_B.
+Each is a point cloud (the job runs on it: the clean lattice, parameters
+automatic unless -r/-t are given), a clean lattice (.txt / .dxf) with its cloud
+(--cloud-a / --cloud-b, else the cloud its header names), or a folder: a run's
+output folder, or an earlier comparison's (its later survey, with the member
+ids that comparison gave: a third survey matches the same ids).
+
+The later survey is aligned on the earlier one by their georeference, then by a
+rigid fit of the two lattices' joints (robust to what changed; the residual and
+the transform's uncertainty are reported).  Members are matched by geometry
+and keep stable ids; both clouds are measured against every member (coverage,
+centreline, bow, each with its standard error).  Reported: members missing,
+added, displaced or bent beyond their level of detection (k standard errors, k
+from the number of members so that a whole comparison of an unchanged tower
+reports a false change with probability --alpha; a bow also at least
+length/--min-bow-ratio), and appliances added, removed, moved, re-aimed or
+re-tilted likewise.
+
+Writes into DIR (default ./<A>_vs_<B>/): NAME.json (everything), NAME_changes.csv
+(one row per change), NAME_changes.txt and .dxf (the members as a lattice with
+their ids and changes; DXF layers CHANGE_MISSING, CHANGE_ADDED,
+CHANGE_DISPLACED, CHANGE_BENT, CHANGE_NONE, NOT_MEASURED and APPLIANCE_*),
+<survey>_members.txt (each survey's lattice with the member ids),
+<survey>_appliances.json and NAME.html (the report with before/after views).
+Exit status 0 when nothing changed, 1 when changes were found, 2 on bad input.
+
+examples:
+  towerskel compare survey2024.laz survey2026.laz -o tower12_changes
+  towerskel compare run2024/ survey2026.laz                   an earlier run's output folder
+  towerskel compare tower12_changes/ survey2028.laz           the third survey, the same member ids
+  towerskel compare a_clean.txt b.ply --cloud-a a.ply --georef-accuracy 0.05
+"""
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("earlier", metavar="SURVEY_A", help="the earlier survey: a cloud, a clean lattice or a folder")
+    parser.add_argument("later", metavar="SURVEY_B", help="the later survey: a cloud, a clean lattice or a folder")
+    parser.add_argument("--cloud-a", metavar="CLOUD", help="the cloud of SURVEY_A when it is a lattice")
+    parser.add_argument("--cloud-b", metavar="CLOUD", help="the cloud of SURVEY_B when it is a lattice")
+    g = parser.add_argument_group("comparison")
+    g.add_argument("--georef-accuracy", metavar="M", type=arguments.number, default=0.1,
+                   help="the surveys' stated georeference accuracy, metres (default 0.1): the joints are first "
+                        "paired within 3x it")
+    g.add_argument("--fit", choices=("rigid", "similarity"), default="rigid",
+                   help="the structural alignment: rigid (default) or similarity (also a scale, for photogrammetry "
+                        "without ground control)")
+    g.add_argument("--alpha", metavar="P", type=arguments.number, default=0.01,
+                   help="probability of a false change in a whole comparison of an unchanged tower (default 0.01): "
+                        "sets the detection level")
+    g.add_argument("--min-bow-ratio", metavar="N", type=arguments.number, default=1000.0,
+                   help="a bow change under length/N is never reported (default 1000: the straightness tolerance "
+                        "of steel members; 0: any significant one)")
+    g.add_argument("--min-displacement", metavar="M", type=arguments.number, default=0.0,
+                   help="a displacement under M metres is never reported (default 0: any significant one)")
+    g.add_argument("--radius", metavar="M", type=arguments.number,
+                   help="measuring radius about each member, metres (default 3 voxels of the run's resolution)")
+    g.add_argument("--no-appliances", dest="appliances", action="store_false",
+                   help="compare the members only")
+    g.add_argument("--no-html", dest="html", action="store_false", help="no HTML report (it needs matplotlib)")
+    parser.add_argument("--classes", metavar="CODE", type=int, nargs="+", help="keep only these LAS classification codes")
+    arguments.add_units_argument(parser)
+    arguments.add_pipeline_arguments(parser)
+    parser.add_argument("--name", metavar="NAME", default="compare", help="file name stem of the outputs (default compare)")
+    arguments.add_output_arguments(parser, "./<A>_vs_<B>")
+    arguments.add_quiet_argument(parser)
+
+
+def run(args) -> int:
+    from ..compare import CompareParams, SurveyOptions, compare_surveys, output_paths, write_outputs
+    from ..compare.survey import survey_name
+    from ..export.outputs import OutputSet
+
+    params = arguments.pipeline_params(args)
+    cp = CompareParams(georef_accuracy=args.georef_accuracy, fit=args.fit, alpha=args.alpha,
+                       min_bow_ratio=args.min_bow_ratio, min_displacement=args.min_displacement, radius=args.radius,
+                       appliances=args.appliances,
+                       survey=SurveyOptions(resolution=params.resolution, threshold=params.threshold,
+                                            min_branch_length=params.min_branch_length,
+                                            min_part_extent=arguments.min_part(args), classes=args.classes,
+                                            units=args.units, stream=args.stream)).validate()
+    for p in (args.earlier, args.later, args.cloud_a, args.cloud_b):
+        if p:
+            arguments.check_cloud_path(p)
+    if args.html:
+        from ..survey.plots import require_matplotlib
+
+        require_matplotlib()
+    na, nb = survey_name(args.earlier), survey_name(args.later)
+    if na == nb:
+        na, nb = f"{na}_earlier", f"{nb}_later"
+    outdir = Path(args.outdir) if args.outdir else Path(f"{na}_vs_{nb}")
+    protect = tuple(p for p in (args.earlier, args.later, args.cloud_a, args.cloud_b) if p)
+    paths = output_paths(outdir, args.name, na, nb, html=args.html)
+    outputs = OutputSet(paths.values(), force=args.force, protect=protect)
+    outputs.check()  # before any work
+    t0 = time.perf_counter()
+    with arguments.make_progress(args) as progress:
+        cmp = compare_surveys(args.earlier, args.later, cp, cloud_a=args.cloud_a, cloud_b=args.cloud_b,
+                              progress=progress)
+        cmp.earlier.name, cmp.later.name = na, nb
+        outputs.prepare()
+        try:
+            progress("write", 0.0)
+            t1 = time.perf_counter()
+            written = write_outputs(cmp, paths, figures=args.html)
+            cmp.seconds["write"] = round(time.perf_counter() - t1, 3)
+            progress("write", 1.0)
+        finally:
+            outputs.record([p for p in paths.values() if Path(p).exists()])
+    _print(cmp)
+    for p in written.values():
+        summary.out(f"wrote {p}")
+    summary.out(f"done in {time.perf_counter() - t0:.1f} s")
+    return 1 if cmp.changes else 0
+
+
+def _print(cmp) -> None:
+    rep = cmp.report
+    al = rep["alignment"]
+    for tag in ("earlier", "later"):
+        s = getattr(cmp, tag)
+        if s.job is not None:
+            summary.warn_cloud(s.cloud)
+        summary.out(f"{tag}: {s.source} ({s.cloud.n_total:,} points, {s.lattice.n_edges} members)")
+    summary.out(f"aligned on {al['joint_pairs']} joint pairs: residual RMS {100 * al['residual_rms_m']:.2f} ± "
+                f"{100 * al['residual_rms_sigma_m']:.2f} cm; georeferences differed by "
+                f"{100 * al['georeference_difference_m']:.1f} cm, rotation {al['rotation_deg']:.3f}°")
+    for n in rep.get("notes", []):
+        summary.warn(n)
+    t = rep["thresholds"]
+    summary.out(f"detection level {t['detection_sigmas']:.2f} standard errors (false-change probability "
+                f"{t['alpha']:g} for the whole comparison)")
+    for c in rep["changes"]:
+        val = "" if c["value"] is None else (f" {100 * c['value']:.1f} ± {100 * c['sigma']:.1f} cm" if c["unit"] == "m"
+                                             else f" {c['value']:+.2f} ± {c['sigma']:.2f}°")
+        summary.out(f"  {c['kind']}: {c['what']} {c['id']} ({c['class']}){val}")
+    summary.out(rep["summary"]["verdict"])

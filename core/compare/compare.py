@@ -1,0 +1,200 @@
+"""``compare_surveys``: what changed on a tower between two surveys (see docs/compare.md).
+
+1. Each survey is loaded (:mod:`.survey`): a cloud runs through the one job
+   (:func:`towerskel.core.job.run_job`, the clean lattice), a lattice is read
+   with its cloud.
+2. The later survey is aligned on the earlier one (:mod:`.align`): by the
+   georeference, then on the structure's joints.
+3. The members of both lattices become one model with stable ids, and both
+   clouds are measured against it (:mod:`.members`, :mod:`.evidence`).
+4. Members missing, added, displaced or bent are decided from those
+   measurements and their errors; appliances added, removed, moved, re-aimed
+   or re-tilted likewise (:mod:`.appliances`).
+
+The result (:class:`Comparison`) holds everything the outputs need
+(:mod:`.outputs`: JSON, CSV, the change lattice as text and DXF, each
+survey's lattice with its ids, the HTML report).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ParameterError
+from .survey import Survey, SurveyOptions, load_survey
+
+#: the measuring radius about a member is this many voxels of the run's resolution ...
+RADIUS_VOXELS = 3.0
+#: ... or this (m) when the resolution is not known
+DEFAULT_RADIUS_M = 0.15
+#: a later survey whose georeference differs from the earlier one's by more than this many stated accuracies
+#: (after the structural fit) gets a warning
+GEOREF_WARN_FACTOR = 3.0
+
+
+@dataclass
+class CompareParams:
+    """The comparison's settings (every threshold follows from the measurements' errors; see docs/compare.md).
+
+    georef_accuracy: the surveys' stated georeference accuracy (m): the first joint gate is 3x it;
+    fit: ``rigid`` (default) or ``similarity`` (also a scale: photogrammetry without control);
+    min_bow_ratio: a bow change under ``length / min_bow_ratio`` is never reported (the straightness
+        tolerance of steel members, L/1000); 0 reports any significant one;
+    min_displacement: a displacement under this (m) is never reported (default 0: any significant one);
+    alpha: the false-change probability of a whole comparison the detection level is set for;
+    appliances: also compare the appliances;
+    radius: the measuring radius about a member (m); None: 3 voxels of the run's resolution;
+    survey: how the clouds are read and run (resolution, threshold, classes, units, ...).
+    """
+
+    georef_accuracy: float = 0.1
+    fit: str = "rigid"
+    min_bow_ratio: float = 1000.0
+    min_displacement: float = 0.0
+    alpha: float = 0.01
+    appliances: bool = True
+    radius: float | None = None
+    survey: SurveyOptions = field(default_factory=SurveyOptions)
+
+    def validate(self) -> "CompareParams":
+        if not (np.isfinite(self.georef_accuracy) and 0 < self.georef_accuracy <= 100):
+            raise ParameterError(f"--georef-accuracy must be a length in (0, 100] m, got {self.georef_accuracy:g}")
+        if self.fit not in ("rigid", "similarity"):
+            raise ParameterError(f"--fit must be rigid or similarity, not {self.fit!r}")
+        if not (np.isfinite(self.min_bow_ratio) and self.min_bow_ratio >= 0):
+            raise ParameterError(f"--min-bow-ratio must be 0 or more, got {self.min_bow_ratio:g}")
+        if not (np.isfinite(self.min_displacement) and self.min_displacement >= 0):
+            raise ParameterError(f"--min-displacement must be a length >= 0 m, got {self.min_displacement:g}")
+        if not 0 < self.alpha < 1:
+            raise ParameterError(f"--alpha must lie strictly between 0 and 1, got {self.alpha:g}")
+        if self.radius is not None and not (np.isfinite(self.radius) and 0.01 <= self.radius <= 2.0):
+            raise ParameterError(f"--radius must lie in [0.01, 2] m, got {self.radius:g}")
+        return self
+
+
+@dataclass
+class Comparison:
+    earlier: Survey
+    later: Survey
+    alignment: object
+    model: object
+    members: object
+    appliances: dict
+    offset: np.ndarray
+    params: CompareParams
+    radius: float
+    later_edge_model: np.ndarray  # per later edge: its model member, -1 for none
+    seconds: dict = field(default_factory=dict)
+    notes: list = field(default_factory=list)
+    report: dict = field(default_factory=dict)
+    appliance_records: dict = field(default_factory=dict)  # "earlier" / "later": records with stable ids
+
+    @property
+    def changes(self) -> list:
+        return self.report.get("changes", [])
+
+
+def _stage(progress, name, fraction):
+    if progress is not None:
+        progress(name, fraction)
+
+
+def compare_surveys(earlier, later, params: CompareParams | None = None, cloud_a=None, cloud_b=None,
+                    progress=None) -> Comparison:
+    """Compare two surveys of one tower (see the module doc); ``earlier`` / ``later``: a cloud, a lattice
+    file (with ``cloud_a`` / ``cloud_b``, else the cloud its header names), a folder, or a PointCloud."""
+    from .align import align_surveys
+    from .evidence import ChordGrid, measure
+    from .members import decide, earlier_model, match_members, add_later_members
+
+    params = (params or CompareParams()).validate()
+    seconds = {}
+    t0 = time.perf_counter()
+    a = load_survey(earlier, cloud_a, params.survey, progress, role="earlier")
+    seconds["earlier"] = round(time.perf_counter() - t0, 3)
+    t0 = time.perf_counter()
+    b = load_survey(later, cloud_b, params.survey, progress, role="later")
+    seconds["later"] = round(time.perf_counter() - t0, 3)
+    if a.name == b.name:
+        a.name, b.name = f"{a.name}_earlier", f"{b.name}_later"
+    _stage(progress, "align", 0.0)
+    t0 = time.perf_counter()
+    off = a.lattice.offset.copy()
+    nodes_b = b.lattice.nodes + (b.lattice.offset - off)
+    align = align_surveys(a.lattice, nodes_b, b.lattice, params.georef_accuracy, params.fit,
+                          names=(f"earlier ({a.name})", f"later ({b.name})"))
+    notes = []
+    shift = float(np.linalg.norm(align.georef_shift))
+    if shift > GEOREF_WARN_FACTOR * params.georef_accuracy:
+        notes.append(f"the two georeferences differ by {100 * shift:.1f} cm on the joints, more than "
+                     f"{GEOREF_WARN_FACTOR:g} x the stated accuracy ({100 * params.georef_accuracy:.1f} cm): the "
+                     "structural fit took it out")
+    seconds["align"] = round(time.perf_counter() - t0, 3)
+    t0 = time.perf_counter()
+    res = a.resolution or b.resolution
+    radius = params.radius or (RADIUS_VOXELS * max(a.resolution or 0, b.resolution or 0) if res else DEFAULT_RADIUS_M)
+    if params.radius is None and not res:
+        notes.append(f"the runs' resolution is not known: members measured within {DEFAULT_RADIUS_M} m")
+    moved_b = align.apply(nodes_b)
+    model = earlier_model(a.lattice, a.ids)
+    matched = match_members(model, b.lattice, moved_b, radius)
+    add_later_members(model, b.lattice, moved_b, matched)
+    _stage(progress, "measure", 0.1)
+    grid = ChordGrid(model.chords, radius)
+    xa = a.cloud.xyz_at(off)
+    ea = measure(grid, xa)
+    _stage(progress, "measure", 0.5)
+    xb_local = b.cloud.xyz_at(off)
+    eb = measure(grid, xb_local, align.apply)
+    seconds["measure"] = round(time.perf_counter() - t0, 3)
+    _stage(progress, "measure", 1.0)
+    t0 = time.perf_counter()
+    mc = decide(model, ea, eb, align, params.min_bow_ratio, params.min_displacement, params.alpha, off)
+    # the later edges' model members (after folding displaced members)
+    later_edge_model = np.full(b.lattice.n_edges, -1, dtype=np.int64)
+    for j, edges in enumerate(model.b_edges):
+        for e in edges:
+            later_edge_model[e] = j
+    seconds["members"] = round(time.perf_counter() - t0, 3)
+    appl = {"compared": False, "rows": [], "reason": "not asked for (--no-appliances)"}
+    records = {}
+    if params.appliances:
+        _stage(progress, "appliances", 0.0)
+        t0 = time.perf_counter()
+        appl, records = _appliances(a, b, align, off, ea, eb, params.alpha, progress)
+        seconds["appliances"] = round(time.perf_counter() - t0, 3)
+    cmp = Comparison(earlier=a, later=b, alignment=align, model=model, members=mc, appliances=appl, offset=off,
+                     params=params, radius=float(radius), later_edge_model=later_edge_model, seconds=seconds,
+                     notes=notes, appliance_records=records)
+    from .outputs import build_report
+
+    cmp.report = build_report(cmp)
+    return cmp
+
+
+def _density_ratio(ea, eb) -> float:
+    ok = (ea.points > 0) & (eb.points > 0) & ea.fitted & eb.fitted
+    if ok.sum() < 5:
+        return 1.0
+    return float(np.median(eb.points[ok] / ea.points[ok]))
+
+
+def _appliances(a: Survey, b: Survey, align, off, ea, eb, alpha, progress) -> tuple[dict, dict]:
+    from .appliances import compare_appliances, survey_appliances, to_earlier_frame
+
+    ra, how = survey_appliances(a.lattice, a.cloud)
+    _stage(progress, "appliances", 0.4)
+    rb, _ = survey_appliances(b.lattice, b.cloud)
+    _stage(progress, "appliances", 0.8)
+    rb_a = to_earlier_frame(rb, align, off)
+    xa = a.cloud.xyz_at(off)
+    xb = align.apply(b.cloud.xyz_at(off))
+    out = compare_appliances(ra, rb_a, xa, xb, off, align, _density_ratio(ea, eb), alpha)
+    out.update({"compared": True, "method": how, "earlier_found": len(ra), "later_found": len(rb)})
+    later = [r.with_(id=out["later_ids"].get(j, r.id)) for j, r in enumerate(rb)]
+    out.pop("later_ids")
+    _stage(progress, "appliances", 1.0)
+    return out, {"earlier": ra, "later": later}

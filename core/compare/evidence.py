@@ -1,0 +1,347 @@
+"""What one survey's points say about a member: are they there, where is its centreline, how bent is it.
+
+Every member is a straight *chord* ``A -> B`` of the comparison's model
+(the earlier survey's clean lattice, and the later survey's members the
+earlier one lacks), in the common frame.  Both surveys' clouds are measured
+against the same chords, so the difference of two measurements is the
+change, whatever each survey's lattice made of the member.
+
+1. **Points of a member**: the space around the chords is cut in cells of
+   ``radius / 2``; each cell goes to the chord nearest its centre (a
+   :class:`ChordGrid`, made once for both surveys), and a cloud point to
+   its cell's chord when it lies within ``radius`` of that chord's segment.
+   So a point near a joint goes to one member only.
+2. **Slices**: each chord is cut in slices of about :data:`SLICE_M`; the
+   middle ones (leaving out :data:`END_MARGIN` of the chord, and at least
+   :data:`MARGIN_RADII` radii, at either end: there the braces meet it)
+   count.  Per slice: its points, and the *median* of each across
+   component (from a histogram of 1 mm bins, interpolated): one streaming
+   pass over the points, in blocks, with ``np.bincount`` sums only.
+3. **Coverage**: the share of the middle slices holding a point.  A member
+   that is gone leaves its middle empty; an occlusion gap empties a few.
+4. **Centreline**: in the chord's frame (``t`` along it, 0 at A and 1 at B;
+   ``d`` the two components across it) the slice medians are fitted by
+   weighted least squares (weight: the slice's points) with
+   ``d(t) = c0 + c1 t + s 4 t (1 - t)`` (the model of
+   :mod:`towerskel.core.inspection.panels`; ``s`` is the bow, the rise at
+   mid-member over the straight line between the centreline's ends).  A
+   slice much denser than the member's median slice (a blob of matching
+   noise smeared on it) is left out, and so are slices beyond
+   :data:`TRIM_SIGMAS` standard errors of the fit (the fit repeated).  The
+   unit variance comes from the slice medians' scatter about the fit (so it
+   holds whatever moves a slice: noise, blobs, uneven density), never below
+   what the points' own scatter gives; the full covariance of
+   ``(c0, c1, s)`` is kept, so every linear combination -- the bow, the
+   centreline's ends -- has its standard error.
+
+All of it is vectorized over the members (one 3 x 3 inverse per member).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: share of the chord at each end left out of the fit and of the coverage (the joints and their braces) ...
+END_MARGIN = 0.08
+#: ... and at least this many radii (m / m) from either end, at most MAX_MARGIN of the chord
+MARGIN_RADII = 2.0
+MAX_MARGIN = 0.3
+#: a member is cut in slices of about this length (m), between MIN_SLICES and MAX_SLICES of them
+SLICE_M = 0.1
+MIN_SLICES = 10
+MAX_SLICES = 60
+#: a slice holding over this many times the member's median slice count is a blob, left out of the fit
+DENSE_SLICE = 1.35
+#: a slice median is fitted when it has this many points
+MIN_SLICE_POINTS = 3
+#: slices whose median lies beyond TRIM_SIGMAS standard errors of the fit are left out, and the fit repeated
+TRIM_SIGMAS = 3.0
+TRIM_PASSES = 2
+#: the first fit leaves out slice medians beyond START_MADS x the member's median distance of its slice
+#: medians from their median (at least START_FLOOR_M): another member's points at a joint, a blob
+START_MADS = 5.0
+START_FLOOR_M = 0.02
+#: fewest slices for a centreline (three coefficients per component, and their errors)
+MIN_FIT_SLICES = 6
+#: the slice medians' histogram bins (m)
+BIN_M = 0.001
+#: points are measured in blocks of this many
+BLOCK = 1_000_000
+
+
+@dataclass
+class Chords:
+    """The members measured: straight chords in the common (local) frame."""
+
+    a: np.ndarray  # (K, 3)
+    b: np.ndarray  # (K, 3)
+
+    def __post_init__(self):
+        self.a = np.asarray(self.a, dtype=np.float64).reshape(-1, 3)
+        self.b = np.asarray(self.b, dtype=np.float64).reshape(-1, 3)
+        u = self.b - self.a
+        self.length = np.linalg.norm(u, axis=1)
+        self.u = u / np.maximum(self.length, 1e-12)[:, None]
+        ref = np.where((np.abs(self.u[:, 2]) < 0.9)[:, None], np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0]))
+        e1 = np.cross(ref, self.u)
+        self.e1 = e1 / np.maximum(np.linalg.norm(e1, axis=1), 1e-12)[:, None]
+        self.e2 = np.cross(self.u, self.e1)
+
+    def __len__(self) -> int:
+        return len(self.a)
+
+    def across(self, v: np.ndarray) -> np.ndarray:
+        """(K, 2) components of vectors ``v`` (K, 3) across each chord (along e1, e2)."""
+        return np.stack([(v * self.e1).sum(axis=1), (v * self.e2).sum(axis=1)], axis=1)
+
+    def to_xyz(self, d: np.ndarray) -> np.ndarray:
+        """(K, 3) vectors from across components ``d`` (K, 2)."""
+        return d[:, :1] * self.e1 + d[:, 1:] * self.e2
+
+
+@dataclass
+class Evidence:
+    """One survey's points measured against the chords (per member; NaN where not fitted)."""
+
+    points: np.ndarray  # (K,) points within the radius, over the whole chord
+    fit_points: np.ndarray  # (K,) points the centreline was fitted on (after trimming)
+    coverage: np.ndarray  # (K,) share of the middle's slices with a point
+    coef: np.ndarray  # (K, 3, 2) c0, c1, s per across-component
+    cov: np.ndarray  # (K, 3, 3) covariance of (c0, c1, s) per unit residual variance (N^-1)
+    s2: np.ndarray  # (K,) residual variance per across-component (m^2)
+    rms: np.ndarray  # (K,) RMS distance of the fitted slice medians from the centreline (m)
+
+    @property
+    def fitted(self) -> np.ndarray:
+        return np.isfinite(self.coef[:, 0, 0])
+
+    def combo(self, w) -> tuple[np.ndarray, np.ndarray]:
+        """(value (K, 2), standard error (K,) per component) of ``w[0] c0 + w[1] c1 + w[2] s``."""
+        w = np.asarray(w, dtype=np.float64)
+        val = np.einsum("j,kjc->kc", w, self.coef)
+        var = np.einsum("i,kij,j->k", w, self.cov, w) * self.s2
+        return val, np.sqrt(np.maximum(var, 0.0))
+
+    def bow(self):
+        return self.combo((0.0, 0.0, 1.0))
+
+    def end(self, which: int):
+        """The centreline's offset from the chord at A (0) or B (1)."""
+        return self.combo((1.0, 0.0, 0.0) if which == 0 else (1.0, 1.0, 0.0))
+
+    def mid(self):
+        """The straight line between the centreline's ends, at mid-chord."""
+        return self.combo((1.0, 0.5, 0.0))
+
+
+def _samples(ch: Chords, step: float):
+    n = np.ceil(ch.length / step).astype(np.int64) + 1
+    own = np.repeat(np.arange(len(ch)), n)
+    k = np.arange(len(own)) - np.repeat(np.cumsum(n) - n, n)
+    t = (k / np.maximum(n - 1, 1)[own])[:, None]
+    return ch.a[own] + t * (ch.b[own] - ch.a[own]), own
+
+
+def _samples(ch: Chords, step: float):
+    n = np.ceil(ch.length / step).astype(np.int64) + 1
+    own = np.repeat(np.arange(len(ch)), n)
+    k = np.arange(len(own)) - np.repeat(np.cumsum(n) - n, n)
+    t = (k / np.maximum(n - 1, 1)[own])[:, None]
+    return ch.a[own] + t * (ch.b[own] - ch.a[own]), own
+
+
+class ChordGrid:
+    """Cells of ``radius / 2`` around the chords, each with the chord nearest its centre; the slices."""
+
+    def __init__(self, ch: Chords, radius: float):
+        from scipy.ndimage import binary_dilation
+        from scipy.spatial import cKDTree
+
+        self.chords, self.radius = ch, float(radius)
+        K = len(ch)
+        self.ns = np.clip(np.round(ch.length / SLICE_M), MIN_SLICES, MAX_SLICES).astype(np.int64)
+        self.first = np.cumsum(self.ns) - self.ns
+        self.margin = np.clip(np.maximum(END_MARGIN, MARGIN_RADII * radius / np.maximum(ch.length, 1e-9)), 0.0,
+                              MAX_MARGIN)
+        self.n_slices = int(self.ns.sum())
+        self.own = np.repeat(np.arange(K), self.ns)
+        self.tc = (np.arange(self.n_slices) - self.first[self.own] + 0.5) / self.ns[self.own]
+        self.mid = (self.tc >= self.margin[self.own]) & (self.tc <= 1.0 - self.margin[self.own])
+        self.nbins = int(np.ceil(2 * radius / BIN_M)) + 1
+        cell = 0.5 * radius
+        if K == 0:
+            self.lo, self.cell, self.shape, self.table = np.zeros(3), cell, np.ones(3, np.int64), np.full(1, -1, np.int32)
+            return
+        lo = np.minimum(ch.a.min(axis=0), ch.b.min(axis=0)) - radius
+        hi = np.maximum(ch.a.max(axis=0), ch.b.max(axis=0)) + radius
+        shape = np.maximum(np.ceil((hi - lo) / cell).astype(np.int64), 1)
+        samples, own = _samples(ch, cell)
+        near = np.zeros(tuple(shape), dtype=bool)
+        near[tuple(np.clip(np.floor((samples - lo) / cell).astype(np.int64), 0, shape - 1).T)] = True
+        reach = int(np.ceil(radius / cell))
+        ball = np.linalg.norm(np.stack(np.meshgrid(*[np.arange(-reach, reach + 1)] * 3, indexing="ij")), axis=0)
+        near = binary_dilation(near, structure=ball <= reach + 0.5)
+        flat = np.flatnonzero(near.ravel())
+        centres = (np.stack(np.unravel_index(flat, shape), axis=1) + 0.5) * cell + lo
+        d, idx = cKDTree(samples).query(centres, distance_upper_bound=radius + cell, workers=-1)
+        table = np.full(int(np.prod(shape)), -1, dtype=np.int32)
+        ok = np.isfinite(d)
+        table[flat[ok]] = own[idx[ok]]
+        self.lo, self.cell, self.shape, self.table = lo, cell, shape, table
+
+    def assign(self, xyz: np.ndarray):
+        """(row, member, t along the chord, across offsets (n, 2)) of the points of ``xyz`` within the radius
+        of their cell's chord."""
+        ch, r = self.chords, self.radius
+        ijk = np.floor((xyz - self.lo) * (1.0 / self.cell)).astype(np.int64)
+        inside = np.all((ijk >= 0) & (ijk < self.shape), axis=1)
+        sel = np.flatnonzero(inside)
+        ijk = ijk[sel]
+        lin = (ijk[:, 0] * self.shape[1] + ijk[:, 1]) * self.shape[2] + ijk[:, 2]
+        m = self.table[lin]
+        hit = m >= 0
+        sel, m = sel[hit], m[hit].astype(np.int64)
+        rel = xyz[sel] - ch.a[m]
+        t = np.einsum("ij,ij->i", rel, ch.u[m]) / ch.length[m]
+        d = np.stack([np.einsum("ij,ij->i", rel, ch.e1[m]), np.einsum("ij,ij->i", rel, ch.e2[m])], axis=1)
+        keep = (t >= 0.0) & (t <= 1.0) & (np.einsum("ij,ij->i", d, d) <= r * r)
+        return sel[keep], m[keep], t[keep], d[keep]
+
+
+def _hist_median(hist: np.ndarray, lo: float, width: float) -> np.ndarray:
+    """(S,) the median of each row's histogram (bins of ``width`` from ``lo``), interpolated in its bin; NaN
+    for an empty row."""
+    c = np.cumsum(hist, axis=1)
+    tot = c[:, -1]
+    half = 0.5 * tot
+    b = np.minimum((c < half[:, None]).sum(axis=1), hist.shape[1] - 1)
+    rows = np.arange(len(hist))
+    below = np.where(b > 0, c[rows, np.maximum(b - 1, 0)], 0.0)
+    inbin = hist[rows, b]
+    frac = np.where(inbin > 0, (half - below) / np.maximum(inbin, 1e-12), 0.5)
+    out = lo + (b + frac) * width
+    return np.where(tot > 0, out, np.nan)
+
+
+def _robust_start(own: np.ndarray, med: np.ndarray, use: np.ndarray, K: int, spread2: np.ndarray,
+                  cnt: np.ndarray) -> np.ndarray:
+    """(S,) 1 for the slices within :data:`START_MADS` scaled median absolute deviations (at least
+    :data:`START_FLOOR_M`, and the slice median's own error) of their member's median slice median, else 0."""
+    keep = np.zeros(len(own))
+    if not use.any():
+        return keep
+    dev = np.zeros((len(own), 2))
+    for c in range(2):
+        o = np.flatnonzero(use)
+        m0 = _group_median(own[o], med[o, c], K)
+        dev[:, c] = med[:, c] - np.where(np.isfinite(m0), m0, 0.0)[own]
+    r = np.sqrt((dev * dev).sum(axis=1))
+    o = np.flatnonzero(use)
+    mad = _group_median(own[o], r[o], K)
+    own_err = np.sqrt(2.0 * spread2 / np.maximum(cnt, 1.0))
+    lim = np.maximum(START_MADS * np.where(np.isfinite(mad), mad, 0.0)[own], START_FLOOR_M) + 3.0 * own_err
+    keep[use & (r <= lim)] = 1.0
+    return keep
+
+
+def _group_median(key: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
+    """The median of ``values`` per group ``key`` (0..n-1; NaN for an empty group)."""
+    out = np.full(n, np.nan)
+    if len(key) == 0:
+        return out
+    span = float(np.ptp(values)) or 1.0
+    o = np.argsort(key + 0.999 * (values - values.min()) / span)
+    v = values[o]
+    cnt = np.bincount(key, minlength=n)
+    st = np.cumsum(cnt) - cnt
+    ok = cnt > 0
+    out[ok] = 0.5 * (v[st[ok] + (cnt[ok] - 1) // 2] + v[st[ok] + cnt[ok] // 2])
+    return out
+
+
+def measure(grid: ChordGrid, xyz: np.ndarray, transform=None) -> Evidence:
+    """The evidence of the points ``xyz`` for every chord of ``grid`` (see the module doc); ``transform``:
+    a function applied to each block of points first (the alignment of the later survey)."""
+    ch, r = grid.chords, grid.radius
+    K, S, nb = len(ch), grid.n_slices, grid.nbins
+    points = np.zeros(K)
+    cnt = np.zeros(S)
+    sums = np.zeros((S, 2))
+    sq = np.zeros(S)
+    hist = np.zeros((2, S * nb))
+    for start in range(0, len(xyz), BLOCK):
+        block = xyz[start:start + BLOCK]
+        if transform is not None:
+            block = transform(block)
+        _, m, t, d = grid.assign(block)
+        points += np.bincount(m, minlength=K)
+        key = grid.first[m] + np.minimum((t * grid.ns[m]).astype(np.int64), grid.ns[m] - 1)
+        cnt += np.bincount(key, minlength=S)
+        for c in range(2):
+            sums[:, c] += np.bincount(key, weights=d[:, c], minlength=S)
+            b = np.clip(((d[:, c] + r) * (1.0 / BIN_M)).astype(np.int64), 0, nb - 1)
+            hist[c] += np.bincount(key * nb + b, minlength=S * nb)
+        sq += np.bincount(key, weights=(d * d).sum(axis=1), minlength=S)
+    own, mid, tc = grid.own, grid.mid, grid.tc
+    n_mid = np.bincount(own, weights=mid, minlength=K)
+    coverage = np.bincount(own, weights=mid & (cnt > 0), minlength=K) / np.maximum(n_mid, 1)
+    # the median count of each member's middle slices
+    med_cnt = _group_median(own[mid], cnt[mid], K)
+    med_cnt = np.where(np.isfinite(med_cnt), med_cnt, 0.0)
+    dense = cnt > DENSE_SLICE * np.maximum(med_cnt[own], 1.0)
+    use = mid & ~dense & (cnt >= MIN_SLICE_POINTS)
+    med = np.stack([_hist_median(hist[c].reshape(S, nb), -r, BIN_M) for c in range(2)], axis=1)
+    # the points' scatter about their slice median (from the moments), per component
+    n1 = np.maximum(cnt, 1.0)
+    spread2 = np.maximum((sq - 2 * (med * sums).sum(axis=1) + cnt * (med * med).sum(axis=1)) / (2 * n1), 0.0)
+    spread2 = np.where(np.isfinite(spread2), spread2, 0.0)
+    X = np.stack([np.ones(S), tc, 4.0 * tc * (1.0 - tc)], axis=1)
+    base_w = np.where(use, cnt, 0.0)  # a slice median's weight (its variance ~ 1 / n)
+    medz = np.where(np.isfinite(med), med, 0.0)
+    # a robust start: slices far from the member's median of slice medians (another member's points near a
+    # joint, a blob) are left out of the first fit, which the ends' leverage would let them bend
+    w = base_w * _robust_start(own, medz, use, K, spread2, cnt)
+    coef = np.full((K, 3, 2), np.nan)
+    cov = np.full((K, 3, 3), np.nan)
+    s2 = np.full(K, np.nan)
+    rms = np.full(K, np.nan)
+    nsl = np.zeros(K, dtype=np.int64)
+    for it in range(TRIM_PASSES + 1):
+        N = np.zeros((K, 3, 3))
+        R = np.zeros((K, 3, 2))
+        for i in range(3):
+            for j in range(i, 3):
+                N[:, i, j] = N[:, j, i] = np.bincount(own, weights=w * X[:, i] * X[:, j], minlength=K)
+            for c in range(2):
+                R[:, i, c] = np.bincount(own, weights=w * X[:, i] * medz[:, c], minlength=K)
+        nsl = np.bincount(own, weights=w > 0, minlength=K).astype(np.int64)
+        ok = nsl >= MIN_FIT_SLICES
+        ok[ok] &= np.abs(np.linalg.det(N[ok])) > 1e-12 * np.maximum(N[ok, 0, 0], 1.0) ** 3
+        Ninv = np.full((K, 3, 3), np.nan)
+        Ninv[ok] = np.linalg.inv(N[ok])
+        coef = np.einsum("kij,kjc->kic", Ninv, R)
+        res = medz - np.einsum("si,sic->sc", X, coef[own])
+        r2 = np.where(w > 0, (res * res).sum(axis=1), 0.0)
+        r2 = np.where(np.isfinite(r2), r2, 0.0)
+        W = np.bincount(own, weights=w, minlength=K)
+        # per component: the residual variance of a unit-weight slice, from the slice medians' scatter about
+        # the fit, never below what the points' own scatter gives (a median's variance: about pi/2 sigma^2 / n)
+        emp = np.bincount(own, weights=w * r2, minlength=K) / (2.0 * np.maximum(nsl - 3, 1))
+        floor = (np.pi / 2) * np.bincount(own, weights=w * spread2, minlength=K) / np.maximum(W, 1e-12)
+        s2 = np.maximum(emp, floor)
+        rms = np.sqrt(np.bincount(own, weights=w * r2, minlength=K) / np.maximum(W, 1e-12))
+        cov = Ninv
+        if it == TRIM_PASSES:
+            break
+        lim = TRIM_SIGMAS * np.sqrt(2.0 * s2[own] / np.maximum(base_w, 1e-12))
+        w = np.where(use & (np.sqrt(r2) <= lim), base_w, 0.0)
+    fit_points = np.bincount(own, weights=np.where(w > 0, cnt, 0.0), minlength=K).round().astype(np.int64)
+    bad = ~(nsl >= MIN_FIT_SLICES) | ~np.isfinite(coef[:, 0, 0])
+    coef[bad] = np.nan
+    cov[bad] = np.nan
+    s2[bad] = np.nan
+    rms[bad] = np.nan
+    return Evidence(points=points.round().astype(np.int64), fit_points=fit_points, coverage=coverage, coef=coef,
+                    cov=cov, s2=s2, rms=rms)

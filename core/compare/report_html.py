@@ -1,0 +1,269 @@
+"""The comparison's HTML report: one self-contained file (figures as embedded PNG, matplotlib).
+
+Sections: the verdict, the two surveys, the alignment and its uncertainty,
+the thresholds, the before / after elevations (both clouds as grey density,
+the members coloured by change, the appliances' changes marked), one close
+view per change (each survey's points about the member or appliance; for a
+bent or displaced member the points' offset across it along its length, with
+both centrelines), the table of changes, the member table and the appliance
+table.
+"""
+
+from __future__ import annotations
+
+import html
+
+import numpy as np
+
+from ..survey.report_html import _cell, _write, image, page
+
+CHANGE_COLOURS = {"missing": "#d62728", "added": "#2ca02c", "displaced": "#9467bd", "bent": "#ff7f0e",
+                  "": "#7f7f7f", "not measured": "#c7c7c7", "moved": "#9467bd", "re-aimed": "#e377c2",
+                  "re-tilted": "#17becf", "removed": "#d62728"}
+#: at most this many points of a cloud are drawn as its density
+DENSITY_POINTS = 300_000
+#: close views of at most this many changes
+MAX_CLOSE_VIEWS = 12
+
+
+def _e(v) -> str:
+    return html.escape(str(v))
+
+
+def _fmt(v, unit: str = "m") -> str:
+    if v is None:
+        return ""
+    return f"{100 * v:.1f} cm" if unit == "m" else f"{v:.2f}°"
+
+
+def _density(ax, xyz, i, lo, hi, cmap="Greys"):
+    p = xyz[:: max(1, len(xyz) // DENSITY_POINTS)]
+    bins = (max(int((hi[0] - lo[0]) / 0.06), 10), max(int((hi[1] - lo[1]) / 0.06), 10))
+    H, xe, ye = np.histogram2d(p[:, i], p[:, 2], bins=bins, range=[[lo[0], hi[0]], [lo[1], hi[1]]])
+    ax.imshow(np.log1p(H.T), origin="lower", extent=(xe[0], xe[-1], ye[0], ye[-1]), cmap=cmap, aspect="equal",
+              interpolation="nearest", alpha=0.5)
+
+
+def elevations(cmp, xa, xb) -> bytes:
+    """Earlier and later, looking north and looking west: density of each cloud, members coloured by change."""
+    from matplotlib.collections import LineCollection
+
+    from ..survey.plots import _figure, _png
+
+    fig = _figure(12.0, 8.5)
+    rows = [r for r in cmp.members.rows if r["state"] != "merged"]
+    ends = np.array([[r["from"], r["to"]] for r in rows]) - cmp.offset if rows else np.zeros((0, 2, 3))
+    ch = [r["change"] or ("not measured" if r["state"] == "not measured" else "") for r in rows]
+    pts = ends.reshape(-1, 3) if len(ends) else np.zeros((1, 3))
+    for col, (name, xyz) in enumerate((("earlier", xa), ("later", xb))):
+        for v, (i, label) in enumerate(((0, "x (m)"), (1, "y (m)"))):
+            ax = fig.add_subplot(1, 4, 2 * col + v + 1)
+            lo = np.r_[pts[:, i].min(), pts[:, 2].min()] - 1.0
+            hi = np.r_[pts[:, i].max(), pts[:, 2].max()] + 1.0
+            _density(ax, xyz, i, lo, hi)
+            for kind in ("", "not measured", "displaced", "bent", "added", "missing"):
+                sel = [k for k, c in enumerate(ch) if c == kind and not (name == "earlier" and kind == "added")
+                       and not (name == "later" and kind == "missing")]
+                if not sel:
+                    continue
+                segs = ends[sel][:, :, [i, 2]]
+                ax.add_collection(LineCollection(segs, colors=CHANGE_COLOURS[kind], linewidths=0.6 if not kind else 2.2,
+                                                 label=kind or "unchanged"))
+            for r in cmp.appliances.get("rows", []):
+                kinds = r["change"].split(", ") if r["change"] else []
+                c = r.get(f"{name}_centre")
+                if not kinds or c is None:
+                    continue
+                c = np.asarray(c) - cmp.offset
+                ax.plot(c[i], c[2], "s", mfc="none", mec=CHANGE_COLOURS.get(kinds[0], "k"), ms=9, mew=1.8)
+            ax.set_xlim(lo[0], hi[0])
+            ax.set_ylim(lo[1], hi[1])
+            ax.set_aspect("equal")
+            ax.set_xlabel(label + f" + {cmp.offset[i]:.0f}" if cmp.offset[i] else label)
+            ax.set_title(f"{name}: looking {'north' if i == 0 else 'west'}", fontsize=9)
+            ax.tick_params(labelsize=7)
+            if col == 1 and v == 1:
+                ax.legend(loc="upper right", fontsize=7, framealpha=0.85)
+    return _png(fig)
+
+
+def _member_close(cmp, row, xa, xb):
+    """Each survey's points within the radius of the member, across it (along the change) against the position
+    along it; for a missing / added member the points about it in a side view."""
+    from ..survey.plots import _figure, _png
+
+    a = np.asarray(row["from"]) - cmp.offset
+    b = np.asarray(row["to"]) - cmp.offset
+    u = b - a
+    L = float(np.linalg.norm(u))
+    u /= max(L, 1e-12)
+    vec = row.get("bow_change_vector") if row["change"] == "bent" else row.get("displacement_vector")
+    d = np.asarray(vec, dtype=float) if vec is not None else np.cross(u, [0.0, 0.0, 1.0])
+    if np.linalg.norm(d) < 1e-9:
+        d = np.cross(u, [1.0, 0.0, 0.0])
+    d = d - (d @ u) * u
+    d /= np.linalg.norm(d)
+    w = np.cross(u, d)
+    reach = 2.5 * cmp.radius if row["change"] in ("missing", "added") else cmp.radius
+    fig = _figure(8.0, 2.8)
+    for col, (name, xyz) in enumerate((("earlier", xa), ("later", xb))):
+        ax = fig.add_subplot(1, 2, col + 1)
+        lo, hi = np.minimum(a, b) - reach, np.maximum(a, b) + reach
+        sel = np.flatnonzero(np.all((xyz >= lo) & (xyz <= hi), axis=1))
+        rel = xyz[sel] - a
+        t = rel @ u
+        q1, q2 = rel @ d, rel @ w
+        near = (t >= 0) & (t <= L) & (q1 * q1 + q2 * q2 <= reach * reach)
+        t, q1 = t[near], q1[near]
+        if len(t) > 20000:
+            k = np.random.default_rng(0).choice(len(t), 20000, replace=False)
+            t, q1 = t[k], q1[k]
+        ax.plot(t, 100 * q1, ",", color="0.45")
+        if len(t) and row["change"] in ("bent", "displaced"):
+            edges = np.linspace(0, L, 21)
+            idx = np.digitize(t, edges) - 1
+            med = [np.median(q1[idx == j]) if np.any(idx == j) else np.nan for j in range(20)]
+            ax.plot(0.5 * (edges[1:] + edges[:-1]), 100 * np.array(med), "o-", color=CHANGE_COLOURS[row["change"]],
+                    ms=3, lw=1, label="median per slice")
+            ax.legend(fontsize=7, loc="upper right")
+        ax.axhline(0, color="k", lw=0.6, ls=":")
+        ax.set_xlim(0, L)
+        ax.set_ylim(-100 * reach, 100 * reach)
+        ax.set_xlabel("along the member (m)", fontsize=8)
+        ax.set_ylabel("across (cm)", fontsize=8)
+        ax.set_title(f"{name}: {len(t):,} points", fontsize=9)
+        ax.tick_params(labelsize=7)
+    return _png(fig)
+
+
+def _appliance_close(cmp, row, xa, xb):
+    """Each survey's points about the appliance, in plan and side view (the earlier box's frame)."""
+    from ..survey.plots import _figure, _png
+
+    cs = [np.asarray(row[k]) - cmp.offset for k in ("earlier_centre", "later_centre") if row.get(k) is not None]
+    c = np.mean(cs, axis=0)
+    size = max(max(row.get("earlier_size_m") or [0]), max(row.get("later_size_m") or [0]), 0.3)
+    reach = 0.5 * size + 0.4
+    fig = _figure(8.0, 3.2)
+    for col, (name, xyz) in enumerate((("earlier", xa), ("later", xb))):
+        sel = np.flatnonzero(np.all(np.abs(xyz - c) <= reach, axis=1))
+        p = xyz[sel] - c
+        for v, (i, j, lab) in enumerate(((0, 1, "plan"), (0, 2, "side"))):
+            ax = fig.add_subplot(1, 4, 2 * col + v + 1)
+            ax.plot(p[:, i], p[:, j], ",", color="0.35")
+            k = row.get(f"{name}_centre")
+            if k is not None:
+                q = np.asarray(k) - cmp.offset - c
+                ax.plot(q[i], q[j], "+", color=CHANGE_COLOURS.get(row["change"].split(", ")[0], "k"), ms=10, mew=2)
+            ax.set_xlim(-reach, reach)
+            ax.set_ylim(-reach, reach)
+            ax.set_aspect("equal")
+            ax.set_title(f"{name} ({lab})", fontsize=8)
+            ax.tick_params(labelsize=6)
+    return _png(fig)
+
+
+def _summary(rep: dict) -> str:
+    s = rep["summary"]
+    cls = "ok" if not s["changes"] else "warn"
+    al = rep["alignment"]
+    lines = [f"<b>{_e(s['verdict'])}</b>",
+             f"{s['members']} members compared ({', '.join(f'{v} {k}' for k, v in s['member_states'].items())}); "
+             f"{s['appliances']} appliances.",
+             f"Alignment on {al['joint_pairs']} joint pairs: residual RMS {100 * al['residual_rms_m']:.2f} ± "
+             f"{100 * al['residual_rms_sigma_m']:.2f} cm; the georeferences differed by "
+             f"{100 * al['georeference_difference_m']:.1f} cm."]
+    lines += [_e(n) for n in rep.get("notes", [])]
+    return f"<h2>Summary</h2><div class='{cls}'>" + "<br>".join(lines) + "</div>"
+
+
+def table(rows: list[dict], columns, digits: int = 4) -> str:
+    """``rows`` as an HTML table of ``columns`` (key, heading)."""
+    head = "".join(f"<th>{_e(h)}</th>" for _, h in columns)
+    body = "".join("<tr>" + "".join(_cell(r.get(k), digits) for k, _ in columns) + "</tr>" for r in rows)
+    return f"<table><tr>{head}</tr>{body}</table>"
+
+
+def _kv(title: str, rows) -> str:
+    body = "".join(f"<tr><th>{_e(k)}</th><td>{_e(v)}</td></tr>" for k, v in rows)
+    return f"<h2>{_e(title)}</h2><table>{body}</table>"
+
+
+def write_compare_html(cmp, path, figures: bool = True):
+    rep = cmp.report
+    parts = [_summary(rep)]
+    s_rows = []
+    for tag in ("earlier", "later"):
+        d = rep[tag]
+        s_rows.append((tag, f"{d['source']} — cloud {d['cloud'] or '(given)'}, {d['points']:,} points; lattice "
+                            f"{d['lattice']['members']} members; resolution {d['resolution_m']} m"
+                            + ("; member ids from an earlier comparison" if d["ids_from_earlier_comparison"] else "")))
+    parts.append(_kv("Surveys", s_rows))
+    al = rep["alignment"]
+    parts.append(_kv("Alignment (later onto earlier)", [
+        ("method", f"georeference, then a {al['fit']} fit of {al['joint_pairs']} joint pairs "
+                   f"(of {al['joints_earlier']} / {al['joints_later']} joints)"),
+        ("residual", f"RMS {100 * al['residual_rms_m']:.2f} ± {100 * al['residual_rms_sigma_m']:.2f} cm, "
+                     f"{100 * al['residual_sigma_per_axis_m']:.2f} cm per axis (robust)"),
+        ("translation", ", ".join(f"{100 * v:+.2f}" for v in al["translation_m"]) + " cm (± "
+         + ", ".join(f"{100 * v:.2f}" for v in al["translation_sigma_m"]) + ")"),
+        ("rotation", f"{al['rotation_deg']:.4f}° (± " + ", ".join(f"{v:.4f}" for v in al["rotation_sigma_deg"])
+         + "° about x, y, z)"),
+        ("scale", f"{al['scale']:.6f}")]))
+    t = rep["thresholds"]
+    parts.append(_kv("Thresholds (from the measurements' errors)", [
+        ("detection level", f"{t['detection_sigmas']:.2f} standard errors (a false change in the whole comparison "
+                            f"with probability {t['alpha']:g}); errors scaled by {t['calibration']['bow']:.2f} (bow) "
+                            f"and {t['calibration']['displacement']:.2f} (displacement) to the unchanged members' "
+                            "scatter"),
+        ("bow floor", f"length / {t['min_bow_ratio']:g}" if t["min_bow_ratio"] else "none"),
+        ("present / absent", f"points along ≥ {100 * t['present_share']:.0f} % / < {100 * t['absent_share']:.0f} % "
+                             "of a member's middle"),
+        ("measuring radius", f"{100 * t['radius_m']:.1f} cm about each member"),
+        ("appliances", f"{t['appliance_detection_sigmas']:.2f} standard errors"
+         if t.get("appliance_detection_sigmas") is not None else "not compared")]))
+    if figures:
+        from ..survey.plots import require_matplotlib
+
+        require_matplotlib()
+        xa = cmp.earlier.cloud.xyz_at(cmp.offset)
+        xb = cmp.alignment.apply(cmp.later.cloud.xyz_at(cmp.offset)[:: max(1, len(cmp.later.cloud) //
+                                                                             (4 * DENSITY_POINTS))])
+        xb_full = None
+        parts.append("<h2>Before / after</h2>" + image(elevations(cmp, xa, xb), "elevations of both surveys"))
+        close = []
+        rows = {r["id"]: r for r in cmp.members.rows}
+        for c in rep["changes"][:MAX_CLOSE_VIEWS]:
+            if xb_full is None:
+                xb_full = cmp.alignment.apply(cmp.later.cloud.xyz_at(cmp.offset))
+            if c["what"] == "member":
+                png = _member_close(cmp, rows[c["id"]], xa, xb_full)
+            else:
+                arow = next(r for r in cmp.appliances["rows"] if r["id"] == c["id"])
+                png = _appliance_close(cmp, arow, xa, xb_full)
+            close.append(f"<h3>{_e(c['kind'])}: {_e(c['what'])} {_e(c['id'])} ({_e(c['class'])})</h3>"
+                         f"<p>{_e(_fmt(c['value'], c['unit']))} ± {_e(_fmt(c['sigma'], c['unit']))}"
+                         + (f" (threshold {_e(_fmt(c['threshold'], c['unit']))})" if c["threshold"] else "")
+                         + f" {_e(c['note'])}</p>" + image(png, f"{c['kind']} {c['id']}"))
+        if close:
+            parts.append("<h2>The changes, close</h2>" + "".join(close))
+    if rep["changes"]:
+        cols = [("kind", "kind"), ("what", "what"), ("id", "id"), ("class", "class / type"), ("value", "value"),
+                ("unit", "unit"), ("sigma", "sigma"), ("threshold", "threshold"), ("note", "note")]
+        parts.append("<h2>Changes</h2>" + table(rep["changes"], cols, digits=4))
+    mcols = [("id", "id"), ("class", "class"), ("length_m", "length m"), ("state", "state"), ("change", "change"),
+             ("coverage_earlier", "cover. earlier"), ("coverage_later", "cover. later"),
+             ("bow_change_m", "bow change m"), ("bow_threshold_m", "bow thr. m"),
+             ("displacement_m", "displ. m"), ("displacement_threshold_m", "displ. thr. m"), ("note", "note")]
+    parts.append("<h2>Members</h2>" + table(rep["members"], mcols, digits=4))
+    arows = rep["appliances"].get("rows", [])
+    if arows:
+        acols = [("id", "id"), ("type", "type"), ("state", "state"), ("change", "change"), ("move_m", "move m"),
+                 ("move_sigma_m", "sigma m"), ("azimuth_change_deg", "Δ azimuth °"), ("azimuth_sigma_deg", "sigma °"),
+                 ("tilt_change_deg", "Δ tilt °"), ("tilt_sigma_deg", "sigma °"), ("note", "note")]
+        parts.append("<h2>Appliances</h2>" + table(arows, acols, digits=4))
+    elif rep["appliances"].get("reason"):
+        parts.append(f"<h2>Appliances</h2><p>{_e(rep['appliances']['reason'])}</p>")
+    title = f"Changes between two surveys: {cmp.earlier.name} → {cmp.later.name}"
+    _write(path, page(title, parts))
+    return path

@@ -1,0 +1,213 @@
+"""One survey of a comparison: its clean lattice, its cloud, and the ids an earlier comparison gave it.
+
+A survey is given as
+
+* a **cloud** (any format :func:`towerskel.core.io.read_cloud` reads): the one
+  job (:func:`towerskel.core.job.run_job`) runs on it with the clean lattice,
+  parameters automatic unless given; nothing of the job is written (the
+  comparison writes the lattice with its ids);
+* a **lattice** (a clean lattice ``.txt`` or ``.dxf``) with its cloud: the
+  cloud given beside it, else the one its header names (``source``, as
+  ``towerskel run`` writes it; looked for as written and beside the lattice);
+* a **folder**: a comparison's output folder (``compare.json``: its later
+  survey's lattice with ids, so a third survey matches the same ids), or a
+  run's output folder (its one ``*_clean.txt``).
+
+A lattice carrying member ids (``edge_attrs["member_id"]``, what a
+comparison writes) keeps them: the comparison matches the next survey to
+those ids.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..cloud import PointCloud
+from ..errors import InputFileError
+from ..lattice import Lattice
+
+#: the per-beam attribute that holds a member's stable id
+ID_ATTR = "member_id"
+#: the file a comparison writes its summary into (what a folder given as a survey is recognised by)
+COMPARE_JSON = "compare.json"
+
+
+@dataclass
+class SurveyOptions:
+    """How a survey's cloud is read and run (see :class:`towerskel.core.job.JobSpec`)."""
+
+    resolution: float | None = None
+    threshold: int | None = None
+    min_branch_length: int = 0
+    min_part_extent: float | None = None
+    classes: list | None = None
+    units: str | None = None
+    stream: bool | None = None
+
+
+@dataclass
+class Survey:
+    """One survey: its clean lattice and cloud (the lattice's local frame), and where they came from."""
+
+    name: str
+    source: str  # what was given
+    lattice: Lattice
+    cloud: PointCloud | None
+    cloud_source: str = ""
+    ids: list | None = None  # per beam: the stable member id an earlier comparison gave it (None: none)
+    resolution: float | None = None
+    job: object = None  # the JobResult when the job ran on a cloud
+    seconds: dict = field(default_factory=dict)
+
+    def describe(self) -> dict:
+        return {"name": self.name, "source": self.source, "cloud": self.cloud_source,
+                "points": self.cloud.n_total if self.cloud is not None else 0,
+                "lattice": {"nodes": self.lattice.n_nodes, "members": self.lattice.n_edges,
+                            "by_class": self.lattice.class_counts()},
+                "resolution_m": self.resolution, "ids_from_earlier_comparison": self.ids is not None,
+                "crs": (self.cloud.crs if self.cloud is not None else None) or self.lattice.meta.get("crs")}
+
+
+def survey_name(source) -> str:
+    p = Path(os.fspath(source))
+    name = p.name if p.is_dir() else p.stem
+    for tail in ("_members", "_clean"):
+        if name.endswith(tail) and len(name) > len(tail):
+            name = name[: -len(tail)]
+    return name or "survey"
+
+
+def _is_lattice(path: Path) -> bool:
+    from ..export.text_format import SIGNATURE
+
+    if path.suffix.lower() == ".dxf":
+        return True
+    if path.suffix.lower() != ".txt" or not path.is_file():
+        return False
+    with open(path, "r", encoding="utf-8", errors="replace") as fh:
+        return fh.readline().startswith(SIGNATURE)
+
+
+def _folder_lattice(folder: Path) -> Path:
+    """The lattice a folder stands for (see the module doc)."""
+    summary = folder / COMPARE_JSON
+    if summary.is_file():
+        try:
+            later = json.loads(summary.read_text(encoding="utf-8"))["outputs"]["later_members"]
+        except (OSError, ValueError, KeyError, TypeError):
+            raise InputFileError(f"{COMPARE_JSON} does not name the later survey's lattice (outputs.later_members)",
+                                 summary) from None
+        path = folder / Path(later).name
+        if not path.is_file():
+            raise InputFileError(f"the comparison's later lattice {Path(later).name} is not in the folder", folder)
+        return path
+    found = sorted(p for p in folder.glob("*_clean.txt") if _is_lattice(p))
+    if len(found) == 1:
+        return found[0]
+    if not found:
+        raise InputFileError("the folder holds neither a comparison (compare.json) nor a run's clean lattice "
+                             "(*_clean.txt)", folder)
+    raise InputFileError(f"the folder holds {len(found)} clean lattices ({', '.join(p.name for p in found[:3])}"
+                         f"{', ...' if len(found) > 3 else ''}): name the one to compare", folder)
+
+
+def _cloud_of(lattice: Lattice, path: Path) -> str:
+    """The cloud a lattice file names (its header's ``source``), found as written or beside the file."""
+    src = lattice.meta.get("source") or lattice.meta.get("cloud_source") or ""
+    if not src or str(src).startswith("synthetic"):
+        raise InputFileError("the lattice does not name the cloud it was made from: give the cloud beside it "
+                             "(--cloud-a / --cloud-b)", path)
+    for cand in (Path(src), path.parent / src, path.parent / Path(src).name):
+        if cand.exists():
+            return os.fspath(cand)
+    raise InputFileError(f"the lattice was made from the cloud {src}, which is not there (nor beside the lattice): "
+                         "give it with --cloud-a / --cloud-b", path)
+
+
+def load_survey(source, cloud=None, options: SurveyOptions | None = None, progress=None, name: str | None = None,
+                role: str = "survey") -> Survey:
+    """The survey ``source`` (a cloud, a lattice file, a folder, or a :class:`PointCloud`) with its clean
+    lattice (see the module doc); ``cloud``: the cloud of a lattice (a path or a PointCloud)."""
+    import time
+
+    from ..io.common import check_file
+
+    options = options or SurveyOptions()
+    t0 = time.perf_counter()
+    if isinstance(source, PointCloud):
+        return _run(source, options, progress, name or survey_name(source.source or role), source.source or role, t0)
+    path = Path(os.fspath(source))
+    check_file(path)
+    if path.is_dir() and not _looks_like_colmap(path):
+        path = _folder_lattice(path)
+    if path.is_file() and _is_lattice(path):
+        return _lattice_survey(path, cloud, options, name or survey_name(source), os.fspath(source), t0)
+    if cloud is not None:
+        raise InputFileError("is a cloud: --cloud-a / --cloud-b go with a lattice (.txt / .dxf)", path)
+    return _run(os.fspath(path), options, progress, name or survey_name(path), os.fspath(source), t0)
+
+
+def _looks_like_colmap(p: Path) -> bool:
+    return (p / "points3D.bin").exists() or (p / "points3D.txt").exists() or (p / "sparse").is_dir() \
+        or (p / "dense").is_dir()
+
+
+def _run(cloud, options: SurveyOptions, progress, name: str, source: str, t0: float) -> Survey:
+    import time
+
+    from ..job import JobSpec, run_job
+    from ..pipeline import PipelineParams
+
+    spec = JobSpec(cloud=cloud, clean=True, classes=options.classes, units=options.units, stream=options.stream,
+                   min_part_extent=options.min_part_extent,
+                   params=PipelineParams(resolution=options.resolution, threshold=options.threshold,
+                                         min_branch_length=options.min_branch_length))
+    job = run_job(spec, progress)
+    if job.clean is None or job.clean.n_edges == 0:
+        raise InputFileError("the clean lattice of this cloud is empty: nothing to compare", source)
+    ids = _ids(job.clean)
+    return Survey(name=name, source=source, lattice=job.clean, cloud=job.cloud,
+                  cloud_source=job.cloud.source if job.cloud is not None else "", ids=ids,
+                  resolution=float(job.params.resolution) if job.params is not None else None, job=job,
+                  seconds={"job": round(time.perf_counter() - t0, 3)})
+
+
+def _lattice_survey(path: Path, cloud, options: SurveyOptions, name: str, source: str, t0: float) -> Survey:
+    import time
+
+    from ..job import _load_cloud, _load_raw
+
+    lattice = _load_raw(os.fspath(path))
+    if lattice.n_edges == 0:
+        raise InputFileError("the lattice has no members: nothing to compare", path)
+    if all(not c for c in lattice.edge_class):
+        raise InputFileError("the lattice's members are not classified (leg, diagonal, ...): give a clean lattice "
+                             "(towerskel run --clean writes <name>_clean.txt)", path)
+    if isinstance(cloud, PointCloud):
+        pc, csrc = cloud, cloud.source
+    else:
+        csrc = os.fspath(cloud) if cloud is not None else _cloud_of(lattice, path)
+        pc = _load_cloud(csrc, options.classes, options.units)
+    from ..job import _check_same_place
+
+    class _Spec:  # the job's check names the lattice it was given
+        raw = os.fspath(path)
+
+    _check_same_place(lattice, pc, _Spec)
+    res = lattice.meta.get("resolution")
+    if res is None and isinstance(lattice.meta.get("clean_params"), dict):
+        res = lattice.meta["clean_params"].get("resolution")
+    return Survey(name=name, source=source, lattice=lattice, cloud=pc, cloud_source=csrc, ids=_ids(lattice),
+                  resolution=float(res) if res is not None else None,
+                  seconds={"read": round(time.perf_counter() - t0, 3)})
+
+
+def _ids(lattice: Lattice) -> list | None:
+    ids = (lattice.edge_attrs or {}).get(ID_ATTR)
+    if ids is None:
+        return None
+    out = [str(v) if v is not None and str(v) not in ("", "nan", "None") else "" for v in ids]
+    return out if any(out) else None
