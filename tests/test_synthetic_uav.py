@@ -13,6 +13,7 @@ from towerskel.core.errors import ParameterError
 from towerskel.core.io import read_cloud
 from towerskel.core.lattice import Lattice
 from towerskel.core.sparse.support import sample_segments
+from towerskel.core.synthetic.pylon_families import FAMILIES
 from towerskel.core.synthetic.pylons import CLASS_GROUND, CLASS_PYLON, CLASS_WIRE, build_pylon
 from towerskel.core.synthetic.uav import UavScan, sample_uav_pylon, scan_uav, uav_pylon_spec
 
@@ -30,7 +31,7 @@ def _distance_to_own_member(p, member, truth):
     return np.linalg.norm(p - (a + t[:, None] * ab), axis=1)
 
 
-@pytest.mark.parametrize("kind", ["donau", "single", "barrel"])
+@pytest.mark.parametrize("kind", FAMILIES)
 def test_default_scan_spacing_classes_and_points_on_members(kind):
     scan = UavScan()
     cloud, truth, wires, labels = sample_uav_pylon(uav_pylon_spec(kind), 0, with_labels=True)
@@ -47,7 +48,7 @@ def test_default_scan_spacing_classes_and_points_on_members(kind):
     # legs, diagonals, horizontals and arms are all seen
     cls = np.asarray(truth.edge_class)[member]
     for c in ("leg", "diagonal", "horizontal", "arm"):
-        assert (cls == c).sum() > 50, c
+        assert (cls == c).sum() > 30, c
     # conductors, earth wires and insulator strings at the arms
     assert {-1, -2, -3} <= set(np.unique(labels).tolist())
 
@@ -149,6 +150,7 @@ def test_generate_uav_command_writes_the_files(tmp_path, capsys):
     assert (out / "pylon_truth.txt").exists() and (out / "pylon_truth.dxf").exists()
     truth, _ = build_pylon("single")
     assert info["members"] == truth.n_edges
+    assert len(info["member_bracing"]) == truth.n_edges  # the pattern of each member, in the truth file's order
     # UAV options need --scan uav; the airborne density is not a UAV knob; files are not overwritten blindly
     assert main(["generate", "--pylon", "single", "--passes", "2", "-o", str(tmp_path / "a")]) == 2
     assert main(["generate", "--pylon", "single", "--scan", "uav", "--density", "5", "-o", str(tmp_path / "b")]) == 2

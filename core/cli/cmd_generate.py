@@ -77,12 +77,12 @@ def _default_passes():
 
 def add_arguments(parser) -> None:
     from ..synthetic.presets import PRESET_NOTES, PRESETS
-    from ..synthetic.pylons import PYLON_NOTES, PYLON_TYPES
+    from ..synthetic.pylon_families import BRACINGS, FAMILIES, FAMILY_NOTES
 
     width = max(len(n) for n in PRESETS)
     parser.description = DESCRIPTION.format(
         presets="\n".join(f"  {n:<{width}}  {PRESET_NOTES.get(n, '')}" for n in PRESETS),
-        pylons="\n".join(f"  {n:<{width}}  {PYLON_NOTES[n]}" for n in PYLON_TYPES))
+        pylons="\n".join(f"  {n:<{width}}  {FAMILY_NOTES[n]}" for n in FAMILIES))
     parser.add_argument("-o", "--outdir", metavar="DIR", required=True, help="output folder (created if missing)")
     parser.add_argument("--preset", metavar="NAME", default="default",
                         help=f"tower preset: {', '.join(PRESETS)} (default: default)")
@@ -113,7 +113,9 @@ def add_arguments(parser) -> None:
                         "(e.g. 0.001; default 0: off)")
     t = parser.add_argument_group("tower options (override the preset)")
     t.add_argument("--height", metavar="M", type=arguments.number, help="tower height without the pole, metres")
-    t.add_argument("--bracing", metavar="P", nargs="+", help="X, K or single, for all faces or one per face")
+    t.add_argument("--bracing", metavar="P", nargs="+",
+                   help="X, K or single, for all faces or one per face; with --pylon: the body's bracing below and "
+                        f"above the waist, one or two of {', '.join(BRACINGS)}")
     t.add_argument("--section", choices=("rectangular", "square", "triangular"), help="section shape")
     t.add_argument("--tilt", metavar="DEG", type=arguments.number,
                    help="tilt of the tower axis from vertical, degrees (towards +x unless the preset says otherwise)")
@@ -148,9 +150,10 @@ def add_arguments(parser) -> None:
     g.add_argument("--colors", action="store_true",
                    help="give the points RGB colours (steel grey, blue-grey blobs), like a photogrammetric cloud")
     a = parser.add_argument_group("transmission pylon (instead of a tower)")
-    a.add_argument("--pylon", metavar="TYPE", choices=PYLON_TYPES,
-                   help=f"a laser scan of a transmission pylon: {', '.join(PYLON_TYPES)} (with "
-                        "--random-tower its sizes, heights and spans, and a UAV scan's flight, drawn by --seed)")
+    a.add_argument("--pylon", metavar="TYPE", choices=FAMILIES,
+                   help=f"a laser scan of a transmission pylon: {', '.join(FAMILIES)} (with --random-tower its "
+                        "sizes, body shape, knee, bracing, horizontals and plan levels, and a UAV scan's flight, "
+                        "drawn by --seed)")
     a.add_argument("--density", metavar="D", type=arguments.number,
                    help="pulses per square metre of the airborne scan (default 20; 10-40 is typical)")
     a.add_argument("--mislabel", metavar="F", type=arguments.number,
@@ -309,7 +312,7 @@ def run(args) -> int:
 
 #: options of a tower that an airborne pylon does not take
 TOWER_ONLY = ("points", "noise", "blobs", "outliers", "ground", "gaps", "falloff", "vegetation", "fuzz", "spacing",
-              "quantize", "height", "bracing", "section", "tilt", "tilt_azimuth", "twist", "bow", "bow_leg",
+              "quantize", "height", "section", "tilt", "tilt_azimuth", "twist", "bow", "bow_leg",
               "bow_level", "downtilt", "georef", "cut_height", "missing_face", "appliances", "appliance_seed")
 
 
@@ -347,7 +350,8 @@ def _run_pylon(args) -> int:
     """``generate --pylon TYPE``: the airborne (or, with ``--scan uav``, drone) scan of a pylon and its truth."""
     from ..errors import ParameterError
     from ..export.outputs import OutputSet
-    from ..synthetic.pylons import pylon_spec, write_pylon
+    from ..synthetic.pylon_families import family_spec
+    from ..synthetic.pylons import PYLON_TYPES, pylon_spec, write_pylon
 
     given = [f"--{k.replace('_', '-')}" for k in TOWER_ONLY if getattr(args, k) not in (None, False)]
     if args.preset.strip().lower() != "default":
@@ -355,8 +359,8 @@ def _run_pylon(args) -> int:
     if args.colors:
         given.append("--colors")
     if given:
-        raise ParameterError(f"{', '.join(given)} shape a tower's cloud, not an airborne pylon's (--pylon): leave "
-                             "them out (the pylon takes --density, --mislabel, --seed, --random-tower)")
+        raise ParameterError(f"{', '.join(given)} shape a tower's cloud, not a pylon's (--pylon): leave them out "
+                             "(the pylon takes --bracing, --density, --mislabel, --seed, --random-tower, --scan)")
     uav = args.scan == "uav"
     if uav:
         if args.density is not None:
@@ -367,7 +371,11 @@ def _run_pylon(args) -> int:
     if asked:
         raise ParameterError(f"{', '.join(asked)} shape a UAV scan: add --scan uav")
     changes = {k: getattr(args, k) for k in ("density", "mislabel") if getattr(args, k) is not None}
-    spec = pylon_spec(args.pylon, args.seed if args.random_tower else None, **changes)
+    seed = args.seed if args.random_tower else None
+    if args.pylon in PYLON_TYPES and not args.bracing:  # the airborne generator's own types, as always
+        spec = pylon_spec(args.pylon, seed, **changes)
+    else:
+        spec = family_spec(args.pylon, seed, **changes, **_pylon_bracing(args))
     name = args.name if args.name != "tower" else "pylon"
     out = Path(args.outdir)
     names = [out / f"{name}.laz", out / f"{name}_truth.txt", out / f"{name}.json"]
@@ -384,7 +392,7 @@ def _run_pylon(args) -> int:
     outputs.record()
     info, truth = res["info_dict"], res["truth_lattice"]
     arms = ", ".join(f"{a['height']:.1f} m (+-{a['span'][0]:.1f} m)" for a in truth.meta["pylon"]["arms"])
-    summary.out(f"pylon '{args.pylon}': {spec.height:.1f} m, arms at {arms}, seed {args.seed}")
+    summary.out(f"pylon '{args.pylon}': {spec.height:.1f} m, arms at {arms}{_bracing_note(spec)}, seed {args.seed}")
     summary.out(f"truth: {truth.n_nodes} nodes, {truth.n_edges} members: "
                 + ", ".join(f"{k} {v}" for k, v in truth.class_counts().items())
                 + f"; {len(truth.meta['pylon']['attachments'])} attachment points")
@@ -400,12 +408,37 @@ def _run_pylon(args) -> int:
     return 0
 
 
+def _bracing_note(spec) -> str:
+    """", bracing X below / diamond above the waist, ..." for a family's pylon ("" for the airborne types')."""
+    if not hasattr(spec, "bracing"):
+        return ""
+    h = {0: "horizontals only where needed", 1: "horizontals at every level", 2: "horizontals at every second level"}
+    return (f"; bracing {spec.bracing[0]} below / {spec.bracing[1]} above the waist, {h[spec.horizontal_every]}, "
+            f"{'a knee' if spec.knee else 'no knee'}")
+
+
+def _pylon_bracing(args) -> dict:
+    """``--bracing LOWER [UPPER]`` for a pylon's body (below / above the waist)."""
+    from ..errors import ParameterError
+    from ..synthetic.pylon_families import BRACINGS
+
+    if not args.bracing:
+        return {}
+    names = {b.lower(): b for b in BRACINGS}
+    names.update({"staggered": "diamond", "staggered-x": "diamond", "x+r": "X+redundant", "redundant": "X+redundant"})
+    if len(args.bracing) > 2 or any(b.lower() not in names for b in args.bracing):
+        raise ParameterError(f"a pylon's --bracing is one or two of {', '.join(BRACINGS)} (below and above the waist), "
+                             f"not {' '.join(args.bracing)}")
+    picked = [names[b.lower()] for b in args.bracing]
+    return {"bracing": (picked[0], picked[-1])}
+
+
 def _run_uav_pylon(args) -> int:
     """``generate --pylon TYPE --scan uav``: a drone's LiDAR scan of a pylon and its truth."""
     from ..export.outputs import OutputSet
     from ..synthetic.uav import uav_pylon_spec, write_uav_pylon
 
-    spec = uav_pylon_spec(args.pylon, args.seed if args.random_tower else None)
+    spec = uav_pylon_spec(args.pylon, args.seed if args.random_tower else None, **_pylon_bracing(args))
     changes = {field: getattr(args, opt) for opt, field in UAV_OPTIONS.items()
                if field and getattr(args, opt) is not None}
     if args.mislabel is not None:
@@ -431,7 +464,8 @@ def _run_uav_pylon(args) -> int:
     outputs.record()
     info, truth, scan = res["info_dict"], res["truth_lattice"], spec.scan
     arms = ", ".join(f"{a['height']:.1f} m (+-{a['span'][0]:.1f} m)" for a in truth.meta["pylon"]["arms"])
-    summary.out(f"pylon '{args.pylon}': {spec.pylon.height:.1f} m, arms at {arms}, seed {args.seed}")
+    summary.out(f"pylon '{args.pylon}': {spec.pylon.height:.1f} m, arms at {arms}{_bracing_note(spec.pylon)}, "
+                f"seed {args.seed}")
     summary.out(f"truth: {truth.n_nodes} nodes, {truth.n_edges} members: "
                 + ", ".join(f"{k} {v}" for k, v in truth.class_counts().items())
                 + f"; {len(truth.meta['pylon']['attachments'])} attachment points")

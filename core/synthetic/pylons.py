@@ -114,10 +114,13 @@ class PylonSpec:
     azimuth: float = 0.0  # the arms' axis, degrees counter-clockwise from east
     origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
+    #: the kinds this spec builds (:class:`.pylon_families.FamilySpec` builds more)
+    KINDS = PYLON_TYPES
+
     def __post_init__(self):
         self.kind = str(self.kind).strip().lower()
-        if self.kind not in PYLON_TYPES:
-            raise ParameterError(f"pylon type must be one of {', '.join(PYLON_TYPES)}, not {self.kind!r}")
+        if self.kind not in self.KINDS:
+            raise ParameterError(f"pylon type must be one of {', '.join(self.KINDS)}, not {self.kind!r}")
         for name in ("base", "waist", "top", "peak_top"):
             setattr(self, name, tuple(float(v) for v in np.broadcast_to(getattr(self, name), 2)))
         self.origin = tuple(float(v) for v in self.origin)
@@ -240,10 +243,16 @@ def _levels(spec: PylonSpec) -> np.ndarray:
     fixed = [0.0, spec.waist_height, spec.body_top, spec.height]
     for a in spec.arms:
         fixed += [a.height, a.height - a.depth]
+    return panel_levels(fixed, spec.panel)
+
+
+def panel_levels(fixed, panel: float) -> np.ndarray:
+    """The ``fixed`` heights and even panels of about ``panel`` between them (a joint closer than 0.6 m
+    to the one below is dropped, or moved onto it, unless it is a fixed one)."""
     fixed = np.unique(np.round(fixed, 6))
     out = [fixed[0]]
     for lo, hi in zip(fixed[:-1], fixed[1:]):
-        n = max(1, int(round((hi - lo) / spec.panel)))
+        n = max(1, int(round((hi - lo) / panel)))
         out += list(np.linspace(lo, hi, n + 1)[1:])
     z = np.unique(np.round(out, 6))
     keep = [z[0]]
@@ -390,8 +399,14 @@ def build_pylon(spec: PylonSpec | str = "donau") -> tuple[Lattice, list[Wire]]:
     ``lattice.meta["pylon"]``: ``legs`` (four polylines foot to top), ``body_height`` (their height
     span), ``arms`` (per level: height, span each side, tips), ``attachments`` (where each wire
     leaves the pylon), and ``meta["member_face"]`` (the face of each body member, -1 elsewhere).
+    A :class:`.pylon_families.FamilySpec` (any family, any bracing) is built by
+    :func:`.pylon_families.build_family`.
     """
     spec = pylon_spec(spec) if isinstance(spec, str) else spec
+    if spec.KINDS is not PYLON_TYPES:
+        from .pylon_families import build_family
+
+        return build_family(spec)
     B = _Builder()
     zl = _levels(spec)
     _body(B, spec, zl)
@@ -436,7 +451,7 @@ def _attachments(wires: list[Wire]) -> list[dict]:
 
 
 #: per-member meta keys (one entry per edge), left out of the truth file's header
-PYLON_MEMBER_KEYS = ("member_width", "member_face")
+PYLON_MEMBER_KEYS = ("member_width", "member_face", "member_bracing", "member_part", "member_role")
 
 
 # ------------------------------------------------------------------------------------------------ scan
@@ -505,6 +520,7 @@ def write_scanned_pylon(out_dir, spec, seed: int, sample, dxf: bool = True, name
             "cloud_offset": cloud.offset.tolist(), "truth_offset": truth.offset.tolist(),
             "truth": truth.meta["pylon"], "members": truth.n_edges,
             "members_by_class": truth.class_counts(),
+            **{k: truth.meta[k] for k in PYLON_MEMBER_KEYS[2:] if k in truth.meta},
             "files": {k: Path(v).name if v else None for k, v in paths.items()}}
     if scan is not None:
         info["scan"] = scan

@@ -151,7 +151,8 @@ SCAN_FIELDS = tuple(f.name for f in fields(UavScan))
 
 @dataclass
 class UavPylonSpec:
-    """A pylon (:class:`.pylons.PylonSpec`) and its UAV scan (:class:`UavScan`)."""
+    """A pylon (:class:`.pylon_families.FamilySpec`, or a :class:`.pylons.PylonSpec`) and its UAV scan
+    (:class:`UavScan`)."""
 
     pylon: object
     scan: UavScan
@@ -192,16 +193,16 @@ def uav_pylon_spec(kind: str = "donau", seed: int | None = None, **changes) -> U
     """The pylon of ``kind`` and a UAV flight over it; with ``seed`` both drawn (the pylon's sizes as
     :func:`.pylons.pylon_spec` draws them, the passes, speed, rates, tilt, noise and vegetation).
 
-    ``changes`` named like a :class:`UavScan` field change the scan (``passes``, ``speed``, ``noise``,
-    ``mislabel``, ...), the others the pylon (``height``, ``panel``, ...); ``pylon=`` / ``scan=`` give
-    either whole."""
-    from .pylons import pylon_spec
+    ``kind`` is any of :data:`.pylon_families.FAMILIES`.  ``changes`` named like a :class:`UavScan` field
+    change the scan (``passes``, ``speed``, ``noise``, ``mislabel``, ...), the others the pylon
+    (``height``, ``panel``, ``bracing``, ...); ``pylon=`` / ``scan=`` give either whole."""
+    from .pylon_families import family_spec
 
     pylon = changes.pop("pylon", None)
     scan = changes.pop("scan", None)
     scan_changes = {k: changes.pop(k) for k in list(changes) if k in SCAN_FIELDS}
     if pylon is None:
-        pylon = pylon_spec(kind, seed, **changes)
+        pylon = family_spec(kind, seed, **changes)
     elif changes:
         pylon = replace(pylon, **changes)
     if scan is None:
