@@ -26,8 +26,10 @@ change, whatever each survey's lattice made of the member.
    :mod:`towerskel.core.inspection.panels`; ``s`` is the bow, the rise at
    mid-member over the straight line between the centreline's ends).  A
    slice much denser than the member's median slice (a blob of matching
-   noise smeared on it) is left out, and so are slices beyond
-   :data:`TRIM_SIGMAS` standard errors of the fit (the fit repeated).  The
+   noise smeared on it) is left out; the first fit leaves out the slices far
+   from the member's median (:data:`START_MADS`: another member's points at a
+   joint), and the fit is repeated with Tukey's biweight on the slices'
+   residuals (:data:`IRLS_PASSES`, :data:`BIWEIGHT_C`).  The
    unit variance comes from the slice medians' scatter about the fit (so it
    holds whatever moves a slice: noise, blobs, uneven density), never below
    what the points' own scatter gives; the full covariance of
@@ -56,9 +58,10 @@ MAX_SLICES = 60
 DENSE_SLICE = 1.35
 #: a slice median is fitted when it has this many points
 MIN_SLICE_POINTS = 3
-#: slices whose median lies beyond TRIM_SIGMAS standard errors of the fit are left out, and the fit repeated
-TRIM_SIGMAS = 3.0
-TRIM_PASSES = 2
+#: the fit is repeated IRLS_PASSES times with Tukey's biweight (constant BIWEIGHT_C robust standard
+#: deviations) on the slice medians' residuals
+IRLS_PASSES = 4
+BIWEIGHT_C = 4.685
 #: the first fit leaves out slice medians beyond START_MADS x the member's median distance of its slice
 #: medians from their median (at least START_FLOOR_M): another member's points at a joint, a blob
 START_MADS = 5.0
@@ -96,9 +99,12 @@ class Chords:
         """(K, 2) components of vectors ``v`` (K, 3) across each chord (along e1, e2)."""
         return np.stack([(v * self.e1).sum(axis=1), (v * self.e2).sum(axis=1)], axis=1)
 
-    def to_xyz(self, d: np.ndarray) -> np.ndarray:
-        """(K, 3) vectors from across components ``d`` (K, 2)."""
-        return d[:, :1] * self.e1 + d[:, 1:] * self.e2
+    def to_xyz(self, d: np.ndarray, which=None) -> np.ndarray:
+        """Vectors (n, 3) from across components ``d`` (n, 2) of the chords ``which`` (default: all)."""
+        d = np.asarray(d, dtype=np.float64).reshape(-1, 2)
+        e1 = self.e1 if which is None else self.e1[np.atleast_1d(which)]
+        e2 = self.e2 if which is None else self.e2[np.atleast_1d(which)]
+        return d[:, :1] * e1 + d[:, 1:] * e2
 
 
 @dataclass
@@ -109,9 +115,10 @@ class Evidence:
     fit_points: np.ndarray  # (K,) points the centreline was fitted on (after trimming)
     coverage: np.ndarray  # (K,) share of the middle's slices with a point
     coef: np.ndarray  # (K, 3, 2) c0, c1, s per across-component
-    cov: np.ndarray  # (K, 3, 3) covariance of (c0, c1, s) per unit residual variance (N^-1)
-    s2: np.ndarray  # (K,) residual variance per across-component (m^2)
+    cov: np.ndarray  # (K, 3, 3) covariance of (c0, c1, s) per across-component (m^2, times s2)
+    s2: np.ndarray  # (K,) 1 (NaN where not fitted): a scale of cov
     rms: np.ndarray  # (K,) RMS distance of the fitted slice medians from the centreline (m)
+    t_ends: np.ndarray | None = None  # (K, 2) where the measured stretch of each chord starts and ends (t)
 
     @property
     def fitted(self) -> np.ndarray:
@@ -123,6 +130,18 @@ class Evidence:
         val = np.einsum("j,kjc->kc", w, self.coef)
         var = np.einsum("i,kij,j->k", w, self.cov, w) * self.s2
         return val, np.sqrt(np.maximum(var, 0.0))
+
+    def at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(value (K, 2), standard error (K,)) of the centreline's offset at position ``t`` (K,) of each chord."""
+        t = np.asarray(t, dtype=np.float64)
+        W = np.stack([np.ones_like(t), t, 4.0 * t * (1.0 - t)], axis=1)
+        val = np.einsum("kj,kjc->kc", W, self.coef)
+        var = np.einsum("ki,kij,kj->k", W, self.cov, W) * self.s2
+        return val, np.sqrt(np.maximum(var, 0.0))
+
+    def stretch_end(self, which: int):
+        """The centreline's offset at the start (0) or end (1) of the measured stretch."""
+        return self.at(self.t_ends[:, which])
 
     def bow(self):
         return self.combo((0.0, 0.0, 1.0))
@@ -261,6 +280,26 @@ def _group_median(key: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
     return out
 
 
+def _sandwich(own, X, w, r2, Ninv, base_w, spread2, s2, K) -> np.ndarray:
+    """(K, 3, 3) covariance of the coefficients, per across-component: the jackknife-like sandwich
+    ``N^-1 (sum w^2 e^2 x x^T / (1 - h)^2) N^-1`` (HC3: a slice with a large residual where the fit has
+    leverage -- an end -- widens the error of what it pulls), each slice's squared residual at least its
+    statistical variance; never below the model's ``s2 N^-1``."""
+    h = w * np.einsum("si,sij,sj->s", X, np.where(np.isfinite(Ninv), Ninv, 0.0)[own], X)
+    e2 = np.maximum(0.5 * r2, (np.pi / 2) * spread2 / np.maximum(base_w, 1e-12))
+    g = (w * w * e2 / np.maximum(1.0 - h, 0.05) ** 2)
+    M = np.zeros((K, 3, 3))
+    for i in range(3):
+        for j in range(i, 3):
+            M[:, i, j] = M[:, j, i] = np.bincount(own, weights=g * X[:, i] * X[:, j], minlength=K)
+    C = np.einsum("kij,kjl,klm->kim", Ninv, M, Ninv)
+    model = s2[:, None, None] * Ninv
+    # the larger of the two, direction by direction (their difference made positive semi-definite)
+    d = C - model
+    vals, vecs = np.linalg.eigh(np.where(np.isfinite(d), d, 0.0))
+    return model + np.einsum("kij,kj,klj->kil", vecs, np.maximum(vals, 0.0), vecs)
+
+
 def measure(grid: ChordGrid, xyz: np.ndarray, transform=None) -> Evidence:
     """The evidence of the points ``xyz`` for every chord of ``grid`` (see the module doc); ``transform``:
     a function applied to each block of points first (the alignment of the later survey)."""
@@ -308,7 +347,7 @@ def measure(grid: ChordGrid, xyz: np.ndarray, transform=None) -> Evidence:
     s2 = np.full(K, np.nan)
     rms = np.full(K, np.nan)
     nsl = np.zeros(K, dtype=np.int64)
-    for it in range(TRIM_PASSES + 1):
+    for it in range(IRLS_PASSES + 1):
         N = np.zeros((K, 3, 3))
         R = np.zeros((K, 3, 2))
         for i in range(3):
@@ -323,7 +362,7 @@ def measure(grid: ChordGrid, xyz: np.ndarray, transform=None) -> Evidence:
         Ninv[ok] = np.linalg.inv(N[ok])
         coef = np.einsum("kij,kjc->kic", Ninv, R)
         res = medz - np.einsum("si,sic->sc", X, coef[own])
-        r2 = np.where(w > 0, (res * res).sum(axis=1), 0.0)
+        r2 = np.where(use, (res * res).sum(axis=1), 0.0)
         r2 = np.where(np.isfinite(r2), r2, 0.0)
         W = np.bincount(own, weights=w, minlength=K)
         # per component: the residual variance of a unit-weight slice, from the slice medians' scatter about
@@ -332,16 +371,21 @@ def measure(grid: ChordGrid, xyz: np.ndarray, transform=None) -> Evidence:
         floor = (np.pi / 2) * np.bincount(own, weights=w * spread2, minlength=K) / np.maximum(W, 1e-12)
         s2 = np.maximum(emp, floor)
         rms = np.sqrt(np.bincount(own, weights=w * r2, minlength=K) / np.maximum(W, 1e-12))
-        cov = Ninv
-        if it == TRIM_PASSES:
+        if it == IRLS_PASSES:
+            cov = _sandwich(own, X, w, r2, Ninv, base_w, spread2, s2, K)
             break
-        lim = TRIM_SIGMAS * np.sqrt(2.0 * s2[own] / np.maximum(base_w, 1e-12))
-        w = np.where(use & (np.sqrt(r2) <= lim), base_w, 0.0)
+        # Tukey's biweight on the unit-weight residuals, scaled by their robust spread per member (the median
+        # of a 2-D Gaussian residual's length is 1.1774 sigma)
+        zr = np.sqrt(r2 * base_w)
+        o = np.flatnonzero(use & (base_w > 0))
+        scale = _group_median(own[o], zr[o], K) / 1.1774
+        scale = np.maximum(np.where(np.isfinite(scale), scale, 0.0), np.sqrt(floor))
+        u = zr / np.maximum(BIWEIGHT_C * scale[own], 1e-12)
+        w = np.where(use & (u < 1.0), base_w * (1.0 - u * u) ** 2, 0.0)
     fit_points = np.bincount(own, weights=np.where(w > 0, cnt, 0.0), minlength=K).round().astype(np.int64)
     bad = ~(nsl >= MIN_FIT_SLICES) | ~np.isfinite(coef[:, 0, 0])
     coef[bad] = np.nan
     cov[bad] = np.nan
-    s2[bad] = np.nan
     rms[bad] = np.nan
     return Evidence(points=points.round().astype(np.int64), fit_points=fit_points, coverage=coverage, coef=coef,
-                    cov=cov, s2=s2, rms=rms)
+                    cov=cov, s2=np.where(bad, np.nan, 1.0), rms=rms, t_ends=np.stack([grid.margin, 1.0 - grid.margin], axis=1))

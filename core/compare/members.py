@@ -30,9 +30,9 @@ they back under :data:`ABSENT_SHARE` of it:
 * **bent**: the change of the bow (later minus earlier, as a vector across
   the member) beyond its level of detection ``k f sigma`` and at least the
   straightness tolerance ``L / min_bow_ratio``;
-* **displaced**: the change of the centreline's position at either end
-  beyond ``k f sigma``, ``sigma`` holding both fits' errors and the
-  alignment's error there.
+* **displaced**: the change of the centreline's position at either end of
+  its measured stretch beyond ``k f sigma``, ``sigma`` holding both fits'
+  errors and the alignment's error there.
 
 ``k = sqrt(2 ln(n / alpha))``: the level at which ``n`` members, each
 tested with a 2-D Gaussian error, give a false change with probability
@@ -282,10 +282,11 @@ def decide(model: Model, ea: Evidence, eb: Evidence, align, min_bow_ratio: float
     dbow = bow_b - bow_a
     sbow = np.sqrt(sbow_a ** 2 + sbow_b ** 2)
     ends = []
-    for w in (0, 1):
-        va, sa = ea.end(w)
-        vb, sb = eb.end(w)
-        p = ch.a if w == 0 else ch.b
+    for w in (0, 1):  # the centreline at either end of the measured stretch
+        va, sa = ea.stretch_end(w)
+        vb, sb = eb.stretch_end(w)
+        t = ea.t_ends[:, w]
+        p = ch.a + t[:, None] * (ch.b - ch.a)
         sal = _across_var(align.sigma_at(p), ch)
         ends.append((vb - va, np.sqrt(sa ** 2 + sb ** 2 + sal)))
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -301,7 +302,7 @@ def decide(model: Model, ea: Evidence, eb: Evidence, align, min_bow_ratio: float
                "points_earlier": int(ea.points[j]), "points_later": int(eb.points[j]),
                "state": "", "change": "", "value_m": None, "sigma_m": None, "threshold_m": None, "note": ""}
         if both[j]:
-            bv = ch.to_xyz(dbow[j:j + 1])[0]
+            bv = ch.to_xyz(dbow[j], j)[0]
             row.update({"bow_earlier_m": float(np.hypot(*bow_a[j])), "bow_earlier_sigma_m": float(sbow_a[j]),
                         "bow_later_m": float(np.hypot(*bow_b[j])), "bow_later_sigma_m": float(sbow_b[j]),
                         "bow_change_m": float(np.hypot(*dbow[j])), "bow_change_sigma_m": float(f_bow * sbow[j]),
@@ -309,7 +310,7 @@ def decide(model: Model, ea: Evidence, eb: Evidence, align, min_bow_ratio: float
                         "bow_threshold_m": float(max(k * f_bow * sbow[j], L / min_bow_ratio))})
             e = [(float(np.hypot(*d[j])), float(f_end * s[j])) for d, s in ends]
             worst = int(np.argmax([v / max(s, 1e-12) for v, s in e]))
-            dvec = ch.to_xyz(ends[worst][0][j:j + 1])[0]
+            dvec = ch.to_xyz(ends[worst][0][j], j)[0]
             row.update({"displacement_m": e[worst][0], "displacement_sigma_m": e[worst][1],
                         "displacement_end": "from" if worst == 0 else "to", "displacement_vector": dvec.tolist(),
                         "displacement_threshold_m": float(max(k * e[worst][1], min_displacement))})
@@ -377,8 +378,8 @@ def _pair_displaced(rows: list, model: Model, ea: Evidence, eb: Evidence, align)
         j = best
         used.add(j)
         # each member's centreline at mid-member, measured on its own chord in its own survey
-        ma = mid[i] + ch.to_xyz(ea.mid()[0][i:i + 1])[0]
-        mb = mid[j] + ch.to_xyz(eb.mid()[0][j:j + 1])[0]
+        ma = mid[i] + ch.to_xyz(ea.mid()[0][i], i)[0]
+        mb = mid[j] + ch.to_xyz(eb.mid()[0][j], j)[0]
         d = mb - ma
         d -= (d @ ch.u[i]) * ch.u[i]
         sig = float(np.sqrt(ea.mid()[1][i] ** 2 + eb.mid()[1][j] ** 2 + np.trace(align.sigma_at(ma[None])[0]) / 3))

@@ -251,6 +251,13 @@ def write_outputs(cmp, paths: dict, figures: bool = True) -> dict:
     from ..export.text_format import write_lattice_text
     from ..report import write_json_report
 
+    for folder in {Path(p).parent for p in paths.values()}:
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            from ..errors import TowerSkelError
+
+            raise TowerSkelError(f"cannot create the output folder: {exc.strerror or exc}", folder) from None
     written = {}
     for tag, survey, ids in (("earlier", cmp.earlier, earlier_ids(cmp)), ("later", cmp.later, later_ids(cmp))):
         key = f"{tag}_members"
