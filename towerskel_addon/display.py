@@ -10,6 +10,13 @@
   class, chosen from the edge attribute ``member_class`` (or all orange when
   its input "Colour by Class" is off).  The mesh itself stays a plain mesh of
   vertices and edges: Edit Mode edits it, the modifier follows.
+* Evidence (:mod:`towerskel.core.evidence`): with the input "Colour by
+  Evidence" the members are coloured by how well the points back them -- a
+  ramp on the edge attribute ``support`` from red (under 50 % of the length
+  backed) through orange and yellow to green (90 % and more), the inferred
+  members (edge attribute ``inferred``) violet -- via the edge attribute
+  ``evidence_colour`` (:func:`evidence_codes`); with "Show Inferred" off the
+  inferred members are not drawn.
 * The panel's display settings (tube radius, node size, point size, colour
   by class, light background) reach every TowerSkel object of the scene
   through :func:`apply_display`; the light background is a white world,
@@ -39,6 +46,31 @@ CLASS_CODES = ("",) + tuple(MEMBER_CLASSES)
 
 POINTS_GROUP = "TowerSkel Points"
 TUBES_GROUP = "TowerSkel Tubes"
+
+#: Colour by Evidence: the upper bounds of the support bins (codes 1..5 of ``evidence_colour``), their names
+#: and colours (linear RGBA), then the inferred members' colour (code 6); 0: no evidence (the class colour)
+EVIDENCE_BINS = (0.5, 0.7, 0.8, 0.9)
+EVIDENCE_NAMES = ("support under 50 %", "support 50-70 %", "support 70-80 %", "support 80-90 %",
+                  "support 90-100 %", "inferred")
+EVIDENCE_COLORS = ((0.85, 0.02, 0.02, 1.0), (0.95, 0.3, 0.0, 1.0), (0.95, 0.75, 0.0, 1.0),
+                   (0.5, 0.8, 0.05, 1.0), (0.02, 0.6, 0.1, 1.0), (0.45, 0.1, 0.85, 1.0))
+INFERRED_CODE = len(EVIDENCE_NAMES)
+
+
+def evidence_codes(support, inferred):
+    """The ``evidence_colour`` of each edge: 1..5 by support bin (:data:`EVIDENCE_BINS`), 6 inferred, 0 without
+    a support value (NaN)."""
+    import numpy as np
+
+    support = np.asarray(support, dtype=np.float64)
+    codes = 1 + np.searchsorted(np.asarray(EVIDENCE_BINS), np.nan_to_num(support, nan=0.0), side="right")
+    codes = np.where(np.isfinite(support), codes, 0)
+    return np.where(np.asarray(inferred, dtype=bool), INFERRED_CODE, codes).astype(np.int64)
+
+
+def evidence_material(code: int) -> bpy.types.Material:
+    return _material(f"TowerSkel {EVIDENCE_NAMES[code - 1]}", EVIDENCE_COLORS[code - 1])
+
 
 
 def _material(name: str, color, use_attribute: str | None = None) -> bpy.types.Material:
@@ -107,7 +139,7 @@ def points_group() -> bpy.types.NodeTree:
     return g
 
 
-TUBES_INPUTS = ("Geometry", "Tube Radius", "Node Radius", "Colour by Class")
+TUBES_INPUTS = ("Geometry", "Tube Radius", "Node Radius", "Colour by Class", "Colour by Evidence", "Show Inferred")
 
 
 def _inputs(group) -> list[str]:
@@ -130,6 +162,8 @@ def tubes_group() -> bpy.types.NodeTree:
     _socket(g, "Tube Radius", "INPUT", "NodeSocketFloat", 0.015, 0.0)
     _socket(g, "Node Radius", "INPUT", "NodeSocketFloat", 0.03, 0.0)
     _socket(g, "Colour by Class", "INPUT", "NodeSocketBool", True)
+    _socket(g, "Colour by Evidence", "INPUT", "NodeSocketBool", False)
+    _socket(g, "Show Inferred", "INPUT", "NodeSocketBool", True)
     _socket(g, "Geometry", "OUTPUT", "NodeSocketGeometry")
     n, link = g.nodes, g.links.new
     gi, go = n.new("NodeGroupInput"), n.new("NodeGroupOutput")
@@ -144,7 +178,21 @@ def tubes_group() -> bpy.types.NodeTree:
     circle.inputs["Resolution"].default_value = 8
     c2m = n.new("GeometryNodeCurveToMesh")
     link(gi.outputs["Geometry"], nofaces.inputs["Geometry"])
-    link(nofaces.outputs["Geometry"], split.inputs["Mesh"])
+    # the inferred members left out with Show Inferred off
+    inf_attr = n.new("GeometryNodeInputNamedAttribute")
+    inf_attr.data_type = "BOOLEAN"
+    inf_attr.inputs["Name"].default_value = "inferred"
+    hide = n.new("FunctionNodeBooleanMath")
+    hide.operation = "NIMPLY"  # inferred and not shown
+    link(inf_attr.outputs["Attribute"], hide.inputs[0])
+    link(gi.outputs["Show Inferred"], hide.inputs[1])
+    noinf = n.new("GeometryNodeDeleteGeometry")
+    noinf.domain = "EDGE"
+    noinf.mode = "EDGE_FACE"
+    link(nofaces.outputs["Geometry"], noinf.inputs["Geometry"])
+    link(hide.outputs[0], noinf.inputs["Selection"])
+    inf_attr.location, hide.location, noinf.location = (-200, -700), (0, -700), (100, -400)
+    link(noinf.outputs["Geometry"], split.inputs["Mesh"])
     link(split.outputs["Mesh"], m2c.inputs["Mesh"])
     link(gi.outputs["Tube Radius"], circle.inputs["Radius"])
     link(m2c.outputs["Curve"], c2m.inputs["Curve"])
@@ -172,6 +220,29 @@ def tubes_group() -> bpy.types.NodeTree:
         link(cmp.outputs["Result"], setm.inputs["Selection"])
         geom = setm.outputs["Geometry"]
         cmp.location, setm.location = (800 + code * 200, -250), (800 + code * 200, 0)
+    # colour by evidence: the support bins and the inferred members over the class colours
+    ev_attr = n.new("GeometryNodeInputNamedAttribute")
+    ev_attr.data_type = "INT"
+    ev_attr.inputs["Name"].default_value = "evidence_colour"
+    ev_shown = n.new("ShaderNodeMath")  # the code, or 0 (the class colours stay) with colour by evidence off
+    ev_shown.operation = "MULTIPLY"
+    link(ev_attr.outputs["Attribute"], ev_shown.inputs[0])
+    link(gi.outputs["Colour by Evidence"], ev_shown.inputs[1])
+    ev_attr.location, ev_shown.location = (1800, -650), (2000, -650)
+    for code in range(1, INFERRED_CODE + 1):
+        cmp = n.new("FunctionNodeCompare")
+        cmp.data_type = "INT"
+        cmp.operation = "EQUAL"
+        cmp_b = [s for s in cmp.inputs if s.name == "B" and s.type == "INT"][0]
+        cmp_a = [s for s in cmp.inputs if s.name == "A" and s.type == "INT"][0]
+        link(ev_shown.outputs[0], cmp_a)
+        cmp_b.default_value = code
+        setm = n.new("GeometryNodeSetMaterial")
+        setm.inputs["Material"].default_value = evidence_material(code)
+        link(geom, setm.inputs["Geometry"])
+        link(cmp.outputs["Result"], setm.inputs["Selection"])
+        geom = setm.outputs["Geometry"]
+        cmp.location, setm.location = (2000 + code * 200, -250), (2000 + code * 200, 0)
     # spheres at nodes (not at intermediate path vertices)
     path_attr = n.new("GeometryNodeInputNamedAttribute")
     path_attr.data_type = "BOOLEAN"
@@ -193,7 +264,7 @@ def tubes_group() -> bpy.types.NodeTree:
     gi.location, split.location, m2c.location, c2m.location = (-200, 0), (200, 0), (400, 0), (600, 0)
     nofaces.location = (0, 0)
     circle.location, cls_attr.location = (400, -250), (600, -250)
-    m2p.location, setn.location, join.location, go.location = (600, -500), (800, -500), (2200, 0), (2400, 0)
+    m2p.location, setn.location, join.location, go.location = (600, -500), (800, -500), (3600, 0), (3800, 0)
     return g
 
 
@@ -234,10 +305,11 @@ def add_points_modifier(obj, radius: float, material) -> None:
     set_input(mod, "Material", material)
 
 
-def add_tubes_modifier(obj, tube_radius: float, node_radius: float, color_by_class: bool = True) -> None:
+def add_tubes_modifier(obj, tube_radius: float, node_radius: float, color_by_class: bool = True,
+                       color_by_evidence: bool = False, show_inferred: bool = True) -> None:
     mod = obj.modifiers.new(TUBES_GROUP, "NODES")
     mod.node_group = tubes_group()
-    set_tubes(obj, tube_radius, node_radius, color_by_class)
+    set_tubes(obj, tube_radius, node_radius, color_by_class, color_by_evidence, show_inferred)
     mod.show_in_editmode = False  # Edit Mode shows the plain vertices and edges
 
 
@@ -249,8 +321,10 @@ def find_modifier(obj, group_name: str):
     return None
 
 
-def set_tubes(obj, tube_radius: float, node_radius: float, color_by_class: bool) -> bool:
-    """Sizes and colouring of a lattice's tubes (False: the object has no TowerSkel tubes modifier)."""
+def set_tubes(obj, tube_radius: float, node_radius: float, color_by_class: bool, color_by_evidence: bool = False,
+              show_inferred: bool = True) -> bool:
+    """Sizes and colouring of a lattice's tubes, and whether its inferred members are drawn (False: the object
+    has no TowerSkel tubes modifier)."""
     mod = find_modifier(obj, TUBES_GROUP)
     if mod is None:
         return False
@@ -259,6 +333,8 @@ def set_tubes(obj, tube_radius: float, node_radius: float, color_by_class: bool)
     set_input(mod, "Tube Radius", float(tube_radius))
     set_input(mod, "Node Radius", float(node_radius))
     set_input(mod, "Colour by Class", bool(color_by_class))
+    set_input(mod, "Colour by Evidence", bool(color_by_evidence))
+    set_input(mod, "Show Inferred", bool(show_inferred))
     obj.update_tag()
     return True
 
@@ -312,13 +388,18 @@ def set_light_background(scene, light: bool) -> None:
         del world[SAVED_WORLD_KEY]
 
 
+def evidence_display(settings) -> tuple[bool, bool]:
+    """(colour by evidence, show inferred) of the scene's TowerSkel settings."""
+    return bool(getattr(settings, "color_by_evidence", False)), bool(getattr(settings, "show_inferred", True))
+
+
 def apply_display(scene) -> None:
     """The scene's TowerSkel display settings on every TowerSkel cloud and lattice of the scene."""
     s = scene.towerskel
     for obj in scene.objects:
         kind = obj.get("towerskel_kind")
         if kind == "lattice":
-            set_tubes(obj, s.tube_radius, s.node_radius, s.color_by_class)
+            set_tubes(obj, s.tube_radius, s.node_radius, s.color_by_class, *evidence_display(s))
         elif kind == "cloud":
             set_points(obj, s.point_radius)
     set_light_background(scene, s.light_background)

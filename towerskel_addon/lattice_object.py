@@ -22,6 +22,16 @@ Mesh attributes (all written in bulk):
 * edge ``beam_length`` (FLOAT): the beam's length along its path, metres
 * edge ``member_class`` (INT): 0 unclassified or drawn by hand, k+1 for
   ``MEMBER_CLASSES[k]``; the names are on the object as ``towerskel_classes``
+* the evidence of each member, when the lattice has it (:mod:`towerskel.core.evidence`):
+  edge ``support`` (FLOAT, the share of its length with points near it),
+  ``support_points`` (INT), ``residual`` and ``longest_gap`` (FLOAT, m),
+  ``member_origin`` (INT: 0 none, k+1 for ``evidence.ORIGINS[k]`` --
+  measured, symmetry, template, bridge, extrapolated, unsupported, hand;
+  the names are on the object as ``towerskel_origins``), ``inferred``
+  (BOOLEAN: Select by Attribute finds them) and ``evidence_colour`` (INT,
+  what Colour by Evidence draws, :func:`display.evidence_codes`).  An export
+  keeps the evidence of every member that came from the run; an edge drawn by
+  hand is a member of origin ``hand``
 
 Object ID properties: ``towerskel_kind = "lattice"``, ``towerskel_offset``
 (3 doubles, global = world + offset), ``towerskel_fingerprint`` of the mesh as
@@ -95,13 +105,56 @@ def lattice_mesh_arrays(lat: Lattice, include_paths: bool):
     node_kind[:m] = lat.node_kind
     lengths = lat.path_lengths() if lat.n_edges else np.zeros(0)
     codes = np.array([_class_code(c) for c in lat.edge_class], dtype=np.int64)
+    evidence = {name: (kind, values[beam_of_edge] if len(beam_of_edge) else values[:0])
+                for name, (kind, values) in _evidence_columns(lat).items()}
     return dict(
+        evidence=evidence,
         verts=verts, edges=edges_a, path_vertex=np.concatenate(path_flag), beam_helper=np.concatenate(helper_flag),
         degree=degree, node_points=node_points, node_kind=node_kind,
         beam_id=beam_of_edge + 1,
         beam_length=lengths[beam_of_edge] if len(beam_of_edge) else np.zeros(0),
         member_class=codes[beam_of_edge] if len(beam_of_edge) else np.zeros(0, dtype=np.int64),
     )
+
+
+#: the evidence's edge attributes on the mesh: name -> (the lattice's edge attribute, Blender type)
+EVIDENCE_ATTRS = {"support": ("support", "FLOAT"), "support_points": ("support_points", "INT"),
+                  "residual": ("residual", "FLOAT"), "longest_gap": ("longest_gap", "FLOAT"),
+                  "member_origin": ("origin", "INT"), "inferred": (None, "BOOLEAN"),
+                  "evidence_colour": (None, "INT")}
+
+
+def _origin_code(origin: str) -> int:
+    from ..core.evidence import ORIGINS
+
+    return ORIGINS.index(origin) + 1 if origin in ORIGINS else 0
+
+
+def _evidence_columns(lat: Lattice) -> dict:
+    """Per beam: mesh attribute name -> (Blender type, values); {} for a lattice without the evidence."""
+    a = lat.edge_attrs
+    if "origin" not in a and "support" not in a:
+        return {}
+    from ..core.evidence import inferred_mask
+
+    k = lat.n_edges
+    support = np.asarray(a["support"], dtype=np.float64) if "support" in a else np.full(k, np.nan)
+    inferred = inferred_mask(lat)
+    out = {}
+    for name, (attr, kind) in EVIDENCE_ATTRS.items():
+        if name == "member_origin":
+            values = np.array([_origin_code(o) for o in a["origin"].tolist()], dtype=np.int64) if "origin" in a \
+                else np.zeros(k, dtype=np.int64)
+        elif name == "inferred":
+            values = inferred
+        elif name == "evidence_colour":
+            values = display.evidence_codes(support, inferred)
+        elif attr in a:
+            values = np.asarray(a[attr])
+        else:
+            values = np.full(k, np.nan) if kind == "FLOAT" else np.zeros(k, dtype=np.int64)
+        out[name] = (kind, values)
+    return out
 
 
 def _set_attr(me, name, domain, kind, values):
@@ -131,6 +184,11 @@ def fill_mesh(me, lat: Lattice, include_paths: bool) -> None:
     _set_attr(me, "beam_id", "EDGE", "INT", arr["beam_id"])
     _set_attr(me, "beam_length", "EDGE", "FLOAT", arr["beam_length"])
     _set_attr(me, "member_class", "EDGE", "INT", arr["member_class"])
+    for name in EVIDENCE_ATTRS:  # a lattice without the evidence leaves none behind
+        if name not in arr["evidence"] and me.attributes.get(name) is not None:
+            me.attributes.remove(me.attributes[name])
+    for name, (kind, values) in arr["evidence"].items():
+        _set_attr(me, name, "EDGE", kind, values)
     me.update()
 
 
@@ -190,18 +248,21 @@ def create_lattice_object(context, lat: Lattice, name: str, *, include_paths: bo
     if replace_obj is not None:
         obj = replace_obj
         fill_mesh(obj.data, lat, include_paths)
-        display.set_tubes(obj, s.tube_radius, s.node_radius, s.color_by_class)
+        display.set_tubes(obj, s.tube_radius, s.node_radius, s.color_by_class, *display.evidence_display(s))
     else:
         me = bpy.data.meshes.new(name)
         fill_mesh(me, lat, include_paths)
         obj = bpy.data.objects.new(name, me)
-        display.add_tubes_modifier(obj, s.tube_radius, s.node_radius, s.color_by_class)
+        display.add_tubes_modifier(obj, s.tube_radius, s.node_radius, s.color_by_class, *display.evidence_display(s))
         coll = cloud_obj.users_collection[0] if cloud_obj is not None and cloud_obj.users_collection else context.collection
         coll.objects.link(obj)
     _mark_helpers(obj)
     obj[KIND_KEY] = "lattice"
     set_offset(obj, lat.offset)
     obj["towerskel_classes"] = ",".join(MEMBER_CLASSES)
+    from ..core.evidence import ORIGINS
+
+    obj["towerskel_origins"] = ",".join(ORIGINS)
     set_link(obj, "towerskel_cloud", cloud_obj)
     obj["towerskel_params"] = json.dumps(params or {}, default=str)
     obj[REPORT_KEY] = json.dumps(report or {}, default=str)
@@ -259,6 +320,7 @@ def _lattice_from_mesh(me, obj) -> Lattice:
     kind = _attr(me, "node_kind", nv, 0, np.int32)
     cls_code = _attr(me, "member_class", ne, 0, np.int32)
     beam_id = _attr(me, "beam_id", ne, 0, np.int32)
+    has_evidence = me.attributes.get("member_origin") is not None
     deg = np.bincount(ed.ravel(), minlength=nv)
     is_node = ~path_v | (deg != 2)
     adj: list[list[tuple[int, int]]] = [[] for _ in range(nv)]
@@ -312,9 +374,37 @@ def _lattice_from_mesh(me, obj) -> Lattice:
         code = int(cls_code[e])
         classes.append(MEMBER_CLASSES[code - 1] if 1 <= code <= len(MEMBER_CLASSES) else "")
         ids.append(int(beam_id[e]))
+    firsts = np.array([e for _, e in split], dtype=np.int64)
     lat = Lattice(
         nodes=pos[node_idx], edges=np.array(edges, dtype=np.int64).reshape(-1, 2), offset=get_offset(obj),
         node_points=npts[node_idx], node_kind=kind[node_idx], edge_paths=paths, edge_class=classes,
         meta={"source": f"Blender object {obj.name}", "beam_ids": ids},
+        edge_attrs=_evidence_from_mesh(me, obj, ne, firsts, beam_id) if has_evidence else {},
     )
     return lat
+
+
+def _evidence_from_mesh(me, obj, ne: int, firsts: np.ndarray, beam_id: np.ndarray) -> dict:
+    """Each beam's evidence (``edge_attrs``) from the mesh edge it starts with: as built for the members of
+    the run (moved or re-classed ones too), origin ``hand`` and no evidence for an edge drawn by hand."""
+    from ..core.evidence import ORIGINS
+
+    names = str(obj.get("towerskel_origins", "") or ",".join(ORIGINS)).split(",")
+    code = _attr(me, "member_origin", ne, 0, np.int32)[firsts]
+    hand = beam_id[firsts] == 0
+    origin = np.empty(len(firsts), dtype=object)
+    origin[:] = [names[c - 1] if 1 <= c <= len(names) else "" for c in code.tolist()]
+    origin[hand] = "hand"
+    out = {}
+    for name, (attr, kind) in EVIDENCE_ATTRS.items():
+        if attr is None or attr == "origin":
+            continue
+        if kind == "FLOAT":
+            v = _attr(me, name, ne, np.nan, np.float32)[firsts].astype(np.float64)
+            v[hand] = np.nan
+        else:
+            v = _attr(me, name, ne, 0, np.int32)[firsts].astype(np.int64)
+            v[hand] = 0
+        out[attr] = v
+    out["origin"] = origin
+    return out

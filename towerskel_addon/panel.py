@@ -138,6 +138,10 @@ class TOWERSKEL_PT_display(bpy.types.Panel):
         col.prop(s, "node_radius")
         col.prop(s, "point_radius")
         col.prop(s, "color_by_class")
+        col.prop(s, "color_by_evidence")
+        row = col.row(align=True)
+        row.prop(s, "show_inferred")
+        row.operator("towerskel.select_inferred", text="", icon="RESTRICT_SELECT_OFF")
         col.prop(s, "light_background")
 
 

@@ -85,6 +85,19 @@ class TOWERSKEL_PG_settings(bpy.types.PropertyGroup):
                      "horizontals green, plan magenta, other grey); off: every beam orange"),
         default=True, update=_display_update,
     )
+    color_by_evidence: BoolProperty(
+        name="Colour by evidence",
+        description=("Draw the clean lattice's members by how well the points back them: the share of each "
+                     "member's length with points near it, red under 50 %, orange, yellow, green at 90 % and "
+                     "more; inferred members (placed by symmetry, a template or a bridge, or unsupported) violet"),
+        default=False, update=_display_update,
+    )
+    show_inferred: BoolProperty(
+        name="Show inferred members",
+        description=("Draw the members the points do not back (placed by symmetry, a template or a bridge, or "
+                     "unsupported); off hides them (display only: they stay in the mesh and its exports)"),
+        default=True, update=_display_update,
+    )
     light_background: BoolProperty(
         name="Light background",
         description=("A white world for renders (and the viewport's World background), so the dark cloud and "

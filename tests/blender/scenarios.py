@@ -569,7 +569,14 @@ def scenario_merge_edit_clean(workdir: Path):
     ed = ed.reshape(-1, 2)
     codes = np.empty(ne, np.int32)
     me.attributes["member_class"].data.foreach_get("value", codes)
+    # inferred members (the points do not back them) and edges drawn by hand (origin hand) go on the
+    # class's _INFERRED layer (towerskel.core.evidence)
+    inferred, beam_id = np.zeros(ne, bool), np.zeros(ne, np.int32)
+    me.attributes["inferred"].data.foreach_get("value", inferred)
+    me.attributes["beam_id"].data.foreach_get("value", beam_id)
+    inferred |= beam_id == 0
     dxf = workdir / "merged.dxf"
+
     assert bpy.ops.towerskel.export_dxf(filepath=str(dxf), also_text=False) == {"FINISHED"}
     doc = ezdxf.readfile(dxf)
     got = [(np.array(l.dxf.start), np.array(l.dxf.end), l.dxf.layer) for l in doc.modelspace().query("LINE")]
@@ -577,7 +584,7 @@ def scenario_merge_edit_clean(workdir: Path):
     G = np.array([np.concatenate([p, q]) for p, q, _ in got])
     layers = [lay for *_, lay in got]
     left = set(range(len(G)))
-    for (a, b), c in zip(ed, codes):
+    for (a, b), c, inf in zip(ed, codes, inferred):
         # untouched vertices carry float64 residuals: compare at 1e-5 m against the float32 mesh + offset
         w1 = np.concatenate([pos[a], pos[b]]) + np.tile(off, 2)
         w2 = np.concatenate([pos[b], pos[a]]) + np.tile(off, 2)
@@ -585,7 +592,7 @@ def scenario_merge_edit_clean(workdir: Path):
         d = np.minimum(np.abs(G[cand] - w1).max(1), np.abs(G[cand] - w2).max(1))
         j = int(cand[np.argmin(d)])
         assert d.min() < 1e-5, d.min()
-        want = f"BEAMS_{MEMBER_CLASSES[c - 1].upper()}" if c > 0 else "BEAMS"
+        want = (f"BEAMS_{MEMBER_CLASSES[c - 1].upper()}" if c > 0 else "BEAMS") + ("_INFERRED" if inf else "")
         assert layers[j] == want, (layers[j], want)
         left.remove(j)
     assert not left
