@@ -642,6 +642,17 @@ def thin_volume(volume: np.ndarray, return_restored: bool = False, repair: bool 
 PARALLEL_MAX_BOX_VOXELS = 256_000_000
 
 
+def _thin_keys(dense: np.ndarray, keys: np.ndarray, sparse: bool) -> np.ndarray:
+    """Lee-thin the bordered box ``dense`` holding the voxels ``keys`` (ascending) in place; the
+    skeleton's keys, ascending.  ``sparse``: over the voxels only (:mod:`.lee_sparse`, numba), else
+    scikit-image's dense kernel -- the same result."""
+    if sparse:
+        from .lee_sparse import thin_keys
+
+        return thin_keys(dense, keys)
+    return np.flatnonzero(_thin_in_place(dense))
+
+
 def _thin_both(shape, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Both Lee thinnings of the bordered box ``shape`` holding the voxels ``keys`` (ascending flat
     indices): the skeleton's keys in scan order and in reversed scan order (every axis flipped),
@@ -653,12 +664,16 @@ def _thin_both(shape, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     thinning is the same computation on the same input as before: the results
     are those of the sequential route).  Otherwise one box serves both in turn:
     thinned in place, read back, emptied at the skeleton voxels and refilled
-    reversed.
+    reversed.  A box of at least :data:`.lee_sparse.MIN_BOX_VOXELS` is thinned over its voxels only
+    when numba is installed (:mod:`.lee_sparse`: scikit-image's result, without its sweeps of the
+    whole box).
     """
+    from . import lee_sparse
     from .budget import SKELETONIZE_BYTES_PER_KEPT_VOXEL
     from .voxels import memory_limit_bytes
 
     size = int(np.prod(shape))
+    sparse = lee_sparse.wanted(size)
     cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     parallel = (cpus > 1 and size <= PARALLEL_MAX_BOX_VOXELS
                 and 2 * size + SKELETONIZE_BYTES_PER_KEPT_VOXEL * len(keys) <= memory_limit_bytes())
@@ -667,28 +682,28 @@ def _thin_both(shape, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
         def thin_reversed():
             dense = np.zeros(shape, dtype=bool)
-            dense.reshape(-1)[size - 1 - keys] = True  # the box with every axis reversed
-            return np.flatnonzero(_thin_in_place(dense))
+            rkeys = (size - 1 - keys)[::-1]  # the box with every axis reversed, ascending
+            dense.reshape(-1)[rkeys] = True
+            return _thin_keys(dense, rkeys, sparse)
 
         _lee_kernel()  # loaded once, before the threads
         with ThreadPoolExecutor(max_workers=1) as pool:
             rev = pool.submit(thin_reversed)
             dense = np.zeros(shape, dtype=bool)
             dense.reshape(-1)[keys] = True
-            base = np.flatnonzero(_thin_in_place(dense))
+            base = _thin_keys(dense, keys, sparse)
             del dense
             other = rev.result()
     else:
         dense = np.zeros(shape, dtype=bool)
         flat = dense.reshape(-1)  # a view
         flat[keys] = True
-        base = np.flatnonzero(_thin_in_place(dense))
+        base = _thin_keys(dense, keys, sparse)
         flat[base] = False
-        rev = size - 1 - keys  # the box with every axis reversed
+        rev = (size - 1 - keys)[::-1]  # the box with every axis reversed, ascending
         flat[rev] = True
-        del rev
-        other = np.flatnonzero(_thin_in_place(dense))
-        del dense, flat
+        other = _thin_keys(dense, rev, sparse)
+        del dense, flat, rev
     return base, (size - 1 - other)[::-1]
 
 
