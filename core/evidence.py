@@ -50,7 +50,7 @@ placed -- and one they do not is inferred, for the builder's reason when it gave
 Points: an (N, 3) array in the lattice's local frame, or a :class:`~towerskel.core.cloud.PointCloud`
 (moved to the lattice's offset).  Millions of points are measured on an even subset
 (:func:`evidence_subset_size`: dense enough that its spacing stays under a third of ``tol``, at least
-200,000 points, at most ``max_points``); the counts are of the points examined, and the summary says
+100,000 points, at most ``max_points``); the counts are of the points examined, and the summary says
 how many those were.
 """
 
@@ -83,7 +83,7 @@ TRIM = 1.0
 #: the most points the evidence is measured on (an even subset of a larger cloud)
 MAX_POINTS = 1_000_000
 #: the fewest points of a larger cloud the evidence is measured on
-MIN_POINTS = 200_000
+MIN_POINTS = 100_000
 
 
 def _finite_positive(v) -> bool:

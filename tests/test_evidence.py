@@ -175,14 +175,14 @@ def test_large_cloud_measured_on_an_even_subset():
     pts = _cloud(lat, rng, per_metre=40_000)  # 0.6 M points, 5 mm apart along the members
     assert len(pts) > 500_000
     n = evidence_subset_size(len(pts), 0.002, 0.08)
-    assert n == 200_000  # the minimum: far more than the tolerance needs
+    assert n == 100_000  # the minimum: far more than the tolerance needs
     assert evidence_subset_size(10_000, 0.2, 0.4) == 10_000
     assert evidence_subset_size(50_000_000, 0.01, 0.08) == 1_000_000
     cloud = PointCloud(xyz=pts, offset=np.array([100.0, 200.0, 0.0]))
     lat.offset = np.array([100.0, 200.0, 0.0])
     attach_evidence(lat, cloud, 0.08, spacing=0.002)
     s = lat.meta["evidence"]
-    assert s["points"] <= 200_000 and s["points_total"] == len(pts) and s["points_step"] >= 3
+    assert s["points"] <= 100_000 and s["points_total"] == len(pts) and s["points_step"] >= 6
     # (so many points that the noise's tails of the legs' points reach the first test positions)
     assert lat.edge_attrs["support"][5] < 0.1 and s["inferred"]["count"] == 1
     # a cloud at another offset is moved to the lattice's
