@@ -15,7 +15,12 @@ resolution table: at 1-2 cm the raw graph is too crowded for the clean stage, wh
 comes from ``os.wait4``; the two modes run alternately so that the shared machine's drift hits both.
 The table prints seconds, peak MB, seconds per million points (flat = time linear in the points)
 and the ratio of the two modes; the outputs of the two modes are compared (lattice and clean text
-files, header comments aside) and the column ``same`` says whether they are identical.
+files, header comments aside) and the column ``same`` says whether they are identical.  Then, for
+each mode, the median seconds of every stage (from the run's JSON report) and the growth exponents
+``b`` of time and peak memory against the points (least squares of ``log y = a + b log n``; 1 is
+linear).  ``--modes stream`` times one mode only; ``--plain`` also times the plain method
+(``scripts/benchmark_plain.py``: numpy histogram, scikit-image's Lee thinning of the dense box, skan,
+ezdxf) at the resolution and threshold TowerSkel chose, where it fits in memory.
 """
 
 from __future__ import annotations
@@ -80,6 +85,10 @@ def run(cloud: Path, out: Path, mode: str, resolution: str, clean: bool) -> tupl
     """(wall seconds, peak MB) of one ``towerskel run`` in a fresh process."""
     cmd = towerskel() + ["run", str(cloud), f"--{mode}", "-r", resolution, "-o", str(out),
                          "--no-plots", "-q", "--force"] + (["--clean"] if clean else [])
+    return _timed(cmd)
+
+
+def _timed(cmd: list[str]) -> tuple[float, float]:
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=child_env())
     _, status, usage = os.wait4(proc.pid, 0)
@@ -102,24 +111,73 @@ def same_outputs(a: Path, b: Path) -> bool:
     return True
 
 
-def table(cases, repeat: int, label: str, clean: bool) -> None:
-    print(f"\n{label:>12}  {'points':>6}  {'stream s':>8}  {'whole s':>8}  {'stream MB':>9}  {'whole MB':>8}  "
-          f"{'s / M pts':>9}  {'time ratio':>10}  {'same':>4}")
+def _report(out: Path) -> dict:
+    import json
+
+    (path,) = out.glob("*_report.json")
+    return json.loads(path.read_text())
+
+
+def plain(cloud: Path, resolution: float, threshold: int, out: Path) -> tuple[float, float] | None:
+    """(wall seconds, peak MB) of the plain method in a fresh process, None when it failed (memory)."""
+    cmd = [sys.executable, str(ROOT / "scripts" / "benchmark_plain.py"), "--plain-child", str(cloud),
+           f"{resolution:g}", str(threshold), str(out / "plain.dxf")]
+    try:
+        return _timed(cmd)
+    except SystemExit:
+        return None
+
+
+def growth(ns, ys) -> float:
+    """The exponent b of ``y = a n^b`` by least squares on the logarithms (nan below two sizes)."""
+    if len(ns) < 2:
+        return float("nan")
+    return float(np.polyfit(np.log(np.asarray(ns, float)), np.log(np.asarray(ys, float)), 1)[0])
+
+
+def table(cases, repeat: int, label: str, clean: bool, modes=("stream", "no-stream"), with_plain=False) -> None:
+    print(f"\n{label:>12}  {'points':>6}  " + "  ".join(f"{m + ' s':>12}  {m + ' MB':>12}" for m in modes)
+          + f"  {'s / M pts':>9}  {'same':>4}" + ("  plain s  plain MB  plain/first" if with_plain else ""))
+    rows = []
     for key, cloud, n, resolution in cases:
-        times = {"stream": [], "no-stream": []}
-        peaks = {"stream": [], "no-stream": []}
+        times = {m: [] for m in modes}
+        peaks = {m: [] for m in modes}
+        stages = {m: [] for m in modes}
         with tempfile.TemporaryDirectory(prefix="ts-scale-") as tmp:
             outs = {m: Path(tmp) / m for m in times}
+            pl = None
             for _ in range(repeat):
                 for mode in times:
                     wall, peak = run(cloud, outs[mode], mode, resolution, clean)
                     times[mode].append(wall)
                     peaks[mode].append(peak)
-            same = same_outputs(outs["stream"], outs["no-stream"])
-        ts, tw = statistics.median(times["stream"]), statistics.median(times["no-stream"])
-        print(f"{key:>12}  {n / 1e6:>5.1f}M  {ts:>8.2f}  {tw:>8.2f}  {max(peaks['stream']):>9.0f}  "
-              f"{max(peaks['no-stream']):>8.0f}  {ts / (n / 1e6):>9.3f}  {ts / tw:>10.2f}  {'yes' if same else 'NO':>4}",
-              flush=True)
+                    stages[mode].append(_report(outs[mode])["timings"])
+                if with_plain:
+                    rep = _report(outs[modes[0]])
+                    got = plain(cloud, rep["params"]["resolution"], rep["params"]["threshold"], Path(tmp))
+                    if got is not None:
+                        pl = got if pl is None or got[0] < pl[0] else pl
+            same = same_outputs(outs[modes[0]], outs[modes[-1]]) if len(modes) > 1 else True
+        med = {m: statistics.median(times[m]) for m in modes}
+        first = modes[0]
+        line = (f"{key:>12}  {n / 1e6:>5.1f}M  " + "  ".join(f"{med[m]:>12.2f}  {max(peaks[m]):>12.0f}" for m in modes)
+                + f"  {med[first] / (n / 1e6):>9.3f}  {'yes' if same else 'NO':>4}")
+        if with_plain:
+            line += (f"  {pl[0]:>7.2f}  {pl[1]:>8.0f}  {pl[0] / med[first]:>10.2f}x" if pl else "  (plain method failed)")
+        print(line, flush=True)
+        rows.append((key, n, med, {m: max(peaks[m]) for m in modes},
+                     {m: {k: statistics.median(t.get(k, 0.0) for t in stages[m]) for k in stages[m][0]} for m in modes}))
+    for m in modes:
+        names = list(dict.fromkeys(k for r in rows for k in r[4][m]))
+        print(f"\n  {m}: median seconds per stage")
+        print(f"  {'':>12}  {'points':>6}  " + "  ".join(f"{k[:11]:>11}" for k in names))
+        for key, n, _, _, st in rows:
+            print(f"  {key:>12}  {n / 1e6:>5.1f}M  " + "  ".join(f"{st[m].get(k, 0.0):>11.3f}" for k in names))
+        if len({r[1] for r in rows}) > 1:
+            ns = [r[1] for r in rows]
+            per = "  ".join(f"{k} {growth(ns, [max(r[4][m].get(k, 0.0), 1e-3) for r in rows]):.2f}" for k in names)
+            print(f"  growth exponent against the points: time {growth(ns, [r[2][m] for r in rows]):.2f}, "
+                  f"peak memory {growth(ns, [r[3][m] for r in rows]):.2f}; per stage: {per}")
 
 
 def main(argv=None) -> int:
@@ -130,6 +188,9 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--cache", default=os.path.join(tempfile.gettempdir(), "towerskel-bench"))
     ap.add_argument("--code", help="time the towerskel source tree in this folder (one holding towerskel/)")
+    ap.add_argument("--modes", nargs="+", choices=["stream", "no-stream"], default=["stream", "no-stream"],
+                    help="read in blocks, whole, or both (default)")
+    ap.add_argument("--plain", action="store_true", help="also time the plain method (benchmark_plain.py)")
     args = ap.parse_args(argv)
     global CODE
     CODE = os.path.abspath(args.code) if args.code else None
@@ -139,12 +200,12 @@ def main(argv=None) -> int:
         cases = []
         for n in sorted(int(p) for p in args.points):
             cases.append(("auto r", make_cloud(cache, n), n, "auto"))
-        table(cases, args.repeat, "resolution", clean=True)
+        table(cases, args.repeat, "resolution", clean=True, modes=args.modes, with_plain=args.plain)
     if args.resolutions:
         cloud = make_cloud(cache, DEFAULT_POINTS)
         print("\nthe raw lattice only (no --clean: at 1-2 cm the clean stage refuses the crowded raw graph)")
         table([(f"r {r:g} m", cloud, DEFAULT_POINTS, f"{r:g}") for r in args.resolutions], args.repeat, "resolution",
-              clean=False)
+              clean=False, modes=args.modes, with_plain=args.plain)
     if CODE:
         print(f"code from {CODE}")
     print(f"\nload average at the end: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
