@@ -120,11 +120,15 @@ def test_real_pylon_through_the_job_connected_as_the_raw_graph(shared_data):
     job = run_job(JobSpec(cloud=shared_data / AHN / "pylon_07CZ2_14.laz",
                           params=PipelineParams(resolution=None, threshold=None), clean=True))
     assert job.auto.regime == "sparse"
-    assert job.clean.meta["stage"] == "structure fit"
-    assert "spacing" in job.clean.meta["structure"]["chosen_because"]
+    ch = job.clean.meta["lattice_choice"]
+    assert set(ch["candidates"]) == {"framed", "traced", "structure", "voxel"}  # the structure fit holds: a pylon
+    assert ch["chosen"] == "framed"  # the traced members with the fit's legs where the points leave them out
+    best = max(f["score"] for f in ch["candidates"].values())
+    assert ch["candidates"]["framed"]["score"] >= best - 0.005
+    assert ch["candidates"]["framed"]["coverage"] > ch["candidates"]["structure"]["coverage"]
     assert largest_part(job.clean) >= largest_part(job.raw)  # cleaning keeps what was connected
-    assert job.quality["verdict"] == "sparse" and "structure was fitted" in job.quality["verdict_text"]
-    assert job.report["clean"]["meta"]["structure"]["arm_levels"]
+    assert job.quality["verdict"] == "sparse" and "the points back it best" in job.quality["verdict_text"]
+    assert "fitted pylon's legs" in job.quality["verdict_text"]
 
 
 def test_a_crane_keeps_the_voxel_lattice(shared_data):
@@ -156,7 +160,7 @@ def test_bridges_join_the_parts_the_raw_graph_joined():
 def test_generated_pylon_through_the_job_never_loses_connectivity():
     cloud, truth, _ = sample_pylon("barrel", 0)
     job = run_job(JobSpec(cloud=cloud, params=PipelineParams(resolution=None, threshold=None), clean=True))
-    assert job.clean.meta["stage"] == "structure fit"
+    assert job.clean.meta["stage"] in ("framed", "traced", "structure fit")
     assert largest_part(job.clean) >= largest_part(job.raw)
     assert meets_targets(cloud_checks(job.clean, cloud.xyz[cloud.classification == CLASS_PYLON]))["legs"]
 

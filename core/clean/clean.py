@@ -168,3 +168,43 @@ def _build(members, keep, p, xyz, stats, tick, splices=()):
         classes, info = classify_members(nodes, edges, emem, members, cloud_xyz=xyz, params=p, detail=detail)
         info["_detail"], info["_emem"] = detail, emem
     return nodes, kind, edges, classes, info
+
+
+def lattice_from_members(members, keep, params: CleanParams, xyz: np.ndarray, offset, stats: dict | None = None,
+                         meta: dict | None = None, member_origin=None, member_class=None) -> Lattice:
+    """The lattice of ``members`` (those with ``keep``): joints, straight edges, pruning, classes and the ground
+    dropped, as :func:`clean_lattice` builds it from the members it fits -- for members found another way
+    (:mod:`.trace`).  ``params``: resolved (:meth:`CleanParams.resolved`); ``member_origin``: each member's
+    origin (:mod:`towerskel.core.evidence`), given to its edges as ``edge_attrs["origin"]``; ``member_class``:
+    each member's class where it is known ("" or None: the classification's), given to its edges."""
+    stats = {} if stats is None else stats
+    nodes, kind, edges, classes, info = _build(members, keep, params, xyz, stats, None)
+    info.pop("_detail", None)
+    emem = info.pop("_emem", None)
+    meta = dict(meta or {})
+    meta.update({"clean_params": params.as_dict(), "resolution": params.resolution})
+    attrs = {}
+    if (member_origin is not None or member_class is not None) and len(edges) and emem is None:
+        raise ValueError("lattice_from_members: member origins and classes need the classification (params.classify)")
+    if member_origin is not None and len(edges):
+        attrs["origin"] = np.asarray(member_origin, dtype=object)[np.asarray(emem, dtype=np.int64)]
+    if member_class is not None and len(edges):
+        known = np.asarray([c or "" for c in member_class], dtype=object)[np.asarray(emem, dtype=np.int64)]
+        classes = [k if k else c for k, c in zip(known.tolist(), classes)]
+    lat = Lattice(nodes=nodes, edges=edges, offset=np.asarray(offset, dtype=np.float64).copy(), node_kind=kind,
+                  edge_class=classes, meta=meta, edge_attrs=attrs)
+    if info:
+        meta["classification"] = info
+        if params.drop_ground and "legs_height" in info and len(edges):
+            h = nodes @ np.asarray(info["axis"])
+            foot = info["legs_height"][0] + params.ground_band
+            drop = np.isin(np.asarray(classes, dtype=object), ("other", "plan")) & \
+                (np.maximum(h[edges[:, 0]], h[edges[:, 1]]) <= foot)
+            if drop.any():
+                lat = lat.select_edges(~drop)
+                deg = lat.degree()
+                lat.node_kind = np.where((lat.node_kind == NODE_JOINT) & (deg >= 2), NODE_JOINT, NODE_END).astype(np.int8)
+            stats["ground_edges_dropped"] = int(drop.sum())
+    stats["nodes"], stats["edges"] = lat.n_nodes, lat.n_edges
+    lat.meta["clean_stats"] = stats
+    return lat

@@ -21,6 +21,10 @@ classes), with or without a generated pylon's truth.
 
 from __future__ import annotations
 
+import time
+
+import numpy as np
+
 from .fit import NotAPylon, StructureFit, fit_structure
 from .params import SparseParams
 
@@ -28,49 +32,157 @@ __all__ = ["NotAPylon", "SparseParams", "StructureFit", "fit_structure", "struct
 
 #: the lattice's ``meta["stage"]`` when the structure fit made it
 STAGE = "structure fit"
+#: fewer points than this are not traced (no lattice of members comes of them)
+MIN_TRACE_POINTS = 100
 
 
 def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseParams | None = None):
-    """The clean lattice of a sparse cloud: the structure fit, else (not a pylon) ``voxel_clean`` with the
-    reason in ``meta["structure_fit"]``, bridged along the ``raw`` graph wherever its cleaning split what
-    the raw graph held together (:func:`.connect.keep_connected`).  ``measurements``: the automatic
-    choice's (its regime evidence goes into the report; the point spacing is measured again on the
-    points fitted, which may be a class of the cloud's)."""
+    """The clean lattice of a sparse cloud: of the members traced in its points, the pylon's structure
+    fitted to them and the voxels' clean lattice (``voxel_clean``), the one the points back best
+    (:mod:`.choice`); ``meta["lattice_choice"]`` says what was compared.  The voxel lattice is first bridged
+    along the ``raw`` graph wherever its cleaning split what the raw graph held together
+    (:func:`.connect.keep_connected`); when the cloud is no pylon, ``meta["structure_fit"]`` says why.
+    ``measurements``: the automatic choice's (its regime evidence goes into the report; the point spacing is
+    measured again on the points fitted, which may be a class of the cloud's)."""
+    from ..clean.trace import trace_clean_params, trace_members, traced_lattice
+    from ..evidence import evidence_tolerance
+    from .choice import choose
+    from .fit import fitted_points
+
+    t0 = time.perf_counter()
+    p = (params or SparseParams()).check()
+    pts, which, spacing = fitted_points(cloud, p)
+    candidates, notes = {}, {}
     try:
         fit = fit_structure(cloud, None, params)
+        candidates["structure"] = fit.lattice
+        fit.lattice.meta["structure"]["chosen_because"] = measurements.get("regime_evidence")
     except NotAPylon as exc:
-        if voxel_clean is None:
-            return None
+        notes["structure"] = f"not a pylon: {exc}"
+    if voxel_clean is not None and voxel_clean.n_edges:
         from .connect import keep_connected
 
         r = float(voxel_clean.meta.get("resolution") or measurements.get("resolution") or 0.5)
         voxel_clean, bridges = keep_connected(voxel_clean, raw, tol=max(2.0 * r, 0.5))
-        voxel_clean.meta["structure_fit"] = f"not used: {exc}"
         voxel_clean.meta["bridges"] = bridges
+        candidates["voxel"] = voxel_clean
+    tol = evidence_tolerance(spacing if spacing > 0 else measurements.get("spacing", 0.2), measurements.get("noise"))
+    if len(pts) >= MIN_TRACE_POINTS and spacing > 0:
+        from .framed import framed_lattice
+
+        trace = trace_members(pts, spacing)
+        candidates["traced"] = traced_lattice(pts, cloud.offset, spacing, trace=trace)
+        if "structure" in candidates:
+            candidates["framed"] = framed_lattice(trace, candidates["structure"], pts, cloud.offset, tol,
+                                                  trace_clean_params(trace, spacing))
+    if not candidates:
         return voxel_clean
-    lat = fit.lattice
-    lat.meta["structure"]["chosen_because"] = measurements.get("regime_evidence")
+    wires = {}
+    if len(pts) >= MIN_TRACE_POINTS:
+        from .connect import keep_connected
+        from .wire_members import drop_wire_members
+
+        angle = _arms_angle(pts, candidates.get("structure"), p)
+        for name in ("traced", "framed", "voxel"):
+            if name in candidates:
+                candidates[name], wires[name] = drop_wire_members(candidates[name], angle)
+        for name in ("traced", "framed"):  # what the raw graph held together stays together (as bridges)
+            if name in candidates:
+                r = float(candidates[name].meta.get("resolution") or 0.5)
+                lat, bridges = keep_connected(candidates[name], raw, tol=max(2.0 * r, 0.5))
+                lat, dropped = drop_stray_parts(lat)
+                lat.meta.update({"bridges": bridges, "stray_parts_dropped": dropped})
+                candidates[name] = lat
+    best, figures = choose(candidates, pts, tol)
+    lat = candidates[best]
+    if "structure" in notes:
+        lat.meta["structure_fit"] = f"not used: {notes['structure'][len('not a pylon: '):]}"
     if voxel_clean is not None and "resolution" in voxel_clean.meta:
-        lat.meta["resolution"] = voxel_clean.meta["resolution"]
+        lat.meta.setdefault("resolution", voxel_clean.meta["resolution"])
+    lat.meta["lattice_choice"] = {
+        "chosen": best, "points": which, "points_measured": int(len(pts)), "spacing_m": round(float(spacing), 4),
+        "tolerance_m": round(float(tol), 4), "candidates": figures, "not_made": notes,
+        "wire_members_left_out": wires.get(best),
+        "rule": "the highest harmonic mean of support (the share of a candidate's length with a point within the "
+                "tolerance) and coverage (the share of the points within the tolerance of one of its members)",
+        "seconds": round(time.perf_counter() - t0, 3)}
     return lat
 
 
+#: parts of a lattice holding less than this share of its length, joined to the rest by nothing in the raw
+#: graph, are fragments (a stray insulator, a piece of a bush): dropped
+STRAY_SHARE = 0.02
+
+
+def drop_stray_parts(lat, share: float = STRAY_SHARE):
+    """``lat`` without the connected parts holding less than ``share`` of its length (and how many went)."""
+    from ..components import component_labels
+
+    if lat is None or lat.n_edges == 0:
+        return lat, 0
+    lab = component_labels(lat.n_nodes, lat.edges)[lat.edges[:, 0]]
+    per = np.bincount(lab, weights=lat.edge_lengths())
+    small = per < share * per.sum()
+    if not small.any():
+        return lat, 0
+    return lat.select_edges(~small[lab]), int(small.sum())
+
+
+def _arms_angle(pts, fit, p: SparseParams) -> float:
+    """The plan angle of the pylon's arms (radians): the structure fit's, else the frame's (:mod:`.frame`)."""
+    import math
+
+    if fit is not None:
+        return math.radians(fit.meta["structure"]["frame"]["arms_azimuth_deg"])
+    from .frame import pylon_frame
+
+    return pylon_frame(pts, p.slice_height, p.ground_band)[0].angle
+
+
+#: what each candidate of :mod:`.choice` is, in words
+CANDIDATE_WORDS = {
+    "framed": "the members traced in the points, with the fitted pylon's legs and arms where the points left them out",
+    "traced": "the members traced in the points",
+    "structure": "the pylon's structure fitted to the points",
+    "voxel": "the clean lattice of the voxels' skeleton",
+}
+
+
 def structure_quality(quality: dict, clean) -> dict:
-    """The run's quality (:func:`towerskel.core.quality.assess`) told for a structure-fitted lattice."""
-    if clean is None or clean.meta.get("stage") != STAGE or not quality:
+    """The run's quality (:func:`towerskel.core.quality.assess`) told for a sparse cloud's lattice: which
+    candidate was chosen and why (:mod:`.choice`), and for a structure-fitted lattice what the fit found."""
+    if clean is None or not quality or ("lattice_choice" not in clean.meta and clean.meta.get("stage") != STAGE):
         return quality
-    r = clean.meta["structure"]
-    arms = ", ".join(f"{a['height_m']:.1f}" for a in r["arm_levels"]) or "none"
-    panels = r["panel_bracing"]
-    resolved = sum(v for k, v in panels.items() if k != "unresolved")
-    total = sum(panels.values())
     q = dict(quality)
-    q["method"] = STAGE
     q["verdict"] = "sparse"
-    q["verdict_text"] = (
-        f"sparse scan (point spacing {r['spacing_m']:.2f} m): the tower's structure was fitted to the points: "
-        f"4 legs over {r['body']['height_m']:.1f} m (knee at {r['body']['knee_m']:.1f} m), "
-        f"{len(r['arm_levels'])} arm level(s) at {arms} m, bracing resolved in {resolved} of {total} face panels "
-        f"(the rest unresolved), {len(r['attachments'])} wire attachment point(s), "
-        f"{r['wire_points']} wire points left out; members run between the points, check them")
+    ch = clean.meta.get("lattice_choice")
+    spacing = ch["spacing_m"] if ch else clean.meta["structure"]["spacing_m"]
+    text = f"sparse scan (point spacing {spacing:.2f} m): "
+    if ch:
+        q["method"] = ch["chosen"]
+        scores = ", ".join(f"{name} {f['score']:.2f}" for name, f in
+                           sorted(ch["candidates"].items(), key=lambda kv: -kv[1]["score"]))
+        f = ch["candidates"][ch["chosen"]]
+        text += (f"{CANDIDATE_WORDS[ch['chosen']]}: the points back it best of the lattices compared ({scores}: "
+                 f"the harmonic mean of support -- {100 * f['support']:.0f} % of its length has points within "
+                 f"{ch['tolerance_m']:.2f} m -- and coverage -- {100 * f['coverage']:.0f} % of the points lie on a "
+                 f"member)")
+        wires = ch.get("wire_members_left_out") or {}
+        if wires.get("members"):
+            text += f"; {wires['members']} members along wires and insulator strings left out"
+    else:
+        q["method"] = STAGE
+    if clean.meta.get("stage") == STAGE:
+        r = clean.meta["structure"]
+        arms = ", ".join(f"{a['height_m']:.1f}" for a in r["arm_levels"]) or "none"
+        panels = r["panel_bracing"]
+        resolved = sum(v for k, v in panels.items() if k != "unresolved")
+        total = sum(panels.values())
+        text += ("" if ch is None else "; ") + (
+            f"the tower's structure was fitted to the points: "
+            f"4 legs over {r['body']['height_m']:.1f} m (knee at {r['body']['knee_m']:.1f} m), "
+            f"{len(r['arm_levels'])} arm level(s) at {arms} m, bracing resolved in {resolved} of {total} face panels "
+            f"(the rest unresolved), {len(r['attachments'])} wire attachment point(s), "
+            f"{r['wire_points']} wire points left out; members run between the points, check them")
+    q["verdict_text"] = text
     return q

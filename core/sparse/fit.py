@@ -83,6 +83,25 @@ def _points(cloud: PointCloud) -> tuple[np.ndarray, np.ndarray, str]:
     return np.ones(len(cloud), dtype=bool), "all points"
 
 
+def fitted_points(cloud: PointCloud, params: SparseParams | None = None) -> tuple[np.ndarray, str, float]:
+    """The points a sparse cloud's lattice is made of and judged on: a classified cloud's pylon class (else
+    every point) without the ground (:func:`.frame.find_ground`); (local xyz, which points in words, their
+    spacing in metres, 0 when there are too few to measure)."""
+    from ..autoparams import measure_spacing
+    from .frame import find_ground
+
+    p = (params or SparseParams()).check()
+    use, which = _points(cloud)
+    xyz = cloud.xyz[use]
+    if len(xyz) >= MIN_POINTS:
+        _, on_ground = find_ground(xyz, p.ground_band)
+        if on_ground.any() and (~on_ground).sum() >= MIN_POINTS:
+            xyz = xyz[~on_ground]
+            which += ", the ground left out"
+    spacing = measure_spacing(xyz) if len(xyz) >= 2 else 0.0
+    return xyz, which, float(spacing)
+
+
 def fit_structure(cloud: PointCloud, spacing: float | None = None, params: SparseParams | None = None) -> StructureFit:
     """The structure of the pylon in ``cloud`` (local coordinates); ``spacing``: the point spacing of the
     points fitted (m), None: measured on them (:func:`towerskel.core.autoparams.measure_spacing`).

@@ -1,0 +1,112 @@
+"""Wires drawn as members: conductors along the line and insulator strings hanging from the arms, taken out.
+
+A scan's pylon class holds some wire points (deliveries label a few metres of
+conductor beside the pylon, and the insulator strings, as pylon), and a
+lattice made from the points draws them as members.  They are no members of
+the lattice; in the pylon's frame (:mod:`.frame`: arms along u, the line
+along t), with the body's section from the lattice's own legs:
+
+* a **conductor** (or earth wire) member runs within :data:`WIRE_ANGLE` of the line
+  direction, within :data:`FLAT_ANGLE` of level, with an end beyond the body's depth
+  along the line by :data:`BEYOND_M`;
+* an **insulator** member (a string, or one leg of a V string) is steep (over
+  :data:`STEEP_ANGLE`), no longer than :data:`STRING_M`, outside the body's width along
+  the arms by :data:`OUTSIDE_M`, no leg, and its lower end is free: no other member
+  meets it there but wires (found by turns, so a V's two strings free each other).
+
+Each insulator's upper end is an attachment point; the report lists them
+(global coordinates) with the members and length taken out.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..lattice import Lattice
+
+WIRE_ANGLE, FLAT_ANGLE, STEEP_ANGLE = 25.0, 12.0, 40.0
+BEYOND_M, OUTSIDE_M, STRING_M = 1.0, 0.5, 7.0
+
+
+def _section(utz: np.ndarray, edges: np.ndarray, legs: np.ndarray, z: np.ndarray):
+    """(centre (len(z), 2), half-extent (len(z), 2)) of the legs' section at heights z, held beyond their ends."""
+    a, b = utz[edges[legs, 0]], utz[edges[legs, 1]]
+    lo = np.minimum(a[:, 2], b[:, 2])
+    hi = np.maximum(a[:, 2], b[:, 2])
+    zz = np.clip(z, lo.min(), hi.max())
+    cen = np.zeros((len(z), 2))
+    half = np.zeros((len(z), 2))
+    for i, h in enumerate(zz):
+        on = (lo <= h + 1e-9) & (hi >= h - 1e-9) & (hi - lo > 1e-9)
+        if not on.any():
+            on = np.abs(0.5 * (lo + hi) - h) == np.abs(0.5 * (lo + hi) - h).min()
+        f = np.clip((h - a[on, 2]) / np.maximum(b[on, 2] - a[on, 2], 1e-9), 0, 1)
+        p = a[on, :2] + f[:, None] * (b[on, :2] - a[on, :2])
+        lo_p, hi_p = p.min(axis=0), p.max(axis=0)
+        cen[i], half[i] = 0.5 * (lo_p + hi_p), 0.5 * (hi_p - lo_p)
+    return cen, half
+
+
+def wire_mask(lat: Lattice, angle: float) -> np.ndarray:
+    """True for the edges of ``lat`` that are wires (module doc); ``angle``: the plan angle of the arms' axis u
+    (radians from x, :class:`.frame.Frame`)."""
+    n = lat.n_edges
+    out = np.zeros(n, dtype=bool)
+    cls = np.asarray(lat.edge_class, dtype=object)
+    legs = np.flatnonzero(cls == "leg")
+    if n == 0 or len(legs) < 2:
+        return out
+    c, s = math.cos(angle), math.sin(angle)
+    P = lat.nodes
+    utz = np.c_[P[:, 0] * c + P[:, 1] * s, -P[:, 0] * s + P[:, 1] * c, P[:, 2]]
+    A, B = utz[lat.edges[:, 0]], utz[lat.edges[:, 1]]
+    d = B - A
+    L = np.linalg.norm(d, axis=1)
+    u = d / np.maximum(L, 1e-12)[:, None]
+    flat = np.abs(u[:, 2]) < math.sin(math.radians(FLAT_ANGLE))
+    plan = np.hypot(u[:, 0], u[:, 1])
+    along_t = np.abs(u[:, 1]) > math.cos(math.radians(WIRE_ANGLE)) * np.maximum(plan, 1e-12)
+    cen_a, half_a = _section(utz, lat.edges, legs, A[:, 2])
+    cen_b, half_b = _section(utz, lat.edges, legs, B[:, 2])
+    beyond_t = np.maximum(np.abs(A[:, 1] - cen_a[:, 1]) - half_a[:, 1],
+                          np.abs(B[:, 1] - cen_b[:, 1]) - half_b[:, 1]) > BEYOND_M
+    out_u = np.minimum(np.abs(A[:, 0] - cen_a[:, 0]) - half_a[:, 0],
+                       np.abs(B[:, 0] - cen_b[:, 0]) - half_b[:, 0]) > OUTSIDE_M
+    not_leg = cls != "leg"
+    out[:] = flat & along_t & beyond_t & not_leg
+    steep = np.abs(u[:, 2]) > math.sin(math.radians(STEEP_ANGLE))
+    string = steep & out_u & not_leg & (L <= STRING_M) & ~out
+    low = np.where(A[:, 2] <= B[:, 2], lat.edges[:, 0], lat.edges[:, 1])
+    inc: dict[int, list[int]] = {}
+    for k, (a, b) in enumerate(lat.edges.tolist()):
+        inc.setdefault(a, []).append(k)
+        inc.setdefault(b, []).append(k)
+    changed = True
+    while changed:  # a string is free below when only wires (or nothing) meet its lower end
+        changed = False
+        for k in np.flatnonzero(string & ~out):
+            others = [j for j in inc[int(low[k])] if j != k]
+            if all(out[j] or (string[j] and low[j] == low[k]) for j in others):
+                out[k] = True
+                changed = True
+    return out
+
+
+def drop_wire_members(lat: Lattice, angle: float) -> tuple[Lattice, dict]:
+    """``lat`` without its wire members (:func:`wire_mask`) and what was taken out."""
+    mask = wire_mask(lat, angle)
+    if not mask.any():
+        return lat, {"members": 0, "length_m": 0.0, "attachments": []}
+    L = lat.edge_lengths()
+    steep = np.abs((lat.nodes[lat.edges[:, 1]] - lat.nodes[lat.edges[:, 0]])[:, 2]) > \
+        math.sin(math.radians(STEEP_ANGLE)) * np.maximum(L, 1e-12)
+    tops = []
+    for k in np.flatnonzero(mask & steep):
+        a, b = lat.edges[k]
+        top = a if lat.nodes[a, 2] >= lat.nodes[b, 2] else b
+        tops.append((lat.nodes[top] + lat.offset).round(3).tolist())
+    kept = lat.select_edges(~mask)
+    return kept, {"members": int(mask.sum()), "length_m": round(float(L[mask].sum()), 2),
+                  "attachments": [list(t) for t in {tuple(t) for t in tops}]}
