@@ -53,6 +53,20 @@ def test_default_scan_spacing_classes_and_points_on_members(kind):
     assert {-1, -2, -3} <= set(np.unique(labels).tolist())
 
 
+def test_the_truth_says_what_the_scan_shows_of_each_member():
+    cloud, truth, _, labels = sample_uav_pylon(uav_pylon_spec("cathead"), 0, with_labels=True)
+    counts = np.asarray(truth.meta["member_points"])
+    seen = np.asarray(truth.meta["member_seen"])
+    assert len(counts) == len(seen) == truth.n_edges
+    assert counts.sum() == (labels >= 0).sum()
+    assert np.all(seen[counts == 0] == 0) and 0.8 < truth.meta["pylon"]["seen_length_share"] <= 1.0
+    # a member hidden from every pass is not seen: fly one pass far to one side, low; its far legs' faces
+    # lose points to the near ones
+    one = uav_pylon_spec("cathead", passes=((30.0, 3.0),))
+    _, t1, _ = sample_uav_pylon(one, 0)
+    assert t1.meta["pylon"]["seen_length_share"] < truth.meta["pylon"]["seen_length_share"]
+
+
 def test_scan_is_deterministic_per_seed():
     spec = uav_pylon_spec("single", 3)
     a, _, _, la = sample_uav_pylon(spec, 5, with_labels=True)

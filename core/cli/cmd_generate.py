@@ -174,15 +174,15 @@ def add_arguments(parser) -> None:
     u.add_argument("--speed", metavar="V", type=arguments.number, help="flying speed, m/s (default 6)")
     u.add_argument("--line-rate", metavar="F", type=arguments.number, help="scan lines a second (default 50)")
     u.add_argument("--pulse-rate", metavar="F", type=arguments.number,
-                   help="pulses a second over the mirror's full turn (default 60000: 5.2 mrad between pulses)")
+                   help="pulses a second over the mirror's full turn (default 80000: 3.9 mrad between pulses)")
     u.add_argument("--scan-pitch", metavar="DEG", type=arguments.number,
-                   help="scan plane tilted forward from vertical, degrees (default 0)")
+                   help="scan plane tilted forward from vertical, degrees (default 15; 0: perpendicular to the flight)")
     u.add_argument("--scan-yaw", metavar="DEG", type=arguments.number,
                    help="scan lines turned from perpendicular to the flight, degrees (default 0)")
     u.add_argument("--range-noise", metavar="M", type=arguments.number,
                    help="range noise sigma along the ray, metres (default 0.025)")
     u.add_argument("--divergence", metavar="RAD", type=arguments.number,
-                   help="beam divergence, radians (default 0.0005)")
+                   help="beam divergence along the scan line, radians (default 0.002)")
     u.add_argument("--dropout", metavar="F", type=arguments.number,
                    help="share of the returns lost at random (default 0.05)")
     u.add_argument("--max-returns", metavar="N", type=int, help="returns per pulse, 1-8 (default 4; 1: first only)")

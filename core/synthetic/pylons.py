@@ -451,7 +451,8 @@ def _attachments(wires: list[Wire]) -> list[dict]:
 
 
 #: per-member meta keys (one entry per edge), left out of the truth file's header
-PYLON_MEMBER_KEYS = ("member_width", "member_face", "member_bracing", "member_part", "member_role")
+PYLON_MEMBER_KEYS = ("member_width", "member_face", "member_bracing", "member_part", "member_role", "member_points",
+                     "member_seen")
 
 
 # ------------------------------------------------------------------------------------------------ scan

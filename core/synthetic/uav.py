@@ -50,6 +50,7 @@ import math
 from dataclasses import asdict, dataclass, fields, replace
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ..cloud import PointCloud
 from ..errors import ParameterError
@@ -77,12 +78,12 @@ class UavScan:
     passes: tuple = DEFAULT_PASSES[:2]
     speed: float = 6.0  # m/s along the line (the passes alternate in direction)
     line_rate: float = 50.0  # scan lines a second
-    pulse_rate: float = 60000.0  # pulses a second over the mirror's full turn (360 degrees)
-    pitch: float = 0.0  # the scan plane tilted forward (+) / back from vertical, degrees
+    pulse_rate: float = 80000.0  # pulses a second over the mirror's full turn (360 degrees)
+    pitch: float = 15.0  # the scan plane tilted forward (+) / back from vertical, degrees (0: perpendicular)
     yaw: float = 0.0  # the scan lines turned from perpendicular to the flight, degrees
     noise: float = 0.025  # range noise sigma along the ray (m)
     jitter: float = 0.0002  # angular jitter sigma across the ray (rad)
-    divergence: float = 0.0005  # full beam divergence (rad)
+    divergence: float = 0.002  # full beam divergence along the scan line (rad)
     dropout: float = 0.05  # share of the returns lost at random
     max_returns: int = 4  # per pulse (1: first return only)
     separation: float = 1.0  # two returns of one pulse at least this far apart in range (m)
@@ -167,7 +168,8 @@ class UavPylonSpec:
 
 def _random_scan(seed: int) -> UavScan:
     """A flight drawn within what UAV corridor surveys fly: 1-3 passes 10-40 m either side or above,
-    10-40 m over the top, 3-8 m/s, lines 0.1-0.25 m apart, pulses 0.08-0.16 m apart at 30 m."""
+    10-40 m over the top, 3-8 m/s, lines 0.1-0.25 m apart, pulses 0.08-0.16 m apart at 30 m, the scan
+    plane tilted 8-25 degrees fore or aft and turned up to 8 degrees, a 1-3 mrad beam."""
     rng = np.random.default_rng([int(seed), 104729])
     n = int(rng.choice([1, 2, 2, 3]))
     side = float(rng.choice([-1.0, 1.0]))
@@ -182,9 +184,10 @@ def _random_scan(seed: int) -> UavScan:
     speed = round(float(rng.uniform(3.0, 8.0)), 1)
     line_rate = round(float(np.clip(speed / rng.uniform(0.1, 0.25), 20.0, 100.0)))
     step = float(rng.uniform(0.08, 0.16)) / 30.0
+    pitch = float(rng.uniform(8.0, 25.0)) * float(rng.choice([-1.0, 1.0]))
     return UavScan(passes=passes, speed=speed, line_rate=line_rate,
-                   pulse_rate=round(2 * math.pi * line_rate / step, -2),
-                   pitch=round(float(rng.choice([0.0, rng.uniform(-12, 12)])), 1),
+                   pulse_rate=round(2 * math.pi * line_rate / step, -2), pitch=round(pitch, 1),
+                   yaw=round(float(rng.uniform(-8.0, 8.0)), 1), divergence=round(float(rng.uniform(0.001, 0.003)), 4),
                    noise=round(float(rng.uniform(0.02, 0.03)), 3), dropout=round(float(rng.uniform(0.02, 0.1)), 3),
                    vegetation=int(rng.integers(2, 7)))
 
@@ -258,7 +261,7 @@ class _Pass:
         z = np.array([0.0, 0.0, 1.0])
         yaw, pitch = math.radians(scan.yaw), math.radians(scan.pitch)
         fdir = direction * uy
-        self.e1 = math.cos(yaw) * ux + math.sin(yaw) * uy  # across the flight, horizontal
+        self.e1 = math.cos(yaw) * ux + math.sin(yaw) * fdir  # across the flight, horizontal (yaw: with the craft)
         f = np.cross(z, self.e1)  # horizontal, perpendicular to e1, forward
         f = f if f @ fdir >= 0 else -f
         self.e2 = -math.cos(pitch) * z + math.sin(pitch) * f  # "down" in the plane (forward with pitch > 0)
@@ -518,11 +521,42 @@ def scan_uav(truth, wires, scan: UavScan, seed: int = 0, source: str = "syntheti
 
 
 # ------------------------------------------------------------------------------------------------- API
+#: a member is *seen* along the stretches with one of its own points within this distance (m)
+SEEN_RADIUS = 0.3
+#: ... and counts as seen when that is this share of its length or more
+SEEN_SHARE = 0.7
+
+
+def member_visibility(truth, cloud: PointCloud, labels: np.ndarray, radius: float = SEEN_RADIUS,
+                      step: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
+    """(points, seen share) of each truth member: how many scan points hit it, and the share of its length
+    (test positions every ``step``) with one of *its own* points within ``radius`` -- what the scan shows
+    of it, with no other member's points counted."""
+    from ..sparse.support import sample_segments
+
+    n = truth.n_edges
+    own = labels >= 0
+    counts = np.bincount(labels[own], minlength=n)[:n]
+    if not own.any() or not n:
+        return counts, np.zeros(n)
+    big = 10.0 * (float(np.ptp(truth.nodes, axis=0).max()) + 10 * radius)  # members apart in a 4th coordinate
+    p = cloud.xyz[own] + cloud.offset - truth.offset
+    tree = cKDTree(np.c_[p, labels[own] * big])
+    q, owner = sample_segments(truth.nodes[truth.edges[:, 0]], truth.nodes[truth.edges[:, 1]], step)
+    d, _ = tree.query(np.c_[q, owner * big], distance_upper_bound=radius)
+    seen = np.bincount(owner, weights=np.isfinite(d), minlength=n) / np.bincount(owner, minlength=n)
+    return counts, seen
+
+
 def sample_uav_pylon(spec: UavPylonSpec | str = "donau", seed: int = 0, with_labels: bool = False,
                      source: str | None = None):
     """The pylon scanned by a UAV: ``(cloud, truth, wires)``, and the per-point labels as a fourth item
     with ``with_labels`` (>= 0: the truth member hit; the ``LABEL_*`` codes of :mod:`.airborne` else).
-    The truth is the pylon's truth lattice (in the cloud's coordinates: global = local + offset)."""
+    The truth is the pylon's truth lattice (global = local + its offset, as the cloud's); its meta adds
+    what the scan shows of each member (:func:`member_visibility`): ``member_points``, ``member_seen``
+    (the share of its length with its own points within :data:`SEEN_RADIUS`) and, in ``meta["pylon"]``,
+    ``seen_length_share`` (the share of the truth's length in members seen along :data:`SEEN_SHARE` of
+    theirs or more: what a lattice drawn from the cloud alone can reach)."""
     from .pylons import build_pylon
 
     spec = uav_pylon_spec(spec) if isinstance(spec, str) else spec
@@ -531,6 +565,11 @@ def sample_uav_pylon(spec: UavPylonSpec | str = "donau", seed: int = 0, with_lab
     truth, wires = build_pylon(spec.pylon)
     cloud, labels = scan_uav(truth, wires, spec.scan, seed,
                              source or f"synthetic {spec.kind} pylon, UAV scan, seed {seed}")
+    counts, seen = member_visibility(truth, cloud, labels)
+    truth.meta["member_points"] = counts.astype(int).tolist()
+    truth.meta["member_seen"] = np.round(seen, 3).tolist()
+    L = truth.edge_lengths()
+    truth.meta["pylon"]["seen_length_share"] = round(float(L[seen >= SEEN_SHARE].sum() / max(L.sum(), 1e-12)), 4)
     return (cloud, truth, wires, labels) if with_labels else (cloud, truth, wires)
 
 
