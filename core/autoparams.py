@@ -258,7 +258,7 @@ def threshold_evidence(grid: VoxelGrid, thresholds, min_extent: float, pairs: np
     for t in thresholds:
         keep = grid.counts >= t
         idx = np.flatnonzero(keep)
-        remap = np.full(grid.n_active, -1, dtype=np.int64)
+        remap = np.full(grid.n_active, -1, dtype=pairs.dtype)
         remap[idx] = np.arange(len(idx))
         pp = remap[pairs[level >= t]]
         parts = voxel_parts(ijk[idx], grid.counts[idx], grid.resolution, pairs=pp)

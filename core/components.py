@@ -21,6 +21,11 @@ def component_labels(n: int, pairs) -> np.ndarray:
 
     if n == 0:
         return np.zeros(0, dtype=np.int64)
-    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
-    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    pairs = np.asarray(pairs)
+    if pairs.dtype != np.int32:  # int32 pairs (a grid's voxel pairs) are used as they are: half the memory
+        pairs = pairs.astype(np.int64, copy=False)
+    pairs = pairs.reshape(-1, 2)
+    # bool weights: a pair given twice is still one edge, and the matrix before scipy's own float copy
+    # holds one byte per pair
+    graph = coo_matrix((np.ones(len(pairs), dtype=bool), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
     return connected_components(graph, directed=False)[1].astype(np.int64)

@@ -17,7 +17,7 @@ their bounds, the local offset and the reader's warnings.  After that:
   and members -- are the same to the last bit.
 
 Voxel keys go through a dense int32 table over the grid when the grid is small enough
-(:data:`~towerskel.core.voxels.DENSE_COUNT_MAX_VOXELS`), else through sorted keys.
+(:data:`~towerskel.core.voxels.DENSE_COUNT_MAX_VOXELS`), else through a hash table of the occupied voxels (``_KeyTable``).
 """
 
 from __future__ import annotations
@@ -205,7 +205,7 @@ class StreamedCloud:
         """The whole cloud's grid at ``resolution`` (counts and coordinate sums; no points).
 
         ``dense_table_max``: grids of up to so many voxels find a point's voxel through a dense int32
-        table (4 bytes per grid voxel), larger ones through sorted keys."""
+        table (4 bytes per grid voxel), larger ones through a hash table of the occupied voxels."""
         r = check_resolution(resolution)
         dims = grid_dims(self.lo, self.hi, r)
         check_grid_fits(dims, r, memory_limit)
@@ -244,14 +244,77 @@ class _Picker:
         return xyz, idx.astype(np.int64, copy=False)
 
 
+class _KeyTable:
+    """Voxel key (int64 >= 0) -> slot, a hash table with linear probing, looked up and filled a whole
+    array at a time: memory grows with the occupied voxels (16 bytes per entry, at most half full),
+    and a block of keys costs a few vectorized passes, not a sort."""
+
+    _MUL = np.uint64(0x9E3779B97F4A7C15)  # Fibonacci hashing: the top bits of key x this constant
+
+    def __init__(self, bits: int = 16):
+        self.bits = bits
+        self.keys = np.full(1 << bits, -1, dtype=np.int64)
+        self.vals = np.zeros(1 << bits, dtype=np.int64)
+        self.n = 0
+
+    def _hash(self, keys: np.ndarray) -> np.ndarray:
+        with np.errstate(over="ignore"):
+            h = (keys.astype(np.uint64) * self._MUL) >> np.uint64(64 - self.bits)
+        return h.astype(np.int64)
+
+    def lookup(self, keys: np.ndarray) -> np.ndarray:
+        """The slot of each key, -1 where absent."""
+        out = np.full(len(keys), -1, dtype=np.int64)
+        pos = self._hash(keys)
+        todo = np.arange(len(keys))
+        mask = (1 << self.bits) - 1
+        while len(todo):
+            at = pos[todo]
+            held = self.keys[at]
+            hit = held == keys[todo]
+            out[todo[hit]] = self.vals[at[hit]]
+            todo = todo[~hit & (held >= 0)]  # neither found nor an empty place: probe on
+            pos[todo] = (pos[todo] + 1) & mask
+        return out
+
+    def insert(self, keys: np.ndarray, vals: np.ndarray) -> None:
+        """Add distinct keys not in the table."""
+        if 2 * (self.n + len(keys)) > len(self.keys):  # at most half full: short probes
+            old = self.keys >= 0
+            ok, ov = self.keys[old], self.vals[old]
+            while 2 * (self.n + len(keys)) > (1 << self.bits):
+                self.bits += 1
+            self.keys = np.full(1 << self.bits, -1, dtype=np.int64)
+            self.vals = np.zeros(1 << self.bits, dtype=np.int64)
+            self.n = 0
+            self._place(ok, ov)
+        self._place(keys, vals)
+
+    def _place(self, keys: np.ndarray, vals: np.ndarray) -> None:
+        pos = self._hash(keys)
+        todo = np.arange(len(keys))
+        mask = (1 << self.bits) - 1
+        while len(todo):
+            at = pos[todo]
+            free = self.keys[at] < 0
+            cand, where = todo[free], at[free]
+            where, first = np.unique(where, return_index=True)  # one key per free place this round
+            self.keys[where] = keys[cand[first]]
+            self.vals[where] = vals[cand[first]]
+            placed = np.zeros(len(keys), dtype=bool)
+            placed[cand[first]] = True
+            todo = todo[~placed[todo]]
+            pos[todo] = (pos[todo] + 1) & mask
+        self.n += len(keys)
+
+
 class _Accumulator:
     """Counts and coordinate sums of the occupied voxels, grown block by block."""
 
     def __init__(self, dims, dense_table_max: int):
         nvox = int(dims[0]) * int(dims[1]) * int(dims[2])
         self.lut = np.full(nvox, -1, dtype=np.int32) if nvox <= dense_table_max else None
-        self.sorted_keys = np.zeros(0, dtype=np.int64)  # sparse path: the keys in order, and their slots
-        self.sorted_slots = np.zeros(0, dtype=np.int64)
+        self.table = _KeyTable() if self.lut is None else None  # sparse path: key -> slot
         self.n = 0  # occupied voxels so far (slots 0..n-1, in order of first appearance)
         self.keys = np.zeros(1024, dtype=np.int64)
         self.counts = np.zeros(1024, dtype=np.int64)
@@ -283,19 +346,15 @@ class _Accumulator:
                 self.lut[fresh] = self._grow(fresh)
                 slot[new] = self.lut[lin[new]]
             return slot
-        u, inv = np.unique(lin, return_inverse=True)
-        pos = np.searchsorted(self.sorted_keys, u)
-        hit = pos < len(self.sorted_keys)
-        hit[hit] = self.sorted_keys[pos[hit]] == u[hit]
-        slot_u = np.empty(len(u), dtype=np.int64)
-        slot_u[hit] = self.sorted_slots[pos[hit]]
-        if not hit.all():
-            fresh = u[~hit]
-            slot_u[~hit] = self._grow(fresh)
-            at = np.searchsorted(self.sorted_keys, fresh)
-            self.sorted_keys = np.insert(self.sorted_keys, at, fresh)
-            self.sorted_slots = np.insert(self.sorted_slots, at, slot_u[~hit])
-        return slot_u[inv.reshape(-1)]
+        slot = self.table.lookup(lin)
+        new = slot < 0
+        if new.any():
+            lin_new = lin[new]
+            fresh = np.unique(lin_new)  # ascending: slots in order of first block, then key, as before
+            got = self._grow(fresh)
+            self.table.insert(fresh, got)
+            slot[new] = got[np.searchsorted(fresh, lin_new)]
+        return slot
 
     def add(self, xyz: np.ndarray, lin: np.ndarray) -> None:
         if not len(lin):

@@ -28,7 +28,8 @@ FORWARD_OFFSETS = np.array([(di, dj, dk) for di in (-1, 0, 1) for dj in (-1, 0, 
 
 
 def neighbour_pairs(ijk: np.ndarray, dims=None, presorted: bool = False) -> np.ndarray:
-    """(m, 2) indices into ``ijk`` (n, 3 integer voxel indices) of the 26-adjacent pairs, each once.
+    """(m, 2) indices into ``ijk`` (n, 3 integer voxel indices) of the 26-adjacent pairs, each once
+    (int32 below 2**31 voxels).
 
     ``dims``: the grid's size when every index lies in ``0 .. dims - 1`` (saves a pass over ``ijk``);
     ``presorted``: the rows are already in (i, j, k) order, as :meth:`VoxelGrid.ijk` gives them.
@@ -51,7 +52,7 @@ def neighbour_pairs(ijk: np.ndarray, dims=None, presorted: bool = False) -> np.n
         order = np.argsort(keys, kind="stable")
         skeys = keys[order]
     rows, cols = forward_hits(skeys, int(dims[1]) * int(dims[2]), int(dims[2]))
-    out = np.empty((len(rows), 2), dtype=np.int64)
+    out = np.empty((len(rows), 2), dtype=np.int32 if n < 2**31 else np.int64)  # int32: half the memory
     if order is None:
         out[:, 0], out[:, 1] = rows, cols
     else:

@@ -208,7 +208,7 @@ class VoxelGrid:
             from .voxel_parts import neighbour_pairs
 
             return neighbour_pairs(self.ijk(which), dims=self.dims, presorted=True)
-        remap = np.full(self.n_active, -1, dtype=np.int64)
+        remap = np.full(self.n_active, -1, dtype=self._pairs.dtype)
         remap[which] = np.arange(len(which))
         pp = remap[self._pairs]
         return pp[(pp[:, 0] >= 0) & (pp[:, 1] >= 0)]

@@ -215,3 +215,24 @@ def test_truncated_laz_read_in_blocks_says_what_the_whole_reader_says(tower_file
     with pytest.raises(InputFileError) as streamed:
         StreamedCloud.open(p, chunk_points=BLOCK)
     assert str(streamed.value) == str(whole.value) and "cut.laz" in str(whole.value)
+
+
+def test_key_table_maps_every_key_to_its_slot():
+    """The stream's hash table of occupied voxels (grids too large for a dense table): every key
+    inserted is found with its slot through several growths, absent keys are not, and colliding
+    keys (equal low bits, equal hash buckets) are kept apart."""
+    from towerskel.core.stream import _KeyTable
+
+    rng = np.random.default_rng(3)
+    table = _KeyTable(bits=4)
+    keys = np.unique(rng.integers(0, 10**12, 50_000))
+    keys = np.concatenate([keys, np.arange(16) << 40])  # the same low bits
+    keys = np.unique(keys)
+    rng.shuffle(keys)
+    slots = np.arange(len(keys)) * 7
+    for part in np.array_split(np.arange(len(keys)), 9):  # in blocks, as the stream adds them
+        table.insert(keys[part], slots[part])
+    assert table.n == len(keys) and 2 * table.n <= len(table.keys)
+    assert np.array_equal(table.lookup(keys), slots)
+    absent = np.setdiff1d(rng.integers(0, 10**12, 5000), keys)
+    assert np.all(table.lookup(absent) == -1)
