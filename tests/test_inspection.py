@@ -62,8 +62,11 @@ def _prism(levels=6, side=2.0, height=12.0, tilt_deg=0.0, tilt_towards_deg=0.0, 
 def test_tilted_prism_plumb_is_exact():
     lat = _prism(tilt_deg=0.8, tilt_towards_deg=30.0)
     r = inspect_tower(lat)
-    p = r["plumb"]
-    assert p["measured"] and len(p["levels"]) == 7
+    # no cloud: the lattice's own geometry, said to be the model's and not a measurement, without uncertainty
+    assert r["plumb"]["measured"] is False and "not measured" in r["plumb"]["reason"]
+    assert "figures of the model" in r["plumb"]["reason"] and "levels" not in r["plumb"]
+    p = r["plumb"]["model"]
+    assert len(p["levels"]) == 7
     top = p["levels"][-1]
     assert top["height_m"] == pytest.approx(12.0 * math.cos(math.radians(0.8)), abs=1e-9)
     assert top["offset_m"] == pytest.approx(12.0 * math.sin(math.radians(0.8)), abs=1e-9)
@@ -72,17 +75,17 @@ def test_tilted_prism_plumb_is_exact():
     assert top["plumb_status"] == "outside"  # 16.8 cm over 12 m is beyond 3 cm
     assert max(abs(x["twist_deg"]) for x in p["levels"]) < 1e-6
     assert p["lean"]["tilt_deg"] == pytest.approx(0.8, abs=1e-9)
-    assert top["offset_sigma_m"] == pytest.approx(0.0, abs=1e-9)  # a perfect prism: no scatter
+    assert top["offset_sigma_m"] is None  # the model's geometry has no uncertainty to give
 
 
 def test_twisted_prism_twist_is_exact():
-    p = inspect_tower(_prism(twist_deg=1.8))["plumb"]
+    p = inspect_tower(_prism(twist_deg=1.8))["plumb"]["model"]
     tw = [x["twist_deg"] for x in p["levels"]]
     assert tw == pytest.approx(list(np.linspace(0, 1.8, 7)), abs=1e-9)
     assert max(x["offset_m"] for x in p["levels"]) < 1e-9
     # 1.8 degrees over 12 m is within 0.5 degree per 10 ft (1.97 degrees), 0.3 over each 2 m panel too
     assert all(x["status"] == "within" for x in p["levels"][1:])
-    p = inspect_tower(_prism(twist_deg=2.4))["plumb"]
+    p = inspect_tower(_prism(twist_deg=2.4))["plumb"]["model"]
     assert p["levels"][1]["twist_from_below_deg"] == pytest.approx(0.4, abs=1e-9)
     assert p["levels"][1]["twist_from_below_status"] == "outside"  # 0.61 degree per 10 ft
     assert p["levels"][-1]["twist_status"] == "outside"
@@ -91,8 +94,8 @@ def test_twisted_prism_twist_is_exact():
 def test_bowed_leg_is_exact_and_alone():
     lat = _prism(bow=(2, 3, 0.05, 10))
     s = inspect_tower(lat)["straightness"]
-    assert s["measured"] and s["from"] == "lattice"
-    rows = {(r["leg"], r["panel"]): r for r in s["panels"]}
+    assert not s["measured"] and s["from"] == "lattice" and "no cloud" in s["reason"]
+    rows = {(r["leg"], r["panel"]): r for r in s["model"]["panels"]}
     # legs ordered by azimuth from -180: the corner (+1, +1) is the third
     bowed = rows[(2, 3)]
     assert bowed["bow_m"] == pytest.approx(0.05, abs=1e-9)
@@ -133,10 +136,10 @@ def test_generator_truth_matches_the_inspection_of_the_truth():
     assert want["twist_top_deg"] == pytest.approx(1.5, abs=1e-6)
     assert [a["downtilt_deg"] for a in want["antennas"]] == pytest.approx([2, 4, 6], abs=0.6)  # the tilt adds a little
     r = inspect_tower(truth)
-    got = r["plumb"]["levels"]
+    got = r["plumb"]["model"]["levels"]
     assert [x["offset_m"] for x in got] == pytest.approx([x["offset_m"] for x in want["levels"]], abs=1e-9)
     assert [x["twist_deg"] for x in got] == pytest.approx([x["twist_deg"] for x in want["levels"]], abs=1e-9)
-    bows = [x for x in r["straightness"]["panels"] if x["measured"] and x["bow_m"] > 1e-3]
+    bows = [x for x in r["straightness"]["model"]["panels"] if x["measured"] and x["bow_m"] > 1e-3]
     assert len(bows) == 1 and bows[0]["bow_m"] == pytest.approx(0.03, abs=5e-4)  # the twist curves it a little
 
 
@@ -214,3 +217,138 @@ def test_cli_inspect_lattice_and_cloud(generated, tmp_path):
     assert got["plumb"]["levels"][-1]["offset_m"] == pytest.approx(r["plumb"]["levels"][-1]["offset_m"], abs=1e-6)
     assert (tmp_path / "out" / "t_clean_inspection.html").stat().st_size > 10_000
     assert main(["inspect", str(tmp_path / "t.ply"), "--cloud", str(tmp_path / "t.ply"), "-q"]) == 2
+
+
+# ------------------------------------------------------------------ measured from the points, or said not to be
+def _sample(lat, per_m=150, noise=0.01, seed=0, skip=()):
+    """A cloud along the lattice's members (``per_m`` points per metre, ``noise`` m of jitter across them),
+    none on the members in ``skip``."""
+    from towerskel.core.cloud import PointCloud
+
+    rng = np.random.default_rng(seed)
+    out = []
+    for k, (a, b) in enumerate(lat.edges):
+        if k in skip:
+            continue
+        pa, pb = lat.nodes[a], lat.nodes[b]
+        n = max(int(np.linalg.norm(pb - pa) * per_m), 2)
+        t = rng.random(n)[:, None]
+        out.append(pa + t * (pb - pa) + rng.normal(0, noise, (n, 3)))
+    return PointCloud(np.vstack(out), offset=lat.offset.copy())
+
+
+def _without(lat, drop):
+    from towerskel.core.lattice import Lattice
+
+    keep = [k for k in range(lat.n_edges) if k not in set(drop)]
+    return Lattice(lat.nodes, lat.edges[keep], offset=lat.offset, edge_class=[lat.edge_class[k] for k in keep])
+
+
+def test_inferred_legs_are_not_measured_from_the_lattice_alone():
+    lat = _prism(tilt_deg=0.8)
+    leg_edges = [k for k, c in enumerate(lat.edge_class) if c == "leg"]
+    origin = np.array(["measured"] * lat.n_edges, dtype=object)
+    corner = lat.nodes[lat.edges[leg_edges[0], 0], :2]
+    mine = [k for k in leg_edges if np.allclose(lat.nodes[lat.edges[k, 0], :2], corner, atol=0.5)]
+    origin[mine] = "symmetry"
+    lat.edge_attrs = {"origin": origin}
+    r = inspect_tower(lat)
+    p = r["plumb"]
+    assert p["measured"] is False and "model" not in p and "levels" not in p
+    assert "cannot be measured" in p["reason"] and "symmetry" in p["reason"] and "no cloud" in p["reason"]
+    assert r["straightness"]["measured"] is False
+
+
+def test_a_leg_without_points_is_not_measured_and_says_where():
+    from towerskel.core.inspection.legs import find_legs
+
+    lat = _prism(tilt_deg=0.8, tilt_towards_deg=30.0)
+    one_leg = list(find_legs(lat).leg_edges[0])
+    lat.edge_attrs = {"origin": np.array(["symmetry" if k in one_leg else "measured" for k in range(lat.n_edges)],
+                                         dtype=object)}
+    # the cloud shows that leg below 6 m only: the levels above cannot be measured
+    skip = [k for k in one_leg if lat.nodes[lat.edges[k], 2].min() >= 6.0 - 1e-9]
+    r = inspect_tower(lat, _sample(lat, skip=skip))
+    p = r["plumb"]
+    assert p["measured"] and max(x["height_m"] for x in p["levels"]) < 6.5
+    assert len(p["not_measured"]) == 3 and all(len(m["legs_without_points"]) == 1 for m in p["not_measured"])
+    assert all(m["inferred_by_the_lattice"] == m["legs_without_points"] for m in p["not_measured"])
+    assert any("top level measured" in w for w in p["warnings"])
+    top = p["levels"][-1]
+    assert top["offset_m"] == pytest.approx(top["height_m"] * math.tan(math.radians(0.8)), abs=0.01)
+    assert top["offset_sigma_m"] > 0  # from the points' scatter, not 1e-10
+
+
+def test_a_member_without_supporting_points_does_not_crash_the_inspection():
+    from towerskel.core.inspection.support import measure_support
+
+    from towerskel.core.lattice import Lattice
+
+    base = _prism()
+    cloud = _sample(base)
+    # two members the cloud does not show: one 3 m off the tower, one whose points are missing
+    nodes = np.vstack([base.nodes, [[4.0, 0.0, 5.0], [4.0, 0.0, 8.0]]])
+    n = len(base.nodes)
+    lat = Lattice(nodes, np.vstack([base.edges, [[n, n + 1]]]), offset=base.offset,
+                  edge_class=list(base.edge_class) + ["other"])
+    sup = measure_support(lat, cloud.xyz_at(lat.offset))
+    lone = lat.n_edges - 1
+    assert sup.support[lone] == 0 and np.isnan(sup.width[lone]) and np.isnan(sup.width_sigma[lone])
+    assert np.isfinite(sup.width[:lone]).mean() > 0.9 and np.nanmax(sup.width_sigma) < 0.02
+    r = inspect_tower(lat, cloud)
+    row = r["members"]["members"][lone]
+    assert row["width_m"] is None and row["width_sigma_m"] is None and row["support_points"] == 0
+    assert "without a width" in r["members"]["note"]
+    assert r["plumb"]["measured"]
+
+
+def test_a_leg_broken_near_the_foot_keeps_the_base_at_the_ground():
+    """A leg of the clean lattice broken at 1.6-1.8 m: the foot piece joins its leg (it used to be dropped as
+    'not a leg', moving the base up the tower and shortening the plumb and twist)."""
+    from towerskel.core.lattice import Lattice
+
+    lat = _prism(levels=6, height=12.0, tilt_deg=0.6, tilt_towards_deg=80.0, twist_deg=1.0)
+    cloud = _sample(lat)
+    leg0 = [k for k, c in enumerate(lat.edge_class) if c == "leg" and lat.nodes[lat.edges[k], 2].min() < 1e-9][0]
+    a, b = lat.edges[leg0]
+    pa, pb = lat.nodes[a], lat.nodes[b]
+    nodes = np.vstack([lat.nodes, pa + 0.8 * (pb - pa), pa + 0.9 * (pb - pa)])  # 1.6 and 1.8 m up
+    i, j = len(lat.nodes), len(lat.nodes) + 1
+    edges = [e for k, e in enumerate(lat.edges.tolist()) if k != leg0] + [[a, i], [j, b]]
+    cls = [c for k, c in enumerate(lat.edge_class) if k != leg0] + ["leg", "leg"]
+    broken = Lattice(nodes, np.array(edges), offset=lat.offset, edge_class=cls)
+    r = inspect_tower(broken, cloud)
+    whole = inspect_tower(lat, cloud)
+    p = r["plumb"]
+    assert p["measured"] and p["levels"][0]["z_m"] == pytest.approx(lat.offset[2], abs=0.02)
+    assert len(p["levels"]) == len(whole["plumb"]["levels"]) == 7
+    tilt = 12.0 * math.sin(math.radians(0.6))
+    assert p["top"]["offset_m"] == pytest.approx(tilt, abs=0.01 + 0.1 * tilt)
+    assert p["top"]["twist_deg"] == pytest.approx(1.0, abs=0.2)
+
+
+def test_a_leg_the_lattice_lost_is_completed_for_the_points_to_measure():
+    lat = _prism(tilt_deg=0.5, tilt_towards_deg=200.0)
+    cloud = _sample(lat)
+    corner = lat.nodes[0, :2]
+    lost = [k for k, c in enumerate(lat.edge_class)
+            if c == "leg" and np.linalg.norm(lat.nodes[lat.edges[k, 0], :2] - corner) < 0.5]
+    three = _without(lat, lost)
+    r = inspect_tower(three, cloud)
+    assert r["frame"]["legs"] == 4
+    p = r["plumb"]
+    assert p["measured"] and len(p["levels"]) == 7
+    assert p["top"]["offset_m"] == pytest.approx(12.0 * math.sin(math.radians(0.5)), abs=0.01)
+    # without the cloud nothing shows the fourth leg: the model's plumb would be an inference
+    q = inspect_tower(three)["plumb"]
+    assert q["measured"] is False and "completed from the other three" in q["reason"]
+
+
+def test_cli_inspect_sparse_pylon_says_what_it_cannot_measure(tmp_path, capsys):
+    from towerskel.core.cli import main
+
+    assert main(["generate", "--pylon", "single", "--seed", "2", "-o", str(tmp_path / "p"), "-q"]) == 0
+    rc = main(["inspect", str(tmp_path / "p" / "pylon.laz"), "--classes", "15", "-o", str(tmp_path / "out"), "-q"])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "plumb and twist cannot be measured" in out and "Traceback" not in out

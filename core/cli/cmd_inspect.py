@@ -138,15 +138,21 @@ def _print(r: dict) -> None:
         summary.out(f"top level {t['height_m']:.2f} m: plumb offset {100 * t['offset_m']:.1f} ± "
                     f"{100 * t['offset_sigma_m']:.1f} cm towards {t['offset_azimuth_deg'] or 0:.0f}° (limit "
                     f"{100 * t['plumb_limit_m']:.1f} cm, {t['plumb_status']}); twist {t['twist_deg']:+.2f} ± "
-                    f"{t['twist_sigma_deg']:.2f}° ({t['twist_status']})")
+                    f"{t['twist_sigma_deg']:.2f}° ({t['twist_status']}); base at {r['frame']['base_z_m']:.2f} m")
         bad = [x["level"] for x in p["levels"] if x["status"] == "outside"]
-        summary.out(f"levels: {len(p['levels'])}, outside the tolerance: {', '.join(map(str, bad)) or 'none'}")
+        summary.out(f"levels measured: {len(p['levels'])}" + (f" (not measured: {len(p['not_measured'])})"
+                                                             if p.get("not_measured") else "")
+                    + f", outside the tolerance: {', '.join(map(str, bad)) or 'none'}")
     else:
         summary.out(p["reason"])
+    for w in p.get("warnings") or ():
+        summary.warn(f"plumb: {w}")
     s = r["straightness"]
     if s.get("measured"):
         summary.out("largest bow per leg: " + ", ".join(
-            f"leg {x['leg']} {100 * x['max_bow_m']:.1f} cm" for x in s["legs"] if x.get("max_bow_m") is not None))
+            f"leg {x['leg']} {100 * x['max_bow_m']:.1f} ± {100 * (x.get('max_bow_sigma_m') or 0):.1f} cm"
+            for x in s["legs"] if x.get("max_bow_m") is not None)
+            + (f" ({s['not_measured']} panel(s) without points along them)" if s.get("not_measured") else ""))
     else:
         summary.out(s.get("reason", ""))
     a = r["antennas"]

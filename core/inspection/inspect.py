@@ -61,8 +61,8 @@ def inspect_tower(lattice: Lattice, cloud=None, limits: Limits | None = None, cr
     members = member_table(lattice, support)
     tick("members")
     if legs.ok:
-        centres = lattice.nodes[legs.levels].mean(axis=1)
-        base_z = float(centres[0, 2])
+        centres = legs.level_points.mean(axis=1)
+        base_z = float(plumb["levels"][0]["z_m"] - lattice.offset[2]) if plumb.get("measured") else float(centres[0, 2])
 
         def axis_xy(z):
             return np.array([np.interp(z, centres[:, 2], centres[:, 0]), np.interp(z, centres[:, 2], centres[:, 1])])
@@ -77,6 +77,7 @@ def inspect_tower(lattice: Lattice, cloud=None, limits: Limits | None = None, cr
     frame = {"vertical": "+z of the cloud", "north": antennas["azimuth_from"], "crs": crs,
              "base_z_m": base_z + float(lattice.offset[2]), "legs": legs.n_legs,
              "levels": int(len(legs.levels)) if legs.ok else 0, "legs_note": legs.reason,
+             "leg_tracks_joined": legs.joined, "leg_tracks_left_out": legs.left_out,
              "cloud_points": int(len(xyz)) if xyz is not None else 0, "offset": lattice.offset.tolist()}
     return {"frame": frame, "plumb": plumb, "straightness": straight, "members": members, "antennas": antennas,
             "limits": limits.as_dict(), "seconds": seconds}

@@ -1,7 +1,9 @@
 """The member table and its totals: the bill of materials.
 
 One row per beam: its class, end nodes, length (node to node), estimated
-section width and the cloud points that support it (:mod:`.support`), and a
+section width with its standard error (none from fewer than 20 points: a
+member the points do not show has no width) and the cloud points that
+support it (:mod:`.support`), and a
 confidence in 0..1: the share of its length covered by points times its
 point density relative to the median of its class (capped at 1).  Without
 the cloud the width, support and confidence are left empty.  Totals per
@@ -22,6 +24,7 @@ def member_table(lattice, support: Support | None) -> dict:
     cls = [c or "unclassified" for c in lattice.edge_class]
     g = lattice.global_nodes()
     width = support.width if support is not None else np.full(K, np.nan)
+    wsig = support.width_sigma if support is not None and support.width_sigma is not None else np.full(K, np.nan)
     pts = support.support if support is not None else None
     conf = np.full(K, np.nan)
     if support is not None:
@@ -37,6 +40,7 @@ def member_table(lattice, support: Support | None) -> dict:
         a, b = lattice.edges[k]
         rows.append({"id": k, "class": cls[k], "from_node": int(a), "to_node": int(b), "length_m": float(length[k]),
                      "width_m": float(width[k]) if np.isfinite(width[k]) else None,
+                     "width_sigma_m": float(wsig[k]) if np.isfinite(wsig[k]) else None,
                      "support_points": int(round(pts[k])) if pts is not None else None,
                      "confidence": float(conf[k]) if np.isfinite(conf[k]) else None,
                      "z_from_m": float(g[a, 2]), "z_to_m": float(g[b, 2])})
@@ -49,5 +53,8 @@ def member_table(lattice, support: Support | None) -> dict:
         totals.append({"class": c, "count": int(sel.sum()), "length_m": float(length[sel].sum()),
                        "median_width_m": float(np.median(w)) if len(w) else None})
     totals.append({"class": "total", "count": K, "length_m": float(length.sum()), "median_width_m": None})
-    return {"members": rows, "totals": totals, "from_cloud": support is not None,
-            "note": "" if support is not None else "width, support and confidence need the cloud (--cloud)"}
+    no_width = int(np.sum(~np.isfinite(width))) if support is not None else K
+    note = ("width, support and confidence need the cloud (--cloud)" if support is None else
+            f"{no_width} member(s) without a width: fewer than 20 points support them" if no_width else "")
+    return {"members": rows, "totals": totals, "from_cloud": support is not None, "without_width": no_width,
+            "note": note}

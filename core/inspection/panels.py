@@ -42,6 +42,13 @@ SLICES = 20
 DENSE_SLICE = 1.35
 #: at most this many cloud points go into the panel fits (an even subset beyond it)
 MAX_FIT_POINTS = 3_000_000
+#: a cloud fit needs at least this many points, in at least this share of the panel's slices between its end
+#: margins: fewer, and the leg is not measured there (a leg the lattice placed where the cloud has no leg)
+MIN_FIT_POINTS = 10
+MIN_FIT_COVER = 0.4
+#: a cloud fit whose centreline ends outside LEG_RADIUS_M of the chord, or whose bow exceeds this share of it,
+#: follows something else than the leg (a brace leaving it, a misplaced chord): not measured
+MAX_BOW_SHARE = 0.5
 
 
 @dataclass
@@ -88,7 +95,10 @@ class PanelFits:
         start = self.A + c0[:, :1] * self.e1 + c0[:, 1:] * self.e2
         c01 = c0 + c1
         end = self.A + (self.B - self.A) + c01[:, :1] * self.e1 + c01[:, 1:] * self.e2
-        s0 = np.sqrt(np.nanmean(self.sigma[:, 0] ** 2, axis=1))
+        sg = self.sigma[:, 0] ** 2
+        ok = np.isfinite(sg)
+        s0 = np.sqrt(np.where(ok.any(axis=1), np.where(ok, sg, 0.0).sum(axis=1) / np.maximum(ok.sum(axis=1), 1),
+                              np.nan))  # the mean of the known ones (NaN where none)
         # var(c0 + c1) is not var(c0) + var(c1) (they correlate); the end's error is about the start's by symmetry
         return start, end, s0, s0.copy()
 
@@ -163,6 +173,21 @@ def fit_centrelines(A, B, pts, grp, leg, panel, source: str, trim: bool, margin:
         mean_r = np.bincount(g, weights=w * r, minlength=P) / np.maximum(n, 1)
         lim = np.maximum(TRIM_FACTOR * np.where(n > 0, mean_r, np.inf), TRIM_FLOOR_M)
         w = (r <= lim[g]).astype(np.float64)
+    if trim:  # the cloud: a panel whose points do not run along its interior does not measure the leg
+        used = w > 0
+        b = np.clip((pts_t[used] * SLICES).astype(np.int64), 0, SLICES - 1)
+        occ = np.zeros((P, SLICES), dtype=bool)
+        occ[g[used], b] = True
+        lo, hi = int(np.floor(margin * SLICES)), int(np.ceil((1 - margin) * SLICES))
+        cover = occ[:, lo:hi].mean(axis=1) if hi > lo else np.ones(P)
+        weak = (n < MIN_FIT_POINTS) | (cover < MIN_FIT_COVER)
+        with np.errstate(invalid="ignore"):  # a centreline that leaves the points' tube is not the leg's
+            ends = np.fmax(np.linalg.norm(coef[:, 0], axis=1), np.linalg.norm(coef[:, 0] + coef[:, 1], axis=1))
+            weak |= ~(ends <= LEG_RADIUS_M)
+            if bow:
+                weak |= ~(np.linalg.norm(coef[:, 2], axis=1) <= MAX_BOW_SHARE * LEG_RADIUS_M)
+        coef[weak] = np.nan
+        sigma[weak] = np.nan
     if not bow:  # the same layout as a bowed fit, with s = 0 known exactly
         coef = np.concatenate([coef, np.zeros((P, 1, 2))], axis=1)
         sigma = np.concatenate([sigma, np.zeros((P, 1, 2))], axis=1)
@@ -172,8 +197,8 @@ def fit_centrelines(A, B, pts, grp, leg, panel, source: str, trim: bool, margin:
 
 
 def leg_level_points(lattice, legs) -> np.ndarray:
-    """(levels, legs, 3) local positions of the legs' level nodes."""
-    return lattice.nodes[legs.levels]
+    """(levels, legs, 3) local positions of the legs' level points (a node, or the leg's line at the level)."""
+    return legs.level_points
 
 
 def _panel_chords(level_pts: np.ndarray):

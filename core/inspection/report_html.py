@@ -55,6 +55,7 @@ def _summary(r: dict) -> str:
                      else "Every level is within the tolerance (or borderline, see the table).")
     else:
         lines.append(_e(p["reason"]))
+    lines += [f"Plumb: {_e(w)}." for w in p.get("warnings") or ()]
     if s.get("measured"):
         worst = max((x for x in s["legs"] if x.get("max_bow_m") is not None), key=lambda x: x["max_bow_m"])
         lines.append(f"Largest bow: {100 * worst['max_bow_m']:.1f} cm on leg {worst['leg']}, panel {worst['panel']}.")
@@ -68,7 +69,7 @@ def _summary(r: dict) -> str:
                                      if kinds else "none found") + f"; azimuths from {_e(a['azimuth_from'])}.")
     else:
         lines.append(_e(a.get("reason", "")))
-    warn = p.get("measured") and any(x["status"] == "outside" for x in p["levels"])
+    warn = (p.get("measured") and any(x["status"] == "outside" for x in p["levels"])) or bool(p.get("warnings"))
     return f"<h2>Summary</h2><div class='{'warn' if warn else 'ok'}'>" + "<br>".join(lines) + "</div>"
 
 
@@ -88,7 +89,7 @@ def _frame(r: dict) -> str:
 def _plumb(r: dict, figs: dict) -> str:
     p = r["plumb"]
     if not p.get("measured"):
-        return f"<h2>Plumb and twist</h2><div class='warn'>{_e(p['reason'])}</div>"
+        return f"<h2>Plumb and twist</h2><div class='warn'>{_e(p['reason'])}</div>" + _not_measured(p)
     rows = [{"level": x["level"], "height m": x["height_m"], "offset cm": _cm(x["offset_m"]),
              "± cm": _cm(x["offset_sigma_m"]), "towards °": x["offset_azimuth_deg"],
              "limit cm": _cm(x["plumb_limit_m"]), "plumb": x["plumb_status"], "twist °": x["twist_deg"],
@@ -104,6 +105,21 @@ def _plumb(r: dict, figs: dict) -> str:
     for name, alt in (("plumb", "plumb plot"), ("twist", "twist plot")):
         if name in figs:
             out.append(image(figs[name], alt))
+    out.append(_not_measured(p))
+    return "\n".join(out)
+
+
+def _not_measured(p: dict) -> str:
+    """The levels the points do not show every leg at, and the warnings."""
+    out = []
+    if p.get("warnings"):
+        out.append("<div class='warn'>" + "<br>".join(_e(w) for w in p["warnings"]) + "</div>")
+    rows = [{"level z m": m["level_z_m"], "legs without points": ", ".join(map(str, m["legs_without_points"])),
+             "inferred by the lattice": ", ".join(map(str, m["inferred_by_the_lattice"]))}
+            for m in p.get("not_measured") or ()]
+    if rows:
+        out.append("<h3>Levels not measured</h3><p class='small'>The points do not show every leg there: no plumb "
+                   "or twist is stated for them.</p>" + table(rows, list(rows[0]), digits=2))
     return "\n".join(out)
 
 
@@ -128,7 +144,8 @@ def _members(r: dict) -> str:
     tot = [{"class": x["class"], "count": x["count"], "length m": x["length_m"],
             "median width cm": _cm(x["median_width_m"])} for x in m["totals"]]
     rows = [{"id": x["id"], "class": x["class"], "from": x["from_node"], "to": x["to_node"],
-             "length m": x["length_m"], "width cm": _cm(x["width_m"]), "support points": x["support_points"],
+             "length m": x["length_m"], "width cm": _cm(x["width_m"]), "± cm": _cm(x.get("width_sigma_m")),
+             "support points": x["support_points"],
              "confidence": x["confidence"], "z from m": x["z_from_m"], "z to m": x["z_to_m"]} for x in m["members"]]
     note = f"<p class='small'>{_e(m['note'])}</p>" if m["note"] else ""
     full = (f"<details><summary>All {len(rows)} members</summary>{table(rows, list(rows[0]), digits=3)}</details>"

@@ -5,8 +5,13 @@ the straight line between where that centreline meets the panel's two
 levels (``s`` of :mod:`.panels`), with its standard error, its direction (as
 an azimuth from north of its horizontal part, and its outward part: along
 the horizontal from the tower's centre to the leg) and the panel length
-over the bow ("L/bow").  A panel without points between its levels (a
-lattice of straight node-to-node members and no cloud) is "not measured".
+over the bow ("L/bow"); ``significant`` when it exceeds three standard
+errors and :data:`BOW_NOISE_M` (the statistical error leaves out blobs of
+matching noise, which make a straight panel read up to about 2.4 cm).  From the cloud, a panel without points along it
+(fewer than :data:`.panels.MIN_FIT_POINTS`, or not along its length) is
+"not measured".  Without the cloud the lattice's own vertices give the
+model's bow (``model``: its geometry, not a measurement; ``measured``
+False), and none when the lattice marks the leg as inferred.
 """
 
 from __future__ import annotations
@@ -17,10 +22,34 @@ from .legs import TowerLegs
 from .panels import PanelFits
 from .plumb import azimuth_deg
 
+#: a bow below this is within what straight panels of generated clouds read (docs/inspection.md: up to 2.4 cm
+#: from blobs of matching noise and uneven sampling): reported, flagged not significant
+BOW_NOISE_M = 0.025
+
 
 def measure_straightness(lattice, legs: TowerLegs, fits: PanelFits | None) -> dict:
     if not legs.ok or fits is None:
         return {"measured": False, "reason": f"leg straightness cannot be measured: {legs.reason or 'no legs'}"}
+    rows, per_leg = _bow_rows(lattice, legs, fits)
+    if fits.source != "cloud":
+        from .plumb import inferred_legs
+
+        inferred = inferred_legs(lattice, legs)
+        rows = [r for r in rows if r["leg"] not in inferred]
+        per_leg = [x for x in per_leg if x["leg"] not in inferred]
+        why = (f"; legs {', '.join(map(str, inferred))} are inferred by the lattice: no bow at all"
+               if inferred else "")
+        return {"measured": False, "from": fits.source,
+                "reason": "leg straightness not measured: no cloud was given (--cloud CLOUD)" + why,
+                "model": {"panels": rows, "legs": per_leg,
+                          "note": "the lattice's own vertices: the model's geometry, not a measurement"}}
+    measured = any(r["measured"] for r in rows)
+    return {"measured": measured, "from": fits.source, "panels": rows, "legs": per_leg,
+            "not_measured": sum(1 for r in rows if not r["measured"]),
+            "reason": "" if measured else "leg straightness cannot be measured: no leg panel has points along it"}
+
+
+def _bow_rows(lattice, legs: TowerLegs, fits: PanelFits):
     bow = fits.bow
     s = fits.coef[:, 2]
     ss = fits.sigma[:, 2]
@@ -28,7 +57,7 @@ def measure_straightness(lattice, legs: TowerLegs, fits: PanelFits | None) -> di
     with np.errstate(invalid="ignore"):
         big = np.fmax(ss[:, 0], ss[:, 1])
         sig = np.where(mag > 0, np.sqrt(((s * ss) ** 2).sum(axis=1)) / np.maximum(mag, 1e-12), big)
-    centre = lattice.nodes[legs.levels].mean(axis=1)  # (L, 3) level centres
+    centre = legs.level_points.mean(axis=1)  # (L, 3) level centres
     mid = 0.5 * (fits.A + fits.B)
     c_mid = 0.5 * (centre[fits.panel] + centre[fits.panel + 1])
     out_dir = mid[:, :2] - c_mid[:, :2]
@@ -43,6 +72,8 @@ def measure_straightness(lattice, legs: TowerLegs, fits: PanelFits | None) -> di
                "measured": ok, "points": int(fits.points[p])}
         if ok:
             horiz = bow[p, :2]
+            sg = float(sig[p]) if np.isfinite(sig[p]) else 0.0
+            row["significant"] = bool(mag[p] > max(3 * sg, BOW_NOISE_M))
             row.update({"bow_m": float(mag[p]), "bow_sigma_m": float(sig[p]) if np.isfinite(sig[p]) else None,
                         "bow_outward_m": float(horiz @ out_dir[p]),
                         "bow_azimuth_deg": float(azimuth_deg(*horiz)) if np.hypot(*horiz) > 0 else None,
@@ -58,6 +89,4 @@ def measure_straightness(lattice, legs: TowerLegs, fits: PanelFits | None) -> di
                             "panel": worst["panel"], "length_over_bow": worst["length_over_bow"]})
         else:
             per_leg.append({"leg": i, "max_bow_m": None, "panel": None})
-    return {"measured": any(r["measured"] for r in rows), "from": fits.source, "panels": rows, "legs": per_leg,
-            "reason": "" if any(r["measured"] for r in rows) else
-            "leg straightness needs points between the panel points: give the cloud (--cloud)"}
+    return rows, per_leg

@@ -12,7 +12,10 @@ within :data:`SUPPORT_RADIUS_M`.  Per beam:
   directions, their larger is the width of the section at that rotation, and
   the smallest over rotations by 0, 30 and 60 degrees is the section's width
   (an angle or a box gives its leg or its larger side, a tube its diameter;
-  scan noise widens it a little, see docs/inspection.md);
+  scan noise widens it a little, see docs/inspection.md), from at least
+  :data:`MIN_WIDTH_POINTS` points, else none; with its standard error
+  ``width_sigma`` from the spread of the widths of four disjoint shares of
+  its points;
 * ``distance`` -- each point's distance to its beam's line (for the
   antenna search, which takes the points far from every structural member).
 """
@@ -28,6 +31,10 @@ SUPPORT_RADIUS_M = 0.25
 MAX_POINTS = 700_000
 #: at most this many points per beam go into its width
 WIDTH_POINTS = 600
+#: a width needs this many points; its standard error needs WIDTH_SPLITS shares of MIN_SPLIT_POINTS each
+MIN_WIDTH_POINTS = 20
+WIDTH_SPLITS = 4
+MIN_SPLIT_POINTS = 10
 _ROTATIONS_DEG = (0.0, 30.0, 60.0)
 _Q_LO, _Q_HI = 0.05, 0.95
 
@@ -41,6 +48,7 @@ class Support:
     support: np.ndarray  # (K,) points per beam (whole cloud)
     coverage: np.ndarray  # (K,) share of tenths of the beam with points
     width: np.ndarray  # (K,) estimated section width (NaN: too few points)
+    width_sigma: np.ndarray = None  # (K,) its standard error from the scatter of its points (NaN: too few)
 
 
 def _samples(a: np.ndarray, b: np.ndarray, step: float):
@@ -75,7 +83,7 @@ def measure_support(lattice, xyz: np.ndarray, seed: int = 0) -> Support:
     a, b = lattice.nodes[lattice.edges[:, 0]], lattice.nodes[lattice.edges[:, 1]]
     beam = np.full(len(pts), -1, dtype=np.int64)
     dist = np.full(len(pts), np.inf)
-    empty = Support(pts, beam, dist, float(stride), np.zeros(K), np.zeros(K), np.full(K, np.nan))
+    empty = Support(pts, beam, dist, float(stride), np.zeros(K), np.zeros(K), np.full(K, np.nan), np.full(K, np.nan))
     if K == 0 or len(pts) == 0:
         return empty
     samples, own = _samples(a, b, SAMPLE_STEP_M)
@@ -97,18 +105,20 @@ def measure_support(lattice, xyz: np.ndarray, seed: int = 0) -> Support:
     cov = np.zeros((K, 10), dtype=bool)
     cov[m, tenth] = True
     coverage = cov.mean(axis=1)
-    width = _widths(lattice, m, lat, K, seed)
-    return Support(pts, beam, dist, float(stride), support, coverage, width)
+    width, width_sigma = _widths(lattice, m, lat, K, seed)
+    return Support(pts, beam, dist, float(stride), support, coverage, width, width_sigma)
 
 
-def _widths(lattice, m: np.ndarray, lat: np.ndarray, K: int, seed: int) -> np.ndarray:
-    """The section width of every beam from its points' sideways offsets ``lat`` (see the module doc)."""
+def _widths(lattice, m: np.ndarray, lat: np.ndarray, K: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """The section width of every beam from its points' sideways offsets ``lat`` (see the module doc), and its
+    standard error: the spread of the widths of :data:`WIDTH_SPLITS` disjoint shares of the points (each at
+    least :data:`MIN_SPLIT_POINTS`), over the square root of their number; NaN where too few points."""
     rng = np.random.default_rng(seed)
     shuffle = rng.permutation(len(m))
     o = shuffle[np.argsort(m[shuffle], kind="stable")]  # each beam's points in a random order
     m, lat = m[o], lat[o]
     cnt = np.bincount(m, minlength=K)
-    rank = np.arange(len(m)) - np.repeat(np.cumsum(cnt) - cnt, cnt[cnt > 0]) if len(m) else np.zeros(0, np.int64)
+    rank = np.arange(len(m)) - np.repeat(np.cumsum(cnt) - cnt, cnt)  # a beam without points repeats nothing
     keep = rank < WIDTH_POINTS
     m, lat = m[keep], lat[keep]
     d = lattice.nodes[lattice.edges[:, 1]] - lattice.nodes[lattice.edges[:, 0]]
@@ -118,12 +128,28 @@ def _widths(lattice, m: np.ndarray, lat: np.ndarray, K: int, seed: int) -> np.nd
     e1 /= np.maximum(np.linalg.norm(e1, axis=1), 1e-12)[:, None]
     e2 = np.cross(d, e1)
     x, y = (lat * e1[m]).sum(axis=1), (lat * e2[m]).sum(axis=1)
-    best = np.full(K, np.inf)
-    for deg in _ROTATIONS_DEG:
-        c, s = np.cos(np.radians(deg)), np.sin(np.radians(deg))
-        ext = []
-        for v in (c * x + s * y, -s * x + c * y):
-            ext.append(group_quantile(v, m, K, _Q_HI) - group_quantile(v, m, K, _Q_LO))
-        best = np.fmin(best, np.fmax(*ext))
-    enough = np.bincount(m, minlength=K) >= 20
-    return np.where(enough & np.isfinite(best), best, np.nan)
+    rank = rank[keep]
+
+    def width_of(sel, groups, n_groups):
+        best = np.full(n_groups, np.inf)
+        for deg in _ROTATIONS_DEG:
+            c, s = np.cos(np.radians(deg)), np.sin(np.radians(deg))
+            ext = []
+            for v in (c * x[sel] + s * y[sel], -s * x[sel] + c * y[sel]):
+                ext.append(group_quantile(v, groups, n_groups, _Q_HI) - group_quantile(v, groups, n_groups, _Q_LO))
+            best = np.fmin(best, np.fmax(*ext))
+        return best
+
+    every = np.ones(len(m), dtype=bool)
+    best = width_of(every, m, K)
+    enough = np.bincount(m, minlength=K) >= MIN_WIDTH_POINTS
+    width = np.where(enough & np.isfinite(best), best, np.nan)
+    part = rank % WIDTH_SPLITS  # each beam's points (in random order) dealt into WIDTH_SPLITS shares
+    parts = width_of(every, m * WIDTH_SPLITS + part, K * WIDTH_SPLITS).reshape(K, WIDTH_SPLITS)
+    counts = np.bincount(m * WIDTH_SPLITS + part, minlength=K * WIDTH_SPLITS).reshape(K, WIDTH_SPLITS)
+    ok = (counts >= MIN_SPLIT_POINTS).all(axis=1) & np.isfinite(parts).all(axis=1) & np.isfinite(width)
+    sigma = np.full(K, np.nan)
+    if ok.any():
+        # a share's width scatters sqrt(WIDTH_SPLITS) times more than the whole's
+        sigma[ok] = parts[ok].std(axis=1, ddof=1) / np.sqrt(WIDTH_SPLITS)
+    return width, sigma
