@@ -463,8 +463,9 @@ def _returns(rng, scan: UavScan, pid, rho, share, reflect):
 def scan_uav(truth, wires, scan: UavScan, seed: int = 0, source: str = "synthetic UAV scan",
              origin=None) -> tuple[PointCloud, np.ndarray]:
     """The UAV scan of ``truth`` (its members' widths from ``meta["member_width"]``, its frame from
-    ``meta["pylon"]``) and ``wires``: the cloud (global coordinates, ASPRS classes) and the per-point
-    labels (>= 0: the member hit; the ``LABEL_*`` codes of :mod:`.airborne` for the others)."""
+    ``meta["pylon"]``: x along the arms, y along the line) and ``wires``: the cloud (global coordinates,
+    ``origin`` -- default the truth's offset -- added to the truth's local frame; ASPRS classes) and the
+    per-point labels (>= 0: the member hit; the ``LABEL_*`` codes of :mod:`.airborne` for the others)."""
     from .pylons import CLASS_GROUND, CLASS_HIGH_VEGETATION, CLASS_LOW_VEGETATION, CLASS_PYLON, CLASS_WIRE
 
     rng = np.random.default_rng([int(seed), 31337])
