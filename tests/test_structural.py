@@ -186,6 +186,78 @@ def test_truss_bracing_makes_pin_ended_elements_and_frees_their_rotations():
         build_frame_model(_panel_tower(), support="hinged")
 
 
+def _crossed_panel(levels=3, jitter=0.0):
+    """A 2 x 2 m tower of 3 m panels, X bracing on all four faces meeting at a joint at each face's centre (as a
+    clean lattice has it): with truss bracing nothing holds a crossing joint out of its face's plane.  ``jitter``
+    (m) moves every joint a little, as fitted joints are (legs no longer exactly straight)."""
+    rng = np.random.default_rng(3)
+    nodes = [(x, y, 3.0 * j) for j in range(levels + 1) for x, y in ((0, 0), (2, 0), (2, 2), (0, 2))]
+    edges, cls = [], []
+    for j in range(levels):
+        lo, hi = 4 * j, 4 * (j + 1)
+        for i in range(4):
+            edges.append((lo + i, hi + i)); cls.append("leg")
+            edges.append((hi + i, hi + (i + 1) % 4)); cls.append("horizontal")
+            f = (i + 1) % 4
+            c = 0.25 * (np.array(nodes[lo + i]) + nodes[lo + f] + nodes[hi + i] + nodes[hi + f])
+            nodes.append(tuple(c))
+            x = len(nodes) - 1
+            for e in (lo + i, lo + f, hi + i, hi + f):
+                edges.append((e, x)); cls.append("diagonal")
+    nodes = np.array(nodes) + rng.normal(0, jitter, (len(nodes), 3)) * (np.arange(len(nodes)) >= 4)[:, None]
+    return Lattice(nodes=nodes, edges=edges, offset=[0.0, 0.0, 0.0], edge_class=cls)
+
+
+def test_a_singular_truss_model_is_not_called_converged():
+    """The banded solver returns for a stiffness matrix singular to rounding (crossing joints nothing holds
+    across): reactions that do not balance the loads and displacements of 1e18 mm.  That is no solution."""
+    exact = analyse(build_frame_model(_crossed_panel(), bracing="truss"), lateral_force=10e3)
+    assert not exact["self_weight"]["converged"] and "singular" in exact["self_weight"]["message"]  # OpenSees says
+    lat = _crossed_panel(jitter=0.002)  # joints 2 mm off: the factorization goes through, nearly singular
+    truss = analyse(build_frame_model(lat, bracing="truss"), lateral_force=10e3)
+    lat_case = truss["lateral"]
+    assert not lat_case["converged"] and "singular or nearly so" in lat_case["message"]
+    assert "nodes move up to" in lat_case["message"] or "do not balance" in lat_case["message"]
+    assert "reaction_kN" not in lat_case and "top_displacement_mm" not in lat_case  # no figures of no solution
+    assert any(line.startswith("lateral: did not converge") for line in summary_lines(truss))
+    frame = analyse(build_frame_model(lat), lateral_force=10e3)  # rigid joints hold the crossings
+    assert frame["self_weight"]["converged"] and frame["lateral"]["converged"]
+    assert frame["self_weight"]["reaction_kN"][2] == pytest.approx(frame["self_weight"]["weight_kN"], rel=1e-9)
+    # a sound model under a huge load moves as a whole: still a solution (the load is the user's)
+    huge = analyse(build_frame_model(lat), lateral_force=1e9)
+    assert huge["lateral"]["converged"]
+
+
+def test_check_solution_refuses_unbalanced_reactions_and_runaway_nodes():
+    """44.2 kN of reactions for a 48.5 kN weight, 4.2 kN horizontal under gravity, a node at 5.7e18 mm."""
+    from towerskel.core.structural.analysis import check_solution
+    from towerskel.core.structural.opensees import CaseResult
+
+    model = build_frame_model(_crossed_panel())
+    loads = np.zeros((model.n_nodes, 3))
+    loads[:, 2] = -48.5e3 / model.n_nodes
+    s = len(model.support_nodes)
+    u = np.full((model.n_nodes, 3), 1e-4)
+    good = CaseResult(True, np.tile([0.0, 0.0, 48.5e3 / s], (s, 1)), u)
+    assert check_solution(model, loads, good) == ""
+    bad = CaseResult(True, np.tile([4.2e3 / s, 0.0, 44.2e3 / s], (s, 1)), u)
+    assert "do not balance the loads" in check_solution(model, loads, bad)
+    runaway = u.copy()
+    runaway[7] = [5.7e15, 0, 0]
+    assert "nodes move up to 5.7e+18 mm" in check_solution(model, loads, CaseResult(True, good.reactions, runaway))
+
+
+def test_cli_analyse_refuses_an_absurd_lateral_load(tmp_path, capsys):
+    from towerskel.core.cli import main
+    from towerskel.core.export.text_format import write_lattice_text
+
+    write_lattice_text(_crossed_panel(), tmp_path / "x.txt")
+    assert main(["analyse", str(tmp_path / "x.txt"), "--lateral", "1e308", "-q"]) == 2
+    assert "--lateral must be a force in kN from 0 to" in capsys.readouterr().err
+    assert main(["analyse", str(tmp_path / "x.txt"), "--bracing", "truss", "-q"]) == 1  # not solved: status 1
+    assert "did not converge" in capsys.readouterr().out
+
+
 # ------------------------------------------------------------------ STAAD
 def test_staad_file_reads_back_as_the_model(tmp_path):
     model = build_frame_model(_panel_tower(False, True, False), bracing="truss")

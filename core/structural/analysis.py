@@ -13,6 +13,20 @@ solves two linear static load cases with OpenSees (:mod:`.opensees`):
    top nodes; the report gives the reactions and the top nodes' mean
    displacement along the load (and the lateral stiffness it implies).
 
+A solver that returns is not yet a solution: OpenSees' banded solver
+factors a stiffness matrix that is singular to rounding (a joint nothing
+holds across its truss members) without a complaint and returns
+displacements of 1e18 mm with reactions that do not balance the loads.
+Every case is therefore checked (:func:`check_solution`): the reactions
+must balance the applied loads in all three directions (to
+:data:`EQUILIBRIUM_TOL` of the load), and no part may move far more than
+the rest (:data:`MAX_DISPLACEMENT_SHARE` of the model's size while
+:data:`LOCAL_RATIO` times the nodes' median displacement, or ever
+:data:`BLOWUP_RATIO` times it: a part a mechanism lets go; a sound model
+under a huge load moves as a whole); a case failing either is reported as not
+solved ("did not converge": singular model), with the numbers and the
+nodes that moved most, never as converged.
+
 The result is a JSON-ready dict (:func:`summary_lines` prints it).
 """
 
@@ -26,6 +40,40 @@ from .opensees import run_case
 
 #: the lateral check's default load: 10 kN at the top (the order of an antenna platform's wind load)
 LATERAL_FORCE_N = 10e3
+#: the reactions must balance the loads to this share of the total load (a sound model: about 1e-12)
+EQUILIBRIUM_TOL = 1e-6
+#: no node of a solved linear model moves more than this share of the model's size while moving more than
+#: LOCAL_RATIO times the nodes' median displacement (a part that a mechanism lets go), nor ever more than
+#: BLOWUP_RATIO times it; a sound model under a huge load moves as a whole and passes
+MAX_DISPLACEMENT_SHARE = 0.1
+LOCAL_RATIO = 50.0
+BLOWUP_RATIO = 1e4
+
+
+def check_solution(model: FrameModel, loads: np.ndarray, case) -> str:
+    """Why the solved ``case`` (:class:`.opensees.CaseResult` of ``loads``) is no solution of ``model``: the
+    reactions do not balance the loads, or nodes move beyond any linear analysis; "" when it is one."""
+    applied = np.asarray(loads, dtype=np.float64).reshape(-1, 3).sum(axis=0)
+    scale = float(np.abs(loads).sum()) or 1.0
+    r = case.reactions.sum(axis=0)
+    u = np.linalg.norm(case.displacements, axis=1)
+    size = float(np.linalg.norm(np.ptp(model.nodes, axis=0))) if model.n_nodes else 1.0
+    problems = []
+    imbalance = r + applied
+    if not np.all(np.isfinite(imbalance)) or np.abs(imbalance).max() > EQUILIBRIUM_TOL * scale:
+        problems.append(f"the reactions ({', '.join(f'{v / 1e3:.3f}' for v in r)} kN) do not balance the loads "
+                        f"({', '.join(f'{-v / 1e3:.3f}' for v in applied)} kN)")
+    typical = float(np.median(u)) if len(u) and np.all(np.isfinite(u)) else 0.0
+    local = u.max() > LOCAL_RATIO * typical if len(u) else False  # one part moves far more than the tower
+    if not np.all(np.isfinite(u)) or (u.max() > MAX_DISPLACEMENT_SHARE * size and local) or \
+            (len(u) and u.max() > BLOWUP_RATIO * max(typical, 1e-300)):
+        worst = np.argsort(-np.nan_to_num(u, nan=np.inf))[:3]
+        where = ", ".join(f"node {int(model.node_of[i])} {u[i] * 1e3:.3g} mm" for i in worst)
+        problems.append(f"nodes move up to {np.nanmax(u) * 1e3:.3g} mm in a {size:.1f} m model ({where})")
+    if not problems:
+        return ""
+    return ("the stiffness matrix is singular or nearly so (a mechanism): " + "; ".join(problems)
+            + ". The mechanisms below say where; --bracing frame holds joints that truss members alone do not")
 
 
 def _kn(v) -> list[float]:
@@ -52,7 +100,11 @@ def analyse(model: FrameModel, lateral_force: float = LATERAL_FORCE_N, azimuth_d
     out = {"model": model_summary(model), "mechanisms": [m.as_dict() for m in mechanisms],
            "analysed": {"elements": sub.n_elements, "left_out_members": left_out}}
     weight = sub.weight()
-    sw = run_case(sub, sub.self_weight_loads())
+    sw_loads = sub.self_weight_loads()
+    sw = run_case(sub, sw_loads)
+    why = check_solution(sub, sw_loads, sw) if sw.converged else ""
+    if why:
+        sw.converged, sw.message = False, why
     case = {"converged": sw.converged, "weight_kN": round(weight / 1e3, 6)}
     if sw.converged:
         r = sw.reactions.sum(axis=0)
@@ -64,7 +116,11 @@ def analyse(model: FrameModel, lateral_force: float = LATERAL_FORCE_N, azimuth_d
         case["message"] = sw.message
     out["self_weight"] = case
     direction = np.array([np.cos(np.radians(azimuth_deg)), np.sin(np.radians(azimuth_deg)), 0.0])
-    lat = run_case(sub, sub.lateral_loads(lateral_force, azimuth_deg))
+    lat_loads = sub.lateral_loads(lateral_force, azimuth_deg)
+    lat = run_case(sub, lat_loads)
+    why = check_solution(sub, lat_loads, lat) if lat.converged and lateral_force > 0 else ""
+    if why:
+        lat.converged, lat.message = False, why
     case = {"converged": lat.converged, "load_kN": lateral_force / 1e3, "azimuth_deg": azimuth_deg,
             "top_nodes": len(sub.top_nodes)}
     if lat.converged:
