@@ -253,7 +253,8 @@ def threshold_evidence(grid: VoxelGrid, thresholds, min_extent: float, pairs: np
     metres long (``parts``: the structure's pieces; noise forms shorter parts) with their points."""
     ijk = grid.ijk()
     pairs = grid_pairs(grid) if pairs is None else pairs
-    level = np.minimum(grid.counts[pairs[:, 0]], grid.counts[pairs[:, 1]])  # a pair survives t <= level
+    counts = grid.counts.astype(np.int32) if grid.n_points < 2**31 else grid.counts  # half the memory per pair
+    level = np.minimum(counts[pairs[:, 0]], counts[pairs[:, 1]])  # a pair survives t <= level
     rows = []
     for t in thresholds:
         keep = grid.counts >= t
