@@ -115,6 +115,13 @@ COMMON = {
     "fonttools": "4.69.1",
     "laspy": "2.7.0",
     "lazrs": "0.8.2",
+    # IFC export (File > Export > Lattice IFC): IfcOpenShell and the rest of its requirements
+    # (numpy is Blender's; pyparsing and typing_extensions are above; shapely's release is per range)
+    "ifcopenshell": "0.9.0.post1",
+    "lark": "1.3.1",
+    "isodate": "0.7.2",
+    "python-dateutil": "4.0.0",
+    "tzdata": "2026.6",
 }
 
 #: One archive per entry, per platform.  Blender 4.2 and 4.3 bundle numpy
@@ -125,22 +132,25 @@ COMMON = {
 #: bpy module of each asks for numpy >= 2.2, < 3).  Each range is run in the
 #: real ``bpy`` module of its versions with that numpy by
 #: tests/blender/test_blender_versions.py; a Blender version no test has run
-#: is outside every range.
+#: is outside every range.  shapely (IfcOpenShell's geometry) follows the same
+#: rule: 2.2 asks for numpy >= 1.26, so 4.2 and 4.3 get 2.0.7 (numpy >= 1.14).
 WHEEL_SETS = (
     WheelSet("4.2-4.3", "4.2.0", "4.4.0", "3.11", "1.24.3",
-             {"scipy": "1.15.3", "scikit-image": "0.25.2", **COMMON}),
+             {"scipy": "1.15.3", "scikit-image": "0.25.2", "shapely": "2.0.7", **COMMON}),
     WheelSet("4.4-5.0", "4.4.0", "5.1.0", "3.11", "1.26.4",
-             {"scipy": "1.17.1", "scikit-image": "0.26.0", **COMMON}),
+             {"scipy": "1.17.1", "scikit-image": "0.26.0", "shapely": "2.2.0", **COMMON}),
     WheelSet("5.1-5.3", "5.1.0", "5.4.0", "3.13", "2.2.6",
-             {"scipy": "1.17.1", "scikit-image": "0.26.0", **COMMON}),
+             {"scipy": "1.17.1", "scikit-image": "0.26.0", "shapely": "2.2.0", **COMMON}),
 )
 SETS_BY_NAME = {w.name: w for w in WHEEL_SETS}
 
 #: Blender platform -> pip ``--platform`` tags (pip does not expand manylinux_2_x).
 #: Blender 5.0 needs glibc 2.28 on Linux and macOS 11.2.  scipy 1.17.1 has arm64
 #: wheels only for macOS 14+, so the macos-arm64 archive needs macOS 14 or newer.
+#: IfcOpenShell's Linux wheels are manylinux_2_31 (glibc 2.31): on an older glibc
+#: the archive still installs and runs, and only the IFC export says it cannot load.
 PIP_PLATFORMS = {
-    "linux-x64": ["manylinux_2_28_x86_64", "manylinux_2_27_x86_64", "manylinux_2_26_x86_64",
+    "linux-x64": ["manylinux_2_31_x86_64", "manylinux_2_28_x86_64", "manylinux_2_27_x86_64", "manylinux_2_26_x86_64",
                   "manylinux_2_24_x86_64", "manylinux_2_17_x86_64", "manylinux2014_x86_64",
                   "manylinux2010_x86_64", "manylinux1_x86_64"],
     "windows-x64": ["win_amd64"],

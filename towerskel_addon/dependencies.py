@@ -28,9 +28,12 @@ LIBRARIES = {
     "ezdxf": ("ezdxf", "DXF export"),
     "laspy": ("laspy", "reading LAS/LAZ files"),
     "lazrs": ("lazrs", "reading LAZ files"),
+    "shapely": ("shapely", "IFC export (IfcOpenShell's geometry)"),
+    "ifcopenshell": ("ifcopenshell", "IFC export"),
 }
 PIPELINE = ("scipy", "skimage", "networkx")
 EXPORT = ("ezdxf",)
+IFC = ("shapely", "ifcopenshell")
 
 _MANIFEST = Path(__file__).resolve().parents[1] / "blender_manifest.toml"
 _SPEC = re.compile(r"^\s*(==|!=|<=|>=|<|>|~=)\s*([0-9][0-9.]*)")
@@ -157,3 +160,35 @@ def import_error_text(ex: ImportError) -> str | None:
             if msg:
                 return msg
     return None
+
+
+_QUICK: dict = {}  # modules -> the quick check's answer (a panel asks at every redraw)
+
+
+def quick_problem(modules) -> str | None:
+    """What :func:`problem` would say, found without importing (for panels and menus, which draw often): a
+    library not found, or one that asks for another numpy; also a real import of ``modules`` that failed
+    before (:func:`note_failure`).  None: the libraries are there (their import is still checked on use)."""
+    import importlib.util
+
+    key = tuple(modules)
+    if key in _QUICK:
+        return _QUICK[key]
+    _, numpy_version = _context()
+    answer = None
+    for module in key:
+        try:
+            found = importlib.util.find_spec(module) is not None
+        except (ImportError, ValueError):
+            found = False
+        need = numpy_requirement(LIBRARIES.get(module, (module, ""))[0]) if found else ""
+        if not found or (need and not satisfies(numpy_version, need)):
+            answer = describe(module) if found else describe(module, ImportError(f"No module named '{module}'"))
+            break
+    _QUICK[key] = answer
+    return answer
+
+
+def note_failure(modules, message: str) -> None:
+    """A real import of ``modules`` failed with ``message``: panels show it from now on."""
+    _QUICK[tuple(modules)] = message

@@ -9,8 +9,11 @@ run does; else the displayed points), and call the core's
 
 * **Lattice IFC**: ``<name>.ifc`` (IFC4X3 or IFC4, members with profiles,
   joints, georeference, the structural analysis view) — needs IfcOpenShell,
-  which Blender does not ship: without it the export stops with one line
-  saying what to install;
+  which Blender does not ship but the extension's archive does (its wheels,
+  for every platform and Blender range).  Where it cannot load (this checkout
+  used without the wheels, a Linux older than glibc 2.31) the panel shows the
+  button disabled with the reason, the menu entry says it, and the operator
+  stops with that one line before any work;
 * **Lattice FE model**: ``<name>.std`` (STAAD.Pro input) and
   ``<name>_opensees.py`` (a runnable OpenSees script) beside it — plain text,
   no library needed in Blender (running the script needs openseespy).
@@ -53,6 +56,22 @@ def _cloud_and_crs(context, obj, measure: bool):
     return cloud, crs, f"members sized in '{cloud_obj.name}'"
 
 
+def ifc_problem(imported: bool = False) -> str | None:
+    """Why the IFC export cannot run in this Blender (one line, with what to do), or None.
+
+    ``imported``: import IfcOpenShell to be sure (the export itself); else the quick check panels use."""
+    from . import dependencies
+
+    why = dependencies.problem(dependencies.IFC) if imported else dependencies.quick_problem(dependencies.IFC)
+    if why is None:
+        return None
+    text = (f"IFC export needs IfcOpenShell: {why}; it ships in the archive's wheels. Or export the text format "
+            "and run 'towerskel convert lattice.txt tower.ifc'")
+    if imported:
+        dependencies.note_failure(dependencies.IFC, why)
+    return text
+
+
 def _folder_ok(path: str) -> str:
     path = os.path.abspath(bpy.path.abspath(path))
     if os.path.isdir(path):
@@ -67,14 +86,9 @@ def export_bim(context, obj, outputs: dict, options, measure: bool = True):
     from ..core.export.bim import write_bim_outputs
 
     if "ifc" in outputs:
-        from ..core.export.ifc import IFC_PIN, import_ifcopenshell
-
-        try:
-            import_ifcopenshell()
-        except TowerSkelError:
-            raise TowerSkelError(f"IFC export needs IfcOpenShell, which this Blender does not have: install "
-                                 f"{IFC_PIN} into Blender's Python, or export the text format and run "
-                                 "'towerskel convert lattice.txt tower.ifc'") from None
+        reason = ifc_problem(imported=True)
+        if reason:
+            raise TowerSkelError(reason)
     lat = lo.lattice_from_object(obj)
     if lat.n_edges == 0:
         raise TowerSkelError(f"lattice '{obj.name}' has no edges: nothing to export")
@@ -146,6 +160,13 @@ class TOWERSKEL_OT_export_ifc(bpy.types.Operator, _BimExport):
                                   description="Also write the IfcStructuralAnalysisModel (curve members, joints, "
                                               "supports at the leg feet)")
 
+    def invoke(self, context, event):
+        why = ifc_problem(imported=True)  # say so before the file browser opens
+        if why:
+            self.report({"ERROR"}, why)
+            return {"CANCELLED"}
+        return super().invoke(context, event)
+
     def output_files(self) -> dict:
         return {"ifc": self.filepath}
 
@@ -189,12 +210,29 @@ class TOWERSKEL_PT_bim(bpy.types.Panel):
 
     def draw(self, context):
         col = self.layout.column()
-        col.operator(TOWERSKEL_OT_export_ifc.bl_idname, text="Export Lattice IFC", icon="EXPORT")
+        why = ifc_problem()
+        row = col.row()
+        row.enabled = why is None
+        row.operator(TOWERSKEL_OT_export_ifc.bl_idname, text="Export Lattice IFC", icon="EXPORT")
+        if why is not None:
+            box = col.box().column(align=True)
+            box.label(text="IFC export is not available here:", icon="ERROR")
+            for line in wrap(why, 60):
+                box.label(text=line)
         col.operator(TOWERSKEL_OT_export_fe.bl_idname, text="Export FE Model (STAAD, OpenSees)", icon="EXPORT")
 
 
+def wrap(text: str, width: int) -> list[str]:
+    import textwrap
+
+    return textwrap.wrap(text, width) or [text]
+
+
 def menu_export(self, context):
-    self.layout.operator(TOWERSKEL_OT_export_ifc.bl_idname, text="Lattice IFC (TowerSkel)")
+    row = self.layout.row()
+    row.enabled = ifc_problem() is None
+    row.operator(TOWERSKEL_OT_export_ifc.bl_idname,
+                 text="Lattice IFC (TowerSkel)" if row.enabled else "Lattice IFC (TowerSkel): needs IfcOpenShell")
     self.layout.operator(TOWERSKEL_OT_export_fe.bl_idname, text="Lattice FE Model (TowerSkel)")
 
 

@@ -79,11 +79,23 @@ def scenario_missing_ifcopenshell(workdir: Path):
     export needs no library."""
     import bpy
 
+    from towerskel.towerskel_addon import dependencies
+    from towerskel.towerskel_addon.ops_bim import ifc_problem
+
     _, lat_obj = _clean_lattice(workdir)
+    available_first = ifc_problem() is None  # the venv has IfcOpenShell, as the archive's wheels give it
     for name in [m for m in sys.modules if m == "ifcopenshell" or m.startswith("ifcopenshell.")]:
         del sys.modules[name]
     sys.modules["ifcopenshell"] = None  # absent for this interpreter
+    dependencies._QUICK.clear()  # (a new session: the panel's quick check looks again)
+    panel_reason = ifc_problem()  # what the panel and the File > Export entry show, the button disabled
     bpy.context.view_layer.objects.active = lat_obj
+    try:  # the UI route says so before a file browser opens
+        bpy.ops.towerskel.export_ifc("INVOKE_DEFAULT")
+    except RuntimeError as ex:
+        invoked = str(ex).strip()
+    else:
+        raise AssertionError("the IFC export's invoke did not report the missing library")
     try:
         bpy.ops.towerskel.export_ifc(filepath=str(workdir / "tower.ifc"))
     except RuntimeError as ex:
@@ -94,7 +106,7 @@ def scenario_missing_ifcopenshell(workdir: Path):
     assert "Traceback" not in msg and not (workdir / "tower.ifc").exists()
     assert bpy.ops.towerskel.export_fe(filepath=str(workdir / "tower.std")) == {"FINISHED"}
     assert (workdir / "tower.std").is_file()
-    return {"message": msg}
+    return {"message": msg, "available_first": available_first, "panel_reason": panel_reason, "invoked": invoked}
 
 
 if __name__ == "__main__":

@@ -947,8 +947,15 @@ def scenario_installed_extension(workdir: Path):
     assert Path(core.__file__).resolve().is_relative_to(Path(os.environ["BLENDER_USER_RESOURCES"]).resolve())
     addon_utils.disable(name, default_set=True)
     assert not hasattr(bpy.types, "TOWERSKEL_OT_run")
-    return {"module": mod.__name__, "where": where, "beams": n_beams}
+    return {"module": mod.__name__, "where": where, "beams": n_beams, "ifc_members": ifc_members,
+            "ifcopenshell_from_user_folder": ifc_from_user}
 
+    # IFC with the archive's IfcOpenShell (Blender does not ship it)
+    assert bpy.ops.towerskel.export_ifc(filepath=str(workdir / "installed.ifc"), measure=False) == {"FINISHED"}
+    ifc_mod = sys.modules[name + ".core.export.ifc"]
+    ifc_members = len(ifc_mod.read_ifc_members(workdir / "installed.ifc"))
+    ifc_from_user = Path(sys.modules["ifcopenshell"].__file__).resolve().is_relative_to(
+        Path(os.environ["BLENDER_USER_RESOURCES"]).resolve())
 
 if __name__ == "__main__":
     run_scenario_main(globals())

@@ -14,3 +14,7 @@ def test_edited_lattice_exports_to_ifc_and_fe(tmp_path):
 def test_missing_ifcopenshell_is_one_line(tmp_path):
     info = run_scenario("missing_ifcopenshell", tmp_path, script=BIM_SCENARIOS, timeout=600)
     assert "IfcOpenShell" in info["message"] and "Blender" in info["message"]
+    # the panel's button is disabled with the reason, the menu entry says it, invoke refuses at once:
+    # never a dead end (the reason names the archive that carries it, and the text-format route)
+    assert info["available_first"] and info["panel_reason"] and "IfcOpenShell" in info["panel_reason"]
+    assert "towerskel convert" in info["panel_reason"] and "IfcOpenShell" in info["invoked"]

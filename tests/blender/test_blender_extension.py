@@ -41,7 +41,7 @@ def test_archive_contents_and_validator(archive):
     wheels = [Path(w).name for w in manifest["wheels"]]
     dists = {w.split("-")[0].lower() for w in wheels}
     assert len(dists) == len(wheels), "two wheels of one distribution in one archive"
-    assert {"scipy", "scikit_image", "networkx", "ezdxf", "laspy", "lazrs"} <= dists
+    assert {"scipy", "scikit_image", "networkx", "ezdxf", "laspy", "lazrs", "ifcopenshell", "shapely", "lark"} <= dists
     assert "numpy" not in dists and "pycolmap" not in dists
     assert all(w.endswith(("-any.whl", "x86_64.whl")) and ("cp311" in w or "py3" in w) for w in wheels), wheels
     assert all(f"wheels/{w}" in names for w in wheels)
@@ -68,7 +68,7 @@ def test_install_enable_and_run_from_isolated_user_folder(archive, tmp_path):
     assert res.returncode == 0 and 'Installed "towerskel"' in res.stdout, (res.stdout + res.stderr)[-3000:]
     assert "Exception" not in res.stdout + res.stderr, (res.stdout + res.stderr)[-3000:]
     site = user / "extensions" / ".local" / "lib" / "python3.11" / "site-packages"
-    for mod in ("scipy", "skimage", "ezdxf", "networkx", "laspy", "lazrs"):
+    for mod in ("scipy", "skimage", "ezdxf", "networkx", "laspy", "lazrs", "ifcopenshell", "shapely"):
         assert (site / mod).is_dir(), f"wheel for {mod} not installed into {site}"
     assert not (site / "numpy").exists()
     # a new Blender session (preferences from the user folder) runs the installed copy
@@ -80,6 +80,8 @@ def test_install_enable_and_run_from_isolated_user_folder(archive, tmp_path):
     assert gen.returncode == 0, gen.stderr
     info = run_scenario("installed_extension", tmp_path, cloud / "tower.ply", env=env)
     assert info["module"] == "bl_ext.user_default.towerskel" and info["beams"] > 10
+    # IFC from the stock Blender: IfcOpenShell comes from the archive's wheels
+    assert info["ifc_members"] == info["beams"] and info["ifcopenshell_from_user_folder"]
     # the batch script on the installed extension (the real-Blender route): the rule takes it first
     out = tmp_path / "batch"
     res = run_py([ROOT / "scripts" / "batch.py", cloud / "tower.ply", "-o", out, "-r", "0.08", "--no-blend"],

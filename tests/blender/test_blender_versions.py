@@ -112,7 +112,8 @@ def test_archives_carry_their_range_and_python(archives):
             manifest = tomllib.loads(zf.read("blender_manifest.toml").decode())
         assert (manifest["blender_version_min"], manifest["blender_version_max"]) == (wset.blender_min, wset.blender_max)
         wheels = [Path(w).name for w in manifest["wheels"]]
-        assert all(wset.cp in w or "-py3-none-any" in w for w in wheels), wheels
+        py = "py" + wset.cp[2:]  # IfcOpenShell's wheels are tagged py311 / py313
+        assert all(wset.cp in w or f"-{py}-none-" in w or "py3-none-any" in w for w in wheels), wheels
         got = {w.split("-")[0].lower().replace("_", "-"): w.split("-")[1] for w in wheels}
         assert got["scipy"] == wset.pins["scipy"] and got["scikit-image"] == wset.pins["scikit-image"], got
         assert "numpy" not in got
@@ -140,6 +141,8 @@ def test_round_trip_in_blender(blender, archives, cloud, tmp_path):
     assert info["dxf_lines"] == cloud["clean"][1]
     assert "done in" in info["status"]
     assert {"TowerSkel leg", "TowerSkel diagonal", "TowerSkel horizontal"} <= set(info["drawn"]), info["drawn"]
+    # IFC in the stock Blender of this version: IfcOpenShell and shapely from the archive's wheels
+    assert info["ifc_members"] == cloud["clean"][1] and info["ifc_outside"] == {}, info
 
 
 def test_newer_wheels_under_an_older_numpy_say_which_library_needs_which_numpy(archives, cloud, tmp_path):

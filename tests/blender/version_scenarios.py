@@ -55,6 +55,11 @@ def scenario_round_trip(workdir: Path):
     import ezdxf  # the archive's wheel
 
     lines = len(ezdxf.readfile(dxf).modelspace().query("LINE"))
+    ifc = workdir / "clean.ifc"
+    assert bpy.ops.towerskel.export_ifc(filepath=str(ifc), measure=False) == {"FINISHED"}
+    ifc_members = len(sys.modules[mod.__name__ + ".core.export.ifc"].read_ifc_members(ifc))
+    ifc_outside = {name: str(Path(sys.modules[name].__file__).resolve()) for name in ("ifcopenshell", "shapely")
+                   if name in sys.modules and not Path(sys.modules[name].__file__).resolve().is_relative_to(_user())}
     # every library came from the archive's wheels in the user folder, numpy from Blender's own
     loaded = {name: Path(sys.modules[name].__file__).resolve() for name in ("scipy", "skimage", "networkx", "ezdxf")}
     outside = {k: str(v) for k, v in loaded.items() if not v.is_relative_to(_user())}
@@ -68,7 +73,7 @@ def scenario_round_trip(workdir: Path):
             "scipy": sys.modules["scipy"].__version__, "skimage": sys.modules["skimage"].__version__,
             "params": report["params"], "clean": [clean["towerskel_nodes"], clean["towerskel_beams"]],
             "raw": report["graph"]["nodes"], "dxf_lines": lines, "status": s.status,
-            "drawn": drawn}
+            "drawn": drawn, "ifc_members": ifc_members, "ifc_outside": ifc_outside}
 
 
 def scenario_wrong_numpy(workdir: Path):
