@@ -212,3 +212,29 @@ def test_a_new_family_scanned_from_the_air():
     pyl = cloud.classification == CLASS_PYLON
     assert 300 < pyl.sum() < 5000
     assert truth.meta["pylon"]["family"] == "wineglass"
+
+
+def test_the_scorers_truth_fits_every_family():
+    """``meta["pylon"]`` as the sparse scorer reads it: the truth scored against itself finds every leg and
+    arm (a head's beam runs over its columns' tops, a cat-head's shoulder arms start at the columns)."""
+    from towerskel.core.sparse.targets import truth_checks
+
+    for kind in FAMILIES:
+        lat, wires = build_family(family_spec(kind, 1))
+        tc = truth_checks(lat, lat, wires)
+        assert min(tc["legs"]) == 1.0, kind
+        assert min(min(a["sides"]) for a in tc["arms"]) >= 0.95, kind
+        assert tc["wire_m"] == 0.0 and tc["leg_class"] == 1.0 and tc["arm_class"] == 1.0
+
+
+def test_generate_writes_a_family_with_its_bracing(tmp_path):
+    import json
+
+    from towerskel.core.cli import main
+
+    out = tmp_path / "d"
+    assert main(["generate", "--pylon", "delta", "--bracing", "diamond", "X", "-o", str(out), "-q"]) == 0
+    info = json.loads((out / "pylon.json").read_text())
+    assert info["pylon"] == "delta" and info["spec"]["bracing"] == ["diamond", "X"]
+    assert "diamond" in info["member_bracing"] and len(info["member_bracing"]) == info["members"]
+    assert main(["generate", "--pylon", "delta", "--bracing", "zigzag", "-o", str(tmp_path / "e")]) == 2

@@ -286,6 +286,7 @@ class _Builder:
         self.pos: list = []
         self.members: list[_Member] = []
         self.tips: dict = {}  # arm index -> {side: distance of its tip from the axis}
+        self.roots: dict = {}  # arm index -> distance of its root from the axis (default: the body's face)
 
     def node(self, key, p) -> int:
         if key not in self.keys:
@@ -594,6 +595,17 @@ def _inner_knots(kx: np.ndarray, column: float) -> np.ndarray:
     return xi
 
 
+def _beam_over_columns(B: _Builder, levels, part: str) -> None:
+    """The columns' (masts') frame members along x at the beam's chord heights are the beam's chords where
+    it runs over them: class arm, part beam."""
+    for k, m in enumerate(B.members):
+        if m.part != part or m.cls != "horizontal":
+            continue
+        pa, pb = B.p(m.a), B.p(m.b)
+        if abs(pa[1] - pb[1]) < 1e-9 and any(abs(pa[2] - z) < 1e-6 and abs(pb[2] - z) < 1e-6 for z in levels):
+            B.members[k] = replace(m, cls="arm", part="beam", face=-1)
+
+
 def _column_levels(z0: float, z1: float, knots, panel: float, extra=()) -> np.ndarray:
     fixed = [z0, z1, *knots, *extra]
     return panel_levels([z for z in fixed if z0 - 1e-9 <= z <= z1 + 1e-9], panel)
@@ -697,8 +709,10 @@ def _build_head(B: _Builder, spec: FamilySpec, zl: np.ndarray, C: np.ndarray):
             n = max(1, int(round((span - x0) / 1.5)))
             _truss(B, ("stub", ai, side), st, en, side * np.linspace(x0, span, n + 1), spec, "arm", sn)
             B.tips.setdefault(ai, {})[side] = span
+            B.roots[ai] = x0
             for x in a.side_attach(side):
                 attaches.append(_Attach(ai, side, x, np.asarray(st[False, 1]), np.asarray(en[False, 1]), a, span, x0))
+    _beam_over_columns(B, (top, top - depth), "head")
     # the window: between the columns' inner chords, above the neck, below the beam's bottom chords
     zs = np.linspace(neck, top - depth, 24)
     xi = np.interp(zs, [p[1] for p in path], _inner_knots(np.array([p[0] for p in path]), head.column))
@@ -741,6 +755,7 @@ def _build_portal(B: _Builder, spec: FamilySpec):
     x_in = float(end[True, 1][0])
     n = max(2, 2 * int(round(x_in / head.column_panel)))
     _truss(B, "beam", start, end, np.linspace(-x_in, x_in, n + 1), spec, "beam", s_nodes, e_nodes)
+    _beam_over_columns(B, (top, top - depth), "mast")
     arm = spec.arms[0]
     B.tips[0] = {1: x_in, -1: x_in}
     attaches = []
@@ -974,8 +989,7 @@ def build_family(spec: FamilySpec | str = "donau") -> tuple[Lattice, list[Wire]]
     arms = []
     for i, a in enumerate(spec.arms):
         tips = [np.array([s * B.tips.get(i, {}).get(s, a.side_span(s)), 0.0, a.height]) @ R.T for s in (1, -1)]
-        root = float(spec.half_widths(a.height)[0][0]) if a.style == "truss" and (head is None or
-                                                                                 a.height <= spec.body_top) else 0.0
+        root = B.roots.get(i, float(spec.half_widths(a.height)[0][0]) if a.style == "truss" else 0.0)
         arms.append({"height": a.height, "span": [float(np.linalg.norm(tips[0][:2])), float(np.linalg.norm(tips[1][:2]))],
                      "root": root, "tips": [t.tolist() for t in tips], "earth": a.earth, "tension": a.tension,
                      "style": a.style})
