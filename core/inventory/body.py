@@ -1,0 +1,145 @@
+"""The tower's own body: where its lattice is, which points its structural members explain.
+
+:class:`TowerBody` holds the plan outline of the legs in height slabs (the
+convex hull of points along the lattice's ``leg`` members, every
+:data:`SLAB_M`) and the structural members inside it, so that
+
+* :meth:`TowerBody.outside` gives a point's signed distance (m) outside the
+  outline at its height (negative inside; ``+inf`` above the legs' top or
+  below their foot);
+* :meth:`TowerBody.explained` tells which points lie on a structural member
+  (leg, diagonal, horizontal, plan) of the body: within ``0.6 x`` its width
+  plus :data:`EXPLAIN_SLACK_M` of its line -- a member far outside the
+  outline (a T-arm the clean lattice called horizontal) is not the body's.
+
+Appliances are mounted outside the lattice (a panel inside the body would
+radiate into steel): what lies inside the outline shrunk by
+:data:`INTERIOR_M` (ladders, cable trays, plan bracing) is never an
+appliance's body.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: height of the slabs the legs' outline is taken in (m)
+SLAB_M = 0.5
+#: a point within this of a structural member's surface is the member's (m)
+EXPLAIN_SLACK_M = 0.045
+#: the outline shrunk by this is the inside, where no appliance is (m)
+INTERIOR_M = 0.10
+#: structural members farther than this outside the outline are not the body's (m)
+BODY_REACH_M = 0.30
+STRUCTURAL = ("leg", "diagonal", "horizontal", "plan")
+#: section widths (m) of members whose width the cloud did not give
+DEFAULT_WIDTH = {"leg": 0.12, "diagonal": 0.07, "horizontal": 0.08, "plan": 0.06}
+
+
+class TowerBody:
+    """The body of ``lattice`` (local coordinates); ``widths``: per beam section width (m), NaN unknown."""
+
+    def __init__(self, lattice, widths: np.ndarray | None = None):
+        self.lattice = lattice
+        cls = np.array([c or "" for c in lattice.edge_class], dtype=object)
+        nodes, edges = lattice.nodes, lattice.edges
+        leg = np.flatnonzero(cls == "leg")
+        pts = _samples(nodes[edges[leg, 0]], nodes[edges[leg, 1]], 0.25)[0] if len(leg) else np.zeros((0, 3))
+        self.z0 = float(pts[:, 2].min()) if len(pts) else np.inf
+        self.z1 = float(pts[:, 2].max()) if len(pts) else -np.inf
+        self.eqs: list[np.ndarray | None] = []
+        self.centres: list[np.ndarray | None] = []
+        if len(pts):
+            from scipy.spatial import ConvexHull, QhullError
+
+            n = int(np.ceil((self.z1 - self.z0) / SLAB_M)) + 1
+            for k in range(n):
+                z = self.z0 + k * SLAB_M
+                sel = pts[np.abs(pts[:, 2] - z) <= SLAB_M][:, :2]
+                eq = None
+                if len(sel) >= 3:
+                    try:
+                        eq = ConvexHull(sel).equations  # rows (nx, ny, d): n.p + d <= 0 inside, n unit
+                    except QhullError:
+                        eq = None
+                self.eqs.append(eq)
+                self.centres.append(sel.mean(axis=0) if len(sel) else None)
+        width = np.full(lattice.n_edges, np.nan) if widths is None else np.asarray(widths, dtype=np.float64)
+        default = np.array([DEFAULT_WIDTH.get(c, 0.08) for c in cls])
+        width = np.where(np.isfinite(width), np.clip(width, 0.03, 0.3), default)
+        mid = 0.5 * (nodes[edges[:, 0]] + nodes[edges[:, 1]]) if lattice.n_edges else np.zeros((0, 3))
+        inside = self.outside(mid) <= BODY_REACH_M if len(mid) else np.zeros(0, bool)
+        self.beams = np.flatnonzero(np.isin(cls, STRUCTURAL) & inside)
+        self.radius = 0.6 * width + EXPLAIN_SLACK_M
+
+    @property
+    def ok(self) -> bool:
+        return any(e is not None for e in self.eqs)
+
+    def top(self) -> float:
+        return self.z1
+
+    def _slab(self, z: np.ndarray) -> np.ndarray:
+        return np.round((z - self.z0) / SLAB_M).astype(np.int64)
+
+    def outside(self, p: np.ndarray) -> np.ndarray:
+        """Signed distance (m) of points ``p`` (n, 3) outside the legs' outline at their height."""
+        p = np.asarray(p, dtype=np.float64).reshape(-1, 3)
+        out = np.full(len(p), np.inf)
+        if not self.eqs:
+            return out
+        k = self._slab(p[:, 2])
+        ok = (k >= 0) & (k < len(self.eqs))
+        for s in np.unique(k[ok]):
+            eq = self.eqs[s]
+            if eq is None:
+                continue
+            sel = np.flatnonzero(k == s)
+            out[sel] = (p[sel, :2] @ eq[:, :2].T + eq[:, 2]).max(axis=1)
+        return out
+
+    def centre_at(self, z: float) -> np.ndarray | None:
+        """The plan centre of the legs at height ``z`` (the top's above it, the foot's below it)."""
+        if not self.centres:
+            return None
+        k = int(np.clip(np.round((z - self.z0) / SLAB_M), 0, len(self.centres) - 1))
+        for d in range(len(self.centres)):
+            for j in (k - d, k + d):
+                if 0 <= j < len(self.centres) and self.centres[j] is not None:
+                    return self.centres[j]
+        return None
+
+    def explained(self, p: np.ndarray, chunk: int = 500_000) -> np.ndarray:
+        """Whether each point of ``p`` lies on a structural member of the body (see the module doc)."""
+        from scipy.spatial import cKDTree
+
+        p = np.asarray(p, dtype=np.float64).reshape(-1, 3)
+        out = np.zeros(len(p), dtype=bool)
+        if not len(self.beams) or not len(p):
+            return out
+        lat = self.lattice
+        a, b = lat.nodes[lat.edges[self.beams, 0]], lat.nodes[lat.edges[self.beams, 1]]
+        samples, own = _samples(a, b, 0.04)
+        tree = cKDTree(samples)
+        reach = float(self.radius[self.beams].max()) + 0.03
+        for s in range(0, len(p), chunk):
+            q = p[s:s + chunk]
+            d, i = tree.query(q, distance_upper_bound=reach)
+            hit = np.flatnonzero(np.isfinite(d))
+            m = own[i[hit]]
+            u = b[m] - a[m]
+            L = np.maximum(np.linalg.norm(u, axis=1), 1e-12)
+            u /= L[:, None]
+            rel = q[hit] - a[m]
+            t = np.clip((rel * u).sum(axis=1), 0.0, L)
+            r = np.linalg.norm(rel - t[:, None] * u, axis=1)
+            out[s + hit] = r <= self.radius[self.beams[m]]
+        return out
+
+
+def _samples(a: np.ndarray, b: np.ndarray, step: float):
+    L = np.linalg.norm(b - a, axis=1)
+    n = np.ceil(L / step).astype(np.int64) + 1
+    own = np.repeat(np.arange(len(a)), n)
+    k = np.arange(len(own)) - np.repeat(np.cumsum(n) - n, n)
+    t = (k / np.maximum(n - 1, 1)[own])[:, None]
+    return a[own] + t * (b[own] - a[own]), own

@@ -1,0 +1,354 @@
+"""Find and measure the appliances in a tower's cloud: the inventory's search.
+
+For the points no structural member explains (:mod:`.segment`):
+
+1. **Body clusters**: touching cubes whose neighbourhood is a surface;
+2. in each cluster, **boxes of opposite faces** (:mod:`.faces`): a panel or a
+   radio unit among the others on its mount; the cluster's points inside a
+   box are that box's;
+3. what is left of the cluster is cut at the **valleys of its projections**
+   (:func:`.segment.split_projections`) and each part's box kept when it
+   covers its surface (:func:`.shapes.box_fill`);
+4. a cluster that is round and flat as a whole is a **dish**;
+5. **omni antennas** are straight vertical rods (:mod:`.segment`'s rod cubes)
+   of at least :data:`OMNI_MIN_LENGTH_M`, outside the lattice, free at both
+   ends (no points go on along the axis beyond them), carrying nothing (no
+   body within :data:`OMNI_CLEAR_M` of the axis): a pipe mount carries its
+   panels, the antenna pole and the handrail posts are held at their ends;
+6. every item is **measured again** on the whole cloud's points inside its
+   box (:mod:`.measure`) and **typed** by its shape and size
+   (:func:`classify_box`).
+
+Returns the items in the lattice's local frame, with their points and a
+confidence from them; :mod:`.inventory` turns them into records.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .body import TowerBody
+from .faces import face_boxes, inside
+from .measure import measure_box, measure_cylinder, measure_dish
+from .segment import (body_cubes, candidates, clusters, split_projections, surface_density)
+from .shapes import Box, box_fill, fit_box, frame
+from .voxels import components_26, voxelize
+
+#: cubes of the face search (m)
+FACE_CUBE_M = 0.03
+#: a part left by the faces is kept when its box's surface is covered this much
+MIN_PART_FILL = 0.55
+#: panels: at least this long, this much longer than wide; radio units shorter and squarer
+PANEL_MIN_LENGTH_M = 0.85
+PANEL_MIN_ASPECT = 2.4
+RRU_MIN_LENGTH_M = 0.25
+BOX_MIN_WIDTH_M = 0.12
+#: dishes: diameters (m) and flatness
+DISH_SIZE_M = (0.25, 2.5)
+#: omni antennas
+OMNI_MIN_LENGTH_M = 0.8
+OMNI_MAX_DIAMETER_M = 0.3
+OMNI_CLEAR_M = 0.2
+#: a rod with this many body cubes beside it carries something (a clamp or an arm's junction has fewer)
+OMNI_CARRY_CUBES = 30
+OMNI_MAX_LEAN_DEG = 15.0
+OMNI_JOIN_GAP_M = 0.5
+#: a rod end is free when fewer points than this share of its own per-metre count lie beyond it
+FREE_END_SHARE = 0.15
+FREE_END_REACH_M = (0.06, 0.35)
+
+
+@dataclass
+class Found:
+    kind: str  # panel, rru, dish, omni, other
+    centre: np.ndarray  # local
+    axes: np.ndarray  # rows: length (up), width, depth (boresight)
+    size: np.ndarray  # length, width, depth
+    points: int
+    fill: float
+    faces: int
+    residual: float = float("nan")
+    radome: bool | None = None
+    extra: dict = field(default_factory=dict)
+
+
+def _outward(body: TowerBody, p: np.ndarray) -> np.ndarray:
+    c = body.centre_at(float(p[2]))
+    d = p[:2] - (c if c is not None else np.zeros(2))
+    n = np.linalg.norm(d)
+    return np.r_[d / n, 0.0] if n > 1e-6 else np.array([1.0, 0.0, 0.0])
+
+
+def classify_box(size: np.ndarray) -> str | None:
+    """The type of a box of ``size`` (length >= width >= depth expected): panel, rru, or None."""
+    L, W, D = size
+    if W < BOX_MIN_WIDTH_M or D < 0.04 or L > 3.2:
+        return None
+    if L >= PANEL_MIN_LENGTH_M and L / W >= PANEL_MIN_ASPECT and W <= 0.65 and D <= 0.4:
+        return "panel"
+    if RRU_MIN_LENGTH_M <= L < PANEL_MIN_LENGTH_M + 0.05 and L / W < PANEL_MIN_ASPECT and D >= 0.06 and W <= 0.6:
+        return "rru"
+    return None
+
+
+def _sorted_box(b: Box) -> Box:
+    o = np.argsort(-b.half)
+    axes = b.axes[o]
+    if np.linalg.det(axes) < 0:
+        axes[1] = -axes[1]
+    return Box(b.centre, axes, b.half[o])
+
+
+def _dish_like(p: np.ndarray):
+    """(axis, extents) when the points are round and flat as a whole and cover their disc (a dish), else None."""
+    if len(p) < 100:
+        return None
+    c = p.mean(axis=0)
+    vals, vecs = np.linalg.eigh(np.cov((p - c).T))
+    axes = vecs[:, ::-1].T
+    q = (p - c) @ axes.T
+    ext = np.percentile(q, 99, axis=0) - np.percentile(q, 1, axis=0)
+    a, b, d = ext
+    if not (DISH_SIZE_M[0] <= a <= DISH_SIZE_M[1]) or a / max(b, 1e-6) > 1.3 or d > 0.75 * b:
+        return None
+    # round outline: the corners of the a x b square stay empty (a disc fills pi/4 of it) ...
+    u, v = q[:, 0] / (a / 2), q[:, 1] / (b / 2)
+    corner = (np.abs(u) > 0.75) & (np.abs(v) > 0.75)
+    if corner.mean() > 0.03:
+        return None
+    if abs(axes[2][2]) > np.sin(np.radians(DISH_MAX_ELEVATION_DEG)):  # a dish looks at the horizon, a floor up
+        return None
+    # ... and the disc is covered (a dish's face or bowl, not a ring of rods or a junction)
+    cell = max(0.03, a / 25)
+    rr = np.hypot(u, v)
+    inner = rr <= 0.85
+    cells = np.unique(np.floor(q[inner, :2] / cell).astype(np.int64), axis=0)
+    expect = np.pi * (0.85 * a / 2) * (0.85 * b / 2) / (cell * cell)
+    if len(cells) < DISH_COVER * expect:
+        return None
+    # ... evenly, as a disc does: its points spread over every direction from its centre, a quarter of them
+    # within half its radius (rods crossing at a junction fill a few directions, most points near the centre)
+    ang = np.arctan2(v, u)
+    sec = np.bincount(np.floor((ang + np.pi) / (2 * np.pi) * 12).astype(np.int64) % 12, minlength=12)
+    if sec.min() < 0.4 * sec.mean():
+        return None
+    if not (0.12 <= np.mean(rr <= 0.5) <= 0.4):
+        return None
+    return axes[2], ext
+
+
+#: a dish's points cover this share of its disc's cells
+DISH_COVER = 0.75
+#: a dish's boresight lies within this of the horizontal (microwave links run to other masts)
+DISH_MAX_ELEVATION_DEG = 30.0
+
+
+def _cluster_items(cp: np.ndarray, rho: float, noise: float, body: TowerBody) -> list[tuple[str, np.ndarray, Box]]:
+    """(kind guess, the points, first box) of every item in one cluster's points ``cp``."""
+    out = []
+    dl = _dish_like(cp)
+    if dl is not None:
+        out.append(("dish", cp, Box(cp.mean(axis=0), np.eye(3), dl[1] / 2)))
+        return out
+    vx = voxelize(cp, FACE_CUBE_M)
+    taken = np.zeros(len(cp), dtype=bool)
+    for b, _ in face_boxes(vx.centre, vx.count, FACE_CUBE_M, noise=noise):
+        b = _sorted_box(b)
+        m = inside(cp, b, 0.03) & ~taken
+        if m.sum() < 50:
+            continue
+        taken |= inside(cp, b, 0.05)
+        out.append(("box", cp[m], b))
+    rest = cp[~taken]
+    if len(rest) >= 60:
+        for s in split_projections(rest, rho):
+            p = rest[s]
+            if len(p) < 60:
+                continue
+            dl = _dish_like(p)
+            if dl is not None:
+                out.append(("dish", p, Box(p.mean(axis=0), np.eye(3), dl[1] / 2)))
+                continue
+            m, axes = frame(p, np.ones(len(p)))
+            box = _sorted_box(fit_box(p, np.ones(len(p)), axes))
+            v = voxelize(p, 0.04)
+            fill = box_fill(v.centre, v.count, box, max(1.0, 0.3 * float(np.median(v.count))))
+            if fill >= MIN_PART_FILL:
+                out.append(("box", p, box))
+    return out
+
+
+def _refine_points(xyz: np.ndarray, zorder, box: Box, margin: float) -> np.ndarray:
+    """The points of the whole cloud (local) inside ``box`` grown by ``margin``."""
+    r = float(np.linalg.norm(box.half)) + margin
+    zs, order = zorder
+    a, b = np.searchsorted(zs, [box.centre[2] - r, box.centre[2] + r])
+    p = xyz[order[a:b]]
+    p = p[np.all(np.abs(p[:, :2] - box.centre[:2]) <= r, axis=1)]
+    return p[inside(p, box, margin)]
+
+
+def detect(xyz: np.ndarray, lattice, widths=None, noise: float | None = None, max_points: int = 3_000_000) -> dict:
+    """The appliances in cloud ``xyz`` (local, the lattice's frame) of the tower ``lattice``: see the module doc.
+
+    Returns ``dict(items=[Found], body=TowerBody, noise=sigma, candidates=n, seconds=...)``."""
+    import time
+
+    t0 = time.perf_counter()
+    seconds = {}
+    body = TowerBody(lattice, widths)
+    base_z = body.z0 if np.isfinite(body.z0) else float(lattice.nodes[:, 2].min())
+    pts, _ = candidates(xyz, body, base_z, max_points=max_points)
+    seconds["candidates"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    items: list[Found] = []
+    if len(pts) < 100:
+        return {"items": items, "body": body, "noise": noise or 0.015, "candidates": len(pts), "seconds": seconds}
+    fine, is_body, rod = body_cubes(pts)
+    groups = clusters(fine, is_body)
+    seconds["cubes"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    sigma = float(noise) if noise else 0.015
+    cube_cluster = np.full(len(fine), -1, dtype=np.int64)
+    for k, g in enumerate(groups):
+        cube_cluster[g] = k
+    pc = cube_cluster[fine.of_point]
+    order = np.argsort(pc, kind="stable")
+    starts = np.searchsorted(pc[order], np.arange(len(groups) + 1))
+    zorder = (np.sort(pts[:, 2]), np.argsort(pts[:, 2], kind="stable"))  # the candidates, to measure items on
+    raw = []
+    for k, g in enumerate(groups):
+        cp = pts[order[starts[k]:starts[k + 1]]]
+        rho = surface_density(fine, g)
+        raw += _cluster_items(cp, rho, sigma, body)
+    seconds["segment"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    for kind, p, box in raw:
+        f = _measure(kind, p, box, pts, zorder, sigma, body)
+        if f is not None:
+            items.append(f)
+    seconds["measure"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    items += find_omnis(pts, fine, rod, is_body, body, xyz, (np.sort(xyz[:, 2]), np.argsort(xyz[:, 2], kind="stable")),
+                        sigma)
+    seconds["omni"] = time.perf_counter() - t0
+    return {"items": items, "body": body, "noise": sigma, "candidates": len(pts), "seconds": seconds,
+            "base_z": base_z}
+
+
+def _measure(kind: str, p: np.ndarray, box: Box, xyz, zorder, sigma: float, body: TowerBody) -> Found | None:
+    outward = _outward(body, box.centre)
+    if kind == "dish":
+        full = p
+        dl = _dish_like(full)
+        axis = dl[0] if dl is not None else frame(p, np.ones(len(p)))[1][2]
+        centre, b, D, depth, radome = measure_dish(full, axis, sigma, outward)
+        if not (DISH_SIZE_M[0] <= D <= DISH_SIZE_M[1]):
+            return None
+        z = np.array([0.0, 0.0, 1.0])
+        up = z - (z @ b) * b
+        up = up / np.linalg.norm(up) if np.linalg.norm(up) > 1e-6 else np.array([1.0, 0.0, 0.0])
+        axes = np.stack([up, np.cross(b, up), b])
+        return Found("dish", centre, axes, np.array([D, D, depth]), len(full), 1.0, 3, radome=radome)
+    full = _refine_points(xyz, zorder, box, 0.04)
+    if len(full) < 50:
+        full = p
+    m = measure_box(full, box, sigma, outward)
+    kind = classify_box(m.size)
+    if kind is None:
+        return None
+    v = voxelize(full, 0.04)
+    fill = box_fill(v.centre, v.count, Box(m.centre, m.axes, m.size / 2), max(1.0, 0.3 * float(np.median(v.count))))
+    return Found(kind, m.centre, m.axes, m.size, m.points, fill, m.faces, m.residual)
+
+
+def find_omnis(pts, fine, rod, is_body, body: TowerBody, xyz, zorder, sigma: float) -> list[Found]:
+    """Omni antennas among the rods (see the module doc)."""
+    rc = np.flatnonzero(rod & (fine.count >= 2))
+    if len(rc) < 10:
+        return []
+    lab = components_26(fine.ijk[rc])
+    segs = []
+    for k in np.flatnonzero(np.bincount(lab) >= 6):
+        ids = rc[lab == k]
+        c = fine.centre[ids]
+        w = fine.count[ids]
+        m = (w[:, None] * c).sum(axis=0) / w.sum()
+        vals, vecs = np.linalg.eigh(np.cov((c - m).T, aweights=w))
+        a = vecs[:, 2] if vecs[2, 2] >= 0 else -vecs[:, 2]
+        if np.degrees(np.arccos(min(1.0, abs(a[2])))) > OMNI_MAX_LEAN_DEG:
+            continue
+        t = (c - m) @ a
+        segs.append([m, a, float(t.min()), float(t.max()), ids])
+    # pieces of one rod (cut by a clamp or an arm) joined: on one line, gaps up to OMNI_JOIN_GAP_M
+    segs.sort(key=lambda s: s[0][2] + s[2])
+    merged = []
+    for s in segs:
+        for g in merged:
+            d = s[0] - g[0]
+            off = np.linalg.norm(d - (d @ g[1]) * g[1])
+            lo, hi = d @ g[1] + s[2], d @ g[1] + s[3]
+            if off <= 0.05 and lo - g[3] <= OMNI_JOIN_GAP_M and hi - g[2] >= -OMNI_JOIN_GAP_M:
+                g[2], g[3] = min(g[2], lo), max(g[3], hi)
+                g[4] = np.r_[g[4], s[4]]
+                break
+        else:
+            merged.append(list(s))
+    body_c = fine.centre[is_body]
+    from scipy.spatial import cKDTree
+
+    body_tree = cKDTree(body_c) if len(body_c) else None
+    out = []
+    for m, a, lo, hi, ids in merged:
+        if hi - lo < OMNI_MIN_LENGTH_M:
+            continue
+        mid = m + 0.5 * (lo + hi) * a
+        if body.outside(mid[None])[0] < 0.15:
+            continue
+        # the rod's points: candidate points near its line
+        rel = pts - m
+        t = rel @ a
+        r = np.linalg.norm(rel - np.outer(t, a), axis=1)
+        on = (r <= OMNI_MAX_DIAMETER_M / 2 + 2 * sigma) & (t >= lo - 0.1) & (t <= hi + 0.1)
+        if on.sum() < 40:
+            continue
+        centre, axis, length, dia = measure_cylinder(pts[on], sigma)
+        if dia > OMNI_MAX_DIAMETER_M or length < OMNI_MIN_LENGTH_M:
+            continue
+        if body_tree is not None:  # carrying nothing: no body cube beside the rod (its own cubes apart)
+            probe = np.linspace(centre - 0.5 * length * axis, centre + 0.5 * length * axis, max(int(length / 0.1), 2))
+            near = body_tree.query_ball_point(probe, dia / 2 + OMNI_CLEAR_M)
+            ids_near = np.unique(np.concatenate([np.asarray(x, dtype=np.int64) for x in near]))
+            if len(ids_near):
+                q = body_c[ids_near] - centre
+                tq = q @ axis
+                rq = np.linalg.norm(q - np.outer(tq, axis), axis=1)
+                if np.sum((rq > dia / 2 + 0.07) & (np.abs(tq) <= 0.5 * length)) >= OMNI_CARRY_CUBES:
+                    continue
+        frame_ax = np.stack([axis, *_perp(axis)])
+        own = _refine_points(xyz, zorder, Box(centre, frame_ax, np.array([0.5 * length, dia / 2 + 0.04,
+                                                                           dia / 2 + 0.04])), 0.0)
+        per_m = len(own) / max(length, 0.1)
+        free = True
+        span = FREE_END_REACH_M[1] - FREE_END_REACH_M[0]
+        for end in (-1, 1):
+            tip = centre + end * 0.5 * length * axis
+            beyond = Box(tip + end * 0.5 * sum(FREE_END_REACH_M) * axis, frame_ax,
+                         np.array([0.5 * span, dia / 2 + 0.08, dia / 2 + 0.08]))
+            if len(_refine_points(xyz, zorder, beyond, 0.0)) > FREE_END_SHARE * per_m * span:
+                free = False
+        if not free:
+            continue
+        up = axis
+        w_ax, d_ax = _perp(axis)
+        out.append(Found("omni", centre, np.stack([up, w_ax, d_ax]), np.array([length, dia, dia]), int(on.sum()),
+                         1.0, 0))
+    return out
+
+
+def _perp(a: np.ndarray):
+    u = np.cross(a, [0.0, 0.0, 1.0]) if abs(a[2]) < 0.99 else np.cross(a, [1.0, 0.0, 0.0])
+    u /= np.linalg.norm(u)
+    return u, np.cross(a, u)

@@ -1,0 +1,198 @@
+"""Measuring one found item on the cloud's points: a box (panel, radio unit), a dish, an omni antenna.
+
+Every size and centre comes from faces, not from the spread of the points:
+noise of ``sigma`` widens a percentile extent by about ``2 x 2 sigma`` (a
+10 cm deep panel in 1.5 cm of noise reads 16 cm), while the mean position of
+the points on a face is that face's position whatever the noise.
+
+* :func:`measure_box`: each point gets the normal of its neighbourhood; per
+  axis of the box, the points whose normal lies along the axis are its two
+  faces there (:func:`.shapes.two_faces`), their means the box's extent and
+  centre along the axis; the front face's plane (least squares) turns the
+  box onto the exact boresight.  An axis whose two faces are not both seen
+  falls back to the robust extent less the noise's widening.
+* :func:`measure_dish`: the axis is the normal of the rim's best plane (or
+  the front cover's); the diameter is twice the rim's radius (the mean radial
+  distance of the outermost ring, a shroud's radius); the front face is the
+  cover's plane (radome) or the rim's (open dish); a feed horn in front
+  belongs to the dish.
+* :func:`measure_cylinder`: the axis by principal components, the length
+  from its two end caps (or the robust extent), the diameter from the mean
+  squared radial distance less twice the noise variance.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .shapes import Box, normals, two_faces
+
+#: a point's normal lies along an axis within this
+ALONG_COS = 0.85
+#: points of a face used for its plane: within this many noise sigmas (at least 2 cm) of it
+PLANE_SIGMAS = 2.5
+
+
+@dataclass
+class Measured:
+    centre: np.ndarray
+    axes: np.ndarray  # rows: length (up), width, depth (boresight)
+    size: np.ndarray  # length, width, depth
+    faces: int  # axes measured from both faces (0-3)
+    residual: float  # RMS distance of the front face's points to its plane (m)
+    points: int
+
+
+def point_normals(pts: np.ndarray, cell: float = 0.02, radius: float = 0.05):
+    """(normal per point, planarity per point) from the cubes of side ``cell`` around it."""
+    from .voxels import voxelize
+
+    vx = voxelize(pts, cell)
+    from .voxels import neighbourhood_shape
+
+    vals, vecs, _ = neighbourhood_shape(vx.centre, vx.count, radius)
+    plan = (vals[:, 1] - vals[:, 2]) / np.maximum(vals[:, 0], 1e-12)
+    return vecs[vx.of_point, 2], plan[vx.of_point]
+
+
+def _plane(p: np.ndarray):
+    c = p.mean(axis=0)
+    vals, vecs = np.linalg.eigh(np.cov((p - c).T))
+    return c, vecs[:, 0], float(np.sqrt(max(vals[0], 0.0)))
+
+
+def measure_box(pts: np.ndarray, box: Box, noise: float, outward: np.ndarray | None = None) -> Measured:
+    """The box of ``pts`` (the item's points) refined from its faces; ``box`` is the first guess (axes rows
+    length, width, depth), ``outward``: the horizontal direction away from the tower (orients the depth axis)."""
+    axes = box.axes.copy()
+    if outward is not None and axes[2] @ outward < 0:
+        axes[2] = -axes[2]
+        axes[1] = -axes[1]
+    nrm, _ = point_normals(pts)
+    centre = box.centre.copy()
+    residual = float("nan")
+    tol = max(PLANE_SIGMAS * noise, 0.02)
+    for _ in range(2):  # the front plane turns the box, then the faces are measured again in the new frame
+        q = (pts - centre) @ axes.T
+        along = np.abs(nrm @ axes[2]) > ALONG_COS
+        lo, hi = two_faces(q[along, 2], noise)
+        if hi is None:
+            break
+        on = along & (np.abs(q[:, 2] - hi) <= tol)
+        if on.sum() < 30:
+            break
+        c, n, residual = _plane(pts[on])
+        n = n if n @ axes[2] > 0 else -n
+        up = axes[0] - (axes[0] @ n) * n
+        up /= np.linalg.norm(up)
+        axes = np.stack([up, np.cross(n, up), n])
+    q = (pts - centre) @ axes.T
+    size = np.zeros(3)
+    mid = np.zeros(3)
+    faces = 0
+    for k in range(3):
+        along = np.abs(nrm @ axes[k]) > ALONG_COS
+        lo, hi = two_faces(q[along, k], noise)
+        if lo is not None and hi is not None and hi - lo > 0.02:
+            size[k], mid[k] = hi - lo, 0.5 * (lo + hi)
+            faces += 1
+        else:  # the robust extent, less the noise's widening of each end
+            a, b = np.percentile(q[:, k], 1), np.percentile(q[:, k], 99)
+            size[k] = max(b - a - 2 * 2.0 * noise, 0.02)
+            mid[k] = 0.5 * (a + b)
+    return Measured(centre + mid @ axes, axes, size, faces, residual, len(pts))
+
+
+def _radial(pts: np.ndarray, c: np.ndarray, b: np.ndarray):
+    q = pts - c
+    z = q @ b
+    return z, np.linalg.norm(q - np.outer(z, b), axis=1)
+
+
+def measure_dish(pts: np.ndarray, axis_guess: np.ndarray, noise: float, outward: np.ndarray | None = None):
+    """(centre of the front face, boresight, diameter, depth, radome?) of a dish's points (see the module doc).
+
+    In the dish's frame (``z`` along the boresight, ``r`` from the axis): the rim radius ``R`` from the
+    90th percentile of ``r^2`` (points spread evenly over a disc have ``r^2`` even in ``[0, R^2]``); a
+    *radome* puts its cover's points (``0.2 R < r < 0.6 R``) in front of the rim ring's, an open dish its
+    bowl behind; an open dish's bowl ``z = a + c r^2`` fitted (trimmed least squares) gives the vertex
+    ``a`` and the rim's plane ``a + c R^2``; a radome's cover plane is its front, the lowest points of its
+    bowl its back, its shroud's radius its size."""
+    b = axis_guess / np.linalg.norm(axis_guess)
+    if outward is not None and b @ outward < 0:
+        b = -b
+    c = pts.mean(axis=0)
+    tol = max(PLANE_SIGMAS * noise, 0.02)
+    R = 0.0
+    for _ in range(3):
+        z, r = _radial(pts, c, b)
+        R = float(np.sqrt(max(np.percentile(r * r, 90) / 0.905 - 2 * noise * noise, 1e-4)))
+        keep = r <= 1.15 * R + 2 * noise
+        ring = keep & (r >= 0.8 * R)
+        if ring.sum() < 30:
+            break
+        rc, n, _ = _plane(pts[ring])
+        n = n if n @ b > 0 else -n
+        if abs(n @ b) < 0.9:
+            break
+        q = pts[ring] - c
+        c = c + (q - np.outer(q @ n, n)).mean(axis=0)  # the axis through the ring's centre
+        b = n
+        pts = pts[keep]
+    z, r = _radial(pts, c, b)
+    ring = r >= 0.85 * R
+    mid = (r >= 0.2 * R) & (r <= 0.6 * R)
+    if ring.sum() < 10 or mid.sum() < 10:
+        return c, b, 2 * R, float(np.percentile(z, 99) - np.percentile(z, 1)), False
+    # a radome's cover is level with the front edge of its shroud; an open dish's bowl at 0.6 R lies 0.64 x its
+    # depth behind its rim
+    radome = bool(np.percentile(z[mid], 90) - np.percentile(z[ring], 90) > -max(2.5 * noise, 0.03))
+    if radome:
+        top = float(np.percentile(z[mid], 97))
+        cover = mid & (np.abs(z - top) <= tol)
+        front = float(np.mean(z[cover])) if cover.sum() >= 10 else top - 1.65 * noise
+        inner = r <= 0.6 * R
+        behind = inner & (z < front - 2 * tol)
+        back = float(np.percentile(z[behind], 3)) + noise if behind.sum() >= 10 else float(np.percentile(z, 1))
+        shroud = ring & (z < front - tol) & (z > back)
+        diameter = 2 * float(np.mean(r[shroud])) if shroud.sum() >= 20 else 2 * R
+    else:
+        bowl = r <= 0.95 * R
+        if outward is not None:
+            bowl &= ~((r < 0.2 * R) & (z > np.median(z[ring])))  # the feed horn stands in front
+        X = np.stack([np.ones(int(bowl.sum())), r[bowl] ** 2], axis=1)
+        zz = z[bowl]
+        w = np.ones(len(zz), dtype=bool)
+        coef = np.array([np.percentile(zz, 5), 0.0])
+        for _ in range(3):
+            if w.sum() < 10:
+                break
+            coef = np.linalg.lstsq(X[w], zz[w], rcond=None)[0]
+            w = np.abs(zz - X @ coef) <= max(3 * noise, 0.02)
+        back = float(coef[0])
+        front = float(coef[0] + coef[1] * R * R)
+        diameter = 2 * R
+    return c + front * b, b, float(diameter), float(max(front - back, 0.02)), radome
+
+
+def measure_cylinder(pts: np.ndarray, noise: float):
+    """(centre, axis, length, diameter) of a cylinder's points (an omni antenna's radome)."""
+    c = pts.mean(axis=0)
+    vals, vecs = np.linalg.eigh(np.cov((pts - c).T))
+    a = vecs[:, 2]
+    if a[2] < 0:
+        a = -a
+    q = pts - c
+    t = q @ a
+    radial = q - np.outer(t, a)
+    # the axis through the section's centre: the mean of the radial offsets (the section is a ring)
+    c = c + radial.mean(axis=0)
+    q = pts - c
+    t = q @ a
+    r2 = np.sum((q - np.outer(t, a)) ** 2, axis=1)
+    radius = float(np.sqrt(max(np.mean(r2) - 2 * noise * noise, (0.5 * 0.02) ** 2)))
+    lo, hi = np.percentile(t, 0.5), np.percentile(t, 99.5)
+    length = max(hi - lo - 2 * 1.5 * noise, 0.05)
+    return c + 0.5 * (lo + hi) * a, a, float(length), 2 * radius
