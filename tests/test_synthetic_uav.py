@@ -170,3 +170,16 @@ def test_generate_uav_command_writes_the_files(tmp_path, capsys):
     assert main(["generate", "--pylon", "single", "--scan", "uav", "--density", "5", "-o", str(tmp_path / "b")]) == 2
     assert main(["generate", "--scan", "uav", "-o", str(tmp_path / "c")]) == 2
     assert "error:" in capsys.readouterr().err
+
+
+def test_lines_scanned_in_chunks_give_the_same_kind_of_scan(monkeypatch):
+    import towerskel.core.synthetic.uav as uav
+
+    spec = uav_pylon_spec("single", vegetation=0)
+    whole, truth, _, lw = sample_uav_pylon(spec, 0, with_labels=True)
+    monkeypatch.setattr(uav, "MAX_GROUND_PULSES", 5000)  # many chunks a pass
+    parts, _, _, lp = sample_uav_pylon(spec, 0, with_labels=True)
+    assert abs((lp >= 0).sum() - (lw >= 0).sum()) < 0.05 * (lw >= 0).sum()
+    assert abs((lp == -4).sum() - (lw == -4).sum()) < 0.02 * (lw == -4).sum()  # the ground: every pulse once
+    hit_w, hit_p = set(lw[lw >= 0].tolist()), set(lp[lp >= 0].tolist())
+    assert len(hit_w ^ hit_p) < 0.05 * truth.n_edges

@@ -64,6 +64,9 @@ _REFLECT = {LABEL_INSULATOR: 0.8, LABEL_CONDUCTOR: 0.9, LABEL_EARTH_WIRE: 0.9}
 _WIRE_LABELS = {"insulator": LABEL_INSULATOR, "conductor": LABEL_CONDUCTOR, "earth": LABEL_EARTH_WIRE}
 #: the energy a crown's first return and a return inside it take
 CROWN_SHARE, INNER_SHARE = 0.55, 0.35
+#: a pass's lines are scanned in chunks of at most this many pulses landing in the box (one chunk for
+#: usual flights: up to 0.1 M pulses a pass)
+MAX_GROUND_PULSES = 250_000
 
 
 #: the passes ``--passes N`` flies (the first N): alternating sides, different offsets and heights
@@ -286,8 +289,10 @@ class _Pass:
         return np.sin(theta)[:, None] * self.e1 + np.cos(theta)[:, None] * self.e2
 
 
-def _member_hits(ps: _Pass, P0, P1, R, beta):
-    """Every (pulse, target) intercept of a pass: line k, pulse j, target, range, energy share, point."""
+def _member_hits(ps: _Pass, P0, P1, R, beta, k0: int = 0, k1: int | None = None):
+    """Every (pulse, target) intercept of a pass's lines ``k0 .. k1 - 1``: line k, pulse j, target, range,
+    energy share, pulse angle."""
+    k1 = ps.n_lines if k1 is None else k1
     c0, dc = ps.n @ ps.S0, ps.n @ ps.step
     h0, h1 = P0 @ ps.n, P1 @ ps.n
     d = P1 - P0
@@ -296,8 +301,8 @@ def _member_hits(ps: _Pass, P0, P1, R, beta):
     slab = R * np.sqrt(np.maximum(0.0, 1.0 - un * un))
     lo, hi = np.minimum(h0, h1) - slab, np.maximum(h0, h1) + slab
     a, b = (lo - c0) / dc, (hi - c0) / dc
-    k_lo = np.maximum(np.ceil(np.minimum(a, b)), 0).astype(np.int64)
-    k_hi = np.minimum(np.floor(np.maximum(a, b)), ps.n_lines - 1).astype(np.int64)
+    k_lo = np.maximum(np.ceil(np.minimum(a, b)), k0).astype(np.int64)
+    k_hi = np.minimum(np.floor(np.maximum(a, b)), k1 - 1).astype(np.int64)
     ti, r = _expand(k_hi - k_lo + 1)
     k = k_lo[ti] + r
     c = c0 + k * dc
@@ -352,8 +357,8 @@ def _ground_z(xy: np.ndarray, relief: float, feet: float) -> np.ndarray:
     return fade * (wave + 0.01 * x - 0.006 * y)
 
 
-def _ground_rays(ps: _Pass, ux, uy, hx, hy):
-    """(line, pulse, angle) of every pulse of the pass that lands within the scanned box."""
+def _ground_counts(ps: _Pass, ux, uy, hx, hy):
+    """(first pulse, pulses) of each line of the pass that land within the scanned box."""
     k = np.arange(ps.n_lines)
     S = ps.sensors(k)
     mu = S[:, 2] / max(-ps.e2[2], 1e-6)  # along e2 to the level z = 0
@@ -372,9 +377,27 @@ def _ground_rays(ps: _Pass, ux, uy, hx, hy):
     j_lo = np.ceil((th_lo - ps.phase) / ps.delta)
     j_hi = np.floor((th_hi - ps.phase) / ps.delta)
     n = np.where(s_hi > s_lo, j_hi - j_lo + 1, 0).astype(np.int64)
-    kk, r = _expand(n)
-    j = j_lo[kk].astype(np.int64) + r
+    return np.where(n > 0, j_lo, 0).astype(np.int64), np.maximum(n, 0)
+
+
+def _ground_rays(ps: _Pass, j_lo, n, k0: int, k1: int):
+    """(line, pulse, angle) of the pulses of lines ``k0 .. k1 - 1`` that land within the scanned box."""
+    kk, r = _expand(n[k0:k1])
+    kk = kk + k0
+    j = j_lo[kk] + r
     return kk, j, ps.phase[kk] + j * ps.delta
+
+
+def _chunks(n: np.ndarray, most: int) -> list:
+    """(k0, k1) line ranges holding at most ``most`` ground pulses each (one range when all fit)."""
+    bounds, start, acc = [], 0, 0
+    for k, c in enumerate(n.tolist()):
+        if acc + c > most and k > start:
+            bounds.append((start, k))
+            start, acc = k, 0
+        acc += c
+    bounds.append((start, len(n)))
+    return bounds
 
 
 def _ground_hits(ps: _Pass, kk, th, ux, uy, relief, feet):
@@ -485,26 +508,28 @@ def scan_uav(truth, wires, scan: UavScan, seed: int = 0, source: str = "syntheti
     for p, (offset, height) in enumerate(scan.passes):
         ps = _Pass(rng, scan, offset, height, 1 if p % 2 == 0 else -1, ux, uy, top, hy)
         J = int(math.ceil(2 * math.pi / ps.delta)) + 4
-        mk, mj, mt, mrho, mshare, mth = _member_hits(ps, P0, P1, R, scan.divergence)
-        gk, gj, gth = _ground_rays(ps, ux, uy, hx, hy)
-        grho = _ground_hits(ps, gk, gth, ux, uy, scan.relief, feet)
-        ci, crho, cshare, clab = _crown_hits(rng, ps, gk, gth, trees)
-        pid = np.r_[mk * J + mj, gk * J + gj, gk[ci] * J + gj[ci]]
-        rho = np.r_[mrho, grho, crho]
-        share = np.r_[mshare, np.ones(len(gk)), cshare]
-        lab = np.r_[label[mt], np.full(len(gk), LABEL_GROUND), clab]
-        ref = np.r_[reflect[mt], np.ones(len(gk)), np.ones(len(ci))]
-        th = np.r_[mth, gth, gth[ci]]
-        kk = np.r_[mk, gk, gk[ci]]
-        sel = _returns(rng, scan, pid, rho, share, ref)
-        if not scan.ground:
-            sel = sel[lab[sel] != LABEL_GROUND]
-        th_n = th[sel] + rng.normal(0.0, scan.jitter, len(sel))
-        rho_n = rho[sel] + rng.normal(0.0, scan.noise, len(sel))
-        X = ps.sensors(kk[sel]) + rho_n[:, None] * ps.rays(th_n)
-        X += (rho_n * rng.normal(0.0, scan.jitter, len(sel)))[:, None] * ps.n
-        pts.append(X)
-        labs.append(lab[sel])
+        g_lo, g_n = _ground_counts(ps, ux, uy, hx, hy)
+        for k0, k1 in _chunks(g_n, MAX_GROUND_PULSES):  # lines in chunks: memory bounded on dense flights
+            mk, mj, mt, mrho, mshare, mth = _member_hits(ps, P0, P1, R, scan.divergence, k0, k1)
+            gk, gj, gth = _ground_rays(ps, g_lo, g_n, k0, k1)
+            grho = _ground_hits(ps, gk, gth, ux, uy, scan.relief, feet)
+            ci, crho, cshare, clab = _crown_hits(rng, ps, gk, gth, trees)
+            pid = np.r_[mk * J + mj, gk * J + gj, gk[ci] * J + gj[ci]]
+            rho = np.r_[mrho, grho, crho]
+            share = np.r_[mshare, np.ones(len(gk)), cshare]
+            lab = np.r_[label[mt], np.full(len(gk), LABEL_GROUND), clab]
+            ref = np.r_[reflect[mt], np.ones(len(gk)), np.ones(len(ci))]
+            th = np.r_[mth, gth, gth[ci]]
+            kk = np.r_[mk, gk, gk[ci]]
+            sel = _returns(rng, scan, pid, rho, share, ref)
+            if not scan.ground:
+                sel = sel[lab[sel] != LABEL_GROUND]
+            th_n = th[sel] + rng.normal(0.0, scan.jitter, len(sel))
+            rho_n = rho[sel] + rng.normal(0.0, scan.noise, len(sel))
+            X = ps.sensors(kk[sel]) + rho_n[:, None] * ps.rays(th_n)
+            X += (rho_n * rng.normal(0.0, scan.jitter, len(sel)))[:, None] * ps.n
+            pts.append(X)
+            labs.append(lab[sel])
     xyz, lab = np.vstack(pts), np.concatenate(labs).astype(np.int64)
     x, y = xyz @ ux, xyz @ uy
     inside = (np.abs(x) <= hx) & (np.abs(y) <= hy)
