@@ -48,7 +48,10 @@ LiDAR instead: a rotating line scanner flown along the line on --passes
 flight lines (--offsets beside the pylon, --heights above its top), so
 members are lines of points 0.1-0.3 m apart, 2-3 cm range noise, all four
 faces seen, the two sides at different density, a near member hiding the
-one behind it (docs/generator-and-scoring.md).  Pylon types:
+one behind it (docs/generator-and-scoring.md).  Pylon families (--bracing
+LOWER [UPPER]: X, diamond, K, single or X+redundant below / above the waist;
+--random-tower draws the sizes, body shape, knee, bracing, horizontals and a
+UAV flight by --seed):
 {pylons}
 
 presets (--preset):
@@ -140,6 +143,10 @@ def add_arguments(parser) -> None:
                    help="draw the tower's shape from the family of real-world towers by --seed (height 20-60 m, "
                         "section, base, taper, levels, bracing, profile, ancillary items); the preset gives the "
                         "cloud's look; the tower options above still apply")
+    t.add_argument("--x-tower", action="store_true",
+                   help="draw a tower with X bracing in tapered faces by --seed, with the crossings of real towers "
+                        "(diagonals bolted back to back, one cut at the crossing, a horizontal or a redundant member "
+                        "through it; angles of 50-150 mm); the preset gives the cloud's look")
     ap = parser.add_argument_group("appliances (panel antennas, radio units, dishes, omni antennas; see docs/inspection.md)")
     ap.add_argument("--appliances", metavar="LAYOUT",
                     help="operators' appliances on their mounts: busy (27 panels, 13 radio units, 8 dishes, 5 omni "
@@ -200,6 +207,8 @@ def run(args) -> int:
     from ..synthetic import build_tower, get_preset, write_tower
     from ..synthetic.presets import PRESET_POINTS
 
+    if args.pylon and args.x_tower:
+        raise ParameterError("--x-tower draws a tower, not a pylon: leave out --pylon (or use --random-tower)")
     if args.pylon:
         return _run_pylon(args)
     if args.density is not None or args.mislabel is not None:
@@ -214,10 +223,16 @@ def run(args) -> int:
         raise ParameterError(f"--points must be a whole number >= 1, got {n:g}")
     spec = get_preset(args.preset)
     layout = spec.appliances
+    if args.random_tower and args.x_tower:
+        raise ParameterError("--random-tower and --x-tower draw different families: give one of them")
     if args.random_tower:
         from ..synthetic.family import random_spec
 
         spec = random_spec(args.seed, base=spec)
+    elif args.x_tower:
+        from ..synthetic.family import x_tower_spec
+
+        spec = x_tower_spec(args.seed, base=spec)
     changes = {}
     carried = {}  # the preset's appliances, drawn by --seed: not a modification of the preset
     if args.appliances is not None:
@@ -256,7 +271,8 @@ def run(args) -> int:
             changes[field] = v
     if changes or carried:
         spec = replace(spec, **carried, **changes)
-    preset = f"random {args.seed} ({args.preset} cloud)" if args.random_tower else args.preset
+    preset = f"random {args.seed} ({args.preset} cloud)" if args.random_tower else \
+        f"x-tower {args.seed} ({args.preset} cloud)" if args.x_tower else args.preset
     if changes:
         preset += " (modified)"
     build_tower(spec)  # fails fast on a bad combination
