@@ -111,7 +111,6 @@ def run(args) -> int:
     with arguments.make_progress(args) as progress:
         cmp = compare_surveys(args.earlier, args.later, cp, cloud_a=args.cloud_a, cloud_b=args.cloud_b,
                               progress=progress)
-        cmp.earlier.name, cmp.later.name = na, nb
         outputs.prepare()
         try:
             progress("write", 0.0)

@@ -97,6 +97,11 @@ class Alignment:
         x = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
         return self.scale * ((x - self.src_centre) @ self.rotation.T) + self.dst_centre
 
+    def inverse_apply(self, xyz: np.ndarray) -> np.ndarray:
+        """Earlier frame -> the later survey's own frame (local to the same offset)."""
+        y = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
+        return ((y - self.dst_centre) / self.scale) @ self.rotation + self.src_centre
+
     def sigma_at(self, p: np.ndarray) -> np.ndarray:
         """(n, 3, 3) covariance of the alignment's error at points ``p`` (earlier frame)."""
         p = np.asarray(p, dtype=np.float64).reshape(-1, 3)

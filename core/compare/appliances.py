@@ -45,6 +45,8 @@ MATCH_SIZES = 0.75
 MATCH_MIN_M = 0.5
 BOX_MARGIN_M = 0.08
 END_QUANTILE = 0.02
+#: the slabs of the points' height index (m)
+SLAB_M = 0.5
 #: fewest points of an item for its measurement
 MIN_POINTS = 30
 APPLIANCE_CHANGES = ("added", "removed", "moved", "re-aimed", "re-tilted")
@@ -120,17 +122,49 @@ def to_earlier_frame(records: list, align, offset) -> list:
     return out
 
 
-def _box_points(xyz: np.ndarray, rec, axes: np.ndarray, offset, origin=None) -> np.ndarray:
-    """The points of ``xyz`` (local to ``offset``) in the record's box grown by the margin, projected on
-    ``axes``, relative to ``origin`` (local; default the record's centre)."""
-    c = np.asarray(rec.centre) - offset
+class SlabIndex:
+    """The points of a cloud by height: sorted into slabs of :data:`SLAB_M` once (a radix sort of the slab
+    numbers), so the points near a height are found without a pass over the whole cloud."""
+
+    def __init__(self, xyz: np.ndarray):
+        self.xyz = xyz
+        z = xyz[:, 2]
+        self.z0 = float(z.min()) if len(z) else 0.0
+        slab = np.clip(np.floor((z - self.z0) / SLAB_M), 0, 32000).astype(np.int16)
+        self.order = np.argsort(slab, kind="stable")
+        self.starts = np.searchsorted(slab[self.order], np.arange(int(slab.max(initial=0)) + 2))
+
+    def near(self, z: float, r: float) -> np.ndarray:
+        """Indices of the points whose height lies within ``r`` of ``z``."""
+        lo = int(np.clip(np.floor((z - r - self.z0) / SLAB_M), 0, len(self.starts) - 1))
+        hi = int(np.clip(np.floor((z + r - self.z0) / SLAB_M) + 1, 0, len(self.starts) - 1))
+        idx = self.order[self.starts[lo]:self.starts[hi]]
+        return idx[np.abs(self.xyz[idx, 2] - z) <= r]
+
+
+class Frame:
+    """One survey's points (local to the comparison's offset, in the survey's own frame) and how the earlier
+    frame maps into it (``to_own`` points, ``rot`` directions)."""
+
+    def __init__(self, xyz: np.ndarray, to_own=None, rot=None):
+        self.xyz = xyz
+        self.to_own = to_own or (lambda p: np.asarray(p, dtype=np.float64).reshape(-1, 3))
+        self.rot = np.eye(3) if rot is None else np.asarray(rot, dtype=np.float64)
+        self.index = SlabIndex(xyz)
+
+
+def _box_points(fr: Frame, rec, axes: np.ndarray, offset, origin=None) -> np.ndarray:
+    """The points of ``fr`` in the record's box (earlier frame) grown by the margin, projected on ``axes``
+    (earlier frame), relative to ``origin`` (local, earlier frame; default the record's centre)."""
+    c = fr.to_own(np.asarray(rec.centre) - offset)[0]
+    own_axes = rec.axes() @ fr.rot.T
     half = 0.5 * np.array(rec.size) + BOX_MARGIN_M
     r = float(np.linalg.norm(half))
-    sel = np.flatnonzero(np.abs(xyz[:, 2] - c[2]) <= r)
-    p = xyz[sel]
+    p = fr.xyz[fr.index.near(c[2], r)]
     p = p[np.all(np.abs(p[:, :2] - c[:2]) <= r, axis=1)]
-    p = p[np.all(np.abs((p - c) @ rec.axes().T) <= half, axis=1)]
-    return (p - (c if origin is None else origin)) @ axes.T
+    p = p[np.all(np.abs((p - c) @ own_axes.T) <= half, axis=1)]
+    o = c if origin is None else fr.to_own(origin)[0]
+    return (p - o) @ (axes @ fr.rot.T).T
 
 
 def _measure(proj: np.ndarray):
@@ -186,11 +220,11 @@ def _pair(recs_a: list, recs_b: list) -> list[tuple[int, int]]:
     return [(int(i), int(j)) for i, j in zip(rows, cols) if ok[i, j]]
 
 
-def compare_appliances(recs_a: list, recs_b: list, xyz_a: np.ndarray, xyz_b: np.ndarray, offset, align,
+def compare_appliances(recs_a: list, recs_b: list, fa: Frame, fb: Frame, offset, align,
                        density_ratio: float = 1.0, alpha: float = FAMILY_ALPHA) -> dict:
-    """The appliance changes (see the module doc). ``recs_b`` already in the earlier frame; ``xyz_a`` / ``xyz_b``:
-    both clouds local to ``offset`` (the later one aligned); ``density_ratio``: later points per earlier point
-    on an unchanged member."""
+    """The appliance changes (see the module doc). ``recs_b`` already in the earlier frame; ``fa`` / ``fb``: both
+    clouds (local to ``offset``, each in its own frame, :class:`Frame`); ``density_ratio``: later points per
+    earlier point on an unchanged member."""
     from ..inventory.record import TYPE_LETTER
 
     offset = np.asarray(offset, dtype=np.float64)
@@ -211,8 +245,8 @@ def compare_appliances(recs_a: list, recs_b: list, xyz_a: np.ndarray, xyz_b: np.
         ids_b[j] = a.id
         axes = a.axes()
         origin = np.asarray(a.centre) - offset
-        ma = _measure(_box_points(xyz_a, a, axes, offset, origin))
-        mb = _measure(_box_points(xyz_b, b, axes, offset, origin))
+        ma = _measure(_box_points(fa, a, axes, offset, origin))
+        mb = _measure(_box_points(fb, b, axes, offset, origin))
         row = _row(a, b, a.id)
         if ma is None or mb is None:
             row.update({"state": "not measured", "note": "too few points in one survey's box"})
@@ -262,8 +296,8 @@ def compare_appliances(recs_a: list, recs_b: list, xyz_a: np.ndarray, xyz_b: np.
         if i in paired_a:
             continue
         row = _row(a, None, a.id)
-        na = len(_box_points(xyz_a, a, a.axes(), offset))
-        nb = len(_box_points(xyz_b, a, a.axes(), offset))
+        na = len(_box_points(fa, a, a.axes(), offset))
+        nb = len(_box_points(fb, a, a.axes(), offset))
         share = nb / max(na * density_ratio, 1e-9)
         row["points_share_later"] = share
         if share < ABSENT_SHARE:
@@ -281,8 +315,8 @@ def compare_appliances(recs_a: list, recs_b: list, xyz_a: np.ndarray, xyz_b: np.
         ident = f"{L}{used[L]:02d}"
         ids_b[j] = ident
         row = _row(None, b, ident)
-        nb = len(_box_points(xyz_b, b, b.axes(), offset))
-        na = len(_box_points(xyz_a, b, b.axes(), offset))
+        nb = len(_box_points(fb, b, b.axes(), offset))
+        na = len(_box_points(fa, b, b.axes(), offset))
         share = na * density_ratio / max(nb, 1e-9)
         row["points_share_earlier"] = share
         if share < ABSENT_SHARE:

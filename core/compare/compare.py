@@ -47,7 +47,9 @@ class CompareParams:
     alpha: the false-change probability of a whole comparison the detection level is set for;
     appliances: also compare the appliances;
     radius: the measuring radius about a member (m); None: 3 voxels of the run's resolution;
-    survey: how the clouds are read and run (resolution, threshold, classes, units, ...).
+    survey: how the clouds are read and run (resolution, threshold, classes, units, ...);
+    threads: the two surveys' jobs, measurements and inventories run side by side in this many threads
+        (1: one after the other; the work is numpy's, which releases the interpreter lock).
     """
 
     georef_accuracy: float = 0.1
@@ -58,6 +60,7 @@ class CompareParams:
     appliances: bool = True
     radius: float | None = None
     survey: SurveyOptions = field(default_factory=SurveyOptions)
+    threads: int = 2
 
     def validate(self) -> "CompareParams":
         if not (np.isfinite(self.georef_accuracy) and 0 < self.georef_accuracy <= 100):
@@ -70,6 +73,8 @@ class CompareParams:
             raise ParameterError(f"--min-displacement must be a length >= 0 m, got {self.min_displacement:g}")
         if not 0 < self.alpha < 1:
             raise ParameterError(f"--alpha must lie strictly between 0 and 1, got {self.alpha:g}")
+        if not (isinstance(self.threads, int) and 1 <= self.threads <= 2):
+            raise ParameterError(f"threads must be 1 or 2, got {self.threads!r}")
         if self.radius is not None and not (np.isfinite(self.radius) and 0.01 <= self.radius <= 2.0):
             raise ParameterError(f"--radius must lie in [0.01, 2] m, got {self.radius:g}")
         return self
@@ -91,6 +96,30 @@ class Comparison:
     notes: list = field(default_factory=list)
     report: dict = field(default_factory=dict)
     appliance_records: dict = field(default_factory=dict)  # "earlier" / "later": records with stable ids
+    _frames: dict = field(default_factory=dict, repr=False)
+
+    def frame(self, which: str):
+        """The :class:`~.appliances.Frame` of the ``earlier`` or ``later`` survey's points (made once)."""
+        if which not in self._frames:
+            from .appliances import Frame
+
+            s = self.earlier if which == "earlier" else self.later
+            xyz = s.cloud.xyz_at(self.offset)
+            self._frames[which] = Frame(xyz) if which == "earlier" else \
+                Frame(xyz, self.alignment.inverse_apply, self.alignment.rotation.T)
+        return self._frames[which]
+
+    def points_near(self, which: str, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """The ``which`` survey's points (earlier frame, local) in the box ``lo``..``hi`` (earlier frame)."""
+        fr = self.frame(which)
+        c = 0.5 * (np.asarray(lo) + np.asarray(hi))
+        r = 0.5 * float(np.max(np.asarray(hi) - np.asarray(lo))) * 1.05
+        c_own = fr.to_own(c)[0]
+        p = fr.xyz[fr.index.near(c_own[2], r)]
+        p = p[np.all(np.abs(p - c_own) <= r, axis=1)]
+        if which == "later":
+            p = self.alignment.apply(p)
+        return p[np.all((p >= lo) & (p <= hi), axis=1)]
 
     @property
     def changes(self) -> list:
@@ -113,13 +142,13 @@ def compare_surveys(earlier, later, params: CompareParams | None = None, cloud_a
     params = (params or CompareParams()).validate()
     seconds = {}
     t0 = time.perf_counter()
-    a = load_survey(earlier, cloud_a, params.survey, progress, role="earlier")
-    seconds["earlier"] = round(time.perf_counter() - t0, 3)
-    t0 = time.perf_counter()
-    b = load_survey(later, cloud_b, params.survey, progress, role="later")
-    seconds["later"] = round(time.perf_counter() - t0, 3)
-    if a.name == b.name:
-        a.name, b.name = f"{a.name}_earlier", f"{b.name}_later"
+    both = _both(params.threads, progress,
+                 lambda pr: load_survey(earlier, cloud_a, params.survey, pr, role="earlier"),
+                 lambda pr: load_survey(later, cloud_b, params.survey, pr, role="later"))
+    (a, seconds["earlier"]), (b, seconds["later"]) = both
+    seconds["surveys"] = round(time.perf_counter() - t0, 3)
+    if a is b:
+        raise ParameterError("the earlier and the later survey are the same survey")
     _stage(progress, "align", 0.0)
     t0 = time.perf_counter()
     off = a.lattice.offset.copy()
@@ -144,11 +173,15 @@ def compare_surveys(earlier, later, params: CompareParams | None = None, cloud_a
     add_later_members(model, b.lattice, moved_b, matched)
     _stage(progress, "measure", 0.1)
     grid = ChordGrid(model.chords, radius)
-    xa = a.cloud.xyz_at(off)
-    ea = measure(grid, xa)
-    _stage(progress, "measure", 0.5)
-    xb_local = b.cloud.xyz_at(off)
-    eb = measure(grid, xb_local, align.apply)
+    xa, xb_local = a.cloud.xyz_at(off), b.cloud.xyz_at(off)
+
+    def measure_b(_):
+        if abs(align.scale - 1.0) < 1e-9:  # the later cloud measured where it is, the chords moved there
+            grid_b = grid.with_chords(model.chords.moved(align.inverse_apply, align.rotation.T))
+            return measure(grid_b, xb_local, voxels=b.voxels(off))
+        return measure(grid, xb_local, align.apply)
+
+    (ea, _), (eb, _) = _both(params.threads, None, lambda _: measure(grid, xa, voxels=a.voxels(off)), measure_b)
     seconds["measure"] = round(time.perf_counter() - t0, 3)
     _stage(progress, "measure", 1.0)
     t0 = time.perf_counter()
@@ -160,19 +193,50 @@ def compare_surveys(earlier, later, params: CompareParams | None = None, cloud_a
             later_edge_model[e] = j
     seconds["members"] = round(time.perf_counter() - t0, 3)
     appl = {"compared": False, "rows": [], "reason": "not asked for (--no-appliances)"}
-    records = {}
+    records, frames = {}, {}
     if params.appliances:
         _stage(progress, "appliances", 0.0)
         t0 = time.perf_counter()
-        appl, records = _appliances(a, b, align, off, ea, eb, params.alpha, progress)
+        appl, records = _appliances(a, b, align, off, ea, eb, params.alpha, progress, frames, params.threads)
         seconds["appliances"] = round(time.perf_counter() - t0, 3)
     cmp = Comparison(earlier=a, later=b, alignment=align, model=model, members=mc, appliances=appl, offset=off,
                      params=params, radius=float(radius), later_edge_model=later_edge_model, seconds=seconds,
-                     notes=notes, appliance_records=records)
+                     notes=notes, appliance_records=records, _frames=frames)
     from .outputs import build_report
 
     cmp.report = build_report(cmp)
     return cmp
+
+
+def _both(threads: int, progress, first, second):
+    """``((first(progress), seconds), (second(progress), seconds))``, side by side in two threads when
+    ``threads`` is 2 (each gets ``progress`` behind one lock; an error of either is raised after both end)."""
+    import threading
+
+    lock = threading.Lock()
+
+    def guarded(stage, fraction):
+        with lock:
+            progress(stage, fraction)
+
+    pr = guarded if progress is not None else None
+
+    def timed(fn):
+        t0 = time.perf_counter()
+        out = fn(pr)
+        return out, round(time.perf_counter() - t0, 3)
+
+    if threads < 2:
+        return timed(first), timed(second)
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(2, thread_name_prefix="towerskel-compare") as ex:
+        fa, fb = ex.submit(timed, first), ex.submit(timed, second)
+        errors = [f.exception() for f in (fa, fb)]
+    for e in errors:
+        if e is not None:
+            raise e
+    return fa.result(), fb.result()
 
 
 def _density_ratio(ea, eb) -> float:
@@ -182,17 +246,19 @@ def _density_ratio(ea, eb) -> float:
     return float(np.median(eb.points[ok] / ea.points[ok]))
 
 
-def _appliances(a: Survey, b: Survey, align, off, ea, eb, alpha, progress) -> tuple[dict, dict]:
-    from .appliances import compare_appliances, survey_appliances, to_earlier_frame
+def _appliances(a: Survey, b: Survey, align, off, ea, eb, alpha, progress, frames: dict,
+                threads: int) -> tuple[dict, dict]:
+    from .appliances import Frame, compare_appliances, survey_appliances, to_earlier_frame
 
-    ra, how = survey_appliances(a.lattice, a.cloud)
-    _stage(progress, "appliances", 0.4)
-    rb, _ = survey_appliances(b.lattice, b.cloud)
+    (ra_how, _), (rb_how, _) = _both(threads, None, lambda _: survey_appliances(a.lattice, a.cloud),
+                                     lambda _: survey_appliances(b.lattice, b.cloud))
+    (ra, how), (rb, _) = ra_how, rb_how
     _stage(progress, "appliances", 0.8)
     rb_a = to_earlier_frame(rb, align, off)
-    xa = a.cloud.xyz_at(off)
-    xb = align.apply(b.cloud.xyz_at(off))
-    out = compare_appliances(ra, rb_a, xa, xb, off, align, _density_ratio(ea, eb), alpha)
+    fa = Frame(a.cloud.xyz_at(off))
+    fb = Frame(b.cloud.xyz_at(off), align.inverse_apply, align.rotation.T)
+    frames["earlier"], frames["later"] = fa, fb
+    out = compare_appliances(ra, rb_a, fa, fb, off, align, _density_ratio(ea, eb), alpha)
     out.update({"compared": True, "method": how, "earlier_found": len(ra), "later_found": len(rb)})
     later = [r.with_(id=out["later_ids"].get(j, r.id)) for j, r in enumerate(rb)]
     out.pop("later_ids")

@@ -7,10 +7,13 @@ against the same chords, so the difference of two measurements is the
 change, whatever each survey's lattice made of the member.
 
 1. **Points of a member**: the space around the chords is cut in cells of
-   ``radius / 2``; each cell goes to the chord nearest its centre (a
-   :class:`ChordGrid`, made once for both surveys), and a cloud point to
-   its cell's chord when it lies within ``radius`` of that chord's segment.
-   So a point near a joint goes to one member only.
+   ``radius / 2`` (or a survey's own voxel grid is used, when the job made
+   one); each cell goes to the chord nearest its centre (a
+   :class:`ChordGrid`), and a cloud point to its cell's chord when it lies
+   within ``radius`` of that chord's segment.  So a point near a joint goes
+   to one member only.  The later survey is measured in its own frame, the
+   chords moved there by the inverse of the alignment (its points stay as
+   they are).
 2. **Slices**: each chord is cut in slices of about :data:`SLICE_M`; the
    middle ones (leaving out :data:`END_MARGIN` of the chord, and at least
    :data:`MARGIN_RADII` radii, at either end: there the braces meet it)
@@ -95,6 +98,16 @@ class Chords:
     def __len__(self) -> int:
         return len(self.a)
 
+    def moved(self, fn, rotation: np.ndarray) -> "Chords":
+        """The chords in another frame: ends through ``fn`` (a rigid motion), the across axes turned by
+        ``rotation`` (so across components read the same in both frames)."""
+        out = Chords(fn(self.a), fn(self.b))
+        out.u = self.u @ rotation.T
+        out.e1 = self.e1 @ rotation.T
+        out.e2 = self.e2 @ rotation.T
+        out.length = self.length.copy()
+        return out
+
     def across(self, v: np.ndarray) -> np.ndarray:
         """(K, 2) components of vectors ``v`` (K, 3) across each chord (along e1, e2)."""
         return np.stack([(v * self.e1).sum(axis=1), (v * self.e2).sum(axis=1)], axis=1)
@@ -172,12 +185,10 @@ def _samples(ch: Chords, step: float):
 
 
 class ChordGrid:
-    """Cells of ``radius / 2`` around the chords, each with the chord nearest its centre; the slices."""
+    """The chords' slices, and the lookup of a point's chord: cells of ``radius / 2`` around the chords (or a
+    survey's own voxels), each with the chord nearest its centre."""
 
     def __init__(self, ch: Chords, radius: float):
-        from scipy.ndimage import binary_dilation
-        from scipy.spatial import cKDTree
-
         self.chords, self.radius = ch, float(radius)
         K = len(ch)
         self.ns = np.clip(np.round(ch.length / SLICE_M), MIN_SLICES, MAX_SLICES).astype(np.int64)
@@ -189,10 +200,27 @@ class ChordGrid:
         self.tc = (np.arange(self.n_slices) - self.first[self.own] + 0.5) / self.ns[self.own]
         self.mid = (self.tc >= self.margin[self.own]) & (self.tc <= 1.0 - self.margin[self.own])
         self.nbins = int(np.ceil(2 * radius / BIN_M)) + 1
+        self._cells = None
+        self._frame = None
+
+    def with_chords(self, ch: Chords) -> "ChordGrid":
+        """The same slices on the same chords given in another frame (rigidly moved: same lengths)."""
+        g = object.__new__(ChordGrid)
+        g.__dict__.update(self.__dict__)
+        g.chords, g._cells, g._frame = ch, None, None
+        return g
+
+    def cells(self):
+        """(lower corner, cell size, shape, chord of each cell) of the cells within reach of a chord."""
+        if self._cells is not None:
+            return self._cells
+        from scipy.ndimage import binary_dilation
+
+        ch, radius = self.chords, self.radius
         cell = 0.5 * radius
-        if K == 0:
-            self.lo, self.cell, self.shape, self.table = np.zeros(3), cell, np.ones(3, np.int64), np.full(1, -1, np.int32)
-            return
+        if len(ch) == 0:
+            self._cells = (np.zeros(3), cell, np.ones(3, np.int64), np.full(1, -1, np.int32))
+            return self._cells
         lo = np.minimum(ch.a.min(axis=0), ch.b.min(axis=0)) - radius
         hi = np.maximum(ch.a.max(axis=0), ch.b.max(axis=0)) + radius
         shape = np.maximum(np.ceil((hi - lo) / cell).astype(np.int64), 1)
@@ -204,27 +232,46 @@ class ChordGrid:
         near = binary_dilation(near, structure=ball <= reach + 0.5)
         flat = np.flatnonzero(near.ravel())
         centres = (np.stack(np.unravel_index(flat, shape), axis=1) + 0.5) * cell + lo
-        d, idx = cKDTree(samples).query(centres, distance_upper_bound=radius + cell, workers=-1)
         table = np.full(int(np.prod(shape)), -1, dtype=np.int32)
-        ok = np.isfinite(d)
-        table[flat[ok]] = own[idx[ok]]
-        self.lo, self.cell, self.shape, self.table = lo, cell, shape, table
+        table[flat] = self.nearest(centres, cell)
+        self._cells = (lo, cell, shape, table)
+        return self._cells
 
-    def assign(self, xyz: np.ndarray):
+    def nearest(self, centres: np.ndarray, size: float) -> np.ndarray:
+        """(n,) the chord nearest each of ``centres`` (boxes of side ``size``) within reach, else -1."""
+        from scipy.spatial import cKDTree
+
+        if len(self.chords) == 0 or len(centres) == 0:
+            return np.full(len(centres), -1, dtype=np.int32)
+        samples, own = _samples(self.chords, 0.5 * self.radius)
+        d, idx = cKDTree(samples).query(centres, distance_upper_bound=self.radius + 0.25 * self.radius
+                                        + 0.87 * size, workers=-1)
+        out = np.full(len(centres), -1, dtype=np.int32)
+        ok = np.isfinite(d)
+        out[ok] = own[idx[ok]]
+        return out
+
+    def chords_of(self, xyz: np.ndarray) -> np.ndarray:
+        """(n,) the chord of each point's cell (-1: none within reach)."""
+        lo, cell, shape, table = self.cells()
+        ijk = np.floor((xyz - lo) * (1.0 / cell)).astype(np.int64)
+        inside = np.all((ijk >= 0) & (ijk < shape), axis=1)
+        m = np.full(len(xyz), -1, dtype=np.int32)
+        ijk = ijk[inside]
+        m[inside] = table[(ijk[:, 0] * shape[1] + ijk[:, 1]) * shape[2] + ijk[:, 2]]
+        return m
+
+    def assign(self, xyz: np.ndarray, chord=None):
         """(row, member, t along the chord, across offsets (n, 2)) of the points of ``xyz`` within the radius
-        of their cell's chord."""
+        of their chord (``chord``: each row's, -1 for none; default: its cell's)."""
         ch, r = self.chords, self.radius
-        ijk = np.floor((xyz - self.lo) * (1.0 / self.cell)).astype(np.int64)
-        inside = np.all((ijk >= 0) & (ijk < self.shape), axis=1)
-        sel = np.flatnonzero(inside)
-        ijk = ijk[sel]
-        lin = (ijk[:, 0] * self.shape[1] + ijk[:, 1]) * self.shape[2] + ijk[:, 2]
-        m = self.table[lin]
-        hit = m >= 0
-        sel, m = sel[hit], m[hit].astype(np.int64)
-        rel = xyz[sel] - ch.a[m]
-        t = np.einsum("ij,ij->i", rel, ch.u[m]) / ch.length[m]
-        d = np.stack([np.einsum("ij,ij->i", rel, ch.e1[m]), np.einsum("ij,ij->i", rel, ch.e2[m])], axis=1)
+        m = self.chords_of(xyz) if chord is None else chord
+        sel = np.flatnonzero(m >= 0)
+        m = m[sel].astype(np.int64)
+        if self._frame is None:  # per chord: (t per metre, e1, e2) as the rows of one 3 x 3
+            self._frame = np.stack([ch.u / np.maximum(ch.length, 1e-12)[:, None], ch.e1, ch.e2], axis=1)
+        out = np.einsum("nij,nj->ni", self._frame[m], xyz[sel] - ch.a[m])
+        t, d = out[:, 0], out[:, 1:]
         keep = (t >= 0.0) & (t <= 1.0) & (np.einsum("ij,ij->i", d, d) <= r * r)
         return sel[keep], m[keep], t[keep], d[keep]
 
@@ -300,9 +347,10 @@ def _sandwich(own, X, w, r2, Ninv, base_w, spread2, s2, K) -> np.ndarray:
     return model + np.einsum("kij,kj,klj->kil", vecs, np.maximum(vals, 0.0), vecs)
 
 
-def measure(grid: ChordGrid, xyz: np.ndarray, transform=None) -> Evidence:
+def measure(grid: ChordGrid, xyz: np.ndarray, transform=None, voxels=None) -> Evidence:
     """The evidence of the points ``xyz`` for every chord of ``grid`` (see the module doc); ``transform``:
-    a function applied to each block of points first (the alignment of the later survey)."""
+    a function applied to each block of points first; ``voxels``: (centres (A, 3) in the points' frame, side,
+    each point's voxel (N,)) -- the survey's own voxel grid, looked up once per voxel instead of per point."""
     ch, r = grid.chords, grid.radius
     K, S, nb = len(ch), grid.n_slices, grid.nbins
     points = np.zeros(K)
@@ -310,11 +358,13 @@ def measure(grid: ChordGrid, xyz: np.ndarray, transform=None) -> Evidence:
     sums = np.zeros((S, 2))
     sq = np.zeros(S)
     hist = np.zeros((2, S * nb))
+    vox_chord = grid.nearest(voxels[0], voxels[1]) if voxels is not None and transform is None else None
     for start in range(0, len(xyz), BLOCK):
         block = xyz[start:start + BLOCK]
         if transform is not None:
             block = transform(block)
-        _, m, t, d = grid.assign(block)
+        chord = vox_chord[voxels[2][start:start + BLOCK]] if vox_chord is not None else None
+        _, m, t, d = grid.assign(block, chord)
         points += np.bincount(m, minlength=K)
         key = grid.first[m] + np.minimum((t * grid.ns[m]).astype(np.int64), grid.ns[m] - 1)
         cnt += np.bincount(key, minlength=S)

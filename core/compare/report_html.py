@@ -87,9 +87,9 @@ def elevations(cmp, xa, xb) -> bytes:
     return _png(fig)
 
 
-def _member_close(cmp, row, xa, xb):
+def _member_close(cmp, row):
     """Each survey's points within the radius of the member, across it (along the change) against the position
-    along it; for a missing / added member the points about it in a side view."""
+    along it; for a missing / added member the points about it."""
     from ..survey.plots import _figure, _png
 
     a = np.asarray(row["from"]) - cmp.offset
@@ -99,18 +99,17 @@ def _member_close(cmp, row, xa, xb):
     u /= max(L, 1e-12)
     vec = row.get("bow_change_vector") if row["change"] == "bent" else row.get("displacement_vector")
     d = np.asarray(vec, dtype=float) if vec is not None else np.cross(u, [0.0, 0.0, 1.0])
-    if np.linalg.norm(d) < 1e-9:
+    if np.linalg.norm(d - (d @ u) * u) < 1e-9:
         d = np.cross(u, [1.0, 0.0, 0.0])
     d = d - (d @ u) * u
     d /= np.linalg.norm(d)
     w = np.cross(u, d)
     reach = 2.5 * cmp.radius if row["change"] in ("missing", "added") else cmp.radius
     fig = _figure(8.0, 2.8)
-    for col, (name, xyz) in enumerate((("earlier", xa), ("later", xb))):
+    for col, name in enumerate(("earlier", "later")):
         ax = fig.add_subplot(1, 2, col + 1)
-        lo, hi = np.minimum(a, b) - reach, np.maximum(a, b) + reach
-        sel = np.flatnonzero(np.all((xyz >= lo) & (xyz <= hi), axis=1))
-        rel = xyz[sel] - a
+        pts = cmp.points_near(name, np.minimum(a, b) - reach, np.maximum(a, b) + reach)
+        rel = pts - a
         t = rel @ u
         q1, q2 = rel @ d, rel @ w
         near = (t >= 0) & (t <= L) & (q1 * q1 + q2 * q2 <= reach * reach)
@@ -136,8 +135,8 @@ def _member_close(cmp, row, xa, xb):
     return _png(fig)
 
 
-def _appliance_close(cmp, row, xa, xb):
-    """Each survey's points about the appliance, in plan and side view (the earlier box's frame)."""
+def _appliance_close(cmp, row):
+    """Each survey's points about the appliance, in plan and side view."""
     from ..survey.plots import _figure, _png
 
     cs = [np.asarray(row[k]) - cmp.offset for k in ("earlier_centre", "later_centre") if row.get(k) is not None]
@@ -145,9 +144,10 @@ def _appliance_close(cmp, row, xa, xb):
     size = max(max(row.get("earlier_size_m") or [0]), max(row.get("later_size_m") or [0]), 0.3)
     reach = 0.5 * size + 0.4
     fig = _figure(8.0, 3.2)
-    for col, (name, xyz) in enumerate((("earlier", xa), ("later", xb))):
-        sel = np.flatnonzero(np.all(np.abs(xyz - c) <= reach, axis=1))
-        p = xyz[sel] - c
+    for col, name in enumerate(("earlier", "later")):
+        p = cmp.points_near(name, c - reach, c + reach) - c
+        if len(p) > 30000:
+            p = p[np.random.default_rng(0).choice(len(p), 30000, replace=False)]
         for v, (i, j, lab) in enumerate(((0, 1, "plan"), (0, 2, "side"))):
             ax = fig.add_subplot(1, 4, 2 * col + v + 1)
             ax.plot(p[:, i], p[:, j], ",", color="0.35")
@@ -227,20 +227,18 @@ def write_compare_html(cmp, path, figures: bool = True):
 
         require_matplotlib()
         xa = cmp.earlier.cloud.xyz_at(cmp.offset)
-        xb = cmp.alignment.apply(cmp.later.cloud.xyz_at(cmp.offset)[:: max(1, len(cmp.later.cloud) //
-                                                                             (4 * DENSITY_POINTS))])
-        xb_full = None
+        xa = xa[:: max(1, len(xa) // DENSITY_POINTS)]
+        xb = cmp.later.cloud.xyz_at(cmp.offset)
+        xb = cmp.alignment.apply(xb[:: max(1, len(xb) // DENSITY_POINTS)])
         parts.append("<h2>Before / after</h2>" + image(elevations(cmp, xa, xb), "elevations of both surveys"))
         close = []
-        rows = {r["id"]: r for r in cmp.members.rows}
+        rows = {r["id"]: r for r in cmp.members.rows if r["state"] != "merged"}
         for c in rep["changes"][:MAX_CLOSE_VIEWS]:
-            if xb_full is None:
-                xb_full = cmp.alignment.apply(cmp.later.cloud.xyz_at(cmp.offset))
             if c["what"] == "member":
-                png = _member_close(cmp, rows[c["id"]], xa, xb_full)
+                png = _member_close(cmp, rows[c["id"]])
             else:
                 arow = next(r for r in cmp.appliances["rows"] if r["id"] == c["id"])
-                png = _appliance_close(cmp, arow, xa, xb_full)
+                png = _appliance_close(cmp, arow)
             close.append(f"<h3>{_e(c['kind'])}: {_e(c['what'])} {_e(c['id'])} ({_e(c['class'])})</h3>"
                          f"<p>{_e(_fmt(c['value'], c['unit']))} ± {_e(_fmt(c['sigma'], c['unit']))}"
                          + (f" (threshold {_e(_fmt(c['threshold'], c['unit']))})" if c["threshold"] else "")

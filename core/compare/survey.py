@@ -62,6 +62,19 @@ class Survey:
     job: object = None  # the JobResult when the job ran on a cloud
     seconds: dict = field(default_factory=dict)
 
+    def voxels(self, offset):
+        """(voxel centres local to ``offset``, voxel side, each cloud point's voxel) from the job's voxel grid,
+        or None (a lattice read from a file, a cloud read in blocks)."""
+        import numpy as np
+
+        pr = getattr(self.job, "pipeline", None)
+        g = getattr(pr, "grid", None)
+        if g is None or g.point_voxel is None or self.cloud is None or self.cloud.is_sample \
+                or len(g.point_voxel) != len(self.cloud):
+            return None
+        centres = g.origin + (g.ijk() + 0.5) * g.resolution + (self.cloud.offset - np.asarray(offset, dtype=float))
+        return centres, float(g.resolution), g.point_voxel
+
     def describe(self) -> dict:
         return {"name": self.name, "source": self.source, "cloud": self.cloud_source,
                 "points": self.cloud.n_total if self.cloud is not None else 0,
@@ -129,14 +142,17 @@ def _cloud_of(lattice: Lattice, path: Path) -> str:
 
 def load_survey(source, cloud=None, options: SurveyOptions | None = None, progress=None, name: str | None = None,
                 role: str = "survey") -> Survey:
-    """The survey ``source`` (a cloud, a lattice file, a folder, or a :class:`PointCloud`) with its clean
-    lattice (see the module doc); ``cloud``: the cloud of a lattice (a path or a PointCloud)."""
+    """The survey ``source`` (a cloud, a lattice file, a folder, a :class:`PointCloud`, or a :class:`Survey`
+    loaded already) with its clean lattice (see the module doc); ``cloud``: the cloud of a lattice (a path or
+    a PointCloud)."""
     import time
 
     from ..io.common import check_file
 
     options = options or SurveyOptions()
     t0 = time.perf_counter()
+    if isinstance(source, Survey):  # loaded already (one earlier survey against several later ones)
+        return source
     if isinstance(source, PointCloud):
         return _run(source, options, progress, name or survey_name(source.source or role), source.source or role, t0)
     path = Path(os.fspath(source))

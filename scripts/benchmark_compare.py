@@ -1,0 +1,281 @@
+"""Benchmark ``towerskel compare`` on pairs of generated surveys: planted changes found, unchanged pairs quiet.
+
+For each case (preset x seed x noise kind) the tower (the preset with the
+``light`` appliance layout drawn from the seed: panels on T-arms, radio
+units, a dish, an omni antenna) is sampled three times:
+
+* the **earlier** survey;
+* an **unchanged** later survey: an independent cloud (its own seed, noise
+  and density) of the same tower, with a georeference error within the
+  stated accuracy (a shift of up to ``--accuracy`` and a turn about the
+  vertical);
+* a **changed** later survey (its own cloud and georeference error too) of
+  the tower with five planted changes (``core.synthetic.deform.plant_changes``):
+  a 2 cm bow on a member of 2.7-3.3 m (leg, diagonal or horizontal, drawn
+  from the seed), a missing diagonal, a panel moved 0.3 m (up, down or
+  sideways), another panel re-aimed by 5 degrees, an added 0.6 m dish.
+
+The one job runs once on each cloud; both later surveys are compared with
+the earlier one.  A planted change is *found* when the comparison reports a
+change of its kind at its place (a member within 0.3 m, an appliance within
+0.5 m); every other reported change is a *false* one.  The table gives, per
+preset and noise kind, how often each planted change was found, the unchanged
+pairs with no false change, and the false changes in the changed pairs.
+
+``--timing`` also times, in fresh processes taking turns, ``towerskel run
+EARLIER --clean`` against ``towerskel compare EARLIER LATER`` on the first
+case's files (the target: a pair compared in at most 2 x one run).
+
+    .venv/bin/python scripts/benchmark_compare.py                                # 6.2 M points, 4 presets x 3 seeds x 2 kinds
+    .venv/bin/python scripts/benchmark_compare.py --points 2e6 --presets default --seeds 0 1 --kinds drone
+    .venv/bin/python scripts/benchmark_compare.py --timing 3 --presets default --seeds 0 --kinds drone
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from towerskel.core.cloud import PointCloud
+from towerskel.core.compare import CompareParams, compare_surveys
+from towerskel.core.compare.survey import load_survey
+from towerskel.core.synthetic import build_tower, get_preset, sample_cloud
+from towerskel.core.synthetic.deform import plant_changes
+
+#: noise kinds: the cloud options of the earlier and of the later survey, and the later one's share of points
+KINDS = {
+    # the preset's drone cloud; the later one noisier and sparser
+    "drone": ({}, {"noise_factor": 1.33}, 0.8),
+    # both blurred like the published case study (3 cm, stray matches), the later one sparser
+    "blurred": ({"noise": 0.03, "fuzz_fraction": 0.006}, {"noise": 0.03, "fuzz_fraction": 0.006}, 0.7),
+}
+PLANTED_KINDS = ("bent", "missing", "moved", "re-aimed", "added")
+FOUND_M = {"member": 0.3, "appliance": 0.5}
+
+
+def misregister(cloud: PointCloud, rng, accuracy: float) -> PointCloud:
+    """The cloud with a georeference error within ``accuracy``: a shift of up to it, a turn about the
+    vertical moving the top by up to it."""
+    g = cloud.global_xyz()
+    c = g.mean(axis=0)
+    d = rng.normal(size=3)
+    shift = d / np.linalg.norm(d) * rng.uniform(0.2, 1.0) * accuracy
+    h = float(np.ptp(g[:, 2])) or 1.0
+    a = rng.uniform(-1, 1) * accuracy / h
+    R = np.array([[math.cos(a), -math.sin(a), 0.0], [math.sin(a), math.cos(a), 0.0], [0.0, 0.0, 1.0]])
+    return PointCloud.from_global((g - c) @ R.T + c + shift, offset=cloud.offset, source=cloud.source)
+
+
+def plant(truth, rng) -> list:
+    """The five planted changes of the module doc, drawn from ``rng``."""
+    from towerskel.core.inventory.record import ApplianceRecord
+
+    cls = np.asarray(truth.edge_class, dtype=object)
+    L = truth.edge_lengths()
+    cand = np.flatnonzero(np.isin(cls, ("leg", "diagonal", "horizontal")) & (L >= 2.7) & (L <= 3.3))
+    if len(cand) == 0:
+        st = np.flatnonzero(np.isin(cls, ("leg", "diagonal", "horizontal")))
+        cand = st[np.argsort(np.abs(L[st] - 3.0))[:5]]
+    bow = int(rng.choice(cand))
+    mid = 0.5 * (truth.nodes[truth.edges[:, 0]] + truth.nodes[truth.edges[:, 1]])
+    diag = np.flatnonzero((cls == "diagonal") & (np.linalg.norm(mid - mid[bow], axis=1) > 3.0))
+    gone = int(rng.choice(diag))
+    apps = [d for d in truth.meta.get("appliances", []) if d["extra"].get("sampled_as") != "member"]
+    panels = [d for d in apps if d["type"] == "panel"]
+    rng.shuffle(panels)
+    changes = [{"kind": "bow", "member": bow, "rise_m": 0.02}, {"kind": "missing", "member": gone}]
+    if len(panels) >= 2:
+        p = panels[0]
+        up = np.asarray(p["up"])
+        side = np.cross(up, np.asarray(p["boresight"]))
+        direction = [up, -up, side / np.linalg.norm(side)][int(rng.integers(3))]
+        changes.append({"kind": "move", "appliance": p["id"], "delta": tuple(0.3 * direction)})
+        changes.append({"kind": "turn", "appliance": panels[1]["id"], "azimuth_deg": float(rng.choice([-5.0, 5.0]))})
+    # a 0.6 m dish on the leg nearest the existing dish (or leg 0), 4 m below it, facing out
+    dishes = [d for d in apps if d["type"] == "dish"]
+    H = float(truth.nodes[:, 2].max() - truth.nodes[:, 2].min())
+    if dishes:
+        c = np.asarray(dishes[0]["centre"]) - [0.0, 0.0, 4.0]
+        b = np.asarray(dishes[0]["boresight"])
+    else:
+        c = truth.offset + [0.0, 0.0, 0.5 * H]
+        b = np.array([0.0, 1.0, 0.0])
+    out = np.r_[c[:2] - truth.offset[:2], 0.0]
+    out /= max(np.linalg.norm(out), 1e-9)
+    c = c + 0.6 * out
+    changes.append({"kind": "add", "record": ApplianceRecord(type="dish", centre=tuple(c), length_m=0.6, width_m=0.6,
+                                                             depth_m=0.25, up=(0.0, 0.0, 1.0), boresight=tuple(b),
+                                                             mount="pipe")})
+    return changes
+
+
+def _where(rec: dict) -> tuple[str, np.ndarray]:
+    if rec["kind"] in ("bow", "missing"):
+        return "member", 0.5 * (np.asarray(rec["from"]) + np.asarray(rec["to"]))
+    key = {"move": "from", "turn": "at", "add": "at", "remove": "at"}[rec["kind"]]
+    return "appliance", np.asarray(rec[key], dtype=float)
+
+
+KIND_OF = {"bow": "bent", "missing": "missing", "move": "moved", "turn": "re-aimed", "add": "added"}
+
+
+def score(report: dict, planted: list) -> dict:
+    """Which planted changes were found, and how many reported changes are false."""
+    found = {}
+    used = set()
+    changes = report["changes"]
+    for rec in planted:
+        what, at = _where(rec)
+        kind = KIND_OF[rec["kind"]]
+        hit = None
+        for i, c in enumerate(changes):
+            if i in used or c["kind"] != kind or c["what"] != what or c["x"] is None:
+                continue
+            if np.linalg.norm(np.array([c["x"], c["y"], c["z"]], dtype=float) - at) <= FOUND_M[what]:
+                hit = i
+                break
+        if hit is not None:
+            used.add(hit)
+        found[kind] = hit is not None
+    return {"found": found, "false": [c for i, c in enumerate(changes) if i not in used]}
+
+
+def run_case(preset: str, seed: int, kind: str, points: int, accuracy: float, appliances: bool) -> dict:
+    rng = np.random.default_rng([seed, 7])
+    spec = get_preset(preset, appliances="light", appliance_seed=seed)
+    truth = build_tower(spec)
+    opts_a, opts_b, share = KINDS[kind]
+    opts_b = dict(opts_b)
+    if "noise_factor" in opts_b:
+        opts_b["noise"] = spec.noise * opts_b.pop("noise_factor")
+    planted_truth = plant_changes(truth, plant(truth, rng))
+    t0 = time.perf_counter()
+    earlier = sample_cloud(truth, points, seed=1000 + seed, source=f"{preset} {seed} earlier", **opts_a)
+    same = misregister(sample_cloud(truth, int(share * points), seed=2000 + seed, source="unchanged", **opts_b),
+                       rng, accuracy)
+    changed = misregister(sample_cloud(planted_truth, int(share * points), seed=3000 + seed, source="changed",
+                                       **opts_b), rng, accuracy)
+    t_gen = time.perf_counter() - t0
+    params = CompareParams(georef_accuracy=accuracy, appliances=appliances)
+    t0 = time.perf_counter()
+    a = load_survey(earlier, options=params.survey, name="earlier")
+    t_a = time.perf_counter() - t0
+    rows = {}
+    for tag, cloud in (("unchanged", same), ("changed", changed)):
+        t0 = time.perf_counter()
+        cmp = compare_surveys(a, cloud, params)
+        rows[tag] = {"report": cmp.report, "seconds": time.perf_counter() - t0, "stages": dict(cmp.seconds)}
+    s_same = score(rows["unchanged"]["report"], [])
+    s_chg = score(rows["changed"]["report"], planted_truth.meta["planted_changes"])
+    return {"preset": preset, "seed": seed, "kind": kind, "points": points,
+            "unchanged_false": [_brief(c) for c in s_same["false"]], "found": s_chg["found"],
+            "changed_false": [_brief(c) for c in s_chg["false"]],
+            "planted": planted_truth.meta["planted_changes"], "seconds": {"generate": t_gen, "earlier_job": t_a,
+                                                                          "unchanged": rows["unchanged"]["seconds"],
+                                                                          "changed": rows["changed"]["seconds"]},
+            "stages": rows["changed"]["stages"],
+            "alignment": {t: rows[t]["report"]["alignment"]["residual_rms_m"] for t in rows},
+            "appliances_found": {t: (rows[t]["report"]["appliances"].get("earlier_found"),
+                                     rows[t]["report"]["appliances"].get("later_found")) for t in rows}}
+
+
+def _brief(c: dict) -> str:
+    v = "" if c["value"] is None else (f" {100 * c['value']:.1f} cm" if c["unit"] == "m" else f" {c['value']:+.1f} deg")
+    return f"{c['kind']} {c['what']} {c['id']} ({c['class']}){v}"
+
+
+def table(results: list) -> str:
+    groups: dict = {}
+    for r in results:
+        groups.setdefault((r["preset"], r["kind"]), []).append(r)
+    groups[("all", "")] = results
+    head = ["preset", "noise", "pairs"] + [f"{k} found" for k in PLANTED_KINDS] + \
+           ["unchanged 0 false", "false (changed)", "s / pair"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for (p, k), rs in groups.items():
+        n = len(rs)
+        cells = [p, k, str(n)]
+        for kind in PLANTED_KINDS:
+            hits = [r["found"].get(kind) for r in rs if kind in r["found"]]
+            cells.append(f"{sum(hits)}/{len(hits)}" if hits else "-")
+        cells.append(f"{sum(1 for r in rs if not r['unchanged_false'])}/{n}")
+        cells.append(str(sum(len(r["changed_false"]) for r in rs)))
+        cells.append(f"{statistics.median(r['seconds']['changed'] for r in rs):.1f}")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def timing(points: int, runs: int, accuracy: float) -> dict:
+    """``towerskel run A --clean`` against ``towerskel compare A B`` in fresh processes, taking turns."""
+    from towerskel.core.io import write_ply
+
+    rng = np.random.default_rng(5)
+    truth = build_tower(get_preset("default", appliances="light", appliance_seed=0))
+    with tempfile.TemporaryDirectory(prefix="towerskel-bench-compare-") as d:
+        d = Path(d)
+        write_ply(d / "a.ply", sample_cloud(truth, points, seed=1))
+        write_ply(d / "b.ply", misregister(sample_cloud(truth, points, seed=2), rng, accuracy))
+        exe = [sys.executable, "-m", "towerskel"]
+        cmds = {"run --clean": exe + ["run", str(d / "a.ply"), "--clean", "-q", "-o", str(d / "run"), "--force"],
+                "compare": exe + ["compare", str(d / "a.ply"), str(d / "b.ply"), "-q", "-o", str(d / "cmp"),
+                                  "--force"]}
+        times: dict = {k: [] for k in cmds}
+        ratios = []
+        for _ in range(runs):
+            pair = {}
+            for k, c in cmds.items():
+                t0 = time.perf_counter()
+                subprocess.run(c, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                pair[k] = time.perf_counter() - t0
+                times[k].append(pair[k])
+            ratios.append(pair["compare"] / pair["run --clean"])
+    return {"points": points, "runs": runs, "median_s": {k: statistics.median(v) for k, v in times.items()},
+            "ratio_median": statistics.median(ratios), "ratios": ratios}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--points", type=float, default=6.2e6)
+    ap.add_argument("--presets", nargs="+", default=["default", "triangular", "k-brace", "tall-slender"])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    ap.add_argument("--kinds", nargs="+", default=list(KINDS), choices=list(KINDS))
+    ap.add_argument("--accuracy", type=float, default=0.1, help="stated georeference accuracy, m (default 0.1)")
+    ap.add_argument("--no-appliances", dest="appliances", action="store_false")
+    ap.add_argument("--timing", type=int, default=0, metavar="RUNS", help="also time run vs compare, RUNS pairs")
+    ap.add_argument("--json", metavar="FILE", help="write every case's result as JSON")
+    args = ap.parse_args(argv)
+    results = []
+    for preset in args.presets:
+        for kind in args.kinds:
+            for seed in args.seeds:
+                r = run_case(preset, seed, kind, int(args.points), args.accuracy, args.appliances)
+                results.append(r)
+                miss = [k for k, v in r["found"].items() if not v]
+                print(f"{preset:14s} {kind:8s} seed {seed}: missed {miss or 'none'}; false (unchanged) "
+                      f"{r['unchanged_false'] or 'none'}; false (changed) {r['changed_false'] or 'none'}; "
+                      f"{r['seconds']['changed']:.1f} s", flush=True)
+    print()
+    print(table(results))
+    out = {"results": results}
+    if args.timing:
+        out["timing"] = timing(int(args.points), args.timing, args.accuracy)
+        t = out["timing"]
+        print(f"\ntiming at {t['points']:,} points, {t['runs']} pairs: run --clean {t['median_s']['run --clean']:.1f} s, "
+              f"compare {t['median_s']['compare']:.1f} s (median), compare / run = {t['ratio_median']:.2f} "
+              f"(pairs: {', '.join(f'{x:.2f}' for x in t['ratios'])})")
+    if args.json:
+        Path(args.json).write_text(json.dumps(out, indent=1, default=str) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
