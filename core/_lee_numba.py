@@ -3,10 +3,12 @@
 import numba
 import numpy as np
 
+
 @numba.njit(cache=True, nogil=True)
 def neighbourhood(img, k, steps, nb):
     for i in range(27):
         nb[i] = img[k + steps[i]]
+
 
 @numba.njit(cache=True, nogil=True)
 def deletable(nb, lut, octants, adj, n_adj, stack, seen, simple_only):
@@ -48,6 +50,7 @@ def deletable(nb, lut, octants, adj, n_adj, stack, seen, simple_only):
                     top += 1
                     stack[top] = b
     return True
+
 
 @numba.njit(cache=True, nogil=True)
 def kernel(img, keys, steps, border, n_borders, lut, octants, adj, n_adj, recheck_simple_only):

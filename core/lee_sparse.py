@@ -12,12 +12,13 @@ foreground voxels instead:
   tests on the volume as it stands (not an end point, Euler invariant, simple: one 26-connected
   component among the 26 neighbours);
 * then re-checks the candidates one by one in that order on the volume as it changes, deleting
-  each that passes all three tests again, exactly as scikit-image does;
+  each that passes the re-check of the scikit-image installed (up to 0.26 the simple-point test
+  alone, in its development source all three tests; :data:`VARIANTS`, found by a probe volume);
 * the passes stop when six border directions in a row (four for a volume one voxel thick along its
   first axis) delete nothing.
 
 The same candidates, in the same order, with the same tests, on the same volume: the result is
-scikit-image's, voxel for voxel (``tests/test_lee_sparse.py`` compares both on towers and random
+the installed scikit-image's, voxel for voxel (``tests/test_lee_sparse.py`` compares both on towers and random
 volumes).  The component count uses a breadth-first search over the 26 neighbours' adjacency
 instead of scikit-image's octree recursion: both count the 26-connected components of the
 neighbours, which is all the test asks.
