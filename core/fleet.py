@@ -198,8 +198,10 @@ def process_tower(source: str, outdir: str, options: FleetOptions) -> dict:
 
 def run_fleet(sources: list[str], outdir, options: FleetOptions | None = None, workers: int = 2,
               scheduler: str | None = None, memory_limit: str = "4GB", retries: int = 1,
-              on_result=None) -> FleetResult:
-    """Every cloud of ``sources`` as one Dask task (see the module doc)."""
+              on_result=None, task=None) -> FleetResult:
+    """Every cloud of ``sources`` as one Dask task (see the module doc); ``task(source, outdir, options)``: what
+    each task runs (default :func:`process_tower`; e.g. :func:`towerskel.core.compare.batch.compare_task` for
+    pairs of surveys), returning its summary row and never raising."""
     from distributed import Client, LocalCluster, as_completed
 
     options = options or FleetOptions()
@@ -222,7 +224,7 @@ def run_fleet(sources: list[str], outdir, options: FleetOptions | None = None, w
     result = FleetResult(address=client.scheduler.address if client.scheduler else "")
     try:
         result.workers = len(client.scheduler_info().get("workers", {}))
-        futures = {client.submit(process_tower, s, outdir, options, key=f"tower-{k}-{tower_name(s)}",
+        futures = {client.submit(task or process_tower, s, outdir, options, key=f"tower-{k}-{tower_name(s)}",
                                  retries=retries, pure=False): s for k, s in enumerate(sources)}
         for fut in as_completed(futures):
             src = futures[fut]

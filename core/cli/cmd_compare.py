@@ -38,17 +38,24 @@ CHANGE_DISPLACED, CHANGE_BENT, CHANGE_NONE, NOT_MEASURED and APPLIANCE_*),
 <survey>_appliances.json and NAME.html (the report with before/after views).
 Exit status 0 when nothing changed, 1 when changes were found, 2 on bad input.
 
+With --pairs FILE (CSV: earlier,later[,name]) many pairs run at once on Dask,
+one task each (as towerskel batch runs towers), each into DIR/<name>/, with a
+summary table DIR/compare_summary.csv / .json.
+
 examples:
   towerskel compare survey2024.laz survey2026.laz -o tower12_changes
   towerskel compare run2024/ survey2026.laz                   an earlier run's output folder
   towerskel compare tower12_changes/ survey2028.laz           the third survey, the same member ids
   towerskel compare a_clean.txt b.ply --cloud-a a.ply --georef-accuracy 0.05
+  towerskel compare --pairs fleet_pairs.csv --workers 4 -o changes_2026
 """
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("earlier", metavar="SURVEY_A", help="the earlier survey: a cloud, a clean lattice or a folder")
-    parser.add_argument("later", metavar="SURVEY_B", help="the later survey: a cloud, a clean lattice or a folder")
+    parser.add_argument("earlier", metavar="SURVEY_A", nargs="?",
+                        help="the earlier survey: a cloud, a clean lattice or a folder")
+    parser.add_argument("later", metavar="SURVEY_B", nargs="?",
+                        help="the later survey: a cloud, a clean lattice or a folder")
     parser.add_argument("--cloud-a", metavar="CLOUD", help="the cloud of SURVEY_A when it is a lattice")
     parser.add_argument("--cloud-b", metavar="CLOUD", help="the cloud of SURVEY_B when it is a lattice")
     g = parser.add_argument_group("comparison")
@@ -74,6 +81,13 @@ def add_arguments(parser) -> None:
     parser.add_argument("--classes", metavar="CODE", type=int, nargs="+", help="keep only these LAS classification codes")
     arguments.add_units_argument(parser)
     arguments.add_pipeline_arguments(parser)
+    b = parser.add_argument_group("many pairs on Dask (instead of SURVEY_A SURVEY_B)")
+    b.add_argument("--pairs", metavar="FILE",
+                   help="CSV of pairs, one per line: earlier,later[,name] (paths relative to the file); each pair's "
+                        "outputs go to DIR/<name>/, a summary to DIR/compare_summary.csv and .json")
+    b.add_argument("--workers", metavar="N", type=int, default=2, help="local worker processes (default 2)")
+    b.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler instead of a local cluster")
+    b.add_argument("--memory-limit", metavar="SIZE", default="4GB", help="memory per local worker (default 4GB)")
     parser.add_argument("--name", metavar="NAME", default="compare", help="file name stem of the outputs (default compare)")
     arguments.add_output_arguments(parser, "./<A>_vs_<B>")
     arguments.add_quiet_argument(parser)
@@ -82,6 +96,7 @@ def add_arguments(parser) -> None:
 def run(args) -> int:
     from ..compare import CompareParams, SurveyOptions, compare_surveys, output_paths, write_outputs
     from ..compare.survey import survey_name
+    from ..errors import ParameterError
     from ..export.outputs import OutputSet
 
     params = arguments.pipeline_params(args)
@@ -92,6 +107,12 @@ def run(args) -> int:
                                             min_branch_length=params.min_branch_length,
                                             min_part_extent=arguments.min_part(args), classes=args.classes,
                                             units=args.units, stream=args.stream)).validate()
+    if args.pairs:
+        if args.earlier or args.later or args.cloud_a or args.cloud_b:
+            raise ParameterError("--pairs FILE replaces SURVEY_A SURVEY_B (and --cloud-a / --cloud-b)")
+        return _run_pairs(args, cp)
+    if not (args.earlier and args.later):
+        raise ParameterError("compare needs SURVEY_A and SURVEY_B (or --pairs FILE)")
     for p in (args.earlier, args.later, args.cloud_a, args.cloud_b):
         if p:
             arguments.check_cloud_path(p)
@@ -125,6 +146,37 @@ def run(args) -> int:
         summary.out(f"wrote {p}")
     summary.out(f"done in {time.perf_counter() - t0:.1f} s")
     return 1 if cmp.changes else 0
+
+
+def _run_pairs(args, cp) -> int:
+    """``--pairs``: every pair one Dask task; exit 0 when all ran and none changed, 1 when any changed or
+    failed."""
+    from ..compare.batch import PairOptions, read_pairs, run_pairs, write_pairs_summary
+    from ..export.outputs import OutputSet
+
+    pairs = read_pairs(args.pairs)
+    outdir = Path(args.outdir or "towerskel_compare")
+    csv_path, json_path = outdir / "compare_summary.csv", outdir / "compare_summary.json"
+    mine = OutputSet([csv_path, json_path], force=args.force, protect=(args.pairs,))
+    mine.check()
+
+    def on_result(row, done, total):
+        summary.out(f"[{done}/{total}] {row['pair']}: " + (row["verdict"] if row["status"] == "ok"
+                                                           else f"FAILED {row['error']}"))
+
+    res = run_pairs(pairs, outdir, PairOptions(params=cp, force=args.force, html=args.html), workers=args.workers,
+                    scheduler=args.scheduler, memory_limit=args.memory_limit, on_result=on_result)
+    mine.prepare()
+    try:
+        write_pairs_summary(res, csv_path, json_path)
+    finally:
+        mine.record()
+    failed = [r for r in res.rows if r["status"] != "ok"]
+    changed = [r for r in res.rows if r["status"] == "ok" and r["changes"]]
+    summary.out(f"{len(res.rows)} pairs in {res.seconds:.1f} s: {len(changed)} with changes, {len(failed)} failed")
+    summary.out(f"wrote {csv_path}")
+    summary.out(f"wrote {json_path}")
+    return 1 if failed or changed else 0
 
 
 def _print(cmp) -> None:
