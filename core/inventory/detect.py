@@ -32,8 +32,8 @@ import numpy as np
 from .body import TowerBody
 from .faces import face_boxes, inside
 from .measure import measure_box, measure_cylinder, measure_dish
-from .segment import (body_cubes, candidates, clusters, split_projections, surface_density)
-from .shapes import Box, box_fill, fit_box, frame
+from .segment import body_cubes, candidates, clusters, cube_size, split_projections, surface_density
+from .shapes import Box, box_fill, fit_box, frame, robust_box
 from .voxels import components_26, voxelize
 
 #: cubes of the face search (m)
@@ -44,7 +44,7 @@ MIN_PART_FILL = 0.55
 PANEL_MIN_LENGTH_M = 0.85
 PANEL_MIN_ASPECT = 2.4
 RRU_MIN_LENGTH_M = 0.25
-BOX_MIN_WIDTH_M = 0.12
+BOX_MIN_WIDTH_M = 0.2  # panels and radio units are 0.26 m wide and more; pipes, rails and arms narrower
 #: dishes: diameters (m) and flatness
 DISH_SIZE_M = (0.25, 2.5)
 #: omni antennas
@@ -55,6 +55,8 @@ OMNI_CLEAR_M = 0.2
 OMNI_CARRY_CUBES = 30
 OMNI_MAX_LEAN_DEG = 15.0
 OMNI_JOIN_GAP_M = 0.5
+#: ... their sections within this ratio (a radio unit below a panel on the same pipe is of another section)
+JOIN_ALIKE = 0.85
 #: a rod end is free when fewer points than this share of its own per-metre count lie beyond it
 FREE_END_SHARE = 0.15
 FREE_END_REACH_M = (0.06, 0.35)
@@ -145,16 +147,18 @@ DISH_COVER = 0.75
 DISH_MAX_ELEVATION_DEG = 30.0
 
 
-def _cluster_items(cp: np.ndarray, rho: float, noise: float, body: TowerBody) -> list[tuple[str, np.ndarray, Box]]:
+def _cluster_items(cp: np.ndarray, rho: float, noise: float, body: TowerBody,
+                   face_cube: float = FACE_CUBE_M) -> list[tuple[str, np.ndarray, Box]]:
     """(kind guess, the points, first box) of every item in one cluster's points ``cp``."""
     out = []
     dl = _dish_like(cp)
     if dl is not None:
         out.append(("dish", cp, Box(cp.mean(axis=0), np.eye(3), dl[1] / 2)))
         return out
-    vx = voxelize(cp, FACE_CUBE_M)
+    cell = max(0.04, face_cube)
+    vx = voxelize(cp, face_cube)
     taken = np.zeros(len(cp), dtype=bool)
-    for b, _ in face_boxes(vx.centre, vx.count, FACE_CUBE_M, noise=noise):
+    for b, _ in face_boxes(vx.centre, vx.count, face_cube, noise=noise):
         b = _sorted_box(b)
         m = inside(cp, b, 0.03) & ~taken
         if m.sum() < 50:
@@ -171,13 +175,98 @@ def _cluster_items(cp: np.ndarray, rho: float, noise: float, body: TowerBody) ->
             if dl is not None:
                 out.append(("dish", p, Box(p.mean(axis=0), np.eye(3), dl[1] / 2)))
                 continue
-            m, axes = frame(p, np.ones(len(p)))
-            box = _sorted_box(fit_box(p, np.ones(len(p)), axes))
-            v = voxelize(p, 0.04)
-            fill = box_fill(v.centre, v.count, box, max(1.0, 0.3 * float(np.median(v.count))))
-            if fill >= MIN_PART_FILL:
-                out.append(("box", p, box))
+            box, keep = robust_box(p)
+            out.append(("piece", p[keep], _sorted_box(box)))
     return out
+
+
+def _filled(raw: list, cell: float) -> list:
+    """The raw items, pieces kept only when their box's surface is covered (:data:`MIN_PART_FILL`)."""
+    out = []
+    for kind, p, box in raw:
+        if kind == "piece":
+            v = voxelize(p, cell)
+            if box_fill(v.centre, v.count, box, max(1.0, 0.3 * float(np.median(v.count))), cell) < MIN_PART_FILL:
+                continue
+            kind = "box"
+        out.append((kind, p, box))
+    return out
+
+
+#: pieces of one item cut by an occlusion (or a mount crossing it) are joined: lined up within this (deg) ...
+JOIN_ANGLE_DEG = 12.0
+#: ... on one line (m) ...
+JOIN_OFFSET_M = 0.08
+#: ... their ends at most this far apart (m), their sections alike and the whole at most a panel's length
+JOIN_GAP_M = 0.5
+#: ... their sections within this ratio (a radio unit below a panel on the same pipe is of another section)
+JOIN_ALIKE = 0.85
+
+
+def join_pieces(raw: list) -> list:
+    """Box pieces of one item joined (see :data:`JOIN_ANGLE_DEG` and the following): for a pair, the shorter
+    piece's points are taken in the longer one's frame -- on its axis, its ends at most :data:`JOIN_GAP_M` from
+    the longer one's, as wide as it, lined up with it when itself elongated -- and neither end between them a
+    cap (a radio unit below a panel ends there; a panel cut by an occlusion does not)."""
+    boxes = [i for i, r in enumerate(raw) if r[0] in ("box", "piece")]
+    parent = list(range(len(raw)))
+
+    def root(i):
+        while parent[i] != i:
+            i = parent[i]
+        return i
+
+    cos = np.cos(np.radians(JOIN_ANGLE_DEG))
+    for x in range(len(boxes)):
+        for y in range(x + 1, len(boxes)):
+            i, j = boxes[x], boxes[y]
+            if raw[j][2].half[0] > raw[i][2].half[0]:
+                i, j = j, i
+            a, b = raw[i][2], raw[j][2]  # a the longer
+            if np.linalg.norm(b.centre - a.centre) > a.half[0] + b.half[0] + JOIN_GAP_M + 0.5:
+                continue
+            q = (raw[j][1] - a.centre) @ a.axes.T
+            lo, hi = np.percentile(q, 2, axis=0), np.percentile(q, 98, axis=0)
+            mid = 0.5 * (lo + hi)
+            side = max(abs(float(mid[1])), 0.4 * abs(float(mid[2])))  # across: on the line; in depth: looser
+            gap = float(max(lo[0] - a.half[0], -a.half[0] - hi[0]))
+            wa, wb = a.half[1], 0.5 * (hi[1] - lo[1])
+            alike = min(wa, wb) >= JOIN_ALIKE * max(wa, wb)
+            lined = b.half[0] < 1.5 * b.half[1] or abs(a.axes[0] @ b.axes[0]) >= cos
+            total = max(hi[0], a.half[0]) - min(lo[0], -a.half[0])
+            if not (side <= JOIN_OFFSET_M and gap <= JOIN_GAP_M and alike and lined and total <= 3.0):
+                continue
+            d = b.centre - a.centre
+            if _capped(raw[i][1], a, d) or _capped(raw[j][1], Box(a.centre + mid @ a.axes, a.axes,
+                                                                  0.5 * (hi - lo)), -d):
+                continue
+            parent[root(j)] = root(i)
+    groups: dict[int, list[int]] = {}
+    for i in range(len(raw)):
+        groups.setdefault(root(i), []).append(i)
+    out = []
+    for members in groups.values():
+        if len(members) == 1:
+            out.append(raw[members[0]])
+            continue
+        p = np.vstack([raw[i][1] for i in members])
+        box, keep = robust_box(p)
+        out.append(("piece", p[keep], _sorted_box(box)))
+    return out
+
+
+def _capped(p: np.ndarray, box: Box, towards: np.ndarray) -> bool:
+    """Whether the end of ``box`` facing ``towards`` is a face (an end cap: the item ends there) rather than
+    a cut (an occlusion: the surface just stops): most points of its last few centimetres turned along its axis."""
+    from .measure import point_normals
+
+    u = box.axes[0] if box.axes[0] @ towards > 0 else -box.axes[0]
+    t = (p - box.centre) @ u
+    end = t >= np.percentile(t, 99) - 0.04
+    if end.sum() < 15:
+        return False
+    nrm, _ = point_normals(p)  # of the whole piece: its sides stay sides at the end
+    return float(np.mean(np.abs(nrm[end] @ u) > 0.8)) >= 0.4
 
 
 def _refine_points(xyz: np.ndarray, zorder, box: Box, margin: float) -> np.ndarray:
@@ -206,7 +295,8 @@ def detect(xyz: np.ndarray, lattice, widths=None, noise: float | None = None, ma
     items: list[Found] = []
     if len(pts) < 100:
         return {"items": items, "body": body, "noise": noise or 0.015, "candidates": len(pts), "seconds": seconds}
-    fine, is_body, rod = body_cubes(pts)
+    cube = cube_size(pts)
+    fine, is_body, rod = body_cubes(pts, cube)
     groups = clusters(fine, is_body)
     seconds["cubes"] = time.perf_counter() - t0
     t0 = time.perf_counter()
@@ -222,11 +312,12 @@ def detect(xyz: np.ndarray, lattice, widths=None, noise: float | None = None, ma
     for k, g in enumerate(groups):
         cp = pts[order[starts[k]:starts[k + 1]]]
         rho = surface_density(fine, g)
-        raw += _cluster_items(cp, rho, sigma, body)
+        raw += _cluster_items(cp, rho, sigma, body, 0.75 * cube)
+    raw = _filled(join_pieces(raw), max(0.04, 0.75 * cube))
     seconds["segment"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     for kind, p, box in raw:
-        f = _measure(kind, p, box, pts, zorder, sigma, body)
+        f = _measure(kind, p, box, pts, zorder, sigma, body, max(0.04, cube))
         if f is not None:
             items.append(f)
     seconds["measure"] = time.perf_counter() - t0
@@ -235,10 +326,11 @@ def detect(xyz: np.ndarray, lattice, widths=None, noise: float | None = None, ma
                         sigma)
     seconds["omni"] = time.perf_counter() - t0
     return {"items": items, "body": body, "noise": sigma, "candidates": len(pts), "seconds": seconds,
-            "base_z": base_z}
+            "base_z": base_z, "cube_m": cube}
 
 
-def _measure(kind: str, p: np.ndarray, box: Box, xyz, zorder, sigma: float, body: TowerBody) -> Found | None:
+def _measure(kind: str, p: np.ndarray, box: Box, xyz, zorder, sigma: float, body: TowerBody,
+             cell: float = 0.04) -> Found | None:
     outward = _outward(body, box.centre)
     if kind == "dish":
         full = p
@@ -259,8 +351,9 @@ def _measure(kind: str, p: np.ndarray, box: Box, xyz, zorder, sigma: float, body
     kind = classify_box(m.size)
     if kind is None:
         return None
-    v = voxelize(full, 0.04)
-    fill = box_fill(v.centre, v.count, Box(m.centre, m.axes, m.size / 2), max(1.0, 0.3 * float(np.median(v.count))))
+    v = voxelize(full, cell)
+    fill = box_fill(v.centre, v.count, Box(m.centre, m.axes, m.size / 2), max(1.0, 0.3 * float(np.median(v.count))),
+                    cell)
     return Found(kind, m.centre, m.axes, m.size, m.points, fill, m.faces, m.residual)
 
 

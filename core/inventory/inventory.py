@@ -33,25 +33,28 @@ def _confidence(f) -> float:
 
 
 def take_inventory(lattice, xyz_local: np.ndarray, crs: str | None = None, widths=None, noise: float | None = None,
-                   north_rotation_deg: float = 0.0, north: str | None = None) -> dict:
+                   north=None) -> dict:
     """The inventory of ``lattice``'s tower from its cloud ``xyz_local`` (the lattice's local frame).
 
-    ``north_rotation_deg``: the angle (clockwise, degrees) from the cloud's +y axis to the north the azimuths
-    are given from (the meridian convergence, see :mod:`.north`); ``north`` names that north.
+    ``crs``: the cloud's coordinate system (azimuths from true north when pyproj can take it there);
+    ``north``: a :class:`~.north.North` to use instead (None: :func:`~.north.north_of` the CRS at the tower).
 
-    Returns ``dict(records=[ApplianceRecord], north=..., base_z=..., noise_m=..., seconds=..., candidates=...)``.
+    Returns ``dict(records=[ApplianceRecord], north=..., north_note=..., north_offset_deg=..., base_z=...,
+    noise_m=..., seconds=..., candidates=...)``.
     """
     from .detect import detect
     from .mounts import assign_mounts
+    from .north import north_of
 
     res = detect(xyz_local, lattice, widths=widths, noise=noise)
-    north = north or (f"grid north of {crs}" if crs else "the cloud's +y axis (not georeferenced)")
     base_z = float(res.get("base_z", lattice.nodes[:, 2].min() if lattice.n_nodes else 0.0))
-    rot = _rz(north_rotation_deg)
+    if north is None:
+        c = res["body"].centre_at(base_z)
+        c = (np.zeros(2) if c is None else c) + lattice.offset[:2]
+        north = north_of(crs, float(c[0]), float(c[1]))
     records = []
     for f in res["items"]:
-        up = rot @ f.axes[0]
-        bs = None if f.kind == "omni" else rot @ f.axes[2]
+        bs = None if f.kind == "omni" else f.axes[2]
         centre = np.asarray(f.centre) + lattice.offset
         extra = {"fill": round(float(f.fill), 3), "faces_measured": int(f.faces)}
         if f.radome is not None:
@@ -59,17 +62,13 @@ def take_inventory(lattice, xyz_local: np.ndarray, crs: str | None = None, width
         if np.isfinite(f.residual):
             extra["face_residual_m"] = round(float(f.residual), 4)
         records.append(ApplianceRecord(type=f.kind, centre=tuple(centre), length_m=float(f.size[0]),
-                                       width_m=float(f.size[1]), depth_m=float(f.size[2]), up=tuple(up),
+                                       width_m=float(f.size[1]), depth_m=float(f.size[2]), up=tuple(f.axes[0]),
                                        boresight=None if bs is None else tuple(bs),
                                        rad_height_m=float(f.centre[2] - base_z), confidence=_confidence(f),
-                                       points=int(f.points), north=north, source="measured", extra=extra))
+                                       points=int(f.points), north=north.name, north_offset_deg=north.offset_deg,
+                                       source="measured", extra=extra))
     assign_mounts(records, lattice, res["body"])
     records = assign_ids(records)
-    return {"records": records, "north": north, "base_z": base_z + float(lattice.offset[2]), "noise_m": res["noise"],
-            "candidates": res["candidates"], "seconds": {k: round(v, 3) for k, v in res["seconds"].items()}}
-
-
-def _rz(deg_clockwise: float) -> np.ndarray:
-    """The rotation that turns a vector measured in the cloud's axes into one whose +y is the chosen north."""
-    a = math.radians(deg_clockwise)
-    return np.array([[math.cos(a), -math.sin(a), 0.0], [math.sin(a), math.cos(a), 0.0], [0.0, 0.0, 1.0]])
+    return {"records": records, "north": north.name, "north_note": north.note, "north_offset_deg": north.offset_deg,
+            "base_z": base_z + float(lattice.offset[2]), "noise_m": res["noise"], "candidates": res["candidates"],
+            "seconds": {k: round(v, 3) for k, v in res["seconds"].items()}}

@@ -92,14 +92,17 @@ def measure_box(pts: np.ndarray, box: Box, noise: float, outward: np.ndarray | N
     size = np.zeros(3)
     mid = np.zeros(3)
     faces = 0
+    end_tol = max(4 * noise, 0.04)
     for k in range(3):
         along = np.abs(nrm @ axes[k]) > ALONG_COS
         lo, hi = two_faces(q[along, k], noise)
-        if lo is not None and hi is not None and hi - lo > 0.02:
+        a, b = np.percentile(q[:, k], 1), np.percentile(q[:, k], 99)
+        # faces count only at the ends of the points' extent (an open end -- a panel's member without caps --
+        # has none; points turned that way elsewhere, at a mount, are no face)
+        if lo is not None and hi is not None and hi - lo > 0.02 and abs(lo - a) <= end_tol and abs(hi - b) <= end_tol:
             size[k], mid[k] = hi - lo, 0.5 * (lo + hi)
             faces += 1
         else:  # the robust extent, less the noise's widening of each end
-            a, b = np.percentile(q[:, k], 1), np.percentile(q[:, k], 99)
             size[k] = max(b - a - 2 * 2.0 * noise, 0.02)
             mid[k] = 0.5 * (a + b)
     return Measured(centre + mid @ axes, axes, size, faces, residual, len(pts))

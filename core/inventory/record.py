@@ -27,7 +27,11 @@ Frame and conventions
   aperture's "up" in-plane direction.  An omni has no boresight (``None``).
 * ``azimuth_deg``: the boresight's horizontal direction, clockwise from north,
   0..360; ``north`` says which north (``"true north"``, ``"grid north of
-  EPSG:..."`` or ``"the cloud's +y axis"``).
+  EPSG:..."`` or ``"the cloud's +y axis"``) and ``north_offset_deg`` where it
+  lies: its own azimuth clockwise from the cloud's +y axis (for true north
+  the meridian convergence of the cloud's CRS there, see
+  :mod:`.north`), so ``azimuth = azimuth of the boresight from +y -
+  north_offset_deg``.  The vectors stay in the cloud's axes.
 * ``tilt_deg``: mechanical tilt, the angle of the boresight **below** the
   horizontal (positive: pointing down, a panel's top leaning out).
 * ``mount``: how it is held (:data:`MOUNT_KINDS`); ``mount_ref``: on what
@@ -64,8 +68,8 @@ MOUNT_KINDS = ("pipe", "t-arm", "side-arm", "platform", "pole", "leg", "face", "
 
 #: The columns of the CSV inventory, in order (vectors written as three columns each).
 CSV_COLUMNS = ("id", "type", "operator", "x", "y", "z", "rad_height_m", "azimuth_deg", "tilt_deg", "length_m",
-               "width_m", "depth_m", "mount", "mount_ref", "confidence", "points", "north", "boresight_x",
-               "boresight_y", "boresight_z", "up_x", "up_y", "up_z", "source")
+               "width_m", "depth_m", "mount", "mount_ref", "confidence", "points", "north", "north_offset_deg",
+               "boresight_x", "boresight_y", "boresight_z", "up_x", "up_y", "up_z", "source")
 
 
 def normalise_type(word: str) -> str:
@@ -130,6 +134,7 @@ class ApplianceRecord:
     confidence: float = 1.0
     points: int = 0
     north: str = "the cloud's +y axis"
+    north_offset_deg: float = 0.0
     id: str = ""
     source: str = "measured"
     extra: dict = field(default_factory=dict)  # anything else (e.g. the truth's radome flag, a fit's residual)
@@ -151,6 +156,7 @@ class ApplianceRecord:
         self.confidence = float(min(max(float(self.confidence), 0.0), 1.0))
         self.points = int(self.points)
         self.operator = str(self.operator or "")
+        self.north_offset_deg = float(self.north_offset_deg)
 
     # ------------------------------------------------------------ derived
     @property
@@ -159,8 +165,8 @@ class ApplianceRecord:
 
     @property
     def azimuth_deg(self) -> float | None:
-        """The boresight's azimuth, clockwise from north (None without a boresight)."""
-        return None if self.boresight is None else azimuth_of(self.boresight)
+        """The boresight's azimuth, clockwise from ``north`` (None without a boresight)."""
+        return None if self.boresight is None else (azimuth_of(self.boresight) - self.north_offset_deg) % 360.0
 
     @property
     def tilt_deg(self) -> float | None:
@@ -206,7 +212,8 @@ class ApplianceRecord:
         names = {f.name for f in fields(cls)}
         kw = {k: v for k, v in d.items() if k in names}
         if kw.get("boresight") is None and d.get("azimuth_deg") is not None:
-            kw["boresight"] = boresight_from(float(d["azimuth_deg"]), float(d.get("tilt_deg") or 0.0))
+            kw["boresight"] = boresight_from(float(d["azimuth_deg"]) + float(d.get("north_offset_deg") or 0.0),
+                                             float(d.get("tilt_deg") or 0.0))
         return cls(**kw)
 
     def csv_row(self) -> dict:
@@ -216,11 +223,12 @@ class ApplianceRecord:
              "z": self.centre[2], "rad_height_m": self.rad_height_m, "azimuth_deg": self.azimuth_deg,
              "tilt_deg": self.tilt_deg, "length_m": self.length_m, "width_m": self.width_m, "depth_m": self.depth_m,
              "mount": self.mount, "mount_ref": self.mount_ref, "confidence": self.confidence, "points": self.points,
-             "north": self.north, "boresight_x": b[0], "boresight_y": b[1], "boresight_z": b[2],
+             "north": self.north, "north_offset_deg": self.north_offset_deg,
+             "boresight_x": b[0], "boresight_y": b[1], "boresight_z": b[2],
              "up_x": self.up[0], "up_y": self.up[1], "up_z": self.up[2], "source": self.source}
         for k, v in r.items():
             if isinstance(v, float):
-                r[k] = round(v, 2 if k in ("azimuth_deg", "tilt_deg") else 4 if k in ("confidence",) or
+                r[k] = round(v, 2 if k in ("azimuth_deg", "tilt_deg") else 4 if k in ("confidence", "north_offset_deg") or
                              k.startswith(("boresight", "up_")) else 3)
         return r
 

@@ -58,15 +58,32 @@ def candidates(xyz: np.ndarray, body, base_z: float, reach_m: float = 3.0, max_p
     return p[keep], sel[keep]
 
 
-def body_cubes(pts: np.ndarray):
-    """(fine cubes, body mask, rod mask) of the candidate points (see the module doc)."""
-    fine = voxelize(pts, VOXEL_M)
+def cube_size(pts: np.ndarray) -> float:
+    """The cube side for ``pts``: :data:`VOXEL_M`, larger in a sparse cloud so that a surface's cube holds
+    about :data:`CUBE_POINTS` points (at most :data:`MAX_VOXEL_M`)."""
+    v = voxelize(pts, VOXEL_M)
+    if not len(v):
+        return VOXEL_M
+    m = float(np.median(v.count))
+    return float(np.clip(VOXEL_M * np.sqrt(CUBE_POINTS / max(m, 0.5)), VOXEL_M, MAX_VOXEL_M))
+
+
+#: a surface's cube should hold this many points; cubes grow to at most MAX_VOXEL_M for it
+CUBE_POINTS = 3.0
+MAX_VOXEL_M = 0.08
+
+
+def body_cubes(pts: np.ndarray, size: float = VOXEL_M):
+    """(fine cubes, body mask, rod mask) of the candidate points (see the module doc); ``size``: the cube side
+    (the coarse grid is twice it)."""
+    fine = voxelize(pts, size)
     if not len(fine):
         return fine, np.zeros(0, bool), np.zeros(0, bool)
-    g = Grid(pts, COARSE_M)
+    coarse = 2 * size
+    g = Grid(pts, coarse)
     vals, _, _, _ = g.stencil_shape(SHAPE_REACH)
-    cell = g.lookup(np.floor(fine.centre / COARSE_M).astype(np.int64))
-    full = (2 * OCCUPANCY_REACH + 1) ** 2 * (COARSE_M / VOXEL_M) ** 2  # cubes of a flat disc through the block
+    cell = g.lookup(np.floor(fine.centre / coarse).astype(np.int64))
+    full = (2 * OCCUPANCY_REACH + 1) ** 2 * (coarse / size) ** 2  # cubes of a flat disc through the block
     dense = fine.count >= 2
     n_fine = np.bincount(cell[dense], minlength=len(g.keys)).astype(np.float64)
     occ = g.stencil_sum(n_fine, OCCUPANCY_REACH) / full

@@ -88,21 +88,21 @@ def fit_box(c: np.ndarray, w: np.ndarray, axes: np.ndarray, q: float = 0.01) -> 
     return Box(m + (0.5 * (lo + hi)) @ axes, axes, np.maximum(0.5 * (hi - lo), 0.5 * CELL_M))
 
 
-def box_fill(c: np.ndarray, w: np.ndarray, box: Box, min_weight: float) -> float:
-    """The share of ``box``'s surface (cells of :data:`CELL_M`) within :data:`FACE_SLAB_M` of which cubes
+def box_fill(c: np.ndarray, w: np.ndarray, box: Box, min_weight: float, cell: float = CELL_M) -> float:
+    """The share of ``box``'s surface (cells of :data:`cell`) within :data:`max(FACE_SLAB_M, cell)` of which cubes
     ``c`` of weight ``>= min_weight`` (summed per cell) lie; faces weighted by their area."""
     p = (c - box.centre) @ box.axes.T
     h = box.half
-    inside = np.all(np.abs(p) <= h + FACE_SLAB_M, axis=1)
+    inside = np.all(np.abs(p) <= h + max(FACE_SLAB_M, cell), axis=1)
     p, w = p[inside], w[inside]
     covered = total = 0.0
     for k in range(3):
         i, j = (k + 1) % 3, (k + 2) % 3
-        ni, nj = max(int(np.ceil(2 * h[i] / CELL_M)), 1), max(int(np.ceil(2 * h[j] / CELL_M)), 1)
+        ni, nj = max(int(np.ceil(2 * h[i] / cell)), 1), max(int(np.ceil(2 * h[j] / cell)), 1)
         for s in (-1.0, 1.0):
-            on = np.abs(p[:, k] - s * h[k]) <= FACE_SLAB_M
-            ci = np.clip(((p[on, i] + h[i]) / CELL_M).astype(np.int64), 0, ni - 1)
-            cj = np.clip(((p[on, j] + h[j]) / CELL_M).astype(np.int64), 0, nj - 1)
+            on = np.abs(p[:, k] - s * h[k]) <= max(FACE_SLAB_M, cell)
+            ci = np.clip(((p[on, i] + h[i]) / cell).astype(np.int64), 0, ni - 1)
+            cj = np.clip(((p[on, j] + h[j]) / cell).astype(np.int64), 0, nj - 1)
             cell_w = np.bincount(ci * nj + cj, weights=w[on], minlength=ni * nj)
             covered += float((cell_w >= min_weight).sum())
             total += ni * nj
@@ -136,3 +136,24 @@ def two_faces(v: np.ndarray, noise: float, min_points: int = 12):
         x = x[np.abs(x - med) <= tol]
         out.append(float(x.mean()) if len(x) >= min_points // 2 else None)
     return out[0], out[1]
+
+
+def robust_box(p: np.ndarray, slack: float = 0.02) -> tuple[Box, np.ndarray]:
+    """(box, the points it keeps) of ``p`` with its axes refitted on the points inside the section's robust
+    outline (10th-90th percentile across the long axis, plus ``slack``): a mount arm or a pipe stub leaving
+    the item does not turn or widen it.  Extents 0.5th-99.5th percentile along the long axis, 2nd-98th across."""
+    keep = np.ones(len(p), dtype=bool)
+    c, axes = frame(p, np.ones(len(p)))
+    for _ in range(2):
+        q = (p - c) @ axes.T
+        lo, hi = np.percentile(q[keep, 1:], 10, axis=0), np.percentile(q[keep, 1:], 90, axis=0)
+        mid, half = 0.5 * (lo + hi), 0.625 * (hi - lo) + slack  # 10-90 % of an even spread is 80 % of it
+        k2 = np.all(np.abs(q[:, 1:] - mid) <= half, axis=1)
+        if k2.sum() < 30:
+            break
+        keep = k2
+        c, axes = frame(p[keep], np.ones(int(keep.sum())))
+    q = (p[keep] - c) @ axes.T
+    lo = np.r_[np.percentile(q[:, 0], 0.5), np.percentile(q[:, 1:], 2, axis=0)]
+    hi = np.r_[np.percentile(q[:, 0], 99.5), np.percentile(q[:, 1:], 98, axis=0)]
+    return Box(c + (0.5 * (lo + hi)) @ axes, axes, np.maximum(0.5 * (hi - lo), 0.01)), keep
