@@ -252,16 +252,19 @@ def threshold_evidence(grid: VoxelGrid, thresholds, min_extent: float, pairs: np
     """For each threshold: kept voxels and points, and the kept voxels' parts at least ``min_extent``
     metres long (``parts``: the structure's pieces; noise forms shorter parts) with their points."""
     ijk = grid.ijk()
-    pairs = grid_pairs(grid) if pairs is None else pairs
-    counts = grid.counts.astype(np.int32) if grid.n_points < 2**31 else grid.counts  # half the memory per pair
-    level = np.minimum(counts[pairs[:, 0]], counts[pairs[:, 1]])  # a pair survives t <= level
+    level = None
+    if pairs is not None:
+        counts = grid.counts.astype(np.int32) if grid.n_points < 2**31 else grid.counts  # half the memory
+        level = np.minimum(counts[pairs[:, 0]], counts[pairs[:, 1]])  # a pair survives t <= level
     rows = []
     for t in thresholds:
         keep = grid.counts >= t
         idx = np.flatnonzero(keep)
-        remap = np.full(grid.n_active, -1, dtype=pairs.dtype)
-        remap[idx] = np.arange(len(idx))
-        pp = remap[pairs[level >= t]]
+        pp = None  # without given pairs: the kept voxels' parts from their runs (voxel_parts.voxel_runs)
+        if pairs is not None:
+            remap = np.full(grid.n_active, -1, dtype=pairs.dtype)
+            remap[idx] = np.arange(len(idx))
+            pp = remap[pairs[level >= t]]
         parts = voxel_parts(ijk[idx], grid.counts[idx], grid.resolution, pairs=pp)
         big = parts.extent >= min_extent
         rows.append({"threshold": int(t), "kept_voxels": int(len(idx)),
@@ -275,10 +278,12 @@ def threshold_evidence(grid: VoxelGrid, thresholds, min_extent: float, pairs: np
 def isolated_noise_level(grid: VoxelGrid, pairs: np.ndarray | None = None) -> dict:
     """Counts of the occupied voxels with no occupied neighbour: a sample of what noise alone puts in
     a voxel. ``level`` is the smallest count that 99 % of them stay below (1 when there are none)."""
-    pairs = grid_pairs(grid) if pairs is None else pairs
-    touched = np.zeros(grid.n_active, dtype=bool)
-    touched[pairs.ravel()] = True
-    iso = grid.counts[~touched]
+    if pairs is None:
+        iso = grid.counts[grid.isolated()]
+    else:
+        touched = np.zeros(grid.n_active, dtype=bool)
+        touched[pairs.ravel()] = True
+        iso = grid.counts[~touched]
     level = int(np.quantile(iso, ISOLATED_QUANTILE)) + 1 if len(iso) else 1
     return {"isolated_voxels": int(len(iso)), "level": level}
 
@@ -293,7 +298,7 @@ def choose_threshold(grid: VoxelGrid, min_extent: float) -> tuple[int, str, dict
       which the structure neither vanishes nor thins out: the parts at least ``min_extent`` long keep
       ``SPAN_KEPT`` of the noise level's summed extent and ``POINTS_KEPT`` of its points.
     """
-    pairs = grid_pairs(grid)
+    pairs = None  # the parts and the isolated voxels come from the voxels' runs, not from voxel pairs
     noise = isolated_noise_level(grid, pairs)
     split = otsu_threshold(grid.counts)
     lo = max(1, noise["level"])

@@ -101,6 +101,9 @@ class JobSpec:
         blocks (ascii PLY, COLMAP) is read whole, with a warning when streaming was asked for;
     units: the cloud file's length unit (``towerskel.core.units``), scaled to metres as it is read;
         None: what a LAS/LAZ file's CRS declares, else metres;
+    crs: the coordinate reference system of the cloud's coordinates (e.g. "EPSG:32631", checked by
+        :func:`towerskel.core.crs.check_crs`) for the IFC's georeference; None: the cloud file's, else the
+        raw lattice's header;
     measured_only: the clean outputs (DXF, text, IFC, FE models, preview) hold the measured members only
         (:func:`towerskel.core.evidence.measured_only`); the report still counts the inferred ones.
     """
@@ -120,6 +123,7 @@ class JobSpec:
     bim: Any = None
     stream: bool | None = None
     units: str | None = None
+    crs: str | None = None
     measured_only: bool = False
 
 
@@ -219,9 +223,11 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
     if spec.raw is not None and not spec.clean:
         raise ParameterError("a raw lattice given to a job is only cleaned: set clean")
     params = replace(spec.params).validate()
+    from .crs import check_crs
     from .units import check_units
 
     check_units(spec.units)
+    spec.crs = check_crs(spec.crs, "crs")
     outputs = OutputSet(spec.outputs.values(), force=spec.force, protect=spec.protect)
     outputs.check()  # before any work: a refused run costs nothing
     modules = []  # imported beside the first stages (towerskel.core.preload): what the job will need
@@ -326,10 +332,16 @@ def _write_bim(spec: JobSpec, result: JobResult, source: str) -> dict:
 
     outs = {k: spec.outputs[f"clean_{k}"] for k in BIM_FORMATS if f"clean_{k}" in spec.outputs}
     cloud = result.cloud
-    crs = cloud.crs if cloud is not None and cloud.crs else result.clean.meta.get("crs") or result.raw.meta.get("crs")
+    if spec.crs:
+        crs, crs_source = spec.crs, "given by the user (--crs)"
+    elif cloud is not None and cloud.crs:
+        crs, crs_source = cloud.crs, "from the point cloud's file"
+    else:
+        crs, crs_source = result.clean.meta.get("crs") or result.raw.meta.get("crs"), "from the lattice file's header"
     title = cloud.source if cloud is not None and cloud.source else source
     written, result.bim = write_bim_outputs(_clean_output(spec, result), outs, cloud=cloud, crs=crs, options=spec.bim,
-                                            title=os.path.basename(os.fspath(title)) if title else "")
+                                            title=os.path.basename(os.fspath(title)) if title else "",
+                                            crs_source=crs_source)
     return {f"clean_{k}": p for k, p in written.items()}
 
 
@@ -355,9 +367,7 @@ def _assess(result: JobResult) -> dict:
     isolated = None
     if pr.grid is not None and pr.grid.n_active:
         g = pr.grid
-        touched = np.zeros(g.n_active, dtype=bool)
-        touched[g.neighbour_pairs().ravel()] = True  # the pairs the automatic threshold found, when it ran
-        isolated = int(g.counts[~touched].sum())
+        isolated = int(g.counts[g.isolated()].sum())  # found once per grid (the automatic threshold too)
     return assess(result.raw, result.clean, pr.params.resolution, dropped, pr.n_points, meas, isolated_points=isolated)
 
 
@@ -454,6 +464,7 @@ def build_report(spec: JobSpec, result: JobResult) -> dict:
     if spec.before_report is not None:
         report.update(spec.before_report(result))
     return json_safe(report)
+
 
 def _clean_output(spec: JobSpec, result: JobResult):
     """The clean lattice the outputs hold: its measured members only with ``spec.measured_only``."""

@@ -95,6 +95,101 @@ def forward_hits(keys: np.ndarray, s1: int, s2: int) -> tuple[np.ndarray, np.nda
 
 
 @dataclass(frozen=True)
+class Runs:
+    """Voxels (sorted grid keys ``(i * ny + j) * nz + k``) as runs along ``k`` and the 26-adjacent
+    pairs of runs: a run is adjacent to a run of one of the four forward neighbour rows
+    (``(i, j+1)``, ``(i+1, j-1)``, ``(i+1, j)``, ``(i+1, j+1)``) when their ``k`` spans come within one
+    voxel.  The runs are connected within, so the voxels' 26-connected parts are the runs' parts:
+    a few runs per member section instead of 13 neighbour offsets per voxel."""
+
+    of_voxel: np.ndarray  # (n,) run of each voxel
+    length: np.ndarray  # (R,) voxels per run
+    pairs: np.ndarray  # (m, 2) adjacent runs, each pair once
+
+    @property
+    def n_runs(self) -> int:
+        return len(self.length)
+
+
+def voxel_runs(keys: np.ndarray, dims) -> Runs:
+    """The runs of the voxels with ascending, distinct grid keys ``keys`` in a grid of ``dims``."""
+    keys = np.asarray(keys, dtype=np.int64)
+    _, ny, nz = (int(d) for d in dims)
+    n = len(keys)
+    if n == 0:
+        z = np.zeros(0, dtype=np.int64)
+        return Runs(z, z, np.zeros((0, 2), dtype=np.int64))
+    row, k = np.divmod(keys, nz)
+    brk = np.empty(n, dtype=bool)
+    brk[0] = True
+    np.not_equal(keys[1:], keys[:-1] + 1, out=brk[1:])  # the next key along k (a row change breaks too:
+    brk[1:] |= row[1:] != row[:-1]  # k = nz - 1 then 0 of the next row are consecutive keys)
+    start = np.flatnonzero(brk)
+    end = np.r_[start[1:], n] - 1
+    dtype = np.int32 if n < 2**31 else np.int64
+    of_voxel = (np.cumsum(brk) - 1).astype(dtype)
+    r_row, k0, k1 = row[start], k[start], k[end]
+    first, last = keys[start], keys[end]  # both ascending: runs are disjoint and in key order
+    j = r_row % ny
+    rows_a, rows_b = [], []
+    for di, dj in ((0, 1), (1, -1), (1, 0), (1, 1)):
+        ok = np.flatnonzero((j + dj >= 0) & (j + dj < ny))  # no step off the row's end into the next row
+        base = (r_row[ok] + di * ny + dj) * nz
+        lo = np.searchsorted(last, base + np.maximum(k0[ok] - 1, 0), side="left")
+        hi = np.searchsorted(first, base + np.minimum(k1[ok] + 1, nz - 1), side="right")
+        cnt = np.maximum(hi - lo, 0)
+        a = np.repeat(ok, cnt)
+        b = np.repeat(lo - np.cumsum(cnt) + cnt, cnt) + np.arange(int(cnt.sum()))
+        rows_a.append(a)
+        rows_b.append(b)
+    pairs = np.empty((sum(len(a) for a in rows_a), 2), dtype=dtype)
+    pairs[:, 0] = np.concatenate(rows_a)
+    pairs[:, 1] = np.concatenate(rows_b)
+    return Runs(of_voxel, (end - start + 1).astype(np.int64), pairs)
+
+
+def voxel_labels(ijk: np.ndarray, dims=None) -> np.ndarray:
+    """The 26-connected part of each voxel of ``ijk`` (n, 3), numbered as :func:`component_labels`
+    numbers them for the voxels' neighbour pairs (the part of voxel 0 is 0, new labels in voxel order),
+    computed on the voxels' runs (:func:`voxel_runs`)."""
+    ijk = np.asarray(ijk, dtype=np.int64).reshape(-1, 3)
+    n = len(ijk)
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    if dims is None:
+        lo = ijk.min(axis=0)
+        ijk = ijk - lo
+        dims = ijk.max(axis=0) + 1
+    _, ny, nz = (int(d) for d in dims)
+    keys = (ijk[:, 0] * ny + ijk[:, 1]) * nz + ijk[:, 2]
+    order = None
+    if n > 1 and not np.all(keys[1:] > keys[:-1]):
+        order = np.argsort(keys, kind="stable")
+        keys = keys[order]
+    runs = voxel_runs(keys, dims)
+    lab = component_labels(runs.n_runs, runs.pairs)[runs.of_voxel]
+    if order is not None:
+        out = np.empty(n, dtype=np.int64)
+        out[order] = lab
+        lab = out
+        # renumber in the voxels' own order (the first voxel of each part, in input order)
+        first = np.full(int(lab.max()) + 1, n, dtype=np.int64)
+        np.minimum.at(first, lab, np.arange(n))
+        rank = np.empty(len(first), dtype=np.int64)
+        rank[np.argsort(first, kind="stable")] = np.arange(len(first))
+        lab = rank[lab]
+    return lab
+
+
+def isolated_voxels(keys: np.ndarray, dims) -> np.ndarray:
+    """Whether each voxel (ascending, distinct grid keys) has no occupied 26-neighbour."""
+    runs = voxel_runs(keys, dims)
+    touched = np.zeros(runs.n_runs, dtype=bool)
+    touched[runs.pairs.ravel()] = True
+    return ((runs.length == 1) & ~touched)[runs.of_voxel]
+
+
+@dataclass(frozen=True)
 class Parts:
     """Connected parts of a voxel set: each voxel's label and, per part, its voxels, points and extent."""
 
@@ -115,7 +210,7 @@ def voxel_parts(ijk: np.ndarray, counts: np.ndarray, resolution: float, pairs: n
     if n == 0:
         z = np.zeros(0, dtype=np.int64)
         return Parts(z, z, z, np.zeros(0))
-    lab = component_labels(n, neighbour_pairs(ijk) if pairs is None else pairs)
+    lab = voxel_labels(ijk) if pairs is None else component_labels(n, pairs)
     k = int(lab.max()) + 1
     order = np.argsort(lab, kind="stable")
     starts = np.flatnonzero(np.r_[True, lab[order][1:] != lab[order][:-1]])
@@ -152,7 +247,7 @@ def remove_small_parts(filtered, min_extent: float, min_points: int = 0):
 
     grid = filtered.grid
     keep = filtered.keep
-    parts = voxel_parts(grid.ijk(keep), grid.counts[keep], grid.resolution, pairs=grid.pairs_within(keep))
+    parts = voxel_parts(grid.ijk(keep), grid.counts[keep], grid.resolution)
     small = (parts.extent < min_extent) | (parts.points < min_points)
     drop = small[parts.labels] if parts.n_parts else np.zeros(0, dtype=bool)
     out = FilteredVoxels(grid=grid, threshold=filtered.threshold, keep=keep[~drop])

@@ -173,6 +173,7 @@ class VoxelGrid:
     xyz: np.ndarray | None = field(default=None, repr=False)  # the points (local), for centres of mass
     _sums: np.ndarray | None = field(default=None, repr=False)
     _pairs: np.ndarray | None = field(default=None, repr=False)
+    _isolated: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def n_active(self) -> int:
@@ -192,26 +193,21 @@ class VoxelGrid:
         return np.stack([t // ny, t % ny, k], axis=1)
 
     def neighbour_pairs(self) -> np.ndarray:
-        """(m, 2) indices of the 26-adjacent pairs of active voxels, each once (computed once per grid:
-        the automatic threshold, the noise removal and the quality check all use them)."""
+        """(m, 2) indices of the 26-adjacent pairs of active voxels, each once (computed once per grid)."""
         if self._pairs is None:
             from .voxel_parts import neighbour_pairs
 
             self._pairs = neighbour_pairs(self.ijk(), dims=self.dims, presorted=True)
         return self._pairs
 
-    def pairs_within(self, which: np.ndarray) -> np.ndarray:
-        """The 26-adjacent pairs among the active voxels ``which`` (ascending indices), as indices into
-        ``which``: the grid's pairs whose two voxels are both in it, when the grid has them already."""
-        which = np.asarray(which, dtype=np.int64)
-        if self._pairs is None:
-            from .voxel_parts import neighbour_pairs
+    def isolated(self) -> np.ndarray:
+        """(A,) whether each active voxel has no active 26-neighbour (computed once per grid, from the
+        voxels' runs: the automatic threshold's noise level and the quality check both use it)."""
+        if self._isolated is None:
+            from .voxel_parts import isolated_voxels
 
-            return neighbour_pairs(self.ijk(which), dims=self.dims, presorted=True)
-        remap = np.full(self.n_active, -1, dtype=self._pairs.dtype)
-        remap[which] = np.arange(len(which))
-        pp = remap[self._pairs]
-        return pp[(pp[:, 0] >= 0) & (pp[:, 1] >= 0)]
+            self._isolated = isolated_voxels(self.linear, self.dims)
+        return self._isolated
 
     def linear_index(self, ijk: np.ndarray) -> np.ndarray:
         ijk = np.asarray(ijk, dtype=np.int64).reshape(-1, 3)

@@ -69,16 +69,19 @@ def test_empty_cloud_has_no_cells():
 
 
 @pytest.mark.parametrize("seed", [0, 1])
-def test_grid_pairs_once_and_within_a_subset(seed):
+def test_grid_pairs_once_and_isolated_voxels_from_runs(seed):
+    from towerskel.core.voxel_parts import voxel_labels
+    from towerskel.core.components import component_labels
+
     rng = np.random.default_rng(seed)
     xyz = rng.uniform(0, 1.0, size=(3000, 3))
-    g = voxelize(xyz, 0.08)
+    g = voxelize(xyz, 0.04)
     assert g.neighbour_pairs() is g.neighbour_pairs()  # computed once
     fresh = neighbour_pairs(g.ijk(), dims=g.dims, presorted=True)
     assert np.array_equal(g.neighbour_pairs(), fresh)
-    which = np.flatnonzero(g.counts >= 2)
-    got = {tuple(p) for p in g.pairs_within(which)}
-    want = {tuple(p) for p in neighbour_pairs(g.ijk(which), dims=g.dims, presorted=True)}
-    assert got == want and len(want) > 0
-    g2 = voxelize(xyz, 0.08)  # without the grid's pairs: computed for the subset alone, the same
-    assert {tuple(p) for p in g2.pairs_within(which)} == want
+    touched = np.zeros(g.n_active, dtype=bool)
+    touched[fresh.ravel()] = True
+    assert g.isolated() is g.isolated() and np.array_equal(g.isolated(), ~touched) and (~touched).any()
+    which = np.arange(0, g.n_active, 2)  # the parts of a subset: from runs = from neighbour pairs
+    want = component_labels(len(which), neighbour_pairs(g.ijk(which), dims=g.dims, presorted=True))
+    assert np.array_equal(voxel_labels(g.ijk(which), g.dims), want) and want.max() > 0
