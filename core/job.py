@@ -101,9 +101,6 @@ class JobSpec:
         blocks (ascii PLY, COLMAP) is read whole, with a warning when streaming was asked for;
     units: the cloud file's length unit (``towerskel.core.units``), scaled to metres as it is read;
         None: what a LAS/LAZ file's CRS declares, else metres;
-    crs: the coordinate reference system of the cloud's coordinates (e.g. "EPSG:32631", checked by
-        :func:`towerskel.core.crs.check_crs`) for the IFC's georeference; None: the cloud file's, else the
-        raw lattice's header;
     measured_only: the clean outputs (DXF, text, IFC, FE models, preview) hold the measured members only
         (:func:`towerskel.core.evidence.measured_only`); the report still counts the inferred ones.
     """
@@ -123,7 +120,6 @@ class JobSpec:
     bim: Any = None
     stream: bool | None = None
     units: str | None = None
-    crs: str | None = None
     measured_only: bool = False
 
 
@@ -223,11 +219,9 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
     if spec.raw is not None and not spec.clean:
         raise ParameterError("a raw lattice given to a job is only cleaned: set clean")
     params = replace(spec.params).validate()
-    from .crs import check_crs
     from .units import check_units
 
     check_units(spec.units)
-    spec.crs = check_crs(spec.crs, "crs")
     outputs = OutputSet(spec.outputs.values(), force=spec.force, protect=spec.protect)
     outputs.check()  # before any work: a refused run costs nothing
     modules = []  # imported beside the first stages (towerskel.core.preload): what the job will need
@@ -332,16 +326,10 @@ def _write_bim(spec: JobSpec, result: JobResult, source: str) -> dict:
 
     outs = {k: spec.outputs[f"clean_{k}"] for k in BIM_FORMATS if f"clean_{k}" in spec.outputs}
     cloud = result.cloud
-    if spec.crs:
-        crs, crs_source = spec.crs, "given by the user (--crs)"
-    elif cloud is not None and cloud.crs:
-        crs, crs_source = cloud.crs, "from the point cloud's file"
-    else:
-        crs, crs_source = result.clean.meta.get("crs") or result.raw.meta.get("crs"), "from the lattice file's header"
+    crs = cloud.crs if cloud is not None and cloud.crs else result.clean.meta.get("crs") or result.raw.meta.get("crs")
     title = cloud.source if cloud is not None and cloud.source else source
     written, result.bim = write_bim_outputs(_clean_output(spec, result), outs, cloud=cloud, crs=crs, options=spec.bim,
-                                            title=os.path.basename(os.fspath(title)) if title else "",
-                                            crs_source=crs_source)
+                                            title=os.path.basename(os.fspath(title)) if title else "")
     return {f"clean_{k}": p for k, p in written.items()}
 
 
@@ -464,7 +452,6 @@ def build_report(spec: JobSpec, result: JobResult) -> dict:
     if spec.before_report is not None:
         report.update(spec.before_report(result))
     return json_safe(report)
-
 
 def _clean_output(spec: JobSpec, result: JobResult):
     """The clean lattice the outputs hold: its measured members only with ``spec.measured_only``."""
