@@ -45,7 +45,7 @@ if str(ROOT / "scripts") not in sys.path:  # not added by `blender --python` or 
 
 from find_addon import SOURCES, find_towerskel  # noqa: E402
 
-DISPLAY = PROPS = None  # the add-on's display and props modules, set once the add-on is found
+DISPLAY = PROPS = CAMERA = None  # the add-on's display, props and camera modules, set once the add-on is found
 
 
 def script_args(argv: list[str]) -> list[str]:
@@ -182,35 +182,13 @@ def render_png(scene, cloud_obj, lattice_objs, path: Path, width: int = 1200, ma
     lattice 0.8 and 1.3), so the lattice shows over the cloud (the .blend keeps the display sizes as built). Clouds above ``max_points`` are drawn from an
     evenly thinned copy (the .blend keeps every point).
     """
-    from mathutils import Vector
-
-    scene.towerskel.light_background = True  # the panel's option: a white world (kept in the .blend)
-    lo, hi = _bounds([cloud_obj] + lattice_objs)
+    scene.towerskel.light_background = True  # the panel's option: a white world, Standard view (kept in the .blend)
     objs = [cloud_obj] + lattice_objs
     saved = [(mod, name, DISPLAY.input_value(mod, name)) for o in objs for mod in o.modifiers
              if mod.type == "NODES" and mod.node_group for name in DISPLAY.input_names(mod)]
-    size = hi - lo
-    height = float(max(size.max(), 1e-3))
-    centre = Vector(((lo + hi) / 2).tolist())
-    direction = Vector((1.0, -1.35, 0.45)).normalized()
-    cam_data = bpy.data.cameras.new("TowerSkel camera")
-    cam_data.type = "ORTHO"
-    cam = bpy.data.objects.new("TowerSkel camera", cam_data)
-    scene.collection.objects.link(cam)
-    cam.location = centre + direction * (height * 3)
-    cam.rotation_euler = (-direction).to_track_quat("-Z", "Y").to_euler()
-    # fit the box: extents along the camera's right and up axes
-    rot = cam.rotation_euler.to_matrix()
-    right, up = rot.col[0], rot.col[1]
-    corners = [Vector((x, y, z)) - centre for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
-    w = 2 * max(abs(c.dot(right)) for c in corners)
-    h = 2 * max(abs(c.dot(up)) for c in corners)
-    aspect = max(w, 1e-3) / max(h, 1e-3)
-    scene.render.resolution_x = width if aspect >= 1 else max(64, int(width * aspect * 1.0) // 2 * 2)
-    scene.render.resolution_y = int(width / aspect) // 2 * 2 if aspect >= 1 else width
-    scene.render.resolution_x = max(scene.render.resolution_x, 320)
-    cam_data.ortho_scale = max(w, h) * 1.08
-    pixel = cam_data.ortho_scale / max(scene.render.resolution_x, scene.render.resolution_y)
+    cam, pixel = CAMERA.frame_camera(scene, objs, fit_resolution=width)  # the add-on's framing (one place)
+    lo, hi = CAMERA.world_bounds([cloud_obj])
+    height = float(max((hi - lo).max(), 1e-3))
     stages = [json.loads(o.get("towerskel_params", "{}") or "{}").get("stage", "") for o in lattice_objs]
     for lat, stage in zip(lattice_objs, stages):  # fatter tubes and nodes for the picture only
         # beside a clean lattice the raw skeleton is drawn thinner, so the class colours stay readable
@@ -226,15 +204,12 @@ def render_png(scene, cloud_obj, lattice_objs, path: Path, width: int = 1200, ma
     mod = DISPLAY.find_modifier(cloud_obj, DISPLAY.POINTS_GROUP)
     if mod is not None:
         DISPLAY.set_input(mod, "Radius", max(float(DISPLAY.input_value(mod, "Radius")), height / 2500, px_radius * pixel))
-    cam_data.clip_end = height * 10
-    scene.camera = cam
     scene.render.engine = "BLENDER_WORKBENCH"
     shading = scene.display.shading
     shading.light = "STUDIO"
     shading.color_type = "MATERIAL"
     shading.show_cavity = False
     scene.render.film_transparent = False
-    scene.view_settings.view_transform = "Standard"  # white stays white
     scene.render.image_settings.file_format = "PNG"
     scene.render.filepath = str(path)
     proxy = _render_proxy(cloud_obj, max_points)
@@ -248,8 +223,7 @@ def render_png(scene, cloud_obj, lattice_objs, path: Path, width: int = 1200, ma
             bpy.data.objects.remove(proxy)
             bpy.data.meshes.remove(me)
             cloud_obj.hide_render = False
-        bpy.data.objects.remove(cam)
-        bpy.data.cameras.remove(cam_data)
+        # the camera stays: tower.blend opens framed on the tower (F12 renders the same view)
 
 
 # -------------------------------------------------------------------- job
@@ -328,8 +302,9 @@ def main(argv: list[str] | None = None) -> int:
 
     pkg, how = find_towerskel(args.addon)
     log(f"TowerSkel from {how}")
-    global DISPLAY, PROPS
+    global DISPLAY, PROPS, CAMERA
     DISPLAY = importlib.import_module(pkg.__name__ + ".towerskel_addon.display")
+    CAMERA = importlib.import_module(pkg.__name__ + ".towerskel_addon.camera")
     PROPS = importlib.import_module(pkg.__name__ + ".towerskel_addon.props")
     core = importlib.import_module(pkg.__name__ + ".core")
     io_mod = importlib.import_module(core.__name__ + ".io")

@@ -21,6 +21,11 @@ from . import display
 
 KIND_KEY = "towerskel_kind"
 OFFSET_KEY = "towerskel_offset"
+#: the scene's shared local origin (float64, 3 numbers): the offset of the first cloud imported
+ORIGIN_KEY = "towerskel_origin"
+#: a cloud shares the scene's origin when its points lie within this distance of it (m): float32
+#: keeps 0.25 mm there (the pipeline re-reads the file in float64 anyway)
+SHARE_ORIGIN_WITHIN = 2000.0
 
 
 def parse_classes(text: str) -> list[int] | None:
@@ -77,6 +82,69 @@ def get_offset(obj) -> np.ndarray:
 
 def set_offset(obj, offset) -> None:
     obj[OFFSET_KEY] = [float(x) for x in np.asarray(offset, dtype=np.float64).reshape(3)]
+
+
+def scene_origin(scene, cloud: PointCloud) -> tuple[np.ndarray, str]:
+    """``(offset, note)`` for a cloud imported into ``scene``: the scene's shared origin -- the offset of
+    the first TowerSkel cloud imported, while a TowerSkel object still uses it -- so that clouds of one
+    site keep their true relative positions (two towers 60 m apart stand 60 m apart), each still at its
+    real coordinates (global = local + offset, float64).  A cloud farther than
+    :data:`SHARE_ORIGIN_WITHIN` from it keeps its own origin (float32 would lose its millimetres), and
+    ``note`` says so; the first cloud of a scene makes its own offset the scene's origin."""
+    own = np.asarray(cloud.offset, dtype=np.float64)
+    origin = scene.get(ORIGIN_KEY)
+    try:
+        origin = np.array([float(v) for v in origin], dtype=np.float64) if origin is not None else None
+        if origin is not None and (origin.shape != (3,) or not np.all(np.isfinite(origin))):
+            origin = None
+    except (TypeError, ValueError):
+        origin = None
+    if origin is not None:
+        in_use = False
+        for obj in scene.objects:
+            if obj.get(KIND_KEY) in ("cloud", "lattice") and obj.get(OFFSET_KEY) is not None:
+                try:
+                    in_use = np.array_equal(get_offset(obj), origin)
+                except TowerSkelError:
+                    continue
+                if in_use:
+                    break
+        if not in_use:
+            origin = None
+    if origin is None:
+        scene[ORIGIN_KEY] = [float(v) for v in own]
+        return own, ""
+    if len(cloud.xyz):
+        lo, hi = cloud.xyz.min(axis=0) + own - origin, cloud.xyz.max(axis=0) + own - origin
+        far = float(max(np.abs(lo).max(), np.abs(hi).max()))
+    else:
+        far = float(np.abs(own - origin).max())
+    if far > SHARE_ORIGIN_WITHIN:
+        return own, (f"{far / 1000:.1f} km from the scene's origin (the first cloud's): kept at its own local "
+                     "origin, so it is drawn over the others (its exports are at its real coordinates); import "
+                     "a cloud of another site into a scene of its own")
+    return origin, ""
+
+
+def display_height(obj) -> float | None:
+    """The tower height kept on a cloud object at import (m), or None."""
+    v = obj.get("towerskel_height") if obj is not None else None
+    return float(v) if isinstance(v, (int, float)) and v > 0 else None
+
+
+def scene_display_sizes(scene, prefer=None) -> dict | None:
+    """Display sizes (``display_sizes.display_sizes``) from ``prefer`` if it is a cloud, else from the cloud
+    of the scene imported last; None without a cloud that kept its size."""
+    from .display_sizes import display_sizes
+
+    clouds = [o for o in scene.objects if is_cloud(o) and display_height(o)]
+    if prefer is not None and not is_cloud(prefer) and linked(prefer, "towerskel_cloud") in clouds:
+        prefer = linked(prefer, "towerskel_cloud")
+    obj = prefer if prefer in clouds else max(clouds, key=lambda o: o.get("towerskel_imported", 0), default=None)
+    if obj is None:
+        return None
+    spacing = obj.get("towerskel_spacing")
+    return display_sizes(display_height(obj), float(spacing) if spacing else None)
 
 
 def is_cloud(obj) -> bool:

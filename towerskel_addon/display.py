@@ -19,8 +19,10 @@
   inferred members are not drawn.
 * The panel's display settings (tube radius, node size, point size, colour
   by class, light background) reach every TowerSkel object of the scene
-  through :func:`apply_display`; the light background is a white world,
-  and turning it off puts the world colour saved before back.
+  through :func:`apply_display` (lattices drawn in front of the clouds, a raw
+  skeleton beside its clean lattice at half the sizes); the light background
+  is a white world with the Standard view transform (white renders white),
+  and turning it off puts the world colour and view settings saved before back.
 """
 
 from __future__ import annotations
@@ -36,7 +38,7 @@ CLASS_COLORS = {
     "diagonal": (0.05, 0.25, 0.9, 1.0),  # blue
     "horizontal": (0.05, 0.65, 0.1, 1.0),  # green
     "plan": (0.75, 0.1, 0.8, 1.0),  # magenta
-    "other": (0.55, 0.55, 0.55, 1.0),  # grey
+    "other": (0.0, 0.6, 0.7, 1.0),  # cyan: grey was the cloud's and the light background's own tone
 }
 NODE_COLOR = (0.02, 0.02, 0.02, 1.0)
 CLOUD_COLOR = (0.16, 0.19, 0.24, 1.0)  # dark blue-grey: the coloured tubes stand out
@@ -357,6 +359,41 @@ def modifier_value(obj, group_name: str, name: str):
 
 LIGHT = (1.0, 1.0, 1.0)
 SAVED_WORLD_KEY = "towerskel_saved_world_color"
+SAVED_VIEW_KEY = "towerskel_saved_view"
+#: the colour management that shows the world's white as white (AgX, Blender's default, maps it to 196)
+STANDARD_VIEW = {"view_transform": "Standard", "look": "None", "exposure": 0.0, "gamma": 1.0}
+
+
+def _set_standard_view(scene, light: bool) -> None:
+    """The Standard view transform while the light background is on (the previous settings kept on the
+    scene and put back when it goes off)."""
+    vs = scene.view_settings
+    if light:
+        if SAVED_VIEW_KEY not in scene:
+            scene[SAVED_VIEW_KEY] = {k: getattr(vs, k) for k in STANDARD_VIEW}
+        for k, v in STANDARD_VIEW.items():
+            try:
+                setattr(vs, k, v)
+            except (TypeError, ValueError):  # a look this Blender does not have: the transform is enough
+                pass
+    elif SAVED_VIEW_KEY in scene:
+        saved = dict(scene[SAVED_VIEW_KEY])
+        for k in STANDARD_VIEW:  # the transform first: the looks depend on it
+            if k in saved:
+                try:
+                    setattr(vs, k, saved[k])
+                except (TypeError, ValueError):
+                    pass
+        del scene[SAVED_VIEW_KEY]
+
+
+def standard_view_problem(scene) -> str | None:
+    """What stops the light background from rendering white (the view transform changed since), or None."""
+    vs = scene.view_settings
+    if vs.view_transform != "Standard" or abs(vs.exposure) > 1e-6 or abs(vs.gamma - 1.0) > 1e-6:
+        return (f"the view transform is {vs.view_transform} (exposure {vs.exposure:g}, gamma {vs.gamma:g}): "
+                "white renders grey; tick Light background again for Standard")
+    return None
 
 
 def _background_node(world):
@@ -366,7 +403,9 @@ def _background_node(world):
 
 
 def set_light_background(scene, light: bool) -> None:
-    """A white world (colour and Background node) for renders, or the colour saved before it back."""
+    """A white world (colour and Background node) and the Standard view transform for renders, so white
+    renders white under every view transform chosen before; or the colours and the view saved before back."""
+    _set_standard_view(scene, light)
     world = scene.world
     if world is None:
         if not light:
@@ -388,18 +427,41 @@ def set_light_background(scene, light: bool) -> None:
         del world[SAVED_WORLD_KEY]
 
 
+def lattice_scale(obj) -> float:
+    """The share of the scene's tube and node sizes a lattice is drawn at: a raw skeleton whose cloud also
+    has a clean lattice is drawn thinner (``display_sizes.RAW_BESIDE_CLEAN``), so the class colours read."""
+    import json
+
+    from .display_sizes import RAW_BESIDE_CLEAN
+
+    try:
+        stage = json.loads(obj.get("towerskel_params", "") or "{}").get("stage", "")
+    except (ValueError, AttributeError):
+        stage = ""
+    if stage != "raw skeleton":
+        return 1.0
+    cloud = obj.get("towerskel_cloud")
+    cloud = cloud if isinstance(cloud, bpy.types.Object) else None
+    clean = cloud.get("towerskel_clean") if cloud is not None else None
+    return RAW_BESIDE_CLEAN if isinstance(clean, bpy.types.Object) and clean.get("towerskel_kind") == "lattice" else 1.0
+
+
 def evidence_display(settings) -> tuple[bool, bool]:
     """(colour by evidence, show inferred) of the scene's TowerSkel settings."""
     return bool(getattr(settings, "color_by_evidence", False)), bool(getattr(settings, "show_inferred", True))
 
 
-def apply_display(scene) -> None:
-    """The scene's TowerSkel display settings on every TowerSkel cloud and lattice of the scene."""
+def apply_display(scene, except_points=()) -> None:
+    """The scene's TowerSkel display settings on every TowerSkel cloud and lattice of the scene (the clouds
+    in ``except_points`` keep their point size); lattices are drawn in front of the clouds, so members stay
+    visible over the points at any zoom."""
     s = scene.towerskel
     for obj in scene.objects:
         kind = obj.get("towerskel_kind")
         if kind == "lattice":
-            set_tubes(obj, s.tube_radius, s.node_radius, s.color_by_class, *evidence_display(s))
-        elif kind == "cloud":
+            k = lattice_scale(obj)
+            set_tubes(obj, k * s.tube_radius, k * s.node_radius, s.color_by_class, *evidence_display(s))
+            obj.show_in_front = True
+        elif kind == "cloud" and obj not in except_points:
             set_points(obj, s.point_radius)
     set_light_background(scene, s.light_background)

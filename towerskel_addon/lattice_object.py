@@ -211,13 +211,17 @@ def helper_count(obj) -> int:
         return int(_attr(me, "beam_helper", len(me.vertices), False, bool).sum())
 
 
+#: fingerprints that also hash the edges' member classes (a class set by hand is an edit) start so
+FINGERPRINT_V2 = "v2:"
+
+
 def mesh_fingerprint(obj, sync: bool = True) -> str:
-    """Hash of positions, edges and transform: changes with any hand edit."""
+    """Hash of positions, edges, member classes and transform: changes with any hand edit."""
     with _MeshData(obj, sync) as me:
-        return _fingerprint(me, obj)
+        return FINGERPRINT_V2 + _fingerprint(me, obj, classes=True)
 
 
-def _fingerprint(me, obj) -> str:
+def _fingerprint(me, obj, classes: bool = False) -> str:
     pos = np.empty(len(me.vertices) * 3, dtype=np.float32)
     me.attributes["position"].data.foreach_get("vector", pos)
     ed = np.empty(len(me.edges) * 2, dtype=np.int32)
@@ -227,6 +231,8 @@ def _fingerprint(me, obj) -> str:
     h.update(pos.tobytes())
     h.update(ed.tobytes())
     h.update(np.float32(matrix_world64(obj)).tobytes())
+    if classes:
+        h.update(_attr(me, "member_class", len(me.edges), 0, np.int32).tobytes())
     return h.hexdigest()
 
 
@@ -235,8 +241,13 @@ def is_lattice(obj) -> bool:
 
 
 def is_edited(obj, sync: bool = True) -> bool:
-    """True when the mesh or its transform differs from what was built (``sync``: include Edit Mode changes)."""
-    return obj.get(FINGERPRINT_KEY) != mesh_fingerprint(obj, sync)
+    """True when the mesh, its member classes or its transform differ from what was built (``sync``: include
+    Edit Mode changes).  A lattice of a file made before the classes were hashed is compared without them."""
+    stored = obj.get(FINGERPRINT_KEY)
+    if isinstance(stored, str) and not stored.startswith(FINGERPRINT_V2):
+        with _MeshData(obj, sync) as me:
+            return stored != _fingerprint(me, obj)
+    return stored != mesh_fingerprint(obj, sync)
 
 
 def create_lattice_object(context, lat: Lattice, name: str, *, include_paths: bool, cloud_obj=None,

@@ -25,8 +25,18 @@ def _glob() -> str:
 
 
 def import_cloud(context, path: str, *, classes_text: str = "", display_max_points: int = 0,
-                 point_radius: float = 0.01, units: str | None = None):
-    """Read ``path`` with the core's reader and make the cloud object (active and selected)."""
+                 point_radius: float | None = None, units: str | None = None):
+    """Read ``path`` with the core's reader and make the cloud object (active and selected).
+
+    The cloud is placed at the scene's shared origin (:func:`.cloud_object.scene_origin`); with *Sizes
+    from the tower* the display sizes are chosen from it (``display_sizes``), and the scene's display
+    settings (light background, sizes) are applied.  ``point_radius`` (None: the chosen or the panel's
+    size) is the new cloud's own.  Returns ``(object, cloud, read seconds, mesh seconds, notes)``: the
+    notes are the reader's warnings and what the import has to say (the height implausible for the
+    unit, a cloud too far for the shared origin)."""
+    from ..core.units import cloud_size_warning
+    from . import display, props
+    from .display_sizes import display_sizes, measured_spacing, tower_height
     from .ops_run import cached_read
 
     classes = co.parse_classes(classes_text)
@@ -34,15 +44,37 @@ def import_cloud(context, path: str, *, classes_text: str = "", display_max_poin
     t0 = time.perf_counter()
     cloud = cached_read(path, classes, units)
     t_read = time.perf_counter() - t0
+    origin, far_note = co.scene_origin(context.scene, cloud)
+    cloud = cloud.rebased(origin)
     name = os.path.basename(path.rstrip("/\\")) or "cloud"
     stem = os.path.splitext(name)[0] if not os.path.isdir(path) else name
+    s = context.scene.towerskel
+    height = tower_height(cloud.xyz)
+    spacing = measured_spacing(cloud.xyz) if s.auto_display else None
+    if s.auto_display:
+        sizes = display_sizes(height, spacing)
+        if point_radius is not None:
+            sizes.pop("point_radius")
+        props.set_sizes(s, sizes)
     obj = co.create_cloud_object(context, cloud, stem, display_max_points=display_max_points,
-                                 point_radius=point_radius, source=path, classes=classes, units=units)
+                                 point_radius=s.point_radius if point_radius is None else point_radius,
+                                 source=path, classes=classes, units=units)
+    obj["towerskel_height"] = float(height)
+    if spacing:
+        obj["towerskel_spacing"] = float(spacing)
+    obj["towerskel_imported"] = time.time()
     for o in context.view_layer.objects:
         o.select_set(False)
     obj.select_set(True)
     context.view_layer.objects.active = obj
-    return obj, cloud, t_read, time.perf_counter() - t0 - t_read
+    display.apply_display(context.scene, except_points=[obj] if point_radius is not None else ())
+    notes = list(cloud.warnings)
+    size = cloud_size_warning(cloud)
+    if size:
+        notes.append(size)
+    if far_note:
+        notes.append(f"'{obj.name}' is {far_note}")
+    return obj, cloud, t_read, time.perf_counter() - t0 - t_read, notes
 
 
 class TOWERSKEL_OT_import_cloud(bpy.types.Operator, ImportHelper):
@@ -70,8 +102,9 @@ class TOWERSKEL_OT_import_cloud(bpy.types.Operator, ImportHelper):
 
     def invoke(self, context, event):
         s = context.scene.towerskel
-        self.classes, self.display_max_points, self.point_radius = (
-            s.import_classes, s.display_max_points, s.point_radius)
+        self.classes, self.display_max_points = s.import_classes, s.display_max_points
+        if not s.auto_display:  # with Sizes from the tower the point size is chosen from the cloud
+            self.point_radius = s.point_radius
         self.units = s.import_units
         return ImportHelper.invoke(self, context, event)
 
@@ -79,11 +112,11 @@ class TOWERSKEL_OT_import_cloud(bpy.types.Operator, ImportHelper):
         if not self.filepath:
             self.report({"ERROR"}, "no file chosen")
             return {"CANCELLED"}
-        radius = self.point_radius if self.properties.is_property_set("point_radius") else (
-            context.scene.towerskel.point_radius)  # from a script: the panel's point size
+        # unset (a script, or the file browser with Sizes from the tower): the chosen or the panel's size
+        radius = self.point_radius if self.properties.is_property_set("point_radius") else None
         units = self.units if self.properties.is_property_set("units") else context.scene.towerskel.import_units
         try:
-            obj, cloud, t_read, t_mesh = import_cloud(
+            obj, cloud, t_read, t_mesh, notes = import_cloud(
                 context, self.filepath, classes_text=self.classes,
                 display_max_points=self.display_max_points, point_radius=radius,
                 units=None if units == "FILE" else units)
@@ -98,8 +131,8 @@ class TOWERSKEL_OT_import_cloud(bpy.types.Operator, ImportHelper):
         off = cloud.offset
         self.report({"INFO"}, f"{len(cloud):,} points{extra} from {os.path.basename(self.filepath)} in "
                               f"{t_read + t_mesh:.1f} s; offset ({off[0]:.3f}, {off[1]:.3f}, {off[2]:.3f})")
-        if cloud.source_unit:
-            self.report({"WARNING"}, next(w for w in cloud.warnings if "scaled to metres" in w))
+        for note in notes:  # the reader's warnings (a unit scaled, float32 rounding...), the size, the origin
+            self.report({"WARNING"}, note)
         if cloud.dropped_nonfinite:
             self.report({"WARNING"}, f"{cloud.dropped_nonfinite} points with NaN/inf coordinates were dropped")
         return {"FINISHED"}

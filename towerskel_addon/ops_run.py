@@ -85,19 +85,42 @@ def _object_by_uid(uid: int | None):
     return next((o for o in bpy.data.objects if o.session_uid == uid), None)
 
 
+EDITED_SUFFIX = " (edited)"
+
+
 def replace_target(cloud_obj, key: str, settings, overwrite_edited: bool):
-    """``(object to refill or None, warning or "")``: the previous result when Replace is on and it is as built.
+    """``(object to refill or None, the edited lattice kept or None)``: the previous result when Replace is
+    on and it is as built.
 
     An edited lattice is never the target (unless ``overwrite_edited``): it is kept and the run makes a
-    new object, with a warning saying so."""
+    new object (:func:`keep_edited` renames and hides the kept one)."""
     if not settings.replace or cloud_obj is None:
-        return None, ""
+        return None, None
     target = co.linked(cloud_obj, key)
     if not lo.is_lattice(target):
-        return None, ""
+        return None, None
     if lo.is_edited(target) and not overwrite_edited:
-        return None, f"'{target.name}' was edited by hand: kept as it is, the new lattice is a new object"
-    return target, ""
+        return None, target
+    return target, None
+
+
+def keep_edited(old, default_name: str) -> str:
+    """Set aside a hand-edited lattice a run does not replace: named ``<name> (edited)`` when it still has the
+    run's name (the new lattice takes that name), hidden in the viewport and in renders so the new one does
+    not lie over it unseen; returns its name."""
+    if old.name == default_name or old.name.startswith(default_name + "."):
+        old.name = default_name + EDITED_SUFFIX
+    if old.name in bpy.context.view_layer.objects:
+        old.hide_set(True)
+    old.hide_render = True
+    return old.name
+
+
+def _show(obj) -> None:
+    """A lattice a run made or refilled: visible (a refilled one may have been set aside before)."""
+    if obj.name in bpy.context.view_layer.objects:
+        obj.hide_set(False)
+    obj.hide_render = False
 
 
 class TOWERSKEL_OT_run(JobOperator, bpy.types.Operator):
@@ -158,15 +181,23 @@ class TOWERSKEL_OT_run(JobOperator, bpy.types.Operator):
         if clean is not None:
             outputs.append(("towerskel_clean", clean, "clean", False, "clean lattice"))
         for key, lattice, suffix, paths, stage in outputs:
-            target, warning = replace_target(cloud_obj, key, settings, self.overwrite_edited)
-            if warning:
-                warnings.append(warning)
+            target, edited = replace_target(cloud_obj, key, settings, self.overwrite_edited)
+            name = f"{cloud_name} {suffix}"
+            kept = keep_edited(edited, name) if edited is not None else None
             obj = lo.create_lattice_object(
-                context, lattice, f"{cloud_name} {suffix}", include_paths=paths, cloud_obj=cloud_obj,
+                context, lattice, name, include_paths=paths, cloud_obj=cloud_obj,
                 params={**params, "stage": stage}, replace_obj=target, report=job.report)
+            _show(obj)
+            if kept is not None:
+                co.set_link(edited, "towerskel_superseded_by", obj)
+                warnings.append(f"'{kept}' was edited by hand: kept as it is and hidden (the eye in the Outliner "
+                                f"shows it); the new {stage} is '{obj.name}'")
             if cloud_obj is not None:
                 co.set_link(cloud_obj, key, obj)
             made.append(obj)
+        from . import display
+
+        display.apply_display(context.scene)  # in front of the clouds; a raw skeleton beside a clean one thinner
         for obj in context.view_layer.objects:
             obj.select_set(False)
         for obj in made:

@@ -69,8 +69,7 @@ class TOWERSKEL_PT_main(bpy.types.Panel):
                 box.label(text="Offset missing or damaged: real-world position unknown", icon="ERROR")
         elif lo.is_lattice(obj):
             box = layout.box()
-            state = "  (editing)" if obj.mode == "EDIT" else ("  (edited)" if lo.is_edited(obj, sync=False) else "")
-            box.label(text=f"Lattice: {obj.name}{state}", icon="MESH_DATA")
+            box.label(text=f"Lattice: {obj.name}  ({lattice_state(obj)})", icon="MESH_DATA")
             box.label(text=f"{len(obj.data.vertices)} vertices, {len(obj.data.edges)} edges")
             helpers = lo.helper_count(obj) if obj.mode != "EDIT" else 0  # (no mesh copy at every redraw)
             if helpers:
@@ -78,6 +77,11 @@ class TOWERSKEL_PT_main(bpy.types.Panel):
             src = co.linked(obj, "towerskel_cloud")
             if src is not None:
                 box.label(text=f"From cloud: {src.name}", icon="LINKED")
+            newer = co.linked(obj, "towerskel_superseded_by")
+            if newer is not None and newer != obj:
+                box.label(text=f"Kept from an earlier run; the newer run is '{newer.name}'", icon="INFO")
+            box.operator_menu_enum("towerskel.set_member_class", "member_class",
+                                   text="Set Class of Selected Edges", icon="COLOR")
 
 
 class TOWERSKEL_PT_params(bpy.types.Panel):
@@ -112,6 +116,29 @@ class TOWERSKEL_PT_params(bpy.types.Panel):
             col.label(text=s.status, icon="INFO")
 
 
+def lattice_state(obj) -> str:
+    """"editing", "edited by hand" or "as built by its run": which lattice is which."""
+    if obj.mode == "EDIT":
+        return "editing"
+    return "edited by hand" if lo.is_edited(obj, sync=False) else "as built by its run"
+
+
+_COUNTS: dict = {}  # object session id -> ((vertices, edges, fingerprint), (nodes, beams))
+
+
+def current_counts(obj) -> tuple[int, int] | None:
+    """Nodes and beams of the lattice as it is now (edits included; None in Edit Mode), read back as the
+    export reads it and cached until the mesh changes."""
+    if obj.mode == "EDIT":
+        return None
+    key = (len(obj.data.vertices), len(obj.data.edges), lo.mesh_fingerprint(obj, sync=False))
+    hit = _COUNTS.get(obj.session_uid)
+    if hit is None or hit[0] != key:
+        lat = lo.lattice_from_object(obj)
+        hit = _COUNTS[obj.session_uid] = (key, (int(lat.n_nodes), int(lat.n_edges)))
+    return hit[1]
+
+
 def shown_report(context) -> tuple[str, dict | None]:
     """``(what it is about, report)`` for the Statistics panel: the selected lattice's own run, the newest
     lattice of a selected cloud, else the scene's last run."""
@@ -122,8 +149,19 @@ def shown_report(context) -> tuple[str, dict | None]:
     if lattice is not None:
         rep = _load(lattice.get(lo.REPORT_KEY, ""))
         if rep:
-            return f"Lattice {lattice.name}", rep
+            return f"Lattice {lattice.name} ({lattice_state(lattice)})", rep
     return "Last run", _load(context.scene.towerskel.last_report)
+
+
+def shown_lattice(context):
+    """The lattice whose report the Statistics panel shows (as :func:`shown_report` picks it), or None."""
+    obj = context.active_object
+    if lo.is_lattice(obj):
+        return obj
+    if co.is_cloud(obj):
+        found = co.linked(obj, "towerskel_clean") or co.linked(obj, "towerskel_lattice")
+        return found if lo.is_lattice(found) else None
+    return None
 
 
 class TOWERSKEL_PT_display(bpy.types.Panel):
@@ -132,8 +170,11 @@ class TOWERSKEL_PT_display(bpy.types.Panel):
     bl_parent_id = "TOWERSKEL_PT_main"
 
     def draw(self, context):
+        from . import display
+
         s = context.scene.towerskel
         col = self.layout.column()
+        col.prop(s, "auto_display")
         col.prop(s, "tube_radius")
         col.prop(s, "node_radius")
         col.prop(s, "point_radius")
@@ -143,6 +184,10 @@ class TOWERSKEL_PT_display(bpy.types.Panel):
         row.prop(s, "show_inferred")
         row.operator("towerskel.select_inferred", text="", icon="RESTRICT_SELECT_OFF")
         col.prop(s, "light_background")
+        why = display.standard_view_problem(context.scene) if s.light_background else None
+        if why:
+            col.label(text=why, icon="ERROR")
+        col.operator("towerskel.frame_camera", icon="CAMERA_DATA")
 
 
 class TOWERSKEL_PT_stats(bpy.types.Panel):
@@ -157,6 +202,18 @@ class TOWERSKEL_PT_stats(bpy.types.Panel):
             layout.label(text="Run the pipeline to see statistics")
             return
         layout.label(text=about, icon="OBJECT_DATA" if about != "Last run" else "TIME")
+        lattice = shown_lattice(context) if about != "Last run" else None
+        if lattice is not None:
+            built = (lattice.get("towerskel_nodes"), lattice.get("towerskel_beams"))
+            now = current_counts(lattice)
+            if now is None:
+                layout.label(text=f"As built: {built[0]} nodes, {built[1]} beams (editing: counted in Object Mode)")
+            elif tuple(now) != built:
+                layout.label(text=f"Now: {now[0]} nodes, {now[1]} beams (as built: {built[0]}, {built[1]})",
+                             icon="GREASEPENCIL")
+            else:
+                layout.label(text=f"Now: {now[0]} nodes, {now[1]} beams (as built)")
+            layout.label(text="The tables below are its run's, as built:")
         v, f, g = rep.get("voxels", {}), rep.get("filter", {}), rep.get("graph", {})
         layout.label(text="Voxels")
         _table(layout, ["r (m)", "grid", "active", "mean/voxel", "max/voxel"],

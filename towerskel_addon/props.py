@@ -8,7 +8,9 @@ line's 0.05 to the last bit.
 
 The display settings (tube and node radius, point size, colour by class,
 light background) apply at once to every TowerSkel object of the scene
-(:func:`display.apply_display`).
+(:func:`display.apply_display`); with *Sizes from the tower* (on by default)
+the import chooses the sizes from the cloud (``display_sizes``), and a size
+typed by hand switches it off.
 """
 
 from __future__ import annotations
@@ -27,6 +29,44 @@ def _display_update(self, context):
     from . import display
 
     display.apply_display(context.scene)
+
+
+_SETTING_SIZES = [False]  # True while the add-on itself sets the sizes (not the user)
+
+
+def _size_update(self, context):
+    """A size typed by the user: it is kept (Sizes from the tower goes off), and applied."""
+    if not _SETTING_SIZES[0] and self.auto_display:
+        _SETTING_SIZES[0] = True
+        try:
+            self.auto_display = False
+        finally:
+            _SETTING_SIZES[0] = False
+    _display_update(self, context)
+
+
+def set_sizes(settings, sizes: dict) -> None:
+    """Set tube, node and point sizes (``display_sizes.display_sizes``) as the add-on's choice: Sizes
+    from the tower stays on."""
+    _SETTING_SIZES[0] = True
+    try:
+        for key in ("tube_radius", "node_radius", "point_radius"):
+            if key in sizes:
+                setattr(settings, key, float(sizes[key]))
+    finally:
+        _SETTING_SIZES[0] = False
+
+
+def _auto_update(self, context):
+    """Sizes from the tower switched back on: the sizes of the newest cloud of the scene."""
+    if _SETTING_SIZES[0] or not self.auto_display:
+        return
+    from . import cloud_object
+
+    sizes = cloud_object.scene_display_sizes(context.scene, context.active_object)
+    if sizes:
+        set_sizes(self, sizes)
+        _display_update(self, context)
 
 
 def _unit_items() -> list:
@@ -65,24 +105,31 @@ class TOWERSKEL_PG_settings(bpy.types.PropertyGroup):
         name="Point size",
         description="Radius of the cloud points in the viewport and in renders, metres (every TowerSkel cloud "
                     "of the scene, and clouds imported next)",
-        default=0.01, min=0.0001, soft_max=0.1, unit="LENGTH", precision=4, update=_display_update,
+        default=0.01, min=0.0001, soft_max=0.1, unit="LENGTH", precision=4, update=_size_update,
     )
     # --------------------------------------------------------------- display
+    auto_display: BoolProperty(
+        name="Sizes from the tower",
+        description=("Choose tube radius, node size and point size from the imported tower: tubes 1/700 of its "
+                     "height (1.4 pixels at whole-tower framing), nodes 1.8 x the tubes, points half the point "
+                     "spacing but at least 1/3500 of the height. Typing a size turns this off"),
+        default=True, update=_auto_update,
+    )
     tube_radius: FloatProperty(
         name="Tube radius",
         description=("Radius of the tubes that draw the beams, metres (display only: the mesh and the export "
-                     "are lines). Make it larger to see the lattice at whole-tower framing"),
-        default=0.015, min=0.0, soft_max=0.2, unit="LENGTH", precision=3, update=_display_update,
+                     "are lines). Chosen from the tower's height while Sizes from the tower is on"),
+        default=0.015, min=0.0, soft_max=0.2, unit="LENGTH", precision=3, update=_size_update,
     )
     node_radius: FloatProperty(
         name="Node size",
         description="Radius of the spheres drawn at the nodes, metres (display only; 0 hides them)",
-        default=0.03, min=0.0, soft_max=0.5, unit="LENGTH", precision=3, update=_display_update,
+        default=0.03, min=0.0, soft_max=0.5, unit="LENGTH", precision=3, update=_size_update,
     )
     color_by_class: BoolProperty(
         name="Colour by class",
         description=("Draw the clean lattice's members in their class colours (legs red, diagonals blue, "
-                     "horizontals green, plan magenta, other grey); off: every beam orange"),
+                     "horizontals green, plan magenta, other cyan; unclassified orange); off: every beam orange"),
         default=True, update=_display_update,
     )
     color_by_evidence: BoolProperty(
@@ -100,9 +147,11 @@ class TOWERSKEL_PG_settings(bpy.types.PropertyGroup):
     )
     light_background: BoolProperty(
         name="Light background",
-        description=("A white world for renders (and the viewport's World background), so the dark cloud and "
-                     "the coloured tubes stand out; off puts the previous world colour back"),
-        default=False, update=_display_update,
+        description=("A white world for renders (and the viewport's World background) with the Standard view "
+                     "transform, so white renders white (Blender's default AgX draws it light grey) and the "
+                     "class colours are exact; the dark cloud and the coloured tubes stand out. Off puts the "
+                     "previous world colour and view transform back"),
+        default=True, update=_display_update,
     )
     # -------------------------------------------------------------- pipeline
     resolution: FloatProperty(

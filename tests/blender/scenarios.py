@@ -814,19 +814,22 @@ def scenario_display_and_statistics(workdir: Path):
     # statistics: the selected lattice's own run, the cloud's newest, the scene's last
     bpy.context.view_layer.objects.active = first_raw
     about, rep = shown_report(bpy.context)
-    assert about == f"Lattice {first_raw.name}" and rep["params"]["threshold"] == 1, (about, rep["params"])
+    assert about == f"Lattice {first_raw.name} (as built by its run)" and rep["params"]["threshold"] == 1, (
+        about, rep["params"])
     bpy.context.view_layer.objects.active = second
     assert shown_report(bpy.context)[1]["params"]["threshold"] == 3
     bpy.context.view_layer.objects.active = cloud_obj
     about, rep = shown_report(bpy.context)
-    assert about == f"Lattice {second.name}" and rep["params"]["threshold"] == 3
+    assert about.startswith(f"Lattice {second.name} (") and rep["params"]["threshold"] == 3
     bpy.context.view_layer.objects.active = None
     assert shown_report(bpy.context)[0] == "Last run"
     # display: tube, node and point sizes on every TowerSkel object at once
     s.tube_radius, s.node_radius, s.point_radius = 0.06, 0.12, 0.02
-    for lat in lattices:
-        assert abs(display.modifier_value(lat, display.TUBES_GROUP, "Tube Radius") - 0.06) < 1e-7
-        assert abs(display.modifier_value(lat, display.TUBES_GROUP, "Node Radius") - 0.12) < 1e-7
+    for lat in lattices:  # a raw skeleton beside its cloud's clean lattice at half the sizes
+        k = display.lattice_scale(lat)
+        assert k == (0.5 if " lattice" in lat.name else 1.0), (lat.name, k)
+        assert abs(display.modifier_value(lat, display.TUBES_GROUP, "Tube Radius") - 0.06 * k) < 1e-7
+        assert abs(display.modifier_value(lat, display.TUBES_GROUP, "Node Radius") - 0.12 * k) < 1e-7
     assert abs(display.modifier_value(cloud_obj, display.POINTS_GROUP, "Radius") - 0.02) < 1e-7
     dg = bpy.context.evaluated_depsgraph_get()
 
@@ -844,14 +847,19 @@ def scenario_display_and_statistics(workdir: Path):
     s.replace = True
     bpy.ops.towerskel.run()
     assert abs(display.modifier_value(bpy.context.active_object, display.TUBES_GROUP, "Tube Radius") - 0.06) < 1e-7
-    # light background: a white world for renders, and the previous colour back
-    world = bpy.context.scene.world or bpy.data.worlds.new("World")
-    bpy.context.scene.world = world
-    world.color = (0.05, 0.05, 0.05)
-    s.light_background = True
-    assert tuple(world.color) == (1.0, 1.0, 1.0)
+    # light background (on by default: the import made the world white): off puts the colour back; a
+    # world colour and view transform chosen then come back after a white world with the Standard view
+    scene = bpy.context.scene
+    assert s.light_background and tuple(scene.world.color) == (1.0, 1.0, 1.0)
+    assert scene.view_settings.view_transform == "Standard"
     s.light_background = False
-    assert abs(world.color[0] - 0.05) < 1e-6
+    world = scene.world
+    world.color = (0.05, 0.05, 0.05)
+    scene.view_settings.view_transform = "AgX"
+    s.light_background = True
+    assert tuple(world.color) == (1.0, 1.0, 1.0) and scene.view_settings.view_transform == "Standard"
+    s.light_background = False
+    assert abs(world.color[0] - 0.05) < 1e-6 and scene.view_settings.view_transform == "AgX"
     del dg
     return {"classes": sorted(by_class)}
 
@@ -942,6 +950,12 @@ def scenario_installed_extension(workdir: Path):
     n_beams = len(lat.data.edges)
     bpy.ops.towerskel.export_dxf(filepath=str(workdir / "installed.dxf"))
     assert (workdir / "installed.dxf").stat().st_size > 1000
+    # IFC with the archive's IfcOpenShell (Blender does not ship it)
+    assert bpy.ops.towerskel.export_ifc(filepath=str(workdir / "installed.ifc"), measure=False) == {"FINISHED"}
+    ifc_mod = sys.modules[name + ".core.export.ifc"]
+    ifc_members = len(ifc_mod.read_ifc_members(workdir / "installed.ifc"))
+    ifc_from_user = Path(sys.modules["ifcopenshell"].__file__).resolve().is_relative_to(
+        Path(os.environ["BLENDER_USER_RESOURCES"]).resolve())
     # the add-on's core is the installed copy, not the repository
     core = sys.modules[name + ".core.pipeline"]
     assert Path(core.__file__).resolve().is_relative_to(Path(os.environ["BLENDER_USER_RESOURCES"]).resolve())
@@ -950,12 +964,6 @@ def scenario_installed_extension(workdir: Path):
     return {"module": mod.__name__, "where": where, "beams": n_beams, "ifc_members": ifc_members,
             "ifcopenshell_from_user_folder": ifc_from_user}
 
-    # IFC with the archive's IfcOpenShell (Blender does not ship it)
-    assert bpy.ops.towerskel.export_ifc(filepath=str(workdir / "installed.ifc"), measure=False) == {"FINISHED"}
-    ifc_mod = sys.modules[name + ".core.export.ifc"]
-    ifc_members = len(ifc_mod.read_ifc_members(workdir / "installed.ifc"))
-    ifc_from_user = Path(sys.modules["ifcopenshell"].__file__).resolve().is_relative_to(
-        Path(os.environ["BLENDER_USER_RESOURCES"]).resolve())
 
 if __name__ == "__main__":
     run_scenario_main(globals())

@@ -17,11 +17,16 @@ kinds = sorted(o.get('towerskel_kind', '') for o in bpy.data.objects)
 assert kinds.count('cloud') == 1 and kinds.count('lattice') >= 1, kinds
 lat = [o for o in bpy.data.objects if o.get('towerskel_kind') == 'lattice'][0]
 assert len(lat.data.edges) > 10 and len(lat['towerskel_offset']) == 3
-# the render's fatter tubes and points are put back: the .blend holds the sizes as built
-from towerskel.towerskel_addon.display import modifier_value as socket_value
+# the render's fatter tubes and points are put back: the .blend holds the sizes as built, chosen from the
+# tower (Sizes from the tower), and the camera the picture was framed with
+from towerskel.towerskel_addon.display import lattice_scale, modifier_value as socket_value
+from towerskel.towerskel_addon.display_sizes import display_sizes
 cloud = [o for o in bpy.data.objects if o.get('towerskel_kind') == 'cloud'][0]
-assert abs(socket_value(lat, 'TowerSkel Tubes', 'Tube Radius') - 0.015) < 1e-6
-assert abs(socket_value(cloud, 'TowerSkel Points', 'Radius') - 0.01) < 1e-6
+want = display_sizes(cloud['towerskel_height'], cloud.get('towerskel_spacing'))
+assert abs(socket_value(lat, 'TowerSkel Tubes', 'Tube Radius') - lattice_scale(lat) * want['tube_radius']) < 1e-6
+assert abs(socket_value(cloud, 'TowerSkel Points', 'Radius') - want['point_radius']) < 1e-6
+if sys.argv[2:] == ['png']:  # rendered: the scene keeps the camera (F12 renders the picture's view)
+    assert bpy.context.scene.camera is not None and bpy.context.scene.camera.name == 'TowerSkel camera'
 print('blend ok')
 """
 
@@ -38,7 +43,7 @@ def _check_outputs(out: Path, stem: str, png: bool):
     for suffix in (".blend", "_lattice.dxf", "_lattice.txt", "_report.json"):
         assert (out / f"{stem}{suffix}").stat().st_size > 500, suffix
     assert (out / f"{stem}.png").exists() == png
-    res = run_py(["-c", CHECK_BLEND, out / f"{stem}.blend"])
+    res = run_py(["-c", CHECK_BLEND, out / f"{stem}.blend"] + (["png"] if png else []))
     assert res.returncode == 0 and "blend ok" in res.stdout, res.stdout + res.stderr
 
 
