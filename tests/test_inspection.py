@@ -194,8 +194,8 @@ def test_html_has_its_images_and_tables(generated, tmp_path):
     clean, cloud, want, r = generated
     figs = write_inspection_html(r, clean, tmp_path / "r.html", cloud_xyz=cloud.xyz_at(clean.offset))
     text = (tmp_path / "r.html").read_text()
-    assert set(figs) == {"elevations", "plumb", "twist", "bow"}
-    assert text.count("src='data:image/png;base64,") == 4
+    assert set(figs) == {"elevations", "plumb", "twist", "bow", "appliances"}  # appliances: the inventory's overview
+    assert text.count("src='data:image/png;base64,") == 5
     assert all(png[:8] == b"\x89PNG\r\n\x1a\n" for png in figs.values())
     assert text.count("<table") >= 6 and "H/400" in text and "downtilt" in text
     assert "http" not in text.replace("http://lists.contesting.com", "")  # nothing loaded from elsewhere

@@ -493,7 +493,8 @@ def _from_document(doc) -> _Entities:
             key = _XData.of([_xdata(e)]).path_key(0)
             ents.add_polyline([tuple(v.dxf.location) for v in e.vertices], e.dxf.layer, key)
         else:
-            ents.ignored[_polyline_name(e.dxf.flags) if kind == "POLYLINE" else kind] += 1
+            if not e.dxf.layer.upper().startswith("APPLIANCE_"):  # the appliances' faces (.dxf_appliances)
+                ents.ignored[_polyline_name(e.dxf.flags) if kind == "POLYLINE" else kind] += 1
     ents.set_points(points, _XData.of(pinfo))
     ents.set_lines(ends, layers, _XData.of(linfo), lattrs)
     return ents

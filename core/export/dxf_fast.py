@@ -165,6 +165,7 @@ def parse_entities(body: str):
     for p in np.flatnonzero(is3d & model):
         ents.add_polyline(vertices.get(int(p), np.zeros((0, 3))), layer[p], info.path_key(p))
     other = model & ~np.isin(kind, (1, 2, 4, 5, 6)) & ~is3d  # vertices and attributes go with their owner
+    other &= ~np.char.startswith(layer.astype(str), "APPLIANCE_")  # the appliances' faces (.dxf_appliances)
     ents.ignored.update(dxf._polyline_name(int(flags[i])) if kind[i] == 3 else names[i] for i in np.flatnonzero(other))
     return ents
 

@@ -267,13 +267,15 @@ def _member_key(cls: str, a, b) -> str:
 
 def write_ifc(lattice: Lattice, path, measures=None, model=None, crs: str | None = None,
               schema: str = DEFAULT_SCHEMA, name: str = "", structural: bool = True,
-              crs_source: str = "from the point cloud") -> Path:
+              crs_source: str = "from the point cloud", appliances=None) -> Path:
     """Write ``lattice`` as an IFC file (see the module doc); returns the path.
 
     ``measures``: :class:`~towerskel.core.structural.measure.MemberMeasures` (None: class defaults);
     ``model``: the :class:`~towerskel.core.structural.model.FrameModel` of the structural view and its
     supports (None: built with the defaults); ``crs``: e.g. ``"EPSG:28992"`` (None: ``lattice.meta["crs"]``);
-    ``crs_source``: where it came from (``IfcProjectedCRS.Description``).
+    ``crs_source``: where it came from (``IfcProjectedCRS.Description``); ``appliances``:
+    :class:`~towerskel.core.inventory.record.ApplianceRecord` items written as ``IfcCommunicationsAppliance``
+    (:mod:`.ifc_appliances`).
     """
     from ..structural.measure import MemberMeasures
     from ..structural.model import build_frame_model
@@ -411,6 +413,10 @@ def write_ifc(lattice: Lattice, path, measures=None, model=None, crs: str | None
     for (cls, inferred), reps in layers.items():
         w.e("IfcPresentationLayerAssignment", Name=f"BEAMS_{_class_word(cls).upper()}" + ("_INFERRED" if inferred else ""),
             AssignedItems=reps)
+    if appliances:  # IfcCommunicationsAppliance per item (.ifc_appliances)
+        from .ifc_appliances import add_appliances
+
+        add_appliances(w, list(appliances), facility, fac_pl, body_ctx, lattice.offset)
     _joints(w, lattice, members, lengths)
     if structural and model.n_elements:
         _structural(w, model, members, fac_pl, ref_ctx, facility, profile_sets, sections, sec_of)

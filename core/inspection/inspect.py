@@ -7,7 +7,9 @@ draws it):
 ``plumb``        plumb and twist per level (:mod:`.plumb`), or why not;
 ``straightness`` bow per leg and panel (:mod:`.straightness`), or why not;
 ``members``      the member table and totals per class (:mod:`.members`);
-``antennas``     panel antennas, cylinders and dishes (:mod:`.antennas`), or why not;
+``antennas``     the appliances found, as the antenna table (:mod:`.antennas`), or why not;
+``appliances``   the appliance inventory (:mod:`towerskel.core.inventory`): records, north, counts, and the
+                 contract check when a contract is given;
 ``limits``       the standard's tolerances used, with their sources;
 ``seconds``      time per step.
 """
@@ -35,10 +37,13 @@ def _cloud_xyz(cloud, lattice: Lattice):
     return cloud.xyz_at(lattice.offset)
 
 
-def inspect_tower(lattice: Lattice, cloud=None, limits: Limits | None = None, crs: str | None = None) -> dict:
+def inspect_tower(lattice: Lattice, cloud=None, limits: Limits | None = None, crs: str | None = None,
+                  contract=None, inventory: bool = True) -> dict:
     """Measure ``lattice`` (a classified lattice, e.g. the clean one) with ``cloud`` (a PointCloud, or None).
 
-    ``crs``: the coordinate system the azimuths are read in (default: the cloud's, else the lattice's meta).
+    ``crs``: the coordinate system the azimuths are read in (default: the cloud's, else the lattice's meta);
+    ``contract``: a contract CSV (or its declarations) the appliances are checked against; ``inventory``
+    False leaves the appliances out.
     """
     limits = limits or Limits()
     seconds = {}
@@ -72,12 +77,12 @@ def inspect_tower(lattice: Lattice, cloud=None, limits: Limits | None = None, cr
 
         def axis_xy(z):
             return mid
-    antennas = find_antennas(lattice, support, base_z, axis_xy, crs, full_xyz=xyz)
-    tick("antennas")
+    appliances, antennas = find_antennas(lattice, xyz, base_z, crs, support, contract, inventory)
+    tick("appliances")
     frame = {"vertical": "+z of the cloud", "north": antennas["azimuth_from"], "crs": crs,
              "base_z_m": base_z + float(lattice.offset[2]), "legs": legs.n_legs,
              "levels": int(len(legs.levels)) if legs.ok else 0, "legs_note": legs.reason,
              "leg_tracks_joined": legs.joined, "leg_tracks_left_out": legs.left_out,
              "cloud_points": int(len(xyz)) if xyz is not None else 0, "offset": lattice.offset.tolist()}
     return {"frame": frame, "plumb": plumb, "straightness": straight, "members": members, "antennas": antennas,
-            "limits": limits.as_dict(), "seconds": seconds}
+            "appliances": appliances, "limits": limits.as_dict(), "seconds": seconds}

@@ -30,6 +30,36 @@ def inspection_figures(result: dict, lattice, cloud_xyz=None) -> dict:
         figs["twist"] = plots.twist_plot(result["plumb"], result["limits"])
     if result["straightness"].get("measured"):
         figs["bow"] = plots.bow_plot(result["straightness"])
+    figs.update(appliance_figures(result, lattice, cloud_xyz))
+    return figs
+
+
+#: at most this many evidence crops (the contract's findings first, then the least confident items)
+MAX_CROPS = 16
+
+
+def appliance_figures(result: dict, lattice, cloud_xyz=None) -> dict:
+    """The appliances' overview and the evidence crops of the contract's findings ("crop:<id>")."""
+    from ..inventory import plots as aplots
+    from ..inventory.report import records_of
+
+    sec = result.get("appliances") or {}
+    if not sec.get("measured") or not sec.get("items"):
+        return {}
+    recs = records_of(sec)
+    figs = {"appliances": aplots.overview(recs, cloud_xyz, lattice.offset)}
+    if cloud_xyz is None:
+        return figs
+    flagged = []
+    check = sec.get("contract") or {}
+    for o in (check.get("operators") or {}).values():
+        for key in ("undeclared", "out_of_band", "out_of_sector", "over_size"):
+            flagged += [x["id"] for x in o.get(key, [])]
+    flagged += [x["id"] for x in check.get("undeclared", [])]
+    by_id = {r.id: r for r in recs}
+    for ident in list(dict.fromkeys(flagged))[:MAX_CROPS]:
+        if ident in by_id:
+            figs[f"crop:{ident}"] = aplots.crop(by_id[ident], cloud_xyz, lattice.offset)
     return figs
 
 
@@ -155,6 +185,8 @@ def _members(r: dict) -> str:
 
 def _antennas(r: dict) -> str:
     a = r["antennas"]
+    if (r.get("appliances") or {}).get("measured"):
+        return ""  # the appliance inventory's table shows them (below)
     if not a.get("measured"):
         return f"<h2>Antennas</h2><div class='warn'>{_e(a.get('reason', ''))}</div>"
     if not a["items"]:
@@ -169,9 +201,70 @@ def _antennas(r: dict) -> str:
             "downtilt: boresight below the horizontal (positive down).</p>" + table(rows, cols, digits=2))
 
 
+def _appliances(r: dict, figs: dict) -> str:
+    """The inventory table, its north, and the contract check per operator with the evidence crops."""
+    a = r.get("appliances") or {}
+    if not a.get("measured"):
+        return ""
+    rows = [{"id": x["id"], "type": x["type"], "operator": x.get("operator", ""),
+             "RAD height m": x.get("rad_height_m"), "azimuth °": x.get("azimuth_deg"), "tilt °": x.get("tilt_deg"),
+             "length m": x["length_m"], "width m": x["width_m"], "depth m": x["depth_m"], "mount": x["mount"],
+             "on": x.get("mount_ref", ""), "confidence": x["confidence"], "points": x["points"]} for x in a["items"]]
+    counts = ", ".join(f"{v} {k}" for k, v in a.get("counts", {}).items()) or "none"
+    note = f" ({_e(a['north_note'])})" if a.get("north_note") else ""
+    out = ["<h2>Appliance inventory</h2>",
+           f"<p>{_e(counts)}. Azimuths clockwise from <b>{_e(a['north'])}</b>{note}; tilt: the mechanical "
+           "downtilt, the boresight below the horizontal (positive down); RAD height: the centre's height above the "
+           "base; RAD centre: a panel's middle, a dish's front face, an omni's middle.</p>"]
+    if rows:
+        out.append(table(rows, list(rows[0]), digits=2))
+    if "appliances" in figs:
+        out.append(image(figs["appliances"], "appliances overview"))
+    c = a.get("contract")
+    if c:
+        out.append(f"<h2>Contract check</h2><p class='small'>Contract {_e(c.get('contract', ''))}: "
+                   f"{c['issues']} finding(s).</p>")
+        srows = [{"operator": op, **v} for op, v in c["summary"].items()]
+        out.append(table(srows, ["operator", "declared", "conforming", "undeclared", "not_found", "out_of_band",
+                                 "out_of_sector", "over_size"], digits=0))
+        for op, o in c["operators"].items():
+            items = []
+            for key, word in (("undeclared", "installed but not declared"), ("not_found", "declared but not found"),
+                              ("out_of_band", "out of its height band"), ("out_of_sector", "out of its sector"),
+                              ("over_size", "over its maximum size")):
+                for x in o.get(key, []):
+                    items.append((word, x))
+            if not items:
+                continue
+            out.append(f"<h3>{_e(op)}</h3><ul>")
+            for word, x in items:
+                if "id" in x:
+                    v = x.get("violations")
+                    out.append(f"<li><b>{_e(word)}</b>: {_e(x['id'])} {_e(x['type'])} at {x['rad_height_m']} m"
+                               + (f", azimuth {x['azimuth_deg']}°" if x.get("azimuth_deg") is not None else "")
+                               + f", {x['points']:,} points, confidence {x['confidence']}"
+                               + (f" ({_e(v)})" if v else "") + f"; declaration {_e(x.get('declaration', ''))}</li>")
+                    if f"crop:{x['id']}" in figs:
+                        out.append(image(figs[f"crop:{x['id']}"], f"evidence {x['id']}"))
+                else:
+                    out.append(f"<li><b>{_e(word)}</b>: a {_e(x['type'])} of declaration {_e(x['declaration'])} "
+                               f"(band {x['height_m']}, sector {x['sector_deg']})</li>")
+            out.append("</ul>")
+        if c.get("undeclared"):
+            out.append("<h3>Nobody's</h3><ul>")
+            for x in c["undeclared"]:
+                out.append(f"<li><b>installed, declared by no operator</b>: {_e(x['id'])} {_e(x['type'])} at "
+                           f"{x['rad_height_m']} m, {x['points']:,} points</li>")
+                if f"crop:{x['id']}" in figs:
+                    out.append(image(figs[f"crop:{x['id']}"], f"evidence {x['id']}"))
+            out.append("</ul>")
+    return "\n".join(out)
+
+
 def inspection_html(result: dict, figures: dict, title: str = "Tower inspection") -> str:
     parts = [_summary(result), _frame(result), "<h2>Elevations</h2>" + image(figures["elevations"], "elevations"),
-             _plumb(result, figures), _straightness(result, figures), _members(result), _antennas(result)]
+             _plumb(result, figures), _straightness(result, figures), _members(result), _antennas(result),
+             _appliances(result, figures)]
     return page(title, parts)
 
 

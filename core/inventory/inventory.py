@@ -33,11 +33,12 @@ def _confidence(f) -> float:
 
 
 def take_inventory(lattice, xyz_local: np.ndarray, crs: str | None = None, widths=None, noise: float | None = None,
-                   north=None) -> dict:
+                   north=None, base_z: float | None = None) -> dict:
     """The inventory of ``lattice``'s tower from its cloud ``xyz_local`` (the lattice's local frame).
 
     ``crs``: the cloud's coordinate system (azimuths from true north when pyproj can take it there);
-    ``north``: a :class:`~.north.North` to use instead (None: :func:`~.north.north_of` the CRS at the tower).
+    ``north``: a :class:`~.north.North` to use instead (None: :func:`~.north.north_of` the CRS at the tower);
+    ``base_z``: the tower's base (local z) the RAD heights are measured from (None: the foot of its legs).
 
     Returns ``dict(records=[ApplianceRecord], north=..., north_note=..., north_offset_deg=..., base_z=...,
     noise_m=..., seconds=..., candidates=...)``.
@@ -47,7 +48,8 @@ def take_inventory(lattice, xyz_local: np.ndarray, crs: str | None = None, width
     from .north import north_of
 
     res = detect(xyz_local, lattice, widths=widths, noise=noise)
-    base_z = float(res.get("base_z", lattice.nodes[:, 2].min() if lattice.n_nodes else 0.0))
+    if base_z is None:
+        base_z = float(res.get("base_z", lattice.nodes[:, 2].min() if lattice.n_nodes else 0.0))
     if north is None:
         c = res["body"].centre_at(base_z)
         c = (np.zeros(2) if c is None else c) + lattice.offset[:2]
