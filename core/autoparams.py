@@ -113,10 +113,21 @@ def _total(xyz) -> int:
     return xyz.n_total if isinstance(xyz, PointCloud) else len(xyz)
 
 
-def measure_spacing(xyz: np.ndarray, sample: int = SAMPLE, queries: int = 20_000) -> float:
-    """Median nearest-neighbour distance of the full cloud (estimated on a subset)."""
+def _subset_tree(xyz, sample: int, trees: dict | None):
+    """The even subset of at most ``sample`` points and its KD-tree, built once per size when ``trees``
+    (a dict the caller keeps for one cloud) is given: the spacing and the members measure the same subset."""
+    if trees is not None and sample in trees:
+        return trees[sample]
     sub = _subset(xyz, sample)
-    tree = cKDTree(sub)
+    out = (sub, cKDTree(sub))
+    if trees is not None:
+        trees[sample] = out
+    return out
+
+
+def measure_spacing(xyz: np.ndarray, sample: int = SAMPLE, queries: int = 20_000, trees: dict | None = None) -> float:
+    """Median nearest-neighbour distance of the full cloud (estimated on a subset)."""
+    sub, tree = _subset_tree(xyz, sample, trees)
     q = sub[:: max(1, len(sub) // queries)]
     d, _ = tree.query(q, k=2)
     s = float(np.median(d[:, 1]))
@@ -125,10 +136,9 @@ def measure_spacing(xyz: np.ndarray, sample: int = SAMPLE, queries: int = 20_000
 
 
 def measure_thickness(xyz: np.ndarray, sample: int = SAMPLE, queries: int = 3000,
-                      radius: float = NEIGHBOURHOOD) -> dict:
+                      radius: float = NEIGHBOURHOOD, trees: dict | None = None) -> dict:
     """Width of line-like neighbourhoods (members) and the smallest spread (noise), metres."""
-    sub = _subset(xyz, sample)
-    tree = cKDTree(sub)
+    sub, tree = _subset_tree(xyz, sample, trees)
     q = sub[:: max(1, len(sub) // queries)]
     nb = tree.query_ball_point(q, radius, workers=-1)
     counts = np.array([len(v) for v in nb])
@@ -216,12 +226,12 @@ def sample_sizes() -> tuple[int, ...]:
     return (SAMPLE,) + tuple(_members_sample(r) for r in RADII)
 
 
-def measure_members(xyz: np.ndarray) -> dict:
+def measure_members(xyz: np.ndarray, trees: dict | None = None) -> dict:
     """:func:`measure_thickness` at the smallest neighbourhood radius (of ``RADII``) at which the cloud
     shows line-like neighbourhoods: a blurred cloud needs a larger one to see its members as lines."""
     th = {}
     for radius in RADII:
-        th = measure_thickness(xyz, sample=_members_sample(radius), radius=radius)
+        th = measure_thickness(xyz, sample=_members_sample(radius), radius=radius, trees=trees)
         th["radius"] = radius
         if th["line_like"] >= max(10, LINE_LIKE_SHARE * th.get("neighbourhoods", 0)):
             return th
@@ -368,8 +378,9 @@ def _choose(cloud, resolution, threshold, grid_at=None) -> AutoParams:
     lo, hi = min_max(pts)
     if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
         raise TowerSkelError("the cloud has NaN or infinite coordinates", path=src)
-    spacing = measure_spacing(xyz)
-    th = measure_members(xyz)
+    trees = {}  # the subsets' KD-trees, each built once (the spacing's is the first radius's)
+    spacing = measure_spacing(xyz, trees=trees)
+    th = measure_members(xyz, trees=trees)
     T, noise = th["thickness"], th["noise"]
     meas = {"points": int(n_points), "spacing": round(spacing, 5), "thickness": round(T, 4) if np.isfinite(T) else None,
             "noise": round(noise, 4) if np.isfinite(noise) else None, "line_like_neighbourhoods": th["line_like"],
