@@ -234,11 +234,16 @@ class TOWERSKEL_OT_auto_params(bpy.types.Operator):
             settings.status = f"Choose Parameters: not done: {msg}"
             self.report({"ERROR"}, msg)
             return {"CANCELLED"}
+        from ..core.units import cloud_size_warning
+
         r, t, reason = auto.resolution, auto.threshold, auto.reason
         settings.resolution, settings.threshold = float(r), int(t)
         settings.min_part = float(auto.min_part_extent)  # the noise removal the automatic choice recommends
-        settings.status = f"Choose Parameters: resolution {r:g} m, threshold {t}"
+        size = cloud_size_warning(cloud)  # a tower implausible for its unit: the core's rule, as the CLI says it
+        settings.status = f"Choose Parameters: resolution {r:g} m, threshold {t}" + (f"; check: {size}" if size else "")
         self.report({"INFO"}, f"resolution {r:g} m, threshold {t}: {reason}")
+        if size:
+            self.report({"WARNING"}, size)
         return {"FINISHED"}
 
 

@@ -394,6 +394,8 @@ def scenario_units_and_sizes(workdir: Path):
     # Choose Parameters on the cloud read as metres says it too (the same rule, the same words)
     bpy.context.view_layer.objects.active = bpy.data.objects["feet"]
     size_note = cloud_size_warning(cloud_m)
+    assert bpy.ops.towerskel.auto_params() == {"FINISHED"}
+    auto_status = s.status
     # typed by hand: kept, Sizes from the tower goes off; back on: the active cloud's sizes again
     s.tube_radius = 0.2
     typed_off = not s.auto_display
@@ -403,7 +405,8 @@ def scenario_units_and_sizes(workdir: Path):
     back = s.tube_radius
     return {"notes_as_metres": notes_m, "notes_in_feet": notes_ft, "size_note": size_note,
             "tube_as_metres": tube_as_metres, "tube_in_feet": tube_in_feet, "typed_off": typed_off,
-            "kept_typed": kept_typed, "back": back, "height_m": bpy.data.objects["metres"]["towerskel_height"]}
+            "kept_typed": kept_typed, "back": back, "height_m": bpy.data.objects["metres"]["towerskel_height"],
+            "auto_status": auto_status}
 
 
 if __name__ == "__main__":

@@ -71,5 +71,6 @@ def test_units_warning_and_sizes_from_the_tower(tmp_path):
     said = [n for n in info["notes_as_metres"] if "m tall" in n]
     assert len(said) == 1 and "(ft: " in said[0] and said[0] == info["size_note"]
     assert not [n for n in info["notes_in_feet"] if "m tall" in n]
+    assert info["size_note"] in info["auto_status"]  # Choose Parameters says it too
     assert info["tube_as_metres"] > 3 * info["tube_in_feet"]  # the giant's tubes, then the tower's
     assert info["typed_off"] and info["kept_typed"] and abs(info["back"] - info["height_m"] / 700) < 1e-6
