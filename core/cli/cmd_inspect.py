@@ -19,8 +19,20 @@ support, antennas; without it plumb and twist come from the lattice's nodes).
 
 Writes <name>_inspection.html (one self-contained file: summary, elevation
 views of the lattice over the cloud, plumb plot with the H/400 envelope,
-twist plot, bow per leg panel, member table, antenna table) and
-<name>_inspection.json with the same numbers.
+twist plot, bow per leg panel, member table, the appliance inventory and,
+with --contract, its check) and <name>_inspection.json with the same
+numbers; with the cloud also the appliance inventory: <name>_appliances.csv
+(one row per appliance), .json (the same and the contract check) and .dxf
+(a layer per type).
+
+Appliances: panel antennas, remote radio units, microwave dishes and omni
+antennas found in the points no structural member explains, each with its
+RAD centre and height, size, azimuth (from true north when the cloud's CRS
+is known and pyproj installed: grid north turned by the meridian
+convergence; else grid north or the cloud's +y axis, said so), mechanical
+tilt, mount and a confidence.  --contract CSV lists per operator what is
+installed but not declared, declared but not found, out of its height band
+or sector, or over its size.
 
 Plumb: each level's centre (the mean of its legs) against the base centre's
 vertical (the cloud's z axis), limit height/400 (TIA-222); twist of each
@@ -32,6 +44,7 @@ examples:
   towerskel inspect tower.ply                           cloud: pipeline, clean lattice, report
   towerskel inspect out/tower_clean.txt --cloud tower.ply -o report
   towerskel inspect tower.ply --plumb-ratio 250         an older H/250 tolerance
+  towerskel inspect tower.ply --contract leases.csv     the appliances against the operators' contracts
 """
 
 
@@ -49,6 +62,13 @@ def add_arguments(parser) -> None:
                    help="twist limit per 10 ft (3.048 m) between two levels (default 0.5)")
     g.add_argument("--twist-total", metavar="DEG", type=arguments.number, default=5.0,
                    help="twist limit over the height (default 5)")
+    a = parser.add_argument_group("appliance inventory (panels, radio units, dishes, omni antennas)")
+    a.add_argument("--contract", metavar="CSV",
+                   help="check the appliances against what each operator may have (columns: operator, type, count, "
+                        "height_min_m, height_max_m, azimuth_from_deg, azimuth_to_deg, max_length_m, max_width_m, "
+                        "max_depth_m, label; see docs/inspection.md)")
+    a.add_argument("--no-inventory", action="store_true",
+                   help="leave the appliances out (no <name>_appliances.csv/.json/.dxf)")
     parser.add_argument("--name", metavar="STEM", help="file name stem of the outputs (default: the input's)")
     arguments.add_output_arguments(parser, "<name>_towerskel")
     arguments.add_quiet_argument(parser)
@@ -85,9 +105,17 @@ def run(args) -> int:
     outdir = Path(args.outdir) if args.outdir else arguments.default_outdir(args.input)
     stem = args.name or arguments.cloud_stem(args.input)
     html_path, json_path = outdir / f"{stem}_inspection.html", outdir / f"{stem}_inspection.json"
-    protect = tuple(p for p in (args.input, args.fit_cloud) if p)
-    mine = OutputSet([html_path, json_path], force=args.force, protect=protect)
+    app_paths = {} if args.no_inventory else {k: outdir / f"{stem}_appliances.{k}" for k in ("csv", "json", "dxf")}
+    protect = tuple(p for p in (args.input, args.fit_cloud, args.contract) if p)
+    mine = OutputSet([html_path, json_path, *app_paths.values()], force=args.force, protect=protect)
     mine.check()  # before any work
+    contract = None
+    if args.contract:
+        if args.no_inventory:
+            raise ParameterError("--contract checks the appliance inventory: leave out --no-inventory")
+        from ..inventory import read_contract
+
+        contract = read_contract(args.contract)  # a bad contract is refused before any work
     t_start = time.perf_counter()
     with arguments.make_progress(args) as progress:
         if lattice_in:
@@ -112,7 +140,9 @@ def run(args) -> int:
             summary.print_clean_summary(job.clean)
         t0 = time.perf_counter()
         progress("inspect", 0.0)
-        result = inspect_tower(lattice, cloud, limits)
+        result = inspect_tower(lattice, cloud, limits, contract=contract, inventory=not args.no_inventory)
+        if contract is not None and result["appliances"].get("contract"):
+            result["appliances"]["contract"]["contract"] = str(args.contract)
         progress("inspect", 0.6)
         mine.prepare()
         try:
@@ -121,11 +151,15 @@ def run(args) -> int:
             result["seconds"]["report"] = round(time.perf_counter() - t0 - sum(result["seconds"].values()), 3)
             result["source"] = {"input": str(args.input), "cloud": str(args.fit_cloud or ("" if lattice_in else args.input))}
             write_json_report(result, json_path)
+            from ..inventory.report import write_appliance_files
+
+            written += list(write_appliance_files(result["appliances"], app_paths, result["source"],
+                                                  dxf_source=str(args.input)).values())
         finally:
-            mine.record([p for p in (html_path, json_path) if p.exists()])
+            mine.record([p for p in (html_path, json_path, *app_paths.values()) if p.exists()])
         progress("inspect", 1.0)
     _print(result)
-    for p in written + [html_path, json_path]:
+    for p in [html_path, json_path] + written:
         summary.out(f"wrote {p}")
     summary.out(f"inspection {time.perf_counter() - t0:.1f} s, done in {time.perf_counter() - t_start:.1f} s")
     return 0
@@ -155,13 +189,24 @@ def _print(r: dict) -> None:
             + (f" ({s['not_measured']} panel(s) without points along them)" if s.get("not_measured") else ""))
     else:
         summary.out(s.get("reason", ""))
-    a = r["antennas"]
+    a = r.get("appliances") or {}
     if a.get("measured"):
-        summary.out(f"antennas: {len(a['items'])} (azimuths from {a['azimuth_from']})")
+        counts = ", ".join(f"{v} {k}" for k, v in a.get("counts", {}).items()) or "none"
+        summary.out(f"appliances: {counts} (azimuths from {a['north']})")
         for it in a["items"]:
-            extra = (f", azimuth {it['azimuth_deg']:.1f}°" if it.get("azimuth_deg") is not None else "") + \
-                    (f", downtilt {it['downtilt_deg']:.1f}°" if it.get("downtilt_deg") is not None else "")
-            summary.out(f"  {it['kind']} at {it['mount_height_m']:.2f} m{extra}, {it['length_m']:.2f} x "
-                        f"{it['width_m']:.2f} x {it['depth_m']:.2f} m")
+            extra = (f", azimuth {it['azimuth_deg']:.1f}°, tilt {it['tilt_deg']:.1f}°"
+                     if it.get("azimuth_deg") is not None else "")
+            summary.out(f"  {it['id']} {it['type']} at {it['rad_height_m']:.2f} m{extra}, {it['length_m']:.2f} x "
+                        f"{it['width_m']:.2f} x {it['depth_m']:.2f} m, {it['mount']}, confidence {it['confidence']:.2f}"
+                        + (f", {it['operator']}" if it.get("operator") else ""))
+        c = a.get("contract")
+        if c:
+            summary.out(f"contract {c.get('contract', '')}: {c['issues']} finding(s)")
+            for op, o in c["summary"].items():
+                summary.out(f"  {op}: declared {o['declared']}, conforming {o['conforming']}, not declared "
+                            f"{o['undeclared']}, not found {o['not_found']}, out of band {o['out_of_band']}, out of "
+                            f"sector {o['out_of_sector']}, over size {o['over_size']}")
+            if c["undeclared"]:
+                summary.out(f"  declared by no operator: {', '.join(x['id'] for x in c['undeclared'])}")
     else:
-        summary.out(a.get("reason", ""))
+        summary.out(a.get("reason", "") or r["antennas"].get("reason", ""))

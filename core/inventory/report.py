@@ -140,3 +140,21 @@ def crop_views(xyz_local: np.ndarray, record, offset, reach: float = 0.6):
     r = 0.5 * max(record.size) + reach
     sel = np.all(np.abs(xyz_local - c) <= r, axis=1)
     return xyz_local[sel], c, r
+
+
+def write_appliance_files(section: dict, paths: dict, source: dict | None = None, dxf_source: str = "") -> dict:
+    """Write the inventory's files: ``paths`` kind -> path for ``csv``, ``json``, ``dxf`` (appliances alone).
+    Returns kind -> path written (nothing for a section that was not measured)."""
+    written = {}
+    if not section.get("measured"):
+        return written
+    recs = records_of(section)
+    if "csv" in paths:
+        written["csv"] = write_inventory_csv(recs, paths["csv"])
+    if "json" in paths:
+        written["json"] = write_inventory_json(section, paths["json"], source)
+    if "dxf" in paths:
+        from ..export.dxf_appliances import write_appliances_dxf
+
+        written["dxf"] = write_appliances_dxf(recs, paths["dxf"], source=dxf_source)
+    return written
