@@ -17,7 +17,8 @@ their bounds, the local offset and the reader's warnings.  After that:
   and members -- are the same to the last bit.
 
 Voxel keys go through a dense int32 table over the grid when the grid is small enough
-(:data:`~towerskel.core.voxels.DENSE_COUNT_MAX_VOXELS`), else through a hash table of the occupied voxels (``_KeyTable``).
+(:data:`~towerskel.core.voxels.DENSE_COUNT_MAX_VOXELS`), else through a dense table of 2 x 2 x 2 bricks
+(:data:`BRICK_TABLE_MAX` of them at most) or, beyond it, a hash table of the occupied voxels.
 """
 
 from __future__ import annotations
@@ -308,13 +309,52 @@ class _KeyTable:
         self.n += len(keys)
 
 
+#: grids beyond the dense table whose 2 x 2 x 2 bricks number at most this many find a voxel through a
+#: dense int32 table of bricks (4 bytes per 8 grid voxels) and 8 slots per occupied brick; larger
+#: ones through the hash table
+BRICK_TABLE_MAX = 40_000_000
+
+
+class _BrickTable:
+    """Voxel key -> slot through a dense table of 2 x 2 x 2 bricks (the brick's place in ``sub``) and
+    ``sub``, 8 slots per occupied brick: two look-ups a point, no probing, memory 4 bytes per 8 grid
+    voxels plus 32 bytes per occupied brick."""
+
+    def __init__(self, dims):
+        self.nx, self.ny, self.nz = (int(d) for d in dims)
+        self.by, self.bz = (self.ny + 1) // 2, (self.nz + 1) // 2
+        self.table = np.full(((self.nx + 1) // 2) * self.by * self.bz, -1, dtype=np.int32)
+        self.sub = np.full(8 * 1024, -1, dtype=np.int64)
+        self.n_bricks = 0
+
+    def places(self, lin: np.ndarray, grow: bool) -> np.ndarray:
+        """Each key's place in ``sub`` (its brick's, allocated when new if ``grow``; -1 if absent)."""
+        t, k = np.divmod(lin, self.nz)
+        i, j = np.divmod(t, self.ny)
+        brick = ((i >> 1) * self.by + (j >> 1)) * self.bz + (k >> 1)
+        at = self.table[brick].astype(np.int64)
+        if grow and (at < 0).any():
+            new = at < 0
+            fresh = np.unique(brick[new])
+            need = 8 * (self.n_bricks + len(fresh))
+            if need > len(self.sub):
+                self.sub = np.concatenate([self.sub, np.full(max(need, 2 * len(self.sub)) - len(self.sub), -1,
+                                                             dtype=np.int64)])
+            self.table[fresh] = np.arange(self.n_bricks, self.n_bricks + len(fresh), dtype=np.int32)
+            self.n_bricks += len(fresh)
+            at[new] = self.table[brick[new]]
+        return np.where(at >= 0, 8 * at + (i & 1) * 4 + (j & 1) * 2 + (k & 1), -1)
+
+
 class _Accumulator:
     """Counts and coordinate sums of the occupied voxels, grown block by block."""
 
     def __init__(self, dims, dense_table_max: int):
         nvox = int(dims[0]) * int(dims[1]) * int(dims[2])
         self.lut = np.full(nvox, -1, dtype=np.int32) if nvox <= dense_table_max else None
-        self.table = _KeyTable() if self.lut is None else None  # sparse path: key -> slot
+        bricks = ((int(dims[0]) + 1) // 2) * ((int(dims[1]) + 1) // 2) * ((int(dims[2]) + 1) // 2)
+        self.bricks = _BrickTable(dims) if self.lut is None and bricks <= BRICK_TABLE_MAX else None
+        self.table = _KeyTable() if self.lut is None and self.bricks is None else None  # key -> slot
         self.n = 0  # occupied voxels so far (slots 0..n-1, in order of first appearance)
         self.keys = np.zeros(1024, dtype=np.int64)
         self.counts = np.zeros(1024, dtype=np.int64)
@@ -345,6 +385,15 @@ class _Accumulator:
                 fresh = np.unique(lin[new])
                 self.lut[fresh] = self._grow(fresh)
                 slot[new] = self.lut[lin[new]]
+            return slot
+        if self.bricks is not None:
+            place = self.bricks.places(lin, grow=True)
+            slot = self.bricks.sub[place]
+            new = slot < 0
+            if new.any():
+                fresh = np.unique(lin[new])  # ascending: slots in order of first block, then key, as before
+                self.bricks.sub[self.bricks.places(fresh, grow=False)] = self._grow(fresh)
+                slot[new] = self.bricks.sub[place[new]]
             return slot
         slot = self.table.lookup(lin)
         new = slot < 0

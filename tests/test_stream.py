@@ -64,13 +64,17 @@ def test_scan_matches_the_whole_file_reader(tower_files, name):
 
 
 @pytest.mark.parametrize("name", FILES)
-@pytest.mark.parametrize("dense_table", [True, False])
-def test_grid_is_the_whole_clouds_grid_to_the_last_bit(tower_files, name, dense_table):
+@pytest.mark.parametrize("key_path", ["dense", "bricks", "hash"])
+def test_grid_is_the_whole_clouds_grid_to_the_last_bit(tower_files, name, key_path, monkeypatch):
+    import towerskel.core.stream as stream
+
+    if key_path == "hash":
+        monkeypatch.setattr(stream, "BRICK_TABLE_MAX", 0)
     whole = read_cloud(tower_files / name)
     sc = StreamedCloud.open(tower_files / name, chunk_points=BLOCK)
     for r in (0.05, 0.12):
         g = voxelize(whole.xyz, r)
-        h = sc.voxelize(r, dense_table_max=10**12 if dense_table else 0)
+        h = sc.voxelize(r, dense_table_max=10**12 if key_path == "dense" else 0)
         assert h.dims == g.dims and np.array_equal(h.origin, g.origin)
         assert np.array_equal(h.linear, g.linear) and np.array_equal(h.counts, g.counts)
         assert np.array_equal(h.voxel_sums(), g.voxel_sums())  # bit for bit: same order of additions
@@ -79,9 +83,14 @@ def test_grid_is_the_whole_clouds_grid_to_the_last_bit(tower_files, name, dense_
         assert h.point_voxel is None and h.xyz is None  # no per-point array is held
 
 
-def test_one_centimetre_grid_on_a_small_tower_is_sparse(tower_files):
-    """A 1 cm grid of a 35 m tower has ~10^9 voxels: the stream keeps only the occupied ones (sorted
-    keys, no dense table) and gives the in-memory grid."""
+@pytest.mark.parametrize("key_path", ["bricks", "hash"])
+def test_one_centimetre_grid_on_a_small_tower_is_sparse(tower_files, key_path, monkeypatch):
+    """A 1 cm grid of a 35 m tower has ~10^9 voxels: the stream keeps only the occupied ones (a table of
+    2 x 2 x 2 bricks or a hash table, no dense table of voxels) and gives the in-memory grid."""
+    import towerskel.core.stream as stream
+
+    if key_path == "hash":
+        monkeypatch.setattr(stream, "BRICK_TABLE_MAX", 0)
     whole = read_cloud(tower_files / "t.ply")
     sc = StreamedCloud.open(tower_files / "t.ply", chunk_points=BLOCK)
     h = sc.voxelize(0.01)
