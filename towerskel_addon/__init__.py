@@ -36,6 +36,7 @@ SUBMODULES = [
     "survey_props", "survey_ops", "survey_panel",  # survey: control points, bar, residuals, level of detail
     "ops_bim",  # IFC and finite-element export of the edited lattice (File > Export, panel "BIM and FE")
     "inspect_panel",  # inspection: plumb, twist, leg bow, members, antennas, the report (panel "Inspection")
+    "appliances",  # the appliance inventory as editable objects, exported with the lattice (panel "Appliances")
     "compare_ops",  # change between two surveys, coloured on the lattice (panel "Compare Surveys")
     "ops_evidence",  # measured vs inferred members: select them (panel Display: colour by evidence, show inferred)
 ]

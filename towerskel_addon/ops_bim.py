@@ -96,6 +96,10 @@ def export_bim(context, obj, outputs: dict, options, measure: bool = True):
     cloud, crs, note = _cloud_and_crs(context, obj, measure)
     try:
         written, summary = write_bim_outputs(lat, outputs, cloud=cloud, crs=crs, options=options, title=obj.name)
+        if "ifc" in written:
+            from .appliances import add_to_ifc_export
+
+            add_to_ifc_export(obj, written["ifc"])  # the Appliances collection's items
     except OSError as ex:
         raise TowerSkelError(f"cannot write: {ex.strerror or ex}", ex.filename or next(iter(outputs.values()))) from None
     mech = sum(summary["mechanisms"].values())

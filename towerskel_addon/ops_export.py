@@ -46,6 +46,9 @@ def export_lattice(obj, dxf_path: str, *, text: bool = True, include_paths: bool
     written = []
     try:
         written.append(write_dxf(lat, dxf_path, include_paths=include_paths))
+        from .appliances import add_to_dxf_export
+
+        add_to_dxf_export(obj, dxf_path)  # the Appliances collection's items, a layer per type
         if text:
             header = {"blender_object": obj.name, "params": obj.get("towerskel_params", "")}
             written.append(write_lattice_text(lat, txt_path, header=header, include_paths=include_paths))

@@ -162,3 +162,32 @@ def read_ifc_appliances(path) -> list:
                                   **rec)
         out.append(rec_obj)
     return out
+
+
+def add_to_ifc_file(path, records: list) -> None:
+    """Add ``records`` to an IFC file TowerSkel wrote (:func:`.ifc.write_ifc`): into its facility, in its
+    frame (the map conversion's or the site's offset); rewritten atomically."""
+    from ..atomic_write import atomic_output
+    from .ifc import _Writer, import_ifcopenshell
+
+    ios = import_ifcopenshell()
+    f = ios.open(str(path))
+    fac = (f.by_type("IfcFacility") if f.schema != "IFC4" else []) or f.by_type("IfcBuilding")
+    if not fac:
+        raise InputFileError("has no facility (IfcFacility / IfcBuilding) to hold the appliances", path)
+    facility = fac[0]
+    body_ctx = next((c for c in f.by_type("IfcGeometricRepresentationSubContext") if c.ContextIdentifier == "Body"),
+                    None)
+    if body_ctx is None:
+        raise InputFileError("has no Body representation context", path)
+    mcs = f.by_type("IfcMapConversion") if f.schema != "IFC2X3" else []
+    if mcs:
+        offset = np.array([mcs[0].Eastings or 0.0, mcs[0].Northings or 0.0, mcs[0].OrthogonalHeight or 0.0])
+    else:
+        site = f.by_type("IfcSite")[0]
+        offset = np.array(site.ObjectPlacement.RelativePlacement.Location.Coordinates, dtype=np.float64)
+    w = _Writer(ios, f.schema, f"{offset[0]:.0f},{offset[1]:.0f}")
+    w.f = f
+    add_appliances(w, list(records), facility, facility.ObjectPlacement, body_ctx, offset)
+    with atomic_output(path, "w", encoding="utf-8", newline="\n") as fh:
+        fh.write(f.to_string())

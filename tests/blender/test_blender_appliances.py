@@ -1,0 +1,17 @@
+"""The Appliances collection in real headless Blender: each scenario of appliance_scenarios.py in a fresh process."""
+
+from blender_helpers import HERE, run_scenario
+
+SCRIPT = HERE / "appliance_scenarios.py"
+
+
+def test_collection_round_trip_to_dxf_and_ifc(tmp_path):
+    info = run_scenario("collection_roundtrip", tmp_path, script=SCRIPT)
+    assert info["dxf_items"] == 4 and abs(info["panel_length"] - 1.54) < 1e-5
+    assert info.get("ifc_items") == 4 or info.get("ifc", "").startswith("skipped")
+
+
+def test_find_appliances_on_a_run(tmp_path):
+    info = run_scenario("find_on_cloud", tmp_path, script=SCRIPT, timeout=600)
+    assert info["objects"] >= 1 and info["found"] >= info["truth"] - 2, info
+    assert info["summary"].startswith("Appliances:")
