@@ -56,10 +56,17 @@ def child_env() -> dict:
 
 
 def make_cloud(cache: Path, n: int) -> Path:
-    """The default tower with ``n`` points (binary PLY, double x y z), made once."""
+    """The default tower with ``n`` points (binary PLY, double x y z), made once, in a child process:
+    a child's peak memory as ``os.wait4`` reports it is at least this process's peak when it was
+    started (Linux carries the high-water mark over fork), so this process stays small."""
     path = cache / f"scale-tower-{n}.ply"
-    if path.exists():
-        return path
+    if not path.exists():
+        subprocess.run([sys.executable, __file__, "--make-cloud", str(cache), str(n)], check=True)
+    return path
+
+
+def _make_cloud(cache: Path, n: int) -> Path:
+    path = cache / f"scale-tower-{n}.ply"
     sys.path.insert(0, str(ROOT.parent))
     from towerskel.core.synthetic.files import default_tower
 
@@ -191,7 +198,11 @@ def main(argv=None) -> int:
     ap.add_argument("--modes", nargs="+", choices=["stream", "no-stream"], default=["stream", "no-stream"],
                     help="read in blocks, whole, or both (default)")
     ap.add_argument("--plain", action="store_true", help="also time the plain method (benchmark_plain.py)")
+    ap.add_argument("--make-cloud", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.make_cloud:
+        _make_cloud(Path(args.make_cloud[0]), int(args.make_cloud[1]))
+        return 0
     global CODE
     CODE = os.path.abspath(args.code) if args.code else None
     cache = Path(args.cache)
