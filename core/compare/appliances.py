@@ -8,29 +8,45 @@ their centres, within :data:`MATCH_SIZES` times the larger's length, at
 least :data:`MATCH_MIN_M`).  A paired item keeps the earlier id; a new one
 gets the next number of its type.
 
-A pair is measured again on both clouds in one frame, the earlier item's
-axes (length, width, depth = boresight): each survey's points in its own
-item's box (grown by :data:`BOX_MARGIN_M`) give, along each axis, the two
-ends of the body (the :data:`END_QUANTILE` and ``1 -`` that quantile of the
-points' positions) and the body's principal axes.  Then
+Every earlier item is then looked for in the later cloud itself, not only
+in the later inventory (an inventory may miss an item in one survey): its
+points (in its box grown by :data:`BOX_MARGIN_M`, those of structural
+members left out) are registered onto the later cloud's points about it
+(within :data:`SEARCH_M`) by a trimmed rigid ICP (the :data:`TRIM` nearest
+pairs each round), started from where it was and, for a paired item, from
+where the later inventory found it.  The item is *found* when
+:data:`FOUND_SHARE` of its points end within the run's resolution of a later
+point, and measured when :data:`CHANGE_SHARE` do (else it is reported as not
+measured: shown in both surveys, but too different to register); its motion (a translation of its centre and a rotation) then gives
 
-* **moved**: along each axis, the two ends' shifts when they agree in sign
-  (the smaller of the two: a shift of one end only is an occlusion, a merged
-  neighbour or a different blur, not a move), as one vector; its error from
-  the quantiles' (``L sqrt(q (1 - q) / n)`` for a body of length L on n
-  points) and the alignment's;
+* **moved**: the centre's displacement;
 * **re-aimed** / **re-tilted**: the change of the boresight's azimuth /
-  tilt (the bodies' smallest principal axis; an omni has none); errors from
-  the principal axes' perturbation (``lambda_i lambda_3 / (n (lambda_i -
-  lambda_3)^2)`` per rotation) and the alignment's rotation;
+  tilt, for the antennas that radiate along one (:data:`AIMED`: panels and
+  dishes; an omni has none, and a radio unit's face says nothing of a
+  service);
 
-each beyond ``k`` of its errors, ``k = sqrt(2 ln(3 n / alpha))`` for the
-``n`` pairs tested three ways (:data:`towerskel.core.compare.members.FAMILY_ALPHA`).
-An earlier item without a pair is **removed** when the later cloud holds,
-in its box, under :data:`towerskel.core.compare.members.ABSENT_SHARE` of the
-points the earlier one does (scaled by the two clouds' density ratio);
-a later item without a pair is **added** likewise; otherwise the other
-inventory missed it and it is reported as not matched, not as a change.
+with errors from the registration's residuals (``rms / sqrt(n)`` for the
+translation, ``rms / (sqrt(n) r)`` for a rotation over a lever ``r``; ``n``
+the points, at most one per resolution cell of the body's surface), the
+alignment's, and the joints' residual scatter (how far one feature of two
+clouds of an unchanged structure lies apart; over the lever for an angle),
+scaled (as the members' are) to the robust spread of the
+registered items' changes in units of their errors (per type with
+:data:`MIN_CALIBRATE` items or more, else over all), each reported beyond
+``k`` of them, ``k = sqrt(2 ln(3 n / alpha))`` for the ``n`` items tested
+three ways.  The registration starts where the item was, where the later
+inventory found it, and shifted along its length and width
+(:data:`INIT_STEPS_M`): a body slid along its long axis fits where it was
+nearly as well as where it is.  A registration that moves the item by more
+than the resolution without finding :data:`SHARE_GAIN` more of it than where
+it was slid along its own shape (a bowl, a long box) and is taken as unmoved.  An earlier item the later
+cloud does not show is **removed** when that cloud holds, in its box, under
+:data:`towerskel.core.compare.members.ABSENT_SHARE` of the points the earlier
+one does (scaled by the clouds' density ratio); a later item no earlier one
+accounts for is looked for in the earlier cloud the same way, and **added**
+when that cloud does not show it.  An item shown by both clouds but not
+registered (its points too different) is reported as not measured, never
+as a change.
 """
 
 from __future__ import annotations
@@ -43,24 +59,47 @@ from .members import ABSENT_SHARE, FAMILY_ALPHA
 
 MATCH_SIZES = 0.75
 MATCH_MIN_M = 0.5
-BOX_MARGIN_M = 0.08
-END_QUANTILE = 0.02
+BOX_MARGIN_M = 0.05
+#: the later cloud is searched for an item within this of its box (m): the largest move registered
+SEARCH_M = 0.6
+#: the share of nearest pairs each ICP round keeps
+TRIM = 0.8
+ICP_ITERATIONS = 30
+#: an item is found in the other cloud when this share of its points end within the resolution of a point
+FOUND_SHARE = 0.6
+#: ... and its motion is measured when this share of them register
+CHANGE_SHARE = 0.85
+#: at most this many of an item's points are registered (an even subset) ...
+MAX_ICP_POINTS = 4000
+#: ... and this many in the short registrations from each start, of this many rounds
+COARSE_POINTS = 800
+COARSE_ITERATIONS = 6
+#: a start other than where the item was wins when it finds this much more of the item (a share)
+SHARE_GAIN = 0.1
+#: the starts shifted along the item's length (and by the last of them along its width), m
+INIT_STEPS_M = (-0.45, -0.3, -0.15, 0.0, 0.15, 0.3, 0.45)
+#: the errors are calibrated on this many registered items (of a type, else of all) or more
+MIN_CALIBRATE = 3
 #: the slabs of the points' height index (m)
 SLAB_M = 0.5
 #: fewest points of an item for its measurement
 MIN_POINTS = 30
 APPLIANCE_CHANGES = ("added", "removed", "moved", "re-aimed", "re-tilted")
+#: the types whose aim (azimuth, tilt) is compared: the antennas that radiate along a boresight
+AIMED = ("panel", "dish")
 
 
 def survey_appliances(lattice, cloud) -> tuple[list, str]:
-    """(the appliances of one survey as ApplianceRecords in global coordinates, how they were found)."""
-    try:  # the inventory, when the project has one
-        from ..inventory import find_appliances  # type: ignore[attr-defined]
-    except ImportError:
-        find_appliances = None
-    if find_appliances is not None:
-        return list(find_appliances(lattice, cloud)), "towerskel.core.inventory.find_appliances"
-    return _from_inspection(lattice, cloud), "towerskel.core.inspection.antennas.find_antennas"
+    """(the appliances of one survey as ApplianceRecords in global coordinates, how they were found): the
+    inventory's search (:func:`towerskel.core.inventory.inventory.take_inventory`) on the survey's cloud."""
+    if cloud is None:
+        return [], "no cloud"
+    try:
+        from ..inventory.inventory import take_inventory
+    except ImportError:  # an inventory-less checkout: the inspection's antenna finder
+        return _from_inspection(lattice, cloud), "towerskel.core.inspection.antennas.find_antennas"
+    inv = take_inventory(lattice, cloud.xyz_at(lattice.offset), crs=cloud.crs)
+    return list(inv["records"]), f"towerskel.core.inventory (azimuths from {inv['north']})"
 
 
 def _from_inspection(lattice, cloud) -> list:
@@ -144,61 +183,149 @@ class SlabIndex:
 
 class Frame:
     """One survey's points (local to the comparison's offset, in the survey's own frame) and how the earlier
-    frame maps into it (``to_own`` points, ``rot`` directions)."""
+    frame maps into it (``to_own`` points, ``rot`` directions) and back (``to_earlier``)."""
 
-    def __init__(self, xyz: np.ndarray, to_own=None, rot=None):
+    def __init__(self, xyz: np.ndarray, to_own=None, rot=None, to_earlier=None):
         self.xyz = xyz
-        self.to_own = to_own or (lambda p: np.asarray(p, dtype=np.float64).reshape(-1, 3))
+        ident = lambda p: np.asarray(p, dtype=np.float64).reshape(-1, 3)  # noqa: E731
+        self.to_own = to_own or ident
+        self.to_earlier = to_earlier or ident
         self.rot = np.eye(3) if rot is None else np.asarray(rot, dtype=np.float64)
         self.index = SlabIndex(xyz)
 
-
-def _box_points(fr: Frame, rec, axes: np.ndarray, offset, origin=None) -> np.ndarray:
-    """The points of ``fr`` in the record's box (earlier frame) grown by the margin, projected on ``axes``
-    (earlier frame), relative to ``origin`` (local, earlier frame; default the record's centre)."""
-    c = fr.to_own(np.asarray(rec.centre) - offset)[0]
-    own_axes = rec.axes() @ fr.rot.T
-    half = 0.5 * np.array(rec.size) + BOX_MARGIN_M
-    r = float(np.linalg.norm(half))
-    p = fr.xyz[fr.index.near(c[2], r)]
-    p = p[np.all(np.abs(p[:, :2] - c[:2]) <= r, axis=1)]
-    p = p[np.all(np.abs((p - c) @ own_axes.T) <= half, axis=1)]
-    o = c if origin is None else fr.to_own(origin)[0]
-    return (p - o) @ (axes @ fr.rot.T).T
+    def box(self, centre: np.ndarray, axes: np.ndarray, half: np.ndarray) -> np.ndarray:
+        """The points (earlier frame, local) in the box of ``centre`` (earlier frame, local), ``axes`` (rows,
+        earlier frame) and half sizes ``half``."""
+        c = self.to_own(centre)[0]
+        own_axes = axes @ self.rot.T
+        r = float(np.linalg.norm(half))
+        p = self.xyz[self.index.near(c[2], r)]
+        p = p[np.all(np.abs(p[:, :2] - c[:2]) <= r, axis=1)]
+        p = p[np.all(np.abs((p - c) @ own_axes.T) <= half, axis=1)]
+        return self.to_earlier(p)
 
 
-def _measure(proj: np.ndarray):
-    """(lo (3,), hi (3,), sigma of an end (3,), boresight (3,) in the axes' frame, sigma of its azimuth-like
-    and tilt-like rotations (2,)) of an item's points projected on its axes; None with too few points."""
-    n = len(proj)
-    if n < MIN_POINTS:
+def _rec_box(fr: Frame, rec, offset, grow: float = 0.0) -> np.ndarray:
+    """The points of ``fr`` in the record's box (earlier frame) grown by the margin and ``grow``."""
+    return fr.box(np.asarray(rec.centre) - offset, rec.axes(), 0.5 * np.array(rec.size) + BOX_MARGIN_M + grow)
+
+
+def _rigid(src: np.ndarray, dst: np.ndarray):
+    """(R, t) of the least-squares rigid motion ``dst ~ R src + t`` (Kabsch)."""
+    cs, cd = src.mean(axis=0), dst.mean(axis=0)
+    u, _, vt = np.linalg.svd((dst - cd).T @ (src - cs))
+    d = np.sign(np.linalg.det(u @ vt)) or 1.0
+    R = (u * np.array([1.0, 1.0, d])) @ vt
+    return R, cd - R @ cs
+
+
+def icp(src: np.ndarray, dst: np.ndarray, tol: float, init=None, iterations: int | None = None):
+    """A trimmed rigid ICP of ``src`` onto ``dst`` (both about the item's centre): (R, t, rms of the kept
+    pairs, share of ``src`` within ``tol`` of a ``dst`` point, kept pairs)."""
+    from scipy.spatial import cKDTree
+
+    R, t = (np.eye(3), np.zeros(3)) if init is None else init
+    if len(dst) < MIN_POINTS or len(src) < MIN_POINTS:
+        return R, t, np.inf, 0.0, 0
+    tree = cKDTree(dst)
+    rms, kept = np.inf, 0
+    for _ in range(iterations or ICP_ITERATIONS):
+        moved = src @ R.T + t
+        d, j = tree.query(moved, workers=1)
+        lim = np.quantile(d, TRIM)
+        k = d <= lim
+        R2, t2 = _rigid(src[k], dst[j[k]])
+        step = np.linalg.norm(t2 - t) + np.linalg.norm(R2 - R)
+        R, t = R2, t2
+        rms, kept = float(np.sqrt(np.mean(d[k] ** 2))), int(k.sum())
+        if step < 1e-5:
+            break
+    d, _ = tree.query(src @ R.T + t, workers=1)
+    return R, t, rms, float(np.mean(d <= tol)), kept
+
+
+def _angle(R: np.ndarray) -> float:
+    return math.degrees(math.acos(float(np.clip((np.trace(R) - 1) / 2, -1.0, 1.0))))
+
+
+def _inits(rec, partner_shift=None) -> list:
+    """Where a registration starts: where the item was, where the other inventory found it, and shifted along
+    its length and its width (a body slid along its long axis fits where it was as well as where it is, its
+    ends aside)."""
+    ax = rec.axes()
+    out = [np.zeros(3)]
+    if partner_shift is not None:
+        out.append(np.asarray(partner_shift, dtype=np.float64))
+    for a in INIT_STEPS_M:
+        for b in (-INIT_STEPS_M[-1], 0.0, INIT_STEPS_M[-1]):
+            if a or b:
+                out.append(a * ax[0] + b * ax[1])
+    return out
+
+
+def _register(rec, fa: Frame, fb: Frame, offset, structural, tol: float, partner_shift=None) -> dict | None:
+    """``rec`` (an item of ``fa``) looked for in ``fb``: its motion, errors and how well it was found (the best
+    of short registrations from every start of :func:`_inits`, then registered to the end)."""
+    c = np.asarray(rec.centre) - offset
+    src = _rec_box(fa, rec, offset)
+    src = src[~structural(src)] if len(src) else src
+    if len(src) < MIN_POINTS:
         return None
-    q = END_QUANTILE
-    lo, hi = np.quantile(proj, q, axis=0), np.quantile(proj, 1 - q, axis=0)
-    ext = hi - lo
-    s_end = ext * math.sqrt(q * (1 - q) / n) + 1e-4
-    c = proj - proj.mean(axis=0)
-    vals, vecs = np.linalg.eigh(c.T @ c / n)
-    n3 = vecs[:, 0]  # the smallest: the depth axis (boresight)
-    if n3[2] < 0:
-        n3 = -n3
-    l3 = vals[0]
-    # rotations of the depth axis towards the width axis (azimuth-like) and the length axis (tilt-like)
-    lw, ll = vals[1], vals[2]
-    s_rot = np.sqrt(np.array([lw * l3 / (n * max(lw - l3, 1e-12) ** 2), ll * l3 / (n * max(ll - l3, 1e-12) ** 2)]))
-    return lo, hi, s_end, n3, s_rot
+    src = src[:: max(1, -(-len(src) // MAX_ICP_POINTS))] - c
+    dst = _rec_box(fb, rec, offset, grow=SEARCH_M)
+    dst = dst[~structural(dst)] if len(dst) else dst
+    dst = dst - c
+    coarse = src[:: max(1, len(src) // COARSE_POINTS)]
+    tried = []
+    for t0 in _inits(rec, partner_shift):
+        R, t, rms, share, _ = icp(coarse, dst, tol, (np.eye(3), t0), iterations=COARSE_ITERATIONS)
+        tried.append((share, -rms, R, t))
+    # another start wins only when it finds clearly more of the item (a bowl or a box also fits slid a little)
+    best = max(tried, key=lambda x: (round(x[0], 2), x[1]))
+    share, _, R, t = best if best[0] >= tried[0][0] + SHARE_GAIN else tried[0]
+    R, t, rms, share, kept = icp(src, dst, tol, (R, t))
+    from scipy.spatial import cKDTree
+
+    d0, _ = cKDTree(dst).query(src, workers=1) if len(dst) else (np.full(len(src), np.inf), None)
+    still = float(np.mean(d0 <= tol))  # the share found where it was, unmoved
+    ambiguous = np.linalg.norm(t) > tol and share < still + SHARE_GAIN
+    if ambiguous:  # it fits where it was about as well: a slide along its own shape, not a move
+        R, t = np.eye(3), np.zeros(3)
+        share = still
+    return {"R": R, "t": t, "rms": rms, "share": share, "kept": kept, "src": src, "unmoved_share": still,
+            "ambiguous": bool(ambiguous)}
 
 
-def _consistent(dlo: np.ndarray, dhi: np.ndarray) -> np.ndarray:
-    """Per axis: the shift of both ends when they agree in sign (the smaller), else 0."""
-    same = np.sign(dlo) == np.sign(dhi)
-    return np.where(same, np.sign(dlo) * np.minimum(np.abs(dlo), np.abs(dhi)), 0.0)
+def _surface(rec) -> float:
+    """The outer surface of an item's body (m^2): what its points sample."""
+    L, W, D = rec.size
+    if rec.type == "omni":
+        return math.pi * max(W, D) * L
+    if rec.type == "dish":
+        return 2 * math.pi * (0.5 * L) ** 2
+    return 2 * (L * W + L * D + W * D)
 
 
-def _angles(v: np.ndarray) -> tuple[float, float]:
-    from ..inventory.record import azimuth_of, tilt_of
-
-    return azimuth_of(v), tilt_of(v)
+def _errors(reg: dict, rec, rot_sigma: float, align_sigma: float, res: float,
+            repeat: float = 0.0) -> tuple[np.ndarray, float, float]:
+    """(translation error per axis (3,), azimuth error, tilt error (degrees)) of a registration: the residual
+    over the independent measurements -- the points, at most one per resolution cell of the body's surface
+    (neighbouring points share their errors: blur, blobs, a missing patch) -- with the alignment's error and
+    ``repeat``, how far one feature of the two clouds lies apart on an unchanged structure (the joints'
+    residual scatter per axis), over the item's levers for the angles."""
+    n = max(min(reg["kept"], _surface(rec) / max(res, 1e-3) ** 2), 1.0)
+    s_pt = reg["rms"] / math.sqrt(3.0)
+    st = np.full(3, s_pt / math.sqrt(n))
+    st = np.sqrt(st ** 2 + align_sigma ** 2 + repeat ** 2)
+    src = reg["src"] - reg["src"].mean(axis=0)
+    ax = rec.axes()
+    # levers: about the vertical (azimuth) the horizontal spread; about the width axis (tilt) the spread across it
+    lev_az = math.sqrt(max(np.mean(src[:, 0] ** 2 + src[:, 1] ** 2), 1e-6))
+    q = src - np.outer(src @ ax[1], ax[1])
+    lev_t = math.sqrt(max(np.mean((q * q).sum(axis=1)), 1e-6))
+    s_az = math.degrees(math.sqrt((s_pt / (math.sqrt(n) * lev_az)) ** 2 + rot_sigma ** 2 + (repeat / lev_az) ** 2))
+    s_t = math.degrees(math.sqrt((s_pt / (math.sqrt(n) * lev_t)) ** 2 + rot_sigma ** 2 + (repeat / lev_t) ** 2))
+    return st, s_az, s_t
 
 
 def _pair(recs_a: list, recs_b: list) -> list[tuple[int, int]]:
@@ -221,112 +348,171 @@ def _pair(recs_a: list, recs_b: list) -> list[tuple[int, int]]:
 
 
 def compare_appliances(recs_a: list, recs_b: list, fa: Frame, fb: Frame, offset, align,
-                       density_ratio: float = 1.0, alpha: float = FAMILY_ALPHA) -> dict:
+                       density_ratio: float = 1.0, alpha: float = FAMILY_ALPHA, structural=None,
+                       tol: float = 0.05) -> dict:
     """The appliance changes (see the module doc). ``recs_b`` already in the earlier frame; ``fa`` / ``fb``: both
-    clouds (local to ``offset``, each in its own frame, :class:`Frame`); ``density_ratio``: later points per
-    earlier point on an unchanged member."""
-    from ..inventory.record import TYPE_LETTER
+    clouds (:class:`Frame`); ``density_ratio``: later points per earlier point on an unchanged member;
+    ``structural(points)``: which points (earlier frame, local) a structural member explains; ``tol``: the
+    distance within which a registered point is found (the run's resolution)."""
+    from ..inventory.record import TYPE_LETTER, azimuth_of, tilt_of
 
     offset = np.asarray(offset, dtype=np.float64)
-    pairs = _pair(recs_a, recs_b)
-    k = math.sqrt(2.0 * math.log(max(3 * len(pairs), 1) / alpha))
-    rot_sigma = 0.0
-    if align.cov is not None:
-        rot_sigma = float(np.sqrt(np.mean(np.diag(align.cov)[3:6])))
-    rows = []
-    ids_b = {}
+    structural = structural or (lambda p: np.zeros(len(p), dtype=bool))
+    pairs = dict(_pair(recs_a, recs_b))
+    rot_sigma = float(np.sqrt(np.mean(np.diag(align.cov)[3:6]))) if align.cov is not None else 0.0
+    repeat = float(align.sigma0) if np.isfinite(align.sigma0) else 0.0
     used = {}
     for r in recs_a:
         L = TYPE_LETTER[r.type]
         if r.id and r.id[0] == L and r.id[1:].isdigit():
             used[L] = max(used.get(L, 0), int(r.id[1:]))
-    for i, j in pairs:
-        a, b = recs_a[i], recs_b[j]
-        ids_b[j] = a.id
-        axes = a.axes()
-        origin = np.asarray(a.centre) - offset
-        ma = _measure(_box_points(fa, a, axes, offset, origin))
-        mb = _measure(_box_points(fb, b, axes, offset, origin))
-        row = _row(a, b, a.id)
-        if ma is None or mb is None:
-            row.update({"state": "not measured", "note": "too few points in one survey's box"})
+    measured, rows, ids_b, accounted = [], [], {}, set()
+
+    def measure_one(rec, src_fr, dst_fr, partner, sign, ident, a_rec, b_rec):
+        c = np.asarray(rec.centre) - offset
+        shift = None if partner is None else np.asarray(partner.centre) - np.asarray(rec.centre)
+        reg = _register(rec, src_fr, dst_fr, offset, structural, tol, shift)
+        row = _row(a_rec, b_rec, ident)
+        if reg is None or reg["share"] < FOUND_SHARE:
+            return row, reg, None
+        if reg["share"] < CHANGE_SHARE:  # shown, but only part of it registers: its motion is not measured
+            row.update({"state": "not measured", "found_share": reg["share"],
+                        "note": f"{100 * reg['share']:.0f} % of its points register onto the other survey's: "
+                                "too few to measure its motion"})
+            return row, reg, "partial"
+        R, t = reg["R"], reg["t"]
+        if sign < 0:  # registered later -> earlier: the change is the inverse motion
+            R, t = R.T, -R.T @ t
+        move = t  # the centre's displacement (the registration runs about the centre)
+        s_al = math.sqrt(np.diag(align.sigma_at(c[None])[0]).mean())
+        st, s_az, s_t = _errors(reg, rec, rot_sigma, s_al, tol, repeat)
+        out = {"state": "measured", "move_vector": move.tolist(), "move_m": float(np.linalg.norm(move)),
+               "move_sigma_m": float(np.linalg.norm(st) / math.sqrt(3)), "found_share": reg["share"],
+               "registration_rms_m": reg["rms"], "rotation_deg": _angle(R)}
+        ax = rec.axes()
+        out.update({"move_along_length_m": float(move @ ax[0]), "move_along_width_m": float(move @ ax[1]),
+                    "move_along_depth_m": float(move @ ax[2])})
+        z = {"move": float(np.linalg.norm(move / st))}
+        if reg["ambiguous"]:
+            out["note"] = ("its registration slid along its own shape without finding more of it: taken as "
+                           "unmoved")
+        if rec.boresight is not None and rec.type in AIMED:
+            b0 = np.asarray(rec.boresight)
+            b1 = R @ b0
+            daz = (azimuth_of(b1) - azimuth_of(b0) + 180.0) % 360.0 - 180.0
+            dt = tilt_of(b1) - tilt_of(b0)
+            out.update({"azimuth_earlier_deg": azimuth_of(b0), "azimuth_later_deg": azimuth_of(b1),
+                        "azimuth_change_deg": daz, "azimuth_sigma_deg": s_az, "tilt_earlier_deg": tilt_of(b0),
+                        "tilt_later_deg": tilt_of(b1), "tilt_change_deg": dt, "tilt_sigma_deg": s_t})
+            z.update({"azimuth": abs(daz) / s_az, "tilt": abs(dt) / s_t})
+        row.update(out)
+        return row, reg, z
+
+    for i, a in enumerate(recs_a):
+        j = pairs.get(i)
+        b = recs_b[j] if j is not None else None
+        row, reg, z = measure_one(a, fa, fb, b, +1, a.id, a, b)
+        if z == "partial":
+            if j is not None:
+                ids_b[j] = a.id
+                accounted.add(j)
             rows.append(row)
             continue
-        lo_a, hi_a, se_a, n_a, sr_a = ma
-        lo_b, hi_b, se_b, n_b, sr_b = mb
-        move = _consistent(lo_b - lo_a, hi_b - hi_a)
-        c_a = np.asarray(a.centre) - offset
-        s_al = np.sqrt(np.diag(align.sigma_at(c_a[None])[0]).mean())
-        s_move = np.sqrt(se_a ** 2 + se_b ** 2 + s_al ** 2)
-        mv = move @ axes
-        z_move = float(np.linalg.norm(move / s_move))
-        row.update({"state": "measured", "move_m": float(np.linalg.norm(move)),
-                    "move_vector": mv.tolist(), "move_sigma_m": float(np.linalg.norm(s_move) / math.sqrt(3)),
-                    "move_along_length_m": float(move[0]), "move_along_width_m": float(move[1]),
-                    "move_along_depth_m": float(move[2])})
-        changes = []
-        if z_move > k:
-            changes.append("moved")
-        if a.boresight is not None:
-            ga, gb = n_a @ axes, n_b @ axes
-            if ga @ np.asarray(a.boresight) < 0:
-                ga = -ga
-            if gb @ np.asarray(a.boresight) < 0:
-                gb = -gb
-            az_a, t_a = _angles(ga)
-            az_b, t_b = _angles(gb)
-            daz = (az_b - az_a + 180.0) % 360.0 - 180.0
-            dt = t_b - t_a
-            s_az = math.degrees(math.sqrt(sr_a[0] ** 2 + sr_b[0] ** 2 + rot_sigma ** 2)) / max(
-                math.cos(math.radians(t_a)), 0.1)
-            s_t = math.degrees(math.sqrt(sr_a[1] ** 2 + sr_b[1] ** 2 + rot_sigma ** 2))
-            row.update({"azimuth_earlier_deg": az_a, "azimuth_later_deg": az_b, "azimuth_change_deg": daz,
-                        "azimuth_sigma_deg": s_az, "tilt_earlier_deg": t_a, "tilt_later_deg": t_b,
-                        "tilt_change_deg": dt, "tilt_sigma_deg": s_t})
-            if abs(daz) > k * s_az:
-                changes.append("re-aimed")
-            if abs(dt) > k * s_t:
-                changes.append("re-tilted")
-        row["change"] = ", ".join(changes)
-        row["threshold_sigmas"] = k
-        rows.append(row)
-    paired_a = {i for i, _ in pairs}
-    paired_b = {j for _, j in pairs}
-    for i, a in enumerate(recs_a):
-        if i in paired_a:
+        if z is not None:
+            if j is not None:
+                ids_b[j] = a.id
+                accounted.add(j)
+            measured.append((row, z))
+            moved_centre = np.asarray(a.centre) + np.asarray(row["move_vector"])
+            for jj, bb in enumerate(recs_b):  # later items where this one was found are this one
+                if jj not in accounted and bb.type == a.type and \
+                        np.linalg.norm(np.asarray(bb.centre) - moved_centre) <= 0.5 * max(a.size):
+                    accounted.add(jj)
+                    ids_b[jj] = a.id
+            rows.append(row)
             continue
-        row = _row(a, None, a.id)
-        na = len(_box_points(fa, a, a.axes(), offset))
-        nb = len(_box_points(fb, a, a.axes(), offset))
+        na = len(_rec_box(fa, a, offset))
+        nb = len(_rec_box(fb, a, offset))
         share = nb / max(na * density_ratio, 1e-9)
         row["points_share_later"] = share
         if share < ABSENT_SHARE:
             row.update({"state": "measured", "change": "removed",
                         "note": f"the later cloud holds {100 * share:.0f} % of its points in its box"})
         else:
-            row.update({"state": "not matched", "note": f"the later inventory did not find it, though the later cloud "
-                                                        f"holds {100 * share:.0f} % of its points in its box"})
+            row.update({"state": "not measured", "note": f"the later cloud holds {100 * share:.0f} % of its points "
+                                                        "in its box, but they do not register onto it"})
+        if j is not None:
+            ids_b[j] = a.id
+            accounted.add(j)
         rows.append(row)
     for j, b in enumerate(recs_b):
-        if j in paired_b:
+        if j in accounted:
             continue
         L = TYPE_LETTER[b.type]
         used[L] = used.get(L, 0) + 1
         ident = f"{L}{used[L]:02d}"
         ids_b[j] = ident
-        row = _row(None, b, ident)
-        nb = len(_box_points(fb, b, b.axes(), offset))
-        na = len(_box_points(fa, b, b.axes(), offset))
+        row, reg, z = measure_one(b, fb, fa, None, -1, ident, None, b)
+        if z == "partial":
+            rows.append(row)
+            continue
+        if z is not None:  # shown by both clouds: the earlier inventory missed it
+            row["note"] = "the earlier inventory did not find it; its points are there"
+            measured.append((row, z))
+            rows.append(row)
+            continue
+        nb = len(_rec_box(fb, b, offset))
+        na = len(_rec_box(fa, b, offset))
         share = na * density_ratio / max(nb, 1e-9)
         row["points_share_earlier"] = share
         if share < ABSENT_SHARE:
             row.update({"state": "measured", "change": "added",
                         "note": f"the earlier cloud holds {100 * share:.0f} % of its points in its box"})
         else:
-            row.update({"state": "not matched", "note": f"the earlier inventory did not find it, though the earlier "
-                                                        f"cloud holds {100 * share:.0f} % of its points in its box"})
+            row.update({"state": "not measured", "note": f"the earlier cloud holds {100 * share:.0f} % of its "
+                                                        "points in its box, but they do not register onto it"})
         rows.append(row)
-    return {"rows": rows, "k": k, "later_ids": ids_b, "pairs": len(pairs)}
+    k = math.sqrt(2.0 * math.log(max(3 * len(measured), 1) / alpha))
+    cal = _calibration(measured)
+    for row, z in measured:
+        f = cal.get(row["type"], cal["all"])
+        changes = []
+        if z["move"] > k * f["move"]:
+            changes.append("moved")
+        if "azimuth" in z and z["azimuth"] > k * f["azimuth"]:
+            changes.append("re-aimed")
+        if "tilt" in z and z["tilt"] > k * f["tilt"]:
+            changes.append("re-tilted")
+        row["change"] = ", ".join(changes)
+        row["move_sigma_m"] *= f["move"]
+        if "azimuth_sigma_deg" in row:
+            row["azimuth_sigma_deg"] *= f["azimuth"]
+            row["tilt_sigma_deg"] *= f["tilt"]
+        row["threshold_sigmas"] = k
+        row["calibration"] = f
+    return {"rows": rows, "k": k, "calibration": cal, "later_ids": ids_b, "pairs": len(pairs),
+            "registered": len(measured)}
+
+
+def _calibration(measured: list) -> dict:
+    """Per type (and ``all``): the factors ``f >= 1`` the errors are scaled by -- the median of the registered
+    items' changes in units of their errors over its value for a Gaussian (1.538 for a 3-D move, 0.674 for an
+    angle), from :data:`MIN_CALIBRATE` items or more (a type with fewer takes all types' factors)."""
+    meds = {"move": 1.5382, "azimuth": 0.6745, "tilt": 0.6745}
+
+    def factors(zs: list) -> dict:
+        out = {}
+        for q, med in meds.items():
+            v = np.array([z[q] for z in zs if q in z])
+            out[q] = float(max(1.0, np.median(v) / med)) if len(v) >= MIN_CALIBRATE else 1.0
+        return out
+
+    cal = {"all": factors([z for _, z in measured])}
+    for t in {row["type"] for row, _ in measured}:
+        zs = [z for row, z in measured if row["type"] == t]
+        if len(zs) >= MIN_CALIBRATE:
+            cal[t] = factors(zs)
+    return cal
 
 
 def _row(a, b, ident: str) -> dict:

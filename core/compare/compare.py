@@ -106,7 +106,7 @@ class Comparison:
             s = self.earlier if which == "earlier" else self.later
             xyz = s.cloud.xyz_at(self.offset)
             self._frames[which] = Frame(xyz) if which == "earlier" else \
-                Frame(xyz, self.alignment.inverse_apply, self.alignment.rotation.T)
+                Frame(xyz, self.alignment.inverse_apply, self.alignment.rotation.T, self.alignment.apply)
         return self._frames[which]
 
     def points_near(self, which: str, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -197,7 +197,8 @@ def compare_surveys(earlier, later, params: CompareParams | None = None, cloud_a
     if params.appliances:
         _stage(progress, "appliances", 0.0)
         t0 = time.perf_counter()
-        appl, records = _appliances(a, b, align, off, ea, eb, params.alpha, progress, frames, params.threads)
+        appl, records = _appliances(a, b, align, off, ea, eb, params.alpha, progress, frames, params.threads,
+                                    grid)
         seconds["appliances"] = round(time.perf_counter() - t0, 3)
     cmp = Comparison(earlier=a, later=b, alignment=align, model=model, members=mc, appliances=appl, offset=off,
                      params=params, radius=float(radius), later_edge_model=later_edge_model, seconds=seconds,
@@ -247,7 +248,7 @@ def _density_ratio(ea, eb) -> float:
 
 
 def _appliances(a: Survey, b: Survey, align, off, ea, eb, alpha, progress, frames: dict,
-                threads: int) -> tuple[dict, dict]:
+                threads: int, grid) -> tuple[dict, dict]:
     from .appliances import Frame, compare_appliances, survey_appliances, to_earlier_frame
 
     (ra_how, _), (rb_how, _) = _both(threads, None, lambda _: survey_appliances(a.lattice, a.cloud),
@@ -256,9 +257,16 @@ def _appliances(a: Survey, b: Survey, align, off, ea, eb, alpha, progress, frame
     _stage(progress, "appliances", 0.8)
     rb_a = to_earlier_frame(rb, align, off)
     fa = Frame(a.cloud.xyz_at(off))
-    fb = Frame(b.cloud.xyz_at(off), align.inverse_apply, align.rotation.T)
+    fb = Frame(b.cloud.xyz_at(off), align.inverse_apply, align.rotation.T, align.apply)
     frames["earlier"], frames["later"] = fa, fb
-    out = compare_appliances(ra, rb_a, fa, fb, off, align, _density_ratio(ea, eb), alpha)
+
+    def structural(p):
+        mask = np.zeros(len(p), dtype=bool)
+        mask[grid.assign(p)[0]] = True
+        return mask
+
+    out = compare_appliances(ra, rb_a, fa, fb, off, align, _density_ratio(ea, eb), alpha, structural=structural,
+                             tol=a.resolution or b.resolution or 0.05)
     out.update({"compared": True, "method": how, "earlier_found": len(ra), "later_found": len(rb)})
     later = [r.with_(id=out["later_ids"].get(j, r.id)) for j, r in enumerate(rb)]
     out.pop("later_ids")

@@ -144,17 +144,19 @@ class Evidence:
         var = np.einsum("i,kij,j->k", w, self.cov, w) * self.s2
         return val, np.sqrt(np.maximum(var, 0.0))
 
-    def at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(value (K, 2), standard error (K,)) of the centreline's offset at position ``t`` (K,) of each chord."""
+    def at(self, t: np.ndarray, bow: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """(value (K, 2), standard error (K,)) of the centreline's offset at position ``t`` (K,) of each chord
+        (``bow`` False: of the straight line between its ends)."""
         t = np.asarray(t, dtype=np.float64)
-        W = np.stack([np.ones_like(t), t, 4.0 * t * (1.0 - t)], axis=1)
+        W = np.stack([np.ones_like(t), t, 4.0 * t * (1.0 - t) * bow], axis=1)
         val = np.einsum("kj,kjc->kc", W, self.coef)
         var = np.einsum("ki,kij,kj->k", W, self.cov, W) * self.s2
         return val, np.sqrt(np.maximum(var, 0.0))
 
     def stretch_end(self, which: int):
-        """The centreline's offset at the start (0) or end (1) of the measured stretch."""
-        return self.at(self.t_ends[:, which])
+        """The offset of the straight line between the centreline's ends (its bow left out) at the start (0) or
+        end (1) of the measured stretch: where the member lies, whatever its bow."""
+        return self.at(self.t_ends[:, which], bow=False)
 
     def bow(self):
         return self.combo((0.0, 0.0, 1.0))

@@ -30,7 +30,8 @@ they back under :data:`ABSENT_SHARE` of it:
 * **bent**: the change of the bow (later minus earlier, as a vector across
   the member) beyond its level of detection ``k f sigma`` and at least the
   straightness tolerance ``L / min_bow_ratio``;
-* **displaced**: the change of the centreline's position at either end of
+* **displaced**: the change of the member's line (the straight line
+  between its centreline's ends: a bow does not move it) at either end of
   its measured stretch beyond ``k f sigma``, ``sigma`` holding both fits'
   errors and the alignment's error there.
 
