@@ -38,10 +38,12 @@ RAW_BESIDE_CLEAN = 0.5
 
 def tower_height(xyz: np.ndarray) -> float:
     """The z extent of the points (metres); the largest extent when the cloud is flat in z."""
+    from ..core.voxels import min_max  # the core's fast bounds (a 6 M-point cloud in tens of ms)
+
     xyz = np.asarray(xyz)
     if len(xyz) == 0:
         return 0.0
-    lo, hi = np.nanmin(xyz, axis=0), np.nanmax(xyz, axis=0)
+    lo, hi = min_max(xyz)
     ext = hi - lo
     return float(ext[2] if ext[2] > 0.05 * ext.max() else ext.max())
 
@@ -68,7 +70,8 @@ def measured_spacing(xyz: np.ndarray) -> float | None:
     except ImportError:
         return None
     try:
-        s = measure_spacing(np.asarray(xyz, dtype=np.float64))
+        # a smaller subset than the automatic parameters' (display needs no precision): ~0.05 s for 6 M points
+        s = measure_spacing(np.asarray(xyz, dtype=np.float64), sample=50_000, queries=5000)
     except Exception:  # a degenerate cloud: the sizes fall back to the height alone
         return None
     return float(s) if np.isfinite(s) and s > 0 else None

@@ -6,6 +6,7 @@ import os
 import time
 
 import bpy
+import numpy as np
 from bpy.props import EnumProperty, FloatProperty, IntProperty, StringProperty
 from bpy_extras.io_utils import ImportHelper
 
@@ -45,7 +46,8 @@ def import_cloud(context, path: str, *, classes_text: str = "", display_max_poin
     cloud = cached_read(path, classes, units)
     t_read = time.perf_counter() - t0
     origin, far_note = co.scene_origin(context.scene, cloud)
-    cloud = cloud.rebased(origin)
+    if not np.array_equal(origin, cloud.offset):
+        cloud = cloud.rebased(origin)
     name = os.path.basename(path.rstrip("/\\")) or "cloud"
     stem = os.path.splitext(name)[0] if not os.path.isdir(path) else name
     s = context.scene.towerskel
