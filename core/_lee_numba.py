@@ -11,7 +11,7 @@ def neighbourhood(img, k, steps, nb):
 
 
 @numba.njit(cache=True, nogil=True)
-def deletable(nb, lut, octants, adj, n_adj, stack, seen, simple_only):
+def deletable(nb, lut, octants, adjmask, simple_only):
     if not simple_only:
         s = 0
         for i in range(27):
@@ -27,36 +27,30 @@ def deletable(nb, lut, octants, adj, n_adj, stack, seen, simple_only):
             euler += lut[n]
         if euler != 0:
             return False
-    # simple: the foreground neighbours form at most one 26-connected component
+    # simple: the foreground neighbours form at most one 26-connected component -- grown from the
+    # lowest one as a bit mask (bit i: neighbourhood position i) until it stops growing
+    fg = 0
     for i in range(27):
-        seen[i] = 0
-    comps = 0
-    for i in range(27):
-        if i == 13 or nb[i] != 1 or seen[i]:
-            continue
-        comps += 1
-        if comps >= 2:
-            return False
-        top = 0
-        stack[0] = i
-        seen[i] = 1
-        while top >= 0:
-            a = stack[top]
-            top -= 1
-            for t in range(n_adj[a]):
-                b = adj[a, t]
-                if nb[b] == 1 and not seen[b]:
-                    seen[b] = 1
-                    top += 1
-                    stack[top] = b
-    return True
+        if i != 13 and nb[i] == 1:
+            fg |= 1 << i
+    if fg == 0:
+        return True
+    comp = fg & -fg
+    while True:
+        grown = comp
+        for i in range(27):
+            if (comp >> i) & 1:
+                grown |= adjmask[i]
+        grown &= fg
+        if grown == comp:
+            break
+        comp = grown
+    return comp == fg
 
 
 @numba.njit(cache=True, nogil=True)
-def kernel(img, keys, steps, border, n_borders, lut, octants, adj, n_adj, recheck_simple_only):
+def kernel(img, keys, steps, border, n_borders, lut, octants, adjmask, recheck_simple_only):
     nb = np.zeros(27, dtype=np.uint8)
-    stack = np.zeros(27, dtype=np.int64)
-    seen = np.zeros(27, dtype=np.uint8)
     cand = np.empty(len(keys), dtype=np.int64)
     n = len(keys)
     unchanged = 0
@@ -70,14 +64,14 @@ def kernel(img, keys, steps, border, n_borders, lut, octants, adj, n_adj, rechec
                 if img[k + off] != 0:
                     continue
                 neighbourhood(img, k, steps, nb)
-                if deletable(nb, lut, octants, adj, n_adj, stack, seen, False):
+                if deletable(nb, lut, octants, adjmask, False):
                     cand[m] = k
                     m += 1
             gone = 0
             for q in range(m):  # re-checked one by one, in scan order, on the volume as it changes
                 k = cand[q]
                 neighbourhood(img, k, steps, nb)
-                if deletable(nb, lut, octants, adj, n_adj, stack, seen, recheck_simple_only):
+                if deletable(nb, lut, octants, adjmask, recheck_simple_only):
                     img[k] = 0
                     gone += 1
             if gone == 0:

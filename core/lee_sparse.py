@@ -19,7 +19,7 @@ foreground voxels instead:
 
 The same candidates, in the same order, with the same tests, on the same volume: the result is
 the installed scikit-image's, voxel for voxel (``tests/test_lee_sparse.py`` compares both on towers and random
-volumes).  The component count uses a breadth-first search over the 26 neighbours' adjacency
+volumes).  The component count grows one component as a bit mask of the 26 neighbour positions
 instead of scikit-image's octree recursion: both count the 26-connected components of the
 neighbours, which is all the test asks.
 
@@ -82,6 +82,8 @@ def _adjacency() -> tuple[np.ndarray, np.ndarray]:
 
 
 ADJ, N_ADJ = _adjacency()
+#: the same as bit masks: bit b of ADJ_MASK[a] is set when position b is 26-adjacent to position a
+ADJ_MASK = np.array([sum(1 << int(b) for b in ADJ[a, :N_ADJ[a]]) for a in range(27)], dtype=np.int64)
 
 
 def _enabled(box_voxels: int) -> bool:
@@ -156,7 +158,7 @@ def thin_keys(dense: np.ndarray, keys: np.ndarray) -> np.ndarray:
     n_borders = 4 if shape[0] == 3 else 6
     keys = np.ascontiguousarray(keys, dtype=np.int64)
     return kernel(dense.reshape(-1).view(np.uint8), keys.copy(), steps, border, n_borders,
-                  EULER_LUT, OCTANTS, ADJ, N_ADJ, simple_only)
+                  EULER_LUT, OCTANTS, ADJ_MASK, simple_only)
 
 
 def _compile():
