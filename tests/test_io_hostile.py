@@ -118,6 +118,38 @@ def test_laz_header_overstating_the_points_against_its_chunk_table(tmp_path):
     assert "declares 1,000,000,000 points, 20,000 chunks of 50,000, but its chunk table lists 1" in done.stdout
 
 
+def _variable_chunk_laz(path, xyz, splits):
+    """A LAZ of variable-size chunks (as COPC and LAStools -variable write), compressed with lazrs itself."""
+    import lazrs
+
+    h = laspy.LasHeader(point_format=3, version="1.2")
+    h.scales, h.offsets = [0.001] * 3, [0.0] * 3
+    pts = laspy.ScaleAwarePointRecord.zeros(len(xyz), header=h)
+    pts.x, pts.y, pts.z = xyz.T
+    h.point_count, h.mins, h.maxs = len(xyz), xyz.min(axis=0), xyz.max(axis=0)
+    vlr = lazrs.LazVlr.new_for_compression(3, 0, True)
+    h.vlrs.append(laspy.vlrs.known.LasZipVlr(vlr.record_data()))
+    h.are_points_compressed = True
+    raw, rec = pts.array.tobytes(), h.point_format.size
+    with open(path, "wb") as f:
+        h.write_to(f)
+        comp = lazrs.LasZipCompressor(f, vlr)
+        for a, b in zip([0] + splits, splits + [len(xyz)]):
+            comp.compress_many(raw[a * rec: b * rec])
+            comp.finish_current_chunk()
+        comp.done()
+    return path
+
+
+def test_laz_of_variable_size_chunks_is_read_and_its_counts_checked(tmp_path):
+    path = _variable_chunk_laz(tmp_path / "v.laz", XYZ + 5.0, [100, 170, 400])
+    np.testing.assert_allclose(read_cloud(path).global_xyz(), XYZ + 5.0, atol=5e-4)
+    assert StreamedCloud.open(path, chunk_points=97).n_points == len(XYZ)
+    _patch(path, 107, "<I", 700)
+    done = _read_in_subprocess(path)
+    assert "the LAZ header declares 700 points but its chunk table holds 600" in done.stdout, done.stdout
+
+
 def test_las_declaring_4g_variable_length_records_is_refused_at_once(tmp_path):
     path = _patch(_las(tmp_path / "v.las"), 100, "<I", 0xFFFFFFFF)  # laspy looped for minutes over them
     refused(path, r"impossible LAS header: it declares 4,294,967,295 variable-length records, but only 0 fit")

@@ -71,6 +71,15 @@ def fail(path, message: str) -> InputFileError:
     return InputFileError(message, path)
 
 
+def shown(text, limit: int = 20) -> str:
+    """A piece of a file quoted in a message: at most ``limit`` characters, control characters (a vertical tab,
+    a carriage return: line breaks to a terminal) written as escapes, so the message stays one line."""
+    if isinstance(text, bytes):
+        text = text.decode("utf-8", "replace")
+    text = str(text)[:limit]
+    return "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in text)
+
+
 def name_too_long(path) -> str | None:
     """What is too long about ``path`` (a name beyond the file system's limit), or None."""
     p = os.fspath(path)

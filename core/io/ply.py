@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputFileError
-from .common import RawCloud, class_codes, colors_to_uint8, fail, float_bits
+from .common import RawCloud, class_codes, colors_to_uint8, fail, float_bits, shown
 
 SCALAR_TYPES = {
     "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1",
@@ -113,7 +113,7 @@ def parse_header(path, blob: bytes) -> Header:
             else:
                 raise fail(path, f"malformed PLY header: bad property on line {lineno}: '{line.strip()}'")
         else:
-            raise fail(path, f"malformed PLY header: unexpected line {lineno}: '{line.strip()[:60]}'")
+            raise fail(path, f"malformed PLY header: unexpected line {lineno}: '{shown(line.strip(), 60)}'")
     if fmt is None:
         raise fail(path, "malformed PLY header: no 'format' line")
     return Header(fmt, elements, m.end(), len(lines) + 1)
@@ -321,7 +321,7 @@ def _read_ascii(path, data: bytes, hdr: Header) -> RawCloud:
                 [float(t) for t in toks]
             except ValueError:
                 bad = next(t for t in toks if not _is_number(t))
-                raise fail(path, f"non-numeric value '{bad.decode(errors='replace')[:20]}' on vertex line "
+                raise fail(path, f"non-numeric value '{shown(bad)}' on vertex line "
                                  f"{i + 1} (file line {hdr.n_lines + first + i})") from None
         raise fail(path, f"vertex data hold {values.size} numbers, expected {expected}")
     ragged = _first_ragged_line(block, nprop)

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .common import RawCloud, colors_to_uint8, fail, float_bits
+from .common import RawCloud, colors_to_uint8, fail, float_bits, shown
 
 _NUM = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$|^[+-]?(nan|inf|infinity)$", re.I)
 
@@ -191,7 +191,7 @@ def _first_bad_line(path, skip: int, delim, use) -> str:
                 try:
                     float(toks[c])
                 except ValueError:
-                    return f"non-numeric value '{toks[c][:20]}' on line {lineno}, column {c + 1}"
+                    return f"non-numeric value '{shown(toks[c])}' on line {lineno}, column {c + 1}"
     return "cannot parse the text cloud (inconsistent columns)"
 
 
