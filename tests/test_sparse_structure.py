@@ -123,8 +123,9 @@ def test_real_pylon_through_the_job_connected_as_the_raw_graph(shared_data):
     ch = job.clean.meta["lattice_choice"]
     assert set(ch["candidates"]) == {"framed", "traced", "structure", "voxel"}  # the structure fit holds: a pylon
     assert ch["chosen"] == "framed"  # the traced members with the fit's legs where the points leave them out
-    best = max(f["score"] for f in ch["candidates"].values())
-    assert ch["candidates"]["framed"]["score"] >= best - 0.005
+    four = {k: f for k, f in ch["candidates"].items() if f["four_legs"]}
+    assert not ch["candidates"]["traced"]["four_legs"]  # the traced members alone: no legs (a few points each)
+    assert ch["candidates"]["framed"]["score"] >= max(f["score"] for f in four.values()) - 0.005
     assert ch["candidates"]["framed"]["coverage"] > ch["candidates"]["structure"]["coverage"]
     assert largest_part(job.clean) >= largest_part(job.raw)  # cleaning keeps what was connected
     assert job.quality["verdict"] == "sparse" and "the points back it best" in job.quality["verdict_text"]

@@ -170,13 +170,18 @@ def _build(members, keep, p, xyz, stats, tick, splices=()):
     return nodes, kind, edges, classes, info
 
 
+#: a member class for :func:`lattice_from_members`: the classification's, but no leg
+NOT_LEG = "not leg"
+
+
 def lattice_from_members(members, keep, params: CleanParams, xyz: np.ndarray, offset, stats: dict | None = None,
                          meta: dict | None = None, member_origin=None, member_class=None) -> Lattice:
     """The lattice of ``members`` (those with ``keep``): joints, straight edges, pruning, classes and the ground
     dropped, as :func:`clean_lattice` builds it from the members it fits -- for members found another way
     (:mod:`.trace`).  ``params``: resolved (:meth:`CleanParams.resolved`); ``member_origin``: each member's
     origin (:mod:`towerskel.core.evidence`), given to its edges as ``edge_attrs["origin"]``; ``member_class``:
-    each member's class where it is known ("" or None: the classification's), given to its edges."""
+    each member's class where it is known ("" or None: the classification's; :data:`NOT_LEG`: the
+    classification's, "other" where that says leg -- the legs are known), given to its edges."""
     stats = {} if stats is None else stats
     nodes, kind, edges, classes, info = _build(members, keep, params, xyz, stats, None)
     info.pop("_detail", None)
@@ -190,7 +195,7 @@ def lattice_from_members(members, keep, params: CleanParams, xyz: np.ndarray, of
         attrs["origin"] = np.asarray(member_origin, dtype=object)[np.asarray(emem, dtype=np.int64)]
     if member_class is not None and len(edges):
         known = np.asarray([c or "" for c in member_class], dtype=object)[np.asarray(emem, dtype=np.int64)]
-        classes = [k if k else c for k, c in zip(known.tolist(), classes)]
+        classes = [("other" if c == "leg" else c) if k == NOT_LEG else (k or c) for k, c in zip(known.tolist(), classes)]
     lat = Lattice(nodes=nodes, edges=edges, offset=np.asarray(offset, dtype=np.float64).copy(), node_kind=kind,
                   edge_class=classes, meta=meta, edge_attrs=attrs)
     if info:

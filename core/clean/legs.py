@@ -268,7 +268,7 @@ def _at_leg_distance(edges, fr: TowerFrame, pieces, seen, centre: _CentreLine, l
     their nearest height), at most of its nodes.  A ladder's rails, or the pole on the top, are
     nearer.  Where the section is seen nowhere (no ``seen`` edges: a narrow body's one skeleton
     line) every piece does."""
-    if not len(seen):
+    if not len(seen) or not len(pieces):
         return np.ones(len(pieces), dtype=bool)
     nodes = [np.unique(edges[ks].ravel()) for ks in pieces]
     allh = np.concatenate([fr.h[q] for q in nodes])

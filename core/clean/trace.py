@@ -42,6 +42,10 @@ from .members import Members
 TOL_FACTOR = 3.0
 #: ... within these bounds (m)
 TOL_RANGE = (0.04, 0.25)
+#: a point's own local line says something of a run through it when it holds this many neighbours ...
+CONSISTENT_COUNT = 3
+#: ... and agrees with the run when it is within this angle of it (degrees)
+CONSISTENT_ANGLE = 20.0
 #: the first local lines, which measure the scatter, take this tolerance (m)
 FIRST_TOL = 0.08
 #: a line grown from a seed point gathers its points within this many tolerances first (the seed's own
@@ -70,6 +74,9 @@ class TraceParams:
     new_share: float = 0.3
     #: at most this many members are traced
     max_members: int = 20_000
+    #: a run is a member only when this share of its points whose own local line is sure agree with it
+    #: (CONSISTENT_COUNT, CONSISTENT_ANGLE); 0: no check
+    consistent_share: float = 0.5
     #: the second pass, on the points the first left: the local lines look this far (m); None:
     #: max(2.5, 15 x spacing) ...
     far_radius: float | None = None
@@ -227,6 +234,17 @@ def grow_line(xyz, tree, c, d, tol, gap, iterations: int = 3):
     return run, c, d, float(tt.min()), float(tt.max())
 
 
+def _consistent(dirs: np.ndarray, count: np.ndarray, d: np.ndarray, p: "TraceParams") -> bool:
+    """Whether a run's points agree with its direction ``d``: of those whose own local line holds at least
+    ``CONSISTENT_COUNT`` neighbours, at least ``p.consistent_share`` run within ``CONSISTENT_ANGLE`` of ``d``
+    (with fewer than three such points nothing is said against it)."""
+    sure = count >= CONSISTENT_COUNT
+    if sure.sum() < 3:
+        return True
+    agree = np.abs(dirs[sure] @ d) >= math.cos(math.radians(CONSISTENT_ANGLE))
+    return float(agree.mean()) >= p.consistent_share
+
+
 @dataclass
 class Trace:
     members: Members
@@ -253,11 +271,14 @@ def trace_members(xyz: np.ndarray, spacing: float, params: TraceParams | None = 
     tried = 0
     # pass 1: lines the points show densely; pass 2: from the points left, lines seen over a longer
     # reach (a brace sampled every half metre: few neighbours near a point, many along its line)
+    point_dir = point_count = None  # every point's own local line (pass 1): the direction its neighbours show
     for radius, gap, k in ((p.radius, p.gap, p.neighbours), (p.far_radius, p.far_gap, p.far_neighbours)):
         seeds = np.flatnonzero(owner < 0)
         if len(seeds) < p.min_points:
             break
         dirs, count, _ = local_lines(xyz, tree, radius, p.tol, k, rows=seeds)
+        if point_dir is None:
+            point_dir, point_count = dirs, count
         order = seeds[np.argsort(-count, kind="stable")]
         count_of = dict(zip(seeds.tolist(), count.tolist()))
         dir_of = {i: dirs[j] for j, i in enumerate(seeds.tolist())}
@@ -282,6 +303,8 @@ def trace_members(xyz: np.ndarray, spacing: float, params: TraceParams | None = 
             fresh = owner[run] < 0
             if fresh.sum() < max(p.min_points / 2.0, p.new_share * len(run)):
                 continue
+            if not _consistent(point_dir[run[fresh]], point_count[run[fresh]], d, p):
+                continue  # points of other members lined up by chance: their own lines run elsewhere
             owner[run[fresh]] = len(rows)
             seeded[run] = True
             rel = xyz[run] - c

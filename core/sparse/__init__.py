@@ -46,7 +46,7 @@ def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseP
     measured again on the points fitted, which may be a class of the cloud's)."""
     from ..clean.trace import trace_clean_params, trace_members, traced_lattice
     from ..evidence import evidence_tolerance
-    from .choice import choose
+    from .choice import TRACED_COVERAGE, choose
     from .fit import fitted_points
 
     t0 = time.perf_counter()
@@ -72,7 +72,8 @@ def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseP
 
         trace = trace_members(pts, spacing)
         candidates["traced"] = traced_lattice(pts, cloud.offset, spacing, trace=trace)
-        if "structure" in candidates:
+        explained = float((trace.point_member >= 0).mean()) if len(pts) else 0.0
+        if "structure" in candidates and explained < TRACED_COVERAGE:  # a sparse scan: the fit's frame added
             candidates["framed"] = framed_lattice(trace, candidates["structure"], pts, cloud.offset, tol,
                                                   trace_clean_params(trace, spacing))
     if not candidates:
@@ -93,7 +94,11 @@ def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseP
                 lat, dropped = drop_stray_parts(lat)
                 lat.meta.update({"bridges": bridges, "stray_parts_dropped": dropped})
                 candidates[name] = lat
-    best, figures = choose(candidates, pts, tol)
+    body = None
+    if "structure" in candidates:
+        b = candidates["structure"].meta["structure"]["body"]
+        body = float(b["height_m"])
+    best, figures = choose(candidates, pts, tol, body)
     lat = candidates[best]
     if "structure" in notes:
         lat.meta["structure_fit"] = f"not used: {notes['structure'][len('not a pylon: '):]}"

@@ -40,8 +40,11 @@ FILL_STEP = 0.1
 FOLLOW_ANGLE = 20.0
 #: the classes of the fit whose stretches the traced members leave out are filled in
 FILL_CLASSES = ("arm",)
-#: consecutive leg members of the fit turning by less than this are one straight leg segment (degrees)
-LEG_BEND = 3.0
+#: consecutive leg members of the fit turning by less than this are one straight leg segment (degrees), and a
+#: segment is at least LEG_SEGMENT long (m; a knee spread over a short piece is one bend)
+LEG_BEND, LEG_SEGMENT = 3.0, 2.0
+#: a leg segment is refitted on its points when at least this many lie near it, over this share of it
+LEG_FIT_POINTS, LEG_FIT_SPAN = 6, 0.4
 
 
 def _followed(A, B, members: Members, follow: float):
@@ -146,9 +149,9 @@ def concat(a: Members, b: Members) -> Members:
                    across_var=cat(a.across_var, b.across_var))
 
 
-def leg_segments(fit: Lattice) -> list[tuple[np.ndarray, np.ndarray]]:
-    """The fit's legs as straight segments (start, end): each leg's chain of ``leg`` members, split where it
-    bends by more than LEG_BEND (the knee, the top of the lower body)."""
+def leg_segments(fit: Lattice) -> list[list[tuple[np.ndarray, np.ndarray]]]:
+    """The fit's legs, each as its straight segments (start, end) from the foot up: its chain of ``leg``
+    members, split where it bends by more than LEG_BEND (the knee, the top of the lower body)."""
     cls = np.asarray(fit.edge_class, dtype=object)
     legs = np.flatnonzero(cls == "leg")
     if not len(legs):
@@ -167,60 +170,113 @@ def leg_segments(fit: Lattice) -> list[tuple[np.ndarray, np.ndarray]]:
         while chain[-1] in up and len(chain) <= len(legs):
             chain.append(up[chain[-1]])
         pts = fit.nodes[chain]
-        start = 0
+        start, leg = 0, []
         for i in range(1, len(chain) - 1):
             d0 = pts[i] - pts[start]
             d1 = pts[i + 1] - pts[i]
-            if d0 @ d1 < cos_b * np.linalg.norm(d0) * np.linalg.norm(d1):
-                out.append((pts[start], pts[i]))
+            if d0 @ d1 < cos_b * np.linalg.norm(d0) * np.linalg.norm(d1) and np.linalg.norm(d0) >= LEG_SEGMENT:
+                leg.append((pts[start], pts[i]))
                 start = i
-        out.append((pts[start], pts[-1]))
+        if leg and np.linalg.norm(pts[-1] - pts[start]) < LEG_SEGMENT:  # a short last piece joins the one below
+            leg[-1] = (leg[-1][0], pts[-1])
+        else:
+            leg.append((pts[start], pts[-1]))
+        out.append(leg)
     return out
 
 
-def leg_members(segments, pts: np.ndarray, tree, follow: float, tol: float, measured_share: float = 0.7):
-    """A member per leg segment, refitted through its own points where they cover ``measured_share`` of it
-    (``measured``; a leg through the corner where its points are, not the faces' corner), else along the
-    fit (``template``); and the points within ``follow`` of each segment (N,) mask."""
+def robust_line(p: np.ndarray, c: np.ndarray, u: np.ndarray, scale: float, iterations: int = 6):
+    """The line through the points ``p`` by iteratively reweighted least squares (Tukey's biweight of the
+    distance to the line, cut-off ``scale``), started from c + t u and kept within FOLLOW_ANGLE / 2 of u:
+    (a point on it, its direction), or None when the points do not hold such a line."""
+    m, v = c, u
+    for _ in range(iterations):
+        rel = p - m
+        t = rel @ v
+        r = np.sqrt(np.maximum((rel * rel).sum(axis=1) - t * t, 0.0))
+        w = np.clip(1.0 - (r / scale) ** 2, 0.0, None) ** 2
+        if w.sum() < 3:
+            return None
+        m = (w[:, None] * p).sum(axis=0) / w.sum()
+        q = (p - m) * np.sqrt(w)[:, None]
+        _, _, vt = np.linalg.svd(q, full_matrices=False)
+        v = vt[0] if vt[0] @ u >= 0 else -vt[0]
+        if v @ u < np.cos(np.radians(FOLLOW_ANGLE / 2)):
+            return None
+    return m, v
+
+
+def _refit(a, b, pts, tree, follow):
+    """(point, direction) of the leg segment a-b refitted through its points (:func:`robust_line`), or its own."""
+    d = b - a
+    L = float(np.linalg.norm(d))
+    u = d / max(L, 1e-12)
+    c = 0.5 * (a + b)
+    if tree is None or L < 1e-6:
+        return c, u
+    found = tree.query_ball_point(a + np.outer(np.arange(0, L + FILL_STEP, FILL_STEP), u), follow)
+    idx = np.unique(np.concatenate([np.asarray(i, dtype=np.int64) for i in found]))
+    if len(idx) < LEG_FIT_POINTS:
+        return c, u
+    rel = pts[idx] - c
+    t = rel @ u
+    r2 = (rel * rel).sum(axis=1) - t * t
+    sel = (np.abs(t) <= 0.5 * L) & (r2 <= follow * follow)
+    if sel.sum() < LEG_FIT_POINTS or np.ptp(t[sel]) < LEG_FIT_SPAN * L:
+        return c, u
+    fitted = robust_line(pts[idx[sel]], c, u, follow)
+    return fitted if fitted is not None else (c, u)
+
+
+def _meet(c0, d0, c1, d1, fallback):
+    """Where two consecutive leg lines come closest (the midpoint), else ``fallback`` when near parallel."""
+    b = d0 @ d1
+    den = 1.0 - b * b
+    if den < 1e-8:
+        return fallback
+    w = c0 - c1
+    s = (b * (d1 @ w) - d0 @ w) / den
+    t = ((d1 @ w) - b * (d0 @ w)) / den
+    return 0.5 * (c0 + s * d0 + c1 + t * d1)
+
+
+def leg_members(legs, pts: np.ndarray, tree, follow: float, tol: float, measured_share: float = 0.7):
+    """A member per leg segment (``legs``: :func:`leg_segments`): refitted through its own points
+    (:func:`robust_line`, when at least LEG_FIT_POINTS lie within ``follow`` of it over LEG_FIT_SPAN of its
+    length: a leg through the corner where its points are, not the faces' corner), else along the fit;
+    consecutive segments of a leg end at one point (their lines' closest approach), so a leg stays one
+    chain; ``measured`` when points within ``tol`` cover ``measured_share`` of a segment, else inferred
+    (``template``)."""
     rows, origin = [], []
-    near_any = np.zeros(len(pts), dtype=bool)
-    for a, b in segments:
-        d = b - a
-        L = float(np.linalg.norm(d))
-        if L < 1e-6:
-            continue
-        u = d / L
-        c = 0.5 * (a + b)
-        idx = np.unique(np.concatenate([np.asarray(i, dtype=np.int64) for i in
-                                        tree.query_ball_point(a + np.outer(np.arange(0, L + FILL_STEP, FILL_STEP), u),
-                                                              follow)])) if tree is not None else np.zeros(0, int)
-        rel = pts[idx] - c
-        t = rel @ u
-        r2 = (rel * rel).sum(axis=1) - t * t
-        idx = idx[(np.abs(t) <= 0.5 * L) & (r2 <= follow * follow)]
-        near_any[idx] = True
-        half = 0.5 * L
-        cn, dn = c, u
-        measured = False
-        if len(idx) >= 4:
-            test = c + np.outer(np.arange(-half, half + 1e-9, FILL_STEP), u)
-            dist, _ = cKDTree(pts[idx]).query(test, distance_upper_bound=tol)
-            if float(np.isfinite(dist).mean()) >= measured_share:
-                p = pts[idx]
-                m = p.mean(axis=0)
-                _, _, vt = np.linalg.svd(p - m, full_matrices=False)
-                v = vt[0] if vt[0] @ u >= 0 else -vt[0]
-                if v @ u >= np.cos(np.radians(FOLLOW_ANGLE / 2)):
-                    s0 = (np.array([a, b]) - m) @ v
-                    cn, dn, half = m + 0.5 * (s0[0] + s0[1]) * v, v, 0.5 * float(s0[1] - s0[0])
-                    measured = True
-        rel = pts[idx] - cn
-        t = rel @ dn
-        across = (rel * rel).sum(axis=1) - t * t
-        rows.append((cn, dn, -half, half, float(len(idx)), float(np.mean(t * t)) if len(idx) else half * half / 3,
-                     float(np.mean(np.maximum(across, 0.0))) if len(idx) else tol * tol))
-        origin.append("measured" if measured else "template")
-    return _members(rows), origin, near_any
+    ptree = tree
+    for leg in legs:
+        lines = [_refit(a, b, pts, ptree, follow) for a, b in leg]
+        ends = [leg[0][0]] + [_meet(*lines[i], *lines[i + 1], leg[i][1]) for i in range(len(leg) - 1)] + [leg[-1][1]]
+        for i, (c, u) in enumerate(lines):
+            s0 = (np.array([ends[i], ends[i + 1]]) - c) @ u
+            p0, p1 = c + s0[0] * u, c + s0[1] * u
+            if i > 0:
+                p0 = ends[i]  # the shared knee itself, so the two members meet there
+            if i < len(lines) - 1:
+                p1 = ends[i + 1]
+            d = p1 - p0
+            L = float(np.linalg.norm(d))
+            if L < 1e-6:
+                continue
+            dn, cn, half = d / L, 0.5 * (p0 + p1), 0.5 * L
+            cover, near = 0.0, np.zeros(0, dtype=np.int64)
+            if ptree is not None:
+                test = cn + np.outer(np.arange(-half, half + 1e-9, FILL_STEP), dn)
+                dist, idx = ptree.query(test, distance_upper_bound=tol)
+                cover = float(np.isfinite(dist).mean())
+                near = np.unique(idx[np.isfinite(dist)])
+            rel = pts[near] - cn
+            t = rel @ dn
+            across = (rel * rel).sum(axis=1) - t * t
+            rows.append((cn, dn, -half, half, float(len(near)), float(np.mean(t * t)) if len(near) else half * half / 3,
+                         float(np.mean(np.maximum(across, 0.0))) if len(near) else tol * tol))
+            origin.append("measured" if cover >= measured_share else "template")
+    return _members(rows), origin
 
 
 def along_legs(members: Members, legs: Members, follow: float) -> np.ndarray:
@@ -243,31 +299,144 @@ def along_legs(members: Members, legs: Members, follow: float) -> np.ndarray:
     return out
 
 
+def fit_braces(fit: Lattice, pts: np.ndarray, tol: float, members: Members, follow: float,
+               measured_share: float = 0.7) -> Members:
+    """The fit's braces (no leg, no arm) that the points support along ``measured_share`` of their length and
+    that no traced member follows (:func:`_followed` over half their length): what the fit found in the
+    points and the tracing missed (an airborne scan's horizontals, seen in a few points each)."""
+    from ..evidence import member_evidence
+
+    cls = np.asarray(fit.edge_class, dtype=object)
+    cand = np.flatnonzero(~np.isin(cls, ("leg",) + FILL_CLASSES))
+    if not len(cand) or not len(pts):
+        return _members([])
+    ev = member_evidence(fit, pts, tol)
+    cand = cand[ev.support[cand] >= measured_share]
+    if not len(cand):
+        return _members([])
+    A, B = fit.nodes[fit.edges[cand, 0]], fit.nodes[fit.edges[cand, 1]]
+    _, owner, followed = _followed(A, B, members, follow)
+    share = np.bincount(owner, weights=followed, minlength=len(cand)) / np.maximum(np.bincount(owner, minlength=len(cand)), 1)
+    rows = []
+    for k in np.flatnonzero(share < 0.5):
+        a, b = A[k], B[k]
+        L = float(np.linalg.norm(b - a))
+        rows.append((0.5 * (a + b), (b - a) / max(L, 1e-12), -0.5 * L, 0.5 * L, float(ev.support_points[cand[k]]),
+                     L * L / 12.0, tol * tol / 4.0))
+    return _members(rows)
+
+
 def framed_lattice(trace, fit: Lattice, pts: np.ndarray, offset, tol: float, clean_params) -> Lattice:
-    """The traced members (:class:`~towerskel.core.clean.trace.Trace`) with the fit's legs (whole, each segment
-    refitted through its points where they show it) and its arms where the traced members leave them out,
-    built into one lattice (``meta["stage"] = "framed"``; ``edge_attrs["origin"]`` says which members the
-    points show); ``clean_params``: resolved, as the traced lattice's."""
-    from ..clean.clean import lattice_from_members
+    """The traced members (:class:`~towerskel.core.clean.trace.Trace`) with the fit's frame: its legs whole
+    (each segment refitted through its points where they show it), its arms where the traced members leave them
+    out and its braces that the points support and no traced member follows; built into one lattice
+    (``meta["stage"] = "framed"``; ``edge_attrs["origin"]`` says which members the points show);
+    ``clean_params``: resolved, as the traced lattice's."""
+    from ..clean.clean import NOT_LEG, lattice_from_members
 
     cp = clean_params
     follow = max(2.0 * trace.tol, cp.merge_offset)
     tree = cKDTree(pts) if len(pts) else None
-    legs, leg_origin, _ = leg_members(leg_segments(fit), pts, tree, follow, tol)
+    legs, leg_origin = leg_members(leg_segments(fit), pts, tree, follow, tol)
     traced = trace.members
     dup = along_legs(traced, legs, follow)
     kept = _subset(traced, ~dup)
     fill, fill_origin = frame_fill(fit, kept, pts, follow=follow, tol=tol,
                                    min_run=max(cp.min_member_length, trace.params.gap), grow=cp.joint_radius)
-    members = concat(concat(legs, kept), fill)
-    origin = leg_origin + ["measured"] * len(kept) + fill_origin
+    braces = fit_braces(fit, pts, tol, concat(kept, fill), follow)
+    members = concat(concat(concat(legs, kept), fill), braces)
+    origin = leg_origin + ["measured"] * len(kept) + fill_origin + ["measured"] * len(braces)
     keep = (members.tmax - members.tmin) >= cp.min_member_length
     report = {"traced_members": len(traced), "traced_along_legs": int(dup.sum()), "leg_segments": len(legs),
               "leg_segments_inferred": int(sum(o != "measured" for o in leg_origin)),
-              "frame_members_added": len(fill), "frame_members_inferred": int(sum(o != "measured" for o in fill_origin))}
-    classes = ["leg"] * len(legs) + [""] * (len(kept) + len(fill))
-    return lattice_from_members(members, keep, cp, pts, offset, meta={"stage": "framed", "framed": report},
-                                member_origin=origin, member_class=classes)
+              "frame_members_added": len(fill), "frame_members_inferred": int(sum(o != "measured" for o in fill_origin)),
+              "fit_braces_added": len(braces)}
+    classes = ["leg"] * len(legs) + [NOT_LEG] * (len(kept) + len(fill) + len(braces))  # the fit's legs are the legs
+    lat = lattice_from_members(members, keep, cp, pts, offset, meta={"stage": "framed", "framed": report},
+                               member_origin=origin, member_class=classes)
+    lat = weld(lat, WELD)
+    lat, report["leg_gaps_closed"] = close_leg_gaps(lat, max(cp.max_gap, 2.0 * cp.joint_radius))
+    return lat
+
+
+def close_leg_gaps(lat: Lattice, max_gap: float) -> tuple[Lattice, int]:
+    """``lat`` with a ``leg`` member (origin ``bridge``) across each gap between the top of a leg member and the
+    bottom of the next one up the same leg (no other leg member above it, at most ``max_gap`` apart, the gap
+    within FOLLOW_ANGLE of both): the joints may split a leg where two of its segments run almost straight on."""
+    cls = np.asarray(lat.edge_class, dtype=object)
+    legs = np.flatnonzero(cls == "leg")
+    if len(legs) < 2:
+        return lat, 0
+    z = lat.nodes[:, 2]
+    e = lat.edges[legs]
+    lo = np.where(z[e[:, 0]] <= z[e[:, 1]], e[:, 0], e[:, 1])
+    hi = np.where(z[e[:, 0]] <= z[e[:, 1]], e[:, 1], e[:, 0])
+    u = lat.nodes[hi] - lat.nodes[lo]
+    u /= np.maximum(np.linalg.norm(u, axis=1), 1e-12)[:, None]
+    tops = [k for k in range(len(legs)) if not np.any(lo == hi[k])]
+    bottoms = [k for k in range(len(legs)) if not np.any(hi == lo[k])]
+    cos_f = np.cos(np.radians(FOLLOW_ANGLE))
+    new, used = [], set()
+    for k in tops:
+        best = None
+        for j in bottoms:
+            if j == k or j in used:
+                continue
+            g = lat.nodes[lo[j]] - lat.nodes[hi[k]]
+            L = float(np.linalg.norm(g))
+            if L < 1e-9 or L > max_gap or g[2] <= 0:
+                continue
+            g /= L
+            if g @ u[k] >= cos_f and g @ u[j] >= cos_f and (best is None or L < best[0]):
+                best = (L, j)
+        if best is not None:
+            used.add(best[1])
+            new.append((int(hi[k]), int(lo[best[1]])))
+    if not new:
+        return lat, 0
+    attrs = {n: np.concatenate([v, np.array(["bridge"] * len(new), dtype=object) if n == "origin"
+                                else np.zeros(len(new), dtype=v.dtype)]) for n, v in lat.edge_attrs.items()}
+    out = Lattice(nodes=lat.nodes, edges=np.vstack([lat.edges, np.array(new)]), offset=lat.offset,
+                  node_points=lat.node_points, node_kind=lat.node_kind, edge_class=list(lat.edge_class) + ["leg"] * len(new),
+                  meta=lat.meta, edge_attrs=attrs)
+    return out, len(new)
+
+
+#: nodes closer than this are one (m): consecutive leg segments end at one point, which the joints may
+#: not have found when the two run nearly straight on
+WELD = 0.01
+
+
+def weld(lat: Lattice, radius: float) -> Lattice:
+    """``lat`` with the nodes closer than ``radius`` merged into one (the first of each group); edges that
+    become self-loops, or repeat another edge between the same two nodes, are dropped."""
+    from ..components import component_labels
+
+    if lat.n_nodes < 2:
+        return lat
+    pairs = cKDTree(lat.nodes).query_pairs(radius, output_type="ndarray")
+    if not len(pairs):
+        return lat
+    lab = component_labels(lat.n_nodes, pairs)
+    first = np.full(lab.max() + 1, -1)
+    for i in range(lat.n_nodes - 1, -1, -1):
+        first[lab[i]] = i
+    to = first[lab]
+    edges = to[lat.edges]
+    keep = edges[:, 0] != edges[:, 1]
+    key = np.sort(edges, axis=1)
+    _, first_of = np.unique(key, axis=0, return_index=True)
+    once = np.zeros(len(edges), dtype=bool)
+    once[first_of] = True
+    keep &= once  # two members welded onto the same two nodes are one
+    out = Lattice(nodes=lat.nodes, edges=edges, offset=lat.offset, node_points=lat.node_points,
+                  node_kind=lat.node_kind, edge_paths=[lat.nodes[e] for e in edges], edge_voxels=lat.edge_voxels,
+                  edge_class=lat.edge_class, meta=lat.meta, edge_attrs=lat.edge_attrs)
+    out = out.select_edges(keep)
+    from ..lattice import NODE_END, NODE_JOINT
+
+    out.node_kind = np.where(out.degree() >= 2, NODE_JOINT, NODE_END).astype(np.int8)
+    return out
 
 
 def _subset(m: Members, mask: np.ndarray) -> Members:

@@ -68,9 +68,9 @@ def _chain_span(lat: Lattice, edges: np.ndarray) -> float:
     return best
 
 
-def leg_walks(lat: Lattice) -> list[float]:
-    """Height spans of the walks up the ``leg`` members from each foot (a node ending one leg member,
-    below all its neighbours), always to the highest neighbour above: one per leg."""
+def leg_chains(lat: Lattice) -> list[list[int]]:
+    """The walks up the ``leg`` members from each foot (a node ending one leg member, below all its
+    neighbours), always to the highest neighbour above: one node chain per leg."""
     cls = np.asarray(lat.edge_class, dtype=object)
     e = lat.edges[cls == "leg"]
     if not len(e):
@@ -82,16 +82,65 @@ def leg_walks(lat: Lattice) -> list[float]:
         lo, hi = (a, b) if z[a] <= z[b] else (b, a)
         up.setdefault(int(lo), []).append(int(hi))
     feet = [n for n in np.flatnonzero(deg == 1) if n in up]
-    spans = []
+    chains = []
     for n in feet:
-        start, seen = n, {n}
+        chain, seen = [int(n)], {n}
         while n in up:
             n = max(up[n], key=lambda m: z[m])
             if n in seen:
                 break
             seen.add(n)
-        spans.append(float(z[n] - z[start]))
-    return spans
+            chain.append(int(n))
+        chains.append(chain)
+    return chains
+
+
+def leg_walks(lat: Lattice) -> list[float]:
+    """Height spans of the walks up the legs (:func:`leg_chains`): one per leg."""
+    z = lat.nodes[:, 2]
+    return [float(z[c[-1]] - z[c[0]]) for c in leg_chains(lat)]
+
+
+#: a leg's points: within this distance of its axis (m); a leg is on its points in a height bin when their
+#: median distance to the axis is within LEG_ON; bins of LEG_BIN metres
+LEG_NEAR, LEG_ON, LEG_BIN = 0.6, 0.2, 0.5
+
+
+def legs_on_points(lat: Lattice, points: np.ndarray, near: float = LEG_NEAR, on: float = LEG_ON,
+                   bin_height: float = LEG_BIN) -> list[dict]:
+    """For each leg (:func:`leg_chains`, longest four): ``seen`` -- the share of its height bins holding a point
+    within ``near`` of its axis (the leg's points, and its braces' ends); ``on`` -- of those bins, the share
+    where the nearest point is within ``on`` of the axis (the leg runs through its points, not beside them)."""
+    out = []
+    if not len(points):
+        return out
+    tree = cKDTree(points)
+    chains = sorted(leg_chains(lat), key=lambda c: -(lat.nodes[c[-1], 2] - lat.nodes[c[0], 2]))[:4]
+    for chain in chains:
+        P = lat.nodes[chain]
+        zs = np.arange(P[0, 2] + bin_height / 2, P[-1, 2], bin_height)
+        if not len(zs):
+            continue
+        seen = good = 0
+        for zc in zs:
+            k = int(np.clip(np.searchsorted(P[:, 2], zc) - 1, 0, len(P) - 2))
+            a, b = P[k], P[k + 1]
+            f = (zc - a[2]) / max(b[2] - a[2], 1e-9)
+            c = a + f * (b - a)
+            u = (b - a) / max(np.linalg.norm(b - a), 1e-12)
+            idx = tree.query_ball_point(c, near + bin_height)
+            if not idx:
+                continue
+            rel = points[idx] - c
+            t = rel @ u
+            r = np.sqrt(np.maximum((rel * rel).sum(axis=1) - t * t, 0.0))
+            sel = (np.abs(t) <= bin_height / 2) & (r <= near)
+            if sel.any():
+                seen += 1
+                good += float(r[sel].min()) <= on
+        out.append({"height_m": round(float(P[-1, 2] - P[0, 2]), 2), "seen": round(seen / len(zs), 3),
+                    "on": round(good / max(seen, 1), 3)})
+    return out
 
 
 def cloud_checks(lat: Lattice, points: np.ndarray, far: float = 0.75, body_height: float | None = None,

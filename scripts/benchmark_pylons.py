@@ -1,0 +1,179 @@
+#!/usr/bin/env python3
+"""Member-true lattices on scanned pylons: the default path against the truth and against the cloud alone.
+
+    .venv/bin/python scripts/benchmark_pylons.py                      # UAV: every family x seeds 0-2; airborne; AHN
+    .venv/bin/python scripts/benchmark_pylons.py --quick              # UAV: 4 families x seed 0; airborne seed 0; AHN
+    .venv/bin/python scripts/benchmark_pylons.py --families cathead portal --seeds 3 4 --scans uav
+    .venv/bin/python scripts/benchmark_pylons.py --voxel              # also `-r 0.3 -t 1 --clean` on each cloud
+
+Every cloud is what a delivery's pylon class holds (class 15: the pylon, a few metres of wire and the
+insulator strings labelled with it), run through the one job (``run_job``, as ``towerskel run CLOUD
+--clean`` with no other flag).  Per run:
+
+* against the generator's truth (``towerskel.core.score``, at ``--tol``, 0.2 m by default): ``rec``
+  (structural truth length within tol of the lattice), ``prec`` (lattice length within tol of a truth
+  member), ``joints`` (true joints with a lattice node within tol), and ``seen`` -- the share of the truth's
+  length in members the scan shows along 70 % of theirs (what a lattice drawn from the cloud can reach);
+* from the cloud alone (``towerskel.core.evidence``, the run's own tolerance): ``sup`` the median
+  member support, ``sup70`` the share of members supported along >= 70 % of their length, ``body`` the body
+  coverage (points of the lower half within the tolerance of a member), ``unsup`` the members drawn as
+  measured whose support is under 70 % (the target: none), ``inf`` the inferred members;
+* ``chose``: the candidate the sparse path chose, and the old default's (the structure fit's) figures.
+
+The summary gives the median and worst of each figure per scan kind, and the rank correlation of the
+cloud-only figures with the truth figures (a user can compute only the former on a real scan).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from towerskel.core.cloud import PointCloud
+from towerskel.core.evidence import MEASURED_SHARE
+from towerskel.core.job import JobSpec, run_job
+from towerskel.core.pipeline import PipelineParams
+from towerskel.core.score import score_lattice
+
+ROOT = Path(__file__).resolve().parent.parent
+AHN = ROOT.parent / "shared" / "data" / "ahn_transmission_corridor" / "pylon_07CZ2_14.laz"
+PYLON_CLASS = 15
+
+
+def _pylon_class(cloud: PointCloud) -> PointCloud:
+    keep = cloud.classification == PYLON_CLASS
+    return PointCloud(cloud.xyz[keep], offset=cloud.offset, classification=cloud.classification[keep],
+                      source=cloud.source)
+
+
+def _cloud_figures(lat) -> dict:
+    ev = lat.meta.get("evidence") or {}
+    sup = np.asarray(lat.edge_attrs.get("support", np.zeros(0)), dtype=float)
+    origin = np.asarray(lat.edge_attrs.get("origin", np.array([], dtype=object)), dtype=object)
+    measured = origin == "measured"
+    return {"sup": float(np.median(sup)) if len(sup) else 0.0,
+            "sup70": float((sup >= MEASURED_SHARE).mean()) if len(sup) else 0.0,
+            "body": ev.get("body_coverage") or 0.0,
+            "unsup": int((measured & (sup < MEASURED_SHARE)).sum()) if len(sup) else 0,
+            "inf": int((~measured).sum()) if len(origin) else 0}
+
+
+def run_case(label: str, cloud: PointCloud, truth=None, tol: float = 0.2, voxel: bool = False) -> list[dict]:
+    rows = []
+    variants = [("default", PipelineParams(resolution=None, threshold=None))]
+    if voxel:
+        variants.append(("-r 0.3 -t 1", PipelineParams(resolution=0.3, threshold=1)))
+    for name, params in variants:
+        t0 = time.perf_counter()
+        job = run_job(JobSpec(cloud=cloud, params=params, clean=True))
+        sec = time.perf_counter() - t0
+        lat = job.clean
+        row = {"case": label, "run": name, "points": len(cloud), "s": sec, **_cloud_figures(lat)}
+        ch = lat.meta.get("lattice_choice") or {}
+        row["chose"] = ch.get("chosen", lat.meta.get("stage", ""))
+        fit = (ch.get("candidates") or {}).get("structure")
+        row["fit score"] = fit["score"] if fit else None
+        if truth is not None:
+            sc = score_lattice(truth, lat, tolerance=tol)
+            row.update({"rec": sc["recall"], "prec": sc["precision"], "joints": sc["joints_found"],
+                        "seen": (truth.meta.get("pylon") or {}).get("seen_length_share")})
+            if fit is not None and name == "default":
+                pass
+        rows.append(row)
+        print(_line(row), flush=True)
+    return rows
+
+
+COLUMNS = ("case", "run", "points", "chose", "rec", "prec", "joints", "seen", "sup", "sup70", "body", "unsup",
+           "inf", "s")
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.2f}" if abs(v) < 100 else f"{v:.0f}"
+    return str(v)
+
+
+def _line(row: dict) -> str:
+    return " | ".join(_fmt(row.get(c)) for c in COLUMNS)
+
+
+def _rank_corr(a, b) -> float:
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    ok = np.isfinite(a) & np.isfinite(b)
+    if ok.sum() < 3:
+        return float("nan")
+    ra = np.argsort(np.argsort(a[ok])).astype(float)
+    rb = np.argsort(np.argsort(b[ok])).astype(float)
+    return float(np.corrcoef(ra, rb)[0, 1])
+
+
+def summary(rows: list[dict], kind: str) -> None:
+    sel = [r for r in rows if r["case"].startswith(kind) and r["run"] == "default"]
+    if not sel:
+        return
+    print(f"\n{kind}: {len(sel)} runs, median / worst")
+    for key, worst in (("rec", min), ("prec", min), ("joints", min), ("sup", min), ("sup70", min), ("body", min),
+                       ("unsup", max), ("inf", max), ("s", max)):
+        vals = [r[key] for r in sel if r.get(key) is not None]
+        if vals:
+            print(f"  {key:7s} {np.median(vals):8.3f} {worst(vals):8.3f}")
+    truth = [r for r in sel if r.get("rec") is not None]
+    if len(truth) >= 3:
+        print("  rank correlation, cloud-only figure vs truth:  sup70~prec %.2f  body~rec %.2f  sup~prec %.2f" % (
+            _rank_corr([r["sup70"] for r in truth], [r["prec"] for r in truth]),
+            _rank_corr([r["body"] for r in truth], [r["rec"] for r in truth]),
+            _rank_corr([r["sup"] for r in truth], [r["prec"] for r in truth])))
+
+
+def main(argv=None) -> int:
+    from towerskel.core.synthetic.pylon_families import FAMILIES
+    from towerskel.core.synthetic.pylons import PYLON_TYPES, pylon_spec, sample_pylon
+    from towerskel.core.synthetic.uav import sample_uav_pylon, uav_pylon_spec
+
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--families", nargs="+", default=list(FAMILIES))
+    ap.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    ap.add_argument("--scans", nargs="+", default=["uav", "airborne", "ahn"], choices=["uav", "airborne", "ahn"])
+    ap.add_argument("--densities", nargs="+", type=float, default=[10.0, 20.0, 40.0],
+                    help="airborne pulses per square metre")
+    ap.add_argument("--tol", type=float, default=0.2, help="scoring tolerance for UAV scans (m); airborne: 1.5x")
+    ap.add_argument("--voxel", action="store_true", help="also run -r 0.3 -t 1 --clean on each cloud")
+    ap.add_argument("--quick", action="store_true")
+    a = ap.parse_args(argv)
+    if a.quick:
+        a.families, a.seeds, a.densities = ["donau", "cathead", "wineglass", "portal"], [0], [20.0]
+    print(" | ".join(COLUMNS))
+    rows = []
+    if "uav" in a.scans:
+        for fam in a.families:
+            for seed in a.seeds:
+                cloud, truth, _ = sample_uav_pylon(uav_pylon_spec(fam, seed), seed)
+                rows += run_case(f"uav {fam} s{seed}", _pylon_class(cloud), truth, a.tol, a.voxel)
+    if "airborne" in a.scans:
+        for kind in PYLON_TYPES:
+            for seed in a.seeds:
+                for d in a.densities:
+                    cloud, truth, _ = sample_pylon(pylon_spec(kind, seed or None, density=d), seed)
+                    rows += run_case(f"airborne {kind} s{seed} {d:g}/m2", _pylon_class(cloud), truth, 1.5 * a.tol,
+                                     a.voxel)
+    if "ahn" in a.scans:
+        if AHN.exists():
+            from towerskel.core.io import read_cloud
+
+            rows += run_case("ahn pylon_07CZ2_14", read_cloud(AHN), None, a.tol, a.voxel)
+        else:
+            print(f"(the AHN pylon is not at {AHN}: skipped)")
+    for kind in ("uav", "airborne", "ahn"):
+        summary(rows, kind)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
