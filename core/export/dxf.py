@@ -319,6 +319,7 @@ class _Entities:
         self.ignored: Counter = Counter()  # model-space entities of other types
         self.warnings: list[str] = []
         self.insunits = 0  # the header's $INSUNITS (see dxf_rules)
+        self.zero_length = 0  # LINEs dropped for joining a node to itself (see dxf_rules)
 
     def set_offset(self, text) -> None:
         self.ours = True
@@ -405,8 +406,8 @@ def read_dxf(path, tolerance: float = 1e-6) -> Lattice:
     ents.warnings += rules.to_metres(ents, ents.insunits)
     rules.check_coordinates(ents, path)
     lat = _build_lattice(ents, path, tolerance)
-    lat, notes = rules.drop_repeated(lat, len(ents.line_ends) or len(ents.polys), tolerance, len(ents.point_xyz) > 0)
-    ents.warnings += notes
+    if ents.zero_length and not len(ents.point_xyz) and lat.n_edges:
+        lat = lat.select_edges(np.ones(lat.n_edges, dtype=bool))  # no node a zero-length line left alone
     if ents.warnings:
         lat.meta["warnings"] = ents.warnings
         for w in ents.warnings:  # on stderr when the program set up no logging (the command line)
@@ -516,6 +517,8 @@ def _merge(points: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _build_lattice(ents: _Entities, path: Path, tolerance: float) -> Lattice:
+    from . import dxf_rules as rules
+
     line_ends, line_info = ents.line_ends, ents.line_info
     line_cls = [layer_class(layer) for layer in ents.line_layers]
     poly_for_line = None
@@ -562,7 +565,9 @@ def _build_lattice(ents: _Entities, path: Path, tolerance: float) -> Lattice:
             if key is not None:
                 paths_by_key.setdefault(key, p)
     keep = np.argsort(beam_key, kind="stable")
-    keep = keep[edge_nodes[keep, 0] != edge_nodes[keep, 1]]  # zero-length lines (or shorter than the tolerance)
+    keep = rules.beam_lines(ents, keep, edge_nodes, tagged, tolerance,  # zero-length and repeated lines dropped
+                            lambda j: poly_for_line[j] if poly_for_line is not None else
+                            paths_by_key.get(int(line_info[j, 0])) if tagged[j] else None)
     edges = edge_nodes[keep]
     paths = []
     for j, (a, b) in zip(keep.tolist(), edges.tolist()):

@@ -12,7 +12,8 @@ and lines that are not beams.
   merge tolerance) is dropped; a LINE that repeats another -- the same two nodes, the same followed
   path (both straight, or equal polylines) -- is dropped, keeping the first.  Both are said in one
   warning each.  Two beams between the same nodes along *different* paths (the raw skeleton graph
-  has them: two branches between the same junctions) are two beams and are kept.
+  has them: two branches between the same junctions) are two beams and are kept, and so are two
+  LINEs that both carry TowerSkel beam ids (the lattice that was written had both).
 """
 
 from __future__ import annotations
@@ -72,44 +73,49 @@ def check_coordinates(ents, path) -> None:
                                  path)
 
 
-def drop_repeated(lat, n_lines: int, tolerance: float, has_points: bool):
-    """(the lattice without repeated beams, the warnings): ``n_lines`` LINEs were read, the lattice holds
-    those that are not zero-length; of beams with the same two nodes and the same path, the first is kept.
-    Without POINT entities (``has_points``), a node only a zero-length LINE made is dropped with it."""
-    notes = []
-    zero = n_lines - lat.n_edges
-    if zero > 0:
-        notes.append(f"{zero} zero-length LINE{'s' if zero != 1 else ''} (both ends within {tolerance:g} m) "
-                     "dropped: not beams")
-        if not has_points and lat.n_edges:
-            lat = lat.select_edges(np.ones(lat.n_edges, dtype=bool))
-    if lat.n_edges < 2:
-        return lat, notes
-    pair = np.sort(lat.edges, axis=1)
+def beam_lines(ents, order: np.ndarray, edge_nodes: np.ndarray, tagged: np.ndarray, tolerance: float,
+               path_of) -> np.ndarray:
+    """The lines of ``order`` (indices into ``edge_nodes``, the node pair of each LINE) that are beams: not
+    zero-length, and not repeating an earlier line of the same two nodes and the same path (``path_of(j)``:
+    line ``j``'s polyline, or None when straight).  Two lines that both carry TowerSkel beam ids
+    (``tagged``) are two beams of the lattice that was written, never dropped.  Notes the counts in
+    ``ents.warnings`` and ``ents.zero_length``."""
+    order = np.asarray(order, dtype=np.int64)
+    longer = edge_nodes[order, 0] != edge_nodes[order, 1]
+    zero = int((~longer).sum())
+    order = order[longer]
+    ents.zero_length = zero
+    if zero:
+        ents.warnings.append(f"{zero} zero-length LINE{'s' if zero != 1 else ''} (both ends within {tolerance:g} m) "
+                             "dropped: not beams")
+    if len(order) < 2:
+        return order
+    pair = np.sort(edge_nodes[order], axis=1)
     _, first, inverse = np.unique(pair, axis=0, return_index=True, return_inverse=True)
     inverse = inverse.reshape(-1)
-    repeat = np.flatnonzero(first[inverse] != np.arange(lat.n_edges))
-    if not len(repeat):
-        return lat, notes
-    keep = np.ones(lat.n_edges, dtype=bool)
-    kept_of_pair: dict[int, list[int]] = {}
-    for k in np.sort(np.concatenate([first[np.unique(inverse[repeat])], repeat])).tolist():
-        group = kept_of_pair.setdefault(int(inverse[k]), [])
-        if any(_same_path(lat, k, j) for j in group):
+    repeats = np.flatnonzero(first[inverse] != np.arange(len(order)))
+    if not len(repeats):
+        return order
+    keep = np.ones(len(order), dtype=bool)
+    kept: dict[int, list[int]] = {}
+    for k in np.sort(np.concatenate([first[np.unique(inverse[repeats])], repeats])).tolist():
+        group = kept.setdefault(int(inverse[k]), [])
+        j = int(order[k])
+        if any(not (tagged[j] and tagged[int(order[i])]) and _same_path(path_of(j), path_of(int(order[i])))
+               for i in group):
             keep[k] = False
         else:
             group.append(k)
     dropped = int((~keep).sum())
-    if not dropped:
-        return lat, notes
-    notes.append(f"{dropped} LINE{'s' if dropped != 1 else ''} repeating another (the same two nodes and path) "
-                 "dropped: one beam each")
-    out = lat.select_edges(keep, drop_unused_nodes=False)
-    return out, notes
+    if dropped:
+        ents.warnings.append(f"{dropped} LINE{'s' if dropped != 1 else ''} repeating another (the same two nodes "
+                             "and path) dropped: one beam each")
+    return order[keep]
 
 
-def _same_path(lat, a: int, b: int) -> bool:
-    pa, pb = np.asarray(lat.edge_paths[a]), np.asarray(lat.edge_paths[b])
-    if len(pa) != len(pb):
-        return False
-    return bool(np.array_equal(pa, pb) or np.array_equal(pa, pb[::-1]))
+def _same_path(pa, pb) -> bool:
+    """Two lines' followed paths are the same: both straight (None), or equal polylines either way round."""
+    if pa is None or pb is None:
+        return pa is None and pb is None
+    pa, pb = np.asarray(pa), np.asarray(pb)
+    return pa.shape == pb.shape and bool(np.array_equal(pa, pb) or np.array_equal(pa, pb[::-1]))
