@@ -178,12 +178,18 @@ def measure_tolerance(xyz: np.ndarray, tree: cKDTree, radius: float, k: int) -> 
     return tol, scatter
 
 
+#: the points near a line are gathered from balls along it this many tolerances apart (radius to match)
+RUN_STEP = 3.0
+
+
 def _run_near(xyz, tree, c, d, lo, hi, tol):
     """Indices of the points within ``tol`` of the line c + t d for t in [lo, hi], sorted by t, and their t."""
-    ns = max(2, int(math.ceil((hi - lo) / tol)) + 1)
+    step = RUN_STEP * tol
+    ns = max(2, int(math.ceil((hi - lo) / step)) + 1)
     S = c + np.outer(np.linspace(lo, hi, ns), d)
-    found = tree.query_ball_point(S, r=tol * 1.5)
-    cand = np.unique(np.fromiter((i for row in found for i in row), dtype=np.int64))
+    gap = (hi - lo) / (ns - 1)
+    found = tree.query_ball_point(S, r=math.sqrt(tol * tol + 0.25 * gap * gap) * 1.001)
+    cand = np.unique(np.concatenate([np.asarray(f, dtype=np.int64) for f in found]))
     if not len(cand):
         return cand, np.zeros(0)
     rel = xyz[cand] - c
