@@ -42,6 +42,11 @@ def member_geometry(truth: Lattice) -> MemberGeometry:
     k = truth.n_edges
     a = truth.nodes[truth.edges[:, 0]]
     b = truth.nodes[truth.edges[:, 1]]
+    off = (truth.meta or {}).get("member_end_offset")
+    if off is not None and len(off) == k:  # axes standing off the line between their joints (see .crossings)
+        off = np.asarray(off, dtype=np.float64).reshape(k, 2, 3)
+        if off.any():
+            a, b = a + off[:, 0], b + off[:, 1]
     d = b - a
     length = np.sqrt((d * d).sum(axis=1))
     axis = d / np.maximum(length, 1e-12)[:, None]

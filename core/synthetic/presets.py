@@ -72,6 +72,12 @@ PRESETS: dict[str, TowerSpec] = {
                                  straight_levels=10, taper_height_share=0.6, bracing="K", profile="round",
                                  leg_width=(0.20, 0.12), diagonal_width=0.08, horizontal_width=0.08, plan_width=0.06,
                                  pole_length=4.0),
+    # --- X crossings as real towers have them (see .crossings): the default tower with wide diagonals
+    # (15 cm angles at the base to 8 cm at the top), 70 % of the X panels bolted back to back (axes 8-10 cm
+    # apart low down), 30 % with one diagonal cut at the crossing, 15 % with a horizontal and 15 % with a
+    # redundant member through the crossing
+    "bolted-x": TowerSpec(diagonal_width=0.15, diagonal_width_top=0.08, crossing_back_to_back=0.7,
+                          crossing_split=0.3, crossing_horizontal=0.15, crossing_redundant=0.15),
     # --- appliances of operators (see .appliances)
     # a busy telecom tower: 4 operators (a platform at the top, T-arms, the pole), 27 panels, 13 radio units,
     # 8 dishes, 5 omni antennas, a cable tray
@@ -109,6 +115,8 @@ PRESET_NOTES: dict[str, str] = {
     "las-mm": "georeferenced, coordinates rounded to 1 mm as a LAS file stores them",
     "tall-triangular": "60 m, three legs of round tubes, 6 m to 1.5 m, 10 + 10 levels, K bracing",
     "mast": "45 m triangular mast, constant 1.2 m section, 30 levels, zig-zag diagonals",
+    "bolted-x": "the default tower with the crossings of real towers: diagonals 15-8 cm bolted back to back "
+                "(70 %) or one cut at the crossing (30 %), a horizontal or a redundant member through 30 %",
     "busy-telecom": "the default tower with 4 operators: 27 panels, 13 radio units, 8 dishes, 5 omni antennas",
     "telecom": "the default tower with 1-4 operators' appliances drawn from --appliance-seed (--seed)",
 }

@@ -37,6 +37,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..lattice import NODE_END, NODE_JOINT, NODE_OTHER, Lattice
+from .crossings import PLANE, back_to_back, crossing_layout, flange_hint, outward_normal, split_trim
 from .partial import leave_out
 
 SECTIONS = ("rectangular", "square", "triangular")
@@ -91,9 +92,17 @@ class TowerSpec:
     # --- member sizes (outer width of the angle / box / tube section)
     leg_width: tuple[float, float] = (0.12, 0.08)  # at the base, at the top
     diagonal_width: float = 0.06
+    diagonal_width_top: float | None = None  # the diagonals' width at the top (None: diagonal_width everywhere)
     horizontal_width: float = 0.07
     plan_width: float = 0.05
     profile: str = "angle"  # section of legs and bracing: angle | box | round
+    # --- how the diagonals of an X panel meet at their crossing (see .crossings), shares of the X panels
+    crossing_back_to_back: float = 0.0  # angles bolted back to back: axes (w_a + w_b) / 4 + packing apart
+    crossing_packing: tuple[float, float] = (0.005, 0.025)  # ... the gap between their flanges (a range), m
+    crossing_split: float = 0.0  # one diagonal continuous, the other cut at the crossing (coplanar)
+    crossing_horizontal: float = 0.0  # a horizontal through the crossing (leg to leg at its height)
+    crossing_redundant: float = 0.0  # a redundant member through it (lower horizontal's middle to the upper's)
+    crossing_seed: int = 0  # the draws of the panels' crossings
     # --- ancillary items (class "other")
     pole: bool = True
     pole_length: float = 3.0  # above the top
@@ -158,6 +167,7 @@ class TowerSpec:
         self.top = tuple(float(v) for v in np.broadcast_to(self.top, 2))
         self.origin = tuple(float(v) for v in self.origin)
         self.leg_width = tuple(float(v) for v in np.broadcast_to(self.leg_width, 2))
+        self.crossing_packing = tuple(float(v) for v in np.broadcast_to(self.crossing_packing, 2))
         self.blob_sigma = tuple(float(v) for v in np.broadcast_to(self.blob_sigma, 2))
         self.blob_offset = tuple(float(v) for v in np.broadcast_to(self.blob_offset, 2))
         if self.plan_levels is not None:
@@ -199,6 +209,11 @@ class TowerSpec:
                 raise ParameterError(f"missing_face must be a face number 0-{self.n_legs - 1}, "
                                      f"got {self.missing_face!r}")
             self.missing_face = int(self.missing_face)
+        if self.diagonal_width_top is not None and not 0 < self.diagonal_width_top <= 2.0:
+            raise ParameterError(f"diagonal_width_top must lie in (0, 2] m, got {self.diagonal_width_top}")
+        from .crossings import check_crossing_options
+
+        check_crossing_options(self)
         self._check_cloud_options()
 
     def _check_cloud_options(self) -> None:
@@ -294,6 +309,7 @@ class _Builder:
         self.profile: list[str] = []
         self.uhint: list[np.ndarray] = []
         self.face: list[int] = []  # face of a bracing member or horizontal, -1 for the others
+        self.end_offset: list[np.ndarray] = []  # (2, 3) per member: its axis's offset from its nodes at each end
 
     def node(self, key, p) -> int:
         if key not in self.keys:
@@ -302,9 +318,10 @@ class _Builder:
         return self.keys[key]
 
     def edge(self, a: int, b: int, cls: str, item: str, width: float, profile: str,
-             depth: float | None = None, uhint=None, face: int = -1) -> None:
+             depth: float | None = None, uhint=None, face: int = -1, end_offset=None) -> None:
         if a == b:
             return
+        self.end_offset.append(np.zeros((2, 3)) if end_offset is None else np.asarray(end_offset, dtype=np.float64))
         self.face.append(int(face))
         self.edges.append((a, b))
         self.cls.append(cls)
@@ -335,6 +352,43 @@ def _line_intersection(p1, p2, q1, q2) -> np.ndarray:
     s = (b * e - c * d) / den
     t = (a * e - b * d) / den
     return 0.5 * ((p1 + s * u) + (q1 + t * v))
+
+
+def _diagonal_width(spec: TowerSpec, z: float) -> float:
+    """The diagonals' width at height ``z``: ``diagonal_width``, or from it at the base to
+    ``diagonal_width_top`` at the top."""
+    if spec.diagonal_width_top is None:
+        return spec.diagonal_width
+    return float(np.interp(z, [0.0, spec.height], [spec.diagonal_width, spec.diagonal_width_top]))
+
+
+def _x_diagonals(B: "_Builder", pc, corners, ids, ic: int, X: np.ndarray, w: float, prof: str, f: int) -> None:
+    """The four halves of an X panel's diagonals, from each corner to the crossing ``ic`` at ``X``, as
+    ``pc`` (:class:`.crossings.PanelCrossing`) has them meet: in the face plane, back to back (each
+    diagonal's axis shifted out of the plane, its outstanding flange away from the other), or one
+    diagonal cut at the crossing (its halves ending at the continuous one's edge)."""
+    BL, BR, TL, TR = corners
+    iBL, iBR, iTL, iTR = ids
+    halves = ((iBL, BL, 0), (iTR, TR, 0), (iBR, BR, 1), (iTL, TL, 1))  # (node, position, diagonal)
+    if pc.kind == "back-to-back" and prof == "angle":
+        normal = outward_normal(BL, BR, TL, TR)
+        shifts = back_to_back(normal, w, w, pc.packing)
+        sides = (normal, -normal)
+        for end, p, k in halves:
+            B.edge(end, ic, "diagonal", "diagonal", w, prof, face=f, uhint=flange_hint(sides[k], X - p),
+                   end_offset=(shifts[k], shifts[k]))
+    elif pc.kind == "split":
+        cont = pc.continuous
+        trim = split_trim(TR - BL, TL - BR, w)
+        for end, p, k in halves:
+            off = None
+            if k != cont:  # the cut one: its end at the crossing stops short, towards its corner
+                back = (p - X) / max(float(np.linalg.norm(p - X)), 1e-12)
+                off = (np.zeros(3), trim * back)
+            B.edge(end, ic, "diagonal", "diagonal", w, prof, face=f, end_offset=off)
+    else:
+        for end, _, _ in halves:
+            B.edge(end, ic, "diagonal", "diagonal", w, prof, face=f)
 
 
 def _rotation(spec: TowerSpec) -> np.ndarray:
@@ -373,6 +427,8 @@ def build_tower(spec: TowerSpec | None = None) -> Lattice:
 
     B = _Builder()
     prof = spec.profile
+    layout = crossing_layout(spec, nl, n)
+    hmid: dict = {}  # (face, level) -> the node in the middle of that horizontal (a redundant member's end)
     leg_nodes: list[list[tuple[float, int]]] = [[] for _ in range(n)]
     for j in range(nl + 1):
         for leg in range(n):
@@ -385,12 +441,30 @@ def build_tower(spec: TowerSpec | None = None) -> Lattice:
             BL, BR, TL, TR = corner(a, j), corner(b, j), corner(a, j + 1), corner(b, j + 1)
             iBL, iBR, iTL, iTR = (B.keys[("c", a, j)], B.keys[("c", b, j)], B.keys[("c", a, j + 1)],
                                   B.keys[("c", b, j + 1)])
-            w = spec.diagonal_width
+            w = _diagonal_width(spec, 0.5 * (zl[j] + zl[j + 1]))
             pattern = spec.bracing[f]
             if pattern == "X":
-                ic = B.node(("x", j, f), _line_intersection(BL, TR, BR, TL))
-                for end in (iBL, iTR, iBR, iTL):
-                    B.edge(end, ic, "diagonal", "diagonal", w, prof, face=f)
+                X = _line_intersection(BL, TR, BR, TL)
+                ic = B.node(("x", j, f), X)
+                pc = layout.get((j, f), PLANE)
+                _x_diagonals(B, pc, (BL, BR, TL, TR), (iBL, iBR, iTL, iTR), ic, X, w, prof, f)
+                if pc.through == "horizontal":  # leg to leg at the crossing's height, the legs jointed there
+                    s_ = (X[2] - zl[j]) / (zl[j + 1] - zl[j])
+                    ends = []
+                    for leg, lo_, hi_ in ((a, BL, TL), (b, BR, TR)):
+                        ih = B.node(("xh", leg, j, round(float(X[2]), 6)), lo_ + s_ * (hi_ - lo_))
+                        if all(i != ih for _, i in leg_nodes[leg]):
+                            leg_nodes[leg].append((float(X[2]), ih))
+                        ends.append(ih)
+                    B.edge(ends[0], ic, "horizontal", "horizontal", spec.horizontal_width, prof, face=f)
+                    B.edge(ic, ends[1], "horizontal", "horizontal", spec.horizontal_width, prof, face=f)
+                elif pc.through == "redundant" and spec.horizontals and (j >= 1 or spec.base_horizontals):
+                    # the lower horizontal's middle to the upper one's, through the crossing
+                    mids = []
+                    for lev, p, q in ((j, BL, BR), (j + 1, TL, TR)):
+                        mids.append(hmid.setdefault((f, lev), B.node(("hm", f, lev), 0.5 * (p + q))))
+                    B.edge(mids[0], ic, "diagonal", "redundant", w, prof, face=f)
+                    B.edge(ic, mids[1], "diagonal", "redundant", w, prof, face=f)
             elif pattern == "single":
                 if (j + f) % 2 == 0:
                     B.edge(iBL, iTR, "diagonal", "diagonal", w, prof, face=f)
@@ -414,8 +488,11 @@ def build_tower(spec: TowerSpec | None = None) -> Lattice:
     if spec.horizontals:
         for j in range(0 if spec.base_horizontals else 1, nl + 1):
             for f in range(n):
-                B.edge(B.keys[("c", f, j)], B.keys[("c", (f + 1) % n, j)], "horizontal", "horizontal",
-                       spec.horizontal_width, prof, face=f)
+                ends = [B.keys[("c", f, j)], B.keys[("c", (f + 1) % n, j)]]
+                if (f, j) in hmid:  # a redundant member meets it in the middle
+                    ends.insert(1, hmid[(f, j)])
+                for ia, ib in zip(ends[:-1], ends[1:]):
+                    B.edge(ia, ib, "horizontal", "horizontal", spec.horizontal_width, prof, face=f)
 
     # plan bracing: X (4 legs) or Y (3 legs) with a joint on the axis
     for j in spec.plan_joints():
@@ -475,13 +552,14 @@ def build_tower(spec: TowerSpec | None = None) -> Lattice:
     if partial:
         n_all = len(edges)
         nodes, edges, src = leave_out(nodes, edges, np.array(B.face), spec.cut_height, spec.missing_face)
-        for name in ("cls", "item", "width", "depth", "profile", "uhint"):
+        for name in ("cls", "item", "width", "depth", "profile", "uhint", "end_offset"):
             setattr(B, name, [getattr(B, name)[i] for i in src])
         if len(edges) == 0:
             raise ParameterError("the partial tower has no members left (cut_height at the ground?)")
     R = _rotation(spec)
     nodes = nodes @ R.T
     uh = np.array(B.uhint) @ R.T
+    end_offset = np.array(B.end_offset).reshape(-1, 2, 3) @ R.T
     structural = np.isin(np.array(B.cls), STRUCTURAL_CLASSES)
     sdeg = np.bincount(edges[structural].ravel(), minlength=len(nodes))
     deg = np.bincount(edges.ravel(), minlength=len(nodes))
@@ -496,6 +574,7 @@ def build_tower(spec: TowerSpec | None = None) -> Lattice:
         "member_depth": B.depth,
         "member_profile": B.profile,
         "member_uhint": uh.tolist(),
+        "member_end_offset": end_offset.tolist(),
     }
     if partial:
         meta["partial"] = {"cut_height": spec.cut_height, "missing_face": spec.missing_face,
@@ -514,7 +593,8 @@ def build_tower(spec: TowerSpec | None = None) -> Lattice:
 
 
 #: Per-member meta keys (one entry per edge); dropped from the text file's header.
-MEMBER_META_KEYS = ("member_item", "member_width", "member_depth", "member_profile", "member_uhint")
+MEMBER_META_KEYS = ("member_item", "member_width", "member_depth", "member_profile", "member_uhint",
+                    "member_end_offset")
 
 
 def truth_joints(truth: Lattice) -> np.ndarray:
