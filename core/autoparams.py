@@ -135,11 +135,29 @@ def measure_spacing(xyz: np.ndarray, sample: int = SAMPLE, queries: int = 20_000
     return s * np.sqrt(len(sub) / _total(xyz))
 
 
+#: Neighbour indices the neighbourhoods of :func:`measure_thickness` may hold in all (as Python lists,
+#: about 40 bytes each): real towers hold a few hundred thousand; a pile of duplicated points held 10^8.
+MAX_NEIGHBOURS = 20_000_000
+
+
+def _bounded_queries(tree, q: np.ndarray, radius: float, probe: int = 100) -> np.ndarray:
+    """The query points whose neighbourhoods fit :data:`MAX_NEIGHBOURS` together: a probe of ``probe``
+    of them counts first (about a millisecond); only when it predicts more are all counted and those
+    holding more than their share left out (60 k identical points took 7 GB, then a TypeError)."""
+    if not len(q):
+        return q
+    step = max(1, len(q) // probe)
+    if tree.query_ball_point(q[::step], radius, return_length=True).mean() * len(q) <= MAX_NEIGHBOURS:
+        return q
+    counts = tree.query_ball_point(q, radius, workers=-1, return_length=True)
+    return q[counts <= MAX_NEIGHBOURS // len(q)]
+
+
 def measure_thickness(xyz: np.ndarray, sample: int = SAMPLE, queries: int = 3000,
                       radius: float = NEIGHBOURHOOD, trees: dict | None = None) -> dict:
     """Width of line-like neighbourhoods (members) and the smallest spread (noise), metres."""
     sub, tree = _subset_tree(xyz, sample, trees)
-    q = sub[:: max(1, len(sub) // queries)]
+    q = _bounded_queries(tree, sub[:: max(1, len(sub) // queries)], radius)
     nb = tree.query_ball_point(q, radius, workers=-1)
     counts = np.array([len(v) for v in nb])
     ok = counts >= 12

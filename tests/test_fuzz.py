@@ -387,6 +387,8 @@ HOSTILE = {
         _las(p, _cloud(800), point_format=6, version="1.4"),
         p.write_bytes(bytes(_evlr_lie(p.read_bytes())))))),
     "60 k identical points": ("cloud", "error", lambda d: _text_file(d, "same.xyz", "1.0 2.0 3.0\n" * 60_000)),
+    "60 k duplicates beside 200 points": ("cloud", "ok", lambda d: _text_file(d, "pile.xyz", "1.0 2.0 3.0\n" * 60_000
+                                                                          + _rows(_LOCAL[::4]))),
     "a FIFO": ("cloud", "error", lambda d: _special(d, "fifo.ply", os.mkfifo)),
     "a symlink into /proc": ("cloud", "error", lambda d: _special(d, "status.xyz", lambda p: p.symlink_to("/proc/self/status"))),
     "a device": ("cloud", "error", lambda d: _special(d, "zero.ply", lambda p: p.symlink_to("/dev/zero"))),

@@ -516,3 +516,24 @@ def test_a_fifo_given_as_a_lattice_is_refused_before_it_is_opened(tmp_path, ext)
     fifo = tmp_path / f"lattice{ext}"
     os.mkfifo(fifo)
     _lattice_refused(read_lattice, fifo, r"is a named pipe \(FIFO\), not a regular file")
+
+
+def test_a_pile_of_duplicated_points_beside_a_tower_keeps_the_automatic_parameters_bounded(tmp_path):
+    """60 k copies of one point beside 200 others pass the extent check; the members' neighbourhoods then
+    held 10^8 indices (7 GB, then a TypeError from scipy's threads): now the crowded ones are left out."""
+    xyz = np.vstack([np.tile([[1.0, 2.0, 3.0]], (60_000, 1)), RNG.uniform(0, 5, (200, 3))])
+    np.save(tmp_path / "pile.npy", xyz)
+    code = ("import resource, sys\nresource.setrlimit(resource.RLIMIT_AS, (2 << 30, 2 << 30))\n"
+            "from towerskel.core.cli import main\nsys.exit(main(sys.argv[1:]))\n")
+    done = subprocess.run([sys.executable, "-c", code, "run", str(tmp_path / "pile.npy"), "-o", str(tmp_path / "o"),
+                           "-q", "--formats", "txt", "--no-plots"], capture_output=True, text=True, timeout=300)
+    assert done.returncode in (0, 2) and "Traceback" not in done.stderr, done.stderr[-800:]
+    from towerskel.core.autoparams import MAX_NEIGHBOURS, _bounded_queries
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(xyz)
+    kept = _bounded_queries(tree, xyz[::20], 0.15)
+    assert 0 < len(kept) < len(xyz[::20])
+    assert tree.query_ball_point(kept, 0.15, return_length=True).sum() <= MAX_NEIGHBOURS
+    spread = xyz[60_000:]
+    assert len(_bounded_queries(cKDTree(spread), spread, 0.15)) == len(spread)  # an ordinary cloud: all kept
