@@ -101,6 +101,9 @@ class JobSpec:
         blocks (ascii PLY, COLMAP) is read whole, with a warning when streaming was asked for;
     units: the cloud file's length unit (``towerskel.core.units``), scaled to metres as it is read;
         None: what a LAS/LAZ file's CRS declares, else metres;
+    crs: the coordinate reference system of the cloud's coordinates (e.g. "EPSG:32631", checked by
+        :func:`towerskel.core.crs.check_crs`) for the IFC's georeference; None: the cloud file's, else the
+        raw lattice's header;
     measured_only: the clean outputs (DXF, text, IFC, FE models, preview) hold the measured members only
         (:func:`towerskel.core.evidence.measured_only`); the report still counts the inferred ones.
     """
@@ -120,6 +123,7 @@ class JobSpec:
     bim: Any = None
     stream: bool | None = None
     units: str | None = None
+    crs: str | None = None
     measured_only: bool = False
 
 
@@ -219,10 +223,12 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
     if spec.raw is not None and not spec.clean:
         raise ParameterError("a raw lattice given to a job is only cleaned: set clean")
     params = replace(spec.params).validate()
+    from .crs import check_crs
     from .units import check_units
 
     check_units(spec.units)
-    outputs = OutputSet(spec.outputs.values(), force=spec.force, protect=spec.protect)
+    spec.crs = check_crs(spec.crs, "crs")
+    outputs = OutputSet(spec.outputs.values(), force=spec.force, protect=spec.protect, whole=True)
     outputs.check()  # before any work: a refused run costs nothing
     modules = []  # imported beside the first stages (towerskel.core.preload): what the job will need
     if spec.clean or (spec.raw is None and (params.resolution is None or params.threshold is None)):
@@ -302,7 +308,7 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
             write_json_report(result.report, spec.outputs["json"])
             result.written["json"] = spec.outputs["json"]
     except BaseException:
-        outputs.record(list(result.written.values()))  # what was written is the tool's; then unlock
+        outputs.abandon()  # stopped: the folder keeps the previous run's set, whole; then unlock
         raise
     outputs.record(list(result.written.values()))
     return result
@@ -326,10 +332,16 @@ def _write_bim(spec: JobSpec, result: JobResult, source: str) -> dict:
 
     outs = {k: spec.outputs[f"clean_{k}"] for k in BIM_FORMATS if f"clean_{k}" in spec.outputs}
     cloud = result.cloud
-    crs = cloud.crs if cloud is not None and cloud.crs else result.clean.meta.get("crs") or result.raw.meta.get("crs")
+    if spec.crs:
+        crs, crs_source = spec.crs, "given by the user (--crs)"
+    elif cloud is not None and cloud.crs:
+        crs, crs_source = cloud.crs, "from the point cloud's file"
+    else:
+        crs, crs_source = result.clean.meta.get("crs") or result.raw.meta.get("crs"), "from the lattice file's header"
     title = cloud.source if cloud is not None and cloud.source else source
     written, result.bim = write_bim_outputs(_clean_output(spec, result), outs, cloud=cloud, crs=crs, options=spec.bim,
-                                            title=os.path.basename(os.fspath(title)) if title else "")
+                                            title=os.path.basename(os.fspath(title)) if title else "",
+                                            crs_source=crs_source)
     return {f"clean_{k}": p for k, p in written.items()}
 
 
@@ -452,6 +464,7 @@ def build_report(spec: JobSpec, result: JobResult) -> dict:
     if spec.before_report is not None:
         report.update(spec.before_report(result))
     return json_safe(report)
+
 
 def _clean_output(spec: JobSpec, result: JobResult):
     """The clean lattice the outputs hold: its measured members only with ``spec.measured_only``."""

@@ -56,7 +56,7 @@ def test_clean_errors(tower, capsys):
     assert main(["clean"]) == 2
     assert "give a CLOUD" in capsys.readouterr().err
     assert main(["clean", str(d / "tower.ply"), "--merge-angle", "95", "-o", str(d / "x")]) == 2
-    assert "merge_angle" in capsys.readouterr().err
+    assert "--merge-angle must be an angle in degrees from 0 to 90" in capsys.readouterr().err
     assert main(["clean", str(d / "missing.ply"), "-o", str(d / "y")]) == 2
 
 

@@ -197,11 +197,11 @@ def test_score_command(tmp_path, truth, capsys):
     assert main(["score", str(tpath), str(tmp_path / "x.csv")]) == 2
     assert "unknown lattice file type" in capsys.readouterr().err
     assert main(["score", str(tpath), str(lpath), "--tolerance", "-1"]) == 2
-    assert "positive" in capsys.readouterr().err
+    assert "above 0" in capsys.readouterr().err
     # NaN is refused by the command like any bad tolerance (not blamed on the truth file)
     assert main(["score", str(tpath), str(lpath), "--tolerance", "nan"]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("error: tolerances must be positive metres, got nan") and str(tpath) not in err
+    assert err.startswith("error: tolerances must be lengths in metres above 0 and at most 10, got nan") and str(tpath) not in err
 
 
 def test_a_sampling_step_beyond_memory_is_refused_before_any_work(monkeypatch):

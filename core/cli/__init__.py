@@ -9,7 +9,8 @@ defines::
     def add_arguments(parser): ...   # argparse.ArgumentParser for the sub-command
     def run(args) -> int: ...        # exit status
 
-Modules are discovered automatically.  A :class:`TowerSkelError` raised by a
+Modules are discovered automatically; a command that does not add ``-q/--quiet``
+itself gets it (no progress display on stderr).  A :class:`TowerSkelError` raised by a
 command is printed as one ``error: ...`` line with exit status 2; no traceback.
 """
 
@@ -22,6 +23,7 @@ import sys
 
 from .. import __version__
 from ..errors import Cancelled, TowerSkelError
+from .arguments import add_quiet_argument
 
 EPILOG = """\
 examples:
@@ -56,6 +58,8 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
                            formatter_class=argparse.RawDescriptionHelpFormatter)
         if only is None or only == mod.NAME:
             mod.add_arguments(p)
+            if "-q" not in p._option_string_actions:  # every command takes -q (docs/cli.md), even one with no progress
+                add_quiet_argument(p)
         p.set_defaults(_run=mod.run, _parser=p)
     return parser
 
@@ -70,14 +74,66 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "_run", None):
         parser.print_help()
         return 2
+    previous = _catch_sigterm()
     try:
         return int(args._run(args) or 0)
+    except Terminated:
+        import os
+
+        print("terminated: outputs not yet moved into place were left out (the folder keeps its earlier set)",
+              file=sys.stderr)
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):
+                pass
+        # every finally has run; a helper thread the signal caught in an import (its module lock now orphaned)
+        # would make the interpreter's exit wait for ever: end here
+        os._exit(143)
     except TowerSkelError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except (Cancelled, KeyboardInterrupt):
         print("cancelled", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader of our output went away (`| head`): nothing more to say
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
+    finally:
+        _restore_sigterm(previous)
+
+
+class Terminated(BaseException):
+    """SIGTERM arrived: raised in the main thread so that every ``finally`` runs (no ``.part`` file left, an
+    output set half written thrown away) before the command ends with status 143."""
+
+
+def _catch_sigterm():
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def handler(signum, frame):
+        raise Terminated()
+
+    try:
+        return signal.signal(signal.SIGTERM, handler)
+    except (ValueError, OSError):  # not the main interpreter, or no such signal here
+        return None
+
+
+def _restore_sigterm(previous) -> None:
+    import signal
+
+    if previous is not None:
+        try:
+            signal.signal(signal.SIGTERM, previous)
+        except (ValueError, OSError):
+            pass
 
 
 if __name__ == "__main__":

@@ -31,23 +31,61 @@ def number(text: str) -> float:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
 
 
-def check_resolutions(values) -> list[float]:
-    from ..voxels import check_resolution
+#: the largest voxel side (m), threshold (points per voxel) and branch length (voxels) taken: beyond, no cloud
+#: of a tower gives a lattice, and the number is a typo
+MAX_RESOLUTION_M = 100.0
+MAX_THRESHOLD = 10 ** 9
+MAX_MIN_BRANCH = 10 ** 6
 
+
+def check_resolution(value) -> float:
+    """``-r``: :func:`towerskel.core.voxels.check_resolution`, and at most :data:`MAX_RESOLUTION_M`."""
+    from ..voxels import check_resolution as check
+
+    r = check(value)
+    if r > MAX_RESOLUTION_M:
+        raise ParameterError(f"resolution must be a voxel side in metres up to {MAX_RESOLUTION_M:g}, got {value!r}")
+    return r
+
+
+def check_threshold(value) -> int:
+    """``-t``: :func:`towerskel.core.voxels.check_threshold`, and at most :data:`MAX_THRESHOLD`."""
+    from ..voxels import check_threshold as check
+
+    t = check(value)
+    if t > MAX_THRESHOLD:
+        raise ParameterError(f"threshold must be a whole number of points up to {MAX_THRESHOLD:,}, got {value!r}")
+    return t
+
+
+def check_resolutions(values) -> list[float]:
     return [check_resolution(v) for v in values]
 
 
 def check_thresholds(values) -> list[int]:
-    from ..voxels import check_threshold
-
     return [check_threshold(v) for v in values]
+
+
+def check_finite(value, option: str, lo: float = float("-inf"), hi: float = float("inf"), what: str = "a number"):
+    """``value`` (None passes) when a finite number within [lo, hi], else a one-line :class:`ParameterError`
+    naming ``option``."""
+    import math
+
+    if value is None:
+        return None
+    if not (math.isfinite(value) and lo <= value <= hi):
+        rng = (f" from {lo:g} to {hi:g}" if math.isfinite(lo) and math.isfinite(hi) else
+               f" >= {lo:g}" if math.isfinite(lo) else f" up to {hi:g}" if math.isfinite(hi) else "")
+        raise ParameterError(f"{option} must be {what}{rng}, got {value:g}")
+    return value
 
 
 def check_min_branch(value) -> int:
     if value is None:
         return 0
-    if not (0 <= value < float("inf")) or value != int(value):  # also NaN
-        raise ParameterError(f"--min-branch must be a whole number of voxels >= 0, got {value:g}")
+    if not (0 <= value <= MAX_MIN_BRANCH) or value != int(value):  # also NaN and inf
+        raise ParameterError(f"--min-branch must be a whole number of voxels >= 0 (up to {MAX_MIN_BRANCH:,}), got "
+                             f"{value:g}")
     return int(value)
 
 
@@ -162,6 +200,10 @@ def add_bim_arguments(parser, lateral: bool = True, ifc: bool = True) -> None:
         g.add_argument("--azimuth", metavar="DEG", type=number, default=0.0,
                        help="direction of the lateral load, degrees from +x towards +y (default 0)")
     if ifc:
+        g.add_argument("--crs", metavar="CRS",
+                       help="the coordinate reference system of the cloud's coordinates for the IFC's georeference "
+                            "(IfcMapConversion), e.g. EPSG:32631 (default: what the cloud's or the lattice's file "
+                            "says; a PLY, XYZ or NPY file says none)")
         g.add_argument("--ifc-schema", choices=("IFC4X3_ADD2", "IFC4"), default="IFC4X3_ADD2",
                        help="IFC schema: IFC4X3_ADD2 (default: IfcFacility, ISO 16739-1:2024) or IFC4 (IfcBuilding, "
                             "for tools without IFC4.3)")
@@ -212,7 +254,6 @@ def make_progress(args) -> ConsoleProgress:
 def pipeline_params(args):
     """``-r``, ``-t`` and ``--min-branch`` as :class:`PipelineParams` (None where 'auto': chosen by the job)."""
     from ..pipeline import PipelineParams
-    from ..voxels import check_resolution, check_threshold
 
     r = parse_auto(args.resolution, check_resolution, "resolution")
     t = parse_auto(args.threshold, check_threshold, "threshold")
@@ -228,8 +269,8 @@ def min_part(args) -> float | None:
 
 
 def _check_min_part(v: float) -> float:
-    if not (0 <= v < float("inf")):
-        raise ParameterError(f"--min-part must be a length in metres >= 0, got {v:g}")
+    if not (0 <= v <= MAX_RESOLUTION_M * 10):  # also NaN and inf
+        raise ParameterError(f"--min-part must be a length in metres from 0 to {MAX_RESOLUTION_M * 10:g}, got {v:g}")
     return float(v)
 
 

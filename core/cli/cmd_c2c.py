@@ -53,6 +53,9 @@ def run(args) -> int:
     from ..survey import C2C_COLUMNS, compare_strips, format_table
     from ..survey.accuracy import write_rows_csv
 
+    from .arguments import check_finite
+
+    check_finite(args.max_dist, "--max-dist", 1e-6, 1e6, "a distance in metres")
     if len(args.clouds) < 2:
         raise ParameterError("c2c needs at least two clouds")
     if args.closed and len(args.clouds) < 3:

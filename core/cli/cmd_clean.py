@@ -86,9 +86,21 @@ def add_arguments(parser) -> None:
     arguments.add_quiet_argument(parser)
 
 
+#: the longest length a clean option takes (m): no tower member, gap or part is longer
+MAX_LENGTH_M = 1000.0
+
+
 def clean_params_from_args(args):
     from ..clean import CleanParams
 
+    for flag, dest, text in _FLOATS:  # a finite length (at most a kilometre) or angle (CleanParams checks the rest)
+        if "(deg" in text:
+            arguments.check_finite(getattr(args, dest), flag, 0.0, 90.0, "an angle in degrees")
+        else:
+            arguments.check_finite(getattr(args, dest), flag, 0.0, MAX_LENGTH_M, "a length in metres")
+    if args.axis:
+        for v in args.axis:
+            arguments.check_finite(v, "--axis", what="a finite direction component")
     kw = {dest: getattr(args, dest) for _, dest, _ in _FLOATS if getattr(args, dest) is not None}
     kw.update({dest: getattr(args, dest) for _, dest in _SWITCHES})
     if args.axis:
@@ -109,7 +121,7 @@ def run(args) -> int:
         raise ParameterError("give either a CLOUD or --raw LATTICE, not both (use --cloud for the raw lattice's cloud)")
     cp = clean_params_from_args(args)
     if args.raw:  # no pipeline: the resolution is the raw lattice's unless given
-        r = arguments.parse_auto(args.resolution, _check_resolution, "resolution")
+        r = arguments.parse_auto(args.resolution, arguments.check_resolution, "resolution")
         params = PipelineParams(resolution=None, threshold=None)
         if r != "auto":
             cp.resolution = r
@@ -138,8 +150,3 @@ def run(args) -> int:
     summary.out(f"done in {time.perf_counter() - t_start:.1f} s")
     return 0
 
-
-def _check_resolution(value):
-    from ..voxels import check_resolution
-
-    return check_resolution(value)

@@ -48,8 +48,6 @@ def add_arguments(parser) -> None:
     parser.add_argument("--cloud", metavar="CLOUD", help=".ifc/.std/.py: measure the member sizes in this point cloud "
                         "(the one the lattice came from)")
     parser.add_argument("--classes", metavar="CODE", type=int, nargs="+", help="with --cloud: keep only these LAS classes")
-    parser.add_argument("--crs", metavar="CRS", help=".ifc: the projected CRS, e.g. EPSG:28992 (default: the lattice's "
-                        "header, or the cloud's)")
     arguments.add_bim_arguments(parser)
 
 
@@ -80,11 +78,18 @@ def read_lattice(path, kind: str | None = None):
 
 
 def run(args) -> int:
+    from ..errors import ParameterError
     from ..export.dxf import write_dxf
     from ..export.outputs import OutputSet
     from ..export.text_format import write_lattice_text
 
+    from ..crs import check_crs
+
     kin, kout = _kind(args.input, "INPUT"), _kind(args.output, "OUTPUT")
+    crs_given = check_crs(args.crs, "--crs")
+    if crs_given and kout not in ("ifc", "std", "opensees"):
+        raise ParameterError(f"--crs is for the .ifc, .std and .py models (their georeference); a "
+                             f"{Path(args.output).suffix} lattice does not carry it")
     arguments.check_cloud_path(args.input)
     if args.cloud is not None:
         arguments.check_cloud_path(args.cloud)
@@ -111,9 +116,14 @@ def run(args) -> int:
 
             cloud = read_cloud(args.cloud, classes=args.classes)
             summary.warn_cloud(cloud)
-        crs = args.crs or lat.meta.get("crs") or (cloud.crs if cloud is not None else None)
+        if crs_given:
+            crs, source = crs_given, "given by the user (--crs)"
+        elif lat.meta.get("crs"):
+            crs, source = lat.meta["crs"], "from the lattice file's header"
+        else:
+            crs, source = (cloud.crs if cloud is not None else None), "from the point cloud's file"
         _, bim = write_bim_outputs(lat, {kout: args.output}, cloud=cloud, crs=crs, options=options,
-                                   title=Path(args.input).name)
+                                   title=Path(args.input).name, crs_source=source)
     outputs.record()
     classes = sorted({c for c in lat.edge_class if c})
     summary.out(f"{args.input}: {lat.n_nodes} nodes, {lat.n_edges} beams"

@@ -77,8 +77,8 @@ def run(args) -> int:
     t_start = time.perf_counter()
     if args.points < 1000:
         raise ParameterError(f"--points must be at least 1000, got {args.points}")
-    if not args.tolerance > 0:
-        raise ParameterError(f"--tolerance must be a positive number of metres, got {args.tolerance:g}")
+    if not 0 < args.tolerance <= 10.0:  # also NaN and inf
+        raise ParameterError(f"--tolerance must be a length in metres above 0 and at most 10, got {args.tolerance:g}")
     params = arguments.pipeline_params(args)
     min_part = arguments.min_part(args)
     outdir = Path(args.outdir or DEFAULT_OUTDIR)

@@ -74,6 +74,11 @@ def run(args) -> int:
     bim_options = arguments.bim_options(args) if bim else None
     if args.measured_only and not args.clean:
         raise ParameterError("--measured-only chooses the clean lattice's members: add --clean")
+    from ..crs import check_crs
+
+    crs = check_crs(args.crs, "--crs")
+    if crs and "ifc" not in bim:
+        raise ParameterError("--crs is the IFC's georeference: add ifc to --formats (with --clean)")
     params = arguments.pipeline_params(args)
     min_part = arguments.min_part(args)
     arguments.check_cloud_path(args.cloud)
@@ -82,7 +87,7 @@ def run(args) -> int:
     paths = output_paths(outdir, arguments.cloud_stem(args.cloud), formats, clean=args.clean)
     spec = JobSpec(cloud=args.cloud, classes=args.classes, params=params, clean=args.clean, outputs=paths,
                    force=args.force, protect=(args.cloud,), min_part_extent=min_part, bim=bim_options,
-                   stream=args.stream, units=args.units, measured_only=args.measured_only)
+                   stream=args.stream, units=args.units, crs=crs, measured_only=args.measured_only)
     with arguments.make_progress(args) as progress:
         job = run_job(spec, progress)
     summary.warn_cloud(job.cloud)

@@ -78,6 +78,12 @@ def load_lattice(path):
     raise InputFileError(f"unknown lattice file type {ext or '(none)'!r}: expected .txt (TowerSkel text format) or .dxf", p)
 
 
+#: the sampling step along the members: finer costs memory for nothing, coarser than a metre misses whole members
+MIN_STEP_M, MAX_STEP_M = 1e-4, 1.0
+#: a tolerance beyond this (m) finds every member of a tower near every other: no score
+MAX_TOLERANCE_M = 10.0
+
+
 def run(args) -> int:
     from ..atomic_write import atomic_output
     from ..errors import ParameterError
@@ -85,10 +91,12 @@ def run(args) -> int:
     from ..score import format_score, score_lattice
 
     tols = [args.tolerance] + list(args.sweep or [])
-    if any(not 0 < t < float("inf") for t in tols):  # also NaN
-        raise ParameterError(f"tolerances must be positive metres, got {', '.join(f'{t:g}' for t in tols)}")
-    if args.step <= 0:
-        raise ParameterError(f"--step must be positive metres, got {args.step:g}")
+    if any(not 0 < t <= MAX_TOLERANCE_M for t in tols):  # also NaN and inf
+        raise ParameterError(f"tolerances must be lengths in metres above 0 and at most {MAX_TOLERANCE_M:g}, got "
+                             f"{', '.join(f'{t:g}' for t in tols)}")
+    if not MIN_STEP_M <= args.step <= MAX_STEP_M:  # also NaN and inf
+        raise ParameterError(f"--step must be a length from {MIN_STEP_M:g} to {MAX_STEP_M:g} m (the sampling along the "
+                             f"members), got {args.step:g}")
     files = [f for f in (args.json, args.plot) if f]
     outputs = OutputSet(files, force=args.force, protect=[args.truth, args.lattice]) if files else None
     if outputs:

@@ -145,6 +145,8 @@ def print_bim_summary(bim: dict) -> None:
     else:
         out(f"members sized: {m['measured']} of {m['members']} {where}"
             + (", the others by class defaults" if m["measured"] < m["members"] else ""))
+    for w in bim.get("warnings") or ():
+        warn(w)
     mech = bim.get("mechanisms") or {}
     if mech:
         warn("the frame model has mechanisms (" + ", ".join(f"{v} {k}" for k, v in mech.items())

@@ -29,6 +29,10 @@ from .ifc import DEFAULT_SCHEMA
 BIM_KINDS = {"ifc": ".ifc", "opensees": "_opensees.py", "std": ".std"}
 
 
+#: the largest lateral load taken (kN): far beyond any wind or antenna load on a lattice tower; more is a typo
+MAX_LATERAL_KN = 1e6
+
+
 @dataclass
 class BimOptions:
     """How the frame model is made: supports at the leg feet, bracing elements, the lateral check, IFC."""
@@ -48,8 +52,9 @@ class BimOptions:
             raise ParameterError(f"--supports must be one of {', '.join(SUPPORTS)}, not {self.support!r}")
         if self.bracing not in BRACINGS:
             raise ParameterError(f"--bracing must be one of {', '.join(BRACINGS)}, not {self.bracing!r}")
-        if not (0.0 <= float(self.lateral_kn) < float("inf")):
-            raise ParameterError(f"--lateral must be a force in kN >= 0, got {self.lateral_kn!r}")
+        if not (0.0 <= float(self.lateral_kn) <= MAX_LATERAL_KN):
+            raise ParameterError(f"--lateral must be a force in kN from 0 to {MAX_LATERAL_KN:g}, got "
+                                 f"{self.lateral_kn!r}")
         if not (-1e6 < float(self.azimuth_deg) < 1e6):
             raise ParameterError(f"--azimuth must be an angle in degrees, got {self.azimuth_deg!r}")
         self.schema = check_schema(self.schema)
@@ -77,12 +82,15 @@ def frame_model(lattice, measures, options: BimOptions, crs=None, title: str = "
 
 
 def write_bim_outputs(lattice, outputs: dict, cloud=None, crs: str | None = None, options: BimOptions | None = None,
-                      title: str = "", measures=None) -> tuple[dict, dict]:
+                      title: str = "", measures=None, crs_source: str = "") -> tuple[dict, dict]:
     """Write the ``outputs`` (kind -> path, kinds of :data:`BIM_KINDS`) of ``lattice``.
 
     Returns ``(written kind -> path, summary)``: the summary holds how the members were sized, the
-    model (nodes, elements, supports, weight) and its mechanisms by kind, for the run report.
-    ``measures`` skips the measuring (e.g. the caller measured already).
+    model (nodes, elements, supports, weight) and its mechanisms by kind, for the run report, and
+    ``warnings`` (an IFC of a lattice at map-grid coordinates without a CRS has no IfcMapConversion).
+    ``measures`` skips the measuring (e.g. the caller measured already); ``crs_source`` says where the CRS
+    came from (the IFC's ``IfcProjectedCRS.Description``; default: the lattice's header when it is
+    the lattice's, else the point cloud).
     """
     from ..structural.analysis import model_summary
     from ..structural.mechanisms import find_mechanisms
@@ -97,7 +105,19 @@ def write_bim_outputs(lattice, outputs: dict, cloud=None, crs: str | None = None
         from .ifc import import_ifcopenshell
 
         import_ifcopenshell()  # before any work: a missing library costs nothing
-    crs = crs if crs is not None else lattice.meta.get("crs")
+    if crs is None and lattice.meta.get("crs"):
+        crs, crs_source = lattice.meta.get("crs"), crs_source or "from the lattice file's header"
+    crs_source = crs_source or "from the point cloud"
+    warnings = []
+    if "ifc" in outputs and not crs:
+        from ..crs import looks_georeferenced
+
+        g = lattice.global_nodes()
+        if looks_georeferenced(g):
+            c = g.mean(axis=0)
+            warnings.append(f"the lattice lies at map-grid coordinates ({c[0]:.0f}, {c[1]:.0f}) but no CRS is known "
+                            "(the cloud's file names none): the IFC has no IfcMapConversion, its site is placed at "
+                            "those coordinates in an unnamed frame; give --crs (e.g. EPSG:32631) to georeference it")
     if measures is None:
         measures = member_measures(lattice, cloud)
     model = frame_model(lattice, measures, options, crs=crs, title=title)
@@ -108,7 +128,8 @@ def write_bim_outputs(lattice, outputs: dict, cloud=None, crs: str | None = None
             from .ifc import write_ifc
 
             written[kind] = write_ifc(lattice, path, measures, model, crs=crs, schema=options.schema,
-                                      name=title or Path(path).stem, structural=options.structural_view)
+                                      name=title or Path(path).stem, structural=options.structural_view,
+                                      crs_source=crs_source)
         elif kind == "opensees":
             written[kind] = write_opensees_script(model, path, force, options.azimuth_deg, title=title)
         else:
@@ -118,7 +139,8 @@ def write_bim_outputs(lattice, outputs: dict, cloud=None, crs: str | None = None
     for m in mechanisms:
         by_kind[m.kind] = by_kind.get(m.kind, 0) + 1
     ms = model_summary(model)
-    summary = {"members": measures.summary(lattice.edge_class), "crs": crs,
+    summary = {"members": measures.summary(lattice.edge_class), "crs": crs, "crs_source": crs_source if crs else None,
+               "warnings": warnings,
                "model": {k: ms[k] for k in ("nodes", "elements", "frames", "trusses", "supports", "support",
                                             "bracing", "weight_kN")},
                "mechanisms": by_kind, "outputs": {k: os.fspath(p) for k, p in written.items()}}

@@ -46,10 +46,10 @@ class Limits:
     twist_total_deg: float = 5.0
 
     def __post_init__(self):
-        for name in ("plumb_ratio", "twist_deg_per_10ft", "twist_total_deg"):
+        for name, top in (("plumb_ratio", 1e6), ("twist_deg_per_10ft", 180.0), ("twist_total_deg", 180.0)):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and v > 0 and v < float("inf")):
-                raise ParameterError(f"{name} must be a positive number, got {v!r}")
+            if not (isinstance(v, (int, float)) and 0 < v <= top):  # also NaN and inf
+                raise ParameterError(f"{name} must be a positive number up to {top:g}, got {v!r}")
 
     def plumb_limit(self, height_m: float) -> float:
         """The largest offset allowed between two elevations ``height_m`` apart (m)."""
