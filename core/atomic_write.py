@@ -22,7 +22,8 @@ from .errors import TowerSkelError
 
 #: Functions ``hook(path, part_path)`` called just before a finished ``.part`` is renamed over ``path``
 #: (the output policy notes the new content as pending there, so a crash between the rename and its
-#: record never makes the next run refuse the file as edited by hand).
+#: record never makes the next run refuse the file as edited by hand).  A hook returning True has moved
+#: the finished file itself (an output set kept aside until the whole set is written) and no rename follows.
 before_replace_hooks: list = []
 
 
@@ -68,8 +69,10 @@ def atomic_output(path, mode: str = "w", **open_kwargs):
             with open(tmp, mode, **open_kwargs) as fh:
                 yield fh
             for hook in list(before_replace_hooks):
-                hook(path, tmp)
-            os.replace(tmp, path)
+                if hook(path, tmp):  # the hook took the finished file (an output set moved in whole at its end)
+                    break
+            else:
+                os.replace(tmp, path)
         except OSError as exc:
             raise TowerSkelError(f"cannot write: {_reason(exc, path)}", path) from None
     finally:

@@ -12,19 +12,37 @@ So a DXF or text lattice edited by hand, or any file TowerSkel did not write,
 is never overwritten without the user asking.  The check runs before any
 work starts, so a refused run costs nothing.  An output is never written
 over the input cloud, even with ``--force``.
+
+**A set written whole** (``OutputSet(..., whole=True)``, the job's outputs):
+each finished file is kept aside in the folder's ``.towerskel-staging/``
+instead of being renamed into place, and :meth:`OutputSet.record` moves the
+whole set in at the end -- after noting in the manifest which files it is
+moving (``commit``).  A run stopped before that (an error, Ctrl-C, SIGTERM,
+SIGKILL) leaves the previous run's files untouched, never a new lattice
+beside an old report; the next run into the folder throws the stale staging
+away, or, when the manifest says the moves had begun, finishes them (the set
+is then the stopped run's, whole).  The manifest also names the run each
+file came from (``run_of``) and the last run's set (``last_run``: its files
+and whether it completed), so a file an older run left (e.g. ``_clean.*``
+from a run with ``--clean`` beside a later one without) is told apart.
+Stale ``.part`` files of the set's names (a writer killed mid-file) are
+removed when the folder is next locked.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import os
+import time
 from pathlib import Path
 
-from ..atomic_write import atomic_output, before_replace_hooks  # (some modules import atomic_output from here)
+from ..atomic_write import atomic_output, before_replace_hooks, part_path  # (some import atomic_output from here)
 from ..errors import TowerSkelError
 
 MANIFEST = ".towerskel-outputs.json"
 LOCK = ".towerskel-lock"
+STAGING = ".towerskel-staging"
 
 
 def file_digest(path: Path) -> str:
@@ -51,11 +69,22 @@ def _load_manifest(folder: Path) -> dict[str, str]:
     return _load(folder)[0]
 
 
-def _save(folder: Path, files: dict, pending: dict) -> None:
+def _extra(folder: Path) -> dict:
+    """The manifest's other entries (``run_of``, ``last_run``, ``commit``), {} when none."""
+    try:
+        data = json.loads((folder / MANIFEST).read_text(encoding="utf-8"))
+        return {k: data[k] for k in ("run_of", "last_run", "commit") if k in data}
+    except (OSError, ValueError, AttributeError, TypeError):
+        return {}
+
+
+def _save(folder: Path, files: dict, pending: dict, extra: dict | None = None) -> None:
+    extra = _extra(folder) if extra is None else extra
+    extra = {k: v for k, v in extra.items() if v}
     text = json.dumps({"note": "files written by towerskel and their SHA-256; "
                                "an unchanged file here may be replaced by a new run",
                        "files": dict(sorted(files.items())),
-                       **({"pending": dict(sorted(pending.items()))} if pending else {})}, indent=1) + "\n"
+                       **({"pending": dict(sorted(pending.items()))} if pending else {}), **extra}, indent=1) + "\n"
     try:
         with atomic_output(folder / MANIFEST, "w", encoding="utf-8") as fh:
             fh.write(text)
@@ -144,12 +173,15 @@ def _unlock_file(fh) -> None:
 class OutputSet:
     """The files one command is about to write."""
 
-    def __init__(self, paths, force: bool = False, protect=()):
+    def __init__(self, paths, force: bool = False, protect=(), whole: bool = False):
         self.paths = [Path(p) for p in paths]
         self.force = force
         self.protect = [Path(p).resolve() for p in protect if p]
+        self.whole = whole  # keep finished files aside and move the set in at the end (see the module doc)
         self._locks: list[FolderLock] = []
         self._hook = None
+        self._staged: dict[Path, Path] = {}  # final path -> its finished file in the staging folder
+        self.run_id = f"{time.strftime('%Y-%m-%dT%H:%M:%S')}-{os.getpid()}"
 
     def check(self) -> None:
         """Raise :class:`TowerSkelError` if writing would clobber something worth keeping (or the file system
@@ -199,9 +231,20 @@ class OutputSet:
             except TowerSkelError:
                 self.release()
                 raise
+            for folder in sorted({p.parent for p in self.paths}):
+                _recover(folder)  # no other run can write here now: what a stopped run left is stale
+            for p in self.paths:
+                _remove_quietly(part_path(p))
             self.check()  # again, now that no other run can write here
-            names = {p.resolve() for p in self.paths}
-            self._hook = lambda path, tmp: self._pending(path, tmp) if Path(path).resolve() in names else None
+            names = {p.resolve(): p for p in self.paths}
+
+            def hook(path, tmp):
+                target = names.get(Path(path).resolve())
+                if target is None:
+                    return None
+                return self._stage(target, Path(tmp)) if self.whole else self._pending(target, tmp)
+
+            self._hook = hook
             before_replace_hooks.append(self._hook)
 
     def _pending(self, path, tmp) -> None:
@@ -209,6 +252,46 @@ class OutputSet:
         files, pending = _load(path.parent)
         pending[path.name] = file_digest(Path(tmp))
         _save(path.parent, files, pending)
+
+    def _stage(self, path: Path, tmp: Path) -> bool:
+        """Keep the finished ``tmp`` of ``path`` in the staging folder until :meth:`record` (True: taken)."""
+        staging = path.parent / STAGING
+        staging.mkdir(exist_ok=True)
+        kept = staging / path.name
+        os.replace(tmp, kept)
+        self._staged[path] = kept
+        return True
+
+    def _commit(self) -> None:
+        """Move the staged files into place, noting first in the manifest what is being moved (a stop in
+        between is finished by the next run, :func:`_recover`)."""
+        by_folder: dict[Path, list[Path]] = {}
+        for p in self._staged:
+            by_folder.setdefault(p.parent, []).append(p)
+        for folder, paths in by_folder.items():
+            files, pending = _load(folder)
+            extra = _extra(folder)
+            for p in paths:
+                pending[p.name] = file_digest(self._staged[p])
+            extra["commit"] = {"run": self.run_id, "files": sorted(p.name for p in paths)}
+            _save(folder, files, pending, extra)
+            for p in paths:
+                os.replace(self._staged[p], p)
+            _remove_quietly(folder / STAGING, folder=True)
+        self._staged.clear()
+
+    def abandon(self, written=None) -> None:
+        """The writing failed or was stopped: a whole set's staged files are thrown away (the folder keeps the
+        previous run's set); otherwise the files written are recorded as :meth:`record` does."""
+        if self.whole:
+            for kept in self._staged.values():
+                _remove_quietly(kept)
+            for folder in {p.parent for p in self._staged}:
+                _remove_quietly(folder / STAGING, folder=True)
+            self._staged.clear()
+            self.release()
+            return
+        self.record(written)
 
     def release(self) -> None:
         """Unlock the folders (``record`` does it; call it when the writing failed)."""
@@ -219,7 +302,15 @@ class OutputSet:
             self._locks.pop().release()
 
     def record(self, written=None) -> None:
-        """Remember the content of the files just written (default: all that exist), then unlock."""
+        """Remember the content of the files just written (default: all that exist), then unlock; a whole set
+        is moved into place first."""
+        try:
+            if self.whole and self._staged:
+                self._commit()
+        except OSError as exc:
+            self.release()
+            raise TowerSkelError(f"cannot move the outputs into place: {exc.strerror or exc}",
+                                 getattr(exc, "filename", None)) from None
         written = [Path(p) for p in (written if written is not None else self.paths) if Path(p).is_file()]
         by_folder: dict[Path, list[Path]] = {}
         for p in written:
@@ -227,9 +318,58 @@ class OutputSet:
         try:
             for folder, files in by_folder.items():
                 manifest, pending = _load(folder)
+                extra = _extra(folder)
+                run_of = dict(extra.get("run_of") or {})
                 for p in files:
                     manifest[p.name] = file_digest(p)
                     pending.pop(p.name, None)
-                _save(folder, manifest, pending)
+                    run_of[p.name] = self.run_id
+                mine = sorted(p.name for p in self.paths if p.parent == folder)
+                extra.update(run_of={k: v for k, v in run_of.items() if k in manifest}, commit=None,
+                             last_run={"run": self.run_id, "files": mine,
+                                       "complete": all((folder / n).is_file() for n in mine),
+                                       "older_files": sorted(k for k, v in run_of.items()
+                                                             if v != self.run_id and k in manifest)})
+                _save(folder, manifest, pending, extra)
         finally:
             self.release()
+
+
+def _remove_quietly(path: Path, folder: bool = False) -> None:
+    import shutil
+
+    try:
+        if folder:
+            shutil.rmtree(path)
+        else:
+            path.unlink()
+    except OSError:
+        pass  # not there (the usual case)
+
+
+def _recover(folder: Path) -> None:
+    """What a stopped run left in ``folder`` (locked by the caller): moves it had begun are finished (the
+    manifest's ``commit``: the set is then that run's, whole); other staged files are thrown away."""
+    staging = folder / STAGING
+    extra = _extra(folder)
+    commit = extra.get("commit") or {}
+    if staging.is_dir() and commit.get("files"):
+        files, pending = _load(folder)
+        for name in commit["files"]:
+            kept = staging / name
+            if kept.is_file():
+                os.replace(kept, folder / name)
+        for name in commit["files"]:
+            p = folder / name
+            if p.is_file() and pending.get(name) and file_digest(p) == pending[name]:
+                files[name] = pending.pop(name)
+        run_of = dict(extra.get("run_of") or {})
+        run_of.update({n: commit.get("run", "") for n in commit["files"]})
+        extra.update(run_of=run_of, commit=None,
+                     last_run={"run": commit.get("run", ""), "files": commit["files"], "complete": True,
+                               "finished_by_the_next_run": True})
+        _save(folder, files, pending, extra)
+    elif commit:
+        extra["commit"] = None
+        _save(folder, *_load(folder), extra)
+    _remove_quietly(staging, folder=True)
