@@ -16,8 +16,17 @@ object-store URLs (``s3://...``, ``gs://...``, ``file://...``, through fsspec)
   (out of memory) is retried ``retries`` times by Dask, then reported;
 * ``on_result(row, done, total)`` is called for every tower as it finishes.
 
-Each tower's outputs go to ``outdir/<stem>/`` (DXF, lattice text, JSON
-report, and the clean lattice) under the usual overwrite policy.  The summary
+Each tower's outputs go to ``outdir/<name>/`` (DXF, lattice text, JSON
+report, and the clean lattice) under the usual overwrite policy; the name
+is the cloud's file name without its extension, and clouds of one name in
+different folders (``siteA/tower.ply``, ``siteB/tower.ply``: a survey
+archive's layout) are told apart by the folders that differ
+(``siteA_tower``, ``siteB_tower``, :func:`tower_names`), so no tower's
+outputs replace another's.  The options are checked before a worker starts
+(:func:`check_options`): the number of workers against the CPUs, the memory
+per worker (a size Dask reads, at least :data:`MIN_WORKER_MEMORY`), the
+scheduler's address (a Dask scheduler must answer its handshake: a web
+server at that port would make Dask read a 3 EiB frame).  The summary
 row of a tower holds its counts, parameters, verdict, seconds per stage and
 error, and :func:`write_summary` writes all rows as CSV and JSON.
 """
@@ -138,6 +147,145 @@ def tower_name(source: str) -> str:
     return stem or "cloud"
 
 
+def tower_names(sources: list[str]) -> list[str]:
+    """One output name per cloud, never two alike: the file's stem, with as many of its parent folders'
+    names before it (joined by ``_``) as it takes to tell clouds of the same stem apart."""
+    def parts(src: str) -> list[str]:
+        body = src.split("://", 1)[-1] if _is_url(src) else os.path.abspath(src)
+        return [q for q in body.replace("\\", "/").rstrip("/").split("/")[:-1] if q]
+
+    names = [tower_name(s) for s in sources]
+    parents = [parts(s) for s in sources]
+    depth = [0] * len(sources)
+    for _ in range(64):
+        seen: dict[str, list[int]] = {}
+        for i, n in enumerate(names):
+            seen.setdefault(n, []).append(i)
+        clash = [ids for ids in seen.values() if len(ids) > 1]
+        if not clash:
+            return names
+        for ids in clash:
+            for i in ids:
+                if depth[i] < len(parents[i]):
+                    depth[i] += 1
+                    names[i] = "_".join(parents[i][-depth[i]:] + [tower_name(sources[i])])
+        if all(all(depth[i] >= len(parents[i]) for i in ids) for ids in clash):
+            break
+    for ids in [ids for ids in _groups(names) if len(ids) > 1]:  # the same place twice: numbered
+        for k, i in enumerate(ids[1:], 2):
+            names[i] = f"{names[i]}_{k}"
+    return names
+
+
+def _groups(names: list[str]) -> list[list[int]]:
+    seen: dict[str, list[int]] = {}
+    for i, n in enumerate(names):
+        seen.setdefault(n, []).append(i)
+    return list(seen.values())
+
+
+#: a local worker needs at least this much memory (bytes): Python, numpy and Dask alone take about 150 MB, and a
+#: worker under its limit from the start is restarted for ever
+MIN_WORKER_MEMORY = 256 * 2 ** 20
+#: local workers per CPU at most (each a process: more only queue, and a thousand never start)
+MAX_WORKERS_PER_CPU = 4
+#: a tower is tried again at most this many times
+MAX_RETRIES = 20
+#: schemes of a Dask scheduler's address
+SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx", "inproc")
+
+
+def _cpus() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+def check_memory_limit(memory_limit) -> int | str:
+    """The memory per local worker as bytes (Dask's "auto", or 0: no limit), or a one-line
+    :class:`ParameterError`."""
+    from dask.utils import parse_bytes
+
+    text = str(memory_limit).strip()
+    if text.lower() == "auto":
+        return "auto"
+    if not text:
+        raise ParameterError("--memory-limit '' is not a size: give e.g. 4GB, 6GiB or 512MB")
+    try:
+        n = parse_bytes(text)
+    except (ValueError, TypeError):
+        raise ParameterError(f"--memory-limit {text!r} is not a size: give e.g. 4GB, 6GiB or 512MB") from None
+    if n == 0:
+        return 0  # Dask's "no limit"
+    if not MIN_WORKER_MEMORY <= n:
+        raise ParameterError(f"--memory-limit {text} is too small: a worker needs at least "
+                             f"{MIN_WORKER_MEMORY // 2 ** 20} MB (it would be restarted for ever)")
+    return int(n)
+
+
+def check_scheduler(address: str, probe: bool = True) -> str:
+    """A Dask scheduler's address, checked: ``[scheme://]host:port`` with a known scheme and a port 1-65535;
+    with ``probe`` a tcp:// address must answer with a Dask handshake within a few seconds (a web server, an SSH
+    daemon or a closed port is said so in one line, before Dask reads their bytes as a frame length)."""
+    import socket
+    import struct
+
+    text = str(address).strip()
+    scheme, sep, rest = text.partition("://")
+    if not sep:
+        scheme, rest = "tcp", text
+    scheme = scheme.lower()
+    if scheme not in SCHEDULER_SCHEMES:
+        raise ParameterError(f"--scheduler {text!r}: {scheme}:// is not a Dask scheduler's address (give "
+                             "tcp://host:8786, or tls://, ws://, wss://, ucx://)")
+    if scheme == "inproc":
+        return text
+    host, colon, port = rest.rstrip("/").rpartition(":")
+    host = host.strip("[]")
+    if not colon or not host or not port.isdigit() or not 0 < int(port) < 65536 or "/" in rest.rstrip("/"):
+        raise ParameterError(f"--scheduler {text!r} is not host:port (e.g. tcp://10.0.0.5:8786)")
+    if not probe or scheme != "tcp":
+        return f"{scheme}://{rest}"
+    try:
+        with socket.create_connection((host, int(port)), timeout=PROBE_TIMEOUT_S) as sk:
+            sk.settimeout(PROBE_TIMEOUT_S)
+            head = b""
+            while len(head) < 8:
+                chunk = sk.recv(8 - len(head))
+                if not chunk:
+                    break
+                head += chunk
+    except socket.timeout:
+        raise ParameterError(f"the server at {text} says nothing when connected to: it is not a Dask scheduler "
+                             "(a web server? give the scheduler's own port, usually 8786)") from None
+    except OSError as exc:
+        raise ParameterError(f"cannot reach the Dask scheduler at {text}: {exc.strerror or exc}") from None
+    if len(head) < 8 or not 0 < struct.unpack("<Q", head)[0] < MAX_HANDSHAKE_BYTES:
+        raise ParameterError(f"the server at {text} is not a Dask scheduler: it answers "
+                             f"{head[:8]!r} instead of a Dask handshake")
+    return f"tcp://{rest}"
+
+
+#: seconds the scheduler probe waits; a Dask handshake is a few hundred bytes
+PROBE_TIMEOUT_S = 5.0
+MAX_HANDSHAKE_BYTES = 1 << 20
+
+
+def check_options(workers: int, scheduler: str | None, memory_limit, retries: int) -> tuple:
+    """The fleet's options checked before any worker starts: (workers, scheduler, memory limit)."""
+    if not isinstance(retries, int) or not 0 <= retries <= MAX_RETRIES:
+        raise ParameterError(f"--retries must be a whole number from 0 to {MAX_RETRIES}, got {retries}")
+    if scheduler:
+        return workers, check_scheduler(scheduler), memory_limit
+    most = MAX_WORKERS_PER_CPU * _cpus()
+    if not isinstance(workers, int) or not 1 <= workers <= most:
+        raise ParameterError(f"--workers must be a whole number from 1 to {most} ({MAX_WORKERS_PER_CPU} per CPU, "
+                             f"{_cpus()} CPU(s) here), got {workers}")
+    limit = check_memory_limit(memory_limit)
+    return workers, None, limit
+
+
 def _fetch(url: str, folder: Path) -> Path:
     """A local copy of an object-store cloud (fsspec), for the readers that need a file."""
     try:
@@ -155,8 +303,10 @@ def _fetch(url: str, folder: Path) -> Path:
     return local
 
 
-def process_tower(source: str, outdir: str, options: FleetOptions) -> dict:
-    """One tower's whole job, as one Dask task: never raises for a bad input, returns its summary row."""
+def process_tower(source: str, outdir: str, options: FleetOptions, name: str | None = None) -> dict:
+    """One tower's whole job, as one Dask task: never raises for a bad input, returns its summary row.
+    ``name``: its output folder and file stem (default :func:`tower_name`; :func:`run_fleet` gives each cloud
+    its own, :func:`tower_names`)."""
     import socket
     import tempfile
 
@@ -164,7 +314,7 @@ def process_tower(source: str, outdir: str, options: FleetOptions) -> dict:
     from .job import JobSpec, output_paths, run_job
     from .pipeline import PipelineParams
 
-    name = tower_name(source)
+    name = name or tower_name(source)
     row = {c: None for c in SUMMARY_COLUMNS}
     row.update({"tower": name, "source": source, "status": "failed", "error": "",
                 "worker": f"{socket.gethostname()}:{os.getpid()}"})
@@ -172,6 +322,10 @@ def process_tower(source: str, outdir: str, options: FleetOptions) -> dict:
     try:
         with tempfile.TemporaryDirectory(prefix="towerskel-fetch-") as tmp:
             path = _fetch(source, Path(tmp)) if _is_url(source) else source
+            if not _is_url(source):
+                from .io.common import check_file
+
+                check_file(path)  # a pipe or a device is refused here, before anything opens it
             paths = output_paths(Path(outdir) / name, name, options.formats, clean=options.clean)
             job = run_job(JobSpec(
                 cloud=path, classes=options.classes, clean=options.clean, outputs=paths, force=options.force,
@@ -207,9 +361,9 @@ def run_fleet(sources: list[str], outdir, options: FleetOptions | None = None, w
     options = options or FleetOptions()
     if not sources:
         raise ParameterError("no clouds to process")
-    if workers < 1:
-        raise ParameterError(f"--workers must be at least 1, got {workers}")
+    workers, scheduler, memory_limit = check_options(workers, scheduler, memory_limit, retries)
     outdir = os.fspath(Path(outdir).resolve())
+    names = tower_names(sources)
     t0 = time.perf_counter()
     cluster = None
     if scheduler:
@@ -217,6 +371,9 @@ def run_fleet(sources: list[str], outdir, options: FleetOptions | None = None, w
             client = Client(scheduler, timeout="10s")
         except (OSError, TimeoutError) as exc:
             raise ParameterError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+        except (ValueError, TypeError, RuntimeError) as exc:  # an address Dask cannot use, a failed handshake
+            raise ParameterError(f"cannot use the Dask scheduler at {scheduler}: {type(exc).__name__}: "
+                                 f"{str(exc).splitlines()[0] if str(exc) else ''}") from None
     else:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, memory_limit=memory_limit,
                                dashboard_address=None, silence_logs=40)
@@ -224,15 +381,19 @@ def run_fleet(sources: list[str], outdir, options: FleetOptions | None = None, w
     result = FleetResult(address=client.scheduler.address if client.scheduler else "")
     try:
         result.workers = len(client.scheduler_info().get("workers", {}))
-        futures = {client.submit(task or process_tower, s, outdir, options, key=f"tower-{k}-{tower_name(s)}",
-                                 retries=retries, pure=False): s for k, s in enumerate(sources)}
+        if task is None:
+            futures = {client.submit(process_tower, s, outdir, options, names[k], key=f"tower-{k}-{names[k]}",
+                                     retries=retries, pure=False): s for k, s in enumerate(sources)}
+        else:
+            futures = {client.submit(task, s, outdir, options, key=f"tower-{k}-{names[k]}", retries=retries,
+                                     pure=False): s for k, s in enumerate(sources)}
         for fut in as_completed(futures):
             src = futures[fut]
             try:
                 row = fut.result()
             except Exception as exc:  # the task never returned: its worker died every time
                 row = {c: None for c in SUMMARY_COLUMNS}
-                row.update({"tower": tower_name(src), "source": src, "status": "failed",
+                row.update({"tower": names[sources.index(src)], "source": src, "status": "failed",
                             "error": f"{src}: the worker running it died after {retries + 1} attempt(s) "
                                      f"({type(exc).__name__}: {exc}); out of memory (limit {memory_limit})?"})
             result.rows.append(row)
