@@ -55,8 +55,10 @@ def test_rmse_table_matches_hand_computation():
     assert (r1["id"], r1["role"], r1["strip"], r1["status"]) == ("P1", CP, "A", "check")
     assert (r1["dx_cm"], r1["dy_cm"], r1["dz_cm"]) == pytest.approx((2, 1, 4))
     assert r1["dxy_cm"] == pytest.approx(math.sqrt(5)) and r1["d_cm"] == pytest.approx(math.sqrt(21))
-    # level of detail judged on the CP total RMSE: 30 mm -> Level 1 (51 mm), not within 25 % of Level 2
-    assert rep.lod["level"] == 1 and rep.lod["near_level"] is None and rep.lod_basis.startswith("CP")
+    # level of detail judged on the CPs: four are too few to claim one (NSSDA: 20); the figure would be Level 1
+    assert rep.lod["level"] is None and rep.lod["near_level"] is None and rep.lod_basis.startswith("CP")
+    assert rep.lod["too_few"] and rep.lod["would_be_level"] is None  # the error ellipsoid's 95 % radius: > 51 mm
+    assert rep.lod["value_mm"] > 51.0 > 1.614 * 30.0  # the equal-axes factor said 48.4 mm, Level 1
 
 
 def test_excluded_gcps_are_their_own_set():
@@ -80,7 +82,10 @@ def test_check_accuracy_default_role_is_cp():
     t = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0.0]])
     pairs, rep = check_accuracy(ControlPoints.from_arrays(ids, t), ControlPoints.from_arrays(ids, t + 0.002))
     assert rep.rows[0]["set"] == CP and rep.rows[0]["rmse_cm"] == pytest.approx(0.2 * math.sqrt(3))
-    assert rep.lod["level"] == 3  # 3.46 mm
+    # 3 check points claim nothing; the same 2 mm on every axis of every point is one direction of error: the
+    # ellipsoid is a line of RMSE 3.46 mm, whose 95 % radius is 1.96 x 3.46 = 6.8 mm (Level 2's range)
+    assert rep.lod["level"] is None and rep.lod["would_be_level"] == 2
+    assert rep.lod["radius_95_mm"] == pytest.approx(1.959964 * 2 * math.sqrt(3), rel=1e-6)
 
 
 @pytest.mark.parametrize("rmse_mm,level,near", [
@@ -102,3 +107,46 @@ def test_lod_levels_are_the_gsa_table():
         [(4, 3, 13), (3, 6, 13), (2, 13, 25), (1, 51, 152)]
     assert level_table()[3] == {"level": 1, "tolerance_mm": 51.0, "artefact_mm": "152 x 152"}
     assert classify_lod(float("nan"))["level"] is None
+
+
+# ------------------------------------------------------------------ the 95 % radius of unequal axis errors
+def _axes_residuals(sx, sy, sz, copies=1):
+    """Residuals (m) whose second moments are exactly diag(sx², sy², sz²): +-sqrt(3) s on each axis in turn."""
+    r = []
+    for k, s in enumerate((sx, sy, sz)):
+        for sign in (1, -1, 1, -1):
+            v = np.zeros(3)
+            v[k] = sign * math.sqrt(3) * s
+            r.append(v)
+    return np.array(r * copies)
+
+
+def test_unequal_axis_errors_get_their_own_95_percent_radius():
+    from towerskel.core.survey.lod import MIN_POINTS_LEVEL, judge_level, radius_95
+
+    # the factor for equal axes said 1.614 x 7.72 = 12.5 mm, "meets Level 2"; the ellipsoid's radius is 14.1 mm
+    assert radius_95(np.array([2.3, 2.3, 7.0]) ** 2) == pytest.approx(14.128, abs=0.005)
+    rng = np.random.default_rng(2)
+    e = rng.normal(0, 1, (400_000, 3)) * [2.3, 2.3, 7.0]
+    assert radius_95(np.array([2.3, 2.3, 7.0]) ** 2) == pytest.approx(np.percentile(np.linalg.norm(e, axis=1), 95),
+                                                                      rel=0.005)
+    assert radius_95([1.0, 1.0, 1.0]) == pytest.approx(1.6140 * math.sqrt(3), rel=1e-4)  # chi2_3 exactly
+    assert radius_95([1.0, 0.0, 0.0]) == pytest.approx(1.959964, rel=1e-6)  # one axis: the normal's 1.96
+    twelve = _axes_residuals(0.0023, 0.0023, 0.0070)
+    j = judge_level(twelve)
+    assert j["rmse_x_factor_mm"] == pytest.approx(12.46, abs=0.01) and j["radius_95_mm"] == pytest.approx(14.13, abs=0.01)
+    assert j["level"] is None and j["too_few"] and j["would_be_level"] == 1  # not Level 2, and 12 points claim none
+    assert "no level claimed: 12 check points" in j["text"] and f"at least {MIN_POINTS_LEVEL}" in j["text"]
+    lo, hi = j["interval_mm"]
+    assert lo < 14.13 < hi
+    many = judge_level(_axes_residuals(0.0023, 0.0023, 0.0070, copies=3))  # 36 points: a level is claimed
+    assert many["level"] == 1 and "Level 2" not in many["text"].split(";")[0]
+    assert many["axes_mm"] == pytest.approx([7.0, 2.3, 2.3], abs=1e-9)
+    assert many["interval_mm"][1] - many["interval_mm"][0] < hi - lo  # more points, a narrower interval
+
+
+def test_a_single_check_point_claims_no_level():
+    from towerskel.core.survey.lod import judge_level
+
+    j = judge_level(np.array([[0.001, 0.0, 0.0]]))
+    assert j["level"] is None and j["too_few"] and "no level claimed: 1 check points" in j["text"]

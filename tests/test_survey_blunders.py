@@ -175,4 +175,5 @@ def test_level_is_judged_at_95_percent_with_the_lenient_reading_beside_it():
     assert "would claim Level 2" in j["text"] and j["confidence"] == 0.95
     assert 0.25 < (d > 0.013).mean() < 0.4
     few = judge_level(res[:5])
-    assert few["p95_mm"] is None and "1.614 x RMSE_3D" in few["statistic"]
+    assert few["p95_mm"] is None and "error ellipsoid" in few["statistic"]
+    assert few["level"] is None and few["too_few"] and "no level claimed: 5 check points" in few["text"]

@@ -175,3 +175,25 @@ def test_apply_output_name_must_say_its_format(files, capsys):
         write_cloud_or_lattice(d / "x.ply", read_lattice_text(lat))
     assert main(base + ["--apply", str(lat), "-o", str(d / "geo.txt")]) == 0
     assert read_lattice_text(d / "geo.txt").global_nodes()[1, 0] == pytest.approx(1.5)
+
+
+@pytest.mark.parametrize("option,needle", [
+    (["--alpha", "2"], "--alpha must be"), (["--sigma", "-1"], "--sigma must be"),
+    (["--sigma", "inf"], "--sigma must be"), (["--max-reject", "5"], "--max-reject must be"),
+    (["--min-blunder", "inf"], "--min-blunder must be"), (["--crs", "garbage"], "--crs 'garbage' is not a coordinate reference"),
+])
+def test_georef_blames_the_option_not_the_file(files, capsys, option, needle):
+    rc = main(["georef", str(files / "survey.csv"), str(files / "picked.csv")] + option)
+    err = capsys.readouterr().err
+    assert rc == 2 and err.startswith(f"error: {needle}") and "picked.csv" not in err and "Traceback" not in err
+
+
+def test_georef_refuses_gcps_picked_far_from_the_cloud_it_applies_to(files, capsys):
+    far = files / "far.csv"
+    rows = (files / "picked.csv").read_text().splitlines()
+    far.write_text("\n".join(f"{r.split()[0]} {float(r.split()[1]) + 1e7:.5f} {r.split()[2]} {r.split()[3]}"
+                             for r in rows) + "\n")
+    rc = main(["georef", str(files / "survey.csv"), str(far), "--apply", str(files / "cloud.ply"), "-o",
+               str(files / "out.ply")])
+    assert rc == 2 and "were not picked in its frame" in capsys.readouterr().err
+    assert not (files / "out.ply").exists()

@@ -55,7 +55,7 @@ def test_georef_html_report_holds_the_tables_and_plots(files, capsys):
     rep = json.loads((d / "r.json").read_text())
     assert rep["error_budget"]["dof"] == 3 * 7 - 7 and rep["crs"] == "EPSG:28992"
     assert rep["fitted_from"]["gcp_excluded"][0]["id"] == "T3"
-    assert rep["level_of_detail"]["statistic"].startswith("1.614 x RMSE_3D")
+    assert rep["level_of_detail"]["statistic"].startswith("95 % radius of the error ellipsoid")
     assert "w_x" in (d / "r_residuals.csv").read_text().splitlines()[0]
 
 

@@ -76,6 +76,57 @@ def add_arguments(p):
     p.add_argument("--force", action="store_true", help="overwrite output files even if edited by hand")
 
 
+#: measured GCPs farther than this from the --apply cloud's or lattice's box (and than its size) were picked
+#: in another frame (m)
+FAR_FROM_TARGET_M = 100.0
+
+
+def check_options(args) -> None:
+    """The options' values, each refused in one line naming the option (before any file is read)."""
+    import math
+
+    from ..crs import check_crs
+
+    def finite(v):
+        return v is not None and math.isfinite(v)
+
+    if not (finite(args.outlier) and args.outlier >= 0):
+        raise ParameterError(f"--min-blunder must be a length in metres >= 0 (--no-outlier rejects nothing), got "
+                             f"{args.outlier:g}")
+    if not (finite(args.alpha) and 0 < args.alpha < 1):
+        raise ParameterError(f"--alpha must be a significance between 0 and 1 (e.g. 0.1), got {args.alpha:g}")
+    if not (finite(args.max_reject) and 0 <= args.max_reject < 1):
+        raise ParameterError(f"--max-reject must be a share in [0, 1), got {args.max_reject:g}")
+    if args.sigma is not None and not (finite(args.sigma) and args.sigma > 0):
+        raise ParameterError(f"--sigma must be a standard deviation in metres > 0 and finite, got {args.sigma:g}")
+    if args.bar and not all(finite(v) for v in args.bar):
+        raise ParameterError("--bar takes seven finite numbers: the two ends' x y z and the length")
+    if args.bar_centre and not all(finite(v) for v in args.bar_centre):
+        raise ParameterError("--bar-centre takes three finite numbers")
+    args.crs = check_crs(args.crs, "--crs") or ""
+
+
+def check_near_target(measured, used_ids, target, path) -> None:
+    """Refuse when the GCPs measured in the cloud's frame lie far from the cloud or lattice ``target`` that
+    --apply transforms: they were picked in another frame, and the transform would throw it far away."""
+    import numpy as np
+
+    from ..lattice import Lattice
+
+    idx = measured.index()
+    pts = np.array([measured.xyz[idx[i]] for i in used_ids if i in idx]).reshape(-1, 3)
+    if not len(pts) or (target.n_nodes == 0 if isinstance(target, Lattice) else len(target) == 0):
+        return
+    g = target.global_nodes() if isinstance(target, Lattice) else target.xyz_at(np.zeros(3))
+    lo, hi = g.min(axis=0), g.max(axis=0)
+    gap = float(np.max(np.linalg.norm(np.maximum(lo - pts, 0) + np.maximum(pts - hi, 0), axis=1)))
+    size = float(np.linalg.norm(hi - lo))
+    if gap > max(FAR_FROM_TARGET_M, size):
+        raise InputFileError(f"the measured GCPs lie up to {gap:.4g} m from {Path(path).name} (it spans {size:.1f} m): "
+                             "they were not picked in its frame; pick them in the file --apply transforms",
+                             measured.path or None)
+
+
 def _bar(args):
     from ..survey import bar_scale, read_points
 
@@ -141,6 +192,7 @@ def run(args) -> int:
     from ..survey.similarity import write_matrix
     from ..survey.files import read_cloud_or_lattice, write_cloud_or_lattice
 
+    check_options(args)
     if args.apply and not args.output:
         raise ParameterError("--apply needs -o OUT (the transformed file is never written over the input)")
     if args.output and not args.apply:
@@ -157,6 +209,7 @@ def run(args) -> int:
         require_matplotlib()
     outputs.prepare()  # before any work: never over an input or a hand-edited file
     report: dict = {}
+    target = None
     bar = args.bar or args.bar_ids
     if bar and args.surveyed and args.measured:
         raise ParameterError("give either SURVEYED MEASURED (control points) or a bar, not both")
@@ -170,10 +223,14 @@ def run(args) -> int:
         if not (args.surveyed and args.measured):
             raise ParameterError("give SURVEYED and MEASURED point files (or --bar / --bar-ids)")
         threshold = None if args.no_outlier else args.outlier
-        g = georeference(read_points(args.surveyed), read_points(args.measured), threshold=threshold,
+        measured = read_points(args.measured)
+        target = read_cloud_or_lattice(args.apply) if args.apply else None
+        g = georeference(read_points(args.surveyed), measured, threshold=threshold,
                          alpha=args.alpha, max_reject=args.max_reject, sigma=args.sigma, crs=args.crs,
                          vertical_datum=args.vertical_datum, fix_scale=1.0 if args.rigid else None)
         t = g.transform
+        if target is not None:
+            check_near_target(measured, [u["id"] for u in g.fitted_from()["gcp_used"]], target, args.apply)
         n_used = int(g.fit.used.sum())
         test = "chi-square, a-priori sigma" if args.sigma else "F, sigma0 of the others"
         print(f"{n_used} GCP(s) used, {len(g.fit.excluded)} excluded"
@@ -211,7 +268,7 @@ def run(args) -> int:
         write_matrix(args.matrix, t)
         print(f"wrote {args.matrix} (4x4 matrix; the GCPs used and excluded follow as # lines)")
     if args.apply:
-        obj = read_cloud_or_lattice(args.apply)
+        obj = target if not bar and target is not None else read_cloud_or_lattice(args.apply)
         if isinstance(obj, Lattice):
             out = transform_lattice(obj, t)
             what = f"lattice of {out.n_nodes} nodes, {out.n_edges} beams"

@@ -287,14 +287,14 @@ def fit_robust(src: np.ndarray, dst: np.ndarray, threshold: float | None = 0.1, 
     n = len(src)
     ids = [str(i) for i in (ids if ids is not None else range(n))]
     rows = list(rows) if rows is not None else [None] * n
-    if threshold is not None and not threshold >= 0:
-        raise ParameterError(f"minimum blunder (outlier threshold) must be >= 0 m, got {threshold}")
+    if threshold is not None and not 0 <= threshold < np.inf:
+        raise ParameterError(f"minimum blunder (outlier threshold) must be a length >= 0 m, got {threshold}")
     if not 0 < alpha < 1:
         raise ParameterError(f"significance alpha must be between 0 and 1, got {alpha}")
     if not 0 <= max_reject < 1:
         raise ParameterError(f"the cap on the share rejected must be in [0, 1), got {max_reject}")
-    if sigma is not None and not sigma > 0:
-        raise ParameterError(f"a-priori sigma must be > 0 m, got {sigma}")
+    if sigma is not None and not 0 < sigma < np.inf:
+        raise ParameterError(f"a-priori sigma must be > 0 m and finite, got {sigma}")
     warnings: list[str] = []
     mirror = mirror_test(src, dst)
     if mirror:

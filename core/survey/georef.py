@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import InputFileError, TowerSkelError
+from ..errors import ParameterError, InputFileError, TowerSkelError
 from .accuracy import AccuracyReport, accuracy_report
 from .adjustment import GEOMETRY_REFUSE, GEOMETRY_WARN, geometry, point_tests
 from .blunders import ALPHA, MAX_REJECT, GeorefResult, fit_robust
@@ -103,6 +103,8 @@ def georeference(surveyed: ControlPoints, measured: ControlPoints, threshold: fl
         fit = fit_robust(pairs.measured[gi], pairs.surveyed[gi], threshold=threshold,
                          ids=[pairs.ids[i] for i in gi], rows=[pairs.surveyed_rows[i] for i in gi],
                          alpha=alpha, max_reject=max_reject, sigma=sigma, fix_scale=fix_scale)
+    except ParameterError:
+        raise  # an option's value: the files are not to blame
     except TowerSkelError as exc:
         if exc.path is None:
             raise TowerSkelError(exc.problem, pairs.measured_path) from None

@@ -105,10 +105,14 @@ def level_section(lod: dict, basis: str) -> str:
     cls = "ok" if lod.get("level") else "warn"
     extra = ""
     if lod.get("lenient"):
+        iv = lod.get("interval_mm") or [float("nan")] * 2
+        axes = ", ".join(f"{v:.2f}" for v in lod.get("axes_mm") or [])
         extra = (f"<p class='small'>95 % value {lod.get('value_mm') or 0:.2f} mm ({_e(lod.get('statistic'))}); "
-                 f"RMSE {lod.get('rmse_mm') or 0:.2f} mm; 1.6140 x RMSE {lod.get('rmse_x_factor_mm') or 0:.2f} mm"
+                 f"RMSE {lod.get('rmse_mm') or 0:.2f} mm; error ellipsoid axes {axes} mm, its 95 % radius "
+                 f"{lod.get('radius_95_mm') or 0:.2f} mm (90 % interval {iv[0]:.2f}-{iv[1]:.2f} mm; the equal-axes "
+                 f"factor 1.6140 x RMSE would say {lod.get('rmse_x_factor_mm') or 0:.2f} mm)"
                  + (f"; empirical 95th percentile {lod['p95_mm']:.2f} mm" if lod.get("p95_mm") is not None else "")
-                 + f". Lenient reading: {_e(lod['lenient'].get('text', ''))}.</p>")
+                 + f". The lenient reading: {_e(lod['lenient'].get('text', ''))}.</p>")
     return (f"<h2>Level of detail (GSA BIM Guide for 3D Imaging)</h2><p class='small'>judged on: {_e(basis)}</p>"
             f"<div class='{cls}'>{_e(lod.get('text', ''))}</div>{extra}")
 
