@@ -3,12 +3,19 @@
 
     python3 scripts/dev.py demo      # build .venv if needed, run the main job on the default tower
     python3 scripts/dev.py test      # build .venv if needed, run the whole test suite
+    python3 scripts/dev.py test-matrix   # the Blender version tests on every tested Blender version
     python3 scripts/dev.py setup     # only build / refresh .venv
 
 The virtual environment lives in ``.venv`` at the repository root.  It is
 (re)installed from ``requirements.txt`` whenever that file or pyproject.toml
 changes; otherwise these commands start at once.  Extra arguments after
 ``test`` go to pytest, after ``demo`` to the batch script.
+
+``test`` runs the Blender version tests on one version of every Blender range
+the archives claim, a different one each day (every range in every run, every
+version within three days; see tests/blender/blender_versions.py);
+``test-matrix`` runs them on all of them (each version's bpy environment is
+built once into the system's temporary folder and kept).
 """
 
 from __future__ import annotations
@@ -66,8 +73,8 @@ def main(argv: list[str]) -> int:
         print(__doc__)
         return 0
     cmd, rest = argv[0], argv[1:]
-    if cmd not in ("demo", "test", "setup"):
-        print(f"error: unknown command {cmd!r}; use demo, test or setup", file=sys.stderr)
+    if cmd not in ("demo", "test", "test-matrix", "setup"):
+        print(f"error: unknown command {cmd!r}; use demo, test, test-matrix or setup", file=sys.stderr)
         return 2
     ensure_venv()
     if cmd == "setup":
@@ -75,6 +82,10 @@ def main(argv: list[str]) -> int:
     env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
     if cmd == "test":
         args = rest or ["-n", "2", "tests"]
+        return subprocess.run([str(PY), "-m", "pytest", *args], cwd=ROOT, env=env).returncode
+    if cmd == "test-matrix":
+        args = rest or ["-n", "2", "tests/blender/test_blender_versions.py"]
+        env["TOWERSKEL_BLENDER_VERSIONS"] = "all"
         return subprocess.run([str(PY), "-m", "pytest", *args], cwd=ROOT, env=env).returncode
     return subprocess.run([str(PY), str(ROOT / "scripts" / "batch.py"), "--default-tower", *rest],
                           cwd=ROOT, env=env).returncode

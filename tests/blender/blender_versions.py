@@ -11,6 +11,12 @@ from an archive cannot hide behind the developer's packages) under
 per version; delete it to start over).  Concurrent test processes wait for
 each other on a lock file, so every environment is built once.
 
+A test run takes :func:`selected_blenders`: by default one version of every
+range, a different one each day (every range in every run, every version
+within three days; a fresh machine builds three environments, not eight),
+or the whole matrix with ``TOWERSKEL_BLENDER_VERSIONS=all`` (``python3
+scripts/dev.py test-matrix``).
+
 :func:`built_archives` builds the linux-x64 archives of every range once per
 state of the shipped sources (a hash names the folder), under the same lock
 discipline, so the extension tests and the version tests share one build.
@@ -62,6 +68,37 @@ BLENDERS = (
     Blender("5.2.4", "3.13", "2.2.6"),
     Blender("5.3.1", "3.13", "2.2.6"),
 )
+
+
+#: Which versions a test run takes: "rotate" (the default: one version of every range, a different one each
+#: day, so every range is tested in every run and every version within a few days), "all" (the whole matrix:
+#: ``python3 scripts/dev.py test-matrix``), or a comma-separated list of bpy versions.
+SELECT_ENV = "TOWERSKEL_BLENDER_VERSIONS"
+
+
+def selected_blenders(choice: str | None = None, day: int | None = None, build=None) -> tuple:
+    """The versions of :data:`BLENDERS` this run tests (see :data:`SELECT_ENV`); ``day``: the rotation's day
+    number (default today's ordinal)."""
+    import datetime
+
+    choice = (choice if choice is not None else os.environ.get(SELECT_ENV, "rotate")).strip().lower()
+    if choice in ("all", "full"):
+        return BLENDERS
+    if choice not in ("", "rotate"):
+        want = [v.strip() for v in choice.split(",") if v.strip()]
+        unknown = [v for v in want if v not in {b.bpy for b in BLENDERS}]
+        if unknown:
+            raise ValueError(f"{SELECT_ENV}: unknown Blender version(s) {', '.join(unknown)}; tested ones: "
+                             f"{', '.join(b.bpy for b in BLENDERS)}")
+        return tuple(b for b in BLENDERS if b.bpy in want)
+    build = build or build_module()
+    day = datetime.date.today().toordinal() if day is None else day
+    out = []
+    for wset in build.WHEEL_SETS:
+        mine = [b for b in BLENDERS if wheel_set_for(b, build) is wset]
+        if mine:
+            out.append(mine[day % len(mine)])
+    return tuple(out)
 
 
 def build_module():

@@ -1,6 +1,7 @@
 """Every Blender version the archives claim, in its real ``bpy`` module with the numpy it ships.
 
-For each version of ``blender_versions.BLENDERS``: a throwaway virtualenv with
+For each version of ``blender_versions.BLENDERS`` this run selects (one of every range by default, a
+different one each day; ``TOWERSKEL_BLENDER_VERSIONS=all`` for the whole matrix): a throwaway virtualenv with
 only that ``bpy`` and that numpy (made once, kept under
 ``blender_versions.CACHE``), the linux-x64 archive of the build's range for
 it installed with Blender's installer into an empty user folder, and the
@@ -119,7 +120,20 @@ def test_archives_carry_their_range_and_python(archives):
         assert "numpy" not in got
 
 
-@pytest.mark.parametrize("blender", bv.BLENDERS, ids=lambda b: b.bpy)
+def test_every_run_tests_every_range_and_the_rotation_reaches_every_version():
+    build = bv.build_module()
+    days = range(10)
+    for day in days:
+        picked = bv.selected_blenders("rotate", day=day, build=build)
+        assert {bv.wheel_set_for(b, build).name for b in picked} == {w.name for w in build.WHEEL_SETS}, day
+    assert {b for day in days for b in bv.selected_blenders("rotate", day=day, build=build)} == set(bv.BLENDERS)
+    assert bv.selected_blenders("all") == bv.BLENDERS
+    assert [b.bpy for b in bv.selected_blenders("4.2.23, 5.3.1")] == ["4.2.23", "5.3.1"]
+    with pytest.raises(ValueError, match="unknown Blender version"):
+        bv.selected_blenders("9.9.9")
+
+
+@pytest.mark.parametrize("blender", bv.selected_blenders(), ids=lambda b: b.bpy)
 def test_round_trip_in_blender(blender, archives, cloud, tmp_path):
     python = _env(blender)
     wset = bv.wheel_set_for(blender)
@@ -146,10 +160,11 @@ def test_round_trip_in_blender(blender, archives, cloud, tmp_path):
 
 
 def test_newer_wheels_under_an_older_numpy_say_which_library_needs_which_numpy(archives, cloud, tmp_path):
-    """Blender 4.2 (numpy 1.24.3) with the 4.4-5.0 range's scipy 1.17.1 / scikit-image 0.26.0 first on its path."""
-    blender = bv.BLENDERS[0]
-    python = _env(blender)
+    """Blender 4.2 or 4.3 (numpy 1.24.3; the one this run tests) with the 4.4-5.0 range's scipy 1.17.1 /
+    scikit-image 0.26.0 first on its path."""
     build = bv.build_module()
+    blender = next(b for b in bv.selected_blenders(build=build) if bv.wheel_set_for(b, build) is build.WHEEL_SETS[0])
+    python = _env(blender)
     old, new = bv.wheel_set_for(blender, build), build.WHEEL_SETS[1]
     assert new.pins["scipy"] != old.pins["scipy"]
     user = tmp_path / "user"
