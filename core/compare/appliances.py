@@ -23,7 +23,10 @@ measured: shown in both surveys, but too different to register); its motion (a t
 * **re-aimed** / **re-tilted**: the change of the boresight's azimuth /
   tilt, for the antennas that radiate along one (:data:`AIMED`: panels and
   dishes; an omni has none, and a radio unit's face says nothing of a
-  service);
+  service): the normal of the front face's plane in each survey (the points
+  within the resolution of it, where it was and where it was registered;
+  the mount behind it, which a re-aim does not turn, is left out), with its
+  error from the plane's residual over its points and the face's size;
 
 with errors from the registration's residuals (``rms / sqrt(n)`` for the
 translation, ``rms / (sqrt(n) r)`` for a rotation over a lever ``r``; ``n``
@@ -85,6 +88,9 @@ SLAB_M = 0.5
 #: fewest points of an item for its measurement
 MIN_POINTS = 30
 APPLIANCE_CHANGES = ("added", "removed", "moved", "re-aimed", "re-tilted")
+#: the front face is measured on its points within this share of its half width and half length (its edges,
+#: where the sides meet it, left out)
+FACE_SHARE = 0.75
 #: the types whose aim (azimuth, tilt) is compared: the antennas that radiate along a boresight
 AIMED = ("panel", "dish")
 
@@ -328,6 +334,36 @@ def _errors(reg: dict, rec, rot_sigma: float, align_sigma: float, res: float,
     return st, s_az, s_t
 
 
+def _front(fr: Frame, centre: np.ndarray, axes: np.ndarray, half: np.ndarray, tol: float):
+    """(the front face's outward normal, its azimuth error, its tilt error (degrees)) of the body in the box
+    ``centre`` / ``axes`` (rows: length, width, depth = boresight) / ``half`` of ``fr``'s points: the points
+    within ``tol`` of the front face's plane fitted by their principal axes; None with too few.  Errors: the
+    plane's residual over its points and their spread along the width (azimuth) and the length (tilt); what
+    they leave out (points that share their errors), the calibration over the items takes in."""
+    grow = np.array([tol, tol, half[2] + tol])
+    p = fr.box(centre, axes, half + grow)
+    if len(p) < MIN_POINTS:
+        return None
+    q = (p - centre) @ axes.T
+    # the face's own points: near its plane, inside its outline (the sides' front edges left out)
+    p = p[(np.abs(q[:, 2] - half[2]) <= tol) & (np.abs(q[:, 1]) <= FACE_SHARE * half[1])
+          & (np.abs(q[:, 0]) <= FACE_SHARE * half[0])]
+    if len(p) < MIN_POINTS:
+        return None
+    c = p.mean(axis=0)
+    vals, vecs = np.linalg.eigh(np.cov((p - c).T))
+    n = vecs[:, 0]
+    if n @ axes[2] < 0:
+        n = -n
+    m = len(p)
+    res = math.sqrt(max(vals[0], 1e-12))
+    sw = math.sqrt(max(float(((p - c) @ axes[1]) @ ((p - c) @ axes[1])) / len(p), 1e-6))
+    sl = math.sqrt(max(float(((p - c) @ axes[0]) @ ((p - c) @ axes[0])) / len(p), 1e-6))
+    s_az = math.degrees(res / (math.sqrt(m) * sw))
+    s_t = math.degrees(res / (math.sqrt(m) * sl))
+    return n, s_az, s_t
+
+
 def _pair(recs_a: list, recs_b: list) -> list[tuple[int, int]]:
     from scipy.optimize import linear_sum_assignment
 
@@ -397,14 +433,24 @@ def compare_appliances(recs_a: list, recs_b: list, fa: Frame, fb: Frame, offset,
             out["note"] = ("its registration slid along its own shape without finding more of it: taken as "
                            "unmoved")
         if rec.boresight is not None and rec.type in AIMED:
-            b0 = np.asarray(rec.boresight)
-            b1 = R @ b0
-            daz = (azimuth_of(b1) - azimuth_of(b0) + 180.0) % 360.0 - 180.0
-            dt = tilt_of(b1) - tilt_of(b0)
-            out.update({"azimuth_earlier_deg": azimuth_of(b0), "azimuth_later_deg": azimuth_of(b1),
-                        "azimuth_change_deg": daz, "azimuth_sigma_deg": s_az, "tilt_earlier_deg": tilt_of(b0),
-                        "tilt_later_deg": tilt_of(b1), "tilt_change_deg": dt, "tilt_sigma_deg": s_t})
-            z.update({"azimuth": abs(daz) / s_az, "tilt": abs(dt) / s_t})
+            fa_, fb_ = (src_fr, dst_fr) if sign > 0 else (dst_fr, src_fr)
+            ax = rec.axes()
+            half = 0.5 * np.array(rec.size)
+            # the front face in each survey (its mount behind it never turns with it): earlier where the item was,
+            # later where it was registered
+            # the record is the earlier item (sign > 0) or the later one (sign < 0); R, move: earlier -> later
+            fr_a = _front(fa_, c if sign > 0 else c - move, ax if sign > 0 else ax @ R, half, tol)
+            fr_b = _front(fb_, c + move if sign > 0 else c, ax @ R.T if sign > 0 else ax, half, tol)
+            if fr_a is not None and fr_b is not None:
+                (b0, sa0, st0), (b1, sa1, st1) = fr_a, fr_b
+                daz = (azimuth_of(b1) - azimuth_of(b0) + 180.0) % 360.0 - 180.0
+                dt = tilt_of(b1) - tilt_of(b0)
+                s_az = math.sqrt(sa0 ** 2 + sa1 ** 2 + math.degrees(rot_sigma) ** 2)
+                s_t = math.sqrt(st0 ** 2 + st1 ** 2 + math.degrees(rot_sigma) ** 2)
+                out.update({"azimuth_earlier_deg": azimuth_of(b0), "azimuth_later_deg": azimuth_of(b1),
+                            "azimuth_change_deg": daz, "azimuth_sigma_deg": s_az, "tilt_earlier_deg": tilt_of(b0),
+                            "tilt_later_deg": tilt_of(b1), "tilt_change_deg": dt, "tilt_sigma_deg": s_t})
+                z.update({"azimuth": abs(daz) / s_az, "tilt": abs(dt) / s_t})
         row.update(out)
         return row, reg, z
 

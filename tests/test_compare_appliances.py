@@ -1,0 +1,82 @@
+"""The appliances' comparison on generated clouds of a tower's appliances: a panel moved 0.3 m, another re-aimed
+5 degrees and a dish added are found -- the moved and re-aimed ones in the later cloud itself, which no
+inventory record points to -- and an unchanged pair reports nothing."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from towerskel.core.compare.align import Alignment
+from towerskel.core.compare.appliances import Frame, compare_appliances
+from towerskel.core.compare.evidence import ChordGrid, Chords
+from towerskel.core.compare.members import structural_edges
+from towerskel.core.synthetic import build_tower, get_preset, sample_cloud
+from towerskel.core.synthetic.appliances import appliance_records
+from towerskel.core.synthetic.deform import plant_changes
+
+N = 6_200_000  # the whole tower's points (as the benchmark's); only those about the appliances are kept
+
+
+@pytest.fixture(scope="module")
+def scene():
+    truth = build_tower(get_preset("default", appliances="light", appliance_seed=3))
+    recs = [r for r in appliance_records(truth) if r.extra.get("sampled_as") != "member"]
+    panels = [r for r in recs if r.type == "panel"]
+    dish = next(r for r in recs if r.type == "dish")
+    new = dish.with_(centre=tuple(np.asarray(dish.centre) - [0.0, 0.0, 4.0]), length_m=0.6, width_m=0.6,
+                     depth_m=0.25, id="")
+    changed = plant_changes(truth, [{"kind": "move", "appliance": panels[0].id, "delta": (0.0, 0.0, 0.3)},
+                                    {"kind": "turn", "appliance": panels[1].id, "azimuth_deg": 5.0},
+                                    {"kind": "add", "record": new}])
+    added = [r for r in appliance_records(changed) if r.id == changed.meta["planted_changes"][-1]["appliance"]]
+    centres = np.array([r.centre for r in recs] + [new.centre]) - truth.offset
+
+    def near_appliances(cloud):
+        xyz = cloud.xyz_at(truth.offset)
+        keep = np.zeros(len(xyz), dtype=bool)
+        for c in centres:
+            keep |= np.all(np.abs(xyz - c) <= 1.6, axis=1)
+        return xyz[keep]
+
+    st = structural_edges(truth)
+    grid = ChordGrid(Chords(truth.nodes[truth.edges[st, 0]], truth.nodes[truth.edges[st, 1]]), 0.15)
+
+    def structural(p):
+        mask = np.zeros(len(p), dtype=bool)
+        mask[grid.assign(p)[0]] = True
+        return mask
+
+    earlier = near_appliances(sample_cloud(truth, N, seed=51))
+    later = {"changed": near_appliances(sample_cloud(changed, int(0.8 * N), seed=52, noise=0.02)),
+             "same": near_appliances(sample_cloud(truth, int(0.8 * N), seed=53, noise=0.02))}
+    align = Alignment(cov=np.diag([1e-6] * 3 + [1e-9] * 3), sigma0=0.0015, pairs=80)
+    return dict(truth=truth, recs=recs, panels=panels, added=added, earlier=earlier, later=later,
+                structural=structural, align=align)
+
+
+def _compare(scene, which, later_records):
+    return compare_appliances(scene["recs"], later_records, Frame(scene["earlier"]), Frame(scene["later"][which]),
+                              scene["truth"].offset, scene["align"], structural=scene["structural"], tol=0.05)
+
+
+def test_moved_reaimed_and_added_are_found(scene):
+    out = _compare(scene, "changed", scene["added"])
+    rows = {r["id"]: r for r in out["rows"]}
+    moved, turned = scene["panels"][0].id, scene["panels"][1].id
+    assert rows[moved]["change"] == "moved", rows[moved]
+    assert rows[moved]["move_along_length_m"] == pytest.approx(0.3, abs=0.03)  # up its pipe
+    assert "re-aimed" in rows[turned]["change"], rows[turned]
+    assert rows[turned]["azimuth_change_deg"] == pytest.approx(5.0, abs=1.0)  # turned 5 degrees clockwise
+    new = [r for r in out["rows"] if r["change"] == "added"]
+    assert len(new) == 1 and new[0]["type"] == "dish"
+    others = [r for r in out["rows"] if r["id"] not in (moved, turned) and r["change"] not in ("", "added")]
+    assert not others, others
+    assert all(r["state"] == "measured" for r in out["rows"])
+
+
+def test_unchanged_appliances_report_nothing(scene):
+    out = _compare(scene, "same", [])
+    assert [r for r in out["rows"] if r["change"]] == []
+    assert sum(r["state"] == "measured" for r in out["rows"]) >= len(scene["recs"]) - 1
+    assert out["k"] > 3.0
