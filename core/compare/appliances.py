@@ -79,8 +79,9 @@ COARSE_POINTS = 800
 COARSE_ITERATIONS = 6
 #: a start other than where the item was wins when it finds this much more of the item (a share)
 SHARE_GAIN = 0.1
-#: the starts shifted along the item's length (and by the last of them along its width), m
+#: the starts shifted along the item's length, and along its width, m
 INIT_STEPS_M = (-0.45, -0.3, -0.15, 0.0, 0.15, 0.3, 0.45)
+WIDTH_STEP_M = 0.3
 #: the errors are calibrated on this many registered items (of a type, else of all) or more
 MIN_CALIBRATE = 3
 #: the slabs of the points' height index (m)
@@ -225,15 +226,15 @@ def _rigid(src: np.ndarray, dst: np.ndarray):
     return R, cd - R @ cs
 
 
-def icp(src: np.ndarray, dst: np.ndarray, tol: float, init=None, iterations: int | None = None):
+def icp(src: np.ndarray, dst: np.ndarray, tol: float, init=None, iterations: int | None = None, tree=None):
     """A trimmed rigid ICP of ``src`` onto ``dst`` (both about the item's centre): (R, t, rms of the kept
-    pairs, share of ``src`` within ``tol`` of a ``dst`` point, kept pairs)."""
+    pairs, share of ``src`` within ``tol`` of a ``dst`` point, kept pairs); ``tree``: ``dst``'s cKDTree."""
     from scipy.spatial import cKDTree
 
     R, t = (np.eye(3), np.zeros(3)) if init is None else init
     if len(dst) < MIN_POINTS or len(src) < MIN_POINTS:
         return R, t, np.inf, 0.0, 0
-    tree = cKDTree(dst)
+    tree = tree if tree is not None else cKDTree(dst)
     rms, kept = np.inf, 0
     for _ in range(iterations or ICP_ITERATIONS):
         moved = src @ R.T + t
@@ -263,9 +264,10 @@ def _inits(rec, partner_shift=None) -> list:
     if partner_shift is not None:
         out.append(np.asarray(partner_shift, dtype=np.float64))
     for a in INIT_STEPS_M:
-        for b in (-INIT_STEPS_M[-1], 0.0, INIT_STEPS_M[-1]):
-            if a or b:
-                out.append(a * ax[0] + b * ax[1])
+        if a:
+            out.append(a * ax[0])
+    for b in (-WIDTH_STEP_M, WIDTH_STEP_M):
+        out.append(b * ax[1])
     return out
 
 
@@ -281,18 +283,19 @@ def _register(rec, fa: Frame, fb: Frame, offset, structural, tol: float, partner
     dst = _rec_box(fb, rec, offset, grow=SEARCH_M)
     dst = dst[~structural(dst)] if len(dst) else dst
     dst = dst - c
+    from scipy.spatial import cKDTree
+
     coarse = src[:: max(1, len(src) // COARSE_POINTS)]
+    tree = cKDTree(dst) if len(dst) >= MIN_POINTS else None
     tried = []
     for t0 in _inits(rec, partner_shift):
-        R, t, rms, share, _ = icp(coarse, dst, tol, (np.eye(3), t0), iterations=COARSE_ITERATIONS)
+        R, t, rms, share, _ = icp(coarse, dst, tol, (np.eye(3), t0), iterations=COARSE_ITERATIONS, tree=tree)
         tried.append((share, -rms, R, t))
     # another start wins only when it finds clearly more of the item (a bowl or a box also fits slid a little)
     best = max(tried, key=lambda x: (round(x[0], 2), x[1]))
     share, _, R, t = best if best[0] >= tried[0][0] + SHARE_GAIN else tried[0]
-    R, t, rms, share, kept = icp(src, dst, tol, (R, t))
-    from scipy.spatial import cKDTree
-
-    d0, _ = cKDTree(dst).query(src, workers=1) if len(dst) else (np.full(len(src), np.inf), None)
+    R, t, rms, share, kept = icp(src, dst, tol, (R, t), tree=tree)
+    d0, _ = tree.query(src, workers=1) if tree is not None else (np.full(len(src), np.inf), None)
     still = float(np.mean(d0 <= tol))  # the share found where it was, unmoved
     ambiguous = np.linalg.norm(t) > tol and share < still + SHARE_GAIN
     if ambiguous:  # it fits where it was about as well: a slide along its own shape, not a move
