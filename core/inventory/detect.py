@@ -49,7 +49,7 @@ BOX_MIN_WIDTH_M = 0.2  # panels and radio units are 0.26 m wide and more; pipes,
 DISH_SIZE_M = (0.25, 2.5)
 #: omni antennas
 OMNI_MIN_LENGTH_M = 0.8
-OMNI_MAX_DIAMETER_M = 0.3
+OMNI_MAX_DIAMETER_M = 0.22
 OMNI_CLEAR_M = 0.2
 #: a rod with this many body cubes beside it carries something (a clamp or an arm's junction has fewer)
 OMNI_CARRY_CUBES = 30
@@ -410,6 +410,8 @@ def find_omnis(pts, fine, rod, is_body, body: TowerBody, xyz, zorder, sigma: flo
         centre, axis, length, dia = measure_cylinder(pts[on], sigma)
         if dia > OMNI_MAX_DIAMETER_M or length < OMNI_MIN_LENGTH_M:
             continue
+        if not _round_section(pts[on], centre, axis):
+            continue
         if body_tree is not None:  # carrying nothing: no body cube beside the rod (its own cubes apart)
             probe = np.linspace(centre - 0.5 * length * axis, centre + 0.5 * length * axis, max(int(length / 0.1), 2))
             near = body_tree.query_ball_point(probe, dia / 2 + OMNI_CLEAR_M)
@@ -421,16 +423,18 @@ def find_omnis(pts, fine, rod, is_body, body: TowerBody, xyz, zorder, sigma: flo
                 if np.sum((rq > dia / 2 + 0.07) & (np.abs(tq) <= 0.5 * length)) >= OMNI_CARRY_CUBES:
                     continue
         frame_ax = np.stack([axis, *_perp(axis)])
+        centre, length = _grow_rod(xyz, zorder, centre, frame_ax, length, dia, sigma)
         own = _refine_points(xyz, zorder, Box(centre, frame_ax, np.array([0.5 * length, dia / 2 + 0.04,
                                                                            dia / 2 + 0.04])), 0.0)
         per_m = len(own) / max(length, 0.1)
+        bottom = centre - 0.5 * length * axis
+        if np.isfinite(body.top()) and abs(bottom[2] - body.top()) <= 0.4 \
+                and body.outside(np.r_[bottom[:2], body.top() - 0.1][None])[0] <= 0.1:
+            continue  # standing on the tower's top inside its outline: the antenna pole, a mount
         free = True
-        span = FREE_END_REACH_M[1] - FREE_END_REACH_M[0]
         for end in (-1, 1):
             tip = centre + end * 0.5 * length * axis
-            beyond = Box(tip + end * 0.5 * sum(FREE_END_REACH_M) * axis, frame_ax,
-                         np.array([0.5 * span, dia / 2 + 0.08, dia / 2 + 0.08]))
-            if len(_refine_points(xyz, zorder, beyond, 0.0)) > FREE_END_SHARE * per_m * span:
+            if _attached(xyz, zorder, tip, axis, dia, sigma, per_m):
                 free = False
         if not free:
             continue
@@ -439,6 +443,66 @@ def find_omnis(pts, fine, rod, is_body, body: TowerBody, xyz, zorder, sigma: flo
         out.append(Found("omni", centre, np.stack([up, w_ax, d_ax]), np.array([length, dia, dia]), int(on.sum()),
                          1.0, 0))
     return out
+
+
+def _round_section(p: np.ndarray, centre: np.ndarray, axis: np.ndarray) -> bool:
+    """Whether the points' section across ``axis`` is round (its two principal spreads within 1.5 x): a radome,
+    not a narrow panel or a pipe with its panel's edge."""
+    q = p - centre
+    q = q - np.outer(q @ axis, axis)
+    vals = np.linalg.eigvalsh(np.cov(q.T))[1:]
+    return bool(vals[1] <= OMNI_ROUND ** 2 * max(vals[0], 1e-12))
+
+
+#: an omni's section: its principal spreads within this ratio
+OMNI_ROUND = 1.5
+#: a rod's end is attached when this many points (per metre of the rod's own) lie within ATTACH_M of its tip
+#: off its own line
+ATTACH_M = 0.15
+ATTACH_SHARE = 0.15
+
+
+def _attached(xyz, zorder, tip, axis, dia, sigma, per_m) -> bool:
+    """Whether something holds the rod at ``tip``: points within :data:`ATTACH_M` of it that are not on the rod's
+    own line (a rail or a beam at a handrail post's end; the tower under the antenna pole)."""
+    frame_ax = np.stack([axis, *_perp(axis)])
+    near = _refine_points(xyz, zorder, Box(tip, frame_ax, np.full(3, ATTACH_M)), 0.0)
+    if not len(near):
+        return False
+    q = near - tip
+    d = np.linalg.norm(q, axis=1)
+    off = np.linalg.norm(q - np.outer(q @ axis, axis), axis=1)
+    other = (d <= ATTACH_M) & (off > dia / 2 + 2.5 * sigma + 0.01)
+    return bool(other.sum() > ATTACH_SHARE * per_m * ATTACH_M)
+
+
+def _grow_rod(xyz, zorder, centre, frame_ax, length, dia, sigma, step: float = 0.05, max_gap: int = 8):
+    """(centre, length) of a rod grown along its axis through the cloud while its section goes on (points within
+    its radius plus two noise sigmas of the axis, a stretch of ``step`` at a time, gaps of ``max_gap`` steps
+    bridged: an occlusion gap): the part of an omni below the clamp of its arm, cut off by the junction, joins
+    it.  Each end is then moved back by half a step (a step is taken when it holds part of the rod)."""
+    axis = frame_ax[0]
+    half = np.array([0.0, dia / 2 + 2 * sigma, dia / 2 + 2 * sigma])
+    lo, hi = -0.5 * length, 0.5 * length
+    probe = _refine_points(xyz, zorder, Box(centre, frame_ax, np.array([0.5 * length, half[1], half[2]])), 0.0)
+    per_step = len(probe) / max(length / step, 1.0)
+    for sign in (-1, 1):
+        end, gap = (hi if sign > 0 else lo), 0
+        for _ in range(40):  # at most 2 m
+            mid = centre + axis * (end + sign * step * (gap + 0.5))
+            n = len(_refine_points(xyz, zorder, Box(mid, frame_ax, np.array([0.5 * step, half[1], half[2]])), 0.0))
+            if n >= 0.3 * per_step:
+                end += sign * step * (gap + 1)
+                gap = 0
+            else:
+                gap += 1
+                if gap > max_gap:
+                    break
+        if sign > 0:
+            hi = end if end == 0.5 * length else end - 0.5 * step
+        else:
+            lo = end if end == -0.5 * length else end + 0.5 * step
+    return centre + axis * 0.5 * (lo + hi), hi - lo
 
 
 def _perp(a: np.ndarray):

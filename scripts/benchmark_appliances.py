@@ -1,0 +1,153 @@
+"""Benchmark the appliance inventory on generated towers against their truth.
+
+For each case (tower shape x appliance layout x layout seed x noise kind x
+points): build the tower with its appliances, sample its cloud, run the one
+job (automatic parameters, clean lattice), take the inventory
+(:func:`towerskel.core.inventory.take_inventory`) and score it against the
+generator's truth (:func:`towerskel.core.inventory.score_inventory`): per type
+recall and precision, RAD centre error (3-D), azimuth and tilt errors, size
+errors (relative: length and width of panels and radio units, a dish's
+diameter, an omni's length) -- against the targets: recall and precision
+>= 0.95 per type, RAD centre within 5 cm, azimuth within 2 deg, tilt within
+1 deg, size within 10 %.  Prints one line per case, then the table per type
+over all cases (errors: the 95th percentile and the largest).
+
+Seeds: the detector was developed on layout seeds 0-2 (busy) and 0-4
+(random); ``--seeds`` chooses others to hold out.
+
+    .venv/bin/python scripts/benchmark_appliances.py                        # the table of docs/benchmarks.md
+    .venv/bin/python scripts/benchmark_appliances.py --points 2000000 --seeds 10 11 --noise default noisy
+    .venv/bin/python scripts/benchmark_appliances.py --quick                # one small case per layout
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from towerskel.core.inventory import score_inventory, take_inventory
+from towerskel.core.job import JobSpec, run_job
+from towerskel.core.synthetic import build_tower, get_preset, sample_cloud
+from towerskel.core.synthetic.appliances import appliance_records
+from towerskel.core.synthetic.tower import CLOUD_FIELDS
+
+TYPES = ("panel", "rru", "dish", "omni")
+TARGETS = {"recall": 0.95, "precision": 0.95, "centre_m": 0.05, "azimuth_deg": 2.0, "tilt_deg": 1.0, "size_rel": 0.10}
+
+
+def case_spec(shape: str, layout: str, seed: int, noise: str):
+    spec = get_preset(shape, appliances=layout, appliance_seed=seed)
+    look = get_preset(noise)
+    return replace(spec, **{f: getattr(look, f) for f in CLOUD_FIELDS})
+
+
+def run_case(shape: str, layout: str, seed: int, noise: str, points: int, cloud_seed: int) -> dict:
+    spec = case_spec(shape, layout, seed, noise)
+    truth = build_tower(spec)
+    cloud = sample_cloud(truth, points, seed=cloud_seed)
+    t0 = time.perf_counter()
+    job = run_job(JobSpec(cloud=cloud, clean=True))
+    t_job = time.perf_counter() - t0
+    w, c = time.perf_counter(), time.process_time()
+    inv = take_inventory(job.clean, cloud.xyz_at(job.clean.offset), crs=cloud.crs)
+    t_inv, c_inv = time.perf_counter() - w, time.process_time() - c
+    want = appliance_records(truth)
+    score = score_inventory(want, inv["records"])
+    return {"shape": shape, "layout": layout, "seed": seed, "noise": noise, "points": points, "job_s": t_job,
+            "inventory_s": t_inv, "inventory_cpu_s": c_inv, "score": score, "truth": len(want),
+            "found": len(inv["records"])}
+
+
+def _line(r: dict) -> str:
+    parts = [f"{r['shape']}/{r['layout']} seed {r['seed']} {r['noise']} {r['points'] / 1e6:.1f}M:"]
+    for t in TYPES:
+        s = r["score"].get(t)
+        if s:
+            parts.append(f"{t} {s['matched']}/{s['true']} (+{s['found'] - s['matched']})")
+    parts.append(f"inventory {r['inventory_s']:.1f} s ({r['inventory_cpu_s']:.1f} CPU)")
+    return " ".join(parts)
+
+
+def table(rows: list) -> list[dict]:
+    out = []
+    for t in TYPES:
+        true = sum(r["score"].get(t, {}).get("true", 0) for r in rows)
+        found = sum(r["score"].get(t, {}).get("found", 0) for r in rows)
+        matched = sum(r["score"].get(t, {}).get("matched", 0) for r in rows)
+        row = {"type": t, "true": true, "found": found, "matched": matched,
+               "recall": matched / true if true else None, "precision": matched / found if found else None}
+        for k in ("centre_m", "azimuth_deg", "tilt_deg", "size_rel", "depth_rel"):
+            vals = [r["score"][t][f"{k}_max"] for r in rows if r["score"].get(t, {}).get(f"{k}_max") is not None]
+            p95 = [r["score"][t][f"{k}_p95"] for r in rows if r["score"].get(t, {}).get(f"{k}_p95") is not None]
+            row[f"{k} p95"] = max(p95) if p95 else None
+            row[f"{k} max"] = max(vals) if vals else None
+        out.append(row)
+    return out
+
+
+def _fmt(v, k):
+    if v is None:
+        return "-"
+    if k in ("recall", "precision"):
+        return f"{v:.3f}"
+    if k.startswith("centre"):
+        return f"{100 * v:.1f} cm"
+    if k.startswith(("size", "depth")):
+        return f"{100 * v:.1f} %"
+    if isinstance(v, float):
+        return f"{v:.2f}"
+    return str(v)
+
+
+def print_table(tab: list[dict]) -> None:
+    cols = list(tab[0])
+    print("| " + " | ".join(cols) + " |")
+    print("|" + "---|" * len(cols))
+    for row in tab:
+        print("| " + " | ".join(_fmt(row[c], c) for c in cols) + " |")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--points", type=int, nargs="+", default=[6_200_000, 2_000_000])
+    ap.add_argument("--cases", nargs="+", default=["default:busy", "default:random", "triangular:random",
+                                                   "tall-slender:busy"],
+                    help="shape:layout pairs (a tower preset and an appliance layout)")
+    ap.add_argument("--seeds", type=int, nargs="+", default=[10, 11], help="layout seeds (held out: not 0-4)")
+    ap.add_argument("--noise", nargs="+", default=["default", "noisy", "site"],
+                    help="presets whose cloud options (noise kinds) the clouds take")
+    ap.add_argument("--cloud-seed", type=int, default=7)
+    ap.add_argument("--quick", action="store_true", help="one 2 M-point case per layout, default noise")
+    ap.add_argument("--json", metavar="FILE", help="also write every case's scores as JSON")
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.points, args.seeds, args.noise = [2_000_000], args.seeds[:1], ["default"]
+    rows = []
+    for n in args.points:
+        for case in args.cases:
+            shape, layout = case.split(":")
+            for seed in args.seeds:
+                for noise in args.noise:
+                    r = run_case(shape, layout, seed, noise, n, args.cloud_seed)
+                    rows.append(r)
+                    print(_line(r), flush=True)
+    for n in args.points:
+        sub = [r for r in rows if r["points"] == n]
+        print(f"\n{n / 1e6:.1f} M points, {len(sub)} towers, "
+              f"{sum(r['truth'] for r in sub)} appliances; inventory median "
+              f"{np.median([r['inventory_s'] for r in sub]):.1f} s wall, "
+              f"{np.median([r['inventory_cpu_s'] for r in sub]):.1f} s CPU")
+        print_table(table(sub))
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as fh:
+            json.dump(rows, fh, indent=1, default=lambda o: None if isinstance(o, float) and math.isnan(o) else o)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
