@@ -172,6 +172,9 @@ def structure_quality(quality: dict, clean) -> dict:
                  f"the harmonic mean of support -- {100 * f['support']:.0f} % of its length has points within "
                  f"{ch['tolerance_m']:.2f} m -- and coverage -- {100 * f['coverage']:.0f} % of the points lie on a "
                  f"member)")
+        legless = [n for n, f in ch["candidates"].items() if f.get("four_legs") is False]
+        if legless and any(f.get("four_legs") for f in ch["candidates"].values()):
+            text += f"; {', '.join(legless)} left out of the choice: no four legs"
         wires = ch.get("wire_members_left_out") or {}
         if wires.get("members"):
             text += f"; {wires['members']} members along wires and insulator strings left out"

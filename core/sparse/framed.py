@@ -240,15 +240,46 @@ def _meet(c0, d0, c1, d1, fallback):
     return 0.5 * (c0 + s * d0 + c1 + t * d1)
 
 
+#: an unseen leg segment is no corner when, at more than half of the heights along it, at least INSIDE_POINTS
+#: points stand more than INSIDE_M beyond it, outward from the legs' centre (m), within INSIDE_SLICE of the height
+INSIDE_M, INSIDE_POINTS, INSIDE_SLICE = 1.0, 3, 0.5
+
+
+def inside_the_points(c: np.ndarray, d: np.ndarray, half: float, pts: np.ndarray, centre: np.ndarray) -> bool:
+    """Whether the leg segment c +- half d runs inside the structure the points show: a corner has next to no
+    point beyond it (outward from the legs' plan ``centre``) but at the arms' heights; a leg the fitted faces
+    draw up through a cat-head's window or a wine-glass's V has the head's columns beyond it all along."""
+    if not len(pts):
+        return False
+    hs = np.arange(-half + INSIDE_SLICE, half - INSIDE_SLICE + 1e-9, 2 * INSIDE_SLICE)
+    if not len(hs):
+        return False
+    beyond = 0
+    for h in hs:
+        q = c + h * d
+        out = q[:2] - centre[:2]
+        n = np.linalg.norm(out)
+        if n < 1e-6:
+            continue
+        out /= n
+        sl = np.abs(pts[:, 2] - q[2]) <= INSIDE_SLICE
+        far = ((pts[sl, :2] - q[:2]) @ out) > INSIDE_M
+        beyond += int(far.sum() >= INSIDE_POINTS)
+    return beyond > 0.5 * len(hs)
+
+
 def leg_members(legs, pts: np.ndarray, tree, follow: float, tol: float, measured_share: float = 0.7):
     """A member per leg segment (``legs``: :func:`leg_segments`): refitted through its own points
     (:func:`robust_line`, when at least LEG_FIT_POINTS lie within ``follow`` of it over LEG_FIT_SPAN of its
     length: a leg through the corner where its points are, not the faces' corner), else along the fit;
     consecutive segments of a leg end at one point (their lines' closest approach), so a leg stays one
     chain; ``measured`` when points within ``tol`` cover ``measured_share`` of a segment, else inferred
-    (``template``)."""
+    (``template``) -- or left out when it runs inside the structure the points show
+    (:func:`inside_the_points`): a leg is drawn where the scan did not see it, never through empty space."""
     rows, origin = [], []
     ptree = tree
+    ends = [p for leg in legs for seg in leg for p in seg]
+    centre = np.mean(ends, axis=0) if ends else np.zeros(3)  # the legs' plan centre
     for leg in legs:
         lines = [_refit(a, b, pts, ptree, follow) for a, b in leg]
         ends = [leg[0][0]] + [_meet(*lines[i], *lines[i + 1], leg[i][1]) for i in range(len(leg) - 1)] + [leg[-1][1]]
@@ -270,6 +301,8 @@ def leg_members(legs, pts: np.ndarray, tree, follow: float, tol: float, measured
                 dist, idx = ptree.query(test, distance_upper_bound=tol)
                 cover = float(np.isfinite(dist).mean())
                 near = np.unique(idx[np.isfinite(dist)])
+            if cover < measured_share and inside_the_points(cn, dn, half, pts, centre):
+                continue  # no corner: the points stand beyond it (a cat-head's window, a wine-glass's V)
             rel = pts[near] - cn
             t = rel @ dn
             across = (rel * rel).sum(axis=1) - t * t
