@@ -200,3 +200,20 @@ def test_two_sites_with_one_file_name_get_their_own_outputs(tmp_path, capsys):
     b = json.loads((out / "siteB_tower" / "siteB_tower_report.json").read_text())
     assert a["points"] != b["points"]  # each tower's own outputs, none replaced by the other's
     assert a["source"].endswith("siteA/tower.ply") and b["source"].endswith("siteB/tower.ply")
+
+
+def test_a_cloud_that_is_not_the_lattices_is_refused_and_names_stay_in_the_output_folder(lattice_files, tmp_path,
+                                                                                           capsys):
+    np.save(tmp_path / "here.npy", np.random.default_rng(0).uniform(0, 3, (500, 3)))  # at the origin, not at UTM
+    for argv in (["analyse", str(lattice_files / "utm.txt"), "--cloud", str(tmp_path / "here.npy")],
+                 ["convert", str(lattice_files / "utm.txt"), str(tmp_path / "x.std"), "--cloud",
+                  str(tmp_path / "here.npy")],
+                 ["inspect", str(lattice_files / "utm.txt"), "--cloud", str(tmp_path / "here.npy"), "-o",
+                  str(tmp_path / "i")]):
+        assert main(argv + ["-q"]) == 2
+        assert "it is not that lattice's cloud" in capsys.readouterr().err
+    assert not (tmp_path / "x.std").exists()
+    assert main(["inspect", str(lattice_files / "utm.txt"), "--name", "../../escape", "-o", str(tmp_path / "o"),
+                 "-q"]) == 2
+    assert "--name '../../escape' must be a file name stem" in capsys.readouterr().err
+    assert not list(tmp_path.parent.glob("escape*"))

@@ -274,6 +274,26 @@ def _check_min_part(v: float) -> float:
     return float(v)
 
 
+def check_cloud_near_lattice(lattice, cloud, cloud_path, lattice_path) -> None:
+    """Refuse a ``--cloud`` that does not overlap the lattice it is to measure (another tower's cloud, or one
+    in another coordinate system): every member would be sized by class defaults, or measured as missing."""
+    import numpy as np
+
+    from ..errors import InputFileError
+    from ..voxels import min_max
+
+    if cloud is None or len(cloud) == 0 or lattice.n_nodes == 0:
+        return
+    g = lattice.global_nodes()
+    llo, lhi = g.min(axis=0), g.max(axis=0)
+    clo, chi = min_max(cloud.xyz)
+    clo, chi = clo + cloud.offset, chi + cloud.offset
+    gap = float(np.linalg.norm(np.maximum(0.0, np.maximum(llo - chi, clo - lhi))))
+    if gap > max(1.0, 0.05 * float(np.max(lhi - llo))):
+        raise InputFileError(f"the cloud lies {gap:,.1f} m away from the lattice {Path(lattice_path).name}: it is not "
+                             "that lattice's cloud (or one of them is in another coordinate system)", cloud_path)
+
+
 def read_input(args, progress):
     """The CLOUD argument read (with ``--classes``) as the ``read`` stage; the reader's warnings printed."""
     from ..io import read_cloud

@@ -71,6 +71,7 @@ def run(args) -> int:
 
         cloud = read_cloud(args.cloud, classes=args.classes)
         summary.warn_cloud(cloud)
+        arguments.check_cloud_near_lattice(lat, cloud, args.cloud, args.lattice)
     crs = lat.meta.get("crs") or (cloud.crs if cloud is not None else None)
     title = Path(args.lattice).name
     measures = member_measures(lat, cloud)

@@ -116,6 +116,7 @@ def run(args) -> int:
 
             cloud = read_cloud(args.cloud, classes=args.classes)
             summary.warn_cloud(cloud)
+            arguments.check_cloud_near_lattice(lat, cloud, args.cloud, args.input)
         if crs_given:
             crs, source = crs_given, "given by the user (--crs)"
         elif lat.meta.get("crs"):

@@ -103,6 +103,9 @@ def run(args) -> int:
     if args.fit_cloud and not lattice_in:
         raise ParameterError("--cloud goes with a LATTICE input; the CLOUD given is inspected with its own points")
     outdir = Path(args.outdir) if args.outdir else arguments.default_outdir(args.input)
+    if args.name and (Path(args.name).name != args.name or args.name in (".", "..")):
+        raise ParameterError(f"--name {args.name!r} must be a file name stem without folders (the outputs go into "
+                             "-o DIR)")
     stem = args.name or arguments.cloud_stem(args.input)
     html_path, json_path = outdir / f"{stem}_inspection.html", outdir / f"{stem}_inspection.json"
     app_paths = {} if args.no_inventory else {k: outdir / f"{stem}_appliances.{k}" for k in ("csv", "json", "dxf")}
@@ -125,6 +128,7 @@ def run(args) -> int:
             progress("read", 0.0)
             lattice = check_coordinates(_load_raw(args.input), args.input)
             cloud = _load_cloud(args.fit_cloud, args.classes, args.units) if args.fit_cloud else None
+            arguments.check_cloud_near_lattice(lattice, cloud, args.fit_cloud, args.input)
             progress("read", 1.0)
             written = []
         else:

@@ -1,11 +1,17 @@
 """Plumb and twist of every level, with their uncertainty and the standard's limits.
 
-* **Leg position at a level**: the leg's level node, or, when the cloud was
-  fitted (:mod:`.panels`), where the fitted centrelines of the panels below
-  and above meet the level (their inverse-variance mean; a panel whose bow is
-  not significant gives the ends of its straight fit, which are more precise).
-* **Level centre**: the mean of the legs' positions.  The vertical is the
-  cloud's z axis.  The base is the lowest level.
+* **Leg position at a level**: where the centrelines fitted in the cloud
+  (:mod:`.panels`) of the panels below and above meet the level (their
+  inverse-variance mean; a panel whose bow is not significant gives the ends
+  of its straight fit, which are more precise).  A leg whose panels measure
+  nothing there (too few points along it) has no position: the level is not
+  measured (``not_measured``), never filled in from the lattice.  Without a
+  cloud the positions are the lattice's own (``model``: no uncertainty, not
+  a measurement), none when the lattice infers a leg (:func:`inferred_legs`).
+* **Level centre**: the mean of the legs' positions, at levels where every
+  leg is measured.  The vertical is the cloud's z axis.  The base is the
+  lowest measured level (warnings when it is not the legs' foot, or the top
+  measured not their top).
 * **Plumb offset** of a level: its centre's horizontal offset from the base
   centre (magnitude and azimuth from north = +y), against ``height / 400``.
 * **Twist** of a level: the mean rotation about the vertical of its faces'
@@ -20,7 +26,9 @@
   twist's from the faces' lengths, plus the spread of the faces' rotations.
 
 A status ``borderline`` means the value lies within two standard errors of
-its limit.
+its limit; a level with a plumb error over :data:`MAX_OFFSET_SIGMA_M` or a
+twist error over :data:`MAX_TWIST_SIGMA_DEG` is flagged ``precise: False``
+(the summary's top is the highest precise level).
 """
 
 from __future__ import annotations
