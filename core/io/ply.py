@@ -343,8 +343,10 @@ def _read_ascii(path, data: bytes, hdr: Header) -> RawCloud:
 
 def _first_ragged_line(block: bytes, nprop: int, piece: int = 1 << 24):
     """(line index, values on it) of the first line of ``block`` (lines joined by newlines) that does not hold
-    ``nprop`` values, or None; vectorized, ``piece`` bytes at a time (cut at line ends)."""
+    ``nprop`` values, or None; vectorized, ``piece`` bytes at a time (cut at line ends).  Values split by
+    single spaces with none at a line's ends (what writers write) are counted as spaces + 1."""
     a = np.frombuffer(block, np.uint8)
+    plain = b"\t" not in block and b"\r" not in block and b"\v" not in block and b"\f" not in block
     pos, line0 = 0, 0
     while pos < len(a):
         end = len(a) if pos + piece >= len(a) else pos + piece
@@ -352,12 +354,19 @@ def _first_ragged_line(block: bytes, nprop: int, piece: int = 1 << 24):
             nl = block.rfind(b"\n", pos, end)
             end = nl + 1 if nl >= pos else block.find(b"\n", end) + 1 or len(a)
         part = a[pos:end]
-        space = (part == 32) | (part == 9) | (part == 10) | (part == 13)
-        token = ~space
-        token[1:] &= space[:-1]  # the first byte of each value
-        starts = np.concatenate([[0], np.flatnonzero(part == 10) + 1])
+        breaks = np.flatnonzero(part == 10)
+        starts = np.concatenate([[0], breaks + 1])
         starts = starts[starts < len(part)]
-        counts = np.add.reduceat(token.view(np.uint8), starts, dtype=np.int64)
+        space = part == 32
+        simple = plain and not (space[1:] & space[:-1]).any() and not space[starts].any() \
+            and not space[breaks[breaks > 0] - 1].any() and not space[-1]
+        if simple:
+            counts = np.add.reduceat(space.view(np.uint8), starts) + 1  # (no dtype=: that path is 20x slower)
+        else:
+            space |= (part == 9) | (part == 10) | (part == 13) | (part == 11) | (part == 12)
+            token = ~space
+            token[1:] &= space[:-1]  # the first byte of each value
+            counts = np.add.reduceat(token.view(np.uint8), starts)
         bad = np.flatnonzero(counts != nprop)
         if len(bad):
             return line0 + int(bad[0]), int(counts[bad[0]])
