@@ -67,33 +67,33 @@ def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseP
         voxel_clean.meta["bridges"] = bridges
         candidates["voxel"] = voxel_clean
     tol = evidence_tolerance(spacing if spacing > 0 else measurements.get("spacing", 0.2), measurements.get("noise"))
+    wires = {}
     if len(pts) >= MIN_TRACE_POINTS and spacing > 0:
         from .framed import framed_lattice
-
-        trace = trace_members(pts, spacing)
-        candidates["traced"] = traced_lattice(pts, cloud.offset, spacing, trace=trace)
-        explained = float((trace.point_member >= 0).mean()) if len(pts) else 0.0
-        if "structure" in candidates and explained < TRACED_COVERAGE:  # a sparse scan: the fit's frame added
-            candidates["framed"] = framed_lattice(trace, candidates["structure"], pts, cloud.offset, tol,
-                                                  trace_clean_params(trace, spacing))
-    if not candidates:
-        return voxel_clean
-    wires = {}
-    if len(pts) >= MIN_TRACE_POINTS:
-        from .connect import keep_connected
         from .wire_members import drop_wire_members
 
         angle = _arms_angle(pts, candidates.get("structure"), p)
-        for name in ("traced", "framed", "voxel"):
-            if name in candidates:
-                candidates[name], wires[name] = drop_wire_members(candidates[name], angle)
-        for name in ("traced", "framed"):  # what the raw graph held together stays together (as bridges)
-            if name in candidates:
-                r = float(candidates[name].meta.get("resolution") or 0.5)
-                lat, bridges = keep_connected(candidates[name], raw, tol=max(2.0 * r, 0.5))
-                lat, dropped = drop_stray_parts(lat)
-                lat.meta.update({"bridges": bridges, "stray_parts_dropped": dropped})
-                candidates[name] = lat
+        trace = trace_members(pts, spacing)
+        candidates["traced"], wires["traced"] = drop_wire_members(
+            traced_lattice(pts, cloud.offset, spacing, trace=trace), angle)
+        explained = float((trace.point_member >= 0).mean()) if len(pts) else 0.0
+        if "structure" in candidates and explained < TRACED_COVERAGE:  # a sparse scan: the fit's frame added
+            candidates["framed"], wires["framed"] = drop_wire_members(
+                framed_lattice(trace, candidates["structure"], pts, cloud.offset, tol,
+                               trace_clean_params(trace, spacing), structure=candidates["traced"]), angle)
+        if "voxel" in candidates:
+            candidates["voxel"], wires["voxel"] = drop_wire_members(candidates["voxel"], angle)
+    if not candidates:
+        return voxel_clean
+    from .connect import keep_connected
+
+    for name in ("traced", "framed"):  # what the raw graph held together stays together (as bridges)
+        if name in candidates:
+            r = float(candidates[name].meta.get("resolution") or 0.5)
+            lat, bridges = keep_connected(candidates[name], raw, tol=max(2.0 * r, 0.5))
+            lat, dropped = drop_stray_parts(lat)
+            lat.meta.update({"bridges": bridges, "stray_parts_dropped": dropped})
+            candidates[name] = lat
     body = None
     if "structure" in candidates:
         b = candidates["structure"].meta["structure"]["body"]

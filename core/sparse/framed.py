@@ -268,7 +268,8 @@ def inside_the_points(c: np.ndarray, d: np.ndarray, half: float, pts: np.ndarray
     return beyond > 0.5 * len(hs)
 
 
-def leg_members(legs, pts: np.ndarray, tree, follow: float, tol: float, measured_share: float = 0.7):
+def leg_members(legs, pts: np.ndarray, tree, follow: float, tol: float, measured_share: float = 0.7,
+                shown: np.ndarray | None = None):
     """A member per leg segment (``legs``: :func:`leg_segments`): refitted through its own points
     (:func:`robust_line`, when at least LEG_FIT_POINTS lie within ``follow`` of it over LEG_FIT_SPAN of its
     length: a leg through the corner where its points are, not the faces' corner), else along the fit;
@@ -301,7 +302,7 @@ def leg_members(legs, pts: np.ndarray, tree, follow: float, tol: float, measured
                 dist, idx = ptree.query(test, distance_upper_bound=tol)
                 cover = float(np.isfinite(dist).mean())
                 near = np.unique(idx[np.isfinite(dist)])
-            if cover < measured_share and inside_the_points(cn, dn, half, pts, centre):
+            if cover < measured_share and inside_the_points(cn, dn, half, pts if shown is None else shown, centre):
                 continue  # no corner: the points stand beyond it (a cat-head's window, a wine-glass's V)
             rel = pts[near] - cn
             t = rel @ dn
@@ -359,18 +360,25 @@ def fit_braces(fit: Lattice, pts: np.ndarray, tol: float, members: Members, foll
     return _members(rows)
 
 
-def framed_lattice(trace, fit: Lattice, pts: np.ndarray, offset, tol: float, clean_params) -> Lattice:
+def framed_lattice(trace, fit: Lattice, pts: np.ndarray, offset, tol: float, clean_params,
+                   structure: Lattice | None = None) -> Lattice:
     """The traced members (:class:`~towerskel.core.clean.trace.Trace`) with the fit's frame: its legs whole
     (each segment refitted through its points where they show it), its arms where the traced members leave them
     out and its braces that the points support and no traced member follows; built into one lattice
     (``meta["stage"] = "framed"``; ``edge_attrs["origin"]`` says which members the points show);
-    ``clean_params``: resolved, as the traced lattice's."""
+    ``clean_params``: resolved, as the traced lattice's; ``structure``: the traced lattice without its wire
+    members (:mod:`.wire_members`), whose members say where the structure stands beyond an unseen leg
+    (:func:`inside_the_points`; None: every point does)."""
     from ..clean.clean import NOT_LEG, lattice_from_members
 
     cp = clean_params
     follow = max(2.0 * trace.tol, cp.merge_offset)
     tree = cKDTree(pts) if len(pts) else None
-    legs, leg_origin = leg_members(leg_segments(fit), pts, tree, follow, tol)
+    shown = pts
+    if structure is not None and structure.n_edges:
+        shown = sample_segments(structure.nodes[structure.edges[:, 0]], structure.nodes[structure.edges[:, 1]],
+                                INSIDE_SLICE / 2)[0]
+    legs, leg_origin = leg_members(leg_segments(fit), pts, tree, follow, tol, shown=shown)
     traced = trace.members
     dup = along_legs(traced, legs, follow)
     kept = _subset(traced, ~dup)
