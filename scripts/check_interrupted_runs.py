@@ -1,0 +1,79 @@
+"""Kill ``towerskel run`` part-way, again and again, and count the output folders left with a mixed set.
+
+A first run writes a complete set into one folder.  Then N runs into the same
+folder (each at its own resolution, so every file of a set it completes
+differs from the set before) are killed, alternately by SIGTERM and SIGKILL,
+at a random moment 0.8-3.5 s after they start.  After each kill the folder
+is compared with its state before: the old set whole, the new set whole, or
+a *mixed* set (some files new, some old); and after each SIGTERM, whether a
+``.part`` file was left.  Prints one table row per run and the totals.
+
+    .venv/bin/python scripts/check_interrupted_runs.py 16            # 16 kills, default tower at 150 k points
+    .venv/bin/python scripts/check_interrupted_runs.py 8 --points 300000 --seed 3
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def _digests(out: Path, names: list[str]) -> dict:
+    return {n: hashlib.sha256((out / n).read_bytes()).hexdigest() for n in names if (out / n).exists()}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("kills", type=int, nargs="?", default=16)
+    ap.add_argument("--points", type=int, default=150_000)
+    ap.add_argument("--seed", type=int, default=1)
+    args = ap.parse_args(argv)
+    from towerskel.core.io import write_ply
+    from towerskel.core.synthetic import default_tower
+
+    work = Path(tempfile.mkdtemp(prefix="towerskel-kills-"))
+    try:
+        cloud = work / "t.ply"
+        write_ply(cloud, default_tower(args.points, seed=args.seed)[0])
+        out = work / "out"
+        base = [sys.executable, "-m", "towerskel", "run", str(cloud), "--clean", "-t", "2", "-o", str(out), "-q"]
+        subprocess.run(base + ["-r", "0.08"], check=True, capture_output=True)
+        names = sorted(p.name for p in out.iterdir() if p.name.startswith("t_"))
+        old = _digests(out, names)
+        rng = random.Random(args.seed)
+        totals = {"old set": 0, "new set": 0, "mixed": 0, ".part": 0}
+        print(f"{len(names)} files per set: {', '.join(names)}")
+        print("run  signal   after s  folder holds   .part left")
+        for i in range(args.kills):
+            sig = signal.SIGTERM if i % 2 == 0 else signal.SIGKILL
+            proc = subprocess.Popen(base + ["-r", f"{0.06 + 0.002 * i:.3f}"], stdout=subprocess.DEVNULL,
+                                    stderr=subprocess.DEVNULL)
+            delay = rng.uniform(0.8, 3.5)
+            time.sleep(delay)
+            proc.send_signal(sig)
+            proc.wait(timeout=300)
+            now = _digests(out, names)
+            changed = {n for n in names if now.get(n) != old.get(n)}
+            state = "old set" if not changed else "new set" if changed == set(names) else "mixed"
+            part = bool(list(out.glob("*.part")))
+            totals[state] += 1
+            totals[".part"] += int(part and sig == signal.SIGTERM)
+            print(f"{i:3d}  {sig.name:<7}  {delay:7.2f}  {state:<13}  {'yes' if part else 'no'}")
+            old = now
+        print(f"\n{args.kills} runs killed: {totals['mixed']} left a mixed set, {totals['new set']} the new set whole, "
+              f"{totals['old set']} the old set whole; {totals['.part']} left a .part after SIGTERM")
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
