@@ -62,13 +62,15 @@ def elevations(cmp, xa, xb) -> bytes:
             hi = np.r_[pts[:, i].max(), pts[:, 2].max()] + 1.0
             _density(ax, xyz, i, lo, hi)
             for kind in ("", "not measured", "displaced", "bent", "added", "missing"):
-                sel = [k for k, c in enumerate(ch) if c == kind and not (name == "earlier" and kind == "added")
-                       and not (name == "later" and kind == "missing")]
+                sel = [k for k, c in enumerate(ch) if c == kind]
                 if not sel:
                     continue
                 segs = ends[sel][:, :, [i, 2]]
+                # a member not there (yet, or any more) is drawn dashed where it is (or was)
+                gone = (name == "earlier" and kind == "added") or (name == "later" and kind == "missing")
                 ax.add_collection(LineCollection(segs, colors=CHANGE_COLOURS[kind], linewidths=0.6 if not kind else 2.2,
-                                                 label=kind or "unchanged"))
+                                                 linestyles="dashed" if gone else "solid",
+                                                 label=(kind or "unchanged") + (" (not there)" if gone else "")))
             for r in cmp.appliances.get("rows", []):
                 kinds = r["change"].split(", ") if r["change"] else []
                 c = r.get(f"{name}_centre")
@@ -82,7 +84,7 @@ def elevations(cmp, xa, xb) -> bytes:
             ax.set_xlabel(label + f" + {cmp.offset[i]:.0f}" if cmp.offset[i] else label)
             ax.set_title(f"{name}: looking {'north' if i == 0 else 'west'}", fontsize=9)
             ax.tick_params(labelsize=7)
-            if col == 1 and v == 1:
+            if v == 1:
                 ax.legend(loc="upper right", fontsize=7, framealpha=0.85)
     return _png(fig)
 
