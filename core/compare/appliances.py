@@ -26,7 +26,9 @@ measured: shown in both surveys, but too different to register); its motion (a t
   service): the normal of the front face's plane in each survey (the points
   within the resolution of it, where it was and where it was registered;
   the mount behind it, which a re-aim does not turn, is left out), with its
-  error from the plane's residual over its points and the face's size;
+  error from the plane's residual over its points and the face's size, and
+  the joints' residual scatter as the error of each resolution cell of the
+  face;
 
 with errors from the registration's residuals (``rms / sqrt(n)`` for the
 translation, ``rms / (sqrt(n) r)`` for a rotation over a lever ``r``; ``n``
@@ -337,12 +339,13 @@ def _errors(reg: dict, rec, rot_sigma: float, align_sigma: float, res: float,
     return st, s_az, s_t
 
 
-def _front(fr: Frame, centre: np.ndarray, axes: np.ndarray, half: np.ndarray, tol: float):
+def _front(fr: Frame, centre: np.ndarray, axes: np.ndarray, half: np.ndarray, tol: float, repeat: float = 0.0):
     """(the front face's outward normal, its azimuth error, its tilt error (degrees)) of the body in the box
     ``centre`` / ``axes`` (rows: length, width, depth = boresight) / ``half`` of ``fr``'s points: the points
     within ``tol`` of the front face's plane fitted by their principal axes; None with too few.  Errors: the
-    plane's residual over its points and their spread along the width (azimuth) and the length (tilt); what
-    they leave out (points that share their errors), the calibration over the items takes in."""
+    plane's residual over its points and their spread along the width (azimuth) and the length (tilt), and
+    ``repeat`` (the joints' residual scatter: how far one feature of two clouds lies apart) as the error of
+    each resolution cell of the face; what they leave out, the calibration over the items takes in."""
     grow = np.array([tol, tol, half[2] + tol])
     p = fr.box(centre, axes, half + grow)
     if len(p) < MIN_POINTS:
@@ -362,8 +365,9 @@ def _front(fr: Frame, centre: np.ndarray, axes: np.ndarray, half: np.ndarray, to
     res = math.sqrt(max(vals[0], 1e-12))
     sw = math.sqrt(max(float(((p - c) @ axes[1]) @ ((p - c) @ axes[1])) / len(p), 1e-6))
     sl = math.sqrt(max(float(((p - c) @ axes[0]) @ ((p - c) @ axes[0])) / len(p), 1e-6))
-    s_az = math.degrees(res / (math.sqrt(m) * sw))
-    s_t = math.degrees(res / (math.sqrt(m) * sl))
+    cells = max(4.0 * FACE_SHARE ** 2 * half[0] * half[1] / max(tol, 1e-3) ** 2, 1.0)
+    s_az = math.degrees(math.hypot(res / (math.sqrt(m) * sw), repeat / (math.sqrt(cells) * sw)))
+    s_t = math.degrees(math.hypot(res / (math.sqrt(m) * sl), repeat / (math.sqrt(cells) * sl)))
     return n, s_az, s_t
 
 
@@ -442,8 +446,8 @@ def compare_appliances(recs_a: list, recs_b: list, fa: Frame, fb: Frame, offset,
             # the front face in each survey (its mount behind it never turns with it): earlier where the item was,
             # later where it was registered
             # the record is the earlier item (sign > 0) or the later one (sign < 0); R, move: earlier -> later
-            fr_a = _front(fa_, c if sign > 0 else c - move, ax if sign > 0 else ax @ R, half, tol)
-            fr_b = _front(fb_, c + move if sign > 0 else c, ax @ R.T if sign > 0 else ax, half, tol)
+            fr_a = _front(fa_, c if sign > 0 else c - move, ax if sign > 0 else ax @ R, half, tol, repeat)
+            fr_b = _front(fb_, c + move if sign > 0 else c, ax @ R.T if sign > 0 else ax, half, tol, repeat)
             if fr_a is not None and fr_b is not None:
                 (b0, sa0, st0), (b1, sa1, st1) = fr_a, fr_b
                 daz = (azimuth_of(b1) - azimuth_of(b0) + 180.0) % 360.0 - 180.0
