@@ -52,6 +52,46 @@ def test_tapered_x_panel_crossing_joint_lands_within_1_cm():
         assert lat.degree()[i] == 4 and lat.node_kind[i] == NODE_JOINT
 
 
+def back_to_back_x_panel(width, packing):
+    """The tapered face of :func:`tapered_x_panel` with its diagonals angles of ``width`` bolted back to
+    back (the generator's rule, :mod:`towerskel.core.synthetic.crossings`): one on the outer side of the
+    face, one on the inner side, their axes ``width / 2 + packing`` apart at the crossing, which the
+    truth puts at the midpoint.  Returns the truth and the crossing."""
+    from towerskel.core.synthetic.crossings import back_to_back, flange_hint, outward_normal
+
+    truth, X = tapered_x_panel()
+    BL, BR, TL, TR = truth.nodes[:4]
+    normal = outward_normal(BL, BR, TL, TR)
+    shifts = back_to_back(normal, width, width, packing)
+    k = truth.n_edges
+    widths, hints, offsets = [0.1, 0.1] + [width] * 4 + [0.07, 0.07], np.zeros((k, 3)), np.zeros((k, 2, 3))
+    for e, (a, b) in enumerate(truth.edges):
+        if truth.edge_class[e] != "diagonal":
+            continue
+        diag = 0 if {a, b} & {0, 3} else 1  # BL-TR on the outer side, BR-TL on the inner side
+        hints[e] = flange_hint(normal if diag == 0 else -normal, truth.nodes[b] - truth.nodes[a])
+        offsets[e] = shifts[diag]
+    truth.meta.update(member_width=widths, member_depth=widths, member_profile=["angle"] * k,
+                      member_uhint=hints.tolist(), member_end_offset=offsets.tolist())
+    return truth, X
+
+
+def test_back_to_back_crossing_farther_apart_than_the_line_tolerance_gets_its_joint():
+    # 15 cm angles bolted back to back with a 3 cm packing: axes 10.5 cm apart, beyond the line tolerance
+    # at 5 cm voxels (10 cm), within their sections' reach; the joint is at the midpoint and splits both
+    # diagonals (before: no joint there, or one on a single diagonal 7 cm or more off)
+    r = 0.05
+    truth, X = back_to_back_x_panel(0.15, 0.03)
+    for seed in range(3):
+        cloud = sample_cloud(truth, 60_000, seed=seed, gap_fraction=0.0)
+        res = run_pipeline(cloud, PipelineParams(resolution=r, threshold=3))
+        lat = clean_lattice(res.lattice, cloud, CleanParams(classify=False))
+        d = np.linalg.norm(lat.nodes + lat.offset - X, axis=1)
+        i = int(d.argmin())
+        assert d[i] < 0.02, f"seed {seed}: crossing joint {d[i]:.3f} m from the truth"
+        assert lat.degree()[i] == 4 and lat.node_kind[i] == NODE_JOINT
+
+
 def _path(a, b, step=R):
     a, b = np.asarray(a, float), np.asarray(b, float)
     n = max(int(np.ceil(np.linalg.norm(b - a) / step)), 1)
@@ -127,3 +167,56 @@ def test_a_poorly_known_line_does_not_pull_the_joint():
     # a line is known worst far beyond its points
     var = m.line_variance([2, 2], np.array([[0, 0.6, 0.06], [0, -0.6, 0.0]]))
     assert var[1] > 10 * var[0]
+
+
+def _members(lines, rms):
+    """Members from ``lines`` = [(centre, direction, tmin, tmax, points)], ``rms`` the spread of each's points."""
+    c = np.array([ln[0] for ln in lines], float)
+    d = np.array([ln[1] for ln in lines], float)
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    lo, hi = np.array([ln[2] for ln in lines], float), np.array([ln[3] for ln in lines], float)
+    return Members(piece_member=np.arange(len(lines)), centre=c, dir=d, tmin=lo, tmax=hi,
+                   support=np.array([ln[4] for ln in lines], float),
+                   along_var=(hi - lo) ** 2 / 12 + (0.5 * (hi + lo)) ** 2, across_var=np.asarray(rms, float) ** 2)
+
+
+def test_crossing_members_meet_within_their_widths():
+    from towerskel.core.clean.joints import pair_candidates
+
+    p = CleanParams().resolved(0.04)  # line tolerance 8 cm
+    a = np.radians(20)
+    up_a, up_b = (np.sin(a), 0, np.cos(a)), (-np.sin(a), 0, np.cos(a))
+    # two diagonals crossing at 40 degrees, their lines 9 cm apart
+    A, B = ((0, 0.045, 0), up_a, -1.5, 1.5, 3000), ((0, -0.045, 0), up_b, -1.5, 1.5, 3000)
+    keep = np.ones(2, bool)
+    i, j, x = pair_candidates(_members([A, B], [0.065, 0.065]), keep, p)  # 15 cm angles: they touch
+    assert list(zip(i, j)) == [(0, 1)] and np.allclose(x, 0, atol=1e-9)  # the midpoint
+    assert len(pair_candidates(_members([A, B], [0.02, 0.02]), keep, p)[0]) == 0  # 5 cm ones do not
+    # one ending 0.3 m short of the crossing still reaches it; 1.5 m short is too far (beyond max_gap)
+    for tmin, found in ((0.3, 1), (1.5, 0)):
+        B2 = ((0, -0.045, 0), up_b, tmin, 2.5, 3000)
+        assert len(pair_candidates(_members([A, B2], [0.065, 0.065]), keep, p)[0]) == found
+    # nearly parallel members (8 degrees) are no crossing
+    C = ((0, -0.045, 0), (np.sin(np.radians(28)), 0, np.cos(np.radians(28))), -1.5, 1.5, 3000)
+    assert len(pair_candidates(_members([A, C], [0.065, 0.065]), keep, p)[0]) == 0
+
+
+def test_a_crossing_joint_is_the_midpoint_of_the_lines_even_with_a_diagonal_cut_at_it():
+    from towerskel.core.clean.joints import crossing_lines
+
+    p = CleanParams().resolved(0.05)
+    a = np.radians(20)
+    ua, ub = np.array([np.sin(a), 0, np.cos(a)]), np.array([-np.sin(a), 0, np.cos(a)])
+    off = np.array([0, 0.05, 0])  # the axes pass 10 cm apart; the crossing is at the origin
+    # diagonal A runs through (many points); diagonal B is two halves ending 0.2 m short of the crossing,
+    # the upper one fitted 5 degrees off its axis (a bent end), its centroid on it
+    bent = ub * np.cos(np.radians(5)) + np.cross(ub, [0, 1, 0]) * np.sin(np.radians(5))
+    lines = [(off, ua, -1.5, 1.5, 6000), (-off - 0.9 * ub, ub, -0.7, 0.7, 1500), (-off + 0.9 * ub, bent, -0.7, 0.7, 800)]
+    m = _members(lines, [0.06, 0.06, 0.06])
+    ms = [0, 1, 2]
+    groups, _, _, _ = crossing_lines(m, ms, np.zeros(3), p)
+    assert sorted(groups) == [(0,), (1, 2)]  # the halves are one line
+    x = joint_point(m, ms, np.zeros(3), 0.005, p)
+    assert np.linalg.norm(x) < 0.005
+    plain = joint_point(m, ms, np.zeros(3), 0.005)  # each half on its own, the better-known line wins
+    assert np.linalg.norm(plain) > 0.02

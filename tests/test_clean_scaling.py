@@ -53,6 +53,10 @@ def ref_pair_candidates(members, keep, params):
     on1 = (t1 >= lo[iu] - G) & (t1 <= hi[iu] + G)
     on2 = (t2 >= lo[ju] - G) & (t2 <= hi[ju] + G)
     sel = (gap <= line_tol(params)) & on1 & on2
+    if members.across_var is not None and params.resolution <= 0.15:  # members crossing: within their widths
+        w = np.sqrt(members.across_var[idx[iu]]) + np.sqrt(members.across_var[idx[ju]])
+        tol = np.clip(w, line_tol(params), 2.0 * line_tol(params))
+        sel |= (den > np.sin(np.radians(2.0 * params.merge_angle)) ** 2) & on1 & on2 & (gap <= tol)
     return idx[iu[sel]], idx[ju[sel]], 0.5 * (p1[sel] + p2[sel])
 
 
@@ -185,6 +189,15 @@ def test_joint_steps_give_exactly_the_all_pairs_results(case, seed):
     got = pair_candidates(members, keep, p)
     want = ref_pair_candidates(members, keep, p)
     assert len(want[0]) > 20
+    for g, w in zip(got, want):
+        np.testing.assert_array_equal(g, w)
+    # members with a spread: those crossing each other also count within their widths
+    spread = copy_members(members)
+    spread.across_var = (np.random.default_rng(seed).uniform(0.0, 2.5, len(members)) * p.merge_offset) ** 2
+    got = pair_candidates(spread, keep, p)
+    want = ref_pair_candidates(spread, keep, p)
+    more = len(want[0]) - len(pair_candidates(members, keep, p)[0])
+    assert more > 0 if p.resolution <= 0.15 else more == 0  # (a sparse cloud's line tolerance spans more)
     for g, w in zip(got, want):
         np.testing.assert_array_equal(g, w)
 

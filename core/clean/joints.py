@@ -1,6 +1,6 @@
 """Joints where members meet (the least-squares intersection of their lines, each
-weighted by how well it is known there) and the output lattice of straight members
-between joints."""
+weighted by how well it is known there; two members crossing each other at the midpoint
+of their closest approach) and the output lattice of straight members between joints."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ from scipy.spatial import cKDTree
 from .chains import components
 from .geometry import close_segment_pairs, intersect_lines, point_line_distance
 from .members import Members
+from .params import SPARSE_RESOLUTION
 
 
 def line_tol(params) -> float:
@@ -23,9 +24,109 @@ WEIGHT_PASSES = 2
 #: a member's axis may stand off its fitted straight line whatever its points (a bow, a joint's
 #: eccentricity, a bend fitted as one line), so no line outweighs the others by its points alone
 LINE_FLOOR_SHARE = 0.1
+#: members crossing each other (both running on through the crossing, see :func:`crossing_tol`) meet
+#: where their lines pass within this many line tolerances at most, whatever their spread: a member
+#: fitted on a blob has a wide spread, not a wide section
+CROSSING_TOL_CAP = 2.0
 
 
-def joint_point(members: Members, ms, prior, floor: float = 0.0) -> np.ndarray:
+def crossings_by_width(params) -> bool:
+    """Whether members crossing each other meet within their widths and at the midpoint of their lines
+    (:func:`crossing_tol`, :func:`crossing_lines`): on a dense cloud, where a voxel stands for part of a
+    member's width (``resolution`` up to :data:`.params.SPARSE_RESOLUTION`); on a sparse one the line
+    tolerance already spans the holes between the points, far more than a member's width."""
+    return params.resolution <= SPARSE_RESOLUTION
+
+
+def crossing_tol(members: Members, i: np.ndarray, j: np.ndarray, params) -> np.ndarray:
+    """How far apart the lines of members ``i`` and ``j`` (arrays) may pass where they cross each other.
+
+    Crossing members are bolted where their sections touch: the two diagonals of an X panel,
+    angles bolted back to back, have axes 3-10 cm apart out of the face plane (a quarter of
+    each one's width plus the packing between their flanges), more than the line tolerance
+    (2 voxels) where the angles are wide for the voxel.  Their lines may pass within half the
+    sum of their widths, a width being twice the RMS distance of a member's points from its
+    line (0.91 x the width of an angle, 1 x a tube's); never less than the line tolerance nor
+    more than :data:`CROSSING_TOL_CAP` times it.
+    """
+    base = line_tol(params)
+    if members.across_var is None:
+        return np.full(len(i), base)
+    w = np.sqrt(np.nan_to_num(members.across_var[i])) + np.sqrt(np.nan_to_num(members.across_var[j]))
+    return np.clip(w, base, CROSSING_TOL_CAP * base)
+
+
+def runs_through(members: Members, ms, x: np.ndarray, margin: float) -> np.ndarray:
+    """Whether each member of ``ms`` runs on through the point of its line nearest ``x``, by at
+    least ``margin`` on both sides (the members that cross there; the others end there)."""
+    ms = np.asarray(ms)
+    t = ((np.asarray(x) - members.centre[ms]) * members.dir[ms]).sum(axis=1)
+    return (t >= members.tmin[ms] + margin) & (t <= members.tmax[ms] - margin)
+
+
+def crossing_lines(members: Members, ms, x: np.ndarray, params, floor: float = 0.0):
+    """The lines of the members of ``ms`` that cross each other at ``x``, or None.
+
+    A crossing line is a member running on through ``x`` (:func:`runs_through`, by
+    ``joint_radius``), or a diagonal cut at the crossing -- by its design, or by the skeleton,
+    whose junctions where wide members cross lie off the crossing, so that each half ends
+    short of it, fitted on part of its points and bent towards the junction: two members
+    ending there from opposite sides, within twice ``merge_angle`` of each other and of the
+    chord between their centroids, and one of them within ``merge_angle`` of it (a half fitted
+    on a bent stretch is off in direction, not in its centroid), are one straight line, the
+    chord (known at ``x`` from both centroids: far better than either half extrapolated to it).  None when fewer than two
+    such lines cross at more than twice ``merge_angle``.
+
+    Returns ``(groups, centres, dirs, variances)``: the positions in ``ms`` of each line's
+    members, a point and direction of each line and the variance of its position at ``x``.
+    """
+    ms = np.asarray(ms)
+    c, d = members.centre[ms], members.dir[ms]
+    th = runs_through(members, ms, x, params.joint_radius)
+    groups = [(int(k),) for k in np.flatnonzero(th)]
+    cos_m = np.cos(np.radians(params.merge_angle))
+    cos_2m = np.cos(np.radians(2.0 * params.merge_angle))
+    ends = np.flatnonzero(~th)
+    cands = []
+    for ia, a in enumerate(ends):
+        for b in ends[ia + 1:]:
+            if abs(float(d[a] @ d[b])) < cos_2m or float((c[a] - x) @ d[a]) * float((c[b] - x) @ d[a]) >= 0:
+                continue
+            u = c[b] - c[a]
+            u = u / max(float(np.linalg.norm(u)), 1e-12)
+            fa, fb = abs(float(u @ d[a])), abs(float(u @ d[b]))
+            if max(fa, fb) >= cos_m and min(fa, fb) >= cos_2m:
+                cands.append((-max(fa, fb), -min(fa, fb), int(a), int(b)))
+    used = set()
+    for _, _, a, b in sorted(cands):
+        if a not in used and b not in used:
+            used.update((a, b))
+            groups.append((a, b))
+    if len(groups) < 2:
+        return None
+    var_c = members.line_variance(ms, c)  # each line's variance at its own centroid
+    if var_c is None:
+        return None
+    var_c = var_c + floor * floor
+    var_x = members.line_variance(ms, x) + floor * floor
+    centres, dirs, var = [], [], []
+    for g in groups:
+        if len(g) == 1:
+            centres.append(c[g[0]]); dirs.append(d[g[0]]); var.append(var_x[g[0]])
+            continue
+        a, b = g
+        u = c[b] - c[a]
+        L = max(float(np.linalg.norm(u)), 1e-12)
+        f = float((x - c[a]) @ u) / (L * L)
+        centres.append(c[a]); dirs.append(u / L); var.append((1 - f) ** 2 * var_c[a] + f * f * var_c[b])
+    dirs = np.array(dirs)
+    cos_x = np.cos(np.radians(2.0 * params.merge_angle))
+    if not (np.abs(dirs @ dirs.T) < cos_x).any():
+        return None
+    return groups, np.array(centres), dirs, np.array(var)
+
+
+def joint_point(members: Members, ms, prior, floor: float = 0.0, params=None) -> np.ndarray:
     """Where the member lines ``ms`` meet: their least-squares intersection, each line weighted
     by the inverse variance of its position at the joint (:meth:`.Members.line_variance`,
     plus ``floor`` squared: no line is known better than that).
@@ -36,6 +137,13 @@ def joint_point(members: Members, ms, prior, floor: float = 0.0) -> np.ndarray:
     (over a gap) passes several centimetres off the joint.  Weighted, such a line counts
     for what it knows.  The weights are those at the equal-weight intersection, then at
     the weighted one.
+
+    With ``params`` (the resolved clean parameters), where members cross each other
+    (:func:`crossing_lines`: members running on through the joint, diagonals cut there as
+    one line through both halves) the crossing lines share one weight, the geometric mean
+    of theirs: crossing members meet at the midpoint of their lines' closest approach, not
+    on the better-known one (two diagonals bolted back to back pass each other 3-10 cm
+    apart; the joint is between them); the other members keep their own weights.
     """
     c, d = members.centre[ms], members.dir[ms]
     x = intersect_lines(c, d, prior)
@@ -43,7 +151,16 @@ def joint_point(members: Members, ms, prior, floor: float = 0.0) -> np.ndarray:
         var = members.line_variance(ms, x)
         if var is None:
             break
-        x = intersect_lines(c, d, prior, line_weights=1.0 / (var + floor * floor))
+        var = var + floor * floor
+        cross = crossing_lines(members, ms, x, params, floor) if params is not None else None
+        if cross is None:
+            x = intersect_lines(c, d, prior, line_weights=1.0 / var)
+            continue
+        groups, gc, gd, gv = cross
+        rest = np.setdiff1d(np.arange(len(ms)), [k for g in groups for k in g])
+        gv = np.full(len(gv), np.exp(np.mean(np.log(gv))))
+        x = intersect_lines(np.vstack([gc, c[rest]]), np.vstack([gd, d[rest]]), prior,
+                            line_weights=1.0 / np.r_[gv, var[rest]])
     return x
 
 
@@ -62,7 +179,8 @@ def _solve_joint(members: Members, mset, prior, params):
         d = point_line_distance(x, members.centre[ms], members.dir[ms])
         k = int(np.argmax(d))
         if d[k] <= radius:
-            return joint_point(members, ms, prior, LINE_FLOOR_SHARE * params.resolution), set(ms)
+            return joint_point(members, ms, prior, LINE_FLOOR_SHARE * params.resolution,
+                               params if crossings_by_width(params) else None), set(ms)
         del ms[k]
     return None, set(ms)
 
@@ -191,12 +309,18 @@ def pair_candidates(members: Members, keep: np.ndarray, params):
     Returns (i, j, point) arrays: member indices and the midpoint of their
     closest approach, for pairs at more than 2 degrees to each other whose
     closest points lie on both members (extended by ``max_gap`` at the ends),
-    in the order of the member pairs (i < j, by i then j).
+    in the order of the member pairs (i < j, by i then j).  On a dense cloud
+    (:func:`crossings_by_width`) pairs at more than twice ``merge_angle`` (members
+    crossing each other, not one member's two branches) count within
+    :func:`crossing_tol`: where their sections touch, though their lines pass
+    farther apart than the line tolerance (the diagonals of an X bolted back to
+    back; each may run on through the crossing or end at it, a half of a
+    diagonal the skeleton cut there).
 
     Both closest points lie on the members grown by that extension and are
-    within ``merge_offset`` of each other, so every such pair is among those
-    :func:`close_segment_pairs` returns for the grown members: a KD-tree over
-    points along them, never all pairs of members.
+    within :data:`CROSSING_TOL_CAP` line tolerances of each other, so every such
+    pair is among those :func:`close_segment_pairs` returns for the grown
+    members: a KD-tree over points along them, never all pairs of members.
     """
     idx = np.flatnonzero(keep)
     if len(idx) < 2:
@@ -204,7 +328,9 @@ def pair_candidates(members: Members, keep: np.ndarray, params):
     c, d = members.centre[idx], members.dir[idx]
     lo, hi = members.tmin[idx], members.tmax[idx]
     G = params.max_gap if params.bridge_gaps else params.joint_radius
-    iu, ju = close_segment_pairs(*_ends(members, idx, G), line_tol(params), what="members")
+    by_width = crossings_by_width(params) and members.across_var is not None
+    reach = CROSSING_TOL_CAP * line_tol(params) if by_width else line_tol(params)
+    iu, ju = close_segment_pairs(*_ends(members, idx, G), reach, what="members")
     # the bounding spheres of the extended segments overlap (the old pre-filter of all pairs, kept:
     # it decides for a merge_offset above twice the joint radius)
     mid = c + (0.5 * (lo + hi))[:, None] * d
@@ -226,6 +352,11 @@ def pair_candidates(members: Members, keep: np.ndarray, params):
     on1 = (t1 >= lo[iu] - G) & (t1 <= hi[iu] + G)
     on2 = (t2 >= lo[ju] - G) & (t2 <= hi[ju] + G)
     sel = (gap <= line_tol(params)) & on1 & on2
+    cross = ~sel & (den > np.sin(np.radians(2.0 * params.merge_angle)) ** 2) & on1 & on2 & by_width
+    if cross.any():
+        k = np.flatnonzero(cross)
+        cross[k] = gap[k] <= crossing_tol(members, idx[iu[k]], idx[ju[k]], params)
+        sel |= cross
     return idx[iu[sel]], idx[ju[sel]], 0.5 * (p1[sel] + p2[sel])
 
 
