@@ -30,7 +30,8 @@ The choice is the candidate with the highest score -- but on a scan the traced
 members explain less than :data:`TRACED_COVERAGE` of (an airborne scan: members
 seen in a few points each), a candidate with the pylon's frame (``framed``,
 ``structure``) unless the traced members beat it by :data:`FRAME_MARGIN`: their
-lattice is then in pieces.  The report lists every candidate with its figures,
+lattice is then in pieces; and ``framed`` only when it beats the structure fit by
+as much.  The report lists every candidate with its figures,
 and for a pylon ``legs``: how far its four legs run (the shortest of its four
 longest leg walks, :func:`towerskel.core.sparse.targets.leg_walks`, as a share of
 its legs' height span, at least :data:`HALF_BODY` of the fitted body's).
@@ -52,7 +53,9 @@ TIE = 0.005
 #: length, and the traced lattice is the one to beat (no frame is added to it: the ``framed`` candidate is not made)
 TRACED_COVERAGE = 0.8
 #: on a scan they explain less of, a lattice with the pylon's frame (``framed``, ``structure``) is chosen unless
-#: the traced members beat the best of them by this much of the score: a sparse scan's traced members are pieces
+#: the traced members beat the best of them by this much of the score: a sparse scan's traced members are pieces;
+#: and the framed lattice must beat the structure fit by as much (at 10-20 pulses per square metre its traced
+#: members are pieces too, at 40 they add what the fit's model misses)
 FRAME_MARGIN = 0.05
 #: a pylon's lattice has four legs: four leg walks each spanning this share of the fitted body's height at least
 #: (a lattice without them is chosen only when no candidate has them)
@@ -104,6 +107,9 @@ def choose(candidates: dict, pts: np.ndarray, tol: float, body_height: float | N
     for name in names:
         if best is None or figures[name]["score"] > figures[best]["score"] + TIE:
             best = name
+    if best == "framed" and "structure" in names and \
+            figures["framed"]["score"] < figures["structure"]["score"] + FRAME_MARGIN:
+        best = "structure"  # the traced members add to the fit only what the points show plainly
     framed = [n for n in ("framed", "structure") if n in names]
     if best == "traced" and framed and figures["traced"]["coverage"] < TRACED_COVERAGE:
         alt = max(framed, key=lambda n: figures[n]["score"])

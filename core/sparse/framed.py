@@ -384,7 +384,7 @@ def framed_lattice(trace, fit: Lattice, pts: np.ndarray, offset, tol: float, cle
     kept = _subset(traced, ~dup)
     fill, fill_origin = frame_fill(fit, kept, pts, follow=follow, tol=tol,
                                    min_run=max(cp.min_member_length, trace.params.gap), grow=cp.joint_radius)
-    braces = fit_braces(fit, pts, tol, concat(kept, fill), follow)
+    braces = fit_braces(fit, pts, tol, concat(kept, fill), follow, measured_share=0.0)  # the fit kept them on its points
     members = concat(concat(concat(legs, kept), fill), braces)
     origin = leg_origin + ["measured"] * len(kept) + fill_origin + ["measured"] * len(braces)
     keep = (members.tmax - members.tmin) >= cp.min_member_length
