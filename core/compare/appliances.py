@@ -49,7 +49,9 @@ cloud does not show is **removed** when that cloud holds, in its box, under
 :data:`towerskel.core.compare.members.ABSENT_SHARE` of the points the earlier
 one does (scaled by the clouds' density ratio); a later item no earlier one
 accounts for is looked for in the earlier cloud the same way, and **added**
-when that cloud does not show it.  An item shown by both clouds but not
+when that cloud does not show it -- both only for an item its inventory was
+sure of (confidence at least :data:`MIN_CONFIDENCE`: a cluster of stray
+matches is no appliance).  An item shown by both clouds but not
 registered (its points too different) is reported as not measured, never
 as a change.
 """
@@ -86,6 +88,9 @@ INIT_STEPS_M = (-0.45, -0.3, -0.15, 0.0, 0.15, 0.3, 0.45)
 WIDTH_STEP_M = 0.3
 #: the errors are calibrated on this many registered items (of a type, else of all) or more
 MIN_CALIBRATE = 3
+#: an item is reported added or removed only when its inventory was at least this sure of it
+#: (ApplianceRecord.confidence, from its points, fill and faces)
+MIN_CONFIDENCE = 0.5
 #: the slabs of the points' height index (m)
 SLAB_M = 0.5
 #: fewest points of an item for its measurement
@@ -488,7 +493,10 @@ def compare_appliances(recs_a: list, recs_b: list, fa: Frame, fb: Frame, offset,
         nb = len(_rec_box(fb, a, offset))
         share = nb / max(na * density_ratio, 1e-9)
         row["points_share_later"] = share
-        if share < ABSENT_SHARE:
+        if share < ABSENT_SHARE and a.confidence < MIN_CONFIDENCE:
+            row.update({"state": "not measured", "note": f"gone from the later cloud, but the earlier inventory "
+                                                        f"was not sure of it (confidence {a.confidence:.2f})"})
+        elif share < ABSENT_SHARE:
             row.update({"state": "measured", "change": "removed",
                         "note": f"the later cloud holds {100 * share:.0f} % of its points in its box"})
         else:
@@ -518,7 +526,10 @@ def compare_appliances(recs_a: list, recs_b: list, fa: Frame, fb: Frame, offset,
         na = len(_rec_box(fa, b, offset))
         share = na * density_ratio / max(nb, 1e-9)
         row["points_share_earlier"] = share
-        if share < ABSENT_SHARE:
+        if share < ABSENT_SHARE and b.confidence < MIN_CONFIDENCE:
+            row.update({"state": "not measured", "note": f"not in the earlier cloud, but the later inventory was "
+                                                        f"not sure of it (confidence {b.confidence:.2f})"})
+        elif share < ABSENT_SHARE:
             row.update({"state": "measured", "change": "added",
                         "note": f"the earlier cloud holds {100 * share:.0f} % of its points in its box"})
         else:
