@@ -113,13 +113,19 @@ def _total(xyz) -> int:
     return xyz.n_total if isinstance(xyz, PointCloud) else len(xyz)
 
 
+def kd_tree(points: np.ndarray) -> cKDTree:
+    """A KD-tree for a few exact queries: split at the middle of each box (not the median) and without
+    shrinking the boxes to their points -- half the time to build, the same answers (every query is exact)."""
+    return cKDTree(points, balanced_tree=False, compact_nodes=False)
+
+
 def _subset_tree(xyz, sample: int, trees: dict | None):
     """The even subset of at most ``sample`` points and its KD-tree, built once per size when ``trees``
     (a dict the caller keeps for one cloud) is given: the spacing and the members measure the same subset."""
     if trees is not None and sample in trees:
         return trees[sample]
     sub = _subset(xyz, sample)
-    out = (sub, cKDTree(sub))
+    out = (sub, kd_tree(sub))
     if trees is not None:
         trees[sample] = out
     return out
@@ -135,8 +141,8 @@ def measure_spacing(xyz: np.ndarray, sample: int = SAMPLE, queries: int = 20_000
     return s * np.sqrt(len(sub) / _total(xyz))
 
 
-#: Neighbour indices the neighbourhoods of :func:`measure_thickness` may hold in all (as Python lists,
-#: about 40 bytes each): real towers hold a few hundred thousand; a pile of duplicated points held 10^8.
+#: Neighbour indices the neighbourhoods of :func:`measure_thickness` may hold in all (about 32 bytes each,
+#: :func:`neighbourhoods`): real towers hold a few hundred thousand; a pile of duplicated points held 10^8.
 MAX_NEIGHBOURS = 20_000_000
 
 
@@ -153,17 +159,31 @@ def _bounded_queries(tree, q: np.ndarray, radius: float, probe: int = 100) -> np
     return q[counts <= MAX_NEIGHBOURS // len(q)]
 
 
+def neighbourhoods(tree: cKDTree, q: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """The points of ``tree`` within ``radius`` of each query point, as two arrays: (query index, point
+    index), by query and then by point index -- ``tree.query_ball_point(q, radius)``'s lists end to end,
+    without building them as Python lists (one pass of both trees, :meth:`cKDTree.sparse_distance_matrix`;
+    about 0.6 of the time)."""
+    if not len(q):
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    pairs = kd_tree(q).sparse_distance_matrix(tree, radius, output_type="ndarray")
+    n = max(int(tree.n), 1)
+    key = pairs["i"].astype(np.int64) * n + pairs["j"]
+    key.sort()
+    return key // n, key % n
+
+
 def measure_thickness(xyz: np.ndarray, sample: int = SAMPLE, queries: int = 3000,
                       radius: float = NEIGHBOURHOOD, trees: dict | None = None) -> dict:
     """Width of line-like neighbourhoods (members) and the smallest spread (noise), metres."""
     sub, tree = _subset_tree(xyz, sample, trees)
     q = _bounded_queries(tree, sub[:: max(1, len(sub) // queries)], radius)
-    nb = tree.query_ball_point(q, radius, workers=-1)
-    counts = np.array([len(v) for v in nb])
+    owner, idx = neighbourhoods(tree, q, radius)
+    counts = np.bincount(owner, minlength=len(q))
     ok = counts >= 12
     if ok.sum() < 10:
         return {"thickness": float("nan"), "noise": float("nan"), "line_like": 0}
-    idx = np.concatenate([np.asarray(v) for v, good in zip(nb, ok) if good])
+    idx = idx[ok[owner]]
     grp = np.repeat(np.arange(ok.sum()), counts[ok])
     pts = sub[idx]
     cnt = counts[ok].astype(np.float64)

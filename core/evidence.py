@@ -251,6 +251,25 @@ class _Assignment:
     arc: np.ndarray
 
 
+def _spatial_order(pts: np.ndarray, cell: float) -> np.ndarray:
+    """An order of the points by cells of side ``cell`` (any order within a cell): a KD-tree answers
+    queries taken in it faster (the nodes it visits stay in cache), each answer the same."""
+    if len(pts) < 2:
+        return np.arange(len(pts))
+    key = np.zeros(len(pts), dtype=np.int64)
+    size = 1.0
+    for k in range(3):  # column by column: numpy's reductions over an (N, 3) array's rows are slow
+        c = pts[:, k]
+        lo = float(c.min())
+        n = int((float(c.max()) - lo) / max(float(cell), 1e-9)) + 1
+        size *= n
+        if size >= 2.0**62:
+            return np.arange(len(pts))
+        key *= n
+        key += ((c - lo) / max(float(cell), 1e-9)).astype(np.int64)
+    return np.argsort(key)
+
+
 def _assign(lattice, pts: np.ndarray, tol: float, segs=None) -> _Assignment:
     """Each point's nearest member axis within ``tol``: a tree of samples every ``tol / 4`` along all paths,
     then the exact distance to the segment of the nearest sample."""
@@ -270,14 +289,21 @@ def _assign(lattice, pts: np.ndarray, tol: float, segs=None) -> _Assignment:
     j = np.arange(len(sid)) - np.repeat(np.cumsum(per) - per, per)
     frac = j / np.repeat(per - 1, per)
     samples = a[sid] + (b[sid] - a[sid]) * frac[:, None]
-    d, i = cKDTree(samples).query(pts, k=1, distance_upper_bound=tol + fine, workers=-1)
+    order = _spatial_order(pts, tol + fine)  # neighbouring queries one after another: a third less time
+    d, i = np.empty(n), np.empty(n, dtype=np.intp)
+    d[order], i[order] = cKDTree(samples).query(pts[order], k=1, distance_upper_bound=tol + fine, workers=-1)
     hit = np.isfinite(d)
     s = sid[i[hit]]
     p = pts[hit]
-    ab = b[s] - a[s]
-    ll = np.maximum((ab * ab).sum(axis=1), 1e-300)
-    t = np.clip(((p - a[s]) * ab).sum(axis=1) / ll, 0.0, 1.0)
-    dist = np.linalg.norm(p - (a[s] + ab * t[:, None]), axis=1)
+    # the exact distance to the nearest sample's segment, column by column (numpy's sums over the rows of
+    # an (N, 3) array are slow; x0 + x1 + x2 is what they add, in that order: the same bits)
+    a_s = a[s]
+    ab = [b[s, k] - a_s[:, k] for k in range(3)]
+    pa = [p[:, k] - a_s[:, k] for k in range(3)]
+    ll = np.maximum(ab[0] * ab[0] + ab[1] * ab[1] + ab[2] * ab[2], 1e-300)
+    t = np.clip((pa[0] * ab[0] + pa[1] * ab[1] + pa[2] * ab[2]) / ll, 0.0, 1.0)
+    off = [p[:, k] - (a_s[:, k] + ab[k] * t) for k in range(3)]
+    dist = np.sqrt(off[0] * off[0] + off[1] * off[1] + off[2] * off[2])
     near = dist <= tol
     idx = np.flatnonzero(hit)[near]
     out.edge[idx] = edge[s[near]]
@@ -299,7 +325,10 @@ def _member_evidence(lattice, pts, tol, step, segs, asg) -> MemberEvidence:
     if len(pts) and len(pos):
         from scipy.spatial import cKDTree
 
-        d, _ = cKDTree(pts).query(pos, k=1, distance_upper_bound=tol, workers=-1)
+        # only whether a point is within tol is asked: the tree's shape does not matter, so the one that
+        # is quickest to build (boxes split at their middle, not shrunk to their points)
+        d, _ = cKDTree(pts, balanced_tree=False, compact_nodes=False).query(pos, k=1, distance_upper_bound=tol,
+                                                                           workers=-1)
         ok = np.isfinite(d)
     else:
         ok = np.zeros(len(pos), dtype=bool)

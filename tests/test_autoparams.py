@@ -175,3 +175,24 @@ def test_too_few_points_for_automatic_parameters_says_what_to_do():
 
     with pytest.raises(TowerSkelError, match="at least 100 .*give the resolution and the threshold yourself"):
         choose_parameters(PointCloud(np.random.default_rng(0).uniform(0, 1, (50, 3)), source="c.ply"))
+
+
+def test_neighbourhoods_are_query_ball_points_lists_end_to_end():
+    """The members' neighbourhoods as two arrays (one pass of two KD-trees) hold exactly what scipy's
+    query_ball_point lists hold, in the same order: points on lines and clumps, duplicates, an empty one."""
+    from scipy.spatial import cKDTree
+
+    from towerskel.core.autoparams import kd_tree, neighbourhoods
+
+    rng = np.random.default_rng(4)
+    t = rng.random(20000)
+    pts = np.vstack([np.c_[t, 0.02 * rng.normal(size=t.size), 2 * t],  # a line
+                     rng.normal(0.5, 0.05, (5000, 3)),  # a clump
+                     np.repeat(rng.random((50, 3)), 20, axis=0)])  # duplicated points
+    q = np.vstack([pts[::97], [[50.0, 50.0, 50.0]]])  # the last one has no neighbour
+    for radius in (0.01, 0.05, 0.15):
+        lists = cKDTree(pts).query_ball_point(q, radius)
+        owner, idx = neighbourhoods(kd_tree(pts), q, radius)
+        assert idx.tolist() == [j for v in lists for j in v]
+        assert np.bincount(owner, minlength=len(q)).tolist() == [len(v) for v in lists]
+    assert [len(a) for a in neighbourhoods(kd_tree(pts), q[:0], 0.1)] == [0, 0]

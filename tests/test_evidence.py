@@ -231,3 +231,46 @@ def test_edge_attrs_validated_selected_and_through_networkx():
     lat.edge_attrs["support"] = lat.edge_attrs["support"][:3]
     with pytest.raises(ValueError, match="edge attribute 'support'"):
         lat.validate()
+
+
+def _assign_reference(lattice, pts, tol):
+    """The nearest member of each point as the evidence measured it first: a query per point in the
+    points' own order against the samples' tree, the distances by numpy's row sums."""
+    from scipy.spatial import cKDTree
+
+    from towerskel.core.evidence import _segments
+
+    a, b, edge, arc0, seg_len, total = _segments(lattice)
+    fine = tol / 4.0
+    per = np.maximum(1, np.ceil(seg_len / fine)).astype(np.int64) + 1
+    sid = np.repeat(np.arange(len(a)), per)
+    j = np.arange(len(sid)) - np.repeat(np.cumsum(per) - per, per)
+    samples = a[sid] + (b[sid] - a[sid]) * (j / np.repeat(per - 1, per))[:, None]
+    d, i = cKDTree(samples).query(pts, k=1, distance_upper_bound=tol + fine)
+    hit = np.isfinite(d)
+    s, p = sid[i[hit]], pts[hit]
+    ab = b[s] - a[s]
+    t = np.clip(((p - a[s]) * ab).sum(axis=1) / np.maximum((ab * ab).sum(axis=1), 1e-300), 0.0, 1.0)
+    dist = np.linalg.norm(p - (a[s] + ab * t[:, None]), axis=1)
+    near = dist <= tol
+    out = np.full(len(pts), -1), np.full(len(pts), np.inf), np.zeros(len(pts))
+    idx = np.flatnonzero(hit)[near]
+    out[0][idx], out[1][idx], out[2][idx] = edge[s[near]], dist[near], arc0[s[near]] + t[near] * seg_len[s[near]]
+    return out
+
+
+def test_nearest_members_the_same_bits_as_a_query_per_point_in_order():
+    """The points' nearest members are found with the queries in spatial order and the distances column by
+    column: the same edges, distances and arc lengths to the last bit as one query per point in the
+    points' order with numpy's row sums (points shuffled, lattice with paths and a shared joint)."""
+    from towerskel.core.evidence import _assign
+
+    rng = np.random.default_rng(7)
+    lat = _frame()
+    pts = _cloud(lat, rng, without=())
+    pts = np.vstack([pts, rng.uniform(-0.5, 2.5, (3000, 3))])[rng.permutation(len(pts) + 3000)]
+    for tol in (0.02, 0.05, 0.3):
+        asg = _assign(lat, pts, tol)
+        edge, dist, arc = _assign_reference(lat, pts, tol)
+        assert np.array_equal(asg.edge, edge) and np.array_equal(asg.dist, dist) and np.array_equal(asg.arc, arc)
+        assert (edge >= 0).sum() > 0.3 * len(pts)  # most of the points along the members
