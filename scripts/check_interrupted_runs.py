@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import os
 import random
 import shutil
 import signal
@@ -54,12 +55,20 @@ def main(argv=None) -> int:
         print("run  signal   after s  folder holds   .part left")
         for i in range(args.kills):
             sig = signal.SIGTERM if i % 2 == 0 else signal.SIGKILL
-            proc = subprocess.Popen(base + ["-r", f"{0.06 + 0.002 * i:.3f}"], stdout=subprocess.DEVNULL,
-                                    stderr=subprocess.DEVNULL)
+            err = open(work / f"err{i}.txt", "w+")
+            proc = subprocess.Popen(base + ["-r", f"{0.06 + 0.002 * i:.3f}"], stdout=subprocess.DEVNULL, stderr=err,
+                                    env=dict(os.environ, PYTHONFAULTHANDLER="1"))
             delay = rng.uniform(0.8, 3.5)
             time.sleep(delay)
             proc.send_signal(sig)
-            proc.wait(timeout=300)
+            try:
+                proc.wait(timeout=120)
+            except subprocess.TimeoutExpired:  # a hang: its threads' stacks (faulthandler) and stop
+                proc.send_signal(signal.SIGABRT)
+                proc.wait(timeout=60)
+                err.seek(0)
+                print(f"{i:3d}  {sig.name:<7}  {delay:7.2f}  HUNG after the signal:\n{err.read()[-6000:]}")
+                return 1
             now = _digests(out, names)
             changed = {n for n in names if now.get(n) != old.get(n)}
             state = "old set" if not changed else "new set" if changed == set(names) else "mixed"

@@ -105,6 +105,10 @@ def main(argv: list[str] | None = None) -> int:
         _restore_sigterm(previous)
 
 
+#: seconds a command has, after SIGTERM, to run its clean-up before it ends regardless
+TERM_GRACE_S = 15.0
+
+
 class Terminated(BaseException):
     """SIGTERM arrived: raised in the main thread so that every ``finally`` runs (no ``.part`` file left, an
     output set half written thrown away) before the command ends with status 143."""
@@ -118,6 +122,12 @@ def _catch_sigterm():
         return None
 
     def handler(signum, frame):
+        import os
+
+        # the clean-up gets TERM_GRACE_S; should it block (a lock a helper thread holds), the process ends anyway
+        guard = threading.Timer(TERM_GRACE_S, os._exit, args=(143,))
+        guard.daemon = True
+        guard.start()
         raise Terminated()
 
     try:
