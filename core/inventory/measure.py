@@ -114,6 +114,61 @@ def _radial(pts: np.ndarray, c: np.ndarray, b: np.ndarray):
     return z, np.linalg.norm(q - np.outer(z, b), axis=1)
 
 
+def _circle_centre(q: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """The centre (3-D offset) of the circle through points ``q`` seen along ``n`` (algebraic least squares:
+    unbiased on a partial arc, where a centroid moves towards the part seen)."""
+    u = np.cross(n, [0.0, 0.0, 1.0]) if abs(n[2]) < 0.9 else np.cross(n, [1.0, 0.0, 0.0])
+    u /= np.linalg.norm(u)
+    v = np.cross(n, u)
+    x, y = q @ u, q @ v
+    A = np.stack([2 * x, 2 * y, np.ones(len(x))], axis=1)
+    sol = np.linalg.lstsq(A, x * x + y * y, rcond=None)[0]
+    return sol[0] * u + sol[1] * v + ((q @ n).mean()) * n * 0.0
+
+
+def _disc_radius(pts, c, b, r: np.ndarray, noise: float, sectors: int = 16) -> float:
+    """The dish's radius: the outer edge of the last ring (about the axis) whose points lie all around it --
+    most of :data:`sectors` directions -- then the 90th percentile of ``r^2`` inside it (points spread evenly
+    over a disc have ``r^2`` even in ``[0, R^2]``); a pipe or a stub reaching out beyond the rim fills two
+    directions only."""
+    q = pts - c
+    z = q @ b
+    rad = q - np.outer(z, b)
+    u = np.cross(b, [0.0, 0.0, 1.0]) if abs(b[2]) < 0.9 else np.cross(b, [1.0, 0.0, 0.0])
+    u /= np.linalg.norm(u)
+    v = np.cross(b, u)
+    ang = np.arctan2(rad @ v, rad @ u)
+    sec = np.floor((ang + np.pi) / (2 * np.pi) * sectors).astype(np.int64) % sectors
+    rmax = float(np.percentile(r, 99.5)) if len(r) else 0.0
+    dr = max(0.02, rmax / 40)
+    ring = np.floor(r / dr).astype(np.int64)
+    n_ring = int(ring.max()) + 1 if len(ring) else 0
+    cover = np.zeros((n_ring, sectors), dtype=bool)
+    cover[ring, sec] = True
+    full = cover.mean(axis=1) >= 0.75
+    edge = (int(np.flatnonzero(full).max()) + 1) * dr if full.any() else rmax
+    inside = r <= edge + 2 * noise
+    return float(np.sqrt(max(np.percentile(r[inside] ** 2, 90) / 0.905 - 2 * noise * noise, 1e-4)))
+
+
+def _bowl_fit(z: np.ndarray, r: np.ndarray, noise: float) -> tuple[float, float]:
+    """(vertex, curvature) of the bowl ``z = a + c r^2`` by least squares, points beyond 3 noise (2 cm at least)
+    of the fit dropped and the fit repeated (a pipe or a bracket behind the dish goes)."""
+    X = np.stack([np.ones(len(z)), r ** 2], axis=1)
+    w = np.ones(len(z), dtype=bool)
+    coef = np.array([np.percentile(z, 5) if len(z) else 0.0, 0.0])
+    for _ in range(4):
+        if w.sum() < 10:
+            break
+        coef = np.linalg.lstsq(X[w], z[w], rcond=None)[0]
+        w = np.abs(z - X @ coef) <= max(3 * noise, 0.02)
+    return float(coef[0]), float(coef[1])
+
+
+def _bowl_vertex(z: np.ndarray, r: np.ndarray, noise: float) -> float:
+    return _bowl_fit(z, r, noise)[0]
+
+
 def measure_dish(pts: np.ndarray, axis_guess: np.ndarray, noise: float, outward: np.ndarray | None = None):
     """(centre of the front face, boresight, diameter, depth, radome?) of a dish's points (see the module doc).
 
@@ -129,53 +184,48 @@ def measure_dish(pts: np.ndarray, axis_guess: np.ndarray, noise: float, outward:
     c = pts.mean(axis=0)
     tol = max(PLANE_SIGMAS * noise, 0.02)
     R = 0.0
-    for _ in range(3):
+    for _ in range(4):
         z, r = _radial(pts, c, b)
-        R = float(np.sqrt(max(np.percentile(r * r, 90) / 0.905 - 2 * noise * noise, 1e-4)))
+        R = _disc_radius(pts, c, b, r, noise)
         keep = r <= 1.15 * R + 2 * noise
         ring = keep & (r >= 0.8 * R)
+        if ring.sum() < 30:
+            break
+        # the rim's own points: the front of the outer ring (a pipe or a bracket behind the dish is not its rim)
+        zr = np.percentile(z[ring], 75)
+        ring &= z >= zr - max(0.1 * 2 * R, 3 * noise)
         if ring.sum() < 30:
             break
         rc, n, _ = _plane(pts[ring])
         n = n if n @ b > 0 else -n
         if abs(n @ b) < 0.9:
             break
-        q = pts[ring] - c
-        c = c + (q - np.outer(q @ n, n)).mean(axis=0)  # the axis through the ring's centre
+        c = c + _circle_centre(pts[ring] - c, n)  # the axis through the rim's circle (a part of it is enough)
         b = n
         pts = pts[keep]
     z, r = _radial(pts, c, b)
-    ring = r >= 0.85 * R
+    R = _disc_radius(pts, c, b, r, noise)
+    ring = (r >= 0.85 * R) & (r <= 1.1 * R + 2 * noise)
     mid = (r >= 0.2 * R) & (r <= 0.6 * R)
     if ring.sum() < 10 or mid.sum() < 10:
         return c, b, 2 * R, float(np.percentile(z, 99) - np.percentile(z, 1)), False
     # a radome's cover is level with the front edge of its shroud; an open dish's bowl at 0.6 R lies 0.64 x its
     # depth behind its rim
-    radome = bool(np.percentile(z[mid], 90) - np.percentile(z[ring], 90) > -max(2.5 * noise, 0.03))
+    # (a share of the points, not a percentile: the struts of an open dish's feed cross the middle in front)
+    rim_front = np.percentile(z[ring], 90)
+    radome = bool(np.mean(np.abs(z[mid] - rim_front) <= max(2.5 * noise, 0.03)) > 0.3)
     if radome:
         top = float(np.percentile(z[mid], 97))
         cover = mid & (np.abs(z - top) <= tol)
         front = float(np.mean(z[cover])) if cover.sum() >= 10 else top - 1.65 * noise
-        inner = r <= 0.6 * R
-        behind = inner & (z < front - 2 * tol)
-        back = float(np.percentile(z[behind], 3)) + noise if behind.sum() >= 10 else float(np.percentile(z, 1))
+        behind = (r <= 0.95 * R) & (z < front - 2 * tol)
+        back = _bowl_vertex(z[behind], r[behind], noise) if behind.sum() >= 10 else float(np.percentile(z, 1))
         shroud = ring & (z < front - tol) & (z > back)
         diameter = 2 * float(np.mean(r[shroud])) if shroud.sum() >= 20 else 2 * R
     else:
-        bowl = r <= 0.95 * R
-        if outward is not None:
-            bowl &= ~((r < 0.2 * R) & (z > np.median(z[ring])))  # the feed horn stands in front
-        X = np.stack([np.ones(int(bowl.sum())), r[bowl] ** 2], axis=1)
-        zz = z[bowl]
-        w = np.ones(len(zz), dtype=bool)
-        coef = np.array([np.percentile(zz, 5), 0.0])
-        for _ in range(3):
-            if w.sum() < 10:
-                break
-            coef = np.linalg.lstsq(X[w], zz[w], rcond=None)[0]
-            w = np.abs(zz - X @ coef) <= max(3 * noise, 0.02)
-        back = float(coef[0])
-        front = float(coef[0] + coef[1] * R * R)
+        bowl = (r <= 0.95 * R) & ~((r < 0.2 * R) & (z > np.median(z[ring])))  # the feed horn stands in front
+        back, curv = _bowl_fit(z[bowl], r[bowl], noise)
+        front = float(back + curv * R * R)
         diameter = 2 * R
     return c + front * b, b, float(diameter), float(max(front - back, 0.02)), radome
 
