@@ -112,3 +112,19 @@ def test_wires_drawn_as_members_are_left_out():
     lat = Lattice(nodes, edges, edge_class=["leg"] * 4 + ["other", "other", "other", "horizontal"])
     assert wire_mask(lat, 0.0).tolist() == [False] * 4 + [False, True, True, False]
     assert not wire_mask(lat, np.pi / 2)[6]  # turned: the "conductor" runs along the arms
+
+
+def test_points_apart_from_the_tower_are_left_out():
+    from towerskel.core.sparse.fit import fitted_mask
+
+    rng = np.random.default_rng(5)
+    segs = _panel()
+    ties = np.array([((0, 0, 6), (0, 4, 6)), ((4, 0, 6), (4, 4, 6)), ((0, 0, 0), (0, 4, 0)), ((4, 0, 0), (4, 4, 0))],
+                    dtype=np.float64)
+    tower = np.vstack([_points(segs, seed=1), _points(segs + [0, 4.0, 0], seed=2), _points(ties, seed=3)])
+    # a crown 8 m from the face, holding more points than the tower but lower
+    tree = rng.normal(size=(800, 3)) * [1.5, 1.5, 1.0] + [12.0, 2.0, 3.0]
+    cloud = PointCloud(np.vstack([tower, tree]))
+    mask, which = fitted_mask(cloud)
+    assert mask[: len(tower)].all() and not mask[len(tower):].any()
+    assert "800 points apart from the tower left out" in which

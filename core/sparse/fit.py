@@ -83,21 +83,54 @@ def _points(cloud: PointCloud) -> tuple[np.ndarray, np.ndarray, str]:
     return np.ones(len(cloud), dtype=bool), "all points"
 
 
-def fitted_points(cloud: PointCloud, params: SparseParams | None = None) -> tuple[np.ndarray, str, float]:
-    """The points a sparse cloud's lattice is made of and judged on: a classified cloud's pylon class (else
-    every point) without the ground (:func:`.frame.find_ground`); (local xyz, which points in words, their
-    spacing in metres, 0 when there are too few to measure)."""
-    from ..autoparams import measure_spacing
+#: points apart from the tower (a tree, a bush beside it, a vehicle) are left out: the 26-connected parts of
+#: the points in cubes of this side (m), all but the one of the greatest height span
+APART_CUBE = 1.0
+
+
+def fitted_mask(cloud: PointCloud, params: SparseParams | None = None) -> tuple[np.ndarray, str]:
+    """Which points of ``cloud`` a sparse cloud's lattice is made of and judged on, and in words: a classified
+    cloud's pylon class (else every point), without the ground (:func:`.frame.find_ground`) and without the
+    parts apart from the tower (:data:`APART_CUBE`: trees, bushes, vehicles; the tower is the part of the
+    greatest height span)."""
+    from ..voxel_parts import voxel_labels
     from .frame import find_ground
 
     p = (params or SparseParams()).check()
     use, which = _points(cloud)
-    xyz = cloud.xyz[use]
+    idx = np.flatnonzero(use)
+    xyz = cloud.xyz[idx]
     if len(xyz) >= MIN_POINTS:
         _, on_ground = find_ground(xyz, p.ground_band)
         if on_ground.any() and (~on_ground).sum() >= MIN_POINTS:
-            xyz = xyz[~on_ground]
+            idx, xyz = idx[~on_ground], xyz[~on_ground]
             which += ", the ground left out"
+    if len(xyz) >= MIN_POINTS:
+        cubes = np.floor((xyz - xyz.min(axis=0)) / APART_CUBE).astype(np.int64)
+        ijk, inv = np.unique(cubes, axis=0, return_inverse=True)
+        lab = voxel_labels(ijk)[inv.ravel()]
+        if lab.max() > 0:  # the tower is the tallest thing in its cloud (trees beside it are lower)
+            k = lab.max() + 1
+            top = np.full(k, -np.inf)
+            low = np.full(k, np.inf)
+            np.maximum.at(top, lab, xyz[:, 2])
+            np.minimum.at(low, lab, xyz[:, 2])
+            keep = lab == int(np.argmax(top - low))
+            if keep.sum() >= MIN_POINTS:
+                which += f", {int((~keep).sum())} points apart from the tower left out"
+                idx = idx[keep]
+    mask = np.zeros(len(cloud), dtype=bool)
+    mask[idx] = True
+    return mask, which
+
+
+def fitted_points(cloud: PointCloud, params: SparseParams | None = None) -> tuple[np.ndarray, str, float]:
+    """The points a sparse cloud's lattice is made of and judged on (:func:`fitted_mask`): (local xyz, which
+    points in words, their spacing in metres, 0 when there are too few to measure)."""
+    from ..autoparams import measure_spacing
+
+    mask, which = fitted_mask(cloud, params)
+    xyz = cloud.xyz[mask]
     spacing = measure_spacing(xyz) if len(xyz) >= 2 else 0.0
     return xyz, which, float(spacing)
 

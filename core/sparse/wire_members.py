@@ -11,8 +11,10 @@ along t), with the body's section from the lattice's own legs:
   along the line by :data:`BEYOND_M`;
 * an **insulator** member (a string, or one leg of a V string) is steep (over
   :data:`STEEP_ANGLE`), no longer than :data:`STRING_M`, outside the body's width along
-  the arms by :data:`OUTSIDE_M`, no leg, and its lower end is free: no other member
-  meets it there but wires (found by turns, so a V's two strings free each other).
+  the arms by :data:`OUTSIDE_M`, no leg, and one of its ends is free: no other member
+  meets it there but wires (found by turns, so a V's two strings free each other, and the
+  level stub of conductor at a string's foot -- along the line, outside the body's width --
+  frees the string above it; an arm's tip, joined to its chords at both ends, stays).
 
 Each insulator's upper end is an attachment point; the report lists them
 (global coordinates) with the members and length taken out.
@@ -77,20 +79,23 @@ def wire_mask(lat: Lattice, angle: float) -> np.ndarray:
     not_leg = cls != "leg"
     out[:] = flat & along_t & beyond_t & not_leg
     steep = np.abs(u[:, 2]) > math.sin(math.radians(STEEP_ANGLE))
-    string = steep & out_u & not_leg & (L <= STRING_M) & ~out
-    low = np.where(A[:, 2] <= B[:, 2], lat.edges[:, 0], lat.edges[:, 1])
+    # beyond the body's width along the arms: insulator strings (steep) and the stubs of conductor at their feet
+    # (level, along the line) -- wires when one of their ends is free: nothing but wires meets it there
+    cand = out_u & not_leg & (L <= STRING_M) & ~out & (steep | (flat & along_t))
     inc: dict[int, list[int]] = {}
     for k, (a, b) in enumerate(lat.edges.tolist()):
         inc.setdefault(a, []).append(k)
         inc.setdefault(b, []).append(k)
     changed = True
-    while changed:  # a string is free below when only wires (or nothing) meet its lower end
+    while changed:  # freed by turns: a stub frees the string above it, a V's two strings each other
         changed = False
-        for k in np.flatnonzero(string & ~out):
-            others = [j for j in inc[int(low[k])] if j != k]
-            if all(out[j] or (string[j] and low[j] == low[k]) for j in others):
-                out[k] = True
-                changed = True
+        for k in np.flatnonzero(cand & ~out):
+            for end in lat.edges[k]:
+                others = [j for j in inc[int(end)] if j != k]
+                if all(out[j] for j in others):
+                    out[k] = True
+                    changed = True
+                    break
     return out
 
 
