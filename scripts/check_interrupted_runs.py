@@ -3,12 +3,14 @@
 A first run writes a complete set into one folder.  Then N runs into the same
 folder (each at its own resolution, so every file of a set it completes
 differs from the set before) are killed, alternately by SIGTERM and SIGKILL,
-at a random moment 0.8-3.5 s after they start.  After each kill the folder
+at a random moment 0.8-3.5 s after they start (``--in-write``: 0-1 s after
+they start writing their outputs, the moment a set can be left mixed).  After each kill the folder
 is compared with its state before: the old set whole, the new set whole, or
 a *mixed* set (some files new, some old); and after each SIGTERM, whether a
 ``.part`` file was left.  Prints one table row per run and the totals.
 
     .venv/bin/python scripts/check_interrupted_runs.py 16            # 16 kills, default tower at 150 k points
+    .venv/bin/python scripts/check_interrupted_runs.py 16 --in-write   # killed while writing
     .venv/bin/python scripts/check_interrupted_runs.py 8 --points 300000 --seed 3
 """
 
@@ -27,6 +29,24 @@ import time
 from pathlib import Path
 
 
+def _snapshot(out: Path) -> dict:
+    snap = {}
+    for p in list(out.rglob("*")):
+        try:
+            if p.is_file() and p.name != ".towerskel-lock":
+                snap[p] = p.stat().st_mtime_ns
+        except OSError:
+            pass
+    return snap
+
+
+def _writing(out: Path, before: dict) -> bool:
+    """Whether the run has begun writing into ``out``: a file (a .part, a staged or an output) that is new or
+    changed since the ``before`` snapshot."""
+    now = _snapshot(out)
+    return any(before.get(p) != t for p, t in now.items())
+
+
 def _digests(out: Path, names: list[str]) -> dict:
     return {n: hashlib.sha256((out / n).read_bytes()).hexdigest() for n in names if (out / n).exists()}
 
@@ -36,6 +56,9 @@ def main(argv=None) -> int:
     ap.add_argument("kills", type=int, nargs="?", default=16)
     ap.add_argument("--points", type=int, default=150_000)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--in-write", action="store_true",
+                    help="kill each run 0-1 s after it starts writing its outputs (the moment a set can be "
+                         "left mixed), instead of at a random moment 0.8-3.5 s in")
     args = ap.parse_args(argv)
     from towerskel.core.io import write_ply
     from towerskel.core.synthetic import default_tower
@@ -56,10 +79,17 @@ def main(argv=None) -> int:
         for i in range(args.kills):
             sig = signal.SIGTERM if i % 2 == 0 else signal.SIGKILL
             err = open(work / f"err{i}.txt", "w+")
+            before = _snapshot(out)
             proc = subprocess.Popen(base + ["-r", f"{0.06 + 0.002 * i:.3f}"], stdout=subprocess.DEVNULL, stderr=err,
                                     env=dict(os.environ, PYTHONFAULTHANDLER="1"))
-            delay = rng.uniform(0.8, 3.5)
-            time.sleep(delay)
+            t0 = time.time()
+            if args.in_write:  # wait until the run writes its first output, then strike within a second
+                while proc.poll() is None and not _writing(out, before):
+                    time.sleep(0.002)
+                time.sleep(rng.uniform(0.0, 1.0))
+            else:
+                time.sleep(rng.uniform(0.8, 3.5))
+            delay = time.time() - t0
             proc.send_signal(sig)
             try:
                 proc.wait(timeout=120)
