@@ -23,6 +23,8 @@ URLs (s3://..., gs://..., file://...) read through fsspec.
 
 Outputs (in DIR, default ./towerskel_batch/):
   <tower>/<tower>_lattice.dxf, _lattice.txt, _clean.dxf, _clean.txt, _report.json
+  (<tower>: the cloud's name; clouds of one name in different folders get the
+  folders that differ before it: siteA/tower.ply -> siteA_tower)
   batch_summary.csv, batch_summary.json: every tower's counts, parameters,
   verdict, seconds, worker and error.
 Exit status 0 when every tower succeeded, 1 when any failed, 2 for bad options.
@@ -43,12 +45,14 @@ def add_arguments(parser) -> None:
     arguments.add_pipeline_arguments(parser)
     parser.add_argument("--no-clean", dest="clean", action="store_false", help="skip the clean lattice")
     g = parser.add_argument_group("Dask")
-    g.add_argument("--workers", metavar="N", type=int, default=2, help="local worker processes (default 2)")
-    g.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler instead of a local cluster")
+    g.add_argument("--workers", metavar="N", type=int, default=2, help="local worker processes (default 2; at most 4 per CPU)")
+    g.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler instead of a local cluster: [tcp|tls|ws|wss|ucx]://host:port (a tcp "
+                        "address must answer with Dask's handshake)")
     g.add_argument("--memory-limit", metavar="SIZE", default="4GB",
-                   help="memory per local worker, e.g. 4GB (default); a worker above it is restarted")
+                   help="memory per local worker, e.g. 4GB (default), 6GiB, auto, 0 (no limit); at least 256MB; a "
+                        "worker above it is restarted")
     g.add_argument("--retries", metavar="N", type=int, default=1,
-                   help="times a tower is tried again when its worker dies (default 1)")
+                   help="times a tower is tried again when its worker dies (default 1, at most 20)")
     arguments.add_output_arguments(parser, "./towerskel_batch")
     arguments.add_quiet_argument(parser)
 
