@@ -217,3 +217,14 @@ def test_a_cloud_that_is_not_the_lattices_is_refused_and_names_stay_in_the_outpu
                  "-q"]) == 2
     assert "--name '../../escape' must be a file name stem" in capsys.readouterr().err
     assert not list(tmp_path.parent.glob("escape*"))
+
+
+def test_a_fifo_given_to_the_fleet_fails_in_its_task_without_blocking(tmp_path):
+    import os
+
+    from towerskel.core.fleet import FleetOptions, process_tower
+
+    fifo = tmp_path / "pipe.ply"
+    os.mkfifo(fifo)
+    row = process_tower(str(fifo), str(tmp_path / "out"), FleetOptions(resolution=0.1, threshold=1))
+    assert row["status"] == "failed" and "named pipe" in row["error"]
