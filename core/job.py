@@ -71,7 +71,7 @@ def output_paths(outdir, stem: str, formats, raw: bool = True, clean: bool = Fal
             kinds.append(f"clean_{fmt}")
     if "json" in formats:
         kinds.append("json")
-    if "png" in formats:  # the preview picture (matplotlib)
+    if "png" in formats:  # the preview picture
         kinds.append("png")
     return {k: outdir / f"{stem}{OUTPUT_SUFFIXES[k]}" for k in kinds}
 
@@ -233,11 +233,10 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
     modules = []  # imported beside the first stages (towerskel.core.preload): what the job will need
     if spec.clean or (spec.raw is None and (params.resolution is None or params.threshold is None)):
         modules.append("scipy.spatial")  # the automatic parameters' and the clean stage's KD-trees
-    if "png" in spec.outputs:
-        from .plots import MODULES, require_matplotlib
+    if "png" in spec.outputs:  # the preview (Pillow, towerskel.core.plots.preview)
+        from .plots.preview import MODULES as PREVIEW_MODULES
 
-        require_matplotlib()
-        modules += MODULES
+        modules += PREVIEW_MODULES
     if any(f"clean_{k}" in spec.outputs for k in BIM_FORMATS):
         _check_bim(spec)
     stages = StageTimer(progress)
@@ -406,19 +405,28 @@ def _write_lattices(spec: JobSpec, result: JobResult) -> dict:
     pdict = _run_params(result)
     source = os.fspath(spec.raw) if spec.raw is not None and not isinstance(spec.raw, Lattice) else ""
     written = {}
-    for kind, lattice, stage in (("", result.raw, "raw skeleton graph"),
-                                 ("clean_", _clean_output(spec, result), "clean lattice")):
-        if lattice is None or (kind == "" and spec.raw is not None):
-            continue
-        if f"{kind}dxf" in spec.outputs:
-            written[f"{kind}dxf"] = write_dxf(lattice, spec.outputs[f"{kind}dxf"])
-        if f"{kind}txt" in spec.outputs:
-            header = lattice_header(result.cloud, pdict, stage, source=source)
-            written[f"{kind}txt"] = write_lattice_text(lattice, spec.outputs[f"{kind}txt"], header=header)
-    if result.clean is not None and any(f"clean_{k}" in spec.outputs for k in BIM_FORMATS):
-        written.update(_write_bim(spec, result, source))
-    if "png" in spec.outputs:
-        written["png"] = _write_preview(spec, result)
+    preview = None
+    if "png" in spec.outputs:  # drawn in a thread while the lattice files are written; its error surfaces below
+        from .background import Background
+
+        preview = Background(_write_preview, spec, result, name="towerskel-preview")
+    try:
+        for kind, lattice, stage in (("", result.raw, "raw skeleton graph"),
+                                     ("clean_", _clean_output(spec, result), "clean lattice")):
+            if lattice is None or (kind == "" and spec.raw is not None):
+                continue
+            if f"{kind}dxf" in spec.outputs:
+                written[f"{kind}dxf"] = write_dxf(lattice, spec.outputs[f"{kind}dxf"])
+            if f"{kind}txt" in spec.outputs:
+                header = lattice_header(result.cloud, pdict, stage, source=source)
+                written[f"{kind}txt"] = write_lattice_text(lattice, spec.outputs[f"{kind}txt"], header=header)
+        if result.clean is not None and any(f"clean_{k}" in spec.outputs for k in BIM_FORMATS):
+            written.update(_write_bim(spec, result, source))
+    finally:
+        if preview is not None:
+            preview.join()  # also when a write failed: nothing is staged after the set is thrown away
+    if preview is not None:
+        written["png"] = preview.result()
     return written
 
 

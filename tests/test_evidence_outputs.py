@@ -304,15 +304,12 @@ def test_job_measured_only_outputs_and_the_report_counts_the_rest(tmp_path, caps
 
 
 # ------------------------------------------------------------------------------------ the preview
-def test_preview_draws_inferred_members_apart(tmp_path, monkeypatch):
+def test_preview_draws_inferred_members_apart(tmp_path):
     from PIL import Image
 
     from towerskel.core.cloud import PointCloud
     from towerskel.core.plots import preview
 
-    figs = []
-    save = preview.save_png
-    monkeypatch.setattr(preview, "save_png", lambda fig, path: (figs.append(fig), save(fig, path))[1])
     lat = evidence_lattice()
     cloud = PointCloud(_cloud_along(lat, skip=(7, 16)), offset=OFFSET)
     amber = np.array([int(preview.INFERRED_COLOUR[i:i + 2], 16) for i in (1, 3, 5)])
@@ -322,9 +319,9 @@ def test_preview_draws_inferred_members_apart(tmp_path, monkeypatch):
         return int((np.abs(img - amber).max(axis=2) <= 30).sum())
 
     assert amber_pixels(preview.write_preview(tmp_path / "a.png", lat, cloud)) > 100
-    labels = [t.get_text() for t in figs[-1].legends[0].get_texts()]
+    labels = [e[2] for e in preview.legend_entries(lat, cloud)]  # the legend the picture draws
     assert "inferred (2: 1 symmetry, 1 unsupported)" in labels
     assert "leg (7)" in labels and "horizontal (11)" in labels  # the measured members of each class
     plain = Lattice(lat.nodes, lat.edges, offset=lat.offset, edge_class=lat.edge_class)
     assert amber_pixels(preview.write_preview(tmp_path / "b.png", plain, cloud)) < 20
-    assert not any(t.get_text().startswith("inferred") for t in figs[-1].legends[0].get_texts())
+    assert not any(e[2].startswith("inferred") for e in preview.legend_entries(plain, cloud))

@@ -168,9 +168,11 @@ def test_sweep_chart_and_score_plot_from_the_command_line(tmp_path, cloud_file, 
 
 
 def test_without_matplotlib_the_pictures_are_skipped_or_refused(tmp_path, cloud_file):
-    """matplotlib made unimportable in a child process: run and sweep warn and write the rest, score --plot
-    refuses in one line before any work."""
-    code = ("import sys; sys.modules['matplotlib'] = None\n"
+    """matplotlib made unimportable (and unfindable) in a child process: run still draws its preview (Pillow),
+    sweep warns and writes the rest, score --plot refuses in one line before any work."""
+    code = ("import sys, importlib.util; sys.modules['matplotlib'] = None\n"
+            "find = importlib.util.find_spec\n"
+            "importlib.util.find_spec = lambda name, *a: None if name.split('.')[0] == 'matplotlib' else find(name, *a)\n"
             "from towerskel.core.cli import main\n"
             "sys.exit(main(sys.argv[1:]))\n")
 
@@ -179,10 +181,63 @@ def test_without_matplotlib_the_pictures_are_skipped_or_refused(tmp_path, cloud_
 
     r = cli("run", cloud_file, "-r", "0.1", "-t", "2", "-o", tmp_path / "o", "-q", "--formats", "txt")
     assert r.returncode == 0, r.stderr
+    assert "warning" not in r.stderr and "matplotlib" not in r.stderr
+    assert (tmp_path / "o" / "frame_lattice.txt").is_file()
+    _not_blank(_image(tmp_path / "o" / "frame_preview.png"))  # drawn with Pillow's own font
+    r = cli("sweep", cloud_file, "-r", "0.1", "-t", "1", "-o", tmp_path / "s", "-q")
+    assert r.returncode == 0, r.stderr
     assert "warning: no picture: pictures need matplotlib, which is not installed: pip install " \
            "'towerskel[plots]'" in r.stderr
-    assert (tmp_path / "o" / "frame_lattice.txt").is_file() and not list((tmp_path / "o").glob("*.png"))
+    assert not list((tmp_path / "s").glob("*.png"))
     truth = write_lattice_text(_tower(), tmp_path / "truth.txt")
     r = cli("score", truth, truth, "--plot", tmp_path / "s.png")
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "pictures need matplotlib" in r.stderr
     assert not (tmp_path / "s.png").exists()
+
+
+def test_preview_ticks_where_matplotlib_puts_them():
+    """The preview's ticks (Pillow raster) are matplotlib's MaxNLocator's with its default steps, on random
+    limits and tick budgets; the labels carry the fewest decimals that tell them apart."""
+    from matplotlib.ticker import MaxNLocator
+
+    from towerskel.core.plots.raster import nice_ticks, tick_labels
+
+    rng = np.random.default_rng(0)
+    for _ in range(500):
+        lo = rng.uniform(-100, 100) * 10.0 ** rng.integers(-2, 3)
+        hi = lo + rng.uniform(0.01, 100) * 10.0 ** rng.integers(-2, 3)
+        n = int(rng.integers(1, 10))
+        want = MaxNLocator(nbins=n, steps=[1, 2, 2.5, 5, 10], min_n_ticks=2).tick_values(lo, hi)
+        eps = 1e-9 * (hi - lo)
+        want = want[(want >= lo - eps) & (want <= hi + eps)]
+        got = nice_ticks(lo, hi, n)
+        assert len(got) == len(want) and np.allclose(got, want, rtol=0, atol=1e-6 * (hi - lo)), (lo, hi, n)
+    assert [t.replace("\u2212", "-") for t in tick_labels(np.array([-0.5, 0.0, 0.5, 1.0]))] == \
+        ["-0.5", "0.0", "0.5", "1.0"]
+    assert tick_labels(np.array([0.0, 2.5, 5.0]))[1] == "2.5"
+
+
+def test_an_error_drawing_the_preview_surfaces_from_the_job_and_nothing_is_moved_in(tmp_path, monkeypatch):
+    """The preview is drawn in a thread while the lattice files are written: its error is raised by run_job
+    as it would be without the thread, and the output folder keeps no file of the stopped run."""
+    from towerskel.core import plots
+    from towerskel.core.errors import TowerSkelError
+    from towerskel.core.job import JobSpec, output_paths, run_job
+    from towerskel.core.pipeline import PipelineParams
+
+    lat = _tower()
+    cloud = _cloud(lat, 30000)
+    outs = output_paths(tmp_path / "o", "frame", ["dxf", "txt", "json", "png"])
+
+    def broken(*args, **kwargs):
+        raise TowerSkelError("the picture could not be drawn")
+
+    monkeypatch.setattr(plots, "write_preview", broken)
+    spec = JobSpec(cloud=cloud, params=PipelineParams(resolution=0.1, threshold=2), outputs=outs)
+    with pytest.raises(TowerSkelError, match="the picture could not be drawn"):
+        run_job(spec)
+    assert not [p for p in (tmp_path / "o").iterdir() if not p.name.startswith(".")]
+    monkeypatch.undo()
+    job = run_job(JobSpec(cloud=cloud, params=PipelineParams(resolution=0.1, threshold=2), outputs=outs))
+    assert job.written["png"] == outs["png"] and outs["png"].is_file() and outs["dxf"].is_file()
+    assert job.report["outputs"]["png"] == str(outs["png"])

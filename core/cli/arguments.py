@@ -127,15 +127,18 @@ def add_quiet_argument(parser) -> None:
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress display on stderr")
 
 
-def add_plots_argument(parser, what: str) -> None:
+def add_plots_argument(parser, what: str, needs: str = "matplotlib") -> None:
     parser.add_argument("--no-plots", dest="plots", action="store_false",
-                        help=f"do not draw {what} (PNG, needs matplotlib)")
+                        help=f"do not draw {what} (PNG" + (f", needs {needs})" if needs else ")"))
 
 
-def plots_wanted(args) -> bool:
-    """``--no-plots`` not given; with matplotlib missing, a warning saying what to install and False."""
+def plots_wanted(args, matplotlib: bool = True) -> bool:
+    """``--no-plots`` not given; for a picture drawn with ``matplotlib`` (not run's preview, drawn with
+    Pillow) missing, a warning saying what to install and False."""
     if not getattr(args, "plots", False):
         return False
+    if not matplotlib:
+        return True
     from ..plots import MISSING, have_matplotlib
 
     if have_matplotlib():

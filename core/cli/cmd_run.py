@@ -25,7 +25,7 @@ Outputs (in DIR, default ./<cloud name>_towerskel/):
   <name>_report.json    every statistic and the seconds per stage
   <name>_preview.png    front, side and plan view of the lattice over the
                         thinned cloud, clean members coloured by class
-                        (needs matplotlib; --no-plots: none)
+                        (--no-plots: none)
   with --clean also <name>_clean.dxf / _clean.txt: straight members between
   joints, one DXF layer per member class (BEAMS_LEG, BEAMS_DIAGONAL, ...),
   and on request (--formats ... ifc opensees std) <name>_clean.ifc (IFC4X3:
@@ -59,7 +59,7 @@ def add_arguments(parser) -> None:
     arguments.add_measured_only_argument(parser)
     arguments.add_bim_arguments(parser)
     arguments.add_output_arguments(parser, "./<cloud name>_towerskel")
-    arguments.add_plots_argument(parser, "the preview image <name>_preview.png")
+    arguments.add_plots_argument(parser, "the preview image <name>_preview.png", needs="")
     arguments.add_quiet_argument(parser)
 
 
@@ -83,7 +83,7 @@ def run(args) -> int:
     min_part = arguments.min_part(args)
     arguments.check_cloud_path(args.cloud)
     outdir = Path(args.outdir) if args.outdir else arguments.default_outdir(args.cloud)
-    formats = list(args.formats) + (["png"] if arguments.plots_wanted(args) else [])
+    formats = list(args.formats) + (["png"] if arguments.plots_wanted(args, matplotlib=False) else [])
     paths = output_paths(outdir, arguments.cloud_stem(args.cloud), formats, clean=args.clean)
     spec = JobSpec(cloud=args.cloud, classes=args.classes, params=params, clean=args.clean, outputs=paths,
                    force=args.force, protect=(args.cloud,), min_part_extent=min_part, bim=bim_options,

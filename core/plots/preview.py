@@ -1,4 +1,8 @@
-"""``towerskel run``'s preview: the lattice in three views over a thinned cloud, with a legend."""
+"""``towerskel run``'s preview: the lattice in three views over a thinned cloud, with a legend.
+
+Drawn with Pillow (:mod:`.raster`), not matplotlib: the picture costs tens of milliseconds instead of
+the 0.4-0.5 s of importing matplotlib and drawing with it, and needs nothing beyond what the core
+already installs."""
 
 from __future__ import annotations
 
@@ -7,22 +11,23 @@ from pathlib import Path
 import numpy as np
 
 from ..lattice import MEMBER_CLASSES
-from .canvas import CLASS_COLOURS, CLOUD_COLOUR, figure, save_png
-from .views import CLOUD_POINTS, Views, beam_segments, extent
+from .canvas import CLASS_COLOURS, CLOUD_COLOUR, DPI
+from .raster import Panel, Raster, legend, px
+from .views import CLOUD_POINTS, VIEWS, axis_label, beam_segments, cells, extent, frame
 
+#: what drawing the preview imports, for a job to load beside its first stages (towerskel.core.preload)
+MODULES = ("PIL.Image", "PIL.ImageDraw", "PIL.ImageFont", "PIL.PngImagePlugin")
 #: The preview's size in inches (pixels: 100 x these).
 SIZE = (14.0, 9.0)
 NODE_COLOUR = "0.13"  # a dark grey
 LONE_COLOUR = "#e08a8a"
 #: members the points do not back (:mod:`towerskel.core.evidence`): dashed, in amber, whatever their class
 INFERRED_COLOUR = "#ff9f1c"
-INFERRED_DASHES = (0, (3.0, 2.0))
-
-
-def _legend_line(colour, label, width=2.5, linestyle="solid"):
-    from matplotlib.lines import Line2D
-
-    return Line2D([], [], color=colour, linewidth=width, label=label, linestyle=linestyle)
+INFERRED_DASHES = (3.0, 2.0)  # on, off: multiples of the line width
+#: line widths (points) of the members: legs, the other classes, a raw graph's beams, inferred members
+LEG_WIDTH, MEMBER_WIDTH, BEAM_WIDTH, INFERRED_WIDTH = 1.6, 1.1, 0.8, 1.4
+#: a cloud point's and a node's diameter (pixels)
+CLOUD_DOT, NODE_DOT = 0.5, 2.6
 
 
 def _inferred(lattice) -> np.ndarray:
@@ -34,69 +39,106 @@ def _inferred(lattice) -> np.ndarray:
     return inferred_mask(lattice)
 
 
+def _cloud_points(cloud):
+    """(every k-th point of the cloud in real-world coordinates, k, the cloud's size): at most
+    :data:`~.views.CLOUD_POINTS` drawn, only those moved to real-world coordinates."""
+    n_cloud = len(cloud) if cloud is not None else 0
+    if not n_cloud:
+        return None, 0, 0
+    step = max(1, -(-n_cloud // CLOUD_POINTS))
+    return cloud.xyz[::step] + np.asarray(cloud.offset, dtype=np.float64), step, n_cloud
+
+
+def _class_order(lattice) -> list[str]:
+    return list(MEMBER_CLASSES) + sorted(set(lattice.edge_class) - set(MEMBER_CLASSES) - {""}) + [""]
+
+
+def legend_entries(lattice, cloud=None) -> list[tuple]:
+    """The legend of :func:`write_preview`'s picture: (kind, colour, label, width or size, dashes) each."""
+    classified = any(lattice.edge_class)
+    inferred = _inferred(lattice)
+    _, step, n_cloud = _cloud_points(cloud)
+    out = []
+    if classified:
+        cls = np.array(lattice.edge_class, dtype=object)
+        counts = lattice.select_edges(~inferred).class_counts() if inferred.any() else lattice.class_counts()
+        for c in _class_order(lattice):
+            if ((cls == c) & ~inferred).any():
+                out.append(("line", CLASS_COLOURS.get(c, CLASS_COLOURS["other"]),
+                            f"{c or 'unclassified'} ({counts[c or 'unclassified']:,})", 2.5, None))
+    else:
+        out.append(("line", CLASS_COLOURS[""], f"beams ({int((~inferred).sum()):,}, along their paths)", 2.5, None))
+    if inferred.any():
+        why: dict = {}
+        for o in lattice.edge_attrs["origin"][inferred].tolist():
+            why[o] = why.get(o, 0) + 1
+        reasons = ", ".join(f"{n:,} {o}" for o, n in sorted(why.items(), key=lambda kv: -kv[1]))
+        out.append(("line", INFERRED_COLOUR, f"inferred ({int(inferred.sum()):,}: {reasons})", 2.5, INFERRED_DASHES))
+    lone = lattice.degree() == 0 if not classified else np.zeros(lattice.n_nodes, dtype=bool)
+    out.append(("dot", NODE_COLOUR, f"nodes ({lattice.n_nodes - lone.sum():,})", 4.0, None))
+    if lone.any():
+        out.append(("dot", LONE_COLOUR, f"isolated nodes ({lone.sum():,})", 4.0, None))
+    if step:
+        out.append(("dot", CLOUD_COLOUR, f"cloud (1 in {step:,} of {n_cloud:,} points)" if step > 1
+                    else f"cloud ({n_cloud:,} points)", 4.0, None))
+    return out
+
+
 def write_preview(path, lattice, cloud=None, title: str = "") -> Path:
     """Draw ``lattice`` (clean members coloured by class; a raw graph's beams along their paths) over
     every k-th point of ``cloud`` in front, side and plan view, and write it as PNG to ``path``.  Inferred
     members (the evidence's ``origin`` not ``measured``) are drawn dashed in :data:`INFERRED_COLOUR` and
     counted apart in the legend, with their reasons."""
-    fig = figure(*SIZE, layout=None)  # the views place themselves (views.FIXED_MARGINS): no layout engine
+    W, H = int(SIZE[0] * DPI), int(SIZE[1] * DPI)
+    pic = Raster(W, H)
     gnodes = lattice.nodes + np.asarray(lattice.offset, dtype=np.float64)
-    n_cloud = len(cloud) if cloud is not None else 0
-    # only the points drawn (views.cloud's every k-th point) are moved to real-world coordinates
-    thin = max(1, -(-n_cloud // CLOUD_POINTS))
-    xyz = cloud.xyz[::thin] + np.asarray(cloud.offset, dtype=np.float64) if n_cloud else None
+    xyz, step, n_cloud = _cloud_points(cloud)
     if lattice.n_nodes:
         lo, hi = extent(gnodes)
     else:  # nothing found: frame the cloud (its middle 98 %, past stray points)
         lo, hi = extent(np.percentile(xyz, [1, 99], axis=0)) if xyz is not None else extent()
-    views = Views(fig, lo, hi)
-    step = views.cloud(xyz) * thin
+    origin, lo, hi, ratios = frame(lo, hi)
     classified = any(lattice.edge_class)
-    seg, beam = beam_segments(lattice, paths=not classified)
-    handles = []
     inferred = _inferred(lattice)
-    if classified:
-        cls = np.array(lattice.edge_class, dtype=object)
-        measured = ~inferred[beam]
-        counts = lattice.select_edges(~inferred).class_counts() if inferred.any() else lattice.class_counts()
-        for c in list(MEMBER_CLASSES) + sorted(set(lattice.edge_class) - set(MEMBER_CLASSES) - {""}) + [""]:
-            sel = (cls[beam] == c) & measured
-            if not sel.any():
-                continue
-            colour = CLASS_COLOURS.get(c, CLASS_COLOURS["other"])
-            views.segments(seg[sel], colour, 1.6 if c == "leg" else 1.1, zorder=3 if c != "leg" else 4)
-            handles.append(_legend_line(colour, f"{c or 'unclassified'} ({counts[c or 'unclassified']:,})"))
-        views.points(gnodes, NODE_COLOUR, 3.0, zorder=5)
-    else:
-        views.segments(seg[~inferred[beam]], CLASS_COLOURS[""], 0.8)
-        handles.append(_legend_line(CLASS_COLOURS[""], f"beams ({int((~inferred).sum()):,}, along their paths)"))
-    if inferred.any():
-        views.segments(seg[inferred[beam]], INFERRED_COLOUR, 1.4, zorder=4, linestyle=INFERRED_DASHES)
-        why: dict = {}
-        for o in lattice.edge_attrs["origin"][inferred].tolist():
-            why[o] = why.get(o, 0) + 1
-        reasons = ", ".join(f"{n:,} {o}" for o, n in sorted(why.items(), key=lambda kv: -kv[1]))
-        handles.append(_legend_line(INFERRED_COLOUR, f"inferred ({int(inferred.sum()):,}: {reasons})",
-                                    linestyle=INFERRED_DASHES))
-    from matplotlib.lines import Line2D
-
     lone = lattice.degree() == 0 if not classified else np.zeros(lattice.n_nodes, dtype=bool)
-    if not classified:  # a raw graph: the nodes on beams, and the isolated ones (noise) fainter
-        big = lattice.n_nodes > 2000
-        views.points(gnodes[~lone], NODE_COLOUR, 0.6 if big else 1.5, zorder=5)
-        views.points(gnodes[lone], LONE_COLOUR, 0.4 if big else 1.0, zorder=2)
-    handles.append(Line2D([], [], marker="o", linestyle="", color=NODE_COLOUR, markersize=4,
-                          label=f"nodes ({lattice.n_nodes - lone.sum():,})"))
-    if lone.any():
-        handles.append(Line2D([], [], marker="o", linestyle="", color=LONE_COLOUR, markersize=4,
-                              label=f"isolated nodes ({lone.sum():,})"))
-    if step:
-        handles.append(Line2D([], [], marker="o", linestyle="", color=CLOUD_COLOUR, markersize=4,
-                              label=f"cloud (1 in {step:,} of {n_cloud:,} points)" if step > 1
-                              else f"cloud ({n_cloud:,} points)"))
-    fig.legend(handles=handles, loc="lower center", ncols=min(len(handles), 4), fontsize=10,
-               frameon=False)
+    big = lattice.n_nodes > 2000
+    if classified:
+        seg, beam = beam_segments(lattice, paths=False)
+        cls = np.array(lattice.edge_class, dtype=object)[beam]
+        measured = ~inferred[beam]
+        layers = [(seg[(cls == c) & measured], CLASS_COLOURS.get(c, CLASS_COLOURS["other"]),
+                   LEG_WIDTH if c == "leg" else MEMBER_WIDTH) for c in _class_order(lattice) if c != "leg"]
+        layers.append((seg[(cls == "leg") & measured], CLASS_COLOURS["leg"], LEG_WIDTH))  # legs over the rest
+        lines = None
+    else:  # a raw graph: each beam along its path
+        keep = ~inferred
+        lines = [(np.asarray(p) if len(p) >= 2 else lattice.nodes[[a, b]]) + lattice.offset
+                 for p, (a, b), k in zip(lattice.edge_paths, lattice.edges, keep) if k]
+        seg = beam_segments(lattice, paths=False)[0] if inferred.any() else None
+        layers = []
+    off = origin
+    for k, (name, h, v) in enumerate(VIEWS):
+        panel = Panel(pic, cells(W, H, ratios)[k], (lo[h], hi[h]), (lo[v], hi[v]))
+        panel.grid()
+        if xyz is not None:
+            panel.points(xyz[:, h] - off[h], xyz[:, v] - off[v], CLOUD_COLOUR, CLOUD_DOT)
+        if not classified and lone.any():
+            panel.points(gnodes[lone, h] - off[h], gnodes[lone, v] - off[v], LONE_COLOUR, 0.6 if big else 1.4)
+        for s, colour, width in layers:
+            if len(s):
+                panel.segments(s[:, :, [h, v]] - off[[h, v]], colour, width)
+        if lines is not None:
+            panel.polylines([p[:, [h, v]] - off[[h, v]] for p in lines], CLASS_COLOURS[""], BEAM_WIDTH)
+        if inferred.any():
+            sel = inferred[beam] if classified else inferred
+            s = seg[sel] if classified else seg[inferred]
+            panel.segments(s[:, :, [h, v]] - off[[h, v]], INFERRED_COLOUR, INFERRED_WIDTH, dashes=INFERRED_DASHES)
+        on = ~lone
+        panel.points(gnodes[on, h] - off[h], gnodes[on, v] - off[v], NODE_COLOUR,
+                     NODE_DOT if classified else (0.9 if big else 1.7))
+        panel.finish(name, axis_label(origin, h), axis_label(origin, v))
+    legend(pic, legend_entries(lattice, cloud), H - px(10) * 0.9, points=10, columns=4)
     what = "clean lattice" if classified else "raw skeleton graph"
-    fig.suptitle(f"{title + ': ' if title else ''}{what}, {lattice.n_nodes:,} nodes, {lattice.n_edges:,} beams",
-                 fontsize=12)
-    return save_png(fig, path)
+    pic.text((W / 2, 0.02 * H), f"{title + ': ' if title else ''}{what}, {lattice.n_nodes:,} nodes, "
+             f"{lattice.n_edges:,} beams", 12, anchor="mt")
+    return pic.save_png(path)

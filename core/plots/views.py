@@ -21,18 +21,45 @@ CLOUD_POINTS = 60_000
 FIXED_MARGINS = {"left": 0.045, "right": 0.99, "bottom": 0.12, "top": 0.9, "wspace": 0.16}
 
 
+def frame(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, list]:
+    """(origin, lower and upper limits less the origin, the three panels' width ratios) of the views of
+    the box ``lo``..``hi``: real-world coordinates (georeferenced: 10^5..10^6 m) less a round origin, local
+    ones as they are; a margin around the box; the front and side panels as wide as the tower's x and y
+    extents against its height, the plan what is left."""
+    big = np.isfinite(lo) & (np.abs(lo) >= 1000.0)
+    origin = np.where(big, np.floor(np.where(big, lo, 0.0) / 100.0) * 100.0, 0.0)
+    span = np.maximum(hi - lo, 1.0)
+    pad = np.r_[[0.08 * span[:2].max()] * 2, 0.03 * span[2]]
+    w = np.maximum([span[0] / span[2], span[1] / span[2]], 0.22)  # elevations: width / height
+    return origin, lo - origin - pad, hi - origin + pad, [w[0], w[1], max(1.6, w.sum())]
+
+
+def cells(width: float, height: float, ratios, margins=FIXED_MARGINS) -> list[tuple[float, float, float, float]]:
+    """The (left, top, right, bottom) pixels of one row of panels of these width ratios on a picture of
+    ``width`` x ``height`` pixels, at ``margins`` (as matplotlib's GridSpec places them)."""
+    n = len(ratios)
+    total = (margins["right"] - margins["left"]) * width
+    cell = total / (n + margins["wspace"] * (n - 1))
+    sep = margins["wspace"] * cell
+    widths = [r * cell * n / sum(ratios) for r in ratios]
+    top, bottom = (1 - margins["top"]) * height, (1 - margins["bottom"]) * height
+    out, x = [], margins["left"] * width
+    for w in widths:
+        out.append((x, top, x + w, bottom))
+        x += w + sep
+    return out
+
+
+def axis_label(origin: np.ndarray, axis: int) -> str:
+    o = origin[axis]
+    return f"{AXIS_NAMES[axis]} (m)" + (f" \u2212 {o:,.0f}" if o else "")
+
+
 class Views:
     """The three axes of a figure and the origin subtracted from every coordinate."""
 
     def __init__(self, fig, lo: np.ndarray, hi: np.ndarray, top: float = 0.0):
-        # real-world coordinates (georeferenced: 10^5..10^6 m) less a round origin, local ones as they are
-        big = np.isfinite(lo) & (np.abs(lo) >= 1000.0)
-        self.origin = np.where(big, np.floor(np.where(big, lo, 0.0) / 100.0) * 100.0, 0.0)
-        span = np.maximum(hi - lo, 1.0)
-        pad = np.r_[[0.08 * span[:2].max()] * 2, 0.03 * span[2]]
-        self.lo, self.hi = lo - self.origin - pad, hi - self.origin + pad
-        w = np.maximum([span[0] / span[2], span[1] / span[2]], 0.22)  # elevations: width / height
-        ratios = [w[0], w[1], max(1.6, w.sum())]
+        self.origin, self.lo, self.hi, ratios = frame(lo, hi)
         if fig.get_layout_engine() is None:  # placed here: room for the titles above, the legend below
             grid = fig.add_gridspec(1, 3, width_ratios=ratios, **FIXED_MARGINS)
         else:
@@ -51,8 +78,7 @@ class Views:
             self.axes.append(ax)
 
     def _label(self, axis: int) -> str:
-        o = self.origin[axis]
-        return f"{AXIS_NAMES[axis]} (m)" + (f" \u2212 {o:,.0f}" if o else "")
+        return axis_label(self.origin, axis)
 
     def cloud(self, xyz_global: np.ndarray | None) -> int:
         """Every k-th point of the cloud as light grey dots under the rest. Returns k (0: no cloud)."""
