@@ -68,12 +68,14 @@ def crossing_lines(members: Members, ms, x: np.ndarray, params, floor: float = 0
     """The lines of the members of ``ms`` that cross each other at ``x``, or None.
 
     A crossing line is a member running on through ``x`` (:func:`runs_through`, by
-    ``joint_radius``), or a diagonal cut at the crossing -- by its design, or by the skeleton,
+    ``min_member_length`` on both sides: a member, not a fragment of the joint's
+    skeleton), or a diagonal cut at the crossing -- by its design, or by the skeleton,
     whose junctions where wide members cross lie off the crossing, so that each half ends
     short of it, fitted on part of its points and bent towards the junction: two members
-    ending there from opposite sides, within twice ``merge_angle`` of each other and of the
-    chord between their centroids, and one of them within ``merge_angle`` of it (a half fitted
-    on a bent stretch is off in direction, not in its centroid), are one straight line, the
+    ending there from opposite sides, within twice ``merge_angle`` of each other, one of them
+    within ``merge_angle`` of the chord between their centroids and the other's centroid within
+    ``merge_offset`` of its line (a half fitted on a bent stretch is off in direction, not in its
+    centroid; a member crossing at a shallow angle is off in both), are one straight line, the
     chord (known at ``x`` from both centroids: far better than either half extrapolated to it).  None when fewer than two
     such lines cross at more than twice ``merge_angle``.
 
@@ -82,7 +84,7 @@ def crossing_lines(members: Members, ms, x: np.ndarray, params, floor: float = 0
     """
     ms = np.asarray(ms)
     c, d = members.centre[ms], members.dir[ms]
-    th = runs_through(members, ms, x, params.joint_radius)
+    th = runs_through(members, ms, x, params.min_member_length)
     groups = [(int(k),) for k in np.flatnonzero(th)]
     cos_m = np.cos(np.radians(params.merge_angle))
     cos_2m = np.cos(np.radians(2.0 * params.merge_angle))
@@ -95,7 +97,9 @@ def crossing_lines(members: Members, ms, x: np.ndarray, params, floor: float = 0
             u = c[b] - c[a]
             u = u / max(float(np.linalg.norm(u)), 1e-12)
             fa, fb = abs(float(u @ d[a])), abs(float(u @ d[b]))
-            if max(fa, fb) >= cos_m and min(fa, fb) >= cos_2m:
+            good, other = (a, b) if fa >= fb else (b, a)
+            if max(fa, fb) >= cos_m and \
+                    point_line_distance(c[other], c[good], d[good]) <= params.merge_offset:
                 cands.append((-max(fa, fb), -min(fa, fb), int(a), int(b)))
     used = set()
     for _, _, a, b in sorted(cands):
@@ -143,24 +147,30 @@ def joint_point(members: Members, ms, prior, floor: float = 0.0, params=None) ->
     one line through both halves) the crossing lines share one weight, the geometric mean
     of theirs: crossing members meet at the midpoint of their lines' closest approach, not
     on the better-known one (two diagonals bolted back to back pass each other 3-10 cm
-    apart; the joint is between them); the other members keep their own weights.
+    apart; the joint is between them); the other members keep their own weights.  A
+    crossing point farther than ``joint_radius`` from the weighted intersection is not
+    taken (lines taken for a crossing that are not one); the weighted one is.
     """
     c, d = members.centre[ms], members.dir[ms]
     x = intersect_lines(c, d, prior)
+    weighted = x
     for _ in range(WEIGHT_PASSES):
         var = members.line_variance(ms, x)
         if var is None:
             break
         var = var + floor * floor
+        weighted = intersect_lines(c, d, prior, line_weights=1.0 / var)
         cross = crossing_lines(members, ms, x, params, floor) if params is not None else None
         if cross is None:
-            x = intersect_lines(c, d, prior, line_weights=1.0 / var)
+            x = weighted
             continue
         groups, gc, gd, gv = cross
         rest = np.setdiff1d(np.arange(len(ms)), [k for g in groups for k in g])
         gv = np.full(len(gv), np.exp(np.mean(np.log(gv))))
         x = intersect_lines(np.vstack([gc, c[rest]]), np.vstack([gd, d[rest]]), prior,
                             line_weights=1.0 / np.r_[gv, var[rest]])
+    if params is not None and float(np.linalg.norm(x - weighted)) > params.joint_radius:
+        return weighted  # the crossing's lines are not what they seemed: the weighted intersection
     return x
 
 
