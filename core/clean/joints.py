@@ -24,9 +24,9 @@ WEIGHT_PASSES = 2
 #: a member's axis may stand off its fitted straight line whatever its points (a bow, a joint's
 #: eccentricity, a bend fitted as one line), so no line outweighs the others by its points alone
 LINE_FLOOR_SHARE = 0.1
-#: members crossing each other (both running on through the crossing, see :func:`crossing_tol`) meet
-#: where their lines pass within this many line tolerances at most, whatever their spread: a member
-#: fitted on a blob has a wide spread, not a wide section
+#: members crossing each other (see :func:`crossing_tol`) meet where their lines pass within this
+#: many line tolerances at most, whatever their spread: a member fitted on a blob has a wide spread,
+#: not a wide section
 CROSSING_TOL_CAP = 2.0
 
 
@@ -76,8 +76,8 @@ def crossing_lines(members: Members, ms, x: np.ndarray, params, floor: float = 0
     within ``merge_angle`` of the chord between their centroids and the other's centroid within
     ``merge_offset`` of its line (a half fitted on a bent stretch is off in direction, not in its
     centroid; a member crossing at a shallow angle is off in both), are one straight line, the
-    chord (known at ``x`` from both centroids: far better than either half extrapolated to it).  None when fewer than two
-    such lines cross at more than twice ``merge_angle``.
+    chord (known at ``x`` from both centroids: far better than either half extrapolated to
+    it).  None when fewer than two such lines cross at more than twice ``merge_angle``.
 
     Returns ``(groups, centres, dirs, variances)``: the positions in ``ms`` of each line's
     members, a point and direction of each line and the variance of its position at ``x``.
@@ -124,8 +124,7 @@ def crossing_lines(members: Members, ms, x: np.ndarray, params, floor: float = 0
         f = float((x - c[a]) @ u) / (L * L)
         centres.append(c[a]); dirs.append(u / L); var.append((1 - f) ** 2 * var_c[a] + f * f * var_c[b])
     dirs = np.array(dirs)
-    cos_x = np.cos(np.radians(2.0 * params.merge_angle))
-    if not (np.abs(dirs @ dirs.T) < cos_x).any():
+    if not (np.abs(dirs @ dirs.T) < cos_2m).any():
         return None
     return groups, np.array(centres), dirs, np.array(var)
 
