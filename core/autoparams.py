@@ -42,10 +42,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial import cKDTree
-
 from .cloud import PointCloud, even_step
 from .errors import TowerSkelError, about
+from .kdtree import kd_tree, spatial_order
 from .voxel_parts import voxel_parts
 from .voxels import VoxelGrid, check_grid_fits, check_resolution, grid_dims, min_max, voxelize
 
@@ -113,12 +112,6 @@ def _total(xyz) -> int:
     return xyz.n_total if isinstance(xyz, PointCloud) else len(xyz)
 
 
-def kd_tree(points: np.ndarray) -> cKDTree:
-    """A KD-tree for a few exact queries: split at the middle of each box (not the median) and without
-    shrinking the boxes to their points -- half the time to build, the same answers (every query is exact)."""
-    return cKDTree(points, balanced_tree=False, compact_nodes=False)
-
-
 def _subset_tree(xyz, sample: int, trees: dict | None):
     """The even subset of at most ``sample`` points and its KD-tree, built once per size when ``trees``
     (a dict the caller keeps for one cloud) is given: the spacing and the members measure the same subset."""
@@ -135,7 +128,7 @@ def measure_spacing(xyz: np.ndarray, sample: int = SAMPLE, queries: int = 20_000
     """Median nearest-neighbour distance of the full cloud (estimated on a subset)."""
     sub, tree = _subset_tree(xyz, sample, trees)
     q = sub[:: max(1, len(sub) // queries)]
-    d, _ = tree.query(q, k=2)
+    d, _ = tree.query(q[spatial_order(q, 0.2)], k=2)  # in spatial order: 0.55 of the time, the same distances
     s = float(np.median(d[:, 1]))
     # on surfaces the spacing scales with 1 / sqrt(density)
     return s * np.sqrt(len(sub) / _total(xyz))
@@ -159,7 +152,7 @@ def _bounded_queries(tree, q: np.ndarray, radius: float, probe: int = 100) -> np
     return q[counts <= MAX_NEIGHBOURS // len(q)]
 
 
-def neighbourhoods(tree: cKDTree, q: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+def neighbourhoods(tree, q: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
     """The points of ``tree`` within ``radius`` of each query point, as two arrays: (query index, point
     index), by query and then by point index -- ``tree.query_ball_point(q, radius)``'s lists end to end,
     without building them as Python lists (one pass of both trees, :meth:`cKDTree.sparse_distance_matrix`;
@@ -185,14 +178,16 @@ def measure_thickness(xyz: np.ndarray, sample: int = SAMPLE, queries: int = 3000
         return {"thickness": float("nan"), "noise": float("nan"), "line_like": 0}
     idx = idx[ok[owner]]
     grp = np.repeat(np.arange(ok.sum()), counts[ok])
-    pts = sub[idx]
     cnt = counts[ok].astype(np.float64)
-    mean = np.stack([np.bincount(grp, weights=pts[:, k]) for k in range(3)], axis=1) / cnt[:, None]
-    c = pts - mean[grp]
+    # the neighbourhoods' moments column by column (contiguous columns; the same sums in the same order)
+    c = []
+    for k in range(3):
+        col = sub[:, k][idx]
+        c.append(col - (np.bincount(grp, weights=col) / cnt)[grp])
     cov = np.empty((len(cnt), 3, 3))
     for a in range(3):
         for b in range(a, 3):
-            cov[:, a, b] = cov[:, b, a] = np.bincount(grp, weights=c[:, a] * c[:, b]) / cnt
+            cov[:, a, b] = cov[:, b, a] = np.bincount(grp, weights=c[a] * c[b]) / cnt
     vals = np.linalg.eigvalsh(cov)  # ascending
     l1, l2, l3 = vals[:, 2], vals[:, 1], vals[:, 0]
     line = l1 > 8.0 * l2  # elongated: a member, not a joint or a blob
@@ -405,15 +400,15 @@ def _choose(cloud, resolution, threshold, grid_at=None) -> AutoParams:
     else:
         xyz = pts = np.asarray(cloud, dtype=np.float64).reshape(-1, 3)
         n_points, whole = len(xyz), True
-    if grid_at is None:
-        if not whole:
-            raise ValueError("a sample of a cloud needs grid_at, the whole cloud's grid")
-        grid_at = lambda r: voxelize(pts, r)  # noqa: E731
+    if grid_at is None and not whole:
+        raise ValueError("a sample of a cloud needs grid_at, the whole cloud's grid")
     src = getattr(cloud, "source", "") or None
     if n_points < 100:
         raise TowerSkelError(f"the cloud has {n_points} points; automatic parameters need at least 100 "
                              "(give the resolution and the threshold yourself)", path=src)
     lo, hi = min_max(pts)
+    if grid_at is None:  # the pipeline's own grid, its bounds measured once
+        grid_at = lambda r: voxelize(pts, r, bounds=(lo, hi))  # noqa: E731
     if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
         raise TowerSkelError("the cloud has NaN or infinite coordinates", path=src)
     trees = {}  # the subsets' KD-trees, each built once (the spacing's is the first radius's)

@@ -251,25 +251,6 @@ class _Assignment:
     arc: np.ndarray
 
 
-def _spatial_order(pts: np.ndarray, cell: float) -> np.ndarray:
-    """An order of the points by cells of side ``cell`` (any order within a cell): a KD-tree answers
-    queries taken in it faster (the nodes it visits stay in cache), each answer the same."""
-    if len(pts) < 2:
-        return np.arange(len(pts))
-    key = np.zeros(len(pts), dtype=np.int64)
-    size = 1.0
-    for k in range(3):  # column by column: numpy's reductions over an (N, 3) array's rows are slow
-        c = pts[:, k]
-        lo = float(c.min())
-        n = int((float(c.max()) - lo) / max(float(cell), 1e-9)) + 1
-        size *= n
-        if size >= 2.0**62:
-            return np.arange(len(pts))
-        key *= n
-        key += ((c - lo) / max(float(cell), 1e-9)).astype(np.int64)
-    return np.argsort(key)
-
-
 def _assign(lattice, pts: np.ndarray, tol: float, segs=None) -> _Assignment:
     """Each point's nearest member axis within ``tol``: a tree of samples every ``tol / 4`` along all paths,
     then the exact distance to the segment of the nearest sample."""
@@ -289,7 +270,9 @@ def _assign(lattice, pts: np.ndarray, tol: float, segs=None) -> _Assignment:
     j = np.arange(len(sid)) - np.repeat(np.cumsum(per) - per, per)
     frac = j / np.repeat(per - 1, per)
     samples = a[sid] + (b[sid] - a[sid]) * frac[:, None]
-    order = _spatial_order(pts, tol + fine)  # neighbouring queries one after another: a third less time
+    from .kdtree import spatial_order
+
+    order = spatial_order(pts, tol + fine)  # neighbouring queries one after another: a third less time
     d, i = np.empty(n), np.empty(n, dtype=np.intp)
     d[order], i[order] = cKDTree(samples).query(pts[order], k=1, distance_upper_bound=tol + fine, workers=-1)
     hit = np.isfinite(d)
@@ -323,12 +306,11 @@ def _member_evidence(lattice, pts, tol, step, segs, asg) -> MemberEvidence:
     u = lo[e_id] + (j + 0.5) * (eff / n_s)[e_id]
     pos, _ = _sample(lattice, segs, e_id, u)
     if len(pts) and len(pos):
-        from scipy.spatial import cKDTree
+        from .kdtree import kd_tree
 
         # only whether a point is within tol is asked: the tree's shape does not matter, so the one that
-        # is quickest to build (boxes split at their middle, not shrunk to their points)
-        d, _ = cKDTree(pts, balanced_tree=False, compact_nodes=False).query(pos, k=1, distance_upper_bound=tol,
-                                                                           workers=-1)
+        # is quickest to build (towerskel.core.kdtree)
+        d, _ = kd_tree(pts).query(pos, k=1, distance_upper_bound=tol, workers=-1)
         ok = np.isfinite(d)
     else:
         ok = np.zeros(len(pos), dtype=bool)

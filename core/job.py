@@ -233,6 +233,7 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
     modules = []  # imported beside the first stages (towerskel.core.preload): what the job will need
     if spec.clean or (spec.raw is None and (params.resolution is None or params.threshold is None)):
         modules.append("scipy.spatial")  # the automatic parameters' and the clean stage's KD-trees
+        modules.append("scipy.sparse.csgraph")  # the voxels' parts (the threshold, the noise removal)
     if "png" in spec.outputs:  # the preview (Pillow, towerskel.core.plots.preview)
         from .plots.preview import MODULES as PREVIEW_MODULES
 

@@ -334,11 +334,13 @@ def _linear_index(xyz: np.ndarray, lo: np.ndarray, r: float, ny: int, nz: int, d
     return lin
 
 
-def voxelize(xyz, resolution, *, memory_limit: int | None = None) -> VoxelGrid:
+def voxelize(xyz, resolution, *, memory_limit: int | None = None, bounds=None) -> VoxelGrid:
     """Count the points of ``xyz`` (N×3, local metres) per voxel of side ``resolution``.
 
     Raises :class:`ParameterError` for a resolution that is not a positive
     number or whose grid would not fit in memory, and for an empty cloud.
+    ``bounds``: ``min_max(xyz)`` when the caller has it already (a pass over
+    the points saved).
 
     On a grid of moderate size (the usual case) the active voxels are found
     with a dense one-byte occupancy mask and a dense int32 lookup (5 bytes
@@ -350,7 +352,7 @@ def voxelize(xyz, resolution, *, memory_limit: int | None = None) -> VoxelGrid:
     n = len(xyz)
     if n == 0:
         raise ParameterError("the cloud has no points to voxelize")
-    lo, hi = min_max(xyz)  # NaN and inf propagate into the extremes
+    lo, hi = min_max(xyz) if bounds is None else bounds  # NaN and inf propagate into the extremes
     if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
         raise ParameterError("the cloud has NaN or infinite coordinates")
     dims = grid_dims(lo, hi, r)
