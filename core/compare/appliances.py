@@ -11,7 +11,8 @@ gets the next number of its type.
 Every earlier item is then looked for in the later cloud itself, not only
 in the later inventory (an inventory may miss an item in one survey): its
 points (in its box grown by :data:`BOX_MARGIN_M`, those of structural
-members left out) are registered onto the later cloud's points about it
+members and those inside the bodies of the items about it -- of either
+inventory, its partner and itself aside -- left out) are registered onto the later cloud's points about it
 (within :data:`SEARCH_M`) by a trimmed rigid ICP (the :data:`TRIM` nearest
 pairs each round), started from where it was and, for a paired item, from
 where the later inventory found it.  The item is *found* when
@@ -278,17 +279,31 @@ def _inits(rec, partner_shift=None) -> list:
     return out
 
 
-def _register(rec, fa: Frame, fb: Frame, offset, structural, tol: float, partner_shift=None) -> dict | None:
+def _in_boxes(p: np.ndarray, others: list, offset) -> np.ndarray:
+    """Which points (earlier frame, local) lie inside any of the records ``others``' bodies."""
+    inside = np.zeros(len(p), dtype=bool)
+    for o in others:
+        c = np.asarray(o.centre) - offset
+        inside |= np.all(np.abs((p - c) @ o.axes().T) <= 0.5 * np.array(o.size), axis=1)
+    return inside
+
+
+def _register(rec, fa: Frame, fb: Frame, offset, structural, tol: float, partner_shift=None,
+              others=()) -> dict | None:
     """``rec`` (an item of ``fa``) looked for in ``fb``: its motion, errors and how well it was found (the best
-    of short registrations from every start of :func:`_inits`, then registered to the end)."""
+    of short registrations from every start of :func:`_inits`, then registered to the end).  The points of
+    structural members, and those inside ``others`` (the bodies of the items about it, of either survey), are
+    left out of both sides: a radio unit beside a panel is not registered onto the panel."""
     c = np.asarray(rec.centre) - offset
+    r = float(np.linalg.norm(rec.size)) + SEARCH_M
+    near = [o for o in others if np.linalg.norm(np.asarray(o.centre) - np.asarray(rec.centre)) <= r + max(o.size)]
     src = _rec_box(fa, rec, offset)
-    src = src[~structural(src)] if len(src) else src
+    src = src[~(structural(src) | _in_boxes(src, near, offset))] if len(src) else src
     if len(src) < MIN_POINTS:
         return None
     src = src[:: max(1, -(-len(src) // MAX_ICP_POINTS))] - c
     dst = _rec_box(fb, rec, offset, grow=SEARCH_M)
-    dst = dst[~structural(dst)] if len(dst) else dst
+    dst = dst[~(structural(dst) | _in_boxes(dst, near, offset))] if len(dst) else dst
     dst = dst - c
     from scipy.spatial import cKDTree
 
@@ -419,7 +434,10 @@ def compare_appliances(recs_a: list, recs_b: list, fa: Frame, fb: Frame, offset,
     def measure_one(rec, src_fr, dst_fr, partner, sign, ident, a_rec, b_rec):
         c = np.asarray(rec.centre) - offset
         shift = None if partner is None else np.asarray(partner.centre) - np.asarray(rec.centre)
-        reg = _register(rec, src_fr, dst_fr, offset, structural, tol, shift)
+        others = [o for o in recs_a + recs_b if o is not rec and o is not partner and o.type != rec.type
+                  or (o.type == rec.type and o is not rec and o is not partner
+                      and np.linalg.norm(np.asarray(o.centre) - np.asarray(rec.centre)) > 0.5 * max(rec.size))]
+        reg = _register(rec, src_fr, dst_fr, offset, structural, tol, shift, others)
         row = _row(a_rec, b_rec, ident)
         if reg is None or reg["share"] < FOUND_SHARE:
             return row, reg, None
