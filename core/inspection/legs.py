@@ -196,6 +196,8 @@ def find_legs(lattice: Lattice) -> TowerLegs:
             joined += 1
         else:
             left += 1
+    if joined:  # each leg's line through all its pieces (a foot below a break included)
+        lines = [_LegLine(np.vstack([pts[c] for c in g])) for g in legs_tracks]
     completed = _complete_square(lines, legs_tracks, pts, ids, taken)
     if completed is not None:
         lines, legs_tracks, n_joined = completed
