@@ -8,12 +8,17 @@ The towers (presets and seeds varied) are generated once into ``--cache``;
 every batch is a fresh ``towerskel batch`` process, run alternately (1, 2, 1,
 2, ...) so a drift of the shared machine's speed hits both alike.  Prints
 wall seconds, towers per minute and the speed-up of each worker count over
-one worker within the same round.
+one worker within the same round, and the CPU seconds of the batch and its
+workers together (on a loaded machine a second worker finds no free core: the
+wall-clock speed-up then says more about the other jobs than about the batch);
+the load average before and after.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -54,21 +59,27 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     folder = make_towers(Path(args.cache), args.towers, int(args.points))
     print(f"{args.towers} towers of {args.points / 1e6:g} M points in {folder}")
-    print(f"{'round':>5}  {'workers':>7}  {'seconds':>8}  {'towers/min':>10}  {'speed-up':>8}")
+    load0 = os.getloadavg()
+    print(f"{'round':>5}  {'workers':>7}  {'seconds':>8}  {'towers/min':>10}  {'speed-up':>8}  {'CPU s':>7}")
     for rnd in range(args.repeat):
         base = None
         for w in args.workers:
             with tempfile.TemporaryDirectory(prefix="ts-fleet-") as out:
                 t0 = time.perf_counter()
+                c0 = resource.getrusage(resource.RUSAGE_CHILDREN)
                 p = subprocess.run(towerskel() + ["batch", str(folder), "-o", out, "--workers", str(w), "-q"],
                                    capture_output=True, text=True)
                 wall = time.perf_counter() - t0
+                c1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+                cpu = (c1.ru_utime - c0.ru_utime) + (c1.ru_stime - c0.ru_stime)  # the batch and its workers
             if p.returncode != 0:
                 print(p.stderr[-2000:], file=sys.stderr)
                 return 1
             rate = 60.0 * args.towers / wall
             base = base or rate
-            print(f"{rnd:>5}  {w:>7}  {wall:>8.1f}  {rate:>10.1f}  {rate / base:>8.2f}", flush=True)
+            print(f"{rnd:>5}  {w:>7}  {wall:>8.1f}  {rate:>10.1f}  {rate / base:>8.2f}  {cpu:>7.1f}", flush=True)
+    load1 = os.getloadavg()
+    print(f"load average {load0[0]:.2f} before, {load1[0]:.2f} after")
     return 0
 
 

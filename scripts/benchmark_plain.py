@@ -39,7 +39,10 @@ installed program would have them; skan's functions that numba cannot cache
 are compiled in every process, which is part of the plain method's cost.
 
 The table gives min and median seconds, peak memory, and the ratio of the
-plain method's median to each row's median.  The default tower is generated
+plain method's median to each row's median; then each process's median CPU
+seconds (user + system, all its threads) and the plain method's median CPU
+seconds over it (on a loaded machine the wall-clock seconds grow with the
+other jobs' share of the cores, the CPU seconds much less).  The default tower is generated
 once and cached as a PLY under ``--workdir`` (the file
 ``scripts/benchmark_pipeline.py`` uses).
 """
@@ -57,6 +60,19 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import benchmark_pipeline as bp  # noqa: E402  (make_cloud, _timed, _env, baseline_child)
+
+
+def _timed(cmd: list[str], env: dict, cwd: str | None = None) -> tuple[float, float, str, float]:
+    """(wall seconds, peak RSS MB, stdout, CPU seconds) of one child process, timed from spawn to exit:
+    ``benchmark_pipeline._timed`` and the child's user + system seconds (``os.wait4``).  On a loaded machine
+    the wall-clock seconds grow with the other jobs; the CPU seconds much less."""
+    import resource
+
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    wall, peak, out = bp._timed(cmd, env, cwd=cwd)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, peak, out, cpu
 
 
 def plain_child(cloud_path: str, resolution: float, threshold: int, out_path: str) -> dict:
@@ -185,34 +201,37 @@ def main(argv=None) -> int:
                                                                        if args.compare else ())
     walls = {k: [] for k in kinds}
     peaks = {k: [] for k in kinds}
+    cpus = {k: [] for k in kinds}
     plain_runs, ts_runs, unit_runs = [], {k: [] for k in kinds if k.endswith(("raw", "clean", "default"))}, []
     load0 = os.getloadavg()
     with tempfile.TemporaryDirectory() as out:
-        def one(kind: str) -> tuple[float, float, object]:
+        def one(kind: str) -> tuple[float, float, object, float]:
             if kind == "numpy":
-                wall, peak, _ = bp._timed([sys.executable, "-c", "import numpy"], env, cwd=out)
-                return wall, peak, None
+                wall, peak, _, cpu = _timed([sys.executable, "-c", "import numpy"], env, cwd=out)
+                return wall, peak, None, cpu
             if kind == "unit":
-                wall, peak, text = bp._timed([sys.executable, __file__, "--baseline-child", str(cloud), str(r)],
-                                             env, cwd=out)
-                return wall, peak, json.loads(text.strip().splitlines()[-1])
+                wall, peak, text, cpu = _timed([sys.executable, __file__, "--baseline-child", str(cloud), str(r)],
+                                               env, cwd=out)
+                return wall, peak, json.loads(text.strip().splitlines()[-1]), cpu
             if kind == "plain":
-                wall, peak, text = bp._timed([sys.executable, __file__, "--plain-child", str(cloud), str(r), str(t),
-                                              os.path.join(out, "plain.dxf")], env, cwd=out)
-                return wall, peak, json.loads(text.strip().splitlines()[-1])
+                wall, peak, text, cpu = _timed([sys.executable, __file__, "--plain-child", str(cloud), str(r), str(t),
+                                                os.path.join(out, "plain.dxf")], env, cwd=out)
+                return wall, peak, json.loads(text.strip().splitlines()[-1]), cpu
             dest = os.path.join(out, kind.replace(" ", "_"))
-            wall, peak, _ = bp._timed(_towerskel_cmd(cloud, r, t, dest, kind.endswith("clean"), kind.endswith("default")),
-                                      envs["other " if kind.startswith("other") else ""], cwd=out)
-            return wall, peak, _report(dest)
+            wall, peak, _, cpu = _timed(_towerskel_cmd(cloud, r, t, dest, kind.endswith("clean"),
+                                                       kind.endswith("default")),
+                                        envs["other " if kind.startswith("other") else ""], cwd=out)
+            return wall, peak, _report(dest), cpu
 
         if not args.no_warmup:
             for kind in kinds:
                 one(kind)
         for _ in range(args.repeat):
             for kind in kinds:
-                wall, peak, info = one(kind)
+                wall, peak, info, cpu = one(kind)
                 walls[kind].append(wall)
                 peaks[kind].append(peak)
+                cpus[kind].append(cpu)
                 if kind == "plain":
                     plain_runs.append(info)
                 elif kind == "unit":
@@ -242,10 +261,14 @@ def main(argv=None) -> int:
         rows += [("other: towerskel run --no-plots (raw graph)", "other raw"),
                  ("other: towerskel run --no-plots --clean", "other clean"),
                  ("other: towerskel run --clean (default)", "other default")]
-    print(f"  {'whole process, start to exit':<44} {'min s':>7} {'median s':>8} {'peak MB':>8} {'plain / row':>11}")
+    plain_cpu = statistics.median(cpus["plain"])
+    print(f"  {'whole process, start to exit':<44} {'min s':>7} {'median s':>8} {'peak MB':>8} {'plain / row':>11}"
+          f" {'CPU s':>7} {'plain CPU / row':>15}")
     for label, kind in rows:
         ratio = plain_med / statistics.median(walls[kind])
-        print(f"  {label:<44} {bp._fmt(walls[kind])} {max(peaks[kind]):8.0f} {ratio:10.2f}x")
+        cpu = statistics.median(cpus[kind])
+        print(f"  {label:<44} {bp._fmt(walls[kind])} {max(peaks[kind]):8.0f} {ratio:10.2f}x {cpu:7.3f}"
+              f" {plain_cpu / cpu:14.2f}x")
     print(f"\n  baseline B inside its process: np.fromfile {statistics.median(u['fromfile'] for u in unit_runs):.3f} s, "
           f"np.bincount {statistics.median(u['bincount'] for u in unit_runs):.3f} s (medians)")
     print("  plain method, median seconds per step: " + ", ".join(
@@ -257,7 +280,7 @@ def main(argv=None) -> int:
     print(f"\nload average {load0[0]:.2f} before, {load1[0]:.2f} after; command: "
           f"{Path(sys.executable).name} {' '.join([Path(__file__).name] + (argv if argv is not None else sys.argv[1:]))}")
     if args.json:
-        Path(args.json).write_text(json.dumps({"walls": walls, "peaks": peaks, "plain": plain_runs,
+        Path(args.json).write_text(json.dumps({"walls": walls, "peaks": peaks, "cpus": cpus, "plain": plain_runs,
                                                "towerskel": ts_runs}, indent=1))
     return 0
 

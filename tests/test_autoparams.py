@@ -196,3 +196,32 @@ def test_neighbourhoods_are_query_ball_points_lists_end_to_end():
         assert idx.tolist() == [j for v in lists for j in v]
         assert np.bincount(owner, minlength=len(q)).tolist() == [len(v) for v in lists]
     assert [len(a) for a in neighbourhoods(kd_tree(pts), q[:0], 0.1)] == [0, 0]
+
+
+def test_spacing_and_thickness_the_same_as_scipys_default_tree_in_the_points_order():
+    """The spacing (queries in spatial order, the quick-to-build tree) and the members' widths (moments
+    column by column) equal what scipy's default tree asked point by point in the cloud's order gives."""
+    from scipy.spatial import cKDTree
+
+    from towerskel.core.autoparams import SAMPLE
+
+    cloud = default_tower(n_points=300_000, seed=5)[0]
+    sub = cloud.even_subset(SAMPLE)
+    q = sub[:: max(1, len(sub) // 20_000)]
+    d, _ = cKDTree(sub).query(q, k=2)
+    want = float(np.median(d[:, 1])) * np.sqrt(len(sub) / cloud.n_total)
+    assert measure_spacing(cloud) == want
+    th = measure_thickness(cloud)
+    q = sub[:: max(1, len(sub) // 3000)]
+    nb = cKDTree(sub).query_ball_point(q, 0.15)
+    ok = [v for v in nb if len(v) >= 12]
+    widths, noise = [], []
+    for v in ok:
+        p = sub[v]
+        lam = np.linalg.eigvalsh(np.cov(p.T, bias=True))
+        if lam[2] > 8.0 * lam[1]:
+            widths.append(np.sqrt(12.0 * max(lam[1], 0)))
+            noise.append(np.sqrt(max(lam[0], 0)))
+    assert th["line_like"] == len(widths)
+    assert th["thickness"] == pytest.approx(float(np.median(widths)), rel=1e-9)
+    assert th["noise"] == pytest.approx(float(np.median(noise)), rel=1e-9)
