@@ -21,8 +21,9 @@ Both clouds are measured against every model member
 :data:`towerskel.core.evidence.MEASURED_SHARE` of its middle, *absent* when
 they back under :data:`ABSENT_SHARE` of it:
 
-* **missing**: present in the earlier cloud, absent in the later one, and
-  no later member lies along it;
+* **missing**: present in the earlier cloud, absent in the later one (the
+  points decide: a later lattice that draws a member there, bridging across
+  what its cloud does not show, is noted);
 * **added**: a later member present in the later cloud and absent in the
   earlier one;
 * a missing member and an added one of the same class, nearly parallel and
@@ -330,10 +331,12 @@ def decide(model: Model, ea: Evidence, eb: Evidence, align, min_bow_ratio: float
                                    f"'{row['displacement_end']}' end")
             elif moved and bent:
                 row["note"] = f"also bent: bow changed {100 * row['bow_change_m']:.1f} cm"
-        elif not model.from_later[j] and pa[j] and ab[j] and not model.b_edges[j]:
+        elif not model.from_later[j] and pa[j] and ab[j]:
             row.update({"state": "measured", "change": "missing",
                         "note": f"its points back {100 * eb.coverage[j]:.0f} % of its middle in the later survey "
-                                f"({100 * ea.coverage[j]:.0f} % in the earlier)"})
+                                f"({100 * ea.coverage[j]:.0f} % in the earlier)"
+                                + ("; the later lattice draws a member there that its points do not back"
+                                   if model.b_edges[j] else "")})
         elif model.from_later[j] and pb[j] and aa[j]:
             row.update({"state": "measured", "change": "added",
                         "note": f"its points back {100 * ea.coverage[j]:.0f} % of its middle in the earlier survey "
