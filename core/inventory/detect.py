@@ -47,6 +47,8 @@ RRU_MIN_LENGTH_M = 0.25
 BOX_MIN_WIDTH_M = 0.2  # panels and radio units are 0.26 m wide and more; pipes, rails and arms narrower
 #: dishes: diameters (m) and flatness
 DISH_SIZE_M = (0.25, 2.5)
+#: a dish stands at least this far outside the legs' outline (m): it is mounted off the lattice
+DISH_MIN_OUT_M = 0.15
 #: omni antennas
 OMNI_MIN_LENGTH_M = 0.8
 OMNI_MAX_DIAMETER_M = 0.22
@@ -133,16 +135,48 @@ def _dish_like(p: np.ndarray):
     # ... evenly, as a disc does: its points spread over every direction from its centre, a quarter of them
     # within half its radius (rods crossing at a junction fill a few directions, most points near the centre)
     ang = np.arctan2(v, u)
-    sec = np.bincount(np.floor((ang + np.pi) / (2 * np.pi) * 12).astype(np.int64) % 12, minlength=12)
+    secid = np.floor((ang + np.pi) / (2 * np.pi) * 12).astype(np.int64) % 12
+    sec = np.bincount(secid, minlength=12)
     if sec.min() < 0.4 * sec.mean():
+        return None
+    # round, whichever way the axes fall: the outline's reach is the same in every direction (a square of
+    # panels side by side reaches 1.4 x farther into its corners)
+    reach = np.array([np.percentile(rr[secid == k], 98) for k in range(12)])
+    if reach.max() > DISH_ROUND * reach.min():
         return None
     if not (0.12 <= np.mean(rr <= 0.5) <= 0.4):
         return None
     return axes[2], ext
 
 
+def _disc_core(p: np.ndarray, noise: float):
+    """(points mask, dish shape) of a round flat part about the cluster's thinnest axis: the points within
+    1.15 x the radius at which they stop surrounding that axis (:func:`.measure._disc_radius`; a pipe beyond
+    the rim left out) and within 0.6 x that radius of their median depth; None when that is no dish."""
+    from .measure import _disc_radius, _radial
+
+    if len(p) < 100:
+        return None
+    c = np.median(p, axis=0)
+    vals, vecs = np.linalg.eigh(np.cov((p - c).T))
+    b = vecs[:, 0]
+    if abs(b[2]) > np.sin(np.radians(DISH_MAX_ELEVATION_DEG)):
+        return None
+    z, r = _radial(p, c, b)
+    R = _disc_radius(p, c, b, r, noise)
+    if not (DISH_SIZE_M[0] / 2 <= R <= DISH_SIZE_M[1] / 2):
+        return None
+    core = (r <= 1.15 * R + 2 * noise) & (np.abs(z - np.median(z)) <= max(0.6 * R, 0.1))
+    if not (100 <= core.sum() < len(p)):
+        return None
+    dl = _dish_like(p[core])
+    return None if dl is None else (core, dl)
+
+
 #: a dish's points cover this share of its disc's cells
 DISH_COVER = 0.75
+#: a dish's outline reaches out equally in every direction, within this ratio
+DISH_ROUND = 1.2
 #: a dish's boresight lies within this of the horizontal (microwave links run to other masts)
 DISH_MAX_ELEVATION_DEG = 30.0
 
@@ -155,6 +189,27 @@ def _cluster_items(cp: np.ndarray, rho: float, noise: float, body: TowerBody,
     if dl is not None:
         out.append(("dish", cp, Box(cp.mean(axis=0), np.eye(3), dl[1] / 2)))
         return out
+    # a dish with its pipe mount in one cluster: the disc about its axis (the pipe beyond the rim cut off) ...
+    found = _disc_core(cp, noise)
+    if found is not None:
+        core, dl = found
+        out.append(("dish", cp[core], Box(cp[core].mean(axis=0), np.eye(3), dl[1] / 2)))
+        cp = cp[~core]
+        if len(cp) < 60:
+            return out
+    # ... or cut at the projections' valleys, the dish among the parts
+    parts = split_projections(cp, rho)
+    if len(parts) > 1:
+        dish = np.zeros(len(cp), dtype=bool)
+        for s in parts:
+            dl = _dish_like(cp[s])
+            if dl is not None:
+                out.append(("dish", cp[s], Box(cp[s].mean(axis=0), np.eye(3), dl[1] / 2)))
+                dish[s] = True
+        if dish.any():
+            cp = cp[~dish]
+            if len(cp) < 60:
+                return out
     cell = max(0.04, face_cube)
     vx = voxelize(cp, face_cube)
     taken = np.zeros(len(cp), dtype=bool)
@@ -334,6 +389,8 @@ def _measure(kind: str, p: np.ndarray, box: Box, xyz, zorder, sigma: float, body
     outward = _outward(body, box.centre)
     if kind == "dish":
         full = p
+        if body.outside(box.centre[None])[0] < DISH_MIN_OUT_M:  # in the lattice's face: a joint, not a dish
+            return None
         dl = _dish_like(full)
         axis = dl[0] if dl is not None else frame(p, np.ones(len(p)))[1][2]
         centre, b, D, depth, radome = measure_dish(full, axis, sigma, outward)
