@@ -18,7 +18,9 @@ insulator strings labelled with it), run through the one job (``run_job``, as ``
   member support, ``sup70`` the share of members supported along >= 70 % of their length, ``body`` the body
   coverage (points of the lower half within the tolerance of a member), ``unsup`` the members drawn as
   measured whose support is under 70 % (the target: none), ``inf`` the inferred members;
-* ``chose``: the candidate the sparse path chose, and the old default's (the structure fit's) figures.
+* ``chose``: the candidate the sparse path chose; with ``--candidates`` every candidate's recall / precision
+  (the structure fit's were the default's before the lattice choice); with ``--unclassified`` each UAV scan
+  also whole, without its classes (ground, trees, every wire: what an unprocessed delivery holds).
 
 The summary gives the median and worst of each figure per scan kind, and the rank correlation of the
 cloud-only figures with the truth figures (a user can compute only the former on a real scan).
@@ -62,6 +64,26 @@ def _cloud_figures(lat) -> dict:
             "inf": int((~measured).sum()) if len(origin) else 0}
 
 
+class _Candidates:
+    """The sparse path's candidate lattices of the last run (``sparse.choice.choose`` wrapped), to score each."""
+
+    def __init__(self):
+        from towerskel.core.sparse import choice
+
+        self.last, self._choose = {}, choice.choose
+
+        def spy(candidates, *args, **kw):
+            self.last = dict(candidates)
+            return self._choose(candidates, *args, **kw)
+
+        choice.choose = spy
+
+
+CANDIDATES = None
+#: (support, coverage, score, precision, recall) of every candidate of every run with a truth
+POOL: list = []
+
+
 def run_case(label: str, cloud: PointCloud, truth=None, tol: float = 0.2, voxel: bool = False) -> list[dict]:
     rows = []
     variants = [("default", PipelineParams(resolution=None, threshold=None))]
@@ -81,8 +103,12 @@ def run_case(label: str, cloud: PointCloud, truth=None, tol: float = 0.2, voxel:
             sc = score_lattice(truth, lat, tolerance=tol)
             row.update({"rec": sc["recall"], "prec": sc["precision"], "joints": sc["joints_found"],
                         "seen": (truth.meta.get("pylon") or {}).get("seen_length_share")})
-            if fit is not None and name == "default":
-                pass
+            if CANDIDATES is not None and name == "default":
+                for cname, clat in CANDIDATES.last.items():
+                    c = score_lattice(truth, clat, tolerance=tol)
+                    row[f"{cname} rec/prec"] = f"{c['recall']:.2f}/{c['precision']:.2f}"
+                    f = (ch.get("candidates") or {}).get(cname, {})
+                    POOL.append((f.get("support"), f.get("coverage"), f.get("score"), c["precision"], c["recall"]))
         rows.append(row)
         print(_line(row), flush=True)
     return rows
@@ -101,7 +127,8 @@ def _fmt(v) -> str:
 
 
 def _line(row: dict) -> str:
-    return " | ".join(_fmt(row.get(c)) for c in COLUMNS)
+    extra = [f"{k} {v}" for k, v in row.items() if k.endswith("rec/prec")]
+    return " | ".join(_fmt(row.get(c)) for c in COLUMNS) + (" | " + ", ".join(extra) if extra else "")
 
 
 def _rank_corr(a, b) -> float:
@@ -118,7 +145,7 @@ def summary(rows: list[dict], kind: str) -> None:
     sel = [r for r in rows if r["case"].startswith(kind) and r["run"] == "default"]
     if not sel:
         return
-    print(f"\n{kind}: {len(sel)} runs, median / worst")
+    print(f"\n{kind.strip()}: {len(sel)} runs, median / worst")
     for key, worst in (("rec", min), ("prec", min), ("joints", min), ("sup", min), ("sup70", min), ("body", min),
                        ("unsup", max), ("inf", max), ("s", max)):
         vals = [r[key] for r in sel if r.get(key) is not None]
@@ -146,7 +173,14 @@ def main(argv=None) -> int:
     ap.add_argument("--tol", type=float, default=0.2, help="scoring tolerance for UAV scans (m); airborne: 1.5x")
     ap.add_argument("--voxel", action="store_true", help="also run -r 0.3 -t 1 --clean on each cloud")
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--unclassified", action="store_true",
+                    help="also run each UAV scan whole, without its classes (ground, trees, wires)")
+    ap.add_argument("--candidates", action="store_true",
+                    help="also score every candidate of the sparse path (the structure fit: the default before)")
     a = ap.parse_args(argv)
+    global CANDIDATES
+    if a.candidates:
+        CANDIDATES = _Candidates()
     if a.quick:
         a.families, a.seeds, a.densities = ["donau", "cathead", "wineglass", "portal"], [0], [20.0]
     print(" | ".join(COLUMNS))
@@ -156,6 +190,9 @@ def main(argv=None) -> int:
             for seed in a.seeds:
                 cloud, truth, _ = sample_uav_pylon(uav_pylon_spec(fam, seed), seed)
                 rows += run_case(f"uav {fam} s{seed}", _pylon_class(cloud), truth, a.tol, a.voxel)
+                if a.unclassified:  # the whole scan, no classes: ground, trees, every wire
+                    rows += run_case(f"uav-all {fam} s{seed}", PointCloud(cloud.xyz, offset=cloud.offset),
+                                     truth, a.tol, a.voxel)
     if "airborne" in a.scans:
         for kind in PYLON_TYPES:
             for seed in a.seeds:
@@ -170,8 +207,23 @@ def main(argv=None) -> int:
             rows += run_case("ahn pylon_07CZ2_14", read_cloud(AHN), None, a.tol, a.voxel)
         else:
             print(f"(the AHN pylon is not at {AHN}: skipped)")
-    for kind in ("uav", "airborne", "ahn"):
+    for kind in ("uav ", "uav-all", "airborne", "ahn"):
         summary(rows, kind)
+    if POOL:
+        P = np.array([[np.nan if v is None else v for v in r] for r in POOL], dtype=float)
+        f1 = 2 * P[:, 3] * P[:, 4] / np.maximum(P[:, 3] + P[:, 4], 1e-12)
+        print(f"\nevery candidate of every run ({len(P)}): rank correlation of the cloud-only figures with the truth: "
+              f"support~precision {_rank_corr(P[:, 0], P[:, 3]):.2f}, coverage~recall {_rank_corr(P[:, 1], P[:, 4]):.2f}, "
+              f"score~F1 {_rank_corr(P[:, 2], f1):.2f}")
+    if CANDIDATES is not None:
+        for kind in ("uav ", "uav-all", "airborne"):
+            sel = [r for r in rows if r["case"].startswith(kind) and r["run"] == "default"]
+            for cname in ("structure", "traced", "framed", "voxel"):
+                vals = [tuple(map(float, r[f"{cname} rec/prec"].split("/"))) for r in sel if f"{cname} rec/prec" in r]
+                if vals:
+                    v = np.array(vals)
+                    print(f"{kind.strip()} candidate {cname:9s} ({len(v)} runs): rec median {np.median(v[:, 0]):.3f} worst "
+                          f"{v[:, 0].min():.3f}, prec median {np.median(v[:, 1]):.3f} worst {v[:, 1].min():.3f}")
     return 0
 
 

@@ -34,6 +34,8 @@ __all__ = ["NotAPylon", "SparseParams", "StructureFit", "fit_structure", "struct
 STAGE = "structure fit"
 #: fewer points than this are not traced (no lattice of members comes of them)
 MIN_TRACE_POINTS = 100
+#: the structure fit's label of the points of conductors and earth wires (:class:`.fit.StructureFit`)
+WIRE_LABEL = 1
 
 
 def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseParams | None = None):
@@ -47,18 +49,23 @@ def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseP
     from ..clean.trace import trace_clean_params, trace_members, traced_lattice
     from ..evidence import evidence_tolerance
     from .choice import TRACED_COVERAGE, choose
-    from .fit import fitted_points
+    from ..autoparams import measure_spacing
+    from .fit import fitted_mask
 
     t0 = time.perf_counter()
     p = (params or SparseParams()).check()
-    pts, which, spacing = fitted_points(cloud, p)
     candidates, notes = {}, {}
+    wire_points = None
     try:
         fit = fit_structure(cloud, None, params)
         candidates["structure"] = fit.lattice
         fit.lattice.meta["structure"]["chosen_because"] = measurements.get("regime_evidence")
+        wire_points = fit.labels == WIRE_LABEL  # the fit's conductors and earth wires: no members of the tower
     except NotAPylon as exc:
         notes["structure"] = f"not a pylon: {exc}"
+    mask, which = fitted_mask(cloud, p, exclude=wire_points)
+    pts = trace_pts = cloud.xyz[mask]
+    spacing = measure_spacing(pts) if len(pts) >= 2 else 0.0
     if voxel_clean is not None and voxel_clean.n_edges:
         from .connect import keep_connected
 
@@ -74,15 +81,16 @@ def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseP
 
         angle = _arms_angle(pts, candidates.get("structure"), p)
         trace = trace_members(pts, spacing)
+        body = candidates.get("structure")  # its legs give the body's section
         candidates["traced"], wires["traced"] = drop_wire_members(
-            traced_lattice(pts, cloud.offset, spacing, trace=trace), angle)
+            traced_lattice(pts, cloud.offset, spacing, trace=trace), angle, body)
         explained = float((trace.point_member >= 0).mean()) if len(pts) else 0.0
         if "structure" in candidates and explained < TRACED_COVERAGE:  # a sparse scan: the fit's frame added
             candidates["framed"], wires["framed"] = drop_wire_members(
-                framed_lattice(trace, candidates["structure"], pts, cloud.offset, tol,
-                               trace_clean_params(trace, spacing), structure=candidates["traced"]), angle)
+                framed_lattice(trace, candidates["structure"], trace_pts, cloud.offset, tol,
+                               trace_clean_params(trace, spacing), structure=candidates["traced"]), angle, body)
         if "voxel" in candidates:
-            candidates["voxel"], wires["voxel"] = drop_wire_members(candidates["voxel"], angle)
+            candidates["voxel"], wires["voxel"] = drop_wire_members(candidates["voxel"], angle, body)
     if not candidates:
         return voxel_clean
     from .connect import keep_connected

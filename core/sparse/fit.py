@@ -88,11 +88,13 @@ def _points(cloud: PointCloud) -> tuple[np.ndarray, np.ndarray, str]:
 APART_CUBE = 1.0
 
 
-def fitted_mask(cloud: PointCloud, params: SparseParams | None = None) -> tuple[np.ndarray, str]:
+def fitted_mask(cloud: PointCloud, params: SparseParams | None = None, exclude: np.ndarray | None = None
+                ) -> tuple[np.ndarray, str]:
     """Which points of ``cloud`` a sparse cloud's lattice is made of and judged on, and in words: a classified
-    cloud's pylon class (else every point), without the ground (:func:`.frame.find_ground`) and without the
-    parts apart from the tower (:data:`APART_CUBE`: trees, bushes, vehicles; the tower is the part of the
-    greatest height span)."""
+    cloud's pylon class (else every point), without the ground (:func:`.frame.find_ground`), without the points
+    ``exclude`` says (a mask over the cloud: the structure fit's conductors, say) and without the parts then
+    apart from the tower (:data:`APART_CUBE`: trees, bushes, vehicles -- a tree a conductor touched among
+    them; the tower is the part of the greatest height span)."""
     from ..voxel_parts import voxel_labels
     from .frame import find_ground
 
@@ -105,6 +107,11 @@ def fitted_mask(cloud: PointCloud, params: SparseParams | None = None) -> tuple[
         if on_ground.any() and (~on_ground).sum() >= MIN_POINTS:
             idx, xyz = idx[~on_ground], xyz[~on_ground]
             which += ", the ground left out"
+    if exclude is not None:
+        drop = np.asarray(exclude, dtype=bool)[idx]
+        if drop.any() and (~drop).sum() >= MIN_POINTS:
+            idx, xyz = idx[~drop], xyz[~drop]
+            which += f", {int(drop.sum())} points of wires left out"
     if len(xyz) >= MIN_POINTS:
         cubes = np.floor((xyz - xyz.min(axis=0)) / APART_CUBE).astype(np.int64)
         ijk, inv = np.unique(cubes, axis=0, return_inverse=True)

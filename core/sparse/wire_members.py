@@ -4,7 +4,7 @@ A scan's pylon class holds some wire points (deliveries label a few metres of
 conductor beside the pylon, and the insulator strings, as pylon), and a
 lattice made from the points draws them as members.  They are no members of
 the lattice; in the pylon's frame (:mod:`.frame`: arms along u, the line
-along t), with the body's section from the lattice's own legs:
+along t), with the body's section from the structure fit's legs (else the lattice's own):
 
 * a **conductor** (or earth wire) member runs within :data:`WIRE_ANGLE` of the line
   direction, within :data:`FLAT_ANGLE` of level, with an end beyond the body's depth
@@ -51,18 +51,24 @@ def _section(utz: np.ndarray, edges: np.ndarray, legs: np.ndarray, z: np.ndarray
     return cen, half
 
 
-def wire_mask(lat: Lattice, angle: float) -> np.ndarray:
+def wire_mask(lat: Lattice, angle: float, body: Lattice | None = None) -> np.ndarray:
     """True for the edges of ``lat`` that are wires (module doc); ``angle``: the plan angle of the arms' axis u
-    (radians from x, :class:`.frame.Frame`)."""
+    (radians from x, :class:`.frame.Frame`); ``body``: the lattice whose ``leg`` members give the body's section
+    (the structure fit's, in ``lat``'s frame; None: ``lat``'s own legs)."""
     n = lat.n_edges
     out = np.zeros(n, dtype=bool)
     cls = np.asarray(lat.edge_class, dtype=object)
-    legs = np.flatnonzero(cls == "leg")
-    if n == 0 or len(legs) < 2:
+    ref = lat if body is None else body
+    ref_legs = np.flatnonzero(np.asarray(ref.edge_class, dtype=object) == "leg")
+    if n == 0 or len(ref_legs) < 2:
         return out
     c, s = math.cos(angle), math.sin(angle)
-    P = lat.nodes
-    utz = np.c_[P[:, 0] * c + P[:, 1] * s, -P[:, 0] * s + P[:, 1] * c, P[:, 2]]
+
+    def frame(P):
+        return np.c_[P[:, 0] * c + P[:, 1] * s, -P[:, 0] * s + P[:, 1] * c, P[:, 2]]
+
+    utz = frame(lat.nodes)
+    ref_utz = frame(ref.nodes + (ref.offset - lat.offset))
     A, B = utz[lat.edges[:, 0]], utz[lat.edges[:, 1]]
     d = B - A
     L = np.linalg.norm(d, axis=1)
@@ -70,8 +76,8 @@ def wire_mask(lat: Lattice, angle: float) -> np.ndarray:
     flat = np.abs(u[:, 2]) < math.sin(math.radians(FLAT_ANGLE))
     plan = np.hypot(u[:, 0], u[:, 1])
     along_t = np.abs(u[:, 1]) > math.cos(math.radians(WIRE_ANGLE)) * np.maximum(plan, 1e-12)
-    cen_a, half_a = _section(utz, lat.edges, legs, A[:, 2])
-    cen_b, half_b = _section(utz, lat.edges, legs, B[:, 2])
+    cen_a, half_a = _section(ref_utz, ref.edges, ref_legs, A[:, 2])
+    cen_b, half_b = _section(ref_utz, ref.edges, ref_legs, B[:, 2])
     beyond_t = np.maximum(np.abs(A[:, 1] - cen_a[:, 1]) - half_a[:, 1],
                           np.abs(B[:, 1] - cen_b[:, 1]) - half_b[:, 1]) > BEYOND_M
     out_u = np.minimum(np.abs(A[:, 0] - cen_a[:, 0]) - half_a[:, 0],
@@ -99,9 +105,10 @@ def wire_mask(lat: Lattice, angle: float) -> np.ndarray:
     return out
 
 
-def drop_wire_members(lat: Lattice, angle: float) -> tuple[Lattice, dict]:
-    """``lat`` without its wire members (:func:`wire_mask`) and what was taken out."""
-    mask = wire_mask(lat, angle)
+def drop_wire_members(lat: Lattice, angle: float, body: Lattice | None = None) -> tuple[Lattice, dict]:
+    """``lat`` without its wire members (:func:`wire_mask`; ``body``: whose legs give the body's section) and
+    what was taken out."""
+    mask = wire_mask(lat, angle, body)
     if not mask.any():
         return lat, {"members": 0, "length_m": 0.0, "attachments": []}
     L = lat.edge_lengths()
