@@ -213,6 +213,9 @@ def test_a_cloud_that_is_not_the_lattices_is_refused_and_names_stay_in_the_outpu
         assert main(argv + ["-q"]) == 2
         assert "it is not that lattice's cloud" in capsys.readouterr().err
     assert not (tmp_path / "x.std").exists()
+    from towerskel.core.export.outputs import FolderLock
+
+    assert not FolderLock._held  # a command that failed after locking its folder left nothing locked
     assert main(["inspect", str(lattice_files / "utm.txt"), "--name", "../../escape", "-o", str(tmp_path / "o"),
                  "-q"]) == 2
     assert "--name '../../escape' must be a file name stem" in capsys.readouterr().err

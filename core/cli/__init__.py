@@ -103,6 +103,9 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     finally:
         _restore_sigterm(previous)
+        from ..export.outputs import OutputSet
+
+        OutputSet.release_all()  # a set an error left open never acts on a later command in this process
 
 
 #: seconds a command has, after SIGTERM, to run its clean-up before it ends regardless

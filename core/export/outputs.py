@@ -35,6 +35,7 @@ import hashlib
 import json
 import os
 import time
+import weakref
 from pathlib import Path
 
 from ..atomic_write import atomic_output, before_replace_hooks, part_path  # (some import atomic_output from here)
@@ -173,6 +174,24 @@ def _unlock_file(fh) -> None:
 class OutputSet:
     """The files one command is about to write."""
 
+    #: sets prepared and not yet recorded, abandoned or released (see :meth:`release_all`)
+    _open: "weakref.WeakSet" = None
+
+    @classmethod
+    def release_all(cls) -> None:
+        """A command has ended: every set it left open (an error between ``prepare`` and ``record``) is
+        abandoned -- its staged files thrown away, its hook removed, its folders unlocked -- so nothing of
+        it acts on a later command in the same process (the add-on, the tests)."""
+        for s in list(cls._open):
+            s.abandon() if s.whole else s.release()
+        for held in list(FolderLock._held.values()):
+            try:
+                _unlock_file(held[0])
+            except OSError:
+                pass
+            held[0].close()
+        FolderLock._held.clear()
+
     def __init__(self, paths, force: bool = False, protect=(), whole: bool = False):
         self.paths = [Path(p) for p in paths]
         self.force = force
@@ -246,6 +265,7 @@ class OutputSet:
 
             self._hook = hook
             before_replace_hooks.append(self._hook)
+            OutputSet._open.add(self)
 
     def _pending(self, path, tmp) -> None:
         path = Path(path)
@@ -298,6 +318,7 @@ class OutputSet:
         if self._hook is not None and self._hook in before_replace_hooks:
             before_replace_hooks.remove(self._hook)
         self._hook = None
+        OutputSet._open.discard(self)
         while self._locks:
             self._locks.pop().release()
 
@@ -373,3 +394,6 @@ def _recover(folder: Path) -> None:
         extra["commit"] = None
         _save(folder, *_load(folder), extra)
     _remove_quietly(staging, folder=True)
+
+
+OutputSet._open = weakref.WeakSet()

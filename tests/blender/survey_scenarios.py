@@ -124,7 +124,8 @@ def scenario_solve_apply(tmp_path: Path):
     assert res["transform"]["scale"] == pytest.approx(S, rel=1e-5)
     cp = [r for r in res["rmse"] if r["set"] == "CP"][0]
     assert cp["count"] == 4 and cp["rmse_cm"] < 0.05  # float32 empties at a local origin: sub-mm
-    assert res["level_of_detail"]["level"] == 4 and res["level_of_detail"]["confidence"] == 0.95
+    lod = res["level_of_detail"]  # 4 check points: the figure of Level 4, no level claimed (20 are needed)
+    assert lod["level"] is None and lod["would_be_level"] == 4 and lod["confidence"] == 0.95
     budget = res["error_budget"]
     assert budget["dof"] == 3 * 7 - 7 and budget["geometry_condition"] < 10
     assert res["excluded"][0]["p_value"] < 1e-6 and "sigma0" in s.status
