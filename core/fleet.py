@@ -61,6 +61,7 @@ class FleetOptions:
     force: bool = False
     stream: bool | None = None  # read in blocks (JobSpec.stream)
     units: str | None = None  # the clouds' length unit (JobSpec.units)
+    appliances: object = None  # the appliance inventory: True or a contract CSV (JobSpec.appliances)
 
 
 @dataclass
@@ -326,11 +327,12 @@ def process_tower(source: str, outdir: str, options: FleetOptions, name: str | N
                 from .io.common import check_file
 
                 check_file(path)  # a pipe or a device is refused here, before anything opens it
-            paths = output_paths(Path(outdir) / name, name, options.formats, clean=options.clean)
+            paths = output_paths(Path(outdir) / name, name, options.formats, clean=options.clean,
+                                 appliances=options.appliances is not None)
             job = run_job(JobSpec(
                 cloud=path, classes=options.classes, clean=options.clean, outputs=paths, force=options.force,
                 protect=(path,), min_part_extent=options.min_part_extent, stream=options.stream,
-                units=options.units,
+                units=options.units, appliances=options.appliances,
                 params=PipelineParams(resolution=options.resolution, threshold=options.threshold,
                                       min_branch_length=options.min_branch_length)))
         p = job.pipeline
@@ -340,6 +342,10 @@ def process_tower(source: str, outdir: str, options: FleetOptions, name: str | N
                     "clean_members": job.clean.n_edges if job.clean is not None else None,
                     "verdict": (job.quality or {}).get("verdict"), "timings": dict(job.timings),
                     "outputs": {k: os.fspath(v) for k, v in job.written.items()}})
+        if job.appliances is not None:  # (the summary JSON; the CSV keeps its columns)
+            row["appliances"] = job.appliances.get("counts", {})
+            if job.appliances.get("contract"):
+                row["contract_issues"] = job.appliances["contract"]["issues"]
     except TowerSkelError as exc:
         row["error"] = str(exc)
     except MemoryError:

@@ -51,6 +51,8 @@ OUTPUT_SUFFIXES = {
     "clean_std": "_clean.std",
     "json": "_report.json",
     "png": "_preview.png",
+    "appliances_csv": "_appliances.csv",  # the appliance inventory (towerskel.core.inventory.stage)
+    "appliances_json": "_appliances.json",
 }
 
 #: outputs written for the clean lattice only: IFC, the OpenSees script, the STAAD file
@@ -58,9 +60,10 @@ OUTPUT_SUFFIXES = {
 BIM_FORMATS = ("ifc", "opensees", "std")
 
 
-def output_paths(outdir, stem: str, formats, raw: bool = True, clean: bool = False) -> dict[str, Path]:
+def output_paths(outdir, stem: str, formats, raw: bool = True, clean: bool = False,
+                 appliances: bool = False) -> dict[str, Path]:
     """The files a job writes into ``outdir`` for ``formats`` (a subset of ``dxf``, ``txt``, ``json``, and for
-    the clean lattice ``ifc``, ``opensees``, ``std``)."""
+    the clean lattice ``ifc``, ``opensees``, ``std``); ``appliances``: also the inventory's CSV and JSON."""
     outdir = Path(outdir)
     kinds = []
     for fmt in ("dxf", "txt"):
@@ -73,6 +76,8 @@ def output_paths(outdir, stem: str, formats, raw: bool = True, clean: bool = Fal
         kinds.append("json")
     if "png" in formats:  # the preview picture
         kinds.append("png")
+    if appliances:
+        kinds += ["appliances_csv", "appliances_json"]
     return {k: outdir / f"{stem}{OUTPUT_SUFFIXES[k]}" for k in kinds}
 
 
@@ -105,7 +110,11 @@ class JobSpec:
         :func:`towerskel.core.crs.check_crs`) for the IFC's georeference; None: the cloud file's, else the
         raw lattice's header;
     measured_only: the clean outputs (DXF, text, IFC, FE models, preview) hold the measured members only
-        (:func:`towerskel.core.evidence.measured_only`); the report still counts the inferred ones.
+        (:func:`towerskel.core.evidence.measured_only`); the report still counts the inferred ones;
+    appliances: take the appliance inventory of the clean lattice in its cloud (``towerskel.core.inventory``):
+        True, or a contract CSV to check it against; its files are the outputs ``appliances_csv`` and
+        ``appliances_json``, and it goes into the clean DXF (a layer per type) and IFC
+        (``IfcCommunicationsAppliance``).
     """
 
     cloud: Any = None
@@ -125,6 +134,7 @@ class JobSpec:
     units: str | None = None
     crs: str | None = None
     measured_only: bool = False
+    appliances: Any = None
 
 
 @dataclass
@@ -139,6 +149,7 @@ class JobResult:
     timings: dict = field(default_factory=dict)
     quality: dict | None = None  # towerskel.core.quality.assess: figures and a verdict
     bim: dict | None = None  # the IFC / FE outputs: member sizes, model, mechanisms (export.bim)
+    appliances: dict | None = None  # the appliance inventory (towerskel.core.inventory.report.appliance_section)
 
     @property
     def params(self) -> PipelineParams | None:
@@ -230,6 +241,11 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
     spec.crs = check_crs(spec.crs, "crs")
     outputs = OutputSet(spec.outputs.values(), force=spec.force, protect=spec.protect, whole=True)
     outputs.check()  # before any work: a refused run costs nothing
+    from .inventory import stage as inventory_stage
+
+    inventory = inventory_stage.options(spec.appliances)  # a bad contract is refused here, before any work
+    if inventory is not None and not spec.clean:
+        raise ParameterError("the appliance inventory is taken on the clean lattice: set clean")
     modules = []  # imported beside the first stages (towerskel.core.preload): what the job will need
     if spec.clean or (spec.raw is None and (params.resolution is None or params.threshold is None)):
         modules.append("scipy.spatial")  # the automatic parameters' and the clean stage's KD-trees
@@ -293,6 +309,8 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
 
     if result.clean is not None and result.cloud is not None:  # every member's evidence in the points
         stages.run("evidence", _attach_evidence, result)
+    if inventory is not None:
+        result.appliances = stages.run("appliances", inventory_stage.run, result, inventory)
     result.timings = stages.timings
     if not spec.outputs:
         result.report = build_report(spec, result)
@@ -301,6 +319,11 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
     try:
         with stages.stage("write"):
             result.written = _write_lattices(spec, result)
+            if result.appliances is not None:
+                result.written.update(inventory_stage.write(result.appliances, spec.outputs, result.written,
+                                                            os.fspath(spec.cloud) if isinstance(spec.cloud, (str,
+                                                                                                         os.PathLike))
+                                                            else ""))
         result.report = build_report(spec, result)
         if "json" in spec.outputs:
             from .report import write_json_report
@@ -466,6 +489,8 @@ def build_report(spec: JobSpec, result: JobResult) -> dict:
         report["evidence"] = dict(result.clean.meta["evidence"], measured_only_outputs=bool(spec.measured_only))
     if result.bim is not None:
         report["bim"] = result.bim
+    if result.appliances is not None:
+        report["appliances"] = result.appliances
     if result.auto is not None:
         report["parameters_reason"] = result.auto.reason
         report["auto_measurements"] = result.auto.measurements

@@ -173,6 +173,22 @@ def add_pipeline_arguments(parser, resolution_default="auto", threshold_default=
                    help="prune branches ending in an end node that are at most N voxels long (default 0: keep all)")
 
 
+def add_appliance_arguments(parser) -> None:
+    g = parser.add_argument_group("appliance inventory (with --clean; see docs/inspection.md)")
+    g.add_argument("--appliances", action="store_true",
+                   help="also find the panels, radio units, dishes and omni antennas: <name>_appliances.csv and "
+                        ".json, a layer per type in the clean DXF, IfcCommunicationsAppliance in the IFC")
+    g.add_argument("--contract", metavar="CSV",
+                   help="check the appliances against what each operator may have (implies --appliances)")
+
+
+def appliance_option(args):
+    """The job's ``appliances`` setting from --appliances / --contract (None: not asked for)."""
+    if getattr(args, "contract", None):
+        return args.contract
+    return True if getattr(args, "appliances", False) else None
+
+
 def add_measured_only_argument(parser) -> None:
     parser.add_argument("--measured-only", action="store_true",
                         help="write only the measured members to the clean outputs (DXF, text, IFC, FE models, "

@@ -44,6 +44,7 @@ def add_arguments(parser) -> None:
     arguments.add_units_argument(parser)
     arguments.add_pipeline_arguments(parser)
     parser.add_argument("--no-clean", dest="clean", action="store_false", help="skip the clean lattice")
+    arguments.add_appliance_arguments(parser)
     g = parser.add_argument_group("Dask")
     g.add_argument("--workers", metavar="N", type=int, default=2, help="local worker processes (default 2; at most 4 per CPU)")
     g.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler instead of a local cluster: [tcp|tls|ws|wss|ucx]://host:port (a tcp "
@@ -73,7 +74,14 @@ def run(args) -> int:
     options = FleetOptions(resolution=params.resolution, threshold=params.threshold,
                            min_branch_length=params.min_branch_length, clean=args.clean,
                            min_part_extent=arguments.min_part(args), classes=args.classes, force=args.force,
-                           stream=args.stream, units=args.units)
+                           stream=args.stream, units=args.units, appliances=arguments.appliance_option(args))
+    if options.appliances is not None:
+        if not args.clean:
+            raise ParameterError("--appliances and --contract are taken on the clean lattice: leave out --no-clean")
+        if args.contract:
+            from ..inventory import read_contract
+
+            read_contract(args.contract)  # a bad contract is refused before the fleet starts
     bar = _progress_bar(len(sources), args.quiet)
 
     def on_result(row, done, total):

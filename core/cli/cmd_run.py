@@ -57,6 +57,7 @@ def add_arguments(parser) -> None:
                         help="also build the clean lattice (straight, classified members between joints)")
     arguments.add_format_arguments(parser)
     arguments.add_measured_only_argument(parser)
+    arguments.add_appliance_arguments(parser)
     arguments.add_bim_arguments(parser)
     arguments.add_output_arguments(parser, "./<cloud name>_towerskel")
     arguments.add_plots_argument(parser, "the preview image <name>_preview.png", needs="")
@@ -84,10 +85,15 @@ def run(args) -> int:
     arguments.check_cloud_path(args.cloud)
     outdir = Path(args.outdir) if args.outdir else arguments.default_outdir(args.cloud)
     formats = list(args.formats) + (["png"] if arguments.plots_wanted(args, matplotlib=False) else [])
-    paths = output_paths(outdir, arguments.cloud_stem(args.cloud), formats, clean=args.clean)
+    appliances = arguments.appliance_option(args)
+    if appliances is not None and not args.clean:
+        raise ParameterError("--appliances and --contract are taken on the clean lattice: add --clean")
+    paths = output_paths(outdir, arguments.cloud_stem(args.cloud), formats, clean=args.clean,
+                         appliances=appliances is not None)
     spec = JobSpec(cloud=args.cloud, classes=args.classes, params=params, clean=args.clean, outputs=paths,
                    force=args.force, protect=(args.cloud,), min_part_extent=min_part, bim=bim_options,
-                   stream=args.stream, units=args.units, crs=crs, measured_only=args.measured_only)
+                   stream=args.stream, units=args.units, crs=crs, measured_only=args.measured_only,
+                   appliances=appliances)
     with arguments.make_progress(args) as progress:
         job = run_job(spec, progress)
     summary.warn_cloud(job.cloud)

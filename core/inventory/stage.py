@@ -63,9 +63,19 @@ def write(section: dict, outputs: dict, written: dict, source: str = "") -> dict
         if "clean_dxf" in written:
             from ..export.dxf_appliances import add_to_lattice_dxf
 
-            add_to_lattice_dxf(written["clean_dxf"], recs)
+            add_to_lattice_dxf(_finished(written["clean_dxf"]), recs)
         if "clean_ifc" in written:
             from ..export.ifc_appliances import add_to_ifc_file
 
-            add_to_ifc_file(written["clean_ifc"], recs)
+            add_to_ifc_file(_finished(written["clean_ifc"]), recs)
     return out
+
+
+def _finished(path) -> Path:
+    """Where the job's finished file is now: kept aside with its set until the set moves in whole
+    (:class:`~..export.outputs.OutputSet`), else in place."""
+    from ..export.outputs import STAGING
+
+    path = Path(path)
+    staged = path.parent / STAGING / path.name
+    return staged if staged.is_file() else path
