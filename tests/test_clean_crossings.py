@@ -192,6 +192,8 @@ def test_crossing_members_meet_within_their_widths():
     i, j, x = pair_candidates(_members([A, B], [0.065, 0.065]), keep, p)  # 15 cm angles: they touch
     assert list(zip(i, j)) == [(0, 1)] and np.allclose(x, 0, atol=1e-9)  # the midpoint
     assert len(pair_candidates(_members([A, B], [0.02, 0.02]), keep, p)[0]) == 0  # 5 cm ones do not
+    # nor does a member with a wide spread (a blob's) with a narrow one: the narrower width counts
+    assert len(pair_candidates(_members([A, B], [0.12, 0.02]), keep, p)[0]) == 0
     # one ending 0.3 m short of the crossing still reaches it; 1.5 m short is too far (beyond max_gap)
     for tmin, found in ((0.3, 1), (1.5, 0)):
         B2 = ((0, -0.045, 0), up_b, tmin, 2.5, 3000)

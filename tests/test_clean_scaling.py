@@ -54,7 +54,7 @@ def ref_pair_candidates(members, keep, params):
     on2 = (t2 >= lo[ju] - G) & (t2 <= hi[ju] + G)
     sel = (gap <= line_tol(params)) & on1 & on2
     if members.across_var is not None and params.resolution <= 0.15:  # members crossing: within their widths
-        w = np.sqrt(members.across_var[idx[iu]]) + np.sqrt(members.across_var[idx[ju]])
+        w = 2.0 * np.sqrt(np.minimum(members.across_var[idx[iu]], members.across_var[idx[ju]]))
         tol = np.clip(w, line_tol(params), 2.0 * line_tol(params))
         sel |= (den > np.sin(np.radians(2.0 * params.merge_angle)) ** 2) & on1 & on2 & (gap <= tol)
     return idx[iu[sel]], idx[ju[sel]], 0.5 * (p1[sel] + p2[sel])

@@ -46,13 +46,15 @@ def crossing_tol(members: Members, i: np.ndarray, j: np.ndarray, params) -> np.n
     each one's width plus the packing between their flanges), more than the line tolerance
     (2 voxels) where the angles are wide for the voxel.  Their lines may pass within half the
     sum of their widths, a width being twice the RMS distance of a member's points from its
-    line (0.91 x the width of an angle, 1 x a tube's); never less than the line tolerance nor
-    more than :data:`CROSSING_TOL_CAP` times it.
+    line (0.91 x the width of an angle, 1 x a tube's), the narrower one's taken for both (a
+    member fitted on a blob, or on the wide box of points a leg stretch is filled in from,
+    has a wide spread, not a wide section); never less than the line tolerance nor more
+    than :data:`CROSSING_TOL_CAP` times it.
     """
     base = line_tol(params)
     if members.across_var is None:
         return np.full(len(i), base)
-    w = np.sqrt(np.nan_to_num(members.across_var[i])) + np.sqrt(np.nan_to_num(members.across_var[j]))
+    w = 2.0 * np.sqrt(np.nan_to_num(np.minimum(members.across_var[i], members.across_var[j])))
     return np.clip(w, base, CROSSING_TOL_CAP * base)
 
 
