@@ -48,6 +48,8 @@ CONSISTENT_COUNT = 3
 CONSISTENT_ANGLE = 20.0
 #: the first local lines, which measure the scatter, take this tolerance (m)
 FIRST_TOL = 0.08
+#: points within this many tolerances of a member found seed no other line (they may still be on one)
+SEED_BAND = 1.5
 #: a line grown from a seed point gathers its points within this many tolerances first (the seed's own
 #: scatter offsets it), then within the tolerance of the line refitted through them
 FIRST_BAND = 1.5
@@ -220,10 +222,11 @@ def grow_line(xyz, tree, c, d, tol, gap, iterations: int = 3):
             i1 = after[0] if len(after) else len(t) - 1
             run, r0, r1 = idx[i0:i1 + 1], t[i0], t[i1]
             grew = False
+            step = max(2.0 * gap, 0.5 * (hi - lo))  # geometric: a long member is followed in few queries
             if i1 == len(t) - 1 and r1 > hi - gap:
-                hi, grew = r1 + 2.0 * gap, True
+                hi, grew = r1 + step, True
             if i0 == 0 and r0 < lo + gap:
-                lo, grew = r0 - 2.0 * gap, True
+                lo, grew = r0 - step, True
             if not grew:
                 break
         if len(run) < 3:
@@ -313,6 +316,8 @@ def trace_members(xyz: np.ndarray, spacing: float, params: TraceParams | None = 
                 continue  # points of other members lined up by chance: their own lines run elsewhere
             owner[run[fresh]] = len(rows)
             seeded[run] = True
+            near, _ = _run_near(xyz, tree, c, d, t0, t1, SEED_BAND * p.tol)
+            seeded[near] = True  # a seed beside a member found would follow it again
             rel = xyz[run] - c
             t = rel @ d
             across = (rel * rel).sum(axis=1) - t * t
