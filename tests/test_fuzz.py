@@ -7,7 +7,7 @@ The mutations run in this process (``towerskel.core.cli.main``), so an exception
 failure with its traceback.  Cases are drawn with a fixed seed; the count is printed by
 ``test_fuzz_case_count`` (run with ``-s``) and checked to stay above a floor.
 
-The hostile inputs of issue 25 (``HOSTILE``: the kinds a user met -- a LAZ chunk table of 0xFF, 4 G
+The hostile inputs users met (``HOSTILE``: the kinds a user met -- a LAZ chunk table of 0xFF, 4 G
 VLRs, identical points, a FIFO, a BOM, ...) run through the installed command line as subprocesses
 (``run``, ``stats``, ``convert``, ``clean --raw``): a process abort (lazrs), a Rust panic's message on
 stderr or a hang (a generous per-command timeout) fails them too.
@@ -256,7 +256,7 @@ def test_a_cloud_with_a_point_at_1e300_is_read_with_that_point_dropped(tmp_path,
 
 
 # ------------------------------------------------------------------------------------------------
-# The hostile inputs of issue 25, through the installed command line (one subprocess per command)
+# The hostile inputs users met, through the installed command line (one subprocess per command)
 
 TIMEOUT_S = 60  # per command: a hang hits it, a slow machine does not (these take about a second)
 _LOCAL = np.c_[np.linspace(0, 3, 800), 0.3 * np.sin(np.linspace(0, 3, 800)), np.linspace(0, 9, 800)] \

@@ -1,4 +1,4 @@
-"""Hostile inputs to the readers (issue 25): each is read correctly or refused in one line naming the file
+"""Hostile inputs to the readers: each is read correctly or refused in one line naming the file
 and what is wrong -- and a cloud read in blocks says what the whole-file reader says.
 
 Files that once made lazrs abort the process (a chunk table of 0xFF) are read in a subprocess here, so

@@ -1,4 +1,4 @@
-"""A modeller's first look (issue 25): the add-on's defaults in real headless Blender, one process each.
+"""A modeller's first look: the add-on's defaults in real headless Blender, one process each.
 
     TOWERSKEL_SCENARIO_RESULT=out.json python tests/blender/firstlook_scenarios.py NAME WORKDIR
 
