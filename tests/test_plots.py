@@ -241,3 +241,17 @@ def test_an_error_drawing_the_preview_surfaces_from_the_job_and_nothing_is_moved
     job = run_job(JobSpec(cloud=cloud, params=PipelineParams(resolution=0.1, threshold=2), outputs=outs))
     assert job.written["png"] == outs["png"] and outs["png"].is_file() and outs["dxf"].is_file()
     assert job.report["outputs"]["png"] == str(outs["png"])
+
+
+def test_preview_with_pillows_bitmap_font(tmp_path, monkeypatch):
+    """Without FreeType Pillow has only its bitmap font (no anchors, one size): the preview is still drawn."""
+    from PIL import ImageFont
+
+    from towerskel.core.plots import raster
+
+    bitmap = ImageFont.load_default_imagefont()  # what ImageFont.load_default gives without FreeType
+    monkeypatch.setattr(raster, "font", lambda points: bitmap)
+    lat = _tower()
+    img = _image(write_preview(tmp_path / "b.png", lat, _cloud(lat), title="tower.ply"))
+    _not_blank(img)
+    assert _pixels_of(img, CLASS_COLOURS["leg"]) > 200

@@ -80,6 +80,16 @@ def font(points: float):
         return ImageFont.load_default()
 
 
+def _drawable(text: str, f) -> str:
+    """``text`` as the font can draw it: Pillow's bitmap font (no FreeType) knows Latin-1 only, so the minus
+    sign becomes a hyphen and anything else outside Latin-1 a question mark."""
+    from PIL import ImageFont
+
+    if isinstance(f, ImageFont.FreeTypeFont):
+        return text
+    return text.replace("\u2212", "-").encode("latin-1", "replace").decode("latin-1")
+
+
 def minus(text: str) -> str:
     """A leading hyphen as the minus sign (U+2212) where the font has it, as matplotlib writes numbers."""
     return text.replace("-", "\u2212") if _font_file() else text
@@ -131,20 +141,28 @@ class Raster:
         if not text:
             return
         f = font(points)
+        text = _drawable(text, f)
         if not vertical:
-            self.draw.text(xy, text, fill=rgb(colour), font=f, anchor=anchor)
+            try:
+                self.draw.text(xy, text, fill=rgb(colour), font=f, anchor=anchor)
+            except ValueError:  # a bitmap font (Pillow without FreeType) takes no anchor: its box placed by hand
+                left, top, right, bottom = self.draw.textbbox((0, 0), text, font=f)
+                x = xy[0] - {"l": 0.0, "m": (right - left) / 2, "r": float(right - left)}[anchor[0]]
+                y = xy[1] - {"a": 0.0, "t": 0.0, "m": (bottom - top) / 2}.get(anchor[1], float(bottom - top))
+                self.draw.text((x, y), text, fill=rgb(colour), font=f)
             return
         from PIL import Image, ImageDraw
 
-        left, top, right, bottom = f.getbbox(text, anchor="lt")
+        left, top, right, bottom = ImageDraw.Draw(Image.new("L", (1, 1))).textbbox((0, 0), text, font=f)
         mask = Image.new("L", (max(1, right - left + 2), max(1, bottom - top + 2)), 0)
-        ImageDraw.Draw(mask).text((1 - left, 1 - top), text, fill=255, font=f, anchor="lt")
+        ImageDraw.Draw(mask).text((1 - left, 1 - top), text, fill=255, font=f)
         mask = mask.transpose(Image.Transpose.ROTATE_90)
         x, y = int(round(xy[0] - mask.width / 2)), int(round(xy[1] - mask.height / 2))
         self.image.paste(Image.new("RGB", mask.size, rgb(colour)), (x, y), mask)
 
     def text_width(self, text: str, points: float) -> float:
-        return float(font(points).getlength(text))
+        f = font(points)
+        return float(f.getlength(_drawable(text, f)))
 
     def save_png(self, path) -> Path:
         """Write the picture to ``path`` as PNG, all at once or not at all. Returns the path."""
