@@ -122,8 +122,9 @@ def measure_tolerance(cloud) -> tuple[float, str, dict]:
     them; the width counts when the cloud is dense by the same rule.  (tolerance, how, measurements)."""
     from .autoparams import SPARSE_SPACING, SPARSE_SPACING_M, measure_members, measure_spacing
 
-    spacing = measure_spacing(cloud)
-    th = measure_members(cloud)
+    trees = {}  # the subset's KD-tree built once for both (as the automatic choice does)
+    spacing = measure_spacing(cloud, trees=trees)
+    th = measure_members(cloud, trees=trees)
     T, noise = th["thickness"], th["noise"]
     reliable = th["line_like"] >= 10 and np.isfinite(T)
     dense = spacing <= SPARSE_SPACING_M and not (reliable and spacing > SPARSE_SPACING * T)
