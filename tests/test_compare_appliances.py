@@ -15,7 +15,7 @@ from towerskel.core.synthetic import build_tower, get_preset, sample_cloud
 from towerskel.core.synthetic.appliances import appliance_records
 from towerskel.core.synthetic.deform import plant_changes
 
-N = 6_200_000  # the whole tower's points (as the benchmark's); only those about the appliances are kept
+N = 6_200_000  # the whole tower's points (the benchmark's size); only those about the appliances are kept
 
 
 @pytest.fixture(scope="module")

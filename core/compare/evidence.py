@@ -20,8 +20,10 @@ change, whatever each survey's lattice made of the member.
    count.  Per slice: its points, and the *median* of each across
    component (from a histogram of 1 mm bins, interpolated): one streaming
    pass over the points, in blocks, with ``np.bincount`` sums only.
-3. **Coverage**: the share of the middle slices holding a point.  A member
-   that is gone leaves its middle empty; an occlusion gap empties a few.
+3. **Coverage**: the share of the middle slices holding
+   :data:`MIN_SLICE_POINTS` points or more (a stray match or an outlier alone
+   does not make a member).  A member that is gone leaves its middle empty;
+   an occlusion gap empties a few.
 4. **Centreline**: in the chord's frame (``t`` along it, 0 at A and 1 at B;
    ``d`` the two components across it) the slice medians are fitted by
    weighted least squares (weight: the slice's points) with
@@ -59,7 +61,7 @@ MIN_SLICES = 10
 MAX_SLICES = 60
 #: a slice holding over this many times the member's median slice count is a blob, left out of the fit
 DENSE_SLICE = 1.35
-#: a slice median is fitted when it has this many points
+#: a slice counts for the coverage, and its median is fitted, when it has this many points
 MIN_SLICE_POINTS = 3
 #: the fit is repeated IRLS_PASSES times with Tukey's biweight (constant BIWEIGHT_C robust standard
 #: deviations) on the slice medians' residuals
@@ -377,7 +379,7 @@ def measure(grid: ChordGrid, xyz: np.ndarray, transform=None, voxels=None) -> Ev
         sq += np.bincount(key, weights=(d * d).sum(axis=1), minlength=S)
     own, mid, tc = grid.own, grid.mid, grid.tc
     n_mid = np.bincount(own, weights=mid, minlength=K)
-    coverage = np.bincount(own, weights=mid & (cnt > 0), minlength=K) / np.maximum(n_mid, 1)
+    coverage = np.bincount(own, weights=mid & (cnt >= MIN_SLICE_POINTS), minlength=K) / np.maximum(n_mid, 1)
     # the median count of each member's middle slices
     med_cnt = _group_median(own[mid], cnt[mid], K)
     med_cnt = np.where(np.isfinite(med_cnt), med_cnt, 0.0)
