@@ -60,16 +60,17 @@ def candidates(xyz: np.ndarray, body, base_z: float, reach_m: float = 3.0, max_p
 
 def cube_size(pts: np.ndarray) -> float:
     """The cube side for ``pts``: :data:`VOXEL_M`, larger in a sparse cloud so that a surface's cube holds
-    about :data:`CUBE_POINTS` points (at most :data:`MAX_VOXEL_M`)."""
+    about :data:`CUBE_POINTS` points (at most :data:`MAX_VOXEL_M`).  A surface's cube count is the upper
+    quartile of the cubes' counts (stray points and blobs fill many cubes with one point each)."""
     v = voxelize(pts, VOXEL_M)
     if not len(v):
         return VOXEL_M
-    m = float(np.median(v.count))
+    m = float(np.percentile(v.count, 75))
     return float(np.clip(VOXEL_M * np.sqrt(CUBE_POINTS / max(m, 0.5)), VOXEL_M, MAX_VOXEL_M))
 
 
 #: a surface's cube should hold this many points; cubes grow to at most MAX_VOXEL_M for it
-CUBE_POINTS = 3.0
+CUBE_POINTS = 6.0
 MAX_VOXEL_M = 0.08
 
 
