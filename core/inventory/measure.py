@@ -102,8 +102,10 @@ def measure_box(pts: np.ndarray, box: Box, noise: float, outward: np.ndarray | N
         if lo is not None and hi is not None and hi - lo > 0.02 and abs(lo - a) <= end_tol and abs(hi - b) <= end_tol:
             size[k], mid[k] = hi - lo, 0.5 * (lo + hi)
             faces += 1
-        else:  # the robust extent, less the noise's widening of each end
-            size[k] = max(b - a - 2 * 2.0 * noise, 0.02)
+        else:  # the ends of an even spread from its 2nd and 98th percentiles (the faces along it do spread
+            # evenly over its length; the noise blurs both percentiles alike)
+            a, b = np.percentile(q[:, k], 2), np.percentile(q[:, k], 98)
+            size[k] = max((b - a) / 0.96, 0.02)
             mid[k] = 0.5 * (a + b)
     return Measured(centre + mid @ axes, axes, size, faces, residual, len(pts))
 
