@@ -65,6 +65,38 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the command line ``argv`` (None: ``sys.argv[1:]``); returns the exit status.
+
+    Called without ``argv`` -- the ``towerskel`` command, ``python -m towerskel`` -- a command whose module
+    says ``FAST_EXIT = True`` (``run``) ends the process as soon as it has finished and its output is
+    flushed (:func:`_end_now`): tearing down the interpreter with numpy, scipy and Pillow loaded costs about
+    0.1 s of CPU, a twentieth of a default run.  Called with a list (tests, scripts), it returns."""
+    code, args = _main(argv)
+    if argv is None and getattr(sys.modules.get(getattr(getattr(args, "_run", None), "__module__", "")),
+                                "FAST_EXIT", False):
+        _end_now(code)
+    return code
+
+
+def _end_now(code: int) -> None:
+    """Flush stdout and stderr and end the process with ``code`` without the interpreter's teardown -- unless
+    something needs its exit handlers (a tracer or profiler, coverage, ``TOWERSKEL_NO_FAST_EXIT`` set).
+    Every output file is closed by then (written whole through ``atomic_output``), every thread the job
+    started joined but the preload's (it only imports), and the folder locks go with the process."""
+    import os
+
+    if os.environ.get("TOWERSKEL_NO_FAST_EXIT") or sys.gettrace() is not None or sys.getprofile() is not None \
+            or "coverage" in sys.modules:
+        return
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass  # a closed pipe (| head): nothing more to say
+    os._exit(code)
+
+
+def _main(argv: list[str] | None) -> tuple[int, argparse.Namespace | None]:
     words = sys.argv[1:] if argv is None else list(argv)
     first = next((w for w in words if not w.startswith("-")), None)
     parser = build_parser(only=first if first and "-h" not in words[: words.index(first)] else None)
@@ -73,7 +105,11 @@ def main(argv: list[str] | None = None) -> int:
         getattr(args, "_parser", parser).error(f"unrecognized arguments: {' '.join(extra)}")
     if not getattr(args, "_run", None):
         parser.print_help()
-        return 2
+        return 2, args
+    return _run_command(args), args
+
+
+def _run_command(args) -> int:
     previous = _catch_sigterm()
     try:
         return int(args._run(args) or 0)

@@ -10,6 +10,7 @@ from . import arguments, summary
 NAME = "run"
 HELP = "cloud -> voxels -> filter -> skeleton -> graph -> DXF, text lattice and JSON report"
 ORDER = 10
+FAST_EXIT = True  # from the command line the process ends without the interpreter's teardown (cli.main)
 DESCRIPTION = f"""\
 Run the whole method on one point cloud:
   1. voxelize (voxel side R, grid origin at the cloud's minimum corner),
