@@ -18,7 +18,8 @@ remaining truth nodes where three or more structural members meet.  For each, th
 distance to the nearest node of the clean lattice ("X 5cm" and "oth 5cm" are the shares within
 5 cm); recall, precision, joints found, joint RMSE, pieces per member and class accuracy are
 ``towerskel score`` at 5 cm; "clean s" is the cleaning's seconds, "peak MB" the peak of the
-memory it allocates (tracemalloc, a second run of it).
+memory it allocates (tracemalloc, a second run of it; the JSON also holds the process's peak
+RSS, the cloud read included).
 
 Each case is generated once (``towerskel generate``) and its raw skeleton graph made once
 (``towerskel run``, parameters chosen from the cloud) into ``--cache``; only the cleaning runs
@@ -118,6 +119,7 @@ def summary(d: np.ndarray) -> dict:
 
 def one(case: str, points: int, cache: Path) -> dict:
     """Clean one case with the code on the path and score it."""
+    import resource
     import time
     import tracemalloc
 
@@ -145,7 +147,8 @@ def one(case: str, points: int, cache: Path) -> dict:
             "code": str(Path(towerskel.__file__).parent), "crossing": summary(dc), "other": summary(do),
             "recall": s["recall"], "precision": s["precision"], "joints_found": s["joints_found"],
             "joint_rmse": s["joint_rmse"], "pieces": s["pieces_per_member"], "class_accuracy": s["class_accuracy"],
-            "clean_s": round(seconds, 3), "peak_mb": round(peak / 1e6, 1)}
+            "clean_s": round(seconds, 3), "peak_mb": round(peak / 1e6, 1),
+            "rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)}
 
 
 def in_fresh_process(code: str, case: str, points: int, cache: Path) -> dict:
@@ -196,6 +199,32 @@ def render(groups: list[tuple[str, list[tuple[str, dict]]]]) -> str:
     return "\n".join(out)
 
 
+def _pair(a, b, fmt) -> str:
+    fa, fb = fmt(a), fmt(b)
+    return fa if fa == fb else f"{fa} → {fb}"
+
+
+def compact(groups: list[tuple[str, list[tuple[str, dict]]]]) -> str:
+    """One row per case, each figure "before → after" (the first two versions) where they differ."""
+    head = ["case", "r/t", "crossings ≤ 5 cm", "joints %", "rmse cm", "recall %", "precision %", "pieces",
+            "class %", "peak MB"]
+    out = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
+    for case, rows in groups:
+        if len(rows) < 2:
+            continue
+        (_, a), (_, b) = rows[0], rows[1]
+        found = lambda r: "-" if not r["crossing"]["n"] else \
+            f"{round(r['crossing']['found'] * r['crossing']['n'])}/{r['crossing']['n']}"  # noqa: E731
+        rmse = lambda r: "-" if r["joint_rmse"] is None else f"{100 * r['joint_rmse']:.2f}"  # noqa: E731
+        out.append("| " + " | ".join([
+            case, f"{a.get('r')}/{a.get('t')}", _pair(a, b, found), _pair(a["joints_found"], b["joints_found"], pct),
+            _pair(a, b, rmse), _pair(a["recall"], b["recall"], pct), _pair(a["precision"], b["precision"], pct),
+            _pair(a["pieces"], b["pieces"], lambda v: f"{v:.2f}"),
+            _pair(a.get("class_accuracy"), b.get("class_accuracy"), pct),
+            _pair(a.get("peak_mb"), b.get("peak_mb"), lambda v: f"{v:.0f}")]) + " |")
+    return "\n".join(out)
+
+
 def totals(rows: list[dict]) -> str:
     nc = sum(r["crossing"]["n"] for r in rows)
     no = sum(r["other"]["n"] for r in rows)
@@ -207,7 +236,8 @@ def totals(rows: list[dict]) -> str:
             f"(mean {100 * np.mean(j):.1f}); recall min {100 * min(r['recall'] for r in rows):.1f} %, precision "
             f"min {100 * min(r['precision'] for r in rows):.1f} %, pieces max {max(r['pieces'] for r in rows):.2f}, "
             f"clean {sum(r.get('clean_s', 0) for r in rows):.1f} s, peak max "
-            f"{max(r.get('peak_mb', 0) for r in rows):.0f} MB")
+            f"{max(r.get('peak_mb', 0) for r in rows):.0f} MB (process peak RSS max "
+            f"{max(r.get('rss_mb', 0) for r in rows):.0f} MB)")
 
 
 def main(argv=None) -> int:
@@ -219,6 +249,10 @@ def main(argv=None) -> int:
                     help="versions of the code to compare, each a folder holding a towerskel package ('.': this one)")
     ap.add_argument("--save", metavar="JSON", help="write the figures to this file")
     ap.add_argument("--compare", metavar="JSON", help="print an earlier run's figures (--save) beside these")
+    ap.add_argument("--compact", action="store_true",
+                    help="also print one row per case, each figure 'before -> after' (the first two versions)")
+    ap.add_argument("--from-json", metavar="JSON", nargs="+",
+                    help="print the tables of earlier runs (--save) instead of running anything")
     ap.add_argument("--child", metavar="CASE", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     cache = Path(args.cache)
@@ -226,6 +260,15 @@ def main(argv=None) -> int:
     points = int(args.points)
     if args.child:
         print(json.dumps(one(args.child, points, cache)))
+        return 0
+    if args.from_json:
+        flat = [r for f in args.from_json for r in json.loads(Path(f).read_text())]
+        order = list(dict.fromkeys(r["case"] for r in flat))
+        groups = [(c, [(r.get("version", ""), r) for r in flat if r["case"] == c]) for c in order]
+        print(render(groups))
+        print(compact(groups))
+        for name in dict.fromkeys(r.get("version", "") for r in flat):
+            print(f"{name or 'all'}: {totals([r for r in flat if r.get('version', '') == name])}")
         return 0
     versions = [tuple(v.split("=", 1)) if "=" in v else (v, v) for v in (args.code or [])]
     before = {r["case"]: r for r in json.loads(Path(args.compare).read_text())} if args.compare else {}
@@ -243,6 +286,8 @@ def main(argv=None) -> int:
             print(f"# {case} {name}: {' '.join(cells(r))}", file=sys.stderr, flush=True)
         groups.append((case, rows))
     print(render(groups))
+    if args.compact:
+        print(compact(groups))
     names = sorted({name for _, rows in groups for name, _ in rows}, key=lambda n: [v[0] for v in versions].index(n)
                    if n in [v[0] for v in versions] else -1)
     for name in names:

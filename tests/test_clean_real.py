@@ -52,9 +52,12 @@ def test_ahn_pylon_clean_lattice_is_one_frame_with_legs(shared_data):
         top = max(top, hi)
     assert covered >= 0.6 * height  # leg tracks along most of the height
     assert "other" in lat.edge_class  # the cross-arms
-    # every leg edge is near-vertical, every member sits inside the cloud's box
+    # every leg edge runs within leg_angle of the tower's axis (the classifier's rule), the axis near-vertical
+    # (the shadowed side's few points tilt it by a few degrees), every member sits inside the cloud's box
+    axis = np.asarray(info["axis"])
+    assert abs(axis[2]) > np.cos(np.radians(10))
     d = lat.nodes[lat.edges[legs, 1]] - lat.nodes[lat.edges[legs, 0]]
-    assert np.all(np.abs(d[:, 2]) / np.linalg.norm(d, axis=1) > np.cos(np.radians(16)))
+    assert np.all(np.abs(d @ axis) / np.linalg.norm(d, axis=1) > np.cos(np.radians(CleanParams().leg_angle)))
     lo, hi = cloud.xyz.min(0) - 0.5, cloud.xyz.max(0) + 0.5
     assert np.all(lat.nodes >= lo) and np.all(lat.nodes <= hi)
     # the sparse lengths were used (the dense multiples would drop every member at this resolution)

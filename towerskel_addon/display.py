@@ -74,7 +74,6 @@ def evidence_material(code: int) -> bpy.types.Material:
     return _material(f"TowerSkel {EVIDENCE_NAMES[code - 1]}", EVIDENCE_COLORS[code - 1])
 
 
-
 def _material(name: str, color, use_attribute: str | None = None) -> bpy.types.Material:
     mat = bpy.data.materials.get(name)
     if mat is None:

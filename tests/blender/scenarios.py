@@ -576,7 +576,6 @@ def scenario_merge_edit_clean(workdir: Path):
     me.attributes["beam_id"].data.foreach_get("value", beam_id)
     inferred |= beam_id == 0
     dxf = workdir / "merged.dxf"
-
     assert bpy.ops.towerskel.export_dxf(filepath=str(dxf), also_text=False) == {"FINISHED"}
     doc = ezdxf.readfile(dxf)
     got = [(np.array(l.dxf.start), np.array(l.dxf.end), l.dxf.layer) for l in doc.modelspace().query("LINE")]
