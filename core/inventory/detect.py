@@ -44,6 +44,8 @@ MIN_PART_FILL = 0.55
 PANEL_MIN_LENGTH_M = 0.85
 PANEL_MIN_ASPECT = 2.4
 RRU_MIN_LENGTH_M = 0.25
+#: a panel's length lies within this of the vertical (mechanical down-tilts are a few degrees)
+PANEL_MAX_TILT_DEG = 25.0
 BOX_MIN_WIDTH_M = 0.2  # panels and radio units are 0.26 m wide and more; pipes, rails and arms narrower
 #: dishes: diameters (m) and flatness
 DISH_SIZE_M = (0.25, 2.5)
@@ -155,22 +157,36 @@ def _disc_core(p: np.ndarray, noise: float):
     the rim left out) and within 0.6 x that radius of their median depth; None when that is no dish."""
     from .measure import _disc_radius, _radial
 
+    from .measure import point_normals
+
     if len(p) < 100:
         return None
     c = np.median(p, axis=0)
     vals, vecs = np.linalg.eigh(np.cov((p - c).T))
-    b = vecs[:, 0]
-    if abs(b[2]) > np.sin(np.radians(DISH_MAX_ELEVATION_DEG)):
-        return None
-    z, r = _radial(p, c, b)
-    R = _disc_radius(p, c, b, r, noise)
-    if not (DISH_SIZE_M[0] / 2 <= R <= DISH_SIZE_M[1] / 2):
-        return None
-    core = (r <= 1.15 * R + 2 * noise) & (np.abs(z - np.median(z)) <= max(0.6 * R, 0.1))
-    if not (100 <= core.sum() < len(p)):
-        return None
-    dl = _dish_like(p[core])
-    return None if dl is None else (core, dl)
+    tries = [(c, vecs[:, 0])]
+    # ... or about the face the most points turn to (a radome's cover, a dish's front), centred on its points:
+    # with its mount's pipe and arm in the cluster its thinnest axis need not be the dish's
+    nrm, plan = point_normals(p)
+    w = np.maximum(plan, 0.0)
+    T = (w[:, None, None] * nrm[:, :, None] * nrm[:, None, :]).sum(axis=0)
+    n1 = np.linalg.eigh(T)[1][:, -1]
+    on = np.abs(nrm @ n1) > 0.9
+    if on.sum() >= 50:
+        tries.append((np.median(p[on], axis=0), n1))
+    for c, b in tries:
+        if abs(b[2]) > np.sin(np.radians(DISH_MAX_ELEVATION_DEG)):
+            continue
+        z, r = _radial(p, c, b)
+        R = _disc_radius(p, c, b, r, noise)
+        if not (DISH_SIZE_M[0] / 2 <= R <= DISH_SIZE_M[1] / 2):
+            continue
+        core = (r <= 1.15 * R + 2 * noise) & (np.abs(z - np.median(z[r <= R])) <= max(0.6 * R, 0.1))
+        if not (100 <= core.sum() < len(p)):
+            continue
+        dl = _dish_like(p[core])
+        if dl is not None:
+            return core, dl
+    return None
 
 
 #: a dish's points cover this share of its disc's cells
@@ -235,13 +251,22 @@ def _cluster_items(cp: np.ndarray, rho: float, noise: float, body: TowerBody,
     return out
 
 
-def _filled(raw: list, cell: float) -> list:
-    """The raw items, pieces kept only when their box's surface is covered (:data:`MIN_PART_FILL`)."""
+def _filled(raw: list, cell: float, noise: float = 0.015, body: TowerBody | None = None) -> list:
+    """The raw items, pieces kept only when their box's surface is covered (:data:`MIN_PART_FILL`): the box
+    measured from its faces (:func:`.measure.measure_box`), so that the pipe or the brackets behind a panel
+    do not make it a deep, half-empty box."""
     out = []
     for kind, p, box in raw:
         if kind == "piece":
             v = voxelize(p, cell)
-            if box_fill(v.centre, v.count, box, max(1.0, 0.3 * float(np.median(v.count))), cell) < MIN_PART_FILL:
+            w = max(1.0, 0.3 * float(np.median(v.count)))
+            fill = box_fill(v.centre, v.count, box, w, cell)
+            if fill < MIN_PART_FILL and len(p) >= 50:
+                m = measure_box(p, box, noise, None if body is None else _outward(body, box.centre))
+                mb = Box(m.centre, m.axes, m.size / 2)
+                if classify_box(m.size) == "panel" and box_fill(v.centre, v.count, mb, w, cell) >= MIN_PART_FILL:
+                    fill, box = MIN_PART_FILL, mb
+            if fill < MIN_PART_FILL:
                 continue
             kind = "box"
         out.append((kind, p, box))
@@ -368,7 +393,7 @@ def detect(xyz: np.ndarray, lattice, widths=None, noise: float | None = None, ma
         cp = pts[order[starts[k]:starts[k + 1]]]
         rho = surface_density(fine, g)
         raw += _cluster_items(cp, rho, sigma, body, 0.75 * cube)
-    raw = _filled(join_pieces(raw), max(0.04, 0.75 * cube))
+    raw = _filled(join_pieces(raw), max(0.04, 0.75 * cube), sigma, body)
     seconds["segment"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     for kind, p, box in raw:
@@ -408,6 +433,8 @@ def _measure(kind: str, p: np.ndarray, box: Box, xyz, zorder, sigma: float, body
     kind = classify_box(m.size)
     if kind is None:
         return None
+    if kind == "panel" and abs(m.axes[0][2]) < np.cos(np.radians(PANEL_MAX_TILT_DEG)):
+        return None  # a panel hangs upright (down-tilted a few degrees): a long flat box lying is an arm
     v = voxelize(full, cell)
     fill = box_fill(v.centre, v.count, Box(m.centre, m.axes, m.size / 2), max(1.0, 0.3 * float(np.median(v.count))),
                     cell)

@@ -97,9 +97,15 @@ def measure_box(pts: np.ndarray, box: Box, noise: float, outward: np.ndarray | N
         along = np.abs(nrm @ axes[k]) > ALONG_COS
         lo, hi = two_faces(q[along, k], noise)
         a, b = np.percentile(q[:, k], 1), np.percentile(q[:, k], 99)
+        back_ok = lo is not None and abs(lo - a) <= end_tol
+        if k == 2:  # in depth the back may have its mount behind it: the front's nearest parallel face
+            fb = front_and_back(q[along, 2], noise)
+            if fb is not None and abs(fb[1] - b) <= end_tol:
+                lo, hi = fb
+                back_ok = True
         # faces count only at the ends of the points' extent (an open end -- a panel's member without caps --
         # has none; points turned that way elsewhere, at a mount, are no face)
-        if lo is not None and hi is not None and hi - lo > 0.02 and abs(lo - a) <= end_tol and abs(hi - b) <= end_tol:
+        if lo is not None and hi is not None and hi - lo > 0.02 and back_ok and abs(hi - b) <= end_tol:
             size[k], mid[k] = hi - lo, 0.5 * (lo + hi)
             faces += 1
         else:  # the ends of an even spread from its 2nd and 98th percentiles (the faces along it do spread
@@ -108,6 +114,52 @@ def measure_box(pts: np.ndarray, box: Box, noise: float, outward: np.ndarray | N
             size[k] = max((b - a) / 0.96, 0.02)
             mid[k] = 0.5 * (a + b)
     return Measured(centre + mid @ axes, axes, size, faces, residual, len(pts))
+
+
+#: the back face behind a front: at least this share of the front's face points (a bracket or the pipe's
+#: front between them holds far fewer)
+BACK_SHARE = 0.3
+
+
+def front_and_back(v: np.ndarray, noise: float, min_points: int = 12):
+    """(back, front) mean positions of a box's faces from projections ``v`` on its depth axis (oriented away
+    from the tower) of the points whose normal lies along it; None when there are not two faces.  The front
+    is the outermost peak of their histogram (smoothed by the noise); the back the nearest peak behind it
+    (:data:`MIN_DEPTH_M` to :data:`MAX_DEPTH_M` away) holding :data:`BACK_SHARE` of the front's points: a
+    panel's back, not the pipe, the brackets or the arm behind it (which :func:`.shapes.two_faces`, taking
+    the extremes, would reach)."""
+    if len(v) < 2 * min_points:
+        return None
+    step = 0.01
+    lo = float(v.min())
+    bins = np.floor((v - lo) / step).astype(np.int64)
+    h = np.bincount(bins).astype(np.float64)
+    sig = max(noise, step) / step
+    k = np.arange(-int(3 * sig) - 1, int(3 * sig) + 2)
+    hs = np.convolve(h, np.exp(-0.5 * (k / sig) ** 2), mode="same")
+    w = max(int(round(sig)), 1)
+    peaks = [j for j in range(len(hs)) if hs[j] > 0 and hs[j] >= hs[max(j - w, 0):j + w + 1].max()]
+    if len(peaks) < 2:
+        return None
+    top = max(hs[j] for j in peaks)
+    front = max(j for j in peaks if hs[j] >= BACK_SHARE * top)
+    behind = [j for j in peaks if MIN_DEPTH_M <= (front - j) * step <= MAX_DEPTH_M and hs[j] >= BACK_SHARE * hs[front]]
+    if not behind:
+        return None
+    back = max(behind)
+    tol = max(2.5 * noise, 0.02)
+    out = []
+    for j in (back, front):
+        pos = lo + (j + 0.5) * step
+        x = v[np.abs(v - pos) <= tol]
+        if len(x) < min_points:
+            return None
+        out.append(float(x.mean()))
+    return (out[0], out[1]) if out[1] - out[0] > 0.02 else None
+
+
+#: a box's depth (front to back face, m)
+MIN_DEPTH_M, MAX_DEPTH_M = 0.03, 0.45
 
 
 def _radial(pts: np.ndarray, c: np.ndarray, b: np.ndarray):

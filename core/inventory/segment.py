@@ -75,15 +75,19 @@ MAX_VOXEL_M = 0.08
 
 
 def body_cubes(pts: np.ndarray, size: float = VOXEL_M):
-    """(fine cubes, body mask, rod mask) of the candidate points (see the module doc); ``size``: the cube side
-    (the coarse grid is twice it)."""
+    """(fine cubes, body mask, rod mask) of the candidate points (see the module doc); ``size``: the fine cube
+    side (larger in a sparse cloud).  The shape's grid stays at :data:`COARSE_M` whatever ``size``: a rod is
+    told on a block of a fixed reach (0.4 m), where a 0.3 m wide panel with its pipe and brackets behind is
+    flat -- on a block grown with the cubes (0.57 m at 5.7 cm cubes) the same panel reads as a thick rod and
+    its body cubes break into radio-unit-sized pieces at every bracket."""
     fine = voxelize(pts, size)
     if not len(fine):
         return fine, np.zeros(0, bool), np.zeros(0, bool)
-    coarse = 2 * size
+    coarse = COARSE_M
     g = Grid(pts, coarse)
     vals, _, _, _ = g.stencil_shape(SHAPE_REACH)
-    cell = g.lookup(np.floor(fine.centre / coarse).astype(np.int64))
+    cell = np.zeros(len(fine), dtype=np.int64)  # the coarse cube of a fine cube: that of (any) one of its points
+    cell[fine.of_point] = g.of_point
     full = (2 * OCCUPANCY_REACH + 1) ** 2 * (coarse / size) ** 2  # cubes of a flat disc through the block
     dense = fine.count >= 2
     n_fine = np.bincount(cell[dense], minlength=len(g.keys)).astype(np.float64)
