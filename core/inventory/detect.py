@@ -438,7 +438,13 @@ def _measure(kind: str, p: np.ndarray, box: Box, xyz, zorder, sigma: float, body
     v = voxelize(full, cell)
     fill = box_fill(v.centre, v.count, Box(m.centre, m.axes, m.size / 2), max(1.0, 0.3 * float(np.median(v.count))),
                     cell)
+    if fill < MIN_ITEM_FILL:
+        return None  # a frame of pipes, stubs and brackets: its box's faces mostly empty
     return Found(kind, m.centre, m.axes, m.size, m.points, fill, m.faces, m.residual)
+
+
+#: a measured panel or radio unit covers at least this share of its box's surface
+MIN_ITEM_FILL = 0.6
 
 
 def find_omnis(pts, fine, rod, is_body, body: TowerBody, xyz, zorder, sigma: float) -> list[Found]:
