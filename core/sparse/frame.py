@@ -14,7 +14,11 @@
   smallest sum of robust extents (a rectangle's sides), searched in half
   degrees; of its two axes the arms lie along the one beyond whose body faces
   (and within the other's) more points lie in the upper half: wires leave the
-  arm tips along the other axis, so they do not tip the choice.
+  arm tips along the other axis, so they do not tip the choice; but where
+  points lie far beyond the faces along one axis (20 m, or 0.6 of the
+  height: farther than any arm reaches), within the other's, that axis is
+  the line (wires running on: a portal's conductors hang between its
+  columns, inside its width, and outnumber its beam's ends).
 """
 
 from __future__ import annotations
@@ -30,6 +34,10 @@ SPLAY = math.tan(math.radians(35.0))
 TRACK_FROM = 0.4
 #: robust extent quantiles of a slice (%)
 EXTENT_Q = (3.0, 97.0)
+#: points this far beyond a body face (m, or this share of the height when more), within the other
+#: faces, are wires running on along the line: no arm reaches that far (a 60 m pylon's longest arms end
+#: about 20 m from its axis); at least FAR_POINTS of them, twice as many as along the other axis
+FAR_M, FAR_SHARE, FAR_POINTS = 20.0, 0.6, 20
 
 
 @dataclass
@@ -152,6 +160,11 @@ def arms_axis(utz: np.ndarray, foot: float, top: float) -> int:
     lo, hi = np.median(np.array(ext), axis=0)
     c, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
     d = np.abs(utz[up, :2] - c) - half
+    far = max(FAR_M, FAR_SHARE * H)
+    far_u = int(((d[:, 0] > far) & (d[:, 1] < 1.5)).sum())
+    far_t = int(((d[:, 1] > far) & (d[:, 0] < 1.5)).sum())
+    if max(far_u, far_t) >= FAR_POINTS and max(far_u, far_t) >= 2 * min(far_u, far_t):
+        return 1 if far_u > far_t else 0  # wires run on far beyond where any arm ends: that axis is the line
     along_u = int(((d[:, 0] > 1.0) & (d[:, 1] < 1.5)).sum())
     along_t = int(((d[:, 1] > 1.0) & (d[:, 0] < 1.5)).sum())
     return 0 if along_u >= along_t else 1
