@@ -150,6 +150,7 @@ class JobResult:
     quality: dict | None = None  # towerskel.core.quality.assess: figures and a verdict
     bim: dict | None = None  # the IFC / FE outputs: member sizes, model, mechanisms (export.bim)
     appliances: dict | None = None  # the appliance inventory (towerskel.core.inventory.report.appliance_section)
+    judged: dict | None = None  # a sparse cloud's points its lattice was chosen on (sparse.structure_clean)
 
     @property
     def params(self) -> PipelineParams | None:
@@ -299,7 +300,9 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
         if sparse:  # the structure fitted to the points, not the voxels' outline (towerskel.core.sparse)
             from .sparse import structure_clean
 
-            result.clean = stages.run("structure", structure_clean, cloud, result.clean, result.raw, auto.measurements)
+            result.judged = {}
+            result.clean = stages.run("structure", structure_clean, cloud, result.clean, result.raw, auto.measurements,
+                                      points_out=result.judged)
         if spec.clean:
             result.quality = stages.run("quality", _assess, result)
         if sparse:
@@ -512,8 +515,9 @@ def _clean_output(spec: JobSpec, result: JobResult):
 def _attach_evidence(result: JobResult) -> None:
     """The evidence of every member of the clean lattice (:func:`towerskel.core.evidence.attach_evidence`),
     the tolerance from the automatic choice's measurements (measured on the cloud when the parameters were
-    given), on the points the lattice was made of (a sparse cloud's: its pylon class without the ground, as
-    the structure fit takes them; a dense cloud's: all, an even subset of a large one); the quality then
+    given), on the points the lattice was made of (a sparse cloud's: those its lattice was chosen on -- its
+    pylon class without the ground, the fit's wires and the parts apart from the tower; a dense cloud's: all,
+    an even subset of a large one); the quality then
     counts the inferred members apart (:func:`towerskel.core.quality.with_evidence`)."""
     from .evidence import attach_evidence, measure_tolerance, tolerance_from_measurements
     from .quality import with_evidence
@@ -523,7 +527,11 @@ def _attach_evidence(result: JobResult) -> None:
     if not (meas and meas.get("spacing")):
         meas = measure_tolerance(cloud)[2]
     pts = cloud
-    if meas.get("regime") == "sparse" and not cloud.is_sample:
+    judged = result.judged or {}
+    if meas.get("regime") == "sparse" and not cloud.is_sample and judged.get("xyz") is not None:
+        pts = judged["xyz"] + (cloud.offset - clean.offset)  # the points the lattice was chosen on (wires out)
+        meas = dict(meas, spacing=judged["spacing"]) if judged.get("spacing", 0) > 0 else meas
+    elif meas.get("regime") == "sparse" and not cloud.is_sample:
         try:  # the structure fit's points and their spacing (towerskel.core.sparse.fit.fitted_points)
             from .sparse.fit import fitted_points
 

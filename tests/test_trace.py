@@ -128,3 +128,19 @@ def test_points_apart_from_the_tower_are_left_out():
     mask, which = fitted_mask(cloud)
     assert mask[: len(tower)].all() and not mask[len(tower):].any()
     assert "800 points apart from the tower left out" in which
+
+
+def test_an_unclassified_scans_evidence_is_measured_on_the_points_its_lattice_was_chosen_on():
+    from towerskel.core.job import JobSpec, run_job
+    from towerskel.core.synthetic.uav import sample_uav_pylon, uav_pylon_spec
+
+    cloud, _, _ = sample_uav_pylon(uav_pylon_spec("single", 2), 2)
+    job = run_job(JobSpec(cloud=PointCloud(cloud.xyz, offset=cloud.offset), clean=True))  # ground, trees, wires
+    ch, ev = job.clean.meta["lattice_choice"], job.clean.meta["evidence"]
+    chosen = ch["candidates"][ch["chosen"]]
+    # the same points (the fit's wires and the trees a conductor joined to the tower left out) give the same
+    # figures: the report's body coverage is the one the lattice was chosen by, not that of every point
+    assert ev["points"] == ch["points_measured"] < len(cloud) // 4
+    assert ev["body_coverage"] == pytest.approx(chosen["body_coverage"], abs=1e-3)
+    assert ev["coverage"] == pytest.approx(chosen["coverage"], abs=1e-3)
+    assert ev["body_coverage"] >= 0.8

@@ -38,14 +38,17 @@ MIN_TRACE_POINTS = 100
 WIRE_LABEL = 1
 
 
-def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseParams | None = None):
+def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseParams | None = None,
+                    points_out: dict | None = None):
     """The clean lattice of a sparse cloud: of the members traced in its points, the pylon's structure
     fitted to them and the voxels' clean lattice (``voxel_clean``), the one the points back best
     (:mod:`.choice`); ``meta["lattice_choice"]`` says what was compared.  The voxel lattice is first bridged
     along the ``raw`` graph wherever its cleaning split what the raw graph held together
     (:func:`.connect.keep_connected`); when the cloud is no pylon, ``meta["structure_fit"]`` says why.
     ``measurements``: the automatic choice's (its regime evidence goes into the report; the point spacing is
-    measured again on the points fitted, which may be a class of the cloud's)."""
+    measured again on the points fitted, which may be a class of the cloud's).  ``points_out``: a dict that
+    receives the points the candidates were judged on (``xyz``, local to ``cloud``; ``spacing``), for the
+    evidence to be measured on the same points."""
     from ..clean.trace import trace_clean_params, trace_members, traced_lattice
     from ..evidence import evidence_tolerance
     from .choice import TRACED_COVERAGE, choose
@@ -66,6 +69,8 @@ def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseP
     mask, which = fitted_mask(cloud, p, exclude=wire_points)
     pts = trace_pts = cloud.xyz[mask]
     spacing = measure_spacing(pts) if len(pts) >= 2 else 0.0
+    if points_out is not None:
+        points_out.update(xyz=pts, spacing=float(spacing), which=which)
     if voxel_clean is not None and voxel_clean.n_edges:
         from .connect import keep_connected
 
