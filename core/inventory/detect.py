@@ -256,7 +256,8 @@ def _filled(raw: list, cell: float, noise: float = 0.015, body: TowerBody | None
     measured from its faces (:func:`.measure.measure_box`), so that the pipe or the brackets behind a panel
     do not make it a deep, half-empty box."""
     out = []
-    for kind, p, box in raw:
+    for item in raw:
+        kind, p, box = item[:3]
         if kind == "piece":
             v = voxelize(p, cell)
             w = max(1.0, 0.3 * float(np.median(v.count)))
@@ -267,6 +268,8 @@ def _filled(raw: list, cell: float, noise: float = 0.015, body: TowerBody | None
                 if classify_box(m.size) == "panel" and box_fill(v.centre, v.count, mb, w, cell) >= MIN_PART_FILL:
                     fill, box = MIN_PART_FILL, mb
             if fill < MIN_PART_FILL:
+                if len(item) > 3:  # a join that makes no box is undone: its members judged one by one
+                    out += _filled(item[3], cell, noise, body)
                 continue
             kind = "box"
         out.append((kind, p, box))
@@ -331,7 +334,7 @@ def join_pieces(raw: list) -> list:
             continue
         p = np.vstack([raw[i][1] for i in members])
         box, keep = robust_box(p)
-        out.append(("piece", p[keep], _sorted_box(box)))
+        out.append(("piece", p[keep], _sorted_box(box), [raw[i] for i in members]))
     return out
 
 

@@ -155,12 +155,15 @@ def split_projections(pts: np.ndarray, density: float, depth: int = 0, cell: flo
     axes = vecs[:, ::-1].T
     q = (pts - c) @ axes.T
     best = None
+    min_bins = max(2, int(round(MIN_PART_M / cell)))
     for k in range(3):
-        for i in range(3):
-            if i == k:
-                continue
-            f = _profile(q, k, i, cell, min_count)
-            v = _valley(f, max(2, int(round(MIN_PART_M / cell))))
+        profiles = [_profile(q, k, i, cell, min_count) for i in range(3) if i != k]
+        # ... and the points' own count along k: in a sparse or noisy cloud one stray point covers a cell, the
+        # gap between two panels side by side is then covered, though it holds a few points only
+        a = np.floor((q[:, k] - q[:, k].min()) / cell).astype(np.int64)
+        profiles.append(np.bincount(a).astype(np.float64))
+        for f in profiles:
+            v = _valley(f, min_bins)
             if v is not None and (best is None or v[0] < best[0]):
                 best = (v[0], k, v[1])
     if best is None or best[0] > VALLEY_RATIO:
