@@ -51,7 +51,7 @@ def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseP
     evidence to be measured on the same points."""
     from ..clean.trace import trace_clean_params, trace_members, traced_lattice
     from ..evidence import evidence_tolerance
-    from .choice import TRACED_COVERAGE, choose
+    from .choice import TRACED_COVERAGE, choose, has_four_legs
     from ..autoparams import measure_spacing
     from .fit import fitted_mask
 
@@ -90,7 +90,9 @@ def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseP
         candidates["traced"], wires["traced"] = drop_wire_members(
             traced_lattice(pts, cloud.offset, spacing, trace=trace), angle, body)
         explained = float((trace.point_member >= 0).mean()) if len(pts) else 0.0
-        if "structure" in candidates and explained < TRACED_COVERAGE:  # a sparse scan: the fit's frame added
+        fit = candidates.get("structure")
+        if fit is not None and (explained < TRACED_COVERAGE or not has_four_legs(  # the fit's frame added:
+                candidates["traced"], float(fit.meta["structure"]["body"]["height_m"]))):  # a sparse scan, no legs
             candidates["framed"], wires["framed"] = drop_wire_members(
                 framed_lattice(trace, candidates["structure"], trace_pts, cloud.offset, tol,
                                trace_clean_params(trace, spacing), structure=candidates["traced"]), angle, body)

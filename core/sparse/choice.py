@@ -31,7 +31,9 @@ members explain less than :data:`TRACED_COVERAGE` of (an airborne scan: members
 seen in a few points each), a candidate with the pylon's frame (``framed``,
 ``structure``) unless the traced members beat it by :data:`FRAME_MARGIN`: their
 lattice is then in pieces; and ``framed`` only when it beats the structure fit by
-as much.  The report lists every candidate with its figures,
+as much and covers more of the points (it adds to the fit what the points show:
+a framed lattice that draws less than the fit of what they show has only
+dropped the fit's braces, not found the scan's).  The report lists every candidate with its figures,
 and for a pylon ``legs``: how far its four legs run (the shortest of its four
 longest leg walks, :func:`towerskel.core.sparse.targets.leg_walks`, as a share of
 its legs' height span, at least :data:`HALF_BODY` of the fitted body's).
@@ -92,8 +94,20 @@ def candidate_figures(lattice: Lattice | None, pts: np.ndarray, tol: float, body
         z = lattice.nodes[lattice.edges[legs]][..., 2] if legs.any() else np.zeros((0, 2))
         span = max(float(np.ptp(z)) if len(z) else 0.0, HALF_BODY * body_height)
         out["legs"] = round(min(walks) / span, 3) if len(walks) == 4 else 0.0
-        out["four_legs"] = len(walks) == 4 and min(walks) >= FOUR_LEGS * body_height
+        out["four_legs"] = _four_legs(walks, body_height)
     return out
+
+
+def _four_legs(walks, body_height: float) -> bool:
+    return len(walks) >= 4 and sorted(walks, reverse=True)[3] >= FOUR_LEGS * body_height
+
+
+def has_four_legs(lattice: Lattice | None, body_height: float) -> bool:
+    """Whether ``lattice`` has a pylon's four legs: four leg walks each spanning :data:`FOUR_LEGS` of
+    ``body_height`` at least."""
+    from .targets import leg_walks
+
+    return lattice is not None and lattice.n_edges > 0 and _four_legs(leg_walks(lattice), body_height)
 
 
 def choose(candidates: dict, pts: np.ndarray, tol: float, body_height: float | None = None) -> tuple[str, dict]:
@@ -108,7 +122,8 @@ def choose(candidates: dict, pts: np.ndarray, tol: float, body_height: float | N
         if best is None or figures[name]["score"] > figures[best]["score"] + TIE:
             best = name
     if best == "framed" and "structure" in names and \
-            figures["framed"]["score"] < figures["structure"]["score"] + FRAME_MARGIN:
+            (figures["framed"]["score"] < figures["structure"]["score"] + FRAME_MARGIN or
+             figures["framed"]["coverage"] <= figures["structure"]["coverage"]):
         best = "structure"  # the traced members add to the fit only what the points show plainly
     framed = [n for n in ("framed", "structure") if n in names]
     if best == "traced" and framed and figures["traced"]["coverage"] < TRACED_COVERAGE:
