@@ -17,7 +17,12 @@ insulator strings labelled with it), run through the one job (``run_job``, as ``
 * from the cloud alone (``towerskel.core.evidence``, the run's own tolerance): ``sup`` the median
   member support, ``sup70`` the share of members supported along >= 70 % of their length, ``body`` the body
   coverage (points of the lower half within the tolerance of a member), ``unsup`` the members drawn as
-  measured whose support is under 70 % (the target: none), ``inf`` the inferred members;
+  measured whose support is under 70 % (the target: none), ``inf`` the inferred members, ``far`` the share
+  of the measured members' length with no point within the tolerance (the target: 3 % at most),
+  ``legs seen`` the legs the scan saw (a point within 0.6 m of the leg in half of its 0.5 m height bins
+  at least), ``legs0.2`` the least share of those bins where the nearest point lies within 0.2 m of the
+  leg (the target: 0.8 at least, every leg on a well-seen face through its points), ``truth legs0.2`` the
+  same for the true legs (the nearest point in a bin may be a brace's end: the scan's own limit);
 * ``chose``: the candidate the sparse path chose; with ``--candidates`` every candidate's recall / precision
   (the structure fit's were the default's before the lattice choice); with ``--unclassified`` each UAV scan
   also whole, without its classes (ground, trees, every wire: what an unprocessed delivery holds).
@@ -52,16 +57,32 @@ def _pylon_class(cloud: PointCloud) -> PointCloud:
                       source=cloud.source)
 
 
-def _cloud_figures(lat) -> dict:
+def _cloud_figures(lat, cloud: PointCloud, truth=None) -> dict:
+    from towerskel.core.sparse.fit import fitted_points
+    from towerskel.core.sparse.targets import legs_on_points
+
     ev = lat.meta.get("evidence") or {}
     sup = np.asarray(lat.edge_attrs.get("support", np.zeros(0)), dtype=float)
     origin = np.asarray(lat.edge_attrs.get("origin", np.array([], dtype=object)), dtype=object)
     measured = origin == "measured"
-    return {"sup": float(np.median(sup)) if len(sup) else 0.0,
-            "sup70": float((sup >= MEASURED_SHARE).mean()) if len(sup) else 0.0,
-            "body": ev.get("body_coverage") or 0.0,
-            "unsup": int((measured & (sup < MEASURED_SHARE)).sum()) if len(sup) else 0,
-            "inf": int((~measured).sum()) if len(origin) else 0}
+    L = lat.edge_lengths()
+    out = {"sup": float(np.median(sup)) if len(sup) else 0.0,
+           "sup70": float((sup >= MEASURED_SHARE).mean()) if len(sup) else 0.0,
+           "body": ev.get("body_coverage") or 0.0,
+           "unsup": int((measured & (sup < MEASURED_SHARE)).sum()) if len(sup) else 0,
+           "inf": int((~measured).sum()) if len(origin) else 0,
+           # the share of the measured members' length without a point within the tolerance
+           "far": float(((1.0 - sup) * L)[measured].sum() / max(L[measured].sum(), 1e-12)) if len(sup) else None}
+    # the legs on the faces the scan saw (a point within 0.6 m of the leg in half of its 0.5 m height bins):
+    # the least share of those bins where the nearest point lies within 0.2 m of the leg
+    xyz = fitted_points(cloud)[0] + cloud.offset
+    legs = [g for g in legs_on_points(lat, xyz - lat.offset) if g["seen"] >= 0.5]
+    out["legs0.2"] = min(g["on"] for g in legs) if legs else None
+    out["legs seen"] = len(legs)
+    if truth is not None:  # the same for the true legs: the nearest point may be a brace's end, not the leg's
+        legs = [g for g in legs_on_points(truth, xyz - truth.offset) if g["seen"] >= 0.5]
+        out["truth legs0.2"] = min(g["on"] for g in legs) if legs else None
+    return out
 
 
 class _Candidates:
@@ -94,7 +115,7 @@ def run_case(label: str, cloud: PointCloud, truth=None, tol: float = 0.2, voxel:
         job = run_job(JobSpec(cloud=cloud, params=params, clean=True))
         sec = time.perf_counter() - t0
         lat = job.clean
-        row = {"case": label, "run": name, "points": len(cloud), "s": sec, **_cloud_figures(lat)}
+        row = {"case": label, "run": name, "points": len(cloud), "s": sec, **_cloud_figures(lat, cloud, truth)}
         ch = lat.meta.get("lattice_choice") or {}
         row["chose"] = ch.get("chosen", lat.meta.get("stage", ""))
         fit = (ch.get("candidates") or {}).get("structure")
@@ -115,7 +136,7 @@ def run_case(label: str, cloud: PointCloud, truth=None, tol: float = 0.2, voxel:
 
 
 COLUMNS = ("case", "run", "points", "chose", "rec", "prec", "joints", "seen", "sup", "sup70", "body", "unsup",
-           "inf", "s")
+           "inf", "far", "legs seen", "legs0.2", "truth legs0.2", "s")
 
 
 def _fmt(v) -> str:
@@ -147,10 +168,11 @@ def summary(rows: list[dict], kind: str) -> None:
         return
     print(f"\n{kind.strip()}: {len(sel)} runs, median / worst")
     for key, worst in (("rec", min), ("prec", min), ("joints", min), ("sup", min), ("sup70", min), ("body", min),
-                       ("unsup", max), ("inf", max), ("s", max)):
+                       ("unsup", max), ("inf", max), ("far", max), ("legs0.2", min), ("truth legs0.2", min),
+                       ("s", max)):
         vals = [r[key] for r in sel if r.get(key) is not None]
         if vals:
-            print(f"  {key:7s} {np.median(vals):8.3f} {worst(vals):8.3f}")
+            print(f"  {key:13s} {np.median(vals):8.3f} {worst(vals):8.3f}")
     truth = [r for r in sel if r.get("rec") is not None]
     if len(truth) >= 3:
         print("  rank correlation, cloud-only figure vs truth:  sup70~prec %.2f  body~rec %.2f  sup~prec %.2f" % (
