@@ -262,3 +262,35 @@ def test_inspect_command_writes_the_inventory_and_checks_the_contract(tmp_path, 
                          text=True, timeout=300)
     assert res.returncode == 2 and res.stderr.strip().count("\n") == 0 and "row 2" in res.stderr
     assert not (tmp_path / "out2").exists()
+
+
+def test_front_and_back_face_of_a_panel_with_its_pipe_behind():
+    from towerskel.core.inventory.measure import front_and_back
+    from towerskel.core.inventory.shapes import two_faces
+
+    rng = np.random.default_rng(0)
+    # depth projections of the points turned along the boresight: the panel's front (+5 cm) and back (-5 cm),
+    # the pipe's back 15 cm behind the panel's and a few bracket points between
+    v = np.r_[rng.normal(0.05, 0.015, 400), rng.normal(-0.05, 0.015, 400), rng.normal(-0.20, 0.015, 150),
+              rng.uniform(-0.15, -0.07, 20)]
+    back, front = front_and_back(v, 0.015)
+    assert front == pytest.approx(0.05, abs=0.01) and back == pytest.approx(-0.05, abs=0.01)
+    lo, _ = two_faces(v, 0.015)  # the extremes reach the pipe
+    assert lo < -0.08
+    assert front_and_back(rng.normal(0.0, 0.015, 300), 0.015) is None  # one face only
+
+
+def test_mounted_panels_and_radio_units_on_t_arms():
+    """The light layout (three panels on T-arms, a radio unit below each on the same pipe, a dish on a leg's
+    pipe, an omni on a side arm) at 700 k points: each panel found whole (not cut into radio-unit-sized pieces at
+    its brackets) and measured without the pipe behind it."""
+    truth = build_tower(get_preset("default", appliances="light", appliance_seed=2))
+    cloud = sample_cloud(truth, 700_000, seed=5)
+    inv = take_inventory(truth, cloud.xyz_at(truth.offset))
+    want = appliance_records(truth)
+    score = score_inventory(want, inv["records"])
+    matched = sum(score[t]["matched"] for t in ("panel", "rru", "dish", "omni") if t in score)
+    assert matched >= len(want) - 2, score
+    assert score["panel"]["matched"] >= 2 and score["panel"]["found"] <= 3, score["panel"]
+    assert score["panel"]["depth_rel_max"] <= 0.3, score["panel"]  # 10 cm deep, not the 25 cm with the pipe
+    assert score["rru"]["found"] <= 4, score["rru"]  # no panel pieces typed radio units
