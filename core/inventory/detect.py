@@ -447,6 +447,13 @@ def _measure(kind: str, p: np.ndarray, box: Box, xyz, zorder, sigma: float, body
         full = p
     m = measure_box(full, box, sigma, outward)
     kind = classify_box(m.size)
+    if abs(m.axes[2] @ outward) < abs(m.axes[1] @ outward):  # its boresight more across than away from the tower:
+        a = m.axes  # panels and radio units radiate away from it (noise or the pipe behind made the width thinnest)
+        turned = Box(m.centre, np.stack([a[0], a[2], np.cross(a[0], a[2])]), m.size[[0, 2, 1]] / 2)
+        m2 = measure_box(full, turned, sigma, outward)
+        k2 = classify_box(m2.size)
+        if k2 is not None:
+            m, kind = m2, k2
     if kind is None:
         return None
     if kind == "panel" and abs(m.axes[0][2]) < np.cos(np.radians(PANEL_MAX_TILT_DEG)):
