@@ -12,11 +12,14 @@ diameter, an omni's length) -- against the targets: recall and precision
 1 deg, size within 10 %.  Prints one line per case, then the table per type
 over all cases (errors: the 95th percentile and the largest).
 
-Seeds: the detector was developed on layout seeds 0-2 (busy) and 0-4
-(random); ``--seeds`` chooses others to hold out.
+Seeds: the detector was developed on layout seeds 0-2 (busy), 0-4
+(random), 10-13 (all three layouts) and 1-3 (light at 700 k points); the
+held-out table of docs/benchmarks.md is seeds 14 and 15 (the default);
+``--seeds`` chooses others to hold out.
 
-    .venv/bin/python scripts/benchmark_appliances.py                        # the table of docs/benchmarks.md
-    .venv/bin/python scripts/benchmark_appliances.py --points 2000000 --seeds 10 11 --noise default noisy
+    .venv/bin/python scripts/benchmark_appliances.py                        # every case, 6.2 M and 2 M points
+    # the table of docs/benchmarks.md:
+    .venv/bin/python scripts/benchmark_appliances.py --points 2000000 --cases default:busy default:random default:light --noise default noisy
     .venv/bin/python scripts/benchmark_appliances.py --quick                # one small case per layout
 """
 
@@ -118,7 +121,8 @@ def main(argv=None) -> int:
     ap.add_argument("--cases", nargs="+", default=["default:busy", "default:random", "triangular:random",
                                                    "tall-slender:busy"],
                     help="shape:layout pairs (a tower preset and an appliance layout)")
-    ap.add_argument("--seeds", type=int, nargs="+", default=[10, 11], help="layout seeds (held out: not 0-4)")
+    ap.add_argument("--seeds", type=int, nargs="+", default=[14, 15],
+                    help="layout seeds (held out: not 0-4 nor 10-13)")
     ap.add_argument("--noise", nargs="+", default=["default", "noisy", "site"],
                     help="presets whose cloud options (noise kinds) the clouds take")
     ap.add_argument("--cloud-seed", type=int, default=7)
