@@ -40,7 +40,10 @@ scaled (as the members' are) to the robust spread of the
 registered items' changes in units of their errors (per type with
 :data:`MIN_CALIBRATE` items or more, else over all), each reported beyond
 ``k`` of them, ``k = sqrt(2 ln(3 n / alpha))`` for the ``n`` items tested
-three ways.  The registration starts where the item was, where the later
+three ways; a move also exceeds the run's resolution (the distance a
+registered point is found within): two clouds' surfaces of an unchanged
+item, sampled with other noise and blur, register a centimetre or two apart
+whatever their statistics say.  The registration starts where the item was, where the later
 inventory found it, and shifted along its length and width
 (:data:`INIT_STEPS_M`): a body slid along its long axis fits where it was
 nearly as well as where it is.  A registration that moves the item by more
@@ -445,7 +448,11 @@ def compare_appliances(recs_a: list, recs_b: list, fa: Frame, fb: Frame, offset,
             row.update({"state": "not measured", "found_share": reg["share"],
                         "note": f"{100 * reg['share']:.0f} % of its points register onto the other survey's: "
                                 "too few to measure its motion"})
-            return row, reg, "partial"
+            aim, z = aim_of(rec, src_fr, dst_fr, sign, c, np.zeros(3), np.eye(3))
+            if not aim:  # its mount behind it (a pipe, brackets) stays where a turned item's face turns
+                return row, reg, "partial"
+            row.update(aim, state="measured", note=row["note"] + "; its aim measured on its front face where it was")
+            return row, reg, z
         R, t = reg["R"], reg["t"]
         if sign < 0:  # registered later -> earlier: the change is the inverse motion
             R, t = R.T, -R.T @ t
@@ -462,27 +469,35 @@ def compare_appliances(recs_a: list, recs_b: list, fa: Frame, fb: Frame, offset,
         if reg["ambiguous"]:
             out["note"] = ("its registration slid along its own shape without finding more of it: taken as "
                            "unmoved")
-        if rec.boresight is not None and rec.type in AIMED:
-            fa_, fb_ = (src_fr, dst_fr) if sign > 0 else (dst_fr, src_fr)
-            ax = rec.axes()
-            half = 0.5 * np.array(rec.size)
-            # the front face in each survey (its mount behind it never turns with it): earlier where the item was,
-            # later where it was registered
-            # the record is the earlier item (sign > 0) or the later one (sign < 0); R, move: earlier -> later
-            fr_a = _front(fa_, c if sign > 0 else c - move, ax if sign > 0 else ax @ R, half, tol, repeat)
-            fr_b = _front(fb_, c + move if sign > 0 else c, ax @ R.T if sign > 0 else ax, half, tol, repeat)
-            if fr_a is not None and fr_b is not None:
-                (b0, sa0, st0), (b1, sa1, st1) = fr_a, fr_b
-                daz = (azimuth_of(b1) - azimuth_of(b0) + 180.0) % 360.0 - 180.0
-                dt = tilt_of(b1) - tilt_of(b0)
-                s_az = math.sqrt(sa0 ** 2 + sa1 ** 2 + math.degrees(rot_sigma) ** 2)
-                s_t = math.sqrt(st0 ** 2 + st1 ** 2 + math.degrees(rot_sigma) ** 2)
-                out.update({"azimuth_earlier_deg": azimuth_of(b0), "azimuth_later_deg": azimuth_of(b1),
-                            "azimuth_change_deg": daz, "azimuth_sigma_deg": s_az, "tilt_earlier_deg": tilt_of(b0),
-                            "tilt_later_deg": tilt_of(b1), "tilt_change_deg": dt, "tilt_sigma_deg": s_t})
-                z.update({"azimuth": abs(daz) / s_az, "tilt": abs(dt) / s_t})
+        aim, z_aim = aim_of(rec, src_fr, dst_fr, sign, c, move, R)
+        out.update(aim)
+        z.update(z_aim)
         row.update(out)
         return row, reg, z
+
+    def aim_of(rec, src_fr, dst_fr, sign, c, move, R):
+        """(the row's azimuth and tilt figures, their changes in units of their errors) of an aimed item: its
+        front face in each survey (its mount behind it never turns with it), earlier where the item was,
+        later where it was registered; ({}, {}) for an item not aimed or a face not measured."""
+        if rec.boresight is None or rec.type not in AIMED:
+            return {}, {}
+        fa_, fb_ = (src_fr, dst_fr) if sign > 0 else (dst_fr, src_fr)
+        ax = rec.axes()
+        half = 0.5 * np.array(rec.size)
+        # the record is the earlier item (sign > 0) or the later one (sign < 0); R, move: earlier -> later
+        fr_a = _front(fa_, c if sign > 0 else c - move, ax if sign > 0 else ax @ R, half, tol, repeat)
+        fr_b = _front(fb_, c + move if sign > 0 else c, ax @ R.T if sign > 0 else ax, half, tol, repeat)
+        if fr_a is None or fr_b is None:
+            return {}, {}
+        (b0, sa0, st0), (b1, sa1, st1) = fr_a, fr_b
+        daz = (azimuth_of(b1) - azimuth_of(b0) + 180.0) % 360.0 - 180.0
+        dt = tilt_of(b1) - tilt_of(b0)
+        s_az = math.sqrt(sa0 ** 2 + sa1 ** 2 + math.degrees(rot_sigma) ** 2)
+        s_t = math.sqrt(st0 ** 2 + st1 ** 2 + math.degrees(rot_sigma) ** 2)
+        return ({"azimuth_earlier_deg": azimuth_of(b0), "azimuth_later_deg": azimuth_of(b1),
+                 "azimuth_change_deg": daz, "azimuth_sigma_deg": s_az, "tilt_earlier_deg": tilt_of(b0),
+                 "tilt_later_deg": tilt_of(b1), "tilt_change_deg": dt, "tilt_sigma_deg": s_t},
+                {"azimuth": abs(daz) / s_az, "tilt": abs(dt) / s_t})
 
     for i, a in enumerate(recs_a):
         j = pairs.get(i)
@@ -499,7 +514,7 @@ def compare_appliances(recs_a: list, recs_b: list, fa: Frame, fb: Frame, offset,
                 ids_b[j] = a.id
                 accounted.add(j)
             measured.append((row, z))
-            moved_centre = np.asarray(a.centre) + np.asarray(row["move_vector"])
+            moved_centre = np.asarray(a.centre) + np.asarray(row.get("move_vector", np.zeros(3)))
             for jj, bb in enumerate(recs_b):  # later items where this one was found are this one
                 if jj not in accounted and bb.type == a.type and \
                         np.linalg.norm(np.asarray(bb.centre) - moved_centre) <= 0.5 * max(a.size):
@@ -559,14 +574,15 @@ def compare_appliances(recs_a: list, recs_b: list, fa: Frame, fb: Frame, offset,
     for row, z in measured:
         f = cal.get(row["type"], cal["all"])
         changes = []
-        if z["move"] > k * f["move"]:
+        if "move" in z and z["move"] > k * f["move"] and row["move_m"] > tol:  # beyond what the surfaces resolve
             changes.append("moved")
         if "azimuth" in z and z["azimuth"] > k * f["azimuth"]:
             changes.append("re-aimed")
         if "tilt" in z and z["tilt"] > k * f["tilt"]:
             changes.append("re-tilted")
         row["change"] = ", ".join(changes)
-        row["move_sigma_m"] *= f["move"]
+        if "move_sigma_m" in row:
+            row["move_sigma_m"] *= f["move"]
         if "azimuth_sigma_deg" in row:
             row["azimuth_sigma_deg"] *= f["azimuth"]
             row["tilt_sigma_deg"] *= f["tilt"]
