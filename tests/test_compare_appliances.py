@@ -80,3 +80,19 @@ def test_unchanged_appliances_report_nothing(scene):
     assert [r for r in out["rows"] if r["change"]] == []
     assert sum(r["state"] == "measured" for r in out["rows"]) >= len(scene["recs"]) - 1
     assert out["k"] > 3.0
+
+
+def test_a_reaimed_panel_partly_hidden_in_the_later_cloud_is_found_on_its_front_face(scene):
+    # the lower quarter of the turned panel is not in the later cloud (occluded): too few of its points register
+    # to measure its motion, but its front face still shows the turn
+    turned = scene["panels"][1]
+    ax, half = turned.axes(), 0.5 * np.array(turned.size)
+    later = scene["later"]["changed"]
+    q = (later - (np.asarray(turned.centre) - scene["truth"].offset)) @ ax.T
+    hidden = np.all(np.abs(q) <= half + 0.1, axis=1) & (q[:, 0] < -0.5 * half[0])
+    scene = dict(scene, later=dict(scene["later"], hidden=later[~hidden]))
+    out = _compare(scene, "hidden", scene["added"])
+    row = {r["id"]: r for r in out["rows"]}[turned.id]
+    assert row["found_share"] < 0.85 and "front face" in row["note"], row
+    assert "re-aimed" in row["change"] and row["azimuth_change_deg"] == pytest.approx(5.0, abs=1.0), row
+    assert "move_m" not in row  # its motion is not measured
