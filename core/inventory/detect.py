@@ -267,26 +267,13 @@ def _filled(raw: list, cell: float, noise: float = 0.015, body: TowerBody | None
                 mb = Box(m.centre, m.axes, m.size / 2)
                 if classify_box(m.size) == "panel" and box_fill(v.centre, v.count, mb, w, cell) >= MIN_PART_FILL:
                     fill, box = MIN_PART_FILL, mb
-            if len(item) > 3 and (fill < MIN_PART_FILL or fill < JOIN_KEEP_FILL * _best_fill(item[3], cell)):
-                out += _filled(item[3], cell, noise, body)  # a join that covers its box worse than its largest
-                continue  # member does is undone: its members judged one by one (a radio unit and the pipe)
             if fill < MIN_PART_FILL:
+                if len(item) > 3:  # a join that makes no box is undone: its members judged one by one
+                    out += _filled(item[3], cell, noise, body)
                 continue
             kind = "box"
         out.append((kind, p, box))
     return out
-
-
-def _best_fill(members: list, cell: float) -> float:
-    """The fill of the largest of ``members`` (by points) on its own box."""
-    kind, p, box = max(members, key=lambda m: len(m[1]))[:3]
-    v = voxelize(p, cell)
-    return box_fill(v.centre, v.count, box, max(1.0, 0.3 * float(np.median(v.count))), cell)
-
-
-#: a join is kept when its box is covered at least this share of its largest member's (an occluded panel's
-#: two halves make one covered box; a radio unit with the pipe and brackets beside it does not)
-JOIN_KEEP_FILL = 0.9
 
 
 #: pieces of one item cut by an occlusion (or a mount crossing it) are joined: lined up within this (deg) ...
