@@ -63,7 +63,7 @@ def test_convert_refuses_a_garbage_crs_before_writing(lattice_files, tmp_path, c
 
 def test_an_ifc_at_map_coordinates_without_a_crs_says_so_and_crs_records_its_source(lattice_files, tmp_path,
                                                                                      capsys):
-    pytest.importorskip("ifcopenshell", reason="the IFC export needs ifcopenshell (requirements.txt pins it)")
+    import ifcopenshell  # noqa: F401 - pinned in requirements.txt: missing is an install bug, not a skip
     assert main(["convert", str(lattice_files / "utm.txt"), str(tmp_path / "a.ifc"), "-q"]) == 0
     err = capsys.readouterr().err
     assert "no CRS is known" in err and "IfcMapConversion" in err and "--crs" in err

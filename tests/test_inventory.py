@@ -160,7 +160,7 @@ def test_bad_contract_refused_in_one_line_naming_file_and_row(tmp_path, text, me
 def test_true_north_against_pyprojs_convergence():
     """A georeferenced cloud (UTM 31N, 1.5 degrees east of the central meridian): azimuths from true north, the
     grid's turned by PROJ's own meridian convergence there."""
-    pyproj = pytest.importorskip("pyproj")
+    import pyproj  # pinned in requirements.txt
     from towerskel.core.inventory.north import north_of
 
     crs, x, y = "EPSG:32631", 603_000.0, 5_760_000.0
@@ -208,7 +208,7 @@ def test_inventory_files_round_trip(tmp_path, each_type):
 
 
 def test_ifc_appliances_placed_and_sized(tmp_path):
-    pytest.importorskip("ifcopenshell")
+    import ifcopenshell  # noqa: F401 - pinned in requirements.txt
     from towerskel.core.export.ifc import validate_ifc, write_ifc
     from towerskel.core.export.ifc_appliances import read_ifc_appliances
 
