@@ -90,9 +90,8 @@ def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseP
         candidates["traced"], wires["traced"] = drop_wire_members(
             traced_lattice(pts, cloud.offset, spacing, trace=trace), angle, body)
         explained = float((trace.point_member >= 0).mean()) if len(pts) else 0.0
-        fit = candidates.get("structure")
-        if fit is not None and (explained < TRACED_COVERAGE or not has_four_legs(  # the fit's frame added:
-                candidates["traced"], float(fit.meta["structure"]["body"]["height_m"]))):  # a sparse scan, no legs
+        if body is not None and (explained < TRACED_COVERAGE or not has_four_legs(  # the fit's frame added:
+                candidates["traced"], float(body.meta["structure"]["body"]["height_m"]))):  # a sparse scan, no legs
             candidates["framed"], wires["framed"] = drop_wire_members(
                 framed_lattice(trace, candidates["structure"], trace_pts, cloud.offset, tol,
                                trace_clean_params(trace, spacing), structure=candidates["traced"]), angle, body)
