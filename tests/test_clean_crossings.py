@@ -38,18 +38,25 @@ def tapered_x_panel():
     return Lattice(nodes, edges, edge_class=classes), X
 
 
+def _nearest_joint(truth, X, points: int, seed: int, r: float):
+    """The panel sampled (the generator's sampling: angle sections, 1.5 cm jitter, 3 % blobs, 0.5 %
+    outliers, uneven density), its pipeline at ``r`` and its cleaning: (distance of the clean node nearest
+    the crossing ``X``, its degree, its kind)."""
+    cloud = sample_cloud(truth, points, seed=seed, gap_fraction=0.0)
+    res = run_pipeline(cloud, PipelineParams(resolution=r, threshold=3))
+    lat = clean_lattice(res.lattice, cloud, CleanParams(classify=False))
+    d = np.linalg.norm(lat.nodes + lat.offset - X, axis=1)
+    i = int(d.argmin())
+    return float(d[i]), int(lat.degree()[i]), lat.node_kind[i]
+
+
 def test_tapered_x_panel_crossing_joint_lands_within_1_cm():
     truth, X = tapered_x_panel()
     for seed in range(5):
-        # the generator's sampling: angle sections, 1.5 cm jitter, 3 % blobs, 0.5 % outliers, uneven density
-        cloud = sample_cloud(truth, 40_000, seed=seed, gap_fraction=0.0)
-        res = run_pipeline(cloud, PipelineParams(resolution=R, threshold=3))
-        lat = clean_lattice(res.lattice, cloud, CleanParams(classify=False))
-        d = np.linalg.norm(lat.nodes + lat.offset - X, axis=1)
-        i = int(d.argmin())
-        assert d[i] < 0.01, f"seed {seed}: crossing joint {d[i]:.3f} m from the truth"
+        d, degree, kind = _nearest_joint(truth, X, 40_000, seed, R)
+        assert d < 0.01, f"seed {seed}: crossing joint {d:.3f} m from the truth"
         # both diagonals pass through it: a joint of four edges
-        assert lat.degree()[i] == 4 and lat.node_kind[i] == NODE_JOINT
+        assert degree == 4 and kind == NODE_JOINT
 
 
 def back_to_back_x_panel(width, packing):
@@ -80,16 +87,11 @@ def test_back_to_back_crossing_farther_apart_than_the_line_tolerance_gets_its_jo
     # 15 cm angles bolted back to back with a 3 cm packing: axes 10.5 cm apart, beyond the line tolerance
     # at 5 cm voxels (10 cm), within their sections' reach; the joint is at the midpoint and splits both
     # diagonals (before: no joint there, or one on a single diagonal 7 cm or more off)
-    r = 0.05
     truth, X = back_to_back_x_panel(0.15, 0.03)
     for seed in range(3):
-        cloud = sample_cloud(truth, 60_000, seed=seed, gap_fraction=0.0)
-        res = run_pipeline(cloud, PipelineParams(resolution=r, threshold=3))
-        lat = clean_lattice(res.lattice, cloud, CleanParams(classify=False))
-        d = np.linalg.norm(lat.nodes + lat.offset - X, axis=1)
-        i = int(d.argmin())
-        assert d[i] < 0.02, f"seed {seed}: crossing joint {d[i]:.3f} m from the truth"
-        assert lat.degree()[i] == 4 and lat.node_kind[i] == NODE_JOINT
+        d, degree, kind = _nearest_joint(truth, X, 60_000, seed, 0.05)
+        assert d < 0.02, f"seed {seed}: crossing joint {d:.3f} m from the truth"
+        assert degree == 4 and kind == NODE_JOINT
 
 
 def _path(a, b, step=R):
