@@ -263,8 +263,9 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
 
         preload(*modules)
 
+    measuring = None  # the evidence tolerance's measurements, taken beside the pipeline (_measure_beside)
     if spec.raw is not None:
-        result = _clean_raw(spec, params, stages)
+        result, measuring = _clean_raw(spec, params, stages)
     else:
         with stages.stage("read"):
             cloud, streamed = _open_cloud(spec, lambda f: stages.progress("read", f))
@@ -287,6 +288,7 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
             params = replace(params, min_part_extent=spec.min_part_extent)
         if spec.clean:
             params = replace(params, clean=True, clean_params=spec.clean_params)
+        measuring = _measure_beside(cloud) if spec.clean and auto is None else None
         grid = auto.grid if auto is not None else None
         if grid is None and streamed is not None:
             grid = stages.run("voxelize", streamed.voxelize, params.validate().resolution,
@@ -311,7 +313,7 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
             result.quality = structure_quality(result.quality, result.clean)
 
     if result.clean is not None and result.cloud is not None:  # every member's evidence in the points
-        stages.run("evidence", _attach_evidence, result)
+        stages.run("evidence", _attach_evidence, result, measuring)
     if inventory is not None:
         result.appliances = stages.run("appliances", inventory_stage.run, result, inventory)
     result.timings = stages.timings
@@ -380,8 +382,22 @@ def _clean_raw(spec: JobSpec, params: PipelineParams, stages: StageTimer) -> Job
     if cloud is not None and raw.n_nodes:
         _check_same_place(raw, cloud, spec)
     cp = _clean_params(spec, params.resolution)
+    measuring = _measure_beside(cloud) if cloud is not None else None
     clean = stages.run("clean", clean_lattice, raw, cloud, cp, progress=stages.progress)
-    return JobResult(cloud=cloud, pipeline=None, raw=raw, clean=clean)
+    return JobResult(cloud=cloud, pipeline=None, raw=raw, clean=clean), measuring
+
+
+def _measure_beside(cloud: PointCloud):
+    """The cloud's spacing, noise and member width for the evidence tolerance
+    (:func:`towerskel.core.evidence.measure_tolerance`), measured in a thread beside the pipeline and the
+    clean stage (:class:`~towerskel.core.background.Background`) when no automatic choice measures them
+    (the parameters were given): the same function on the same points, so the same figures, while the
+    voxels are binned and thinned (KD-tree builds and queries, numpy: the other core runs them); the
+    evidence stage takes its result (or its error)."""
+    from .background import Background
+    from .evidence import measure_tolerance
+
+    return Background(measure_tolerance, cloud, name="towerskel-tolerance")
 
 
 def _assess(result: JobResult) -> dict:
@@ -512,7 +528,7 @@ def _clean_output(spec: JobSpec, result: JobResult):
     return measured_only(result.clean)
 
 
-def _attach_evidence(result: JobResult) -> None:
+def _attach_evidence(result: JobResult, measuring=None) -> None:
     """The evidence of every member of the clean lattice (:func:`towerskel.core.evidence.attach_evidence`),
     the tolerance from the automatic choice's measurements (measured on the cloud when the parameters were
     given), on the points the lattice was made of (a sparse cloud's: those its lattice was chosen on -- its
@@ -524,8 +540,8 @@ def _attach_evidence(result: JobResult) -> None:
 
     cloud, clean = result.cloud, result.clean
     meas = result.auto.measurements if result.auto is not None else None
-    if not (meas and meas.get("spacing")):
-        meas = measure_tolerance(cloud)[2]
+    if not (meas and meas.get("spacing")):  # measured beside the pipeline when it was started (_measure_beside)
+        meas = (measuring.result() if measuring is not None else measure_tolerance(cloud))[2]
     pts = cloud
     judged = result.judged or {}
     if meas.get("regime") == "sparse" and not cloud.is_sample and judged.get("xyz") is not None:
