@@ -148,7 +148,9 @@ def _bounded_queries(tree, q: np.ndarray, radius: float, probe: int = 100) -> np
     step = max(1, len(q) // probe)
     if tree.query_ball_point(q[::step], radius, return_length=True).mean() * len(q) <= MAX_NEIGHBOURS:
         return q
-    counts = tree.query_ball_point(q, radius, workers=-1, return_length=True)
+    from .cpus import query_workers
+
+    counts = tree.query_ball_point(q, radius, workers=query_workers(), return_length=True)
     return q[counts <= MAX_NEIGHBOURS // len(q)]
 
 

@@ -275,7 +275,10 @@ def _assign(lattice, pts: np.ndarray, tol: float, segs=None) -> _Assignment:
 
     order = spatial_order(pts, tol + fine)  # neighbouring queries one after another: a third less time
     d, i = np.empty(n), np.empty(n, dtype=np.intp)
-    d[order], i[order] = cKDTree(samples).query(pts[order], k=1, distance_upper_bound=tol + fine, workers=-1)
+    from .cpus import query_workers
+
+    d[order], i[order] = cKDTree(samples).query(pts[order], k=1, distance_upper_bound=tol + fine,
+                                                workers=query_workers())
     hit = np.isfinite(d)
     s = sid[i[hit]]
     p = pts[hit]
@@ -311,7 +314,9 @@ def _member_evidence(lattice, pts, tol, step, segs, asg) -> MemberEvidence:
 
         # only whether a point is within tol is asked: the tree's shape does not matter, so the one that
         # is quickest to build (towerskel.core.kdtree)
-        d, _ = kd_tree(pts).query(pos, k=1, distance_upper_bound=tol, workers=-1)
+        from .cpus import query_workers
+
+        d, _ = kd_tree(pts).query(pos, k=1, distance_upper_bound=tol, workers=query_workers())
         ok = np.isfinite(d)
     else:
         ok = np.zeros(len(pos), dtype=bool)

@@ -8,7 +8,9 @@ object-store URLs (``s3://...``, ``gs://...``, ``file://...``, through fsspec)
 
 * on a ``distributed.LocalCluster`` of ``workers`` processes by default (one
   thread each: the pipeline's numpy work releases the GIL, but a tower's
-  memory is easiest to bound per process), each with ``memory_limit``;
+  memory is easiest to bound per process), each with ``memory_limit`` and
+  its share of the cores (:func:`worker_env`: a tower's job then runs its
+  thinnings and KD-tree queries on ``max(1, cores // workers)`` threads);
 * or against a running Dask scheduler (``scheduler="tcp://host:8786"``):
   the same code on a cluster;
 * a task that raises (a bad file) is caught inside the task and comes back
@@ -197,10 +199,17 @@ SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx", "inproc")
 
 
 def _cpus() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):
-        return os.cpu_count() or 1
+    from .cpus import available_cpus
+
+    return available_cpus()
+
+
+def worker_env(workers: int) -> dict:
+    """The environment of each local worker process: its share of the cores, ``max(1, cores // workers)``
+    (:mod:`towerskel.core.cpus`), so that workers on every core do not also run a second thread each."""
+    from .cpus import ENV
+
+    return {ENV: str(max(1, _cpus() // max(1, workers)))}
 
 
 def check_memory_limit(memory_limit) -> int | str:
@@ -382,7 +391,7 @@ def run_fleet(sources: list[str], outdir, options: FleetOptions | None = None, w
                                  f"{str(exc).splitlines()[0] if str(exc) else ''}") from None
     else:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, memory_limit=memory_limit,
-                               dashboard_address=None, silence_logs=40)
+                               dashboard_address=None, silence_logs=40, env=worker_env(workers))
         client = Client(cluster)
     result = FleetResult(address=client.scheduler.address if client.scheduler else "")
     try:

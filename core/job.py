@@ -393,10 +393,14 @@ def _measure_beside(cloud: PointCloud):
     clean stage (:class:`~towerskel.core.background.Background`) when no automatic choice measures them
     (the parameters were given): the same function on the same points, so the same figures, while the
     voxels are binned and thinned (KD-tree builds and queries, numpy: the other core runs them); the
-    evidence stage takes its result (or its error)."""
+    evidence stage takes its result (or its error).  None when the run has one core
+    (:func:`towerskel.core.cpus.usable_cpus`)."""
     from .background import Background
+    from .cpus import usable_cpus
     from .evidence import measure_tolerance
 
+    if usable_cpus() < 2:  # one core for this run (a fleet's worker): measured in the evidence stage
+        return None
     return Background(measure_tolerance, cloud, name="towerskel-tolerance")
 
 

@@ -674,7 +674,9 @@ def _thin_both(shape, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     size = int(np.prod(shape))
     sparse = lee_sparse.wanted(size)
-    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    from .cpus import usable_cpus
+
+    cpus = usable_cpus()  # the cores, or this run's share of them in a fleet (towerskel.core.cpus)
     parallel = (cpus > 1 and size <= PARALLEL_MAX_BOX_VOXELS
                 and 2 * size + SKELETONIZE_BYTES_PER_KEPT_VOXEL * len(keys) <= memory_limit_bytes())
     if parallel:

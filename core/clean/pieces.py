@@ -143,7 +143,9 @@ def assign_points(pieces: Pieces, hub_pos: np.ndarray, hub_degree: np.ndarray, x
     So = S[order]
     first = np.r_[True, np.any(So[1:] != So[:-1], axis=1)]
     S, out_lab = So[first], out_lab[order][first]
-    dist, idx = cKDTree(S).query(xyz, distance_upper_bound=radius, workers=-1)
+    from ..cpus import query_workers
+
+    dist, idx = cKDTree(S).query(xyz, distance_upper_bound=radius, workers=query_workers())
     out = np.full(len(xyz), -1, dtype=np.int64)
     ok = np.isfinite(dist)
     out[ok] = out_lab[idx[ok]]
