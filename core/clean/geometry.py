@@ -81,12 +81,17 @@ def cell_moments(xyz: np.ndarray, size: float) -> Cells:
     lab, k = g.point_voxel, g.n_active
     cnt = g.counts.astype(np.float64)
     mean = np.empty((k, 3))
+    # column by column, each column contiguous (bincount copies a strided column of weights first):
+    # the same differences, products and sums in the same order as on the (N, 3) rows
+    c = []
     for a in range(3):
-        mean[:, a] = np.bincount(lab, weights=xyz[:, a], minlength=k) / cnt
-    c = xyz - mean[lab]
+        col = xyz[:, a].copy()  # a contiguous copy of its own (changed in place below)
+        mean[:, a] = np.bincount(lab, weights=col, minlength=k) / cnt
+        col -= mean[lab, a]
+        c.append(col)
     cov = np.empty((k, 6))
     for col, (a, b) in enumerate(_PAIRS):
-        cov[:, col] = np.bincount(lab, weights=c[:, a] * c[:, b], minlength=k) / cnt
+        cov[:, col] = np.bincount(lab, weights=c[a] * c[b], minlength=k) / cnt
     return Cells(mean, cnt, cov)
 
 
