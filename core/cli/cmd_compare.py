@@ -85,7 +85,10 @@ def add_arguments(parser) -> None:
     b.add_argument("--pairs", metavar="FILE",
                    help="CSV of pairs, one per line: earlier,later[,name] (paths relative to the file); each pair's "
                         "outputs go to DIR/<name>/, a summary to DIR/compare_summary.csv and .json")
-    b.add_argument("--workers", metavar="N", type=int, default=2, help="local worker processes (default 2)")
+    b.add_argument("--workers", metavar="N", type=int,
+                   help="local worker processes (default 2); for one pair: 1 runs both surveys one after the other, "
+                        "2 the later survey's job and inventory in a second process (default: 2 when two cores are "
+                        "free, by the load average)")
     b.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler instead of a local cluster")
     b.add_argument("--memory-limit", metavar="SIZE", default="4GB", help="memory per local worker (default 4GB)")
     parser.add_argument("--name", metavar="NAME", default="compare", help="file name stem of the outputs (default compare)")
@@ -96,13 +99,13 @@ def add_arguments(parser) -> None:
 def run(args) -> int:
     from ..compare import CompareParams, SurveyOptions, compare_surveys, output_paths, write_outputs
     from ..compare.survey import survey_name
-    from ..errors import ParameterError
+    from ..errors import ParameterError, TowerSkelError
     from ..export.outputs import OutputSet
 
     params = arguments.pipeline_params(args)
     cp = CompareParams(georef_accuracy=args.georef_accuracy, fit=args.fit, alpha=args.alpha,
                        min_bow_ratio=args.min_bow_ratio, min_displacement=args.min_displacement, radius=args.radius,
-                       appliances=args.appliances,
+                       appliances=args.appliances, workers=_pair_workers(args),
                        survey=SurveyOptions(resolution=params.resolution, threshold=params.threshold,
                                             min_branch_length=params.min_branch_length,
                                             min_part_extent=arguments.min_part(args), classes=args.classes,
@@ -117,9 +120,11 @@ def run(args) -> int:
         if p:
             arguments.check_cloud_path(p)
     if args.html:
-        from ..survey.plots import require_matplotlib
+        from ..plots.canvas import have_matplotlib
+        from ..survey.plots import MISSING
 
-        require_matplotlib()
+        if not have_matplotlib():  # refused before any work
+            raise TowerSkelError(MISSING)
     na, nb = survey_name(args.earlier), survey_name(args.later)
     if na == nb:
         na, nb = f"{na}_earlier", f"{nb}_later"
@@ -128,10 +133,13 @@ def run(args) -> int:
     paths = output_paths(outdir, args.name, na, nb, html=args.html)
     outputs = OutputSet(paths.values(), force=args.force, protect=protect)
     outputs.check()  # before any work
+    from ..plots.canvas import MODULES
+
     t0 = time.perf_counter()
     with arguments.make_progress(args) as progress:
+        # what the writing imports (matplotlib's figure and PNG canvas, ezdxf: about 1 s) beside the surveys' jobs
         cmp = compare_surveys(args.earlier, args.later, cp, cloud_a=args.cloud_a, cloud_b=args.cloud_b,
-                              progress=progress)
+                              progress=progress, imports=(*(MODULES if args.html else ()), "ezdxf"))
         outputs.prepare()
         try:
             progress("write", 0.0)
@@ -146,6 +154,20 @@ def run(args) -> int:
         summary.out(f"wrote {p}")
     summary.out(f"done in {time.perf_counter() - t0:.1f} s")
     return 1 if cmp.changes else 0
+
+
+def _pair_workers(args) -> int:
+    """The processes one pair is compared in: ``--workers`` (1 or 2), else 2 when two cores are free."""
+    from ..compare.compare import default_workers
+    from ..errors import ParameterError
+
+    if args.pairs:
+        return 1  # each pair one Dask task (--workers: the local workers)
+    if args.workers is None:
+        return default_workers()
+    if args.workers not in (1, 2):
+        raise ParameterError(f"--workers for one pair must be 1 or 2 (the two surveys' processes), got {args.workers}")
+    return args.workers
 
 
 def _run_pairs(args, cp) -> int:
@@ -164,7 +186,8 @@ def _run_pairs(args, cp) -> int:
         summary.out(f"[{done}/{total}] {row['pair']}: " + (row["verdict"] if row["status"] == "ok"
                                                            else f"FAILED {row['error']}"))
 
-    res = run_pairs(pairs, outdir, PairOptions(params=cp, force=args.force, html=args.html), workers=args.workers,
+    res = run_pairs(pairs, outdir, PairOptions(params=cp, force=args.force, html=args.html),
+                    workers=2 if args.workers is None else args.workers,
                     scheduler=args.scheduler, memory_limit=args.memory_limit, on_result=on_result)
     mine.prepare()
     try:

@@ -15,7 +15,7 @@ from __future__ import annotations
 import csv
 import os
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from ..errors import ParameterError
@@ -106,7 +106,8 @@ def compare_task(source: str, outdir: str, options: PairOptions) -> dict:
         paths = output_paths(Path(outdir) / p.name, "compare", na, nb, html=options.html)
         outs = OutputSet(paths.values(), force=options.force, protect=(p.earlier, p.later))
         outs.check()
-        cmp = compare_surveys(p.earlier, p.later, options.params)
+        # one process per pair: a Dask worker's pair runs its two surveys one after the other
+        cmp = compare_surveys(p.earlier, p.later, replace(options.params, workers=1))
         outs.prepare()
         try:
             write_outputs(cmp, paths, figures=options.html)

@@ -48,8 +48,10 @@ class CompareParams:
     appliances: also compare the appliances;
     radius: the measuring radius about a member (m); None: 3 voxels of the run's resolution;
     survey: how the clouds are read and run (resolution, threshold, classes, units, ...);
-    threads: the two surveys' jobs, measurements and inventories run side by side in this many threads
-        (1: one after the other; the work is numpy's, which releases the interpreter lock).
+    workers: 1 (default): everything one after the other in this process; 2: the later survey's job and
+        appliance inventory in a second process while this one runs the earlier survey's, and the two clouds
+        measured in two threads (the same answers: the same code on the same data; see
+        :func:`default_workers` for when the command line asks for it).
     """
 
     georef_accuracy: float = 0.1
@@ -60,7 +62,7 @@ class CompareParams:
     appliances: bool = True
     radius: float | None = None
     survey: SurveyOptions = field(default_factory=SurveyOptions)
-    threads: int = 2
+    workers: int = 1
 
     def validate(self) -> "CompareParams":
         if not (np.isfinite(self.georef_accuracy) and 0 < self.georef_accuracy <= 100):
@@ -73,8 +75,8 @@ class CompareParams:
             raise ParameterError(f"--min-displacement must be a length >= 0 m, got {self.min_displacement:g}")
         if not 0 < self.alpha < 1:
             raise ParameterError(f"--alpha must lie strictly between 0 and 1, got {self.alpha:g}")
-        if not (isinstance(self.threads, int) and 1 <= self.threads <= 2):
-            raise ParameterError(f"threads must be 1 or 2, got {self.threads!r}")
+        if not (isinstance(self.workers, int) and 1 <= self.workers <= 2):
+            raise ParameterError(f"--workers must be 1 or 2 for one pair, got {self.workers!r}")
         if self.radius is not None and not (np.isfinite(self.radius) and 0.01 <= self.radius <= 2.0):
             raise ParameterError(f"--radius must lie in [0.01, 2] m, got {self.radius:g}")
         return self
@@ -132,20 +134,21 @@ def _stage(progress, name, fraction):
 
 
 def compare_surveys(earlier, later, params: CompareParams | None = None, cloud_a=None, cloud_b=None,
-                    progress=None) -> Comparison:
+                    progress=None, imports: tuple = ()) -> Comparison:
     """Compare two surveys of one tower (see the module doc); ``earlier`` / ``later``: a cloud, a lattice
-    file (with ``cloud_a`` / ``cloud_b``, else the cloud its header names), a folder, or a PointCloud."""
+    file (with ``cloud_a`` / ``cloud_b``, else the cloud its header names), a folder, or a PointCloud.
+    ``imports``: modules the caller needs afterwards (the writing's), imported in a thread beside the
+    surveys' jobs (:func:`towerskel.core.preload.preload`; after the second process is started)."""
     from .align import align_surveys
     from .evidence import ChordGrid, measure
     from .members import decide, earlier_model, match_members, add_later_members
 
     params = (params or CompareParams()).validate()
+    if earlier is later and isinstance(earlier, Survey):
+        raise ParameterError("the earlier and the later survey are the same survey")
     seconds = {}
     t0 = time.perf_counter()
-    both = _both(params.threads, progress,
-                 lambda pr: load_survey(earlier, cloud_a, params.survey, pr, role="earlier"),
-                 lambda pr: load_survey(later, cloud_b, params.survey, pr, role="later"))
-    (a, seconds["earlier"]), (b, seconds["later"]) = both
+    a, b, found = _load_both(earlier, later, cloud_a, cloud_b, params, progress, seconds, imports)
     seconds["surveys"] = round(time.perf_counter() - t0, 3)
     if a is b:
         raise ParameterError("the earlier and the later survey are the same survey")
@@ -181,7 +184,7 @@ def compare_surveys(earlier, later, params: CompareParams | None = None, cloud_a
             return measure(grid_b, xb_local, voxels=b.voxels(off))
         return measure(grid, xb_local, align.apply)
 
-    (ea, _), (eb, _) = _both(params.threads, None, lambda _: measure(grid, xa, voxels=a.voxels(off)), measure_b)
+    (ea, _), (eb, _) = _both(params.workers, None, lambda _: measure(grid, xa, voxels=a.voxels(off)), measure_b)
     seconds["measure"] = round(time.perf_counter() - t0, 3)
     _stage(progress, "measure", 1.0)
     t0 = time.perf_counter()
@@ -197,8 +200,8 @@ def compare_surveys(earlier, later, params: CompareParams | None = None, cloud_a
     if params.appliances:
         _stage(progress, "appliances", 0.0)
         t0 = time.perf_counter()
-        appl, records = _appliances(a, b, align, off, ea, eb, params.alpha, progress, frames, params.threads,
-                                    grid)
+        appl, records = _appliances(a, b, align, off, ea, eb, params.alpha, progress, frames, found, grid,
+                                    seconds)
         seconds["appliances"] = round(time.perf_counter() - t0, 3)
     cmp = Comparison(earlier=a, later=b, alignment=align, model=model, members=mc, appliances=appl, offset=off,
                      params=params, radius=float(radius), later_edge_model=later_edge_model, seconds=seconds,
@@ -207,6 +210,115 @@ def compare_surveys(earlier, later, params: CompareParams | None = None, cloud_a
 
     cmp.report = build_report(cmp)
     return cmp
+
+
+def default_workers() -> int:
+    """2 when this process may use two cores and the machine's load leaves (about) two of them free, else 1:
+    the number of processes the command line compares one pair in unless ``--workers`` says."""
+    import os
+
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cores = os.cpu_count() or 1
+    try:
+        load = os.getloadavg()[0]
+    except (AttributeError, OSError):
+        load = 0.0
+    return 2 if cores >= 2 and cores - load >= 1.5 else 1
+
+
+def _inventory(s: Survey) -> tuple[list, str]:
+    """The survey's appliances (records, how found): taken once per survey, kept on it."""
+    from .appliances import survey_appliances
+
+    if s.inventory is None:
+        s.inventory = survey_appliances(s.lattice, s.cloud)
+    return s.inventory
+
+
+def _later_task(conn, later, cloud_b, options: SurveyOptions, appliances: bool) -> None:
+    """The later survey's part, in the second process; sends back (its survey made portable, or None when it
+    was given loaded; its inventory or None; the seconds of each), or a TowerSkelError for bad input."""
+    from ..errors import TowerSkelError
+
+    try:
+        t0 = time.perf_counter()
+        s = later if isinstance(later, Survey) else load_survey(later, cloud_b, options, None, role="later")
+        t_job = round(time.perf_counter() - t0, 3)
+        t0 = time.perf_counter()
+        found = _inventory(s) if appliances else None
+        t_inv = round(time.perf_counter() - t0, 3)
+        out = (None if s is later else s.portable()), found, t_job, t_inv
+    except TowerSkelError as exc:
+        out = TowerSkelError(str(exc))
+    conn.send(out)
+    conn.close()
+
+
+def _load_both(earlier, later, cloud_a, cloud_b, params: CompareParams, progress, seconds: dict,
+               imports: tuple = ()):
+    """(earlier survey, later survey, inventories taken: tag -> (records, how)).  With ``workers`` 2 the later
+    survey's job and inventory run in a second process (forked where the system can) beside the earlier's;
+    ``imports`` start in a thread after it (a fork in the middle of an import could leave the child waiting on
+    the import's lock)."""
+    from ..preload import preload
+
+    found = {}
+    nothing_to_do = isinstance(later, Survey) and (not params.appliances or later.inventory is not None)
+    if params.workers < 2 or nothing_to_do:
+        if imports:
+            preload(*imports)
+        (a, seconds["earlier"]), (b, seconds["later"]) = _both(
+            1, progress, lambda pr: load_survey(earlier, cloud_a, params.survey, pr, role="earlier"),
+            lambda pr: load_survey(later, cloud_b, params.survey, pr, role="later"))
+        return a, b, found
+    import multiprocessing as mp
+
+    ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+    here, there = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_later_task, args=(there, later, cloud_b, params.survey, params.appliances),
+                       name="towerskel-compare-later", daemon=True)
+    proc.start()
+    there.close()
+    if imports:
+        preload(*imports)
+    try:
+        t0 = time.perf_counter()
+        a = load_survey(earlier, cloud_a, params.survey, progress, role="earlier")
+        seconds["earlier"] = round(time.perf_counter() - t0, 3)
+        if params.appliances:
+            t0 = time.perf_counter()
+            found["earlier"] = _inventory(a)
+            seconds["inventory_earlier"] = round(time.perf_counter() - t0, 3)
+        _stage(progress, "later", 0.0)
+        try:
+            got = here.recv()
+        except (EOFError, OSError):  # the second process died (out of memory?): the later survey here
+            got = None
+    except BaseException:
+        proc.terminate()
+        raise
+    finally:
+        here.close()
+        proc.join()
+    if isinstance(got, Exception):
+        raise got
+    if got is None:
+        t0 = time.perf_counter()
+        b = load_survey(later, cloud_b, params.survey, progress, role="later")
+        seconds["later"] = round(time.perf_counter() - t0, 3)
+        return a, b, found
+    b, found_b, seconds["later"], t_inv = got
+    if b is None:  # given loaded
+        b = later
+        if found_b is not None:
+            b.inventory = found_b
+    if found_b is not None:
+        found["later"] = found_b
+        seconds["inventory_later"] = t_inv
+    _stage(progress, "later", 1.0)
+    return a, b, found
 
 
 def _both(threads: int, progress, first, second):
@@ -247,14 +359,20 @@ def _density_ratio(ea, eb) -> float:
     return float(np.median(eb.points[ok] / ea.points[ok]))
 
 
-def _appliances(a: Survey, b: Survey, align, off, ea, eb, alpha, progress, frames: dict,
-                threads: int, grid) -> tuple[dict, dict]:
-    from .appliances import Frame, compare_appliances, survey_appliances, to_earlier_frame
+def _appliances(a: Survey, b: Survey, align, off, ea, eb, alpha, progress, frames: dict, found: dict, grid,
+                seconds: dict) -> tuple[dict, dict]:
+    """The appliances compared; ``found``: ``"earlier"`` / ``"later"`` -> (records, how) of the inventories
+    taken already (beside the surveys' jobs), the others are taken here."""
+    from .appliances import Frame, compare_appliances, to_earlier_frame
 
-    (ra_how, _), (rb_how, _) = _both(threads, None, lambda _: survey_appliances(a.lattice, a.cloud),
-                                     lambda _: survey_appliances(b.lattice, b.cloud))
-    (ra, how), (rb, _) = ra_how, rb_how
+    for tag, s in (("earlier", a), ("later", b)):
+        if tag not in found:
+            t0 = time.perf_counter()
+            found[tag] = _inventory(s)
+            seconds[f"inventory_{tag}"] = round(time.perf_counter() - t0, 3)
+    (ra, how), (rb, _) = found["earlier"], found["later"]
     _stage(progress, "appliances", 0.8)
+    t0 = time.perf_counter()
     rb_a = to_earlier_frame(rb, align, off)
     fa = Frame(a.cloud.xyz_at(off))
     fb = Frame(b.cloud.xyz_at(off), align.inverse_apply, align.rotation.T, align.apply)
@@ -267,6 +385,7 @@ def _appliances(a: Survey, b: Survey, align, off, ea, eb, alpha, progress, frame
 
     out = compare_appliances(ra, rb_a, fa, fb, off, align, _density_ratio(ea, eb), alpha, structural=structural,
                              tol=a.resolution or b.resolution or 0.05)
+    seconds["appliance_changes"] = round(time.perf_counter() - t0, 3)
     out.update({"compared": True, "method": how, "earlier_found": len(ra), "later_found": len(rb)})
     later = [r.with_(id=out["later_ids"].get(j, r.id)) for j, r in enumerate(rb)]
     out.pop("later_ids")

@@ -258,6 +258,9 @@ def write_outputs(cmp, paths: dict, figures: bool = True) -> dict:
             from ..errors import TowerSkelError
 
             raise TowerSkelError(f"cannot create the output folder: {exc.strerror or exc}", folder) from None
+    import time
+
+    t0 = time.perf_counter()
     written = {}
     for tag, survey, ids in (("earlier", cmp.earlier, earlier_ids(cmp)), ("later", cmp.later, later_ids(cmp))):
         key = f"{tag}_members"
@@ -278,10 +281,14 @@ def write_outputs(cmp, paths: dict, figures: bool = True) -> dict:
         written["changes_dxf"] = write_change_dxf(cmp, paths["changes_dxf"])
     if "csv" in paths:
         written["csv"] = write_csv(paths["csv"], CSV_COLUMNS, [_csv_row(r) for r in cmp.report["changes"]])
+    seconds = cmp.report.setdefault("seconds", {})
+    seconds["write_files"] = round(time.perf_counter() - t0, 3)
     if "html" in paths:
         from .report_html import write_compare_html
 
+        t0 = time.perf_counter()
         written["html"] = write_compare_html(cmp, paths["html"], figures=figures)
+        seconds["write_html"] = round(time.perf_counter() - t0, 3)
     cmp.report["outputs"] = {k: os.fspath(p) for k, p in paths.items()}
     if "json" in paths:
         written["json"] = write_json_report(cmp.report, paths["json"])

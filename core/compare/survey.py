@@ -61,6 +61,9 @@ class Survey:
     resolution: float | None = None
     job: object = None  # the JobResult when the job ran on a cloud
     seconds: dict = field(default_factory=dict)
+    #: its appliance inventory (records, how they were found) once taken: a survey compared with several
+    #: others is searched once (:func:`.compare._inventory`)
+    inventory: tuple | None = field(default=None, repr=False)
 
     def voxels(self, offset):
         """(voxel centres local to ``offset``, voxel side, each cloud point's voxel) from the job's voxel grid,
@@ -74,6 +77,22 @@ class Survey:
             return None
         centres = g.origin + (g.ijk() + 0.5) * g.resolution + (self.cloud.offset - np.asarray(offset, dtype=float))
         return centres, float(g.resolution), g.point_voxel
+
+    def portable(self) -> "Survey":
+        """This survey with only what a comparison uses of its job (its voxel grid without the points, the
+        parameters, timings and report): what a second process hands back (:func:`.compare._later_task`)."""
+        from dataclasses import replace
+        from types import SimpleNamespace
+
+        job = self.job
+        if job is None:
+            return self
+        g = getattr(job.pipeline, "grid", None) if job.pipeline is not None else None
+        if g is not None:
+            g = replace(g, xyz=None, _sums=None, _pairs=None, _isolated=None)
+        slim = SimpleNamespace(pipeline=SimpleNamespace(grid=g, params=job.params), params=job.params,
+                               timings=dict(job.timings), report=job.report)
+        return replace(self, job=slim)
 
     def describe(self) -> dict:
         return {"name": self.name, "source": self.source, "cloud": self.cloud_source,

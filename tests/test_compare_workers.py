@@ -1,0 +1,81 @@
+"""``compare_surveys`` with ``workers=2`` (the later survey's job and inventory in a second process) gives the
+report ``workers=1`` (one after the other) gives; bad input in the second process is the same one-line error."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from towerskel.core.compare import CompareParams, compare_surveys
+from towerskel.core.compare.survey import load_survey
+from towerskel.core.errors import TowerSkelError
+from towerskel.core.io import write_ply
+from towerskel.core.synthetic import build_tower, get_preset, sample_cloud
+from towerskel.core.synthetic.deform import plant_changes
+
+N = 150_000
+
+
+def _plain(report: dict) -> str:
+    """The report without its seconds (the only thing the two ways may differ in)."""
+    rep = {k: v for k, v in report.items() if k != "seconds"}
+    return json.dumps(rep, sort_keys=True, default=str)
+
+
+@pytest.fixture(scope="module")
+def clouds(tmp_path_factory):
+    truth = build_tower(get_preset("default", appliances="light", appliance_seed=0))
+    panels = [d for d in truth.meta["appliances"] if d["type"] == "panel"]
+    changed = plant_changes(truth, [{"kind": "move", "appliance": panels[0]["id"], "delta": (0.0, 0.0, 0.3)}])
+    d = tmp_path_factory.mktemp("workers")
+    a = sample_cloud(truth, N, seed=21, source="earlier")
+    b = sample_cloud(changed, int(0.8 * N), seed=22, noise=0.02, source="later")
+    write_ply(d / "a.ply", a)
+    write_ply(d / "b.ply", b)
+    return d / "a.ply", d / "b.ply", b
+
+
+def test_two_processes_give_the_sequential_report(clouds):
+    pa, pb, _ = clouds
+    one = compare_surveys(str(pa), str(pb), CompareParams(workers=1))
+    two = compare_surveys(str(pa), str(pb), CompareParams(workers=2))
+    assert one.report["appliances"]["compared"] and one.report["appliances"]["earlier_found"] > 0
+    assert _plain(two.report) == _plain(one.report)
+    assert [r.to_dict() for r in two.appliance_records["later"]] == \
+        [r.to_dict() for r in one.appliance_records["later"]]
+    # what came back from the second process is the later survey whole: its cloud and its job's voxel grid
+    assert np.array_equal(two.later.cloud.xyz, one.later.cloud.xyz)
+    va, vb = one.later.voxels(one.offset), two.later.voxels(two.offset)
+    assert vb is not None and np.array_equal(va[0], vb[0]) and np.array_equal(va[2], vb[2])
+    assert "inventory_later" in two.seconds and "inventory_earlier" in two.seconds
+
+
+@pytest.fixture(scope="module")
+def loaded(clouds):
+    return load_survey(str(clouds[0]), name="earlier")
+
+
+def test_two_processes_with_a_loaded_earlier_survey_and_a_cloud(clouds, loaded):
+    _, _, b = clouds
+    a = loaded
+    one = compare_surveys(a, b, CompareParams(workers=1, appliances=False))
+    two = compare_surveys(a, b, CompareParams(workers=2, appliances=False))
+    assert _plain(two.report) == _plain(one.report)
+
+
+def test_bad_later_survey_in_the_second_process_is_the_same_error(loaded, tmp_path):
+    bad = tmp_path / "b.ply"
+    bad.write_text("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nend_header\n1\n")
+    errors = []
+    for w in (1, 2):
+        with pytest.raises(TowerSkelError) as info:
+            compare_surveys(loaded, str(bad), CompareParams(workers=w, appliances=False))
+        errors.append(str(info.value))
+    assert errors[0] == errors[1] and "b.ply" in errors[1] and "\n" not in errors[1]
+
+
+def test_workers_refused_outside_one_or_two():
+    with pytest.raises(TowerSkelError, match="--workers"):
+        CompareParams(workers=3).validate()
