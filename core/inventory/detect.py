@@ -59,8 +59,6 @@ OMNI_CLEAR_M = 0.2
 OMNI_CARRY_CUBES = 30
 OMNI_MAX_LEAN_DEG = 15.0
 OMNI_JOIN_GAP_M = 0.5
-#: ... their sections within this ratio (a radio unit below a panel on the same pipe is of another section)
-JOIN_ALIKE = 0.85
 #: a rod end is free when fewer points than this share of its own per-metre count lie beyond it
 FREE_END_SHARE = 0.15
 FREE_END_REACH_M = (0.06, 0.35)
@@ -319,6 +317,8 @@ def join_pieces(raw: list) -> list:
             total = max(hi[0], a.half[0]) - min(lo[0], -a.half[0])
             if not (side <= JOIN_OFFSET_M and gap <= JOIN_GAP_M and alike and lined and total <= 3.0):
                 continue
+            if raw[i][0] == raw[j][0] == "box" and not _flush(a, b):
+                continue
             d = b.centre - a.centre
             if _capped(raw[i][1], a, d) or _capped(raw[j][1], Box(a.centre + mid @ a.axes, a.axes,
                                                                   0.5 * (hi - lo)), -d):
@@ -336,6 +336,21 @@ def join_pieces(raw: list) -> list:
         box, keep = robust_box(p)
         out.append(("piece", p[keep], _sorted_box(box), [raw[i] for i in members]))
     return out
+
+
+#: two boxes of opposite faces are pieces of one item only when their faces lie in the same planes within this (m)
+JOIN_FLUSH_M = 0.02
+
+
+def _flush(a: Box, b: Box) -> bool:
+    """Whether boxes ``a`` and ``b`` (each of two opposite faces, :mod:`.faces`) have their front and their back in
+    the same planes (:data:`JOIN_FLUSH_M`): the two halves of a panel an occlusion or a crossing mount cut have;
+    a radio unit below a panel on the same pipe stands off it by its own bracket, or is of another depth."""
+    n = a.axes[2]
+    if abs(n @ b.axes[2]) < np.cos(np.radians(JOIN_ANGLE_DEG)):
+        return False
+    off = float((b.centre - a.centre) @ n)
+    return max(abs(off + b.half[2] - a.half[2]), abs(off - b.half[2] + a.half[2])) <= JOIN_FLUSH_M
 
 
 def _capped(p: np.ndarray, box: Box, towards: np.ndarray) -> bool:
@@ -360,6 +375,12 @@ def _refine_points(xyz: np.ndarray, zorder, box: Box, margin: float) -> np.ndarr
     p = xyz[order[a:b]]
     p = p[np.all(np.abs(p[:, :2] - box.centre[:2]) <= r, axis=1)]
     return p[inside(p, box, margin)]
+
+
+def _zorder(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(the heights sorted, the stable order that sorts them): one sort (``np.sort`` gives the same heights)."""
+    order = np.argsort(p[:, 2], kind="stable")
+    return p[order, 2], order
 
 
 def detect(xyz: np.ndarray, lattice, widths=None, noise: float | None = None, max_points: int = 3_000_000) -> dict:
@@ -390,7 +411,7 @@ def detect(xyz: np.ndarray, lattice, widths=None, noise: float | None = None, ma
     pc = cube_cluster[fine.of_point]
     order = np.argsort(pc, kind="stable")
     starts = np.searchsorted(pc[order], np.arange(len(groups) + 1))
-    zorder = (np.sort(pts[:, 2]), np.argsort(pts[:, 2], kind="stable"))  # the candidates, to measure items on
+    zorder = _zorder(pts)  # the candidates, to measure items on
     raw = []
     for k, g in enumerate(groups):
         cp = pts[order[starts[k]:starts[k + 1]]]
@@ -405,7 +426,7 @@ def detect(xyz: np.ndarray, lattice, widths=None, noise: float | None = None, ma
             items.append(f)
     seconds["measure"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    items += find_omnis(pts, fine, rod, is_body, body, xyz, (np.sort(xyz[:, 2]), np.argsort(xyz[:, 2], kind="stable")),
+    items += find_omnis(pts, fine, rod, is_body, body, xyz, _zorder(xyz),
                         sigma)
     seconds["omni"] = time.perf_counter() - t0
     return {"items": items, "body": body, "noise": sigma, "candidates": len(pts), "seconds": seconds,
@@ -450,11 +471,18 @@ def _measure(kind: str, p: np.ndarray, box: Box, xyz, zorder, sigma: float, body
                     cell)
     if fill < MIN_ITEM_FILL:
         return None  # a frame of pipes, stubs and brackets: its box's faces mostly empty
+    if kind == "rru" and (fill < MIN_RRU_FILL or m.faces < RRU_MIN_FACES):
+        return None  # a short box has no length to tell it by: a clamp, a junction or a stub of pipe
     return Found(kind, m.centre, m.axes, m.size, m.points, fill, m.faces, m.residual)
 
 
 #: a measured panel or radio unit covers at least this share of its box's surface
 MIN_ITEM_FILL = 0.6
+#: a radio unit (a closed box, too short to be told by its length) covers more of its box, and has at least
+#: one axis measured between two faces (:func:`.measure.measure_box`): the clamps, arm junctions and pipe
+#: stubs that make short boxes cover 0.6-0.75 of theirs with no two opposite faces seen
+MIN_RRU_FILL = 0.7
+RRU_MIN_FACES = 1
 
 
 def find_omnis(pts, fine, rod, is_body, body: TowerBody, xyz, zorder, sigma: float) -> list[Found]:

@@ -32,6 +32,9 @@ MAX_ANGLE_DEG = 20.0
 MIN_PLANARITY = 0.35
 #: a patch of fewer cubes is no face
 MIN_PATCH_CUBES = 15
+#: a plane along a direction needs this many cubes' weight (typical cubes) at its offset -- or a tenth of the
+#: direction's strongest plane, when that is less
+PEAK_MIN_CUBES = 15
 #: opposite faces of a box: this far apart (m) ...
 MIN_GAP_M, MAX_GAP_M = 0.03, 0.45
 #: ... parallel within this, and covering each other by this share along both in-plane axes
@@ -96,7 +99,8 @@ def face_patches(c: np.ndarray, w: np.ndarray, cube: float, noise: float = 0.015
         sig = max(noise, LAYER_BIN_M) / LAYER_BIN_M
         k = np.arange(-int(3 * sig) - 1, int(3 * sig) + 2)
         hs = np.convolve(h, np.exp(-0.5 * (k / sig) ** 2), mode="same")
-        peaks = [j for j in range(len(hs)) if hs[j] >= 0.1 * hs.max()
+        floor = min(0.1 * hs.max(), PEAK_MIN_CUBES * float(np.median(w[along])))
+        peaks = [j for j in range(len(hs)) if hs[j] >= floor
                  and hs[j] >= hs[max(j - 1, 0)] and hs[j] > hs[min(j + 1, len(hs) - 1)] - 1e-12
                  and hs[j] >= hs[max(j - int(2 * sig) - 1, 0):j + int(2 * sig) + 2].max()]
         if not peaks:
