@@ -69,9 +69,11 @@ def test_unchanged_pair_reports_no_change(unchanged):
     assert rep["summary"]["verdict"] == "no change found"
     measured = rep["summary"]["member_states"].get("measured", 0)
     assert measured >= 0.95 * rep["summary"]["members"]
-    # the thresholds come from the errors: a few cm for these small clouds, the calibration near 1
+    # the thresholds come from the errors: a few cm for these small clouds; the bows' calibration below 1 (their
+    # errors over-state the scatter of an unchanged member's two bows), the displacements' never
     assert 4.0 < rep["thresholds"]["detection_sigmas"] < 5.0
-    assert 1.0 <= rep["thresholds"]["calibration"]["bow"] < 1.5
+    assert 0.5 <= rep["thresholds"]["calibration"]["bow"] < 1.0
+    assert 1.0 <= rep["thresholds"]["calibration"]["displacement"] < 1.5
 
 
 def test_alignment_takes_out_the_georeference_error(unchanged, tower):
@@ -198,3 +200,34 @@ def test_alignment_recovers_a_known_rigid_motion(tower):
     al = align_surveys(tower, moved, tower, accuracy=0.1)
     assert np.allclose(al.apply(moved), tower.nodes, atol=1e-9)
     assert al.rms < 1e-9
+
+
+def test_bow_calibration_goes_below_one_and_follows_a_heavy_tail():
+    """The bows' errors are calibrated both ways on 100 members or more: changes scattering at 0.6 of their stated
+    errors give f about 0.6 (the displacement's rule would keep 1); a heavier tail than a Rayleigh law's raises it;
+    fewer members keep the one-sided rule."""
+    from towerskel.core.compare.members import BOW_MIN_CALIBRATION, _bow_calibration, _calibration
+
+    rng = np.random.default_rng(3)
+    z = rng.normal(0.0, 0.6, (230, 2))
+    assert _bow_calibration(z) == pytest.approx(0.6, abs=0.12)
+    assert _calibration(z) == 1.0
+    heavy = z.copy()
+    heavy[:8] *= 4.0  # 3 % of the members far out: the 99th percentile sees them
+    assert _bow_calibration(heavy) > 1.3 * _bow_calibration(z)
+    assert _bow_calibration(rng.normal(0.0, 0.1, (230, 2))) == BOW_MIN_CALIBRATION
+    assert _bow_calibration(z[:50]) == 1.0
+
+
+def test_slice_location_is_the_interquartile_mean_of_the_histogram():
+    from towerskel.core.compare.evidence import _hist_trimmed_mean
+
+    rng = np.random.default_rng(5)
+    vals = [np.r_[rng.normal(0.01, 0.02, 300), rng.uniform(-0.15, 0.15, 30)], rng.uniform(-0.05, 0.08, 500)]
+    width, lo = 0.001, -0.2
+    hist = np.stack([np.bincount(((v - lo) / width).astype(int), minlength=400) for v in vals]).astype(float)
+    got = _hist_trimmed_mean(hist, lo, width, 0.25)
+    for g, v in zip(got, vals):
+        q1, q3 = np.quantile(v, [0.25, 0.75])
+        assert g == pytest.approx(v[(v >= q1) & (v <= q3)].mean(), abs=0.0015)
+    assert np.isnan(_hist_trimmed_mean(np.zeros((1, 400)), lo, width, 0.25)[0])

@@ -43,7 +43,14 @@ per member).  ``f >= 1`` scales the errors so that the members' changes
 scatter as their errors say: the robust spread (1.4826 x the median
 absolute value) of all members' changes in units of their errors -- what
 the fits' errors leave out (a different blur, different blobs) shows there,
-and most members of a tower do not change.
+and most members of a tower do not change.  The bows' ``f`` goes both
+ways (:func:`_bow_calibration`, from 100 members): their errors, from the
+slices' scatter about each survey's centreline, over-state how far two
+surveys' bows of an unchanged member differ (measured: 0.55-0.8 x on 4
+presets x 2 noise kinds at 2 M points -- a slice's scatter comes in part
+from where the member is, which both surveys see alike), so a bow is
+tested against the spread its changes show, its tail included; the
+displacements' stays at least 1 (let below, it gave false displacements).
 """
 
 from __future__ import annotations
@@ -70,6 +77,10 @@ FAMILY_ALPHA = 0.01
 #: their length between their mid-points
 DISPLACED_ANGLE_DEG = 20.0
 DISPLACED_SHARE = 0.5
+#: the bows' errors are calibrated both ways (down as well as up) on this many members or more ...
+BOW_CALIBRATE_MIN = 100
+#: ... never below this factor
+BOW_MIN_CALIBRATION = 0.5
 #: change kinds of members, in report order
 MEMBER_CHANGES = ("missing", "added", "displaced", "bent")
 
@@ -255,6 +266,19 @@ def _calibration(z: np.ndarray) -> float:
     return float(max(1.0, 1.4826 * np.median(np.abs(z))))
 
 
+def _bow_calibration(z: np.ndarray) -> float:
+    """``f`` of the bows (module doc) from their changes in units of their errors (n, 2): with
+    :data:`BOW_CALIBRATE_MIN` members or more, the scale that puts the changes' lengths' 90th and 99th
+    percentiles where a Rayleigh law puts them, the larger (a tail heavier than the law's raises it), at least
+    :data:`BOW_MIN_CALIBRATION` -- below 1 too: the bows' errors are over-stated; else :func:`_calibration`."""
+    z = z[np.all(np.isfinite(z), axis=1)]
+    if len(z) < BOW_CALIBRATE_MIN:
+        return _calibration(z)
+    r = np.hypot(z[:, 0], z[:, 1])
+    f = [np.quantile(r, q) / math.sqrt(-2.0 * math.log(1.0 - q)) for q in (0.9, 0.99)]
+    return float(max(BOW_MIN_CALIBRATION, *f))
+
+
 @dataclass
 class MemberChanges:
     """Per model member: its state, measurements, and the change found (``""``: none)."""
@@ -292,7 +316,7 @@ def decide(model: Model, ea: Evidence, eb: Evidence, align, min_bow_ratio: float
         sal = _across_var(align.sigma_at(p), ch)
         ends.append((vb - va, np.sqrt(sa ** 2 + sb ** 2 + sal)))
     with np.errstate(invalid="ignore", divide="ignore"):
-        f_bow = _calibration((dbow / sbow[:, None])[both])
+        f_bow = _bow_calibration((dbow / sbow[:, None])[both])
         f_end = _calibration(np.vstack([(d / s[:, None])[both] for d, s in ends]))
     rows = []
     for j in range(K):
