@@ -201,7 +201,7 @@ def compare_surveys(earlier, later, params: CompareParams | None = None, cloud_a
         _stage(progress, "appliances", 0.0)
         t0 = time.perf_counter()
         appl, records = _appliances(a, b, align, off, ea, eb, params.alpha, progress, frames, found, grid,
-                                    seconds)
+                                    seconds, (xa, xb_local))
         seconds["appliances"] = round(time.perf_counter() - t0, 3)
     cmp = Comparison(earlier=a, later=b, alignment=align, model=model, members=mc, appliances=appl, offset=off,
                      params=params, radius=float(radius), later_edge_model=later_edge_model, seconds=seconds,
@@ -360,9 +360,10 @@ def _density_ratio(ea, eb) -> float:
 
 
 def _appliances(a: Survey, b: Survey, align, off, ea, eb, alpha, progress, frames: dict, found: dict, grid,
-                seconds: dict) -> tuple[dict, dict]:
+                seconds: dict, xyz: tuple) -> tuple[dict, dict]:
     """The appliances compared; ``found``: ``"earlier"`` / ``"later"`` -> (records, how) of the inventories
-    taken already (beside the surveys' jobs), the others are taken here."""
+    taken already (beside the surveys' jobs), the others are taken here; ``xyz``: both clouds local to
+    ``off`` (the later one in its own frame), as the measurement had them."""
     from .appliances import Frame, compare_appliances, to_earlier_frame
 
     for tag, s in (("earlier", a), ("later", b)):
@@ -374,8 +375,8 @@ def _appliances(a: Survey, b: Survey, align, off, ea, eb, alpha, progress, frame
     _stage(progress, "appliances", 0.8)
     t0 = time.perf_counter()
     rb_a = to_earlier_frame(rb, align, off)
-    fa = Frame(a.cloud.xyz_at(off))
-    fb = Frame(b.cloud.xyz_at(off), align.inverse_apply, align.rotation.T, align.apply)
+    fa = Frame(xyz[0])
+    fb = Frame(xyz[1], align.inverse_apply, align.rotation.T, align.apply)
     frames["earlier"], frames["later"] = fa, fb
 
     def structural(p):

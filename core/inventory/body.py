@@ -88,12 +88,16 @@ class TowerBody:
         if not self.eqs:
             return out
         k = self._slab(p[:, 2])
-        ok = (k >= 0) & (k < len(self.eqs))
-        for s in np.unique(k[ok]):
+        idx = np.flatnonzero((k >= 0) & (k < len(self.eqs)))
+        # the points by slab (a stable radix sort: each slab's points in their order), not a pass per slab
+        ks = k[idx].astype(np.int16) if len(self.eqs) < 32767 else k[idx]
+        order = np.argsort(ks, kind="stable")
+        slabs, starts = np.unique(ks[order], return_index=True)
+        for s, lo, hi in zip(slabs, starts, np.r_[starts[1:], len(order)]):
             eq = self.eqs[s]
             if eq is None:
                 continue
-            sel = np.flatnonzero(k == s)
+            sel = idx[order[lo:hi]]
             out[sel] = (p[sel, :2] @ eq[:, :2].T + eq[:, 2]).max(axis=1)
         return out
 
