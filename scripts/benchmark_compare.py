@@ -23,12 +23,19 @@ preset and noise kind, how often each planted change was found, the unchanged
 pairs with no false change, and the false changes in the changed pairs.
 
 ``--timing`` also times, in fresh processes taking turns, ``towerskel run
-EARLIER --clean`` against ``towerskel compare EARLIER LATER`` on the first
-case's files (the target: a pair compared in at most 2 x one run).
+EARLIER --clean`` against ``towerskel compare EARLIER LATER`` (with each
+``--timing-workers``: 1, the surveys one after the other; 2, the later one's
+job and inventory in a second process) on the default tower at ``--points``
+(the target: a pair compared in at most 2 x one run), and prints the
+comparison's stages (its ``compare.json`` seconds: each survey's job and
+inventory, the alignment, the measurements, the appliances' changes, the
+writing) and the load average around each turn.  ``--timing-only`` skips
+the detection cases.
 
     .venv/bin/python scripts/benchmark_compare.py                                # 6.2 M points, 4 presets x 3 seeds x 2 kinds
     .venv/bin/python scripts/benchmark_compare.py --points 2e6 --presets default --seeds 0 1 --kinds drone
     .venv/bin/python scripts/benchmark_compare.py --timing 3 --presets default --seeds 0 --kinds drone
+    .venv/bin/python scripts/benchmark_compare.py --points 6.2e6 --timing 2 --timing-only --timing-workers 1 2
 """
 
 from __future__ import annotations
@@ -149,7 +156,8 @@ def score(report: dict, planted: list) -> dict:
     return {"found": found, "false": [c for i, c in enumerate(changes) if i not in used]}
 
 
-def run_case(preset: str, seed: int, kind: str, points: int, accuracy: float, appliances: bool) -> dict:
+def run_case(preset: str, seed: int, kind: str, points: int, accuracy: float, appliances: bool,
+             workers: int = 1) -> dict:
     rng = np.random.default_rng([seed, 7])
     spec = get_preset(preset, appliances="light", appliance_seed=seed)
     truth = build_tower(spec)
@@ -165,7 +173,7 @@ def run_case(preset: str, seed: int, kind: str, points: int, accuracy: float, ap
     changed = misregister(sample_cloud(planted_truth, int(share * points), seed=3000 + seed, source="changed",
                                        **opts_b), rng, accuracy)
     t_gen = time.perf_counter() - t0
-    params = CompareParams(georef_accuracy=accuracy, appliances=appliances)
+    params = CompareParams(georef_accuracy=accuracy, appliances=appliances, workers=workers)
     t0 = time.perf_counter()
     a = load_survey(earlier, options=params.survey, name="earlier")
     t_a = time.perf_counter() - t0
@@ -214,8 +222,11 @@ def table(results: list) -> str:
     return "\n".join(lines)
 
 
-def timing(points: int, runs: int, accuracy: float) -> dict:
-    """``towerskel run A --clean`` against ``towerskel compare A B`` in fresh processes, taking turns."""
+def timing(points: int, runs: int, accuracy: float, workers=(1,)) -> dict:
+    """``towerskel run A --clean`` against ``towerskel compare A B --workers W`` in fresh processes, taking
+    turns; per compare its stages (``compare.json`` seconds) and the 1-minute load average around each turn."""
+    import os
+
     from towerskel.core.io import write_ply
 
     rng = np.random.default_rng(5)
@@ -225,21 +236,50 @@ def timing(points: int, runs: int, accuracy: float) -> dict:
         write_ply(d / "a.ply", sample_cloud(truth, points, seed=1))
         write_ply(d / "b.ply", misregister(sample_cloud(truth, points, seed=2), rng, accuracy))
         exe = [sys.executable, "-m", "towerskel"]
-        cmds = {"run --clean": exe + ["run", str(d / "a.ply"), "--clean", "-q", "-o", str(d / "run"), "--force"],
-                "compare": exe + ["compare", str(d / "a.ply"), str(d / "b.ply"), "-q", "-o", str(d / "cmp"),
-                                  "--force"]}
+        cmds = {"run --clean": exe + ["run", str(d / "a.ply"), "--clean", "-q", "-o", str(d / "run"), "--force"]}
+        for w in workers:  # 0: the command's default (no --workers; a tree from before the option too)
+            cmds[f"compare --workers {w}" if w else "compare"] = \
+                exe + ["compare", str(d / "a.ply"), str(d / "b.ply"), "-q", "-o", str(d / f"cmp{w}"), "--force"] + \
+                (["--workers", str(w)] if w else [])
         times: dict = {k: [] for k in cmds}
-        ratios = []
+        stages: dict = {k: [] for k in cmds if k != "run --clean"}
+        ratios: dict = {k: [] for k in stages}
+        loads = []
         for _ in range(runs):
             pair = {}
             for k, c in cmds.items():
+                loads.append(os.getloadavg()[0])
                 t0 = time.perf_counter()
                 subprocess.run(c, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
                 pair[k] = time.perf_counter() - t0
                 times[k].append(pair[k])
-            ratios.append(pair["compare"] / pair["run --clean"])
+                if k in stages:
+                    w = k.rsplit(" ", 1)[1] if "--workers" in k else "0"
+                    rep = json.loads((d / f"cmp{w}" / "compare.json").read_text())
+                    stages[k].append(rep["seconds"])
+            loads.append(os.getloadavg()[0])
+            for k in ratios:
+                ratios[k].append(pair[k] / pair["run --clean"])
+    med_stages = {k: {s: statistics.median(r.get(s, 0.0) for r in v) for s in v[0]} for k, v in stages.items()}
     return {"points": points, "runs": runs, "median_s": {k: statistics.median(v) for k, v in times.items()},
-            "ratio_median": statistics.median(ratios), "ratios": ratios}
+            "ratio_median": {k: statistics.median(v) for k, v in ratios.items()}, "ratios": ratios,
+            "stages_median_s": med_stages, "load": [min(loads), max(loads)]}
+
+
+def _print_timing(t: dict) -> None:
+    print(f"\ntiming at {t['points']:,} points, {t['runs']} turns, load {t['load'][0]:.1f}-{t['load'][1]:.1f}: "
+          f"run --clean {t['median_s']['run --clean']:.1f} s (median)")
+    for k, r in t["ratio_median"].items():
+        print(f"  {k}: {t['median_s'][k]:.1f} s, compare / run = {r:.2f} "
+              f"(turns: {', '.join(f'{x:.2f}' for x in t['ratios'][k])})")
+    keys = []
+    for st in t["stages_median_s"].values():
+        keys += [s for s in st if s not in keys]
+    head = ["stage (s, median)"] + list(t["stages_median_s"])
+    print("| " + " | ".join(head) + " |\n|" + "---|" * len(head))
+    for s in keys:
+        print(f"| {s} | " + " | ".join(f"{st[s]:.2f}" if s in st else "-" for st in t["stages_median_s"].values())
+              + " |")
 
 
 def main(argv=None) -> int:
@@ -250,28 +290,32 @@ def main(argv=None) -> int:
     ap.add_argument("--kinds", nargs="+", default=list(KINDS), choices=list(KINDS))
     ap.add_argument("--accuracy", type=float, default=0.1, help="stated georeference accuracy, m (default 0.1)")
     ap.add_argument("--no-appliances", dest="appliances", action="store_false")
-    ap.add_argument("--timing", type=int, default=0, metavar="RUNS", help="also time run vs compare, RUNS pairs")
+    ap.add_argument("--timing", type=int, default=0, metavar="RUNS", help="also time run vs compare, RUNS turns")
+    ap.add_argument("--timing-workers", type=int, nargs="+", default=[1], choices=(0, 1, 2), metavar="W",
+                    help="the compare's --workers to time (default 1; 1 2 times both; 0: without --workers, the "
+                         "command's default)")
+    ap.add_argument("--timing-only", action="store_true", help="only the timing, no detection cases")
+    ap.add_argument("--workers", type=int, default=1, choices=(1, 2),
+                    help="the detection cases' CompareParams.workers (default 1; 2 must give the same answers)")
     ap.add_argument("--json", metavar="FILE", help="write every case's result as JSON")
     args = ap.parse_args(argv)
     results = []
-    for preset in args.presets:
+    for preset in [] if args.timing_only else args.presets:
         for kind in args.kinds:
             for seed in args.seeds:
-                r = run_case(preset, seed, kind, int(args.points), args.accuracy, args.appliances)
+                r = run_case(preset, seed, kind, int(args.points), args.accuracy, args.appliances, args.workers)
                 results.append(r)
                 miss = [k for k, v in r["found"].items() if not v]
                 print(f"{preset:14s} {kind:8s} seed {seed}: missed {miss or 'none'}; false (unchanged) "
                       f"{r['unchanged_false'] or 'none'}; false (changed) {r['changed_false'] or 'none'}; "
                       f"{r['seconds']['changed']:.1f} s", flush=True)
-    print()
-    print(table(results))
+    if results:
+        print()
+        print(table(results))
     out = {"results": results}
     if args.timing:
-        out["timing"] = timing(int(args.points), args.timing, args.accuracy)
-        t = out["timing"]
-        print(f"\ntiming at {t['points']:,} points, {t['runs']} pairs: run --clean {t['median_s']['run --clean']:.1f} s, "
-              f"compare {t['median_s']['compare']:.1f} s (median), compare / run = {t['ratio_median']:.2f} "
-              f"(pairs: {', '.join(f'{x:.2f}' for x in t['ratios'])})")
+        out["timing"] = timing(int(args.points), args.timing, args.accuracy, args.timing_workers)
+        _print_timing(out["timing"])
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=1, default=str) + "\n")
     return 0
