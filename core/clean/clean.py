@@ -79,7 +79,9 @@ def clean_lattice(raw: Lattice, cloud: PointCloud | None, params: CleanParams | 
                    min(len(cloud), p.max_fit_points) if cloud is not None else 0)
     xyz = np.zeros((0, 3))
     if cloud is not None and len(cloud):
-        xyz = cloud.even_subset(p.max_fit_points)  # an even subset, cheap (also of a sample: see PointCloud)
+        # an even subset (also of a sample: see PointCloud), as one contiguous array: the fits and the
+        # cells read it column by column (on a strided view of every k-th point each pass takes twice as long)
+        xyz = np.ascontiguousarray(cloud.even_subset(p.max_fit_points))
         if not np.array_equal(cloud.offset, raw.offset):
             xyz = xyz + (cloud.offset - raw.offset)
     prog("clean", 0.0)
