@@ -146,8 +146,8 @@ def write_lattice_text(lattice: Lattice, path, header: dict | None = None, inclu
             p = lat.edge_paths[k]
             if len(p) == 2 and np.array_equal(p[0], lat.nodes[a]) and np.array_equal(p[1], lat.nodes[b]):
                 continue
-            gp = p + off
-            path_rows.extend(f"path {k} {s} {_f(x)} {_f(y)} {_f(z)}" for s, (x, y, z) in enumerate(gp))
+            gp = (p + off).tolist()  # Python floats: repr is _f's text, without a numpy scalar per number
+            path_rows.extend(f"path {k} {s} {x!r} {y!r} {z!r}" for s, (x, y, z) in enumerate(gp))
 
     for c in lat.edge_class:
         if c and (any(ch.isspace() for ch in c) or c == NO_CLASS or c.startswith("#")):
@@ -183,10 +183,9 @@ def write_lattice_text(lattice: Lattice, path, header: dict | None = None, inclu
     lines.append("#")
     lines.append("# node id x y z degree points kind")
     kinds = lat.node_kind
-    for i in range(lat.n_nodes):
-        x, y, z = gnodes[i]
+    for i, (x, y, z) in enumerate(gnodes.tolist()):  # Python floats: repr is _f's text
         kind = NODE_KIND_NAMES.get(int(kinds[i]), str(int(kinds[i])))
-        lines.append(f"node {i} {_f(x)} {_f(y)} {_f(z)} {deg[i]} {lat.node_points[i]} {kind}")
+        lines.append(f"node {i} {x!r} {y!r} {z!r} {deg[i]} {lat.node_points[i]} {kind}")
     lines.append("#")
     lines.append("# beam id a b length voxels class")
     for k, (a, b) in enumerate(lat.edges):
