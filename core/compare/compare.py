@@ -252,6 +252,8 @@ def _later_task(conn, later, cloud_b, options: SurveyOptions, appliances: bool) 
         out = (None if s is later else s.portable()), found, t_job, t_inv
     except TowerSkelError as exc:
         out = TowerSkelError(str(exc))
+    except Exception:  # noqa: BLE001 - anything else (out of memory, a bug): the parent runs it again itself
+        out = None
     conn.send(out)
     conn.close()
 
@@ -293,7 +295,7 @@ def _load_both(earlier, later, cloud_a, cloud_b, params: CompareParams, progress
             seconds["inventory_earlier"] = round(time.perf_counter() - t0, 3)
         _stage(progress, "later", 0.0)
         try:
-            got = here.recv()
+            got = here.recv()  # None: it failed other than on bad input; the later survey is then run here
         except (EOFError, OSError):  # the second process died (out of memory?): the later survey here
             got = None
     except BaseException:
