@@ -231,3 +231,20 @@ def test_slice_location_is_the_interquartile_mean_of_the_histogram():
         q1, q3 = np.quantile(v, [0.25, 0.75])
         assert g == pytest.approx(v[(v >= q1) & (v <= q3)].mean(), abs=0.0015)
     assert np.isnan(_hist_trimmed_mean(np.zeros((1, 400)), lo, width, 0.25)[0])
+
+
+def test_bow_calibration_per_class_never_under_all_members():
+    """Legs whose bows scatter at 0.9 of their errors among braces at 0.6: the legs keep about 0.9 (tested against
+    all members' 0.6 a leg of an unchanged pair read bent at 250 k points); a class under 20 members, and one
+    scattering less than all, take all members' factor."""
+    from towerskel.core.compare.members import _bow_calibration_by_class
+
+    rng = np.random.default_rng(8)
+    z = np.vstack([rng.normal(0.0, 0.6, (180, 2)), rng.normal(0.0, 0.9, (40, 2)), rng.normal(0.0, 0.9, (10, 2)),
+                   rng.normal(0.0, 0.3, (30, 2))])
+    cls = np.array(["diagonal"] * 180 + ["leg"] * 40 + ["plan"] * 10 + ["horizontal"] * 30, dtype=object)
+    f_all, by = _bow_calibration_by_class(z, cls)
+    assert 0.5 <= f_all < 0.85
+    assert by["leg"] == pytest.approx(0.9, abs=0.15) and by["leg"] > f_all
+    assert by["diagonal"] == pytest.approx(f_all, abs=0.1) and by["diagonal"] >= f_all
+    assert by["horizontal"] == f_all and "plan" not in by

@@ -49,8 +49,10 @@ slices' scatter about each survey's centreline, over-state how far two
 surveys' bows of an unchanged member differ (measured: 0.55-0.8 x on 4
 presets x 2 noise kinds at 2 M points -- a slice's scatter comes in part
 from where the member is, which both surveys see alike), so a bow is
-tested against the spread its changes show, its tail included; the
-displacements' stays at least 1 (let below, it gave false displacements).
+tested against the spread its changes show, its tail included; a class of
+20 members or more keeps its own factor when larger (legs' errors are less
+over-stated than the braces'); the displacements' stays at least 1 (let
+below, it gave false displacements).
 """
 
 from __future__ import annotations
@@ -79,8 +81,9 @@ DISPLACED_ANGLE_DEG = 20.0
 DISPLACED_SHARE = 0.5
 #: the bows' errors are calibrated both ways (down as well as up) on this many members or more ...
 BOW_CALIBRATE_MIN = 100
-#: ... never below this factor
+#: ... never below this factor; a class of members with this many or more keeps its own factor when larger
 BOW_MIN_CALIBRATION = 0.5
+BOW_CLASS_MIN = 20
 #: change kinds of members, in report order
 MEMBER_CHANGES = ("missing", "added", "displaced", "bent")
 
@@ -279,6 +282,25 @@ def _bow_calibration(z: np.ndarray) -> float:
     return float(max(BOW_MIN_CALIBRATION, *f))
 
 
+def _bow_calibration_by_class(z: np.ndarray, cls: np.ndarray) -> tuple[float, dict]:
+    """(the bows' ``f`` over all members (:func:`_bow_calibration`), per class with :data:`BOW_CLASS_MIN` members
+    or more the larger of it and the class's own -- the scale putting its changes' median and 90th percentile
+    where a Rayleigh law puts them, the larger): a class whose errors are less over-stated (legs: wider
+    profiles, more joints) keeps its own, never one under all members'."""
+    ok = np.all(np.isfinite(z), axis=1)
+    z, cls = z[ok], np.asarray(cls, dtype=object)[ok]
+    f_all = _bow_calibration(z)
+    out = {}
+    for c in sorted(set(cls.tolist())):
+        zc = z[cls == c]
+        if len(zc) < BOW_CLASS_MIN:
+            continue
+        r = np.hypot(zc[:, 0], zc[:, 1])
+        own = max(np.median(r) / math.sqrt(2.0 * math.log(2.0)), np.quantile(r, 0.9) / math.sqrt(-2.0 * math.log(0.1)))
+        out[c] = float(max(f_all, own))
+    return f_all, out
+
+
 @dataclass
 class MemberChanges:
     """Per model member: its state, measurements, and the change found (``""``: none)."""
@@ -316,7 +338,8 @@ def decide(model: Model, ea: Evidence, eb: Evidence, align, min_bow_ratio: float
         sal = _across_var(align.sigma_at(p), ch)
         ends.append((vb - va, np.sqrt(sa ** 2 + sb ** 2 + sal)))
     with np.errstate(invalid="ignore", divide="ignore"):
-        f_bow = _bow_calibration((dbow / sbow[:, None])[both])
+        f_bow, f_bow_class = _bow_calibration_by_class((dbow / sbow[:, None])[both],
+                                                       np.asarray(model.cls, dtype=object)[both])
         f_end = _calibration(np.vstack([(d / s[:, None])[both] for d, s in ends]))
     rows = []
     for j in range(K):
@@ -328,12 +351,13 @@ def decide(model: Model, ea: Evidence, eb: Evidence, align, min_bow_ratio: float
                "points_earlier": int(ea.points[j]), "points_later": int(eb.points[j]),
                "state": "", "change": "", "value_m": None, "sigma_m": None, "threshold_m": None, "note": ""}
         if both[j]:
+            fb = f_bow_class.get(model.cls[j], f_bow)
             bv = ch.to_xyz(dbow[j], j)[0]
             row.update({"bow_earlier_m": float(np.hypot(*bow_a[j])), "bow_earlier_sigma_m": float(sbow_a[j]),
                         "bow_later_m": float(np.hypot(*bow_b[j])), "bow_later_sigma_m": float(sbow_b[j]),
-                        "bow_change_m": float(np.hypot(*dbow[j])), "bow_change_sigma_m": float(f_bow * sbow[j]),
+                        "bow_change_m": float(np.hypot(*dbow[j])), "bow_change_sigma_m": float(fb * sbow[j]),
                         "bow_change_vector": bv.tolist(),
-                        "bow_threshold_m": float(max(k * f_bow * sbow[j], L / min_bow_ratio))})
+                        "bow_threshold_m": float(max(k * fb * sbow[j], L / min_bow_ratio))})
             e = [(float(np.hypot(*d[j])), float(f_end * s[j])) for d, s in ends]
             worst = int(np.argmax([v / max(s, 1e-12) for v, s in e]))
             dvec = ch.to_xyz(ends[worst][0][j], j)[0]
@@ -378,7 +402,7 @@ def decide(model: Model, ea: Evidence, eb: Evidence, align, min_bow_ratio: float
                            f"(later) of its middle: neither clearly there nor clearly gone")
         rows.append(row)
     _pair_displaced(rows, model, ea, eb, align)
-    return MemberChanges(rows=rows, k=k, calibration={"bow": f_bow, "displacement": f_end},
+    return MemberChanges(rows=rows, k=k, calibration={"bow": f_bow, "displacement": f_end, "bow_by_class": f_bow_class},
                          present_share=pres, absent_share=absent)
 
 
