@@ -4,6 +4,8 @@ inventory record points to -- and an unchanged pair reports nothing."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -96,3 +98,43 @@ def test_a_reaimed_panel_partly_hidden_in_the_later_cloud_is_found_on_its_front_
     assert row["found_share"] < 0.85 and "front face" in row["note"], row
     assert "re-aimed" in row["change"] and row["azimuth_change_deg"] == pytest.approx(5.0, abs=1.0), row
     assert "move_m" not in row  # its motion is not measured
+
+
+def _panel_cloud(rng, centre, axes, size, noise, n=20_000):
+    """Points on the surface of a box (rows of ``axes``: length, width, depth) with a pipe behind it, blurred."""
+    L, W, D = size
+    u = rng.uniform(-0.5, 0.5, (n, 3)) * [L, W, D]
+    face = rng.choice(3, n, p=np.array([W * D, L * D, L * W]) / (W * D + L * D + L * W))
+    side = rng.choice([-0.5, 0.5], n)
+    u[np.arange(n), face] = side * np.array([L, W, D])[face]
+    pipe = np.c_[rng.uniform(-0.6, 0.6, n // 4) * L, 0.04 * np.cos(t := rng.uniform(0, 2 * np.pi, n // 4)),
+                 -0.5 * D - 0.08 + 0.04 * np.sin(t)]
+    q = np.vstack([u, pipe])
+    return centre + q @ axes + rng.normal(0.0, noise, (len(q), 3))
+
+
+def test_front_face_of_a_turned_panel_is_measured_where_it_is_not_where_its_box_was():
+    """A panel turned 5 degrees about the vertical, in a cloud blurred by 3 cm, measured in the box it had before
+    the turn: the front face's normal is the turned one (its plane refitted on the points near the last one), not
+    pulled back towards the box's (a slab held where the box was clips the turned face on one side)."""
+    from towerskel.core.compare.appliances import _front
+    from towerskel.core.inventory.record import azimuth_of
+
+    rng = np.random.default_rng(4)
+    size = (1.4, 0.3, 0.13)
+    half = 0.5 * np.array(size)
+    centre = np.array([0.0, 0.0, 30.0])
+
+    def axes_at(az_deg):
+        b = np.array([math.sin(math.radians(az_deg)), math.cos(math.radians(az_deg)), 0.0])
+        up = np.array([0.0, 0.0, 1.0])
+        return np.array([up, np.cross(up, b), b])
+
+    errors = []
+    for az in np.arange(10.0, 360.0, 45.0):
+        fr = Frame(_panel_cloud(rng, centre, axes_at(az + 5.0), size, 0.03))
+        n, s_az, _ = _front(fr, centre, axes_at(az), half, 0.06)
+        errors.append((azimuth_of(n) - (az + 5.0) + 180.0) % 360.0 - 180.0)
+        assert 0.0 < s_az < 1.0
+    # the box held where it was (before): the turn read 1.2-1.9 degrees short
+    assert abs(np.mean(errors)) < 0.5 and max(abs(e) for e in errors) < 1.2, errors

@@ -103,6 +103,8 @@ APPLIANCE_CHANGES = ("added", "removed", "moved", "re-aimed", "re-tilted")
 #: the front face is measured on its points within this share of its half width and half length (its edges,
 #: where the sides meet it, left out)
 FACE_SHARE = 0.75
+#: at most this many refits of the front face's plane on the points within the resolution of the last one
+FACE_PASSES = 12
 #: the types whose aim (azimuth, tilt) is compared: the antennas that radiate along a boresight
 AIMED = ("panel", "dish")
 
@@ -365,7 +367,8 @@ def _errors(reg: dict, rec, rot_sigma: float, align_sigma: float, res: float,
 def _front(fr: Frame, centre: np.ndarray, axes: np.ndarray, half: np.ndarray, tol: float, repeat: float = 0.0):
     """(the front face's outward normal, its azimuth error, its tilt error (degrees)) of the body in the box
     ``centre`` / ``axes`` (rows: length, width, depth = boresight) / ``half`` of ``fr``'s points: the points
-    within ``tol`` of the front face's plane fitted by their principal axes; None with too few.  Errors: the
+    within ``tol`` of the front face's plane fitted by their principal axes, refitted on the points within
+    ``tol`` of the last plane until it stays (:data:`FACE_PASSES`); None with too few.  Errors: the
     plane's residual over its points and their spread along the width (azimuth) and the length (tilt), and
     ``repeat`` (the joints' residual scatter: how far one feature of two clouds lies apart) as the error of
     each resolution cell of the face; what they leave out, the calibration over the items takes in."""
@@ -373,17 +376,25 @@ def _front(fr: Frame, centre: np.ndarray, axes: np.ndarray, half: np.ndarray, to
     p = fr.box(centre, axes, half + grow)
     if len(p) < MIN_POINTS:
         return None
+    # the face's own points: inside its outline (the sides' front edges left out), in front of the body's middle
+    # (its back and the mount behind it left out), within ``tol`` of its plane -- first the box's front plane,
+    # then the plane fitted on those points, until it stays: a slab held where the box put it clips a turned
+    # face's points on one side and pulls its normal back towards the box's (a 5-degree turn read as 2-3 in a
+    # cloud blurred by 3 cm); the outline stays the box's (turned with the face it wandered onto other parts)
     q = (p - centre) @ axes.T
-    # the face's own points: near its plane, inside its outline (the sides' front edges left out)
-    p = p[(np.abs(q[:, 2] - half[2]) <= tol) & (np.abs(q[:, 1]) <= FACE_SHARE * half[1])
-          & (np.abs(q[:, 0]) <= FACE_SHARE * half[0])]
-    if len(p) < MIN_POINTS:
-        return None
-    c = p.mean(axis=0)
-    vals, vecs = np.linalg.eigh(np.cov((p - c).T))
-    n = vecs[:, 0]
-    if n @ axes[2] < 0:
-        n = -n
+    p = p[(np.abs(q[:, 1]) <= FACE_SHARE * half[1]) & (np.abs(q[:, 0]) <= FACE_SHARE * half[0]) & (q[:, 2] > 0.0)]
+    n, c = axes[2], centre + half[2] * axes[2]
+    for _ in range(FACE_PASSES):
+        near = p[np.abs((p - c) @ n) <= tol]
+        if len(near) < MIN_POINTS:
+            return None
+        c = near.mean(axis=0)
+        vals, vecs = np.linalg.eigh(np.cov((near - c).T))
+        m = vecs[:, 0] if vecs[:, 0] @ n >= 0 else -vecs[:, 0]
+        step, n = 1.0 - float(m @ n), m
+        if step < 1e-9:
+            break
+    p = near
     m = len(p)
     res = math.sqrt(max(vals[0], 1e-12))
     sw = math.sqrt(max(float(((p - c) @ axes[1]) @ ((p - c) @ axes[1])) / len(p), 1e-6))
