@@ -4,12 +4,14 @@ report ``workers=1`` (one after the other) gives; bad input in the second proces
 from __future__ import annotations
 
 import json
+import os
 
 import numpy as np
 import pytest
 
 from towerskel.core.compare import CompareParams, compare_surveys
 from towerskel.core.compare.survey import load_survey
+from towerskel.core.cpus import ENV
 from towerskel.core.errors import TowerSkelError
 from towerskel.core.io import write_ply
 from towerskel.core.synthetic import build_tower, get_preset, sample_cloud
@@ -39,6 +41,7 @@ def clouds(tmp_path_factory):
 
 def test_two_processes_give_the_sequential_report(clouds):
     pa, pb, _ = clouds
+    before = os.environ.get(ENV)
     one = compare_surveys(str(pa), str(pb), CompareParams(workers=1))
     two = compare_surveys(str(pa), str(pb), CompareParams(workers=2))
     assert one.report["appliances"]["compared"] and one.report["appliances"]["earlier_found"] > 0
@@ -50,6 +53,8 @@ def test_two_processes_give_the_sequential_report(clouds):
     va, vb = one.later.voxels(one.offset), two.later.voxels(two.offset)
     assert vb is not None and np.array_equal(va[0], vb[0]) and np.array_equal(va[2], vb[2])
     assert "inventory_later" in two.seconds and "inventory_earlier" in two.seconds
+    # each process ran on its share of the cores while the other ran; this one's setting is given back after
+    assert os.environ.get(ENV) == before
 
 
 @pytest.fixture(scope="module")

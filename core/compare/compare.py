@@ -242,6 +242,7 @@ def _later_task(conn, later, cloud_b, options: SurveyOptions, appliances: bool) 
     was given loaded; its inventory or None; the seconds of each), or a TowerSkelError for bad input."""
     from ..errors import TowerSkelError
 
+    _share_cores()
     try:
         t0 = time.perf_counter()
         s = later if isinstance(later, Survey) else load_survey(later, cloud_b, options, None, role="later")
@@ -256,6 +257,19 @@ def _later_task(conn, later, cloud_b, options: SurveyOptions, appliances: bool) 
         out = None
     conn.send(out)
     conn.close()
+
+
+def _share_cores() -> str | None:
+    """This process's share of the cores while the other survey runs beside it: half of them
+    (:data:`towerskel.core.cpus.ENV`, what its threaded steps follow; a smaller value set already is kept);
+    returns the value it replaced (None: unset)."""
+    import os
+
+    from ..cpus import ENV, available_cpus, usable_cpus
+
+    old = os.environ.get(ENV)
+    os.environ[ENV] = str(max(1, min(usable_cpus(), available_cpus() // 2)))
+    return old
 
 
 def _load_both(earlier, later, cloud_a, cloud_b, params: CompareParams, progress, seconds: dict,
@@ -285,6 +299,11 @@ def _load_both(earlier, later, cloud_a, cloud_b, params: CompareParams, progress
     there.close()
     if imports:
         preload(*imports)
+    import os
+
+    from ..cpus import ENV
+
+    before = _share_cores()
     try:
         t0 = time.perf_counter()
         a = load_survey(earlier, cloud_a, params.survey, progress, role="earlier")
@@ -302,6 +321,10 @@ def _load_both(earlier, later, cloud_a, cloud_b, params: CompareParams, progress
         proc.terminate()
         raise
     finally:
+        if before is None:
+            os.environ.pop(ENV, None)
+        else:
+            os.environ[ENV] = before
         here.close()
         proc.join()
     if isinstance(got, Exception):

@@ -116,6 +116,8 @@ class TowerBody:
         """Whether each point of ``p`` lies on a structural member of the body (see the module doc)."""
         from scipy.spatial import cKDTree
 
+        from ..cpus import query_workers
+
         p = np.asarray(p, dtype=np.float64).reshape(-1, 3)
         out = np.zeros(len(p), dtype=bool)
         if not len(self.beams) or not len(p):
@@ -127,7 +129,7 @@ class TowerBody:
         reach = float(self.radius[self.beams].max()) + 0.03
         for s in range(0, len(p), chunk):
             q = p[s:s + chunk]
-            d, i = tree.query(q, distance_upper_bound=reach)
+            d, i = tree.query(q, distance_upper_bound=reach, workers=query_workers())
             hit = np.flatnonzero(np.isfinite(d))
             m = own[i[hit]]
             u = b[m] - a[m]
