@@ -46,11 +46,8 @@ def candidates(xyz: np.ndarray, body, base_z: float, reach_m: float = 3.0, max_p
     lat = body.lattice
     lo = lat.nodes.min(axis=0) - reach_m
     hi = lat.nodes.max(axis=0) + reach_m
-    z = xyz[:, 2]
-    sel = np.flatnonzero((z > base_z + 1.0) & (z <= hi[2]))
-    p = xyz[sel]
-    ok = np.all((p[:, :2] >= lo[:2]) & (p[:, :2] <= hi[:2]), axis=1)
-    sel = sel[ok]
+    x, y, z = xyz[:, 0], xyz[:, 1], xyz[:, 2]  # column by column: no copy of the points, no reduction over rows
+    sel = np.flatnonzero((z > base_z + 1.0) & (z <= hi[2]) & (x >= lo[0]) & (x <= hi[0]) & (y >= lo[1]) & (y <= hi[1]))
     if len(sel) > max_points:
         sel = sel[:: int(np.ceil(len(sel) / max_points))]
     p = xyz[sel]
