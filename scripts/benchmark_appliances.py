@@ -14,8 +14,11 @@ over all cases (errors: the 95th percentile and the largest).
 
 Seeds: the detector was developed on layout seeds 0-2 (busy), 0-4
 (random), 10-13 (all three layouts) and 1-3 (light at 700 k points); the
-held-out table of docs/benchmarks.md is seeds 14 and 15 (the default);
-``--seeds`` chooses others to hold out.
+table of docs/benchmarks.md is seeds 14 and 15 (the default; held out until
+b3421bb, looked at for 3b241ed, which was checked on 21 and 22);
+``--seeds`` chooses others to hold out.  ``--items`` prints, per case, the
+items missed, found falsely or measured outside the targets, with the
+nearest items of the other side.
 
     .venv/bin/python scripts/benchmark_appliances.py                        # every case, 6.2 M and 2 M points
     # the table of docs/benchmarks.md:
@@ -63,7 +66,44 @@ def run_case(shape: str, layout: str, seed: int, noise: str, points: int, cloud_
     score = score_inventory(want, inv["records"])
     return {"shape": shape, "layout": layout, "seed": seed, "noise": noise, "points": points, "job_s": t_job,
             "inventory_s": t_inv, "inventory_cpu_s": c_inv, "score": score, "truth": len(want),
-            "found": len(inv["records"])}
+            "found": len(inv["records"]), "items": item_lines(want, inv["records"])}
+
+
+def item_lines(want: list, found: list) -> list[str]:
+    """One line per true item missed (with the two found items nearest it), per found item matching nothing
+    (with the two true items nearest it) and per matched item measured outside the targets."""
+    from towerskel.core.inventory.score import SIZE_DIMS, match
+
+    pairs = match(want, found)
+    mt, mf = {i for i, _ in pairs}, {j for _, j in pairs}
+
+    def near(item, others, used):
+        d = sorted((float(np.linalg.norm(np.subtract(o.centre, item.centre))), k) for k, o in enumerate(others))
+        return ", ".join(f"{others[k].type}{'*' if k in used else ''} {dist:.2f} m {np.round(others[k].size, 2)}"
+                         for dist, k in d[:2])
+
+    out = []
+    for i, j in pairs:
+        t, f = want[i], found[j]
+        dims = list(SIZE_DIMS[t.type])
+        errs = {"centre": float(np.linalg.norm(np.subtract(f.centre, t.centre))) > TARGETS["centre_m"],
+                "size": float(np.max(np.abs(np.array(f.size)[dims] / np.array(t.size)[dims] - 1))) > TARGETS["size_rel"]}
+        if t.boresight is not None and f.boresight is not None:
+            errs["azimuth"] = abs((f.azimuth_deg - t.azimuth_deg + 180) % 360 - 180) > TARGETS["azimuth_deg"]
+            errs["tilt"] = abs(f.tilt_deg - t.tilt_deg) > TARGETS["tilt_deg"]
+        bad = [k for k, v in errs.items() if v]
+        if bad:
+            out.append(f"off ({', '.join(bad)}) {t.type} {t.id} [{t.mount_ref}] size {np.round(t.size, 2)} -> "
+                       f"{np.round(f.size, 2)}, centre {np.linalg.norm(np.subtract(f.centre, t.centre)):.3f} m")
+    for i, t in enumerate(want):
+        if i not in mt:
+            out.append(f"missed {t.type} {t.id} {np.round(t.size, 2)} z {t.centre[2]:.1f} [{t.mount_ref}]; nearest "
+                       f"found: {near(t, found, mf)}")
+    for j, f in enumerate(found):
+        if j not in mf:
+            out.append(f"false {f.type} {np.round(f.size, 2)} z {f.centre[2]:.1f}, {f.points} points; nearest "
+                       f"true: {near(f, want, mt)}")
+    return out
 
 
 def _line(r: dict) -> str:
@@ -128,6 +168,8 @@ def main(argv=None) -> int:
     ap.add_argument("--cloud-seed", type=int, default=7)
     ap.add_argument("--quick", action="store_true", help="one 2 M-point case per layout, default noise")
     ap.add_argument("--json", metavar="FILE", help="also write every case's scores as JSON")
+    ap.add_argument("--items", action="store_true",
+                    help="per case, a line per item missed, found falsely or measured outside the targets")
     args = ap.parse_args(argv)
     if args.quick:
         args.points, args.seeds, args.noise = [2_000_000], args.seeds[:1], ["default"]
@@ -140,6 +182,9 @@ def main(argv=None) -> int:
                     r = run_case(shape, layout, seed, noise, n, args.cloud_seed)
                     rows.append(r)
                     print(_line(r), flush=True)
+                    if args.items:
+                        for line in r["items"]:
+                            print("    " + line, flush=True)
     for n in args.points:
         sub = [r for r in rows if r["points"] == n]
         print(f"\n{n / 1e6:.1f} M points, {len(sub)} towers, "

@@ -32,8 +32,8 @@ MAX_ANGLE_DEG = 20.0
 MIN_PLANARITY = 0.35
 #: a patch of fewer cubes is no face
 MIN_PATCH_CUBES = 15
-#: a plane along a direction needs this many cubes' weight (typical cubes) at its offset -- or a tenth of the
-#: direction's strongest plane, when that is less
+#: a plane along a direction needs a tenth of the direction's strongest plane's weight at its offset, or this
+#: many typical cubes' weight when that is less (a radio unit's faces behind two panels)
 PEAK_MIN_CUBES = 15
 #: opposite faces of a box: this far apart (m) ...
 MIN_GAP_M, MAX_GAP_M = 0.03, 0.45
