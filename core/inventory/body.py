@@ -127,18 +127,23 @@ class TowerBody:
         samples, own = _samples(a, b, 0.04)
         tree = cKDTree(samples)
         reach = float(self.radius[self.beams].max()) + 0.03
+        # each beam's direction and length once; the points' distances column by column (numpy's reductions
+        # over the rows of an (n, 3) array are slow): the same operations in the same order, the same numbers
+        ub = b - a
+        Lb = np.maximum(np.sqrt(ub[:, 0] * ub[:, 0] + ub[:, 1] * ub[:, 1] + ub[:, 2] * ub[:, 2]), 1e-12)
+        ub = ub / Lb[:, None]
+        rad = self.radius[self.beams]
         for s in range(0, len(p), chunk):
             q = p[s:s + chunk]
             d, i = tree.query(q, distance_upper_bound=reach, workers=query_workers())
             hit = np.flatnonzero(np.isfinite(d))
             m = own[i[hit]]
-            u = b[m] - a[m]
-            L = np.maximum(np.linalg.norm(u, axis=1), 1e-12)
-            u /= L[:, None]
-            rel = q[hit] - a[m]
-            t = np.clip((rel * u).sum(axis=1), 0.0, L)
-            r = np.linalg.norm(rel - t[:, None] * u, axis=1)
-            out[s + hit] = r <= self.radius[self.beams[m]]
+            ux, uy, uz = ub[m, 0], ub[m, 1], ub[m, 2]
+            am = a[m]
+            rx, ry, rz = q[hit, 0] - am[:, 0], q[hit, 1] - am[:, 1], q[hit, 2] - am[:, 2]
+            t = np.clip(rx * ux + ry * uy + rz * uz, 0.0, Lb[m])
+            ex, ey, ez = rx - t * ux, ry - t * uy, rz - t * uz
+            out[s + hit] = np.sqrt(ex * ex + ey * ey + ez * ez) <= rad[m]
         return out
 
 
