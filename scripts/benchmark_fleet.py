@@ -3,6 +3,11 @@
 
     .venv/bin/python scripts/benchmark_fleet.py                  # 20 towers of 1 M points, 1 and 2 workers
     .venv/bin/python scripts/benchmark_fleet.py --towers 8 --points 5e5 --workers 1 2 --repeat 2
+    .venv/bin/python scripts/benchmark_fleet.py --towers 20 --points 4e5 --threads-work --repeat 2
+
+``--threads-work``: no Dask; the towers' jobs one after another in one process, on one thread
+(``TOWERSKEL_THREADS=1``, what a worker of two on two cores gets) and on every core, in turns:
+the CPU seconds of the same work on either (the second thread's share apart).
 
 The towers (presets and seeds varied) are generated once into ``--cache``;
 every batch is a fresh ``towerskel batch`` process, run alternately (1, 2, 1,
@@ -56,9 +61,13 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--cache", default="/tmp/towerskel-bench")
+    ap.add_argument("--threads-work", action="store_true",
+                    help="the towers' jobs in this process on one thread and on every core, in turns (no Dask)")
     args = ap.parse_args(argv)
     folder = make_towers(Path(args.cache), args.towers, int(args.points))
     print(f"{args.towers} towers of {args.points / 1e6:g} M points in {folder}")
+    if args.threads_work:
+        return threads_work(folder, args.repeat)
     load0 = os.getloadavg()
     print(f"{'round':>5}  {'workers':>7}  {'seconds':>8}  {'towers/min':>10}  {'speed-up':>8}  {'CPU s':>7}")
     for rnd in range(args.repeat):
@@ -78,6 +87,36 @@ def main(argv=None) -> int:
             rate = 60.0 * args.towers / wall
             base = base or rate
             print(f"{rnd:>5}  {w:>7}  {wall:>8.1f}  {rate:>10.1f}  {rate / base:>8.2f}  {cpu:>7.1f}", flush=True)
+    load1 = os.getloadavg()
+    print(f"load average {load0[0]:.2f} before, {load1[0]:.2f} after")
+    return 0
+
+
+def threads_work(folder: Path, repeat: int) -> int:
+    """Every tower of ``folder`` through ``run_job`` in this process, on one thread and on every core in
+    turns (after one untimed pass that imports everything): wall, CPU, and the CPU of the other threads."""
+    from towerskel.core.cpus import ENV
+    from towerskel.core.job import JobSpec, output_paths, run_job
+
+    clouds = sorted(folder.glob("*.ply"))
+
+    def batch(out: str) -> tuple[float, float, float]:
+        w0, c0, m0 = time.perf_counter(), time.process_time(), time.thread_time()
+        for c in clouds:
+            outs = output_paths(out, c.stem, ["dxf", "txt", "json"], raw=True, clean=True)
+            run_job(JobSpec(cloud=str(c), clean=True, outputs=outs, force=True))
+        return time.perf_counter() - w0, time.process_time() - c0, time.thread_time() - m0
+
+    load0 = os.getloadavg()
+    with tempfile.TemporaryDirectory(prefix="ts-threads-") as out:
+        batch(out)
+        print(f"{'round':>5}  {'threads':>7}  {'seconds':>8}  {'CPU s':>7}  {'other threads CPU s':>19}")
+        for rnd in range(repeat):
+            for n in ("1", ""):
+                os.environ[ENV] = n
+                wall, cpu, main_cpu = batch(out)
+                print(f"{rnd:>5}  {n or 'all':>7}  {wall:>8.2f}  {cpu:>7.2f}  {cpu - main_cpu:>19.2f}", flush=True)
+    os.environ.pop(ENV, None)
     load1 = os.getloadavg()
     print(f"load average {load0[0]:.2f} before, {load1[0]:.2f} after")
     return 0
