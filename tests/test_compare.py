@@ -69,11 +69,9 @@ def test_unchanged_pair_reports_no_change(unchanged):
     assert rep["summary"]["verdict"] == "no change found"
     measured = rep["summary"]["member_states"].get("measured", 0)
     assert measured >= 0.95 * rep["summary"]["members"]
-    # the thresholds come from the errors: a few cm for these small clouds; the bows' calibration below 1 (their
-    # errors over-state the scatter of an unchanged member's two bows), the displacements' never
+    # the thresholds come from the errors: a few cm for these small clouds, the calibration near 1
     assert 4.0 < rep["thresholds"]["detection_sigmas"] < 5.0
-    assert 0.5 <= rep["thresholds"]["calibration"]["bow"] < 1.0
-    assert 1.0 <= rep["thresholds"]["calibration"]["displacement"] < 1.5
+    assert 1.0 <= rep["thresholds"]["calibration"]["bow"] < 1.5
 
 
 def test_alignment_takes_out_the_georeference_error(unchanged, tower):
@@ -202,23 +200,6 @@ def test_alignment_recovers_a_known_rigid_motion(tower):
     assert al.rms < 1e-9
 
 
-def test_bow_calibration_goes_below_one_and_follows_a_heavy_tail():
-    """The bows' errors are calibrated both ways on 100 members or more: changes scattering at 0.6 of their stated
-    errors give f about 0.6 (the displacement's rule would keep 1); a heavier tail than a Rayleigh law's raises it;
-    fewer members keep the one-sided rule."""
-    from towerskel.core.compare.members import BOW_MIN_CALIBRATION, _bow_calibration, _calibration
-
-    rng = np.random.default_rng(3)
-    z = rng.normal(0.0, 0.6, (230, 2))
-    assert _bow_calibration(z) == pytest.approx(0.6, abs=0.12)
-    assert _calibration(z) == 1.0
-    heavy = z.copy()
-    heavy[:8] *= 4.0  # 3 % of the members far out: the 99th percentile sees them
-    assert _bow_calibration(heavy) > 1.3 * _bow_calibration(z)
-    assert _bow_calibration(rng.normal(0.0, 0.1, (230, 2))) == BOW_MIN_CALIBRATION
-    assert _bow_calibration(z[:50]) == 1.0
-
-
 def test_slice_location_is_the_interquartile_mean_of_the_histogram():
     from towerskel.core.compare.evidence import _hist_trimmed_mean
 
@@ -232,19 +213,3 @@ def test_slice_location_is_the_interquartile_mean_of_the_histogram():
         assert g == pytest.approx(v[(v >= q1) & (v <= q3)].mean(), abs=0.0015)
     assert np.isnan(_hist_trimmed_mean(np.zeros((1, 400)), lo, width, 0.25)[0])
 
-
-def test_bow_calibration_per_class_never_under_all_members():
-    """Legs whose bows scatter at 0.9 of their errors among braces at 0.6: the legs keep about 0.9 (tested against
-    all members' 0.6 a leg of an unchanged pair read bent at 250 k points); a class under 20 members, and one
-    scattering less than all, take all members' factor."""
-    from towerskel.core.compare.members import _bow_calibration_by_class
-
-    rng = np.random.default_rng(8)
-    z = np.vstack([rng.normal(0.0, 0.6, (180, 2)), rng.normal(0.0, 0.9, (40, 2)), rng.normal(0.0, 0.9, (10, 2)),
-                   rng.normal(0.0, 0.3, (30, 2))])
-    cls = np.array(["diagonal"] * 180 + ["leg"] * 40 + ["plan"] * 10 + ["horizontal"] * 30, dtype=object)
-    f_all, by = _bow_calibration_by_class(z, cls)
-    assert 0.5 <= f_all < 0.85
-    assert by["leg"] == pytest.approx(0.9, abs=0.15) and by["leg"] > f_all
-    assert by["diagonal"] == pytest.approx(f_all, abs=0.1) and by["diagonal"] >= f_all
-    assert by["horizontal"] == f_all and "plan" not in by

@@ -43,16 +43,7 @@ per member).  ``f >= 1`` scales the errors so that the members' changes
 scatter as their errors say: the robust spread (1.4826 x the median
 absolute value) of all members' changes in units of their errors -- what
 the fits' errors leave out (a different blur, different blobs) shows there,
-and most members of a tower do not change.  The bows' ``f`` goes both
-ways (:func:`_bow_calibration`, from 100 members): their errors, from the
-slices' scatter about each survey's centreline, over-state how far two
-surveys' bows of an unchanged member differ (measured: 0.55-0.8 x on 4
-presets x 2 noise kinds at 2 M points -- a slice's scatter comes in part
-from where the member is, which both surveys see alike), so a bow is
-tested against the spread its changes show, its tail included; a class of
-20 members or more keeps its own factor when larger (legs' errors are less
-over-stated than the braces'); the displacements' stays at least 1 (let
-below, it gave false displacements).
+and most members of a tower do not change.
 """
 
 from __future__ import annotations
@@ -79,11 +70,6 @@ FAMILY_ALPHA = 0.01
 #: their length between their mid-points
 DISPLACED_ANGLE_DEG = 20.0
 DISPLACED_SHARE = 0.5
-#: the bows' errors are calibrated both ways (down as well as up) on this many members or more ...
-BOW_CALIBRATE_MIN = 100
-#: ... never below this factor; a class of members with this many or more keeps its own factor when larger
-BOW_MIN_CALIBRATION = 0.5
-BOW_CLASS_MIN = 20
 #: change kinds of members, in report order
 MEMBER_CHANGES = ("missing", "added", "displaced", "bent")
 
@@ -269,38 +255,6 @@ def _calibration(z: np.ndarray) -> float:
     return float(max(1.0, 1.4826 * np.median(np.abs(z))))
 
 
-def _bow_calibration(z: np.ndarray) -> float:
-    """``f`` of the bows (module doc) from their changes in units of their errors (n, 2): with
-    :data:`BOW_CALIBRATE_MIN` members or more, the scale that puts the changes' lengths' 90th and 99th
-    percentiles where a Rayleigh law puts them, the larger (a tail heavier than the law's raises it), at least
-    :data:`BOW_MIN_CALIBRATION` -- below 1 too: the bows' errors are over-stated; else :func:`_calibration`."""
-    z = z[np.all(np.isfinite(z), axis=1)]
-    if len(z) < BOW_CALIBRATE_MIN:
-        return _calibration(z)
-    r = np.hypot(z[:, 0], z[:, 1])
-    f = [np.quantile(r, q) / math.sqrt(-2.0 * math.log(1.0 - q)) for q in (0.9, 0.99)]
-    return float(max(BOW_MIN_CALIBRATION, *f))
-
-
-def _bow_calibration_by_class(z: np.ndarray, cls: np.ndarray) -> tuple[float, dict]:
-    """(the bows' ``f`` over all members (:func:`_bow_calibration`), per class with :data:`BOW_CLASS_MIN` members
-    or more the larger of it and the class's own -- the scale putting its changes' median and 90th percentile
-    where a Rayleigh law puts them, the larger): a class whose errors are less over-stated (legs: wider
-    profiles, more joints) keeps its own, never one under all members'."""
-    ok = np.all(np.isfinite(z), axis=1)
-    z, cls = z[ok], np.asarray(cls, dtype=object)[ok]
-    f_all = _bow_calibration(z)
-    out = {}
-    for c in sorted(set(cls.tolist())):
-        zc = z[cls == c]
-        if len(zc) < BOW_CLASS_MIN:
-            continue
-        r = np.hypot(zc[:, 0], zc[:, 1])
-        own = max(np.median(r) / math.sqrt(2.0 * math.log(2.0)), np.quantile(r, 0.9) / math.sqrt(-2.0 * math.log(0.1)))
-        out[c] = float(max(f_all, own))
-    return f_all, out
-
-
 @dataclass
 class MemberChanges:
     """Per model member: its state, measurements, and the change found (``""``: none)."""
@@ -338,8 +292,7 @@ def decide(model: Model, ea: Evidence, eb: Evidence, align, min_bow_ratio: float
         sal = _across_var(align.sigma_at(p), ch)
         ends.append((vb - va, np.sqrt(sa ** 2 + sb ** 2 + sal)))
     with np.errstate(invalid="ignore", divide="ignore"):
-        f_bow, f_bow_class = _bow_calibration_by_class((dbow / sbow[:, None])[both],
-                                                       np.asarray(model.cls, dtype=object)[both])
+        f_bow = _calibration((dbow / sbow[:, None])[both])
         f_end = _calibration(np.vstack([(d / s[:, None])[both] for d, s in ends]))
     rows = []
     for j in range(K):
@@ -351,13 +304,12 @@ def decide(model: Model, ea: Evidence, eb: Evidence, align, min_bow_ratio: float
                "points_earlier": int(ea.points[j]), "points_later": int(eb.points[j]),
                "state": "", "change": "", "value_m": None, "sigma_m": None, "threshold_m": None, "note": ""}
         if both[j]:
-            fb = f_bow_class.get(model.cls[j], f_bow)
             bv = ch.to_xyz(dbow[j], j)[0]
             row.update({"bow_earlier_m": float(np.hypot(*bow_a[j])), "bow_earlier_sigma_m": float(sbow_a[j]),
                         "bow_later_m": float(np.hypot(*bow_b[j])), "bow_later_sigma_m": float(sbow_b[j]),
-                        "bow_change_m": float(np.hypot(*dbow[j])), "bow_change_sigma_m": float(fb * sbow[j]),
+                        "bow_change_m": float(np.hypot(*dbow[j])), "bow_change_sigma_m": float(f_bow * sbow[j]),
                         "bow_change_vector": bv.tolist(),
-                        "bow_threshold_m": float(max(k * fb * sbow[j], L / min_bow_ratio))})
+                        "bow_threshold_m": float(max(k * f_bow * sbow[j], L / min_bow_ratio))})
             e = [(float(np.hypot(*d[j])), float(f_end * s[j])) for d, s in ends]
             worst = int(np.argmax([v / max(s, 1e-12) for v, s in e]))
             dvec = ch.to_xyz(ends[worst][0][j], j)[0]
@@ -402,7 +354,7 @@ def decide(model: Model, ea: Evidence, eb: Evidence, align, min_bow_ratio: float
                            f"(later) of its middle: neither clearly there nor clearly gone")
         rows.append(row)
     _pair_displaced(rows, model, ea, eb, align)
-    return MemberChanges(rows=rows, k=k, calibration={"bow": f_bow, "displacement": f_end, "bow_by_class": f_bow_class},
+    return MemberChanges(rows=rows, k=k, calibration={"bow": f_bow, "displacement": f_end},
                          present_share=pres, absent_share=absent)
 
 
