@@ -199,17 +199,3 @@ def test_alignment_recovers_a_known_rigid_motion(tower):
     assert np.allclose(al.apply(moved), tower.nodes, atol=1e-9)
     assert al.rms < 1e-9
 
-
-def test_slice_location_is_the_interquartile_mean_of_the_histogram():
-    from towerskel.core.compare.evidence import _hist_trimmed_mean
-
-    rng = np.random.default_rng(5)
-    vals = [np.r_[rng.normal(0.01, 0.02, 300), rng.uniform(-0.15, 0.15, 30)], rng.uniform(-0.05, 0.08, 500)]
-    width, lo = 0.001, -0.2
-    hist = np.stack([np.bincount(((v - lo) / width).astype(int), minlength=400) for v in vals]).astype(float)
-    got = _hist_trimmed_mean(hist, lo, width, 0.25)
-    for g, v in zip(got, vals):
-        q1, q3 = np.quantile(v, [0.25, 0.75])
-        assert g == pytest.approx(v[(v >= q1) & (v <= q3)].mean(), abs=0.0015)
-    assert np.isnan(_hist_trimmed_mean(np.zeros((1, 400)), lo, width, 0.25)[0])
-

@@ -17,10 +17,9 @@ change, whatever each survey's lattice made of the member.
 2. **Slices**: each chord is cut in slices of about :data:`SLICE_M`; the
    middle ones (leaving out :data:`END_MARGIN` of the chord, and at least
    :data:`MARGIN_RADII` radii, at either end: there the braces meet it)
-   count.  Per slice: its points, and the *interquartile mean* of each
-   across component (:data:`SLICE_TRIM`; from a histogram of 1 mm bins):
-   one streaming pass over the points, in blocks, with ``np.bincount`` sums
-   only.  (Called the slice's *median* below.)
+   count.  Per slice: its points, and the *median* of each across
+   component (from a histogram of 1 mm bins, interpolated): one streaming
+   pass over the points, in blocks, with ``np.bincount`` sums only.
 3. **Coverage**: the share of the middle slices holding
    :data:`MIN_SLICE_POINTS` points or more (a stray match or an outlier alone
    does not make a member).  A member that is gone leaves its middle empty;
@@ -76,10 +75,6 @@ START_FLOOR_M = 0.02
 MIN_FIT_SLICES = 6
 #: the slice medians' histogram bins (m)
 BIN_M = 0.001
-#: a slice's across position is the mean of its points between these quantiles and 1 minus them (the
-#: interquartile mean: as robust as the median to a stray point or a patch of another member's, and its
-#: scatter smaller on a member's profile, whose points are no bell)
-SLICE_TRIM = 0.25
 #: points are measured in blocks of this many
 BLOCK = 1_000_000
 
@@ -277,21 +272,19 @@ class ChordGrid:
         return sel[keep], m[keep], t[keep], d[keep]
 
 
-def _hist_trimmed_mean(hist: np.ndarray, lo: float, width: float, trim: float) -> np.ndarray:
-    """(S,) the mean of each row's histogram (bins of ``width`` from ``lo``) between its ``trim`` and ``1 - trim``
-    quantiles (the bins at either edge counted in part); NaN for an empty row."""
+def _hist_median(hist: np.ndarray, lo: float, width: float) -> np.ndarray:
+    """(S,) the median of each row's histogram (bins of ``width`` from ``lo``), interpolated in its bin; NaN
+    for an empty row."""
     c = np.cumsum(hist, axis=1)
-    tot = c[:, -1:]
-    inside = np.clip(np.minimum(c, (1.0 - trim) * tot) - np.maximum(c - hist, trim * tot), 0.0, None)
-    centres = lo + (np.arange(hist.shape[1]) + 0.5) * width
-    w = inside.sum(axis=1)
-    out = (inside @ centres) / np.maximum(w, 1e-12)
-    return np.where(tot[:, 0] > 0, out, np.nan)
-
-
-def _slice_location(hist: np.ndarray, lo: float, width: float) -> np.ndarray:
-    """(S,) each slice's across position: the mean of its middle half (:data:`SLICE_TRIM`)."""
-    return _hist_trimmed_mean(hist, lo, width, SLICE_TRIM)
+    tot = c[:, -1]
+    half = 0.5 * tot
+    b = np.minimum((c < half[:, None]).sum(axis=1), hist.shape[1] - 1)
+    rows = np.arange(len(hist))
+    below = np.where(b > 0, c[rows, np.maximum(b - 1, 0)], 0.0)
+    inbin = hist[rows, b]
+    frac = np.where(inbin > 0, (half - below) / np.maximum(inbin, 1e-12), 0.5)
+    out = lo + (b + frac) * width
+    return np.where(tot > 0, out, np.nan)
 
 
 def _robust_start(own: np.ndarray, med: np.ndarray, use: np.ndarray, K: int, spread2: np.ndarray,
@@ -384,7 +377,7 @@ def measure(grid: ChordGrid, xyz: np.ndarray, transform=None, voxels=None) -> Ev
     med_cnt = np.where(np.isfinite(med_cnt), med_cnt, 0.0)
     dense = cnt > DENSE_SLICE * np.maximum(med_cnt[own], 1.0)
     use = mid & ~dense & (cnt >= MIN_SLICE_POINTS)
-    med = np.stack([_slice_location(hist[c].reshape(S, nb), -r, BIN_M) for c in range(2)], axis=1)
+    med = np.stack([_hist_median(hist[c].reshape(S, nb), -r, BIN_M) for c in range(2)], axis=1)
     # the points' scatter about their slice median (from the moments), per component
     n1 = np.maximum(cnt, 1.0)
     spread2 = np.maximum((sq - 2 * (med * sums).sum(axis=1) + cnt * (med * med).sum(axis=1)) / (2 * n1), 0.0)
