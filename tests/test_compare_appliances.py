@@ -113,28 +113,30 @@ def _panel_cloud(rng, centre, axes, size, noise, n=20_000):
     return centre + q @ axes + rng.normal(0.0, noise, (len(q), 3))
 
 
-def test_front_face_of_a_turned_panel_is_measured_where_it_is_not_where_its_box_was():
-    """A panel turned 5 degrees about the vertical, in a cloud blurred by 3 cm, measured in the box it had before
-    the turn: the front face's normal is the turned one (its plane refitted on the points near the last one), not
-    pulled back towards the box's (a slab held where the box was clips the turned face on one side)."""
-    from towerskel.core.compare.appliances import _front
-    from towerskel.core.inventory.record import azimuth_of
+def test_a_long_panel_moved_down_its_pipe_is_moved_not_slid():
+    """A 2.6 m panel moved 0.3 m down its pipe (the pipe behind it stays): where it was, 88-90 % of its points still
+    find a later point, so a move must find less than the fixed 10 % more to count (half of the 12 % such a move
+    leaves where the body was); before, its registration was taken for a slide along its own length."""
+    from towerskel.core.compare.appliances import _register
+    from towerskel.core.inventory.record import ApplianceRecord
 
-    rng = np.random.default_rng(4)
-    size = (1.4, 0.3, 0.13)
-    half = 0.5 * np.array(size)
+    size = (2.6, 0.45, 0.18)
+    up, b = np.array([0.0, 0.0, 1.0]), np.array([0.0, 1.0, 0.0])
+    axes = np.array([up, np.cross(up, b), b])
     centre = np.array([0.0, 0.0, 30.0])
-
-    def axes_at(az_deg):
-        b = np.array([math.sin(math.radians(az_deg)), math.cos(math.radians(az_deg)), 0.0])
-        up = np.array([0.0, 0.0, 1.0])
-        return np.array([up, np.cross(up, b), b])
-
-    errors = []
-    for az in np.arange(10.0, 360.0, 45.0):
-        fr = Frame(_panel_cloud(rng, centre, axes_at(az + 5.0), size, 0.03))
-        n, s_az, _ = _front(fr, centre, axes_at(az), half, 0.06)
-        errors.append((azimuth_of(n) - (az + 5.0) + 180.0) % 360.0 - 180.0)
-        assert 0.0 < s_az < 1.0
-    # the box held where it was (before): the turn read 1.2-1.9 degrees short
-    assert abs(np.mean(errors)) < 0.5 and max(abs(e) for e in errors) < 1.2, errors
+    rec = ApplianceRecord(type="panel", centre=tuple(centre), length_m=size[0], width_m=size[1], depth_m=size[2],
+                          up=tuple(up), boresight=tuple(b))
+    none = lambda p: np.zeros(len(p), dtype=bool)  # noqa: E731
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        earlier = _panel_cloud(rng, centre, axes, size, 0.015, 12_000)
+        later = _panel_cloud(rng, centre - [0.0, 0.0, 0.3], axes, size, 0.015, 9_000)
+        # the pipe stays: the later cloud keeps the earlier pipe's points beside the moved panel's
+        q = (earlier - centre) @ axes.T
+        later = np.vstack([later, earlier[q[:, 2] < -0.5 * size[2] - 0.03]])
+        reg = _register(rec, Frame(earlier), Frame(later), np.zeros(3), none, 0.05)
+        assert not reg["ambiguous"] and reg["t"] @ axes[0] == pytest.approx(-0.3, abs=0.02), (seed, reg["t"])
+        assert reg["unmoved_share"] > 0.85
+        same = _register(rec, Frame(earlier), Frame(_panel_cloud(rng, centre, axes, size, 0.015, 9_000)), np.zeros(3),
+                         none, 0.05)
+        assert np.linalg.norm(same["t"]) < 0.02

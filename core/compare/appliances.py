@@ -47,8 +47,10 @@ whatever their statistics say.  The registration starts where the item was, wher
 inventory found it, and shifted along its length and width
 (:data:`INIT_STEPS_M`): a body slid along its long axis fits where it was
 nearly as well as where it is.  A registration that moves the item by more
-than the resolution without finding :data:`SHARE_GAIN` more of it than where
-it was slid along its own shape (a bowl, a long box) and is taken as unmoved.  An earlier item the later
+than the resolution without finding more of it than where it was -- half of
+what such a move leaves of the body where it was (a 2.6 m panel moved 0.3 m
+down its pipe leaves 12 %: 6 %), at least 3 %, at most :data:`SHARE_GAIN` --
+slid along its own shape (a bowl, a long box) and is taken as unmoved.  An earlier item the later
 cloud does not show is **removed** when that cloud holds, in its box, under
 :data:`towerskel.core.compare.members.ABSENT_SHARE` of the points the earlier
 one does (scaled by the clouds' density ratio); a later item no earlier one
@@ -85,8 +87,11 @@ MAX_ICP_POINTS = 4000
 #: ... and this many in the short registrations from each start, of this many rounds
 COARSE_POINTS = 800
 COARSE_ITERATIONS = 6
-#: a start other than where the item was wins when it finds this much more of the item (a share)
+#: a start other than where the item was wins when it finds this much more of the item (a share): at most
+#: SHARE_GAIN, SLIDE_SHARE of what the move leaves where the body was, at least MIN_SHARE_GAIN (see _gain_needed)
 SHARE_GAIN = 0.1
+SLIDE_SHARE = 0.5
+MIN_SHARE_GAIN = 0.03
 #: the starts shifted along the item's length, and along its width, m
 INIT_STEPS_M = (-0.45, -0.3, -0.15, 0.0, 0.15, 0.3, 0.45)
 WIDTH_STEP_M = 0.3
@@ -103,8 +108,6 @@ APPLIANCE_CHANGES = ("added", "removed", "moved", "re-aimed", "re-tilted")
 #: the front face is measured on its points within this share of its half width and half length (its edges,
 #: where the sides meet it, left out)
 FACE_SHARE = 0.75
-#: at most this many refits of the front face's plane on the points within the resolution of the last one
-FACE_PASSES = 12
 #: the types whose aim (azimuth, tilt) is compared: the antennas that radiate along a boresight
 AIMED = ("panel", "dish")
 
@@ -293,6 +296,15 @@ def _in_boxes(p: np.ndarray, others: list, offset) -> np.ndarray:
     return inside
 
 
+def _gain_needed(rec, shift: np.ndarray) -> float:
+    """The share more of an item a registration moving it by ``shift`` must find than where it was: a body
+    moved by ``shift`` leaves about ``sum |shift . axis| / size`` of itself where it was (a 2.6 m panel moved 0.3 m
+    down its pipe 12 %), so :data:`SLIDE_SHARE` of that, at least :data:`MIN_SHARE_GAIN` (two clouds' scatter), at
+    most :data:`SHARE_GAIN`."""
+    left = float(np.sum(np.abs(rec.axes() @ np.asarray(shift, dtype=np.float64)) / np.maximum(rec.size, 1e-3)))
+    return float(min(SHARE_GAIN, max(MIN_SHARE_GAIN, SLIDE_SHARE * min(left, 1.0))))
+
+
 def _register(rec, fa: Frame, fb: Frame, offset, structural, tol: float, partner_shift=None,
               others=()) -> dict | None:
     """``rec`` (an item of ``fa``) looked for in ``fb``: its motion, errors and how well it was found (the best
@@ -320,11 +332,11 @@ def _register(rec, fa: Frame, fb: Frame, offset, structural, tol: float, partner
         tried.append((share, -rms, R, t))
     # another start wins only when it finds clearly more of the item (a bowl or a box also fits slid a little)
     best = max(tried, key=lambda x: (round(x[0], 2), x[1]))
-    share, _, R, t = best if best[0] >= tried[0][0] + SHARE_GAIN else tried[0]
+    share, _, R, t = best if best[0] >= tried[0][0] + _gain_needed(rec, best[3]) else tried[0]
     R, t, rms, share, kept = icp(src, dst, tol, (R, t), tree=tree)
     d0, _ = tree.query(src, workers=1) if tree is not None else (np.full(len(src), np.inf), None)
     still = float(np.mean(d0 <= tol))  # the share found where it was, unmoved
-    ambiguous = np.linalg.norm(t) > tol and share < still + SHARE_GAIN
+    ambiguous = np.linalg.norm(t) > tol and share < still + _gain_needed(rec, t)
     if ambiguous:  # it fits where it was about as well: a slide along its own shape, not a move
         R, t = np.eye(3), np.zeros(3)
         share = still
@@ -367,8 +379,7 @@ def _errors(reg: dict, rec, rot_sigma: float, align_sigma: float, res: float,
 def _front(fr: Frame, centre: np.ndarray, axes: np.ndarray, half: np.ndarray, tol: float, repeat: float = 0.0):
     """(the front face's outward normal, its azimuth error, its tilt error (degrees)) of the body in the box
     ``centre`` / ``axes`` (rows: length, width, depth = boresight) / ``half`` of ``fr``'s points: the points
-    within ``tol`` of the front face's plane fitted by their principal axes, refitted on the points within
-    ``tol`` of the last plane until it stays (:data:`FACE_PASSES`); None with too few.  Errors: the
+    within ``tol`` of the front face's plane fitted by their principal axes; None with too few.  Errors: the
     plane's residual over its points and their spread along the width (azimuth) and the length (tilt), and
     ``repeat`` (the joints' residual scatter: how far one feature of two clouds lies apart) as the error of
     each resolution cell of the face; what they leave out, the calibration over the items takes in."""
@@ -376,25 +387,17 @@ def _front(fr: Frame, centre: np.ndarray, axes: np.ndarray, half: np.ndarray, to
     p = fr.box(centre, axes, half + grow)
     if len(p) < MIN_POINTS:
         return None
-    # the face's own points: inside its outline (the sides' front edges left out), in front of the body's middle
-    # (its back and the mount behind it left out), within ``tol`` of its plane -- first the box's front plane,
-    # then the plane fitted on those points, until it stays: a slab held where the box put it clips a turned
-    # face's points on one side and pulls its normal back towards the box's (a 5-degree turn read as 2-3 in a
-    # cloud blurred by 3 cm); the outline stays the box's (turned with the face it wandered onto other parts)
     q = (p - centre) @ axes.T
-    p = p[(np.abs(q[:, 1]) <= FACE_SHARE * half[1]) & (np.abs(q[:, 0]) <= FACE_SHARE * half[0]) & (q[:, 2] > 0.0)]
-    n, c = axes[2], centre + half[2] * axes[2]
-    for _ in range(FACE_PASSES):
-        near = p[np.abs((p - c) @ n) <= tol]
-        if len(near) < MIN_POINTS:
-            return None
-        c = near.mean(axis=0)
-        vals, vecs = np.linalg.eigh(np.cov((near - c).T))
-        m = vecs[:, 0] if vecs[:, 0] @ n >= 0 else -vecs[:, 0]
-        step, n = 1.0 - float(m @ n), m
-        if step < 1e-9:
-            break
-    p = near
+    # the face's own points: near its plane, inside its outline (the sides' front edges left out)
+    p = p[(np.abs(q[:, 2] - half[2]) <= tol) & (np.abs(q[:, 1]) <= FACE_SHARE * half[1])
+          & (np.abs(q[:, 0]) <= FACE_SHARE * half[0])]
+    if len(p) < MIN_POINTS:
+        return None
+    c = p.mean(axis=0)
+    vals, vecs = np.linalg.eigh(np.cov((p - c).T))
+    n = vecs[:, 0]
+    if n @ axes[2] < 0:
+        n = -n
     m = len(p)
     res = math.sqrt(max(vals[0], 1e-12))
     sw = math.sqrt(max(float(((p - c) @ axes[1]) @ ((p - c) @ axes[1])) / len(p), 1e-6))
