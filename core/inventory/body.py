@@ -26,6 +26,10 @@ import numpy as np
 SLAB_M = 0.5
 #: a point within this of a structural member's surface is the member's (m)
 EXPLAIN_SLACK_M = 0.045
+#: the cubes the points are first taken in to tell which are explained (m)
+EXPLAIN_CELL_M = 0.05
+#: a cube's nearest samples looked at to tell whether one beam owns all its points
+EXPLAIN_CELL_SAMPLES = 12
 #: the outline shrunk by this is the inside, where no appliance is (m)
 INTERIOR_M = 0.10
 #: structural members farther than this outside the outline are not the body's (m)
@@ -113,7 +117,16 @@ class TowerBody:
         return None
 
     def explained(self, p: np.ndarray, chunk: int = 500_000) -> np.ndarray:
-        """Whether each point of ``p`` lies on a structural member of the body (see the module doc)."""
+        """Whether each point of ``p`` lies on a structural member of the body (see the module doc).
+
+        A point's member is that of the beams' sample nearest it (within the largest radius and a margin);
+        the point is explained when it lies within that member's radius of its line.  The points are taken
+        cell by cell (:data:`EXPLAIN_CELL_M` cubes) first, with the same answers as asking for every point:
+        a cell whose centre lies farther than the reach plus its half-diagonal from every sample has no point
+        with a sample within reach (none explained); a cell whose every sample that could be nearest to one
+        of its points (within the centre's nearest distance plus the whole diagonal) is of one beam has that
+        beam for every point in it (only the distances to that line are taken); the points of the other
+        cells are looked up one by one."""
         from scipy.spatial import cKDTree
 
         from ..cpus import query_workers
@@ -133,18 +146,84 @@ class TowerBody:
         Lb = np.maximum(np.sqrt(ub[:, 0] * ub[:, 0] + ub[:, 1] * ub[:, 1] + ub[:, 2] * ub[:, 2]), 1e-12)
         ub = ub / Lb[:, None]
         rad = self.radius[self.beams]
-        for s in range(0, len(p), chunk):
-            q = p[s:s + chunk]
-            d, i = tree.query(q, distance_upper_bound=reach, workers=query_workers())
-            hit = np.flatnonzero(np.isfinite(d))
-            m = own[i[hit]]
+
+        def on_beam(rows: np.ndarray, m: np.ndarray) -> np.ndarray:
             ux, uy, uz = ub[m, 0], ub[m, 1], ub[m, 2]
             am = a[m]
-            rx, ry, rz = q[hit, 0] - am[:, 0], q[hit, 1] - am[:, 1], q[hit, 2] - am[:, 2]
+            rx, ry, rz = p[rows, 0] - am[:, 0], p[rows, 1] - am[:, 1], p[rows, 2] - am[:, 2]
             t = np.clip(rx * ux + ry * uy + rz * uz, 0.0, Lb[m])
             ex, ey, ez = rx - t * ux, ry - t * uy, rz - t * uz
-            out[s + hit] = np.sqrt(ex * ex + ey * ey + ez * ez) <= rad[m]
+            return np.sqrt(ex * ex + ey * ey + ez * ez) <= rad[m]
+
+        cell_of, centres = _cells(p, EXPLAIN_CELL_M)
+        half = 0.5 * np.sqrt(3.0) * EXPLAIN_CELL_M
+        eps = 1e-6  # every bound below taken this much on the safe side (a cell left to the points' own query)
+        dc, _ = tree.query(centres, distance_upper_bound=reach + half + eps, workers=query_workers())
+        state = np.where(np.isfinite(dc), -2, -1)  # -1 no point explained, -2 its points asked one by one, >= 0 beam
+        inner = np.flatnonzero(dc + half + eps < reach)
+        if len(inner):
+            dk, ik = tree.query(centres[inner], k=EXPLAIN_CELL_SAMPLES, distance_upper_bound=reach + 2 * half + eps,
+                                workers=query_workers())
+            near = dk <= (dc[inner] + 2 * half + eps)[:, None]  # every sample nearest to some point of the cell
+            owner = own[np.minimum(ik, len(own) - 1)]
+            one = ~near[:, -1] & np.all((owner == owner[:, :1]) | ~near, axis=1)
+            state[inner[one]] = owner[one, 0]
+        ps = state[cell_of]
+        rows = np.flatnonzero(ps >= 0)
+        for s in range(0, len(rows), chunk):
+            r = rows[s:s + chunk]
+            out[r] = on_beam(r, ps[r])
+        ask = np.flatnonzero(ps == -2)
+        for s in range(0, len(ask), chunk):
+            r = ask[s:s + chunk]
+            d, i = tree.query(p[r], distance_upper_bound=reach, workers=query_workers())
+            hit = np.flatnonzero(np.isfinite(d))
+            out[r[hit]] = on_beam(r[hit], own[i[hit]])
         return out
+
+
+def _cells(p: np.ndarray, h: float):
+    """(each point's cell, the cells' centres) of the occupied ``h`` cubes of points ``p``: marked on a dense
+    grid of at most :data:`CELL_BLOCK` cubes at a time (the cubes' keys in blocks, the points taken block by
+    block from one stable radix sort), not by sorting the points' keys."""
+    lo = np.array([p[:, 0].min(), p[:, 1].min(), p[:, 2].min()])
+    i = np.floor((p[:, 0] - lo[0]) / h).astype(np.int64)
+    j = np.floor((p[:, 1] - lo[1]) / h).astype(np.int64)
+    k = np.floor((p[:, 2] - lo[2]) / h).astype(np.int64)
+    nj, nk = int(j.max()) + 1, int(k.max()) + 1
+    key = (i * nj + j) * nk + k
+    n = (int(i.max()) + 1) * nj * nk
+    size = min(n, CELL_BLOCK)
+    occupied = np.zeros(size, dtype=bool)
+    slot = np.zeros(size, dtype=np.int64)  # a cube's index among the occupied
+    cell_of = np.empty(len(p), dtype=np.int64)
+    keys = []
+    if n <= CELL_BLOCK:
+        blocks = [(0, slice(None))]
+    else:
+        part = key // CELL_BLOCK
+        part = part.astype(np.int16) if n // CELL_BLOCK < 32767 else part
+        order = np.argsort(part, kind="stable")
+        ends = np.cumsum(np.bincount(part))
+        blocks = [(b * CELL_BLOCK, order[e - c:e]) for b, (c, e) in enumerate(zip(np.diff(ends, prepend=0), ends)) if c]
+    count = 0
+    for base, rows in blocks:
+        kb = key[rows] - base
+        occupied[kb] = True
+        used = np.flatnonzero(occupied)
+        occupied[used] = False
+        slot[used] = np.arange(count, count + len(used))
+        cell_of[rows] = slot[kb]
+        keys.append(used + base)
+        count += len(used)
+    keys = np.concatenate(keys)
+    ci, rest = np.divmod(keys, nj * nk)
+    cj, ck = np.divmod(rest, nk)
+    return cell_of, lo + (np.c_[ci, cj, ck] + 0.5) * h
+
+
+#: the most cubes :func:`_cells` marks on one dense grid (a byte and an index each)
+CELL_BLOCK = 1 << 22
 
 
 def _samples(a: np.ndarray, b: np.ndarray, step: float):
