@@ -223,7 +223,7 @@ class Frame:
         own_axes = axes @ self.rot.T
         r = float(np.linalg.norm(half))
         p = self.xyz[self.index.near(c[2], r)]
-        p = p[np.all(np.abs(p[:, :2] - c[:2]) <= r, axis=1)]
+        p = p[(np.abs(p[:, 0] - c[0]) <= r) & (np.abs(p[:, 1] - c[1]) <= r)]  # column by column: no row reduction
         p = p[np.all(np.abs((p - c) @ own_axes.T) <= half, axis=1)]
         return self.to_earlier(p)
 
