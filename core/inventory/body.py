@@ -159,7 +159,8 @@ class TowerBody:
         half = 0.5 * np.sqrt(3.0) * EXPLAIN_CELL_M
         eps = 1e-6  # every bound below taken this much on the safe side (a cell left to the points' own query)
         dc, _ = tree.query(centres, distance_upper_bound=reach + half + eps, workers=query_workers())
-        state = np.where(np.isfinite(dc), -2, -1)  # -1 no point explained, -2 its points asked one by one, >= 0 beam
+        # per cell: -1 no point explained, -2 its points asked one by one, >= 0 the beam of all its points
+        state = np.where(np.isfinite(dc), -2, -1).astype(np.int32)
         inner = np.flatnonzero(dc + half + eps < reach)
         if len(inner):
             dk, ik = tree.query(centres[inner], k=EXPLAIN_CELL_SAMPLES, distance_upper_bound=reach + 2 * half + eps,
@@ -187,19 +188,23 @@ def _cells(p: np.ndarray, h: float):
     grid of at most :data:`CELL_BLOCK` cubes at a time (the cubes' keys in blocks, the points taken block by
     block from one stable radix sort), not by sorting the points' keys."""
     lo = np.array([p[:, 0].min(), p[:, 1].min(), p[:, 2].min()])
-    i = np.floor((p[:, 0] - lo[0]) / h).astype(np.int64)
-    j = np.floor((p[:, 1] - lo[1]) / h).astype(np.int64)
-    k = np.floor((p[:, 2] - lo[2]) / h).astype(np.int64)
-    nj, nk = int(j.max()) + 1, int(k.max()) + 1
-    key = (i * nj + j) * nk + k
-    n = (int(i.max()) + 1) * nj * nk
+    hi = np.array([p[:, 0].max(), p[:, 1].max(), p[:, 2].max()])
+    ni, nj, nk = (np.floor((hi - lo) / h).astype(np.int64) + 1).tolist()  # the largest index + 1 (floor is monotone)
+    # the key (i nj + j) nk + k built in place: one array of the points' length and one temporary at a time
+    key = np.floor((p[:, 0] - lo[0]) / h).astype(np.int64)
+    key *= nj
+    key += np.floor((p[:, 1] - lo[1]) / h).astype(np.int64)
+    key *= nk
+    key += np.floor((p[:, 2] - lo[2]) / h).astype(np.int64)
+    n = ni * nj * nk
     size = min(n, CELL_BLOCK)
     occupied = np.zeros(size, dtype=bool)
-    slot = np.zeros(size, dtype=np.int64)  # a cube's index among the occupied
-    cell_of = np.empty(len(p), dtype=np.int64)
+    index = np.int32 if n < 2 ** 31 else np.int64
+    slot = np.zeros(size, dtype=index)  # a cube's index among the occupied
+    cell_of = np.empty(len(p), dtype=index)
     keys = []
     if n <= CELL_BLOCK:
-        blocks = [(0, slice(None))]
+        blocks = [(0, None)]
     else:
         part = key // CELL_BLOCK
         part = part.astype(np.int16) if n // CELL_BLOCK < 32767 else part
@@ -208,12 +213,12 @@ def _cells(p: np.ndarray, h: float):
         blocks = [(b * CELL_BLOCK, order[e - c:e]) for b, (c, e) in enumerate(zip(np.diff(ends, prepend=0), ends)) if c]
     count = 0
     for base, rows in blocks:
-        kb = key[rows] - base
+        kb = key if rows is None else key[rows] - base
         occupied[kb] = True
         used = np.flatnonzero(occupied)
         occupied[used] = False
         slot[used] = np.arange(count, count + len(used))
-        cell_of[rows] = slot[kb]
+        cell_of[slice(None) if rows is None else rows] = slot[kb]
         keys.append(used + base)
         count += len(used)
     keys = np.concatenate(keys)
