@@ -51,8 +51,7 @@ def candidates(xyz: np.ndarray, body, base_z: float, reach_m: float = 3.0, max_p
     if len(sel) > max_points:
         sel = sel[:: int(np.ceil(len(sel) / max_points))]
     p = xyz[sel]
-    keep = body.outside(p) > -0.10
-    keep[keep] = ~body.explained(p[keep])  # the points inside the outline not asked
+    keep = (body.outside(p) > -0.10) & ~body.explained(p)
     return p[keep], sel[keep]
 
 
