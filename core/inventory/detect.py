@@ -377,6 +377,20 @@ def _refine_points(xyz: np.ndarray, zorder, box: Box, margin: float) -> np.ndarr
     return p[inside(p, box, margin)]
 
 
+class _LazyOrder:
+    """:func:`_zorder` of ``p``, taken the first time it is unpacked (``zs, order = lazy``): the whole cloud's
+    height order costs about 1 s at 6.2 M points, and only an omni antenna's rod that passed every other test
+    needs it."""
+
+    def __init__(self, p: np.ndarray):
+        self.p, self.value = p, None
+
+    def __iter__(self):
+        if self.value is None:
+            self.value = _zorder(self.p)
+        return iter(self.value)
+
+
 def _zorder(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(the heights sorted, the stable order that sorts them).  The order is numpy's quicksort's with the
     points of equal heights put back in their index order -- the stable sort's order exactly, in 0.7 s
@@ -444,7 +458,7 @@ def detect(xyz: np.ndarray, lattice, widths=None, noise: float | None = None, ma
             items.append(f)
     seconds["measure"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    items += find_omnis(pts, fine, rod, is_body, body, xyz, _zorder(xyz),
+    items += find_omnis(pts, fine, rod, is_body, body, xyz, _LazyOrder(xyz),  # sorted only if a rod needs it
                         sigma)
     seconds["omni"] = time.perf_counter() - t0
     return {"items": items, "body": body, "noise": sigma, "candidates": len(pts), "seconds": seconds,
