@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ParameterError
-from .survey import Survey, SurveyOptions, load_survey
+from .survey import Survey, SurveyOptions, check_source, load_survey
 
 #: the measuring radius about a member is this many voxels of the run's resolution ...
 RADIUS_VOXELS = 3.0
@@ -146,6 +146,8 @@ def compare_surveys(earlier, later, params: CompareParams | None = None, cloud_a
     params = (params or CompareParams()).validate()
     if earlier is later and isinstance(earlier, Survey):
         raise ParameterError("the earlier and the later survey are the same survey")
+    check_source(earlier, cloud_a)
+    check_source(later, cloud_b)
     seconds = {}
     t0 = time.perf_counter()
     a, b, found = _load_both(earlier, later, cloud_a, cloud_b, params, progress, seconds, imports)

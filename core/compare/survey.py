@@ -185,6 +185,26 @@ def load_survey(source, cloud=None, options: SurveyOptions | None = None, progre
     return _run(os.fspath(path), options, progress, name or survey_name(path), os.fspath(source), t0)
 
 
+def check_source(source, cloud=None) -> None:
+    """Refuse, before either survey's job runs, a survey that :func:`load_survey` would refuse on its file's
+    name or header (missing, of an unknown type, not a PLY / LAS header; a lattice's cloud given as a path
+    likewise): a mistyped later survey is said at once, not after the earlier survey's job."""
+    if isinstance(source, (Survey, PointCloud)):
+        return
+    from ..io.common import check_file
+    from ..io.read import probe_cloud
+
+    path = Path(os.fspath(source))
+    check_file(path)
+    if path.is_dir():
+        return
+    if _is_lattice(path):
+        if cloud is not None and not isinstance(cloud, PointCloud):
+            probe_cloud(cloud)
+        return
+    probe_cloud(path)
+
+
 def _looks_like_colmap(p: Path) -> bool:
     return (p / "points3D.bin").exists() or (p / "points3D.txt").exists() or (p / "sparse").is_dir() \
         or (p / "dense").is_dir()

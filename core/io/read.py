@@ -48,6 +48,33 @@ def _reader_for(path: Path):
     }.get(ext)
 
 
+def probe_cloud(path: str | os.PathLike) -> None:
+    """Refuse, before any work is done, a cloud file that :func:`read_cloud` would refuse on its name or its
+    header (missing, unreadable, of an unknown type, a PLY or LAS/LAZ header that is not one): reads the
+    header only, never the points.  A file that passes may still be refused by :func:`read_cloud` for what
+    its points hold (too few, all far, truncated data)."""
+    p = Path(os.fspath(path)).expanduser()
+    check_file(p)
+    if p.is_dir():
+        return
+    if _reader_for(p) is None:
+        raise fail(p, f"unknown file type '{p.suffix or '(none)'}': supported are {supported_formats_text()}")
+    ext = p.suffix.lower()
+    if ext == ".ply":
+        from .ply import MAX_HEADER_BYTES, parse_header
+
+        try:
+            with open(p, "rb") as f:
+                head = f.read(MAX_HEADER_BYTES)
+        except OSError as exc:
+            raise fail(p, f"cannot read file: {exc.strerror or exc}") from None
+        parse_header(p, head)
+    elif ext in (".las", ".laz"):
+        from .las import open_header
+
+        open_header(os.fspath(p))
+
+
 def read_cloud(path: str | os.PathLike, classes=None, max_points: int | None = None,
                min_points: int = MIN_POINTS, units: str | None = None) -> PointCloud:
     """Read a point cloud file (or COLMAP folder) into a :class:`PointCloud`.
