@@ -219,10 +219,9 @@ def default_workers() -> int:
     the number of processes the command line compares one pair in unless ``--workers`` says."""
     import os
 
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):
-        cores = os.cpu_count() or 1
+    from ..cpus import available_cpus
+
+    cores = available_cpus()
     try:
         load = os.getloadavg()[0]
     except (AttributeError, OSError):

@@ -237,11 +237,13 @@ class ChordGrid:
         """(n,) the chord nearest each of ``centres`` (boxes of side ``size``) within reach, else -1."""
         from scipy.spatial import cKDTree
 
+        from ..cpus import query_workers
+
         if len(self.chords) == 0 or len(centres) == 0:
             return np.full(len(centres), -1, dtype=np.int32)
         samples, own = _samples(self.chords, 0.5 * self.radius)
         d, idx = cKDTree(samples).query(centres, distance_upper_bound=self.radius + 0.25 * self.radius
-                                        + 0.87 * size, workers=-1)
+                                        + 0.87 * size, workers=query_workers())
         out = np.full(len(centres), -1, dtype=np.int32)
         ok = np.isfinite(d)
         out[ok] = own[idx[ok]]

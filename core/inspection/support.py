@@ -26,6 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..cpus import query_workers
+
 SAMPLE_STEP_M = 0.05
 SUPPORT_RADIUS_M = 0.25
 MAX_POINTS = 700_000
@@ -87,7 +89,8 @@ def measure_support(lattice, xyz: np.ndarray, seed: int = 0) -> Support:
     if K == 0 or len(pts) == 0:
         return empty
     samples, own = _samples(a, b, SAMPLE_STEP_M)
-    d, idx = cKDTree(samples).query(pts, distance_upper_bound=SUPPORT_RADIUS_M + SAMPLE_STEP_M, workers=-1)
+    d, idx = cKDTree(samples).query(pts, distance_upper_bound=SUPPORT_RADIUS_M + SAMPLE_STEP_M,
+                                    workers=query_workers())
     hit = np.flatnonzero(np.isfinite(d))
     m = own[idx[hit]]
     u = b[m] - a[m]

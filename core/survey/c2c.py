@@ -26,6 +26,7 @@ import time
 import numpy as np
 
 from ..cloud import PointCloud
+from ..cpus import query_workers
 from ..errors import ParameterError
 from ..progress import as_progress
 
@@ -50,7 +51,7 @@ def reference_normals(tree, b: np.ndarray, idx: np.ndarray) -> np.ndarray:
     """Unit normals at reference points ``b[idx]`` (PCA of their NORMAL_K neighbours), oriented as the module says."""
     k = min(NORMAL_K, len(b))
     uniq, inv = np.unique(idx, return_inverse=True)
-    _, nb = tree.query(b[uniq], k=k, workers=-1)
+    _, nb = tree.query(b[uniq], k=k, workers=query_workers())
     nb = nb.reshape(len(uniq), -1)
     p = b[nb] - b[nb].mean(axis=1, keepdims=True)
     cov = np.einsum("nki,nkj->nij", p, p)
@@ -100,7 +101,7 @@ def c2c_distances(compared: PointCloud, reference: PointCloud, max_dist: float |
     bound = np.inf if max_dist is None or (clamp and signed) else float(max_dist) * (1 + 1e-12)
     for s in range(0, len(idx), CHUNK):
         part = idx[s:s + CHUNK]
-        d, near = tree.query(a[part], k=1, workers=-1, distance_upper_bound=bound)
+        d, near = tree.query(a[part], k=1, workers=query_workers(), distance_upper_bound=bound)
         if clamp:
             d = np.minimum(d, float(max_dist))
         if signed:
