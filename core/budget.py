@@ -114,3 +114,26 @@ def check_graph(n_skeleton: int, limit: int | None = None) -> StageBudget:
         raise ParameterError(f"graph: {_fmt_count(int(n_skeleton))} skeleton voxels would need about "
                              f"{_fmt_bytes(b.bytes)} (limit {_fmt_bytes(limit)}); {_fix(None, 1.0)}")
     return b
+
+
+def own_peak_mb() -> float:
+    """This process's own peak resident memory in MB (benchmarks and tests report it).
+
+    Linux keeps ``ru_maxrss`` across ``exec``: a child started from a big
+    process (a pytest worker, a benchmark driver) reports its parent's peak
+    when that is higher than its own.  ``VmHWM`` in ``/proc/self/status`` is
+    the process's own high-water mark; elsewhere ``ru_maxrss`` is the answer
+    (kB on Linux, bytes on macOS).
+    """
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    import resource
+    import sys
+
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return peak / 1024 / 1024 if sys.platform == "darwin" else peak / 1024

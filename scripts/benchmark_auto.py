@@ -27,7 +27,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import subprocess
 import sys
 import tempfile
@@ -85,7 +84,9 @@ def child(rss_file: str, args: list[str]) -> int:
     try:
         return cli_main(args)
     finally:
-        Path(rss_file).write_text(str(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss))
+        from towerskel.core.budget import own_peak_mb
+
+        Path(rss_file).write_text(str(round(own_peak_mb() * 1024)))
 
 
 def score(folder: Path, out: Path) -> dict:

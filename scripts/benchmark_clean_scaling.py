@@ -32,7 +32,8 @@ args = json.loads(sys.argv[1])
 from towerskel.core.synthetic.noisy_raw import noisy_raw_graph
 from towerskel.core.clean import CleanParams, clean_lattice
 raw, cloud = noisy_raw_graph(args["beams"], seed=args["seed"], points_per_m=args["points_per_m"])
-before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+from towerskel.core.budget import own_peak_mb
+before = own_peak_mb()
 if args["limit_gb"]:
     b = int(args["limit_gb"] * 1e9)
     resource.setrlimit(resource.RLIMIT_AS, (b, b))
@@ -47,7 +48,7 @@ except MemoryError as e:
 except Exception as e:  # a refusal of the memory guard, reported like any other outcome
     row.update(error=f"{type(e).__name__}: {e}"[:160])
 row.update(seconds=time.perf_counter() - t0, cpu=time.process_time() - c0)
-row["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+row["peak_rss_mb"] = own_peak_mb()
 print(json.dumps(row))
 """
 

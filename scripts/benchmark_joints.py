@@ -119,11 +119,17 @@ def summary(d: np.ndarray) -> dict:
 
 def one(case: str, points: int, cache: Path) -> dict:
     """Clean one case with the code on the path and score it."""
-    import resource
     import time
     import tracemalloc
 
     import towerskel
+    try:
+        from towerskel.core.budget import own_peak_mb
+    except ImportError:  # code older than own_peak_mb: its ru_maxrss (this child's driver is small)
+        import resource
+
+        def own_peak_mb():
+            return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     from towerskel.core import read_cloud, read_lattice_text
     from towerskel.core.clean import CleanParams, clean_lattice
     from towerskel.core.clean.clean import raw_resolution
@@ -148,7 +154,7 @@ def one(case: str, points: int, cache: Path) -> dict:
             "recall": s["recall"], "precision": s["precision"], "joints_found": s["joints_found"],
             "joint_rmse": s["joint_rmse"], "pieces": s["pieces_per_member"], "class_accuracy": s["class_accuracy"],
             "clean_s": round(seconds, 3), "peak_mb": round(peak / 1e6, 1),
-            "rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)}
+            "rss_mb": round(own_peak_mb(), 1)}
 
 
 def in_fresh_process(code: str, case: str, points: int, cache: Path) -> dict:

@@ -48,9 +48,9 @@ STAGES = ("read", "voxelize", "filter", "skeletonize", "graph", "export")
 
 
 def _peak_mb() -> float:
-    import resource
+    from towerskel.core.budget import own_peak_mb
 
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # kB on Linux
+    return own_peak_mb()
 
 
 def child(cloud_path: str, resolution: float, threshold: str, min_branch: int, out_dir: str) -> dict:

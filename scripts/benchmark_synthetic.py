@@ -14,12 +14,12 @@ The machine is shared and noisy: "cpu s" (process time) is steadier than "wall s
 from __future__ import annotations
 
 import argparse
-import resource
 import tempfile
 import time
 
 import numpy as np
 
+from towerskel.core.budget import own_peak_mb
 from towerskel.core.lattice import Lattice
 from towerskel.core.score import score_lattice
 from towerskel.core.synthetic import build_tower, get_preset, sample_cloud, write_tower
@@ -59,7 +59,7 @@ def main() -> int:
     print("-" * 71)
     for name, size, w, c in rows:
         print(f"{name:38s} {size:>14s} {w:8.2f} {c:8.2f}")
-    print(f"peak resident memory: {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
+    print(f"peak resident memory: {own_peak_mb():.0f} MB")
     return 0
 
 

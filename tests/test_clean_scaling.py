@@ -259,15 +259,10 @@ CHILD = textwrap.dedent("""
     raw, cloud = noisy_raw_graph(int(sys.argv[2]), points_per_m=40.0)
     t0 = time.perf_counter()
     out = clean_lattice(raw, cloud, CleanParams(max_fit_points=10_000_000))
-    def peak_mb():  # this process's own peak: Linux keeps ru_maxrss across exec (the forking pytest worker's)
-        try:
-            with open("/proc/self/status") as fh:
-                return next(int(l.split()[1]) / 1024 for l in fh if l.startswith("VmHWM:"))
-        except (OSError, StopIteration):
-            return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    from towerskel.core.budget import own_peak_mb  # this process's own peak, not the forking worker's
     print(json.dumps({"nodes": raw.n_nodes, "beams": raw.n_edges, "seconds": time.perf_counter() - t0,
                       "kept": out.meta["clean_stats"]["members_kept"], "edges": out.n_edges,
-                      "peak_mb": peak_mb()}))
+                      "peak_mb": own_peak_mb()}))
 """)
 
 #: address space of the child (GB): numpy and scipy import in 0.3 GB; the all-pairs joint steps
