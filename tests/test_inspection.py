@@ -352,3 +352,24 @@ def test_cli_inspect_sparse_pylon_says_what_it_cannot_measure(tmp_path, capsys):
     assert rc == 0
     out = capsys.readouterr().out
     assert "plumb and twist cannot be measured" in out and "Traceback" not in out
+
+
+def test_a_mount_pipe_classed_leg_beside_the_top_is_no_fifth_leg():
+    """A 3.5 m pipe mount beside the top of a four-legged tower, its members classed leg by the clean lattice
+    (a busy telecom tower's T-arm pipe): it used to found a fifth leg, and the levels, which need every leg
+    but one, started at its foot -- the base measured at 28 m of a 38 m tower, the appliances' RAD heights
+    from there (dishes at -12 m)."""
+    lat = _prism(levels=6, height=12.0, tilt_deg=0.4, tilt_towards_deg=30.0)
+    zs = np.linspace(7.5, 11.5, 5)
+    pipe = np.column_stack([np.full(5, 1.15), np.full(5, -0.1), zs])  # 0.15 m outside face 1, by its middle
+    nodes = np.vstack([lat.nodes, pipe])
+    n0 = len(lat.nodes)
+    edges = lat.edges.tolist() + [[n0 + i, n0 + i + 1] for i in range(4)]
+    cls = list(lat.edge_class) + ["leg"] * 4
+    withpipe = Lattice(nodes, np.array(edges), offset=lat.offset, edge_class=cls)
+    r, whole = inspect_tower(withpipe, None, inventory=False), inspect_tower(lat, None, inventory=False)
+    assert r["frame"]["legs"] == 4
+    assert r["frame"]["base_z_m"] == pytest.approx(lat.offset[2], abs=1e-6)
+    p, q = r["plumb"]["model"], whole["plumb"]["model"]
+    assert len(p["levels"]) == len(q["levels"]) == 7
+    assert p["levels"][-1]["offset_m"] == pytest.approx(q["levels"][-1]["offset_m"], abs=1e-9)

@@ -50,6 +50,9 @@ LEVEL_TOLERANCE_M = 0.35
 LEG_MERGE_DEG = 20.0
 #: a track shorter than this share of the tallest one does not found a leg (it may join one, see ASSIGN_SHARE)
 LEG_SPAN_SHARE = 0.25
+#: of more than three leg groups, one spanning less than this share of the longest group's height (a mount's
+#: pipe or an arm classed leg beside the top of a four-legged tower) is no leg: a tower's legs run its height
+LEG_FULL_SHARE = 0.5
 #: a short track joins the leg whose line is nearest when that is under this share of the next leg's distance
 #: and under ASSIGN_MAX_M
 ASSIGN_SHARE = 0.3
@@ -173,6 +176,10 @@ def find_legs(lattice: Lattice) -> TowerLegs:
             if r < AXIS_SHARE * radius(g[0]):  # a pole classed leg, near the axis
                 continue
             found.append(g)
+        if len(found) > 3:
+            spans = [_union_span([(pts[c][:, 2].min(), pts[c][:, 2].max()) for c in g]) for g in found]
+            full = [g for g, s in zip(found, spans) if s >= LEG_FULL_SHARE * max(spans)]
+            found = full if len(full) >= 3 else found
         if len(found) < 3:
             break
         legs_tracks = found
