@@ -9,6 +9,9 @@ from . import arguments, summary
 NAME = "analyse"
 HELP = "check a clean lattice in OpenSees (self weight, a lateral load) and list its mechanisms"
 ORDER = 45
+#: from the command line the process ends without the interpreter's teardown (cli.main): OpenSees's own
+#: "Process 0 Terminating" at exit would follow every printout, an error's one line too
+FAST_EXIT = True
 DESCRIPTION = """\
 Build the frame model of a lattice (.txt, .dxf or .ifc): nodes at the
 joints, one 3-D frame element per member (--bracing truss: diagonals,

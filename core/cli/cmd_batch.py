@@ -106,7 +106,7 @@ def run(args) -> int:
     summary_out.record()
     ok = len(result.rows) - len(result.failed)
     summary.out(f"{ok} of {len(result.rows)} towers done in {result.seconds:.1f} s on {result.workers} worker(s) "
-                f"({60.0 * len(result.rows) / max(result.seconds, 1e-9):.1f} towers per minute)")
+                f"({60.0 * ok / max(result.seconds, 1e-9):.1f} towers per minute)")  # the towers done, not those failed
     for row in result.failed:
         summary.warn(f"failed: {row['error']}")
     summary.out(f"wrote {csv_path}")

@@ -16,6 +16,15 @@ from ..survey.report_html import _write, image, page, table
 from . import plots
 
 _STATUS_CLASS = {"outside": "excluded", "borderline": "flag"}
+#: an item kind's name in the summary's sentence, one and many
+_KIND_NAMES = {"panel": ("panel", "panels"), "rru": ("radio unit", "radio units"), "dish": ("dish", "dishes"),
+               "omni": ("omni antenna", "omni antennas"), "cylinder": ("cylinder", "cylinders")}
+
+
+def _kind_name(kind: str, count: int) -> str:
+    """``kind`` ('rru', 'dish', ...) as the summary writes it for ``count`` items ('3 radio units', '2 dishes')."""
+    one, many = _KIND_NAMES.get(kind, (kind, kind + "s"))
+    return one if count == 1 else many
 
 
 def _e(v) -> str:
@@ -95,7 +104,7 @@ def _summary(r: dict) -> str:
         kinds = {}
         for it in a["items"]:
             kinds[it["kind"]] = kinds.get(it["kind"], 0) + 1
-        lines.append("Antennas: " + (", ".join(f"{v} {k}{'s' if v != 1 else ''}" for k, v in kinds.items())
+        lines.append("Antennas: " + (", ".join(f"{v} {_kind_name(k, v)}" for k, v in kinds.items())
                                      if kinds else "none found") + f"; azimuths from {_e(a['azimuth_from'])}.")
     else:
         lines.append(_e(a.get("reason", "")))

@@ -1,0 +1,44 @@
+"""Defects found by trying the commands as a user (docs/cli.md), each checked where a user saw it."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+from towerskel.core.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_batch_rate_counts_the_towers_done_not_those_failed(tmp_path, capsys):
+    """'towerskel batch missing.ply' printed '0 of 1 towers done in 6.5 s ... (9.3 towers per minute)'."""
+    code = main(["batch", str(tmp_path / "missing.ply"), "-o", str(tmp_path / "out"), "--workers", "1", "-q"])
+    out = capsys.readouterr().out
+    assert code == 1
+    line = next(x for x in out.splitlines() if "towers done in" in x)
+    assert line.startswith("0 of 1 towers done") and "(0.0 towers per minute)" in line, line
+
+
+def test_analyse_bad_input_is_one_line_without_opensees_exit_message(tmp_path):
+    """'towerskel analyse cloud.ply' printed its error line and then OpenSees's 'Process 0 Terminating'."""
+    bad = tmp_path / "cloud.ply"
+    bad.write_text("not a lattice\n")
+    r = subprocess.run([sys.executable, "-m", "towerskel", "analyse", str(bad)], capture_output=True, text=True,
+                       cwd=ROOT.parent, timeout=120)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and "cloud.ply" in lines[0], r.stderr
+    assert "Terminating" not in r.stdout + r.stderr
+
+
+def test_inspection_summary_names_the_appliance_kinds_in_english():
+    """The inspection HTML's summary said 'Antennas: 29 panels, 7 rrus, 6 dishs, 5 omnis'."""
+    from towerskel.core.inspection.report_html import _summary
+
+    r = {"plumb": {"measured": False, "reason": "no legs"}, "straightness": {"measured": False, "reason": ""},
+         "antennas": {"measured": True, "azimuth_from": "the cloud's +y axis",
+                      "items": [{"kind": k} for k in ("panel", "panel", "rru", "rru", "dish", "dish", "omni")]}}
+    text = _summary(r)
+    assert "2 panels, 2 radio units, 2 dishes, 1 omni antenna;" in text, text
+    assert "rrus" not in text and "dishs" not in text
