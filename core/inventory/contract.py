@@ -16,7 +16,8 @@ column                 needed    meaning
 ``height_max_m``       no        highest RAD centre height (m)
 ``azimuth_from_deg``   no        the sector the boresights must point into, clockwise from
 ``azimuth_to_deg``     no        ``azimuth_from_deg`` to ``azimuth_to_deg`` (through 360 when
-                                 ``to < from``; both or neither; degrees from the inventory's north)
+                                 ``to < from``; both or neither; degrees from the inventory's north;
+                                 0 to 360 is every azimuth)
 ``max_length_m``       no        the largest size allowed: length (a dish's diameter) ...
 ``max_width_m``        no        ... width ...
 ``max_depth_m``        no        ... depth
@@ -144,8 +145,10 @@ def read_contract(path) -> list[Declaration]:
         sizes = tuple(_number(d.get(k, ""), k, row, path) for k in ("max_length_m", "max_width_m", "max_depth_m"))
         if any(v is not None and v <= 0 for v in sizes):
             raise InputFileError(f"row {row}: a maximum size must be positive", path)
-        out.append(Declaration(row, d["operator"], kind, int(count), (lo, hi),
-                               None if a is None else (a % 360.0, b % 360.0), sizes, d.get("label") or f"row {row}"))
+        # a sector of a full turn or more (0 to 360) is every azimuth: taken modulo 360 it was 0 to 0, north only
+        sector = None if a is None else (0.0, 360.0) if b - a >= 360.0 else (a % 360.0, b % 360.0)
+        out.append(Declaration(row, d["operator"], kind, int(count), (lo, hi), sector, sizes,
+                               d.get("label") or f"row {row}"))
     if not out:
         raise InputFileError("the contract has a header but no declaration", path)
     return out

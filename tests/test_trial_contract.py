@@ -1,0 +1,34 @@
+"""The contract CSV as a user writes it (docs/inspection.md, "The contract CSV")."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from towerskel.core.inventory import ApplianceRecord, check_contract, read_contract
+
+
+def _panel(az_deg: float, i: int) -> ApplianceRecord:
+    a = math.radians(az_deg)
+    return ApplianceRecord("panel", (2 * math.sin(a), 2 * math.cos(a), 30.0), 1.4, 0.3, 0.12,
+                           boresight=(math.sin(a), math.cos(a), 0.0), rad_height_m=30.0, id=f"P{i:02d}")
+
+
+@pytest.mark.parametrize("sector", ["0,360", "-180,180", "90,450"])
+def test_a_sector_of_a_full_turn_holds_every_azimuth(tmp_path, sector):
+    """'azimuth_from_deg,azimuth_to_deg' of '0,360' was taken modulo 360 as 0 to 0: every panel not pointing
+    due north came out 'out of sector'."""
+    path = tmp_path / "leases.csv"
+    path.write_text(f"operator,type,count,azimuth_from_deg,azimuth_to_deg\nOP-A,panel,4,{sector}\n")
+    recs = [_panel(az, i) for i, az in enumerate((10.0, 100.0, 200.0, 300.0), start=1)]
+    r = check_contract(recs, read_contract(path), source=str(path))
+    assert r["summary"]["OP-A"]["conforming"] == 4 and r["summary"]["OP-A"]["out_of_sector"] == 0, r["summary"]
+
+
+def test_a_sector_through_north_still_wraps(tmp_path):
+    path = tmp_path / "leases.csv"
+    path.write_text("operator,type,count,azimuth_from_deg,azimuth_to_deg\nOP-A,panel,4,300,60\n")
+    recs = [_panel(az, i) for i, az in enumerate((10.0, 100.0, 200.0, 330.0), start=1)]
+    r = check_contract(recs, read_contract(path))
+    assert r["summary"]["OP-A"]["conforming"] == 2 and r["summary"]["OP-A"]["out_of_sector"] == 2
