@@ -35,6 +35,8 @@ KIND = "appliance"
 RECORD_KEY = "towerskel_appliance"
 OFFSET_KEY = "towerskel_offset"
 LINK_KEY = "towerskel_lattice"
+#: the tower's base (global z) the item's RAD height is measured from: the height follows the object when moved
+BASE_KEY = "towerskel_base_z"
 TYPES = (("panel", "Panel antenna", ""), ("rru", "Radio unit", ""), ("dish", "Dish", ""), ("omni", "Omni antenna", ""),
          ("other", "Other", ""))
 COLOURS = {"panel": (0.84, 0.15, 0.16, 1.0), "rru": (0.12, 0.47, 0.71, 1.0), "dish": (0.17, 0.63, 0.17, 1.0),
@@ -135,10 +137,31 @@ def create_appliance_object(context, record, offset, lattice_obj=None):
     obj["towerskel_kind"] = KIND
     obj[OFFSET_KEY] = [float(x) for x in np.asarray(offset, dtype=np.float64)]
     obj[RECORD_KEY] = json.dumps(_stored(record))
+    base = _base_z(record, lattice_obj)
+    if base is not None:
+        obj[BASE_KEY] = base
     obj["towerskel_placed"] = json.dumps(_geometry(obj, record.type))
     if lattice_obj is not None:
         set_link(obj, LINK_KEY, lattice_obj)
     return obj
+
+
+def _base_z(record, lattice_obj):
+    """The base (global z) of ``record``'s RAD height: from the record itself, else from the lattice's other
+    appliances, else the lattice's lowest vertex (an item added by hand); None when none is known."""
+    if record.rad_height_m is not None:
+        return float(record.centre[2] - record.rad_height_m)
+    if lattice_obj is None:
+        return None
+    for o in appliance_objects(lattice_obj):
+        if o.get(BASE_KEY) is not None:
+            return float(o[BASE_KEY])
+    verts = getattr(lattice_obj.data, "vertices", ())
+    if not len(verts):
+        return None
+    from .cloud_object import get_offset
+
+    return float(min(v.co.z for v in verts) + get_offset(lattice_obj)[2])
 
 
 def is_appliance(obj) -> bool:
@@ -189,6 +212,8 @@ def record_of_object(obj):
     fields = {k: v for k, v in stored.items() if k not in ("type",)}
     if edited:
         fields["source"] = "hand"
+    if obj.get(BASE_KEY) is not None:  # the RAD height where the object is now, not where it was found
+        fields["rad_height_m"] = float(centre[2] - float(obj[BASE_KEY]))
     rec = ApplianceRecord(type=kind, centre=tuple(centre), length_m=size[0], width_m=size[1], depth_m=size[2],
                           up=tuple(up), boresight=None if kind == "omni" else tuple(bs),
                           **{k: v for k, v in fields.items() if k in ApplianceRecord.__dataclass_fields__

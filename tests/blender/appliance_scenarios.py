@@ -125,5 +125,47 @@ def scenario_find_on_cloud(workdir: Path):
     return {"objects": len(recs), "truth": len(truth_recs), "found": found, "summary": summary}
 
 
+def scenario_moved_item_height_and_contract(workdir: Path):
+    """A panel moved 2 m up by hand: its record's RAD height, its CSV row and Check Contract follow the object
+    (the height used to stay the one it was found at, so a panel moved out of its band still conformed); an
+    item added at the 3D cursor gets a height from the same base, so a band can refuse it."""
+    import bpy
+
+    from towerskel.core.synthetic import build_tower, get_preset
+    from towerskel.towerskel_addon import appliances as ap
+    from towerskel.towerskel_addon import lattice_object as lo
+
+    fresh_scene()
+    register()
+    truth = build_tower(get_preset("default", origin=tuple(UTM)))
+    lat_obj = lo.create_lattice_object(bpy.context, truth, "tower lattice", include_paths=False)
+    recs = _records(truth.offset)
+    base = float(truth.offset[2])
+    for r in recs:
+        r.rad_height_m = float(r.centre[2] - base)
+    objs = [ap.create_appliance_object(bpy.context, r, truth.offset, lat_obj) for r in recs]
+    objs[0].location.z += 2.0
+    bpy.context.view_layer.update()
+    got = {r.id: r for r in ap.records_of_lattice(lat_obj)}
+    assert abs(got["P01"].rad_height_m - (31.6 + 2.0)) < 1e-5, got["P01"].rad_height_m
+    assert abs(got["R01"].rad_height_m - 30.4) < 1e-5, got["R01"].rad_height_m
+    contract = workdir / "leases.csv"
+    contract.write_text("operator,type,count,height_min_m,height_max_m\nOP-A,panel,2,30,32\n"
+                        "OP-A,rru,1,29,31\nOP-A,dish,1,,\nOP-A,omni,1,,\n")
+    props = bpy.context.scene.towerskel_appliances
+    props.contract_path = str(contract)
+    bpy.context.view_layer.objects.active = lat_obj
+    assert bpy.ops.towerskel.check_contract() == {"FINISHED"}
+    summary = props.summary
+    assert "OP-A: 3/5 ok" in summary and "1 out" in summary, summary  # P01 now 1.6 m above its band
+    bpy.context.scene.cursor.location = (2.0, 0.0, 40.0)
+    assert bpy.ops.towerskel.add_appliance(kind="panel") == {"FINISHED"}
+    added = next(r for r in ap.records_of_lattice(lat_obj) if r.id.startswith("PH"))
+    lowest = float(truth.nodes[:, 2].min() + truth.offset[2])
+    assert added.rad_height_m is not None and abs(added.rad_height_m - (40.0 + truth.offset[2] - base)) < 1e-4, \
+        (added.rad_height_m, lowest)
+    return {"summary": summary, "moved": got["P01"].rad_height_m, "added": added.rad_height_m}
+
+
 if __name__ == "__main__":
     run_scenario_main(globals())

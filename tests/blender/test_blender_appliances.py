@@ -15,3 +15,8 @@ def test_find_appliances_on_a_run(tmp_path):
     info = run_scenario("find_on_cloud", tmp_path, script=SCRIPT, timeout=600)
     assert info["objects"] >= 1 and info["found"] >= info["truth"] - 2, info
     assert info["summary"].startswith("Appliances:")
+
+
+def test_a_moved_item_keeps_its_height_from_the_base(tmp_path):
+    info = run_scenario("moved_item_height_and_contract", tmp_path, script=SCRIPT)
+    assert abs(info["moved"] - 33.6) < 1e-5 and info["added"] is not None, info
