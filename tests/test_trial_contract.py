@@ -32,3 +32,19 @@ def test_a_sector_through_north_still_wraps(tmp_path):
     recs = [_panel(az, i) for i, az in enumerate((10.0, 100.0, 200.0, 330.0), start=1)]
     r = check_contract(recs, read_contract(path))
     assert r["summary"]["OP-A"]["conforming"] == 2 and r["summary"]["OP-A"]["out_of_sector"] == 2
+
+
+def test_findings_count_the_operators_extras_and_each_item_once(tmp_path):
+    """'inspect --contract' printed 'contract leases.csv: 4 finding(s)' above per-operator lines listing 3 + 3
+    items installed beyond the count, one out of sector and over size at once, one out of band and one
+    declared by nobody: the extras were left out of the count and an item breaking two limits counted twice."""
+    path = tmp_path / "leases.csv"
+    path.write_text("operator,type,count,azimuth_from_deg,azimuth_to_deg,max_length_m\n"
+                    "OP-A,panel,2,0,180,\nOP-B,panel,1,180,270,1.0\n")
+    recs = [_panel(300.0, 5)]  # OP-B's, 1.4 m long: out of its sector and over its size
+    recs += [_panel(az, i) for i, az in enumerate((10.0, 20.0, 30.0, 100.0), start=1)]  # OP-A's 2 and 2 extras
+    r = check_contract(recs, read_contract(path))
+    a, b = r["summary"]["OP-A"], r["summary"]["OP-B"]
+    assert (a["conforming"], a["undeclared"]) == (2, 2)
+    assert (b["out_of_sector"], b["over_size"]) == (1, 1)
+    assert r["issues"] == 3  # two extras of OP-A, one item of OP-B

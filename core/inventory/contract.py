@@ -293,7 +293,9 @@ def check_contract(records: list, decs: list[Declaration], source: str = "") -> 
     summary = {op: {k: len(v) for k, v in o.items() if k != "declared"} for op, o in ops.items()}
     for op, o in ops.items():
         summary[op]["declared"] = sum(x["count"] for x in o["declared"])
-    issues = sum(len(o["out_of_band"]) + len(o["out_of_sector"]) + len(o["over_size"]) + len(o["not_found"])
-                 for o in ops.values()) + len(undeclared)
+    # the findings: every item that breaks a declaration (once, out of band and over size alike), every item
+    # an operator has beyond its count, every slot not found, every item nobody declared
+    issues = sum(len({id(x) for k in ("out_of_band", "out_of_sector", "over_size") for x in o[k]})
+                 + len(o["undeclared"]) + len(o["not_found"]) for o in ops.values()) + len(undeclared)
     return {"contract": source, "declarations": [d.as_dict() for d in decs], "operators": ops,
             "undeclared": undeclared, "summary": summary, "issues": issues}
