@@ -263,7 +263,7 @@ def _assign(lattice, pts: np.ndarray, tol: float, segs=None) -> _Assignment:
     a, b, edge, arc0, seg_len, total = segs
     if not len(a):
         return out
-    from scipy.spatial import cKDTree
+    from .spatial import cKDTree
 
     fine = tol / 4.0
     per = np.maximum(1, np.ceil(seg_len / fine)).astype(np.int64) + 1  # both ends of every segment

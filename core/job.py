@@ -249,8 +249,11 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
         raise ParameterError("the appliance inventory is taken on the clean lattice: set clean")
     modules = []  # imported beside the first stages (towerskel.core.preload): what the job will need
     if spec.clean or (spec.raw is None and (params.resolution is None or params.threshold is None)):
-        modules.append("scipy.spatial")  # the automatic parameters' and the clean stage's KD-trees
+        # the automatic parameters' and the clean stage's KD-trees (scipy's, without scipy.spatial's package)
+        modules.append(f"{__package__}.spatial:cKDTree")
         modules.append("scipy.sparse.csgraph")  # the voxels' parts (the threshold, the noise removal)
+    if spec.clean:
+        modules.append(f"{__package__}.spatial:ConvexHull")  # the clean lattice's leg hulls
     if "png" in spec.outputs:  # the preview (Pillow, towerskel.core.plots.preview)
         from .plots.preview import MODULES as PREVIEW_MODULES
 

@@ -16,7 +16,7 @@ import numpy as np
 
 def kd_tree(points: np.ndarray):
     """``cKDTree(points, balanced_tree=False, compact_nodes=False)`` (module doc)."""
-    from scipy.spatial import cKDTree
+    from .spatial import cKDTree
 
     return cKDTree(points, balanced_tree=False, compact_nodes=False)
 

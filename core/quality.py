@@ -69,7 +69,7 @@ def _lengths(lattice) -> np.ndarray:
 def assess(raw, clean, resolution: float, rejected_points: int, points: int, auto_measurements: dict | None = None,
            sparse: bool = False, isolated_points: int | None = None) -> dict:
     """The quality figures and verdict of a run (see the module doc). ``clean`` may be None."""
-    from scipy.spatial import cKDTree
+    from .spatial import cKDTree
 
     from .components import component_labels
 
@@ -94,9 +94,9 @@ def assess(raw, clean, resolution: float, rejected_points: int, points: int, aut
     d, _ = cKDTree(clean_pts).query(raw_pts, distance_upper_bound=tol + resolution / 4.0)
     explained = float((d <= tol).mean()) if len(d) else 0.0
     lab = component_labels(clean.n_nodes, clean.edges)[clean.edges[:, 0]]
-    per_part = np.bincount(lab, weights=_lengths(clean))
+    lengths = _lengths(clean)  # once: the parts' shares and the 'other' share
+    per_part = np.bincount(lab, weights=lengths)
     largest = float(per_part.max() / per_part.sum()) if per_part.sum() else 0.0
-    lengths = _lengths(clean)
     other = np.array([c in ("other", "") for c in clean.edge_class])
     other_share = float(lengths[other].sum() / lengths.sum()) if lengths.sum() else 0.0
     q.update({"explained_share": round(explained, 4), "largest_part_share": round(largest, 4),

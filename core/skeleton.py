@@ -474,7 +474,7 @@ def _bridge_keys(box: _Box, p1: np.ndarray, tips: np.ndarray, nearest: np.ndarra
         rows = np.arange(len(tips))
         out.append(mk[rows, pick][agree & grows[rows, pick]])
         if not agree.all():
-            from scipy.spatial import cKDTree
+            from .spatial import cKDTree
 
             nb = cKDTree(p1).query(tips[~agree], p=np.inf, distance_upper_bound=2.5)[1]
             mid = np.rint((tips[~agree] + p1[nb]) / 2.0).astype(np.int64)

@@ -31,3 +31,37 @@ def test_a_job_preloads_only_what_it_needs(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_a_name_in_a_module_is_looked_up():
+    """``"module:name"`` imports the module and gets the name: a lazy attribute is loaded."""
+    t = preload("towerskel.core.spatial:cKDTree", "json:no_such_name")
+    t.join(60)
+    assert not t.is_alive()
+    from towerskel.core import spatial
+
+    assert "cKDTree" in vars(spatial)  # loaded by the thread, kept as a plain attribute
+
+
+def test_a_clean_job_loads_scipy_spatial_s_tree_and_hull_not_the_package(tmp_path):
+    """The automatic parameters, the clean lattice, its quality and evidence use scipy's cKDTree and
+    ConvexHull through towerskel.core.spatial: scipy.spatial's package (distances, rotations,
+    scipy.special: about 0.1-0.2 s of CPU) is never imported."""
+    import numpy as np
+
+    from towerskel.core.synthetic import default_tower
+
+    cloud, _ = default_tower(n_points=150_000, seed=1)
+    path = tmp_path / "tower.npy"
+    np.save(path, cloud.xyz + cloud.offset)
+    code = (
+        "import sys\n"
+        "from towerskel.core.job import JobSpec, run_job\n"
+        f"r = run_job(JobSpec(cloud={str(path)!r}, clean=True))\n"
+        "assert r.clean is not None and r.clean.n_edges > 20, r.clean\n"
+        "print(sorted(m for m in ('scipy.spatial', 'scipy.spatial._ckdtree', 'scipy.spatial._qhull')\n"
+        "             if m in sys.modules))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().splitlines()[-1] == "['scipy.spatial._ckdtree', 'scipy.spatial._qhull']"

@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial import cKDTree
+from ..spatial import cKDTree
 
 from ..components import component_labels
 from ..lattice import Lattice

@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
+from ..spatial import cKDTree
 
 from .budget import check_pairs_fit
 

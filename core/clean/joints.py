@@ -5,7 +5,7 @@ of their closest approach) and the output lattice of straight members between jo
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
+from ..spatial import cKDTree
 
 from .chains import components
 from .geometry import close_segment_pairs, intersect_lines, point_line_distance

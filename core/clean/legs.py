@@ -69,7 +69,7 @@ def _continuations(fr: TowerFrame, lo, hi, tol, max_gap):
     """Candidate pairs (I below J) of the edges with ends ``lo`` / ``hi``: J starts at I's top node,
     or above it across a gap of up to ``max_gap``, each one's near end within ``tol`` of the other's
     line.  Returns I, J and whether the two share the node."""
-    from scipy.spatial import cKDTree
+    from ..spatial import cKDTree
 
     h, P = fr.h, fr.P
     X = np.column_stack([h, P])
@@ -128,7 +128,7 @@ def _on_hull(edges, fr: TowerFrame, cand_edges, ref, window, tol):
     than 3 of those either (a narrow body's one skeleton line, the pole above the legs' top) the
     section is not seen and the edge counts as on the hull.  Short strands of noise around the
     tower do not make the section: they would hide the legs inside it."""
-    from scipy.spatial import ConvexHull, QhullError
+    from ..spatial import ConvexHull, QhullError
 
     lo, hi, _ = _up_ends(edges, fr, cand_edges)
     hl, hh = fr.h[lo], fr.h[hi]

@@ -7,7 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
+from ..spatial import cKDTree
 
 from .chains import DisjointSet, components
 from .geometry import fit_lines_grouped, line_moments, unit

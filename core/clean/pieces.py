@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
+from ..spatial import cKDTree
 
 from .chains import ChainGraph, components, polyline_lengths
 from .geometry import Cells, cell_moments, douglas_peucker, fit_lines_grouped, turn_angle, unit

@@ -33,7 +33,7 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
+from ..spatial import cKDTree
 
 from ..errors import ParameterError
 from .members import Members
