@@ -154,6 +154,13 @@ def test_two_different_towers_are_refused(earlier):
     with pytest.raises(TowerSkelError, match="do not show the same tower") as exc:
         compare_surveys(earlier, other, CompareParams(appliances=False))
     assert "\n" not in str(exc.value)
+    # the files named: two clouds both called tower.ply used to read "the earlier (tower) survey's ... the later
+    # (tower) one"
+    a = PointCloud.from_global(earlier.global_xyz(), offset=earlier.offset, source="survey2024/tower.ply")
+    b = PointCloud.from_global(other.global_xyz(), offset=other.offset, source="survey2026/tower.ply")
+    with pytest.raises(TowerSkelError, match="do not show the same tower") as exc:
+        compare_surveys(a, b, CompareParams(appliances=False))
+    assert "earlier (survey2024/tower.ply)" in str(exc.value) and "later (survey2026/tower.ply)" in str(exc.value)
 
 
 def test_bad_inputs_one_line_errors(tmp_path, capsys):

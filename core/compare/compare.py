@@ -159,7 +159,7 @@ def compare_surveys(earlier, later, params: CompareParams | None = None, cloud_a
     off = a.lattice.offset.copy()
     nodes_b = b.lattice.nodes + (b.lattice.offset - off)
     align = align_surveys(a.lattice, nodes_b, b.lattice, params.georef_accuracy, params.fit,
-                          names=(f"earlier ({a.name})", f"later ({b.name})"))
+                          names=(f"earlier ({a.source or a.name})", f"later ({b.source or b.name})"))
     notes = []
     shift = float(np.linalg.norm(align.georef_shift))
     if shift > GEOREF_WARN_FACTOR * params.georef_accuracy:
