@@ -42,3 +42,15 @@ def test_inspection_summary_names_the_appliance_kinds_in_english():
     text = _summary(r)
     assert "2 panels, 2 radio units, 2 dishes, 1 omni antenna;" in text, text
     assert "rrus" not in text and "dishs" not in text
+
+
+def test_run_with_ifc_on_a_sparse_cloud_does_not_ask_for_the_cloud_it_was_given(capsys):
+    """'run pylon.laz --clean --formats ... ifc' on the AHN pylon printed 'members sized: all 234 by class
+    defaults (give the cloud to measure them)': the cloud was given, none of its members held enough points."""
+    from towerskel.core.cli import summary
+
+    summary.print_bim_summary({"members": {"members": 234, "measured": 0, "source": "cloud"}})
+    out = capsys.readouterr().out
+    assert "give the cloud" not in out and "no member has enough points in the cloud" in out, out
+    summary.print_bim_summary({"members": {"members": 12, "measured": 0, "source": "defaults"}})
+    assert "give the cloud to measure them" in capsys.readouterr().out

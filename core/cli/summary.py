@@ -140,8 +140,12 @@ def print_bim_summary(bim: dict) -> None:
     """How the IFC / FE outputs sized the members, and the mechanisms their model has."""
     m = bim["members"]
     where = {"cloud": "measured in the cloud", "ifc": "from the IFC profiles"}.get(m["source"])
-    if where is None or not m["measured"]:
+    if where is None:
         out(f"members sized: all {m['members']} by class defaults (give the cloud to measure them)")
+    elif not m["measured"]:  # the cloud was given: none of its members holds enough points (a sparse scan)
+        out(f"members sized: all {m['members']} by class defaults ("
+            + ("no member has enough points in the cloud to be measured" if m["source"] == "cloud"
+               else "the IFC holds no member profile") + ")")
     else:
         out(f"members sized: {m['measured']} of {m['members']} {where}"
             + (", the others by class defaults" if m["measured"] < m["members"] else ""))
