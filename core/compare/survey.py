@@ -64,6 +64,10 @@ class Survey:
     #: its appliance inventory (records, how they were found) once taken: a survey compared with several
     #: others is searched once (:func:`.compare._inventory`)
     inventory: tuple | None = field(default=None, repr=False)
+    #: the file the inventory was read from (the run's ``NAME_appliances.json``, :func:`stored_inventory`), "" if
+    #: it was or will be searched for in the cloud
+    inventory_file: str = ""
+    _voxel_grid: object = field(default=None, repr=False)
 
     def voxels(self, offset):
         """(voxel centres local to ``offset``, voxel side, each cloud point's voxel) from the job's voxel grid,
@@ -72,11 +76,28 @@ class Survey:
 
         pr = getattr(self.job, "pipeline", None)
         g = getattr(pr, "grid", None)
+        if g is None and self.job is None:  # a lattice read from a file: its cloud's grid at the run's resolution
+            g = self._grid()
         if g is None or g.point_voxel is None or self.cloud is None or self.cloud.is_sample \
                 or len(g.point_voxel) != len(self.cloud):
             return None
         centres = g.origin + (g.ijk() + 0.5) * g.resolution + (self.cloud.offset - np.asarray(offset, dtype=float))
         return centres, float(g.resolution), g.point_voxel
+
+    def _grid(self):
+        """The voxel grid of the cloud at the survey's resolution (made once): the grid the job that made the
+        lattice voxelized the same cloud on (:func:`towerskel.core.voxels.voxelize` of the whole cloud, the
+        same voxels and each point's), so a lattice read from a run's folder is measured as its cloud would be;
+        None without a cloud or a resolution."""
+        if self._voxel_grid is None and self.cloud is not None and not self.cloud.is_sample and self.resolution:
+            from ..errors import TowerSkelError
+            from ..voxels import voxelize
+
+            try:
+                self._voxel_grid = voxelize(self.cloud.xyz, self.resolution)
+            except TowerSkelError:  # a grid too large for memory: measured without one
+                self._voxel_grid = False
+        return self._voxel_grid or None
 
     def portable(self) -> "Survey":
         """This survey with only what a comparison uses of its job (its voxel grid without the points, the
@@ -100,6 +121,7 @@ class Survey:
                 "lattice": {"nodes": self.lattice.n_nodes, "members": self.lattice.n_edges,
                             "by_class": self.lattice.class_counts()},
                 "resolution_m": self.resolution, "ids_from_earlier_comparison": self.ids is not None,
+                **({"inventory_from": self.inventory_file} if self.inventory_file else {}),
                 "crs": (self.cloud.crs if self.cloud is not None else None) or self.lattice.meta.get("crs")}
 
 
@@ -255,9 +277,59 @@ def _lattice_survey(path: Path, cloud, options: SurveyOptions, name: str, source
     res = lattice.meta.get("resolution")
     if res is None and isinstance(lattice.meta.get("clean_params"), dict):
         res = lattice.meta["clean_params"].get("resolution")
-    return Survey(name=name, source=source, lattice=lattice, cloud=pc, cloud_source=csrc, ids=_ids(lattice),
-                  resolution=float(res) if res is not None else None,
-                  seconds={"read": round(time.perf_counter() - t0, 3)})
+    s = Survey(name=name, source=source, lattice=lattice, cloud=pc, cloud_source=csrc, ids=_ids(lattice),
+               resolution=float(res) if res is not None else None)
+    s.inventory, s.inventory_file = stored_inventory(path, lattice, pc, csrc)
+    s.seconds = {"read": round(time.perf_counter() - t0, 3)}
+    return s
+
+
+def stored_inventory(path: Path, lattice: Lattice, cloud: PointCloud, cloud_source: str):
+    """((records, how found), its file) of the appliance inventory the run that wrote the clean lattice ``path``
+    took beside it (``towerskel run --clean --appliances``: ``NAME_appliances.json`` next to ``NAME_clean.txt``),
+    or (None, "") when there is none this survey can use as it is: the file must have been written by the same
+    run as the lattice, neither changed since (the folder's manifest, :mod:`towerskel.core.export.outputs`),
+    from the cloud this survey reads (the same file, as many points as the lattice's header says the run
+    read: not a class subset), and measured.  Its records are those :func:`.appliances.survey_appliances`
+    takes of the same lattice and cloud (the job's inventory stage is that search; JSON keeps every float
+    exactly), so a comparison of earlier results does not search the clouds again."""
+    from ..export.outputs import written_in_one_run
+
+    stem = path.name[: -len(path.suffix)] if path.suffix else path.name
+    if not stem.endswith("_clean") or cloud is None or cloud.is_sample:
+        return None, ""
+    inv = path.parent / f"{stem[:-len('_clean')]}_appliances.json"
+    if not inv.is_file() or not written_in_one_run(path, inv):
+        return None, ""
+    try:
+        data = json.loads(inv.read_text(encoding="utf-8"))
+        if data.get("format") != "towerskel appliances 1" or not data.get("measured"):
+            return None, ""
+        src = (data.get("source") or {}).get("cloud") or ""
+        same = bool(src) and _same_file(_beside(src, path), cloud_source)
+        if not same or lattice.meta.get("points") != cloud.n_total:
+            return None, ""
+        from ..inventory.report import records_of
+
+        records = records_of(data)
+    except (OSError, ValueError, TypeError, KeyError, AttributeError):
+        return None, ""
+    return (records, f"towerskel.core.inventory (azimuths from {data.get('north')})"), os.fspath(inv)
+
+
+def _beside(src: str, lattice_path: Path) -> str:
+    """A cloud path a run recorded (relative to where it ran): as written, else beside the lattice."""
+    for cand in (Path(src), lattice_path.parent / src, lattice_path.parent / Path(src).name):
+        if cand.exists():
+            return os.fspath(cand)
+    return src
+
+
+def _same_file(a: str, b: str) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return False
 
 
 def _ids(lattice: Lattice) -> list | None:

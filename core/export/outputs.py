@@ -105,6 +105,18 @@ def written_by_towerskel(path: Path) -> bool:
     return bool(wants) and path.is_file() and file_digest(path) in wants
 
 
+def written_in_one_run(*paths) -> bool:
+    """True when every one of ``paths`` (files of one folder) is an output TowerSkel wrote, unchanged since
+    (:func:`written_by_towerskel`), and the manifest names one run for all of them (``run_of``): e.g. a clean
+    lattice and the appliance inventory taken of it, not one file of a later run beside another's."""
+    paths = [Path(p) for p in paths]
+    if not paths or len({p.parent.resolve() for p in paths}) != 1:
+        return False
+    run_of = _extra(paths[0].parent).get("run_of") or {}
+    runs = {run_of.get(p.name) for p in paths}
+    return len(runs) == 1 and None not in runs and all(written_by_towerskel(p) for p in paths)
+
+
 class FolderLock:
     """An exclusive, non-blocking lock on an output folder (``.towerskel-lock``), held by one process.
 

@@ -1,0 +1,87 @@
+"""``compare_surveys`` of two earlier *results* (the folders of ``towerskel run --clean --appliances``) gives the
+report the two clouds give, reading each survey's stored inventory instead of searching its cloud again, and
+measuring its members on the voxels its run had; a stored inventory not of that run's lattice (a later run
+without ``--appliances``, a file changed by hand) is not used."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from towerskel.core.compare import CompareParams, compare_surveys
+from towerskel.core.compare.survey import load_survey
+from towerskel.core.io import write_ply
+from towerskel.core.job import JobSpec, output_paths, run_job
+from towerskel.core.synthetic import build_tower, get_preset, sample_cloud
+from towerskel.core.synthetic.deform import plant_changes
+
+N = 150_000
+
+
+def _plain(report: dict) -> str:
+    """The report without what names the inputs and the files (the only things the two ways differ in)."""
+    rep = {k: v for k, v in report.items() if k not in ("seconds", "outputs")}
+    for tag in ("earlier", "later"):
+        rep[tag] = {k: v for k, v in rep[tag].items() if k not in ("name", "source", "inventory_from")}
+    return json.dumps(rep, sort_keys=True, default=str)
+
+
+def _run(cloud, folder, appliances=True):
+    spec = JobSpec(cloud=str(cloud), clean=True, appliances=True if appliances else None,
+                   outputs=output_paths(folder, cloud.stem, ("txt", "json"), raw=False, clean=True,
+                                        appliances=appliances), force=True)
+    return run_job(spec)
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    truth = build_tower(get_preset("default", appliances="light", appliance_seed=0))
+    panels = [d for d in truth.meta["appliances"] if d["type"] == "panel"]
+    changed = plant_changes(truth, [{"kind": "move", "appliance": panels[0]["id"], "delta": (0.0, 0.0, 0.3)}])
+    d = tmp_path_factory.mktemp("results")
+    write_ply(d / "a.ply", sample_cloud(truth, N, seed=31, source="earlier"))
+    write_ply(d / "b.ply", sample_cloud(changed, int(0.8 * N), seed=32, noise=0.02, source="later"))
+    for s in ("a", "b"):
+        _run(d / f"{s}.ply", d / f"run_{s}")
+    return d
+
+
+def test_run_folders_give_the_clouds_report_without_searching_again(runs):
+    d = runs
+    clouds = compare_surveys(str(d / "a.ply"), str(d / "b.ply"), CompareParams(workers=1))
+    results = compare_surveys(str(d / "run_a"), str(d / "run_b"), CompareParams(workers=1))
+    assert clouds.report["appliances"]["compared"] and clouds.report["appliances"]["earlier_found"] > 0
+    assert _plain(results.report) == _plain(clouds.report)
+    # the inventories were read from the runs' files, not searched for
+    assert results.report["earlier"]["inventory_from"].endswith("a_appliances.json")
+    assert results.report["later"]["inventory_from"].endswith("b_appliances.json")
+    assert "inventory_from" not in clouds.report["earlier"]
+    assert results.seconds["inventory_earlier"] < 0.2 * clouds.seconds["inventory_earlier"]
+    # the members measured on the voxels the run had: the cloud's grid at its resolution, the job's exactly
+    va, vb = clouds.earlier.voxels(clouds.offset), results.earlier.voxels(results.offset)
+    assert vb is not None and np.array_equal(va[0], vb[0]) and va[1] == vb[1] and np.array_equal(va[2], vb[2])
+
+
+def test_a_stored_inventory_not_of_the_lattice_is_not_used(runs, tmp_path):
+    d = runs
+    # a later run into the folder without --appliances: its lattice beside the older run's inventory
+    _run(d / "a.ply", tmp_path / "run", appliances=True)
+    s = load_survey(str(tmp_path / "run"))
+    assert s.inventory is not None and s.inventory_file.endswith("a_appliances.json")
+    _run(d / "a.ply", tmp_path / "run", appliances=False)
+    assert (tmp_path / "run" / "a_appliances.json").is_file()
+    s = load_survey(str(tmp_path / "run"))
+    assert s.inventory is None and s.inventory_file == ""
+    # an inventory changed by hand is not the run's either
+    _run(d / "a.ply", tmp_path / "run2", appliances=True)
+    inv = tmp_path / "run2" / "a_appliances.json"
+    data = json.loads(inv.read_text())
+    data["items"] = data["items"][1:]
+    inv.write_text(json.dumps(data))
+    s = load_survey(str(tmp_path / "run2"))
+    assert s.inventory is None
+    # nor one of another cloud: the lattice given with a cloud other than the one its run read
+    s = load_survey(str(d / "run_a" / "a_clean.txt"), cloud=str(d / "b.ply"))
+    assert s.inventory is None
