@@ -12,8 +12,13 @@ Accepted, without a CRS database (none is a dependency):
 * a WKT definition (WKT1 ``PROJCS[...]`` / WKT2 ``PROJCRS[...]`` and the
   other CRS keywords) with balanced brackets.
 
-Anything else is refused in one line naming the option.  Whether the code
-exists in the authority's register is not checked.
+Anything else is refused in one line naming the option.  Where pyproj is
+installed (the command line's set-up; a stock Blender has none) an
+``AUTHORITY:CODE`` or URN is also looked up in PROJ's register: a code it
+does not hold (``EPSG:99999``) is refused, and so is a CRS whose coordinates
+are not a map grid's metres -- geographic (``EPSG:4326``: degrees),
+geocentric or vertical only -- since a tower's coordinates are east, north
+and up in metres.  Without pyproj the form alone is checked.
 """
 
 from __future__ import annotations
@@ -66,9 +71,30 @@ def check_crs(value, option: str = "--crs") -> str | None:
                              f"{', '.join(AUTHORITIES)}); {hint}")
     if auth == "EPSG" and not all(c.isdigit() and 0 < int(c) < 10 ** 7 for c in codes):
         raise ParameterError(f"{option} {text[:60]!r}: an EPSG code is a whole number, e.g. EPSG:28992")
-    if m.re is _URN:
-        return f"{auth}:{codes[0]}"
-    return f"{auth}:{codes[0]}" + (f"+{codes[1]}" if len(codes) > 1 else "")
+    name = f"{auth}:{codes[0]}" if m.re is _URN else f"{auth}:{codes[0]}" + (f"+{codes[1]}" if len(codes) > 1 else "")
+    _check_in_register(name, text, option)
+    return name
+
+
+def _check_in_register(name: str, text: str, option: str) -> None:
+    """Refuse ``name`` when PROJ's register (through pyproj, when installed) holds no such CRS or one that is not
+    a map grid (see the module doc)."""
+    try:
+        from pyproj import CRS
+        from pyproj.exceptions import CRSError
+    except ImportError:  # a stock Blender: the form alone is checked
+        return
+    try:
+        crs = CRS.from_user_input(name)
+    except CRSError:
+        raise ParameterError(f"{option} {text[:60]!r}: PROJ's register holds no such CRS (looked up with pyproj); "
+                             "give the EPSG code of the cloud's map grid, e.g. EPSG:28992 or EPSG:32631") from None
+    if crs.is_projected or getattr(crs, "is_engineering", False):
+        return
+    kind = ("geographic: latitude and longitude in degrees" if crs.is_geographic else
+            "geocentric: x y z from the Earth's centre" if crs.is_geocentric else "not a horizontal grid")
+    raise ParameterError(f"{option} {text[:60]!r} ({crs.name}) is {kind}; a tower's coordinates are east, north and "
+                         "up in metres: give its projected CRS, e.g. EPSG:32631 (UTM zone 31N)")
 
 
 def looks_georeferenced(xyz_global) -> bool:

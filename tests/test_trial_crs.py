@@ -1,0 +1,40 @@
+"""--crs as a user types it: a code PROJ does not know, or a CRS in degrees, is refused before any work."""
+
+from __future__ import annotations
+
+import pytest
+
+from towerskel.core.cli import main
+from towerskel.core.crs import check_crs
+from towerskel.core.errors import ParameterError
+
+
+@pytest.mark.parametrize("bad, needle", [("EPSG:99999", "holds no such CRS"), ("EPSG:4326", "geographic"),
+                                         ("urn:ogc:def:crs:EPSG::4326", "geographic"),
+                                         ("EPSG:4326+5773", "geographic"), ("EPSG:4978", "geocentric")])
+def test_crs_not_a_map_grid_is_refused(bad, needle):
+    """'convert lattice.txt x.ifc --crs EPSG:99999' (or EPSG:4326) wrote an IFC whose IfcMapConversion named
+    it: a CRS that does not exist, or latitude and longitude in degrees for coordinates in metres."""
+    with pytest.raises(ParameterError, match=needle) as exc:
+        check_crs(bad, "--crs")
+    assert str(exc.value).startswith("--crs ") and "\n" not in str(exc.value)
+
+
+@pytest.mark.parametrize("good", ["EPSG:28992", "EPSG:32631", "EPSG:28992+5709", "ESRI:102100", "IGNF:LAMB93"])
+def test_map_grids_are_taken(good):
+    assert check_crs(good) == good
+
+
+def test_convert_refuses_an_unknown_epsg_code_before_writing(tmp_path, capsys):
+    from towerskel.core.lattice import Lattice
+    from towerskel.core import write_lattice_text
+    import numpy as np
+
+    lat = Lattice(np.array([[0.0, 0, 0], [0, 0, 3.0]]), np.array([[0, 1]]), offset=np.array([5e5, 5.4e6, 0.0]),
+                  edge_class=["leg"])
+    src = tmp_path / "l.txt"
+    write_lattice_text(lat, src)
+    out = tmp_path / "x.ifc"
+    assert main(["convert", str(src), str(out), "--crs", "EPSG:99999", "-q"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: --crs 'EPSG:99999'") and not out.exists()
