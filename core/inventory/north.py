@@ -17,12 +17,39 @@ gives the north azimuths are read from:
 * the CRS known but pyproj missing (a Blender without it), or the CRS not
   projected: **grid north of the CRS**, said so;
 * no CRS: **the cloud's +y axis**, said plainly.
+
+A CRS that does not fit the coordinates (a file labelled RD New holding UTM
+coordinates) puts the tower far outside the CRS's area of use, where the
+"convergence" is anything (148 degrees at 500000, 5400000 in RD New): beyond
+:data:`AREA_MARGIN_DEG` of its area of use the azimuths are from **grid north
+of the CRS**, and the note says the CRS does not fit.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+
+
+#: a tower this far (degrees of longitude or latitude) outside its CRS's area of use is taken to be in another CRS
+AREA_MARGIN_DEG = 5.0
+
+
+def _outside_area(crs, lon: float, lat: float) -> str:
+    """How the position lies outside ``crs``'s area of use by more than :data:`AREA_MARGIN_DEG` ('' when inside or
+    when the CRS states none)."""
+    area = getattr(crs, "area_of_use", None)
+    if area is None:
+        return ""
+    w, s_, e, n = area.west, area.south, area.east, area.north
+    m = AREA_MARGIN_DEG
+    in_lat = s_ - m <= lat <= n + m
+    lon_n = (lon - w + m) % 360.0  # degrees east of the area's west edge less the margin, 0-360
+    in_lon = lon_n <= ((e - w) % 360.0 or 360.0) + 2 * m or (e - w) >= 359.0
+    if in_lat and in_lon:
+        return ""
+    return (f"the tower (lon {lon:.3f}, lat {lat:.3f} in it) lies outside the CRS's area of use ({area.name}: lon "
+            f"{w:g} to {e:g}, lat {s_:g} to {n:g}): the CRS does not fit the cloud's coordinates; grid north used")
 
 
 @dataclass
@@ -53,6 +80,9 @@ def north_of(crs: str | None, x: float = 0.0, y: float = 0.0) -> North:
     lon, lat = to_geo.transform(x, y)
     if not (math.isfinite(lon) and math.isfinite(lat)):
         return North(f"grid north of {crs}", 0.0, "the tower's position is outside the CRS's area: grid north used")
+    outside = _outside_area(src, lon, lat)
+    if outside:
+        return North(f"grid north of {crs} (the tower lies outside its area of use)", 0.0, outside)
     d = 1e-4  # degrees of latitude (about 11 m)
     x1, y1 = to_grid.transform(lon, lat + d)
     offset = math.degrees(math.atan2(x1 - x, y1 - y))
