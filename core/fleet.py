@@ -47,6 +47,8 @@ URL_SCHEMES = ("s3://", "gs://", "gcs://", "az://", "abfs://", "http://", "https
 #: columns of the summary table, in order
 SUMMARY_COLUMNS = ["tower", "source", "status", "error", "points", "resolution", "threshold", "nodes", "beams",
                    "clean_joints", "clean_members", "verdict", "seconds", "worker"]
+#: with appliances: a column per type (its count) after those, and ``contract_findings`` with a contract
+APPLIANCE_COLUMNS = [("panels", "panel"), ("radio_units", "rru"), ("dishes", "dish"), ("omnis", "omni")]
 
 
 @dataclass
@@ -429,7 +431,15 @@ def write_summary(result: FleetResult, csv_path, json_path=None) -> list[Path]:
     from .export.tables import write_csv
     from .report import write_json_report
 
-    written = [write_csv(csv_path, SUMMARY_COLUMNS, result.rows)]
+    columns, rows = SUMMARY_COLUMNS, result.rows
+    if any("appliances" in r for r in rows):  # --appliances: the counts per type (and the contract's findings)
+        extra = [c for c, _ in APPLIANCE_COLUMNS]
+        if any("contract_issues" in r for r in rows):
+            extra.append("contract_findings")
+        columns = SUMMARY_COLUMNS + extra
+        rows = [{**r, **{c: (r["appliances"].get(t, 0) if "appliances" in r else None) for c, t in APPLIANCE_COLUMNS},
+                 "contract_findings": r.get("contract_issues")} for r in rows]
+    written = [write_csv(csv_path, columns, rows)]
     if json_path is not None:
         written.append(write_json_report({"towers": result.rows, "seconds": result.seconds, "workers": result.workers,
                                           "failed": len(result.failed)}, json_path))

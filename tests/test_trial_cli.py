@@ -54,3 +54,22 @@ def test_run_with_ifc_on_a_sparse_cloud_does_not_ask_for_the_cloud_it_was_given(
     assert "give the cloud" not in out and "no member has enough points in the cloud" in out, out
     summary.print_bim_summary({"members": {"members": 12, "measured": 0, "source": "defaults"}})
     assert "give the cloud to measure them" in capsys.readouterr().out
+
+
+def test_batch_summary_table_has_the_appliance_counts_and_contract_findings(tmp_path):
+    """'batch towers/ --appliances --contract leases.csv' wrote the counts and the findings into the summary JSON
+    only: the fleet table a tower owner reads (batch_summary.csv) had none of them."""
+    import csv
+
+    from towerskel.core.fleet import SUMMARY_COLUMNS, FleetResult, write_summary
+
+    base = {c: None for c in SUMMARY_COLUMNS}
+    ok = {**base, "tower": "a", "status": "ok", "appliances": {"panel": 3, "rru": 2, "dish": 1}, "contract_issues": 4}
+    bad = {**base, "tower": "b", "status": "failed", "error": "b.ply: not a PLY file"}
+    write_summary(FleetResult(rows=[ok, bad]), tmp_path / "s.csv")
+    rows = list(csv.DictReader((tmp_path / "s.csv").open()))
+    assert [rows[0][k] for k in ("panels", "radio_units", "dishes", "omnis", "contract_findings")] == \
+        ["3", "2", "1", "0", "4"]
+    assert all(rows[1][k] == "" for k in ("panels", "contract_findings"))
+    write_summary(FleetResult(rows=[{**base, "tower": "c", "status": "ok"}]), tmp_path / "plain.csv")
+    assert (tmp_path / "plain.csv").read_text().splitlines()[0] == ",".join(SUMMARY_COLUMNS)  # without: as before
