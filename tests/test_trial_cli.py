@@ -73,3 +73,16 @@ def test_batch_summary_table_has_the_appliance_counts_and_contract_findings(tmp_
     assert all(rows[1][k] == "" for k in ("panels", "contract_findings"))
     write_summary(FleetResult(rows=[{**base, "tower": "c", "status": "ok"}]), tmp_path / "plain.csv")
     assert (tmp_path / "plain.csv").read_text().splitlines()[0] == ",".join(SUMMARY_COLUMNS)  # without: as before
+
+
+def test_run_on_a_flat_cloud_ends_without_a_traceback(tmp_path, capsys):
+    """'run flat.xyz --clean' (1,000 points on a 10 m square at one height) stopped with an IndexError from
+    numpy.percentile: every point lay on the ground plane the sparse path fits, none above it."""
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    path = tmp_path / "flat.xyz"
+    np.savetxt(path, np.c_[rng.random((1000, 2)) * 10, np.zeros(1000)])
+    code = main(["run", str(path), "--clean", "-q", "--no-plots", "-o", str(tmp_path / "out")])
+    assert code == 0, capsys.readouterr().err
+    assert "Traceback" not in capsys.readouterr().err

@@ -176,7 +176,7 @@ def pylon_frame(xyz: np.ndarray, slice_height: float, ground_band: float) -> tup
     rest = ~on_ground
     z = xyz[:, 2]
     top = float(z[rest].max()) if rest.any() else float(z.max())
-    if coef is not None:
+    if coef is not None and rest.any():  # (every point on the ground plane: a flat cloud, no pylon above it)
         centre = np.median(xyz[rest & (z > np.percentile(z[rest], 50)), :2], axis=0)
         foot = float(coef[0] + coef[1] * centre[0] + coef[2] * centre[1])
     else:
