@@ -246,11 +246,21 @@ class VoxelGrid:
             raise ValueError("this VoxelGrid was built without its points")
         mark = np.zeros(self.n_active, dtype=bool)
         mark[which] = True
-        sel = np.flatnonzero(mark[self.point_voxel])  # the points in these voxels
+        pv = self.point_voxel
+        halves = _halves(len(pv))
+        found = [None] * len(halves)
+
+        def select(s, e, i):  # the points in these voxels, of one half of the points
+            found[i] = np.flatnonzero(mark[pv[s:e]])
+            if s:
+                found[i] += s
+
+        _in_threads(select, [(s, e, i) for i, (s, e) in enumerate(halves)])
+        sel = found[0] if len(found) == 1 else np.concatenate(found)  # ascending: the points' order
         lut = np.zeros(self.n_active, dtype=np.int32 if len(which) < 2**31 else np.int64)
         lut[which] = np.arange(len(which), dtype=lut.dtype)
-        lab = lut[self.point_voxel[sel]]
-        pts = self.xyz[sel]  # (P, 3): one gather, then contiguous columns
+        lab = lut[pv[sel]]
+        pts = np.take(self.xyz, sel, axis=0)  # (P, 3): one gather (take's row copy, not fancy indexing)
         out = np.empty((len(which), 3))
         for c in range(3):
             out[:, c] = np.bincount(lab, weights=pts[:, c], minlength=len(which))
@@ -304,17 +314,19 @@ def min_max(xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
-def _linear_index(xyz: np.ndarray, lo: np.ndarray, r: float, ny: int, nz: int, dtype=np.int64) -> np.ndarray:
+def _linear_index(xyz: np.ndarray, lo: np.ndarray, r: float, ny: int, nz: int, dtype=np.int64,
+                  out: np.ndarray | None = None) -> np.ndarray:
     """``(i * ny + j) * nz + k`` with ``i = floor((x - min x) / r)`` etc., block by block.
 
     ``dtype`` is the integer type of the result and of the per-block
     temporaries (int32 when the grid has fewer than 2**31 voxels: half the
     memory traffic).  The division stays in float64, so every point falls in
     exactly the voxel the formula gives — a point within :data:`TIE_TOLERANCE`
-    of a voxel face counts as on it (see there).
+    of a voxel face counts as on it (see there).  ``out``: the array to fill
+    (``len(xyz)`` of ``dtype``).
     """
     n = len(xyz)
-    lin = np.empty(n, dtype=dtype)
+    lin = np.empty(n, dtype=dtype) if out is None else out
     m = min(n, _CHUNK)
     t = np.empty(m)
     idx = np.empty(m, dtype=dtype)
@@ -334,6 +346,88 @@ def _linear_index(xyz: np.ndarray, lo: np.ndarray, r: float, ny: int, nz: int, d
     return lin
 
 
+#: from this many points on, the dense count and :meth:`VoxelGrid.sums_of` run their passes over the points
+#: in two threads, half the points each (numpy releases the GIL in each of them), when the run may use two
+#: cores (:func:`towerskel.core.cpus.usable_cpus`)
+THREADED_COUNT_MIN_POINTS = 1_000_000
+
+
+def _dense_counts(xyz, lo, r, ny, nz, nvox, lin_dtype, index_dtype):
+    """The active voxels (ascending linear indices), their counts and every point's active voxel, with a
+    dense one-byte occupancy mask and a dense lookup over the grid (5 bytes per grid voxel, no sort).
+
+    The passes over the points -- their linear indices, marking their voxels, looking up each point's
+    active voxel, counting -- run on the two halves of the points at once in two threads when there are
+    :data:`THREADED_COUNT_MIN_POINTS` of them and two cores: the same arrays (each half's indices are
+    the formula's, a voxel is marked whichever half marks it, the counts are whole numbers added)."""
+    n = len(xyz)
+    lin = np.empty(n, dtype=lin_dtype)
+    occupied = np.zeros(nvox, dtype=bool)
+    halves = _halves(n)
+
+    def mark(s, e):
+        part = _linear_index(xyz[s:e], lo, r, ny, nz, lin_dtype, out=lin[s:e])
+        occupied[part] = True  # both halves write True only: the same mask in any order
+
+    _in_threads(mark, halves)
+    linear = np.flatnonzero(occupied)
+    del occupied
+    lut = np.empty(nvox, dtype=index_dtype)  # only read at occupied voxels
+    lut[linear] = np.arange(len(linear), dtype=index_dtype)
+    point_voxel = np.empty(n, dtype=index_dtype)
+    counts = [None] * len(halves)
+
+    def look_up(s, e, i=None):
+        np.take(lut, lin[s:e], out=point_voxel[s:e], mode="clip")  # every index in range: unbuffered
+        counts[i] = np.bincount(point_voxel[s:e], minlength=len(linear))
+
+    _in_threads(look_up, [(s, e, i) for i, (s, e) in enumerate(halves)])
+    del lut, lin
+    total = counts[0]
+    for c in counts[1:]:
+        total += c
+    return linear, total, point_voxel
+
+
+def _halves(n: int) -> list:
+    """``[(0, n)]``, or the two halves of ``range(n)`` when a pass over ``n`` points runs in two threads
+    (:data:`THREADED_COUNT_MIN_POINTS`, two usable cores)."""
+    if n >= THREADED_COUNT_MIN_POINTS:
+        from .cpus import usable_cpus
+
+        if usable_cpus() >= 2:
+            return [(0, n // 2), (n // 2, n)]
+    return [(0, n)]
+
+
+def _in_threads(fn, calls) -> None:
+    """``fn(*args)`` for every ``args`` of ``calls``: the first on this thread, the others each in a
+    thread of its own, all joined (an error is raised here)."""
+    if len(calls) == 1:
+        fn(*calls[0])
+        return
+    import threading
+
+    errors = []
+
+    def run(args):
+        try:
+            fn(*args)
+        except BaseException as e:  # noqa: BLE001 - raised on the calling thread below
+            errors.append(e)
+
+    threads = [threading.Thread(target=run, args=(a,), name="towerskel-voxelize") for a in calls[1:]]
+    for t in threads:
+        t.start()
+    try:
+        fn(*calls[0])
+    finally:
+        for t in threads:
+            t.join()
+    if errors:
+        raise errors[0]
+
+
 def voxelize(xyz, resolution, *, memory_limit: int | None = None, bounds=None) -> VoxelGrid:
     """Count the points of ``xyz`` (N×3, local metres) per voxel of side ``resolution``.
 
@@ -345,7 +439,9 @@ def voxelize(xyz, resolution, *, memory_limit: int | None = None, bounds=None) -
     On a grid of moderate size (the usual case) the active voxels are found
     with a dense one-byte occupancy mask and a dense int32 lookup (5 bytes
     per grid voxel, no sort); the counts are then a ``bincount`` over the
-    active voxels only.  Larger sparse grids sort the points' voxel indices.
+    active voxels only (in two threads, half the points each, from
+    :data:`THREADED_COUNT_MIN_POINTS` on).  Larger sparse grids sort the
+    points' voxel indices.
     """
     r = check_resolution(resolution)
     xyz = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
@@ -360,20 +456,11 @@ def voxelize(xyz, resolution, *, memory_limit: int | None = None, bounds=None) -
     nx, ny, nz = dims
     nvox = nx * ny * nz
     lin_dtype = np.int32 if nvox < 2**31 else np.int64
-    lin = _linear_index(xyz, lo, r, ny, nz, lin_dtype)
-
     index_dtype = np.int32 if n < 2**31 else np.int64
     if nvox <= min(DENSE_COUNT_MAX_VOXELS, DENSE_COUNT_VOXELS_PER_POINT * n):
-        occupied = np.zeros(nvox, dtype=bool)
-        occupied[lin] = True
-        linear = np.flatnonzero(occupied)
-        del occupied
-        lut = np.empty(nvox, dtype=index_dtype)  # only read at occupied voxels
-        lut[linear] = np.arange(len(linear), dtype=index_dtype)
-        point_voxel = lut[lin]
-        del lut, lin
-        counts = np.bincount(point_voxel, minlength=len(linear))
+        linear, counts, point_voxel = _dense_counts(xyz, lo, r, ny, nz, nvox, lin_dtype, index_dtype)
     else:
+        lin = _linear_index(xyz, lo, r, ny, nz, lin_dtype)
         order = np.argsort(lin, kind="stable")
         s = lin[order]
         start = np.flatnonzero(np.r_[True, s[1:] != s[:-1]])

@@ -64,6 +64,35 @@ def test_random_cloud_matches_reference_on_both_code_paths(monkeypatch, dense, r
     assert g.counts.sum() == len(xyz)
 
 
+@pytest.mark.parametrize("threads", ["1", "2"])
+def test_the_dense_count_in_two_threads_gives_the_same_grid(monkeypatch, threads):
+    """From THREADED_COUNT_MIN_POINTS on, the dense count's passes run on the two halves of the points at
+    once (two cores): the grid the one-thread route and the reference formula give, dtypes included, for
+    an odd number of points and voxels shared by both halves."""
+    rng = np.random.default_rng(5)
+    xyz = rng.random((40_001, 3)) * [2.0, 1.5, 4.0]
+    xyz[20_000:] = xyz[:20_001] + 1e-4  # the second half's points in the first half's voxels (mostly)
+    monkeypatch.setenv("TOWERSKEL_THREADS", threads)
+    monkeypatch.setattr(voxels, "THREADED_COUNT_MIN_POINTS", 1000)
+    g = voxelize(xyz, 0.05)
+    monkeypatch.setattr(voxels, "THREADED_COUNT_MIN_POINTS", 10**12)
+    one = voxelize(xyz, 0.05)
+    dims, lin = _reference(xyz, 0.05)
+    u, c = np.unique(lin, return_counts=True)
+    assert g.dims == dims == one.dims
+    for name in ("linear", "counts", "point_voxel"):
+        a, b = getattr(g, name), getattr(one, name)
+        assert a.dtype == b.dtype
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(g.linear, u)
+    np.testing.assert_array_equal(g.counts, c)
+    np.testing.assert_array_equal(g.linear[g.point_voxel], lin)
+    which = np.flatnonzero(g.counts >= 2)[::3]
+    monkeypatch.setattr(voxels, "THREADED_COUNT_MIN_POINTS", 1000)
+    sums = g.sums_of(which)  # the points of these voxels found half by half: the same sums, bit for bit
+    np.testing.assert_array_equal(sums, one.voxel_sums()[which])
+
+
 def test_centres_of_mass_and_sums():
     rng = np.random.default_rng(0)
     xyz = rng.random((5000, 3))
