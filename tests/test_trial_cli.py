@@ -86,3 +86,22 @@ def test_run_on_a_flat_cloud_ends_without_a_traceback(tmp_path, capsys):
     code = main(["run", str(path), "--clean", "-q", "--no-plots", "-o", str(tmp_path / "out")])
     assert code == 0, capsys.readouterr().err
     assert "Traceback" not in capsys.readouterr().err
+
+
+def test_analyse_printout_weights_add_up_and_the_load_direction_is_plain():
+    """'analyse geo_clean.txt' printed 'weight 47.584 kN' on its first line and 'for a weight of 44.616 kN' two
+    lines below, without saying the 49 members no support holds weigh the difference; and 'azimuth 0 deg' for a
+    load along +x, where every other azimuth of the product counts clockwise from +y."""
+    from towerskel.core.structural.analysis import summary_lines
+
+    r = {"model": {"nodes": 3, "elements": 3, "frames": 3, "trusses": 0, "supports": 2, "support": "pinned",
+                   "steel": {"name": "S355"}, "weight_kN": 47.584},
+         "analysed": {"left_out_members": list(range(49))},
+         "self_weight": {"converged": True, "weight_kN": 44.616, "reaction_kN": [0.0, 0.0, 44.616],
+                         "difference_pct": 0.0, "top_displacement_mm": [0.0, 0.0, -0.363]},
+         "lateral": {"converged": True, "load_kN": 10.0, "azimuth_deg": 0.0, "top_nodes": 4,
+                     "reaction_kN": [-10.0, 0.0, 0.0], "top_displacement_mm": 38.55, "stiffness_kN_per_mm": 0.259},
+         "mechanisms": []}
+    text = "\n".join(summary_lines(r, "geo_clean.txt"))
+    assert "49 member(s) no support holds (2.968 kN of the 47.584 kN)" in text, text
+    assert "0 deg from +x towards +y" in text and "azimuth 0 deg" not in text

@@ -142,20 +142,22 @@ def summary_lines(result: dict, name: str = "") -> list[str]:
              f"{m['trusses']} trusses), {m['supports']} {m['support']} supports, steel {m['steel']['name']}, "
              f"weight {m['weight_kN']:.3f} kN"]
     left = result["analysed"]["left_out_members"]
-    if left:
-        lines.append(f"left out of the analysis: {len(left)} member(s) no support holds")
     sw = result["self_weight"]
+    if left:  # the weight analysed is then less than the model's: say by how much, so the two figures add up
+        lines.append(f"left out of the analysis: {len(left)} member(s) no support holds "
+                     f"({m['weight_kN'] - sw['weight_kN']:.3f} kN of the {m['weight_kN']:.3f} kN)")
     if sw["converged"]:
         lines.append(f"self weight: converged; vertical reactions {sw['reaction_kN'][2]:.3f} kN for a weight of "
-                     f"{sw['weight_kN']:.3f} kN ({sw['difference_pct']:+.1e} %); top displacement "
+                     f"{sw['weight_kN']:.3f} kN{' (the part analysed)' if left else ''} "
+                     f"({sw['difference_pct']:+.1e} %); top displacement "
                      f"{sw['top_displacement_mm'][2]:.3f} mm vertical")
     else:
         lines.append(f"self weight: did not converge: {sw['message']}")
     lat = result["lateral"]
     if lat["converged"]:
         stiff = f" (stiffness {lat['stiffness_kN_per_mm']:.3g} kN/mm)" if lat.get("stiffness_kN_per_mm") else ""
-        lines.append(f"lateral {lat['load_kN']:g} kN at the top ({lat['top_nodes']} nodes, azimuth "
-                     f"{lat['azimuth_deg']:g} deg): converged; horizontal reactions {lat['reaction_kN'][0]:.3f}, "
+        lines.append(f"lateral {lat['load_kN']:g} kN at the top ({lat['top_nodes']} nodes, {lat['azimuth_deg']:g} deg "
+                     f"from +x towards +y): converged; horizontal reactions {lat['reaction_kN'][0]:.3f}, "
                      f"{lat['reaction_kN'][1]:.3f} kN; top displacement {lat['top_displacement_mm']:.3f} mm{stiff}")
     else:
         lines.append(f"lateral: did not converge: {lat['message']}")
