@@ -107,8 +107,8 @@ class JobSpec:
     units: the cloud file's length unit (``towerskel.core.units``), scaled to metres as it is read;
         None: what a LAS/LAZ file's CRS declares, else metres;
     crs: the coordinate reference system of the cloud's coordinates (e.g. "EPSG:32631", checked by
-        :func:`towerskel.core.crs.check_crs`) for the IFC's georeference; None: the cloud file's, else the
-        raw lattice's header;
+        :func:`towerskel.core.crs.check_crs`) for the IFC's georeference and the appliances' true north;
+        None: the cloud file's, else the raw lattice's header;
     measured_only: the clean outputs (DXF, text, IFC, FE models, preview) hold the measured members only
         (:func:`towerskel.core.evidence.measured_only`); the report still counts the inferred ones;
     appliances: take the appliance inventory of the clean lattice in its cloud (``towerskel.core.inventory``):
@@ -318,7 +318,7 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
     if result.clean is not None and result.cloud is not None:  # every member's evidence in the points
         stages.run("evidence", _attach_evidence, result, measuring)
     if inventory is not None:
-        result.appliances = stages.run("appliances", inventory_stage.run, result, inventory)
+        result.appliances = stages.run("appliances", inventory_stage.run, result, inventory, spec.crs)
     result.timings = stages.timings
     if not spec.outputs:
         result.report = build_report(spec, result)

@@ -38,3 +38,22 @@ def test_convert_refuses_an_unknown_epsg_code_before_writing(tmp_path, capsys):
     assert main(["convert", str(src), str(out), "--crs", "EPSG:99999", "-q"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: --crs 'EPSG:99999'") and not out.exists()
+
+
+def test_run_appliances_take_true_north_from_the_crs_given(tmp_path, capsys):
+    """'run tower.ply --clean --appliances --formats ... ifc --crs EPSG:32631' georeferenced the IFC in EPSG:32631
+    but its appliances' azimuths said "the cloud's +y axis (the cloud is not georeferenced)"; without ifc, --crs
+    was refused, so a PLY in UTM could never get true north."""
+    import json
+
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    z = rng.random(3000) * 12.0
+    xyz = np.c_[rng.normal(0, 0.01, 3000) + 980000.0, rng.normal(0, 0.01, 3000) + 5800000.0, z]  # 4 deg E of zone
+    np.save(tmp_path / "pole.npy", xyz)
+    out = tmp_path / "o"
+    assert main(["run", str(tmp_path / "pole.npy"), "--clean", "--appliances", "--crs", "EPSG:32631", "-q",
+                 "--no-plots", "-o", str(out)]) == 0, capsys.readouterr().err
+    section = json.loads((out / "pole_report.json").read_text())["appliances"]
+    assert section["north"] == "true north" and section["north_offset_deg"] == pytest.approx(-5.55, abs=0.01)

@@ -221,8 +221,8 @@ def add_bim_arguments(parser, lateral: bool = True, ifc: bool = True) -> None:
     if ifc:
         g.add_argument("--crs", metavar="CRS",
                        help="the coordinate reference system of the cloud's coordinates for the IFC's georeference "
-                            "(IfcMapConversion), e.g. EPSG:32631 (default: what the cloud's or the lattice's file "
-                            "says; a PLY, XYZ or NPY file says none)")
+                            "(IfcMapConversion) and, on run --appliances, the azimuths' true north, e.g. EPSG:32631 "
+                            "(default: what the cloud's or the lattice's file says; a PLY, XYZ or NPY file says none)")
         g.add_argument("--ifc-schema", choices=("IFC4X3_ADD2", "IFC4"), default="IFC4X3_ADD2",
                        help="IFC schema: IFC4X3_ADD2 (default: IfcFacility, ISO 16739-1:2024) or IFC4 (IfcBuilding, "
                             "for tools without IFC4.3)")

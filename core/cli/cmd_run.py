@@ -79,8 +79,9 @@ def run(args) -> int:
     from ..crs import check_crs
 
     crs = check_crs(args.crs, "--crs")
-    if crs and "ifc" not in bim:
-        raise ParameterError("--crs is the IFC's georeference: add ifc to --formats (with --clean)")
+    if crs and "ifc" not in bim and not (args.appliances or args.contract):
+        raise ParameterError("--crs is the IFC's georeference and the appliances' true north: add ifc to --formats "
+                             "or --appliances (with --clean)")
     params = arguments.pipeline_params(args)
     min_part = arguments.min_part(args)
     arguments.check_cloud_path(args.cloud)

@@ -37,8 +37,9 @@ def options(value) -> InventoryOptions | None:
     return InventoryOptions(read_contract(value), str(value))
 
 
-def run(result, opts: InventoryOptions) -> dict:
-    """The inventory section of the job's clean lattice and cloud."""
+def run(result, opts: InventoryOptions, crs: str | None = None) -> dict:
+    """The inventory section of the job's clean lattice and cloud; ``crs``: the cloud's CRS as the user gave it
+    (the job's ``crs``), else the cloud file's (the azimuths' true north)."""
     from .report import appliance_section
 
     lattice = result.clean if result.clean is not None else result.raw
@@ -46,7 +47,7 @@ def run(result, opts: InventoryOptions) -> dict:
     if lattice is None or cloud is None:
         return {"measured": False, "reason": "the appliance inventory needs the cloud and the clean lattice",
                 "items": []}
-    section = appliance_section(lattice, cloud.xyz_at(lattice.offset), None, cloud.crs, None, opts.contract,
+    section = appliance_section(lattice, cloud.xyz_at(lattice.offset), None, crs or cloud.crs, None, opts.contract,
                                 contract_source=opts.contract_path)
     return section
 
