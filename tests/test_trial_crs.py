@@ -57,3 +57,21 @@ def test_run_appliances_take_true_north_from_the_crs_given(tmp_path, capsys):
                  "--no-plots", "-o", str(out)]) == 0, capsys.readouterr().err
     section = json.loads((out / "pole_report.json").read_text())["appliances"]
     assert section["north"] == "true north" and section["north_offset_deg"] == pytest.approx(-5.55, abs=0.01)
+
+
+def test_inspect_takes_the_crs_for_true_north(tmp_path, capsys):
+    """'inspect tower.ply' of a PLY in UTM had no way to name its CRS: every azimuth came from the cloud's +y
+    axis, up to 3 degrees off true north at a zone's edge."""
+    import json
+
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    z = rng.random(3000) * 12.0
+    xyz = np.c_[rng.normal(0, 0.01, 3000) + 980000.0, rng.normal(0, 0.01, 3000) + 5800000.0, z]
+    np.save(tmp_path / "pole.npy", xyz)
+    assert main(["inspect", str(tmp_path / "pole.npy"), "--crs", "EPSG:32631", "-q", "-o", str(tmp_path / "o")]) \
+        == 0, capsys.readouterr().err
+    a = json.loads((tmp_path / "o" / "pole_inspection.json").read_text())["appliances"]
+    assert a["north"] == "true north" and a["north_offset_deg"] == pytest.approx(-5.55, abs=0.01)
+    assert main(["inspect", str(tmp_path / "pole.npy"), "--crs", "EPSG:4326", "-q", "-o", str(tmp_path / "p")]) == 2

@@ -67,6 +67,10 @@ def add_arguments(parser) -> None:
                    help="check the appliances against what each operator may have (columns: operator, type, count, "
                         "height_min_m, height_max_m, azimuth_from_deg, azimuth_to_deg, max_length_m, max_width_m, "
                         "max_depth_m, label; see docs/inspection.md)")
+    a.add_argument("--crs", metavar="CRS",
+                   help="the coordinate reference system of the cloud's coordinates, e.g. EPSG:32631, for the "
+                        "azimuths' true north (default: what the cloud's or the lattice's file says; a PLY, XYZ or "
+                        "NPY file says none: azimuths from the cloud's +y axis)")
     a.add_argument("--no-inventory", action="store_true",
                    help="leave the appliances out (no <name>_appliances.csv/.json/.dxf)")
     parser.add_argument("--name", metavar="STEM", help="file name stem of the outputs (default: the input's)")
@@ -98,6 +102,9 @@ def run(args) -> int:
 
     require_matplotlib()
     limits = Limits(args.plumb_ratio, args.twist_per_10ft, args.twist_total)
+    from ..crs import check_crs
+
+    crs = check_crs(args.crs, "--crs")
     arguments.check_cloud_path(args.input)
     lattice_in = is_lattice_file(args.input)
     if args.fit_cloud and not lattice_in:
@@ -144,7 +151,7 @@ def run(args) -> int:
             summary.print_clean_summary(job.clean)
         t0 = time.perf_counter()
         progress("inspect", 0.0)
-        result = inspect_tower(lattice, cloud, limits, contract=contract, inventory=not args.no_inventory)
+        result = inspect_tower(lattice, cloud, limits, crs=crs, contract=contract, inventory=not args.no_inventory)
         if contract is not None and result["appliances"].get("contract"):
             result["appliances"]["contract"]["contract"] = str(args.contract)
         progress("inspect", 0.6)
