@@ -373,3 +373,18 @@ def test_a_mount_pipe_classed_leg_beside_the_top_is_no_fifth_leg():
     p, q = r["plumb"]["model"], whole["plumb"]["model"]
     assert len(p["levels"]) == len(q["levels"]) == 7
     assert p["levels"][-1]["offset_m"] == pytest.approx(q["levels"][-1]["offset_m"], abs=1e-9)
+
+
+def test_plumb_azimuths_are_from_the_same_north_as_the_appliances():
+    """With a CRS the appliances' azimuths are from true north, but the plumb offset's and the lean's stayed grid
+    azimuths: one report, two norths (5.6 degrees apart 4 degrees east of UTM zone 31)."""
+    lat = _prism(tilt_deg=0.8, tilt_towards_deg=30.0)  # towards 60 deg clockwise from grid north
+    utm = Lattice(lat.nodes, lat.edges, offset=np.array([980000.0, 5800000.0, 50.0]), edge_class=list(lat.edge_class))
+    grid = inspect_tower(utm, None, inventory=False)
+    true = inspect_tower(utm, None, crs="EPSG:32631", inventory=False)
+    assert grid["plumb"]["model"]["top"]["offset_azimuth_deg"] == pytest.approx(60.0, abs=1e-6)
+    assert true["frame"]["north"] == "true north"
+    conv = 5.5517  # true north's azimuth is -5.55 deg from grid north there
+    assert true["plumb"]["model"]["top"]["offset_azimuth_deg"] == pytest.approx(60.0 + conv, abs=0.01)
+    assert true["plumb"]["model"]["levels"][-1]["offset_azimuth_deg"] == pytest.approx(60.0 + conv, abs=0.01)
+    assert true["plumb"]["model"]["lean"]["towards_azimuth_deg"] == pytest.approx(60.0 + conv, abs=0.01)

@@ -31,6 +31,29 @@ from .straightness import measure_straightness
 from .support import measure_support
 
 
+def _plumb_from_north(plumb: dict, lattice: Lattice, crs, appliances: dict) -> str:
+    """Turn the plumb offsets' and the lean's azimuths to the north the appliances' are read from (true north
+    with a CRS: the grid azimuth less the north's own azimuth), so one report has one north; returns its name."""
+    if appliances.get("measured") and appliances.get("north_offset_deg") is not None:
+        name, offset = appliances.get("north", ""), float(appliances["north_offset_deg"])
+    else:
+        from ..inventory.north import north_of
+
+        c = lattice.nodes.mean(axis=0) + lattice.offset if lattice.n_nodes else np.zeros(3)
+        north = north_of(crs, float(c[0]), float(c[1]))
+        name, offset = north.name, north.offset_deg
+    if not offset:
+        return name
+    for part in (plumb, plumb.get("model") or {}):
+        for row in list(part.get("levels") or ()) + ([part["top"]] if part.get("top") else []):
+            if row.get("offset_azimuth_deg") is not None:
+                row["offset_azimuth_deg"] = (row["offset_azimuth_deg"] - offset) % 360.0
+        lean = part.get("lean") or {}
+        if lean.get("towards_azimuth_deg") is not None:
+            lean["towards_azimuth_deg"] = (lean["towards_azimuth_deg"] - offset) % 360.0
+    return name
+
+
 def _cloud_xyz(cloud, lattice: Lattice):
     if cloud is None or len(cloud) == 0:
         return None
@@ -79,7 +102,8 @@ def inspect_tower(lattice: Lattice, cloud=None, limits: Limits | None = None, cr
             return mid
     appliances, antennas = find_antennas(lattice, xyz, base_z, crs, support, contract, inventory)
     tick("appliances")
-    frame = {"vertical": "+z of the cloud", "north": antennas["azimuth_from"], "crs": crs,
+    north = _plumb_from_north(plumb, lattice, crs, appliances)
+    frame = {"vertical": "+z of the cloud", "north": antennas["azimuth_from"] or north, "crs": crs,
              "base_z_m": base_z + float(lattice.offset[2]), "legs": legs.n_legs,
              "levels": int(len(legs.levels)) if legs.ok else 0, "legs_note": legs.reason,
              "leg_tracks_joined": legs.joined, "leg_tracks_left_out": legs.left_out,
