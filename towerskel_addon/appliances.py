@@ -289,8 +289,15 @@ def _summary_lines(section) -> list[str]:
         lines.append(f"Contract: {c['issues']} finding(s)")
         for op, o in c["summary"].items():
             lines.append(f"{op}: {o['conforming']}/{o['declared']} ok, {o['undeclared']} extra, {o['not_found']} "
-                         f"missing, {o['out_of_band'] + o['out_of_sector'] + o['over_size']} out")
+                         f"missing, {_out_items(c, op)} out")
     return lines
+
+
+def _out_items(contract: dict, op: str) -> int:
+    """The operator's items out of band, out of sector or over size, each once (one item can break two limits)."""
+    o = contract.get("operators", {}).get(op, {})
+    return len({(x.get("id"), tuple(x.get("centre") or ())) for k in ("out_of_band", "out_of_sector", "over_size")
+                for x in o.get(k, ())})
 
 
 class TOWERSKEL_OT_find_appliances(bpy.types.Operator):

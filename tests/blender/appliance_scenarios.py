@@ -158,6 +158,11 @@ def scenario_moved_item_height_and_contract(workdir: Path):
     assert bpy.ops.towerskel.check_contract() == {"FINISHED"}
     summary = props.summary
     assert "OP-A: 3/5 ok" in summary and "1 out" in summary, summary  # P01 now 1.6 m above its band
+    # the panel also too long for a 1.2 m limit: out of band and over size, one item out (it was counted twice)
+    contract.write_text("operator,type,count,height_min_m,height_max_m,max_length_m\nOP-A,panel,2,30,32,1.2\n"
+                        "OP-A,rru,1,29,31,\nOP-A,dish,1,,,\nOP-A,omni,1,,,\n")
+    assert bpy.ops.towerskel.check_contract() == {"FINISHED"}
+    assert "OP-A: 3/5 ok" in props.summary and "1 out" in props.summary, props.summary
     bpy.context.scene.cursor.location = (2.0, 0.0, 40.0)
     assert bpy.ops.towerskel.add_appliance(kind="panel") == {"FINISHED"}
     added = next(r for r in ap.records_of_lattice(lat_obj) if r.id.startswith("PH"))
