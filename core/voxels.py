@@ -255,15 +255,19 @@ class VoxelGrid:
             if s:
                 found[i] += s
 
-        _in_threads(select, [(s, e, i) for i, (s, e) in enumerate(halves)])
+        in_threads(select, [(s, e, i) for i, (s, e) in enumerate(halves)])
         sel = found[0] if len(found) == 1 else np.concatenate(found)  # ascending: the points' order
         lut = np.zeros(self.n_active, dtype=np.int32 if len(which) < 2**31 else np.int64)
         lut[which] = np.arange(len(which), dtype=lut.dtype)
         lab = lut[pv[sel]]
         pts = np.take(self.xyz, sel, axis=0)  # (P, 3): one gather (take's row copy, not fancy indexing)
         out = np.empty((len(which), 3))
-        for c in range(3):
-            out[:, c] = np.bincount(lab, weights=pts[:, c], minlength=len(which))
+
+        def column_sums(cols):  # one bincount per column whichever thread runs it: the same sums
+            for c in cols:
+                out[:, c] = np.bincount(lab, weights=pts[:, c], minlength=len(which))
+
+        in_threads(column_sums, [((0, 2),), ((1,),)] if len(halves) > 1 else [((0, 1, 2),)])
         return out
 
     def centres_of_mass(self, which: np.ndarray) -> np.ndarray:
@@ -349,7 +353,7 @@ def _linear_index(xyz: np.ndarray, lo: np.ndarray, r: float, ny: int, nz: int, d
 #: from this many points on, the dense count and :meth:`VoxelGrid.sums_of` run their passes over the points
 #: in two threads, half the points each (numpy releases the GIL in each of them), when the run may use two
 #: cores (:func:`towerskel.core.cpus.usable_cpus`)
-THREADED_COUNT_MIN_POINTS = 1_000_000
+THREADED_COUNT_MIN_POINTS = 500_000
 
 
 def _dense_counts(xyz, lo, r, ny, nz, nvox, lin_dtype, index_dtype):
@@ -369,7 +373,7 @@ def _dense_counts(xyz, lo, r, ny, nz, nvox, lin_dtype, index_dtype):
         part = _linear_index(xyz[s:e], lo, r, ny, nz, lin_dtype, out=lin[s:e])
         occupied[part] = True  # both halves write True only: the same mask in any order
 
-    _in_threads(mark, halves)
+    in_threads(mark, halves)
     linear = np.flatnonzero(occupied)
     del occupied
     lut = np.empty(nvox, dtype=index_dtype)  # only read at occupied voxels
@@ -381,7 +385,7 @@ def _dense_counts(xyz, lo, r, ny, nz, nvox, lin_dtype, index_dtype):
         np.take(lut, lin[s:e], out=point_voxel[s:e], mode="clip")  # every index in range: unbuffered
         counts[i] = np.bincount(point_voxel[s:e], minlength=len(linear))
 
-    _in_threads(look_up, [(s, e, i) for i, (s, e) in enumerate(halves)])
+    in_threads(look_up, [(s, e, i) for i, (s, e) in enumerate(halves)])
     del lut, lin
     total = counts[0]
     for c in counts[1:]:
@@ -400,9 +404,10 @@ def _halves(n: int) -> list:
     return [(0, n)]
 
 
-def _in_threads(fn, calls) -> None:
+def in_threads(fn, calls) -> None:
     """``fn(*args)`` for every ``args`` of ``calls``: the first on this thread, the others each in a
-    thread of its own, all joined (an error is raised here)."""
+    thread of its own, all joined (an error is raised here).  For numpy passes that release the GIL,
+    each computing what it computes on one thread."""
     if len(calls) == 1:
         fn(*calls[0])
         return

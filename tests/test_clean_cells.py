@@ -63,6 +63,26 @@ def test_fit_on_cells_is_the_fit_on_their_points():
     assert np.all(n2 > 0.5 * np.bincount(lab)) and np.all(spread < 0.05)
 
 
+def test_cells_moments_in_two_threads_are_the_same_bits(monkeypatch):
+    """From THREADED_MOMENTS_MIN_POINTS on (two cores), the columns' sums are taken in two threads: each
+    column is still one bincount, so the cells, centroids and moments equal the one-thread route's."""
+    import towerskel.core.clean.geometry as geometry
+    import towerskel.core.voxels as voxels
+
+    rng = np.random.default_rng(11)
+    xyz = rng.normal(size=(30_001, 3)) * [0.4, 0.3, 2.0] + [5.0, -3.0, 10.0]
+    monkeypatch.setenv("TOWERSKEL_THREADS", "2")
+    monkeypatch.setattr(geometry, "THREADED_MOMENTS_MIN_POINTS", 10**12)
+    monkeypatch.setattr(voxels, "THREADED_COUNT_MIN_POINTS", 10**12)
+    one = cell_moments(xyz, 0.05)
+    monkeypatch.setattr(geometry, "THREADED_MOMENTS_MIN_POINTS", 100)
+    monkeypatch.setattr(voxels, "THREADED_COUNT_MIN_POINTS", 100)
+    two = cell_moments(xyz, 0.05)
+    assert len(one) == len(two) > 1000
+    for name in ("xyz", "count", "cov"):
+        np.testing.assert_array_equal(getattr(one, name), getattr(two, name))
+
+
 def test_empty_cloud_has_no_cells():
     cells = cell_moments(np.zeros((0, 3)), 0.05)
     assert len(cells) == 0 and cells.cov.shape == (0, 6)

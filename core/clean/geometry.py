@@ -83,16 +83,44 @@ def cell_moments(xyz: np.ndarray, size: float) -> Cells:
     mean = np.empty((k, 3))
     # column by column, each column contiguous (bincount copies a strided column of weights first):
     # the same differences, products and sums in the same order as on the (N, 3) rows
-    c = []
-    for a in range(3):
+    c = [None, None, None]
+
+    def centre(a):
         col = xyz[:, a].copy()  # a contiguous copy of its own (changed in place below)
         mean[:, a] = np.bincount(lab, weights=col, minlength=k) / cnt
         col -= mean[lab, a]
-        c.append(col)
+        c[a] = col
+
     cov = np.empty((k, 6))
-    for col, (a, b) in enumerate(_PAIRS):
+
+    def moment(col):
+        a, b = _PAIRS[col]
         cov[:, col] = np.bincount(lab, weights=c[a] * c[b], minlength=k) / cnt
+
+    # each column's sums are one bincount whichever thread runs it: the same cells, sums and moments
+    from ..cpus import usable_cpus
+
+    split = len(xyz) >= THREADED_MOMENTS_MIN_POINTS and usable_cpus() >= 2
+    _columns(centre, range(3), split)
+    _columns(moment, range(6), split)
     return Cells(mean, cnt, cov)
+
+
+#: from this many points on, :func:`cell_moments` takes its columns' sums in two threads (bincount releases
+#: the GIL) when the run may use two cores
+THREADED_MOMENTS_MIN_POINTS = 200_000
+
+
+def _columns(fn, columns, split: bool) -> None:
+    """``fn(c)`` for every column ``c``: in order on this thread, or the odd ones in a second thread."""
+    columns = list(columns)
+    if not split or len(columns) < 2:
+        for col in columns:
+            fn(col)
+        return
+    from ..voxels import in_threads
+
+    in_threads(lambda part: [fn(col) for col in part], [(columns[0::2],), (columns[1::2],)])
 
 
 #: the (a, b) index pairs of a packed symmetric 3 x 3 matrix
