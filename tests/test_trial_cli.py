@@ -105,3 +105,19 @@ def test_analyse_printout_weights_add_up_and_the_load_direction_is_plain():
     text = "\n".join(summary_lines(r, "geo_clean.txt"))
     assert "49 member(s) no support holds (2.968 kN of the 47.584 kN)" in text, text
     assert "0 deg from +x towards +y" in text and "azimuth 0 deg" not in text
+
+
+def test_a_lattice_text_file_given_as_a_cloud_is_named_as_such(tmp_path, capsys):
+    """'clean tower_lattice.txt' (the raw lattice where a cloud goes; --raw takes it) said "non-numeric value
+    'node' on line 30, column 1", reading the lattice as an XYZ cloud."""
+    import numpy as np
+
+    from towerskel.core import write_lattice_text
+    from towerskel.core.lattice import Lattice
+
+    lat = write_lattice_text(Lattice(np.array([[0.0, 0, 0], [0, 0, 3.0]]), np.array([[0, 1]])),
+                             tmp_path / "tower_lattice.txt")
+    for argv in (["clean", str(lat)], ["run", str(lat)], ["stats", str(lat), "-r", "0.1"]):
+        assert main(argv + ["-q", "-o", str(tmp_path / "o")] if argv[0] != "stats" else argv) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "tower_lattice.txt: a TowerSkel lattice (text format), not a point cloud" in err[0]

@@ -51,6 +51,11 @@ class TextLayout:
     count_line: int = 0  # its line number
 
 
+#: the first line of the lattice text format (towerskel.core.export.text_format.SIGNATURE, not imported: the
+#: readers stay apart from the exports)
+LATTICE_SIGNATURE = "# towerskel-lattice"
+
+
 def _uncomment(line: str) -> str:
     """The line without an inline comment (``1 2 3 # note``): numbers hold neither '#' nor '//'."""
     for mark in _COMMENTS:
@@ -87,6 +92,9 @@ def text_layout(path) -> TextLayout:
         raise fail(p, f"cannot read file: {exc.strerror or exc}") from None
     if any("\x00" in ln for ln in head_lines):
         raise fail(p, "not a text point cloud (the file holds binary data)")
+    if head_lines and head_lines[0].lstrip("\ufeff").startswith(LATTICE_SIGNATURE):
+        raise fail(p, "a TowerSkel lattice (text format), not a point cloud: give the cloud it was made from (clean "
+                      "takes a raw lattice with --raw, inspect and convert take a lattice as it is)")
     skip = len(head_lines) - 1  # comment/blank lines before the first content line
     first = _uncomment(head_lines[-1]) if head_lines else ""
     if not first:
