@@ -186,7 +186,8 @@ def to_earlier_frame(records: list, align, offset) -> list:
 
 class SlabIndex:
     """The points of a cloud by height: sorted into slabs of :data:`SLAB_M` once (a radix sort of the slab
-    numbers), so the points near a height are found without a pass over the whole cloud."""
+    numbers, each slab's start from their counts), so the points about a place are found without a pass over
+    the whole cloud."""
 
     def __init__(self, xyz: np.ndarray):
         self.xyz = xyz
@@ -194,14 +195,18 @@ class SlabIndex:
         self.z0 = float(z.min()) if len(z) else 0.0
         slab = np.clip(np.floor((z - self.z0) / SLAB_M), 0, 32000).astype(np.int16)
         self.order = np.argsort(slab, kind="stable")
-        self.starts = np.searchsorted(slab[self.order], np.arange(int(slab.max(initial=0)) + 2))
+        self.starts = np.r_[0, np.cumsum(np.bincount(slab, minlength=int(slab.max(initial=0)) + 1))]
 
-    def near(self, z: float, r: float) -> np.ndarray:
-        """Indices of the points whose height lies within ``r`` of ``z``."""
-        lo = int(np.clip(np.floor((z - r - self.z0) / SLAB_M), 0, len(self.starts) - 1))
-        hi = int(np.clip(np.floor((z + r - self.z0) / SLAB_M) + 1, 0, len(self.starts) - 1))
+    def cube(self, c: np.ndarray, r: float) -> np.ndarray:
+        """Indices of the points within ``r`` of ``c`` in each coordinate, by slab and in their order in the
+        cloud within one (the order they are sampled and registered in); one column tested at a time, each on
+        the points left by the one before."""
+        lo = int(np.clip(np.floor((c[2] - r - self.z0) / SLAB_M), 0, len(self.starts) - 1))
+        hi = int(np.clip(np.floor((c[2] + r - self.z0) / SLAB_M) + 1, 0, len(self.starts) - 1))
         idx = self.order[self.starts[lo]:self.starts[hi]]
-        return idx[np.abs(self.xyz[idx, 2] - z) <= r]
+        for k in (2, 0, 1):
+            idx = idx[np.abs(self.xyz[idx, k] - c[k]) <= r]
+        return idx
 
 
 class Frame:
@@ -222,9 +227,9 @@ class Frame:
         c = self.to_own(centre)[0]
         own_axes = axes @ self.rot.T
         r = float(np.linalg.norm(half))
-        p = self.xyz[self.index.near(c[2], r)]
-        p = p[(np.abs(p[:, 0] - c[0]) <= r) & (np.abs(p[:, 1] - c[1]) <= r)]  # column by column: no row reduction
-        p = p[np.all(np.abs((p - c) @ own_axes.T) <= half, axis=1)]
+        p = self.xyz[self.index.cube(c, r)]
+        q = (p - c) @ own_axes.T
+        p = p[(np.abs(q[:, 0]) <= half[0]) & (np.abs(q[:, 1]) <= half[1]) & (np.abs(q[:, 2]) <= half[2])]
         return self.to_earlier(p)
 
 

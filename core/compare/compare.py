@@ -117,8 +117,7 @@ class Comparison:
         c = 0.5 * (np.asarray(lo) + np.asarray(hi))
         r = 0.5 * float(np.max(np.asarray(hi) - np.asarray(lo))) * 1.05
         c_own = fr.to_own(c)[0]
-        p = fr.xyz[fr.index.near(c_own[2], r)]
-        p = p[np.all(np.abs(p - c_own) <= r, axis=1)]
+        p = fr.xyz[fr.index.cube(c_own, r)]
         if which == "later":
             p = self.alignment.apply(p)
         return p[np.all((p >= lo) & (p <= hi), axis=1)]

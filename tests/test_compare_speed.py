@@ -1,0 +1,28 @@
+"""The comparison's quick paths give what the plain computation gives: the points about a place from the slab
+index (the set, and its order, which the registration's even samples are taken in)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from towerskel.core.compare.appliances import SLAB_M, SlabIndex
+
+
+def _brute(xyz, c, r):
+    """The points within ``r`` of ``c`` in each coordinate, by slab (stable) and by index within one."""
+    inside = np.flatnonzero(np.all(np.abs(xyz - c) <= r, axis=1))
+    slab = np.clip(np.floor((xyz[inside, 2] - xyz[:, 2].min()) / SLAB_M), 0, 32000)
+    return inside[np.argsort(slab, kind="stable")]
+
+
+def test_slab_index_cube_is_the_brute_force_set_in_its_order():
+    rng = np.random.default_rng(3)
+    xyz = rng.uniform([-4, -4, 0], [4, 4, 30], size=(200_000, 3))
+    xyz[:1000, 2] = np.round(xyz[:1000, 2], 1)  # points on slab boundaries
+    index = SlabIndex(xyz)
+    for c, r in [((0.0, 0.0, 15.0), 2.0), ((3.9, -3.9, 0.1), 0.7), ((1.0, 2.0, 29.9), 5.0),
+                 ((0.0, 0.0, 10.0), 0.5), ((9.0, 9.0, 50.0), 1.0), ((0.0, 0.0, 15.0), 40.0)]:
+        got = index.cube(np.array(c), r)
+        assert np.array_equal(got, _brute(xyz, np.array(c), r)), (c, r)
+    assert len(index.cube(np.array((0.0, 0.0, 15.0)), 40.0)) == len(xyz)
+    assert len(index.cube(np.array((9.0, 9.0, 50.0)), 1.0)) == 0
