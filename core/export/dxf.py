@@ -93,14 +93,15 @@ BEAM_LAYER = "BEAMS"
 PATH_LAYER = "PATHS"
 CLASS_LAYER_PREFIX = "BEAMS_"
 
-#: AutoCAD colour index per layer.
+#: AutoCAD colour index per layer; the classes' hues are those of Blender, the IFC and the pictures (leg red,
+#: diagonal blue, horizontal green, plan magenta)
 LAYER_COLOURS = {
     NODE_LAYER: 7,
     BEAM_LAYER: 4,
     PATH_LAYER: 2,
     "BEAMS_LEG": 1,
-    "BEAMS_DIAGONAL": 3,
-    "BEAMS_HORIZONTAL": 5,
+    "BEAMS_DIAGONAL": 5,
+    "BEAMS_HORIZONTAL": 3,
     "BEAMS_PLAN": 6,
     "BEAMS_OTHER": 8,
 }

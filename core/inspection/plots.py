@@ -12,10 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..plots.canvas import CLASS_COLOURS  # the classes' colours of the preview, the DXF layers, Blender, the IFC
 from ..survey.plots import _figure, _png
 
-CLASS_COLOURS = {"leg": "#c0392b", "diagonal": "#1f5fa8", "horizontal": "#2e8b57", "plan": "#8e44ad",
-                 "other": "#e69500", "": "dimgray"}
 #: at most this many points are drawn as the cloud's density
 DENSITY_POINTS = 400_000
 

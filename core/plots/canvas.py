@@ -13,9 +13,9 @@ MISSING = ("pictures need matplotlib, which is not installed: pip install 'tower
 #: Dots per inch of every picture: a figure of w x h inches is (100 w) x (100 h) pixels.
 DPI = 100
 
-#: Member class -> colour, the hues of the DXF layers (leg red, diagonal green, horizontal blue,
-#: plan magenta, other grey; unclassified beams cyan).
-CLASS_COLOURS = {"leg": "#d62728", "diagonal": "#2ca02c", "horizontal": "#1f5fd0", "plan": "#c71585",
+#: Member class -> colour, the hues of the DXF layers, Blender and the IFC (leg red, diagonal blue, horizontal
+#: green, plan magenta, other grey; unclassified beams cyan).
+CLASS_COLOURS = {"leg": "#d62728", "diagonal": "#1f5fd0", "horizontal": "#2ca02c", "plan": "#c71585",
                  "other": "#7f7f7f", "": "#0fa3b1"}
 #: The thinned cloud under the lattice.
 CLOUD_COLOUR = "#b8b8b8"
