@@ -40,6 +40,15 @@ change, whatever each survey's lattice made of the member.
    what the points' own scatter gives; the full covariance of
    ``(c0, c1, s)`` is kept, so every linear combination -- the bow, the
    centreline's ends -- has its standard error.
+5. **The change between two surveys** (:func:`change_fit`): the same model
+   fitted, the same way, on the two surveys' slice medians' differences,
+   slice by slice over the whole chord (the ends too: what both surveys'
+   slices hold alike there -- the joint's braces, a gusset -- cancels), each
+   weighted by the inverse of the two medians' variances; a median's
+   variance is read from its own points' quantiles about it
+   (:func:`_median_variance`: an angle seen edge-on piles its points on one
+   value and has a far steadier median than their spread says).  The bow's
+   change and its error come from it: per member, per pair.
 
 All of it is vectorized over the members (one 3 x 3 inverse per member).
 """
@@ -75,6 +84,9 @@ START_FLOOR_M = 0.02
 MIN_FIT_SLICES = 6
 #: the slice medians' histogram bins (m)
 BIN_M = 0.001
+#: a slice median's standard error is read from the quantiles 1/2 -+ MEDIAN_Z / (2 sqrt(n)) of its points
+#: (the distribution-free 95 % interval of a median, MEDIAN_Z standard errors either side)
+MEDIAN_Z = 1.96
 #: points are measured in blocks of this many
 BLOCK = 1_000_000
 
@@ -123,6 +135,20 @@ class Chords:
 
 
 @dataclass
+class Slices:
+    """One survey's slices of every chord (the :class:`ChordGrid`'s order): what a difference of two surveys'
+    centrelines is fitted on (:func:`change_fit`)."""
+
+    med: np.ndarray  # (S, 2) the median across offset of each slice's points (0 where empty)
+    cnt: np.ndarray  # (S,) its points
+    var: np.ndarray  # (S,) the variance of its median, per across component (:func:`_median_variance`)
+    ok: np.ndarray  # (S,) not a blob, with MIN_SLICE_POINTS points or more (anywhere along the chord)
+    own: np.ndarray  # (S,) its chord (the grid's)
+    tc: np.ndarray  # (S,) its centre along the chord (t)
+    mid: np.ndarray  # (S,) a middle slice
+
+
+@dataclass
 class Evidence:
     """One survey's points measured against the chords (per member; NaN where not fitted)."""
 
@@ -134,6 +160,7 @@ class Evidence:
     s2: np.ndarray  # (K,) 1 (NaN where not fitted): a scale of cov
     rms: np.ndarray  # (K,) RMS distance of the fitted slice medians from the centreline (m)
     t_ends: np.ndarray | None = None  # (K, 2) where the measured stretch of each chord starts and ends (t)
+    slices: Slices | None = None  # the slices the centrelines were fitted on
 
     @property
     def fitted(self) -> np.ndarray:
@@ -277,9 +304,15 @@ class ChordGrid:
 def _hist_median(hist: np.ndarray, lo: float, width: float) -> np.ndarray:
     """(S,) the median of each row's histogram (bins of ``width`` from ``lo``), interpolated in its bin; NaN
     for an empty row."""
+    return _hist_quantile(hist, lo, width, 0.5)
+
+
+def _hist_quantile(hist: np.ndarray, lo: float, width: float, q) -> np.ndarray:
+    """(S,) the quantile ``q`` (a share, or one per row) of each row's histogram, interpolated in its bin; NaN
+    for an empty row."""
     c = np.cumsum(hist, axis=1)
     tot = c[:, -1]
-    half = 0.5 * tot
+    half = np.asarray(q, dtype=np.float64) * tot
     b = np.minimum((c < half[:, None]).sum(axis=1), hist.shape[1] - 1)
     rows = np.arange(len(hist))
     below = np.where(b > 0, c[rows, np.maximum(b - 1, 0)], 0.0)
@@ -287,6 +320,20 @@ def _hist_median(hist: np.ndarray, lo: float, width: float) -> np.ndarray:
     frac = np.where(inbin > 0, (half - below) / np.maximum(inbin, 1e-12), 0.5)
     out = lo + (b + frac) * width
     return np.where(tot > 0, out, np.nan)
+
+
+def _median_variance(hist: np.ndarray, lo: float, width: float, cnt: np.ndarray) -> np.ndarray:
+    """(S,) the variance of each row's median from the row's own distribution about it, whatever its shape:
+    ``((q(1/2 + d) - q(1/2 - d)) / (2 z))^2`` with ``d = z / (2 sqrt(n))``, ``z`` :data:`MEDIAN_Z` -- the
+    distribution-free confidence interval of a median (its order statistics) read as a standard error.  A
+    member's section seen from one side (an angle's flange edge-on piles its points on one value) puts far
+    less scatter in its median than the points' spread says; a wide blur, more.  At least the bins' own
+    rounding (``width^2 / 12`` over the points)."""
+    n = np.maximum(cnt, 1.0)
+    d = np.minimum(MEDIAN_Z / (2.0 * np.sqrt(n)), 0.5)
+    gap = _hist_quantile(hist, lo, width, 0.5 + d) - _hist_quantile(hist, lo, width, 0.5 - d)
+    var = (gap / (2.0 * MEDIAN_Z)) ** 2
+    return np.maximum(np.where(np.isfinite(var), var, 0.0), width * width / 12.0 / n)
 
 
 def _robust_start(own: np.ndarray, med: np.ndarray, use: np.ndarray, K: int, spread2: np.ndarray,
@@ -345,54 +392,19 @@ def _sandwich(own, X, w, r2, Ninv, base_w, spread2, s2, K) -> np.ndarray:
     return model + np.einsum("kij,kj,klj->kil", vecs, np.maximum(vals, 0.0), vecs)
 
 
-def measure(grid: ChordGrid, xyz: np.ndarray, transform=None, voxels=None) -> Evidence:
-    """The evidence of the points ``xyz`` for every chord of ``grid`` (see the module doc); ``transform``:
-    a function applied to each block of points first; ``voxels``: (centres (A, 3) in the points' frame, side,
-    each point's voxel (N,)) -- the survey's own voxel grid, looked up once per voxel instead of per point."""
-    ch, r = grid.chords, grid.radius
-    K, S, nb = len(ch), grid.n_slices, grid.nbins
-    points = np.zeros(K)
-    cnt = np.zeros(S)
-    sums = np.zeros((S, 2))
-    sq = np.zeros(S)
-    hist = np.zeros((2, S * nb))
-    vox_chord = grid.nearest(voxels[0], voxels[1]) if voxels is not None and transform is None else None
-    for start in range(0, len(xyz), BLOCK):
-        block = xyz[start:start + BLOCK]
-        if transform is not None:
-            block = transform(block)
-        chord = vox_chord[voxels[2][start:start + BLOCK]] if vox_chord is not None else None
-        _, m, t, d = grid.assign(block, chord)
-        points += np.bincount(m, minlength=K)
-        key = grid.first[m] + np.minimum((t * grid.ns[m]).astype(np.int64), grid.ns[m] - 1)
-        cnt += np.bincount(key, minlength=S)
-        for c in range(2):
-            sums[:, c] += np.bincount(key, weights=d[:, c], minlength=S)
-            b = np.clip(((d[:, c] + r) * (1.0 / BIN_M)).astype(np.int64), 0, nb - 1)
-            hist[c] += np.bincount(key * nb + b, minlength=S * nb)
-        sq += np.bincount(key, weights=(d * d).sum(axis=1), minlength=S)
-    own, mid, tc = grid.own, grid.mid, grid.tc
-    n_mid = np.bincount(own, weights=mid, minlength=K)
-    coverage = np.bincount(own, weights=mid & (cnt >= MIN_SLICE_POINTS), minlength=K) / np.maximum(n_mid, 1)
-    # the median count of each member's middle slices
-    med_cnt = _group_median(own[mid], cnt[mid], K)
-    med_cnt = np.where(np.isfinite(med_cnt), med_cnt, 0.0)
-    dense = cnt > DENSE_SLICE * np.maximum(med_cnt[own], 1.0)
-    use = mid & ~dense & (cnt >= MIN_SLICE_POINTS)
-    med = np.stack([_hist_median(hist[c].reshape(S, nb), -r, BIN_M) for c in range(2)], axis=1)
-    # the points' scatter about their slice median (from the moments), per component
-    n1 = np.maximum(cnt, 1.0)
-    spread2 = np.maximum((sq - 2 * (med * sums).sum(axis=1) + cnt * (med * med).sum(axis=1)) / (2 * n1), 0.0)
-    spread2 = np.where(np.isfinite(spread2), spread2, 0.0)
-    X = np.stack([np.ones(S), tc, 4.0 * tc * (1.0 - tc)], axis=1)
-    base_w = np.where(use, cnt, 0.0)  # a slice median's weight (its variance ~ 1 / n)
-    medz = np.where(np.isfinite(med), med, 0.0)
+def _fit(own, tc, medz, use, base_w, spread2, cnt, K):
+    """The centrelines ``d(t) = c0 + c1 t + s 4t(1-t)`` of ``K`` members fitted on slice values ``medz`` (S, 2)
+    at ``tc`` (S,) of their member ``own`` (S,): the slices ``use``, weighted ``base_w`` (a slice value's
+    variance ~ 1 / weight), ``spread2`` (S,) per unit weight the values' statistical variance times
+    ``2 / pi`` (a median's), ``cnt`` (S,) the weight the robust start's own error is taken from.  A robust
+    start, then Tukey's biweight (module doc); returns (coef (K, 3, 2), cov (K, 3, 3), rms (K,), the last
+    weights (S,), fitted (K,)), NaN where not fitted."""
+    X = np.stack([np.ones(len(tc)), tc, 4.0 * tc * (1.0 - tc)], axis=1)
     # a robust start: slices far from the member's median of slice medians (another member's points near a
     # joint, a blob) are left out of the first fit, which the ends' leverage would let them bend
     w = base_w * _robust_start(own, medz, use, K, spread2, cnt)
     coef = np.full((K, 3, 2), np.nan)
     cov = np.full((K, 3, 3), np.nan)
-    s2 = np.full(K, np.nan)
     rms = np.full(K, np.nan)
     nsl = np.zeros(K, dtype=np.int64)
     for it in range(IRLS_PASSES + 1):
@@ -430,10 +442,85 @@ def measure(grid: ChordGrid, xyz: np.ndarray, transform=None, voxels=None) -> Ev
         scale = np.maximum(np.where(np.isfinite(scale), scale, 0.0), np.sqrt(floor))
         u = zr / np.maximum(BIWEIGHT_C * scale[own], 1e-12)
         w = np.where(use & (u < 1.0), base_w * (1.0 - u * u) ** 2, 0.0)
+    fitted = (nsl >= MIN_FIT_SLICES) & np.isfinite(coef[:, 0, 0])
+    coef[~fitted] = np.nan
+    cov[~fitted] = np.nan
+    rms[~fitted] = np.nan
+    return coef, cov, rms, w, fitted
+
+
+def measure(grid: ChordGrid, xyz: np.ndarray, transform=None, voxels=None) -> Evidence:
+    """The evidence of the points ``xyz`` for every chord of ``grid`` (see the module doc); ``transform``:
+    a function applied to each block of points first; ``voxels``: (centres (A, 3) in the points' frame, side,
+    each point's voxel (N,)) -- the survey's own voxel grid, looked up once per voxel instead of per point."""
+    ch, r = grid.chords, grid.radius
+    K, S, nb = len(ch), grid.n_slices, grid.nbins
+    points = np.zeros(K)
+    cnt = np.zeros(S)
+    sums = np.zeros((S, 2))
+    sq = np.zeros(S)
+    hist = np.zeros((2, S * nb))
+    vox_chord = grid.nearest(voxels[0], voxels[1]) if voxels is not None and transform is None else None
+    for start in range(0, len(xyz), BLOCK):
+        block = xyz[start:start + BLOCK]
+        if transform is not None:
+            block = transform(block)
+        chord = vox_chord[voxels[2][start:start + BLOCK]] if vox_chord is not None else None
+        _, m, t, d = grid.assign(block, chord)
+        points += np.bincount(m, minlength=K)
+        key = grid.first[m] + np.minimum((t * grid.ns[m]).astype(np.int64), grid.ns[m] - 1)
+        cnt += np.bincount(key, minlength=S)
+        for c in range(2):
+            sums[:, c] += np.bincount(key, weights=d[:, c], minlength=S)
+            b = np.clip(((d[:, c] + r) * (1.0 / BIN_M)).astype(np.int64), 0, nb - 1)
+            hist[c] += np.bincount(key * nb + b, minlength=S * nb)
+        sq += np.bincount(key, weights=(d * d).sum(axis=1), minlength=S)
+    own, mid, tc = grid.own, grid.mid, grid.tc
+    n_mid = np.bincount(own, weights=mid, minlength=K)
+    coverage = np.bincount(own, weights=mid & (cnt >= MIN_SLICE_POINTS), minlength=K) / np.maximum(n_mid, 1)
+    # the median count of each member's middle slices
+    med_cnt = _group_median(own[mid], cnt[mid], K)
+    med_cnt = np.where(np.isfinite(med_cnt), med_cnt, 0.0)
+    dense = cnt > DENSE_SLICE * np.maximum(med_cnt[own], 1.0)
+    use = mid & ~dense & (cnt >= MIN_SLICE_POINTS)
+    med = np.stack([_hist_median(hist[c].reshape(S, nb), -r, BIN_M) for c in range(2)], axis=1)
+    # each slice median's own variance (per component, the mean of the two)
+    med_var = 0.5 * sum(_median_variance(hist[c].reshape(S, nb), -r, BIN_M, cnt) for c in range(2))
+    # the points' scatter about their slice median (from the moments), per component
+    n1 = np.maximum(cnt, 1.0)
+    spread2 = np.maximum((sq - 2 * (med * sums).sum(axis=1) + cnt * (med * med).sum(axis=1)) / (2 * n1), 0.0)
+    spread2 = np.where(np.isfinite(spread2), spread2, 0.0)
+    base_w = np.where(use, cnt, 0.0)  # a slice median's weight (its variance ~ 1 / n)
+    medz = np.where(np.isfinite(med), med, 0.0)
+    coef, cov, rms, w, ok = _fit(own, tc, medz, use, base_w, spread2, cnt, K)
     fit_points = np.bincount(own, weights=np.where(w > 0, cnt, 0.0), minlength=K).round().astype(np.int64)
-    bad = ~(nsl >= MIN_FIT_SLICES) | ~np.isfinite(coef[:, 0, 0])
-    coef[bad] = np.nan
-    cov[bad] = np.nan
-    rms[bad] = np.nan
+    bad = ~ok
     return Evidence(points=points.round().astype(np.int64), fit_points=fit_points, coverage=coverage, coef=coef,
-                    cov=cov, s2=np.where(bad, np.nan, 1.0), rms=rms, t_ends=np.stack([grid.margin, 1.0 - grid.margin], axis=1))
+                    cov=cov, s2=np.where(bad, np.nan, 1.0), rms=rms, t_ends=np.stack([grid.margin, 1.0 - grid.margin], axis=1),
+                    slices=Slices(medz, cnt, med_var, ~dense & (cnt >= MIN_SLICE_POINTS), own, tc, mid))
+
+
+def change_fit(ea: Evidence, eb: Evidence) -> Evidence:
+    """The change of every member's centreline between two surveys measured on the same chords (``ea``
+    earlier, ``eb`` later, both with their :class:`Slices`): the model ``d(t) = c0 + c1 t + s 4t(1-t)``
+    fitted, as :func:`measure` fits one survey's, on the *differences* of the two surveys' slice medians,
+    slice by slice (the slices both surveys use), each weighted by the inverse of its variance (the sum of
+    the two medians' own variances, :func:`_median_variance`).  What one member's slices hold in both surveys alike --
+    its section, a gusset or bracket, the joint's other members, an uneven centreline -- cancels in the
+    difference, so its residual scatter, and the error of the bow's change, is only what differs between the
+    two surveys (noise, blur, blobs), per member and per pair.  ``points``: the fewer of the two surveys'
+    points; ``coverage``: the share of the middle slices both use."""
+    sa, sb = ea.slices, eb.slices
+    K = len(ea.points)
+    own, tc = sa.own, sa.tc
+    use = sa.ok & sb.ok
+    v = np.maximum(sa.var + sb.var, 1e-12)
+    base_w = np.where(use, 1.0 / v, 0.0)
+    diff = np.where(use[:, None], sb.med - sa.med, 0.0)
+    # _fit's spread2 is per unit weight, times pi / 2 a slice's variance: 2 / pi makes it v
+    coef, cov, rms, w, ok = _fit(own, tc, diff, use, base_w, np.full(len(own), 2.0 / np.pi), base_w, K)
+    n_mid = np.bincount(own, weights=sa.mid, minlength=K)
+    coverage = np.bincount(own, weights=use & sa.mid, minlength=K) / np.maximum(n_mid, 1)
+    return Evidence(points=np.minimum(ea.points, eb.points), fit_points=np.minimum(ea.fit_points, eb.fit_points),
+                    coverage=coverage, coef=coef, cov=cov, s2=np.where(ok, 1.0, np.nan), rms=rms,
+                    t_ends=ea.t_ends)

@@ -30,7 +30,12 @@ they back under :data:`ABSENT_SHARE` of it:
   near each other are one member **displaced** beyond the points' reach;
 * **bent**: the change of the bow (later minus earlier, as a vector across
   the member) beyond its level of detection ``k f sigma`` and at least the
-  straightness tolerance ``L / min_bow_ratio``;
+  straightness tolerance ``L / min_bow_ratio``; the change and ``sigma`` are
+  fitted on the two surveys' slice-by-slice differences over the whole chord
+  (:func:`.evidence.change_fit`: what both surveys' points of the member hold
+  alike cancels, so a dense leg and a sparse diagonal each get the error of
+  what differs between the two surveys), else -- too few slices both show --
+  the difference of the two surveys' bows;
 * **displaced**: the change of the member's line (the straight line
   between its centreline's ends: a bow does not move it) at either end of
   its measured stretch beyond ``k f sigma``, ``sigma`` holding both fits'
@@ -54,7 +59,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..lattice import Lattice
-from .evidence import Chords, Evidence
+from .evidence import Chords, Evidence, change_fit
 
 STRUCTURAL = ("leg", "diagonal", "horizontal", "plan")
 ID_PREFIX = {"leg": "L", "diagonal": "D", "horizontal": "H", "plan": "P"}
@@ -281,8 +286,12 @@ def decide(model: Model, ea: Evidence, eb: Evidence, align, min_bow_ratio: float
     k = detection_k(n_tests, alpha)
     bow_a, sbow_a = ea.bow()
     bow_b, sbow_b = eb.bow()
-    dbow = bow_b - bow_a
-    sbow = np.sqrt(sbow_a ** 2 + sbow_b ** 2)
+    # the bow's change fitted on the two surveys' slice-by-slice differences (evidence.change_fit); where too
+    # few slices hold points in both, the difference of the two bows
+    dbow, sbow = change_fit(ea, eb).bow()
+    alone = ~np.isfinite(sbow)
+    dbow[alone] = (bow_b - bow_a)[alone]
+    sbow[alone] = np.sqrt(sbow_a ** 2 + sbow_b ** 2)[alone]
     ends = []
     for w in (0, 1):  # the centreline at either end of the measured stretch
         va, sa = ea.stretch_end(w)
