@@ -46,3 +46,29 @@ def test_every_output_draws_a_class_in_one_hue():
         got = {"preview": _hue(_hex(PREVIEW[cls])), "inspection": _hue(_hex(INSPECTION[cls])),
                "ifc": _hue(IFC[cls]), "blender": _hue(blender[cls])}
         assert set(got.values()) == {want}, (cls, want, got)
+
+
+def test_compare_change_layers_match_the_report_and_blender():
+    """compare's change DXF drew re-aimed appliances amber (ACI 40) and re-tilted ones yellow (ACI 50), where
+    compare.html and Blender's 'TowerSkel changes' draw them pink and teal."""
+    from ezdxf.colors import aci2rgb
+
+    from towerskel.core.compare.outputs import APPLIANCE_LAYERS, CHANGE_LAYERS
+    from towerskel.core.compare.report_html import CHANGE_COLOURS
+
+    import colorsys
+
+    def near(a, b):  # the same hue within 40 degrees
+        ha, hb = colorsys.rgb_to_hsv(*a)[0] * 360, colorsys.rgb_to_hsv(*b)[0] * 360
+        return abs((ha - hb + 180) % 360 - 180) < 40
+
+    tree = ast.parse((ROOT / "towerskel_addon" / "compare_ops.py").read_text())
+    styles = {n.targets[0].id: ast.literal_eval(n.value) for n in tree.body if isinstance(n, ast.Assign)
+              and getattr(n.targets[0], "id", "") in ("MEMBER_STYLE", "APPLIANCE_STYLE")}
+    blender = {**{k: v[0] for k, v in styles["MEMBER_STYLE"].items()}, **styles["APPLIANCE_STYLE"]}
+    for kind, (_, aci) in list(CHANGE_LAYERS.items()) + list(APPLIANCE_LAYERS.items()):
+        if kind in ("", "not measured"):
+            continue
+        rgb = [v / 255 for v in aci2rgb(aci)]
+        assert near(rgb, _hex(CHANGE_COLOURS[kind])), (kind, aci, CHANGE_COLOURS[kind])
+        assert near(list(blender[kind][:3]), _hex(CHANGE_COLOURS[kind])), (kind, blender[kind])

@@ -34,12 +34,13 @@ from ..report import json_safe
 FORMAT = "towerskel.compare"
 VERSION = 1
 
-#: DXF layer and colour (AutoCAD index) of each member state
+#: DXF layer and colour (AutoCAD index) of each member state; the hues of the HTML report's and Blender's (re-aimed
+#: pink 231, re-tilted cyan 4, as compare.html and the Blender collection draw them)
 CHANGE_LAYERS = {"missing": ("CHANGE_MISSING", 1), "added": ("CHANGE_ADDED", 3), "displaced": ("CHANGE_DISPLACED", 6),
                  "bent": ("CHANGE_BENT", 30), "": ("CHANGE_NONE", 8), "not measured": ("NOT_MEASURED", 9)}
 APPLIANCE_LAYERS = {"added": ("APPLIANCE_ADDED", 3), "removed": ("APPLIANCE_REMOVED", 1),
-                    "moved": ("APPLIANCE_MOVED", 6), "re-aimed": ("APPLIANCE_REAIMED", 40),
-                    "re-tilted": ("APPLIANCE_RETILTED", 50), "": ("APPLIANCE_NONE", 8)}
+                    "moved": ("APPLIANCE_MOVED", 6), "re-aimed": ("APPLIANCE_REAIMED", 231),
+                    "re-tilted": ("APPLIANCE_RETILTED", 4), "": ("APPLIANCE_NONE", 8)}
 CSV_COLUMNS = ["kind", "what", "id", "class", "x", "y", "z", "value", "unit", "sigma", "threshold", "note"]
 
 
