@@ -351,8 +351,8 @@ def _linear_index(xyz: np.ndarray, lo: np.ndarray, r: float, ny: int, nz: int, d
 
 
 #: from this many points on, the dense count and :meth:`VoxelGrid.sums_of` run their passes over the points
-#: in two threads, half the points each (numpy releases the GIL in each of them), when the run may use two
-#: cores (:func:`towerskel.core.cpus.usable_cpus`)
+#: in two threads, half the points each (numpy releases the GIL in each of them), when a second core is free
+#: (:func:`second_core_free`)
 THREADED_COUNT_MIN_POINTS = 500_000
 
 
@@ -395,13 +395,28 @@ def _dense_counts(xyz, lo, r, ny, nz, nvox, lin_dtype, index_dtype):
 
 def _halves(n: int) -> list:
     """``[(0, n)]``, or the two halves of ``range(n)`` when a pass over ``n`` points runs in two threads
-    (:data:`THREADED_COUNT_MIN_POINTS`, two usable cores)."""
-    if n >= THREADED_COUNT_MIN_POINTS:
-        from .cpus import usable_cpus
-
-        if usable_cpus() >= 2:
-            return [(0, n // 2), (n // 2, n)]
+    (:data:`THREADED_COUNT_MIN_POINTS`, :func:`second_core_free`)."""
+    if n >= THREADED_COUNT_MIN_POINTS and second_core_free():
+        return [(0, n // 2), (n // 2, n)]
     return [(0, n)]
+
+
+def second_core_free() -> bool:
+    """Whether a second thread of numpy passes should pay: the run may use two cores
+    (:func:`towerskel.core.cpus.usable_cpus`) and the machine is not busy with other work (its load
+    average over the last minute below the cores less one).  On a machine whose cores are all taken the
+    two halves wait for each other and for the other processes: measured on the 2-core development
+    machine at load 6-7, voxelizing 6.2 M points took 1.2-1.7 times as long in two threads as in one.
+    Only the speed depends on it: each threaded pass computes what the one-thread pass computes."""
+    from .cpus import available_cpus, usable_cpus
+
+    if usable_cpus() < 2:
+        return False
+    try:
+        load = os.getloadavg()[0]
+    except (AttributeError, OSError):  # no load average (Windows): the cores are assumed free
+        return True
+    return load < available_cpus() - 1 + 0.5
 
 
 def in_threads(fn, calls) -> None:

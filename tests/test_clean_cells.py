@@ -71,7 +71,7 @@ def test_cells_moments_in_two_threads_are_the_same_bits(monkeypatch):
 
     rng = np.random.default_rng(11)
     xyz = rng.normal(size=(30_001, 3)) * [0.4, 0.3, 2.0] + [5.0, -3.0, 10.0]
-    monkeypatch.setenv("TOWERSKEL_THREADS", "2")
+    monkeypatch.setattr(voxels, "second_core_free", lambda: True)
     monkeypatch.setattr(geometry, "THREADED_MOMENTS_MIN_POINTS", 10**12)
     monkeypatch.setattr(voxels, "THREADED_COUNT_MIN_POINTS", 10**12)
     one = cell_moments(xyz, 0.05)

@@ -72,7 +72,7 @@ def test_the_dense_count_in_two_threads_gives_the_same_grid(monkeypatch, threads
     rng = np.random.default_rng(5)
     xyz = rng.random((40_001, 3)) * [2.0, 1.5, 4.0]
     xyz[20_000:] = xyz[:20_001] + 1e-4  # the second half's points in the first half's voxels (mostly)
-    monkeypatch.setenv("TOWERSKEL_THREADS", threads)
+    monkeypatch.setattr(voxels, "second_core_free", lambda: threads == "2")
     monkeypatch.setattr(voxels, "THREADED_COUNT_MIN_POINTS", 1000)
     g = voxelize(xyz, 0.05)
     monkeypatch.setattr(voxels, "THREADED_COUNT_MIN_POINTS", 10**12)
@@ -91,6 +91,22 @@ def test_the_dense_count_in_two_threads_gives_the_same_grid(monkeypatch, threads
     monkeypatch.setattr(voxels, "THREADED_COUNT_MIN_POINTS", 1000)
     sums = g.sums_of(which)  # the points of these voxels found half by half: the same sums, bit for bit
     np.testing.assert_array_equal(sums, one.voxel_sums()[which])
+
+
+def test_a_second_thread_only_when_a_core_is_free(monkeypatch):
+    import os
+
+    from towerskel.core import cpus
+
+    monkeypatch.setattr(cpus, "available_cpus", lambda: 2)
+    monkeypatch.setenv("TOWERSKEL_THREADS", "1")  # a fleet worker's share: one core
+    assert not voxels.second_core_free()
+    monkeypatch.delenv("TOWERSKEL_THREADS")
+    monkeypatch.setattr(os, "getloadavg", lambda: (0.9, 1.0, 1.0))  # this run alone
+    assert voxels.second_core_free()
+    monkeypatch.setattr(os, "getloadavg", lambda: (6.5, 6.0, 5.0))  # both cores taken by other work
+    assert not voxels.second_core_free()
+    assert voxels._halves(10**7) == [(0, 10**7)]
 
 
 def test_centres_of_mass_and_sums():

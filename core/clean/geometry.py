@@ -98,16 +98,16 @@ def cell_moments(xyz: np.ndarray, size: float) -> Cells:
         cov[:, col] = np.bincount(lab, weights=c[a] * c[b], minlength=k) / cnt
 
     # each column's sums are one bincount whichever thread runs it: the same cells, sums and moments
-    from ..cpus import usable_cpus
+    from ..voxels import second_core_free
 
-    split = len(xyz) >= THREADED_MOMENTS_MIN_POINTS and usable_cpus() >= 2
+    split = len(xyz) >= THREADED_MOMENTS_MIN_POINTS and second_core_free()
     _columns(centre, range(3), split)
     _columns(moment, range(6), split)
     return Cells(mean, cnt, cov)
 
 
 #: from this many points on, :func:`cell_moments` takes its columns' sums in two threads (bincount releases
-#: the GIL) when the run may use two cores
+#: the GIL) when a second core is free (:func:`towerskel.core.voxels.second_core_free`)
 THREADED_MOMENTS_MIN_POINTS = 200_000
 
 
