@@ -121,3 +121,14 @@ def test_a_lattice_text_file_given_as_a_cloud_is_named_as_such(tmp_path, capsys)
         assert main(argv + ["-q", "-o", str(tmp_path / "o")] if argv[0] != "stats" else argv) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and "tower_lattice.txt: a TowerSkel lattice (text format), not a point cloud" in err[0]
+
+
+def test_accuracy_of_points_in_another_frame_is_refused(tmp_path, capsys):
+    """'accuracy surveyed.csv measured.csv' with the measured points still in the cloud's frame printed an RMSE
+    of 48,825,607 cm and 'which would be no level' instead of saying the points are in another frame."""
+    (tmp_path / "s.csv").write_text("id,x,y,z,role\nA,155000,463000,2\nB,155010,463000,2\nC,155000,463010,2\n"
+                                    "D,155005,463005,30,CP\n")
+    (tmp_path / "m.csv").write_text("id,x,y,z\nA,0,0,0\nB,10,0,0\nC,0,10,0\nD,5,5,28\n")
+    assert main(["accuracy", str(tmp_path / "s.csv"), str(tmp_path / "m.csv")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "m.csv: the measured points lie a median" in err[0] and "--transform" in err[0], err

@@ -149,4 +149,15 @@ def check_accuracy(surveyed: ControlPoints, measured: ControlPoints, transform: 
         excluded = set(meta.get("gcp_excluded", [])) | {e["id"] if isinstance(e, dict) else str(e)
                                                          for e in ff.get("gcp_excluded", [])}
     used = np.array([pid not in excluded for pid in pairs.ids], dtype=bool)
+    far = float(np.median(np.linalg.norm(p - pairs.surveyed, axis=1))) if len(p) else 0.0
+    if far > OTHER_FRAME_M:  # no survey is that far off: the points are in another frame
+        how = ("the transform does not take them into the survey's frame" if transform is not None else
+               "are they in the cloud's frame? give --transform (from towerskel georef --save-transform) or pick "
+               "them in the georeferenced cloud")
+        raise TowerSkelError(f"the measured points lie a median {far:,.1f} m from the surveyed ones of the same id "
+                             f"({surveyed.path or 'the surveyed file'}): {how}", measured.path or None)
     return pairs, accuracy_report(pairs, p, used=used)
+
+
+#: measured points a median farther than this (m) from their surveyed ones are in another frame, not off by an error
+OTHER_FRAME_M = 100.0
