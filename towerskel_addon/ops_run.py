@@ -144,6 +144,11 @@ class TOWERSKEL_OT_run(JobOperator, bpy.types.Operator):
             raise TowerSkelError("choose at least one output (raw skeleton or clean lattice)")
         cloud_obj = source_cloud_object(context)
         params = make_params(settings)
+        chosen = settings.params_chosen  # Choose Parameters' values untouched: the job chooses, as run does
+        if chosen:
+            from dataclasses import replace
+
+            params = replace(params, resolution=None, threshold=None)
         dependencies.require(dependencies.PIPELINE)
         self._cloud_uid = cloud_obj.session_uid
         self._params = params
@@ -152,7 +157,7 @@ class TOWERSKEL_OT_run(JobOperator, bpy.types.Operator):
         from ..core.job import JobSpec, run_job
 
         spec = JobSpec(cloud=load, params=params, clean=want_clean,
-                       min_part_extent=typed_value(settings.min_part))
+                       min_part_extent=None if chosen else typed_value(settings.min_part))
 
         def work(progress):
             return run_job(spec, progress), want_raw
@@ -239,6 +244,7 @@ class TOWERSKEL_OT_auto_params(bpy.types.Operator):
         r, t, reason = auto.resolution, auto.threshold, auto.reason
         settings.resolution, settings.threshold = float(r), int(t)
         settings.min_part = float(auto.min_part_extent)  # the noise removal the automatic choice recommends
+        settings.params_chosen = True  # last: setting the values above clears it
         size = cloud_size_warning(cloud)  # a tower implausible for its unit: the core's rule, as the CLI says it
         settings.status = f"Choose Parameters: resolution {r:g} m, threshold {t}" + (f"; check: {size}" if size else "")
         self.report({"INFO"}, f"resolution {r:g} m, threshold {t}: {reason}")

@@ -102,6 +102,8 @@ class TOWERSKEL_PT_params(bpy.types.Panel):
         col.prop(s, "min_part")
         col.prop(s, "min_branch_length")
         col.operator("towerskel.auto_params", icon="AUTO")
+        if s.params_chosen:  # Run lets the job choose them as the command line's run does
+            col.label(text="Chosen from the cloud: Run chooses as the command line does", icon="INFO")
         col.prop(s, "points_source")
         col.separator()
         col.label(text="Outputs")

@@ -69,6 +69,12 @@ def _auto_update(self, context):
         _display_update(self, context)
 
 
+def _params_typed(self, context):
+    """A resolution, threshold or noise removal typed (or set by a preset): no longer Choose Parameters' choice."""
+    if self.params_chosen:
+        self.params_chosen = False
+
+
 def _unit_items() -> list:
     """The Units choices: the file's own (a LAS file's CRS, else metres), then every unit the core knows."""
     from ..core.units import UNITS, long_name
@@ -160,6 +166,7 @@ class TOWERSKEL_PG_settings(bpy.types.PropertyGroup):
                      "points (a member must stay connected at this size); larger merges nearby members "
                      "and moves nodes by up to half a voxel"),
         default=0.05, min=0.001, soft_min=0.005, soft_max=0.5, unit="LENGTH", precision=3, step=1,
+        update=_params_typed,
     )
     threshold: IntProperty(
         name="Threshold (points/voxel)",
@@ -167,14 +174,21 @@ class TOWERSKEL_PG_settings(bpy.types.PropertyGroup):
                      "thinning. Higher removes "
                      "noise and sky blobs but can cut thin or sparsely sampled members; a value near the "
                      "mean points per voxel (see the statistics) is a good start"),
-        default=1, min=1, soft_max=1000,
+        default=1, min=1, soft_max=1000, update=_params_typed,
     )
     min_part: FloatProperty(
         name="Noise removal",
         description=("Before thinning, drop parts of the kept voxels shorter than this (metres): scattered "
                      "points and detached sky blobs. 0 keeps everything (the method as published); Choose "
                      "Parameters sets it as the command line's automatic choice does (1 m for a dense cloud)"),
-        default=0.0, min=0.0, soft_max=5.0, unit="LENGTH", precision=2, step=10,
+        default=0.0, min=0.0, soft_max=5.0, unit="LENGTH", precision=2, step=10, update=_params_typed,
+    )
+    params_chosen: BoolProperty(
+        name="Chosen from the cloud",
+        description=("The parameters are Choose Parameters' automatic choice: Run lets the job choose them "
+                     "on its points as the command line's run does (a sparse scan then gets the lattice the "
+                     "points back best, not the voxels' skeleton); typing a value turns this off"),
+        default=False,
     )
     min_branch_length: IntProperty(
         name="Branch pruning",

@@ -1,0 +1,18 @@
+"""Defects found by trying the add-on as a user, in real headless Blender (trial_scenarios.py, one process each)."""
+
+from pathlib import Path
+
+import pytest
+
+from blender_helpers import HERE, ROOT, run_scenario
+
+SCRIPT = HERE / "trial_scenarios.py"
+AHN = ROOT.parent / "shared" / "data" / "ahn_transmission_corridor" / "pylon_07CZ2_14.laz"
+
+
+@pytest.mark.skipif(not AHN.is_file(), reason=f"the shared real-data folder is absent ({AHN.parent})")
+def test_choose_parameters_then_run_gives_the_command_lines_lattice(tmp_path):
+    """Choose Parameters filled in the automatic values and Run ran them as the user's own: on the AHN pylon it
+    drew the voxels' skeleton, 44 members of which 85 % unclassified, where 'towerskel run --clean' draws 234."""
+    info = run_scenario("choose_then_run_is_the_command_lines_run", tmp_path, str(AHN), script=SCRIPT, timeout=600)
+    assert info["chosen"] == info["core"] and info["chosen"] > 2 * info["typed"], info
