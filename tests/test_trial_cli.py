@@ -132,3 +132,21 @@ def test_accuracy_of_points_in_another_frame_is_refused(tmp_path, capsys):
     assert main(["accuracy", str(tmp_path / "s.csv"), str(tmp_path / "m.csv")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "m.csv: the measured points lie a median" in err[0] and "--transform" in err[0], err
+
+
+def test_run_appliances_says_what_it_found_and_a_north_that_does_not_fit(capsys):
+    """'run tower.las --clean --appliances' printed nothing of the inventory: not its counts, not its north, not
+    that the file's CRS (RD New over UTM coordinates) did not fit, which left the azimuths on grid north."""
+    from towerskel.core.cli import summary
+
+    summary.print_appliance_summary({"measured": True, "counts": {"panel": 3, "dish": 1},
+                                     "north": "grid north of EPSG:28992 (the tower lies outside its area of use)",
+                                     "north_note": "the tower (lon 154.015, lat 84.818 in it) lies outside ...",
+                                     "contract": {"contract": "leases.csv", "issues": 4}})
+    cap = capsys.readouterr()
+    assert "appliances: 3 panel, 1 dish (azimuths from grid north of EPSG:28992" in cap.out
+    assert "contract leases.csv: 4 finding(s)" in cap.out
+    assert "warning: appliances: the tower (lon 154.015" in cap.err
+    summary.print_appliance_summary({"measured": True, "counts": {}, "north": "true north", "north_note": "x"})
+    cap = capsys.readouterr()
+    assert "appliances: none found (azimuths from true north)" in cap.out and not cap.err

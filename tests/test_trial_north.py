@@ -21,3 +21,10 @@ def test_a_crs_that_does_not_fit_the_coordinates_gives_grid_north_and_says_so():
 def test_towers_in_or_near_the_area_of_use_keep_true_north(crs, x, y, want):
     n = north_of(crs, x, y)
     assert n.name == "true north" and n.offset_deg == pytest.approx(want, abs=0.01), n
+
+
+def test_map_coordinates_without_a_crs_are_not_called_not_georeferenced():
+    """A PLY at UTM coordinates (500000, 5400000) got "the cloud's +y axis (the cloud is not georeferenced)"."""
+    n = north_of(None, 500000.0, 5400000.0)
+    assert n.name.startswith("the cloud's +y axis") and "names no CRS" in n.name and "--crs" in n.name
+    assert north_of(None, 1.0, 2.0).name == "the cloud's +y axis (the cloud is not georeferenced)"

@@ -104,6 +104,7 @@ def print_run_summary(job, t_start: float) -> None:
         out()
         print_clean_summary(cleaned, result.lattice, noun="joints")
     print_quality(job)
+    print_appliance_summary(getattr(job, "appliances", None))
     for w in result.warnings:
         warn(w)
     if result.lattice.n_edges == 0 and not result.warnings:
@@ -112,6 +113,24 @@ def print_run_summary(job, t_start: float) -> None:
     out()
     for p in job.written.values():
         out(f"wrote {p}")
+
+
+def print_appliance_summary(section) -> None:
+    """The inventory in one line (counts per type, which north), the contract's findings, and a warning when the
+    north is not what the cloud's CRS should give (a CRS that does not fit the coordinates, pyproj missing)."""
+    if not section:
+        return
+    if not section.get("measured"):
+        warn(f"appliances: {section.get('reason', 'not measured')}")
+        return
+    counts = ", ".join(f"{v} {k}" for k, v in (section.get("counts") or {}).items()) or "none found"
+    out(f"appliances: {counts} (azimuths from {section.get('north', '')})")
+    north = section.get("north", "")
+    if section.get("north_note") and north != "true north" and not north.startswith("the cloud's +y axis"):
+        warn(f"appliances: {section['north_note']}")
+    c = section.get("contract")
+    if c:
+        out(f"contract {c.get('contract', '')}: {c['issues']} finding(s)")
 
 
 def print_quality(job) -> None:

@@ -63,6 +63,10 @@ class North:
 def north_of(crs: str | None, x: float = 0.0, y: float = 0.0) -> North:
     """The north for a cloud in ``crs`` at its global position ``(x, y)`` (see the module doc)."""
     if not crs:
+        from ..crs import GEOREF_M
+
+        if max(abs(x), abs(y)) > GEOREF_M:  # map-grid coordinates whose file names no CRS (a PLY in UTM)
+            return North("the cloud's +y axis (its file names no CRS: give --crs for true north)", 0.0)
         return North("the cloud's +y axis (the cloud is not georeferenced)", 0.0)
     try:
         import pyproj
