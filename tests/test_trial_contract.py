@@ -48,3 +48,18 @@ def test_findings_count_the_operators_extras_and_each_item_once(tmp_path):
     assert (a["conforming"], a["undeclared"]) == (2, 2)
     assert (b["out_of_sector"], b["over_size"]) == (1, 1)
     assert r["issues"] == 3  # two extras of OP-A, one item of OP-B
+
+
+def test_inspection_html_lists_an_item_breaking_two_limits_once_in_words(tmp_path):
+    """The inspection HTML listed a dish out of its sector and over its size twice, each time with the raw
+    "({'sector': 57.6, 'size': ['length 1.78 > 1.20 m']})"."""
+    from towerskel.core.inspection.report_html import _appliances
+
+    path = tmp_path / "leases.csv"
+    path.write_text("operator,type,count,azimuth_from_deg,azimuth_to_deg,max_length_m\nOP-B,panel,1,180,270,1.0\n")
+    recs = [_panel(300.0, 1)]
+    c = check_contract(recs, read_contract(path), source=str(path))
+    html = _appliances({"appliances": {"measured": True, "items": [], "contract": c, "north": "x"}}, {})
+    assert html.count("P01 panel") == 1, html
+    assert "out of its sector, over its maximum size" in html
+    assert "30.0° outside its sector; length 1.40 &gt; 1.00 m" in html and "{" not in html.split("<h3>")[1]

@@ -237,18 +237,21 @@ def _appliances(r: dict, figs: dict) -> str:
         out.append(table(srows, ["operator", "declared", "conforming", "undeclared", "not_found", "out_of_band",
                                  "out_of_sector", "over_size"], digits=0))
         for op, o in c["operators"].items():
-            items = []
+            items = []  # [words, entry]: an item out of its sector and over its size once, with both words
             for key, word in (("undeclared", "installed but not declared"), ("not_found", "declared but not found"),
                               ("out_of_band", "out of its height band"), ("out_of_sector", "out of its sector"),
                               ("over_size", "over its maximum size")):
                 for x in o.get(key, []):
-                    items.append((word, x))
+                    same = next((it for it in items if "id" in x and it[1].get("id") == x["id"]
+                                 and it[1].get("declaration") == x.get("declaration")), None)
+                    (same[0].append(word) if same is not None else items.append([[word], x]))
             if not items:
                 continue
             out.append(f"<h3>{_e(op)}</h3><ul>")
-            for word, x in items:
+            for words, x in items:
+                word = ", ".join(words)
                 if "id" in x:
-                    v = x.get("violations")
+                    v = _violations_text(x.get("violations"))
                     out.append(f"<li><b>{_e(word)}</b>: {_e(x['id'])} {_e(x['type'])} at {x['rad_height_m']} m"
                                + (f", azimuth {x['azimuth_deg']}°" if x.get("azimuth_deg") is not None else "")
                                + f", {x['points']:,} points, confidence {x['confidence']}"
@@ -268,6 +271,20 @@ def _appliances(r: dict, figs: dict) -> str:
                     out.append(image(figs[f"crop:{x['id']}"], f"evidence {x['id']}"))
             out.append("</ul>")
     return "\n".join(out)
+
+
+def _violations_text(v) -> str:
+    """A contract finding's violations in words: '8.13 m outside its height band; 57.6° outside its sector; length
+    1.78 > 1.20 m' (the JSON keeps the numbers)."""
+    if not v:
+        return ""
+    parts = []
+    if "band" in v:
+        parts.append(f"{float(v['band']):.2f} m outside its height band")
+    if "sector" in v:
+        parts.append(f"{float(v['sector']):.1f}° outside its sector")
+    parts += list(v.get("size") or ())
+    return "; ".join(parts)
 
 
 def inspection_html(result: dict, figures: dict, title: str = "Tower inspection") -> str:
