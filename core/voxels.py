@@ -356,6 +356,11 @@ def _linear_index(xyz: np.ndarray, lo: np.ndarray, r: float, ny: int, nz: int, d
 THREADED_COUNT_MIN_POINTS = 500_000
 
 
+#: points per block of the dense count's lookup (np.take would first copy int32 indices to int64: 8 bytes
+#: per point more)
+_LOOKUP_BLOCK = 1 << 20
+
+
 def _dense_counts(xyz, lo, r, ny, nz, nvox, lin_dtype, index_dtype):
     """The active voxels (ascending linear indices), their counts and every point's active voxel, with a
     dense one-byte occupancy mask and a dense lookup over the grid (5 bytes per grid voxel, no sort).
@@ -381,12 +386,16 @@ def _dense_counts(xyz, lo, r, ny, nz, nvox, lin_dtype, index_dtype):
     point_voxel = np.empty(n, dtype=index_dtype)
     counts = [None] * len(halves)
 
-    def look_up(s, e, i=None):
-        np.take(lut, lin[s:e], out=point_voxel[s:e], mode="clip")  # every index in range: unbuffered
+    def look_up(s, e):
+        for b in range(s, e, _LOOKUP_BLOCK):  # in blocks: a block's temporary, not a copy of the whole
+            point_voxel[b:min(e, b + _LOOKUP_BLOCK)] = lut[lin[b:min(e, b + _LOOKUP_BLOCK)]]
+
+    def count(s, e, i):
         counts[i] = np.bincount(point_voxel[s:e], minlength=len(linear))
 
-    in_threads(look_up, [(s, e, i) for i, (s, e) in enumerate(halves)])
-    del lut, lin
+    in_threads(look_up, halves)
+    del lut, lin  # before the counts: bincount copies int32 indices to int64 (8 bytes per point)
+    in_threads(count, [(s, e, i) for i, (s, e) in enumerate(halves)])
     total = counts[0]
     for c in counts[1:]:
         total += c
