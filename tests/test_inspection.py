@@ -388,3 +388,16 @@ def test_plumb_azimuths_are_from_the_same_north_as_the_appliances():
     assert true["plumb"]["model"]["top"]["offset_azimuth_deg"] == pytest.approx(60.0 + conv, abs=0.01)
     assert true["plumb"]["model"]["levels"][-1]["offset_azimuth_deg"] == pytest.approx(60.0 + conv, abs=0.01)
     assert true["plumb"]["model"]["lean"]["towards_azimuth_deg"] == pytest.approx(60.0 + conv, abs=0.01)
+
+
+def test_a_lean_from_one_level_above_the_base_states_no_false_certainty():
+    """With the base and one level measured (a busy tower whose leg finding went wrong) the report said
+    'Best-fit lean 0.185 ± 0.000°': a line through two points has no residual, and zero is no error."""
+    from towerskel.core.inspection.plumb import _lean
+
+    centre = np.array([[0.0, 0.0, 0.0], [0.01, 0.0, 3.5]])
+    ln = _lean(centre, np.array([0.002, 0.003]))
+    assert ln["tilt_sigma_deg"] == pytest.approx(math.degrees(math.hypot(0.002, 0.003) / 3.5), rel=1e-9)
+    assert _lean(centre, np.full(2, np.nan))["tilt_sigma_deg"] is None
+    three = np.array([[0.0, 0.0, 0.0], [0.01, 0.0, 3.5], [0.018, 0.001, 7.0]])
+    assert _lean(three, np.full(3, 0.002))["tilt_sigma_deg"] > 0  # residuals judge it from two levels up

@@ -304,9 +304,14 @@ def _lean(centre: np.ndarray, sig_c: np.ndarray) -> dict:
         return {}
     k = (h[:, None] * off).sum(axis=0) / hh
     res = off - h[:, None] * k
-    dof = max(2 * (len(h) - 1) - 2, 1)
-    s = float(np.sqrt((res * res).sum() / dof / hh))
-    return {"tilt_deg": float(np.degrees(np.arctan(np.hypot(*k)))), "tilt_sigma_deg": float(np.degrees(s)),
+    dof = 2 * (len(h) - 1) - 2
+    if dof >= 1:
+        s = float(np.sqrt((res * res).sum() / dof / hh))
+    else:  # one level above the base: the line passes through it, no residual to judge it by -- its centres' errors
+        s_off = np.sqrt(np.asarray(sig_c[1:], dtype=float) ** 2 + float(sig_c[0]) ** 2)
+        s = float(np.sqrt((h[1:] ** 2 * s_off ** 2).sum()) / hh) if np.all(np.isfinite(s_off)) else float("nan")
+    return {"tilt_deg": float(np.degrees(np.arctan(np.hypot(*k)))),
+            "tilt_sigma_deg": float(np.degrees(s)) if np.isfinite(s) else None,
             "towards_azimuth_deg": float(azimuth_deg(*k)), "offset_per_m": [float(k[0]), float(k[1])]}
 
 

@@ -87,8 +87,9 @@ def _summary(r: dict) -> str:
                      f"{t['twist_deg']:+.2f} ± {t['twist_sigma_deg']:.2f}°: <b>{t['twist_status']}</b>.")
         if p.get("lean"):
             ln = p["lean"]
-            lines.append(f"Best-fit lean {ln['tilt_deg']:.3f} ± {ln['tilt_sigma_deg']:.3f}° towards "
-                         f"{ln['towards_azimuth_deg']:.0f}°.")
+            err = f" ± {ln['tilt_sigma_deg']:.3f}" if ln.get("tilt_sigma_deg") is not None else ""
+            lines.append(f"Best-fit lean {ln['tilt_deg']:.3f}{err}° towards {ln['towards_azimuth_deg']:.0f}°"
+                         + ("" if err else " (its error unknown: no level's centre has one)") + ".")
         bad = [x["level"] for x in p["levels"] if x["status"] == "outside"]
         lines.append(f"Levels outside the tolerance: {', '.join(map(str, bad))}." if bad
                      else "Every level is within the tolerance (or borderline, see the table).")
