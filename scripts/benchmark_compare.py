@@ -29,13 +29,17 @@ job and inventory in a second process) on the default tower at ``--points``
 (the target: a pair compared in at most 2 x one run), and prints the
 comparison's stages (its ``compare.json`` seconds: each survey's job and
 inventory, the alignment, the measurements, the appliances' changes, the
-writing) and the load average around each turn.  ``--timing-only`` skips
+writing) and the load average around each turn.  ``--timing-results`` also
+times ``towerskel compare RUN_A RUN_B`` of the two clouds' earlier results
+(their folders of ``run --clean --appliances``: the stored lattices and
+inventories read, not made again).  ``--timing-only`` skips
 the detection cases.
 
     .venv/bin/python scripts/benchmark_compare.py                                # 6.2 M points, 4 presets x 3 seeds x 2 kinds
     .venv/bin/python scripts/benchmark_compare.py --points 2e6 --presets default --seeds 0 1 --kinds drone
     .venv/bin/python scripts/benchmark_compare.py --timing 3 --presets default --seeds 0 --kinds drone
     .venv/bin/python scripts/benchmark_compare.py --points 6.2e6 --timing 2 --timing-only --timing-workers 1 2
+    .venv/bin/python scripts/benchmark_compare.py --points 6.2e6 --timing 2 --timing-only --timing-results
 """
 
 from __future__ import annotations
@@ -222,9 +226,11 @@ def table(results: list) -> str:
     return "\n".join(lines)
 
 
-def timing(points: int, runs: int, accuracy: float, workers=(1,)) -> dict:
+def timing(points: int, runs: int, accuracy: float, workers=(1,), results: bool = False) -> dict:
     """``towerskel run A --clean`` against ``towerskel compare A B --workers W`` in fresh processes, taking
-    turns; per compare its stages (``compare.json`` seconds) and the 1-minute load average around each turn."""
+    turns; per compare its stages (``compare.json`` seconds) and the 1-minute load average around each turn.
+    ``results``: also ``towerskel compare RUN_A RUN_B --workers 1`` of the two clouds' earlier results (run
+    folders of ``run --clean --appliances``, made once before the turns: what a fleet compares)."""
     import os
 
     from towerskel.core.io import write_ply
@@ -241,6 +247,12 @@ def timing(points: int, runs: int, accuracy: float, workers=(1,)) -> dict:
             cmds[f"compare --workers {w}" if w else "compare"] = \
                 exe + ["compare", str(d / "a.ply"), str(d / "b.ply"), "-q", "-o", str(d / f"cmp{w}"), "--force"] + \
                 (["--workers", str(w)] if w else [])
+        if results:
+            for s in ("a", "b"):
+                subprocess.run(exe + ["run", str(d / f"{s}.ply"), "--clean", "--appliances", "-q", "-o",
+                                      str(d / f"run_{s}"), "--force"], check=True, stdout=subprocess.DEVNULL)
+            cmds["compare results"] = exe + ["compare", str(d / "run_a"), str(d / "run_b"), "-q", "-o",
+                                             str(d / "cmpR"), "--force", "--workers", "1"]
         times: dict = {k: [] for k in cmds}
         stages: dict = {k: [] for k in cmds if k != "run --clean"}
         ratios: dict = {k: [] for k in stages}
@@ -254,7 +266,7 @@ def timing(points: int, runs: int, accuracy: float, workers=(1,)) -> dict:
                 pair[k] = time.perf_counter() - t0
                 times[k].append(pair[k])
                 if k in stages:
-                    w = k.rsplit(" ", 1)[1] if "--workers" in k else "0"
+                    w = k.rsplit(" ", 1)[1] if "--workers" in k else "R" if k == "compare results" else "0"
                     rep = json.loads((d / f"cmp{w}" / "compare.json").read_text())
                     stages[k].append(rep["seconds"])
             loads.append(os.getloadavg()[0])
@@ -295,6 +307,8 @@ def main(argv=None) -> int:
                     help="the compare's --workers to time (default 1; 1 2 times both; 0: without --workers, the "
                          "command's default)")
     ap.add_argument("--timing-only", action="store_true", help="only the timing, no detection cases")
+    ap.add_argument("--timing-results", action="store_true",
+                    help="also time 'compare RUN_A RUN_B' of the two clouds' run folders (run --clean --appliances)")
     ap.add_argument("--workers", type=int, default=1, choices=(1, 2),
                     help="the detection cases' CompareParams.workers (default 1; 2 must give the same answers)")
     ap.add_argument("--json", metavar="FILE", help="write every case's result as JSON")
@@ -314,7 +328,7 @@ def main(argv=None) -> int:
         print(table(results))
     out = {"results": results}
     if args.timing:
-        out["timing"] = timing(int(args.points), args.timing, args.accuracy, args.timing_workers)
+        out["timing"] = timing(int(args.points), args.timing, args.accuracy, args.timing_workers, args.timing_results)
         _print_timing(out["timing"])
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=1, default=str) + "\n")
