@@ -30,6 +30,10 @@ from .survey import Survey, SurveyOptions, check_source, load_survey
 RADIUS_VOXELS = 3.0
 #: ... or this (m) when the resolution is not known
 DEFAULT_RADIUS_M = 0.15
+#: what the comparison itself imports once the surveys are loaded (the alignment's and the registrations'
+#: KD-trees, the chords' cells, the items' pairing: about 1 s on a loaded machine), imported beside the surveys'
+#: loading -- a run's folder is a lattice and a cloud read, numpy and file work that leaves the interpreter free
+PRELOAD = ("scipy.spatial", "scipy.ndimage", "scipy.optimize")
 #: a later survey whose georeference differs from the earlier one's by more than this many stated accuracies
 #: (after the structural fit) gets a warning
 GEOREF_WARN_FACTOR = 3.0
@@ -283,8 +287,7 @@ def _load_both(earlier, later, cloud_a, cloud_b, params: CompareParams, progress
     found = {}
     nothing_to_do = isinstance(later, Survey) and (not params.appliances or later.inventory is not None)
     if params.workers < 2 or nothing_to_do:
-        if imports:
-            preload(*imports)
+        preload(*PRELOAD, *imports)
         (a, seconds["earlier"]), (b, seconds["later"]) = _both(
             1, progress, lambda pr: load_survey(earlier, cloud_a, params.survey, pr, role="earlier"),
             lambda pr: load_survey(later, cloud_b, params.survey, pr, role="later"))
@@ -297,8 +300,7 @@ def _load_both(earlier, later, cloud_a, cloud_b, params: CompareParams, progress
                        name="towerskel-compare-later", daemon=True)
     proc.start()
     there.close()
-    if imports:
-        preload(*imports)
+    preload(*PRELOAD, *imports)
     import os
 
     from ..cpus import ENV
