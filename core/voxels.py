@@ -367,8 +367,9 @@ def _dense_counts(xyz, lo, r, ny, nz, nvox, lin_dtype, index_dtype):
 
     The passes over the points -- their linear indices, marking their voxels, looking up each point's
     active voxel, counting -- run on the two halves of the points at once in two threads when there are
-    :data:`THREADED_COUNT_MIN_POINTS` of them and two cores: the same arrays (each half's indices are
-    the formula's, a voxel is marked whichever half marks it, the counts are whole numbers added)."""
+    :data:`THREADED_COUNT_MIN_POINTS` of them and a second core is free (:func:`second_core_free`): the
+    same arrays (each half's indices are the formula's, a voxel is marked whichever half marks it, the
+    counts are whole numbers added)."""
     n = len(xyz)
     lin = np.empty(n, dtype=lin_dtype)
     occupied = np.zeros(nvox, dtype=bool)
