@@ -6,7 +6,10 @@ box surfaces here, no tower):
 * two boxes of opposite faces are joined only when flush (:func:`detect._flush`): the two halves of an occluded
   panel are, a radio unit below a panel on the same pipe (the same section, standing off by its bracket) is not;
 * a radio unit needs a solid box with two opposite faces seen (:data:`detect.MIN_RRU_FILL`,
-  :data:`detect.RRU_MIN_FACES`): a T-junction of an arm and a pipe is none.
+  :data:`detect.RRU_MIN_FACES`): a T-junction of an arm and a pipe is none;
+* in a cloud noisier than the search assumes, a box's length and width measured without their two faces come
+  from the edges of the points' spread in the front face's own scatter (:data:`measure.NOISIER`,
+  :func:`measure.spread_edges`): a 0.35 m panel in 3 cm of noise is not read 0.41 m wide.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ import pytest
 
 from towerskel.core.inventory import detect as D
 from towerskel.core.inventory import faces as F
+from towerskel.core.inventory import measure as M
 from towerskel.core.inventory.shapes import Box
 from towerskel.core.inventory.voxels import voxelize
 
@@ -135,3 +139,46 @@ def test_a_junction_of_arm_and_pipes_is_no_radio_unit(monkeypatch):
     monkeypatch.setattr(D, "MIN_RRU_FILL", 0.0)
     monkeypatch.setattr(D, "RRU_MIN_FACES", 0)
     assert sum(f is not None and f.kind == "rru" for f in map(_measured, clouds)) >= 3
+
+
+def _noisy_panel(seed, noise):
+    """A 2 m x 0.35 m x 0.15 m panel facing +y whose sides are barely seen (panels side by side), in ``noise``,
+    and its first box (axes rows length up, width x, depth y)."""
+    rng = np.random.default_rng(seed)
+    sides_last = np.array([[0, 0, 1.0], [0, 1.0, 0], [1.0, 0, 0]])  # _box_points thins the faces across x
+    p = _box_points(rng, (0, 0, 1.0), (2.0, 0.15, 0.35), axes=sides_last, noise=noise, caps=0.3)
+    return p, Box(np.array([0, 0, 1.0]), np.array([[0, 0, 1.0], [1.0, 0, 0], [0, 1.0, 0]]), np.array([1.0, 0.175, 0.075]))
+
+
+def test_noisy_panel_width_from_the_edges_of_its_spread(monkeypatch):
+    """In 3 cm noise (the search assuming 1.5 cm) the panel's width has no two faces to be measured between: from
+    the percentiles it reads 0.41-0.42 m (+18-20 %), from the edges of its spread within 10 %; its length too.  In
+    1.5 cm noise the rule does not act (the front's scatter is the noise assumed): the same sizes either way."""
+    outward = np.array([0.0, 1.0, 0.0])
+    fronted = 0
+    for seed in range(5):
+        p, box = _noisy_panel(seed, 0.03)
+        m = M.measure_box(p, box, NOISE, outward)
+        with monkeypatch.context() as mp:
+            mp.setattr(M, "NOISIER", np.inf)
+            wide = M.measure_box(p, box, NOISE, outward)
+        assert wide.size[1] > 0.35 * 1.15
+        if abs(m.size[2] - 0.15) <= 0.02:  # its front and back measured from their faces (in 3 cm noise not always)
+            fronted += 1
+            assert m.size[1] == pytest.approx(0.35, rel=0.1) and m.size[0] == pytest.approx(2.0, rel=0.03)
+    assert fronted >= 3
+    for seed in range(3):
+        p, box = _noisy_panel(seed, NOISE)
+        m = M.measure_box(p, box, NOISE, outward)
+        with monkeypatch.context() as mp:
+            mp.setattr(M, "NOISIER", np.inf)
+            same = M.measure_box(p, box, NOISE, outward)
+        assert np.allclose(m.size, same.size) and m.size[1] == pytest.approx(0.35, rel=0.05)
+
+
+def test_face_scatter_is_the_noise():
+    """The front face's scatter is the points' noise (within 10 %), a back face 0.1 m behind it left out."""
+    for noise in (0.015, 0.03):
+        rng = np.random.default_rng(5)
+        front = np.r_[rng.normal(0.0, noise, 4000), rng.normal(-0.1, noise, 4000)]
+        assert M.face_scatter(front, 0.1) == pytest.approx(noise, rel=0.1)

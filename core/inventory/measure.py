@@ -10,7 +10,10 @@ the points on a face is that face's position whatever the noise.
   faces there (:func:`.shapes.two_faces`), their means the box's extent and
   centre along the axis; the front face's plane (least squares) turns the
   box onto the exact boresight.  An axis whose two faces are not both seen
-  falls back to the robust extent less the noise's widening.
+  falls back to the robust extent less the noise's widening; in a cloud
+  noisier than the search assumes (the front face's own scatter,
+  :func:`face_scatter`, over :data:`NOISIER` x the noise) to the most likely
+  ends of the points' spread in that scatter (:func:`spread_edges`).
 * :func:`measure_dish`: the axis is the normal of the rim's best plane (or
   the front cover's); the diameter is twice the rim's radius (the mean radial
   distance of the outermost ring, a shroud's radius); the front face is the
@@ -93,6 +96,7 @@ def measure_box(pts: np.ndarray, box: Box, noise: float, outward: np.ndarray | N
     mid = np.zeros(3)
     faces = 0
     end_tol = max(4 * noise, 0.04)
+    spread = []  # the axes measured from the spread of the points, not from two faces
     for k in range(3):
         along = np.abs(nrm @ axes[k]) > ALONG_COS
         lo, hi = two_faces(q[along, k], noise)
@@ -113,7 +117,95 @@ def measure_box(pts: np.ndarray, box: Box, noise: float, outward: np.ndarray | N
             a, b = np.percentile(q[:, k], 2), np.percentile(q[:, k], 98)
             size[k] = max((b - a) / 0.96, 0.02)
             mid[k] = 0.5 * (a + b)
+            spread.append(k)
+    if spread and 2 not in spread:  # the front measured from its face: its points' scatter about its plane
+        scatter = face_scatter(q[:, 2] - mid[2] - 0.5 * size[2], size[2])
+        if scatter is not None and scatter > NOISIER * noise:
+            slab = np.abs(q[:, 2] - mid[2]) <= 0.5 * size[2] + 0.1
+            for k in spread:
+                edges = spread_edges(q[slab, k], scatter, size[k])
+                if edges is not None and 0.96 * size[k] - 4.1 * scatter <= edges[1] - edges[0] <= size[k]:
+                    size[k], mid[k] = edges[1] - edges[0], 0.5 * (edges[0] + edges[1])
     return Measured(centre + mid @ axes, axes, size, faces, residual, len(pts))
+
+
+#: an axis measured from the points' spread (no two faces seen) in a cloud noisier than the search assumes --
+#: the front face's scatter more than this many times the noise -- takes its ends from the edges of the spread
+#: (:func:`spread_edges`): the 2nd-98th percentiles reach about two of its sigmas beyond each end (a 0.35 m wide
+#: panel in 3 cm of noise read 0.42-0.43 m).  The ends found are kept when they lie within the percentiles' extent
+#: and no farther inside it than noise can push a percentile out: the 2nd percentile of any spread blurred by a
+#: sigma lies at most 2.05 sigmas below its lower end, so ``(p98 - p2) / 0.96`` is at most ``(w + 4.1 sigma) / 0.96``
+NOISIER = 1.5
+#: the front face's points whose scatter is taken: within this of its plane (m)
+SCATTER_WINDOW_M = 0.06
+
+
+def face_scatter(d: np.ndarray, depth: float) -> float | None:
+    """The noise sigma of a box's points about its front face: ``d`` their offsets from its plane, ``depth`` the
+    box's; from those within :data:`SCATTER_WINDOW_M` of the plane and less than half the depth from it (the back
+    lies behind), centred on their median: the sigma whose normal spread, cut to that window, has their median
+    absolute deviation (the points whose normal lies along the face's would do less well: the noise turns the
+    normals of the points it takes farthest); None with fewer than 30 of them."""
+    from scipy.special import ndtr
+
+    w = min(SCATTER_WINDOW_M, 0.45 * depth)
+    x = d[np.abs(d) <= w]
+    if len(x) < 30:
+        return None
+    x = x - np.median(x)
+    x = x[np.abs(x) <= w]
+    if len(x) < 30:
+        return None
+    a = float(np.median(np.abs(x)))
+    lo, hi = 0.5 * a, 4.0 * a + 1e-6  # P(|n| < a) = P(|n| < w) / 2 for a normal n of the sigma, by bisection
+    for _ in range(40):
+        s = 0.5 * (lo + hi)
+        if (2 * ndtr(a / s) - 1) > 0.5 * (2 * ndtr(w / s) - 1):
+            lo = s
+        else:
+            hi = s
+    return 0.5 * (lo + hi)
+
+
+def spread_edges(x: np.ndarray, sigma: float, guess: float):
+    """(low, high) ends of a box along one axis from its points' positions ``x`` there, in noise ``sigma``: the
+    most likely ends of an even spread between them (its two faces across the axis) plus the faces along it at
+    its ends (the sides, their share free), blurred by the noise, over a floor of stray points (blobs, a pipe);
+    None when the fit fails or takes no side faces and as many stray points as it may (no box's spread)."""
+    from scipy.optimize import minimize
+    from scipy.special import ndtr
+
+    if len(x) < 50 or sigma <= 0:
+        return None
+    span = max(float(x.max() - x.min()), 1e-3)
+    c0 = float(np.median(x))
+    root = np.sqrt(2 * np.pi)
+    step = min(0.25 * sigma, 0.005)  # the positions binned: the likelihood over a few hundred bins, not every point
+    n = np.bincount(np.floor((x - x.min()) / step).astype(np.int64)).astype(np.float64)
+    keep = n > 0
+    xb, n = float(x.min()) + (np.flatnonzero(keep) + 0.5) * step, n[keep]
+
+    def nll(th):  # and its gradient
+        c, w, m, e = th
+        ua, ub = (xb - (c - w / 2)) / sigma, (xb - (c + w / 2)) / sigma
+        pa, pb = np.exp(-0.5 * ua * ua) / root, np.exp(-0.5 * ub * ub) / root
+        even = (ndtr(ua) - ndtr(ub)) / w
+        ends = (pa + pb) / (2 * sigma)
+        f = np.maximum((1 - m - e) * even + m * ends + e / span, 1e-300)
+        d_even = np.stack([(pb - pa) / (sigma * w), (pa + pb) / (2 * sigma * w) - even / w])
+        d_ends = np.stack([(ua * pa + ub * pb) / (2 * sigma * sigma), (ub * pb - ua * pa) / (4 * sigma * sigma)])
+        df = np.vstack([(1 - m - e) * d_even + m * d_ends, ends - even, 1 / span - even])
+        g = n / f
+        return -float(np.sum(n * np.log(f))), -(df @ g)
+
+    # (SLSQP: L-BFGS-B's answers, but L-BFGS-B asks the threaded BLAS at every step -- 20-30 x slower on a busy
+    # machine)
+    r = minimize(nll, [c0, guess, 0.2, 0.05], method="SLSQP", jac=True,
+                 bounds=[(c0 - 0.2, c0 + 0.2), (0.05, 2 * guess + 0.1), (0.0, 0.7), (0.0, 0.5)])
+    c, w, m, e = r.x
+    if not r.success or (m <= 0.01 and e >= 0.45):
+        return None
+    return float(c - w / 2), float(c + w / 2)
 
 
 #: the back face behind a front: at least this share of the front's face points (a bracket or the pipe's
