@@ -273,23 +273,37 @@ def _at_leg_distance(edges, fr: TowerFrame, pieces, seen, centre: _CentreLine, l
     nodes = [np.unique(edges[ks].ravel()) for ks in pieces]
     allh = np.concatenate([fr.h[q] for q in nodes])
     dist = [np.linalg.norm(fr.P[q] - centre.at(fr.h[q]), axis=1) for q in nodes]
-    ref = np.full((len(pieces), len(allh)), np.nan)
-    for k, q in enumerate(nodes):
-        if np.ptp(fr.h[q]) < long_span:
-            continue
+    # the long pieces' distances at every height (one row each; the short pieces give none): each piece is
+    # judged against the farthest of the others there -- the largest of a column, or its second largest for
+    # the piece that holds the largest (a matrix of every piece, copied per piece, grew with the square of
+    # their number: a 774 k-point airborne tile, thousands of pieces, took over 15 minutes and 1.1 GB here)
+    long = [k for k, q in enumerate(nodes) if np.ptp(fr.h[q]) >= long_span]
+    ref = np.full((len(long), len(allh)), -np.inf)
+    for j, k in enumerate(long):
+        q = nodes[k]
         o = np.argsort(fr.h[q])
         span = (allh >= fr.h[q][o][0]) & (allh <= fr.h[q][o][-1])
-        ref[k, span] = np.interp(allh[span], fr.h[q][o], dist[k][o])
-    out, s = [], 0
+        ref[j, span] = np.interp(allh[span], fr.h[q][o], dist[k][o])
+    fin = np.isfinite(ref)
+    count = fin.sum(axis=0)
+    cols = np.arange(len(allh))
+    if len(long):
+        top = np.argmax(ref, axis=0)
+        first = ref[top, cols]
+        rest = ref.copy()
+        rest[top, cols] = -np.inf
+        second = rest.max(axis=0)
+    row = {k: j for j, k in enumerate(long)}
+    out = []
     for k, (q, r) in enumerate(zip(nodes, dist)):
-        others = np.delete(ref, k, axis=0)
-        spanned = np.isfinite(others).any(axis=0)
-        s += len(q)
+        j = row.get(k)
+        spanned = (count - (fin[j] if j is not None else 0)) > 0
         if not spanned.any():
             out.append(True)
             continue
+        farthest = first if j is None else np.where(top == j, second, first)
         o = np.argsort(allh[spanned])
-        far = np.interp(fr.h[q], allh[spanned][o], np.nanmax(others[:, spanned], axis=0)[o])
+        far = np.interp(fr.h[q], allh[spanned][o], farthest[spanned][o])
         out.append(float(np.mean(r < _LEG_DISTANCE_SHARE * far)) <= 0.5)
     return np.array(out, dtype=bool)
 
