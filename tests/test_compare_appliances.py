@@ -140,3 +140,47 @@ def test_a_long_panel_moved_down_its_pipe_is_moved_not_slid():
         same = _register(rec, Frame(earlier), Frame(_panel_cloud(rng, centre, axes, size, 0.015, 9_000)), np.zeros(3),
                          none, 0.05)
         assert np.linalg.norm(same["t"]) < 0.02
+
+
+def _box_cloud(rng, centre, size, noise, n, drop_face=None):
+    """Points on the surface of an axis-aligned box (length along z, width along x, depth along y), blurred;
+    ``drop_face``: the depth faces ('front' +y) the scan did not see."""
+    W, D, L = size[1], size[2], size[0]
+    u = rng.uniform(-0.5, 0.5, (n, 3)) * [W, D, L]
+    face = rng.choice(3, n, p=np.array([D * L, W * L, W * D]) / (D * L + W * L + W * D))
+    side = rng.choice([-0.5, 0.5], n)
+    u[np.arange(n), face] = side * np.array([W, D, L])[face]
+    if drop_face == "front":
+        u = u[~((face == 1) & (side > 0))]
+    return centre + u + rng.normal(0.0, noise, u.shape)
+
+
+def test_a_unit_still_where_it_was_does_not_jump_onto_the_body_above_it():
+    """A radio unit 0.4 m long, unchanged, with a body of its size 0.45 m above it that neither inventory holds
+    (a clamp block, a unit both missed), the later scan not seeing the unit's front: from a start shifted 0.45 m
+    up its length, the registration finds the body above whole and more of it than of the half-seen unit where
+    it was -- a 45 cm 'move' (the false moves of benchmark_compare's unchanged pairs).  A start leaving less than
+    half of the body over where it was is a jump, not a slide, and is not tried; a unit truly moved up by
+    0.45 m is still found, from where the later inventory found it."""
+    from towerskel.core.compare.appliances import _register
+    from towerskel.core.inventory.record import ApplianceRecord
+
+    size = (0.4, 0.3, 0.14)
+    up, b = np.array([0.0, 0.0, 1.0]), np.array([0.0, 1.0, 0.0])
+    centre = np.array([0.0, 0.0, 30.0])
+    above = centre + [0.0, 0.0, 0.45]
+    rec = ApplianceRecord(type="rru", centre=tuple(centre), length_m=size[0], width_m=size[1], depth_m=size[2],
+                          up=tuple(up), boresight=tuple(b))
+    none = lambda p: np.zeros(len(p), dtype=bool)  # noqa: E731
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        earlier = np.vstack([_box_cloud(rng, centre, size, 0.01, 4000), _box_cloud(rng, above, size, 0.01, 4000)])
+        later = np.vstack([_box_cloud(rng, centre, size, 0.01, 3000, drop_face="front"),
+                           _box_cloud(rng, above, size, 0.01, 3000)])
+        same = _register(rec, Frame(earlier), Frame(later), np.zeros(3), none, 0.05)
+        assert np.linalg.norm(same["t"]) < 0.05, (seed, same["t"], same["share"], same["unmoved_share"])
+        # truly moved up 0.45 m, its old place empty, the later inventory finding it there
+        moved = _box_cloud(rng, above, size, 0.01, 3000)
+        reg = _register(rec, Frame(earlier[:4000]), Frame(moved), np.zeros(3), none, 0.05,
+                        partner_shift=above - centre)
+        assert reg["t"][2] == pytest.approx(0.45, abs=0.03) and not reg["ambiguous"], (seed, reg["t"])

@@ -46,7 +46,11 @@ item, sampled with other noise and blur, register a centimetre or two apart
 whatever their statistics say.  The registration starts where the item was, where the later
 inventory found it, and shifted along its length and width
 (:data:`INIT_STEPS_M`): a body slid along its long axis fits where it was
-nearly as well as where it is.  A registration that moves the item by more
+nearly as well as where it is.  The shifts along the length reach at most
+half of it (:data:`SLIDE_REACH`): a start leaving less than half of the
+body over where it was is a jump, not a slide, and registers onto whatever
+lies there (a radio unit onto the clamp or panel end 0.45 m above it while
+the later cloud still shows it where it was).  A registration that moves the item by more
 than the resolution without finding more of it than where it was -- half of
 what such a move leaves of the body where it was (a 2.6 m panel moved 0.3 m
 down its pipe leaves 12 %: 6 %), at least 3 %, at most :data:`SHARE_GAIN` --
@@ -94,6 +98,10 @@ SLIDE_SHARE = 0.5
 MIN_SHARE_GAIN = 0.03
 #: the starts shifted along the item's length, and along its width, m
 INIT_STEPS_M = (-0.45, -0.3, -0.15, 0.0, 0.15, 0.3, 0.45)
+#: ... those along the length reaching at most this share of it: a start that leaves less than half of the body
+#: over where it was is no slide along itself but a jump, and lands on whatever lies there (a clamp, the end of
+#: the panel above, a unit the other inventory missed); a true jump starts from where the other inventory found it
+SLIDE_REACH = 0.5
 WIDTH_STEP_M = 0.3
 #: the errors are calibrated on this many registered items (of a type, else of all) or more
 MIN_CALIBRATE = 3
@@ -284,8 +292,9 @@ def _inits(rec, partner_shift=None) -> list:
     out = [np.zeros(3)]
     if partner_shift is not None:
         out.append(np.asarray(partner_shift, dtype=np.float64))
+    reach = SLIDE_REACH * float(rec.size[0])
     for a in INIT_STEPS_M:
-        if a:
+        if a and abs(a) <= reach + 1e-9:
             out.append(a * ax[0])
     for b in (-WIDTH_STEP_M, WIDTH_STEP_M):
         out.append(b * ax[1])
