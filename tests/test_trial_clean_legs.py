@@ -72,3 +72,22 @@ def test_many_pieces_take_linear_memory_and_time():
     t = time.process_time()
     legs._at_leg_distance(edges, fr, pieces, [0], centre, 5.0)
     assert time.process_time() - t < 5.0  # the matrix copy: about 3000 x 3000 x 10,000 bytes copied
+
+
+def test_leg_fill_crops_the_cloud_once_per_stretch_with_the_same_members(monkeypatch):
+    """legfill._fit_stretch's tries each went through the whole cloud (on the whole AHN tile: the clean stage
+    201 s of a 4 min 20 s run, now 39 s of 1 min 9 s, the same lattice); the crop to the stretch's box keeps
+    every point a try can take: the same filled members as without it."""
+    from towerskel.core.clean import clean_lattice
+    from towerskel.core.clean import legfill
+    from towerskel.core.pipeline import PipelineParams, run_pipeline
+    from towerskel.core.synthetic import default_tower, random_spec
+
+    cloud, _ = default_tower(n_points=400_000, seed=5, spec=random_spec(5))  # box legs the skeleton loses
+    res = run_pipeline(cloud, PipelineParams(resolution=None, threshold=None))
+    cropped = clean_lattice(res.lattice, cloud)
+    monkeypatch.setattr(legfill, "_near_stretch", lambda xyz, *a: xyz)
+    whole = clean_lattice(res.lattice, cloud)
+    assert cropped.meta["clean_stats"].get("leg_members_filled", 0) >= 3
+    assert np.array_equal(cropped.nodes, whole.nodes) and np.array_equal(cropped.edges, whole.edges)
+    assert list(cropped.edge_class) == list(whole.edge_class)

@@ -179,11 +179,30 @@ def _along_new(members: Members, keep, new, p):
     return drop
 
 
-def _fit_stretch(xyz, fr: TowerFrame, legs: Legs, i, x0, x1, p):
+def _near_stretch(xyz, fr: TowerFrame, legs: Legs, i, x0, x1, p):
+    """The points of ``xyz`` any line :func:`_fit_stretch` may try across this stretch can take: inside the box
+    of its ends and of the leg's line at every height a split can reach, grown by ``face_tolerance`` (each
+    line's points lie within that of it, and it within the box of its ends).  Cropped once per stretch, not
+    once per try: on a whole airborne tile each try went through all 774 k points."""
+    h0, h1 = float(x0 @ fr.a), float(x1 @ fr.a)
+    depth = 0
+    while depth < 16 and (h1 - h0) / 2 ** depth >= 2.0 * p.min_member_length:
+        depth += 1
+    hh = np.linspace(h0, h1, 2 ** depth + 1)
+    plan = legs.at(i, hh)
+    e1, e2 = plan_basis(fr.a)
+    ends = np.vstack([x0, x1, hh[:, None] * fr.a + plan[:, :1] * e1 + plan[:, 1:2] * e2])
+    lo, hi = ends.min(axis=0) - p.face_tolerance - 1e-9, ends.max(axis=0) + p.face_tolerance + 1e-9
+    return xyz[np.all((xyz >= lo) & (xyz <= hi), axis=1)]
+
+
+def _fit_stretch(xyz, fr: TowerFrame, legs: Legs, i, x0, x1, p, cropped: bool = False):
     """The leg's members across one stretch: one line from ``x0`` to ``x1`` when the cloud shows it
     (:func:`_fit_gap`), else the two halves, split at the leg's line halfway up, each in turn (a
     long stretch may hold a bend of the leg where it tapers, or a hole in the cloud), down to
     halves of ``min_member_length``.  Returns ``[(fit, start, end)]`` from ``x0`` upwards."""
+    if not cropped:
+        xyz = _near_stretch(xyz, fr, legs, i, x0, x1, p)
     f = _fit_gap(xyz, fr, x0, x1, p)
     if f is not None:
         return [(f, x0, x1)]
@@ -192,7 +211,7 @@ def _fit_stretch(xyz, fr: TowerFrame, legs: Legs, i, x0, x1, p):
         return []
     hm = 0.5 * (h0 + h1)
     xm = _to_xyz(fr.a, hm, legs.at(i, np.array([hm]))[0])
-    return _fit_stretch(xyz, fr, legs, i, x0, xm, p) + _fit_stretch(xyz, fr, legs, i, xm, x1, p)
+    return _fit_stretch(xyz, fr, legs, i, x0, xm, p, True) + _fit_stretch(xyz, fr, legs, i, xm, x1, p, True)
 
 
 def fill_leg_gaps(members: Members, keep, nodes, edges, emem, classes, detail, xyz, p):
