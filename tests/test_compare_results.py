@@ -9,13 +9,12 @@ import json
 
 import numpy as np
 import pytest
+from compare_pairs import moved_panel_pair
 
 from towerskel.core.compare import CompareParams, compare_surveys
 from towerskel.core.compare.survey import load_survey
 from towerskel.core.io import write_ply
 from towerskel.core.job import JobSpec, output_paths, run_job
-from towerskel.core.synthetic import build_tower, get_preset, sample_cloud
-from towerskel.core.synthetic.deform import plant_changes
 
 N = 150_000
 
@@ -37,12 +36,10 @@ def _run(cloud, folder, appliances=True):
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    truth = build_tower(get_preset("default", appliances="light", appliance_seed=0))
-    panels = [d for d in truth.meta["appliances"] if d["type"] == "panel"]
-    changed = plant_changes(truth, [{"kind": "move", "appliance": panels[0]["id"], "delta": (0.0, 0.0, 0.3)}])
+    a, b = moved_panel_pair(N, (31, 32))
     d = tmp_path_factory.mktemp("results")
-    write_ply(d / "a.ply", sample_cloud(truth, N, seed=31, source="earlier"))
-    write_ply(d / "b.ply", sample_cloud(changed, int(0.8 * N), seed=32, noise=0.02, source="later"))
+    write_ply(d / "a.ply", a)
+    write_ply(d / "b.ply", b)
     for s in ("a", "b"):
         _run(d / f"{s}.ply", d / f"run_{s}")
     return d

@@ -8,14 +8,13 @@ import os
 
 import numpy as np
 import pytest
+from compare_pairs import moved_panel_pair
 
 from towerskel.core.compare import CompareParams, compare_surveys
 from towerskel.core.compare.survey import load_survey
 from towerskel.core.cpus import ENV
 from towerskel.core.errors import TowerSkelError
 from towerskel.core.io import write_ply
-from towerskel.core.synthetic import build_tower, get_preset, sample_cloud
-from towerskel.core.synthetic.deform import plant_changes
 
 N = 150_000
 
@@ -28,12 +27,8 @@ def _plain(report: dict) -> str:
 
 @pytest.fixture(scope="module")
 def clouds(tmp_path_factory):
-    truth = build_tower(get_preset("default", appliances="light", appliance_seed=0))
-    panels = [d for d in truth.meta["appliances"] if d["type"] == "panel"]
-    changed = plant_changes(truth, [{"kind": "move", "appliance": panels[0]["id"], "delta": (0.0, 0.0, 0.3)}])
     d = tmp_path_factory.mktemp("workers")
-    a = sample_cloud(truth, N, seed=21, source="earlier")
-    b = sample_cloud(changed, int(0.8 * N), seed=22, noise=0.02, source="later")
+    a, b = moved_panel_pair(N, (21, 22))
     write_ply(d / "a.ply", a)
     write_ply(d / "b.ply", b)
     return d / "a.ply", d / "b.ply", b
