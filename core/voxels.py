@@ -436,26 +436,16 @@ def in_threads(fn, calls) -> None:
     if len(calls) == 1:
         fn(*calls[0])
         return
-    import threading
+    from .background import Background
 
-    errors = []
-
-    def run(args):
-        try:
-            fn(*args)
-        except BaseException as e:  # noqa: BLE001 - raised on the calling thread below
-            errors.append(e)
-
-    threads = [threading.Thread(target=run, args=(a,), name="towerskel-voxelize") for a in calls[1:]]
-    for t in threads:
-        t.start()
+    others = [Background(fn, *a, name="towerskel-voxelize") for a in calls[1:]]
     try:
         fn(*calls[0])
     finally:
-        for t in threads:
-            t.join()
-    if errors:
-        raise errors[0]
+        for b in others:
+            b.join()
+    for b in others:
+        b.result()  # the first thread's error, raised here
 
 
 def voxelize(xyz, resolution, *, memory_limit: int | None = None, bounds=None) -> VoxelGrid:
