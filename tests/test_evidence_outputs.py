@@ -321,7 +321,9 @@ def test_preview_draws_inferred_members_apart(tmp_path):
     assert amber_pixels(preview.write_preview(tmp_path / "a.png", lat, cloud)) > 100
     labels = [e[2] for e in preview.legend_entries(lat, cloud)]  # the legend the picture draws
     assert "inferred (2: 1 symmetry, 1 unsupported)" in labels
-    assert "leg (7)" in labels and "horizontal (11)" in labels  # the measured members of each class
+    # each class's measured members, and its inferred ones, which the run's summary counts with them
+    assert "leg (7 measured + 1 inferred)" in labels and "horizontal (11 measured + 1 inferred)" in labels
+    assert "diagonal (4)" in labels
     plain = Lattice(lat.nodes, lat.edges, offset=lat.offset, edge_class=lat.edge_class)
     assert amber_pixels(preview.write_preview(tmp_path / "b.png", plain, cloud)) < 20
     assert not any(e[2].startswith("inferred") for e in preview.legend_entries(plain, cloud))

@@ -61,11 +61,15 @@ def legend_entries(lattice, cloud=None) -> list[tuple]:
     out = []
     if classified:
         cls = np.array(lattice.edge_class, dtype=object)
-        counts = lattice.select_edges(~inferred).class_counts() if inferred.any() else lattice.class_counts()
         for c in _class_order(lattice):
-            if ((cls == c) & ~inferred).any():
+            measured = int(((cls == c) & ~inferred).sum())
+            guessed = int(((cls == c) & inferred).sum())
+            if measured:
+                # the run's summary counts a class's members with the inferred ones: say both, so the
+                # picture's figure is the summary's, split
+                count = f"{measured:,} measured + {guessed:,} inferred" if guessed else f"{measured:,}"
                 out.append(("line", CLASS_COLOURS.get(c, CLASS_COLOURS["other"]),
-                            f"{c or 'unclassified'} ({counts[c or 'unclassified']:,})", 2.5, None))
+                            f"{c or 'unclassified'} ({count})", 2.5, None))
     else:
         out.append(("line", CLASS_COLOURS[""], f"beams ({int((~inferred).sum()):,}, along their paths)", 2.5, None))
     if inferred.any():
