@@ -35,7 +35,7 @@ from __future__ import annotations
 import numpy as np
 
 from .mechanisms import analysed_part, find_mechanisms
-from .model import FRAME, FrameModel
+from .model import FRAME, FrameModel, inferred_words
 from .opensees import run_case
 
 #: the lateral check's default load: 10 kN at the top (the order of an antenna platform's wind load)
@@ -90,7 +90,8 @@ def model_summary(model: FrameModel) -> dict:
             "trusses": model.n_elements - frames, "supports": len(model.support_nodes), "support": model.support,
             "bracing": model.bracing, "top_nodes": len(model.top_nodes), "weight_kN": round(model.weight() / 1e3, 6),
             "steel": model.steel.as_dict(), "sections": [s.as_dict() for s in model.sections],
-            "offset": [float(v) for v in model.offset], "crs": model.crs}
+            "offset": [float(v) for v in model.offset], "crs": model.crs,
+            "inferred_elements": int(model.inferred().sum()), "inferred_by_origin": model.inferred_origins()}
 
 
 def analyse(model: FrameModel, lateral_force: float = LATERAL_FORCE_N, azimuth_deg: float = 0.0) -> dict:
@@ -141,6 +142,9 @@ def summary_lines(result: dict, name: str = "") -> list[str]:
     lines = [f"{name + ': ' if name else ''}{m['nodes']} nodes, {m['elements']} elements ({m['frames']} frames, "
              f"{m['trusses']} trusses), {m['supports']} {m['support']} supports, steel {m['steel']['name']}, "
              f"weight {m['weight_kN']:.3f} kN"]
+    if m.get("inferred_elements"):  # members the points do not back are analysed too: never as if measured
+        lines.append(f"inferred: {m['inferred_elements']} of the {m['elements']} elements are members the points do "
+                     f"not back ({inferred_words(m['inferred_by_origin'])}): the analysis assumes them")
     left = result["analysed"]["left_out_members"]
     sw = result["self_weight"]
     if left:  # the weight analysed is then less than the model's: say by how much, so the two figures add up

@@ -12,6 +12,10 @@ writer, the mechanism finder and the IFC structural view all read:
   member is a 3-D elastic frame element (rigid joints); with
   ``bracing="truss"`` diagonals, horizontals and plan braces are pin-ended
   truss elements and legs and other members stay frames;
+* **origin**: each element's member origin (``measured``, or why it is
+  inferred: template, bridge, unsupported, ...; :mod:`towerskel.core.evidence`),
+  so the OpenSees script, the STAAD file and the ``analyse`` printout name
+  the members the points do not back (:meth:`FrameModel.names`);
 * **sections**: the estimated section of each member (:mod:`.sections`), one
   steel (:data:`.steel.DEFAULT_STEEL`);
 * **supports**: the leg feet — nodes of leg members within ``base_band``
@@ -73,6 +77,7 @@ class FrameModel:
     source: str = ""
     skipped_edges: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))  # zero length
     extra_fix: dict = field(default_factory=dict)  # node index -> 6 bools held besides the supports
+    origin: list = field(default_factory=list)  # (E,) the member's origin: "measured" or why it is inferred
 
     @property
     def n_nodes(self) -> int:
@@ -156,11 +161,33 @@ class FrameModel:
                           support_nodes=keep_nodes(self.support_nodes), support=self.support, bracing=self.bracing,
                           steel=self.steel, top_nodes=keep_nodes(self.top_nodes), crs=self.crs, source=self.source,
                           skipped_edges=self.skipped_edges.copy(),
-                          extra_fix={int(remap[i]): v for i, v in self.extra_fix.items() if remap[i] >= 0})
+                          extra_fix={int(remap[i]): v for i, v in self.extra_fix.items() if remap[i] >= 0},
+                          origin=[self.origin[k] for k in sel] if len(self.origin) == self.n_elements else [])
+
+    def inferred(self) -> np.ndarray:
+        """(E,) bool: the elements whose member the points do not back (origin not ``measured``)."""
+        return np.array([bool(o) and o != "measured" for o in self.origin] if len(self.origin) == self.n_elements
+                        else np.zeros(self.n_elements, dtype=bool), dtype=bool)
+
+    def inferred_origins(self) -> dict:
+        """How many elements are inferred, by origin (``{"template": 18, ...}``; empty when none)."""
+        out: dict = {}
+        for o, inf in zip(self.origin, self.inferred().tolist()):
+            if inf:
+                out[o] = out.get(o, 0) + 1
+        return out
 
     def names(self) -> list[str]:
-        """A name per element that says which member it is: ``"<class> <lattice edge>"``."""
-        return [f"{c or 'member'} {int(e)}" for c, e in zip(self.member_class, self.edge_of)]
+        """A name per element that says which member it is: ``"<class> <lattice edge>"``, with
+        ``" inferred (<origin>)"`` when the points do not back it."""
+        inf = self.inferred().tolist()
+        return [f"{c or 'member'} {int(e)}" + (f" inferred ({self.origin[k]})" if inf[k] else "")
+                for k, (c, e) in enumerate(zip(self.member_class, self.edge_of))]
+
+
+def inferred_words(by_origin: dict) -> str:
+    """``"18 template, 13 unsupported, 1 bridge"``: the inferred elements by origin, most first."""
+    return ", ".join(f"{n} {o}" for o, n in sorted(by_origin.items(), key=lambda kv: (-kv[1], kv[0])))
 
 
 def _band(heights: np.ndarray, base_band: float) -> float:
@@ -187,6 +214,7 @@ def build_frame_model(lattice, measures=None, support: str = "pinned", bracing: 
                       steel: Steel = DEFAULT_STEEL, base_band: float = BASE_BAND, crs: str | None = None,
                       source: str = "") -> FrameModel:
     """The :class:`FrameModel` of ``lattice`` (see the module doc); ``measures`` None: class defaults."""
+    from ..evidence import origins
     from .measure import MemberMeasures
 
     if support not in SUPPORTS:
@@ -215,7 +243,8 @@ def build_frame_model(lattice, measures=None, support: str = "pinned", bracing: 
                       sections=[sections[i] for i in s_used], edge_of=keep.astype(np.int64),
                       node_of=used.astype(np.int64), support_nodes=feet, support=support, bracing=bracing,
                       steel=steel, top_nodes=top, crs=crs if crs is not None else lattice.meta.get("crs"),
-                      source=source, skipped_edges=np.flatnonzero(lengths < MIN_LENGTH).astype(np.int64))
+                      source=source, skipped_edges=np.flatnonzero(lengths < MIN_LENGTH).astype(np.int64),
+                      origin=[str(v) for v in origins(lattice)[keep].tolist()])
 
 
 def describe_section(section: Section) -> str:

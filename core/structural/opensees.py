@@ -36,7 +36,7 @@ import numpy as np
 
 from ..atomic_write import atomic_output
 from ..errors import TowerSkelError
-from .model import FRAME, FrameModel
+from .model import FRAME, FrameModel, inferred_words
 
 #: what to install, said in every message about a missing or broken openseespy
 OPENSEES_PIN = "openseespy==3.7.1.2"
@@ -175,6 +175,7 @@ def write_opensees_script(model: FrameModel, path, lateral_force: float, azimuth
 
     path = Path(path)
     model, left_out = analysed_part(model)
+    inferred = model.inferred()
     frames = sum(1 for t in model.element_type if t == FRAME)
     off = ", ".join(repr(float(v)) for v in model.offset)
     doc = (f'"""OpenSees model of {title or model.source or "a TowerSkel lattice"}: written by towerskel {__version__}.\n\n'
@@ -186,6 +187,8 @@ def write_opensees_script(model: FrameModel, path, lateral_force: float, azimuth
            f"Load case 2: {lateral_force / 1e3:g} kN horizontal at azimuth {azimuth_deg:g} deg, shared by the "
            f"{len(model.top_nodes)} top nodes.\n"
            + (f"Left out: {len(left_out)} lattice beam(s) no support holds: {_ids_text(left_out)}.\n" if left_out else "")
+           + (f"Inferred: {int(inferred.sum())} element(s) are members the points do not back "
+              f"({inferred_words(model.inferred_origins())}): INFERRED lists their tags.\n" if inferred.any() else "")
            + 'See docs/bim-and-structural.md (towerskel) for the model and its limits.\n"""')
     text = "\n".join([
         "#!/usr/bin/env python3",
@@ -202,6 +205,8 @@ def write_opensees_script(model: FrameModel, path, lateral_force: float, azimuth
         f"SUPPORTS = {[int(i) + 1 for i in model.support_nodes]!r}",
         f"TOP = {[int(i) + 1 for i in model.top_nodes]!r}",
         f"WEIGHT_N = {model.weight()!r}",
+        "# the elements whose members the points do not back (template, bridge, unsupported, ...)",
+        f"INFERRED = {[int(k) + 1 for k in np.flatnonzero(inferred)]!r}",
         "",
         "",
         "def build_model():",

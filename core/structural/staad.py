@@ -40,7 +40,7 @@ import numpy as np
 
 from ..atomic_write import atomic_output
 from ..errors import InputFileError
-from .model import TRUSS, FrameModel
+from .model import TRUSS, FrameModel, inferred_words
 
 WIDTH = 79
 MATERIAL_PREFIX = "STEEL_"
@@ -112,7 +112,10 @@ def staad_lines(model: FrameModel, lateral_force: float, azimuth_deg: float = 0.
              "check them", f"* real-world = local + offset {', '.join(f'{v:.3f}' for v in model.offset)} m, CRS "
              f"{model.crs or 'not known'}"[:WIDTH], "* which lattice beam each member is: the '* n: <class> <beam>' comments",
              *_comment(f"left out, no support holds them: lattice beams {' '.join(str(e) for e in left_out)}"
-                       if left_out else ""), "START JOB INFORMATION", f"ENGINEER DATE {date.today().isoformat()}", "END JOB INFORMATION",
+                       if left_out else ""),
+             *_comment(f"inferred, the points do not back them ({inferred_words(model.inferred_origins())}): "
+                       f"members {' '.join(_ranges(np.flatnonzero(model.inferred()) + 1))}"
+                       if model.inferred().any() else ""), "START JOB INFORMATION", f"ENGINEER DATE {date.today().isoformat()}", "END JOB INFORMATION",
              f"INPUT WIDTH {WIDTH}", "SET Z UP", "UNIT METER KN", "JOINT COORDINATES"]
     lines += [f"{i + 1} {_num(x)} {_num(y)} {_num(z)};" for i, (x, y, z) in enumerate(model.nodes)]
     lines.append("MEMBER INCIDENCES")

@@ -1,0 +1,73 @@
+"""Trial as a user (second round): the members the points do not back are marked as inferred in every
+finite-element output a tower engineer takes further -- the OpenSees script, the STAAD file and the
+``analyse`` printout and JSON -- and the counts agree with the lattice's own.
+
+Before, ``analyse pylon_07CZ2_14_clean.txt`` (32 of 234 members inferred: 18 template, 13 unsupported,
+1 bridge) said "194 nodes, 234 elements" and nothing else, and the OpenSees / STAAD models held no trace of
+which elements were inferred: an inferred leg went on as if measured.
+"""
+
+import numpy as np
+
+from towerskel.core.lattice import Lattice
+from towerskel.core.structural import build_frame_model
+from towerskel.core.structural.analysis import analyse, summary_lines
+from towerskel.core.structural.opensees import write_opensees_script
+from towerskel.core.structural.staad import read_staad, write_staad
+
+
+def _tower():
+    """A 2-storey square tower: 4 legs in two pieces, a ring at each level, and the points backing only
+    some members (two legs' upper pieces from a template, one ring member unsupported)."""
+    nodes = [(x, y, z) for z in (0.0, 3.0, 6.0) for x, y in ((0, 0), (2, 0), (2, 2), (0, 2))]
+    edges, cls = [], []
+    for k in range(4):
+        edges += [(k, k + 4), (k + 4, k + 8)]
+        cls += ["leg", "leg"]
+    for lev in (4, 8):
+        for k in range(4):
+            edges.append((lev + k, lev + (k + 1) % 4))
+            cls.append("horizontal")
+    for k in range(4):
+        edges.append((k, 4 + (k + 1) % 4))
+        cls.append("diagonal")
+    lat = Lattice(nodes=nodes, edges=edges, edge_class=cls)
+    origin = np.array(["measured"] * lat.n_edges, dtype=object)
+    origin[[1, 3]] = "template"
+    origin[12] = "unsupported"
+    lat.edge_attrs["origin"] = origin
+    return lat
+
+
+def test_the_fe_outputs_name_the_inferred_members_and_count_them_as_the_lattice_does(tmp_path):
+    lat = _tower()
+    model = build_frame_model(lat)
+    assert model.inferred().sum() == 3 and model.inferred_origins() == {"template": 2, "unsupported": 1}
+    names = model.names()
+    assert names[1] == "leg 1 inferred (template)" and names[0] == "leg 0"
+
+    res = analyse(model)
+    assert res["model"]["inferred_elements"] == 3
+    lines = summary_lines(res, "t.txt")
+    assert lines[1].startswith("inferred: 3 of the 20 elements are members the points do not back "
+                               "(2 template, 1 unsupported)")
+
+    script = write_opensees_script(model, tmp_path / "t.py", 1e4).read_text()
+    assert "Inferred: 3 element(s)" in script
+    assert "INFERRED = [2, 4, 13]" in script  # element tags (lattice edge + 1 here: every member kept)
+
+    std = write_staad(model, tmp_path / "t.std", 1e4).read_text()
+    comments = " ".join(line[1:].strip() for line in std.splitlines() if line.startswith("*"))
+    assert "inferred, the points do not back them (2 template, 1 unsupported): members 2 4 13 " in comments
+    assert "* 2: leg 1 inferred (template)" in std
+    assert len(read_staad(tmp_path / "t.std").members) == 20  # the comments do not change what STAAD reads
+
+
+def test_a_lattice_without_evidence_says_nothing_inferred(tmp_path):
+    lat = _tower()
+    del lat.edge_attrs["origin"]
+    model = build_frame_model(lat)
+    assert not model.inferred().any()
+    assert not any(line.startswith("inferred") for line in summary_lines(analyse(model)))
+    assert "INFERRED = []" in write_opensees_script(model, tmp_path / "t.py", 1e4).read_text()
+    assert "inferred" not in write_staad(model, tmp_path / "t.std", 1e4).read_text()
