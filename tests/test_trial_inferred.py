@@ -71,3 +71,29 @@ def test_a_lattice_without_evidence_says_nothing_inferred(tmp_path):
     assert not any(line.startswith("inferred") for line in summary_lines(analyse(model)))
     assert "INFERRED = []" in write_opensees_script(model, tmp_path / "t.py", 1e4).read_text()
     assert "inferred" not in write_staad(model, tmp_path / "t.std", 1e4).read_text()
+
+
+def test_the_inspection_report_counts_and_names_the_inferred_members(tmp_path):
+    """``inspect`` on the AHN pylon listed its 234 members in the bill of materials with no word of the 32
+    inferred ones: 27 of its 44 legs the points do not back read as legs like the measured ones."""
+    import re
+
+    from towerskel.core.inspection import inspect_tower, write_inspection_html
+    from towerskel.core.inspection.plots import elevations
+
+    lat = _tower()
+    r = inspect_tower(lat)
+    m = r["members"]
+    assert [x["origin"] for x in m["members"]][:4] == ["measured", "template", "measured", "template"]
+    tot = {x["class"]: x for x in m["totals"]}
+    assert (tot["leg"]["count"], tot["leg"]["inferred"]) == (8, 2)
+    assert (tot["horizontal"]["inferred"], tot["total"]["inferred"]) == (1, 3)
+    assert "3 of the 20 members are inferred (2 template, 1 unsupported)" in m["note"]
+    write_inspection_html(r, lat, tmp_path / "r.html")
+    text = re.sub(r"\s+", " ", re.sub(r"<[^>]+>", " ", (tmp_path / "r.html").read_text()))
+    assert "class count inferred length m" in text and " leg 8 2 " in text
+    assert "origin" in text and " template " in text
+    # the elevations draw them apart: the same picture without the evidence differs
+    plain = _tower()
+    del plain.edge_attrs["origin"]
+    assert elevations(lat, None, {}) != elevations(plain, None, {})

@@ -7,7 +7,11 @@ support it (:mod:`.support`), and a
 confidence in 0..1: the share of its length covered by points times its
 point density relative to the median of its class (capped at 1).  Without
 the cloud the width, support and confidence are left empty.  Totals per
-class: count, total length, median width.
+class: count, total length, median width.  Each row also carries the
+member's ``origin`` (``measured``, or why it is inferred: template, bridge,
+unsupported, ...; :mod:`towerskel.core.evidence`) and each total the
+inferred members among its count, so a member the points do not back is
+never listed as if measured.
 """
 
 from __future__ import annotations
@@ -19,7 +23,11 @@ from .support import Support
 
 
 def member_table(lattice, support: Support | None) -> dict:
+    from ..evidence import inferred_mask, origins
+
     K = lattice.n_edges
+    origin = [str(v) for v in origins(lattice).tolist()]
+    inferred = inferred_mask(lattice)
     length = lattice.edge_lengths()
     cls = [c or "unclassified" for c in lattice.edge_class]
     g = lattice.global_nodes()
@@ -43,18 +51,26 @@ def member_table(lattice, support: Support | None) -> dict:
                      "width_sigma_m": float(wsig[k]) if np.isfinite(wsig[k]) else None,
                      "support_points": int(round(pts[k])) if pts is not None else None,
                      "confidence": float(conf[k]) if np.isfinite(conf[k]) else None,
-                     "z_from_m": float(g[a, 2]), "z_to_m": float(g[b, 2])})
+                     "origin": origin[k], "z_from_m": float(g[a, 2]), "z_to_m": float(g[b, 2])})
     order = [c for c in MEMBER_CLASSES if c in cls] + sorted(set(cls) - set(MEMBER_CLASSES))
     totals = []
     for c in order:
         sel = np.array([x == c for x in cls])
         w = width[sel]
         w = w[np.isfinite(w)]
-        totals.append({"class": c, "count": int(sel.sum()), "length_m": float(length[sel].sum()),
-                       "median_width_m": float(np.median(w)) if len(w) else None})
-    totals.append({"class": "total", "count": K, "length_m": float(length.sum()), "median_width_m": None})
+        totals.append({"class": c, "count": int(sel.sum()), "inferred": int((sel & inferred).sum()),
+                       "length_m": float(length[sel].sum()), "median_width_m": float(np.median(w)) if len(w) else None})
+    totals.append({"class": "total", "count": K, "inferred": int(inferred.sum()), "length_m": float(length.sum()),
+                   "median_width_m": None})
     no_width = int(np.sum(~np.isfinite(width))) if support is not None else K
     note = ("width, support and confidence need the cloud (--cloud)" if support is None else
             f"{no_width} member(s) without a width: fewer than 20 points support them" if no_width else "")
+    if inferred.any():
+        why: dict = {}
+        for o in np.asarray(origin, dtype=object)[inferred].tolist():
+            why[o] = why.get(o, 0) + 1
+        words = ", ".join(f"{n} {o}" for o, n in sorted(why.items(), key=lambda kv: (-kv[1], kv[0])))
+        note = (note + "; " if note else "") + (f"{int(inferred.sum())} of the {K} members are inferred ({words}): "
+                                               "the points do not back them (column origin)")
     return {"members": rows, "totals": totals, "from_cloud": support is not None, "without_width": no_width,
             "note": note}

@@ -1,7 +1,8 @@
 """The inspection report's figures as PNG bytes (matplotlib with the Agg canvas, no pyplot).
 
 * :func:`elevations` -- two elevation views (looking north and looking west) of the lattice's
-  members, coloured by class, over the cloud's point density, with the level centres;
+  members, coloured by class (the inferred ones orange, dashed), over the cloud's point density, with
+  the level centres;
 * :func:`plumb_plot` -- each level's offset from the base's vertical against its height, with
   the H/400 envelope and one-sigma bars, and the offsets in plan;
 * :func:`twist_plot` -- each level's twist against its height with the standard's envelope;
@@ -12,6 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..evidence import inferred_mask
+from ..plots.preview import INFERRED_COLOUR, INFERRED_DASHES  # how the preview draws the inferred members
 from ..plots.canvas import CLASS_COLOURS  # the classes' colours of the preview, the DXF layers, Blender, the IFC
 from ..survey.plots import _figure, _png
 
@@ -37,13 +40,19 @@ def elevations(lattice, cloud_xyz, plumb: dict) -> bytes:
             H, xe, ye = np.histogram2d(p[:, ax_i], p[:, 2], bins=bins, range=[[lo[0], hi[0]], [lo[1], hi[1]]])
             ax.imshow(np.log1p(H.T), origin="lower", extent=(xe[0], xe[-1], ye[0], ye[-1]), cmap="Greys",
                       aspect="equal", interpolation="nearest", alpha=0.55)
+        inferred = inferred_mask(lattice).tolist()
         for cls, col in CLASS_COLOURS.items():
-            sel = [i for i, c in enumerate(lattice.edge_class) if (c or "") == cls]
+            sel = [i for i, c in enumerate(lattice.edge_class) if (c or "") == cls and not inferred[i]]
             if not sel:
                 continue
             segs = g[lattice.edges[sel]][:, :, [ax_i, 2]]
             ax.add_collection(LineCollection(segs, colors=col, linewidths=1.2 if cls == "leg" else 0.8,
                                              label=cls or "unclassified"))
+        sel = [i for i, inf in enumerate(inferred) if inf]
+        if sel:  # the members the points do not back: the preview's and the DXF's inferred orange, dashed
+            ax.add_collection(LineCollection(g[lattice.edges[sel]][:, :, [ax_i, 2]], colors=INFERRED_COLOUR,
+                                             linewidths=1.0, linestyles=(0, INFERRED_DASHES),
+                                             label=f"inferred ({len(sel)})"))
         if plumb.get("measured"):
             lv = plumb["levels"]
             c = np.array([[r["centre_x"], r["centre_y"], r["z_m"]] for r in lv])

@@ -181,12 +181,13 @@ def _straightness(r: dict, figs: dict) -> str:
 
 def _members(r: dict) -> str:
     m = r["members"]
-    tot = [{"class": x["class"], "count": x["count"], "length m": x["length_m"],
+    tot = [{"class": x["class"], "count": x["count"], "inferred": x.get("inferred", 0), "length m": x["length_m"],
             "median width cm": _cm(x["median_width_m"])} for x in m["totals"]]
     rows = [{"id": x["id"], "class": x["class"], "from": x["from_node"], "to": x["to_node"],
              "length m": x["length_m"], "width cm": _cm(x["width_m"]), "± cm": _cm(x.get("width_sigma_m")),
              "support points": x["support_points"],
-             "confidence": x["confidence"], "z from m": x["z_from_m"], "z to m": x["z_to_m"]} for x in m["members"]]
+             "confidence": x["confidence"], "origin": x.get("origin", "measured"), "z from m": x["z_from_m"],
+             "z to m": x["z_to_m"]} for x in m["members"]]
     note = f"<p class='small'>{_e(m['note'])}</p>" if m["note"] else ""
     full = (f"<details><summary>All {len(rows)} members</summary>{table(rows, list(rows[0]), digits=3)}</details>"
             if rows else "")
