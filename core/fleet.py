@@ -46,7 +46,7 @@ from .errors import ParameterError
 URL_SCHEMES = ("s3://", "gs://", "gcs://", "az://", "abfs://", "http://", "https://", "file://", "memory://")
 #: columns of the summary table, in order
 SUMMARY_COLUMNS = ["tower", "source", "status", "error", "points", "resolution", "threshold", "nodes", "beams",
-                   "clean_joints", "clean_members", "verdict", "seconds", "worker"]
+                   "clean_joints", "clean_members", "inferred_members", "verdict", "seconds", "worker"]
 #: with appliances: a column per type (its count) after those, and ``contract_findings`` with a contract
 APPLIANCE_COLUMNS = [("panels", "panel"), ("radio_units", "rru"), ("dishes", "dish"), ("omnis", "omni")]
 
@@ -323,6 +323,7 @@ def process_tower(source: str, outdir: str, options: FleetOptions, name: str | N
     import tempfile
 
     from .errors import TowerSkelError
+    from .evidence import inferred_mask
     from .job import JobSpec, output_paths, run_job
     from .pipeline import PipelineParams
 
@@ -351,6 +352,8 @@ def process_tower(source: str, outdir: str, options: FleetOptions, name: str | N
                     "threshold": p.params.threshold, "nodes": job.raw.n_nodes, "beams": job.raw.n_edges,
                     "clean_joints": job.clean.n_nodes if job.clean is not None else None,
                     "clean_members": job.clean.n_edges if job.clean is not None else None,
+                    # of those, the members the points do not back (template, bridge, unsupported, ...)
+                    "inferred_members": int(inferred_mask(job.clean).sum()) if job.clean is not None else None,
                     "verdict": (job.quality or {}).get("verdict"), "timings": dict(job.timings),
                     "outputs": {k: os.fspath(v) for k, v in job.written.items()}})
         if job.appliances is not None:  # (the summary JSON; the CSV keeps its columns)

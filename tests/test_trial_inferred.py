@@ -97,3 +97,19 @@ def test_the_inspection_report_counts_and_names_the_inferred_members(tmp_path):
     plain = _tower()
     del plain.edge_attrs["origin"]
     assert elevations(lat, None, {}) != elevations(plain, None, {})
+
+
+def test_the_fleet_table_counts_the_inferred_members_as_the_report_does(shared_data, tmp_path):
+    """``batch`` of a folder holding the AHN pylon: its row said 'clean_members 234' and nothing of the 32 the
+    points do not back, which the tower's own report counts apart."""
+    import json
+
+    from towerskel.core.fleet import SUMMARY_COLUMNS, FleetOptions, process_tower
+
+    src = shared_data / "ahn_transmission_corridor" / "pylon_07CZ2_14.laz"
+    row = process_tower(str(src), str(tmp_path / "out"), FleetOptions())
+    assert row["status"] == "ok", row["error"]
+    report = json.loads(open(row["outputs"]["json"]).read())
+    assert row["inferred_members"] == report["evidence"]["inferred"]["count"] > 0
+    assert row["clean_members"] == report["evidence"]["members"]
+    assert SUMMARY_COLUMNS.index("inferred_members") == SUMMARY_COLUMNS.index("clean_members") + 1

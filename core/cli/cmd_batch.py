@@ -87,6 +87,7 @@ def run(args) -> int:
     def on_result(row, done, total):
         text = (f"{row['tower']}: {row['nodes']} nodes, {row['beams']} beams"
                 + (f", clean {row['clean_members']} members" if row.get("clean_members") is not None else "")
+                + (f" ({row['inferred_members']} inferred)" if row.get("inferred_members") else "")
                 + (f", {row['verdict']}" if row.get("verdict") else "") + f" ({row['seconds']:.1f} s)"
                 if row["status"] == "ok" else f"{row['tower']}: FAILED {row['error']}")
         if bar is not None:
