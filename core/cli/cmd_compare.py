@@ -119,6 +119,7 @@ def run(args) -> int:
     for p in (args.earlier, args.later, args.cloud_a, args.cloud_b):
         if p:
             arguments.check_cloud_path(p)
+    _not_itself(args.earlier, args.later)
     if args.html:
         from ..plots.canvas import have_matplotlib
         from ..survey.plots import MISSING
@@ -154,6 +155,23 @@ def run(args) -> int:
         summary.out(f"wrote {p}")
     summary.out(f"done in {time.perf_counter() - t0:.1f} s")
     return 1 if cmp.changes else 0
+
+
+def _not_itself(a, b, what: str = "SURVEY_A and SURVEY_B are this one file") -> None:
+    """Refuse a survey compared with itself (the same file twice; a run folder and the cloud it ran on is
+    refused by :func:`..compare.compare.compare_surveys` once it has read the folder): it reports no change
+    whatever happened to the tower."""
+    import os
+
+    from ..errors import InputFileError
+
+    try:
+        same = bool(a) and bool(b) and os.path.isfile(a) and os.path.samefile(a, b)
+    except OSError:
+        same = False
+    if same:
+        raise InputFileError(f"{what}: a survey compared with itself shows no change whatever "
+                             "happened to the tower; give the later survey's cloud or run folder", a)
 
 
 def _pair_workers(args) -> int:

@@ -23,8 +23,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import ParameterError
-from .survey import Survey, SurveyOptions, check_source, load_survey
+from ..errors import InputFileError, ParameterError
+from .survey import Survey, SurveyOptions, _same_file, check_source, load_survey
 
 #: the measuring radius about a member is this many voxels of the run's resolution ...
 RADIUS_VOXELS = 3.0
@@ -157,6 +157,11 @@ def compare_surveys(earlier, later, params: CompareParams | None = None, cloud_a
     seconds["surveys"] = round(time.perf_counter() - t0, 3)
     if a is b:
         raise ParameterError("the earlier and the later survey are the same survey")
+    if a.cloud_source and b.cloud_source and _same_file(a.cloud_source, b.cloud_source):
+        # a run folder and the cloud it ran on: a survey compared with itself shows no change whatever happened
+        raise InputFileError("both surveys are of this one cloud: a survey compared with itself shows no change "
+                             "whatever happened to the tower; give the later survey's cloud or run folder",
+                             a.cloud_source)
     _stage(progress, "align", 0.0)
     t0 = time.perf_counter()
     off = a.lattice.offset.copy()
