@@ -293,9 +293,11 @@ def grid_pairs(grid: VoxelGrid) -> np.ndarray:
     return grid.neighbour_pairs()
 
 
-def threshold_evidence(grid: VoxelGrid, thresholds, min_extent: float, pairs: np.ndarray | None = None) -> list[dict]:
+def threshold_evidence(grid: VoxelGrid, thresholds, min_extent: float, pairs: np.ndarray | None = None,
+                       parts_out: dict | None = None) -> list[dict]:
     """For each threshold: kept voxels and points, and the kept voxels' parts at least ``min_extent``
-    metres long (``parts``: the structure's pieces; noise forms shorter parts) with their points."""
+    metres long (``parts``: the structure's pieces; noise forms shorter parts) with their points.
+    ``parts_out``: a dict given the parts (:class:`~.voxel_parts.Parts`) of each threshold."""
     ijk = grid.ijk()
     level = None
     if pairs is not None:
@@ -311,6 +313,8 @@ def threshold_evidence(grid: VoxelGrid, thresholds, min_extent: float, pairs: np
             remap[idx] = np.arange(len(idx))
             pp = remap[pairs[level >= t]]
         parts = voxel_parts(ijk[idx], grid.counts[idx], grid.resolution, pairs=pp)
+        if parts_out is not None:
+            parts_out[int(t)] = parts
         big = parts.extent >= min_extent
         rows.append({"threshold": int(t), "kept_voxels": int(len(idx)),
                      "kept_points": int(grid.counts[idx].sum()),
@@ -349,15 +353,19 @@ def choose_threshold(grid: VoxelGrid, min_extent: float) -> tuple[int, str, dict
     lo = max(1, noise["level"])
     hi = max(lo, split)
     cands = sorted({lo, hi, *[int(round(lo * (hi / lo) ** (k / 4))) for k in range(1, 4)]})
-    ev = {lo: threshold_evidence(grid, [lo], min_extent, pairs)[0]}
+    found = {}  # the parts of the noise level's voxels and of the candidate being judged
+    ev = {lo: threshold_evidence(grid, [lo], min_extent, pairs, parts_out=found)[0]}
     ref = ev[lo]
 
     def whole(t: int) -> bool:
         if t not in ev:
-            ev[t] = threshold_evidence(grid, [t], min_extent, pairs)[0]
+            ev[t] = threshold_evidence(grid, [t], min_extent, pairs, parts_out=found)[0]
         e = ev[t]
-        return (e["part_span_m"] >= SPAN_KEPT * ref["part_span_m"]
-                and e["part_points"] >= POINTS_KEPT * ref["part_points"])
+        ok = (e["part_span_m"] >= SPAN_KEPT * ref["part_span_m"]
+              and e["part_points"] >= POINTS_KEPT * ref["part_points"])
+        if not ok and t != lo:
+            found.pop(t, None)  # at most two candidates' parts held at once
+        return ok
 
     pick = ref
     for t in reversed(cands[1:]):  # the split first (the usual answer), then down towards the noise level
@@ -365,6 +373,8 @@ def choose_threshold(grid: VoxelGrid, min_extent: float) -> tuple[int, str, dict
             pick = ev[t]
             break
     t = pick["threshold"]
+    if t in found and pairs is None:  # the noise removal before thinning takes these parts again (VoxelGrid.parts_of)
+        grid.remember_parts(t, found[t])
     if t == hi and hi > lo:
         why = f"Otsu's split of the voxel counts ({split}), above the noise level {lo}"
     elif t == lo:

@@ -417,7 +417,9 @@ def _assess(result: JobResult) -> dict:
     if pr.grid is not None and pr.grid.n_active:
         g = pr.grid
         isolated = int(g.counts[g.isolated()].sum())  # found once per grid (the automatic threshold too)
-    return assess(result.raw, result.clean, pr.params.resolution, dropped, pr.n_points, meas, isolated_points=isolated)
+    raw_length = pr.graph_stats.total_path_length_m if pr.graph_stats is not None and result.raw is pr.lattice else None
+    return assess(result.raw, result.clean, pr.params.resolution, dropped, pr.n_points, meas, isolated_points=isolated,
+                  raw_length=raw_length)  # the raw graph's length from its statistics: measured once
 
 
 def _check_same_place(raw: Lattice, cloud: PointCloud, spec: JobSpec) -> None:

@@ -67,8 +67,9 @@ def _lengths(lattice) -> np.ndarray:
 
 
 def assess(raw, clean, resolution: float, rejected_points: int, points: int, auto_measurements: dict | None = None,
-           sparse: bool = False, isolated_points: int | None = None) -> dict:
-    """The quality figures and verdict of a run (see the module doc). ``clean`` may be None."""
+           sparse: bool = False, isolated_points: int | None = None, raw_length: float | None = None) -> dict:
+    """The quality figures and verdict of a run (see the module doc). ``clean`` may be None.  ``raw_length``:
+    the raw lattice's summed path length when the caller has it (``GraphStats.total_path_length_m``)."""
     from .spatial import cKDTree
 
     from .components import component_labels
@@ -82,7 +83,7 @@ def assess(raw, clean, resolution: float, rejected_points: int, points: int, aut
     if clean is None:
         q.update({"verdict": "not assessed", "verdict_text": "no clean lattice was asked for"})
         return q
-    raw_len = float(_lengths(raw).sum())
+    raw_len = float(_lengths(raw).sum()) if raw_length is None else float(raw_length)
     if clean.n_edges == 0 or raw_len == 0:
         q.update({"explained_share": 0.0, "largest_part_share": 0.0, "verdict": "too sparse",
                   "verdict_text": "too sparse for a lattice at this resolution: the cleaning found no straight members "

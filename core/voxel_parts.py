@@ -247,7 +247,9 @@ def remove_small_parts(filtered, min_extent: float, min_points: int = 0):
 
     grid = filtered.grid
     keep = filtered.keep
-    parts = voxel_parts(grid.ijk(keep), grid.counts[keep], grid.resolution)
+    parts = grid.parts_of(filtered)  # found by the automatic threshold on these voxels (the same function)
+    if parts is None:
+        parts = voxel_parts(grid.ijk(keep), grid.counts[keep], grid.resolution)
     small = (parts.extent < min_extent) | (parts.points < min_points)
     drop = small[parts.labels] if parts.n_parts else np.zeros(0, dtype=bool)
     out = FilteredVoxels(grid=grid, threshold=filtered.threshold, keep=keep[~drop])

@@ -174,6 +174,7 @@ class VoxelGrid:
     _sums: np.ndarray | None = field(default=None, repr=False)
     _pairs: np.ndarray | None = field(default=None, repr=False)
     _isolated: np.ndarray | None = field(default=None, repr=False)
+    _parts: tuple | None = field(default=None, repr=False)  # (threshold, kept voxels, their Parts): remember_parts
 
     @property
     def n_active(self) -> int:
@@ -208,6 +209,26 @@ class VoxelGrid:
 
             self._isolated = isolated_voxels(self.linear, self.dims)
         return self._isolated
+
+    def remember_parts(self, threshold: int, parts) -> None:
+        """Keep the 26-connected parts (:class:`towerskel.core.voxel_parts.Parts`) of the voxels holding at
+        least ``threshold`` points, found by the automatic threshold at the threshold it chose, for the noise
+        removal of the same voxels (:meth:`parts_of`)."""
+        self._parts = (int(threshold), int(np.count_nonzero(self.counts >= threshold)), parts)
+
+    def parts_of(self, filtered: "FilteredVoxels"):
+        """The remembered parts when ``filtered`` keeps exactly the voxels they were found on (every voxel
+        holding at least their threshold, ascending), else None."""
+        if self._parts is None or filtered.grid is not self:
+            return None
+        t, n, parts = self._parts
+        keep = filtered.keep
+        if max(filtered.threshold, 1) != max(t, 1) or len(keep) != n or len(parts.labels) != n:
+            return None
+        # n ascending distinct voxels holding >= t points, out of the n such voxels: those voxels
+        if n and (int(self.counts[keep].min()) < t or (n > 1 and not bool((np.diff(keep) > 0).all()))):
+            return None
+        return parts
 
     def linear_index(self, ijk: np.ndarray) -> np.ndarray:
         ijk = np.asarray(ijk, dtype=np.int64).reshape(-1, 3)

@@ -182,16 +182,16 @@ class _CentreLine:
 
 
 def axis_points(nodes, edges, fr: TowerFrame, cloud_xyz):
-    """(heights, plan positions, weights) standing for the tower in the axis line: the cloud's points,
-    else the lattice's edges (their mid-points, weighted by length)."""
+    """(heights, plan positions, weights) standing for the tower in the axis line: the cloud's points
+    (weights None: one each), else the lattice's edges (their mid-points, weighted by length)."""
     if cloud_xyz is not None and len(cloud_xyz) > _MIN_CLOUD_POINTS:
         ph, pP = fr.points(cloud_xyz)
-        return ph, pP, np.ones(len(ph))
+        return ph, pP, None
     return fr.hm, fr.Pm, fr.L
 
 
 def _centre_line(ph, pP, pw, h_lo, h_hi, slab) -> _CentreLine:
-    """The axis line from points (heights ``ph``, plan ``pP``, weights ``pw``) between ``h_lo`` and
+    """The axis line from points (heights ``ph``, plan ``pP``, weights ``pw``, None: one each) between ``h_lo`` and
     ``h_hi``: the weighted mean plan position in each slab ``slab`` thick across the axis, a
     straight line fitted through them, slabs far off it (more than 3 x the median miss) dropped.
 
@@ -200,12 +200,19 @@ def _centre_line(ph, pP, pw, h_lo, h_hi, slab) -> _CentreLine:
     sel = (ph >= h_lo) & (ph <= h_hi)
     if not sel.any():
         sel = np.ones(len(ph), dtype=bool)
-    ph, pP, pw = ph[sel], pP[sel], pw[sel]
+    ph, pP = ph[sel], pP[sel]
     k = np.floor((ph - ph.min()) / max(slab, 1e-9)).astype(np.int64)
-    w = np.bincount(k, weights=pw)
-    full = w > 0
-    hs = np.bincount(k, weights=pw * ph)[full] / w[full]
-    cs = np.stack([np.bincount(k, weights=pw * pP[:, j])[full] for j in (0, 1)], axis=1) / w[full][:, None]
+    if pw is None:  # unit weights: the same sums (1.0 * x is x; whole counts are exact) without the products
+        w = np.bincount(k).astype(np.float64)
+        full = w > 0
+        hs = np.bincount(k, weights=ph)[full] / w[full]
+        cs = np.stack([np.bincount(k, weights=pP[:, j])[full] for j in (0, 1)], axis=1) / w[full][:, None]
+    else:
+        pw = pw[sel]
+        w = np.bincount(k, weights=pw)
+        full = w > 0
+        hs = np.bincount(k, weights=pw * ph)[full] / w[full]
+        cs = np.stack([np.bincount(k, weights=pw * pP[:, j])[full] for j in (0, 1)], axis=1) / w[full][:, None]
     if len(hs) < 3:
         return _CentreLine(cs.mean(axis=0), np.zeros(2))
     keep = np.ones(len(hs), dtype=bool)
