@@ -276,16 +276,28 @@ def _run_pipeline(cloud, params, progress, grid) -> PipelineResult:
         stages.skip("voxelize")
     else:
         grid = stages.run("voxelize", voxelize, cloud.xyz, params.resolution)
-    st = run_stages(grid, params, stages, cloud.offset, cloud.source)
-    cleaned = None
+    ahead = cp = None
     if params.clean:
-        from .clean import CleanParams, clean_lattice
+        from .clean import CleanParams
+        from .clean.clean import FitCells
 
         cp = params.clean_params
         if cp is None or cp.resolution is None:
             cp = replace(cp or CleanParams(), resolution=params.resolution)
-        cleaned = (stages.run("clean", clean_lattice, st.lattice, cloud, cp, progress=stages.progress)
-                   if st.lattice.n_edges else st.lattice)
+        # the clean stage's fit points and their cells depend on the cloud and the resolution only: made
+        # beside the thinning and the graph when a second core is free (the same cells either way)
+        ahead = FitCells.beside(cloud, cp, cloud.offset)
+    st = run_stages(grid, params, stages, cloud.offset, cloud.source)
+    cleaned = None
+    if params.clean:
+        from .clean import clean_lattice
+
+        if st.lattice.n_edges:
+            cleaned = stages.run("clean", clean_lattice, st.lattice, cloud, cp, progress=stages.progress, ahead=ahead)
+        else:
+            cleaned = st.lattice
+            if ahead is not None:
+                ahead.join()  # not needed: its thread ends before the run goes on
     return PipelineResult(
         params=params,
         voxel_stats=grid.stats(),

@@ -13,6 +13,7 @@ from ..progress import as_progress
 from .budget import check_raw_fits
 from .chains import build_chain_graph, remove_spurs
 from .classify import classify_members
+from .geometry import cell_moments
 from .joints import (absorb_fragments, build_edges, dissolve_straight, drop_duplicates, find_joints, prune,
                      trim_extensions)
 from .legfill import fill_leg_gaps, splice
@@ -60,13 +61,57 @@ def _drop_ground(nodes, edges, classes, kind, info, p):
     return nodes[used], remap[edges], list(cls), kind, int(drop.sum())
 
 
-def clean_lattice(raw: Lattice, cloud: PointCloud | None, params: CleanParams | None = None, progress=None) -> Lattice:
+def fit_points(cloud: PointCloud | None, p: CleanParams, offset) -> np.ndarray:
+    """The cloud points the clean lattice's lines are fitted on, local to ``offset`` (the raw lattice's):
+    an even subset of at most ``p.max_fit_points`` (also of a sample: see PointCloud), as one contiguous
+    array -- the fits and the cells read it column by column (on a strided view of every k-th point each
+    pass takes twice as long)."""
+    xyz = np.zeros((0, 3))
+    if cloud is not None and len(cloud):
+        xyz = np.ascontiguousarray(cloud.even_subset(p.max_fit_points))
+        if not np.array_equal(cloud.offset, offset):
+            xyz = xyz + (cloud.offset - offset)
+    return xyz
+
+
+class FitCells:
+    """The fit points of a cloud and their cells (:func:`.geometry.cell_moments`), for the clean lattice of
+    a raw lattice at ``offset`` with the resolved parameters ``p``: made before the raw lattice exists
+    (:meth:`beside`), from the cloud and the resolution only -- what :func:`clean_lattice` would make."""
+
+    def __init__(self, cloud: PointCloud, p: CleanParams, offset):
+        self.key = _cells_key(p, offset)
+        self.xyz = fit_points(cloud, p, offset)
+        self.cells = cell_moments(self.xyz, p.fit_cell * p.resolution) if p.fit_cell > 0 and len(self.xyz) else None
+
+    @staticmethod
+    def beside(cloud: PointCloud, params: CleanParams, offset):
+        """:class:`FitCells` made in a thread beside the caller's next stages
+        (:class:`~towerskel.core.background.Background`), or None when no second core is free
+        (:func:`towerskel.core.voxels.second_core_free`; the clean stage then makes them itself, the same)."""
+        from ..background import Background
+        from ..voxels import second_core_free
+
+        if cloud is None or not len(cloud) or params.resolution is None or not second_core_free():
+            return None
+        return Background(FitCells, cloud, params.resolved(params.resolution), offset, name="towerskel-fit-cells")
+
+
+def _cells_key(p: CleanParams, offset) -> tuple:
+    return (float(p.resolution), float(p.fit_cell), int(p.max_fit_points),
+            tuple(np.asarray(offset, dtype=np.float64).tolist()))
+
+
+def clean_lattice(raw: Lattice, cloud: PointCloud | None, params: CleanParams | None = None, progress=None,
+                  ahead=None) -> Lattice:
     """Turn a raw skeleton graph into a lattice of straight, classified members.
 
     ``cloud`` must be in the same local frame as ``raw`` (same offset); it may be
     None, in which case lines are fitted on the graph's own paths.  A raw graph
     whose cleaning would not fit in the memory limit is refused up front
-    (:func:`.budget.check_raw_fits`).
+    (:func:`.budget.check_raw_fits`).  ``ahead``: the cloud's :class:`FitCells` (or the
+    :class:`~towerskel.core.background.Background` making them, :meth:`FitCells.beside`), used when
+    made for these parameters and this offset.
     """
     prog = as_progress(progress)
     params = params or CleanParams()
@@ -77,13 +122,12 @@ def clean_lattice(raw: Lattice, cloud: PointCloud | None, params: CleanParams | 
     stats = {"raw_nodes": raw.n_nodes, "raw_edges": raw.n_edges}
     check_raw_fits(raw.n_edges, sum(len(q) for q in raw.edge_paths),
                    min(len(cloud), p.max_fit_points) if cloud is not None else 0)
-    xyz = np.zeros((0, 3))
-    if cloud is not None and len(cloud):
-        # an even subset (also of a sample: see PointCloud), as one contiguous array: the fits and the
-        # cells read it column by column (on a strided view of every k-th point each pass takes twice as long)
-        xyz = np.ascontiguousarray(cloud.even_subset(p.max_fit_points))
-        if not np.array_equal(cloud.offset, raw.offset):
-            xyz = xyz + (cloud.offset - raw.offset)
+    if ahead is not None and not isinstance(ahead, FitCells):
+        ahead = ahead.result()  # its error, if it failed, is raised here, as the clean stage's own
+    if ahead is not None and cloud is not None and ahead.key == _cells_key(p, raw.offset):
+        xyz, cells = ahead.xyz, ahead.cells
+    else:
+        xyz, cells = fit_points(cloud, p, raw.offset), None
     prog("clean", 0.0)
 
     def tick(name, frac):
@@ -100,7 +144,7 @@ def clean_lattice(raw: Lattice, cloud: PointCloud | None, params: CleanParams | 
                                    enabled=p.split_bends)
     hub_degree = np.bincount(np.concatenate([pieces.hub_a, pieces.hub_b]), minlength=len(hub_pos)) if len(pieces) else np.zeros(len(hub_pos), dtype=np.int64)
     stats["pieces"] = len(pieces)
-    fit_pieces(pieces, hub_pos, hub_degree, xyz, p, use_cloud=p.fit_lines)
+    fit_pieces(pieces, hub_pos, hub_degree, xyz, p, use_cloud=p.fit_lines, cells=cells)
     tick("fit", 0.5)
     members = merge_pieces(pieces, hub_pos, hub_degree, p)
     stats["members"] = len(members)

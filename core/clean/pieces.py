@@ -152,8 +152,10 @@ def assign_points(pieces: Pieces, hub_pos: np.ndarray, hub_degree: np.ndarray, x
     return out
 
 
-def fit_pieces(pieces: Pieces, hub_pos, hub_degree, xyz, params, use_cloud: bool = True) -> None:
-    """Fill in the fitted line of every piece (robust TLS on its cloud points)."""
+def fit_pieces(pieces: Pieces, hub_pos, hub_degree, xyz, params, use_cloud: bool = True,
+               cells: Cells | None = None) -> None:
+    """Fill in the fitted line of every piece (robust TLS on its cloud points).  ``cells``: the cells of
+    ``xyz`` at ``params.fit_cell`` voxel sides when they are made already (:class:`.clean.FitCells`)."""
     P = len(pieces)
     r = params.resolution
     if P == 0:
@@ -168,7 +170,10 @@ def fit_pieces(pieces: Pieces, hub_pos, hub_degree, xyz, params, use_cloud: bool
     if use_cloud and len(xyz):
         # the points gathered into small cells (their counts and moments: the same least-squares lines,
         # a fraction of the work), each cell assigned and trimmed as one
-        cells = cell_moments(xyz, params.fit_cell * r) if params.fit_cell > 0 else None
+        if params.fit_cell <= 0:
+            cells = None
+        elif cells is None:
+            cells = cell_moments(xyz, params.fit_cell * r)
         fx = xyz if cells is None else cells.xyz
         lab = assign_points(pieces, hub_pos, hub_degree, fx, params.point_radius, 0.5 * r, params.joint_radius)
         sel = lab >= 0

@@ -1,0 +1,95 @@
+"""Work made once and handed on, the same answer as made where it is used: the clean stage's fit points and
+cells made ahead of the raw lattice (``clean.clean.FitCells``, beside the thinning when a second core is
+free), and the automatic threshold's parts of the kept voxels taken again by the noise removal
+(``VoxelGrid.remember_parts`` / ``parts_of``)."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from towerskel.core.autoparams import MIN_PART_EXTENT, choose_parameters
+from towerskel.core.background import Background
+from towerskel.core.clean import CleanParams, clean_lattice
+from towerskel.core.clean.clean import FitCells
+from towerskel.core.pipeline import PipelineParams, run_pipeline
+from towerskel.core.synthetic import default_tower
+from towerskel.core.voxel_parts import remove_small_parts, voxel_parts
+
+
+@pytest.fixture(scope="module")
+def tower():
+    cloud, _ = default_tower(n_points=250_000, seed=5, spec="k-brace")
+    res = run_pipeline(cloud, PipelineParams(resolution=0.05, threshold=3))
+    return cloud, res.lattice
+
+
+def _same(a, b):
+    assert np.array_equal(a.nodes, b.nodes)
+    assert np.array_equal(a.edges, b.edges)
+    assert list(a.edge_class) == list(b.edge_class)
+    assert np.array_equal(a.node_kind, b.node_kind)
+    assert a.meta["clean_stats"] == b.meta["clean_stats"]
+
+
+def test_cells_made_ahead_give_the_same_clean_lattice(tower):
+    cloud, raw = tower
+    cp = CleanParams(resolution=0.05)
+    base = clean_lattice(raw, cloud, cp)
+    ahead = FitCells(cloud, cp.resolved(0.05), raw.offset)
+    assert ahead.cells is not None and len(ahead.xyz) == len(cloud.even_subset(cp.max_fit_points))
+    _same(base, clean_lattice(raw, cloud, cp, ahead=ahead))
+    # made in a thread (as the pipeline makes them beside its next stages): the same
+    _same(base, clean_lattice(raw, cloud, cp, ahead=Background(FitCells, cloud, cp.resolved(0.05), raw.offset)))
+
+
+def test_cells_made_for_other_parameters_are_not_used(tower):
+    cloud, raw = tower
+    cp = CleanParams(resolution=0.05)
+    base = clean_lattice(raw, cloud, cp)
+    other = FitCells(cloud, cp.resolved(0.07), raw.offset)  # another resolution: other cells
+    _same(base, clean_lattice(raw, cloud, cp, ahead=other))
+    moved = FitCells(cloud, cp.resolved(0.05), raw.offset + 1.0)  # another frame
+    _same(base, clean_lattice(raw, cloud, cp, ahead=moved))
+    # and cells made ahead under this key really stand in (they are not made again): other cells under it
+    # change the fit
+    other.key = FitCells(cloud, cp.resolved(0.05), raw.offset).key
+    assert not np.array_equal(clean_lattice(raw, cloud, cp, ahead=other).nodes, base.nodes)
+
+
+def test_an_error_made_ahead_surfaces_in_the_clean_stage(tower):
+    cloud, raw = tower
+
+    def broken(*_):
+        raise MemoryError("no room for the cells")
+
+    with pytest.raises(MemoryError, match="no room"):
+        clean_lattice(raw, cloud, CleanParams(resolution=0.05), ahead=Background(broken))
+
+
+def test_noise_removal_takes_the_threshold_parts_again():
+    cloud, _ = default_tower(n_points=200_000, seed=2, spec="default")
+    ap = choose_parameters(cloud)
+    grid = ap.grid
+    filtered = grid.filter(ap.threshold)
+    kept = grid.parts_of(filtered)
+    assert kept is not None, "the automatic threshold's parts at its threshold are remembered"
+    fresh = voxel_parts(grid.ijk(filtered.keep), grid.counts[filtered.keep], grid.resolution)
+    for name in ("labels", "voxels", "points", "extent"):
+        assert np.array_equal(getattr(kept, name), getattr(fresh, name))
+    out, removal = remove_small_parts(filtered, MIN_PART_EXTENT)
+    grid._parts = None  # the same removal computed afresh
+    out2, removal2 = remove_small_parts(filtered, MIN_PART_EXTENT)
+    assert np.array_equal(out.keep, out2.keep) and removal == removal2
+
+
+def test_parts_of_other_voxels_are_not_taken():
+    cloud, _ = default_tower(n_points=200_000, seed=2, spec="default")
+    ap = choose_parameters(cloud)
+    grid = ap.grid
+    assert grid.parts_of(grid.filter(ap.threshold + 1)) is None  # another threshold
+    f = grid.filter(ap.threshold)
+    assert grid.parts_of(replace(f, keep=f.keep[1:])) is None  # fewer voxels
+    shuffled = f.keep.copy()
+    shuffled[[0, 1]] = shuffled[[1, 0]]
+    assert grid.parts_of(replace(f, keep=shuffled)) is None  # not in the grid's order
