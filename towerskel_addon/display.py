@@ -8,7 +8,9 @@
   modifier "TowerSkel Tubes" (split edges -> curve -> tube of a circle
   profile, plus a small sphere at every node) with one material per member
   class, chosen from the edge attribute ``member_class`` (or all orange when
-  its input "Colour by Class" is off).  The mesh itself stays a plain mesh of
+  its input "Colour by Class" is off); with the class colours the inferred
+  members (edge attribute ``inferred``) are drawn in the inferred orange that
+  the DXF's ``_INFERRED`` layers, the preview and the IFC give them.  The mesh itself stays a plain mesh of
   vertices and edges: Edit Mode edits it, the modifier follows.
 * Evidence (:mod:`towerskel.core.evidence`): with the input "Colour by
   Evidence" the members are coloured by how well the points back them -- a
@@ -57,6 +59,12 @@ EVIDENCE_NAMES = ("support under 50 %", "support 50-70 %", "support 70-80 %", "s
 EVIDENCE_COLORS = ((0.85, 0.02, 0.02, 1.0), (0.95, 0.3, 0.0, 1.0), (0.95, 0.75, 0.0, 1.0),
                    (0.5, 0.8, 0.05, 1.0), (0.02, 0.6, 0.1, 1.0), (0.45, 0.1, 0.85, 1.0))
 INFERRED_CODE = len(EVIDENCE_NAMES)
+#: with the class colours, the inferred members take the colour every other output gives them (the DXF's
+#: ``_INFERRED`` layers, ACI 30; the preview's and the inspection's dashed orange; the IFC's amber), linear RGBA
+INFERRED_CLASS_COLOR = (1.0, 0.34, 0.012, 1.0)
+INFERRED_CLASS_MATERIAL = "TowerSkel inferred (class colours)"
+#: the Tubes group's build: a group of an older build (same inputs, other nodes) is rebuilt
+TUBES_BUILD = 2
 
 
 def evidence_codes(support, inferred):
@@ -68,6 +76,10 @@ def evidence_codes(support, inferred):
     codes = 1 + np.searchsorted(np.asarray(EVIDENCE_BINS), np.nan_to_num(support, nan=0.0), side="right")
     codes = np.where(np.isfinite(support), codes, 0)
     return np.where(np.asarray(inferred, dtype=bool), INFERRED_CODE, codes).astype(np.int64)
+
+
+def inferred_class_material() -> bpy.types.Material:
+    return _material(INFERRED_CLASS_MATERIAL, INFERRED_CLASS_COLOR)
 
 
 def evidence_material(code: int) -> bpy.types.Material:
@@ -153,7 +165,7 @@ def tubes_group() -> bpy.types.NodeTree:
     A group of an older file without today's inputs is rebuilt in place (its
     modifiers keep pointing at it)."""
     g = bpy.data.node_groups.get(TUBES_GROUP)
-    if g is not None and _inputs(g) == list(TUBES_INPUTS):
+    if g is not None and _inputs(g) == list(TUBES_INPUTS) and g.get("towerskel_build") == TUBES_BUILD:
         return g
     if g is None:
         g = bpy.data.node_groups.new(TUBES_GROUP, "GeometryNodeTree")
@@ -221,6 +233,20 @@ def tubes_group() -> bpy.types.NodeTree:
         link(cmp.outputs["Result"], setm.inputs["Selection"])
         geom = setm.outputs["Geometry"]
         cmp.location, setm.location = (800 + code * 200, -250), (800 + code * 200, 0)
+    # with the class colours, the inferred members in the inferred orange (not as if measured)
+    inf_cls_attr = n.new("GeometryNodeInputNamedAttribute")
+    inf_cls_attr.data_type = "BOOLEAN"
+    inf_cls_attr.inputs["Name"].default_value = "inferred"
+    inf_cls = n.new("FunctionNodeBooleanMath")
+    inf_cls.operation = "AND"
+    link(inf_cls_attr.outputs["Attribute"], inf_cls.inputs[0])
+    link(gi.outputs["Colour by Class"], inf_cls.inputs[1])
+    setm = n.new("GeometryNodeSetMaterial")
+    setm.inputs["Material"].default_value = inferred_class_material()
+    link(geom, setm.inputs["Geometry"])
+    link(inf_cls.outputs[0], setm.inputs["Selection"])
+    geom = setm.outputs["Geometry"]
+    inf_cls_attr.location, inf_cls.location, setm.location = (1400, -650), (1600, -500), (1700, 0)
     # colour by evidence: the support bins and the inferred members over the class colours
     ev_attr = n.new("GeometryNodeInputNamedAttribute")
     ev_attr.data_type = "INT"
@@ -266,6 +292,7 @@ def tubes_group() -> bpy.types.NodeTree:
     nofaces.location = (0, 0)
     circle.location, cls_attr.location = (400, -250), (600, -250)
     m2p.location, setn.location, join.location, go.location = (600, -500), (800, -500), (3600, 0), (3800, 0)
+    g["towerskel_build"] = TUBES_BUILD
     return g
 
 

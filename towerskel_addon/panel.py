@@ -226,12 +226,22 @@ class TOWERSKEL_PT_stats(bpy.types.Panel):
                [[f.get("threshold", ""), f.get("accepted_points", ""), f.get("rejected_points", ""),
                  g.get("nodes", ""), g.get("beams", "")]])
         if rep.get("clean"):
-            layout.label(text=f"Clean lattice: {rep['clean']['nodes']} joints, {rep['clean']['beams']} members")
+            layout.label(text=clean_line(rep))
         t = rep.get("timings", {})
         if t:
             layout.label(text="Seconds: " + ", ".join(f"{k} {x:.1f}" for k, x in t.items()))
         for w in rep.get("warnings", []):
             layout.label(text=w, icon="ERROR")
+
+
+def clean_line(rep: dict) -> str:
+    """The Statistics panel's line of the clean lattice: its joints and members, and how many of those the
+    points do not back (the report's evidence), as the DXF's _INFERRED layers and the summary count them."""
+    text = f"Clean lattice: {rep['clean']['nodes']} joints, {rep['clean']['beams']} members"
+    inferred = (rep.get("evidence") or {}).get("inferred") or {}
+    if inferred.get("count"):
+        text += f", {inferred['count']} of them inferred (the points do not back them)"
+    return text
 
 
 class TOWERSKEL_PT_export(bpy.types.Panel):

@@ -16,3 +16,14 @@ def test_choose_parameters_then_run_gives_the_command_lines_lattice(tmp_path):
     drew the voxels' skeleton, 44 members of which 85 % unclassified, where 'towerskel run --clean' draws 234."""
     info = run_scenario("choose_then_run_is_the_command_lines_run", tmp_path, str(AHN), script=SCRIPT, timeout=600)
     assert info["chosen"] == info["core"] and info["chosen"] > 2 * info["typed"], info
+
+
+@pytest.mark.skipif(not AHN.is_file(), reason=f"the shared real-data folder is absent ({AHN.parent})")
+def test_inferred_members_are_drawn_apart_and_counted_as_in_the_files(tmp_path):
+    """Blender drew the AHN pylon's 32 inferred members (27 of them legs from a template or unsupported) in
+    their class colours, like the measured ones, and its Statistics panel said '234 members' only, where the
+    DXF puts them on _INFERRED layers and the preview and the IFC draw them orange."""
+    info = run_scenario("inferred_members_shown_and_counted_as_in_every_output", tmp_path, str(AHN), script=SCRIPT,
+                        timeout=600)
+    assert info["has_report"] and info["inferred_edges"] == info["dxf_inferred"] > 0, info
+    assert info["panel"].endswith(f", {info['inferred_edges']} of them inferred (the points do not back them)"), info

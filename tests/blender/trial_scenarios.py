@@ -44,5 +44,51 @@ def scenario_choose_then_run_is_the_command_lines_run(workdir: Path):
     return {"chosen": chosen, "core": core.n_edges, "typed": typed}
 
 
+def scenario_inferred_members_shown_and_counted_as_in_every_output(workdir: Path):
+    """The AHN pylon run in Blender: the inferred members are drawn in the inferred orange with the class
+    colours (they were drawn in their class's colour, a template leg red like a measured one), the Statistics
+    panel's clean line counts them, and the DXF exported from Blender puts as many on its _INFERRED layers."""
+    import sys
+
+    import bpy
+    import ezdxf
+    import numpy as np
+
+    from towerskel.towerskel_addon import display
+    from towerskel.towerskel_addon.panel import clean_line
+
+    cloud = sys.argv[3]
+    fresh_scene()
+    register()
+    s = bpy.context.scene.towerskel
+    assert bpy.ops.towerskel.import_cloud(filepath=cloud) == {"FINISHED"}
+    assert bpy.ops.towerskel.auto_params() == {"FINISHED"}
+    assert bpy.ops.towerskel.run() == {"FINISHED"}
+    lat = bpy.context.active_object
+    from towerskel.towerskel_addon.panel import shown_report
+
+    _, rep = shown_report(bpy.context)
+    me = lat.data
+    flags = np.zeros(len(me.edges), dtype=bool)
+    me.attributes["inferred"].data.foreach_get("value", flags)
+    beam = np.zeros(len(me.edges), dtype=np.int32)
+    me.attributes["beam_id"].data.foreach_get("value", beam)
+    n_inferred = len(set(beam[flags].tolist()))
+    ev = lat.evaluated_get(bpy.context.evaluated_depsgraph_get()).data
+    used = {ev.materials[p.material_index].name for p in ev.polygons}
+    assert display.INFERRED_CLASS_MATERIAL in used and "TowerSkel leg" in used, used
+    s.color_by_class = False  # every beam orange: no class, no inferred colour either
+    ev = lat.evaluated_get(bpy.context.evaluated_depsgraph_get()).data
+    plain = {ev.materials[p.material_index].name for p in ev.polygons}
+    assert display.INFERRED_CLASS_MATERIAL not in plain, plain
+    s.color_by_class = True
+    dxf_path = Path(workdir) / "pylon_from_blender.dxf"
+    assert bpy.ops.towerskel.export_dxf(filepath=str(dxf_path), also_text=False) == {"FINISHED"}
+    doc = ezdxf.readfile(dxf_path)
+    on_inferred = sum(1 for e in doc.modelspace().query("LINE") if e.dxf.layer.endswith("_INFERRED"))
+    return {"inferred_edges": n_inferred, "dxf_inferred": on_inferred,
+            "panel": clean_line(rep) if rep else "", "has_report": rep is not None}
+
+
 if __name__ == "__main__":
     run_scenario_main(globals())
