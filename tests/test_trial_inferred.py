@@ -113,3 +113,17 @@ def test_the_fleet_table_counts_the_inferred_members_as_the_report_does(shared_d
     assert row["inferred_members"] == report["evidence"]["inferred"]["count"] > 0
     assert row["clean_members"] == report["evidence"]["members"]
     assert SUMMARY_COLUMNS.index("inferred_members") == SUMMARY_COLUMNS.index("clean_members") + 1
+
+
+def test_the_run_printout_counts_the_inferred_members(capsys):
+    """'run pylon_07CZ2_14.laz --clean' printed 'clean lattice: 194 joints, 234 members (... leg 44 ...)' with
+    the 32 inferred members in those counts and no word of them on that line."""
+    from towerskel.core.cli.summary import print_clean_summary
+
+    print_clean_summary(_tower(), noun="joints")
+    line = capsys.readouterr().out.strip()
+    assert line.endswith("; 3 of them inferred (2 template, 1 unsupported): the points do not back them"), line
+    plain = _tower()
+    del plain.edge_attrs["origin"]
+    print_clean_summary(plain, noun="joints")
+    assert "inferred" not in capsys.readouterr().out

@@ -146,8 +146,18 @@ def print_quality(job) -> None:
 def print_clean_summary(cleaned, raw=None, noun: str = "nodes") -> None:
     by = cleaned.class_counts()
     if cleaned.n_edges:
+        from ..evidence import inferred_mask, origins
+
+        inferred = inferred_mask(cleaned)
+        why: dict = {}
+        for o in origins(cleaned)[inferred].tolist():
+            why[o] = why.get(o, 0) + 1
         out(f"clean lattice: {cleaned.n_nodes} {noun}, {cleaned.n_edges} members ("
-            + ", ".join(f"{k} {v}" for k, v in sorted(by.items())) + ")")
+            + ", ".join(f"{k} {v}" for k, v in sorted(by.items())) + ")"
+            # the counts hold the members the points do not back: say how many, as every output does
+            + (f"; {int(inferred.sum())} of them inferred ("
+               + ", ".join(f"{n} {o}" for o, n in sorted(why.items(), key=lambda kv: (-kv[1], kv[0])))
+               + "): the points do not back them" if inferred.any() else ""))
         return
     out("clean lattice: empty")
     if raw is not None and raw.n_edges:
