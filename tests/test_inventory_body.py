@@ -75,3 +75,25 @@ def test_cells_group_the_points_by_cube(tower, monkeypatch):
         # two points share a cell exactly when they share a cube
         first = np.unique(cell_of, return_index=True)[1]
         assert np.array_equal(ijk[first][cell_of], ijk)
+
+
+def _outside_slab_by_slab(body: TowerBody, p: np.ndarray) -> np.ndarray:
+    """The signed distance outside the legs' outline, one slab at a time on that slab's own rows (the rule itself)."""
+    out = np.full(len(p), np.inf)
+    k = body._slab(p[:, 2])
+    for s, eq in enumerate(body.eqs):
+        sel = np.flatnonzero(k == s)
+        if eq is not None and len(sel):
+            out[sel] = (p[sel, :2] @ eq[:, :2].T + eq[:, 2]).max(axis=1)
+    return out
+
+
+def test_outside_equals_the_slab_by_slab_rule(tower):
+    body, p = tower
+    rng = np.random.default_rng(8)
+    p = np.concatenate([p, p[rng.integers(0, len(p), 20_000)] + [0.0, 0.0, 60.0]])  # above the legs: +inf
+    want = _outside_slab_by_slab(body, p)
+    got = body.outside(p)
+    assert np.isinf(want).any() and (want < 0).any() and (want[np.isfinite(want)] > 0).any()
+    assert np.array_equal(got, want)
+    assert np.array_equal(body.outside(p[:1]), want[:1]) and len(body.outside(p[:0])) == 0

@@ -93,16 +93,23 @@ class TowerBody:
             return out
         k = self._slab(p[:, 2])
         idx = np.flatnonzero((k >= 0) & (k < len(self.eqs)))
-        # the points by slab (a stable radix sort: each slab's points in their order), not a pass per slab
+        # the points by slab (a stable radix sort: each slab's points in their order), not a pass per slab; their
+        # plan coordinates gathered once in that order (each slab's rows then a contiguous block, the same
+        # matrix product as on its own rows), the largest of the hull's sides taken column by column
         ks = k[idx].astype(np.int16) if len(self.eqs) < 32767 else k[idx]
-        order = np.argsort(ks, kind="stable")
-        slabs, starts = np.unique(ks[order], return_index=True)
-        for s, lo, hi in zip(slabs, starts, np.r_[starts[1:], len(order)]):
+        order = idx[np.argsort(ks, kind="stable")]
+        ends = np.cumsum(np.bincount(ks, minlength=len(self.eqs)))
+        xy = p[order, :2]
+        for s in np.flatnonzero(np.diff(ends, prepend=0)):
             eq = self.eqs[s]
             if eq is None:
                 continue
-            sel = idx[order[lo:hi]]
-            out[sel] = (p[sel, :2] @ eq[:, :2].T + eq[:, 2]).max(axis=1)
+            lo, hi = (ends[s - 1] if s else 0), ends[s]
+            v = xy[lo:hi] @ eq[:, :2].T + eq[:, 2]
+            m = v[:, 0].copy()
+            for j in range(1, v.shape[1]):
+                np.maximum(m, v[:, j], out=m)
+            out[order[lo:hi]] = m
         return out
 
     def centre_at(self, z: float) -> np.ndarray | None:

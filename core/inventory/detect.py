@@ -370,7 +370,7 @@ def _capped(p: np.ndarray, box: Box, towards: np.ndarray) -> bool:
 def _refine_points(xyz: np.ndarray, zorder, box: Box, margin: float) -> np.ndarray:
     """The points of the whole cloud (local) inside ``box`` grown by ``margin``."""
     r = float(np.linalg.norm(box.half)) + margin
-    zs, order = zorder
+    zs, order = zorder.about(box.centre, r) if isinstance(zorder, _LazyOrder) else zorder
     a, b = np.searchsorted(zs, [box.centre[2] - r, box.centre[2] + r])
     p = xyz[order[a:b]]
     p = p[np.all(np.abs(p[:, :2] - box.centre[:2]) <= r, axis=1)]
@@ -380,15 +380,40 @@ def _refine_points(xyz: np.ndarray, zorder, box: Box, margin: float) -> np.ndarr
 class _LazyOrder:
     """:func:`_zorder` of ``p``, taken the first time it is unpacked (``zs, order = lazy``): the whole cloud's
     height order costs about 1 s at 6.2 M points, and only an omni antenna's rod that passed every other test
-    needs it."""
+    needs it -- and only about the rod: :meth:`about` gives, for a cube it is asked about, the height order
+    of the points in a box :data:`CROP_M` larger (made once, kept while the rod's cubes stay inside it): the
+    same points in the same order as the whole cloud's order gives for that cube."""
 
     def __init__(self, p: np.ndarray):
-        self.p, self.value = p, None
+        self.p, self.value, self.crop = p, None, None
 
     def __iter__(self):
         if self.value is None:
             self.value = _zorder(self.p)
         return iter(self.value)
+
+    def about(self, centre: np.ndarray, r: float):
+        """(heights sorted, their points' indexes in ``p``) of the points in a box about the cube ``centre`` +- ``r``
+        that holds it: what :func:`_refine_points` takes from the whole order, restricted to the box (the stable
+        order of a subset in index order is the whole stable order's on it)."""
+        if self.value is not None:
+            return self.value
+        lo, hi = np.asarray(centre, dtype=np.float64) - r, np.asarray(centre, dtype=np.float64) + r
+        c = self.crop
+        if c is None or np.any(lo - CROP_SAFE_M < c[0]) or np.any(hi + CROP_SAFE_M > c[1]):
+            clo, chi = lo - CROP_M, hi + CROP_M
+            x, y, z = self.p[:, 0], self.p[:, 1], self.p[:, 2]
+            idx = np.flatnonzero((z >= clo[2]) & (z <= chi[2]) & (x >= clo[0]) & (x <= chi[0]) & (y >= clo[1])
+                                 & (y <= chi[1]))
+            zs, sub = _zorder(self.p[idx])
+            self.crop = c = (clo, chi, zs, idx[sub])
+        return c[2], c[3]
+
+
+#: the box about a rod whose points :meth:`_LazyOrder.about` sorts reaches this far beyond the first cube asked
+#: (a rod grows at most 2 m along its axis, :func:`_grow_rod`); a cube within CROP_SAFE_M of its side is not in it
+CROP_M = 2.5
+CROP_SAFE_M = 0.01
 
 
 def _zorder(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
