@@ -127,3 +127,19 @@ def test_the_run_printout_counts_the_inferred_members(capsys):
     del plain.edge_attrs["origin"]
     print_clean_summary(plain, noun="joints")
     assert "inferred" not in capsys.readouterr().out
+
+
+def test_inspect_measures_heights_from_the_same_base_as_the_run(shared_data):
+    """'inspect pylon_07CZ2_14.laz' put the base at 23.10 m (its lowest level found, a cross-arm: the pylon's
+    legs reach down to 6.07 m) where 'run --clean --appliances' of the same cloud put it at 6.07 m: every RAD
+    height above the base would differ by 17 m between the two reports."""
+    from towerskel.core.inspection import inspect_tower
+    from towerskel.core.job import JobSpec, run_job
+
+    src = shared_data / "ahn_transmission_corridor" / "pylon_07CZ2_14.laz"
+    job = run_job(JobSpec(cloud=src, clean=True, appliances=True))
+    r = inspect_tower(job.clean, job.cloud)
+    assert not r["plumb"]["measured"]
+    assert abs(r["frame"]["base_z_m"] - job.appliances["base_z_m"]) < 0.01, (r["frame"]["base_z_m"],
+                                                                               job.appliances["base_z_m"])
+    assert r["appliances"]["base_z_m"] == r["frame"]["base_z_m"]

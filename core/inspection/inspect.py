@@ -22,7 +22,7 @@ import numpy as np
 
 from ..lattice import Lattice
 from .antennas import find_antennas
-from .legs import find_legs
+from .legs import LEVEL_TOLERANCE_M, find_legs
 from .limits import Limits
 from .members import member_table
 from .panels import fit_leg_panels
@@ -90,7 +90,14 @@ def inspect_tower(lattice: Lattice, cloud=None, limits: Limits | None = None, cr
     tick("members")
     if legs.ok:
         centres = legs.level_points.mean(axis=1)
+        # unmeasured, the lowest level found may stand far above the legs' feet (the AHN pylon: levels at 23.1 and
+        # 26.6 m only, its legs down to 6.07 m): the base the heights are from is then the feet, as the job's
+        # inventory takes it, not a cross-arm; feet within one level's tolerance of it (a tilted base's corners)
+        # leave the base at the lowest level
         base_z = float(plumb["levels"][0]["z_m"] - lattice.offset[2]) if plumb.get("measured") else float(centres[0, 2])
+        foot = legs.span(lattice.nodes)[0]
+        if not plumb.get("measured") and base_z - foot > LEVEL_TOLERANCE_M:
+            base_z = foot
 
         def axis_xy(z):
             return np.array([np.interp(z, centres[:, 2], centres[:, 0]), np.interp(z, centres[:, 2], centres[:, 1])])
