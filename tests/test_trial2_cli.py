@@ -31,3 +31,22 @@ def test_a_survey_compared_with_itself_is_refused(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "both surveys are of this one cloud" in err[0] and "t.ply" in err[0]
     assert not (tmp_path / "c2" / "compare.json").exists()
+
+
+def test_score_with_the_truth_and_the_lattice_swapped_is_refused(tmp_path, capsys):
+    """'score t1_clean.txt t1_truth.txt' (TRUTH LATTICE given the other way round) printed recall 99.1 % and
+    precision 72.5 % -- the two swapped (99.6 / 84.0 the right way) -- with no word of it."""
+    from towerskel.core.export.text_format import write_lattice_text
+    from towerskel.core.lattice import Lattice
+
+    nodes = [(0, 0, 0), (0, 0, 3), (2, 0, 0), (2, 0, 3)]
+    truth = Lattice(nodes=nodes, edges=[(0, 1), (2, 3), (1, 3)], edge_class=["leg", "leg", "horizontal"])
+    truth.meta["generator"] = "towerskel.synthetic"
+    found = Lattice(nodes=nodes, edges=[(0, 1), (2, 3)], edge_class=["leg", "leg"])
+    found.meta["stage"] = "clean lattice"
+    write_lattice_text(truth, tmp_path / "t_truth.txt")
+    write_lattice_text(found, tmp_path / "t_clean.txt")
+    assert main(["score", str(tmp_path / "t_clean.txt"), str(tmp_path / "t_truth.txt"), "-q"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "t_truth.txt is a generator's ground truth" in err[0] and "give the truth first" in err[0]
+    assert main(["score", str(tmp_path / "t_truth.txt"), str(tmp_path / "t_clean.txt"), "-q"]) == 0

@@ -107,6 +107,10 @@ def run(args) -> int:
         require_matplotlib()
     truth = load_lattice(args.truth)
     lattice = load_lattice(args.lattice)
+    if (lattice.meta or {}).get("generator") and not (truth.meta or {}).get("generator"):
+        # the two swapped: recall and precision would come out swapped too, silently
+        raise ParameterError(f"{args.lattice} is a generator's ground truth and {args.truth} is not: give the truth "
+                             f"first (towerskel score TRUTH LATTICE)")
     try:
         result = score_lattice(truth, lattice, tolerance=args.tolerance,
                                tolerances=sorted(set(tols)) if args.sweep else None,
