@@ -50,3 +50,15 @@ def test_score_with_the_truth_and_the_lattice_swapped_is_refused(tmp_path, capsy
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "t_truth.txt is a generator's ground truth" in err[0] and "give the truth first" in err[0]
     assert main(["score", str(tmp_path / "t_truth.txt"), str(tmp_path / "t_clean.txt"), "-q"]) == 0
+
+
+def test_the_compare_report_states_no_uncertainty_for_a_change_without_a_value():
+    """compare.html's close view of a missing member read 'missing: member D0085 (diagonal) ± its points back
+    7 % of its middle ...': a '±' with nothing on either side."""
+    from towerskel.core.compare.report_html import change_text
+
+    missing = {"kind": "missing", "value": None, "unit": "", "sigma": None, "threshold": None,
+               "note": "its points back 7 % of its middle in the later survey (100 % in the earlier)"}
+    assert change_text(missing) == missing["note"]
+    moved = {"kind": "moved", "value": 0.311292, "unit": "m", "sigma": 0.003588, "threshold": 0.014158, "note": ""}
+    assert change_text(moved) == "31.1 cm ± 0.4 cm (threshold 1.4 cm)"

@@ -36,6 +36,17 @@ def _fmt(v, unit: str = "m") -> str:
     return f"{100 * v:.1f} cm" if unit == "m" else f"{v:.2f}°"
 
 
+def change_text(c: dict) -> str:
+    """A change's measure under its close view: ``31.1 cm ± 0.4 cm (threshold 1.4 cm)`` and its note; a change
+    without a value (missing, added: the note says why) has no ``±`` (it read '± its points back 7 % ...')."""
+    parts = [f"{_fmt(c['value'], c['unit'])} ± {_fmt(c['sigma'], c['unit'])}"] if c.get("value") is not None else []
+    if c.get("threshold"):
+        parts.append(f"(threshold {_fmt(c['threshold'], c['unit'])})")
+    if c.get("note"):
+        parts.append(c["note"])
+    return " ".join(parts)
+
+
 def _density(ax, xyz, i, lo, hi, cmap="Greys"):
     p = xyz[:: max(1, len(xyz) // DENSITY_POINTS)]
     bins = (max(int((hi[0] - lo[0]) / 0.06), 10), max(int((hi[1] - lo[1]) / 0.06), 10))
@@ -242,9 +253,7 @@ def write_compare_html(cmp, path, figures: bool = True):
                 arow = next(r for r in cmp.appliances["rows"] if r["id"] == c["id"])
                 png = _appliance_close(cmp, arow)
             close.append(f"<h3>{_e(c['kind'])}: {_e(c['what'])} {_e(c['id'])} ({_e(c['class'])})</h3>"
-                         f"<p>{_e(_fmt(c['value'], c['unit']))} ± {_e(_fmt(c['sigma'], c['unit']))}"
-                         + (f" (threshold {_e(_fmt(c['threshold'], c['unit']))})" if c["threshold"] else "")
-                         + f" {_e(c['note'])}</p>" + image(png, f"{c['kind']} {c['id']}"))
+                         f"<p>{_e(change_text(c))}</p>" + image(png, f"{c['kind']} {c['id']}"))
         if close:
             parts.append("<h2>The changes, close</h2>" + "".join(close))
     if rep["changes"]:
