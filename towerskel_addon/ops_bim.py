@@ -102,6 +102,12 @@ def export_bim(context, obj, outputs: dict, options, measure: bool = True):
             add_to_ifc_export(obj, written["ifc"])  # the Appliances collection's items
     except OSError as ex:
         raise TowerSkelError(f"cannot write: {ex.strerror or ex}", ex.filename or next(iter(outputs.values()))) from None
+    m = summary["members"]
+    if cloud is not None and m["measured"] < m["members"]:  # as the command line says it: not all were sized there
+        name = note[len("members sized in "):]
+        note = (f"no member has enough points in {name} to be measured: all {m['members']} sized by class defaults"
+                if not m["measured"] else
+                f"{m['measured']} of {m['members']} members sized in {name}, the others by class defaults")
     mech = sum(summary["mechanisms"].values())
     if mech:
         note += f"; {mech} mechanism(s) in the frame model (towerskel analyse lists them)"

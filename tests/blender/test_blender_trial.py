@@ -22,8 +22,12 @@ def test_choose_parameters_then_run_gives_the_command_lines_lattice(tmp_path):
 def test_inferred_members_are_drawn_apart_and_counted_as_in_the_files(tmp_path):
     """Blender drew the AHN pylon's 32 inferred members (27 of them legs from a template or unsupported) in
     their class colours, like the measured ones, and its Statistics panel said '234 members' only, where the
-    DXF puts them on _INFERRED layers and the preview and the IFC draw them orange."""
+    DXF puts them on _INFERRED layers and the preview and the IFC draw them orange.  Its FE export said 'members
+    sized in the cloud' where 'towerskel run' says no member holds enough points to be measured."""
     info = run_scenario("inferred_members_shown_and_counted_as_in_every_output", tmp_path, str(AHN), script=SCRIPT,
                         timeout=600)
     assert info["has_report"] and info["inferred_edges"] == info["dxf_inferred"] > 0, info
     assert info["panel"].endswith(f", {info['inferred_edges']} of them inferred (the points do not back them)"), info
+    assert info["fe_note"].startswith("no member has enough points in 'pylon_07CZ2_14' to be measured: all "), info
+    assert "sized by class defaults" in info["fe_note"], info
+    assert info["std_inferred_comment"], info

@@ -86,8 +86,16 @@ def scenario_inferred_members_shown_and_counted_as_in_every_output(workdir: Path
     assert bpy.ops.towerskel.export_dxf(filepath=str(dxf_path), also_text=False) == {"FINISHED"}
     doc = ezdxf.readfile(dxf_path)
     on_inferred = sum(1 for e in doc.modelspace().query("LINE") if e.dxf.layer.endswith("_INFERRED"))
+    # the FE export's line: no member of this sparse scan holds enough points to be sized (it said 'members
+    # sized in the cloud', where 'towerskel run' says all were sized by class defaults)
+    from towerskel.core.export.bim import BimOptions
+    from towerskel.towerskel_addon.ops_bim import export_bim
+
+    _, written, note = export_bim(bpy.context, lat, {"std": str(Path(workdir) / "pylon.std")}, BimOptions())
+    std = Path(written[0]).read_text()
     return {"inferred_edges": n_inferred, "dxf_inferred": on_inferred,
-            "panel": clean_line(rep) if rep else "", "has_report": rep is not None}
+            "panel": clean_line(rep) if rep else "", "has_report": rep is not None, "fe_note": note,
+            "std_inferred_comment": "* inferred, the points do not back them" in std}
 
 
 if __name__ == "__main__":
