@@ -143,3 +143,13 @@ def test_inspect_measures_heights_from_the_same_base_as_the_run(shared_data):
     assert abs(r["frame"]["base_z_m"] - job.appliances["base_z_m"]) < 0.01, (r["frame"]["base_z_m"],
                                                                                job.appliances["base_z_m"])
     assert r["appliances"]["base_z_m"] == r["frame"]["base_z_m"]
+
+
+def test_the_run_printout_says_measured_only_left_the_inferred_out(capsys):
+    """'run ... --clean --measured-only' wrote 202 members but printed the 234 of the lattice with no word that
+    the 32 inferred ones were not in the files."""
+    from towerskel.core.cli.summary import print_clean_summary
+
+    print_clean_summary(_tower(), noun="joints", left_out=True)
+    assert capsys.readouterr().out.strip().endswith(
+        "the points do not back them; left out of the clean outputs (--measured-only)")

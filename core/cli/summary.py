@@ -102,7 +102,9 @@ def print_run_summary(job, t_start: float) -> None:
                       "nodes": result.lattice.n_nodes, "beams": result.lattice.n_edges}]))
     if cleaned is not None:
         out()
-        print_clean_summary(cleaned, result.lattice, noun="joints")
+        print_clean_summary(cleaned, result.lattice, noun="joints",
+                            left_out=bool(((getattr(job, "report", None) or {}).get("evidence") or {})
+                                          .get("measured_only_outputs")))
     print_quality(job)
     print_appliance_summary(getattr(job, "appliances", None))
     for w in result.warnings:
@@ -143,7 +145,8 @@ def print_quality(job) -> None:
         warn(f"quality: {q['verdict_text']}")
 
 
-def print_clean_summary(cleaned, raw=None, noun: str = "nodes") -> None:
+def print_clean_summary(cleaned, raw=None, noun: str = "nodes", left_out: bool = False) -> None:
+    """The clean lattice's line; ``left_out``: the inferred members are not in the outputs (--measured-only)."""
     by = cleaned.class_counts()
     if cleaned.n_edges:
         from ..evidence import inferred_mask, origins
@@ -157,7 +160,8 @@ def print_clean_summary(cleaned, raw=None, noun: str = "nodes") -> None:
             # the counts hold the members the points do not back: say how many, as every output does
             + (f"; {int(inferred.sum())} of them inferred ("
                + ", ".join(f"{n} {o}" for o, n in sorted(why.items(), key=lambda kv: (-kv[1], kv[0])))
-               + "): the points do not back them" if inferred.any() else ""))
+               + "): the points do not back them"
+               + ("; left out of the clean outputs (--measured-only)" if left_out else "") if inferred.any() else ""))
         return
     out("clean lattice: empty")
     if raw is not None and raw.n_edges:
