@@ -62,3 +62,20 @@ def test_the_compare_report_states_no_uncertainty_for_a_change_without_a_value()
     assert change_text(missing) == missing["note"]
     moved = {"kind": "moved", "value": 0.311292, "unit": "m", "sigma": 0.003588, "threshold": 0.014158, "note": ""}
     assert change_text(moved) == "31.1 cm ± 0.4 cm (threshold 1.4 cm)"
+
+
+def test_a_lateral_load_with_nowhere_to_go_is_not_reported_as_converged():
+    """'analyse' of the AHN pylon's measured-only lattice (its legs broken: the part its one support holds reaches
+    no top) printed 'lateral 10 kN at the top (0 nodes ...): converged; ... top displacement 0.000 mm': a load
+    applied to nothing, reported as a stiff tower."""
+    from towerskel.core.lattice import Lattice
+    from towerskel.core.structural import build_frame_model
+    from towerskel.core.structural.analysis import analyse, summary_lines
+
+    nodes = [(0, 0, 0), (0, 0, 1), (2, 0, 0), (2, 0, 1), (0, 0, 5), (0, 0, 6), (2, 0, 5), (2, 0, 6)]
+    edges = [(0, 1), (2, 3), (1, 3), (4, 5), (6, 7), (5, 7)]
+    lat = Lattice(nodes=nodes, edges=edges, edge_class=["leg", "leg", "horizontal", "leg", "leg", "horizontal"])
+    res = analyse(build_frame_model(lat), lateral_force=10e3)
+    assert res["lateral"]["converged"] is False and res["lateral"]["not_analysed"] is True
+    line = next(x for x in summary_lines(res) if x.startswith("lateral"))
+    assert line.startswith("lateral: not analysed: no top node in the part the supports hold"), line

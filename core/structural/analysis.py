@@ -120,6 +120,10 @@ def analyse(model: FrameModel, lateral_force: float = LATERAL_FORCE_N, azimuth_d
     lat_loads = sub.lateral_loads(lateral_force, azimuth_deg)
     lat = run_case(sub, lat_loads)
     why = check_solution(sub, lat_loads, lat) if lat.converged and lateral_force > 0 else ""
+    nowhere = lateral_force > 0 and not len(sub.top_nodes)  # the load had nowhere to go: 0 mm is no answer
+    if nowhere:
+        why = ("no top node in the part the supports hold (no leg reaches the top there): the lateral load was "
+               "applied to nothing")
     if why:
         lat.converged, lat.message = False, why
     case = {"converged": lat.converged, "load_kN": lateral_force / 1e3, "azimuth_deg": azimuth_deg,
@@ -132,6 +136,8 @@ def analyse(model: FrameModel, lateral_force: float = LATERAL_FORCE_N, azimuth_d
                      "stiffness_kN_per_mm": round(lateral_force / 1e3 / (along * 1e3), 6) if along > 0 else None})
     else:
         case["message"] = lat.message
+        if nowhere:
+            case["not_analysed"] = True
     out["lateral"] = case
     return out
 
@@ -164,7 +170,7 @@ def summary_lines(result: dict, name: str = "") -> list[str]:
                      f"from +x towards +y): converged; horizontal reactions {lat['reaction_kN'][0]:.3f}, "
                      f"{lat['reaction_kN'][1]:.3f} kN; top displacement {lat['top_displacement_mm']:.3f} mm{stiff}")
     else:
-        lines.append(f"lateral: did not converge: {lat['message']}")
+        lines.append(f"lateral: {'not analysed' if lat.get('not_analysed') else 'did not converge'}: {lat['message']}")
     mech = result["mechanisms"]
     lines.append(f"mechanisms: {len(mech)}" + ("" if mech else " (none found)"))
     lines += [f"  {x['kind']}: {x['text']}" for x in mech]
