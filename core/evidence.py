@@ -148,6 +148,11 @@ def evidence_subset_size(n_total: int, spacing: float | None, tol: float, max_po
 def evidence_points(lattice, xyz, tol: float | None = None, spacing: float | None = None,
                     max_points: int = MAX_POINTS) -> tuple[np.ndarray, int, int]:
     """(the points to measure on, in the lattice's local frame; how many the cloud has; the subset's step)."""
+    return _points_at(lattice.offset, xyz, tol, spacing, max_points)
+
+
+def _points_at(offset, xyz, tol, spacing, max_points):
+    """:func:`evidence_points` for a lattice at ``offset``."""
     from .cloud import PointCloud, even_step
 
     if isinstance(xyz, PointCloud):
@@ -157,8 +162,8 @@ def evidence_points(lattice, xyz, tol: float | None = None, spacing: float | Non
             pts = xyz.even_subset(n)
         except ValueError:  # a streamed sample holds only the subsets asked for when it was read
             pts = xyz.xyz[:: even_step(len(xyz.xyz), n)]
-        if not np.array_equal(xyz.offset, lattice.offset):
-            pts = pts + (xyz.offset - lattice.offset)
+        if not np.array_equal(xyz.offset, offset):
+            pts = pts + (xyz.offset - offset)
         step = max(1, int(round(n_total / max(len(pts), 1))))
         return np.asarray(pts, dtype=np.float64), n_total, step
     pts = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
@@ -252,7 +257,7 @@ class _Assignment:
     arc: np.ndarray
 
 
-def _assign(lattice, pts: np.ndarray, tol: float, segs=None) -> _Assignment:
+def _assign(lattice, pts: np.ndarray, tol: float, segs=None, order=None) -> _Assignment:
     """Each point's nearest member axis within ``tol``: a tree of samples every ``tol / 4`` along all paths,
     then the exact distance to the segment of the nearest sample."""
     n = len(pts)
@@ -273,7 +278,8 @@ def _assign(lattice, pts: np.ndarray, tol: float, segs=None) -> _Assignment:
     samples = a[sid] + (b[sid] - a[sid]) * frac[:, None]
     from .kdtree import spatial_order
 
-    order = spatial_order(pts, tol + fine)  # neighbouring queries one after another: a third less time
+    if order is None:  # (given: made ahead, EvidencePoints)
+        order = spatial_order(pts, tol + fine)  # neighbouring queries one after another: a third less time
     d, i = np.empty(n), np.empty(n, dtype=np.intp)
     from .cpus import query_workers
 
@@ -299,7 +305,7 @@ def _assign(lattice, pts: np.ndarray, tol: float, segs=None) -> _Assignment:
     return out
 
 
-def _member_evidence(lattice, pts, tol, step, segs, asg) -> MemberEvidence:
+def _member_evidence(lattice, pts, tol, step, segs, asg, tree=None) -> MemberEvidence:
     K = lattice.n_edges
     total = segs[5]
     lo, hi = _tested(lattice, segs, tol)
@@ -316,7 +322,8 @@ def _member_evidence(lattice, pts, tol, step, segs, asg) -> MemberEvidence:
         # is quickest to build (towerskel.core.kdtree)
         from .cpus import query_workers
 
-        d, _ = kd_tree(pts).query(pos, k=1, distance_upper_bound=tol, workers=query_workers())
+        tree = kd_tree(pts) if tree is None else tree  # (given: made ahead, EvidencePoints)
+        d, _ = tree.query(pos, k=1, distance_upper_bound=tol, workers=query_workers())
         ok = np.isfinite(d)
     else:
         ok = np.zeros(len(pos), dtype=bool)
@@ -476,19 +483,64 @@ def evidence_summary(lattice, ev: MemberEvidence, cov: dict, origin: np.ndarray,
     }
 
 
+class EvidencePoints:
+    """What :func:`attach_evidence` makes of a cloud before it looks at the lattice: the points it measures on
+    (:func:`evidence_points`), their KD-tree and their spatial order -- they depend on the cloud, the
+    tolerance, the spacing and the lattice's offset only, so a run makes them beside its clean stage
+    (:meth:`beside`): the same points, tree and order, so the same evidence."""
+
+    def __init__(self, xyz, tol: float, spacing: float | None, offset, max_points: int = MAX_POINTS):
+        from .kdtree import kd_tree, spatial_order
+
+        tol = float(tol)
+        self.xyz = xyz
+        self.key = self.key_of(tol, spacing, max_points, offset)
+        self.pts, self.n_total, self.sstep = _points_at(np.asarray(offset, dtype=np.float64), xyz, tol, spacing,
+                                                        max_points)
+        self.tree = kd_tree(self.pts) if len(self.pts) else None
+        self.order = spatial_order(self.pts, tol + tol / 4.0)  # _assign's order of its queries
+
+    @staticmethod
+    def key_of(tol: float, spacing, max_points: int, offset) -> tuple:
+        return (float(tol), None if spacing is None else float(spacing), int(max_points),
+                tuple(np.asarray(offset, dtype=np.float64).reshape(3).tolist()))
+
+    @staticmethod
+    def beside(xyz, tol: float, spacing: float | None, offset, max_points: int = MAX_POINTS):
+        """:class:`EvidencePoints` made in a thread (:class:`~towerskel.core.background.Background`: the
+        KD-tree's build and the sort release the GIL), or None when no second core is free
+        (:func:`towerskel.core.voxels.second_core_free`: the evidence then makes them itself, the same)."""
+        from .background import Background
+        from .voxels import second_core_free
+
+        if not second_core_free() or not _finite_positive(tol):
+            return None
+        return Background(EvidencePoints, xyz, tol, spacing, offset, max_points, name="towerskel-evidence-points")
+
+
 def attach_evidence(lattice, xyz, tol: float, measured_share: float = MEASURED_SHARE, step: float | None = None,
-                    z_range=None, max_points: int = MAX_POINTS, spacing: float | None = None, how: str = ""):
+                    z_range=None, max_points: int = MAX_POINTS, spacing: float | None = None, how: str = "",
+                    ahead=None):
     """Measure the evidence of ``lattice``'s members in ``xyz`` and write it on the lattice (in place, and
     returned): ``edge_attrs`` ``support``, ``support_points``, ``residual``, ``longest_gap``, ``origin``
     (:func:`decide_origins`) and the summary :func:`evidence_summary` in ``meta["evidence"]`` (``how``: how the
-    tolerance was chosen, in words)."""
+    tolerance was chosen, in words).  ``ahead``: the points' :class:`EvidencePoints` made before the lattice
+    existed (or the :class:`~towerskel.core.background.Background` making them), used when made for this
+    cloud's points, tolerance, spacing and the lattice's offset."""
     t0 = time.perf_counter()
     tol = float(tol)
     step = float(step) if step else tol / 2.0
-    pts, n_total, sstep = evidence_points(lattice, xyz, tol, spacing, max_points)
+    if ahead is not None and not isinstance(ahead, EvidencePoints):
+        ahead = ahead.result()  # its error, if it failed, is raised here
+    if ahead is not None and ahead.xyz is xyz and ahead.key == EvidencePoints.key_of(tol, spacing, max_points,
+                                                                                      lattice.offset):
+        pts, n_total, sstep, tree, order = ahead.pts, ahead.n_total, ahead.sstep, ahead.tree, ahead.order
+    else:
+        pts, n_total, sstep = evidence_points(lattice, xyz, tol, spacing, max_points)
+        tree = order = None
     segs = _segments(lattice)
-    asg = _assign(lattice, pts, tol, segs)
-    ev = _member_evidence(lattice, pts, tol, step, segs, asg)
+    asg = _assign(lattice, pts, tol, segs, order=order)
+    ev = _member_evidence(lattice, pts, tol, step, segs, asg, tree=tree)
     cov = _coverage(pts, asg, z_range, n_total, sstep)
     origin = decide_origins(origins(lattice), ev.support, measured_share)
     cols = {**ev.as_attrs(), "origin": origin}  # the evidence first, in EVIDENCE_KEYS order, then the rest

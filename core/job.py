@@ -267,6 +267,7 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
         preload(*modules)
 
     measuring = None  # the evidence tolerance's measurements, taken beside the pipeline (_measure_beside)
+    evidence_ahead = {}  # the evidence's points, tree and order, made beside the graph and clean stages
     if spec.raw is not None:
         result, measuring = _clean_raw(spec, params, stages)
     else:
@@ -296,7 +297,11 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
         if grid is None and streamed is not None:
             grid = stages.run("voxelize", streamed.voxelize, params.validate().resolution,
                               progress=lambda f: stages.progress("voxelize", f))
-        pr = run_pipeline(cloud, params.validate(), progress=stages.progress, grid=grid)
+        start_evidence = None
+        if spec.clean:
+            def start_evidence():  # called by the pipeline once the skeleton is made (_evidence_beside)
+                evidence_ahead["points"] = _evidence_beside(cloud, auto, measuring)
+        pr = run_pipeline(cloud, params.validate(), progress=stages.progress, grid=grid, after_skeleton=start_evidence)
         if auto is not None:
             auto.grid = None  # the pipeline result holds it
         stages.timings.update(pr.timings)
@@ -316,7 +321,7 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
             result.quality = structure_quality(result.quality, result.clean)
 
     if result.clean is not None and result.cloud is not None:  # every member's evidence in the points
-        stages.run("evidence", _attach_evidence, result, measuring)
+        stages.run("evidence", _attach_evidence, result, measuring, evidence_ahead.get("points"))
     if inventory is not None:
         result.appliances = stages.run("appliances", inventory_stage.run, result, inventory, spec.crs)
     result.timings = stages.timings
@@ -537,7 +542,36 @@ def _clean_output(spec: JobSpec, result: JobResult):
     return measured_only(result.clean)
 
 
-def _attach_evidence(result: JobResult, measuring=None) -> None:
+def _evidence_beside(cloud: PointCloud, auto, measuring):
+    """The evidence's points, their KD-tree and their order (:class:`towerskel.core.evidence.EvidencePoints`)
+    made in a thread beside the graph and clean stages when a second core is free, for the tolerance the
+    evidence stage will take from the automatic choice's measurements (or from those measured beside the
+    pipeline, :func:`_measure_beside`); None otherwise.  The evidence stage uses them only when they are for
+    its points, tolerance and offset (a sparse cloud's evidence is measured on other points)."""
+    from .evidence import EvidencePoints, tolerance_from_measurements
+
+    if auto is not None:
+        meas = auto.measurements
+        if meas.get("regime") == "sparse" or not meas.get("spacing"):
+            return None
+        return EvidencePoints.beside(cloud, tolerance_from_measurements(meas)[0], meas.get("spacing"), cloud.offset)
+    if measuring is None:
+        return None
+    from .background import Background
+    from .voxels import second_core_free
+
+    if not second_core_free():
+        return None
+
+    def make():  # in the thread: waits for the measurements (their error is the evidence stage's, as before)
+        meas = measuring.result()[2]
+        tol = tolerance_from_measurements(meas)[0]
+        return EvidencePoints(cloud, tol, meas.get("spacing"), cloud.offset)
+
+    return Background(make, name="towerskel-evidence-points")
+
+
+def _attach_evidence(result: JobResult, measuring=None, ahead=None) -> None:
     """The evidence of every member of the clean lattice (:func:`towerskel.core.evidence.attach_evidence`),
     the tolerance from the automatic choice's measurements (measured on the cloud when the parameters were
     given), on the points the lattice was made of (a sparse cloud's: those its lattice was chosen on -- its
@@ -570,5 +604,5 @@ def _attach_evidence(result: JobResult, measuring=None) -> None:
     if choice.get("tolerance_m"):  # the sparse mode chose the lattice by the evidence: the same tolerance
         tol = float(choice["tolerance_m"])
         how = f"the tolerance the lattice was chosen with: {how}"
-    attach_evidence(clean, pts, tol, spacing=meas.get("spacing"), how=how)
+    attach_evidence(clean, pts, tol, spacing=meas.get("spacing"), how=how, ahead=ahead)  # ahead: _evidence_beside
     result.quality = with_evidence(result.quality, clean)

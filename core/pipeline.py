@@ -226,9 +226,10 @@ def empty_warnings(filtered: FilteredVoxels, skel: Skeleton | None, lattice: Lat
     return out
 
 
-def run_stages(grid: VoxelGrid, params: PipelineParams, stages: StageTimer, offset, source: str = ""
-               ) -> StageResults:
-    """Filter, skeletonize and graph an existing grid (shared by the pipeline and the sweep)."""
+def run_stages(grid: VoxelGrid, params: PipelineParams, stages: StageTimer, offset, source: str = "",
+               after_skeleton=None) -> StageResults:
+    """Filter, skeletonize and graph an existing grid (shared by the pipeline and the sweep).
+    ``after_skeleton()``: called once the skeleton is made, before the graph (to start work beside the rest)."""
     filtered = stages.run("filter", grid.filter, params.threshold)
     fstats = filtered.stats()
     noise = None
@@ -245,22 +246,27 @@ def run_stages(grid: VoxelGrid, params: PipelineParams, stages: StageTimer, offs
         lat = Lattice.empty(offset=offset, meta=meta)
         return StageResults(filtered, fstats, noise, None, None, lat, empty_warnings(filtered, None, None, noise))
     skel = stages.run("skeletonize", skeletonize_voxels, filtered)
+    if after_skeleton is not None:
+        after_skeleton()
     sg, lat = stages.run("graph", graph_from_skeleton, grid, skel, params.min_branch_length, offset, meta)
     return StageResults(filtered, fstats, noise, skel, sg, lat, empty_warnings(filtered, skel, lat, noise))
 
 
 def run_pipeline(cloud: PointCloud, params: PipelineParams | None = None,
-                 progress: ProgressFn | None = None, grid: VoxelGrid | None = None) -> PipelineResult:
+                 progress: ProgressFn | None = None, grid: VoxelGrid | None = None,
+                 after_skeleton=None) -> PipelineResult:
     """Run voxelize -> filter -> skeletonize -> graph on ``cloud``.
 
     ``grid``: the cloud's grid at ``params.resolution`` when the caller has it already (the automatic
     parameter choice makes one); it is used only when its resolution is the parameters'.
+    ``after_skeleton()``: called once the skeleton is made (the caller starts work beside the graph and the
+    clean stage: the job, the evidence's points).
     """
     with about(cloud.source):
-        return _run_pipeline(cloud, params, progress, grid)
+        return _run_pipeline(cloud, params, progress, grid, after_skeleton)
 
 
-def _run_pipeline(cloud, params, progress, grid) -> PipelineResult:
+def _run_pipeline(cloud, params, progress, grid, after_skeleton=None) -> PipelineResult:
     params = (params or PipelineParams()).validate()
     check_cloud(cloud)
     stages = StageTimer(progress)
@@ -276,19 +282,29 @@ def _run_pipeline(cloud, params, progress, grid) -> PipelineResult:
         stages.skip("voxelize")
     else:
         grid = stages.run("voxelize", voxelize, cloud.xyz, params.resolution)
-    ahead = cp = None
+    cp = None
+    beside = {}
     if params.clean:
         from .clean import CleanParams
-        from .clean.clean import FitCells
 
         cp = params.clean_params
         if cp is None or cp.resolution is None:
             cp = replace(cp or CleanParams(), resolution=params.resolution)
-        # the clean stage's fit points and their cells depend on the cloud and the resolution only: made
-        # beside the thinning and the graph when a second core is free (the same cells either way)
-        ahead = FitCells.beside(cloud, cp, cloud.offset)
-    st = run_stages(grid, params, stages, cloud.offset, cloud.source)
+
+    def start_beside():
+        if params.clean:
+            from .clean.clean import FitCells
+
+            # the clean stage's fit points and their cells depend on the cloud and the resolution only: made
+            # beside the graph and the clean stage's first steps when a second core is free (the same cells
+            # either way; after the thinning, whose two kernels take both cores, and its dense box is freed)
+            beside["cells"] = FitCells.beside(cloud, cp, cloud.offset)
+        if after_skeleton is not None:
+            after_skeleton()
+
+    st = run_stages(grid, params, stages, cloud.offset, cloud.source, after_skeleton=start_beside)
     cleaned = None
+    ahead = beside.get("cells")
     if params.clean:
         from .clean import clean_lattice
 

@@ -1,8 +1,10 @@
 """Work made once and handed on, the same answer as made where it is used: the clean stage's fit points and
-cells made ahead of the raw lattice (``clean.clean.FitCells``, beside the thinning when a second core is
-free), and the automatic threshold's parts of the kept voxels taken again by the noise removal
+cells made ahead of the raw lattice (``clean.clean.FitCells``) and the evidence's points, KD-tree and order
+made ahead of the clean lattice (``evidence.EvidencePoints``), both beside the graph and clean stages when a
+second core is free; and the automatic threshold's parts of the kept voxels taken again by the noise removal
 (``VoxelGrid.remember_parts`` / ``parts_of``)."""
 
+from copy import deepcopy
 from dataclasses import replace
 
 import numpy as np
@@ -12,6 +14,7 @@ from towerskel.core.autoparams import MIN_PART_EXTENT, choose_parameters
 from towerskel.core.background import Background
 from towerskel.core.clean import CleanParams, clean_lattice
 from towerskel.core.clean.clean import FitCells
+from towerskel.core.evidence import EvidencePoints, attach_evidence
 from towerskel.core.pipeline import PipelineParams, run_pipeline
 from towerskel.core.synthetic import default_tower
 from towerskel.core.voxel_parts import remove_small_parts, voxel_parts
@@ -93,3 +96,29 @@ def test_parts_of_other_voxels_are_not_taken():
     shuffled = f.keep.copy()
     shuffled[[0, 1]] = shuffled[[1, 0]]
     assert grid.parts_of(replace(f, keep=shuffled)) is None  # not in the grid's order
+
+
+def _evidence(lat):
+    return {k: np.asarray(v).tolist() for k, v in lat.edge_attrs.items()}, \
+        {k: v for k, v in lat.meta["evidence"].items() if k != "seconds"}
+
+
+def test_evidence_points_made_ahead_give_the_same_evidence(tower):
+    cloud, raw = tower
+    clean = clean_lattice(raw, cloud, CleanParams(resolution=0.05))
+    tol, spacing = 0.06, 0.004
+    base = _evidence(attach_evidence(deepcopy(clean), cloud, tol, spacing=spacing))
+    ahead = EvidencePoints(cloud, tol, spacing, clean.offset)
+    assert ahead.tree is not None and len(ahead.order) == len(ahead.pts)
+    assert _evidence(attach_evidence(deepcopy(clean), cloud, tol, spacing=spacing, ahead=ahead)) == base
+    made = Background(EvidencePoints, cloud, tol, spacing, clean.offset)  # in a thread, as a job makes them
+    assert _evidence(attach_evidence(deepcopy(clean), cloud, tol, spacing=spacing, ahead=made)) == base
+    # made for another tolerance, other points or another frame: not used, the same evidence
+    for other in (EvidencePoints(cloud, 0.09, spacing, clean.offset),
+                  EvidencePoints(cloud.copy(), tol, spacing, clean.offset),
+                  EvidencePoints(cloud, tol, spacing, clean.offset + 1.0)):
+        assert _evidence(attach_evidence(deepcopy(clean), cloud, tol, spacing=spacing, ahead=other)) == base
+    # and points made ahead under this key really stand in: others under it change the evidence
+    wrong = EvidencePoints(cloud, tol, spacing, clean.offset + 0.5)  # its points half a metre off
+    wrong.key = ahead.key
+    assert _evidence(attach_evidence(deepcopy(clean), cloud, tol, spacing=spacing, ahead=wrong)) != base
