@@ -79,3 +79,23 @@ def test_a_lateral_load_with_nowhere_to_go_is_not_reported_as_converged():
     assert res["lateral"]["converged"] is False and res["lateral"]["not_analysed"] is True
     line = next(x for x in summary_lines(res) if x.startswith("lateral"))
     assert line.startswith("lateral: not analysed: no top node in the part the supports hold"), line
+
+
+def test_the_opensees_script_of_a_part_without_a_top_runs(tmp_path):
+    """The OpenSees script of that lattice ended in 'ZeroDivisionError: division by zero' (its mean top
+    displacement over TOP = [])."""
+    import subprocess
+    import sys
+
+    from towerskel.core.lattice import Lattice
+    from towerskel.core.structural import build_frame_model
+    from towerskel.core.structural.opensees import write_opensees_script
+
+    nodes = [(0, 0, 0), (0, 0, 1), (2, 0, 0), (2, 0, 1), (0, 0, 5), (0, 0, 6), (2, 0, 5), (2, 0, 6)]
+    edges = [(0, 1), (2, 3), (1, 3), (4, 5), (6, 7), (5, 7)]
+    lat = Lattice(nodes=nodes, edges=edges, edge_class=["leg", "leg", "horizontal", "leg", "leg", "horizontal"])
+    script = write_opensees_script(build_frame_model(lat), tmp_path / "m.py", 10e3)
+    assert "Load case 2: none: no top node" in script.read_text()
+    run = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert "lateral: reactions" in run.stdout and "applied to nothing" in run.stdout, run.stdout

@@ -184,8 +184,9 @@ def write_opensees_script(model: FrameModel, path, lateral_force: float, azimuth
            f"{model.n_nodes} nodes, {model.n_elements} elements ({frames} frames, {model.n_elements - frames} trusses), "
            f"{len(model.support_nodes)} {model.support} supports at the leg feet, steel {model.steel.name}.\n"
            f"Load case 1: self weight, {model.weight() / 1e3:.3f} kN lumped at the nodes.\n"
-           f"Load case 2: {lateral_force / 1e3:g} kN horizontal at azimuth {azimuth_deg:g} deg, shared by the "
-           f"{len(model.top_nodes)} top nodes.\n"
+           + (f"Load case 2: {lateral_force / 1e3:g} kN horizontal at azimuth {azimuth_deg:g} deg, shared by the "
+              f"{len(model.top_nodes)} top nodes.\n" if len(model.top_nodes) else
+              "Load case 2: none: no top node in the part the supports hold (no leg reaches the top there).\n")
            + (f"Left out: {len(left_out)} lattice beam(s) no support holds: {_ids_text(left_out)}.\n" if left_out else "")
            + (f"Inferred: {int(inferred.sum())} element(s) are members the points do not back "
               f"({inferred_words(model.inferred_origins())}): INFERRED lists their tags.\n" if inferred.any() else "")
@@ -237,6 +238,10 @@ def write_opensees_script(model: FrameModel, path, lateral_force: float, azimuth
         "            print(f'{name}: did not converge (analyze returned {code})')",
         "            continue",
         "        r = [sum(ops.nodeReaction(t)[k] for t in SUPPORTS) / 1e3 for k in range(3)]",
+        "        if not TOP:  # no leg reaches the top in the part the supports hold: no top displacement",
+        "            print(f'{name}: reactions {r[0]:.6f} {r[1]:.6f} {r[2]:.6f} kN; no top node'"
+        " + (' (the lateral load is applied to nothing)' if name == 'lateral' else ''))",
+        "            continue",
         "        u = [sum(ops.nodeDisp(t)[k] for t in TOP) / len(TOP) * 1e3 for k in range(3)]",
         "        print(f'{name}: reactions {r[0]:.6f} {r[1]:.6f} {r[2]:.6f} kN; '",
         "              f'mean top displacement {u[0]:.6f} {u[1]:.6f} {u[2]:.6f} mm')",
