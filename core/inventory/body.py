@@ -99,7 +99,9 @@ class TowerBody:
         ks = k[idx].astype(np.int16) if len(self.eqs) < 32767 else k[idx]
         order = idx[np.argsort(ks, kind="stable")]
         ends = np.cumsum(np.bincount(ks, minlength=len(self.eqs)))
-        xy = p[order, :2]
+        xy = np.empty((len(order), 2))  # each column taken on its own: numpy's p[order, :2] is 3-4x slower
+        np.take(p[:, 0], order, out=xy[:, 0])
+        np.take(p[:, 1], order, out=xy[:, 1])
         for s in np.flatnonzero(np.diff(ends, prepend=0)):
             eq = self.eqs[s]
             if eq is None:
