@@ -252,6 +252,11 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
         # the automatic parameters' and the clean stage's KD-trees (scipy's, without scipy.spatial's package)
         modules.append(f"{__package__}.spatial:cKDTree")
         modules.append("scipy.sparse.csgraph")  # the voxels' parts (the threshold, the noise removal)
+    elif spec.raw is None:  # the raw graph at given parameters
+        from .voxels import second_core_free
+
+        if second_core_free():  # beside the read, on the free core: most raw runs import it in the skeleton's
+            modules.append("scipy.sparse")  # repair (its tie query's KD-tree, its pieces' shortest paths)
     if spec.clean:
         modules.append(f"{__package__}.spatial:ConvexHull")  # the clean lattice's leg hulls
     if "png" in spec.outputs:  # the preview (Pillow, towerskel.core.plots.preview)
