@@ -99,3 +99,7 @@ def test_the_opensees_script_of_a_part_without_a_top_runs(tmp_path):
     run = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr[-2000:]
     assert "lateral: reactions" in run.stdout and "applied to nothing" in run.stdout, run.stdout
+    from towerskel.core.structural.staad import write_staad
+
+    std = write_staad(build_frame_model(lat), tmp_path / "m.std", 10e3).read_text()
+    assert "* no top node in the part the supports hold: this load case applies no load" in std

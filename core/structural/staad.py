@@ -143,6 +143,8 @@ def staad_lines(model: FrameModel, lateral_force: float, azimuth_deg: float = 0.
               "LOAD 2 LOADTYPE WIND TITLE LATERAL AT THE TOP"]
     loads = model.lateral_loads(lateral_force, azimuth_deg)
     rows = [(i, loads[i]) for i in model.top_nodes]
+    if not rows and lateral_force > 0:  # nowhere to put it (no leg reaches the top in the part supports hold)
+        lines += _comment("no top node in the part the supports hold: this load case applies no load")
     if rows:
         lines.append("JOINT LOAD")
         fx, fy = rows[0][1][0] / 1e3, rows[0][1][1] / 1e3  # equal shares
