@@ -103,3 +103,13 @@ def test_the_opensees_script_of_a_part_without_a_top_runs(tmp_path):
 
     std = write_staad(build_frame_model(lat), tmp_path / "m.std", 10e3).read_text()
     assert "* no top node in the part the supports hold: this load case applies no load" in std
+
+
+def test_the_c2c_report_says_what_its_overlap_is():
+    """c2c.html without --max-dist read 'max distance none m; unsigned distances; points beyond the max distance
+    left out'."""
+    from towerskel.core.survey.report_html import c2c_scope
+
+    assert c2c_scope(None, None) == "no max distance: the overlap is the points inside the reference cloud's bounding box"
+    assert c2c_scope(0.2, None).startswith("max distance 0.2 m:") and c2c_scope(0.2, None).endswith("left out")
+    assert c2c_scope(0.2, 0.2).endswith("clamped at it")

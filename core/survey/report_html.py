@@ -211,13 +211,21 @@ def write_accuracy_html(path, pairs, rep, transform: dict | None = None) -> None
     _write(path, page("TowerSkel accuracy report", parts))
 
 
+def c2c_scope(max_dist: float | None, clamp) -> str:
+    """What the overlap of a ``c2c`` report is: it read 'max distance none m; ... points beyond the max distance
+    left out' when no --max-dist was given."""
+    if not max_dist:
+        return "no max distance: the overlap is the points inside the reference cloud's bounding box"
+    return (f"max distance {max_dist:g} m: the points inside the reference's bounding box grown by it, "
+            + ("those farther clamped at it" if clamp else "those farther left out"))
+
+
 def write_c2c_html(path, rows: list[dict], distances: list, columns, signed: bool, clamp: float | None,
                    max_dist: float | None) -> None:
     """The report of one ``c2c`` run: the table and one histogram per pair (``distances`` in metres)."""
     plots.require_matplotlib()
-    parts = [f"<p class='small'>max distance {max_dist if max_dist else 'none'} m; "
-             f"{'signed (reference normal)' if signed else 'unsigned'} distances; "
-             f"{'clamped at the max distance' if clamp else 'points beyond the max distance left out'}</p>",
+    parts = [f"<p class='small'>{c2c_scope(max_dist, clamp)}; "
+             f"{'signed (reference normal)' if signed else 'unsigned'} distances</p>",
              "<h2>Distances (cm)</h2>" + table(rows, columns, digits=3)]
     for r, d in zip(rows, distances):
         title = f"{r['compared']} -> {r['reference']}"
