@@ -68,12 +68,15 @@ def neighbourhood_shape(centre: np.ndarray, count: np.ndarray, radius: float):
     i, j = _pairs(centre, radius)
     w = count[j].astype(np.float64)
     W = np.bincount(i, weights=w, minlength=n)
-    mean = np.stack([np.bincount(i, weights=w * centre[j, k], minlength=n) for k in range(3)], axis=1) / W[:, None]
-    c = centre[j] - mean[i]
+    # column by column (each gathered once, contiguous): the same products and sums in the same order
+    cj = [np.ascontiguousarray(centre[:, k])[j] for k in range(3)]
+    mean = np.stack([np.bincount(i, weights=w * cj[k], minlength=n) for k in range(3)], axis=1) / W[:, None]
+    c = [cj[k] - mean[:, k][i] for k in range(3)]
     cov = np.empty((n, 3, 3))
     for a in range(3):
+        wa = w * c[a]
         for b in range(a, 3):
-            cov[:, a, b] = cov[:, b, a] = np.bincount(i, weights=w * c[:, a] * c[:, b], minlength=n) / W
+            cov[:, a, b] = cov[:, b, a] = np.bincount(i, weights=wa * c[b], minlength=n) / W
     vals, vecs = np.linalg.eigh(cov)
     return np.maximum(vals[:, ::-1], 0.0), np.transpose(vecs[:, :, ::-1], (0, 2, 1)), np.bincount(i, minlength=n)
 
@@ -145,8 +148,12 @@ class Grid:
 
     def lookup(self, ijk: np.ndarray) -> np.ndarray:
         """Index of the cube at each ``ijk`` (-1: empty or outside the grid)."""
-        inside = np.all((ijk - self.lo >= 0) & (ijk - self.lo < self.dims), axis=1)
-        key = self._key(np.where(inside[:, None], ijk, self.lo))
+        r = ijk - self.lo  # column by column (numpy's reductions over an (n, 3) array's rows are slow)
+        r0, r1, r2 = r[:, 0], r[:, 1], r[:, 2]
+        d0, d1, d2 = (int(d) for d in self.dims)
+        inside = (r0 >= 0) & (r0 < d0) & (r1 >= 0) & (r1 < d1) & (r2 >= 0) & (r2 < d2)
+        key = (r0 * d1 + r1) * d2 + r2
+        key[~inside] = 0  # the key of the grid's first cube (an outside cube is -1 whatever it finds)
         at = np.searchsorted(self.keys, key)
         at = np.minimum(at, len(self.keys) - 1)
         ok = inside & (self.keys[at] == key) if len(self.keys) else np.zeros(len(ijk), bool)

@@ -1,0 +1,47 @@
+"""The inventory's cube neighbourhoods (``core/inventory/voxels.py``) against the rules written out plainly."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from towerskel.core.inventory.voxels import Grid, neighbourhood_shape
+
+
+def _cloud(n=20_000, seed=6):
+    rng = np.random.default_rng(seed)
+    plane = np.c_[rng.uniform(0, 1.0, n), rng.uniform(0, 0.4, n), rng.normal(0, 0.005, n)]
+    rod = np.c_[rng.normal(1.5, 0.01, n // 4), rng.normal(0.2, 0.01, n // 4), rng.uniform(-0.5, 0.5, n // 4)]
+    return np.concatenate([plane, rod])
+
+
+def test_grid_lookup_finds_each_cube_and_nothing_else():
+    p = _cloud()
+    g = Grid(p, 0.08)
+    where = {tuple(v): k for k, v in enumerate(g.ijk.tolist())}
+    rng = np.random.default_rng(1)
+    q = np.concatenate([g.ijk + rng.integers(-3, 4, size=g.ijk.shape), rng.integers(-400, 400, size=(500, 3)),
+                        g.ijk[:5] + [10**6, 0, 0]])
+    want = np.array([where.get(tuple(v), -1) for v in q.tolist()])
+    got = g.lookup(q)
+    assert (want >= 0).any() and (want < 0).any()
+    assert np.array_equal(got, want)
+
+
+def test_neighbourhood_shape_is_each_cubes_weighted_covariance():
+    p = _cloud(6_000)
+    cell, radius = 0.02, 0.05
+    ijk = np.floor(p / cell).astype(np.int64)
+    keys, inv = np.unique(ijk, axis=0, return_inverse=True)
+    inv = inv.ravel()
+    count = np.bincount(inv).astype(np.float64)
+    centre = np.stack([np.bincount(inv, weights=p[:, k]) for k in range(3)], axis=1) / count[:, None]
+    vals, vecs, n_near = neighbourhood_shape(centre, count, radius)
+    tree = cKDTree(centre)
+    for c in np.random.default_rng(2).choice(len(centre), 40, replace=False):
+        near = tree.query_ball_point(centre[c], radius)
+        cov = np.cov(centre[near].T, aweights=count[near], bias=True)
+        want = np.sort(np.linalg.eigvalsh(cov))[::-1]
+        assert n_near[c] == len(near)
+        assert np.allclose(vals[c], np.maximum(want, 0.0), rtol=1e-9, atol=1e-15)
+        assert abs(abs(vecs[c][2] @ np.linalg.eigh(cov)[1][:, 0]) - 1.0) < 1e-6 or want[1] - want[2] < 1e-12
