@@ -113,3 +113,13 @@ def test_the_c2c_report_says_what_its_overlap_is():
     assert c2c_scope(None, None) == "no max distance: the overlap is the points inside the reference cloud's bounding box"
     assert c2c_scope(0.2, None).startswith("max distance 0.2 m:") and c2c_scope(0.2, None).endswith("left out")
     assert c2c_scope(0.2, 0.2).endswith("clamped at it")
+
+
+def test_the_appliance_counts_are_written_in_words_as_the_inspection_writes_them():
+    """'run --appliances' printed 'appliances: 12 panel, 7 dish, 5 omni' (and Blender's panel the same) where the
+    inspection report says '10 panels, 3 radio units, 7 dishes, 5 omni antennas'."""
+    from towerskel.core.inventory.report import counts_text
+
+    got = counts_text({"panel": 12, "rru": 1, "dish": 7, "omni": 5})
+    assert got == "12 panels, 1 radio unit, 7 dishes, 5 omni antennas", got
+    assert counts_text({}) == "none found"

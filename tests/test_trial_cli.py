@@ -144,7 +144,7 @@ def test_run_appliances_says_what_it_found_and_a_north_that_does_not_fit(capsys)
                                      "north_note": "the tower (lon 154.015, lat 84.818 in it) lies outside ...",
                                      "contract": {"contract": "leases.csv", "issues": 4}})
     cap = capsys.readouterr()
-    assert "appliances: 3 panel, 1 dish (azimuths from grid north of EPSG:28992" in cap.out
+    assert "appliances: 3 panels, 1 dish (azimuths from grid north of EPSG:28992" in cap.out
     assert "contract leases.csv: 4 finding(s)" in cap.out
     assert "warning: appliances: the tower (lon 154.015" in cap.err
     summary.print_appliance_summary({"measured": True, "counts": {}, "north": "true north", "north_note": "x"})

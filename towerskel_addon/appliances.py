@@ -282,14 +282,18 @@ def find_appliances(context, lattice_obj, contract: str = ""):
 def _summary_lines(section) -> list[str]:
     if not section.get("measured"):
         return [section.get("reason", "")]
-    counts = ", ".join(f"{v} {k}" for k, v in section.get("counts", {}).items()) or "none found"
-    lines = [f"Appliances: {counts}", f"Azimuths from {section['north']}"]
+    from ..core.inventory.report import counts_text
+
+    lines = [f"Appliances: {counts_text(section.get('counts'))}", f"Azimuths from {section['north']}"]
     c = section.get("contract")
     if c:
         lines.append(f"Contract: {c['issues']} finding(s)")
         for op, o in c["summary"].items():
             lines.append(f"{op}: {o['conforming']}/{o['declared']} ok, {o['undeclared']} extra, {o['not_found']} "
                          f"missing, {_out_items(c, op)} out")
+        if c.get("undeclared"):  # counted among the findings: listed, so the lines add up to the count
+            lines.append(f"Declared by no operator: {len(c['undeclared'])} "
+                         f"({', '.join(str(u.get('id', '?')) for u in c['undeclared'])})")
     return lines
 
 

@@ -125,8 +125,9 @@ def print_appliance_summary(section) -> None:
     if not section.get("measured"):
         warn(f"appliances: {section.get('reason', 'not measured')}")
         return
-    counts = ", ".join(f"{v} {k}" for k, v in (section.get("counts") or {}).items()) or "none found"
-    out(f"appliances: {counts} (azimuths from {section.get('north', '')})")
+    from ..inventory.report import counts_text
+
+    out(f"appliances: {counts_text(section.get('counts'))} (azimuths from {section.get('north', '')})")
     north = section.get("north", "")
     if section.get("north_note") and north != "true north" and not north.startswith("the cloud's +y axis"):
         warn(f"appliances: {section['north_note']}")

@@ -12,19 +12,11 @@ from __future__ import annotations
 
 import html
 
+from ..inventory.report import kind_name as _kind_name  # an item kind's words, one and many (one place)
 from ..survey.report_html import _write, image, page, table
 from . import plots
 
 _STATUS_CLASS = {"outside": "excluded", "borderline": "flag"}
-#: an item kind's name in the summary's sentence, one and many
-_KIND_NAMES = {"panel": ("panel", "panels"), "rru": ("radio unit", "radio units"), "dish": ("dish", "dishes"),
-               "omni": ("omni antenna", "omni antennas"), "cylinder": ("cylinder", "cylinders")}
-
-
-def _kind_name(kind: str, count: int) -> str:
-    """``kind`` ('rru', 'dish', ...) as the summary writes it for ``count`` items ('3 radio units', '2 dishes')."""
-    one, many = _KIND_NAMES.get(kind, (kind, kind + "s"))
-    return one if count == 1 else many
 
 
 def _e(v) -> str:

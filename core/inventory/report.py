@@ -21,6 +21,22 @@ from ..atomic_write import atomic_output
 from ..errors import InputFileError
 from .record import APPLIANCE_TYPES, CSV_COLUMNS, ApplianceRecord
 
+#: an item kind's name in a sentence, one and many (the inspection's summary, the run's line, Blender's panel)
+KIND_NAMES = {"panel": ("panel", "panels"), "rru": ("radio unit", "radio units"), "dish": ("dish", "dishes"),
+              "omni": ("omni antenna", "omni antennas"), "cylinder": ("cylinder", "cylinders"),
+              "other": ("other item", "other items")}
+
+
+def kind_name(kind: str, count: int) -> str:
+    """``kind`` ('rru', 'dish', ...) as a sentence writes it for ``count`` items ('3 radio units', '2 dishes')."""
+    one, many = KIND_NAMES.get(kind, (kind, kind + "s"))
+    return one if count == 1 else many
+
+
+def counts_text(counts: dict) -> str:
+    """``{"panel": 12, "dish": 7}`` as ``"12 panels, 7 dishes"`` ("none found" for none)."""
+    return ", ".join(f"{v} {kind_name(k, v)}" for k, v in (counts or {}).items() if v) or "none found"
+
 
 def appliance_section(lattice, xyz_local, base_z: float | None = None, crs: str | None = None, widths=None,
                       contract=None, contract_source: str = "") -> dict:

@@ -31,3 +31,9 @@ def test_inferred_members_are_drawn_apart_and_counted_as_in_the_files(tmp_path):
     assert info["fe_note"].startswith("no member has enough points in 'pylon_07CZ2_14' to be measured: all "), info
     assert "sized by class defaults" in info["fe_note"], info
     assert info["std_inferred_comment"], info
+
+
+def test_the_appliances_panel_lines_add_up_to_the_findings(tmp_path):
+    lines = run_scenario("appliance_summary_adds_up", tmp_path, script=SCRIPT)["lines"]
+    assert lines[0] == "Appliances: 12 panels, 1 radio unit, 7 dishes", lines
+    assert lines[-1] == "Declared by no operator: 1 (D03)", lines

@@ -98,5 +98,21 @@ def scenario_inferred_members_shown_and_counted_as_in_every_output(workdir: Path
             "std_inferred_comment": "* inferred, the points do not back them" in std}
 
 
+def scenario_appliance_summary_adds_up(workdir: Path):
+    """The Appliances panel's lines: the kinds' words as the command line and the inspection write them, and the
+    items declared by no operator listed, so the per-operator lines add up to the findings counted (it said
+    'Contract: 24 finding(s)' above lines summing to 23, and '12 panel, 7 dish')."""
+    from towerskel.towerskel_addon.appliances import _summary_lines
+
+    register()
+    ops = {"OP-A": {"declared": 11, "conforming": 2, "out_of_band": 0, "out_of_sector": 0, "over_size": 0,
+                    "not_found": 9, "undeclared": 4}}
+    section = {"measured": True, "counts": {"panel": 12, "rru": 1, "dish": 7}, "north": "the cloud's +y axis",
+               "contract": {"issues": 14, "summary": ops, "operators": {"OP-A": {}},
+                            "undeclared": [{"id": "D03"}]}}
+    lines = _summary_lines(section)
+    return {"lines": lines}
+
+
 if __name__ == "__main__":
     run_scenario_main(globals())
