@@ -123,3 +123,16 @@ def test_the_appliance_counts_are_written_in_words_as_the_inspection_writes_them
     got = counts_text({"panel": 12, "rru": 1, "dish": 7, "omni": 5})
     assert got == "12 panels, 1 radio unit, 7 dishes, 5 omni antennas", got
     assert counts_text({}) == "none found"
+
+
+def test_the_appliances_overview_names_north_only_when_there_is_one():
+    """The inspection's appliance overview of a cloud that is not georeferenced was titled 'plan (north up)' and
+    'looking north' while the report says its azimuths are from the cloud's +y axis."""
+    from types import SimpleNamespace
+
+    from towerskel.core.inventory.plots import view_titles
+
+    local = [SimpleNamespace(north="the cloud's +y axis (the cloud is not georeferenced)")]
+    assert view_titles(local) == ("plan (the cloud's +y up)", "looking +y", "looking -x")
+    assert view_titles([SimpleNamespace(north="true north")])[0] == "plan (north up)"
+    assert view_titles([SimpleNamespace(north="grid north of EPSG:28992")])[1] == "looking north"

@@ -35,12 +35,20 @@ def _draw_record(ax, r, i: int, j: int, label: bool = True, lw: float = 1.0):
                     va="bottom")
 
 
+def view_titles(records: list) -> tuple[str, str, str]:
+    """The overview's three titles: north named only when the azimuths are from a north (true or grid north);
+    in a cloud that is not georeferenced +y is no north (the titles said 'plan (north up)' all the same)."""
+    if records and all(str(r.north).startswith(("true north", "grid north")) for r in records):
+        return "plan (north up)", "looking north", "looking west"
+    return "plan (the cloud's +y up)", "looking +y", "looking -x"
+
+
 def overview(records: list, cloud_xyz=None, offset=None) -> bytes:
     """Plan and two elevations of the tower's top part with every appliance's outline and id."""
     fig = _figure(12.0, 6.5)
     zs = [r.centre[2] for r in records] or [0.0]
     zlo = min(zs) - 2.0
-    for k, (i, j, title) in enumerate(((0, 1, "plan (north up)"), (0, 2, "looking north"), (1, 2, "looking west"))):
+    for k, (i, j, title) in enumerate(zip((0, 0, 1), (1, 2, 2), view_titles(records))):
         ax = fig.add_subplot(1, 3, k + 1)
         if cloud_xyz is not None and len(cloud_xyz):
             p = cloud_xyz[:: max(1, len(cloud_xyz) // 200_000)] + np.asarray(offset)
