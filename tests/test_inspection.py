@@ -198,7 +198,10 @@ def test_html_has_its_images_and_tables(generated, tmp_path):
     assert text.count("src='data:image/png;base64,") == 5
     assert all(png[:8] == b"\x89PNG\r\n\x1a\n" for png in figs.values())
     assert text.count("<table") >= 6 and "H/400" in text and "downtilt" in text
-    assert "http" not in text.replace("http://lists.contesting.com", "")  # nothing loaded from elsewhere
+    # nothing loaded from elsewhere (the pictures' base64 left out: 'http' can occur in it by chance)
+    import re
+
+    assert "http" not in re.sub(r"base64,[A-Za-z0-9+/=]+", "", text).replace("http://lists.contesting.com", "")
 
 
 def test_cli_inspect_lattice_and_cloud(generated, tmp_path):

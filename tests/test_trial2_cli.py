@@ -136,3 +136,14 @@ def test_the_appliances_overview_names_north_only_when_there_is_one():
     assert view_titles(local) == ("plan (the cloud's +y up)", "looking +y", "looking -x")
     assert view_titles([SimpleNamespace(north="true north")])[0] == "plan (north up)"
     assert view_titles([SimpleNamespace(north="grid north of EPSG:28992")])[1] == "looking north"
+
+
+def test_the_inspection_elevations_name_north_only_when_there_is_one(tmp_path):
+    """The inspection's elevations of a cloud that is not georeferenced said 'looking north', 'x (east, m)',
+    'y (north, m)' over a report whose north is the cloud's +y axis: the same picture for both claims."""
+    from towerskel.core.inspection.plots import elevations
+    from towerskel.core.lattice import Lattice
+
+    lat = Lattice(nodes=[(0, 0, 0), (0, 0, 3), (2, 0, 0), (2, 1, 3)], edges=[(0, 1), (2, 3)], edge_class=["leg"] * 2)
+    assert elevations(lat, None, {}, "the cloud's +y axis") != elevations(lat, None, {}, "true north")
+    assert elevations(lat, None, {}, "grid north of EPSG:28992") == elevations(lat, None, {}, "true north")

@@ -22,15 +22,18 @@ from ..survey.plots import _figure, _png
 DENSITY_POINTS = 400_000
 
 
-def elevations(lattice, cloud_xyz, plumb: dict) -> bytes:
-    """Looking north (x across, z up) and looking west (y across), the cloud as grey density under the lattice."""
+def elevations(lattice, cloud_xyz, plumb: dict, north: str = "") -> bytes:
+    """Looking north (x across, z up) and looking west (y across), the cloud as grey density under the lattice;
+    ``north``: the report's north (its frame's), named in the axes only when it is true or grid north."""
+    named = str(north).startswith(("true north", "grid north"))
+    axes = (((0, "x (east, m)"), (1, "y (north, m)")) if named else ((0, "x (m)"), (1, "y (the cloud's +y, m)")))
     from matplotlib.collections import LineCollection
 
     fig = _figure(9.0, 8.0)
     off = lattice.offset
     g = lattice.nodes + off
     zlo, zhi = (g[:, 2].min(), g[:, 2].max()) if len(g) else (0.0, 1.0)
-    for k, (ax_i, name) in enumerate(((0, "x (east, m)"), (1, "y (north, m)"))):
+    for k, (ax_i, name) in enumerate(axes):
         ax = fig.add_subplot(1, 2, k + 1)
         if cloud_xyz is not None and len(cloud_xyz):
             p = cloud_xyz[:: max(1, len(cloud_xyz) // DENSITY_POINTS)] + off
@@ -62,7 +65,8 @@ def elevations(lattice, cloud_xyz, plumb: dict) -> bytes:
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel(name)
         ax.set_ylabel("z (m)")
-        ax.set_title("looking north" if ax_i == 0 else "looking west")
+        ax.set_title(("looking north" if ax_i == 0 else "looking west") if named
+                     else ("looking +y" if ax_i == 0 else "looking -x"))
         ax.grid(True, alpha=0.2)
         if k == 1:
             ax.legend(loc="upper right", fontsize=7, framealpha=0.85)

@@ -25,7 +25,8 @@ def _e(v) -> str:
 
 def inspection_figures(result: dict, lattice, cloud_xyz=None) -> dict:
     """The report's figures as PNG bytes: name -> bytes (only those with something to draw)."""
-    figs = {"elevations": plots.elevations(lattice, cloud_xyz, result["plumb"])}
+    north = result.get("frame", {}).get("north", "")
+    figs = {"elevations": plots.elevations(lattice, cloud_xyz, result["plumb"], north)}
     if result["plumb"].get("measured"):
         figs["plumb"] = plots.plumb_plot(result["plumb"], result["limits"])
         figs["twist"] = plots.twist_plot(result["plumb"], result["limits"])
