@@ -54,6 +54,8 @@ def test_cells_made_for_other_parameters_are_not_used(tower):
     _same(base, clean_lattice(raw, cloud, cp, ahead=other))
     moved = FitCells(cloud, cp.resolved(0.05), raw.offset + 1.0)  # another frame
     _same(base, clean_lattice(raw, cloud, cp, ahead=moved))
+    other_cloud = replace(cloud, xyz=cloud.xyz + 0.5)  # another cloud (its points half a metre off)
+    _same(base, clean_lattice(raw, cloud, cp, ahead=FitCells(other_cloud, cp.resolved(0.05), raw.offset)))
     # and cells made ahead under this key really stand in (they are not made again): other cells under it
     # change the fit
     other.key = FitCells(cloud, cp.resolved(0.05), raw.offset).key

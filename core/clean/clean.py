@@ -80,6 +80,7 @@ class FitCells:
     (:meth:`beside`), from the cloud and the resolution only -- what :func:`clean_lattice` would make."""
 
     def __init__(self, cloud: PointCloud, p: CleanParams, offset):
+        self.cloud = cloud  # which cloud they are of (clean_lattice uses them for this one only)
         self.key = _cells_key(p, offset)
         self.xyz = fit_points(cloud, p, offset)
         self.cells = cell_moments(self.xyz, p.fit_cell * p.resolution) if p.fit_cell > 0 and len(self.xyz) else None
@@ -124,7 +125,7 @@ def clean_lattice(raw: Lattice, cloud: PointCloud | None, params: CleanParams | 
                    min(len(cloud), p.max_fit_points) if cloud is not None else 0)
     if ahead is not None and not isinstance(ahead, FitCells):
         ahead = ahead.result()  # its error, if it failed, is raised here, as the clean stage's own
-    if ahead is not None and cloud is not None and ahead.key == _cells_key(p, raw.offset):
+    if ahead is not None and cloud is not None and ahead.cloud is cloud and ahead.key == _cells_key(p, raw.offset):
         xyz, cells = ahead.xyz, ahead.cells
     else:
         xyz, cells = fit_points(cloud, p, raw.offset), None
