@@ -477,11 +477,17 @@ def _write_lattices(spec: JobSpec, result: JobResult) -> dict:
                                      ("clean_", _clean_output(spec, result), "clean lattice")):
             if lattice is None or (kind == "" and spec.raw is not None):
                 continue
+            coords = None  # both files of the lattice: its coordinates' texts made once (export.coord_text)
+            if f"{kind}dxf" in spec.outputs and f"{kind}txt" in spec.outputs:
+                from .export.coord_text import CoordinateText
+
+                coords = CoordinateText(lattice)
             if f"{kind}dxf" in spec.outputs:
-                written[f"{kind}dxf"] = write_dxf(lattice, spec.outputs[f"{kind}dxf"])
+                written[f"{kind}dxf"] = write_dxf(lattice, spec.outputs[f"{kind}dxf"], coords=coords)
             if f"{kind}txt" in spec.outputs:
                 header = lattice_header(result.cloud, pdict, stage, source=source)
-                written[f"{kind}txt"] = write_lattice_text(lattice, spec.outputs[f"{kind}txt"], header=header)
+                written[f"{kind}txt"] = write_lattice_text(lattice, spec.outputs[f"{kind}txt"], header=header,
+                                                           coords=coords)
         if result.clean is not None and any(f"clean_{k}" in spec.outputs for k in BIM_FORMATS):
             written.update(_write_bim(spec, result, source))
     finally:

@@ -124,3 +124,29 @@ def test_evidence_points_made_ahead_give_the_same_evidence(tower):
     wrong = EvidencePoints(cloud, tol, spacing, clean.offset + 0.5)  # its points half a metre off
     wrong.key = ahead.key
     assert _evidence(attach_evidence(deepcopy(clean), cloud, tol, spacing=spacing, ahead=wrong)) != base
+
+
+def test_coordinate_texts_made_once_give_the_same_files(tower, tmp_path):
+    from towerskel.core.export.coord_text import CoordinateText
+    from towerskel.core.export.dxf import write_dxf
+    from towerskel.core.export.text_format import write_lattice_text
+
+    cloud, raw = tower
+    assert any(len(p) > 2 for p in raw.edge_paths)  # curved paths: most of the coordinates
+    for lat in (raw, clean_lattice(raw, cloud, CleanParams(resolution=0.05))):
+        ct = CoordinateText(lat)
+        write_lattice_text(lat, tmp_path / "a.txt")
+        write_lattice_text(lat, tmp_path / "b.txt", coords=ct)
+        assert (tmp_path / "a.txt").read_bytes() == (tmp_path / "b.txt").read_bytes()
+        write_dxf(lat, tmp_path / "a.dxf")
+        write_dxf(lat, tmp_path / "b.dxf", coords=ct)
+        # the same entities (the header's dates and GUIDs differ from file to file)
+        a, b = ((tmp_path / f).read_text() for f in ("a.dxf", "b.dxf"))
+        assert a[a.index("ENTITIES"):a.index("ENDSEC", a.index("ENTITIES"))] == \
+            b[b.index("ENTITIES"):b.index("ENDSEC", b.index("ENTITIES"))]
+    # texts of another lattice are not used: other coordinates are written as they are
+    shifted = deepcopy(raw)
+    shifted.offset = raw.offset + 0.25
+    write_lattice_text(shifted, tmp_path / "a.txt")
+    write_lattice_text(shifted, tmp_path / "b.txt", coords=CoordinateText(raw))
+    assert (tmp_path / "a.txt").read_bytes() == (tmp_path / "b.txt").read_bytes()

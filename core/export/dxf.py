@@ -273,8 +273,9 @@ def add_lattice_entities(layout, lattice: Lattice, include_paths: bool = True, b
         layout.add_polyline3d(pts, dxfattribs={"layer": PATH_LAYER}).set_xdata(APPID, _path_xdata(k))
 
 
-def write_dxf(lattice: Lattice, path, include_paths: bool = True, by_class: bool = True) -> Path:
-    """Write ``lattice`` as a 3-D DXF (metres, real-world coordinates). Returns the path.
+def write_dxf(lattice: Lattice, path, include_paths: bool = True, by_class: bool = True, coords=None) -> Path:
+    """Write ``lattice`` as a 3-D DXF (metres, real-world coordinates). Returns the path.  ``coords``: the
+    lattice's coordinates as text when made already for its text file too (:class:`~.coord_text.CoordinateText`).
 
     The file is written to ``<name>.part`` and renamed, so a failure never
     leaves half a file (nor clobbers an existing one).
@@ -296,7 +297,7 @@ def write_dxf(lattice: Lattice, path, include_paths: bool = True, by_class: bool
     at += len(dxf_fast.ENTITIES_HEAD)
     with atomic_output(path, "w", encoding="utf-8", newline="\n") as fh:
         fh.write(text[:at])
-        fh.write(dxf_fast.entity_tags(plan, first, owner))
+        fh.write(dxf_fast.entity_tags(plan, first, owner, coords=coords))
         fh.write(text[at:])
     return path
 

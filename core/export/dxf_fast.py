@@ -30,20 +30,32 @@ from .dxf_rules import insunits_code
 ENTITIES_HEAD = "  0\nSECTION\n  2\nENTITIES\n"
 
 
-def entity_tags(plan, first_handle: int, owner: str) -> str:
-    """The tags ezdxf writes for :func:`add_lattice_entities`'s entities, handles from ``first_handle`` on."""
+def entity_tags(plan, first_handle: int, owner: str, coords=None) -> str:
+    """The tags ezdxf writes for :func:`add_lattice_entities`'s entities, handles from ``first_handle`` on.
+    ``coords``: the lattice's coordinates as text, made once for this file and the lattice text file
+    (:class:`~.coord_text.CoordinateText`; the same texts as ``repr`` here)."""
+    from .coord_text import CoordinateText
+
     lat, r = plan.lat, repr
     out: list[str] = []
     h = first_handle
+    coords = CoordinateText.of(lat, coords)
+    if coords is not None and not np.array_equal(plan.offset, lat.offset):
+        coords = None
+    if coords is not None:
+        r = str  # the texts are repr's already
+        t = coords.nodes
+        g = [(t[3 * i], t[3 * i + 1], t[3 * i + 2]) for i in range(lat.n_nodes)]
+    else:
+        g = plan.gnodes.tolist()
 
     def xdata(items) -> str:
         return f"1001\n{dxf.APPID}\n" + "".join(f"{code}\n{value}\n" for code, value in items)
 
-    for i, (x, y, z) in enumerate(plan.gnodes.tolist()):
+    for i, (x, y, z) in enumerate(g):
         out.append(f"  0\nPOINT\n  5\n{h:X}\n330\n{owner}\n100\nAcDbEntity\n  8\n{dxf.NODE_LAYER}\n100\nAcDbPoint\n"
                    f" 10\n{r(x)}\n 20\n{r(y)}\n 30\n{r(z)}\n" + xdata(dxf._node_xdata(lat, i)))
         h += 1
-    g = plan.gnodes.tolist()
     for k, (a, b) in enumerate(lat.edges.tolist()):
         (x1, y1, z1), (x2, y2, z2) = g[a], g[b]
         out.append(f"  0\nLINE\n  5\n{h:X}\n330\n{owner}\n100\nAcDbEntity\n  8\n{plan.beam_layers[k]}\n100\nAcDbLine\n"
@@ -52,13 +64,20 @@ def entity_tags(plan, first_handle: int, owner: str) -> str:
         h += 1
     vertex = (f"  0\nVERTEX\n  5\n%X\n330\n{owner}\n100\nAcDbEntity\n  8\n{dxf.PATH_LAYER}\n100\nAcDbVertex\n"
               "100\nAcDb3dPolylineVertex\n 10\n%r\n 20\n%r\n 30\n%r\n 70\n32\n")
+    vertex_text = vertex.replace("%r", "%s")
     for k in plan.paths:
         ph = h
         out.append(f"  0\nPOLYLINE\n  5\n{ph:X}\n330\n{owner}\n100\nAcDbEntity\n  8\n{dxf.PATH_LAYER}\n"
                    "100\nAcDb3dPolyline\n 66\n1\n 10\n0.0\n 20\n0.0\n 30\n0.0\n 70\n8\n" + xdata(dxf._path_xdata(k)))
-        pts = (lat.edge_paths[k] + plan.offset).tolist()
-        out.append("".join(vertex % (h + 1 + j, x, y, z) for j, (x, y, z) in enumerate(pts)))
-        h += 1 + len(pts)
+        if coords is not None:  # the texts made once: %s of them is %r of their numbers
+            t = coords.path(k)
+            n = len(t) // 3
+            out.append("".join(vertex_text % (h + 1 + j, t[3 * j], t[3 * j + 1], t[3 * j + 2]) for j in range(n)))
+        else:
+            pts = (lat.edge_paths[k] + plan.offset).tolist()
+            n = len(pts)
+            out.append("".join(vertex % (h + 1 + j, x, y, z) for j, (x, y, z) in enumerate(pts)))
+        h += 1 + n
         out.append(f"  0\nSEQEND\n  5\n{h:X}\n330\n{ph:X}\n100\nAcDbEntity\n  8\n{dxf.PATH_LAYER}\n")
         h += 1
     return "".join(out)

@@ -121,7 +121,8 @@ def _attr_word(value, typ: str, name: str) -> str:
 
 
 # ------------------------------------------------------------------ writer
-def write_lattice_text(lattice: Lattice, path, header: dict | None = None, include_paths: bool = True) -> Path:
+def write_lattice_text(lattice: Lattice, path, header: dict | None = None, include_paths: bool = True,
+                       coords=None) -> Path:
     """Write ``lattice`` to ``path`` in the TowerSkel text format.
 
     ``header`` entries (parameters, source file, ...) are written after the
@@ -129,7 +130,8 @@ def write_lattice_text(lattice: Lattice, path, header: dict | None = None, inclu
     back gives ``meta == {**lattice.meta, **header}`` (JSON-normalised: tuples
     become lists, numpy scalars Python numbers).  Paths are written for every
     beam whose polyline is not just its two end nodes, unless
-    ``include_paths`` is false.  Returns the path written.
+    ``include_paths`` is false.  Returns the path written.  ``coords``: the lattice's coordinates as
+    text when made already for its DXF too (:class:`~.coord_text.CoordinateText`).
     """
     path = Path(path)
     lat = lattice
@@ -140,11 +142,18 @@ def write_lattice_text(lattice: Lattice, path, header: dict | None = None, inclu
     deg = lat.degree()
     lengths = lat.edge_lengths()
 
+    from .coord_text import CoordinateText
+
+    coords = CoordinateText.of(lat, coords)
     path_rows: list[str] = []
     if include_paths:
         for k, (a, b) in enumerate(lat.edges):
             p = lat.edge_paths[k]
             if len(p) == 2 and np.array_equal(p[0], lat.nodes[a]) and np.array_equal(p[1], lat.nodes[b]):
+                continue
+            if coords is not None:  # the same texts, made once for this file and the DXF
+                t = coords.path(k)
+                path_rows.extend(f"path {k} {s} {t[3 * s]} {t[3 * s + 1]} {t[3 * s + 2]}" for s in range(len(p)))
                 continue
             gp = (p + off).tolist()  # Python floats: repr is _f's text, without a numpy scalar per number
             path_rows.extend(f"path {k} {s} {x!r} {y!r} {z!r}" for s, (x, y, z) in enumerate(gp))
@@ -183,9 +192,15 @@ def write_lattice_text(lattice: Lattice, path, header: dict | None = None, inclu
     lines.append("#")
     lines.append("# node id x y z degree points kind")
     kinds = lat.node_kind
-    for i, (x, y, z) in enumerate(gnodes.tolist()):  # Python floats: repr is _f's text
-        kind = NODE_KIND_NAMES.get(int(kinds[i]), str(int(kinds[i])))
-        lines.append(f"node {i} {x!r} {y!r} {z!r} {deg[i]} {lat.node_points[i]} {kind}")
+    if coords is not None:
+        t = coords.nodes
+        for i in range(lat.n_nodes):
+            kind = NODE_KIND_NAMES.get(int(kinds[i]), str(int(kinds[i])))
+            lines.append(f"node {i} {t[3 * i]} {t[3 * i + 1]} {t[3 * i + 2]} {deg[i]} {lat.node_points[i]} {kind}")
+    else:
+        for i, (x, y, z) in enumerate(gnodes.tolist()):  # Python floats: repr is _f's text
+            kind = NODE_KIND_NAMES.get(int(kinds[i]), str(int(kinds[i])))
+            lines.append(f"node {i} {x!r} {y!r} {z!r} {deg[i]} {lat.node_points[i]} {kind}")
     lines.append("#")
     lines.append("# beam id a b length voxels class")
     for k, (a, b) in enumerate(lat.edges):
