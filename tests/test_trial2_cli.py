@@ -147,3 +147,16 @@ def test_the_inspection_elevations_name_north_only_when_there_is_one(tmp_path):
     lat = Lattice(nodes=[(0, 0, 0), (0, 0, 3), (2, 0, 0), (2, 1, 3)], edges=[(0, 1), (2, 3)], edge_class=["leg"] * 2)
     assert elevations(lat, None, {}, "the cloud's +y axis") != elevations(lat, None, {}, "true north")
     assert elevations(lat, None, {}, "grid north of EPSG:28992") == elevations(lat, None, {}, "true north")
+
+
+def test_the_compare_verdict_says_when_members_could_not_be_measured():
+    """'compare' of the AHN pylon with a copy of its file printed 'no change found' while all 112 of its members
+    were 'not measured' (a sparse airborne scan shows no member clearly enough): no finding at all."""
+    from towerskel.core.compare.outputs import verdict_text
+
+    assert verdict_text(0, {}, {"not measured": 112}, 112) == (
+        "no change found; none of the 112 members could be measured (their points do not show them clearly in "
+        "both surveys)")
+    assert verdict_text(0, {}, {"measured": 232}, 232) == "no change found"
+    assert verdict_text(2, {"missing": 1, "moved": 1}, {"measured": 230, "not measured": 2}, 232).startswith(
+        "2 changes: 1 missing, 1 moved; 2 of the 232 members not measured")

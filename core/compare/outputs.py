@@ -82,6 +82,19 @@ def change_rows(cmp) -> list[dict]:
     return out
 
 
+def verdict_text(n_changes: int, by_kind: dict, states: dict, n_members: int) -> str:
+    """The comparison's one-line verdict; the members not measured are said (on a sparse scan none is, and
+    'no change found' alone read as a finding)."""
+    verdict = "no change found" if not n_changes else \
+        f"{n_changes} change{'s' if n_changes != 1 else ''}: " + ", ".join(f"{n} {k}" for k, n in by_kind.items())
+    unmeasured = states.get("not measured", 0)
+    if unmeasured:
+        verdict += (f"; none of the {n_members} members could be measured" if unmeasured == n_members else
+                    f"; {unmeasured} of the {n_members} members not measured") + \
+            " (their points do not show them clearly in both surveys)"
+    return verdict
+
+
 def build_report(cmp) -> dict:
     mc = cmp.members
     members = [r for r in mc.rows if r["state"] != "merged"]
@@ -93,8 +106,7 @@ def build_report(cmp) -> dict:
     for r in members:
         states[r["state"]] = states.get(r["state"], 0) + 1
     a, b = cmp.earlier, cmp.later
-    verdict = "no change found" if not changes else \
-        f"{len(changes)} change{'s' if len(changes) != 1 else ''}: " + ", ".join(f"{n} {k}" for k, n in by_kind.items())
+    verdict = verdict_text(len(changes), by_kind, states, len(members))
     rep = {
         "format": FORMAT, "version": VERSION,
         "earlier": a.describe(), "later": b.describe(),
