@@ -153,3 +153,18 @@ def test_the_run_printout_says_measured_only_left_the_inferred_out(capsys):
     print_clean_summary(_tower(), noun="joints", left_out=True)
     assert capsys.readouterr().out.strip().endswith(
         "the points do not back them; left out of the clean outputs (--measured-only)")
+
+
+def test_the_ifc_analysis_view_says_which_members_are_inferred(tmp_path):
+    """The IFC's structural analysis model (IfcStructuralCurveMember, what an FE tool reads) held no mark of the
+    inferred members: only their physical IfcMember's property set did."""
+    import ifcopenshell
+
+    from towerskel.core.export.ifc import write_ifc
+
+    lat = _tower()
+    path = write_ifc(lat, tmp_path / "t.ifc")
+    curves = ifcopenshell.open(str(path)).by_type("IfcStructuralCurveMember")
+    marked = sorted(c.Description for c in curves if c.Description)
+    assert marked == ["inferred (template): the points do not back it"] * 2 + \
+        ["inferred (unsupported): the points do not back it"]

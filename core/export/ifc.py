@@ -511,6 +511,7 @@ def _structural(w: _Writer, model, members: dict, placement, ref_ctx, facility, 
         joints.append(j)
     items += joints
     vecxz = model.vecxz()
+    inferred = model.inferred()  # the analysis view says which members the points do not back, as the members do
     by_set: dict[int, list] = {}
     for k, (a, b) in enumerate(model.elements):
         edge = int(model.edge_of[k])
@@ -518,6 +519,7 @@ def _structural(w: _Writer, model, members: dict, placement, ref_ctx, facility, 
                   RepresentationType="Edge", Items=[w.e("IfcEdge", EdgeStart=vertices[a], EdgeEnd=vertices[b])])
         cm = w.e("IfcStructuralCurveMember", GlobalId=w.guid(f"structural-member/{edge}"),
                  Name=members[edge].Name if edge in members else f"member {edge}", ObjectPlacement=placement,
+                 Description=f"inferred ({model.origin[k]}): the points do not back it" if inferred[k] else None,
                  Representation=w.e("IfcProductDefinitionShape", Representations=[rep]),
                  PredefinedType="RIGID_JOINED_MEMBER" if model.element_type[k] == FRAME else "PIN_JOINED_MEMBER",
                  Axis=w.direction(vecxz[k]))
