@@ -43,7 +43,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from .cloud import PointCloud, even_step
-from .errors import TowerSkelError, about
+from .errors import ParameterError, TowerSkelError, about
 from .kdtree import kd_tree, spatial_order
 from .voxel_parts import voxel_parts
 from .voxels import VoxelGrid, check_grid_fits, check_resolution, grid_dims, min_max, voxelize
@@ -475,6 +475,7 @@ def _choose(cloud, resolution, threshold, grid_at=None) -> AutoParams:
         why.append(f"threshold 1: every occupied voxel is kept (sparse cloud, mean {vox['mean']:.1f} points "
                    "per occupied voxel; a higher threshold cuts the members)")
     elif threshold is None:
+        _preload_thinning(lo, hi, resolution)
         grid = grid_at(resolution)
         meas.update({"mean_points_per_voxel": round(grid.n_points / grid.n_active, 2),
                      "median_points_per_voxel": float(np.median(grid.counts))})
@@ -488,6 +489,19 @@ def _choose(cloud, resolution, threshold, grid_at=None) -> AutoParams:
     auto = AutoParams(resolution=resolution, threshold=int(threshold), reason="; ".join(why), measurements=meas,
                       regime=meas["regime"], min_part_extent=0.0 if sparse else MIN_PART_EXTENT, grid=grid)
     return auto
+
+
+def _preload_thinning(lo, hi, resolution: float) -> None:
+    """The grid's box (bordered) bounds the thinning's: when the sparse Lee kernel will thin a box that
+    large, it is loaded beside the grid (:func:`towerskel.core.lee_sparse.preload_for`; only the time
+    changes)."""
+    from .lee_sparse import preload_for
+
+    try:
+        box = int(np.prod(np.asarray(grid_dims(lo, hi, resolution), dtype=np.float64) + 2))
+    except (ParameterError, OverflowError, ValueError):  # the grid itself says what is wrong
+        return
+    preload_for(box)
 
 
 def dense_resolution(spacing: float, width: float, noise: float) -> tuple[float, str]:

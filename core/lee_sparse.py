@@ -34,6 +34,7 @@ about 0.3-0.5 s per process, so it is used only for boxes of at least
 from __future__ import annotations
 
 import os
+import threading
 
 import numpy as np
 
@@ -95,6 +96,7 @@ def _enabled(box_voxels: int) -> bool:
 
 _KERNEL = None
 AVAILABLE: bool | None = None  # None: not tried yet
+_LOAD_LOCK = threading.Lock()  # one load at a time (a preload thread and the skeleton stage)
 
 
 _VARIANT = 0  # the index into VARIANTS of the installed scikit-image's kernel (found by _load)
@@ -113,27 +115,50 @@ def _probe() -> np.ndarray:
 def _load():
     """The compiled kernel, or None without numba, or when it gives the installed scikit-image's
     result on :func:`_probe` under none of :data:`VARIANTS` (the one that does is used from then on,
-    so that the result stays the installed scikit-image's)."""
-    global _KERNEL, AVAILABLE, _VARIANT
-    if AVAILABLE is None:
-        try:
-            kernel = _compile()
-            from .skeleton import _thin_padded
-
-            vol = _probe()
-            want = np.flatnonzero(_thin_padded(vol.copy()))
-            _KERNEL, AVAILABLE = kernel, False
-            for v in range(len(VARIANTS)):
-                _VARIANT = v
-                d = vol.copy()
-                if np.array_equal(thin_keys(d, np.flatnonzero(d)), want):
-                    AVAILABLE = True
-                    break
-            if not AVAILABLE:
-                _KERNEL = None
-        except Exception:  # noqa: BLE001 - no numba (or a broken one): scikit-image's kernel does the work
-            _KERNEL, AVAILABLE = None, False
+    so that the result stays the installed scikit-image's).  One load at a time (:func:`preload_for`'s
+    thread and the skeleton stage): the others wait for it."""
+    if AVAILABLE is not None:
+        return _KERNEL
+    with _LOAD_LOCK:
+        if AVAILABLE is None:
+            _try_load()
     return _KERNEL
+
+
+def _try_load() -> None:
+    """Compile (or load) the kernel and find its variant; the module's state is set at the end only
+    (AVAILABLE last), so a thread that sees it set sees the kernel and its variant."""
+    global _KERNEL, AVAILABLE, _VARIANT
+    try:
+        kernel = _compile()
+        from .skeleton import _thin_padded
+
+        vol = _probe()
+        want = np.flatnonzero(_thin_padded(vol.copy()))
+        for v in range(len(VARIANTS)):
+            d = vol.copy()
+            if np.array_equal(_thin(kernel, v, d, np.flatnonzero(d)), want):
+                _KERNEL, _VARIANT, AVAILABLE = kernel, v, True
+                return
+        _KERNEL, AVAILABLE = None, False
+    except Exception:  # noqa: BLE001 - no numba (or a broken one): scikit-image's kernel does the work
+        _KERNEL, AVAILABLE = None, False
+
+
+def preload_for(box_voxels: int):
+    """Load the kernel (numba and its cached compiled code: 0.3-0.7 s) in a thread, when a box of
+    ``box_voxels`` will be thinned here and a second core is free
+    (:func:`towerskel.core.voxels.second_core_free`): e.g. beside the automatic choice's grid, whose
+    resolution gives the box before the grid is counted.  Returns the thread, or None."""
+    if AVAILABLE is not None or not _enabled(box_voxels):
+        return None
+    from .voxels import second_core_free
+
+    if not second_core_free():
+        return None
+    t = threading.Thread(target=_load, name="towerskel-lee-kernel", daemon=False)
+    t.start()
+    return t
 
 
 def wanted(box_voxels: int) -> bool:
@@ -145,15 +170,20 @@ def thin_keys(dense: np.ndarray, keys: np.ndarray) -> np.ndarray:
     """Lee-thin the bordered C-contiguous bool box ``dense`` whose foreground voxels are ``keys``
     (ascending flat indices, all inside the border), in place; returns the skeleton's keys, ascending.
     Needs :func:`wanted` (numba)."""
-    kernel = _KERNEL if _KERNEL is not None else _load()
+    kernel = _load()
     if kernel is None:
         raise RuntimeError("the sparse Lee thinning needs numba")
+    return _thin(kernel, _VARIANT, dense, keys)
+
+
+def _thin(kernel, variant: int, dense: np.ndarray, keys: np.ndarray) -> np.ndarray:
+    """:func:`thin_keys` with the kernel and its variant (:data:`VARIANTS`) given."""
     if dense.dtype != np.bool_ or not dense.flags.c_contiguous or dense.ndim != 3:
         raise ValueError("thin_keys needs a C-contiguous 3-D bool box")
     shape = dense.shape
     s0, s1 = shape[1] * shape[2], shape[2]
     steps = np.array([_NB[i] @ np.array([s0, s1, 1]) for i in range(27)], dtype=np.int64)
-    order, simple_only = VARIANTS[_VARIANT]
+    order, simple_only = VARIANTS[variant]
     border = np.array([(s0, s1, 1)[BORDER_STEPS[b][0]] * BORDER_STEPS[b][1] for b in order], dtype=np.int64)
     n_borders = 4 if shape[0] == 3 else 6
     keys = np.ascontiguousarray(keys, dtype=np.int64)

@@ -113,3 +113,35 @@ def test_fallback_without_numba(tmp_path):
                          env={**os.environ, "TOWERSKEL_SPARSE_LEE": "1"})
     assert out.returncode == 0, out.stderr
     assert int(out.stdout.strip()) > 10
+
+
+def test_a_kernel_loaded_in_a_thread_while_the_skeleton_stage_asks_for_it():
+    """The automatic choice loads the kernel beside its grid (lee_sparse.preload_for) while the skeleton
+    stage may already want it: in a fresh process, a thread loads it and the main thread thins at once --
+    it waits for the load (its variant found by the probe), and the skeleton is scikit-image's."""
+    import subprocess
+    import sys
+
+    code = ("import threading\n"
+            "import numpy as np\n"
+            "from towerskel.core import lee_sparse\n"
+            "from towerskel.core.skeleton import _thin_padded\n"
+            "rng = np.random.default_rng(4)\n"
+            "v = np.zeros((40, 30, 30), bool); v[3:37, 3:27, 3:27] = rng.random((34, 24, 24)) < 0.55\n"
+            "want = np.flatnonzero(_thin_padded(v.copy()))\n"
+            "t = threading.Thread(target=lee_sparse._load); t.start()\n"
+            "d = v.copy(); got = lee_sparse.thin_keys(d, np.flatnonzero(d)); t.join()\n"
+            "assert lee_sparse.AVAILABLE and np.array_equal(got, want), (len(got), len(want))\n"
+            "print('ok', len(want))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.startswith("ok")
+
+
+def test_preload_only_for_boxes_the_sparse_kernel_thins(monkeypatch):
+    monkeypatch.delenv("TOWERSKEL_SPARSE_LEE", raising=False)
+    assert lee_sparse.preload_for(lee_sparse.MIN_BOX_VOXELS - 1) is None  # scikit-image's kernel thins it
+    t = lee_sparse.preload_for(lee_sparse.MIN_BOX_VOXELS)  # a thread, or None: loaded already or no core free
+    if t is not None:
+        t.join()
+    assert lee_sparse._load() is not None
