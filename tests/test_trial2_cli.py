@@ -7,9 +7,9 @@ from towerskel.core.cli import main
 from towerskel.core.io import write_ply
 
 
-def _tiny(path, seed=0):
+def _tiny(path, seed=0, n=5_000):
     rng = np.random.default_rng(seed)
-    t = rng.uniform(-1, 1, 20_000)
+    t = rng.uniform(-1, 1, n)
     n = lambda: rng.normal(0, 0.01, len(t))  # noqa: E731
     write_ply(path, np.vstack([np.c_[t, n(), n() + 1], np.c_[n(), t, n() + 1], np.c_[n(), n(), t + 1]]))
     return path
