@@ -475,7 +475,7 @@ def _choose(cloud, resolution, threshold, grid_at=None) -> AutoParams:
         why.append(f"threshold 1: every occupied voxel is kept (sparse cloud, mean {vox['mean']:.1f} points "
                    "per occupied voxel; a higher threshold cuts the members)")
     elif threshold is None:
-        _preload_thinning(lo, hi, resolution)
+        preload_thinning(lo, hi, resolution)
         grid = grid_at(resolution)
         meas.update({"mean_points_per_voxel": round(grid.n_points / grid.n_active, 2),
                      "median_points_per_voxel": float(np.median(grid.counts))})
@@ -491,7 +491,7 @@ def _choose(cloud, resolution, threshold, grid_at=None) -> AutoParams:
     return auto
 
 
-def _preload_thinning(lo, hi, resolution: float) -> None:
+def preload_thinning(lo, hi, resolution: float) -> None:
     """The grid's box (bordered) bounds the thinning's: when the sparse Lee kernel will thin a box that
     large, it is loaded beside the grid (:func:`towerskel.core.lee_sparse.preload_for`; only the time
     changes)."""

@@ -300,6 +300,9 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
         measuring = _measure_beside(cloud) if spec.clean and auto is None else None
         grid = auto.grid if auto is not None else None
         if grid is None and streamed is not None:
+            from .autoparams import preload_thinning
+
+            preload_thinning(streamed.lo, streamed.hi, params.validate().resolution)  # beside the blocks' pass
             grid = stages.run("voxelize", streamed.voxelize, params.validate().resolution,
                               progress=lambda f: stages.progress("voxelize", f))
         start_evidence = None

@@ -252,6 +252,20 @@ def run_stages(grid: VoxelGrid, params: PipelineParams, stages: StageTimer, offs
     return StageResults(filtered, fstats, noise, skel, sg, lat, empty_warnings(filtered, skel, lat, noise))
 
 
+def _voxelize(xyz, resolution) -> VoxelGrid:
+    """:func:`voxelize`, the sparse Lee kernel loaded beside it when the grid's box is one it thins
+    (:func:`towerskel.core.autoparams.preload_thinning`): the bounds measured once for both."""
+    from .autoparams import preload_thinning
+    from .voxels import min_max
+
+    xyz = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
+    if not len(xyz):
+        return voxelize(xyz, resolution)  # its error
+    bounds = min_max(xyz)
+    preload_thinning(*bounds, check_resolution(resolution))
+    return voxelize(xyz, resolution, bounds=bounds)
+
+
 def run_pipeline(cloud: PointCloud, params: PipelineParams | None = None,
                  progress: ProgressFn | None = None, grid: VoxelGrid | None = None,
                  after_skeleton=None) -> PipelineResult:
@@ -281,7 +295,7 @@ def _run_pipeline(cloud, params, progress, grid, after_skeleton=None) -> Pipelin
     if grid is not None and grid.resolution == params.resolution and grid.n_points == cloud.n_total:
         stages.skip("voxelize")
     else:
-        grid = stages.run("voxelize", voxelize, cloud.xyz, params.resolution)
+        grid = stages.run("voxelize", _voxelize, cloud.xyz, params.resolution)
     cp = None
     beside = {}
     if params.clean:
