@@ -93,25 +93,25 @@ class TowerBody:
             return out
         k = self._slab(p[:, 2])
         idx = np.flatnonzero((k >= 0) & (k < len(self.eqs)))
-        # the points by slab (a stable radix sort: each slab's points in their order), not a pass per slab; their
-        # plan coordinates gathered once in that order (each slab's rows then a contiguous block, the same
-        # matrix product as on its own rows), the largest of the hull's sides taken column by column
+        # the points by slab (a stable radix sort: each slab's points in their order), not a pass per slab; a
+        # slab's rows taken whole and their plan columns made one block (numpy's p[rows, :2] is 3-4x slower),
+        # the same matrix product as before; the largest of the hull's sides column by column
         ks = k[idx].astype(np.int16) if len(self.eqs) < 32767 else k[idx]
         order = idx[np.argsort(ks, kind="stable")]
         ends = np.cumsum(np.bincount(ks, minlength=len(self.eqs)))
-        xy = np.empty((len(order), 2))  # each column taken on its own: numpy's p[order, :2] is 3-4x slower
-        np.take(p[:, 0], order, out=xy[:, 0])
-        np.take(p[:, 1], order, out=xy[:, 1])
+        p = np.ascontiguousarray(p)  # (taking rows of a strided array would copy all of it each time)
         for s in np.flatnonzero(np.diff(ends, prepend=0)):
             eq = self.eqs[s]
             if eq is None:
                 continue
             lo, hi = (ends[s - 1] if s else 0), ends[s]
-            v = xy[lo:hi] @ eq[:, :2].T + eq[:, 2]
+            rows = order[lo:hi]
+            xy = np.ascontiguousarray(p.take(rows, axis=0)[:, :2])
+            v = xy @ eq[:, :2].T + eq[:, 2]
             m = v[:, 0].copy()
             for j in range(1, v.shape[1]):
                 np.maximum(m, v[:, j], out=m)
-            out[order[lo:hi]] = m
+            out[rows] = m
         return out
 
     def centre_at(self, z: float) -> np.ndarray | None:
