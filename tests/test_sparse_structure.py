@@ -158,6 +158,29 @@ def test_bridges_join_the_parts_the_raw_graph_joined():
     assert largest_part(joined) < 1.0  # the raw graph never held the post: nothing to bridge it by
 
 
+def test_two_bridges_through_one_raw_node_share_its_joint():
+    """The AHN pylon's framed lattice had two joints 0.00 mm apart and one member drawn twice (194 joints in its
+    text file, 193 read back from its DXF): two bridges along the raw graph went through the same raw node."""
+    from scipy.spatial import cKDTree
+
+    from towerskel.core.lattice import Lattice
+    from towerskel.core.sparse.connect import keep_connected
+
+    # the raw graph: a post (0..10 m) and, from its foot, a beam out to a hub at x = 5 that forks to two ends
+    post = np.c_[np.zeros(11), np.zeros(11), np.arange(11.0)]
+    raw = Lattice(np.r_[post, [[5.0, 0, 0], [10.0, 0, 0], [5.0, 5, 0]]],
+                  np.r_[np.c_[np.arange(10), np.arange(1, 11)], [[0, 11], [11, 12], [11, 13]]])
+    # the clean lattice: the post, and two short members at the two ends, apart from it and from each other
+    clean = Lattice(np.array([[0, 0, 0], [0, 0, 10.0], [10.0, 0, 0], [10.0, 0, 1], [5.0, 5, 0], [5.0, 5, 1]]),
+                    np.array([[0, 1], [2, 3], [4, 5]]), edge_class=["leg", "other", "other"])
+    out, n = keep_connected(clean, raw, tol=0.3)
+    assert n == 2 and largest_part(out) >= largest_part(raw) - 1e-9
+    assert not len(cKDTree(out.nodes).query_pairs(1e-3))  # the hub is one joint
+    key = np.sort(out.edges, axis=1)
+    assert len(np.unique(key, axis=0)) == out.n_edges  # no member twice
+    assert out.n_nodes == clean.n_nodes + 1 and out.n_edges == clean.n_edges + 3  # foot-hub, hub-end, hub-end
+
+
 def test_generated_pylon_through_the_job_never_loses_connectivity():
     cloud, truth, _ = sample_pylon("barrel", 0)
     job = run_job(JobSpec(cloud=cloud, params=PipelineParams(resolution=None, threshold=None), clean=True))

@@ -50,6 +50,11 @@ def keep_connected(clean: Lattice, raw: Lattice, tol: float, max_bridges: int = 
     kind = [clean.node_kind]
     added, n_nodes = 0, clean.n_nodes
     lat = clean
+    # a raw node a bridge went through is one joint for every later bridge through it, and a member between
+    # two joints is drawn once: two bridges along one raw path drew two joints at one point, and the member
+    # twice (the AHN pylon's framed lattice: 194 joints where its DXF read back 193)
+    made: dict[int, int] = {}
+    drawn = {(int(min(a, b)), int(max(a, b))) for a, b in clean.edges}
     while added < max_bridges and largest_part(lat) < target - 1e-9:
         lab, length = _parts(lat)
         main = int(np.argmax(length))
@@ -74,19 +79,30 @@ def keep_connected(clean: Lattice, raw: Lattice, tol: float, max_bridges: int = 
         for r_node in path:
             p = rn[r_node]
             if np.linalg.norm(p - pos[-1]) > 1e-6 and np.linalg.norm(p - lat.nodes[end]) > 1e-6:
-                chain.append(n_nodes + len(new))
-                new.append(p)
-                pos.append(p)
-        chain.append(end)
+                if int(r_node) not in made:
+                    made[int(r_node)] = n_nodes + len(new)
+                    new.append(p)
+                if made[int(r_node)] != chain[-1]:
+                    chain.append(made[int(r_node)])
+                    pos.append(p)
+        if end != chain[-1]:
+            chain.append(end)
         if new:
             nodes.append(np.array(new))
             kind.append(np.full(len(new), NODE_JOINT, dtype=np.int8))
             n_nodes += len(new)
-        pairs = [(a, b) for a, b in zip(chain[:-1], chain[1:])]
+        pairs = []
+        for a, b in zip(chain[:-1], chain[1:]):
+            key = (min(a, b), max(a, b))
+            if key not in drawn:
+                drawn.add(key)
+                pairs.append((a, b))
+        added += 1
+        if not pairs:  # the part was already joined through this path's members: nothing drawn, nothing new
+            continue
         edges.append(np.array(pairs, dtype=np.int64))
         classes += ["other"] * len(pairs)
         origin += ["bridge"] * len(pairs)
-        added += 1
         lat = Lattice(np.vstack(nodes), np.vstack(edges), offset=clean.offset, node_kind=np.concatenate(kind),
                       edge_class=classes, meta=clean.meta, edge_attrs={"origin": origin})
     return lat, added
