@@ -13,14 +13,19 @@ units, a dish, an omni antenna) is sampled three times:
   the tower with five planted changes (``core.synthetic.deform.plant_changes``):
   a 2 cm bow on a member of 2.7-3.3 m (leg, diagonal or horizontal, drawn
   from the seed), a missing diagonal, a panel moved 0.3 m (up, down or
-  sideways), another panel re-aimed by 5 degrees, an added 0.6 m dish.
+  sideways), another panel re-aimed by 5 degrees, an added 0.6 m dish;
+* a **replaced** later survey (its own cloud and georeference error) of the
+  tower with one panel replaced by one of another size on the same mount
+  (:func:`replace_plan`: 0.5 m longer or shorter, its lower end where the
+  earlier one's was, 2-3 cm deeper or shallower, re-tilted 2-4 degrees),
+  which must be reported *replaced*, not moved, re-aimed or re-tilted.
 
 The one job runs once on each cloud; both later surveys are compared with
 the earlier one.  A planted change is *found* when the comparison reports a
 change of its kind at its place (a member within 0.3 m, an appliance within
 0.5 m); every other reported change is a *false* one.  The table gives, per
 preset and noise kind, how often each planted change was found, the unchanged
-pairs with no false change, and the false changes in the changed pairs.
+pairs with no false change, and the false changes in the changed and replaced pairs.
 
 ``--timing`` also times, in fresh processes taking turns, ``towerskel run
 EARLIER --clean`` against ``towerskel compare EARLIER LATER`` (with each
@@ -69,7 +74,7 @@ KINDS = {
     # both blurred like the published case study (3 cm, stray matches), the later one sparser
     "blurred": ({"noise": 0.03, "fuzz_fraction": 0.006}, {"noise": 0.03, "fuzz_fraction": 0.006}, 0.7),
 }
-PLANTED_KINDS = ("bent", "missing", "moved", "re-aimed", "added")
+PLANTED_KINDS = ("bent", "missing", "moved", "re-aimed", "added", "replaced")
 FOUND_M = {"member": 0.3, "appliance": 0.5}
 
 
@@ -129,14 +134,56 @@ def plant(truth, rng) -> list:
     return changes
 
 
+def replace_plan(truth, rng) -> list:
+    """One panel of ``truth`` (drawn from ``rng``) replaced by one of another size on the same mount: taken away,
+    and a panel 0.5 m longer (0.5 m shorter when it is over 1.6 m) added with its lower end where the earlier
+    one's was (a radio unit below it stays clear), 3 cm deeper (2 cm shallower) and tilted 2-4 degrees more or
+    less; [] for a tower without panels."""
+    from towerskel.core.inventory.record import ApplianceRecord
+
+    panels = [d for d in truth.meta.get("appliances", []) if d["type"] == "panel"
+              and d["extra"].get("sampled_as") != "member"]
+    if not panels:
+        return []
+    old = ApplianceRecord.from_dict(panels[int(rng.integers(len(panels)))])
+    grow = old.length_m <= 1.6
+    L = old.length_m + (0.5 if grow else -0.5)
+    D = old.depth_m + (0.03 if grow else -0.02)
+    up, b = np.asarray(old.up), np.asarray(old.boresight)
+    axis = np.cross(b, up)
+    axis /= np.linalg.norm(axis)
+    a = math.radians(float(rng.choice([-1.0, 1.0]) * rng.uniform(2.0, 4.0)))
+
+    def turn(v):
+        return v * math.cos(a) + np.cross(axis, v) * math.sin(a) + axis * (axis @ v) * (1 - math.cos(a))
+
+    bottom = np.asarray(old.centre) - 0.5 * old.length_m * up
+    new_up, new_b = turn(up), turn(b)
+    centre = bottom + 0.5 * L * new_up + 0.5 * (D - old.depth_m) * new_b  # its back on the same brackets
+    new = ApplianceRecord(type="panel", centre=tuple(centre), length_m=L, width_m=old.width_m, depth_m=D,
+                          up=tuple(new_up), boresight=tuple(new_b), mount=old.mount, mount_ref=old.mount_ref,
+                          operator=old.operator)
+    return [{"kind": "remove", "appliance": old.id}, {"kind": "add", "record": new}]
+
+
+def _as_replaced(records: list) -> list:
+    """The planted records of :func:`replace_plan` (a removal and an addition) as one ``replace`` record, at the
+    earlier panel's centre."""
+    rem = next(r for r in records if r["kind"] == "remove")
+    add = next(r for r in records if r["kind"] == "add")
+    return [{"kind": "replace", "appliance": rem["appliance"], "type": rem["type"], "at": rem["at"],
+             "later_at": add["at"], "later_id": add["appliance"]}]
+
+
 def _where(rec: dict) -> tuple[str, np.ndarray]:
     if rec["kind"] in ("bow", "missing"):
         return "member", 0.5 * (np.asarray(rec["from"]) + np.asarray(rec["to"]))
-    key = {"move": "from", "turn": "at", "add": "at", "remove": "at"}[rec["kind"]]
+    key = {"move": "from", "turn": "at", "add": "at", "remove": "at", "replace": "at"}[rec["kind"]]
     return "appliance", np.asarray(rec[key], dtype=float)
 
 
-KIND_OF = {"bow": "bent", "missing": "missing", "move": "moved", "turn": "re-aimed", "add": "added"}
+KIND_OF = {"bow": "bent", "missing": "missing", "move": "moved", "turn": "re-aimed", "add": "added",
+           "replace": "replaced"}
 
 
 def score(report: dict, planted: list) -> dict:
@@ -170,28 +217,41 @@ def run_case(preset: str, seed: int, kind: str, points: int, accuracy: float, ap
     if "noise_factor" in opts_b:
         opts_b["noise"] = spec.noise * opts_b.pop("noise_factor")
     planted_truth = plant_changes(truth, plant(truth, rng))
+    swap = replace_plan(truth, np.random.default_rng([seed, 8]))  # its own draws: the five above as before
+    replaced_truth = plant_changes(truth, swap) if swap else None
     t0 = time.perf_counter()
     earlier = sample_cloud(truth, points, seed=1000 + seed, source=f"{preset} {seed} earlier", **opts_a)
     same = misregister(sample_cloud(truth, int(share * points), seed=2000 + seed, source="unchanged", **opts_b),
                        rng, accuracy)
     changed = misregister(sample_cloud(planted_truth, int(share * points), seed=3000 + seed, source="changed",
                                        **opts_b), rng, accuracy)
+    clouds = [("unchanged", same), ("changed", changed)]
+    if replaced_truth is not None:
+        clouds.append(("replaced", misregister(sample_cloud(replaced_truth, int(share * points), seed=4000 + seed,
+                                                            source="replaced", **opts_b), rng, accuracy)))
     t_gen = time.perf_counter() - t0
     params = CompareParams(georef_accuracy=accuracy, appliances=appliances, workers=workers)
     t0 = time.perf_counter()
     a = load_survey(earlier, options=params.survey, name="earlier")
     t_a = time.perf_counter() - t0
     rows = {}
-    for tag, cloud in (("unchanged", same), ("changed", changed)):
+    for tag, cloud in clouds:
         t0 = time.perf_counter()
         cmp = compare_surveys(a, cloud, params)
         rows[tag] = {"report": cmp.report, "seconds": time.perf_counter() - t0, "stages": dict(cmp.seconds)}
     s_same = score(rows["unchanged"]["report"], [])
     s_chg = score(rows["changed"]["report"], planted_truth.meta["planted_changes"])
+    found, replaced_false, planted = dict(s_chg["found"]), [], list(planted_truth.meta["planted_changes"])
+    if replaced_truth is not None:
+        swapped = _as_replaced(replaced_truth.meta["planted_changes"])
+        s_rep = score(rows["replaced"]["report"], swapped)
+        found.update(s_rep["found"])
+        replaced_false = [_brief(c) for c in s_rep["false"]]
+        planted += swapped
     return {"preset": preset, "seed": seed, "kind": kind, "points": points,
-            "unchanged_false": [_brief(c) for c in s_same["false"]], "found": s_chg["found"],
-            "changed_false": [_brief(c) for c in s_chg["false"]],
-            "planted": planted_truth.meta["planted_changes"], "seconds": {"generate": t_gen, "earlier_job": t_a,
+            "unchanged_false": [_brief(c) for c in s_same["false"]], "found": found,
+            "changed_false": [_brief(c) for c in s_chg["false"]], "replaced_false": replaced_false,
+            "planted": planted, "seconds": {"generate": t_gen, "earlier_job": t_a,
                                                                           "unchanged": rows["unchanged"]["seconds"],
                                                                           "changed": rows["changed"]["seconds"]},
             "stages": rows["changed"]["stages"],
@@ -211,7 +271,7 @@ def table(results: list) -> str:
         groups.setdefault((r["preset"], r["kind"]), []).append(r)
     groups[("all", "")] = results
     head = ["preset", "noise", "pairs"] + [f"{k} found" for k in PLANTED_KINDS] + \
-           ["unchanged 0 false", "false (changed)", "s / pair"]
+           ["unchanged 0 false", "false (changed)", "false (replaced)", "s / pair"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for (p, k), rs in groups.items():
         n = len(rs)
@@ -221,6 +281,7 @@ def table(results: list) -> str:
             cells.append(f"{sum(hits)}/{len(hits)}" if hits else "-")
         cells.append(f"{sum(1 for r in rs if not r['unchanged_false'])}/{n}")
         cells.append(str(sum(len(r["changed_false"]) for r in rs)))
+        cells.append(str(sum(len(r.get("replaced_false", [])) for r in rs)))
         cells.append(f"{statistics.median(r['seconds']['changed'] for r in rs):.1f}")
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
@@ -322,6 +383,7 @@ def main(argv=None) -> int:
                 miss = [k for k, v in r["found"].items() if not v]
                 print(f"{preset:14s} {kind:8s} seed {seed}: missed {miss or 'none'}; false (unchanged) "
                       f"{r['unchanged_false'] or 'none'}; false (changed) {r['changed_false'] or 'none'}; "
+                      f"false (replaced) {r['replaced_false'] or 'none'}; "
                       f"{r['seconds']['changed']:.1f} s", flush=True)
     if results:
         print()

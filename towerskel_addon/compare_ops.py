@@ -9,7 +9,7 @@ with :func:`towerskel.core.compare.compare_surveys` -- the code
 colour: members missing (red, where they were), added (green), displaced
 (violet), bent (orange), the unchanged members thin grey; the appliances'
 changes as boxes (added green, removed red, moved violet, re-aimed pink,
-re-tilted teal).  The panel lists the changes; ``Write Report`` writes the
+re-tilted teal, replaced olive: the later item).  The panel lists the changes; ``Write Report`` writes the
 same files as ``towerskel compare`` (JSON, CSV, change lattice, lattices
 with ids, HTML).
 """
@@ -32,7 +32,7 @@ MEMBER_STYLE = {"missing": ((0.85, 0.03, 0.03, 1.0), 2.5), "added": ((0.05, 0.7,
                 "": ((0.35, 0.35, 0.35, 1.0), 0.6)}
 APPLIANCE_STYLE = {"added": (0.05, 0.7, 0.1, 1.0), "removed": (0.85, 0.03, 0.03, 1.0),
                    "moved": (0.45, 0.1, 0.85, 1.0), "re-aimed": (0.9, 0.3, 0.6, 1.0),
-                   "re-tilted": (0.1, 0.7, 0.75, 1.0)}
+                   "re-tilted": (0.1, 0.7, 0.75, 1.0), "replaced": (0.6, 0.6, 0.05, 1.0)}
 BASE_RADIUS = 0.02
 
 #: the last comparison per scene
@@ -145,7 +145,7 @@ def draw_changes(context, cmp, scene_offset) -> dict:
         if not r["change"]:
             continue
         kind = r["change"].split(", ")[0]
-        if kind == "added":
+        if kind in ("added", "replaced"):  # what is there now: the later item
             rec = recs.get("later", {}).get(r["id"])  # in the later survey's own frame
             pts = [np.asarray(s) - scene_offset for s in _box(rec)] if rec is not None else []
         else:

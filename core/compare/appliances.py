@@ -61,7 +61,13 @@ one does (scaled by the clouds' density ratio); a later item no earlier one
 accounts for is looked for in the earlier cloud the same way, and **added**
 when that cloud does not show it -- both only for an item its inventory was
 sure of (confidence at least :data:`MIN_CONFIDENCE`: a cluster of stray
-matches is no appliance).  An item shown by both clouds but not
+matches is no appliance).  A paired item whose registration reads a change
+is **replaced** instead when its body runs a different length in the two
+clouds by :data:`REPLACED_M` (:func:`length_change`, from the points), the
+inventories' stated lengths differ as much the same way, and the
+registration does not hold one body (:func:`_replaced`): the earlier item
+registered onto part of another one, and what that read is said in the
+row's note.  An item shown by both clouds but not
 registered (its points too different) is reported as not measured, never
 as a change.
 """
@@ -112,7 +118,16 @@ MIN_CONFIDENCE = 0.5
 SLAB_M = 0.5
 #: fewest points of an item for its measurement
 MIN_POINTS = 30
-APPLIANCE_CHANGES = ("added", "removed", "moved", "re-aimed", "re-tilted")
+APPLIANCE_CHANGES = ("added", "removed", "moved", "re-aimed", "re-tilted", "replaced")
+#: a paired item whose registration reads a change is *replaced* when the bodies' spans along its length in the
+#: two clouds differ by this much (m): another item of its type and another size on its mount, registered onto part
+#: of the other (a move or a turn leaves the length as it was).  A length change alone is no change: an end hidden
+#: in one cloud (an occluder up to 0.35 m across an end) looks the same; and the inventories' stated lengths
+#: must differ as much the same way, and the registration must not hold one body (see _replaced)
+REPLACED_M = 0.2
+#: a bin along an item's length shows its body when it holds this share of the body's typical bin (a blurred
+#: neighbour's points spilt out of its box hold under a fifth)
+BODY_SHARE = 0.25
 #: the front face is measured on its points within this share of its half width and half length (its edges,
 #: where the sides meet it, left out)
 FACE_SHARE = 0.75
@@ -301,12 +316,12 @@ def _inits(rec, partner_shift=None) -> list:
     return out
 
 
-def _in_boxes(p: np.ndarray, others: list, offset) -> np.ndarray:
-    """Which points (earlier frame, local) lie inside any of the records ``others``' bodies."""
+def _in_boxes(p: np.ndarray, others: list, offset, grow: float = 0.0) -> np.ndarray:
+    """Which points (earlier frame, local) lie inside any of the records ``others``' bodies (grown by ``grow``)."""
     inside = np.zeros(len(p), dtype=bool)
     for o in others:
         c = np.asarray(o.centre) - offset
-        inside |= np.all(np.abs((p - c) @ o.axes().T) <= 0.5 * np.array(o.size), axis=1)
+        inside |= np.all(np.abs((p - c) @ o.axes().T) <= 0.5 * np.array(o.size) + grow, axis=1)
     return inside
 
 
@@ -356,6 +371,86 @@ def _register(rec, fa: Frame, fb: Frame, offset, structural, tol: float, partner
         share = still
     return {"R": R, "t": t, "rms": rms, "share": share, "kept": kept, "src": src, "unmoved_share": still,
             "ambiguous": bool(ambiguous)}
+
+
+def _span(x: np.ndarray, edges: np.ndarray) -> tuple[float, float] | None:
+    """(lowest, highest) edge of the bins of ``edges`` holding at least :data:`BODY_SHARE` of the positions
+    ``x``'s typical (75th percentile) bin: where a body's points run along its length, a hole in it (an
+    occluder) bridged; None with too few."""
+    if len(x) < MIN_POINTS:
+        return None
+    h, _ = np.histogram(x, bins=edges)
+    full = float(np.percentile(h[h > 0], 75)) if np.any(h > 0) else 0.0
+    on = np.flatnonzero(h >= max(BODY_SHARE * full, 1.0))
+    if len(on) == 0:
+        return None
+    return float(edges[on[0]]), float(edges[on[-1] + 1])
+
+
+def length_change(a, b, fa: Frame, fb: Frame, offset, structural, others=(), tol: float = 0.05,
+                  slide: float = 0.0) -> dict | None:
+    """How far the body of the earlier item ``a`` and that of the later ``b`` (its partner, earlier frame) run
+    along their length, each in its own cloud where it is (not moved back by a registration, which may have slid
+    a long body onto a shorter one and the unit below it; a move shifts a span, it does not lengthen it): each
+    cloud's points in its own item's box (its axes, so a re-tilted body stays inside) over one stretch of the
+    length (the union of the two boxes and of ``a``'s moved ``slide`` along its length -- where its registration
+    found it: a later inventory's box may miss part of a moved body --, grown by the margin), structural members' points, those inside the bodies of
+    ``others`` (grown by the margin: a blurred unit's points spill out of its stated box) and those behind the
+    item's centre (its mount) left out, binned by ``2 tol``; each body's span runs from the first to the last bin
+    where its own cloud has at least :data:`BODY_SHARE` of its typical bin.  The inventories' stated sizes
+    scatter (an occluded end, a merged neighbour), so the points decide: a body replaced by one of another size
+    runs a different length in the two clouds, a moved or turned one the same.  {"earlier_m", "later_m",
+    "change_m"} (the spans' lengths, later minus earlier); None with too few points."""
+    ax = a.axes()
+    ca = np.asarray(a.centre) - offset
+    cb = np.asarray(b.centre) - offset
+    step = max(2.0 * tol, 0.02)
+    s_b = float((cb - ca) @ ax[0])
+    lo = min(-0.5 * a.length_m, slide - 0.5 * a.length_m, s_b - 0.5 * b.length_m) - BOX_MARGIN_M
+    hi = max(0.5 * a.length_m, slide + 0.5 * a.length_m, s_b + 0.5 * b.length_m) + BOX_MARGIN_M
+    half = np.array([0.5 * (hi - lo), 0.5 * max(a.width_m, b.width_m), 0.5 * max(a.depth_m, b.depth_m)]) \
+        + np.array([0.0, BOX_MARGIN_M, BOX_MARGIN_M])
+    r = float(np.linalg.norm(half)) + float(np.linalg.norm(a.size))
+    near = [o for o in others if np.linalg.norm(np.asarray(o.centre) - np.asarray(a.centre)) <= r + max(o.size)]
+    n = max(int(round((hi - lo) / step)), 1)
+    spans = []
+    for fr, rec, s_rec in ((fa, a, 0.0), (fb, b, s_b)):
+        # each cloud in its own item's box (its axes: a re-tilted body stays inside), over the same stretch of
+        # the length, positions along it counted from a's centre
+        axr, cr = rec.axes(), np.asarray(rec.centre) - offset
+        along = axr[0] if axr[0] @ ax[0] >= 0 else -axr[0]  # an inventory's "up" may point down
+        p = fr.box(cr + (0.5 * (lo + hi) - s_rec) * along, axr, half)
+        p = p[~(structural(p) | _in_boxes(p, near, offset, BOX_MARGIN_M))] if len(p) else p
+        x = ((p - cr) @ along)[(p - cr) @ axr[2] >= 0.0] + s_rec  # its front half: the mount behind it stays
+        spans.append(_span(x, np.linspace(lo, hi, n + 1)))
+    if spans[0] is None or spans[1] is None:
+        return None
+    la, lb = spans[0][1] - spans[0][0], spans[1][1] - spans[1][0]
+    return {"earlier_m": la, "later_m": lb, "change_m": lb - la}
+
+
+def _explained(rec, fr: Frame, other: Frame, offset, c: np.ndarray, R: np.ndarray, t: np.ndarray, structural,
+               tol: float, others=()) -> float:
+    """The share of ``rec``'s points (``fr``'s in its box; structural members' and those in the bodies of
+    ``others`` left out, where they are) that end within ``tol`` of a point of ``other`` when moved back by the
+    motion ``R``, ``t`` (``other`` -> ``fr``, about ``c``): how much of the item the other survey shows where
+    the registration says it was."""
+    near = [o for o in others if np.linalg.norm(np.asarray(o.centre) - np.asarray(rec.centre))
+            <= float(np.linalg.norm(rec.size)) + max(o.size)]
+    q = _rec_box(fr, rec, offset)
+    q = q[~(structural(q) | _in_boxes(q, near, offset))] if len(q) else q
+    if len(q) < MIN_POINTS:
+        return float("nan")
+    q = q[:: max(1, -(-len(q) // MAX_ICP_POINTS))]
+    back = (q - c - t) @ R + c  # R^T (q - c - t) + c, row by row
+    dst = _rec_box(other, rec, offset, grow=SEARCH_M)
+    dst = dst[~(structural(dst) | _in_boxes(dst, near, offset))] if len(dst) else dst
+    if len(dst) < MIN_POINTS:
+        return 0.0
+    from scipy.spatial import cKDTree
+
+    d, _ = cKDTree(dst).query(back, workers=1)
+    return float(np.mean(d <= tol))
 
 
 def _surface(rec) -> float:
@@ -503,6 +598,21 @@ def compare_appliances(recs_a: list, recs_b: list, fa: Frame, fb: Frame, offset,
         row.update(out)
         return row, reg, z
 
+    def _length(row, a, b, reg) -> None:
+        """The paired ``a`` (earlier) and ``b`` (later): their bodies' spans along the length in the two clouds
+        (:func:`length_change`) and the share of the later item the earlier cloud shows, moved back by ``reg``'s
+        motion (:func:`_explained`; where it is when not measured), in the row."""
+        others = [o for o in recs_a + recs_b if o is not a and o is not b]
+        R, t = (reg["R"], reg["t"]) if reg is not None else (np.eye(3), np.zeros(3))
+        slide = float(t @ a.axes()[0])  # the registration's move along the length
+        lc = length_change(a, b, fa, fb, offset, structural, others, tol, slide)
+        if lc is None:
+            return
+        row.update({"length_earlier_m": lc["earlier_m"], "length_later_m": lc["later_m"],
+                    "length_change_m": lc["change_m"],
+                    "later_found_share": _explained(b, fb, fa, offset, np.asarray(a.centre) - offset, R, t,
+                                                    structural, tol, others)})
+
     def aim_of(rec, src_fr, dst_fr, sign, c, move, R):
         """(the row's azimuth and tilt figures, their changes in units of their errors) of an aimed item: its
         front face in each survey (its mount behind it never turns with it), earlier where the item was,
@@ -531,6 +641,8 @@ def compare_appliances(recs_a: list, recs_b: list, fa: Frame, fb: Frame, offset,
         j = pairs.get(i)
         b = recs_b[j] if j is not None else None
         row, reg, z = measure_one(a, fa, fb, b, +1, a.id, a, b)
+        if b is not None:
+            _length(row, a, b, reg if z not in (None, "partial") else None)
         if z == "partial":
             if j is not None:
                 ids_b[j] = a.id
@@ -608,6 +720,12 @@ def compare_appliances(recs_a: list, recs_b: list, fa: Frame, fb: Frame, offset,
             changes.append("re-aimed")
         if "tilt" in z and z["tilt"] > k * f["tilt"]:
             changes.append("re-tilted")
+        if changes and _replaced(row):
+            # the earlier item registered onto part of another one: its "motion" is no change of it
+            changes = ["replaced"]
+            row["note"] = (f"another {row['type']} on its mount: its body runs {row['length_later_m']:.2f} m along "
+                           f"its length in the later cloud, {row['length_earlier_m']:.2f} m in the earlier one; read "
+                           f"as one item it would have {_as_change(row, z, k, f, tol)}")
         row["change"] = ", ".join(changes)
         if "move_sigma_m" in row:
             row["move_sigma_m"] *= f["move"]
@@ -618,6 +736,33 @@ def compare_appliances(recs_a: list, recs_b: list, fa: Frame, fb: Frame, offset,
         row["calibration"] = f
     return {"rows": rows, "k": k, "calibration": cal, "later_ids": ids_b, "pairs": len(pairs),
             "registered": len(measured)}
+
+
+def _replaced(row: dict) -> bool:
+    """Whether a paired item whose registration reads a change is two items (see :data:`REPLACED_M`): its body
+    runs a different length in the two clouds by REPLACED_M, the inventories' stated lengths differ that much
+    the same way, and the registration does not hold one body: one of them registers onto the other on under
+    :data:`CHANGE_SHARE` of its points (a moved body is all there, moved)."""
+    if "length_change_m" not in row:
+        return False
+    d = row["length_change_m"]
+    stated = row["later_size_m"][0] - row["earlier_size_m"][0]
+    if abs(d) < REPLACED_M or abs(stated) < REPLACED_M or stated * d <= 0:
+        return False
+    back = row["later_found_share"]
+    return bool(row["found_share"] < CHANGE_SHARE or (np.isfinite(back) and back < CHANGE_SHARE))
+
+
+def _as_change(row: dict, z: dict, k: float, f: dict, tol: float) -> str:
+    """What a replaced item's registration onto the other one would have read as (the note's words)."""
+    out = []
+    if "move" in z and z["move"] > k * f["move"] and row["move_m"] > tol:
+        out.append(f"moved {100 * row['move_m']:.1f} cm")
+    if "azimuth" in z and z["azimuth"] > k * f["azimuth"]:
+        out.append(f"re-aimed {row['azimuth_change_deg']:+.1f} deg")
+    if "tilt" in z and z["tilt"] > k * f["tilt"]:
+        out.append(f"re-tilted {row['tilt_change_deg']:+.1f} deg")
+    return ", ".join(out)
 
 
 def _calibration(measured: list) -> dict:

@@ -35,12 +35,13 @@ FORMAT = "towerskel.compare"
 VERSION = 1
 
 #: DXF layer and colour (AutoCAD index) of each member state; the hues of the HTML report's and Blender's (re-aimed
-#: pink 231, re-tilted cyan 4, as compare.html and the Blender collection draw them)
+#: pink 231, re-tilted cyan 4, replaced olive 52, as compare.html and the Blender collection draw them)
 CHANGE_LAYERS = {"missing": ("CHANGE_MISSING", 1), "added": ("CHANGE_ADDED", 3), "displaced": ("CHANGE_DISPLACED", 6),
                  "bent": ("CHANGE_BENT", 30), "": ("CHANGE_NONE", 8), "not measured": ("NOT_MEASURED", 9)}
 APPLIANCE_LAYERS = {"added": ("APPLIANCE_ADDED", 3), "removed": ("APPLIANCE_REMOVED", 1),
                     "moved": ("APPLIANCE_MOVED", 6), "re-aimed": ("APPLIANCE_REAIMED", 231),
-                    "re-tilted": ("APPLIANCE_RETILTED", 4), "": ("APPLIANCE_NONE", 8)}
+                    "re-tilted": ("APPLIANCE_RETILTED", 4), "replaced": ("APPLIANCE_REPLACED", 52),
+                    "": ("APPLIANCE_NONE", 8)}
 CSV_COLUMNS = ["kind", "what", "id", "class", "x", "y", "z", "value", "unit", "sigma", "threshold", "note"]
 
 
@@ -204,7 +205,7 @@ def write_change_dxf(cmp, path) -> Path:
         for p, q in _box_edges(rec):
             e = msp.add_line(tuple(p), tuple(q), dxfattribs={"layer": layer})
             e.set_xdata(APPID, [(1000, "appliance_id"), (1000, r["id"]), (1000, "change"), (1000, r["change"] or "-")])
-        if kinds[0] == "moved":  # the later position too
+        if kinds[0] in ("moved", "replaced"):  # the later position (the other item) too
             later = _record(cmp, r, "later")
             if later is not None:
                 for p, q in _box_edges(later):

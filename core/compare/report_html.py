@@ -19,7 +19,7 @@ from ..survey.report_html import _cell, _write, image, page
 
 CHANGE_COLOURS = {"missing": "#d62728", "added": "#2ca02c", "displaced": "#9467bd", "bent": "#ff7f0e",
                   "": "#7f7f7f", "not measured": "#c7c7c7", "moved": "#9467bd", "re-aimed": "#e377c2",
-                  "re-tilted": "#17becf", "removed": "#d62728"}
+                  "re-tilted": "#17becf", "removed": "#d62728", "replaced": "#bcbd22"}
 #: at most this many points of a cloud are drawn as its density
 DENSITY_POINTS = 300_000
 #: close views of at most this many changes
