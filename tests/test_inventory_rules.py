@@ -7,6 +7,8 @@ box surfaces here, no tower):
   panel are, a radio unit below a panel on the same pipe (the same section, standing off by its bracket) is not;
 * a radio unit needs a solid box with two opposite faces seen (:data:`detect.MIN_RRU_FILL`,
   :data:`detect.RRU_MIN_FACES`): a T-junction of an arm and a pipe is none;
+* a half-empty piece of a radio unit and the pipe behind it is kept as the box of the unit's own faces
+  (:data:`detect.PIECE_RRU_FACES`);
 * in a cloud noisier than the search assumes, a box's length and width measured without their two faces come
   from the edges of the points' spread in the front face's own scatter (:data:`measure.NOISIER`,
   :func:`measure.spread_edges`): a 0.35 m panel in 3 cm of noise is not read 0.41 m wide.
@@ -182,3 +184,36 @@ def test_face_scatter_is_the_noise():
         rng = np.random.default_rng(5)
         front = np.r_[rng.normal(0.0, noise, 4000), rng.normal(-0.1, noise, 4000)]
         assert M.face_scatter(front, 0.1) == pytest.approx(noise, rel=0.1)
+
+
+def _unit_on_pipe(seed, pipe_reach=0.26):
+    """A 0.5 x 0.32 x 0.16 m radio unit facing +x, away from :class:`_Body`'s tower (length up), on a vertical
+    0.076 m pipe 3 cm behind it with a 4 cm bracket between them (a unit below its panel); the pipe's points up
+    to ``pipe_reach`` above and below the unit's centre (beyond, a rod, it is no body cube of the cluster)."""
+    rng = np.random.default_rng(seed)
+    unit = _box_points(rng, (0.0, 0.0, 0.0), (0.16, 0.32, 0.5))  # rows x, y, z: depth, width, length
+    x_pipe = -(0.08 + 0.03 + 0.038)
+    pipe = _pipe_points(rng, (x_pipe, 0.0, -pipe_reach), (x_pipe, 0.0, pipe_reach), 0.076)
+    bracket = _box_points(rng, (-0.095, 0.0, 0.0), (0.03, 0.04, 0.04))
+    return np.vstack([unit, pipe, bracket])
+
+
+def test_a_radio_unit_with_its_pipe_in_one_piece_is_kept(monkeypatch):
+    """A piece holding a radio unit, its bracket and the pipe behind it (a little beyond its ends) is almost twice
+    the unit's depth and less than half covered; the box measured from the unit's own faces (its depth and one
+    more axis between two faces, :data:`detect.PIECE_RRU_FACES`) covers its surface and is kept, as deep and as
+    wide as the unit.  Without the rule the piece is dropped."""
+    from towerskel.core.inventory.shapes import robust_box
+
+    for seed in (4, 6):
+        p = _unit_on_pipe(seed, pipe_reach=0.35)
+        box, keep = robust_box(p)
+        raw = [("piece", p[keep], D._sorted_box(box))]
+        assert 2 * D._sorted_box(box).half[2] > 0.25
+        kept = D._filled(raw, 0.04, NOISE, _Body())
+        assert len(kept) == 1 and kept[0][0] == "box"
+        half = np.sort(kept[0][2].half)[::-1]
+        assert 2 * half[2] == pytest.approx(0.16, abs=0.02) and 2 * half[1] == pytest.approx(0.32, rel=0.1)
+        with monkeypatch.context() as mp:
+            mp.setattr(D, "PIECE_RRU_FACES", 99)
+            assert D._filled(raw, 0.04, NOISE, _Body()) == []

@@ -252,7 +252,10 @@ def _cluster_items(cp: np.ndarray, rho: float, noise: float, body: TowerBody,
 def _filled(raw: list, cell: float, noise: float = 0.015, body: TowerBody | None = None) -> list:
     """The raw items, pieces kept only when their box's surface is covered (:data:`MIN_PART_FILL`): the box
     measured from its faces (:func:`.measure.measure_box`), so that the pipe or the brackets behind a panel
-    do not make it a deep, half-empty box."""
+    do not make it a deep, half-empty box -- nor the pipe behind a radio unit below its panel, with the bracket
+    between them (a piece 0.25-0.29 m deep for a 0.12-0.16 m unit): a radio unit's box is
+    kept so when its depth and one more axis were measured between two of its own faces
+    (:data:`PIECE_RRU_FACES`)."""
     out = []
     for item in raw:
         kind, p, box = item[:3]
@@ -263,7 +266,9 @@ def _filled(raw: list, cell: float, noise: float = 0.015, body: TowerBody | None
             if fill < MIN_PART_FILL and len(p) >= 50:
                 m = measure_box(p, box, noise, None if body is None else _outward(body, box.centre))
                 mb = Box(m.centre, m.axes, m.size / 2)
-                if classify_box(m.size) == "panel" and box_fill(v.centre, v.count, mb, w, cell) >= MIN_PART_FILL:
+                k = classify_box(m.size)
+                if (k == "panel" or (k == "rru" and m.depth_faces and m.faces >= PIECE_RRU_FACES)) \
+                        and box_fill(v.centre, v.count, mb, w, cell) >= MIN_PART_FILL:
                     fill, box = MIN_PART_FILL, mb
             if fill < MIN_PART_FILL:
                 if len(item) > 3:  # a join that makes no box is undone: its members judged one by one
@@ -272,6 +277,13 @@ def _filled(raw: list, cell: float, noise: float = 0.015, body: TowerBody | None
             kind = "box"
         out.append((kind, p, box))
     return out
+
+
+#: a half-empty piece measured as a radio unit from its faces (:func:`_filled`) has this many axes measured
+#: between two faces, its depth one of them: the units with their pipe in the piece have 2-3, the fragments of
+#: panels and platform parts in noisy clouds that also measure so have one.  (A unit with its pipe in front of
+#: it -- behind its panel -- is not kept so: the pipe's front is taken for the unit's.)
+PIECE_RRU_FACES = 2
 
 
 #: pieces of one item cut by an occlusion (or a mount crossing it) are joined: lined up within this (deg) ...

@@ -46,6 +46,7 @@ class Measured:
     faces: int  # axes measured from both faces (0-3)
     residual: float  # RMS distance of the front face's points to its plane (m)
     points: int
+    depth_faces: bool = False  # the depth measured between the front and the back face
 
 
 def point_normals(pts: np.ndarray, cell: float = 0.02, radius: float = 0.05):
@@ -126,7 +127,7 @@ def measure_box(pts: np.ndarray, box: Box, noise: float, outward: np.ndarray | N
                 edges = spread_edges(q[slab, k], scatter, size[k])
                 if edges is not None and 0.96 * size[k] - 4.1 * scatter <= edges[1] - edges[0] <= size[k]:
                     size[k], mid[k] = edges[1] - edges[0], 0.5 * (edges[0] + edges[1])
-    return Measured(centre + mid @ axes, axes, size, faces, residual, len(pts))
+    return Measured(centre + mid @ axes, axes, size, faces, residual, len(pts), 2 not in spread)
 
 
 #: an axis measured from the points' spread (no two faces seen) in a cloud noisier than the search assumes --
