@@ -1,4 +1,5 @@
-"""The inventory's cube neighbourhoods (``core/inventory/voxels.py``) against the rules written out plainly."""
+"""The inventory's cube neighbourhoods (``core/inventory/voxels.py``) and projections' cuts (``segment.py``) against
+the rules written out plainly."""
 
 from __future__ import annotations
 
@@ -45,3 +46,29 @@ def test_neighbourhood_shape_is_each_cubes_weighted_covariance():
         assert n_near[c] == len(near)
         assert np.allclose(vals[c], np.maximum(want, 0.0), rtol=1e-9, atol=1e-15)
         assert abs(abs(vecs[c][2] @ np.linalg.eigh(cov)[1][:, 0]) - 1.0) < 1e-6 or want[1] - want[2] < 1e-12
+
+
+def test_split_projections_the_same_with_each_profile_taking_its_own_percentiles(monkeypatch):
+    """split_projections hands each profile the axes' percentiles it took once: the same cuts as each profile
+    taking them itself."""
+    from towerskel.core.inventory import segment
+
+    rng = np.random.default_rng(9)
+    clouds = []
+    for k in range(6):  # two panels side by side, a gap of 5-25 cm between them, in noise
+        gap = 0.05 + 0.04 * k
+        a = np.c_[rng.uniform(0, 0.3, 3000), rng.normal(0, 0.006, 3000), rng.uniform(0, 1.4, 3000)]
+        b = a[rng.permutation(3000)] + [0.3 + gap, 0.0, rng.uniform(-0.2, 0.2)]
+        clouds.append(np.concatenate([a, b, rng.uniform(-0.1, 0.8, (40, 3))]))
+    want_parts = []
+    own = segment._profile
+    monkeypatch.setattr(segment, "_profile", lambda q, k, i, cell, min_count, extent=None: own(q, k, i, cell, min_count))
+    for p in clouds:
+        want_parts.append(segment.split_projections(p, 3000 / 0.42))
+    monkeypatch.setattr(segment, "_profile", own)
+    cuts = 0
+    for p, want in zip(clouds, want_parts):
+        got = segment.split_projections(p, 3000 / 0.42)
+        assert len(got) == len(want) and all(np.array_equal(g, w) for g, w in zip(got, want))
+        cuts += len(got) > 1
+    assert cuts >= 3  # the panels are cut apart

@@ -106,17 +106,17 @@ def clusters(fine, is_body) -> list[np.ndarray]:
     return [g for g in groups if len(g) >= MIN_CUBES]
 
 
-def _profile(q: np.ndarray, k: int, i: int, cell: float, min_count: float):
+def _profile(q: np.ndarray, k: int, i: int, cell: float, min_count: float, extent=None):
     """Per bin along axis ``k``: the share of axis ``i``'s extent whose cells (of the projection onto the
     (k, i) plane) hold at least ``min_count`` points (a surface crossing the cell gives about
-    ``density x cell^2``, stray points in a gap far fewer)."""
+    ``density x cell^2``, stray points in a gap far fewer); ``extent``: the 1st and 99th percentiles of
+    ``q[:, i]`` when the caller has them."""
     a = np.floor((q[:, k] - q[:, k].min()) / cell).astype(np.int64)
     b = np.floor((q[:, i] - q[:, i].min()) / cell).astype(np.int64)
     na, nb = int(a.max()) + 1, int(b.max()) + 1
     img = np.bincount(a * nb + b, minlength=na * nb).reshape(na, nb)
     dense = img >= min_count
-    lo = np.percentile(q[:, i], 1)
-    hi = np.percentile(q[:, i], 99)
+    lo, hi = (np.percentile(q[:, i], 1), np.percentile(q[:, i], 99)) if extent is None else extent
     width = max((hi - lo) / cell, 1.0)
     return dense.sum(axis=1) / width
 
@@ -153,8 +153,10 @@ def split_projections(pts: np.ndarray, density: float, depth: int = 0, cell: flo
     q = (pts - c) @ axes.T
     best = None
     min_bins = max(2, int(round(MIN_PART_M / cell)))
+    # each axis's 1st and 99th percentiles once (the same numbers as asked one by one), not twice per axis
+    ext = np.percentile(q, [1, 99], axis=0)
     for k in range(3):
-        profiles = [_profile(q, k, i, cell, min_count) for i in range(3) if i != k]
+        profiles = [_profile(q, k, i, cell, min_count, (ext[0, i], ext[1, i])) for i in range(3) if i != k]
         # ... and the points' own count along k: in a sparse or noisy cloud one stray point covers a cell, the
         # gap between two panels side by side is then covered, though it holds a few points only
         a = np.floor((q[:, k] - q[:, k].min()) / cell).astype(np.int64)
