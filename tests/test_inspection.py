@@ -404,3 +404,19 @@ def test_a_lean_from_one_level_above_the_base_states_no_false_certainty():
     assert _lean(centre, np.full(2, np.nan))["tilt_sigma_deg"] is None
     three = np.array([[0.0, 0.0, 0.0], [0.01, 0.0, 3.5], [0.018, 0.001, 7.0]])
     assert _lean(three, np.full(3, 0.002))["tilt_sigma_deg"] > 0  # residuals judge it from two levels up
+
+
+def test_inspect_lists_the_items_run_appliances_lists():
+    """``inspect`` passed its measured member widths to the inventory and ``run --appliances`` (and ``batch``,
+    Blender) did not, so one cloud of a busy tower gave two inventories (here 19 panels against 20); the widths
+    also did worse against the generator's truth (core/inspection/antennas.py)."""
+    from towerskel.core.job import JobSpec, run_job
+    from towerskel.core.synthetic import build_tower, get_preset, sample_cloud
+
+    cloud = sample_cloud(build_tower(get_preset("default", appliances="busy", appliance_seed=14)), 600_000, seed=5)
+    job = run_job(JobSpec(cloud=cloud, clean=True, appliances=True))
+    insp = inspect_tower(job.clean, cloud)["appliances"]
+    run = job.appliances
+    assert insp["counts"] == run["counts"] and sum(run["counts"].values()) >= 30
+    for a, b in zip(insp["items"], run["items"]):
+        assert a["type"] == b["type"] and a["centre"] == pytest.approx(b["centre"], abs=1e-9)

@@ -11,14 +11,18 @@ sizes, points).
 from __future__ import annotations
 
 
-def find_antennas(lattice, xyz, base_z: float, crs: str | None, support=None, contract=None, inventory: bool = True):
-    """(appliance section, antenna table) of the tower (see the module doc); ``support``: the inspection's
-    member support, whose section widths tell the inventory how wide the structural members are."""
+def find_antennas(lattice, xyz, base_z: float, crs: str | None, contract=None, inventory: bool = True):
+    """(appliance section, antenna table) of the tower (see the module doc).
+
+    The inventory is taken as ``run --appliances``, ``batch`` and Blender take it, with the structural members'
+    default widths: the inspection's measured member widths once went in here too, so ``inspect`` and ``run
+    --appliances`` of one cloud listed different items (a busy tower: 10 panels and 3 radio units against 12
+    and 0), and the widths did worse against the generator's truth (six towers of 2 M points: panels 100 of 131
+    matched against 113, radio units 32 of 65 against 37)."""
     from ..inventory.report import antenna_summary, appliance_section
 
     if not inventory:
         section = {"measured": False, "reason": "the appliance inventory was not asked for", "items": []}
     else:
-        widths = support.width if support is not None else None
-        section = appliance_section(lattice, xyz, base_z, crs, widths, contract)
+        section = appliance_section(lattice, xyz, base_z, crs, None, contract)
     return section, antenna_summary(section)

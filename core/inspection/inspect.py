@@ -107,7 +107,7 @@ def inspect_tower(lattice: Lattice, cloud=None, limits: Limits | None = None, cr
 
         def axis_xy(z):
             return mid
-    appliances, antennas = find_antennas(lattice, xyz, base_z, crs, support, contract, inventory)
+    appliances, antennas = find_antennas(lattice, xyz, base_z, crs, contract, inventory)
     tick("appliances")
     north = _plumb_from_north(plumb, lattice, crs, appliances)
     frame = {"vertical": "+z of the cloud", "north": antennas["azimuth_from"] or north, "crs": crs,
