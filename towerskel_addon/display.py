@@ -219,18 +219,27 @@ def tubes_group() -> bpy.types.NodeTree:
     link(gi.outputs["Colour by Class"], shown.inputs[1])
     shown.location = (600, -400)
     geom = c2m.outputs["Mesh"]
-    for code, cls in enumerate(CLASS_CODES):
+
+    def equals(value, code: int):
+        """A node whose Result is ``value == code`` (integers)."""
         cmp = n.new("FunctionNodeCompare")
         cmp.data_type = "INT"
         cmp.operation = "EQUAL"
-        cmp_b = [s for s in cmp.inputs if s.name == "B" and s.type == "INT"][0]
-        cmp_a = [s for s in cmp.inputs if s.name == "A" and s.type == "INT"][0]
-        link(shown.outputs[0], cmp_a)
-        cmp_b.default_value = code
+        link(value, [s for s in cmp.inputs if s.name == "A" and s.type == "INT"][0])
+        [s for s in cmp.inputs if s.name == "B" and s.type == "INT"][0].default_value = code
+        return cmp
+
+    def material_where(geom, material, selection):
+        """A Set Material node: ``material`` on ``geom``'s members where ``selection`` is true."""
         setm = n.new("GeometryNodeSetMaterial")
-        setm.inputs["Material"].default_value = class_material(cls)
+        setm.inputs["Material"].default_value = material
         link(geom, setm.inputs["Geometry"])
-        link(cmp.outputs["Result"], setm.inputs["Selection"])
+        link(selection, setm.inputs["Selection"])
+        return setm
+
+    for code, cls in enumerate(CLASS_CODES):
+        cmp = equals(shown.outputs[0], code)
+        setm = material_where(geom, class_material(cls), cmp.outputs["Result"])
         geom = setm.outputs["Geometry"]
         cmp.location, setm.location = (800 + code * 200, -250), (800 + code * 200, 0)
     # with the class colours, the inferred members in the inferred orange (not as if measured)
@@ -241,10 +250,7 @@ def tubes_group() -> bpy.types.NodeTree:
     inf_cls.operation = "AND"
     link(inf_cls_attr.outputs["Attribute"], inf_cls.inputs[0])
     link(gi.outputs["Colour by Class"], inf_cls.inputs[1])
-    setm = n.new("GeometryNodeSetMaterial")
-    setm.inputs["Material"].default_value = inferred_class_material()
-    link(geom, setm.inputs["Geometry"])
-    link(inf_cls.outputs[0], setm.inputs["Selection"])
+    setm = material_where(geom, inferred_class_material(), inf_cls.outputs[0])
     geom = setm.outputs["Geometry"]
     inf_cls_attr.location, inf_cls.location, setm.location = (1400, -650), (1600, -500), (1700, 0)
     # colour by evidence: the support bins and the inferred members over the class colours
@@ -257,17 +263,8 @@ def tubes_group() -> bpy.types.NodeTree:
     link(gi.outputs["Colour by Evidence"], ev_shown.inputs[1])
     ev_attr.location, ev_shown.location = (1800, -650), (2000, -650)
     for code in range(1, INFERRED_CODE + 1):
-        cmp = n.new("FunctionNodeCompare")
-        cmp.data_type = "INT"
-        cmp.operation = "EQUAL"
-        cmp_b = [s for s in cmp.inputs if s.name == "B" and s.type == "INT"][0]
-        cmp_a = [s for s in cmp.inputs if s.name == "A" and s.type == "INT"][0]
-        link(ev_shown.outputs[0], cmp_a)
-        cmp_b.default_value = code
-        setm = n.new("GeometryNodeSetMaterial")
-        setm.inputs["Material"].default_value = evidence_material(code)
-        link(geom, setm.inputs["Geometry"])
-        link(cmp.outputs["Result"], setm.inputs["Selection"])
+        cmp = equals(ev_shown.outputs[0], code)
+        setm = material_where(geom, evidence_material(code), cmp.outputs["Result"])
         geom = setm.outputs["Geometry"]
         cmp.location, setm.location = (2000 + code * 200, -250), (2000 + code * 200, 0)
     # spheres at nodes (not at intermediate path vertices)
