@@ -741,8 +741,9 @@ def compare_appliances(recs_a: list, recs_b: list, fa: Frame, fb: Frame, offset,
 def _replaced(row: dict) -> bool:
     """Whether a paired item whose registration reads a change is two items (see :data:`REPLACED_M`): its body
     runs a different length in the two clouds by REPLACED_M, the inventories' stated lengths differ that much
-    the same way, and the registration does not hold one body: one of them registers onto the other on under
-    :data:`CHANGE_SHARE` of its points (a moved body is all there, moved)."""
+    the same way, and the registration does not hold one body moved along its length: one of them registers onto
+    the other on under :data:`CHANGE_SHARE` of its points, or it moved less than REPLACED_M along its length (on
+    the same mount; a moved body all there whose span lost an end in one cloud moved the whole way)."""
     if "length_change_m" not in row:
         return False
     d = row["length_change_m"]
@@ -750,7 +751,8 @@ def _replaced(row: dict) -> bool:
     if abs(d) < REPLACED_M or abs(stated) < REPLACED_M or stated * d <= 0:
         return False
     back = row["later_found_share"]
-    return bool(row["found_share"] < CHANGE_SHARE or (np.isfinite(back) and back < CHANGE_SHARE))
+    return bool(row["found_share"] < CHANGE_SHARE or (np.isfinite(back) and back < CHANGE_SHARE)
+                or abs(row.get("move_along_length_m", 0.0)) < REPLACED_M)
 
 
 def _as_change(row: dict, z: dict, k: float, f: dict, tol: float) -> str:
