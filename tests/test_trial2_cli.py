@@ -160,3 +160,15 @@ def test_the_compare_verdict_says_when_members_could_not_be_measured():
     assert verdict_text(0, {}, {"measured": 232}, 232) == "no change found"
     assert verdict_text(2, {"missing": 1, "moved": 1}, {"measured": 230, "not measured": 2}, 232).startswith(
         "2 changes: 1 missing, 1 moved; 2 of the 232 members not measured")
+
+
+def test_a_change_measured_without_a_stated_error_prints():
+    """compare's printout formatted every change's value with its error, so a change with a value and no error
+    (``sigma`` None) ended in a TypeError after the whole comparison had run."""
+    from towerskel.core.cli.cmd_compare import change_line
+
+    base = {"kind": "moved", "what": "appliance", "id": "A003", "class": "panel", "unit": "m"}
+    assert change_line({**base, "value": 0.312, "sigma": 0.011}) == "  moved: appliance A003 (panel) 31.2 ± 1.1 cm"
+    assert change_line({**base, "value": 0.312, "sigma": None}) == "  moved: appliance A003 (panel) 31.2 cm"
+    assert change_line({**base, "unit": "deg", "value": 5.04, "sigma": None}).endswith("(panel) +5.04°")
+    assert change_line({**base, "kind": "removed", "value": None, "sigma": None}) == "  removed: appliance A003 (panel)"

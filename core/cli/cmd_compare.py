@@ -220,6 +220,19 @@ def _run_pairs(args, cp) -> int:
     return 1 if failed or changed else 0
 
 
+def change_line(c: dict) -> str:
+    """A change of the report as the command prints it: ``  bent: member D0012 (diagonal) 2.1 ± 0.3 cm``; a
+    value without a stated error is printed without one (it ended in a TypeError), no value (missing, added) none."""
+    val = ""
+    if c.get("value") is not None:
+        cm = c.get("unit") == "m"
+        val = f" {100 * c['value']:.1f}" if cm else f" {c['value']:+.2f}"
+        if c.get("sigma") is not None:
+            val += f" ± {100 * c['sigma']:.1f}" if cm else f" ± {c['sigma']:.2f}"
+        val += " cm" if cm else "°"
+    return f"  {c['kind']}: {c['what']} {c['id']} ({c['class']}){val}"
+
+
 def _print(cmp) -> None:
     rep = cmp.report
     al = rep["alignment"]
@@ -237,7 +250,5 @@ def _print(cmp) -> None:
     summary.out(f"detection level {t['detection_sigmas']:.2f} standard errors (false-change probability "
                 f"{t['alpha']:g} for the whole comparison)")
     for c in rep["changes"]:
-        val = "" if c["value"] is None else (f" {100 * c['value']:.1f} ± {100 * c['sigma']:.1f} cm" if c["unit"] == "m"
-                                             else f" {c['value']:+.2f} ± {c['sigma']:.2f}°")
-        summary.out(f"  {c['kind']}: {c['what']} {c['id']} ({c['class']}){val}")
+        summary.out(change_line(c))
     summary.out(rep["summary"]["verdict"])
