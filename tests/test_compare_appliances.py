@@ -9,10 +9,9 @@ import math
 import numpy as np
 import pytest
 
+from compare_pairs import points_near, structural_mask_of
 from towerskel.core.compare.align import Alignment
 from towerskel.core.compare.appliances import Frame, compare_appliances
-from towerskel.core.compare.evidence import ChordGrid, Chords
-from towerskel.core.compare.members import structural_edges
 from towerskel.core.synthetic import build_tower, get_preset, sample_cloud
 from towerskel.core.synthetic.appliances import appliance_records
 from towerskel.core.synthetic.deform import plant_changes
@@ -35,19 +34,9 @@ def scene():
     centres = np.array([r.centre for r in recs] + [new.centre]) - truth.offset
 
     def near_appliances(cloud):
-        xyz = cloud.xyz_at(truth.offset)
-        keep = np.zeros(len(xyz), dtype=bool)
-        for c in centres:
-            keep |= np.all(np.abs(xyz - c) <= 1.6, axis=1)
-        return xyz[keep]
+        return points_near(cloud, truth.offset, centres, 1.6)
 
-    st = structural_edges(truth)
-    grid = ChordGrid(Chords(truth.nodes[truth.edges[st, 0]], truth.nodes[truth.edges[st, 1]]), 0.15)
-
-    def structural(p):
-        mask = np.zeros(len(p), dtype=bool)
-        mask[grid.assign(p)[0]] = True
-        return mask
+    structural = structural_mask_of(truth)
 
     earlier = near_appliances(sample_cloud(truth, N, seed=51))
     later = {"changed": near_appliances(sample_cloud(changed, int(0.8 * N), seed=52, noise=0.02)),
