@@ -180,6 +180,14 @@ def tubes_group() -> bpy.types.NodeTree:
     _socket(g, "Geometry", "OUTPUT", "NodeSocketGeometry")
     n, link = g.nodes, g.links.new
     gi, go = n.new("NodeGroupInput"), n.new("NodeGroupOutput")
+
+    def attribute(name: str, data_type: str):
+        """A Named Attribute node reading the mesh's ``name`` (``data_type``: "INT", "BOOLEAN")."""
+        node = n.new("GeometryNodeInputNamedAttribute")
+        node.data_type = data_type
+        node.inputs["Name"].default_value = name
+        return node
+
     # faces (a mesh joined in, an extruded edge) are not drawn, and are dropped first: Split Edges on a
     # mesh with faces and UV corner data corrupts memory in Blender 5.0.1 (crash after Ctrl+J of a cube)
     nofaces = n.new("GeometryNodeDeleteGeometry")
@@ -192,9 +200,7 @@ def tubes_group() -> bpy.types.NodeTree:
     c2m = n.new("GeometryNodeCurveToMesh")
     link(gi.outputs["Geometry"], nofaces.inputs["Geometry"])
     # the inferred members left out with Show Inferred off
-    inf_attr = n.new("GeometryNodeInputNamedAttribute")
-    inf_attr.data_type = "BOOLEAN"
-    inf_attr.inputs["Name"].default_value = "inferred"
+    inf_attr = attribute("inferred", "BOOLEAN")
     hide = n.new("FunctionNodeBooleanMath")
     hide.operation = "NIMPLY"  # inferred and not shown
     link(inf_attr.outputs["Attribute"], hide.inputs[0])
@@ -210,9 +216,7 @@ def tubes_group() -> bpy.types.NodeTree:
     link(gi.outputs["Tube Radius"], circle.inputs["Radius"])
     link(m2c.outputs["Curve"], c2m.inputs["Curve"])
     link(circle.outputs["Curve"], c2m.inputs["Profile Curve"])
-    cls_attr = n.new("GeometryNodeInputNamedAttribute")
-    cls_attr.data_type = "INT"
-    cls_attr.inputs["Name"].default_value = "member_class"
+    cls_attr = attribute("member_class", "INT")
     shown = n.new("ShaderNodeMath")  # the class code, or 0 (unclassified: orange) with colour by class off
     shown.operation = "MULTIPLY"
     link(cls_attr.outputs["Attribute"], shown.inputs[0])
@@ -243,9 +247,7 @@ def tubes_group() -> bpy.types.NodeTree:
         geom = setm.outputs["Geometry"]
         cmp.location, setm.location = (800 + code * 200, -250), (800 + code * 200, 0)
     # with the class colours, the inferred members in the inferred orange (not as if measured)
-    inf_cls_attr = n.new("GeometryNodeInputNamedAttribute")
-    inf_cls_attr.data_type = "BOOLEAN"
-    inf_cls_attr.inputs["Name"].default_value = "inferred"
+    inf_cls_attr = attribute("inferred", "BOOLEAN")
     inf_cls = n.new("FunctionNodeBooleanMath")
     inf_cls.operation = "AND"
     link(inf_cls_attr.outputs["Attribute"], inf_cls.inputs[0])
@@ -254,9 +256,7 @@ def tubes_group() -> bpy.types.NodeTree:
     geom = setm.outputs["Geometry"]
     inf_cls_attr.location, inf_cls.location, setm.location = (1400, -650), (1600, -500), (1700, 0)
     # colour by evidence: the support bins and the inferred members over the class colours
-    ev_attr = n.new("GeometryNodeInputNamedAttribute")
-    ev_attr.data_type = "INT"
-    ev_attr.inputs["Name"].default_value = "evidence_colour"
+    ev_attr = attribute("evidence_colour", "INT")
     ev_shown = n.new("ShaderNodeMath")  # the code, or 0 (the class colours stay) with colour by evidence off
     ev_shown.operation = "MULTIPLY"
     link(ev_attr.outputs["Attribute"], ev_shown.inputs[0])
@@ -268,9 +268,7 @@ def tubes_group() -> bpy.types.NodeTree:
         geom = setm.outputs["Geometry"]
         cmp.location, setm.location = (2000 + code * 200, -250), (2000 + code * 200, 0)
     # spheres at nodes (not at intermediate path vertices)
-    path_attr = n.new("GeometryNodeInputNamedAttribute")
-    path_attr.data_type = "BOOLEAN"
-    path_attr.inputs["Name"].default_value = "path_vertex"
+    path_attr = attribute("path_vertex", "BOOLEAN")
     notp = n.new("FunctionNodeBooleanMath")
     notp.operation = "NOT"
     link(path_attr.outputs["Attribute"], notp.inputs[0])
