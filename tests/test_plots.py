@@ -76,7 +76,10 @@ def test_preview_of_a_clean_lattice(tmp_path):
     _not_blank(img)
     for c in ("leg", "diagonal", "horizontal", "plan"):  # drawn, and in the legend
         assert _pixels_of(img, CLASS_COLOURS[c]) > 200, c
-    assert _pixels_of(img, CLASS_COLOURS[""]) < 20  # no unclassified beams
+    # no unclassified beams: none in the legend, and the unclassified charcoal (the text's ink too, on its
+    # anti-aliased edges) nowhere but there (a raw graph's preview of this tower has 4,600 such pixels)
+    assert CLASS_COLOURS[""] not in [e[1] for e in preview.legend_entries(lat, _cloud(lat))]
+    assert _pixels_of(img, CLASS_COLOURS[""], tol=2) < 300
     assert not (tmp_path / "p.png.part").exists()
 
 

@@ -7,8 +7,9 @@
 * Lattice: loose edges do not render either, so the lattice object gets a
   modifier "TowerSkel Tubes" (split edges -> curve -> tube of a circle
   profile, plus a small sphere at every node) with one material per member
-  class, chosen from the edge attribute ``member_class`` (or all orange when
-  its input "Colour by Class" is off); with the class colours the inferred
+  class, chosen from the edge attribute ``member_class`` (or all in the
+  unclassified charcoal when its input "Colour by Class" is off; the colours
+  are :mod:`towerskel.core.palette`'s, in linear light); with the class colours the inferred
   members (edge attribute ``inferred``) are drawn in the inferred orange that
   the DXF's ``_INFERRED`` layers, the preview and the IFC give them.  The mesh itself stays a plain mesh of
   vertices and edges: Edit Mode edits it, the modifier follows.
@@ -32,16 +33,11 @@ from __future__ import annotations
 import bpy
 
 from ..core.lattice import MEMBER_CLASSES
+from ..core.palette import INFERRED, linear_rgba, swatch
 
-#: Display colours (linear RGBA): unclassified first, then MEMBER_CLASSES.
-CLASS_COLORS = {
-    "": (1.0, 0.55, 0.05, 1.0),  # raw skeleton / unclassified: orange
-    "leg": (0.85, 0.05, 0.05, 1.0),  # red
-    "diagonal": (0.05, 0.25, 0.9, 1.0),  # blue
-    "horizontal": (0.05, 0.65, 0.1, 1.0),  # green
-    "plan": (0.75, 0.1, 0.8, 1.0),  # magenta
-    "other": (0.0, 0.6, 0.7, 1.0),  # cyan: grey was the cloud's and the light background's own tone
-}
+#: Display colours (linear RGBA): unclassified first, then MEMBER_CLASSES -- the palette's sRGB colours
+#: (leg red, diagonal blue, horizontal green, plan magenta, other teal; raw skeleton / unclassified charcoal)
+CLASS_COLORS = {cls: linear_rgba(swatch(cls)) for cls in ("",) + tuple(MEMBER_CLASSES)}
 NODE_COLOR = (0.02, 0.02, 0.02, 1.0)
 CLOUD_COLOR = (0.16, 0.19, 0.24, 1.0)  # dark blue-grey: the coloured tubes stand out
 
@@ -59,12 +55,13 @@ EVIDENCE_NAMES = ("support under 50 %", "support 50-70 %", "support 70-80 %", "s
 EVIDENCE_COLORS = ((0.85, 0.02, 0.02, 1.0), (0.95, 0.3, 0.0, 1.0), (0.95, 0.75, 0.0, 1.0),
                    (0.5, 0.8, 0.05, 1.0), (0.02, 0.6, 0.1, 1.0), (0.45, 0.1, 0.85, 1.0))
 INFERRED_CODE = len(EVIDENCE_NAMES)
-#: with the class colours, the inferred members take the colour every other output gives them (the DXF's
-#: ``_INFERRED`` layers, ACI 30; the preview's and the inspection's dashed orange; the IFC's amber), linear RGBA
-INFERRED_CLASS_COLOR = (1.0, 0.34, 0.012, 1.0)
+#: with the class colours, the inferred members take the colour every other output gives them (the palette's
+#: inferred orange: the DXF's ``_INFERRED`` layers, the pictures' dashed lines, the IFC's), linear RGBA
+INFERRED_CLASS_COLOR = linear_rgba(INFERRED)
 INFERRED_CLASS_MATERIAL = "TowerSkel inferred (class colours)"
-#: the Tubes group's build: a group of an older build (same inputs, other nodes) is rebuilt
-TUBES_BUILD = 2
+#: the Tubes group's build: a group of an older build (same inputs, other nodes) is rebuilt (3: its materials
+#: in the palette's colours, so a scene saved before takes them)
+TUBES_BUILD = 3
 
 
 def evidence_codes(support, inferred):
@@ -217,7 +214,7 @@ def tubes_group() -> bpy.types.NodeTree:
     link(m2c.outputs["Curve"], c2m.inputs["Curve"])
     link(circle.outputs["Curve"], c2m.inputs["Profile Curve"])
     cls_attr = attribute("member_class", "INT")
-    shown = n.new("ShaderNodeMath")  # the class code, or 0 (unclassified: orange) with colour by class off
+    shown = n.new("ShaderNodeMath")  # the class code, or 0 (unclassified: charcoal) with colour by class off
     shown.operation = "MULTIPLY"
     link(cls_attr.outputs["Attribute"], shown.inputs[0])
     link(gi.outputs["Colour by Class"], shown.inputs[1])

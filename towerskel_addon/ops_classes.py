@@ -24,7 +24,7 @@ from .jobs import error_text
 
 UNCLASSIFIED = "unclassified"
 CLASS_ITEMS = [(c, c.capitalize(), f"Mark the selected edges as {c} members") for c in MEMBER_CLASSES] + [
-    (UNCLASSIFIED, "Unclassified", "Clear the class of the selected edges (drawn orange, exported on BEAMS)")]
+    (UNCLASSIFIED, "Unclassified", "Clear the class of the selected edges (drawn charcoal, exported on BEAMS)")]
 
 
 def class_code(name: str) -> int:

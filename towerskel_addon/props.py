@@ -135,7 +135,7 @@ class TOWERSKEL_PG_settings(bpy.types.PropertyGroup):
     color_by_class: BoolProperty(
         name="Colour by class",
         description=("Draw the clean lattice's members in their class colours (legs red, diagonals blue, "
-                     "horizontals green, plan magenta, other cyan; unclassified orange); off: every beam orange"),
+                     "horizontals green, plan magenta, other teal; unclassified charcoal); off: every beam charcoal"),
         default=True, update=_display_update,
     )
     color_by_evidence: BoolProperty(

@@ -17,14 +17,16 @@ Layers
 ``NODES``
     one POINT per node (colour 7, white/black).
 ``BEAMS``
-    one straight LINE per beam, node ``a`` to node ``b`` (colour 4, cyan) --
+    one straight LINE per beam, node ``a`` to node ``b`` (colour 8, grey: the
+    palette's unclassified neutral; it was 4, cyan, before 2026-12-25) --
     every beam when the lattice is unclassified (or ``by_class=False``),
     otherwise only the beams without a class.
 ``BEAMS_LEG``, ``BEAMS_DIAGONAL``, ``BEAMS_HORIZONTAL``, ``BEAMS_PLAN``, ``BEAMS_OTHER``
     with ``by_class=True`` and a classified lattice, the LINE of each beam goes
-    on the layer of its member class (colours 1 red, 3 green, 5 blue,
-    6 magenta, 8 grey); a class outside :data:`MEMBER_CLASSES` gets
-    ``BEAMS_<CLASS>`` in colour 9.
+    on the layer of its member class (leg 1 red, diagonal 5 blue,
+    horizontal 3 green, plan 6 magenta, other 4 cyan: the hues of
+    :mod:`towerskel.core.palette`; other was 8, grey, before 2026-12-25); a
+    class outside :data:`MEMBER_CLASSES` gets ``BEAMS_<CLASS>`` in other's colour.
 ``<BEAM LAYER>_INFERRED`` (``BEAMS_LEG_INFERRED``, ..., ``BEAMS_INFERRED``)
     the LINE of each *inferred* member (its ``edge_attrs["origin"]`` is not
     ``measured``: placed by symmetry, a template, a bridge, ... -- see
@@ -82,6 +84,7 @@ from ..cloud import choose_offset
 from ..components import component_labels
 from ..errors import InputFileError
 from ..lattice import MEMBER_CLASSES, NODE_KIND_NAMES, Lattice
+from ..palette import CLASS_SWATCHES, INFERRED
 
 APPID = "TOWERSKEL"
 OFFSET_PROPERTY = "TOWERSKEL_OFFSET"
@@ -93,22 +96,20 @@ BEAM_LAYER = "BEAMS"
 PATH_LAYER = "PATHS"
 CLASS_LAYER_PREFIX = "BEAMS_"
 
-#: AutoCAD colour index per layer; the classes' hues are those of Blender, the IFC and the pictures (leg red,
-#: diagonal blue, horizontal green, plan magenta)
+#: AutoCAD colour index per layer; the beams' are the palette's (:mod:`towerskel.core.palette`: the hues of
+#: Blender, the IFC and the pictures -- leg red, diagonal blue, horizontal green, plan magenta, other cyan,
+#: unclassified grey)
 LAYER_COLOURS = {
     NODE_LAYER: 7,
-    BEAM_LAYER: 4,
+    BEAM_LAYER: CLASS_SWATCHES[""].aci,
     PATH_LAYER: 2,
-    "BEAMS_LEG": 1,
-    "BEAMS_DIAGONAL": 5,
-    "BEAMS_HORIZONTAL": 3,
-    "BEAMS_PLAN": 6,
-    "BEAMS_OTHER": 8,
+    **{"BEAMS_" + cls.upper(): s.aci for cls, s in CLASS_SWATCHES.items() if cls},
 }
-OTHER_CLASS_COLOUR = 9
+#: a class outside the palette: other's colour, as the pictures and Blender draw it
+OTHER_CLASS_COLOUR = CLASS_SWATCHES["other"].aci
 #: the layer of an inferred member is its class's with this suffix, all in this colour (orange)
 INFERRED_SUFFIX = "_INFERRED"
-INFERRED_COLOUR = 30
+INFERRED_COLOUR = INFERRED.aci
 #: XDATA group codes of the beam attributes' values, by numpy kind
 _ATTR_CODES = {"f": 1040, "i": 1071, "u": 1071, "b": 1071, "O": 1000, "U": 1000, "S": 1000}
 

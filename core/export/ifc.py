@@ -71,6 +71,7 @@ import numpy as np
 from ..atomic_write import atomic_output
 from ..errors import InputFileError, TowerSkelError
 from ..lattice import Lattice
+from ..palette import CLASS_SWATCHES, INFERRED
 
 SCHEMAS = ("IFC4X3_ADD2", "IFC4")
 DEFAULT_SCHEMA = "IFC4X3_ADD2"
@@ -89,11 +90,11 @@ EVIDENCE_PSET = "TowerSkel_Evidence"
 EVIDENCE_PROPS = {"Support": ("support", "IfcNormalisedRatioMeasure"), "SupportPoints": ("support_points", "IfcInteger"),
                   "Residual": ("residual", "IfcLengthMeasure"), "LongestGap": ("longest_gap", "IfcLengthMeasure"),
                   "Origin": ("origin", "IfcLabel")}
-#: the surface colour (sRGB) and transparency of inferred members
-INFERRED_COLOUR, INFERRED_TRANSPARENCY = (1.0, 0.7, 0.0), 0.5
-#: surface colours (sRGB 0..1) by class, as in Blender and the DXF
-COLOURS = {"leg": (0.85, 0.05, 0.05), "diagonal": (0.05, 0.25, 0.9), "horizontal": (0.05, 0.65, 0.1),
-           "plan": (0.75, 0.1, 0.8), "other": (0.55, 0.55, 0.55), "": (1.0, 0.55, 0.05)}
+#: the surface colour (sRGB 0..1) and transparency of inferred members: the palette's inferred orange
+INFERRED_COLOUR, INFERRED_TRANSPARENCY = INFERRED.rgb(), 0.5
+#: surface colours (sRGB 0..1) by class: the palette's (:mod:`towerskel.core.palette`), as in Blender, the DXF
+#: and the pictures
+COLOURS = {cls: s.rgb() for cls, s in CLASS_SWATCHES.items()}
 #: GlobalIds are UUID5s in this namespace
 _NAMESPACE = uuid.UUID("6f1c2a52-3f0e-5c4e-9d8a-7a0b2e4c1d10")
 

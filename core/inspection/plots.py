@@ -15,7 +15,7 @@ import numpy as np
 
 from ..evidence import inferred_mask
 from ..plots.preview import INFERRED_COLOUR, INFERRED_DASHES  # how the preview draws the inferred members
-from ..plots.canvas import CLASS_COLOURS  # the classes' colours of the preview, the DXF layers, Blender, the IFC
+from ..plots.canvas import CLASS_COLOURS  # the palette's (core/palette.py): the preview, DXF, IFC and Blender's
 from ..survey.plots import _figure, _png
 
 #: at most this many points are drawn as the cloud's density
@@ -45,7 +45,8 @@ def elevations(lattice, cloud_xyz, plumb: dict, north: str = "") -> bytes:
                       aspect="equal", interpolation="nearest", alpha=0.55)
         inferred = inferred_mask(lattice).tolist()
         for cls, col in CLASS_COLOURS.items():
-            sel = [i for i, c in enumerate(lattice.edge_class) if (c or "") == cls and not inferred[i]]
+            sel = [i for i, c in enumerate(lattice.edge_class)  # a class outside the palette drawn as other
+                   if ((c or "") if (c or "") in CLASS_COLOURS else "other") == cls and not inferred[i]]
             if not sel:
                 continue
             segs = g[lattice.edges[sel]][:, :, [ax_i, 2]]

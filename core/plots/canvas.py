@@ -6,6 +6,7 @@ from pathlib import Path
 
 from ..atomic_write import atomic_output
 from ..errors import TowerSkelError
+from ..palette import CLASS_SWATCHES
 
 MISSING = ("pictures need matplotlib, which is not installed: pip install 'towerskel[plots]' "
            "(or pip install matplotlib), or leave them out with --no-plots")
@@ -13,10 +14,9 @@ MISSING = ("pictures need matplotlib, which is not installed: pip install 'tower
 #: Dots per inch of every picture: a figure of w x h inches is (100 w) x (100 h) pixels.
 DPI = 100
 
-#: Member class -> colour, the hues of the DXF layers, Blender and the IFC (leg red, diagonal blue, horizontal
-#: green, plan magenta, other grey; unclassified beams cyan).
-CLASS_COLOURS = {"leg": "#d62728", "diagonal": "#1f5fd0", "horizontal": "#2ca02c", "plan": "#c71585",
-                 "other": "#7f7f7f", "": "#0fa3b1"}
+#: Member class -> colour (hex sRGB), the palette's (:mod:`towerskel.core.palette`) that the DXF layers, Blender
+#: and the IFC take too (leg red, diagonal blue, horizontal green, plan magenta, other teal; unclassified charcoal).
+CLASS_COLOURS = {cls: s.srgb for cls, s in CLASS_SWATCHES.items()}
 #: The thinned cloud under the lattice.
 CLOUD_COLOUR = "#b8b8b8"
 

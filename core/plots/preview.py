@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..lattice import MEMBER_CLASSES
+from ..palette import INFERRED
 from .canvas import CLASS_COLOURS, CLOUD_COLOUR, DPI
 from .raster import Panel, Raster, legend, px
 from .views import CLOUD_POINTS, VIEWS, axis_label, beam_segments, cells, extent, frame
@@ -21,8 +22,9 @@ MODULES = ("PIL.Image", "PIL.ImageDraw", "PIL.ImageFont", "PIL.PngImagePlugin")
 SIZE = (14.0, 9.0)
 NODE_COLOUR = "0.13"  # a dark grey
 LONE_COLOUR = "#e08a8a"
-#: members the points do not back (:mod:`towerskel.core.evidence`): dashed, in amber, whatever their class
-INFERRED_COLOUR = "#ff9f1c"
+#: members the points do not back (:mod:`towerskel.core.evidence`): dashed, in the palette's inferred orange,
+#: whatever their class
+INFERRED_COLOUR = INFERRED.srgb
 INFERRED_DASHES = (3.0, 2.0)  # on, off: multiples of the line width
 #: line widths (points) of the members: legs, the other classes, a raw graph's beams, inferred members
 LEG_WIDTH, MEMBER_WIDTH, BEAM_WIDTH, INFERRED_WIDTH = 1.6, 1.1, 0.8, 1.4

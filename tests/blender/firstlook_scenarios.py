@@ -47,8 +47,10 @@ def pixel_stats(img: np.ndarray) -> dict:
     """Background, cloud-like and member-like pixels of a render.
 
     Background: the most common colour.  Members: saturated pixels (max - min channel >= 0.25, the class
-    colours); cloud: the rest of the non-background pixels (greys).  Per class: pixels within 0.2 of the
-    class colour's hue direction (nearest class colour among the saturated pixels)."""
+    colours) and dark neutral ones (max - min <= 0.01, every channel under 0.3: the unclassified charcoal of
+    the raw skeleton's tubes, and the nodes; the cloud's grey-blue keeps a tint, 0.03-0.06, even shaded dark);
+    cloud: the rest of the non-background greys.  Per class: the saturated pixels nearest the class colour's
+    hue direction."""
     from towerskel.towerskel_addon.display import CLASS_COLORS
 
     flat = img.reshape(-1, 3)
@@ -58,21 +60,24 @@ def pixel_stats(img: np.ndarray) -> dict:
     bg = flat[keys == bg_key].mean(axis=0)
     not_bg = np.abs(flat - bg).max(axis=1) > 0.08
     sat = flat.max(axis=1) - flat.min(axis=1)
-    member = not_bg & (sat >= 0.25)
-    cloud = not_bg & (sat < 0.12)
+    coloured = not_bg & (sat >= 0.25)
+    neutral = not_bg & (sat <= 0.01) & (flat.max(axis=1) < 0.3)
+    member = coloured | neutral
+    cloud = not_bg & (sat < 0.12) & ~neutral
     names = [c for c in CLASS_COLORS if c]
     refs = np.array([_srgb(CLASS_COLORS[c]) for c in names])
     unit = lambda a: a / np.maximum(np.linalg.norm(a, axis=-1, keepdims=True), 1e-9)  # noqa: E731
-    m = flat[member]
+    m = flat[coloured]
     nearest = np.argmax(unit(m - m.mean(axis=1, keepdims=True)) @ unit(refs - refs.mean(axis=1, keepdims=True)).T,
                         axis=1) if len(m) else np.zeros(0, int)
     per_class = {c: int((nearest == k).sum()) for k, c in enumerate(names)}
     cloud_mean = flat[cloud].mean(axis=0).tolist() if cloud.any() else None
     member_mean = m.mean(axis=0).tolist() if len(m) else None
     return {"background": bg.tolist(), "pixels": int(len(flat)), "not_background": int(not_bg.sum()),
-            "member": int(member.sum()), "cloud": int(cloud.sum()), "per_class": per_class,
+            "member": int(member.sum()), "neutral": int(neutral.sum()), "cloud": int(cloud.sum()),
+            "per_class": per_class,
             "cloud_mean": cloud_mean, "member_mean": member_mean,
-            "member_saturation": float(sat[member].mean()) if member.any() else 0.0,
+            "member_saturation": float(sat[coloured].mean()) if coloured.any() else 0.0,
             "cloud_saturation": float(sat[cloud].mean()) if cloud.any() else 0.0}
 
 
@@ -237,7 +242,7 @@ def _class_layers(dxf: Path) -> list[str]:
 
 
 def scenario_member_class(workdir: Path):
-    """A beam drawn by hand has no class (drawn orange, BEAMS layer); Set Member Class on the selected edges
+    """A beam drawn by hand has no class (drawn charcoal, BEAMS layer); Set Member Class on the selected edges
     (Edit Mode and Object Mode) classes it: drawn in the class colour, exported on BEAMS_<CLASS>, and the
     lattice counts as edited (a re-run keeps it)."""
     import bpy
