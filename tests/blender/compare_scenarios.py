@@ -85,7 +85,10 @@ def scenario_compare_and_report(workdir: Path):
     c.earlier_path = str(workdir / "earlier.ply")
     c.appliances = False  # the members here (the appliances' comparison has its own tests)
     assert bpy.ops.towerskel.compare() == {"FINISHED"}
-    assert c.summary.splitlines()[0] == "2 changes: 1 bent, 1 missing", c.summary
+    # the verdict, then (3332f7b) how many members could not be measured, as the command line says it
+    first = c.summary.splitlines()[0]
+    assert first.split(";")[0] == "2 changes: 1 bent, 1 missing", c.summary
+    assert first == "2 changes: 1 bent, 1 missing" or "members not measured" in first, c.summary
     coll = bpy.data.collections["TowerSkel changes"]
     names = sorted(o.name for o in coll.objects)
     assert {"Changes: missing", "Changes: bent", "Changes: unchanged"} <= set(names), names
