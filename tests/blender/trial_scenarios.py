@@ -77,7 +77,7 @@ def scenario_inferred_members_shown_and_counted_as_in_every_output(workdir: Path
     ev = lat.evaluated_get(bpy.context.evaluated_depsgraph_get()).data
     used = {ev.materials[p.material_index].name for p in ev.polygons}
     assert display.INFERRED_CLASS_MATERIAL in used and "TowerSkel leg" in used, used
-    s.color_by_class = False  # every beam orange: no class, no inferred colour either
+    s.color_by_class = False  # every beam the unclassified charcoal: no class, no inferred colour either
     ev = lat.evaluated_get(bpy.context.evaluated_depsgraph_get()).data
     plain = {ev.materials[p.material_index].name for p in ev.polygons}
     assert display.INFERRED_CLASS_MATERIAL not in plain, plain
