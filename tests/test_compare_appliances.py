@@ -173,3 +173,47 @@ def test_a_unit_still_where_it_was_does_not_jump_onto_the_body_above_it():
         reg = _register(rec, Frame(earlier[:4000]), Frame(moved), np.zeros(3), none, 0.05,
                         partner_shift=above - centre)
         assert reg["t"][2] == pytest.approx(0.45, abs=0.03) and not reg["ambiguous"], (seed, reg["t"])
+
+
+def _measured(items):
+    """(row, z) of registered items as compare_appliances measures them: (id, type, move in m, z of each kind)."""
+    return [({"id": i, "type": t, "move_m": m}, z) for i, t, m, z in items]
+
+
+def test_two_changed_panels_of_three_do_not_set_their_own_level():
+    """The default tower's drone pair, seed 1 (the cached benchmark's figures): of its three panels one moved
+    0.25 m (planted) and one slid a false 0.149 m along its length.  The median of the three is the slide's own
+    change (a factor of 77.6), which hid the move; calibrated on the items it reads unchanged, the move is
+    reported and the slide, against the quiet panel's scatter and its own, is not."""
+    from towerskel.core.compare.appliances import _calibration, _decide
+    measured = _measured([("P01", "panel", 0.149, {"move": 119.33, "azimuth": 0.92, "tilt": 0.06}),
+                          ("P02", "panel", 0.248, {"move": 202.0, "azimuth": 0.65, "tilt": 0.97}),
+                          ("P03", "panel", 0.008, {"move": 6.33, "azimuth": 1.69, "tilt": 12.54}),
+                          ("R01", "rru", 0.004, {"move": 2.64}), ("R02", "rru", 0.005, {"move": 3.92}),
+                          ("R03", "rru", 0.001, {"move": 1.05}), ("O01", "omni", 0.006, {"move": 4.96})])
+    k = math.sqrt(2.0 * math.log(3 * len(measured) / 0.01))
+    cal = _calibration(measured, k)
+    _decide(measured, k, cal, tol=0.05)
+    rows = {r["id"]: r for r, _ in measured}
+    assert rows["P02"]["change"] == "moved", cal
+    assert rows["P01"]["change"] == "", cal
+    assert rows["P03"]["change"] == "re-tilted", cal  # a false re-tilt of the pair before and after the rule
+    assert cal["panel"]["move"] < 202.0 / k  # not the slide's own change over the Gaussian median (77.6)
+    assert all(not r["change"] for i, r in rows.items() if i[0] in "RO")
+
+
+def test_a_reaimed_panel_of_three_does_not_hide_behind_another_one_s_scatter():
+    """The triangular tower's drone pair, seed 0: the panel turned 5 degrees reads 8.2 of its errors, another
+    panel 2.4 (it reads 2.4 in the unchanged pair too), the third (moved 0.3 m, planted) 0.0.  The median of the three (2.4: a factor of
+    3.5, the level 13.7 errors) hid the turn; left out against the other two, it is re-aimed and they are not."""
+    from towerskel.core.compare.appliances import _calibration, _decide
+    measured = _measured([("P01", "panel", 0.004, {"move": 2.67, "azimuth": 2.39, "tilt": 1.54}),
+                          ("P02", "panel", 0.297, {"move": 212.04, "azimuth": 0.01, "tilt": 2.55}),
+                          ("P03", "panel", 0.002, {"move": 1.29, "azimuth": 8.16, "tilt": 0.29}),
+                          ("R01", "rru", 0.002, {"move": 1.28}), ("R02", "rru", 0.003, {"move": 2.15}),
+                          ("R03", "rru", 0.002, {"move": 1.29})])
+    k = math.sqrt(2.0 * math.log(3 * len(measured) / 0.01))
+    cal = _calibration(measured, k)
+    _decide(measured, k, cal, tol=0.05)
+    changes = {r["id"]: r["change"] for r, _ in measured}
+    assert changes == {"P01": "", "P02": "moved", "P03": "re-aimed", "R01": "", "R02": "", "R03": ""}, cal

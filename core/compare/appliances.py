@@ -111,6 +111,9 @@ SLIDE_REACH = 0.5
 WIDTH_STEP_M = 0.3
 #: the errors are calibrated on this many registered items (of a type, else of all) or more
 MIN_CALIBRATE = 3
+#: ... the fewest of them its median keeps when it leaves out changed ones (_unchanged_factor): the median of one
+#: item is that item's own change (measured on the 40 cached pairs: one item kept adds a false move)
+CALIBRATE_KEEP = 2
 #: an item is reported added or removed only when its inventory was at least this sure of it
 #: (ApplianceRecord.confidence, from its points, fill and faces)
 MIN_CONFIDENCE = 0.5
@@ -710,7 +713,15 @@ def compare_appliances(recs_a: list, recs_b: list, fa: Frame, fb: Frame, offset,
                                                         "points in its box, but they do not register onto it"})
         rows.append(row)
     k = math.sqrt(2.0 * math.log(max(3 * len(measured), 1) / alpha))
-    cal = _calibration(measured)
+    cal = _calibration(measured, k)
+    _decide(measured, k, cal, tol)
+    return {"rows": rows, "k": k, "calibration": cal, "later_ids": ids_b, "pairs": len(pairs),
+            "registered": len(measured)}
+
+
+def _decide(measured: list, k: float, cal: dict, tol: float) -> None:
+    """Each registered item's change (its row's ``change``), at ``k`` of its errors scaled by its type's
+    calibration factors ``cal`` (:func:`_calibration`); the errors in the row scaled likewise."""
     for row, z in measured:
         f = cal.get(row["type"], cal["all"])
         changes = []
@@ -734,8 +745,6 @@ def compare_appliances(recs_a: list, recs_b: list, fa: Frame, fb: Frame, offset,
             row["tilt_sigma_deg"] *= f["tilt"]
         row["threshold_sigmas"] = k
         row["calibration"] = f
-    return {"rows": rows, "k": k, "calibration": cal, "later_ids": ids_b, "pairs": len(pairs),
-            "registered": len(measured)}
 
 
 def _replaced(row: dict) -> bool:
@@ -767,17 +776,18 @@ def _as_change(row: dict, z: dict, k: float, f: dict, tol: float) -> str:
     return ", ".join(out)
 
 
-def _calibration(measured: list) -> dict:
+def _calibration(measured: list, k: float) -> dict:
     """Per type (and ``all``): the factors ``f >= 1`` the errors are scaled by -- the median of the registered
     items' changes in units of their errors over its value for a Gaussian (1.538 for a 3-D move, 0.674 for an
-    angle), from :data:`MIN_CALIBRATE` items or more (a type with fewer takes all types' factors)."""
+    angle), from :data:`MIN_CALIBRATE` items or more (a type with fewer takes all types' factors), over the items
+    the factor reads unchanged (:func:`_unchanged_factor`)."""
     meds = {"move": 1.5382, "azimuth": 0.6745, "tilt": 0.6745}
 
     def factors(zs: list) -> dict:
         out = {}
         for q, med in meds.items():
-            v = np.array([z[q] for z in zs if q in z])
-            out[q] = float(max(1.0, np.median(v) / med)) if len(v) >= MIN_CALIBRATE else 1.0
+            v = [z[q] for z in zs if q in z]
+            out[q] = _unchanged_factor(v, med, k) if len(v) >= MIN_CALIBRATE else 1.0
         return out
 
     cal = {"all": factors([z for _, z in measured])}
@@ -786,6 +796,19 @@ def _calibration(measured: list) -> dict:
         if len(zs) >= MIN_CALIBRATE:
             cal[t] = factors(zs)
     return cal
+
+
+def _unchanged_factor(v, med: float, k: float) -> float:
+    """The factor ``f >= 1`` of changes ``v`` (in units of their errors; ``med``: their median for a Gaussian)
+    calibrated on the items it reads unchanged: the largest is left out while it lies beyond ``k`` times the
+    factor of the others, down to :data:`CALIBRATE_KEEP` items.  With three panels of which two read a change (a
+    planted move, a false slide) the plain median is a changed item's own change and hides the move (default
+    drone seed 1: a factor of 77.6).  The items left out are those reported (the factor only falls as they go),
+    those kept are not (with ``k`` above twice ``med``, two kept are never beyond their own median's level)."""
+    v = np.sort(np.asarray(v, dtype=float))
+    while len(v) > CALIBRATE_KEEP and v[-1] > k * max(1.0, float(np.median(v[:-1])) / med):
+        v = v[:-1]
+    return float(max(1.0, np.median(v) / med))
 
 
 def _row(a, b, ident: str) -> dict:
