@@ -87,3 +87,15 @@ def test_pairs_file_errors_name_the_line(tmp_path, capsys):
     assert err.count("\n") == 0 and "line 1" in err and "pairs.csv" in err
     assert main(["compare", str(pairs)]) == 2
     assert "SURVEY_A and SURVEY_B" in capsys.readouterr().err
+
+
+def test_a_pair_of_one_file_is_refused_with_its_line(tmp_path, capsys):
+    """``compare --pairs`` ran a pair whose earlier and later are one file (the command line's two surveys are
+    refused so since 886cbf5): a survey compared with itself shows no change whatever happened."""
+    (tmp_path / "a.ply").write_text("ply\n")
+    pairs = tmp_path / "pairs.csv"
+    pairs.write_text("earlier,later\na.ply,b.ply\na.ply,./a.ply\n")
+    assert main(["compare", "--pairs", str(pairs), "-o", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "line 3" in err and "pairs.csv" in err and "one file" in err
+    assert not (tmp_path / "out").exists()

@@ -52,6 +52,14 @@ class Pair:
         return cls(earlier, later, name)
 
 
+def _one_file(a: str, b: str) -> bool:
+    """Whether the paths ``a`` and ``b`` name one file or folder (the same path, or a link to it)."""
+    try:
+        return os.path.samefile(a, b)
+    except OSError:  # one of them missing: said when its pair is compared
+        return os.path.normpath(a) == os.path.normpath(b)
+
+
 def read_pairs(path) -> list[Pair]:
     """The pairs of a pairs file (see the module doc); one-line errors naming the file and line."""
     from .survey import survey_name
@@ -71,6 +79,9 @@ def read_pairs(path) -> list[Pair]:
         if len(cells) < 2 or not cells[0] or not cells[1] or len(cells) > 3:
             raise ParameterError(f"line {lineno}: expected earlier,later[,name], got {','.join(cells)!r}", path)
         e, l_ = (c if os.path.isabs(c) else os.fspath(path.parent / c) for c in cells[:2])
+        if _one_file(e, l_):
+            raise ParameterError(f"line {lineno}: earlier and later are this one file ({cells[0]}): a survey "
+                                 "compared with itself shows no change whatever happened to the tower", path)
         name = cells[2] if len(cells) == 3 and cells[2] else f"{survey_name(e)}_vs_{survey_name(l_)}"
         if SEP in name or "/" in name:
             raise ParameterError(f"line {lineno}: the name {name!r} may not hold '{SEP}' or '/'", path)
