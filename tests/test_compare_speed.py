@@ -26,3 +26,20 @@ def test_slab_index_cube_is_the_brute_force_set_in_its_order():
         assert np.array_equal(got, _brute(xyz, np.array(c), r)), (c, r)
     assert len(index.cube(np.array((0.0, 0.0, 15.0)), 40.0)) == len(xyz)
     assert len(index.cube(np.array((9.0, 9.0, 50.0)), 1.0)) == 0
+
+
+def test_slab_index_cube_points_are_the_cubes_rows_asked_again_and_again():
+    # a slab's rows are gathered the first time a cube reaches it and kept: the same rows, in the cube's
+    # order, on the first call and on later ones overlapping it (the registration asks about one place often)
+    rng = np.random.default_rng(4)
+    xyz = rng.uniform([-4, -4, 0], [4, 4, 30], size=(100_000, 3))
+    index = SlabIndex(xyz)
+    for c, r in [((0.0, 0.0, 15.0), 2.0), ((0.3, 0.1, 15.4), 1.5), ((0.0, 0.0, 15.0), 2.0), ((3.9, -3.9, 0.1), 0.7),
+                 ((9.0, 9.0, 50.0), 1.0), ((0.0, 0.0, 15.0), 40.0)]:
+        want = _brute(xyz, np.array(c), r)
+        assert np.array_equal(index.cube(np.array(c), r), want), (c, r)
+        got = index.cube_points(np.array(c), r)
+        assert got.shape == (len(want), 3) and np.array_equal(got, xyz[want]), (c, r)
+    assert index._slab_rows and len(index._slab_rows) == len(index.starts) - 1  # every slab gathered once, kept
+    empty = SlabIndex(np.zeros((0, 3)))
+    assert empty.cube(np.zeros(3), 1.0).shape == (0,) and empty.cube_points(np.zeros(3), 1.0).shape == (0, 3)

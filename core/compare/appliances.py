@@ -213,7 +213,9 @@ def to_earlier_frame(records: list, align, offset) -> list:
 class SlabIndex:
     """The points of a cloud by height: sorted into slabs of :data:`SLAB_M` once (a radix sort of the slab
     numbers, each slab's start from their counts), so the points about a place are found without a pass over
-    the whole cloud."""
+    the whole cloud.  A slab's points are gathered once, the first time a cube reaches it (:meth:`_rows`; only
+    the slabs asked for, the appliances' heights): a cube's test then runs on contiguous rows, not on points
+    gathered from all over the cloud each time (the same indices in the same order)."""
 
     def __init__(self, xyz: np.ndarray):
         self.xyz = xyz
@@ -222,17 +224,37 @@ class SlabIndex:
         slab = np.clip(np.floor((z - self.z0) / SLAB_M), 0, 32000).astype(np.int16)
         self.order = np.argsort(slab, kind="stable")
         self.starts = np.r_[0, np.cumsum(np.bincount(slab, minlength=int(slab.max(initial=0)) + 1))]
+        self._slab_rows = {}  # slab -> its points (rows of xyz in the slab's order), gathered when first asked
 
     def cube(self, c: np.ndarray, r: float) -> np.ndarray:
         """Indices of the points within ``r`` of ``c`` in each coordinate, by slab and in their order in the
-        cloud within one (the order they are sampled and registered in); one column tested at a time, each on
-        the points left by the one before."""
+        cloud within one (the order they are sampled and registered in)."""
+        parts = [self.order[self.starts[j]:self.starts[j + 1]][m] for j, m in self._inside(c, r)]
+        return np.concatenate(parts) if parts else self.order[:0]
+
+    def cube_points(self, c: np.ndarray, r: float) -> np.ndarray:
+        """The points of :meth:`cube` (``xyz[cube(c, r)]``, the same rows in the same order)."""
+        parts = [self._rows(j)[m] for j, m in self._inside(c, r)]
+        return np.concatenate(parts) if parts else self.xyz[:0]
+
+    def _rows(self, j: int) -> np.ndarray:
+        rows = self._slab_rows.get(j)
+        if rows is None:
+            rows = self._slab_rows[j] = self.xyz[self.order[self.starts[j]:self.starts[j + 1]]]
+        return rows
+
+    def _inside(self, c, r) -> list:
+        """(slab, mask of its rows within ``r`` of ``c`` in each coordinate) of the slabs the cube reaches."""
         lo = int(np.clip(np.floor((c[2] - r - self.z0) / SLAB_M), 0, len(self.starts) - 1))
         hi = int(np.clip(np.floor((c[2] + r - self.z0) / SLAB_M) + 1, 0, len(self.starts) - 1))
-        idx = self.order[self.starts[lo]:self.starts[hi]]
-        for k in (2, 0, 1):
-            idx = idx[np.abs(self.xyz[idx, k] - c[k]) <= r]
-        return idx
+        out = []
+        for j in range(lo, hi):
+            p = self._rows(j)
+            m = np.abs(p[:, 2] - c[2]) <= r
+            m &= np.abs(p[:, 0] - c[0]) <= r
+            m &= np.abs(p[:, 1] - c[1]) <= r
+            out.append((j, m))
+        return out
 
 
 class Frame:
@@ -253,7 +275,7 @@ class Frame:
         c = self.to_own(centre)[0]
         own_axes = axes @ self.rot.T
         r = float(np.linalg.norm(half))
-        p = self.xyz[self.index.cube(c, r)]
+        p = self.index.cube_points(c, r)
         q = (p - c) @ own_axes.T
         p = p[(np.abs(q[:, 0]) <= half[0]) & (np.abs(q[:, 1]) <= half[1]) & (np.abs(q[:, 2]) <= half[2])]
         return self.to_earlier(p)
