@@ -7,7 +7,8 @@ clean stage's fit cells (``clean.clean.FitCells.beside``) and the evidence's poi
     .venv/bin/python scripts/benchmark_beside.py --cloud tower.ply --repeat 8 --modes both none
 
 Every mode runs ``run_job`` of ``towerskel run CLOUD --clean`` (the automatic parameters, the clean lattice,
-the evidence, the preview, all files written) with :func:`towerskel.core.voxels.second_core_free` held true,
+the evidence, the preview, all files written) with :func:`towerskel.core.voxels.second_core_free` reading a
+zero load average,
 so that the load the benchmark itself makes does not switch the threads off in some turns (at a 1-minute
 load of 1.5 and above a real run does not start them).  A mode's thread is left out by making its ``beside``
 return None (the stage then makes the same points itself).  The table gives per mode the median over the
@@ -27,6 +28,17 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import benchmark_pipeline as bp  # noqa: E402  (make_cloud)
+
+class _IdleOs:
+    """``os`` as :mod:`towerskel.core.voxels` sees it, its load average zero."""
+
+    def __getattr__(self, name):
+        return getattr(os, name)
+
+    @staticmethod
+    def getloadavg():
+        return (0.0, 0.0, 0.0)
+
 
 MODES = {"both": (True, True), "fit": (True, False), "evidence": (False, True), "none": (False, False)}
 
@@ -51,7 +63,7 @@ def main(argv=None) -> int:
 
     fit_beside, ev_beside = clean.FitCells.beside, evidence.EvidencePoints.beside
     off = staticmethod(lambda *a, **k: None)
-    voxels.second_core_free = lambda: True
+    voxels.os = _IdleOs()  # second_core_free reads no load (the threads' own rule, on_one_core, still holds)
     rows = {m: [] for m in args.modes}
     loads, first, same = [], None, {m: True for m in args.modes}
     with tempfile.TemporaryDirectory(prefix="towerskel-bench-beside-") as d:
