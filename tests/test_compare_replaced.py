@@ -96,3 +96,32 @@ def test_unchanged_items_with_other_stated_sizes_are_not_replaced(scene):
     measured = [r for r in out["rows"] if "length_change_m" in r]
     assert len(measured) >= len(later) - 1
     assert max(abs(r["length_change_m"]) for r in measured) < REPLACED_M
+
+
+def test_a_shorter_panel_on_the_same_mount_is_replaced_not_moved(scene):
+    """The same pair the other way round (1.8 m -> 1.3 m): the earlier, longer body registers whole, slid 0.45 m
+    along its length onto the shorter panel and the unit below it, and turned (read moved + re-tilted, both
+    bodies registering onto the other on over 85 % of their points); moved where it registered it runs past the
+    later body's seen end by as much -- another body, not one moved."""
+    old, new = scene["new"], scene["old"]  # earlier: the longer panel, later: the shorter one on its mount
+    assert new.length_m < old.length_m
+    out = _compare(scene, "replaced", "earlier", scene["recs"]["replaced"], scene["recs"]["earlier"])
+    row = next(r for r in out["rows"] if r["earlier_id"] == old.id)
+    assert row["change"] == "replaced", row  # without the overhang rule: 'moved, re-tilted'
+    assert row["found_share"] >= 0.85 and row["later_found_share"] >= 0.85, row  # the older tests do not hold
+    assert abs(row["move_along_length_m"]) >= REPLACED_M, row
+    assert row["length_change_m"] == pytest.approx(-0.5, abs=0.2), row
+    assert row["length_overhang_m"] >= REPLACED_M, row
+    assert "moved" in row["note"] and "re-tilted" in row["note"], row["note"]
+    assert not [r for r in out["rows"] if r is not row and r["change"] == "replaced"]
+
+
+def test_an_overhang_with_a_move_alone_is_no_replacement():
+    """A move alone whose moved body overhangs the later span (its end lost into the unit below's box) stays a
+    move: tall-slender blurred 3's planted 0.31 m move of the cached pairs (its row's figures)."""
+    from towerskel.core.compare.appliances import _replaced
+
+    row = {"length_change_m": -0.301, "earlier_size_m": [1.399, 0.332, 0.127], "later_size_m": [1.114, 0.348, 0.173],
+           "found_share": 0.968, "later_found_share": 0.997, "move_along_length_m": -0.307, "length_overhang_m": 0.307}
+    assert not _replaced(row, ["moved"])
+    assert _replaced(row, ["moved", "re-tilted"])

@@ -451,7 +451,7 @@ def length_change(a, b, fa: Frame, fb: Frame, offset, structural, others=(), tol
     if spans[0] is None or spans[1] is None:
         return None
     la, lb = spans[0][1] - spans[0][0], spans[1][1] - spans[1][0]
-    return {"earlier_m": la, "later_m": lb, "change_m": lb - la}
+    return {"earlier_m": la, "later_m": lb, "change_m": lb - la, "earlier_span": spans[0], "later_span": spans[1]}
 
 
 def _explained(rec, fr: Frame, other: Frame, offset, c: np.ndarray, R: np.ndarray, t: np.ndarray, structural,
@@ -633,8 +633,11 @@ def compare_appliances(recs_a: list, recs_b: list, fa: Frame, fb: Frame, offset,
         lc = length_change(a, b, fa, fb, offset, structural, others, tol, slide)
         if lc is None:
             return
+        (e0, e1), (l0, l1) = lc["earlier_span"], lc["later_span"]
+        # how far the earlier body, moved where it registered, runs past the later body's seen span at an end
         row.update({"length_earlier_m": lc["earlier_m"], "length_later_m": lc["later_m"],
                     "length_change_m": lc["change_m"],
+                    "length_overhang_m": max(l0 - (e0 + slide), (e1 + slide) - l1),
                     "later_found_share": _explained(b, fb, fa, offset, np.asarray(a.centre) - offset, R, t,
                                                     structural, tol, others)})
 
@@ -753,7 +756,7 @@ def _decide(measured: list, k: float, cal: dict, tol: float) -> None:
             changes.append("re-aimed")
         if "tilt" in z and z["tilt"] > k * f["tilt"]:
             changes.append("re-tilted")
-        if changes and _replaced(row):
+        if changes and _replaced(row, changes):
             # the earlier item registered onto part of another one: its "motion" is no change of it
             changes = ["replaced"]
             row["note"] = (f"another {row['type']} on its mount: its body runs {row['length_later_m']:.2f} m along "
@@ -769,12 +772,17 @@ def _decide(measured: list, k: float, cal: dict, tol: float) -> None:
         row["calibration"] = f
 
 
-def _replaced(row: dict) -> bool:
+def _replaced(row: dict, changes: list) -> bool:
     """Whether a paired item whose registration reads a change is two items (see :data:`REPLACED_M`): its body
     runs a different length in the two clouds by REPLACED_M, the inventories' stated lengths differ that much
     the same way, and the registration does not hold one body moved along its length: one of them registers onto
     the other on under :data:`CHANGE_SHARE` of its points, or it moved less than REPLACED_M along its length (on
-    the same mount; a moved body all there whose span lost an end in one cloud moved the whole way)."""
+    the same mount; a moved body all there whose span lost an end in one cloud moved the whole way), or its
+    registration also turned it (``changes``: a re-aim or re-tilt) and the earlier body, moved where it registered,
+    runs REPLACED_M past the later body's seen span at an end (``length_overhang_m``: a longer body slid along its
+    length onto a shorter one and the unit below it).  A move alone with such an overhang stays a move: a panel
+    moved 0.3 m down over the unit below it loses its lower end into the unit's box in the later cloud and
+    overhangs as much (tall-slender blurred 3 of the cached pairs)."""
     if "length_change_m" not in row:
         return False
     d = row["length_change_m"]
@@ -783,7 +791,8 @@ def _replaced(row: dict) -> bool:
         return False
     back = row["later_found_share"]
     return bool(row["found_share"] < CHANGE_SHARE or (np.isfinite(back) and back < CHANGE_SHARE)
-                or abs(row.get("move_along_length_m", 0.0)) < REPLACED_M)
+                or abs(row.get("move_along_length_m", 0.0)) < REPLACED_M
+                or (row.get("length_overhang_m", 0.0) >= REPLACED_M and any(c != "moved" for c in changes)))
 
 
 def _as_change(row: dict, z: dict, k: float, f: dict, tol: float) -> str:
