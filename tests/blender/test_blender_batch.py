@@ -58,18 +58,19 @@ def test_batch_python_form_folder_with_bad_file_and_render(tmp_path):
     assert res.returncode == 1, text[-4000:]  # one file failed
     assert "failed:" in text and "bad.ply" in text and "1 of 2 clouds processed" in text, text[-4000:]
     _check_outputs(out, "good", png=True)
-    # the picture shows both the lattice (orange tubes) and the cloud (dark points) on white
+    # the picture shows both the lattice (the raw graph's tubes in the palette's neutral charcoal) and the cloud
+    # (its blue-grey points) on white
     from PIL import Image
     import numpy as np
 
     img = np.asarray(Image.open(out / "good.png").convert("RGB")).astype(int)
     r, g, b = img[..., 0], img[..., 1], img[..., 2]
-    orange = (r > 150) & (g > 60) & (g < 200) & (b < 90)
-    dark = (r < 90) & (g < 90) & (b < 110)
+    charcoal = (np.abs(r - g) < 6) & (np.abs(g - b) < 6) & (r < 60)
+    cloud = (b - r > 8) & (b < 200)
     white = (r > 240) & (g > 240) & (b > 240)
     n = img.shape[0] * img.shape[1]
-    assert orange.sum() > 0.002 * n and dark.sum() > 0.002 * n and white.sum() > 0.5 * n, (
-        orange.sum() / n, dark.sum() / n, white.sum() / n)
+    assert charcoal.sum() > 0.01 * n and cloud.sum() > 0.001 * n and white.sum() > 0.5 * n, (
+        charcoal.sum() / n, cloud.sum() / n, white.sum() / n)
 
 
 def test_batch_blender_form(tmp_path):
