@@ -139,10 +139,26 @@ def expand_inputs(items) -> list[str]:
         out.append(item)
     seen, unique = set(), []
     for c in out:
-        if c not in seen:
-            seen.add(c)
+        key = _same_file_key(c)
+        if key not in seen:
+            seen.add(key)
             unique.append(c)
     return unique
+
+
+def _same_file_key(source: str) -> str:
+    """What tells two spellings of one cloud apart: a local file (a path, ``./`` or not, or a ``file://`` URL)
+    by its resolved path, any other URL as written."""
+    if _is_url(source) and not source.startswith("file://"):
+        return source
+    if source.startswith("file://"):
+        from urllib.parse import unquote, urlparse
+
+        parsed = urlparse(source)
+        if parsed.netloc not in ("", "localhost"):
+            return source
+        source = unquote(parsed.path)
+    return os.path.realpath(source)
 
 
 def tower_name(source: str) -> str:

@@ -75,7 +75,9 @@ def test_inputs_folders_globs_lists_and_urls(towers, tmp_path):
     lst.write_text(f"# my towers\n{towers / 'tower1.ply'}\nfile://{towers / 'tower0.ply'}\n\n")
     got = expand_inputs([str(towers / "tower0.ply"), str(towers / "*.ply"), f"@{lst}"])
     assert got[0].endswith("tower0.ply") and got.count(str(towers / "tower0.ply")) == 1
-    assert str(towers / "corrupt.ply") in got and f"file://{towers / 'tower0.ply'}" in got
+    assert str(towers / "corrupt.ply") in got
+    # one cloud spelt as a path and as a file:// URL (or ./-relative) is one tower, run once
+    assert f"file://{towers / 'tower0.ply'}" not in got and len(got) == 3
     assert tower_name(f"s3://bucket/site/T042.laz") == "T042"
     with pytest.raises(Exception, match="matches no file"):
         expand_inputs([str(tmp_path / "*.laz")])
