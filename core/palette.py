@@ -15,7 +15,13 @@ they take :func:`linear_rgba` of the sRGB colour.
   preview and the DXF, orange in the IFC and Blender, where a raw skeleton looked inferred).  In the DXF its
   ``BEAMS`` layer is grey (ACI 8), which shows on CAD's black and white screens alike.
 * inferred (what the points do not back, whatever its class): orange, dashed in the pictures, half transparent
-  in the IFC, on the ``_INFERRED`` layers in the DXF.
+  in the IFC, on the ``_INFERRED`` layers in the DXF, and orange in Blender with the class colours and with
+  the evidence colours alike.
+* evidence (Blender's "Colour by Evidence": the share of a measured member's length with points near it):
+  red under 50 %, pink, violet, blue, green from 90 % -- round the cool side of the colour wheel, so no bin is
+  the inferred orange or near it (the ramp ran red, orange, yellow, green: its 50-70 % bin was the inferred
+  orange within 3 degrees of hue, and the inferred members were violet there and orange with the class
+  colours, so an orange member meant "inferred" in one view and "measured, 50-70 % backed" in the other).
 """
 
 from __future__ import annotations
@@ -45,6 +51,18 @@ CLASS_SWATCHES = {
 }
 #: the members the points do not back (:mod:`towerskel.core.evidence`), whatever their class
 INFERRED = Swatch("orange", "#ff9f1c", 30)
+
+#: Colour by Evidence: the upper bounds of a measured member's support bins (the share of its length with points
+#: near it), then each bin's swatch, lowest first (no DXF layer takes them: their ACI is only the nearest hue's);
+#: the inferred members stay :data:`INFERRED`
+EVIDENCE_BINS = (0.5, 0.7, 0.8, 0.9)
+EVIDENCE_SWATCHES = (
+    Swatch("red", "#d62728", 1),  # under 50 %
+    Swatch("pink", "#e7298a", 230),  # 50-70 %
+    Swatch("violet", "#7b3fc4", 190),  # 70-80 %
+    Swatch("blue", "#1f78d0", 150),  # 80-90 %
+    Swatch("green", "#2ca02c", 3),  # 90-100 %
+)
 
 
 def swatch(cls: str) -> Swatch:

@@ -16,8 +16,10 @@
 * Evidence (:mod:`towerskel.core.evidence`): with the input "Colour by
   Evidence" the members are coloured by how well the points back them -- a
   ramp on the edge attribute ``support`` from red (under 50 % of the length
-  backed) through orange and yellow to green (90 % and more), the inferred
-  members (edge attribute ``inferred``) violet -- via the edge attribute
+  backed) through pink, violet and blue to green (90 % and more), the
+  palette's :data:`~towerskel.core.palette.EVIDENCE_SWATCHES`, none of them
+  near the inferred orange, which the inferred members (edge attribute
+  ``inferred``) keep in this view too -- via the edge attribute
   ``evidence_colour`` (:func:`evidence_codes`); with "Show Inferred" off the
   inferred members are not drawn.
 * The panel's display settings (tube radius, node size, point size, colour
@@ -33,7 +35,7 @@ from __future__ import annotations
 import bpy
 
 from ..core.lattice import MEMBER_CLASSES
-from ..core.palette import INFERRED, linear_rgba, swatch
+from ..core.palette import EVIDENCE_BINS, EVIDENCE_SWATCHES, INFERRED, linear_rgba, swatch
 
 #: Display colours (linear RGBA): unclassified first, then MEMBER_CLASSES -- the palette's sRGB colours
 #: (leg red, diagonal blue, horizontal green, plan magenta, other teal; raw skeleton / unclassified charcoal)
@@ -47,21 +49,21 @@ CLASS_CODES = ("",) + tuple(MEMBER_CLASSES)
 POINTS_GROUP = "TowerSkel Points"
 TUBES_GROUP = "TowerSkel Tubes"
 
-#: Colour by Evidence: the upper bounds of the support bins (codes 1..5 of ``evidence_colour``), their names
-#: and colours (linear RGBA), then the inferred members' colour (code 6); 0: no evidence (the class colour)
-EVIDENCE_BINS = (0.5, 0.7, 0.8, 0.9)
+#: Colour by Evidence: the support bins' names (codes 1..5 of ``evidence_colour``, upper bounds
+#: :data:`EVIDENCE_BINS`) and colours (linear RGBA, the palette's ramp), then the inferred members' (code 6: the
+#: inferred orange, as with the class colours); 0: no evidence (the class colour)
 EVIDENCE_NAMES = ("support under 50 %", "support 50-70 %", "support 70-80 %", "support 80-90 %",
                   "support 90-100 %", "inferred")
-EVIDENCE_COLORS = ((0.85, 0.02, 0.02, 1.0), (0.95, 0.3, 0.0, 1.0), (0.95, 0.75, 0.0, 1.0),
-                   (0.5, 0.8, 0.05, 1.0), (0.02, 0.6, 0.1, 1.0), (0.45, 0.1, 0.85, 1.0))
+EVIDENCE_COLORS = tuple(linear_rgba(s) for s in EVIDENCE_SWATCHES) + (linear_rgba(INFERRED),)
 INFERRED_CODE = len(EVIDENCE_NAMES)
 #: with the class colours, the inferred members take the colour every other output gives them (the palette's
 #: inferred orange: the DXF's ``_INFERRED`` layers, the pictures' dashed lines, the IFC's), linear RGBA
 INFERRED_CLASS_COLOR = linear_rgba(INFERRED)
 INFERRED_CLASS_MATERIAL = "TowerSkel inferred (class colours)"
 #: the Tubes group's build: a group of an older build (same inputs, other nodes) is rebuilt (3: its materials
-#: in the palette's colours, so a scene saved before takes them)
-TUBES_BUILD = 3
+#: in the palette's colours, so a scene saved before takes them; 4: the evidence ramp without orange, the
+#: inferred members orange in it)
+TUBES_BUILD = 4
 
 
 def evidence_codes(support, inferred):

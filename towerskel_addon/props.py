@@ -141,8 +141,9 @@ class TOWERSKEL_PG_settings(bpy.types.PropertyGroup):
     color_by_evidence: BoolProperty(
         name="Colour by evidence",
         description=("Draw the clean lattice's members by how well the points back them: the share of each "
-                     "member's length with points near it, red under 50 %, orange, yellow, green at 90 % and "
-                     "more; inferred members (placed by symmetry, a template or a bridge, or unsupported) violet"),
+                     "member's length with points near it, red under 50 %, pink, violet, blue, green at 90 % and "
+                     "more; inferred members (placed by symmetry, a template or a bridge, or unsupported) in the "
+                     "inferred orange, as with the class colours"),
         default=False, update=_display_update,
     )
     show_inferred: BoolProperty(

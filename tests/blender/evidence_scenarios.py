@@ -124,7 +124,7 @@ def scenario_inferred_display_select_and_edit(workdir: Path):
     assert np.array_equal(_edge_attr(me, "inferred", bool), inf[beam])
     colour = _edge_attr(me, "evidence_colour", np.int32)
     assert set(colour[inf[beam]].tolist()) == {6} and set(colour[~inf[beam]].tolist()) == {5}  # all >= 90 %
-    # class colours by default; colour by evidence: green ramp end and violet for the inferred
+    # class colours by default; colour by evidence: green ramp end and the inferred orange for the inferred
     assert "TowerSkel inferred" not in _materials(obj)
     s.color_by_evidence = True
     used = set(_materials(obj))
