@@ -46,6 +46,10 @@ the evidence ``support`` (1040 real), ``support_points`` (1071 long),
 pairs of a 1000 name and its value, a NaN left out; path's beam id) and the offset is
 stored as the custom header property ``TOWERSKEL_OFFSET``, so
 :func:`read_dxf` restores the lattice exactly.  CAD programs ignore both.
+A generator's ground truth (``meta["generator"]``) names its generator in the
+property ``TOWERSKEL_GENERATOR``, read back into ``meta["generator"]``, as
+its text file's header does (``towerskel score`` refuses it as the lattice
+to score).
 :func:`add_lattice_entities` adds the same entities to any ezdxf layout.
 
 :func:`read_dxf` also reads DXF files from elsewhere (or edited in CAD):
@@ -89,6 +93,9 @@ from ..palette import CLASS_SWATCHES, INFERRED
 APPID = "TOWERSKEL"
 OFFSET_PROPERTY = "TOWERSKEL_OFFSET"
 SOURCE_PROPERTY = "TOWERSKEL_SOURCE"
+#: a ground truth's generator (its ``meta["generator"]``, e.g. ``towerskel.synthetic``): read back into the
+#: lattice's meta, so ``towerskel score`` tells a generator's truth in a DXF from a lattice to score
+GENERATOR_PROPERTY = "TOWERSKEL_GENERATOR"
 INSUNITS_METRES = 6
 
 NODE_LAYER = "NODES"
@@ -212,13 +219,16 @@ def source_text(source) -> str:
     return " ".join(str(source).splitlines())[:250]
 
 
-def new_document(layers=(), offset=None, source: str = "", extents=None):
-    """An ezdxf R2010 drawing in metres with the TOWERSKEL appid, ``layers`` (name, colour), the offset property."""
+def new_document(layers=(), offset=None, source: str = "", extents=None, generator: str = ""):
+    """An ezdxf R2010 drawing in metres with the TOWERSKEL appid, ``layers`` (name, colour), the offset property
+    (and a ground truth's ``generator``)."""
     return _new_document(layers, None if offset is None else offset_text(offset),
-                         source_text(source) if source else None, extents)
+                         source_text(source) if source else None, extents,
+                         source_text(generator) if generator else None)
 
 
-def _new_document(layers, offset_value: str | None, source_value: str | None, extents):
+def _new_document(layers, offset_value: str | None, source_value: str | None, extents,
+                  generator_value: str | None = None):
     """:func:`new_document` with the custom properties' values as written (None: no property)."""
     import ezdxf
 
@@ -231,6 +241,8 @@ def _new_document(layers, offset_value: str | None, source_value: str | None, ex
         doc.header.custom_vars.append(OFFSET_PROPERTY, offset_value)
     if source_value is not None:
         doc.header.custom_vars.append(SOURCE_PROPERTY, source_value)
+    if generator_value is not None:
+        doc.header.custom_vars.append(GENERATOR_PROPERTY, generator_value)
     for name, colour in layers:
         doc.layers.add(name, color=colour)
     if extents is not None:  # lets CAD programs "zoom extents" straight away ($EXTMIN / $EXTMAX)
@@ -240,14 +252,14 @@ def _new_document(layers, offset_value: str | None, source_value: str | None, ex
 
 
 def ezdxf_document_text(layers, offset_value: str | None, source_value: str | None, extents,
-                        n_handles: int) -> tuple[str, int, str]:
+                        n_handles: int, generator_value: str | None = None) -> tuple[str, int, str]:
     """The document ezdxf writes for :func:`write_dxf` with an empty model space whose entities will
     take ``n_handles`` handles: ``(text, first entity handle, model space block record handle)``.
 
     The entities take the handles from the first free one on; ezdxf's own
     records written on save come after them.
     """
-    doc = _new_document(layers, offset_value, source_value, extents)
+    doc = _new_document(layers, offset_value, source_value, extents, generator_value)
     handles = doc.entitydb.handles
     first = int(str(handles), 16)
     handles.reset(f"{first + n_handles:X}")
@@ -290,8 +302,10 @@ def write_dxf(lattice: Lattice, path, include_paths: bool = True, by_class: bool
         if lat.n_nodes else None
     source = lat.meta.get("source") or ""
     args = (plan.layers, offset_text(plan.offset), source_text(source) if source else None, extents, plan.n_handles())
-    made = dxf_template.document_text(*args)  # the same text without importing ezdxf, where it can
-    text, first, owner = made if made is not None else ezdxf_document_text(*args)
+    generator = lat.meta.get("generator") or ""
+    # the same text without importing ezdxf, where it can (the stored text has no generator property)
+    made = None if generator else dxf_template.document_text(*args)
+    text, first, owner = made if made is not None else ezdxf_document_text(*args, source_text(generator) or None)
     at = text.find(dxf_fast.ENTITIES_HEAD)
     if at < 0:
         raise RuntimeError("ezdxf wrote no ENTITIES section")
@@ -310,6 +324,7 @@ class _Entities:
     def __init__(self):
         self.offset = None
         self.ours = False  # the file has TowerSkel's offset property
+        self.generator = ""  # a ground truth's generator (the GENERATOR_PROPERTY), else ""
         self.point_xyz = np.zeros((0, 3))
         self.point_info = None  # (n, 3) node id, points, kind when every POINT has node XDATA
         self.line_ends = np.zeros((0, 2, 3))
@@ -474,6 +489,12 @@ def _attr_arrays(ents: "_Entities", keep: np.ndarray, tagged: np.ndarray) -> dic
     return out
 
 
+def generator_of(doc) -> str:
+    """The ground truth's generator a document names (its ``TOWERSKEL_GENERATOR`` property), or ``""``."""
+    cv = doc.header.custom_vars
+    return str(cv.get(GENERATOR_PROPERTY) or "").strip() if cv.has_tag(GENERATOR_PROPERTY) else ""
+
+
 def _from_document(doc) -> _Entities:
     """The model space of an ezdxf document as :class:`_Entities`."""
     from .dxf_rules import insunits_code
@@ -482,6 +503,7 @@ def _from_document(doc) -> _Entities:
     ents.insunits = insunits_code(doc.header)
     if doc.header.custom_vars.has_tag(OFFSET_PROPERTY):
         ents.set_offset(doc.header.custom_vars.get(OFFSET_PROPERTY))
+    ents.generator = generator_of(doc)
     points, pinfo, ends, layers, linfo, lattrs = [], [], [], [], [], []
     for e in doc.modelspace():
         kind = e.dxftype()
@@ -588,6 +610,6 @@ def _build_lattice(ents: _Entities, path: Path, tolerance: float) -> Lattice:
         edge_paths=paths,
         edge_voxels=np.where(tagged[keep], line_info[keep, 1], 0),
         edge_class=[line_cls[j] for j in keep.tolist()],
-        meta={"source": os.fspath(path)},
+        meta={"source": os.fspath(path), **({"generator": ents.generator} if ents.generator else {})},
         edge_attrs=_attr_arrays(ents, keep, tagged) if poly_for_line is None else {},
     )

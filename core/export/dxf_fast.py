@@ -108,6 +108,7 @@ def read_fast(data: bytes, path: Path):
         return None
     if doc.header.custom_vars.has_tag(dxf.OFFSET_PROPERTY):
         ents.set_offset(doc.header.custom_vars.get(dxf.OFFSET_PROPERTY))
+    ents.generator = dxf.generator_of(doc)
     ents.insunits = insunits_code(doc.header)
     ents.warnings += repairs(auditor, logged)
     return ents

@@ -1,0 +1,45 @@
+"""Trial as a user, third round: defects of the command line and the exports found by trying them (each test
+fails without its fix)."""
+
+import numpy as np
+
+from towerskel.core.cli import main
+
+
+def _truth_and_found():
+    from towerskel.core.lattice import Lattice
+
+    nodes = [(0, 0, 0), (0, 0, 3), (2, 0, 0), (2, 0, 3)]
+    truth = Lattice(nodes=nodes, edges=[(0, 1), (2, 3), (1, 3)], edge_class=["leg", "leg", "horizontal"])
+    truth.meta["generator"] = "towerskel.synthetic"
+    found = Lattice(nodes=nodes, edges=[(0, 1), (2, 3)], edge_class=["leg", "leg"])
+    found.meta["stage"] = "clean lattice"
+    return truth, found
+
+
+def test_score_refuses_a_dxf_truth_given_as_the_lattice(tmp_path, capsys):
+    """'score run/tower_clean.txt tower/tower_truth.dxf' (the generator's DXF truth second) printed recall
+    100.0 %, precision 92.3 % (99.6 % the right way round) with no word that the two were swapped: the truth's
+    DXF did not say it was a generator's truth, as its text file's header does."""
+    from towerskel.core.export.dxf import read_dxf, write_dxf
+    from towerskel.core.export.text_format import write_lattice_text
+
+    truth, found = _truth_and_found()
+    write_dxf(truth, tmp_path / "t_truth.dxf")
+    write_dxf(found, tmp_path / "t_clean.dxf")
+    write_lattice_text(found, tmp_path / "t_clean.txt")
+    back = read_dxf(tmp_path / "t_truth.dxf")
+    assert back.meta.get("generator") == "towerskel.synthetic" and back.n_edges == 3
+    assert "generator" not in read_dxf(tmp_path / "t_clean.dxf").meta
+    for lattice in ("t_clean.txt", "t_clean.dxf"):
+        assert main(["score", str(tmp_path / lattice), str(tmp_path / "t_truth.dxf"), "-q"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "t_truth.dxf is a generator's ground truth" in err[0], err
+    assert main(["score", str(tmp_path / "t_truth.dxf"), str(tmp_path / "t_clean.dxf"), "-q"]) == 0
+    # the DXF with the generator property, written by ezdxf, is read by ezdxf itself (a valid document)
+    import ezdxf
+
+    doc = ezdxf.readfile(tmp_path / "t_truth.dxf")
+    assert doc.header.custom_vars.get("TOWERSKEL_GENERATOR") == "towerskel.synthetic"
+    assert len(doc.modelspace().query("LINE")) == 3
+    assert np.allclose(back.nodes + back.offset, truth.nodes + truth.offset)
