@@ -43,3 +43,20 @@ def test_score_refuses_a_dxf_truth_given_as_the_lattice(tmp_path, capsys):
     assert doc.header.custom_vars.get("TOWERSKEL_GENERATOR") == "towerskel.synthetic"
     assert len(doc.modelspace().query("LINE")) == 3
     assert np.allclose(back.nodes + back.offset, truth.nodes + truth.offset)
+
+
+def test_inspect_names_the_appliance_counts_as_run_does(capsys):
+    """'inspect tower.ply' printed 'appliances: 1 panel, 3 rru' where 'run --appliances', batch and Blender print
+    '1 panel, 3 radio units' (the words of inventory.report.counts_text), and 'none' for 'none found'."""
+    from towerskel.core.cli import cmd_inspect, summary
+
+    section = {"measured": True, "counts": {"panel": 1, "rru": 3}, "north": "the cloud's +y axis", "items": []}
+    result = {"plumb": {"measured": False, "reason": "plumb not measured"},
+              "straightness": {"measured": False, "reason": "bow not measured"}, "appliances": section}
+    cmd_inspect._print(result)
+    inspect_line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("appliances:"))
+    summary.print_appliance_summary(section)
+    run_line = capsys.readouterr().out.strip()
+    assert inspect_line == run_line == "appliances: 1 panel, 3 radio units (azimuths from the cloud's +y axis)"
+    cmd_inspect._print({**result, "appliances": {**section, "counts": {}}})
+    assert "appliances: none found (" in capsys.readouterr().out

@@ -202,8 +202,9 @@ def _print(r: dict) -> None:
         summary.out(s.get("reason", ""))
     a = r.get("appliances") or {}
     if a.get("measured"):
-        counts = ", ".join(f"{v} {k}" for k, v in a.get("counts", {}).items()) or "none"
-        summary.out(f"appliances: {counts} (azimuths from {a['north']})")
+        from ..inventory.report import counts_text  # the words run --appliances, batch and Blender print
+
+        summary.out(f"appliances: {counts_text(a.get('counts'))} (azimuths from {a['north']})")
         for it in a["items"]:
             extra = (f", azimuth {it['azimuth_deg']:.1f}°, tilt {it['tilt_deg']:.1f}°"
                      if it.get("azimuth_deg") is not None else "")
