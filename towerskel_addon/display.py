@@ -10,8 +10,10 @@
   class, chosen from the edge attribute ``member_class`` (or all in the
   unclassified charcoal when its input "Colour by Class" is off; the colours
   are :mod:`towerskel.core.palette`'s, in linear light); with the class colours the inferred
-  members (edge attribute ``inferred``) are drawn in the inferred orange that
-  the DXF's ``_INFERRED`` layers, the preview and the IFC give them.  The mesh itself stays a plain mesh of
+  members (edge attribute ``inferred``, and on a lattice with the evidence
+  an edge drawn by hand, ``beam_id`` 0, which its export makes origin
+  ``hand``) are drawn in the inferred orange that the DXF's ``_INFERRED``
+  layers, the preview and the IFC give them.  The mesh itself stays a plain mesh of
   vertices and edges: Edit Mode edits it, the modifier follows.
 * Evidence (:mod:`towerskel.core.evidence`): with the input "Colour by
   Evidence" the members are coloured by how well the points back them -- a
@@ -62,8 +64,8 @@ INFERRED_CLASS_COLOR = linear_rgba(INFERRED)
 INFERRED_CLASS_MATERIAL = "TowerSkel inferred (class colours)"
 #: the Tubes group's build: a group of an older build (same inputs, other nodes) is rebuilt (3: its materials
 #: in the palette's colours, so a scene saved before takes them; 4: the evidence ramp without orange, the
-#: inferred members orange in it)
-TUBES_BUILD = 4
+#: inferred members orange in it; 5: an edge drawn by hand on a lattice with the evidence drawn as inferred)
+TUBES_BUILD = 5
 
 
 def evidence_codes(support, inferred):
@@ -187,6 +189,34 @@ def tubes_group() -> bpy.types.NodeTree:
         node.inputs["Name"].default_value = name
         return node
 
+    def equals(value, code: int):
+        """A node whose Result is ``value == code`` (integers)."""
+        cmp = n.new("FunctionNodeCompare")
+        cmp.data_type = "INT"
+        cmp.operation = "EQUAL"
+        link(value, [s for s in cmp.inputs if s.name == "A" and s.type == "INT"][0])
+        [s for s in cmp.inputs if s.name == "B" and s.type == "INT"][0].default_value = code
+        return cmp
+
+    def boolean(operation: str, a, b):
+        node = n.new("FunctionNodeBooleanMath")
+        node.operation = operation
+        link(a, node.inputs[0])
+        link(b, node.inputs[1])
+        return node
+
+    def inferred_field(x: int, y: int):
+        """The members drawn as inferred: those the run's evidence says the points do not back, and, on a
+        lattice with the evidence, an edge drawn by hand (``beam_id`` 0: the export makes it origin ``hand``,
+        on the ``_INFERRED`` layers), which carries no ``inferred`` flag of its own."""
+        flag, beam = attribute("inferred", "BOOLEAN"), attribute("beam_id", "INT")
+        drawn = equals(beam.outputs["Attribute"], 0)
+        hand = boolean("AND", drawn.outputs["Result"], flag.outputs["Exists"])
+        either = boolean("OR", flag.outputs["Attribute"], hand.outputs[0])
+        for i, node in enumerate((flag, beam, drawn, hand, either)):
+            node.location = (x + 120 * i, y - 60 * (i % 2))
+        return either.outputs[0]
+
     # faces (a mesh joined in, an extruded edge) are not drawn, and are dropped first: Split Edges on a
     # mesh with faces and UV corner data corrupts memory in Blender 5.0.1 (crash after Ctrl+J of a cube)
     nofaces = n.new("GeometryNodeDeleteGeometry")
@@ -199,17 +229,13 @@ def tubes_group() -> bpy.types.NodeTree:
     c2m = n.new("GeometryNodeCurveToMesh")
     link(gi.outputs["Geometry"], nofaces.inputs["Geometry"])
     # the inferred members left out with Show Inferred off
-    inf_attr = attribute("inferred", "BOOLEAN")
-    hide = n.new("FunctionNodeBooleanMath")
-    hide.operation = "NIMPLY"  # inferred and not shown
-    link(inf_attr.outputs["Attribute"], hide.inputs[0])
-    link(gi.outputs["Show Inferred"], hide.inputs[1])
+    hide = boolean("NIMPLY", inferred_field(-800, -700), gi.outputs["Show Inferred"])  # inferred and not shown
     noinf = n.new("GeometryNodeDeleteGeometry")
     noinf.domain = "EDGE"
     noinf.mode = "EDGE_FACE"
     link(nofaces.outputs["Geometry"], noinf.inputs["Geometry"])
     link(hide.outputs[0], noinf.inputs["Selection"])
-    inf_attr.location, hide.location, noinf.location = (-200, -700), (0, -700), (100, -400)
+    hide.location, noinf.location = (0, -700), (100, -400)
     link(noinf.outputs["Geometry"], split.inputs["Mesh"])
     link(split.outputs["Mesh"], m2c.inputs["Mesh"])
     link(gi.outputs["Tube Radius"], circle.inputs["Radius"])
@@ -222,15 +248,6 @@ def tubes_group() -> bpy.types.NodeTree:
     link(gi.outputs["Colour by Class"], shown.inputs[1])
     shown.location = (600, -400)
     geom = c2m.outputs["Mesh"]
-
-    def equals(value, code: int):
-        """A node whose Result is ``value == code`` (integers)."""
-        cmp = n.new("FunctionNodeCompare")
-        cmp.data_type = "INT"
-        cmp.operation = "EQUAL"
-        link(value, [s for s in cmp.inputs if s.name == "A" and s.type == "INT"][0])
-        [s for s in cmp.inputs if s.name == "B" and s.type == "INT"][0].default_value = code
-        return cmp
 
     def material_where(geom, material, selection):
         """A Set Material node: ``material`` on ``geom``'s members where ``selection`` is true."""
@@ -246,14 +263,10 @@ def tubes_group() -> bpy.types.NodeTree:
         geom = setm.outputs["Geometry"]
         cmp.location, setm.location = (800 + code * 200, -250), (800 + code * 200, 0)
     # with the class colours, the inferred members in the inferred orange (not as if measured)
-    inf_cls_attr = attribute("inferred", "BOOLEAN")
-    inf_cls = n.new("FunctionNodeBooleanMath")
-    inf_cls.operation = "AND"
-    link(inf_cls_attr.outputs["Attribute"], inf_cls.inputs[0])
-    link(gi.outputs["Colour by Class"], inf_cls.inputs[1])
+    inf_cls = boolean("AND", inferred_field(1000, -800), gi.outputs["Colour by Class"])
     setm = material_where(geom, inferred_class_material(), inf_cls.outputs[0])
     geom = setm.outputs["Geometry"]
-    inf_cls_attr.location, inf_cls.location, setm.location = (1400, -650), (1600, -500), (1700, 0)
+    inf_cls.location, setm.location = (1600, -500), (1700, 0)
     # colour by evidence: the support bins and the inferred members over the class colours
     ev_attr = attribute("evidence_colour", "INT")
     ev_shown = n.new("ShaderNodeMath")  # the code, or 0 (the class colours stay) with colour by evidence off
@@ -266,6 +279,11 @@ def tubes_group() -> bpy.types.NodeTree:
         setm = material_where(geom, evidence_material(code), cmp.outputs["Result"])
         geom = setm.outputs["Geometry"]
         cmp.location, setm.location = (2000 + code * 200, -250), (2000 + code * 200, 0)
+    # ... and an edge drawn by hand (no evidence_colour of its own) as the inferred members
+    ev_hand = boolean("AND", inferred_field(2600, -900), gi.outputs["Colour by Evidence"])
+    setm = material_where(geom, evidence_material(INFERRED_CODE), ev_hand.outputs[0])
+    geom = setm.outputs["Geometry"]
+    ev_hand.location, setm.location = (3300, -500), (3400, 0)
     # spheres at nodes (not at intermediate path vertices)
     path_attr = attribute("path_vertex", "BOOLEAN")
     notp = n.new("FunctionNodeBooleanMath")

@@ -18,12 +18,19 @@ from . import lattice_object as lo
 
 
 def inferred_edges(me) -> np.ndarray:
-    """The mesh's edges that belong to inferred members (none without the evidence)."""
+    """The mesh's edges that belong to inferred members (none without the evidence): the run's inferred
+    members and the edges drawn by hand (``beam_id`` 0, which carry no flag of their own: the export makes
+    them origin ``hand``, on the DXF's ``_INFERRED`` layers)."""
     a = me.attributes.get("inferred")
     if a is None or a.domain != "EDGE" or len(a.data) != len(me.edges):
         return np.zeros(len(me.edges), dtype=bool)
     out = np.empty(len(me.edges), dtype=bool)
     a.data.foreach_get("value", out)
+    b = me.attributes.get("beam_id")
+    if b is not None and b.domain == "EDGE" and b.data_type == "INT" and len(b.data) == len(me.edges):
+        beam = np.empty(len(me.edges), dtype=np.int32)
+        b.data.foreach_get("value", beam)
+        out |= beam == 0
     return out
 
 

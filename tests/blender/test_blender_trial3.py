@@ -1,0 +1,18 @@
+"""Defects found by the third user trial of the add-on, in real headless Blender (trial3_scenarios.py)."""
+
+from blender_helpers import HERE, run_scenario
+
+SCRIPT = HERE / "trial3_scenarios.py"
+
+
+def test_a_member_drawn_by_hand_is_drawn_selected_and_exported_as_inferred(tmp_path):
+    """A leg drawn by hand was drawn red as a measured leg in Blender while its DXF export put it on
+    BEAMS_LEG_INFERRED (origin hand); Colour by Evidence and Select Inferred Members left it out too."""
+    info = run_scenario("a_member_drawn_by_hand_is_shown_as_its_export_marks_it", tmp_path, script=SCRIPT)
+    # the drawn leg's tube is in the inferred orange, not leg red; the run's two inferred members were already
+    assert info["leg_after"] == info["leg_before"] and info["inf_after"] == info["inf_before"] + info["tube"], info
+    assert info["ev_inf"] == info["inf_after"], info  # colour by evidence: the same members as inferred
+    assert info["hidden_inf"] == 0 and info["hidden_leg"] == info["leg_before"], info  # Show Inferred off
+    assert info["selected"] == info["dxf_inferred"] == 3 and info["dxf_leg_inferred"] == 2, info
+    # on a raw skeleton (no evidence) the drawn edge is unclassified charcoal, not inferred
+    assert info["raw_materials"] == ["TowerSkel unclassified"], info

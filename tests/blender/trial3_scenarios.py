@@ -1,0 +1,85 @@
+"""Blender scenarios of defects found by the third user trial of the add-on (tests/blender/test_blender_trial3.py).
+
+    TOWERSKEL_SCENARIO_RESULT=out.json python tests/blender/trial3_scenarios.py NAME WORKDIR
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from pathlib import Path
+
+from blender_helpers import run_scenario_main
+from evidence_scenarios import _evidence_lattice, _materials
+from scenarios import register
+
+
+def _draw_edge(obj, a: int, b: int, member_class: str | None = None) -> None:
+    """Edit Mode: a new edge from vertex ``a`` to ``b`` (drawn by hand), optionally given a member class."""
+    import bpy
+    import bmesh
+
+    bpy.context.view_layer.objects.active = obj
+    bpy.ops.object.mode_set(mode="EDIT")
+    bm = bmesh.from_edit_mesh(obj.data)
+    bm.verts.ensure_lookup_table()
+    for e in bm.edges:
+        e.select = False
+    e = bm.edges.new((bm.verts[a], bm.verts[b]))
+    e.select = True
+    bmesh.update_edit_mesh(obj.data)
+    if member_class:
+        assert bpy.ops.towerskel.set_member_class(member_class=member_class) == {"FINISHED"}
+    bpy.ops.object.mode_set(mode="OBJECT")
+
+
+def scenario_a_member_drawn_by_hand_is_shown_as_its_export_marks_it(workdir: Path):
+    """A leg drawn by hand on a lattice with the evidence: the DXF export puts it on BEAMS_LEG_INFERRED (origin
+    hand), but Blender drew it red like a measured leg (its ``inferred`` flag is the attribute's default, false),
+    Colour by Evidence left it in its class colour, and Select Inferred Members did not select it."""
+    import bpy
+    import bmesh
+    import ezdxf
+
+    from towerskel.towerskel_addon import display
+    from towerskel.towerskel_addon import lattice_object as lo
+
+    register()
+    s = bpy.context.scene.towerskel
+    obj = lo.create_lattice_object(bpy.context, _evidence_lattice(), "evidence lattice", include_paths=False)
+    before = Counter(_materials(obj))
+    _draw_edge(obj, 0, 6, "leg")  # a diagonal across the body, drawn and classed leg by hand
+    after = Counter(_materials(obj))
+    tube = after["TowerSkel leg"] + after[display.INFERRED_CLASS_MATERIAL] - before["TowerSkel leg"] \
+        - before[display.INFERRED_CLASS_MATERIAL]
+    assert tube > 0, (before, after)
+    s.color_by_evidence = True
+    evidence = Counter(_materials(obj))
+    s.color_by_evidence = False
+    s.show_inferred = False
+    hidden = Counter(_materials(obj))
+    s.show_inferred = True
+    bpy.context.view_layer.objects.active = obj
+    assert bpy.ops.towerskel.select_inferred() == {"FINISHED"}
+    bm = bmesh.from_edit_mesh(obj.data)
+    selected = sum(1 for e in bm.edges if e.select)
+    bpy.ops.object.mode_set(mode="OBJECT")
+    path = workdir / "hand.dxf"
+    assert bpy.ops.towerskel.export_dxf(filepath=str(path), also_text=False) == {"FINISHED"}
+    layers = Counter(e.dxf.layer for e in ezdxf.readfile(path).modelspace().query("LINE"))
+    # a raw skeleton (no evidence): an edge drawn there is an unclassified member, not an inferred one
+    from towerskel.core.lattice import Lattice
+
+    raw = Lattice(nodes=[(0, 0, 0), (0, 0, 3), (2, 0, 0)], edges=[(0, 1), (1, 2)])
+    robj = lo.create_lattice_object(bpy.context, raw, "raw lattice", include_paths=False)
+    _draw_edge(robj, 0, 2)
+    return {"tube": tube, "leg_before": before["TowerSkel leg"], "leg_after": after["TowerSkel leg"],
+            "inf_before": before[display.INFERRED_CLASS_MATERIAL], "inf_after": after[display.INFERRED_CLASS_MATERIAL],
+            "ev_inf": evidence["TowerSkel inferred"], "hidden_inf": hidden[display.INFERRED_CLASS_MATERIAL],
+            "hidden_leg": hidden["TowerSkel leg"], "selected": selected,
+            "dxf_inferred": sum(n for k, n in layers.items() if k.endswith("_INFERRED")),
+            "dxf_leg_inferred": layers["BEAMS_LEG_INFERRED"],
+            "raw_materials": sorted(set(_materials(robj)))}
+
+
+if __name__ == "__main__":
+    run_scenario_main(globals())
