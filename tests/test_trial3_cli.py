@@ -60,3 +60,17 @@ def test_inspect_names_the_appliance_counts_as_run_does(capsys):
     assert inspect_line == run_line == "appliances: 1 panel, 3 radio units (azimuths from the cloud's +y axis)"
     cmd_inspect._print({**result, "appliances": {**section, "counts": {}}})
     assert "appliances: none found (" in capsys.readouterr().out
+
+
+def test_convert_counts_the_inferred_members_as_run_does(tmp_path, capsys):
+    """'convert pylon_07CZ2_14_clean.txt a.dxf' printed '193 nodes, 233 beams (classes: ...)' with no word of the
+    32 members the points do not back, which run's line, the DXF's _INFERRED layers and the IFC count apart."""
+    from towerskel.core.export.text_format import write_lattice_text
+
+    _, found = _truth_and_found()
+    found.edge_attrs["origin"] = np.array(["measured", "template"], dtype=object)
+    found.edge_attrs["support"] = np.array([1.0, 0.1])
+    write_lattice_text(found, tmp_path / "f_clean.txt")
+    assert main(["convert", str(tmp_path / "f_clean.txt"), str(tmp_path / "f.dxf"), "-q"]) == 0
+    line = capsys.readouterr().out.splitlines()[0]
+    assert line.endswith("2 beams (classes: leg); 1 of them inferred (1 template): the points do not back them"), line

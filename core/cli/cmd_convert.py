@@ -127,8 +127,9 @@ def run(args) -> int:
                                    title=Path(args.input).name, crs_source=source)
     outputs.record()
     classes = sorted({c for c in lat.edge_class if c})
+    inferred = summary.inferred_text(lat)  # the members the points do not back, as run and every output count them
     summary.out(f"{args.input}: {lat.n_nodes} nodes, {lat.n_edges} beams"
-               + (f" (classes: {', '.join(classes)})" if classes else ""))
+               + (f" (classes: {', '.join(classes)})" if classes else "") + (f"; {inferred}" if inferred else ""))
     if kout in ("ifc", "std", "opensees"):
         summary.print_bim_summary(bim)
     summary.out(f"wrote {args.output}")

@@ -146,23 +146,32 @@ def print_quality(job) -> None:
         warn(f"quality: {q['verdict_text']}")
 
 
+def inferred_text(lattice) -> str:
+    """``"32 of them inferred (18 template, 13 unsupported, 1 bridge): the points do not back them"``, or ``""``
+    for a lattice whose members the points back (or that carries no evidence)."""
+    from ..evidence import inferred_mask, origins
+
+    inferred = inferred_mask(lattice)
+    if not inferred.any():
+        return ""
+    why: dict = {}
+    for o in origins(lattice)[inferred].tolist():
+        why[o] = why.get(o, 0) + 1
+    return (f"{int(inferred.sum())} of them inferred ("
+            + ", ".join(f"{n} {o}" for o, n in sorted(why.items(), key=lambda kv: (-kv[1], kv[0])))
+            + "): the points do not back them")
+
+
 def print_clean_summary(cleaned, raw=None, noun: str = "nodes", left_out: bool = False) -> None:
     """The clean lattice's line; ``left_out``: the inferred members are not in the outputs (--measured-only)."""
     by = cleaned.class_counts()
     if cleaned.n_edges:
-        from ..evidence import inferred_mask, origins
-
-        inferred = inferred_mask(cleaned)
-        why: dict = {}
-        for o in origins(cleaned)[inferred].tolist():
-            why[o] = why.get(o, 0) + 1
+        inferred = inferred_text(cleaned)
         out(f"clean lattice: {cleaned.n_nodes} {noun}, {cleaned.n_edges} members ("
             + ", ".join(f"{k} {v}" for k, v in sorted(by.items())) + ")"
             # the counts hold the members the points do not back: say how many, as every output does
-            + (f"; {int(inferred.sum())} of them inferred ("
-               + ", ".join(f"{n} {o}" for o, n in sorted(why.items(), key=lambda kv: (-kv[1], kv[0])))
-               + "): the points do not back them"
-               + ("; left out of the clean outputs (--measured-only)" if left_out else "") if inferred.any() else ""))
+            + (f"; {inferred}" + ("; left out of the clean outputs (--measured-only)" if left_out else "")
+               if inferred else ""))
         return
     out("clean lattice: empty")
     if raw is not None and raw.n_edges:
