@@ -74,3 +74,49 @@ def test_convert_counts_the_inferred_members_as_run_does(tmp_path, capsys):
     assert main(["convert", str(tmp_path / "f_clean.txt"), str(tmp_path / "f.dxf"), "-q"]) == 0
     line = capsys.readouterr().out.splitlines()[0]
     assert line.endswith("2 beams (classes: leg); 1 of them inferred (1 template): the points do not back them"), line
+
+
+def _cross(path, n=4_000):
+    from towerskel.core.io import write_ply
+
+    rng = np.random.default_rng(0)
+    t = rng.uniform(-1, 1, n)
+    e = lambda: rng.normal(0, 0.01, n)  # noqa: E731
+    write_ply(path, np.vstack([np.c_[t, e(), e() + 1], np.c_[e(), t, e() + 1], np.c_[e(), e(), t + 1]]))
+    return path
+
+
+def test_run_names_the_files_an_earlier_run_left_in_its_folder(tmp_path, capsys):
+    """'run tower.ply --clean --formats dxf txt json ifc -o out' then 'run tower.ply --clean -o out': the folder
+    held the first run's tower_clean.ifc beside the second run's lattice, and the second run said nothing of it
+    (only the hidden manifest's older_files did)."""
+    cloud = _cross(tmp_path / "c.ply")
+    out = tmp_path / "out"
+    common = ["run", str(cloud), "-r", "0.05", "-t", "2", "-q", "--no-plots", "-o", str(out)]
+    assert main(common + ["--formats", "dxf", "txt", "json"]) == 0
+    assert "earlier run" not in capsys.readouterr().err
+    assert main(common + ["--formats", "txt", "json"]) == 0
+    cap = capsys.readouterr()
+    err = [x for x in cap.err.splitlines() if "earlier run" in x]
+    assert len(err) == 1 and err[0].startswith("warning: ") and err[0].count(".dxf") == 1, err
+    assert "c_lattice.dxf" in err[0] and "c_lattice.txt" not in err[0], err
+    (out / "c_lattice.dxf").unlink()  # gone: nothing to name
+    assert main(common + ["--formats", "txt", "json"]) == 0
+    assert "earlier run" not in capsys.readouterr().err
+
+
+def test_two_output_sets_of_one_process_within_a_second_are_two_runs(tmp_path):
+    """The run id was the second and the process id alone: two runs into one folder within a second (in one
+    process: Blender, a batch worker, a script) had one id, and the manifest counted the first run's files that
+    the second did not write as the second's own (older_files empty)."""
+    from towerskel.core.export.outputs import OutputSet, earlier_files
+
+    a, b = OutputSet([tmp_path / "x.txt", tmp_path / "y.txt"]), OutputSet([tmp_path / "x.txt"])
+    assert a.run_id != b.run_id
+    for s, names in ((a, ("x.txt", "y.txt")), (b, ("x.txt",))):
+        s.check()
+        s.prepare()
+        for n in names:
+            (tmp_path / n).write_text(n)
+        s.record()
+    assert earlier_files(tmp_path) == ["y.txt"]

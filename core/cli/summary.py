@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import sys
 import time
+from pathlib import Path
 
 from .console import format_table
 
@@ -115,6 +116,19 @@ def print_run_summary(job, t_start: float) -> None:
     out()
     for p in job.written.values():
         out(f"wrote {p}")
+    print_earlier_files(job.written.values())
+
+
+def print_earlier_files(written) -> None:
+    """A warning per output folder that also holds files of an earlier run (not this run's set: an IFC of a run
+    with ``--formats ... ifc`` beside a later run's lattice, which it need not match)."""
+    from ..export.outputs import earlier_files
+
+    for folder in sorted({Path(p).parent for p in written}):
+        older = earlier_files(folder)
+        if older:
+            warn(f"{folder}: {len(older)} file(s) there are an earlier run's, not this run's, and need not match "
+                 f"its lattice: {', '.join(older)} (delete them, or write to another folder)")
 
 
 def print_appliance_summary(section) -> None:

@@ -79,6 +79,15 @@ def _extra(folder: Path) -> dict:
         return {}
 
 
+def earlier_files(folder) -> list[str]:
+    """The files an earlier run left in ``folder`` beside the last run's set (``last_run.older_files`` of its
+    manifest, those still there): e.g. the ``_clean.ifc`` of a run with ``--formats ... ifc`` next to a later
+    run without it, which does not match the later run's lattice."""
+    folder = Path(folder)
+    older = (_extra(folder).get("last_run") or {}).get("older_files") or []
+    return [str(n) for n in older if (folder / str(n)).is_file()]
+
+
 def _save(folder: Path, files: dict, pending: dict, extra: dict | None = None) -> None:
     extra = _extra(folder) if extra is None else extra
     extra = {k: v for k, v in extra.items() if v}
@@ -204,6 +213,8 @@ class OutputSet:
             held[0].close()
         FolderLock._held.clear()
 
+    _made = 0  # output sets made by this process: the last part of their run ids
+
     def __init__(self, paths, force: bool = False, protect=(), whole: bool = False):
         self.paths = [Path(p) for p in paths]
         self.force = force
@@ -212,7 +223,11 @@ class OutputSet:
         self._locks: list[FolderLock] = []
         self._hook = None
         self._staged: dict[Path, Path] = {}  # final path -> its finished file in the staging folder
-        self.run_id = f"{time.strftime('%Y-%m-%dT%H:%M:%S')}-{os.getpid()}"
+        # one id per set, also for two sets a process writes within one second (a Blender session, a batch
+        # worker, a script calling run_job): with the second and the process alone, a later run's id was the
+        # earlier one's, and the files that run left behind were counted as the later run's own
+        OutputSet._made += 1
+        self.run_id = f"{time.strftime('%Y-%m-%dT%H:%M:%S')}-{os.getpid()}-{OutputSet._made}"
 
     def check(self) -> None:
         """Raise :class:`TowerSkelError` if writing would clobber something worth keeping (or the file system
