@@ -224,7 +224,7 @@ class TOWERSKEL_OT_compare_report(bpy.types.Operator):
             if na == nb:
                 na, nb = f"{na}_earlier", f"{nb}_later"
             paths = output_paths(folder, "compare", na, nb)
-            outs = OutputSet(paths.values())
+            outs = OutputSet(paths.values(), overwrite_hint="choose another report folder, or delete the file")
             outs.prepare()
             try:
                 write_outputs(cmp, paths)

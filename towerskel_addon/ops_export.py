@@ -14,6 +14,10 @@ from . import lattice_object as lo
 from .jobs import error_text
 
 
+#: the export option that replaces a text file edited by hand (named in the refusal)
+OVERWRITE_TEXT_NAME = "Overwrite edited text file"
+
+
 def export_lattice(obj, dxf_path: str, *, text: bool = True, include_paths: bool = True, overwrite_text: bool = False):
     """Write ``obj``'s mesh (edits, transform and offset applied) as DXF (+ text). Returns the paths.
 
@@ -40,7 +44,10 @@ def export_lattice(obj, dxf_path: str, *, text: bool = True, include_paths: bool
     source = bpy.path.abspath(obj.get("towerskel_source", "") or "")
     protect = [source] if source else []
     if text:
-        OutputSet([txt_path], force=overwrite_text, protect=protect).check()  # before writing anything
+        # before writing anything; the refusal names the export's own option, not the command line's --force
+        OutputSet([txt_path], force=overwrite_text, protect=protect,
+                  overwrite_hint=f"tick '{OVERWRITE_TEXT_NAME}' in the export options, or export to another "
+                                 "file name").check()
     outputs = OutputSet([dxf_path] + ([txt_path] if text else []), force=True, protect=protect)
     outputs.prepare()
     written = []
@@ -92,7 +99,7 @@ class TOWERSKEL_OT_export_dxf(bpy.types.Operator, ExportHelper):
                             description="Write the TowerSkel text format (.txt) beside the DXF")
     include_paths: BoolProperty(name="Paths", default=True,
                                 description="Write each beam's followed polyline on the PATHS layer")
-    overwrite_text: BoolProperty(name="Overwrite edited text file", default=False,
+    overwrite_text: BoolProperty(name=OVERWRITE_TEXT_NAME, default=False,
                                  description="Replace the .txt beside the DXF even if it was edited by hand or not "
                                              "written by TowerSkel (otherwise the export is refused and nothing "
                                              "is written)")

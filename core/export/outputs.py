@@ -214,8 +214,13 @@ class OutputSet:
         FolderLock._held.clear()
 
     _made = 0  # output sets made by this process: the last part of their run ids
+    #: how the refusal of a file edited by hand says to overwrite it (the command line's words)
+    OVERWRITE_HINT = "use --force, or write to another file or folder"
 
-    def __init__(self, paths, force: bool = False, protect=(), whole: bool = False):
+    def __init__(self, paths, force: bool = False, protect=(), whole: bool = False, overwrite_hint: str = ""):
+        """``overwrite_hint``: how the refusal says to overwrite a file edited by hand, where the caller is not
+        the command line (Blender has no ``--force``: a checkbox, or another file name)."""
+        self.overwrite_hint = overwrite_hint or self.OVERWRITE_HINT
         self.paths = [Path(p) for p in paths]
         self.force = force
         self.protect = [Path(p).resolve() for p in protect if p]
@@ -252,7 +257,7 @@ class OutputSet:
             raise TowerSkelError("an output file name is taken by a folder", p)
         if p.exists() and not self.force and not written_by_towerskel(p):
             raise TowerSkelError("exists and was not written by this tool or was edited since; "
-                                 "refusing to overwrite it (use --force, or write to another file or folder)", p)
+                                 f"refusing to overwrite it ({self.overwrite_hint})", p)
 
     def prepare(self) -> None:
         """Check, create the output folders and lock them for this process until :meth:`record` (or

@@ -16,3 +16,12 @@ def test_a_member_drawn_by_hand_is_drawn_selected_and_exported_as_inferred(tmp_p
     assert info["selected"] == info["dxf_inferred"] == 3 and info["dxf_leg_inferred"] == 2, info
     # on a raw skeleton (no evidence) the drawn edge is unclassified charcoal, not inferred
     assert info["raw_materials"] == ["TowerSkel unclassified"], info
+
+
+def test_the_refusal_to_overwrite_an_edited_text_file_names_the_export_option(tmp_path):
+    """Blender's export refused a .txt edited by hand with '... (use --force, or write to another file or
+    folder)': Blender has no --force; its export has the checkbox 'Overwrite edited text file'."""
+    info = run_scenario("an_edited_text_file_refusal_names_blenders_option", tmp_path, script=SCRIPT)
+    assert info["refused"] and info["kept"] and info["forced"], info
+    assert "--force" not in info["message"] and "tick 'Overwrite edited text file'" in info["message"], info
+    assert "mine.txt: exists and was not written by this tool" in info["message"], info

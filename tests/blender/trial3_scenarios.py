@@ -81,5 +81,28 @@ def scenario_a_member_drawn_by_hand_is_shown_as_its_export_marks_it(workdir: Pat
             "raw_materials": sorted(set(_materials(robj)))}
 
 
+def scenario_an_edited_text_file_refusal_names_blenders_option(workdir: Path):
+    """Export DXF onto a name whose .txt was edited by hand: refused (the text kept), but the message said 'use
+    --force', a command-line option Blender has none of; the export's checkbox then replaces it."""
+    import bpy
+
+    from towerskel.towerskel_addon import lattice_object as lo
+
+    register()
+    obj = lo.create_lattice_object(bpy.context, _evidence_lattice(), "evidence lattice", include_paths=False)
+    bpy.context.view_layer.objects.active = obj
+    mine = workdir / "mine.txt"
+    mine.write_text("my notes\n")
+    try:
+        result = bpy.ops.towerskel.export_dxf(filepath=str(workdir / "mine.dxf"), also_text=True)
+        message = ""
+    except RuntimeError as ex:  # a background Blender raises what the operator reports as an error
+        result, message = {"CANCELLED"}, str(ex)
+    kept = mine.read_text() == "my notes\n"
+    forced = bpy.ops.towerskel.export_dxf(filepath=str(workdir / "mine.dxf"), also_text=True, overwrite_text=True)
+    return {"refused": result == {"CANCELLED"}, "message": message.strip(), "kept": kept,
+            "forced": forced == {"FINISHED"} and mine.read_text().startswith("# towerskel-lattice")}
+
+
 if __name__ == "__main__":
     run_scenario_main(globals())
