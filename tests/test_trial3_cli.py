@@ -120,3 +120,34 @@ def test_two_output_sets_of_one_process_within_a_second_are_two_runs(tmp_path):
             (tmp_path / n).write_text(n)
         s.record()
     assert earlier_files(tmp_path) == ["y.txt"]
+
+
+def test_the_score_picture_marks_inferred_beams_and_keeps_orange_for_them(tmp_path):
+    """score --plot drew extra lattice beams in #ff8c00, the inferred orange within 5 degrees of hue, and drew
+    the lattice's inferred members as if measured: a user read extra beams as inferred ones and could not see
+    which beams the points do not back."""
+    import colorsys
+
+    from PIL import Image
+
+    from towerskel.core.lattice import Lattice
+    from towerskel.core.palette import INFERRED
+    from towerskel.core.plots import score_plot, write_score_plot
+
+    def hue(c):
+        return colorsys.rgb_to_hsv(*[int(c[i:i + 2], 16) / 255 for i in (1, 3, 5)])[0] * 360
+
+    apart = abs((hue(score_plot.EXTRA) - hue(INFERRED.srgb) + 180) % 360 - 180)
+    assert apart >= 30, (score_plot.EXTRA, apart)
+    nodes = [(x, y, z) for z in (0.0, 3.0, 6.0) for x, y in ((0, 0), (2, 0), (2, 2), (0, 2))]
+    edges = [(i, i + 4) for i in range(8)] + [(i, (i + 1) % 4 + 4 * (i // 4)) for i in range(12)]
+    truth = Lattice(nodes=nodes, edges=edges, edge_class=["leg"] * 8 + ["horizontal"] * 12)
+    blue = np.array([int(score_plot.MATCHED[i:i + 2], 16) for i in (1, 3, 5)])
+    counts = {}
+    for origin in ("measured", "template"):
+        lat = Lattice(nodes=nodes, edges=edges, edge_class=list(truth.edge_class))
+        lat.edge_attrs["origin"] = np.array([origin] * len(edges), dtype=object)
+        img = np.asarray(Image.open(write_score_plot(tmp_path / f"{origin}.png", truth, lat, 0.05)).convert("RGB"))
+        counts[origin] = int((np.abs(img.astype(int) - blue).max(axis=2) <= 30).sum())
+    # the same beams on the truth, drawn dashed when inferred: fewer blue pixels, but still there
+    assert 0.2 * counts["measured"] < counts["template"] < 0.85 * counts["measured"], counts

@@ -34,7 +34,8 @@ paths (use --straight for node-to-node lines).
 With --plot FILE, also a picture (PNG, needs matplotlib) of both in front,
 side and plan view: truth members found in grey and missed (under 80 %
 covered) in red, lattice beams on the truth in blue and extra ones (under
-half their length near the truth) in orange.
+half their length near the truth) in violet; the lattice's inferred
+members (the points do not back them) dashed.
 
 examples:
   towerskel score towers/default/tower_truth.txt out/tower_clean.txt

@@ -11,7 +11,11 @@ from .views import Views, beam_segments, extent
 
 #: The picture's size in inches (pixels: 100 x these).
 SIZE = (14.0, 9.0)
-FOUND, MISSED, MATCHED, EXTRA = "#9a9a9a", "#d62728", "#1f5fd0", "#ff8c00"
+#: extra beams violet: orange is the inferred members' colour in every other output (it was "#ff8c00", the
+#: inferred orange within 5 degrees of hue, so an extra beam read as an inferred one)
+FOUND, MISSED, MATCHED, EXTRA = "#9a9a9a", "#d62728", "#1f5fd0", "#7b3fc4"
+#: the lattice's inferred members (the points do not back them) are drawn dashed, as in the preview
+INFERRED_DASHES = (0, (3.0, 2.0))
 #: a lattice beam is "extra" when less than this share of its length is near the truth
 EXTRA_SHARE = 0.5
 
@@ -34,17 +38,22 @@ def score_marks(truth, lattice, tolerance: float, step: float = 0.01, use_paths:
 
 def write_score_plot(path, truth, lattice, tolerance: float, step: float = 0.01, use_paths: bool = True,
                      title: str = "") -> Path:
-    """Truth members found (grey) and missed (red), lattice beams on the truth (blue) and extra (orange)."""
+    """Truth members found (grey) and missed (red), lattice beams on the truth (blue) and extra (violet), the
+    lattice's inferred members dashed."""
     from matplotlib.lines import Line2D
 
+    from ..evidence import inferred_mask
+
     missed, extra = score_marks(truth, lattice, tolerance, step, use_paths)
+    inferred = inferred_mask(lattice) if "origin" in lattice.edge_attrs else np.zeros(lattice.n_edges, dtype=bool)
     fig = figure(*SIZE)
     t_seg, t_beam = beam_segments(truth, paths=False)
     l_seg, l_beam = beam_segments(lattice, paths=use_paths)
     views = Views(fig, *extent(t_seg, l_seg))
     views.segments(t_seg[~missed[t_beam]], FOUND, 3.0, zorder=2, alpha=0.6)
-    views.segments(l_seg[~extra[l_beam]], MATCHED, 0.9, zorder=3)
-    views.segments(l_seg[extra[l_beam]], EXTRA, 1.4, zorder=4)
+    for sel, colour, width, z in ((~extra, MATCHED, 0.9, 3), (extra, EXTRA, 1.4, 4)):
+        views.segments(l_seg[(sel & ~inferred)[l_beam]], colour, width, zorder=z)
+        views.segments(l_seg[(sel & inferred)[l_beam]], colour, width, zorder=z, linestyle=INFERRED_DASHES)
     views.segments(t_seg[missed[t_beam]], MISSED, 2.2, zorder=5)
     n_struct = int(np.count_nonzero(_structural(truth)))
     handles = [
@@ -55,6 +64,9 @@ def write_score_plot(path, truth, lattice, tolerance: float, step: float = 0.01,
         Line2D([], [], color=EXTRA, linewidth=1.4,
                label=f"extra lattice beam, under half on the truth ({extra.sum():,})"),
     ]
+    if inferred.any():
+        handles.append(Line2D([], [], color="0.2", linewidth=1.4, linestyle=INFERRED_DASHES,
+                              label=f"dashed: lattice beam inferred, the points do not back it ({inferred.sum():,})"))
     fig.legend(handles=handles, loc="outside lower center", ncols=2, fontsize=10, frameon=False)
     fig.suptitle(f"{title or 'lattice'} against the truth, tolerance {tolerance * 100:g} cm", fontsize=12)
     return save_png(fig, path)
