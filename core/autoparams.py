@@ -418,7 +418,7 @@ def _choose(cloud, resolution, threshold, grid_at=None) -> AutoParams:
     if n_points < 100:
         raise TowerSkelError(f"the cloud has {n_points} points; automatic parameters need at least 100 "
                              "(give the resolution and the threshold yourself)", path=src)
-    lo, hi = min_max(pts)
+    lo, hi = cloud.bounds() if isinstance(cloud, PointCloud) else min_max(pts)  # the reader's, when it knows them
     if grid_at is None:  # the pipeline's own grid, its bounds measured once
         grid_at = lambda r: voxelize(pts, r, bounds=(lo, hi))  # noqa: E731
     if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):

@@ -58,6 +58,8 @@ class PointCloud:
     source_unit: str | None = None  # the file's length unit when it was not metres (scaled to metres on reading)
     total_points: int = 0
     sample_index: np.ndarray | None = field(default=None, repr=False)
+    #: (the xyz array, its per-axis min, its max) once known (:meth:`bounds`); not copied by ``replace``
+    _bounds: tuple | None = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self):
         self.xyz = np.ascontiguousarray(self.xyz, dtype=np.float64).reshape(-1, 3)
@@ -72,6 +74,23 @@ class PointCloud:
 
     def __len__(self) -> int:
         return len(self.xyz)
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per-axis min and max of ``xyz`` (:func:`towerskel.core.voxels.min_max`; NaN and inf propagate), measured
+        once: the reader knows them (:meth:`know_bounds`), the automatic choice and the voxel grid use them.
+        Measured again when ``xyz`` is another array; an array changed in place needs :meth:`know_bounds`."""
+        b = self._bounds
+        if b is None or b[0] is not self.xyz:
+            from .voxels import min_max
+
+            lo, hi = min_max(self.xyz)
+            b = self._bounds = (self.xyz, lo, hi)
+        return b[1].copy(), b[2].copy()
+
+    def know_bounds(self, lo, hi) -> None:
+        """Record ``xyz``'s per-axis min and max, measured by the caller (exactly :meth:`bounds`' figures)."""
+        self._bounds = (self.xyz, np.asarray(lo, dtype=np.float64).reshape(3).copy(),
+                        np.asarray(hi, dtype=np.float64).reshape(3).copy())
 
     @property
     def n_total(self) -> int:

@@ -252,16 +252,18 @@ def run_stages(grid: VoxelGrid, params: PipelineParams, stages: StageTimer, offs
     return StageResults(filtered, fstats, noise, skel, sg, lat, empty_warnings(filtered, skel, lat, noise))
 
 
-def _voxelize(xyz, resolution) -> VoxelGrid:
+def _voxelize(cloud: PointCloud, resolution) -> VoxelGrid:
     """:func:`voxelize`, the sparse Lee kernel loaded beside it when the grid's box is one it thins
-    (:func:`towerskel.core.autoparams.preload_thinning`): the bounds measured once for both."""
+    (:func:`towerskel.core.autoparams.preload_thinning`): the bounds measured once for both (the reader's,
+    :meth:`PointCloud.bounds`)."""
     from .autoparams import preload_thinning
+
     from .voxels import min_max
 
-    xyz = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
+    xyz = np.asarray(cloud.xyz, dtype=np.float64).reshape(-1, 3)
     if not len(xyz):
         return voxelize(xyz, resolution)  # its error
-    bounds = min_max(xyz)
+    bounds = cloud.bounds() if isinstance(cloud, PointCloud) and xyz is cloud.xyz else min_max(xyz)
     preload_thinning(*bounds, check_resolution(resolution))
     return voxelize(xyz, resolution, bounds=bounds)
 
@@ -295,7 +297,7 @@ def _run_pipeline(cloud, params, progress, grid, after_skeleton=None) -> Pipelin
     if grid is not None and grid.resolution == params.resolution and grid.n_points == cloud.n_total:
         stages.skip("voxelize")
     else:
-        grid = stages.run("voxelize", _voxelize, cloud.xyz, params.resolution)
+        grid = stages.run("voxelize", _voxelize, cloud, params.resolution)
     cp = None
     beside = {}
     if params.clean:

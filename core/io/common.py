@@ -232,7 +232,7 @@ def finish(path, raw: RawCloud, classes=None, max_points: int | None = None,
     offset = choose_offset(np.stack([lo, hi]))
     if offset.any():
         xyz -= offset
-    return PointCloud(
+    cloud = PointCloud(
         xyz=xyz,
         offset=offset,
         source=p,
@@ -245,6 +245,10 @@ def finish(path, raw: RawCloud, classes=None, max_points: int | None = None,
                   + class_warnings(raw.class_problem)),
         source_unit=unit,
     )
+    # the local bounds from the file's: x - offset rounds monotonically in x, so min(x - offset) is
+    # exactly min(x) - offset (the automatic choice and the voxel grid need no pass of their own)
+    cloud.know_bounds(np.asarray(lo, dtype=np.float64) - offset, np.asarray(hi, dtype=np.float64) - offset)
+    return cloud
 
 
 def length_unit(units: str | None, declared: str | None) -> tuple[str | None, float, list[str]]:
