@@ -17,7 +17,7 @@ def component_labels(n: int, pairs) -> np.ndarray:
     item order).  ``n == 0`` gives an empty array; items in no pair are their own component.
     """
     from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
+    from .csgraph import connected_components  # scipy's, without the package's __init__ (scipy.linalg)
 
     if n == 0:
         return np.zeros(0, dtype=np.int64)

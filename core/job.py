@@ -251,14 +251,12 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
     if spec.clean or (spec.raw is None and (params.resolution is None or params.threshold is None)):
         # the automatic parameters' and the clean stage's KD-trees (scipy's, without scipy.spatial's package)
         modules.append(f"{__package__}.spatial:cKDTree")
-        modules.append("scipy.sparse.csgraph")  # the voxels' parts (the threshold, the noise removal)
+        modules.append(f"{__package__}.csgraph:connected_components")  # the voxels' parts (threshold, noise)
     elif spec.raw is None:  # the raw graph at given parameters
         from .voxels import second_core_free
 
         if second_core_free():  # beside the read, on the free core: most raw runs import it in the skeleton's
             modules.append("scipy.sparse")  # repair (its tie query's KD-tree, its pieces' shortest paths)
-    if spec.clean:
-        modules.append(f"{__package__}.spatial:ConvexHull")  # the clean lattice's leg hulls
     if "png" in spec.outputs:  # the preview (Pillow, towerskel.core.plots.preview)
         from .plots.preview import MODULES as PREVIEW_MODULES
 

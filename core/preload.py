@@ -1,7 +1,8 @@
 """Modules a job will need, imported in a thread of their own beside its first stages.
 
 A run spends about 0.2 s importing scipy's KD-tree and Qhull (the automatic parameters and the clean
-stage; :mod:`towerskel.core.spatial`) and scipy.sparse.csgraph (the voxels' parts), while its first
+stage; :mod:`towerskel.core.spatial`) and scipy.sparse.csgraph's functions (the voxels' parts;
+:mod:`towerskel.core.csgraph`), while its first
 stages -- reading the file, binning the points -- are numpy work and file reads that let another thread run.  :func:`preload` starts those
 imports early; the stage that needs a module then finds it loaded, or waits on Python's import lock
 for the rest of it.  Only modules the job will import anyway are preloaded (a module it would not

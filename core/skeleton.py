@@ -176,8 +176,8 @@ def _shortest_paths(coords: np.ndarray, start: np.ndarray, src: np.ndarray, dst:
     returns.
     """
     from scipy import sparse
-    from scipy.sparse import csgraph
 
+    from . import csgraph  # scipy's Dijkstra without the package's __init__ (scipy.linalg)
     from .graph import _neighbour_pairs
 
     order = np.lexsort((coords[:, 2], coords[:, 1], coords[:, 0]))

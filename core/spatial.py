@@ -27,26 +27,33 @@ _WHERE = {"cKDTree": "_ckdtree", "ConvexHull": "_qhull", "QhullError": "_qhull"}
 
 def _extension(sub: str):
     """The module ``scipy.spatial.<sub>`` (an extension module), loaded without the package's __init__."""
-    mod = _DONE.get(sub)
+    return scipy_module(f"scipy.spatial.{sub}")
+
+
+def scipy_module(name: str):
+    """The module ``name`` of scipy (``"scipy.spatial._ckdtree"``; an extension module or a Python file),
+    loaded from its file without its package's ``__init__`` (the module's own imports of modules already
+    loaded so, by their full names, find them: load those first), and registered under its name so a later
+    import of the package reuses it.  The public import when the file is not where scipy keeps it."""
+    mod = _DONE.get(name)
     if mod is not None:
         return mod
     with _LOCK:  # one load at a time: a Cython module registers itself in sys.modules before it is run
-        mod = _DONE.get(sub)
+        mod = _DONE.get(name)
         if mod is None:
-            name = f"scipy.spatial.{sub}"
             try:
-                mod = _load_file(name, sub)
+                mod = _load_file(name)
             except Exception:  # noqa: BLE001 - any layout surprise: the public route
                 mod = None
             if mod is None:
                 import importlib
 
                 mod = importlib.import_module(name)
-            _DONE[sub] = mod
+            _DONE[name] = mod
     return mod
 
 
-def _load_file(name: str, sub: str):
+def _load_file(name: str):
     import importlib.machinery
     import importlib.util
     import os
@@ -54,8 +61,9 @@ def _load_file(name: str, sub: str):
     spec = importlib.util.find_spec("scipy")
     if spec is None or not spec.submodule_search_locations:
         return None
-    folder = os.path.join(list(spec.submodule_search_locations)[0], "spatial")
-    for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+    *packages, sub = name.split(".")[1:]
+    folder = os.path.join(list(spec.submodule_search_locations)[0], *packages)
+    for suffix in importlib.machinery.EXTENSION_SUFFIXES + [".py"]:
         path = os.path.join(folder, sub + suffix)
         if os.path.exists(path):
             break
@@ -70,14 +78,20 @@ def _load_file(name: str, sub: str):
         mod = sys.modules.get(name)
         if mod is not None:
             return mod
-        loader = importlib.machinery.ExtensionFileLoader(name, path)
+        loader = (importlib.machinery.SourceFileLoader if path.endswith(".py")
+                  else importlib.machinery.ExtensionFileLoader)(name, path)
         mspec = importlib.util.spec_from_file_location(name, path, loader=loader)
         try:
             mod = importlib.util.module_from_spec(mspec)
+            if path.endswith(".py"):  # as the import system does: registered while it runs, marked as
+                mspec._initializing = True  # running (an import elsewhere then waits for the lock held here)
+                sys.modules[name] = mod
             loader.exec_module(mod)
         except BaseException:
             sys.modules.pop(name, None)  # not half a module for the next import to find
             raise
+        finally:
+            mspec._initializing = False
         sys.modules[name] = mod
     return mod
 

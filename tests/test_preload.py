@@ -44,9 +44,11 @@ def test_a_name_in_a_module_is_looked_up():
 
 
 def test_a_clean_job_loads_scipy_spatial_s_tree_and_hull_not_the_package(tmp_path):
-    """The automatic parameters, the clean lattice, its quality and evidence use scipy's cKDTree and
-    ConvexHull through towerskel.core.spatial: scipy.spatial's package (distances, rotations,
-    scipy.special: about 0.1-0.2 s of CPU) is never imported."""
+    """The automatic parameters, the clean lattice, its quality and evidence use scipy's cKDTree through
+    towerskel.core.spatial and the connected components through towerskel.core.csgraph: scipy.spatial's
+    package (distances, rotations, scipy.special: about 0.1-0.2 s of CPU), Qhull, scipy.sparse.csgraph's
+    package and the scipy.linalg both of those import are never imported (the legs' plan hulls are
+    towerskel.core.clean.legs.hull_margin)."""
     import numpy as np
 
     from towerskel.core.synthetic import default_tower
@@ -59,9 +61,9 @@ def test_a_clean_job_loads_scipy_spatial_s_tree_and_hull_not_the_package(tmp_pat
         "from towerskel.core.job import JobSpec, run_job\n"
         f"r = run_job(JobSpec(cloud={str(path)!r}, clean=True))\n"
         "assert r.clean is not None and r.clean.n_edges > 20, r.clean\n"
-        "print(sorted(m for m in ('scipy.spatial', 'scipy.spatial._ckdtree', 'scipy.spatial._qhull')\n"
-        "             if m in sys.modules))\n"
+        "print(sorted(m for m in ('scipy.spatial', 'scipy.spatial._ckdtree', 'scipy.spatial._qhull', 'scipy.linalg',\n"
+        "                          'scipy.sparse.csgraph', 'scipy.sparse.csgraph._traversal') if m in sys.modules))\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
-    assert out.stdout.strip().splitlines()[-1] == "['scipy.spatial._ckdtree', 'scipy.spatial._qhull']"
+    assert out.stdout.strip().splitlines()[-1] == "['scipy.sparse.csgraph._traversal', 'scipy.spatial._ckdtree']"

@@ -119,6 +119,40 @@ def leg_chains(edges, fr: TowerFrame, idx, p: CleanParams) -> list[np.ndarray]:
 
 
 # ------------------------------------------------------------------ outside of the section
+def hull_margin(pts) -> float | None:
+    """The largest signed distance of the last of the plan points ``pts`` ((m, 2)) from the lines of the
+    edges of their convex hull (outward positive: 0 for a point on the hull, minus its distance to the
+    boundary inside): what ``(eq[:, :2] @ p + eq[:, 2]).max()`` gives for Qhull's edge equations ``eq``
+    (``scipy.spatial.ConvexHull``; unit outward normals), here from Andrew's monotone chain, so a clean run
+    needs no Qhull (nor the scipy.linalg it imports: 0.05-0.1 s of CPU).  None when the points are all on one
+    line; points on one line but for rounding, which Qhull also refuses, make a sliver on which every point
+    lies to rounding (a margin within 1e-12 of 0: on the hull either way)."""
+    pts = np.asarray(pts, dtype=np.float64)
+    me = pts[-1]
+    order = np.lexsort((pts[:, 1], pts[:, 0]))
+    P = [tuple(v) for v in pts[order].tolist()]
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower, upper = [], []
+    for q in P:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], q) <= 0:
+            lower.pop()
+        lower.append(q)
+    for q in reversed(P):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], q) <= 0:
+            upper.pop()
+        upper.append(q)
+    ring = np.array(lower[:-1] + upper[:-1])  # counter-clockwise
+    if len(ring) < 3:
+        return None
+    e = np.roll(ring, -1, axis=0) - ring
+    n = np.column_stack([e[:, 1], -e[:, 0]]) / np.hypot(e[:, 0], e[:, 1])[:, None]  # outward for CCW
+    d = -(n * ring).sum(axis=1)
+    return float((n @ me + d).max())
+
+
 def _on_hull(edges, fr: TowerFrame, cand_edges, ref, window, tol):
     """Whether each candidate edge lies on the outer plan hull of itself and the reference edges
     (``ref``, a mask over ``cand_edges``: those of the tall chains) at its mid-height, and whether
@@ -128,8 +162,6 @@ def _on_hull(edges, fr: TowerFrame, cand_edges, ref, window, tol):
     than 3 of those either (a narrow body's one skeleton line, the pole above the legs' top) the
     section is not seen and the edge counts as on the hull.  Short strands of noise around the
     tower do not make the section: they would hide the legs inside it."""
-    from ..spatial import ConvexHull, QhullError
-
     lo, hi, _ = _up_ends(edges, fr, cand_edges)
     hl, hh = fr.h[lo], fr.h[hi]
     on = np.ones(len(cand_edges), dtype=bool)
@@ -144,11 +176,10 @@ def _on_hull(edges, fr: TowerFrame, cand_edges, ref, window, tol):
         others = near[near != i]
         pts = _plan_at(fr, lo[others], hi[others], np.full(len(others), hk))
         me = _plan_at(fr, lo[i:i + 1], hi[i:i + 1], np.array([hk]))[0]
-        try:
-            eq = ConvexHull(np.vstack([pts, me])).equations
-        except QhullError:  # all on one line: every one is on the hull
+        margin = hull_margin(np.vstack([pts, me]))
+        if margin is None:  # all on one line: every one is on the hull
             continue
-        on[i] = float((eq[:, :2] @ me + eq[:, 2]).max()) >= -tol
+        on[i] = margin >= -tol
     return on, seen
 
 
