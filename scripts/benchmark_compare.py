@@ -31,10 +31,12 @@ pairs with no false change, and the false changes in the changed and replaced pa
 EARLIER --clean`` against ``towerskel compare EARLIER LATER`` (with each
 ``--timing-workers``: 1, the surveys one after the other; 2, the later one's
 job and inventory in a second process) on the default tower at ``--points``
-(the target: a pair compared in at most 2 x one run), and prints the
-comparison's stages (its ``compare.json`` seconds: each survey's job and
-inventory, the alignment, the measurements, the appliances' changes, the
-writing) and the load average around each turn.  ``--timing-results`` also
+(the target: a pair compared in at most 2 x one run: the median and the best
+of the turns, and the CPU -- user + system of the command and its second
+process -- against the run's), and prints the comparison's stages (its
+``compare.json`` seconds: each survey's job and inventory, the alignment, the
+measurements, the appliances' changes, the writing) and the load average
+around each turn.  ``--timing-results`` also
 times ``towerskel compare RUN_A RUN_B`` of the two clouds' earlier results
 (their folders of ``run --clean --appliances``: the stored lattices and
 inventories read, not made again).  ``--timing-only`` skips
@@ -315,17 +317,22 @@ def timing(points: int, runs: int, accuracy: float, workers=(1,), results: bool 
             cmds["compare results"] = exe + ["compare", str(d / "run_a"), str(d / "run_b"), "-q", "-o",
                                              str(d / "cmpR"), "--force", "--workers", "1"]
         times: dict = {k: [] for k in cmds}
+        cpu: dict = {k: [] for k in cmds}  # user + system seconds of the process and its own (a second survey's)
         stages: dict = {k: [] for k in cmds if k != "run --clean"}
         ratios: dict = {k: [] for k in stages}
+        cpu_ratios: dict = {k: [] for k in stages}
         loads = []
         for _ in range(runs):
-            pair = {}
+            pair, pair_cpu = {}, {}
             for k, c in cmds.items():
                 loads.append(os.getloadavg()[0])
+                u0 = _children_cpu()
                 t0 = time.perf_counter()
                 subprocess.run(c, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
                 pair[k] = time.perf_counter() - t0
+                pair_cpu[k] = _children_cpu() - u0
                 times[k].append(pair[k])
+                cpu[k].append(pair_cpu[k])
                 if k in stages:
                     w = k.rsplit(" ", 1)[1] if "--workers" in k else "R" if k == "compare results" else "0"
                     rep = json.loads((d / f"cmp{w}" / "compare.json").read_text())
@@ -333,10 +340,21 @@ def timing(points: int, runs: int, accuracy: float, workers=(1,), results: bool 
             loads.append(os.getloadavg()[0])
             for k in ratios:
                 ratios[k].append(pair[k] / pair["run --clean"])
+                cpu_ratios[k].append(pair_cpu[k] / max(pair_cpu["run --clean"], 1e-9))
     med_stages = {k: {s: statistics.median(r.get(s, 0.0) for r in v) for s in v[0]} for k, v in stages.items()}
     return {"points": points, "runs": runs, "median_s": {k: statistics.median(v) for k, v in times.items()},
             "ratio_median": {k: statistics.median(v) for k, v in ratios.items()}, "ratios": ratios,
+            "ratio_best": {k: min(times[k]) / min(times["run --clean"]) for k in ratios},
+            "cpu_s": cpu, "cpu_ratios": cpu_ratios,
             "stages_median_s": med_stages, "load": [min(loads), max(loads)]}
+
+
+def _children_cpu() -> float:
+    """User + system seconds of this process's ended children (and theirs) so far."""
+    import resource
+
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
 
 
 def _print_timing(t: dict) -> None:
@@ -344,7 +362,9 @@ def _print_timing(t: dict) -> None:
           f"run --clean {t['median_s']['run --clean']:.1f} s (median)")
     for k, r in t["ratio_median"].items():
         print(f"  {k}: {t['median_s'][k]:.1f} s, compare / run = {r:.2f} "
-              f"(turns: {', '.join(f'{x:.2f}' for x in t['ratios'][k])})")
+              f"(turns: {', '.join(f'{x:.2f}' for x in t['ratios'][k])}; best of each {t['ratio_best'][k]:.2f}); "
+              f"CPU (user + system) / run's: {statistics.median(t['cpu_ratios'][k]):.2f} "
+              f"(turns: {', '.join(f'{x:.2f}' for x in t['cpu_ratios'][k])})")
     keys = []
     for st in t["stages_median_s"].values():
         keys += [s for s in st if s not in keys]

@@ -59,6 +59,12 @@ def test_run_folders_give_the_clouds_report_without_searching_again(runs):
     # the members measured on the voxels the run had: the cloud's grid at its resolution, the job's exactly
     va, vb = clouds.earlier.voxels(clouds.offset), results.earlier.voxels(results.offset)
     assert vb is not None and np.array_equal(va[0], vb[0]) and va[1] == vb[1] and np.array_equal(va[2], vb[2])
+    # the later folder read in a second process, its cloud and voxels handed back as files: the same report
+    two = compare_surveys(str(d / "run_a"), str(d / "run_b"), CompareParams(workers=2))
+    assert two.report["later"]["inventory_from"].endswith("b_appliances.json")
+    assert _plain(two.report) == _plain(results.report)
+    va, vb = results.later.voxels(results.offset), two.later.voxels(two.offset)
+    assert vb is not None and np.array_equal(va[0], vb[0]) and np.array_equal(va[2], vb[2])
 
 
 def test_a_stored_inventory_not_of_the_lattice_is_not_used(runs, tmp_path):

@@ -246,9 +246,10 @@ def _inventory(s: Survey) -> tuple[list, str]:
     return s.inventory
 
 
-def _later_task(conn, later, cloud_b, options: SurveyOptions, appliances: bool) -> None:
-    """The later survey's part, in the second process; sends back (its survey made portable, or None when it
-    was given loaded; its inventory or None; the seconds of each), or a TowerSkelError for bad input."""
+def _later_task(conn, later, cloud_b, options: SurveyOptions, appliances: bool, folder: str | None = None) -> None:
+    """The later survey's part, in the second process; sends back (its survey made portable, its large arrays as
+    files of ``folder`` (:mod:`.handover`), or None when it was given loaded; its inventory or None; the seconds
+    of each), or a TowerSkelError for bad input."""
     from ..errors import TowerSkelError
 
     _share_cores()
@@ -259,7 +260,7 @@ def _later_task(conn, later, cloud_b, options: SurveyOptions, appliances: bool) 
         t0 = time.perf_counter()
         found = _inventory(s) if appliances else None
         t_inv = round(time.perf_counter() - t0, 3)
-        out = (None if s is later else s.portable()), found, t_job, t_inv
+        out = (None if s is later else s.portable(folder)), found, t_job, t_inv
     except TowerSkelError as exc:
         out = TowerSkelError(str(exc))
     except Exception:  # noqa: BLE001 - anything else (out of memory, a bug): the parent runs it again itself
@@ -299,9 +300,12 @@ def _load_both(earlier, later, cloud_a, cloud_b, params: CompareParams, progress
         return a, b, found
     import multiprocessing as mp
 
+    from . import handover
+
     ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
     here, there = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=_later_task, args=(there, later, cloud_b, params.survey, params.appliances),
+    folder = handover.make_folder()  # the later survey's cloud comes back as files there, not through the pipe
+    proc = ctx.Process(target=_later_task, args=(there, later, cloud_b, params.survey, params.appliances, folder),
                        name="towerskel-compare-later", daemon=True)
     proc.start()
     there.close()
@@ -319,6 +323,7 @@ def _load_both(earlier, later, cloud_a, cloud_b, params: CompareParams, progress
             t0 = time.perf_counter()
             found["earlier"] = _inventory(a)
             seconds["inventory_earlier"] = round(time.perf_counter() - t0, 3)
+        a.prepare_voxels()  # a run folder's: while the second process reads the later survey and makes its own
         _stage(progress, "later", 0.0)
         try:
             got = here.recv()  # None: it failed other than on bad input; the later survey is then run here
@@ -334,6 +339,7 @@ def _load_both(earlier, later, cloud_a, cloud_b, params: CompareParams, progress
             os.environ[ENV] = before
         here.close()
         proc.join()
+        handover.remove_folder(folder)
     if isinstance(got, Exception):
         raise got
     if got is None:

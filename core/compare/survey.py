@@ -88,32 +88,65 @@ class Survey:
         """The voxel grid of the cloud at the survey's resolution (made once): the grid the job that made the
         lattice voxelized the same cloud on (:func:`towerskel.core.voxels.voxelize` of the whole cloud, the
         same voxels and each point's), so a lattice read from a run's folder is measured as its cloud would be;
-        None without a cloud or a resolution."""
-        if self._voxel_grid is None and self.cloud is not None and not self.cloud.is_sample and self.resolution:
-            from ..errors import TowerSkelError
-            from ..voxels import voxelize
+        None without a cloud or a resolution.  Started beside the loading by :meth:`start_grid`."""
+        from ..background import Background
 
-            try:
-                self._voxel_grid = voxelize(self.cloud.xyz, self.resolution)
-            except TowerSkelError:  # a grid too large for memory: measured without one
-                self._voxel_grid = False
+        if isinstance(self._voxel_grid, Background):
+            self._voxel_grid = self._voxel_grid.result()
+        if self._voxel_grid is None and self._can_grid():
+            self._voxel_grid = self._voxelize()
         return self._voxel_grid or None
 
-    def portable(self) -> "Survey":
+    def start_grid(self) -> None:
+        """Start :meth:`_grid`'s voxelization in a thread, beside what the comparison does before it measures
+        (the other survey's reading, the alignment, the members' model), when a second core is free
+        (:func:`towerskel.core.voxels.second_core_free`): the same function on the same points, so the same grid."""
+        if self._voxel_grid is None and self._can_grid():
+            from ..voxels import second_core_free
+
+            if second_core_free():
+                from ..background import Background
+
+                self._voxel_grid = Background(self._voxelize, name="towerskel-compare-voxels")
+
+    def prepare_voxels(self) -> None:
+        """Make the voxels its measurement uses now (a lattice read with its cloud, :meth:`_grid`; a job's survey
+        has its job's): while the comparison waits for the other survey's second process."""
+        if self.job is None:
+            self._grid()
+
+    def _can_grid(self) -> bool:
+        return self.cloud is not None and not self.cloud.is_sample and bool(self.resolution)
+
+    def _voxelize(self):
+        from ..errors import TowerSkelError
+        from ..voxels import voxelize
+
+        try:
+            return voxelize(self.cloud.xyz, self.resolution)
+        except TowerSkelError:  # a grid too large for memory: measured without one
+            return False
+
+    def portable(self, folder: str | None = None) -> "Survey":
         """This survey with only what a comparison uses of its job (its voxel grid without the points, the
-        parameters, timings and report): what a second process hands back (:func:`.compare._later_task`)."""
+        parameters, timings and report): what a second process hands back (:func:`.compare._later_task`);
+        ``folder``: its cloud's and voxels' large arrays go as files there (:mod:`.handover`), not in the
+        pickle."""
         from dataclasses import replace
         from types import SimpleNamespace
 
         job = self.job
-        if job is None:
-            return self
+        if job is None:  # a lattice read with its cloud: the cloud and its voxel grid, made here (in the second
+            g = self._grid()  # process, beside the first) if not started beside the loading
+            if g is not None:
+                g = _handed_over_grid(replace(g, xyz=None), folder)  # the points are the cloud's
+            return replace(self, cloud=_handed_over_cloud(self.cloud, folder), _voxel_grid=g)
         g = getattr(job.pipeline, "grid", None) if job.pipeline is not None else None
         if g is not None:
-            g = replace(g, xyz=None, _sums=None, _pairs=None, _isolated=None)
+            g = _handed_over_grid(replace(g, xyz=None, _sums=None, _pairs=None, _isolated=None), folder)
         slim = SimpleNamespace(pipeline=SimpleNamespace(grid=g, params=job.params), params=job.params,
                                timings=dict(job.timings), report=job.report)
-        return replace(self, job=slim)
+        return replace(self, job=slim, cloud=_handed_over_cloud(self.cloud, folder))
 
     def describe(self) -> dict:
         return {"name": self.name, "source": self.source, "cloud": self.cloud_source,
@@ -123,6 +156,39 @@ class Survey:
                 "resolution_m": self.resolution, "ids_from_earlier_comparison": self.ids is not None,
                 **({"inventory_from": self.inventory_file} if self.inventory_file else {}),
                 "crs": (self.cloud.crs if self.cloud is not None else None) or self.lattice.meta.get("crs")}
+
+
+#: a cloud's per-point arrays (what :func:`_handed_over_cloud` hands over)
+POINT_ARRAYS = ("xyz", "colors", "intensity", "classification", "sample_index")
+#: a voxel grid's arrays a comparison uses (what :func:`_handed_over_grid` hands over)
+GRID_ARRAYS = ("linear", "counts", "point_voxel")
+
+
+def _handed_over_cloud(cloud: PointCloud | None, folder: str | None) -> PointCloud | None:
+    """A copy of ``cloud`` whose large per-point arrays are files of ``folder`` (:func:`.handover.hand_over`;
+    the cloud itself without a folder): it unpickles as the same cloud."""
+    if cloud is None or folder is None:
+        return cloud
+    import copy
+
+    from .handover import hand_over
+
+    out = copy.copy(cloud)  # not dataclasses.replace: no __post_init__ on the handles
+    for name in POINT_ARRAYS:
+        setattr(out, name, hand_over(getattr(cloud, name), folder))
+    b = getattr(cloud, "_bounds", None)
+    if b is not None and b[0] is cloud.xyz:  # the bounds name the same array: one handle, one array back
+        out._bounds = (out.xyz, b[1], b[2])
+    return out
+
+
+def _handed_over_grid(grid, folder: str | None):
+    """``grid`` (a copy of the survey's) with its per-voxel and per-point arrays as files of ``folder``."""
+    from .handover import hand_over
+
+    for name in GRID_ARRAYS:
+        setattr(grid, name, hand_over(getattr(grid, name), folder))
+    return grid
 
 
 def survey_name(source) -> str:
@@ -279,6 +345,7 @@ def _lattice_survey(path: Path, cloud, options: SurveyOptions, name: str, source
         res = lattice.meta["clean_params"].get("resolution")
     s = Survey(name=name, source=source, lattice=lattice, cloud=pc, cloud_source=csrc, ids=_ids(lattice),
                resolution=float(res) if res is not None else None)
+    s.start_grid()  # its measurement's voxels, made beside what comes before it when a core is free
     s.inventory, s.inventory_file = stored_inventory(path, lattice, pc, csrc)
     s.seconds = {"read": round(time.perf_counter() - t0, 3)}
     return s
