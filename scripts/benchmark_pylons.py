@@ -12,8 +12,9 @@ insulator strings labelled with it), run through the one job (``run_job``, as ``
 
 * against the generator's truth (``towerskel.core.score``, at ``--tol``, 0.2 m by default): ``rec``
   (structural truth length within tol of the lattice), ``prec`` (lattice length within tol of a truth
-  member), ``joints`` (true joints with a lattice node within tol), and ``seen`` -- the share of the truth's
-  length in members the scan shows along 70 % of theirs (what a lattice drawn from the cloud can reach);
+  member), ``joints`` (true joints with a lattice node within tol), ``seen`` -- the share of the truth's
+  length in members the scan shows along 70 % of theirs (what a lattice drawn from the cloud can reach) --
+  and ``rec seen``, the recall over those members only (UAV scans);
 * from the cloud alone (``towerskel.core.evidence``, the run's own tolerance): ``sup`` the median
   member support, ``sup70`` the share of members supported along >= 70 % of their length, ``body`` the body
   coverage (points of the lower half within the tolerance of a member), ``unsup`` the members drawn as
@@ -27,7 +28,8 @@ insulator strings labelled with it), run through the one job (``run_job``, as ``
   (the structure fit's were the default's before the lattice choice); with ``--unclassified`` each UAV scan
   also whole, without its classes (ground, trees, every wire: what an unprocessed delivery holds).
 
-The summary gives the median and worst of each figure per scan kind, and the rank correlation of the
+The summary gives the median and worst of each figure per scan kind (and, with ``--held-out``, apart for
+the seeds named there: seeds no constant was tuned on), and the rank correlation of the
 cloud-only figures with the truth figures (a user can compute only the former on a real scan).
 """
 
@@ -49,6 +51,8 @@ from towerskel.core.score import score_lattice
 ROOT = Path(__file__).resolve().parent.parent
 AHN = ROOT.parent / "shared" / "data" / "ahn_transmission_corridor" / "pylon_07CZ2_14.laz"
 PYLON_CLASS = 15
+#: a truth member is seen when the scan's own points show it along this share of its length
+SEEN_SHARE = 0.7
 
 
 def _pylon_class(cloud: PointCloud) -> PointCloud:
@@ -124,6 +128,9 @@ def run_case(label: str, cloud: PointCloud, truth=None, tol: float = 0.2, voxel:
             sc = score_lattice(truth, lat, tolerance=tol)
             row.update({"rec": sc["recall"], "prec": sc["precision"], "joints": sc["joints_found"],
                         "seen": (truth.meta.get("pylon") or {}).get("seen_length_share")})
+            seen = np.asarray(truth.meta.get("member_seen") or [], dtype=float) >= SEEN_SHARE
+            if len(seen) == truth.n_edges and seen.any():  # the recall of what the scan shows
+                row["rec seen"] = score_lattice(truth.select_edges(seen), lat, tolerance=tol)["recall"]
             if CANDIDATES is not None and name == "default":
                 for cname, clat in CANDIDATES.last.items():
                     c = score_lattice(truth, clat, tolerance=tol)
@@ -135,7 +142,7 @@ def run_case(label: str, cloud: PointCloud, truth=None, tol: float = 0.2, voxel:
     return rows
 
 
-COLUMNS = ("case", "run", "points", "chose", "rec", "prec", "joints", "seen", "sup", "sup70", "body", "unsup",
+COLUMNS = ("case", "run", "points", "chose", "rec", "rec seen", "prec", "joints", "seen", "sup", "sup70", "body", "unsup",
            "inf", "far", "legs seen", "legs0.2", "truth legs0.2", "s")
 
 
@@ -162,12 +169,13 @@ def _rank_corr(a, b) -> float:
     return float(np.corrcoef(ra, rb)[0, 1])
 
 
-def summary(rows: list[dict], kind: str) -> None:
-    sel = [r for r in rows if r["case"].startswith(kind) and r["run"] == "default"]
+def summary(rows: list[dict], kind: str, seeds=None, label: str = "") -> None:
+    sel = [r for r in rows if r["case"].startswith(kind) and r["run"] == "default"
+           and (seeds is None or r.get("seed") in seeds)]
     if not sel:
         return
-    print(f"\n{kind.strip()}: {len(sel)} runs, median / worst")
-    for key, worst in (("rec", min), ("prec", min), ("joints", min), ("sup", min), ("sup70", min), ("body", min),
+    print(f"\n{kind.strip()}{label}: {len(sel)} runs, median / worst")
+    for key, worst in (("rec", min), ("rec seen", min), ("prec", min), ("joints", min), ("sup", min), ("sup70", min), ("body", min),
                        ("unsup", max), ("inf", max), ("far", max), ("legs0.2", min), ("truth legs0.2", min),
                        ("s", max)):
         vals = [r[key] for r in sel if r.get(key) is not None]
@@ -195,6 +203,8 @@ def main(argv=None) -> int:
     ap.add_argument("--tol", type=float, default=0.2, help="scoring tolerance for UAV scans (m); airborne: 1.5x")
     ap.add_argument("--voxel", action="store_true", help="also run -r 0.3 -t 1 --clean on each cloud")
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--held-out", nargs="+", type=int, default=[],
+                    help="seeds summarised apart (held out: no constant tuned on them)")
     ap.add_argument("--unclassified", action="store_true",
                     help="also run each UAV scan whole, without its classes (ground, trees, wires)")
     ap.add_argument("--candidates", action="store_true",
@@ -229,8 +239,15 @@ def main(argv=None) -> int:
             rows += run_case("ahn pylon_07CZ2_14", read_cloud(AHN), None, a.tol, a.voxel)
         else:
             print(f"(the AHN pylon is not at {AHN}: skipped)")
+    for r in rows:
+        r["seed"] = next((int(w[1:]) for w in r["case"].split() if w[:1] == "s" and w[1:].isdigit()), None)
+    tuned = [s for s in a.seeds if s not in a.held_out]
     for kind in ("uav ", "uav-all", "airborne", "ahn"):
-        summary(rows, kind)
+        if a.held_out and kind != "ahn":
+            summary(rows, kind, tuned, f", seeds {' '.join(map(str, tuned))}")
+            summary(rows, kind, a.held_out, f", held-out seeds {' '.join(map(str, a.held_out))}")
+        else:
+            summary(rows, kind)
     if POOL:
         P = np.array([[np.nan if v is None else v for v in r] for r in POOL], dtype=float)
         f1 = 2 * P[:, 3] * P[:, 4] / np.maximum(P[:, 3] + P[:, 4], 1e-12)

@@ -107,13 +107,18 @@ def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseP
             lat, bridges = keep_connected(candidates[name], raw, tol=max(2.0 * r, 0.5))
             lat, dropped = drop_stray_parts(lat)
             lat.meta.update({"bridges": bridges, "stray_parts_dropped": dropped})
+            if name == "traced":  # its joints where its members' points put them, and the braces they show
+                lat = member_true(lat, trace_pts, trace.tol, spacing)
             candidates[name] = lat
     body = None
     if "structure" in candidates:
         b = candidates["structure"].meta["structure"]["body"]
         body = float(b["height_m"])
     best, figures = choose(candidates, pts, tol, body)
-    lat = candidates[best]
+    from .unbacked import split_unbacked
+
+    lat, unbacked = split_unbacked(candidates[best], pts, tol)  # what the points do not show: members of its own
+    lat.meta["unbacked_stretches"] = unbacked
     if "structure" in notes:
         lat.meta["structure_fit"] = f"not used: {notes['structure'][len('not a pylon: '):]}"
     if voxel_clean is not None and "resolution" in voxel_clean.meta:
@@ -125,6 +130,24 @@ def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseP
         "rule": "the highest harmonic mean of support (the share of a candidate's length with a point within the "
                 "tolerance) and coverage (the share of the points within the tolerance of one of its members)",
         "seconds": round(time.perf_counter() - t0, 3)}
+    return lat
+
+
+def member_true(lat, pts, line_tol: float, spacing: float):
+    """A traced lattice made truer to its points (``pts``, its local coordinates; ``line_tol`` the trace's
+    tolerance): its joints moved to where its members' own points put them (:func:`.joints_fit.fit_joints`),
+    the braces the points show between its joints added (:func:`.backed.find_braces`: X crossings split at a
+    joint), the joints fitted again with them; ``meta["member_true"]`` says what changed."""
+    from .backed import find_braces
+    from .joints_fit import fit_joints
+
+    if lat is None or lat.n_edges == 0 or not (line_tol > 0 and spacing > 0):
+        return lat
+    lat, moved = fit_joints(lat, pts, line_tol)
+    lat, found = find_braces(lat, pts, line_tol, spacing)
+    lat, moved_again = fit_joints(lat, pts, line_tol)
+    lat.meta["member_true"] = {"joints_moved": int(moved), "joints_moved_again": int(moved_again),
+                               "braces_found": found, "tolerance_m": round(float(line_tol), 4)}
     return lat
 
 
