@@ -151,3 +151,24 @@ def test_the_score_picture_marks_inferred_beams_and_keeps_orange_for_them(tmp_pa
         counts[origin] = int((np.abs(img.astype(int) - blue).max(axis=2) <= 30).sum())
     # the same beams on the truth, drawn dashed when inferred: fewer blue pixels, but still there
     assert 0.2 * counts["measured"] < counts["template"] < 0.85 * counts["measured"], counts
+
+
+def test_the_fe_outputs_say_how_many_members_they_leave_out(tmp_path, capsys):
+    """'run tower.ply --clean --formats ... opensees std' wrote a STAAD file of 243 members for a lattice of 279
+    (the 36 no support holds -- the ladder's rungs and the pole's pieces -- left out, as analyse says) and said
+    only 'the frame model has mechanisms (17 unconnected, 4 free end)': nothing told the engineer that the
+    models lack 36 members."""
+    from towerskel.core.export.text_format import write_lattice_text
+    from towerskel.core.lattice import Lattice
+
+    nodes = [(x, y, z) for z in (0.0, 3.0) for x, y in ((0, 0), (2, 0), (2, 2), (0, 2))] + [(1, 1, 5), (1, 1, 6)]
+    edges = [(i, i + 4) for i in range(4)] + [(4 + i, 4 + (i + 1) % 4) for i in range(4)] + [(4, 6), (8, 9)]
+    lat = Lattice(nodes=nodes, edges=edges, edge_class=["leg"] * 4 + ["horizontal"] * 4 + ["plan", "other"])
+    write_lattice_text(lat, tmp_path / "t_clean.txt")
+    assert main(["convert", str(tmp_path / "t_clean.txt"), str(tmp_path / "t.std"), "-q"]) == 0
+    err = capsys.readouterr().err
+    assert "1 of its 10 members no support holds are left out of the STAAD file: towerskel analyse" in err, err
+    lines = (tmp_path / "t.std").read_text().splitlines()
+    start = lines.index("MEMBER INCIDENCES") + 1
+    rows = [x for x in lines[start:start + 20] if x[:1].isdigit()]
+    assert len(rows) == 9, rows  # the 10 members less the one the warning counts

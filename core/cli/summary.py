@@ -209,9 +209,17 @@ def print_bim_summary(bim: dict) -> None:
     for w in bim.get("warnings") or ():
         warn(w)
     mech = bim.get("mechanisms") or {}
+    model = bim.get("model") or {}
+    left = int(model.get("left_out") or 0)
+    analysis = [w for k, w in (("opensees", "the OpenSees script"), ("std", "the STAAD file"),
+                               ("ifc", "the IFC's analysis view")) if k in (bim.get("analysis_outputs") or ())]
     if mech:
+        # the analysis models hold only the part the supports hold: say how many members they leave out
+        where = ", ".join(analysis[:-1]) + " and " + analysis[-1] if len(analysis) > 1 else "".join(analysis)
+        gone = (f"; {left} of its {model.get('elements', '?')} members no support holds are left out of {where}"
+                if left and analysis else "")
         warn("the frame model has mechanisms (" + ", ".join(f"{v} {k}" for k, v in mech.items())
-             + "): towerskel analyse lists them")
+             + f"){gone}: towerskel analyse lists them")
 
 
 def print_timings(timings: dict, t_start: float) -> None:

@@ -86,7 +86,8 @@ def write_bim_outputs(lattice, outputs: dict, cloud=None, crs: str | None = None
     """Write the ``outputs`` (kind -> path, kinds of :data:`BIM_KINDS`) of ``lattice``.
 
     Returns ``(written kind -> path, summary)``: the summary holds how the members were sized, the
-    model (nodes, elements, supports, weight) and its mechanisms by kind, for the run report, and
+    model (nodes, elements, supports, weight, ``left_out``: the members no support holds, which the OpenSees
+    script, the STAAD file and the IFC's analysis view leave out) and its mechanisms by kind, for the run report, and
     ``warnings`` (an IFC of a lattice at map-grid coordinates without a CRS has no IfcMapConversion).
     ``measures`` skips the measuring (e.g. the caller measured already); ``crs_source`` says where the CRS
     came from (the IFC's ``IfcProjectedCRS.Description``; default: the lattice's header when it is
@@ -134,6 +135,9 @@ def write_bim_outputs(lattice, outputs: dict, cloud=None, crs: str | None = None
             written[kind] = write_opensees_script(model, path, force, options.azimuth_deg, title=title)
         else:
             written[kind] = write_staad(model, path, force, options.azimuth_deg, title=title)
+    from ..structural.mechanisms import analysed_part
+
+    left_out = len(analysed_part(model)[1])  # the members no support holds: not in the analysis models
     mechanisms = find_mechanisms(model)
     by_kind: dict[str, int] = {}
     for m in mechanisms:
@@ -142,6 +146,8 @@ def write_bim_outputs(lattice, outputs: dict, cloud=None, crs: str | None = None
     summary = {"members": measures.summary(lattice.edge_class), "crs": crs, "crs_source": crs_source if crs else None,
                "warnings": warnings,
                "model": {k: ms[k] for k in ("nodes", "elements", "frames", "trusses", "supports", "support",
-                                            "bracing", "weight_kN")},
-               "mechanisms": by_kind, "outputs": {k: os.fspath(p) for k, p in written.items()}}
+                                            "bracing", "weight_kN")} | {"left_out": left_out},
+               "mechanisms": by_kind, "outputs": {k: os.fspath(p) for k, p in written.items()},
+               # the outputs that hold the analysed part only (the IFC: with its analysis view)
+               "analysis_outputs": [k for k in written if k != "ifc" or options.structural_view]}
     return written, summary
