@@ -111,6 +111,10 @@ def export_bim(context, obj, outputs: dict, options, measure: bool = True):
     mech = sum(summary["mechanisms"].values())
     if mech:
         note += f"; {mech} mechanism(s) in the frame model (towerskel analyse lists them)"
+    left = int(summary["model"].get("left_out") or 0)
+    if left and summary.get("analysis_outputs"):  # as the command line says it: the models lack these members
+        note += (f"; {left} of the {summary['model']['elements']} members no support holds are left out of the "
+                 "analysis model" + ("s" if len(summary["analysis_outputs"]) > 1 else ""))
     return lat, [str(p) for p in written.values()], note
 
 

@@ -25,3 +25,10 @@ def test_the_refusal_to_overwrite_an_edited_text_file_names_the_export_option(tm
     assert info["refused"] and info["kept"] and info["forced"], info
     assert "--force" not in info["message"] and "tick 'Overwrite edited text file'" in info["message"], info
     assert "mine.txt: exists and was not written by this tool" in info["message"], info
+
+
+def test_the_fe_export_says_how_many_members_the_model_leaves_out(tmp_path):
+    """Blender's Export FE wrote a STAAD file without the members no support holds and said only 'N
+    mechanism(s) in the frame model', where the command line now counts the members left out."""
+    info = run_scenario("fe_export_says_what_it_leaves_out", tmp_path, script=SCRIPT)
+    assert info["note"].endswith("; 1 of the 10 members no support holds are left out of the analysis model"), info

@@ -104,5 +104,24 @@ def scenario_an_edited_text_file_refusal_names_blenders_option(workdir: Path):
             "forced": forced == {"FINISHED"} and mine.read_text().startswith("# towerskel-lattice")}
 
 
+def scenario_fe_export_says_what_it_leaves_out(workdir: Path):
+    """Export FE of a lattice with a member no support holds: the STAAD file leaves it out; the note said only
+    'N mechanism(s) in the frame model'."""
+    import bpy
+
+    from towerskel.core.export.bim import BimOptions
+    from towerskel.core.lattice import Lattice
+    from towerskel.towerskel_addon import lattice_object as lo
+    from towerskel.towerskel_addon.ops_bim import export_bim
+
+    register()
+    nodes = [(x, y, z) for z in (0.0, 3.0) for x, y in ((0, 0), (2, 0), (2, 2), (0, 2))] + [(1, 1, 5), (1, 1, 6)]
+    edges = [(i, i + 4) for i in range(4)] + [(4 + i, 4 + (i + 1) % 4) for i in range(4)] + [(4, 6), (8, 9)]
+    lat = Lattice(nodes=nodes, edges=edges, edge_class=["leg"] * 4 + ["horizontal"] * 4 + ["plan", "other"])
+    obj = lo.create_lattice_object(bpy.context, lat, "fe lattice", include_paths=False)
+    _, written, note = export_bim(bpy.context, obj, {"std": str(workdir / "t.std")}, BimOptions(), False)
+    return {"note": note, "written": written}
+
+
 if __name__ == "__main__":
     run_scenario_main(globals())
