@@ -103,6 +103,11 @@ def test_run_names_the_files_an_earlier_run_left_in_its_folder(tmp_path, capsys)
     (out / "c_lattice.dxf").unlink()  # gone: nothing to name
     assert main(common + ["--formats", "txt", "json"]) == 0
     assert "earlier run" not in capsys.readouterr().err
+    # towerskel clean too: its dxf beside a later clean's txt
+    base = ["clean", str(cloud), "-r", "0.05", "-t", "2", "-q", "-o", str(tmp_path / "cl")]
+    assert main(base + ["--formats", "txt", "dxf"]) == 0 and main(base + ["--formats", "txt"]) == 0
+    err = [x for x in capsys.readouterr().err.splitlines() if "earlier run" in x]
+    assert len(err) == 1 and "c_clean.dxf" in err[0], err
 
 
 def test_two_output_sets_of_one_process_within_a_second_are_two_runs(tmp_path):

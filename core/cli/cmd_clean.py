@@ -147,6 +147,7 @@ def run(args) -> int:
         summary.out("seconds: " + ", ".join(f"{k} {v:.2f}" for k, v in job.timings.items()))
     for p in job.written.values():
         summary.out(f"wrote {p}")
+    summary.print_earlier_files(job.written.values())
     summary.out(f"done in {time.perf_counter() - t_start:.1f} s")
     return 0
 
