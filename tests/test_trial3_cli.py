@@ -177,3 +177,21 @@ def test_the_fe_outputs_say_how_many_members_they_leave_out(tmp_path, capsys):
     start = lines.index("MEMBER INCIDENCES") + 1
     rows = [x for x in lines[start:start + 20] if x[:1].isdigit()]
     assert len(rows) == 9, rows  # the 10 members less the one the warning counts
+
+
+def test_score_warns_when_the_truth_carries_a_runs_evidence_and_the_lattice_none(tmp_path, capsys):
+    """A truth DXF without the generator's mark (written before it had one) given second, a run's clean lattice
+    first: scored silently the wrong way round; the run's evidence (each member's origin) tells them apart."""
+    from towerskel.core.export.dxf import write_dxf
+    from towerskel.core.export.text_format import write_lattice_text
+
+    truth, found = _truth_and_found()
+    truth.meta.pop("generator")
+    found.edge_attrs["origin"] = np.array(["measured", "measured"], dtype=object)
+    write_dxf(truth, tmp_path / "old_truth.dxf")
+    write_lattice_text(found, tmp_path / "f_clean.txt")
+    assert main(["score", str(tmp_path / "f_clean.txt"), str(tmp_path / "old_truth.dxf"), "-q"]) == 0
+    err = capsys.readouterr().err
+    assert "f_clean.txt carries a run's evidence" in err and "give the truth first" in err, err
+    assert main(["score", str(tmp_path / "old_truth.dxf"), str(tmp_path / "f_clean.txt"), "-q"]) == 0
+    assert "carries a run's evidence" not in capsys.readouterr().err

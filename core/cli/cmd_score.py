@@ -112,6 +112,11 @@ def run(args) -> int:
         # the two swapped: recall and precision would come out swapped too, silently
         raise ParameterError(f"{args.lattice} is a generator's ground truth and {args.truth} is not: give the truth "
                              f"first (towerskel score TRUTH LATTICE)")
+    if "origin" in truth.edge_attrs and "origin" not in lattice.edge_attrs and not (truth.meta or {}).get("generator"):
+        # a truth without the generator's mark (a DXF written before it had one): the run's evidence says which
+        # of the two came out of a run
+        summary.warn(f"{args.truth} carries a run's evidence (each member's origin) and {args.lattice} does not: "
+                     "if they are swapped, give the truth first (towerskel score TRUTH LATTICE)")
     try:
         result = score_lattice(truth, lattice, tolerance=args.tolerance,
                                tolerances=sorted(set(tols)) if args.sweep else None,
