@@ -519,7 +519,10 @@ def build_report(spec: JobSpec, result: JobResult) -> dict:
                                                "dropped_nonfinite": cloud.dropped_nonfinite,
                                                "warnings": list(cloud.warnings),
                                                "offset": cloud.offset.tolist(), "crs": cloud.crs,
-                                               "source_unit": cloud.source_unit or "m"})
+                                               "source_unit": cloud.source_unit or "m",
+                                               # the LAS classes kept (--classes): the points counted are theirs
+                                               "classes": sorted(int(c) for c in spec.classes)
+                                               if spec.classes else None})
         if cloud.is_sample:  # read in blocks: what stood in for the points
             report["cloud"].update({"read_in_blocks": True, "sample_points": len(cloud)})
     report["timings"] = dict(result.timings)

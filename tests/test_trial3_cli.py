@@ -195,3 +195,32 @@ def test_score_warns_when_the_truth_carries_a_runs_evidence_and_the_lattice_none
     assert "f_clean.txt carries a run's evidence" in err and "give the truth first" in err, err
     assert main(["score", str(tmp_path / "old_truth.dxf"), str(tmp_path / "f_clean.txt"), "-q"]) == 0
     assert "carries a run's evidence" not in capsys.readouterr().err
+
+
+def test_the_report_records_the_las_classes_the_run_kept(tmp_path):
+    """'run 07CZ2_14.laz --classes 15 --clean' (the AHN tile's pylon class: 1,229 of its 774,412 points): the
+    report held no word of the class filter, so its 'points' read as the tile's and a later 'compare' of the
+    run folder read the whole tile (774,412 points, ground and trees) as the survey."""
+    import json
+
+    import laspy
+
+    rng = np.random.default_rng(1)
+    t = rng.uniform(0, 10, 3000)
+    xyz = np.c_[rng.normal(0, 0.02, 3000), rng.normal(0, 0.02, 3000), t]
+    ground = np.c_[rng.uniform(-5, 5, 2000), rng.uniform(-5, 5, 2000), rng.normal(0, 0.02, 2000)]
+    las = laspy.LasData(laspy.LasHeader(point_format=3, version="1.2"))
+    las.header.scales = [0.001] * 3
+    pts = np.vstack([xyz, ground])
+    las.x, las.y, las.z = pts[:, 0], pts[:, 1], pts[:, 2]
+    las.classification = np.r_[np.full(3000, 15), np.full(2000, 2)].astype(np.uint8)
+    las.write(tmp_path / "tile.las")
+    out = tmp_path / "r"
+    assert main(["run", str(tmp_path / "tile.las"), "--classes", "15", "-r", "0.1", "-t", "1", "-q", "--no-plots",
+                 "-o", str(out)]) == 0
+    cloud = json.loads((out / "tile_report.json").read_text())["cloud"]
+    assert cloud["classes"] == [15] and cloud["points"] == 3000, cloud
+    assert main(["run", str(tmp_path / "tile.las"), "-r", "0.1", "-t", "1", "-q", "--no-plots", "-o", str(out),
+                 "--formats", "json"]) == 0
+    cloud = json.loads((out / "tile_report.json").read_text())["cloud"]
+    assert cloud["classes"] is None and cloud["points"] == 5000, cloud
