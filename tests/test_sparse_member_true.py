@@ -124,3 +124,13 @@ def test_a_stretch_no_point_shows_is_its_own_inferred_member():
     sup = np.asarray(out.edge_attrs["support"], float)
     measured = np.array([o == "measured" for o in origin])
     assert ((1 - sup) * L)[measured].sum() / L[measured].sum() < 0.03  # no far length drawn as measured
+
+
+def test_a_short_hole_between_backed_stretches_is_sampling_not_a_member():
+    rng = np.random.default_rng(17)
+    lat = _lattice([(0, 0, 0), (0, 0, 8)], [(0, 1)], ["leg"])
+    # points with 0.7 m holes: none lies within the 0.3 m tolerance of a stretch 0.1 m long in each
+    pts = _points([((0, 0, z), (0, 0, z + 1.3)) for z in (0.0, 2.0, 4.0, 6.0)] + [((0, 0, 7.3), (0, 0, 8))],
+                  SPACING, rng, noise=0.0)
+    out, report = split_unbacked(lat, pts, 0.3)
+    assert report["members_split"] == 0 and out.n_edges == 1

@@ -4,11 +4,12 @@ A member is measured when points lie within the tolerance along 70 % of its leng
 (:mod:`towerskel.core.evidence`), so a measured member may run up to 30 % of its length through what the
 scan does not show -- on an airborne scan a leg through the shadow of the body, a fitted arm beyond its
 last points.  Drawn whole, that stretch looks measured.  Here each member is tested every half tolerance
-along its axis; a stretch of :data:`GAP_TOLS` tolerances (and :data:`MIN_GAP` metres) at least without a
+along its axis; a stretch of :data:`GAP_TOLS` tolerance (and :data:`MIN_GAP` metres) at least without a
 point within the tolerance is cut out as a member of its own, between nodes where the points stop and
 start again; the evidence then finds that piece unsupported (inferred, with the member's own reason when
 it had one: ``template`` for a fitted leg) and the pieces the points back measured.  A backed piece
-shorter than the gap's length stays with the gap (a point or two inside a shadow backs no member).
+shorter than a gap stays with the gaps beside it (a point or two inside a shadow backs no member); a
+hole shorter than a gap, or than :data:`GAP_SHARE` of the member's length, is the scan's sampling.
 """
 
 from __future__ import annotations
@@ -19,15 +20,17 @@ from scipy.spatial import cKDTree
 from ..lattice import NODE_END, NODE_JOINT, Lattice
 
 #: a stretch without a point is cut out when it is this many tolerances long ...
-GAP_TOLS = 1.5
-#: ... and at least this long (m)
-MIN_GAP = 0.5
+GAP_TOLS = 1.0
+#: ... and at least this long (m) ...
+MIN_GAP = 0.3
+#: ... and this share of the member's length (a short hole in a long member is the scan's sampling)
+GAP_SHARE = 0.1
 
 
-def _cuts(covered: np.ndarray, t: np.ndarray, min_len: float) -> list[tuple[float, float, bool]]:
+def _cuts(covered: np.ndarray, t: np.ndarray, min_len: float, min_backed: float) -> list[tuple[float, float, bool]]:
     """The pieces (t0, t1, backed) of a member tested at ``t`` (ascending, from 0 to its length): the
     stretches without a point at least ``min_len`` long are unbacked pieces; backed pieces shorter than
-    that join the unbacked ones beside them."""
+    ``min_backed`` join the unbacked ones beside them."""
     n = len(t)
     if n < 2:
         return [(float(t[0]) if n else 0.0, float(t[-1]) if n else 0.0, True)]
@@ -39,8 +42,15 @@ def _cuts(covered: np.ndarray, t: np.ndarray, min_len: float) -> list[tuple[floa
     for r in runs:  # a short stretch without a point is sampling, not a gap
         if not r[2] and r[1] - r[0] < min_len:
             r[2] = True
+    merged: list = []
+    for r in runs:
+        if merged and merged[-1][2] == r[2]:
+            merged[-1][1] = r[1]
+        else:
+            merged.append(list(r))
+    runs = merged
     for r in runs:  # a short backed stretch between gaps (or at an end beside one) backs nothing
-        if r[2] and r[1] - r[0] < min_len:
+        if r[2] and r[1] - r[0] < min_backed:
             r[2] = False
     merged: list = []
     for r in runs:
@@ -81,7 +91,8 @@ def split_unbacked(lat: Lattice, pts: np.ndarray, tol: float) -> tuple[Lattice, 
             parent.append(e)
             continue
         s = slice(starts[e], starts[e] + n[e])
-        pieces = _cuts(hit[s], t[s], min_len)
+        gap = max(min_len, GAP_SHARE * L[e])
+        pieces = _cuts(hit[s], t[s], gap, gap)
         if len(pieces) == 1:
             edges.append((a, b))
             parent.append(e)
