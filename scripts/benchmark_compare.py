@@ -44,6 +44,7 @@ the detection cases.
 
     .venv/bin/python scripts/benchmark_compare.py                                # 6.2 M points, 4 presets x 3 seeds x 2 kinds
     .venv/bin/python scripts/benchmark_compare.py --points 2e6 --presets default --seeds 0 1 --kinds drone
+    .venv/bin/python scripts/benchmark_compare.py --points 2e6 --cache /tmp/bc    # the surveys kept: a second run re-evaluates the rules only
     .venv/bin/python scripts/benchmark_compare.py --timing 3 --presets default --seeds 0 --kinds drone
     .venv/bin/python scripts/benchmark_compare.py --points 6.2e6 --timing 2 --timing-only --timing-workers 1 2
     .venv/bin/python scripts/benchmark_compare.py --points 6.2e6 --timing 2 --timing-only --timing-results
@@ -209,8 +210,28 @@ def score(report: dict, planted: list) -> dict:
     return {"found": found, "false": [c for i, c in enumerate(changes) if i not in used]}
 
 
+def _surveys_of(clouds: dict, appliances: bool) -> dict:
+    """Each cloud's survey (its job's clean lattice) with its appliance inventory taken: what a comparison starts
+    from, before its own rules."""
+    from towerskel.core.compare.appliances import survey_appliances
+    from towerskel.core.compare.survey import SurveyOptions
+
+    out = {}
+    for tag, cloud in clouds.items():
+        s = load_survey(cloud, options=SurveyOptions(), name="earlier" if tag == "earlier" else None,
+                        role="earlier" if tag == "earlier" else "later")
+        if appliances:
+            s.inventory = survey_appliances(s.lattice, s.cloud)
+        out[tag] = s.portable()
+    return out
+
+
 def run_case(preset: str, seed: int, kind: str, points: int, accuracy: float, appliances: bool,
-             workers: int = 1) -> dict:
+             workers: int = 1, cache: str | None = None) -> dict:
+    """One case (see the module doc).  ``cache``: a folder keeping each case's surveys (the jobs' lattices and
+    the inventories, :func:`_surveys_of`) once made, so the comparison's rules are evaluated again in minutes;
+    what the jobs or the inventory make is taken from it as it was when the case was first run (delete the
+    folder after changing those)."""
     rng = np.random.default_rng([seed, 7])
     spec = get_preset(preset, appliances="light", appliance_seed=seed)
     truth = build_tower(spec)
@@ -222,24 +243,39 @@ def run_case(preset: str, seed: int, kind: str, points: int, accuracy: float, ap
     swap = replace_plan(truth, np.random.default_rng([seed, 8]))  # its own draws: the five above as before
     replaced_truth = plant_changes(truth, swap) if swap else None
     t0 = time.perf_counter()
-    earlier = sample_cloud(truth, points, seed=1000 + seed, source=f"{preset} {seed} earlier", **opts_a)
-    same = misregister(sample_cloud(truth, int(share * points), seed=2000 + seed, source="unchanged", **opts_b),
-                       rng, accuracy)
-    changed = misregister(sample_cloud(planted_truth, int(share * points), seed=3000 + seed, source="changed",
-                                       **opts_b), rng, accuracy)
-    clouds = [("unchanged", same), ("changed", changed)]
-    if replaced_truth is not None:
-        clouds.append(("replaced", misregister(sample_cloud(replaced_truth, int(share * points), seed=4000 + seed,
-                                                            source="replaced", **opts_b), rng, accuracy)))
+    surveys = None
+    if cache:
+        import pickle
+
+        stored = Path(cache) / f"{preset}_{kind}_{seed}_{points}_{accuracy:g}{'' if appliances else '_noapp'}.pkl"
+        surveys = pickle.loads(stored.read_bytes()) if stored.is_file() else None
+    if not cache or surveys is None:
+        earlier = sample_cloud(truth, points, seed=1000 + seed, source=f"{preset} {seed} earlier", **opts_a)
+        same = misregister(sample_cloud(truth, int(share * points), seed=2000 + seed, source="unchanged", **opts_b),
+                           rng, accuracy)
+        changed = misregister(sample_cloud(planted_truth, int(share * points), seed=3000 + seed, source="changed",
+                                           **opts_b), rng, accuracy)
+        clouds = {"earlier": earlier, "unchanged": same, "changed": changed}
+        if replaced_truth is not None:
+            clouds["replaced"] = misregister(sample_cloud(replaced_truth, int(share * points), seed=4000 + seed,
+                                                          source="replaced", **opts_b), rng, accuracy)
+        if cache:
+            surveys = _surveys_of(clouds, appliances)
+            stored.parent.mkdir(parents=True, exist_ok=True)
+            stored.write_bytes(pickle.dumps(surveys, protocol=5))
+        else:
+            surveys = dict(clouds)
     t_gen = time.perf_counter() - t0
     params = CompareParams(georef_accuracy=accuracy, appliances=appliances, workers=workers)
     t0 = time.perf_counter()
-    a = load_survey(earlier, options=params.survey, name="earlier")
+    a = surveys["earlier"] if cache else load_survey(surveys["earlier"], options=params.survey, name="earlier")
     t_a = time.perf_counter() - t0
     rows = {}
-    for tag, cloud in clouds:
+    for tag in ("unchanged", "changed", "replaced"):
+        if tag not in surveys:
+            continue
         t0 = time.perf_counter()
-        cmp = compare_surveys(a, cloud, params)
+        cmp = compare_surveys(a, surveys[tag], params)
         rows[tag] = {"report": cmp.report, "seconds": time.perf_counter() - t0, "stages": dict(cmp.seconds)}
     s_same = score(rows["unchanged"]["report"], [])
     s_chg = score(rows["changed"]["report"], planted_truth.meta["planted_changes"])
@@ -393,12 +429,16 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=1, choices=(1, 2),
                     help="the detection cases' CompareParams.workers (default 1; 2 must give the same answers)")
     ap.add_argument("--json", metavar="FILE", help="write every case's result as JSON")
+    ap.add_argument("--cache", metavar="DIR",
+                    help="keep each case's surveys (the jobs' lattices and both inventories) in DIR and read them "
+                         "from there when present: the comparison's rules evaluated again without the jobs")
     args = ap.parse_args(argv)
     results = []
     for preset in [] if args.timing_only else args.presets:
         for kind in args.kinds:
             for seed in args.seeds:
-                r = run_case(preset, seed, kind, int(args.points), args.accuracy, args.appliances, args.workers)
+                r = run_case(preset, seed, kind, int(args.points), args.accuracy, args.appliances, args.workers,
+                             args.cache)
                 results.append(r)
                 miss = [k for k, v in r["found"].items() if not v]
                 print(f"{preset:14s} {kind:8s} seed {seed}: missed {miss or 'none'}; false (unchanged) "
