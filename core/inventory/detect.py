@@ -33,7 +33,7 @@ from .body import TowerBody
 from .faces import face_boxes, inside
 from .measure import measure_box, measure_cylinder, measure_dish
 from .segment import body_cubes, candidates, clusters, cube_size, split_projections, surface_density
-from .shapes import Box, box_fill, fit_box, frame, robust_box
+from .shapes import Box, box_fill, fit_box, frame, robust_box, squared_to_outline
 from .voxels import components_26, voxelize
 
 #: cubes of the face search (m)
@@ -187,6 +187,35 @@ def _disc_core(p: np.ndarray, noise: float):
     return None
 
 
+def _disc_off_pipes(p: np.ndarray, noise: float):
+    """:func:`_disc_core` of a small cluster's points off its vertical pipes (:func:`.segment.find_pipes`: points
+    within a pipe's radius, 2.5 noise sigmas and 1 cm of its axis left out), the mask given on ``p``: a small dish
+    (0.3-0.6 m) on its pipe mount, whose pipe reaches its rim's height and beyond, is no disc as a whole, and the
+    face the most points turn to may be the pipe's; off the pipe the dish and its stubs fall apart."""
+    from .segment import find_pipes
+
+    if len(p) < 200 or np.max(p.max(axis=0) - p.min(axis=0)) > DISH_PIPE_CLUSTER_M:
+        return None
+    keep = np.ones(len(p), dtype=bool)
+    pipes = find_pipes(p)
+    for xy, r, zlo, zhi in pipes:
+        keep &= ~((np.hypot(*(p[:, :2] - xy).T) <= r + 2.5 * noise + 0.01) & (p[:, 2] >= zlo - 0.05)
+                  & (p[:, 2] <= zhi + 0.05))
+    if not pipes or keep.sum() < 100:
+        return None
+    found = _disc_core(p[keep], noise)
+    if found is None:
+        return None
+    core = np.zeros(len(p), dtype=bool)
+    core[np.flatnonzero(keep)[found[0]]] = True
+    return core, found[1]
+
+
+#: clusters at most this large in every direction (m) are searched for a dish off their pipes: a small dish, its
+#: pipe (1-1.4 m) and the stubs to the leg
+DISH_PIPE_CLUSTER_M = 2.0
+
+
 #: a dish's points cover this share of its disc's cells
 DISH_COVER = 0.75
 #: a dish's outline reaches out equally in every direction, within this ratio
@@ -205,6 +234,8 @@ def _cluster_items(cp: np.ndarray, rho: float, noise: float, body: TowerBody,
         return out
     # a dish with its pipe mount in one cluster: the disc about its axis (the pipe beyond the rim cut off) ...
     found = _disc_core(cp, noise)
+    if found is None:
+        found = _disc_off_pipes(cp, noise)
     if found is not None:
         core, dl = found
         out.append(("dish", cp[core], Box(cp[core].mean(axis=0), np.eye(3), dl[1] / 2)))
@@ -531,18 +562,41 @@ def _measure(kind: str, p: np.ndarray, box: Box, xyz, zorder, sigma: float, body
         k2 = classify_box(m2.size)
         if k2 is not None:
             m, kind = m2, k2
+    v = voxelize(full, cell)
+    fill = _judged(m, kind, v, cell)
+    if fill is None and m.size[0] < SQUARE_TO_OUTLINE * m.size[1]:
+        # a box about as long as wide, refused: turned about its boresight onto its outline and measured again
+        turned = squared_to_outline(full, Box(m.centre, m.axes, m.size / 2))
+        if turned is not None:
+            m2 = measure_box(full, turned, sigma, outward)
+            k2 = classify_box(m2.size)
+            fill2 = _judged(m2, k2, v, cell)
+            if fill2 is not None:
+                m, kind, fill = m2, k2, fill2
+    if fill is None:
+        return None
+    return Found(kind, m.centre, m.axes, m.size, m.points, fill, m.faces, m.residual)
+
+
+#: a measured box refused whose length is under this many times its width is turned onto its outline
+#: (:func:`.shapes.squared_to_outline`) and judged again
+SQUARE_TO_OUTLINE = 1.6
+
+
+def _judged(m, kind: str | None, v, cell: float) -> float | None:
+    """The fill of measured box ``m`` of type ``kind`` (the cubes ``v`` of its points), or None when it is no
+    panel or radio unit."""
     if kind is None:
         return None
     if kind == "panel" and abs(m.axes[0][2]) < np.cos(np.radians(PANEL_MAX_TILT_DEG)):
         return None  # a panel hangs upright (down-tilted a few degrees): a long flat box lying is an arm
-    v = voxelize(full, cell)
     fill = box_fill(v.centre, v.count, Box(m.centre, m.axes, m.size / 2), max(1.0, 0.3 * float(np.median(v.count))),
                     cell)
     if fill < MIN_ITEM_FILL:
         return None  # a frame of pipes, stubs and brackets: its box's faces mostly empty
     if kind == "rru" and (fill < MIN_RRU_FILL or m.faces < RRU_MIN_FACES):
         return None  # a short box has no length to tell it by: a clamp, a junction or a stub of pipe
-    return Found(kind, m.centre, m.axes, m.size, m.points, fill, m.faces, m.residual)
+    return fill
 
 
 #: a measured panel or radio unit covers at least this share of its box's surface

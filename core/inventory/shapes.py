@@ -157,3 +157,42 @@ def robust_box(p: np.ndarray, slack: float = 0.02) -> tuple[Box, np.ndarray]:
     lo = np.r_[np.percentile(q[:, 0], 0.5), np.percentile(q[:, 1:], 2, axis=0)]
     hi = np.r_[np.percentile(q[:, 0], 99.5), np.percentile(q[:, 1:], 98, axis=0)]
     return Box(c + (0.5 * (lo + hi)) @ axes, axes, np.maximum(0.5 * (hi - lo), 0.01)), keep
+
+
+#: the turns about a box's depth axis :func:`squared_to_outline` tries (deg, either way)
+OUTLINE_TURN_DEG = 45.0
+OUTLINE_STEP_DEG = 1.0
+
+
+def squared_to_outline(p: np.ndarray, box: Box) -> Box | None:
+    """``box`` turned about its depth axis (its boresight) onto the outline of points ``p`` seen along it: the turn
+    (within :data:`OUTLINE_TURN_DEG`) whose 2nd-98th percentile rectangle is the smallest -- a rectangle's own
+    edges give the smallest.  A first box set by the principal axes of a face about as long as wide (a radio unit
+    with its bracket and pipe) can lie 20-50 degrees off its edges.  None when no turn of over two steps shrinks
+    the rectangle by a tenth; the turned box's half sizes are those of that rectangle (depth kept)."""
+    if len(p) < 30:
+        return None
+    n = box.axes[2]
+    q = p - box.centre
+    x0, y0 = q @ box.axes[0], q @ box.axes[1]
+    ang = np.radians(np.arange(-OUTLINE_TURN_DEG, OUTLINE_TURN_DEG + 1e-9, OUTLINE_STEP_DEG))
+    ca, sa = np.cos(ang), np.sin(ang)
+    x = np.outer(x0, ca) + np.outer(y0, sa)  # (points, turns)
+    y = -np.outer(x0, sa) + np.outer(y0, ca)
+    px, py = np.percentile(x, [2, 98], axis=0), np.percentile(y, [2, 98], axis=0)
+    ex, ey = px[1] - px[0], py[1] - py[0]
+    area = ex * ey
+    k = int(np.argmin(area))
+    k0 = int(np.argmin(np.abs(ang)))
+    if abs(np.degrees(ang[k])) <= 2 * OUTLINE_STEP_DEG or area[k] > 0.9 * area[k0]:
+        return None
+    u = ca[k] * box.axes[0] + sa[k] * box.axes[1]
+    v = np.cross(n, u)
+    mid = 0.5 * (px[0, k] + px[1, k]) * u + 0.5 * (py[0, k] + py[1, k]) * v
+    half = np.array([ex[k] / 0.96 / 2, ey[k] / 0.96 / 2, box.half[2]])
+    axes = np.stack([u, v, n])
+    o = np.argsort(-half[:2])
+    if o[0] == 1:  # the longer side first, the frame kept right-handed
+        axes = np.stack([v, -u, n])
+        half = half[[1, 0, 2]]
+    return Box(box.centre + mid, axes, half)
