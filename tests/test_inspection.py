@@ -372,7 +372,9 @@ def test_a_mount_pipe_classed_leg_beside_the_top_is_no_fifth_leg():
     withpipe = Lattice(nodes, np.array(edges), offset=lat.offset, edge_class=cls)
     r, whole = inspect_tower(withpipe, None, inventory=False), inspect_tower(lat, None, inventory=False)
     assert r["frame"]["legs"] == 4
-    assert r["frame"]["base_z_m"] == pytest.approx(lat.offset[2], abs=1e-6)
+    # unmeasured, the base is the legs' lowest point (the inventory's base): the tilted base's lowest corner
+    foot = lat.offset[2] + lat.nodes[lat.edges[np.array(lat.edge_class) == "leg"].ravel(), 2].min()
+    assert r["frame"]["base_z_m"] == pytest.approx(foot, abs=1e-6) and abs(foot - lat.offset[2]) < 0.02
     p, q = r["plumb"]["model"], whole["plumb"]["model"]
     assert len(p["levels"]) == len(q["levels"]) == 7
     assert p["levels"][-1]["offset_m"] == pytest.approx(q["levels"][-1]["offset_m"], abs=1e-9)

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..lattice import Lattice
 from .antennas import find_antennas
-from .legs import LEVEL_TOLERANCE_M, find_legs
+from .legs import find_legs
 from .limits import Limits
 from .members import member_table
 from .panels import fit_leg_panels
@@ -91,12 +91,11 @@ def inspect_tower(lattice: Lattice, cloud=None, limits: Limits | None = None, cr
     if legs.ok:
         centres = legs.level_points.mean(axis=1)
         # unmeasured, the lowest level found may stand far above the legs' feet (the AHN pylon: levels at 23.1 and
-        # 26.6 m only, its legs down to 6.07 m): the base the heights are from is then the feet, as the job's
-        # inventory takes it, not a cross-arm; feet within one level's tolerance of it (a tilted base's corners)
-        # leave the base at the lowest level
+        # 26.6 m only, its legs down to 6.07 m): the base the heights are from is then the feet of the leg members,
+        # as the job's inventory takes it, not a cross-arm nor a level a few centimetres above the feet
         base_z = float(plumb["levels"][0]["z_m"] - lattice.offset[2]) if plumb.get("measured") else float(centres[0, 2])
-        foot = legs.span(lattice.nodes)[0]
-        if not plumb.get("measured") and base_z - foot > LEVEL_TOLERANCE_M:
+        foot = _leg_foot(lattice, legs)
+        if not plumb.get("measured"):
             base_z = foot
 
         def axis_xy(z):
@@ -117,3 +116,15 @@ def inspect_tower(lattice: Lattice, cloud=None, limits: Limits | None = None, cr
              "cloud_points": int(len(xyz)) if xyz is not None else 0, "offset": lattice.offset.tolist()}
     return {"frame": frame, "plumb": plumb, "straightness": straight, "members": members, "antennas": antennas,
             "appliances": appliances, "limits": limits.as_dict(), "seconds": seconds}
+
+
+def _leg_foot(lattice, legs) -> float:
+    """The lowest point of the lattice's leg members (local z), as the inventory's tower body takes its base
+    (``inventory.body.TowerBody.z0``), so both reports measure heights from one base; the legs found here
+    when no beam is classed a leg."""
+    cls = np.array([c or "" for c in lattice.edge_class], dtype=object)
+    leg = np.flatnonzero(cls == "leg")
+    if len(leg):
+        return float(lattice.nodes[lattice.edges[leg].ravel(), 2].min())
+    return float(legs.span(lattice.nodes)[0])
+
