@@ -1,4 +1,4 @@
-"""Radio units and small dishes (issue 23):
+"""Radio units and small dishes in the appliance inventory:
 
 * a box about as long as wide that its first measurement refuses is turned about its boresight onto its
   outline (:func:`.shapes.squared_to_outline`, :data:`detect.SQUARE_TO_OUTLINE`) and judged again: a radio unit
