@@ -13,6 +13,10 @@ behind it are parallel too, but not of one size).
    each on the other's plane): a *patch*; each patch gets its plane and its
    rectangle (robust extents along its in-plane axes);
 2. :func:`paired_boxes`: pairs of opposite patches, each pair a box;
+   :func:`partial_boxes`: a long face in no pair whose opposite face is seen
+   in fragments only (in a noisy cloud a panel's back blurs with the pipe
+   and brackets behind it and breaks up) makes the box of its rectangle and
+   the nearest plane of those fragments;
 3. :func:`face_boxes`: every box that accounts for enough of the cluster's
    points, the best supported first; a box whose points an accepted box
    already holds is a duplicate (a panel's sides make the same box as its
@@ -190,9 +194,15 @@ def _cover(a: Patch, b: Patch) -> tuple[float, float]:
 
 def paired_boxes(patches: list[Patch]) -> list[Box]:
     """A box for every pair of opposite patches (see the module doc)."""
+    return [b for _, _, b in _pairs(patches)]
+
+
+def _pairs(patches: list[Patch]):
+    """(index of a, index of b, their box) for every pair of opposite patches."""
     boxes = []
     for i, a in enumerate(patches):
-        for b in patches[i + 1:]:
+        for j in range(i + 1, len(patches)):
+            b = patches[j]
             if abs(a.normal @ b.normal) < PARALLEL_COS:
                 continue
             gap = float((b.centre - a.centre) @ a.normal)
@@ -205,8 +215,6 @@ def paired_boxes(patches: list[Patch]) -> list[Box]:
                 continue
             n = a.normal if gap > 0 else -a.normal
             bq = (b.centre - a.centre) @ a.axes.T
-            lo = 0.5 * (a.lo + bq + _extent(b, a)[0])
-            hi = 0.5 * (a.hi + bq + _extent(b, a)[1])
             lo = np.minimum(a.lo, bq + _extent(b, a)[0])
             hi = np.maximum(a.hi, bq + _extent(b, a)[1])
             mid_plane = a.centre + n * (abs(gap) / 2) + (0.5 * (lo + hi)) @ a.axes
@@ -214,8 +222,51 @@ def paired_boxes(patches: list[Patch]) -> list[Box]:
             u = a.axes[0] if half_in[0] >= half_in[1] else a.axes[1]
             v = np.cross(n, u)
             half = np.array([max(half_in), min(half_in), abs(gap) / 2])
-            boxes.append(Box(mid_plane, np.stack([u, v, n]), half))
+            boxes.append((i, j, Box(mid_plane, np.stack([u, v, n]), half)))
     return boxes
+
+
+#: a face whose opposite face is seen in fragments only makes a box (:func:`partial_boxes`) when it is at least this
+#: long (a panel's front): a short one -- a radio unit's, a bracket's plate, a platform's part -- needs its opposite
+#: face seen whole
+PARTIAL_MIN_LENGTH_M = 0.8
+
+
+def partial_boxes(patches: list[Patch], cube: float, paired: set | None = None, noise: float = 0.015) -> list[Box]:
+    """Boxes of a long face (:data:`PARTIAL_MIN_LENGTH_M`) in no pair whose opposite face is seen in fragments only
+    (a panel's back blurred with its pipe and brackets, in a noisy cloud): the face's rectangle, the depth to the
+    nearest plane of the parallel fragments behind it -- smaller faces :data:`MIN_GAP_M` to :data:`MAX_GAP_M` away,
+    their centres within its rectangle (the side with more of their weight)."""
+    tol = max(2.5 * noise, 0.02)
+    out = []
+    for i, a in enumerate(patches):
+        if (paired and i in paired) or a.size.max() < PARTIAL_MIN_LENGTH_M:
+            continue
+        behind = []
+        for b in patches:
+            if b is a or b.weight >= a.weight or abs(a.normal @ b.normal) < PARALLEL_COS:
+                continue
+            gap = float((b.centre - a.centre) @ a.normal)
+            if not (MIN_GAP_M <= abs(gap) <= MAX_GAP_M):
+                continue
+            lo, hi = _extent(b, a)
+            mid = (b.centre - a.centre) @ a.axes.T + 0.5 * (lo + hi)
+            if np.all((mid >= a.lo) & (mid <= a.hi)):
+                behind.append((gap, b.weight))
+        if not behind:
+            continue
+        g = np.array(behind)
+        side = 1.0 if g[g[:, 0] > 0, 1].sum() >= g[g[:, 0] < 0, 1].sum() else -1.0
+        g = g[g[:, 0] * side > 0]
+        g[:, 0] = np.abs(g[:, 0])
+        near = g[g[:, 0] <= g[:, 0].min() + tol]
+        gap = float(np.average(near[:, 0], weights=near[:, 1]))
+        n = side * a.normal
+        half_in = 0.5 * (a.hi - a.lo) + cube  # the cubes' centroids lie up to a cube inside the face's edges
+        u = a.axes[0] if half_in[0] >= half_in[1] else a.axes[1]
+        out.append(Box(a.centre + n * (gap / 2) + (0.5 * (a.lo + a.hi)) @ a.axes, np.stack([u, np.cross(n, u), n]),
+                       np.array([max(half_in), min(half_in), gap / 2])))
+    return out
 
 
 def _round(p: Patch, c: np.ndarray | None = None) -> bool:
@@ -245,7 +296,9 @@ def face_boxes(c: np.ndarray, w: np.ndarray, cube: float, margin: float = 0.03, 
                noise: float = 0.015) -> list[tuple[Box, np.ndarray]]:
     """(box, the cubes it holds) for the boxes of opposite faces in cubes ``c``, duplicates left out."""
     patches = face_patches(c, w, cube, noise)
-    boxes = paired_boxes(patches)
+    pairs = _pairs(patches)
+    boxes = [b for _, _, b in pairs]
+    boxes += partial_boxes(patches, cube, {k for i, j, _ in pairs for k in (i, j)}, noise)
     scored = []
     for b in boxes:
         m = inside(c, b, margin)
