@@ -100,8 +100,9 @@ def inspect_tower(lattice: Lattice, cloud=None, limits: Limits | None = None, cr
 
         def axis_xy(z):
             return np.array([np.interp(z, centres[:, 2], centres[:, 0]), np.interp(z, centres[:, 2], centres[:, 1])])
-    else:
-        base_z = float(lattice.nodes[:, 2].min()) if lattice.n_nodes else 0.0
+    else:  # legs found but no level they share (a pylon's leg the lattice broke): their foot all the same
+        lowest = float(lattice.nodes[:, 2].min()) if lattice.n_nodes else 0.0
+        base_z = _leg_foot(lattice, legs) if legs.n_legs else lowest
         mid = lattice.nodes[:, :2].mean(axis=0) if lattice.n_nodes else np.zeros(2)
 
         def axis_xy(z):

@@ -172,8 +172,11 @@ def find_legs(lattice: Lattice) -> TowerLegs:
         for g in groups:
             if _union_span([(pts[c][:, 2].min(), pts[c][:, 2].max()) for c in g]) < LEG_SPAN_SHARE * top:
                 continue
-            r = np.median([np.linalg.norm(med[c] - centre(zmed[c])[0]) for c in g])
-            if r < AXIS_SHARE * radius(g[0]):  # a pole classed leg, near the axis
+            # a pole classed leg stands near the axis at every height: each track's distance against the legs'
+            # radius at its own height (a pylon's legs converge: the short pieces of a leg near its peak, grouped
+            # with its long track, stand 0.5 m from the axis where the legs' radius is 0.6 m, not 2 m)
+            r = np.median([np.linalg.norm(med[c] - centre(zmed[c])[0]) / max(radius(c), 1e-9) for c in g])
+            if r < AXIS_SHARE:
                 continue
             found.append(g)
         if len(found) > 3:

@@ -11,7 +11,11 @@ class: count, total length, median width.  Each row also carries the
 member's ``origin`` (``measured``, or why it is inferred: template, bridge,
 unsupported, ...; :mod:`towerskel.core.evidence`) and each total the
 inferred members among its count, so a member the points do not back is
-never listed as if measured.
+never listed as if measured.  When the lattice carries the run's evidence
+(``edge_attrs`` ``support_points`` and ``support``) the points and the share
+of the length behind the confidence are the evidence's (its tolerance, each
+point counted for its nearest member), and a member the lattice calls
+measured with no point of its own is listed ``unsupported``.
 """
 
 from __future__ import annotations
@@ -20,6 +24,24 @@ import numpy as np
 
 from ..lattice import MEMBER_CLASSES
 from .support import Support
+
+
+#: the origin the table gives a member the lattice calls measured but that no point of the cloud backs
+UNBACKED = "unsupported"
+
+
+def _carried_evidence(lattice):
+    """The lattice's own evidence per member (``support_points``, ``support``: the share of its length with a
+    point within the run's tolerance; :mod:`towerskel.core.evidence`), or None when it carries none."""
+    attrs = lattice.edge_attrs
+    if "support_points" not in attrs or "support" not in attrs:
+        return None
+    step = ((lattice.meta or {}).get("evidence") or {}).get("points_step") or 1  # counted on every step-th point
+    pts = np.asarray(attrs["support_points"], dtype=np.float64) * float(step)
+    share = np.asarray(attrs["support"], dtype=np.float64)
+    if len(pts) != lattice.n_edges or len(share) != lattice.n_edges:
+        return None
+    return pts, np.clip(share, 0.0, 1.0)  # NaN where a member has none (one drawn by hand after the run)
 
 
 def member_table(lattice, support: Support | None) -> dict:
@@ -34,15 +56,29 @@ def member_table(lattice, support: Support | None) -> dict:
     width = support.width if support is not None else np.full(K, np.nan)
     wsig = support.width_sigma if support is not None and support.width_sigma is not None else np.full(K, np.nan)
     pts = support.support if support is not None else None
+    share = support.coverage if support is not None else None
+    carried = _carried_evidence(lattice)
+    if support is not None and carried is not None:
+        # the run's own yardstick (core/evidence: its tolerance from the cloud's spacing and noise, each point
+        # counted for its nearest member): the inspection's 0.25 m tube found no point on members of a sparse
+        # cloud the evidence measured with theirs (the AHN pylon's leg members 3 and 5 read 0 points, 0.000)
+        ev_pts, ev_share = carried
+        has = np.isfinite(ev_pts) & np.isfinite(ev_share)  # the inspection's own measure where it has none
+        pts, share = np.where(has, ev_pts, pts), np.where(has, ev_share, share)
+    no_points = np.zeros(K, dtype=bool) if pts is None else np.asarray(pts) <= 0
+    unbacked = no_points & ~inferred  # a member with no point of its own is never listed as measured
+    if unbacked.any():
+        inferred = inferred | unbacked
+        origin = [UNBACKED if u else o for o, u in zip(origin, unbacked.tolist())]
     conf = np.full(K, np.nan)
     if support is not None:
-        dens = support.support / np.maximum(length, 1e-9)
+        dens = np.asarray(pts, dtype=np.float64) / np.maximum(length, 1e-9)
         rel = np.ones(K)
         for c in set(cls):
             sel = np.array([x == c for x in cls])
             med = np.median(dens[sel]) if sel.any() else 0.0
             rel[sel] = np.minimum(1.0, dens[sel] / med) if med > 0 else 0.0
-        conf = support.coverage * rel
+        conf = share * rel
     rows = []
     for k in range(K):
         a, b = lattice.edges[k]
@@ -72,5 +108,8 @@ def member_table(lattice, support: Support | None) -> dict:
         words = ", ".join(f"{n} {o}" for o, n in sorted(why.items(), key=lambda kv: (-kv[1], kv[0])))
         note = (note + "; " if note else "") + (f"{int(inferred.sum())} of the {K} members are inferred ({words}): "
                                                "the points do not back them (column origin)")
+        if unbacked.any():
+            note += (f"; {int(unbacked.sum())} of them the lattice's evidence calls measured, but no point is "
+                     f"nearer them than another member ({UNBACKED})")
     return {"members": rows, "totals": totals, "from_cloud": support is not None, "without_width": no_width,
             "note": note}

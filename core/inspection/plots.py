@@ -15,6 +15,7 @@ import numpy as np
 
 from ..evidence import inferred_mask
 from ..plots.preview import INFERRED_COLOUR, INFERRED_DASHES  # how the preview draws the inferred members
+from ..plots.views import extent, frame  # the preview's round origin of georeferenced coordinates
 from ..plots.canvas import CLASS_COLOURS  # the palette's (core/palette.py): the preview, DXF, IFC and Blender's
 from ..survey.plots import _figure, _png
 
@@ -22,9 +23,10 @@ from ..survey.plots import _figure, _png
 DENSITY_POINTS = 400_000
 
 
-def elevations(lattice, cloud_xyz, plumb: dict, north: str = "") -> bytes:
+def elevations(lattice, cloud_xyz, plumb: dict, north: str = "", inferred=None) -> bytes:
     """Looking north (x across, z up) and looking west (y across), the cloud as grey density under the lattice;
-    ``north``: the report's north (its frame's), named in the axes only when it is true or grid north."""
+    ``north``: the report's north (its frame's), named in the axes only when it is true or grid north;
+    ``inferred``: the members drawn inferred (the member table's, default the lattice's evidence)."""
     named = str(north).startswith(("true north", "grid north"))
     axes = (((0, "x (east, m)"), (1, "y (north, m)")) if named else ((0, "x (m)"), (1, "y (the cloud's +y, m)")))
     from matplotlib.collections import LineCollection
@@ -32,18 +34,23 @@ def elevations(lattice, cloud_xyz, plumb: dict, north: str = "") -> bytes:
     fig = _figure(9.0, 8.0)
     off = lattice.offset
     g = lattice.nodes + off
+    # georeferenced coordinates less a round origin, named in the axis labels as the run's preview does
+    # ("x (m) − 228,900"), not matplotlib's "+2.289e5" offset
+    origin = frame(*extent(g))[0] if len(g) else np.zeros(3)
+    origin[2] = 0.0  # heights stay as they are (z is labelled as such)
+    g = g - origin
+    inferred = (inferred_mask(lattice) if inferred is None else np.asarray(inferred, dtype=bool)).tolist()
     zlo, zhi = (g[:, 2].min(), g[:, 2].max()) if len(g) else (0.0, 1.0)
     for k, (ax_i, name) in enumerate(axes):
         ax = fig.add_subplot(1, 2, k + 1)
         if cloud_xyz is not None and len(cloud_xyz):
-            p = cloud_xyz[:: max(1, len(cloud_xyz) // DENSITY_POINTS)] + off
+            p = cloud_xyz[:: max(1, len(cloud_xyz) // DENSITY_POINTS)] + (off - origin)
             lo = np.r_[g[:, ax_i].min(), zlo] - 1.0 if len(g) else p[:, [ax_i, 2]].min(axis=0)
             hi = np.r_[g[:, ax_i].max(), zhi] + 1.0 if len(g) else p[:, [ax_i, 2]].max(axis=0)
             bins = (max(int((hi[0] - lo[0]) / 0.05), 10), max(int((hi[1] - lo[1]) / 0.05), 10))
             H, xe, ye = np.histogram2d(p[:, ax_i], p[:, 2], bins=bins, range=[[lo[0], hi[0]], [lo[1], hi[1]]])
             ax.imshow(np.log1p(H.T), origin="lower", extent=(xe[0], xe[-1], ye[0], ye[-1]), cmap="Greys",
                       aspect="equal", interpolation="nearest", alpha=0.55)
-        inferred = inferred_mask(lattice).tolist()
         for cls, col in CLASS_COLOURS.items():
             sel = [i for i, c in enumerate(lattice.edge_class)  # a class outside the palette drawn as other
                    if ((c or "") if (c or "") in CLASS_COLOURS else "other") == cls and not inferred[i]]
@@ -59,12 +66,13 @@ def elevations(lattice, cloud_xyz, plumb: dict, north: str = "") -> bytes:
                                              label=f"inferred ({len(sel)})"))
         if plumb.get("measured"):
             lv = plumb["levels"]
-            c = np.array([[r["centre_x"], r["centre_y"], r["z_m"]] for r in lv])
+            c = np.array([[r["centre_x"], r["centre_y"], r["z_m"]] for r in lv]) - origin
             ax.plot(c[:, ax_i], c[:, 2], "k+", ms=7, mew=1.5, label="level centre")
             ax.plot([c[0, ax_i]] * 2, [c[0, 2], c[-1, 2]], "k:", lw=0.8, label="base vertical")
         ax.autoscale_view()
         ax.set_aspect("equal", adjustable="datalim")
-        ax.set_xlabel(name)
+        ax.set_xlabel(name + (f" \u2212 {origin[ax_i]:,.0f}" if origin[ax_i] else ""))
+        ax.ticklabel_format(useOffset=False, style="plain")
         ax.set_ylabel("z (m)")
         ax.set_title(("looking north" if ax_i == 0 else "looking west") if named
                      else ("looking +y" if ax_i == 0 else "looking -x"))

@@ -26,7 +26,9 @@ def _e(v) -> str:
 def inspection_figures(result: dict, lattice, cloud_xyz=None) -> dict:
     """The report's figures as PNG bytes: name -> bytes (only those with something to draw)."""
     north = result.get("frame", {}).get("north", "")
-    figs = {"elevations": plots.elevations(lattice, cloud_xyz, result["plumb"], north)}
+    rows = (result.get("members") or {}).get("members") or []
+    inferred = [r["origin"] != "measured" for r in rows] if len(rows) == lattice.n_edges else None
+    figs = {"elevations": plots.elevations(lattice, cloud_xyz, result["plumb"], north, inferred=inferred)}
     if result["plumb"].get("measured"):
         figs["plumb"] = plots.plumb_plot(result["plumb"], result["limits"])
         figs["twist"] = plots.twist_plot(result["plumb"], result["limits"])
