@@ -17,7 +17,8 @@ For the points no structural member explains (:mod:`.segment`):
    panels, the antenna pole and the handrail posts are held at their ends;
 6. every item is **measured again** on the whole cloud's points inside its
    box (:mod:`.measure`) and **typed** by its shape and size
-   (:func:`classify_box`).
+   (:func:`classify_box`); a panel or radio unit whose centre lies inside a
+   larger one's box is a piece of it, dropped (:func:`_outside_others`).
 
 Returns the items in the lattice's local frame, with their points and a
 confidence from them; :mod:`.inventory` turns them into records.
@@ -331,7 +332,20 @@ def join_pieces(raw: list) -> list:
     """Box pieces of one item joined (see :data:`JOIN_ANGLE_DEG` and the following): for a pair, the shorter
     piece's points are taken in the longer one's frame -- on its axis, its ends at most :data:`JOIN_GAP_M` from
     the longer one's, as wide as it, lined up with it when itself elongated -- and neither end between them a
-    cap (a radio unit below a panel ends there; a panel cut by an occlusion does not)."""
+    cap (a radio unit below a panel ends there; a panel cut by an occlusion does not).  Joined pieces are
+    judged again as one against the rest until nothing more joins: a panel cut in three by occlusions (a sparse
+    cloud) has a middle piece squarish, its axis anywhere, that its end pieces need to join through."""
+    fresh = None
+    while True:
+        out, joined = _join_once(raw, fresh)
+        if not joined:
+            return out
+        raw, fresh = out, joined
+
+
+def _join_once(raw: list, fresh: set | None = None) -> tuple[list, set]:
+    """One pass of :func:`join_pieces` over the pairs of ``raw`` (only those with an item of ``fresh``, the pieces
+    just joined, when given: the others were judged before, alike), and the indexes in its output of the joins."""
     boxes = [i for i, r in enumerate(raw) if r[0] in ("box", "piece")]
     parent = list(range(len(raw)))
 
@@ -344,6 +358,8 @@ def join_pieces(raw: list) -> list:
     for x in range(len(boxes)):
         for y in range(x + 1, len(boxes)):
             i, j = boxes[x], boxes[y]
+            if fresh is not None and i not in fresh and j not in fresh:
+                continue
             if raw[j][2].half[0] > raw[i][2].half[0]:
                 i, j = j, i
             a, b = raw[i][2], raw[j][2]  # a the longer
@@ -354,7 +370,7 @@ def join_pieces(raw: list) -> list:
             mid = 0.5 * (lo + hi)
             side = max(abs(float(mid[1])), 0.4 * abs(float(mid[2])))  # across: on the line; in depth: looser
             gap = float(max(lo[0] - a.half[0], -a.half[0] - hi[0]))
-            wa, wb = a.half[1], 0.5 * (hi[1] - lo[1])
+            wa, wb = _spread_across(raw[i][1], a), 0.5 * (hi[1] - lo[1])
             alike = min(wa, wb) >= JOIN_ALIKE * max(wa, wb)
             lined = b.half[0] < 1.5 * b.half[1] or abs(a.axes[0] @ b.axes[0]) >= cos
             total = max(hi[0], a.half[0]) - min(lo[0], -a.half[0])
@@ -370,15 +386,25 @@ def join_pieces(raw: list) -> list:
     groups: dict[int, list[int]] = {}
     for i in range(len(raw)):
         groups.setdefault(root(i), []).append(i)
-    out = []
+    out, joined = [], set()
     for members in groups.values():
         if len(members) == 1:
             out.append(raw[members[0]])
             continue
         p = np.vstack([raw[i][1] for i in members])
         box, keep = robust_box(p)
+        joined.add(len(out))
         out.append(("piece", p[keep], _sorted_box(box), [raw[i] for i in members]))
-    return out
+    return out, joined
+
+
+def _spread_across(p: np.ndarray, box: Box) -> float:
+    """Half the spread (2nd to 98th percentile) of points ``p`` across ``box``'s width axis: the section
+    :func:`join_pieces` compares two pieces by, taken the same way for both (a box of opposite faces
+    (:mod:`.faces`) is the faces' inner part, 0.2 m of a 0.3 m panel, while the points spread over all of it)."""
+    t = (p - box.centre) @ box.axes[1]
+    lo, hi = np.percentile(t, [2, 98])
+    return 0.5 * float(hi - lo)
 
 
 #: two boxes of opposite faces are pieces of one item only when their faces lie in the same planes within this (m)
@@ -524,6 +550,7 @@ def detect(xyz: np.ndarray, lattice, widths=None, noise: float | None = None, ma
         f = _measure(kind, p, box, pts, zorder, sigma, body, max(0.04, cube))
         if f is not None:
             items.append(f)
+    items = _outside_others(items)
     seconds["measure"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     items += find_omnis(pts, fine, rod, is_body, body, xyz, _LazyOrder(xyz),  # sorted only if a rod needs it
@@ -576,6 +603,23 @@ def _measure(kind: str, p: np.ndarray, box: Box, xyz, zorder, sigma: float, body
     if fill is None:
         return None
     return Found(kind, m.centre, m.axes, m.size, m.points, fill, m.faces, m.residual)
+
+
+def _outside_others(items: list[Found]) -> list[Found]:
+    """The measured items less each panel or radio unit whose centre lies inside a larger one's measured box: two
+    appliances do not fill the same space, so it is a piece of that one measured on its own (a slice of a panel's
+    end that a sparse cloud's occlusion cut off in depth); a radio unit behind or below its panel lies outside it."""
+    boxed = [k for k, f in enumerate(items) if f.kind in ("panel", "rru")]
+    drop = set()
+    for k in boxed:
+        f = items[k]
+        for j in boxed:
+            g = items[j]
+            if j != k and np.prod(g.size) > np.prod(f.size) \
+                    and inside(np.asarray(f.centre)[None], Box(g.centre, g.axes, g.size / 2), 0.0)[0]:
+                drop.add(k)
+                break
+    return [f for k, f in enumerate(items) if k not in drop]
 
 
 #: a measured box refused whose length is under this many times its width is turned onto its outline
