@@ -47,10 +47,11 @@ def test_the_trial_lattice_has_four_legs():
     assert len(set(placed.tolist())) == len(placed) and np.all(cls[placed] == "leg")
 
 
-def test_no_member_without_points_is_listed_measured(shared_data):
+def test_the_table_takes_the_runs_evidence(shared_data):
     """Members 3 and 5 (legs) were listed 'measured' with 0 support points and confidence 0.000: the
     inspection's 0.25 m tube found none of the sparse cloud's points the run's evidence (its tolerance 0.44 m)
-    measured them with.  The table now takes the lattice's evidence, and a member no point backs is inferred."""
+    measured them with.  The table now takes the lattice's evidence -- its points and its origins, one yardstick
+    for run, preview, exports and inspect -- and its note counts the measured members with no point of their own."""
     from towerskel.core.inspection import inspect_tower
 
     lat = _trial_lattice()
@@ -59,16 +60,13 @@ def test_no_member_without_points_is_listed_measured(shared_data):
     for k in (3, 5):
         assert rows[k]["origin"] == "measured", rows[k]
         assert rows[k]["support_points"] >= 1 and rows[k]["confidence"] > 0, rows[k]
-    for row in rows:
-        if row["origin"] == "measured":
-            assert row["support_points"] > 0 and row["confidence"] > 0, row
     ev = np.asarray(lat.edge_attrs["support_points"])
     o = np.asarray(lat.edge_attrs["origin"], dtype=object)
-    unbacked = int(((o == "measured") & (ev == 0)).sum())
-    assert unbacked > 0  # the lattice's evidence itself calls some members without a point of their own measured
+    assert [row["origin"] for row in rows] == o.tolist()  # the same origins as the run's
     total = r["members"]["totals"][-1]
-    assert total["inferred"] == int((o != "measured").sum()) + unbacked
-    assert f"{unbacked} of them the lattice's evidence calls measured" in r["members"]["note"]
+    assert total["inferred"] == int((o != "measured").sum())
+    shared = int(((o == "measured") & (ev == 0)).sum())
+    assert shared > 0 and f"{shared} measured member(s) with no point of their own" in r["members"]["note"]
 
 
 def test_the_elevations_name_the_round_origin_as_the_preview_does(shared_data, monkeypatch):

@@ -26,10 +26,6 @@ from ..lattice import MEMBER_CLASSES
 from .support import Support
 
 
-#: the origin the table gives a member the lattice calls measured but that no point of the cloud backs
-UNBACKED = "unsupported"
-
-
 def _carried_evidence(lattice):
     """The lattice's own evidence per member (``support_points``, ``support``: the share of its length with a
     point within the run's tolerance; :mod:`towerskel.core.evidence`), or None when it carries none."""
@@ -66,10 +62,11 @@ def member_table(lattice, support: Support | None) -> dict:
         has = np.isfinite(ev_pts) & np.isfinite(ev_share)  # the inspection's own measure where it has none
         pts, share = np.where(has, ev_pts, pts), np.where(has, ev_share, share)
     no_points = np.zeros(K, dtype=bool) if pts is None else np.asarray(pts) <= 0
-    unbacked = no_points & ~inferred  # a member with no point of its own is never listed as measured
-    if unbacked.any():
-        inferred = inferred | unbacked
-        origin = [UNBACKED if u else o for o, u in zip(origin, unbacked.tolist())]
+    # measured with no point of its own: the points along it are all nearer another member (beside a leg on a
+    # sparse scan).  The origin stays the evidence's (one yardstick for run, preview, exports and this table;
+    # on generated UAV and airborne pylons 75-87 % of such members are true ones); its confidence, from its own
+    # points, is 0 and the note counts them
+    shared = no_points & ~inferred
     conf = np.full(K, np.nan)
     if support is not None:
         dens = np.asarray(pts, dtype=np.float64) / np.maximum(length, 1e-9)
@@ -108,8 +105,8 @@ def member_table(lattice, support: Support | None) -> dict:
         words = ", ".join(f"{n} {o}" for o, n in sorted(why.items(), key=lambda kv: (-kv[1], kv[0])))
         note = (note + "; " if note else "") + (f"{int(inferred.sum())} of the {K} members are inferred ({words}): "
                                                "the points do not back them (column origin)")
-        if unbacked.any():
-            note += (f"; {int(unbacked.sum())} of them the lattice's evidence calls measured, but no point is "
-                     f"nearer them than another member ({UNBACKED})")
+    if shared.any():
+        note = (note + "; " if note else "") + (f"{int(shared.sum())} measured member(s) with no point of their own "
+                                               "(the points along them all lie nearer another member; confidence 0)")
     return {"members": rows, "totals": totals, "from_cloud": support is not None, "without_width": no_width,
             "note": note}
