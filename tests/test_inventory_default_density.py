@@ -1,4 +1,4 @@
-"""The default tower's panels at 1 M points (issue 23, a user's trial): ``towerskel generate --points 1000000 --seed 1``
+"""The default tower's panels at 1 M points (a user's trial): ``towerskel generate --points 1000000 --seed 1``
 found 1 panel and 3 radio units where the truth has 3 panels.  A sparser cloud cuts a panel into pieces (occlusion
 gaps, its end apart in depth), which :func:`detect.join_pieces` must join:
 

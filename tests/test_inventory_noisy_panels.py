@@ -1,4 +1,4 @@
-"""Panels side by side in a noisy cloud (issue 23): their fronts seen whole, their backs in fragments only (3 cm
+"""Panels side by side in a noisy cloud: their fronts seen whole, their backs in fragments only (3 cm
 noise, the search assuming 1.5 cm; on the generated towers the backs blur with the pipes and brackets behind them,
 here two bands of each back are seen).  Each panel is a box of its front and
 the nearest plane of the fragments behind it (:func:`faces.partial_boxes`), its boresight within 2 degrees, its
