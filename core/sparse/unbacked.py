@@ -42,25 +42,25 @@ def _cuts(covered: np.ndarray, t: np.ndarray, min_len: float, min_backed: float)
     for r in runs:  # a short stretch without a point is sampling, not a gap
         if not r[2] and r[1] - r[0] < min_len:
             r[2] = True
-    merged: list = []
-    for r in runs:
-        if merged and merged[-1][2] == r[2]:
-            merged[-1][1] = r[1]
-        else:
-            merged.append(list(r))
-    runs = merged
+    runs = _merged(runs)
     for r in runs:  # a short backed stretch between gaps (or at an end beside one) backs nothing
         if r[2] and r[1] - r[0] < min_backed:
             r[2] = False
-    merged: list = []
-    for r in runs:
-        if merged and merged[-1][2] == r[2]:
-            merged[-1][1] = r[1]
-        else:
-            merged.append(list(r))
+    merged = _merged(runs)
     if any(not r[2] for r in merged) and any(r[2] for r in merged):
         return [tuple(r) for r in merged]
     return [(0.0, float(t[-1]), bool(covered.mean() >= 0.5))]
+
+
+def _merged(runs: list) -> list:
+    """``runs`` ([start, end, backed]) with neighbours of one kind joined into one run."""
+    out: list = []
+    for r in runs:
+        if out and out[-1][2] == r[2]:
+            out[-1][1] = r[1]
+        else:
+            out.append(list(r))
+    return out
 
 
 def split_unbacked(lat: Lattice, pts: np.ndarray, tol: float) -> tuple[Lattice, dict]:
