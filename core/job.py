@@ -157,12 +157,15 @@ class JobResult:
         return self.pipeline.params if self.pipeline is not None else None
 
 
-def lattice_header(cloud: PointCloud | None, params: dict, stage: str, source: str = "") -> dict:
-    """The header of a lattice text file: what it is, where it came from, the parameters."""
+def lattice_header(cloud: PointCloud | None, params: dict, stage: str, source: str = "", classes=None) -> dict:
+    """The header of a lattice text file: what it is, where it came from (the cloud, and the LAS ``classes`` kept
+    of it: the points counted are theirs), the parameters."""
     from . import __version__
 
     return {"stage": stage, "source": cloud.source if cloud is not None else source,
-            "points": cloud.n_total if cloud is not None else None, "crs": cloud.crs if cloud is not None else None,
+            "points": cloud.n_total if cloud is not None else None,
+            "classes": sorted(int(c) for c in classes) if classes else None,
+            "crs": cloud.crs if cloud is not None else None,
             "resolution": params.get("resolution"), "threshold": params.get("threshold"),
             "min_branch_length": params.get("min_branch_length"), "tool": f"towerskel {__version__}"}
 
@@ -486,7 +489,7 @@ def _write_lattices(spec: JobSpec, result: JobResult) -> dict:
             if f"{kind}dxf" in spec.outputs:
                 written[f"{kind}dxf"] = write_dxf(lattice, spec.outputs[f"{kind}dxf"], coords=coords)
             if f"{kind}txt" in spec.outputs:
-                header = lattice_header(result.cloud, pdict, stage, source=source)
+                header = lattice_header(result.cloud, pdict, stage, source=source, classes=spec.classes)
                 written[f"{kind}txt"] = write_lattice_text(lattice, spec.outputs[f"{kind}txt"], header=header,
                                                            coords=coords)
         if result.clean is not None and any(f"clean_{k}" in spec.outputs for k in BIM_FORMATS):

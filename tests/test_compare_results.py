@@ -88,3 +88,19 @@ def test_a_stored_inventory_not_of_the_lattice_is_not_used(runs, tmp_path):
     # nor one of another cloud: the lattice given with a cloud other than the one its run read
     s = load_survey(str(d / "run_a" / "a_clean.txt"), cloud=str(d / "b.ply"))
     assert s.inventory is None
+
+
+def test_a_run_folder_of_one_class_is_compared_on_that_class(shared_data, tmp_path):
+    """'run 07CZ2_14.laz --classes 15 --clean -o run_tile' then 'compare run_ahn run_tile' read the whole tile
+    (774,412 points: ground, trees, wires) for the later survey; the lattice file now names the classes its run
+    kept and the survey reads its cloud as the run did."""
+    from towerskel.core.export.text_format import read_lattice_text
+
+    ahn = shared_data / "ahn_transmission_corridor"
+    tile_run = tmp_path / "run_tile"
+    job = run_job(JobSpec(cloud=ahn / "07CZ2_14.laz", classes=[15], clean=True,
+                          outputs=output_paths(tile_run, "07CZ2_14", ["txt"], clean=True)))
+    clean_txt = tile_run / "07CZ2_14_clean.txt"
+    assert read_lattice_text(clean_txt).meta["classes"] == [15]
+    later = load_survey(clean_txt)
+    assert later.cloud.n_total == job.cloud.n_total == 1229

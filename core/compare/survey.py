@@ -333,7 +333,10 @@ def _lattice_survey(path: Path, cloud, options: SurveyOptions, name: str, source
         pc, csrc = cloud, cloud.source
     else:
         csrc = os.fspath(cloud) if cloud is not None else _cloud_of(lattice, path)
-        pc = _load_cloud(csrc, options.classes, options.units)
+        classes = options.classes
+        if classes is None and cloud is None and lattice.meta.get("classes"):
+            classes = list(lattice.meta["classes"])  # the run's own cloud, as the run read it (--classes 15 of a tile)
+        pc = _load_cloud(csrc, classes, options.units)
     from ..job import _check_same_place
 
     class _Spec:  # the job's check names the lattice it was given
