@@ -71,3 +71,25 @@ def test_clean_non_numeric_resolution_or_threshold_is_a_one_line_error(tmp_path,
         assert main(["clean", *args, "-q", "-o", str(tmp_path / "o")]) == 2
         err = capsys.readouterr().err
         assert err.startswith("error: ") and "must be a" in err, err
+
+
+def test_clean_raw_of_a_sparse_scan_says_the_clouds_run_does_more(shared_data, tmp_path, capsys):
+    """'clean --raw pylon_07CZ2_14_lattice.txt --cloud pylon_07CZ2_14.laz' gave 44 members, 27 of them inferred,
+    against 285 from the cloud, with no word why: the raw lattice's voxel skeleton is all it cleans."""
+    cloud = shared_data / "ahn_transmission_corridor" / "pylon_07CZ2_14.laz"
+    assert main(["run", str(cloud), "-o", str(tmp_path / "run"), "-q", "--no-plots"]) == 0
+    raw = tmp_path / "run" / "pylon_07CZ2_14_lattice.txt"
+    capsys.readouterr()
+    assert main(["clean", "--raw", str(raw), "--cloud", str(cloud), "-o", str(tmp_path / "c"), "-q"]) == 0
+    err = capsys.readouterr().err
+    assert "raw lattice of a sparse scan" in err and "run CLOUD --clean" in err, err
+
+
+def test_clean_raw_of_a_dense_cloud_has_no_sparse_note(tower, tmp_path, capsys):
+    d, _ = tower
+    assert main(["run", str(d / "tower.ply"), "-o", str(tmp_path / "run"), "-q", "--formats", "txt"]) == 0
+    capsys.readouterr()
+    raw = next((tmp_path / "run").glob("*_lattice.txt"))
+    assert main(["clean", "--raw", str(raw), "--cloud", str(d / "tower.ply"), "-o", str(tmp_path / "c"), "-q",
+                 "--formats", "txt"]) == 0
+    assert "sparse scan" not in capsys.readouterr().err

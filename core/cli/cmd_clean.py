@@ -142,6 +142,8 @@ def run(args) -> int:
     summary.warn_cloud(job.cloud)
     summary.print_parameters(job)
     summary.print_clean_summary(job.clean)
+    if args.raw:
+        _warn_sparse_raw(job, args.raw)
     summary.print_quality(job)
     if job.pipeline is not None:
         summary.out("seconds: " + ", ".join(f"{k} {v:.2f}" for k, v in job.timings.items()))
@@ -150,4 +152,20 @@ def run(args) -> int:
     summary.print_earlier_files(job.written.values())
     summary.out(f"done in {time.perf_counter() - t_start:.1f} s")
     return 0
+
+
+def _warn_sparse_raw(job, raw: str) -> None:
+    """A raw lattice of a sparse scan cleaned alone: say that the cloud's own run does more.  ``clean --raw``
+    cleans the voxel skeleton it is given; from the cloud, ``run --clean`` (and ``clean CLOUD``) also traces the
+    members in the points and fits the pylon, and keeps the lattice the points back best (the AHN pylon: 44
+    members, 27 inferred, against 285 from the cloud)."""
+    from ..clean.params import SPARSE_RESOLUTION
+
+    lat = job.clean
+    r = (lat.meta or {}).get("resolution") if lat is not None else None
+    if r is None or not float(r) > SPARSE_RESOLUTION:
+        return
+    summary.warn(f"{raw}: the raw lattice of a sparse scan (r = {float(r):.2f} m): 'clean --raw' cleans its voxel "
+                 "skeleton alone; 'towerskel run CLOUD --clean' also traces the members in the points and fits the "
+                 "pylon, and keeps the lattice the points back best")
 
