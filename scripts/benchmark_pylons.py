@@ -5,6 +5,8 @@
     .venv/bin/python scripts/benchmark_pylons.py --quick              # UAV: 4 families x seed 0; airborne seed 0; AHN
     .venv/bin/python scripts/benchmark_pylons.py --families cathead portal --seeds 3 4 --scans uav
     .venv/bin/python scripts/benchmark_pylons.py --voxel              # also `-r 0.3 -t 1 --clean` on each cloud
+    .venv/bin/python scripts/benchmark_pylons.py --real --seeds 0 1 2 3 4 --held-out 3 4 --scans uav
+                                      # the "<family>+real" variants (as scanned 500 kV towers look) beside
 
 Every cloud is what a delivery's pylon class holds (class 15: the pylon, a few metres of wire and the
 insulator strings labelled with it), run through the one job (``run_job``, as ``towerskel run CLOUD
@@ -24,6 +26,15 @@ insulator strings labelled with it), run through the one job (``run_job``, as ``
   at least), ``legs0.2`` the least share of those bins where the nearest point lies within 0.2 m of the
   leg (the target: 0.8 at least, every leg on a well-seen face through its points), ``truth legs0.2`` the
   same for the true legs (the nearest point in a bin may be a brace's end: the scan's own limit);
+* by class, against the truth (UAV scans): ``rec leg`` / ``rec diag`` / ``rec hor`` / ``rec plan`` / ``rec arm``
+  the recall of the truth members of that class (the arms' trusses and beams counted too), ``pieces`` the
+  lattice pieces per truth member, ``inv`` the lattice members with less than half their length within tol
+  of a truth member (``inv by cls``: per lattice class, leg/diagonal/horizontal/plan/other), ``inv leg`` those
+  of them whose middle lies within 0.5 m of a truth leg (short invented pieces on the legs), ``dups``
+  near-duplicate pairs (within 1 m, parallel to 6 degrees, one's middle within 0.15 m of the other);
+  and with the cloud as the yardstick, as on a real tower (tolerance 0.25 m): ``inv cloud`` the members
+  with less than half their length within 0.25 m of a point, ``unexpl`` the share of the points farther
+  than 0.25 m from every member;
 * ``chose``: the candidate the sparse path chose; with ``--candidates`` every candidate's recall / precision
   (the structure fit's were the default's before the lattice choice); with ``--unclassified`` each UAV scan
   also whole, without its classes (ground, trees, every wire: what an unprocessed delivery holds).
@@ -41,6 +52,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from towerskel.core.cloud import PointCloud
 from towerskel.core.evidence import MEASURED_SHARE
@@ -89,6 +101,85 @@ def _cloud_figures(lat, cloud: PointCloud, truth=None) -> dict:
     return out
 
 
+#: the cloud as the yardstick, as for a real tower: a member is invented with less than half its length
+#: within this of a point, a point unexplained farther than this from every member (m)
+CLOUD_TOL = 0.25
+#: near-duplicate members: within this (m), parallel to DUP_ANGLE degrees, one's middle within DUP_MID of the other
+DUP_NEAR, DUP_ANGLE, DUP_MID = 1.0, 6.0, 0.15
+BY_CLASS = (("leg", "leg"), ("diag", "diagonal"), ("hor", "horizontal"), ("plan", "plan"), ("arm", "arm"))
+
+
+def _near_share(a, b, target_a, target_b, tol: float, step: float = 0.05) -> np.ndarray:
+    """Per segment a[k] -> b[k]: the share of its length within ``tol`` of the target segments."""
+    from towerskel.core.sparse.support import sample_segments
+
+    if not len(a):
+        return np.zeros(0)
+    q, owner = sample_segments(a, b, step)
+    t, _ = sample_segments(target_a, target_b, min(step, tol / 2))
+    d, _ = cKDTree(t).query(q, distance_upper_bound=tol)
+    return np.bincount(owner, weights=np.isfinite(d), minlength=len(a)) / np.bincount(owner, minlength=len(a))
+
+
+def _near_duplicates(A: np.ndarray, B: np.ndarray) -> int:
+    """Member pairs within DUP_NEAR, parallel to DUP_ANGLE, one's middle within DUP_MID of the other."""
+    if len(A) < 2:
+        return 0
+    M, D = 0.5 * (A + B), B - A
+    L = np.linalg.norm(D, axis=1)
+    U = D / np.maximum(L, 1e-12)[:, None]
+    pairs = cKDTree(M).query_pairs(DUP_NEAR + 0.5 * float(L.max()), output_type="ndarray")
+    if not len(pairs):
+        return 0
+    i, j = pairs[:, 0], pairs[:, 1]
+    par = np.abs((U[i] * U[j]).sum(axis=1)) >= np.cos(np.radians(DUP_ANGLE))
+    i, j = i[par], j[par]
+
+    def mid_to(k, m):  # distance of member k's middle from member m (a segment)
+        t = np.clip(((M[k] - A[m]) * D[m]).sum(axis=1) / np.maximum(L[m] ** 2, 1e-12), 0.0, 1.0)
+        return np.linalg.norm(M[k] - (A[m] + t[:, None] * D[m]), axis=1)
+
+    return int((np.minimum(mid_to(i, j), mid_to(j, i)) <= DUP_MID).sum())
+
+
+def _class_figures(lat, truth, cloud: PointCloud, tol: float) -> dict:
+    """Recall by truth class, invented members (against the truth and against the cloud), duplicates."""
+    out = {}
+    tcls = np.asarray(truth.edge_class, dtype=object)
+    for short, c in BY_CLASS:
+        sel = tcls == c
+        if sel.any():
+            sub = truth.select_edges(sel)
+            sub.edge_class = ["leg"] * sub.n_edges  # every member counted (the arms too)
+            out[f"rec {short}"] = score_lattice(sub, lat, tolerance=tol)["recall"]
+    shift = lat.offset - truth.offset
+    A, B = lat.nodes[lat.edges[:, 0]] + shift, lat.nodes[lat.edges[:, 1]] + shift
+    TA, TB = truth.nodes[truth.edges[:, 0]], truth.nodes[truth.edges[:, 1]]
+    inv = _near_share(A, B, TA, TB, tol) < 0.5
+    out["inv"] = int(inv.sum())
+    lcls = np.asarray(lat.edge_class, dtype=object)
+    out["inv by cls"] = "/".join(str(int((inv & (lcls == c)).sum())) for c in ("leg", "diagonal", "horizontal", "plan")) + \
+        "/" + str(int((inv & ~np.isin(lcls, ["leg", "diagonal", "horizontal", "plan"])).sum()))
+    legs = tcls == "leg"
+    if legs.any() and inv.any():
+        M = 0.5 * (A[inv] + B[inv])
+        out["inv leg"] = int((_near_share(M, M, TA[legs], TB[legs], 0.5, step=1.0) > 0).sum())
+    else:
+        out["inv leg"] = 0
+    out["dups"] = _near_duplicates(A, B)
+    # the cloud as the yardstick (global coordinates to the lattice's frame)
+    P = cloud.xyz + cloud.offset - lat.offset
+    A0, B0 = lat.nodes[lat.edges[:, 0]], lat.nodes[lat.edges[:, 1]]
+    out["inv cloud"] = int((_near_share(A0, B0, P, P, CLOUD_TOL) < 0.5).sum())
+    if lat.n_edges:
+        from towerskel.core.sparse.support import sample_segments
+
+        q, _ = sample_segments(A0, B0, 0.05)
+        d, _ = cKDTree(q).query(P, distance_upper_bound=CLOUD_TOL)
+        out["unexpl"] = float(np.mean(~np.isfinite(d)))
+    return out
+
+
 class _Candidates:
     """The sparse path's candidate lattices of the last run (``sparse.choice.choose`` wrapped), to score each."""
 
@@ -105,6 +196,8 @@ class _Candidates:
 
 
 CANDIDATES = None
+#: the by-class and cloud-yardstick figures (UAV scans; ``--by-class`` or ``--real``)
+BY_CLASS_FIGURES = False
 #: (support, coverage, score, precision, recall) of every candidate of every run with a truth
 POOL: list = []
 
@@ -127,7 +220,10 @@ def run_case(label: str, cloud: PointCloud, truth=None, tol: float = 0.2, voxel:
         if truth is not None:
             sc = score_lattice(truth, lat, tolerance=tol)
             row.update({"rec": sc["recall"], "prec": sc["precision"], "joints": sc["joints_found"],
+                        "pieces": sc["pieces_per_member"],
                         "seen": (truth.meta.get("pylon") or {}).get("seen_length_share")})
+            if BY_CLASS_FIGURES:
+                row.update(_class_figures(lat, truth, cloud, tol))
             seen = np.asarray(truth.meta.get("member_seen") or [], dtype=float) >= SEEN_SHARE
             if len(seen) == truth.n_edges and seen.any():  # the recall of what the scan shows
                 row["rec seen"] = score_lattice(truth.select_edges(seen), lat, tolerance=tol)["recall"]
@@ -144,6 +240,8 @@ def run_case(label: str, cloud: PointCloud, truth=None, tol: float = 0.2, voxel:
 
 COLUMNS = ("case", "run", "points", "chose", "rec", "rec seen", "prec", "joints", "seen", "sup", "sup70", "body", "unsup",
            "inf", "far", "legs seen", "legs0.2", "truth legs0.2", "s")
+CLASS_COLUMNS = ("rec leg", "rec diag", "rec hor", "rec plan", "rec arm", "pieces", "inv", "inv by cls", "inv leg", "dups",
+                 "inv cloud", "unexpl")
 
 
 def _fmt(v) -> str:
@@ -156,7 +254,8 @@ def _fmt(v) -> str:
 
 def _line(row: dict) -> str:
     extra = [f"{k} {v}" for k, v in row.items() if k.endswith("rec/prec")]
-    return " | ".join(_fmt(row.get(c)) for c in COLUMNS) + (" | " + ", ".join(extra) if extra else "")
+    cols = COLUMNS + (CLASS_COLUMNS if BY_CLASS_FIGURES else ())
+    return " | ".join(_fmt(row.get(c)) for c in cols) + (" | " + ", ".join(extra) if extra else "")
 
 
 def _rank_corr(a, b) -> float:
@@ -177,7 +276,9 @@ def summary(rows: list[dict], kind: str, seeds=None, label: str = "") -> None:
     print(f"\n{kind.strip()}{label}: {len(sel)} runs, median / worst")
     for key, worst in (("rec", min), ("rec seen", min), ("prec", min), ("joints", min), ("sup", min), ("sup70", min), ("body", min),
                        ("unsup", max), ("inf", max), ("far", max), ("legs0.2", min), ("truth legs0.2", min),
-                       ("s", max)):
+                       ("rec leg", min), ("rec diag", min), ("rec hor", min), ("rec plan", min), ("rec arm", min),
+                       ("pieces", max), ("inv", max), ("inv leg", max), ("dups", max), ("inv cloud", max),
+                       ("unexpl", max), ("s", max)):
         vals = [r[key] for r in sel if r.get(key) is not None]
         if vals:
             print(f"  {key:13s} {np.median(vals):8.3f} {worst(vals):8.3f}")
@@ -190,7 +291,7 @@ def summary(rows: list[dict], kind: str, seeds=None, label: str = "") -> None:
 
 
 def main(argv=None) -> int:
-    from towerskel.core.synthetic.pylon_families import FAMILIES
+    from towerskel.core.synthetic.pylon_families import FAMILIES, REAL_SUFFIX
     from towerskel.core.synthetic.pylons import PYLON_TYPES, pylon_spec, sample_pylon
     from towerskel.core.synthetic.uav import sample_uav_pylon, uav_pylon_spec
 
@@ -207,21 +308,31 @@ def main(argv=None) -> int:
                     help="seeds summarised apart (held out: no constant tuned on them)")
     ap.add_argument("--unclassified", action="store_true",
                     help="also run each UAV scan whole, without its classes (ground, trees, wires)")
+    ap.add_argument("--real", action="store_true",
+                    help="the families' <family>+real variants (as scanned 500 kV towers look, dense flight) beside "
+                         "them, with the by-class figures")
+    ap.add_argument("--by-class", action="store_true",
+                    help="recall by class, pieces, invented members and duplicates (and the cloud-yardstick figures)")
     ap.add_argument("--candidates", action="store_true",
                     help="also score every candidate of the sparse path (the structure fit: the default before)")
     a = ap.parse_args(argv)
-    global CANDIDATES
+    global CANDIDATES, BY_CLASS_FIGURES
+    BY_CLASS_FIGURES = a.by_class or a.real
     if a.candidates:
         CANDIDATES = _Candidates()
     if a.quick:
         a.families, a.seeds, a.densities = ["donau", "cathead", "wineglass", "portal"], [0], [20.0]
-    print(" | ".join(COLUMNS))
+    print(" | ".join(COLUMNS + (CLASS_COLUMNS if BY_CLASS_FIGURES else ())))
     rows = []
     if "uav" in a.scans:
-        for fam in a.families:
+        variants = [(f, "uav") for f in a.families]
+        if a.real:
+            variants += [(f + REAL_SUFFIX, "uav+real") for f in a.families if f != "portal"]
+        for fam, prefix in variants:
             for seed in a.seeds:
                 cloud, truth, _ = sample_uav_pylon(uav_pylon_spec(fam, seed), seed)
-                rows += run_case(f"uav {fam} s{seed}", _pylon_class(cloud), truth, a.tol, a.voxel)
+                rows += run_case(f"{prefix} {fam.replace(REAL_SUFFIX, '')} s{seed}", _pylon_class(cloud), truth, a.tol,
+                                 a.voxel)
                 if a.unclassified:  # the whole scan, no classes: ground, trees, every wire
                     rows += run_case(f"uav-all {fam} s{seed}", PointCloud(cloud.xyz, offset=cloud.offset),
                                      truth, a.tol, a.voxel)
@@ -242,7 +353,7 @@ def main(argv=None) -> int:
     for r in rows:
         r["seed"] = next((int(w[1:]) for w in r["case"].split() if w[:1] == "s" and w[1:].isdigit()), None)
     tuned = [s for s in a.seeds if s not in a.held_out]
-    for kind in ("uav ", "uav-all", "airborne", "ahn"):
+    for kind in ("uav ", "uav+real", "uav-all", "airborne", "ahn"):
         if a.held_out and kind != "ahn":
             summary(rows, kind, tuned, f", seeds {' '.join(map(str, tuned))}")
             summary(rows, kind, a.held_out, f", held-out seeds {' '.join(map(str, a.held_out))}")

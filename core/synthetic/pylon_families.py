@@ -28,6 +28,15 @@ members: each half-diagonal split at its middle, a horizontal redundant from the
 Horizontals sit at every level, every second level or only where arms and frames need them
 (:attr:`FamilySpec.horizontal_every`); plan bracing at chosen heights only (:attr:`FamilySpec.plan_at`).
 
+What scanned 500 kV lattice towers show and the families above did not, as options (their defaults
+give the families' members unchanged): a leg extension at the foot (:attr:`FamilySpec.leg_extension`:
+inverted-V ``chevron`` diagonals from the feet to the middle of a horizontal, no member across the
+foot, the triangles between leg and diagonal cut by short redundant horizontals and diagonals), trusses
+with a Warren web (:attr:`FamilySpec.arm_web`: zig-zag diagonals without verticals, the top and bottom
+faces zig-zagged too) and plan bracing as a diaphragm of K-frames (:attr:`FamilySpec.plan_style`
+``diamond``: the midpoints of a level's four horizontals joined).  ``"<family>+real"`` (any family but
+the portal) draws them with long X panels and no horizontals between (:func:`real_like`).
+
 :func:`family_spec` gives the nominal pylon of a family, or with a seed its sizes, body shape,
 knee, bracing, horizontals and plan levels drawn; :func:`build_family` its truth :class:`Lattice`
 (classes ``leg`` / ``diagonal`` / ``horizontal`` / ``plan`` / ``arm``; ``meta`` per member:
@@ -53,6 +62,15 @@ from .pylons import (LEG_SIGNS, PYLON_TYPES, ArmSpec, PylonSpec, Wire, _attachme
 
 FAMILIES = PYLON_TYPES + ("cathead", "wineglass", "delta", "tension", "double", "portal")
 BRACINGS = ("X", "diamond", "K", "single", "X+redundant")
+#: the bracing of a leg extension (:attr:`FamilySpec.leg_extension`): inverted V, the feet to the top's middle
+CHEVRON = "chevron"
+#: the short redundant members in a chevron's triangles sit about this far apart in height (m)
+CHEVRON_STEP = 2.0
+ARM_WEBS = ("pratt", "warren")
+PLAN_STYLES = ("X", "diamond")
+#: the options scanned towers show, with the values that leave a family as it was (see :func:`real_like`)
+REAL_OPTIONS = {"leg_extension": 0.0, "arm_web": "pratt", "plan_style": "X"}
+REAL_SUFFIX = "+real"
 #: a joint on a chord this close in height (m) to another one on it is that one (no stubs of a few mm)
 SNAP = 0.15
 HEAD_STYLES = ("cathead", "wineglass", "delta", "portal")
@@ -136,6 +154,9 @@ class FamilySpec(PylonSpec):
     plan_at: tuple | None = None
     head: HeadSpec | None = None
     jumper_drop: float = 2.2  # tension towers: how far the jumper loop hangs below the strings (m)
+    leg_extension: float = 0.0  # height of a chevron-braced leg extension at the foot (m; 0: none)
+    arm_web: str = "pratt"  # the trusses' web: pratt (verticals and diagonals) | warren (zig-zag, no verticals)
+    plan_style: str = "X"  # plan bracing: X (the corners to the axis) | diamond (K-frames: midpoints joined)
 
     def __post_init__(self):
         self.arms = tuple(a if isinstance(a, FamilyArm) else
@@ -152,9 +173,26 @@ class FamilySpec(PylonSpec):
             raise ParameterError(f"horizontal_every is 0, 1 or 2, not {self.horizontal_every!r}")
         if self.plan_at is not None:
             self.plan_at = tuple(float(z) for z in self.plan_at)
+        if self.arm_web not in ARM_WEBS:
+            raise ParameterError(f"arm_web is one of {', '.join(ARM_WEBS)}, not {self.arm_web!r}")
+        if self.plan_style not in PLAN_STYLES:
+            raise ParameterError(f"plan_style is one of {', '.join(PLAN_STYLES)}, not {self.plan_style!r}")
+        self.leg_extension = float(self.leg_extension)
+        if not (math.isfinite(self.leg_extension) and 0.0 <= self.leg_extension <= self.waist_height - 1.0):
+            raise ParameterError(f"leg_extension must be 0 (none) up to 1 m below the waist "
+                                 f"({self.waist_height:g} m), got {self.leg_extension:g}")
+        if self.leg_extension > 0 and self.kind == "portal":
+            raise ParameterError("a portal's masts take no leg extension")
         super().__post_init__()
         if self.head is not None and not self.waist_height < self.body_top < self.head.top <= self.height + 1e-9:
             raise ParameterError("a head needs waist_height < body_top (its neck) < head.top <= height")
+
+    def to_dict(self) -> dict:
+        d = super().to_dict()
+        for k, v in REAL_OPTIONS.items():  # at their defaults the options are left out: the families' meta as it was
+            if d.get(k) == v:
+                d.pop(k)
+        return d
 
     def half_widths(self, z) -> np.ndarray:
         """(len(z), 2) half-widths of the body along x and y at heights ``z`` (without a knee the legs
@@ -222,13 +260,34 @@ def family_spec(kind: str = "donau", seed: int | None = None, **changes) -> Fami
     horizontals and the plan levels drawn, and the airborne scan's geometry varied (as
     :func:`.pylons.pylon_spec`)."""
     key = str(kind).strip().lower().replace("-", "").replace("_", "")
+    real = key.endswith(REAL_SUFFIX)
+    key = key[:-len(REAL_SUFFIX)] if real else key
     key = {"cat": "cathead", "glass": "wineglass", "drytype": "tension", "dry": "tension"}.get(key, key)
     if key not in FAMILIES:
-        raise ParameterError(f"unknown pylon family {kind!r}; choose one of {', '.join(FAMILIES)}")
+        raise ParameterError(f"unknown pylon family {kind!r}; choose one of {', '.join(FAMILIES)}"
+                             f" (each but portal also as <family>{REAL_SUFFIX})")
     s = _nominal(key)
     if seed is not None:
         s = _drawn(s, int(seed))
+    if real:
+        s = real_like(s, 0 if seed is None else int(seed))
     return replace(s, **changes) if changes else s
+
+
+def real_like(s: FamilySpec, seed: int = 0) -> FamilySpec:
+    """``s`` as the scanned 500 kV lattice towers look: a chevron leg extension 45-70 % of the waist's
+    height, faces of X bracing (plain, staggered or with redundants) over long panels (3.8-5 m) with no
+    horizontal between them, plan bracing as K-frame diaphragms at the extension's top, the waist and the
+    arms, cross-arms and beams with a Warren web.  Drawn from ``seed``; any family but the portal."""
+    if s.kind == "portal":
+        raise ParameterError(f"the portal has no {REAL_SUFFIX} variant (its masts take no leg extension)")
+    rng = np.random.default_rng([int(seed), 50021, FAMILIES.index(s.kind)])
+    ext = min(float(rng.uniform(0.45, 0.7)) * s.waist_height, s.waist_height - 1.5)
+    lower = str(rng.choice(["X", "diamond", "X+redundant"], p=[0.5, 0.25, 0.25]))
+    upper = str(rng.choice(["X", "X+redundant", "diamond"], p=[0.5, 0.3, 0.2]))
+    plan = (ext, s.waist_height) + tuple(a.height for a in s.arms if a.style == "truss" and a.height <= s.body_top + 1e-9)
+    return replace(s, leg_extension=round(ext, 3), arm_web="warren", plan_style="diamond", horizontal_every=0,
+                   panel=round(float(rng.uniform(3.8, 5.0)), 3), bracing=(lower, upper), plan_at=plan)
 
 
 def _drawn(s: FamilySpec, seed: int) -> FamilySpec:
@@ -352,6 +411,9 @@ def _column(B: _Builder, tag, C: np.ndarray, sections, horizontal_levels, part: 
                 spans = list(zip(cuts[:-1], cuts[1:]))
                 for ja, jb in spans:
                     inside.update((f, j) for j in range(ja + 1, jb))
+            elif pat == CHEVRON:  # one inverted V over the whole section
+                spans = [(j0, j1)]
+                inside.update((f, j) for j in range(j0 + 1, j1))
             else:
                 spans = [(j, j + 1) for j in range(j0, j1)]
             for ja, jb in spans:
@@ -359,6 +421,9 @@ def _column(B: _Builder, tag, C: np.ndarray, sections, horizontal_levels, part: 
                 iBL, iBR, iTL, iTR = corner[ja][a], corner[ja][b], corner[jb][a], corner[jb][b]
                 if pat == "peak":  # one diagonal a panel, always the same way (the pylons' peak)
                     B.edge(iBL, iTR, "diagonal", bw, fc, "single", part)
+                elif pat == CHEVRON:
+                    _chevron(B, (tag, f, ja, jb), (BL, BR, TL, TR), (iBL, iBR), (a, b), fc, part, bw,
+                             lambda leg, z: leg_node(leg, ja, jb, z))
                 elif pat == "single":
                     if (ja + fc) % 2 == 0:
                         B.edge(iBL, iTR, "diagonal", bw, fc, pat, part)
@@ -393,7 +458,37 @@ def _column(B: _Builder, tag, C: np.ndarray, sections, horizontal_levels, part: 
             B.edge(corner[j][f], corner[j][(f + 1) % 4], "horizontal", bw, faces[f], "", part)
 
 
+def _chevron(B: _Builder, key, corners, feet, legs, fc: int, part: str, bw: float, leg_node) -> None:
+    """A leg extension's face: diagonals from the two bottom corners to the middle of the top (an inverted
+    V; the top horizontal is split there), each triangle between leg and diagonal cut every ~CHEVRON_STEP
+    in height by a redundant horizontal from the leg to the diagonal and a redundant diagonal from there
+    up to the diagonal's next point."""
+    BL, BR, TL, TR = corners
+    M = 0.5 * (TL + TR)
+    im = B.node((key, "apex"), M)
+    n_sub = max(2, int(round((M[2] - BL[2]) / CHEVRON_STEP)))
+    for foot, pos, leg in ((feet[0], BL, legs[0]), (feet[1], BR, legs[1])):
+        B.edge(foot, im, "diagonal", bw, fc, CHEVRON, part)
+        on_diag = [B.node((key, foot, s), pos + s / n_sub * (M - pos)) for s in range(1, n_sub)] + [im]
+        for s, idn in enumerate(on_diag[:-1]):
+            il = leg_node(leg, float(B.p(idn)[2]))
+            B.edge(il, idn, "horizontal", bw * 0.75, fc, CHEVRON, part, "redundant")
+            B.edge(il, on_diag[s + 1], "diagonal", bw * 0.75, fc, CHEVRON, part, "redundant")
+
+
 def _plan(B: _Builder, tag, C: np.ndarray, j: int, spec: FamilySpec, part: str = "body") -> None:
+    if spec.plan_style == "diamond":  # K-frames: the midpoints of the level's horizontals joined
+        corner = [B.keys[(tag, "c", leg, j)] for leg in range(4)]
+        centre = C[j].mean(axis=0)
+        mids = []
+        for leg in range(4):
+            mid = 0.5 * (C[j, leg] + C[j, (leg + 1) % 4])
+            B.edge(corner[leg], corner[(leg + 1) % 4], "horizontal", spec.brace_width, _face_of((mid - centre)[:2]),
+                   "", part)  # (a repeat of the level's horizontal is dropped by the clean-up)
+            mids.append(B.node((tag, "kframe", j, leg), mid))
+        for k in range(4):
+            B.edge(mids[k], mids[(k + 1) % 4], "plan", spec.brace_width, -1, "", part)
+        return
     ic = B.node((tag, "axis", j), C[j].mean(axis=0))
     for leg in range(4):
         B.edge(B.keys[(tag, "c", leg, j)], ic, "plan", spec.brace_width, -1, "", part)
@@ -427,6 +522,9 @@ def _truss(B: _Builder, tag, start: dict, end: dict, xs: np.ndarray, spec: Famil
         for a, b in zip(chain[:-1], chain[1:]):
             B.edge(a, b, "arm", w, -1, "", part)
     n = len(xs) - 1
+    if spec.arm_web == "warren":
+        _warren_web(B, ids, n, w * 0.6, part)
+        return ids
     for k in range(1, n + 1):
         for front in (-1, 1):
             B.edge(ids[True, front][k], ids[False, front][k], "arm", w * 0.6, -1, "", part)
@@ -436,6 +534,23 @@ def _truss(B: _Builder, tag, start: dict, end: dict, xs: np.ndarray, spec: Famil
         B.edge(ids[True, -1][k - 1] if k % 2 else ids[True, 1][k - 1],
                ids[True, 1][k] if k % 2 else ids[True, -1][k], "arm", w * 0.6, -1, "", part)
     return ids
+
+
+def _warren_web(B: _Builder, ids: dict, n: int, w: float, part: str) -> None:
+    """A Warren web on a four-chord truss of ``n`` panels: on the front and back faces diagonals zig-zag
+    between the top and bottom chords with no vertical but at the end, the top and bottom faces zig-zag
+    between the front and back chords (offset by a panel), cross members at the end only."""
+    T, Bo = (lambda k, f: ids[True, f][k]), (lambda k, f: ids[False, f][k])
+    for k in range(1, n + 1):
+        up = k % 2 == 1
+        for front in (-1, 1):
+            B.edge(T(k - 1, front) if up else Bo(k - 1, front), Bo(k, front) if up else T(k, front), "arm", w, -1, "", part)
+        B.edge(T(k - 1, -1 if up else 1), T(k, 1 if up else -1), "arm", w, -1, "", part)
+        B.edge(Bo(k - 1, 1 if up else -1), Bo(k, -1 if up else 1), "arm", w, -1, "", part)
+    for front in (-1, 1):
+        B.edge(T(n, front), Bo(n, front), "arm", w, -1, "", part)
+    B.edge(T(n, -1), T(n, 1), "arm", w, -1, "", part)
+    B.edge(Bo(n, -1), Bo(n, 1), "arm", w, -1, "", part)
 
 
 # ------------------------------------------------------------------------------------------------ body
@@ -458,6 +573,9 @@ def _sections(zl: np.ndarray, spec: FamilySpec, z_split: float, z_top: float) ->
     j_w = int(np.argmin(np.abs(zl - z_split)))
     j_t = int(np.argmin(np.abs(zl - z_top)))
     out = [(0, j_w, spec.bracing[0]), (j_w, j_t, spec.bracing[1])]
+    if spec.leg_extension > 0:
+        j_e = int(np.argmin(np.abs(zl - spec.leg_extension)))
+        out = [(0, j_e, CHEVRON), (j_e, j_w, spec.bracing[0])] + out[1:]
     if j_t < len(zl) - 1:
         out.append((j_t, len(zl) - 1, "peak"))
     return [s for s in out if s[1] > s[0]]
@@ -479,6 +597,8 @@ def _horizontal_levels(zl: np.ndarray, spec: FamilySpec, required, z_peak: float
 
 def _body_levels(spec: FamilySpec, z_top: float, extra=()) -> np.ndarray:
     fixed = [0.0, spec.waist_height, spec.body_top, z_top, *extra]
+    if spec.leg_extension > 0:
+        fixed.append(spec.leg_extension)
     for a in spec.arms:
         if a.style == "truss":
             fixed += [a.height, a.height - a.depth]
@@ -549,6 +669,8 @@ def _body(B: _Builder, spec: FamilySpec, z_top: float, with_peak: bool, extra_le
     for a in spec.arms:
         if a.style == "truss":
             req += [a.height, a.height - a.depth]
+    if spec.leg_extension > 0:  # the chevrons' tops
+        req.append(spec.leg_extension)
     hl = _horizontal_levels(zl, spec, [z for z in req if z is not None], spec.body_top if with_peak else None)
     _column(B, "body", C, secs, hl, "body", spec)
     plan = spec.plan_at if spec.plan_at is not None else \

@@ -195,14 +195,45 @@ def _random_scan(seed: int) -> UavScan:
                    vegetation=int(rng.integers(2, 7)))
 
 
+def dense_scan(seed: int | None = None) -> UavScan:
+    """A low, slow, dense flight as the scanned 500 kV towers show (their member points 0.07-0.09 m
+    apart): two or three passes 8-20 m to the sides (the third right above), 8-20 m over the top,
+    2-5 m/s, lines 0.07-0.12 m apart, pulses 0.06-0.1 m apart at 30 m, the plane tilted 8-20 degrees,
+    a 0.5-1.5 mrad beam, range noise 0.015-0.025 m.  Drawn from ``seed`` (None: its middle values)."""
+    if seed is None:
+        return UavScan(passes=((14.0, 12.0), (-14.0, 14.0)), speed=3.0, line_rate=33.0, pulse_rate=78000.0,
+                       pitch=14.0, divergence=0.001, noise=0.02)
+    rng = np.random.default_rng([int(seed), 611953])
+    n = int(rng.choice([2, 3]))
+    side = float(rng.choice([-1.0, 1.0]))
+    passes = []
+    for i in range(n):
+        if i == 2:
+            passes.append((float(rng.uniform(-3, 3)), float(rng.uniform(8, 20))))
+        else:
+            passes.append((side * float(rng.uniform(8, 20)), float(rng.uniform(8, 20))))
+            side = -side
+    speed = round(float(rng.uniform(2.0, 5.0)), 1)
+    line_rate = round(float(np.clip(speed / rng.uniform(0.07, 0.12), 20.0, 100.0)))
+    step = float(rng.uniform(0.06, 0.1)) / 30.0
+    pitch = float(rng.uniform(8.0, 20.0)) * float(rng.choice([-1.0, 1.0]))
+    return UavScan(passes=tuple((round(o, 1), round(h, 1)) for o, h in passes), speed=speed, line_rate=line_rate,
+                   pulse_rate=round(2 * math.pi * line_rate / step, -2), pitch=round(pitch, 1),
+                   yaw=round(float(rng.uniform(-5.0, 5.0)), 1), divergence=round(float(rng.uniform(0.0005, 0.0015)), 4),
+                   noise=round(float(rng.uniform(0.015, 0.025)), 3), dropout=round(float(rng.uniform(0.02, 0.08)), 3),
+                   vegetation=int(rng.integers(2, 7)))
+
+
 def uav_pylon_spec(kind: str = "donau", seed: int | None = None, **changes) -> UavPylonSpec:
     """The pylon of ``kind`` and a UAV flight over it; with ``seed`` both drawn (the pylon's sizes as
     :func:`.pylons.pylon_spec` draws them, the passes, speed, rates, tilt, noise and vegetation).
 
-    ``kind`` is any of :data:`.pylon_families.FAMILIES`.  ``changes`` named like a :class:`UavScan` field
+    ``kind`` is any of :data:`.pylon_families.FAMILIES`, or ``"<family>+real"``: the family as scanned
+    500 kV towers look (:func:`.pylon_families.real_like`) under a dense low flight (:func:`dense_scan`).
+    ``changes`` named like a :class:`UavScan` field
     change the scan (``passes``, ``speed``, ``noise``, ``mislabel``, ...), the others the pylon
     (``height``, ``panel``, ``bracing``, ...); ``pylon=`` / ``scan=`` give either whole."""
-    from .pylon_families import family_spec
+    from .pylon_families import REAL_SUFFIX, family_spec
 
     pylon = changes.pop("pylon", None)
     scan = changes.pop("scan", None)
@@ -211,6 +242,8 @@ def uav_pylon_spec(kind: str = "donau", seed: int | None = None, **changes) -> U
         pylon = family_spec(kind, seed, **changes)
     elif changes:
         pylon = replace(pylon, **changes)
+    if scan is None and str(kind).strip().lower().endswith(REAL_SUFFIX):
+        scan = dense_scan(seed)
     if scan is None:
         scan = _random_scan(seed) if seed is not None else UavScan()
     if scan_changes:
