@@ -153,6 +153,8 @@ def with_evidence(quality: dict | None, clean) -> dict | None:
         text = (f"{n_inf} of {n_all} members are inferred ({why}: points within {ev['tolerance_m']:.2f} m along "
                 f"less than {100 * ev['measured_share']:.0f} % of their length{hand}), drawn apart (own layer and "
                 f"colour): check them{cover}")
+    elif n_all == 0:  # nothing drawn: "every member is backed" would be true of no member
+        text = f"the lattice has no members for the points to back{cover}"
     else:
         text = f"every member is backed by the points (within {ev['tolerance_m']:.2f} m){cover}"
     q["evidence_text"] = text

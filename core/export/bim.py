@@ -81,6 +81,37 @@ def frame_model(lattice, measures, options: BimOptions, crs=None, title: str = "
                              source=title)
 
 
+def crs_misfit(crs: str, centre) -> str:
+    """Why the lattice's global ``centre`` (x, y) cannot be a position in ``crs``: outside the CRS's area of use
+    (a wrong --crs georeferences the IFC somewhere else without a word), '' when it fits or pyproj cannot tell."""
+    import math
+
+    try:
+        import pyproj
+    except ImportError:  # a stock Blender: the name alone was checked
+        return ""
+    from ..inventory.north import _outside_area
+
+    try:
+        src = pyproj.CRS.from_user_input(crs)
+    except pyproj.exceptions.CRSError:
+        return ""
+    if not src.is_projected:
+        return ""
+    x, y = float(centre[0]), float(centre[1])
+    lon, lat = pyproj.Transformer.from_crs(src, src.geodetic_crs, always_xy=True).transform(x, y)
+    if not (math.isfinite(lon) and math.isfinite(lat)):
+        where = "no position in it"
+    elif _outside_area(src, lon, lat):
+        a = src.area_of_use
+        where = (f"at lon {lon:.2f}, lat {lat:.2f} in it, outside its area of use ({a.name.rstrip('. ')}: "
+                 f"lon {a.west:g} to {a.east:g}, lat {a.south:g} to {a.north:g})")
+    else:
+        return ""
+    return (f"the CRS {crs} does not fit the lattice's coordinates: ({round(x)}, {round(y)}) is {where}; the IFC's "
+            "georeference puts the tower there: give the cloud's own CRS")
+
+
 def write_bim_outputs(lattice, outputs: dict, cloud=None, crs: str | None = None, options: BimOptions | None = None,
                       title: str = "", measures=None, crs_source: str = "") -> tuple[dict, dict]:
     """Write the ``outputs`` (kind -> path, kinds of :data:`BIM_KINDS`) of ``lattice``.
@@ -116,9 +147,13 @@ def write_bim_outputs(lattice, outputs: dict, cloud=None, crs: str | None = None
         g = lattice.global_nodes()
         if looks_georeferenced(g):
             c = g.mean(axis=0)
-            warnings.append(f"the lattice lies at map-grid coordinates ({c[0]:.0f}, {c[1]:.0f}) but no CRS is known "
-                            "(the cloud's file names none): the IFC has no IfcMapConversion, its site is placed at "
-                            "those coordinates in an unnamed frame; give --crs (e.g. EPSG:32631) to georeference it")
+            warnings.append(f"the lattice lies at map-grid coordinates ({round(c[0])}, {round(c[1])}) but no CRS is "
+                            "known (the cloud's file names none): the IFC has no IfcMapConversion, its site is placed "
+                            "at those coordinates in an unnamed frame; give --crs (e.g. EPSG:32631) to georeference it")
+    if "ifc" in outputs and crs and lattice.n_nodes:
+        misfit = crs_misfit(crs, lattice.global_nodes().mean(axis=0))
+        if misfit:
+            warnings.append(misfit)
     if measures is None:
         measures = member_measures(lattice, cloud)
     model = frame_model(lattice, measures, options, crs=crs, title=title)
