@@ -219,6 +219,10 @@ class TOWERSKEL_OT_run(JobOperator, bpy.types.Operator):
         self.report({"INFO"}, msg)
         for w in warnings + list(result.warnings):
             self.report({"WARNING"}, w)
+        quality = job.report.get("quality") or {}
+        if quality.get("verdict") not in (None, "not assessed") and quality.get("verdict_text"):
+            # as the command line says it: which lattice, why, and what the points do not back
+            self.report({"INFO"} if quality["verdict"] == "ok" else {"WARNING"}, f"quality: {quality['verdict_text']}")
         return {"FINISHED"}
 
 

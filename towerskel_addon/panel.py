@@ -227,6 +227,12 @@ class TOWERSKEL_PT_stats(bpy.types.Panel):
                  g.get("nodes", ""), g.get("beams", "")]])
         if rep.get("clean"):
             layout.label(text=clean_line(rep))
+        quality = quality_lines(rep)
+        if quality:
+            col = layout.box().column(align=True)
+            first = "INFO" if rep["quality"]["verdict"] == "ok" else "ERROR"
+            for i, line in enumerate(quality):
+                col.label(text=line, icon=first if i == 0 else "NONE")
         t = rep.get("timings", {})
         if t:
             layout.label(text="Seconds: " + ", ".join(f"{k} {x:.1f}" for k, x in t.items()))
@@ -242,6 +248,22 @@ def clean_line(rep: dict) -> str:
     if inferred.get("count"):
         text += f", {inferred['count']} of them inferred (the points do not back them)"
     return text
+
+
+#: characters per line of the quality sentence in the Statistics panel (a label does not wrap)
+QUALITY_WIDTH = 60
+
+
+def quality_lines(rep: dict, width: int = QUALITY_WIDTH) -> list[str]:
+    """The run's quality sentence (the report's ``quality.verdict_text``, which the command line prints after a
+    run: on a sparse scan which lattice was chosen and why, how many members the points do not back) as the
+    Statistics panel's lines, none when the run assessed none."""
+    import textwrap
+
+    q = rep.get("quality") or {}
+    if q.get("verdict") in (None, "not assessed") or not q.get("verdict_text"):
+        return []
+    return textwrap.wrap(f"Quality: {q['verdict_text']}", width)
 
 
 class TOWERSKEL_PT_export(bpy.types.Panel):
