@@ -23,6 +23,8 @@ def test_a_crs_whose_area_of_use_the_lattice_lies_outside_is_said_so():
     text = crs_misfit("EPSG:2154", centre)  # Lambert-93: these coordinates lie south of the equator in it
     assert "EPSG:2154 does not fit" in text and "(228905, 578611)" in text and "France" in text, text
     assert ".:" not in text  # PROJ's area name ends with a full stop: not before the colon
+    text = crs_misfit("EPSG:4326", centre)  # a LAS header naming WGS 84 over metres: refused as --crs, not there
+    assert "EPSG:4326 is geographic" in text and "(228905, 578611) are metres" in text, text
 
 
 def test_the_ifc_export_warns_of_a_crs_that_does_not_fit(tmp_path):

@@ -96,9 +96,13 @@ def crs_misfit(crs: str, centre) -> str:
         src = pyproj.CRS.from_user_input(crs)
     except pyproj.exceptions.CRSError:
         return ""
+    x, y = float(centre[0]), float(centre[1])
+    if src.is_geographic:  # the command line refuses it as --crs; a LAS file's header may still name one
+        return (f"the CRS {crs} is geographic (latitude and longitude in degrees) but the lattice's coordinates "
+                f"({round(x)}, {round(y)}) are metres: the IFC's georeference is wrong; give the cloud's projected "
+                "CRS (--crs, e.g. EPSG:32631)")
     if not src.is_projected:
         return ""
-    x, y = float(centre[0]), float(centre[1])
     lon, lat = pyproj.Transformer.from_crs(src, src.geodetic_crs, always_xy=True).transform(x, y)
     if not (math.isfinite(lon) and math.isfinite(lat)):
         where = "no position in it"
