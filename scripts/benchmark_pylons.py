@@ -7,6 +7,7 @@
     .venv/bin/python scripts/benchmark_pylons.py --voxel              # also `-r 0.3 -t 1 --clean` on each cloud
     .venv/bin/python scripts/benchmark_pylons.py --real --seeds 0 1 2 3 4 --held-out 3 4 --scans uav
                                       # the "<family>+real" variants (as scanned 500 kV towers look) beside
+                                      # (--angles: also with angle sections)
 
 Every cloud is what a delivery's pylon class holds (class 15: the pylon, a few metres of wire and the
 insulator strings labelled with it), run through the one job (``run_job``, as ``towerskel run CLOUD
@@ -311,6 +312,8 @@ def main(argv=None) -> int:
     ap.add_argument("--real", action="store_true",
                     help="the families' <family>+real variants (as scanned 500 kV towers look, dense flight) beside "
                          "them, with the by-class figures")
+    ap.add_argument("--angles", action="store_true",
+                    help="with --real: the variants also with angle sections (members as L angles: two flanges)")
     ap.add_argument("--by-class", action="store_true",
                     help="recall by class, pieces, invented members and duplicates (and the cloud-yardstick figures)")
     ap.add_argument("--candidates", action="store_true",
@@ -325,12 +328,15 @@ def main(argv=None) -> int:
     print(" | ".join(COLUMNS + (CLASS_COLUMNS if BY_CLASS_FIGURES else ())))
     rows = []
     if "uav" in a.scans:
-        variants = [(f, "uav") for f in a.families]
+        variants = [(f, "uav", {}) for f in a.families]
         if a.real:
-            variants += [(f + REAL_SUFFIX, "uav+real") for f in a.families if f != "portal"]
-        for fam, prefix in variants:
+            variants += [(f + REAL_SUFFIX, "uav+real", {}) for f in a.families if f != "portal"]
+            if a.angles:
+                variants += [(f + REAL_SUFFIX, "uav+real+angles", {"angle_sections": True}) for f in a.families
+                             if f != "portal"]
+        for fam, prefix, changes in variants:
             for seed in a.seeds:
-                cloud, truth, _ = sample_uav_pylon(uav_pylon_spec(fam, seed), seed)
+                cloud, truth, _ = sample_uav_pylon(uav_pylon_spec(fam, seed, **changes), seed)
                 rows += run_case(f"{prefix} {fam.replace(REAL_SUFFIX, '')} s{seed}", _pylon_class(cloud), truth, a.tol,
                                  a.voxel)
                 if a.unclassified:  # the whole scan, no classes: ground, trees, every wire
@@ -353,7 +359,7 @@ def main(argv=None) -> int:
     for r in rows:
         r["seed"] = next((int(w[1:]) for w in r["case"].split() if w[:1] == "s" and w[1:].isdigit()), None)
     tuned = [s for s in a.seeds if s not in a.held_out]
-    for kind in ("uav ", "uav+real", "uav-all", "airborne", "ahn"):
+    for kind in ("uav ", "uav+real ", "uav+real+angles", "uav-all", "airborne", "ahn"):
         if a.held_out and kind != "ahn":
             summary(rows, kind, tuned, f", seeds {' '.join(map(str, tuned))}")
             summary(rows, kind, a.held_out, f", held-out seeds {' '.join(map(str, a.held_out))}")

@@ -126,3 +126,33 @@ def test_the_benchmark_counts_near_duplicate_members():
     B = np.array([[0.0, 0, 2], [0.05, 0, 2.1], [2.0, 0, 0], [5.0, 0, 2]])
     assert bench._near_duplicates(A, B) == 1  # the first two; not the crossing one, not the one 5 m off
     assert bench._near_duplicates(A[2:], B[2:]) == 0
+
+
+def test_angle_sections_put_the_points_on_two_flanges_off_the_heel_line():
+    s = replace(family_spec("single"), angle_sections=True)
+    truth, _ = build_family(s)
+    F = np.asarray(truth.meta["member_flanges"])
+    a, b = truth.nodes[truth.edges[:, 0]], truth.nodes[truth.edges[:, 1]]
+    d = (b - a) / np.linalg.norm(b - a, axis=1)[:, None]
+    assert F.shape == (truth.n_edges, 2, 3) and np.allclose(np.linalg.norm(F, axis=2), 1.0, atol=1e-5)
+    assert np.abs((F * d[:, None]).sum(axis=2)).max() < 1e-5  # across the member
+    legs = np.asarray(truth.edge_class) == "leg"
+    mid = 0.5 * (a + b)
+    assert ((F[legs] * mid[legs, None, :]).sum(axis=2) < 0).all()  # a leg's flanges open towards the axis
+    assert "member_flanges" not in build_family(family_spec("single"))[0].meta
+    cloud, truth, _, labels = sample_uav_pylon(uav_pylon_spec("single", angle_sections=True), 0, with_labels=True)
+    keep = labels >= 0
+    p, m = cloud.xyz[keep] + cloud.offset - truth.offset, labels[keep]
+    F = np.asarray(truth.meta["member_flanges"])[m]
+    a, b = truth.nodes[truth.edges[m, 0]], truth.nodes[truth.edges[m, 1]]
+    d = (b - a) / np.linalg.norm(b - a, axis=1)[:, None]
+    v = p - a
+    v -= (v * d).sum(axis=1, keepdims=True) * d
+    c = (v[:, None, :] * F).sum(axis=2)  # along each flange from the heel
+    w = np.asarray(truth.meta["member_width"])[m]
+    slack = 0.05  # the rods' radius and the range noise
+    # on the flanges' side of the heel (a round member seen from outside: 0.83 of its points, mean -0.23 w)
+    assert (c > -slack).mean() > 0.95 and (c.max(axis=1) < w + slack).mean() > 0.99
+    assert (c.sum(axis=1) / w).mean() > 0.2
+    assert (np.abs(c).min(axis=1) < w / 3 + slack).mean() > 0.99  # on one flange or the other
+    assert (c.max(axis=1) > 0.5 * w).mean() > 0.3  # not all on the heel: the flanges are seen

@@ -69,7 +69,7 @@ CHEVRON_STEP = 2.0
 ARM_WEBS = ("pratt", "warren")
 PLAN_STYLES = ("X", "diamond")
 #: the options scanned towers show, with the values that leave a family as it was (see :func:`real_like`)
-REAL_OPTIONS = {"leg_extension": 0.0, "arm_web": "pratt", "plan_style": "X"}
+REAL_OPTIONS = {"leg_extension": 0.0, "arm_web": "pratt", "plan_style": "X", "angle_sections": False}
 REAL_SUFFIX = "+real"
 #: a joint on a chord this close in height (m) to another one on it is that one (no stubs of a few mm)
 SNAP = 0.15
@@ -157,6 +157,7 @@ class FamilySpec(PylonSpec):
     leg_extension: float = 0.0  # height of a chevron-braced leg extension at the foot (m; 0: none)
     arm_web: str = "pratt"  # the trusses' web: pratt (verticals and diagonals) | warren (zig-zag, no verticals)
     plan_style: str = "X"  # plan bracing: X (the corners to the axis) | diamond (K-frames: midpoints joined)
+    angle_sections: bool = False  # members as L angles (two flanges of the member's width off its heel line)
 
     def __post_init__(self):
         self.arms = tuple(a if isinstance(a, FamilyArm) else
@@ -178,6 +179,7 @@ class FamilySpec(PylonSpec):
         if self.plan_style not in PLAN_STYLES:
             raise ParameterError(f"plan_style is one of {', '.join(PLAN_STYLES)}, not {self.plan_style!r}")
         self.leg_extension = float(self.leg_extension)
+        self.angle_sections = bool(self.angle_sections)
         if not (math.isfinite(self.leg_extension) and 0.0 <= self.leg_extension <= self.waist_height - 1.0):
             raise ParameterError(f"leg_extension must be 0 (none) up to 1 m below the waist "
                                  f"({self.waist_height:g} m), got {self.leg_extension:g}")
@@ -1133,10 +1135,47 @@ def build_family(spec: FamilySpec | str = "donau") -> tuple[Lattice, list[Wire]]
                       "line_direction": (R @ [0.0, 1.0, 0.0]).tolist(), "attachments": _attachments(wires),
                       "bracing": sections, "horizontal_levels": hz, "plan_levels": pz,
                       "knee": bool(spec.knee), "window": window, "levels": [float(z) for z in zl_info]}}
+    if spec.angle_sections:
+        meta["member_flanges"] = np.round(_angle_flanges(pos, members) @ R.T, 6).tolist()
     lat = Lattice(nodes=nodes, edges=edges, offset=np.array(spec.origin), node_kind=kind,
                   edge_class=[m.cls for m in members], meta=meta)
     lat.validate()
     return lat, wires
+
+
+def _unit_across(v: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``v`` (rows) made perpendicular to the unit axes ``d`` and unit; and its length before (0: along d)."""
+    v = v - (v * d).sum(axis=1, keepdims=True) * d
+    n = np.linalg.norm(v, axis=1)
+    return v / np.maximum(n, 1e-12)[:, None], n
+
+
+def _angle_flanges(pos: np.ndarray, members: list) -> np.ndarray:
+    """(members, 2, 3) unit directions of each member's two flanges as an L angle off its heel (the truth's
+    line), in the pylon's frame before its azimuth: a leg's flanges run in its two faces towards the axis;
+    another member's first flange points to the axis (down where it runs towards it: an arm's chord), its
+    second lies across both, turned towards the axis (or down)."""
+    A = pos[[m.a for m in members]]
+    B = pos[[m.b for m in members]]
+    d = (B - A) / np.maximum(np.linalg.norm(B - A, axis=1), 1e-12)[:, None]
+    mid = 0.5 * (A + B)
+    inward = np.c_[-mid[:, 0], -mid[:, 1], np.zeros(len(mid))]
+    down = np.tile([0.0, 0.0, -1.0], (len(mid), 1))
+    f1, n1 = _unit_across(inward, d)
+    g, ng = _unit_across(down, d)
+    f1 = np.where((n1 < 0.2 * np.maximum(np.linalg.norm(inward, axis=1), 1e-12))[:, None], g, f1)
+    f2 = np.cross(d, f1)
+    turn = (f2 * inward).sum(axis=1)
+    turn = np.where(np.abs(turn) < 1e-9, (f2 * down).sum(axis=1), turn)
+    f2 = np.where((turn < 0)[:, None], -f2, f2)
+    leg = np.array([m.cls == "leg" for m in members])
+    if leg.any():
+        sx = np.where(mid[leg, 0] >= 0, -1.0, 1.0)
+        sy = np.where(mid[leg, 1] >= 0, -1.0, 1.0)
+        ax, _ = _unit_across(np.c_[sx, np.zeros(len(sx)), np.zeros(len(sx))], d[leg])
+        ay, _ = _unit_across(np.c_[np.zeros(len(sy)), sy, np.zeros(len(sy))], d[leg])
+        f1[leg], f2[leg] = ax, ay
+    return np.stack([f1, f2], axis=1)
 
 
 def _leg_polylines(spec: FamilySpec, head) -> list:

@@ -252,12 +252,30 @@ def uav_pylon_spec(kind: str = "donau", seed: int | None = None, **changes) -> U
 
 
 # ---------------------------------------------------------------------------------------------- targets
+#: an angle section's flange is scanned as this many thin rods side by side across its width
+FLANGE_RODS = 3
+
+
 def _targets(truth, wires):
-    """Segments (P0, P1), radii, labels and reflectivity of the members and the wires' pieces."""
+    """Segments (P0, P1), radii, labels and reflectivity of the members and the wires' pieces (members with
+    ``meta["member_flanges"]``: each flange FLANGE_RODS rods side by side from the heel line out)."""
     P0, P1 = [truth.nodes[truth.edges[:, 0]]], [truth.nodes[truth.edges[:, 1]]]
     width = truth.meta.get("member_width")
     radius = [0.5 * (np.asarray(width, dtype=np.float64) if width is not None else np.full(truth.n_edges, 0.1))]
     label = [np.arange(truth.n_edges)]
+    flanges = truth.meta.get("member_flanges")
+    if flanges is not None:
+        F = np.asarray(flanges, dtype=np.float64).reshape(truth.n_edges, 2, 3)
+        w = 2.0 * radius[0]
+        a, b = P0[0], P1[0]
+        P0, P1, radius, label = [], [], [], []
+        for f in range(2):
+            for i in range(FLANGE_RODS):
+                off = F[:, f] * (w * (i + 0.5) / FLANGE_RODS)[:, None]
+                P0.append(a + off)
+                P1.append(b + off)
+                radius.append(w / (2 * FLANGE_RODS))
+                label.append(np.arange(truth.n_edges))
     for w in wires or ():
         p = np.asarray(w.points, dtype=np.float64)
         P0.append(p[:-1])
