@@ -136,7 +136,9 @@ class TOWERSKEL_OT_import_cloud(bpy.types.Operator, ImportHelper):
         for note in notes:  # the reader's warnings (a unit scaled, float32 rounding...), the size, the origin
             self.report({"WARNING"}, note)
         if cloud.dropped_nonfinite:
-            self.report({"WARNING"}, f"{cloud.dropped_nonfinite} points with NaN/inf coordinates were dropped")
+            n = cloud.dropped_nonfinite  # named as the command line names it: the file, then what was dropped
+            self.report({"WARNING"}, f"{os.path.basename(self.filepath)}: {n:,} point{'s' if n != 1 else ''} with "
+                                     "NaN or infinite coordinates dropped")
         return {"FINISHED"}
 
 

@@ -21,3 +21,14 @@ def test_a_run_reports_its_quality_sentence_and_the_statistics_panel_shows_it(tm
     assert lines[0].startswith("Quality: ") and all(len(line) <= 60 for line in lines), lines
     assert " ".join(lines) == f"Quality: {info['verdict_text']}", lines  # wrapped, nothing left out
     assert info["unassessed"] == [], info
+
+
+def test_an_import_that_drops_nan_points_names_the_file(tmp_path):
+    """The import warned '1 points with NaN/inf coordinates were dropped': no file named, '1 points'."""
+    result = tmp_path / "result.json"
+    res = run_py([SCRIPT, "an_import_names_the_file_whose_nan_points_it_dropped", tmp_path],
+                 env={RESULT_ENV: str(result)})
+    out = res.stdout + res.stderr
+    assert res.returncode == 0 and result.is_file(), out[-6000:]
+    assert json.loads(result.read_text())["points"] == 200, out[-3000:]
+    assert "Warning: holed.xyz: 1 point with NaN or infinite coordinates dropped" in out, out[-3000:]

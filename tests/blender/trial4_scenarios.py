@@ -31,5 +31,19 @@ def scenario_a_run_tells_its_quality(workdir: Path):
                 "verdict": "not assessed", "verdict_text": "no clean lattice was asked for"}})}
 
 
+def scenario_an_import_names_the_file_whose_nan_points_it_dropped(workdir: Path):
+    """An XYZ file with a NaN row: the import warned '1 points with NaN/inf coordinates were dropped', naming
+    no file (the command line says 'holed.xyz: ... (1 with NaN/inf coordinates dropped)')."""
+    import bpy
+
+    register()
+    path = workdir / "holed.xyz"
+    rows = [f"{0.1 * i:.3f} {0.05 * i:.3f} {0.2 * i:.3f}" for i in range(200)]
+    rows.insert(100, "1.0 nan 3.0")
+    path.write_text("\n".join(rows) + "\n")
+    assert bpy.ops.towerskel.import_cloud(filepath=str(path)) == {"FINISHED"}
+    return {"points": len(bpy.context.active_object.data.vertices)}
+
+
 if __name__ == "__main__":
     run_scenario_main(globals())
