@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 
@@ -120,6 +121,7 @@ def run(args) -> int:
         if p:
             arguments.check_cloud_path(p)
     _not_itself(args.earlier, args.later)
+    _not_its_own_run(args.earlier, args.later, args.cloud_a, args.cloud_b)
     if args.html:
         from ..plots.canvas import have_matplotlib
         from ..survey.plots import MISSING
@@ -158,11 +160,9 @@ def run(args) -> int:
 
 
 def _not_itself(a, b, what: str = "SURVEY_A and SURVEY_B are this one file") -> None:
-    """Refuse a survey compared with itself (the same file twice; a run folder and the cloud it ran on is
-    refused by :func:`..compare.compare.compare_surveys` once it has read the folder): it reports no change
+    """Refuse a survey compared with itself (the same file twice; a run folder and the cloud it ran on:
+    :func:`_not_its_own_run`): it reports no change
     whatever happened to the tower."""
-    import os
-
     from ..errors import InputFileError
 
     try:
@@ -172,6 +172,47 @@ def _not_itself(a, b, what: str = "SURVEY_A and SURVEY_B are this one file") -> 
     if same:
         raise InputFileError(f"{what}: a survey compared with itself shows no change whatever "
                              "happened to the tower; give the later survey's cloud or run folder", a)
+
+
+def _survey_cloud(source, cloud=None) -> str | None:
+    """The cloud file a survey stands for, read from names and headers only: a cloud itself; a run folder's or
+    a lattice file's ``cloud`` (``--cloud-a`` / ``--cloud-b``) or the cloud its header names; None when that
+    cannot be told without the survey's job (its own errors then say why)."""
+    from ..compare.survey import _cloud_of, _folder_lattice, _is_lattice, _looks_like_colmap
+    from ..errors import TowerSkelError
+    from ..export.text_format import read_lattice_text
+
+    path = Path(source)
+    try:
+        if path.is_dir():
+            if _looks_like_colmap(path):
+                return None
+            path = _folder_lattice(path)
+        elif not _is_lattice(path):
+            return os.fspath(path) if path.is_file() else None
+        if cloud:
+            return os.fspath(cloud)
+        if path.suffix.lower() != ".txt":
+            return None
+        return _cloud_of(read_lattice_text(path), path)
+    except (TowerSkelError, OSError, ValueError):
+        return None
+
+
+def _not_its_own_run(a, b, cloud_a=None, cloud_b=None) -> None:
+    """Refuse before any work a run folder (or its lattice) compared with the cloud it ran on, or two runs of one
+    cloud: :func:`..compare.compare.compare_surveys` refuses it too, but only once both surveys are loaded --
+    after the cloud's whole job (two and a half minutes on a real UAV tower)."""
+    from ..errors import InputFileError
+
+    ca, cb = _survey_cloud(a, cloud_a), _survey_cloud(b, cloud_b)
+    try:
+        same = bool(ca) and bool(cb) and os.path.samefile(ca, cb)
+    except OSError:
+        same = False
+    if same:
+        raise InputFileError("both surveys are of this one cloud: a survey compared with itself shows no change "
+                             "whatever happened to the tower; give the later survey's cloud or run folder", cb)
 
 
 def _pair_workers(args) -> int:
