@@ -12,6 +12,27 @@ from blender_helpers import run_scenario_main
 from scenarios import register, small_cloud
 
 
+class _Layout:
+    """Stands in for a panel's layout: records the labels its draw() makes (a headless Blender draws none)."""
+
+    def __init__(self, labels):
+        self.labels = labels
+
+    def label(self, text="", **_):
+        self.labels.append(text)
+
+    def __getattr__(self, name):  # box, column, row, grid_flow, prop, operator, ...: more of the same layout
+        return lambda *a, **k: self
+
+
+def _panel_labels(panel_class, context) -> list[str]:
+    from types import SimpleNamespace
+
+    labels: list[str] = []
+    panel_class.draw(SimpleNamespace(layout=_Layout(labels)), context)
+    return labels
+
+
 def scenario_a_run_tells_its_quality(workdir: Path):
     """Run TowerSkel with the clean lattice: the command line prints the run's quality sentence (on a sparse
     scan which lattice was chosen, why, and how many members the points do not back); Blender said only the
@@ -26,7 +47,8 @@ def scenario_a_run_tells_its_quality(workdir: Path):
     s.resolution, s.threshold, s.output_clean = 0.08, 1, True
     assert bpy.ops.towerskel.run() == {"FINISHED"}
     rep = json.loads(s.last_report)
-    return {"verdict": rep["quality"]["verdict"], "verdict_text": rep["quality"]["verdict_text"],
+    labels = _panel_labels(panel.TOWERSKEL_PT_stats, bpy.context)
+    return {"verdict": rep["quality"]["verdict"], "verdict_text": rep["quality"]["verdict_text"], "labels": labels,
             "panel_lines": panel.quality_lines(rep), "unassessed": panel.quality_lines({"quality": {
                 "verdict": "not assessed", "verdict_text": "no clean lattice was asked for"}})}
 
