@@ -123,6 +123,16 @@ def _show(obj) -> None:
     obj.hide_render = False
 
 
+def clean_words(clean, report: dict) -> str:
+    """The run message's clean lattice: its joints and members, and how many of them the points do not back (the
+    report's evidence), as the command line and the Statistics panel count them."""
+    text = f"clean: {clean.n_nodes} joints, {clean.n_edges} members"
+    inferred = ((report.get("evidence") or {}).get("inferred") or {}).get("count")
+    if inferred:
+        text += f", {inferred} of them inferred (the points do not back them)"
+    return text
+
+
 class TOWERSKEL_OT_run(JobOperator, bpy.types.Operator):
     """Voxelize, filter, skeletonize and graph the active cloud, clean it, and build the lattice objects (one undo step)"""
 
@@ -215,7 +225,7 @@ class TOWERSKEL_OT_run(JobOperator, bpy.types.Operator):
         msg = (f"{lat.n_nodes} nodes, {lat.n_edges} beams (r={result.params.resolution:g} m, "
                f"threshold {result.params.threshold}) in {sum(job.timings.values()):.1f} s")
         if clean is not None:
-            msg += f"; clean: {clean.n_nodes} joints, {clean.n_edges} members"
+            msg += "; " + clean_words(clean, job.report)
         self.report({"INFO"}, msg)
         for w in warnings + list(result.warnings):
             self.report({"WARNING"}, w)

@@ -21,6 +21,9 @@ def test_a_run_reports_its_quality_sentence_and_the_statistics_panel_shows_it(tm
     assert lines[0].startswith("Quality: ") and all(len(line) <= 60 for line in lines), lines
     assert " ".join(lines) == f"Quality: {info['verdict_text']}", lines  # wrapped, nothing left out
     assert info["unassessed"] == [], info
+    # the run's message counts the inferred members too (the Statistics panel's clean line did, the message not)
+    assert info["words_49"] == "clean: 246 joints, 292 members, 49 of them inferred (the points do not back them)"
+    assert info["inferred"] == 0 and "; clean: " in out and "of them inferred" not in out, out[-3000:]
     labels = info["labels"]  # the Statistics panel's draw: its clean line, then the quality lines
     at = labels.index(lines[0])
     assert labels[at:at + len(lines)] == lines and any(x.startswith("Clean lattice: ") for x in labels[:at]), labels

@@ -39,7 +39,9 @@ def scenario_a_run_tells_its_quality(workdir: Path):
     counts, and neither the run's messages nor the Statistics panel held the sentence."""
     import bpy
 
-    from towerskel.towerskel_addon import panel
+    from types import SimpleNamespace
+
+    from towerskel.towerskel_addon import ops_run, panel
 
     register()
     bpy.ops.towerskel.import_cloud(filepath=str(small_cloud(workdir)))
@@ -49,6 +51,9 @@ def scenario_a_run_tells_its_quality(workdir: Path):
     rep = json.loads(s.last_report)
     labels = _panel_labels(panel.TOWERSKEL_PT_stats, bpy.context)
     return {"verdict": rep["quality"]["verdict"], "verdict_text": rep["quality"]["verdict_text"], "labels": labels,
+            "inferred": rep["evidence"]["inferred"]["count"],
+            "words_49": ops_run.clean_words(SimpleNamespace(n_nodes=246, n_edges=292),
+                                            {"evidence": {"inferred": {"count": 49}}}),
             "panel_lines": panel.quality_lines(rep), "unassessed": panel.quality_lines({"quality": {
                 "verdict": "not assessed", "verdict_text": "no clean lattice was asked for"}})}
 
