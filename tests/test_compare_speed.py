@@ -43,3 +43,53 @@ def test_slab_index_cube_points_are_the_cubes_rows_asked_again_and_again():
     assert index._slab_rows and len(index._slab_rows) == len(index.starts) - 1  # every slab gathered once, kept
     empty = SlabIndex(np.zeros((0, 3)))
     assert empty.cube(np.zeros(3), 1.0).shape == (0,) and empty.cube_points(np.zeros(3), 1.0).shape == (0, 3)
+
+
+def test_chord_assign_in_passes_is_the_one_pass_assignment(monkeypatch):
+    # ChordGrid.assign takes large point sets in passes of ASSIGN_PASS points: the same rows, members, positions
+    # and offsets, in the same order, bit for bit, as one pass over all of them (with and without given chords)
+    import towerskel.core.compare.evidence as ev
+
+    rng = np.random.default_rng(5)
+    a = rng.uniform([-3, -3, 0], [3, 3, 20], size=(40, 3))
+    chords = ev.Chords(a, a + rng.normal(0, 2.0, size=(40, 3)))
+    grid = ev.ChordGrid(chords, 0.3)
+    xyz = np.concatenate([chords.a + rng.uniform(0, 1, (40, 1)) * (chords.b - chords.a) for _ in range(500)])
+    xyz = xyz + rng.normal(0, 0.15, size=xyz.shape)
+    given = grid.chords_of(xyz)
+    given[::7] = -1
+    monkeypatch.setattr(ev, "ASSIGN_PASS", len(xyz) + 1)
+    whole = grid.assign(xyz), grid.assign(xyz, given)
+    monkeypatch.setattr(ev, "ASSIGN_PASS", 997)
+    passes = grid.assign(xyz), grid.assign(xyz, given)
+    assert len(whole[0][0]) > 10_000 and len(whole[1][0]) < len(whole[0][0])
+    for w, p in zip(whole, passes):
+        for x, y in zip(w, p):
+            assert x.dtype == y.dtype and np.array_equal(x, y)
+
+
+def test_collector_paused_during_a_comparison_and_as_it_was_after():
+    import gc
+
+    from towerskel.core.compare.compare import collector_paused
+
+    assert gc.isenabled()
+    with collector_paused():
+        assert not gc.isenabled()
+        with collector_paused():  # nested: still off, and not turned on by the inner one
+            assert not gc.isenabled()
+        assert not gc.isenabled()
+    assert gc.isenabled()
+    gc.disable()
+    try:
+        with collector_paused():
+            assert not gc.isenabled()
+        assert not gc.isenabled()  # off before: left off
+    finally:
+        gc.enable()
+    try:
+        with collector_paused():
+            raise ValueError("a failing comparison")
+    except ValueError:
+        pass
+    assert gc.isenabled()

@@ -119,6 +119,10 @@ CALIBRATE_KEEP = 2
 MIN_CONFIDENCE = 0.5
 #: the slabs of the points' height index (m)
 SLAB_M = 0.5
+#: points per leaf of the registrations' KD-trees (scipy's default 16): their nearest-neighbour queries, most of a
+#: registration's time, about a sixth faster; the same nearest distances whatever the leaves (only an exact tie
+#: of two points could name the other one)
+ICP_LEAF_SIZE = 32
 #: fewest points of an item for its measurement
 MIN_POINTS = 30
 APPLIANCE_CHANGES = ("added", "removed", "moved", "re-aimed", "re-tilted", "replaced")
@@ -303,7 +307,7 @@ def icp(src: np.ndarray, dst: np.ndarray, tol: float, init=None, iterations: int
     R, t = (np.eye(3), np.zeros(3)) if init is None else init
     if len(dst) < MIN_POINTS or len(src) < MIN_POINTS:
         return R, t, np.inf, 0.0, 0
-    tree = tree if tree is not None else cKDTree(dst)
+    tree = tree if tree is not None else cKDTree(dst, leafsize=ICP_LEAF_SIZE)
     rms, kept = np.inf, 0
     for _ in range(iterations or ICP_ITERATIONS):
         moved = src @ R.T + t
@@ -379,7 +383,7 @@ def _register(rec, fa: Frame, fb: Frame, offset, structural, tol: float, partner
     from scipy.spatial import cKDTree
 
     coarse = src[:: max(1, len(src) // COARSE_POINTS)]
-    tree = cKDTree(dst) if len(dst) >= MIN_POINTS else None
+    tree = cKDTree(dst, leafsize=ICP_LEAF_SIZE) if len(dst) >= MIN_POINTS else None
     tried = []
     for t0 in _inits(rec, partner_shift):
         R, t, rms, share, _ = icp(coarse, dst, tol, (np.eye(3), t0), iterations=COARSE_ITERATIONS, tree=tree)
@@ -474,7 +478,7 @@ def _explained(rec, fr: Frame, other: Frame, offset, c: np.ndarray, R: np.ndarra
         return 0.0
     from scipy.spatial import cKDTree
 
-    d, _ = cKDTree(dst).query(back, workers=1)
+    d, _ = cKDTree(dst, leafsize=ICP_LEAF_SIZE).query(back, workers=1)
     return float(np.mean(d <= tol))
 
 

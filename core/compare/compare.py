@@ -19,6 +19,7 @@ survey's lattice with its ids, the HTML report).
 from __future__ import annotations
 
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -143,6 +144,28 @@ def compare_surveys(earlier, later, params: CompareParams | None = None, cloud_a
     file (with ``cloud_a`` / ``cloud_b``, else the cloud its header names), a folder, or a PointCloud.
     ``imports``: modules the caller needs afterwards (the writing's), imported in a thread beside the
     surveys' jobs (:func:`towerskel.core.preload.preload`; after the second process is started)."""
+    with collector_paused():
+        return _compare_surveys(earlier, later, params, cloud_a, cloud_b, progress, imports)
+
+
+@contextmanager
+def collector_paused():
+    """Python's cyclic garbage collector off while the comparison runs (as it was afterwards): it found next to
+    nothing to free there (the arrays go when their last reference does) and took 0.3-0.5 s of a comparison's
+    CPU going over the live objects; the forked processes (:mod:`.forked`, the later survey's) inherit it off, so
+    none of them writes into the pages it shares with this one either.  Only the speed depends on it."""
+    import gc
+
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
+
+
+def _compare_surveys(earlier, later, params, cloud_a, cloud_b, progress, imports) -> Comparison:
     from .align import align_surveys
     from .evidence import ChordGrid, measure
     from .members import decide, earlier_model, match_members, add_later_members
@@ -423,6 +446,9 @@ def _appliances(a: Survey, b: Survey, align, off, ea, eb, alpha, progress, frame
         mask = np.zeros(len(p), dtype=bool)
         mask[grid.assign(p)[0]] = True
         return mask
+
+    if workers >= 2 and (ra or rb):
+        grid.cells()  # the structural test's cells made once here, not again in the process sharing the items
 
     out = compare_appliances(ra, rb_a, fa, fb, off, align, _density_ratio(ea, eb), alpha, structural=structural,
                              tol=a.resolution or b.resolution or 0.05, workers=workers)

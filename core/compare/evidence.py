@@ -89,6 +89,10 @@ BIN_M = 0.001
 MEDIAN_Z = 1.96
 #: points are measured in blocks of this many
 BLOCK = 1_000_000
+#: :meth:`ChordGrid.assign` takes the points in passes of this many: its per-point temporaries (a 3 x 3 frame and
+#: an offset per point, about 100 bytes) stay in the cache instead of going through memory (a block's took half
+#: its time); each point's figures are the same whatever the pass
+ASSIGN_PASS = 65536
 
 
 @dataclass
@@ -288,9 +292,19 @@ class ChordGrid:
 
     def assign(self, xyz: np.ndarray, chord=None):
         """(row, member, t along the chord, across offsets (n, 2)) of the points of ``xyz`` within the radius
-        of their chord (``chord``: each row's, -1 for none; default: its cell's)."""
+        of their chord (``chord``: each row's, -1 for none; default: its cell's); in passes of
+        :data:`ASSIGN_PASS` points."""
+        if len(xyz) <= ASSIGN_PASS:
+            return self._assign(xyz, self.chords_of(xyz) if chord is None else chord)
+        parts = []
+        for s in range(0, len(xyz), ASSIGN_PASS):
+            part = xyz[s:s + ASSIGN_PASS]
+            row, m, t, d = self._assign(part, self.chords_of(part) if chord is None else chord[s:s + ASSIGN_PASS])
+            parts.append((row + s, m, t, d))
+        return tuple(np.concatenate([p[i] for p in parts]) for i in range(4))
+
+    def _assign(self, xyz: np.ndarray, m: np.ndarray):
         ch, r = self.chords, self.radius
-        m = self.chords_of(xyz) if chord is None else chord
         sel = np.flatnonzero(m >= 0)
         m = m[sel].astype(np.int64)
         if self._frame is None:  # per chord: (t per metre, e1, e2) as the rows of one 3 x 3

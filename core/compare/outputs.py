@@ -270,6 +270,13 @@ def write_outputs(cmp, paths: dict, figures: bool = True) -> dict:
             from ..errors import TowerSkelError
 
             raise TowerSkelError(f"cannot create the output folder: {exc.strerror or exc}", folder) from None
+    from .compare import collector_paused
+
+    with collector_paused():
+        return _write_outputs(cmp, paths, figures)
+
+
+def _write_outputs(cmp, paths: dict, figures: bool) -> dict:
     import time
 
     t0 = time.perf_counter()
