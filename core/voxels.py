@@ -272,15 +272,19 @@ class VoxelGrid:
         found = [None] * len(halves)
 
         def select(s, e, i):  # the points in these voxels, of one half of the points
-            found[i] = np.flatnonzero(mark[pv[s:e]])
+            hit = np.empty(e - s, dtype=bool)
+            for b in range(s, e, _LOOKUP_BLOCK):  # block by block: the indices widened in the cache
+                c = min(e, b + _LOOKUP_BLOCK)
+                np.take(mark, pv[b:c], out=hit[b - s:c - s])
+            found[i] = np.flatnonzero(hit)
             if s:
                 found[i] += s
 
         in_threads(select, [(s, e, i) for i, (s, e) in enumerate(halves)])
         sel = found[0] if len(found) == 1 else np.concatenate(found)  # ascending: the points' order
-        lut = np.zeros(self.n_active, dtype=np.int32 if len(which) < 2**31 else np.int64)
-        lut[which] = np.arange(len(which), dtype=lut.dtype)
-        lab = lut[pv[sel]]
+        lut = np.zeros(self.n_active, dtype=np.intp)
+        lut[which] = np.arange(len(which), dtype=np.intp)
+        lab = lut[pv[sel]]  # the index type: each bincount below would copy narrower labels first
         pts = np.take(self.xyz, sel, axis=0)  # (P, 3): one gather (take's row copy, not fancy indexing)
         out = np.empty((len(which), 3))
 
@@ -377,9 +381,13 @@ def _linear_index(xyz: np.ndarray, lo: np.ndarray, r: float, ny: int, nz: int, d
 THREADED_COUNT_MIN_POINTS = 500_000
 
 
-#: points per block of the dense count's lookup (np.take would first copy int32 indices to int64: 8 bytes
-#: per point more)
-_LOOKUP_BLOCK = 1 << 20
+#: points per block of the dense count's passes over the points: each block's indices are widened to the
+#: platform's index type while they are in the cache (numpy's indexing, ``take`` and ``bincount`` would
+#: otherwise first copy a whole int32 array to int64, 8 bytes per point more); measured on 6.2 M points
+#: (thread CPU, min of 9): marking 19 -> 10 ms, the lookup 25 -> 17 ms, the count 18 -> 13 ms
+_MARK_BLOCK = 1 << 16
+_LOOKUP_BLOCK = 1 << 16
+_COUNT_BLOCK = 1 << 18
 
 
 def _dense_counts(xyz, lo, r, ny, nz, nvox, lin_dtype, index_dtype):
@@ -387,18 +395,20 @@ def _dense_counts(xyz, lo, r, ny, nz, nvox, lin_dtype, index_dtype):
     dense one-byte occupancy mask and a dense lookup over the grid (5 bytes per grid voxel, no sort).
 
     The passes over the points -- their linear indices, marking their voxels, looking up each point's
-    active voxel, counting -- run on the two halves of the points at once in two threads when there are
-    :data:`THREADED_COUNT_MIN_POINTS` of them and a second core is free (:func:`second_core_free`): the
-    same arrays (each half's indices are the formula's, a voxel is marked whichever half marks it, the
-    counts are whole numbers added)."""
+    active voxel, counting -- run block by block (:data:`_MARK_BLOCK` ...), and on the two halves of the
+    points at once in two threads when there are :data:`THREADED_COUNT_MIN_POINTS` of them and a second
+    core is free (:func:`second_core_free`): the same arrays (each block's indices are the formula's, a
+    voxel is marked whichever block marks it, the counts are whole numbers added)."""
     n = len(xyz)
     lin = np.empty(n, dtype=lin_dtype)
     occupied = np.zeros(nvox, dtype=bool)
     halves = _halves(n)
 
     def mark(s, e):
-        part = _linear_index(xyz[s:e], lo, r, ny, nz, lin_dtype, out=lin[s:e])
-        occupied[part] = True  # both halves write True only: the same mask in any order
+        for b in range(s, e, _MARK_BLOCK):
+            c = min(e, b + _MARK_BLOCK)
+            part = _linear_index(xyz[b:c], lo, r, ny, nz, lin_dtype, out=lin[b:c])
+            occupied[part.astype(np.intp, copy=False)] = True  # True only: the same mask in any order
 
     in_threads(mark, halves)
     linear = np.flatnonzero(occupied)
@@ -410,13 +420,22 @@ def _dense_counts(xyz, lo, r, ny, nz, nvox, lin_dtype, index_dtype):
 
     def look_up(s, e):
         for b in range(s, e, _LOOKUP_BLOCK):  # in blocks: a block's temporary, not a copy of the whole
-            point_voxel[b:min(e, b + _LOOKUP_BLOCK)] = lut[lin[b:min(e, b + _LOOKUP_BLOCK)]]
+            c = min(e, b + _LOOKUP_BLOCK)
+            np.take(lut, lin[b:c], out=point_voxel[b:c])
 
     def count(s, e, i):
-        counts[i] = np.bincount(point_voxel[s:e], minlength=len(linear))
+        total = None
+        for b in range(s, e, _COUNT_BLOCK):
+            c = np.bincount(point_voxel[b:min(e, b + _COUNT_BLOCK)].astype(np.intp, copy=False),
+                            minlength=len(linear))
+            if total is None:
+                total = c
+            else:
+                total += c
+        counts[i] = total if total is not None else np.zeros(len(linear), dtype=np.int64)
 
     in_threads(look_up, halves)
-    del lut, lin  # before the counts: bincount copies int32 indices to int64 (8 bytes per point)
+    del lut, lin  # before the counts
     in_threads(count, [(s, e, i) for i, (s, e) in enumerate(halves)])
     total = counts[0]
     for c in counts[1:]:
