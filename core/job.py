@@ -282,7 +282,7 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
 
         preload(*modules)
 
-    measuring = None  # the evidence tolerance's measurements, taken beside the pipeline (_measure_beside)
+    measuring = None  # the evidence tolerance's measurements, taken in a thread (_measure_beside)
     evidence_ahead = {}  # the evidence's points, tree and order, made beside the graph and clean stages
     if spec.raw is not None:
         result, measuring = _clean_raw(spec, params, stages)
@@ -308,7 +308,6 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
             params = replace(params, min_part_extent=spec.min_part_extent)
         if spec.clean:
             params = replace(params, clean=True, clean_params=spec.clean_params)
-        measuring = _measure_beside(cloud) if spec.clean and auto is None else None
         grid = auto.grid if auto is not None else None
         if grid is None and streamed is not None:
             from .autoparams import preload_thinning
@@ -319,8 +318,11 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
         start_evidence = None
         if spec.clean:
             def start_evidence():  # called by the pipeline once the skeleton is made (_evidence_beside)
-                evidence_ahead["points"] = _evidence_beside(cloud, auto, measuring)
+                if auto is None:  # given parameters: the tolerance's measurements, beside the graph and clean
+                    evidence_ahead["measuring"] = _measure_beside(cloud)  # stages (not beside the thinning)
+                evidence_ahead["points"] = _evidence_beside(cloud, auto, evidence_ahead.get("measuring"))
         pr = run_pipeline(cloud, params.validate(), progress=stages.progress, grid=grid, after_skeleton=start_evidence)
+        measuring = evidence_ahead.get("measuring")  # None without a skeleton: the evidence stage measures
         if auto is not None:
             auto.grid = None  # the pipeline result holds it
         stages.timings.update(pr.timings)
@@ -416,12 +418,14 @@ def _clean_raw(spec: JobSpec, params: PipelineParams, stages: StageTimer) -> Job
 
 def _measure_beside(cloud: PointCloud):
     """The cloud's spacing, noise and member width for the evidence tolerance
-    (:func:`towerskel.core.evidence.measure_tolerance`), measured in a thread beside the pipeline and the
-    clean stage (:class:`~towerskel.core.background.Background`) when no automatic choice measures them
-    (the parameters were given): the same function on the same points, so the same figures, while the
-    voxels are binned and thinned (KD-tree builds and queries, numpy: the other core runs them); the
-    evidence stage takes its result (or its error).  None when the run has one core
-    (:func:`towerskel.core.cpus.usable_cpus`)."""
+    (:func:`towerskel.core.evidence.measure_tolerance`), measured in a thread
+    (:class:`~towerskel.core.background.Background`) when no automatic choice measures them (the
+    parameters were given): the same function on the same points, so the same figures.  A pipeline run
+    starts it once the skeleton is made, beside the graph and clean stages, whose second core is idle
+    otherwise: beside the voxel passes and the two Lee thinnings (both cores) it slowed them -- the
+    kernel takes the GIL for every candidate voxel, and a thread running Python beside it made one
+    thinning 1.6 times as long.  The evidence stage takes its result (or its error).  None when the run
+    has one core (:func:`towerskel.core.cpus.usable_cpus`)."""
     from .background import Background
     from .cpus import usable_cpus
     from .evidence import measure_tolerance
@@ -611,7 +615,7 @@ def _attach_evidence(result: JobResult, measuring=None, ahead=None) -> None:
 
     cloud, clean = result.cloud, result.clean
     meas = result.auto.measurements if result.auto is not None else None
-    if not (meas and meas.get("spacing")):  # measured beside the pipeline when it was started (_measure_beside)
+    if not (meas and meas.get("spacing")):  # measured in a thread when one was started (_measure_beside)
         meas = (measuring.result() if measuring is not None else measure_tolerance(cloud))[2]
     pts = cloud
     judged = result.judged or {}

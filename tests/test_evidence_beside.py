@@ -1,7 +1,7 @@
 """A run given its resolution and threshold measures the evidence tolerance (spacing, noise, member width)
-in a thread beside the pipeline (towerskel.core.job._measure_beside): the figures are those of
-measure_tolerance on the same cloud, the thread is done when the job returns, and a run with the automatic
-choice takes the choice's measurements instead."""
+in a thread started once the skeleton is made (towerskel.core.job._measure_beside; not beside the voxel
+passes and the thinnings): the figures are those of measure_tolerance on the same cloud, the thread is done
+when the job returns, and a run with the automatic choice takes the choice's measurements instead."""
 
 from __future__ import annotations
 
@@ -34,6 +34,25 @@ def test_explicit_run_evidence_is_measure_tolerances(cloud):
     again = attach_evidence(copy.deepcopy(job.clean), cloud, tol, spacing=meas["spacing"], how=how)
     assert _without_seconds(again.meta["evidence"]) == _without_seconds(job.clean.meta["evidence"])
     assert not any(t.name == "towerskel-tolerance" and t.is_alive() for t in threading.enumerate())
+
+
+def test_explicit_run_measures_after_the_thinning(cloud, monkeypatch):
+    import towerskel.core.cpus as cpus
+    import towerskel.core.job as job_module
+
+    monkeypatch.setattr(cpus, "usable_cpus", lambda: 2)  # the thread is started on a machine of one core too
+    stages, started = [], []
+    measure_beside = job_module._measure_beside
+
+    def recorded(c):
+        started.append(list(stages))  # the stages begun when the measurements start
+        return measure_beside(c)
+
+    monkeypatch.setattr(job_module, "_measure_beside", recorded)
+    job = run_job(JobSpec(cloud=cloud, params=PipelineParams(resolution=0.05, threshold=3), clean=True),
+                  progress=lambda stage, fraction: stages.append(stage) if stage not in stages else None)
+    assert job.report["evidence"]["tolerance_m"] == round(measure_tolerance(cloud)[0], 4)
+    assert len(started) == 1 and "skeletonize" in started[0] and "clean" not in started[0]
 
 
 def test_automatic_run_takes_the_choices_measurements(cloud):
