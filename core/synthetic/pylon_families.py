@@ -33,8 +33,10 @@ give the families' members unchanged): a leg extension at the foot (:attr:`Famil
 inverted-V ``chevron`` diagonals from the feet to the middle of a horizontal, no member across the
 foot, the triangles between leg and diagonal cut by short redundant horizontals and diagonals), trusses
 with a Warren web (:attr:`FamilySpec.arm_web`: zig-zag diagonals without verticals, the top and bottom
-faces zig-zagged too) and plan bracing as a diaphragm of K-frames (:attr:`FamilySpec.plan_style`
-``diamond``: the midpoints of a level's four horizontals joined).  ``"<family>+real"`` (any family but
+faces zig-zagged too), plan bracing as a diaphragm of K-frames (:attr:`FamilySpec.plan_style`
+``diamond``: the midpoints of a level's four horizontals joined) and angle sections
+(:attr:`FamilySpec.angle_sections`: ``meta["member_flanges"]``, the L's two flanges off the member's line,
+which the UAV scanner sees instead of a round member).  ``"<family>+real"`` (any family but
 the portal) draws them with long X panels and no horizontals between (:func:`real_like`).
 
 :func:`family_spec` gives the nominal pylon of a family, or with a seed its sizes, body shape,
