@@ -156,3 +156,18 @@ def test_angle_sections_put_the_points_on_two_flanges_off_the_heel_line():
     assert (c.sum(axis=1) / w).mean() > 0.2
     assert (np.abs(c).min(axis=1) < w / 3 + slack).mean() > 0.99  # on one flange or the other
     assert (c.max(axis=1) > 0.5 * w).mean() > 0.3  # not all on the heel: the flanges are seen
+
+
+def test_generate_writes_a_real_like_variant_and_refuses_the_portals(tmp_path, capsys):
+    import json
+
+    from towerskel.core.cli import main
+
+    out = tmp_path / "w"
+    assert main(["generate", "--pylon", "wineglass+real", "-o", str(out), "-q"]) == 0
+    info = json.loads((out / "pylon.json").read_text())
+    assert info["spec"]["leg_extension"] > 0 and info["spec"]["arm_web"] == "warren"
+    with pytest.raises(SystemExit) as exc:
+        main(["generate", "--pylon", "portal+real", "-o", str(tmp_path / "p")])
+    assert exc.value.code == 2 and "portal has no +real variant" in capsys.readouterr().err
+    assert not (tmp_path / "p").exists()

@@ -78,9 +78,23 @@ def _default_passes():
     return DEFAULT_PASSES
 
 
+def _pylon_kind(text: str) -> str:
+    """--pylon's value: a family of :data:`.pylon_families.FAMILIES`, or ``<family>+real`` (not the portal)."""
+    import argparse
+
+    from ..errors import ParameterError
+    from ..synthetic.pylon_families import family_spec
+
+    try:
+        family_spec(text)
+    except ParameterError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text.strip().lower()
+
+
 def add_arguments(parser) -> None:
     from ..synthetic.presets import PRESET_NOTES, PRESETS
-    from ..synthetic.pylon_families import BRACINGS, FAMILIES, FAMILY_NOTES
+    from ..synthetic.pylon_families import BRACINGS, FAMILIES, FAMILY_NOTES, REAL_SUFFIX
 
     width = max(len(n) for n in PRESETS)
     parser.description = DESCRIPTION.format(
@@ -157,10 +171,12 @@ def add_arguments(parser) -> None:
     g.add_argument("--colors", action="store_true",
                    help="give the points RGB colours (steel grey, blue-grey blobs), like a photogrammetric cloud")
     a = parser.add_argument_group("transmission pylon (instead of a tower)")
-    a.add_argument("--pylon", metavar="TYPE", choices=FAMILIES,
-                   help=f"a laser scan of a transmission pylon: {', '.join(FAMILIES)} (with --random-tower its "
-                        "sizes, body shape, knee, bracing, horizontals and plan levels, and a UAV scan's flight, "
-                        "drawn by --seed)")
+    a.add_argument("--pylon", metavar="TYPE", type=_pylon_kind,
+                   help=f"a laser scan of a transmission pylon: {', '.join(FAMILIES)}, or any but portal as "
+                        f"TYPE{REAL_SUFFIX} (as scanned 500 kV towers look: a chevron leg extension, long X panels "
+                        "without horizontals, K-frame diaphragms, Warren arm webs; with --scan uav a dense low "
+                        "flight) (with --random-tower its sizes, body shape, knee, bracing, horizontals and plan "
+                        "levels, and a UAV scan's flight, drawn by --seed)")
     a.add_argument("--density", metavar="D", type=arguments.number,
                    help="pulses per square metre of the airborne scan (default 20; 10-40 is typical)")
     a.add_argument("--mislabel", metavar="F", type=arguments.number,
