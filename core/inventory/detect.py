@@ -8,7 +8,10 @@ For the points no structural member explains (:mod:`.segment`):
    box are that box's;
 3. what is left of the cluster is cut at the **valleys of its projections**
    (:func:`.segment.split_projections`) and each part's box kept when it
-   covers its surface (:func:`.shapes.box_fill`);
+   covers its surface (:func:`.shapes.box_fill`); an upright part whose
+   section **steps from a pipe's to a body's** is first cut there
+   (:func:`.segment.cut_at_step`: a radio unit behind its panel, in one
+   piece with its pipe) when the body's part measures as a radio unit;
 4. a cluster that is round and flat as a whole is a **dish**;
 5. **omni antennas** are straight vertical rods (:mod:`.segment`'s rod cubes)
    of at least :data:`OMNI_MIN_LENGTH_M`, outside the lattice, free at both
@@ -33,7 +36,7 @@ import numpy as np
 from .body import TowerBody
 from .faces import face_boxes, inside
 from .measure import measure_box, measure_cylinder, measure_dish
-from .segment import body_cubes, candidates, clusters, cube_size, split_projections, surface_density
+from .segment import body_cubes, candidates, clusters, cube_size, cut_at_step, split_projections, surface_density
 from .shapes import Box, box_fill, fit_box, frame, robust_box, squared_to_outline
 from .voxels import components_26, voxelize
 
@@ -276,9 +279,37 @@ def _cluster_items(cp: np.ndarray, rho: float, noise: float, body: TowerBody,
             if dl is not None:
                 out.append(("dish", p, Box(p.mean(axis=0), np.eye(3), dl[1] / 2)))
                 continue
-            box, keep = robust_box(p)
-            out.append(("piece", p[keep], _sorted_box(box)))
+            # a radio unit in one piece with the pipe it stands on: cut where they meet, when its part measures so
+            cut = cut_at_step(p)
+            if cut is not None:
+                unit, axes, pipe = cut
+                ubox = fit_box(p[unit], np.ones(len(unit)), axes, 0.02)
+                m = measure_box(p[unit], ubox, noise, _outward(body, ubox.centre))
+                if _cut_kind(m.size) == "rru" and m.depth_faces and m.faces >= PIECE_RRU_FACES \
+                        and not _in_line(m.centre, [r[2] for r in out if r[0] == "box"]):
+                    out.append(("cut", p[unit], ubox))
+                else:
+                    cut = None
+            for q in ([p] if cut is None else [p[c] for c in pipe if len(c) >= 60]):
+                box, keep = robust_box(q)
+                out.append(("piece", q[keep], _sorted_box(box)))
     return out
+
+
+#: a body cut off its pipe whose centre lies within this (m) of a face box's section, along its length, is a part
+#: of that box's item (a panel's end the faces did not box), not a radio unit: one behind its panel stands its pipe
+#: and brackets behind the panel's back
+CUT_IN_LINE_M = 0.05
+
+
+def _in_line(c: np.ndarray, boxes: list) -> bool:
+    """Whether point ``c`` lies on the line of one of ``boxes``: within its width and depth (plus
+    :data:`CUT_IN_LINE_M`) across its length axis, anywhere along it."""
+    for b in boxes:
+        q = np.abs((np.asarray(c) - b.centre) @ b.axes.T)
+        if q[1] <= b.half[1] + CUT_IN_LINE_M and q[2] <= b.half[2] + CUT_IN_LINE_M:
+            return True
+    return False
 
 
 def _filled(raw: list, cell: float, noise: float = 0.015, body: TowerBody | None = None) -> list:
@@ -597,21 +628,25 @@ def _measure(kind: str, p: np.ndarray, box: Box, xyz, zorder, sigma: float, body
         up = up / np.linalg.norm(up) if np.linalg.norm(up) > 1e-6 else np.array([1.0, 0.0, 0.0])
         axes = np.stack([up, np.cross(b, up), b])
         return Found("dish", centre, axes, np.array([D, D, depth]), len(full), 1.0, 3, radome=radome)
-    full = _refine_points(xyz, zorder, box, 0.04)
+    cut = kind == "cut"  # a body cut off the pipe it stands on: its own points (the pipe's beside it left out)
+    typed = _cut_kind if cut else classify_box
+    full = p if cut else _refine_points(xyz, zorder, box, 0.04)
     if len(full) < 50:
         full = p
     m = measure_box(full, box, sigma, outward)
-    kind = classify_box(m.size)
-    if abs(m.axes[2] @ outward) < abs(m.axes[1] @ outward):  # its boresight more across than away from the tower:
-        a = m.axes  # panels and radio units radiate away from it (noise or the pipe behind made the width thinnest)
+    kind = typed(m.size)
+    # its boresight more across than away from the tower: panels and radio units radiate away from it (noise or the
+    # pipe behind made the width thinnest); a cut's frame is its pipe's
+    if not cut and abs(m.axes[2] @ outward) < abs(m.axes[1] @ outward):
+        a = m.axes
         turned = Box(m.centre, np.stack([a[0], a[2], np.cross(a[0], a[2])]), m.size[[0, 2, 1]] / 2)
         m2 = measure_box(full, turned, sigma, outward)
         k2 = classify_box(m2.size)
         if k2 is not None:
             m, kind = m2, k2
     v = voxelize(full, cell)
-    fill = _judged(m, kind, v, cell)
-    if fill is None and m.size[0] < SQUARE_TO_OUTLINE * m.size[1]:
+    fill = _cut_judged(m, kind, v, cell) if cut else _judged(m, kind, v, cell)
+    if fill is None and not cut and m.size[0] < SQUARE_TO_OUTLINE * m.size[1]:
         # a box about as long as wide, refused: turned about its boresight onto its outline and measured again
         turned = squared_to_outline(full, Box(m.centre, m.axes, m.size / 2))
         if turned is not None:
@@ -627,6 +662,40 @@ def _measure(kind: str, p: np.ndarray, box: Box, xyz, zorder, sigma: float, body
         if dish is not None:
             return dish
     return Found(kind, m.centre, m.axes, m.size, m.points, fill, m.faces, m.residual)
+
+
+#: a body cut off its pipe (:func:`.segment.cut_at_step`) seen along the pipe over at least this share of its width
+#: is typed as though as long as wide: a radio unit behind its panel shows its top part only (the lower part hidden
+#: by the panel and the platform), and a unit is longer than wide
+CUT_SEEN_SHARE = 0.6
+
+
+def _cut_kind(size: np.ndarray) -> str | None:
+    """The type of a body cut off its pipe, measured ``size`` (along the pipe, across, depth): a radio unit or
+    None (see :data:`CUT_SEEN_SHARE`)."""
+    L, W, D = size
+    if CUT_SEEN_SHARE * W <= L < W:
+        L = W
+    return "rru" if classify_box(np.array([L, W, D])) == "rru" else None
+
+
+#: a body cut off its pipe is a radio unit when its depth and one more axis were measured between two of its own faces
+#: (:data:`PIECE_RRU_FACES`) and its box's surface is covered this much: behind its panel, the panel, the pipe and the
+#: arm or the platform hide parts of every face of it (a unit on the pole's arm measured within 2 cm and 1 cm covered
+#: 0.47 of its box)
+CUT_MIN_FILL = 0.45
+
+
+def _cut_judged(m, kind: str | None, v, cell: float) -> float | None:
+    """The fill of measured box ``m`` of a body cut off its pipe (:func:`.segment.cut_at_step`), the cubes ``v`` of its
+    points, or None when it is no radio unit (see :data:`CUT_MIN_FILL`)."""
+    if kind != "rru" or not m.depth_faces or m.faces < PIECE_RRU_FACES:
+        return None
+    if abs(float(m.axes[2][2])) > np.sin(np.radians(RRU_MAX_ELEVATION_DEG)):
+        return None
+    fill = box_fill(v.centre, v.count, Box(m.centre, m.axes, m.size / 2), max(1.0, 0.3 * float(np.median(v.count))),
+                    cell)
+    return fill if fill >= CUT_MIN_FILL else None
 
 
 #: a radio unit's measured box is looked at as a dish over this many times its length about its centre (across its

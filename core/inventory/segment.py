@@ -16,6 +16,9 @@
    panels, a panel and the radio unit behind or below it on the same pipe,
    joined by the pipe, its brackets or the noise between them; the halves
    are cut again while that pays.
+5. **Steps**: an upright part cut along its length where its section steps
+   from a pipe's to a body's (:func:`cut_at_step`): a radio unit behind its
+   panel in one piece with the pipe it stands on.
 """
 
 from __future__ import annotations
@@ -344,3 +347,103 @@ def find_pipes(pts: np.ndarray, max_points: int = 40_000) -> list[tuple[np.ndarr
         radius = float(np.median(rr)) if len(rr) else 0.04
         out.append((cxy[j], radius, float(zlo), float(zhi)))
     return out
+
+
+#: a part cut where its section steps from a pipe's to a body's (:func:`cut_at_step`): slices along it (m) ...
+STEP_SLICE_M = 0.05
+#: ... the pipe's section (the narrow quarter of the slices' spreads) at most this wide (m: 2-3.5" pipes, the
+#: noise about them, a bracket's stub) ...
+STEP_PIPE_MAX_M = 0.2
+#: ... a body's section this much wider than the pipe's (m) ...
+STEP_RISE_M = 0.1
+#: ... over this length along it (m: a radio unit, partly hidden), the pipe on at least STEP_PIPE_M of it beside
+STEP_BODY_M = (0.2, 0.9)
+STEP_PIPE_M = 0.3
+#: ... the part standing within this of the vertical (deg): pipe mounts are upright
+STEP_MAX_LEAN_DEG = 25.0
+#: the pipe's points: within half its section's spread and this of its line (m; a unit's face stands 3 cm off it)
+STEP_PIPE_CLEAR_M = 0.01
+
+
+def cut_at_step(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]] | None:
+    """(the body's indexes, its axes, the pipe's indexes below and above it) of ``pts`` cut along their length where
+    their section steps from a pipe's (narrow, at most :data:`STEP_PIPE_MAX_M`) to a body's (:data:`STEP_RISE_M`
+    wider, over :data:`STEP_BODY_M`): a radio unit behind its panel, in one piece with the pipe it stands on (the
+    panel in front boxed apart, the unit keeping a third to a half of its points), whose box takes the pipe's
+    section and leaves most of the unit's points out.  The body is the points of its slices off the pipe's line
+    (through the narrow slices' middles), on the side of it where most of them lie (a bracket to a panel on the
+    other side is not the body's); its axes (rows length, width, depth): the pipe's, across, and from the pipe to
+    the body.  None when the part is no upright pipe with a body on it."""
+    if len(pts) < 150:
+        return None
+    c = pts.mean(axis=0)
+    vecs = np.linalg.eigh(np.cov((pts - c).T))[1]
+    axes = vecs[:, ::-1].T
+    if axes[0][2] < 0:
+        axes[0] = -axes[0]
+    if axes[0][2] < np.cos(np.radians(STEP_MAX_LEAN_DEG)):
+        return None
+    q = (pts - c) @ axes.T
+    t = q[:, 0]
+    b = np.floor((t - t.min()) / STEP_SLICE_M).astype(np.int64)
+    nb = int(b.max()) + 1
+    if nb * STEP_SLICE_M < STEP_BODY_M[0] + STEP_PIPE_M:
+        return None
+    order = np.argsort(b, kind="stable")
+    starts = np.searchsorted(b[order], np.arange(nb + 1))
+    w = np.full(nb, np.nan)
+    mid = np.full((nb, 2), np.nan)
+    for k in range(nb):  # a slice's spread across: the larger of its 5th-95th percentile extents
+        s = order[starts[k]:starts[k + 1]]
+        if len(s) < 8:
+            continue
+        lo, hi = np.percentile(q[s, 1:], [5, 95], axis=0)
+        w[k] = float(np.max(hi - lo))
+        mid[k] = np.median(q[s, 1:], axis=0)
+    ok = np.isfinite(w)
+    if ok.sum() < 6:
+        return None
+    pipe_w = float(np.percentile(w[ok], 25))
+    if pipe_w > STEP_PIPE_MAX_M:
+        return None
+    wide = ok & (w >= pipe_w + STEP_RISE_M)
+    narrow = ok & (w < pipe_w + 0.5 * STEP_RISE_M)
+    # the longest run of wide slices, gaps of one slice bridged
+    best, k = None, 0
+    while k < nb:
+        if not wide[k]:
+            k += 1
+            continue
+        j = k
+        while j + 1 < nb and (wide[j + 1] or (j + 2 < nb and wide[j + 2])):
+            j += 1 if wide[j + 1] else 2
+        if best is None or j - k > best[1] - best[0]:
+            best = (k, j)
+        k = j + 1
+    if best is None or narrow.sum() < 2:
+        return None
+    k0, k1 = best
+    length = (k1 - k0 + 1) * STEP_SLICE_M
+    if not (STEP_BODY_M[0] <= length <= STEP_BODY_M[1]):
+        return None
+    if (narrow[:k0].sum() + narrow[k1 + 1:].sum()) * STEP_SLICE_M < STEP_PIPE_M:
+        return None
+    tn = t.min() + (np.flatnonzero(narrow) + 0.5) * STEP_SLICE_M
+    fit = [np.polyfit(tn, mid[narrow, i], 1) for i in range(2)]
+    off = q[:, 1:] - np.stack([np.polyval(fit[i], t) for i in range(2)], axis=1)
+    body = (b >= k0) & (b <= k1) & (np.hypot(*off.T) > 0.5 * pipe_w + STEP_PIPE_CLEAR_M)
+    if body.sum() < 60:
+        return None
+    side = off[body].mean(axis=0)
+    if np.hypot(*side) <= 0.5 * pipe_w:
+        return None  # no side of the pipe: no body mounted on it
+    side /= np.hypot(*side)
+    body &= off @ side > 0
+    up = axes[0] + fit[0][0] * axes[1] + fit[1][0] * axes[2]  # along the pipe's line
+    up /= np.linalg.norm(up)
+    depth = side[0] * axes[1] + side[1] * axes[2]
+    depth -= (depth @ up) * up
+    depth /= np.linalg.norm(depth)
+    body_axes = np.stack([up, np.cross(depth, up), depth])
+    below = ~body & (b < k0)
+    return np.flatnonzero(body), body_axes, [np.flatnonzero(m) for m in (below, ~body & ~below) if m.any()]
