@@ -16,6 +16,17 @@ along t), with the body's section from the structure fit's legs (else the lattic
   level stub of conductor at a string's foot -- along the line, outside the body's width --
   frees the string above it; an arm's tip, joined to its chords at both ends, stays).
 
+When the structure fit did not hold (no ``body``: the cloud is no pylon -- a crane, a mast),
+nothing is a wire unless the lattice has a **conductor**: a run of conductor members
+leaving the structure (its outer end meets nothing but wires: a conductor leaves the
+scan, a truss's chord -- a crane's jib -- ends in its braces), :data:`CONDUCTOR_M` long
+at least, rising outward by no more than :data:`RISE` of its length or :data:`RISE_M` (a
+conductor sags away from its clamp), no lower than :data:`LOW_SHARE` of the lattice's
+legs' height above their foot (conductors hang from the arms).  Members ending in the air
+alone make no insulator strings.  A pylon's class holds no more of its conductors than
+the stubs at its insulators' feet (a metre or two: the AHN pylon's V strings), so a
+fitted pylon needs none.
+
 Each insulator's upper end is an attachment point; the report lists them
 (global coordinates) with the members and length taken out.
 """
@@ -30,6 +41,12 @@ from ..lattice import Lattice
 
 WIRE_ANGLE, FLAT_ANGLE, STEEP_ANGLE = 25.0, 12.0, 40.0
 BEYOND_M, OUTSIDE_M, STRING_M = 1.0, 0.5, 7.0
+#: a conductor's run of members beyond the body is this long at least (m)
+CONDUCTOR_M = 3.0
+#: a conductor rises outward by at most this share of its run's length, or this much (m; the points' scatter)
+RISE, RISE_M = 0.05, 0.3
+#: a conductor runs no lower than this share of the body's height above the body's foot
+LOW_SHARE = 0.25
 
 
 def _section(utz: np.ndarray, edges: np.ndarray, legs: np.ndarray, z: np.ndarray):
@@ -83,7 +100,13 @@ def wire_mask(lat: Lattice, angle: float, body: Lattice | None = None) -> np.nda
     out_u = np.minimum(np.abs(A[:, 0] - cen_a[:, 0]) - half_a[:, 0],
                        np.abs(B[:, 0] - cen_b[:, 0]) - half_b[:, 0]) > OUTSIDE_M
     not_leg = cls != "leg"
+    lo_z, hi_z = float(ref_utz[ref.edges[ref_legs]][..., 2].min()), float(ref_utz[ref.edges[ref_legs]][..., 2].max())
+    high = np.minimum(A[:, 2], B[:, 2]) >= lo_z + LOW_SHARE * (hi_z - lo_z)
     out[:] = flat & along_t & beyond_t & not_leg
+    if body is None:  # no pylon: wires only along a conductor that leaves the structure
+        out[:] = _conductors(lat.edges, A, B, L, out & high, 0.5 * (cen_a[:, 1] + cen_b[:, 1]), CONDUCTOR_M)
+        if not out.any():
+            return out
     steep = np.abs(u[:, 2]) > math.sin(math.radians(STEEP_ANGLE))
     # beyond the body's width along the arms: insulator strings (steep) and the stubs of conductor at their feet
     # (level, along the line) -- wires when one of their ends is free: nothing but wires meets it there
@@ -102,6 +125,38 @@ def wire_mask(lat: Lattice, angle: float, body: Lattice | None = None) -> np.nda
                     out[k] = True
                     changed = True
                     break
+    return out
+
+
+def _conductors(edges: np.ndarray, A: np.ndarray, B: np.ndarray, L: np.ndarray, cand: np.ndarray,
+                t_mid: np.ndarray, min_length: float) -> np.ndarray:
+    """Of the candidate conductor members ``cand`` (frame ends ``A``, ``B``; ``t_mid``: the body's centre along
+    the line at them), those of conductors: each connected run of candidates whose outer end (the node
+    farthest from the body along the line) meets nothing but candidates, ``min_length`` long at least, rising
+    outward by at most :data:`RISE` of its length or :data:`RISE_M` (module doc)."""
+    from ..components import component_labels
+
+    out = np.zeros(len(edges), dtype=bool)
+    idx = np.flatnonzero(cand)
+    if not len(idx):
+        return out
+    n_nodes = int(edges.max()) + 1
+    deg_all = np.bincount(edges.ravel(), minlength=n_nodes)
+    deg_cand = np.bincount(edges[idx].ravel(), minlength=n_nodes)
+    lab = component_labels(n_nodes, edges[idx])[edges[idx, 0]]
+    for g in np.unique(lab):
+        run = idx[lab == g]
+        if L[run].sum() < min_length:
+            continue
+        ends = np.r_[edges[run, 0], edges[run, 1]]
+        P = np.r_[A[run], B[run]]
+        dt = np.abs(P[:, 1] - np.r_[t_mid[run], t_mid[run]])
+        outer, inner = int(np.argmax(dt)), int(np.argmin(dt))
+        if deg_all[ends[outer]] != deg_cand[ends[outer]]:
+            continue  # its outer end meets members that are no conductors: a truss's chord, not a wire
+        if P[outer, 2] - P[inner, 2] > max(RISE * float(L[run].sum()), RISE_M):
+            continue  # rises away from the structure: no sagging wire
+        out[run] = True
     return out
 
 
