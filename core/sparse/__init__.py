@@ -132,13 +132,17 @@ def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseP
         if lat.meta.get("inferred_needed", {}).get("left_out"):
             from .choice import candidate_figures  # the chosen candidate's figures: those of the lattice drawn
 
-            figures[best] = dict(candidate_figures(lat, pts, tol, body), score_chosen_by=figures[best]["score"])
+            chosen = figures[best]  # as chosen: its score and four legs then; as drawn: its figures now
+            figures[best] = dict(candidate_figures(lat, pts, tol, body), score_chosen_by=chosen["score"])
+            if "four_legs" in chosen:
+                figures[best].update(four_legs_when_chosen=chosen["four_legs"], legs_when_chosen=chosen["legs"])
     if "structure" in notes:
         lat.meta["structure_fit"] = f"not used: {notes['structure'][len('not a pylon: '):]}"
     if voxel_clean is not None and "resolution" in voxel_clean.meta:
         lat.meta.setdefault("resolution", voxel_clean.meta["resolution"])
     lat.meta["lattice_choice"] = {
         "chosen": best, "points": which, "points_measured": int(len(pts)), "spacing_m": round(float(spacing), 4),
+        "cloud_spacing_m": None if measurements.get("spacing") is None else round(float(measurements["spacing"]), 4),
         "tolerance_m": round(float(tol), 4), "candidates": figures, "not_made": notes,
         "wire_members_left_out": wires.get(best),
         "rule": "the highest harmonic mean of support (the share of a candidate's length with a point within the "
@@ -214,22 +218,60 @@ CANDIDATE_WORDS = {
 def choice_words(ch: dict) -> str:
     """Why the candidate ``ch["chosen"]`` was chosen (``ch``: a lattice's ``meta["lattice_choice"]``): the
     scores of the candidates compared, then those left out of the choice with their scores and why (a
-    pylon's lattice has its four legs: a higher-scoring candidate without them was never compared)."""
+    pylon's lattice has its four legs: a higher-scoring candidate without them was never compared).  A chosen
+    lattice changed after the choice (members the points do not back left out, :mod:`.inferred`) is judged by
+    its figures when chosen (``score_chosen_by``, ``four_legs_when_chosen``): it was compared, whatever its
+    legs are as drawn; both scores are said when they differ, and its support and coverage are those drawn."""
     cands = ch["candidates"]
-    legless = [n for n, f in cands.items() if f.get("four_legs") is False]
-    if not (legless and any(f.get("four_legs") for f in cands.values())):
+    chosen = ch["chosen"]
+
+    def four_legs(n, f):
+        return f.get("four_legs_when_chosen", f.get("four_legs")) if n == chosen else f.get("four_legs")
+
+    def score(n, f):
+        return f.get("score_chosen_by", f["score"]) if n == chosen else f["score"]
+
+    def said(n, f):
+        s = f"{n} {score(n, f):.2f}"
+        if n == chosen and f"{score(n, f):.2f}" != f"{f['score']:.2f}":
+            s += f" when chosen ({f['score']:.2f} as drawn)"
+        return s
+
+    legless = [n for n, f in cands.items() if four_legs(n, f) is False]
+    if not (legless and any(four_legs(n, f) for n, f in cands.items())):
         legless = []
-    ranked = sorted(cands.items(), key=lambda kv: -kv[1]["score"])
-    compared = ", ".join(f"{n} {f['score']:.2f}" for n, f in ranked if n not in legless)
-    f = cands[ch["chosen"]]
+    ranked = sorted(cands.items(), key=lambda kv: -score(*kv))
+    compared = ", ".join(said(n, f) for n, f in ranked if n not in legless)
+    f = cands[chosen]
+    drawn = " as drawn" if "score_chosen_by" in f else ""
     text = (f"the points back it best of the lattices {'with four legs' if legless else 'compared'} ({compared}: "
-            f"the harmonic mean of support -- {100 * f['support']:.0f} % of its length has points within "
+            f"the harmonic mean of support -- {100 * f['support']:.0f} % of its length{drawn} has points within "
             f"{ch['tolerance_m']:.2f} m -- and coverage -- {100 * f['coverage']:.0f} % of the points lie on a "
             f"member)")
     if legless:
-        out = ", ".join(f"{n} {f['score']:.2f}" for n, f in ranked if n in legless)
+        out = ", ".join(said(n, f) for n, f in ranked if n in legless)
         text += f"; not compared, no four legs (a pylon's lattice has them): {out}"
+    if f.get("four_legs_when_chosen") and f.get("four_legs") is False:
+        text += (f"; as drawn its shortest leg runs {f['legs']:.2f} of the body, {f['legs_when_chosen']:.2f} when "
+                 f"chosen (the members left out after the choice cut its legs)")
     return text
+
+
+def _spacing_on(ch: dict | None) -> str:
+    """Which points the sentence's spacing is measured on (``ch``: a lattice's ``meta["lattice_choice"]``), and
+    the whole cloud's (the parameters') beside it when the two differ."""
+    if not ch or not ch.get("points_measured"):
+        return ""
+    text = f" on the {ch['points_measured']:,} points the lattices were judged on"
+    whole = ch.get("cloud_spacing_m")
+    if whole is not None and f"{whole:.2f}" != f"{ch['spacing_m']:.2f}":
+        text += f"; {whole:.2f} m on all the cloud's points, as the parameters say"
+    return text
+
+
+def _count(n: int, noun: str) -> str:
+    """``n`` and ``noun``, plural unless ``n`` is 1 ("1 member", "21 members")."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
 
 
 def structure_quality(quality: dict, clean) -> dict:
@@ -241,19 +283,19 @@ def structure_quality(quality: dict, clean) -> dict:
     q["verdict"] = "sparse"
     ch = clean.meta.get("lattice_choice")
     spacing = ch["spacing_m"] if ch else clean.meta["structure"]["spacing_m"]
-    text = f"sparse scan (point spacing {spacing:.2f} m): "
+    text = f"sparse scan (point spacing {spacing:.2f} m{_spacing_on(ch)}): "
     if ch:
         q["method"] = ch["chosen"]
         text += f"{CANDIDATE_WORDS[ch['chosen']]}: " + choice_words(ch)
         need = clean.meta.get("inferred_needed") or {}
         if need.get("left_out"):
-            text += (f"; {need['left_out']} members the points do not back left out ({need['left_out_m']:.0f} m: the "
+            text += (f"; {_count(need['left_out'], 'member')} the points do not back left out ({need['left_out_m']:.0f} m: the "
                      f"structure does not need them; kept inferred: {need['kept_line_gaps']} where a line goes on "
                      f"through a gap, {need['kept_to_joints']} carrying a member on to a joint, {need['kept_links']} "
                      f"holding parts together)")
         wires = ch.get("wire_members_left_out") or {}
         if wires.get("members"):
-            text += f"; {wires['members']} members along wires and insulator strings left out"
+            text += f"; {_count(wires['members'], 'member')} along wires and insulator strings left out"
     else:
         q["method"] = STAGE
     if clean.meta.get("stage") == STAGE:

@@ -111,7 +111,7 @@ def fitted_mask(cloud: PointCloud, params: SparseParams | None = None, exclude: 
         drop = np.asarray(exclude, dtype=bool)[idx]
         if drop.any() and (~drop).sum() >= MIN_POINTS:
             idx, xyz = idx[~drop], xyz[~drop]
-            which += f", {int(drop.sum())} points of wires left out"
+            which += f", {int(drop.sum())} point{'' if drop.sum() == 1 else 's'} of wires left out"
     if len(xyz) >= MIN_POINTS:
         cubes = np.floor((xyz - xyz.min(axis=0)) / APART_CUBE).astype(np.int64)
         ijk, inv = np.unique(cubes, axis=0, return_inverse=True)
