@@ -16,7 +16,10 @@ misses whole braces.  Here the lines are found in the points themselves:
    no gap along it exceeds ``gap``, refitted on its run (principal axis) and
    followed again; a run of at least ``min_points`` points and ``min_length`` metres
    that explains enough points no earlier line explained is a member; its points no
-   longer seed lines; the next seed is the best unexplained point;
+   longer seed lines; the next seed is the best unexplained point.  Seeds are grown several at a time
+   ahead of their turn (:func:`in_turn`, :func:`grow_lines`: one ball query a round for all the lines
+   being followed), those a member found before their turn passed over: the members are those one
+   seed at a time gives;
 3. the lines are :class:`~.members.Members` (centre, direction, extent, support and
    the moments of their points), so the clean stage's joints, edges, pruning and
    classification (:func:`~.clean.lattice_from_members`) build the lattice from
@@ -31,6 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from itertools import chain
 
 import numpy as np
 from ..spatial import cKDTree
@@ -104,11 +108,18 @@ class TraceParams:
         return asdict(self)
 
 
+def nearest(tree: cKDTree, q: np.ndarray, k: int, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """(distances, indices) of the ``k`` nearest points of ``tree`` to each of ``q`` within ``radius``, the
+    point itself first (what the local lines look at)."""
+    return tree.query(q, k=min(k + 1, tree.n), distance_upper_bound=radius)
+
+
 def local_lines(xyz: np.ndarray, tree: cKDTree, radius: float, tol: float, k: int = 24,
-                chunk: int = 4000, rows: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                chunk: int = 4000, rows: np.ndarray | None = None,
+                near: tuple | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """For each point (of ``rows``, default all) the best line through it and one of its neighbours (of
     all the points, in ``tree``): (direction (n, 3), neighbours within ``tol`` of it (n,), RMS distance of
-    those to it (n,))."""
+    those to it (n,)).  ``near``: :func:`nearest` for those points when known."""
     q = xyz if rows is None else xyz[rows]
     n = len(q)
     dirs = np.zeros((n, 3))
@@ -116,8 +127,7 @@ def local_lines(xyz: np.ndarray, tree: cKDTree, radius: float, tol: float, k: in
     rms = np.full(n, np.nan)
     if n < 1 or len(xyz) < 2:
         return dirs, count, rms
-    kk = min(k + 1, len(xyz))
-    dist, nb = tree.query(q, k=kk, distance_upper_bound=radius)
+    dist, nb = nearest(tree, q, k, radius) if near is None else near
     dist, nb = dist[:, 1:], nb[:, 1:]
     valid = np.isfinite(dist)
     nb = np.where(valid, nb, 0)
@@ -142,12 +152,15 @@ def local_lines(xyz: np.ndarray, tree: cKDTree, radius: float, tol: float, k: in
     return dirs, count, rms
 
 
-def _refit_scatter(xyz: np.ndarray, tree: cKDTree, rows: np.ndarray, radius: float, tol: float, k: int) -> np.ndarray:
+def _refit_scatter(xyz: np.ndarray, tree: cKDTree, rows: np.ndarray, radius: float, tol: float, k: int,
+                   near: tuple | None = None) -> np.ndarray:
     """For each point of ``rows``: the RMS distance of the inliers of its local line (:func:`local_lines`) to
-    the line refitted through them (their principal axis; NaN with fewer than 5)."""
-    dirs, count, _ = local_lines(xyz, tree, radius, tol, k, rows=rows)
+    the line refitted through them (their principal axis; NaN with fewer than 5).  ``near``: :func:`nearest`
+    for those points when known."""
     q = xyz[rows]
-    dist, nb = tree.query(q, k=min(k + 1, len(xyz)), distance_upper_bound=radius)
+    near = nearest(tree, q, k, radius) if near is None else near
+    dirs, count, _ = local_lines(xyz, tree, radius, tol, k, rows=rows, near=near)
+    dist, nb = near
     valid = np.isfinite(dist)
     nb = np.where(valid, nb, 0)
     P = xyz[nb] - q[:, None, :]
@@ -163,15 +176,18 @@ def _refit_scatter(xyz: np.ndarray, tree: cKDTree, rows: np.ndarray, radius: flo
     return np.where(n >= 5, out, np.nan)
 
 
-def measure_tolerance(xyz: np.ndarray, tree: cKDTree, radius: float, k: int) -> tuple[float, float]:
+def measure_tolerance(xyz: np.ndarray, tree: cKDTree, radius: float, k: int,
+                      near: tuple | None = None) -> tuple[float, float]:
     """(tolerance, scatter): the RMS distance of the points about their local lines refitted through their
     inliers (median over the points), and TOL_FACTOR times it within TOL_RANGE.  Measured twice: the
     inliers of the first lines are those within FIRST_TOL, of the second within the first tolerance (a
-    cut-off narrower than the scatter hides its tails, one wider takes in other members' points)."""
+    cut-off narrower than the scatter hides its tails, one wider takes in other members' points).  ``near``:
+    :func:`nearest` for every point when known."""
     rows = np.arange(0, len(xyz), max(1, len(xyz) // 20_000))
+    near = nearest(tree, xyz[rows], k, radius) if near is None else (near[0][rows], near[1][rows])
     tol, scatter = FIRST_TOL, FIRST_TOL / TOL_FACTOR
     for _ in range(2):
-        sc = _refit_scatter(xyz, tree, rows, radius, tol, k)
+        sc = _refit_scatter(xyz, tree, rows, radius, tol, k, near)
         good = np.isfinite(sc)
         if good.sum() < 10:
             break
@@ -182,6 +198,8 @@ def measure_tolerance(xyz: np.ndarray, tree: cKDTree, radius: float, k: int) -> 
 
 #: the points near a line are gathered from balls along it this many tolerances apart (radius to match)
 RUN_STEP = 3.0
+#: a line is followed (its range widened, the points along it gathered again) at most this many times a fit
+MAX_FOLLOW = 200
 
 
 def _run_near(xyz, tree, c, d, lo, hi, tol):
@@ -211,7 +229,7 @@ def grow_line(xyz, tree, c, d, tol, gap, iterations: int = 3):
     for it in range(iterations):
         # the first line runs through the seed, whose own scatter it carries: a wider band at first
         band = FIRST_BAND * tol if it == 0 and iterations > 1 else tol
-        for _ in range(200):  # follow the points along the line while they continue
+        for _ in range(MAX_FOLLOW):  # follow the points along the line while they continue
             idx, t = _run_near(xyz, tree, c, d, lo, hi, band)
             if not len(idx):
                 return None
@@ -231,16 +249,134 @@ def grow_line(xyz, tree, c, d, tol, gap, iterations: int = 3):
                 break
         if len(run) < 3:
             return None
-        p = xyz[run]
-        cn = p.mean(axis=0)
-        _, _, vt = np.linalg.svd(p - cn, full_matrices=False)
-        dn = vt[0] if vt[0] @ d >= 0 else -vt[0]
-        tt = (p - cn) @ dn
-        c, d = cn, dn
+        c, d, tt = _principal_line(xyz[run], d)
         t0 = float(np.median(tt))
         lo, hi = float(tt.min()) - gap, float(tt.max()) + gap
     tt = (xyz[run] - c) @ d
     return run, c, d, float(tt.min()), float(tt.max())
+
+
+
+def _principal_line(p, d):
+    """The line through the points ``p``: (centre, direction -- their principal axis, turned as ``d`` --, the
+    points' positions along it)."""
+    cn = p.mean(axis=0)
+    _, _, vt = np.linalg.svd(p - cn, full_matrices=False)
+    dn = vt[0] if vt[0] @ d >= 0 else -vt[0]
+    return cn, dn, (p - cn) @ dn
+
+
+def _runs_near(xyz, tree, C, D, lo, hi, tol):
+    """:func:`_run_near` for many lines at once (rows of ``C``, ``D``; ``lo``, ``hi`` arrays): (indices, t,
+    the line each belongs to), sorted by line then t -- each line's part exactly what :func:`_run_near`
+    gives for it (one ball query for all; t by the same product as there)."""
+    m = len(C)
+    step = RUN_STEP * tol
+    ns = np.maximum(2, np.ceil((hi - lo) / step).astype(np.int64) + 1)
+    spacing = (hi - lo) / (ns - 1)
+    line = np.repeat(np.arange(m), ns)
+    first = np.cumsum(ns) - ns
+    along = lo[line] + spacing[line] * (np.arange(len(line)) - first[line])
+    S = C[line] + along[:, None] * D[line]
+    radius = np.sqrt(tol * tol + 0.25 * spacing * spacing) * 1.001
+    found = tree.query_ball_point(S, r=radius[line], return_sorted=False)
+    sizes = np.fromiter(map(len, found), dtype=np.int64, count=len(found))
+    flat = np.fromiter(chain.from_iterable(found), dtype=np.int64, count=int(sizes.sum()))
+    n = len(xyz)
+    key = np.unique(np.repeat(line, sizes) * n + flat)  # each line's points once, by line then index
+    of = key // n
+    idx = key - of * n
+    rel = xyz[idx] - C[of]
+    t = np.empty(len(idx))
+    bounds = np.searchsorted(of, np.arange(m + 1))
+    for j in range(m):  # the same product as _run_near's (a row's dot product depends on how it is computed)
+        a, b = bounds[j], bounds[j + 1]
+        if b > a:
+            t[a:b] = rel[a:b] @ D[j]
+    r2 = (rel * rel).sum(axis=1) - t * t
+    ok = (r2 < tol * tol) & (t >= lo[of]) & (t <= hi[of])
+    idx, t, of = idx[ok], t[ok], of[ok]
+    o = np.lexsort((t, of))  # stable: ties in t keep the index order, as _run_near's sort
+    return idx[o], t[o], of[o]
+
+
+def grow_lines(xyz, tree, C, D, tol, gap, iterations: int = 3) -> list:
+    """:func:`grow_line` from many lines at once (rows of ``C``, ``D``): for each, exactly what
+    :func:`grow_line` returns for it -- the lines still being followed gather their points in one query a
+    round, the refits one by one (the same arithmetic)."""
+    C = np.array(C, dtype=np.float64).reshape(-1, 3)
+    D = np.array(D, dtype=np.float64).reshape(-1, 3)
+    n = len(C)
+    out: list = [None] * n
+    lo, hi, t0 = np.full(n, -2.0 * gap), np.full(n, 2.0 * gap), np.zeros(n)
+    tmin, tmax = np.zeros(n), np.zeros(n)
+    runs: list = [None] * n
+    alive = np.arange(n)
+    for it in range(iterations):
+        band = FIRST_BAND * tol if it == 0 and iterations > 1 else tol
+        follow = alive
+        for _ in range(MAX_FOLLOW):
+            if not len(follow):
+                break
+            idx, t, of = _runs_near(xyz, tree, C[follow], D[follow], lo[follow], hi[follow], band)
+            m = len(follow)
+            start = np.searchsorted(of, np.arange(m))
+            end = np.searchsorted(of, np.arange(m), side="right")
+            has = end > start
+            if not has.all():  # nothing near the line: no run
+                alive = np.setdiff1d(alive, follow[~has], assume_unique=True)
+            # the point nearest t0 (the first of equals), the stretch between the breaks about it
+            dist = np.abs(t - t0[follow][of])
+            low = np.full(m, np.inf)
+            low[has] = np.minimum.reduceat(dist, start[has]) if len(dist) else np.zeros(0)
+            at = np.flatnonzero(dist == low[of])
+            _, firsts = np.unique(of[at], return_index=True)
+            k = np.zeros(m, dtype=np.int64)
+            k[np.unique(of[at])] = at[firsts]
+            brk = np.ones(len(t), dtype=bool)  # a break after each point: a gap, or the line's last point
+            if len(t):
+                brk[:-1] = (np.diff(t) > gap) | (of[1:] != of[:-1])
+            label = np.cumsum(np.r_[False, brk[:-1]]) if len(t) else np.zeros(0, dtype=np.int64)
+            i0 = np.searchsorted(label, label[k[has]], side="left")
+            i1 = np.searchsorted(label, label[k[has]], side="right") - 1
+            grew = np.zeros(m, dtype=bool)
+            rows = np.flatnonzero(has)
+            f = follow[rows]
+            r0, r1 = t[i0], t[i1]
+            step = np.maximum(2.0 * gap, 0.5 * (hi[f] - lo[f]))
+            up = (i1 == end[rows] - 1) & (r1 > hi[f] - gap)
+            down = (i0 == start[rows]) & (r0 < lo[f] + gap)
+            hi[f[up]] = (r1 + step)[up]
+            lo[f[down]] = (r0 - step)[down]
+            grew[rows] = up | down
+            for j, s in enumerate(f.tolist()):
+                runs[s] = idx[i0[j]:i1[j] + 1]
+            follow = follow[grew]
+        alive = np.array([s for s in alive.tolist() if len(runs[s]) >= 3], dtype=np.int64)
+        if not len(alive):
+            break
+        along = []
+        for s in alive.tolist():  # the lines refitted through their runs one by one ...
+            C[s], D[s], tt = _principal_line(xyz[runs[s]], D[s])
+            along.append(tt)
+        t0[alive], tmin[alive], tmax[alive] = _medians_and_ends(along)  # ... their points' spread at once
+        lo[alive], hi[alive] = tmin[alive] - gap, tmax[alive] + gap
+    for s in alive.tolist():
+        out[s] = (runs[s], C[s].copy(), D[s].copy(), float(tmin[s]), float(tmax[s]))
+    return out
+
+
+def _medians_and_ends(values: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The median (as np.median), least and greatest of each array of ``values`` (none empty)."""
+    sizes = np.fromiter(map(len, values), dtype=np.int64, count=len(values))
+    flat = np.concatenate(values)
+    which = np.repeat(np.arange(len(values)), sizes)
+    o = np.lexsort((flat, which))
+    ordered = flat[o]
+    first = np.cumsum(sizes) - sizes
+    mid_lo, mid_hi = ordered[first + (sizes - 1) // 2], ordered[first + sizes // 2]
+    median = np.where(sizes % 2 == 1, mid_lo, (mid_lo + mid_hi) / 2)
+    return median, ordered[first], ordered[first + sizes - 1]
 
 
 def _consistent(dirs: np.ndarray, count: np.ndarray, d: np.ndarray, p: "TraceParams") -> bool:
@@ -252,6 +388,40 @@ def _consistent(dirs: np.ndarray, count: np.ndarray, d: np.ndarray, p: "TracePar
         return True
     agree = np.abs(dirs[sure] @ d) >= math.cos(math.radians(CONSISTENT_ANGLE))
     return float(agree.mean()) >= p.consistent_share
+
+
+#: seeds grown ahead of their turn at once: at first this many ...
+FIRST_BATCH = 8
+#: ... at most this many (the batch doubles while few of its seeds are passed over at their turn, halves when
+#: most are)
+MAX_BATCH = 256
+
+
+def in_turn(order, passed: np.ndarray, grow):
+    """(seed, what ``grow`` gives for it) for the seeds of ``order`` in turn, leaving out those ``passed`` marks
+    at their turn (the caller marks them as it goes).  ``grow(seeds)`` (a list, one item a seed) is asked for
+    several seeds at once ahead of their turn: those marked before their turn come are grown for nothing, so
+    the batch follows how many were (what the caller sees is what one seed at a time would give it: ``grow``
+    must depend on its seeds alone)."""
+    order = np.asarray(order, dtype=np.int64)
+    at, size = 0, FIRST_BATCH
+    while at < len(order):
+        ahead = at + np.flatnonzero(~passed[order[at:]])  # where the seeds not passed over yet stand
+        if not len(ahead):
+            return
+        batch = order[ahead[:size]]
+        at = int(ahead[:size][-1]) + 1
+        grown = grow(batch)
+        wasted = 0
+        for s, res in zip(batch.tolist(), grown):
+            if passed[s]:
+                wasted += 1
+                continue
+            yield s, res
+        if wasted * 4 <= len(batch):
+            size = min(2 * size, MAX_BATCH)
+        elif wasted * 2 > len(batch):
+            size = max(size // 2, 1)
 
 
 @dataclass
@@ -270,10 +440,11 @@ def trace_members(xyz: np.ndarray, spacing: float, params: TraceParams | None = 
     base = params or TraceParams()
     tree = cKDTree(xyz)
     radius = base.radius or max(0.6, 5.0 * float(spacing))
+    first_near = nearest(tree, xyz, base.neighbours, radius)  # every point's: the tolerance's and the first pass's
     if base.tol:
         tol, scatter = float(base.tol), float("nan")
     else:
-        tol, scatter = measure_tolerance(xyz, tree, radius, base.neighbours)
+        tol, scatter = measure_tolerance(xyz, tree, radius, base.neighbours, first_near)
     p = base.resolved(spacing, tol)
     owner = np.full(len(xyz), -1, dtype=np.int64)
     rows: list = []
@@ -285,30 +456,42 @@ def trace_members(xyz: np.ndarray, spacing: float, params: TraceParams | None = 
         seeds = np.flatnonzero(owner < 0)
         if len(seeds) < p.min_points:
             break
-        dirs, count, _ = local_lines(xyz, tree, radius, p.tol, k, rows=seeds)
+        dirs, count, _ = local_lines(xyz, tree, radius, p.tol, k, rows=seeds,
+                                     near=first_near if point_dir is None else None)  # pass 1: every point
         if point_dir is None:
             point_dir, point_count = dirs, count
-        order = seeds[np.argsort(-count, kind="stable")]
-        count_of = dict(zip(seeds.tolist(), count.tolist()))
-        dir_of = {i: dirs[j] for j, i in enumerate(seeds.tolist())}
+        by_count = np.argsort(-count, kind="stable")
+        by_count = by_count[count[by_count] >= p.min_points - 1]  # the rest seed nothing
+        dir_of = np.zeros((len(xyz), 3))
+        dir_of[seeds] = dirs
         seeded = owner >= 0
-        for s in order.tolist():
-            if count_of[s] < p.min_points - 1:
-                break
-            if seeded[s]:
-                continue
+
+        def grow(batch, gap=gap):
+            """The lines grown from the seeds ``batch``, each with the line followed on across the longer gaps
+            when it is a member's length (what the loop below asks for, ahead of its turn)."""
+            grown = grow_lines(xyz, tree, xyz[batch], dir_of[batch], p.tol, gap)
+            longer: list = [None] * len(grown)
+            if gap < p.far_gap:
+                long_enough = [j for j, res in enumerate(grown)
+                               if res is not None and len(res[0]) >= p.min_points and res[4] - res[3] >= p.min_length]
+                if long_enough:
+                    on = grow_lines(xyz, tree, [grown[j][1] for j in long_enough], [grown[j][2] for j in long_enough],
+                                    p.tol, p.far_gap, iterations=1)
+                    for j, res in zip(long_enough, on):
+                        longer[j] = res
+            return list(zip(grown, longer))
+
+        for s, (res, longer) in in_turn(seeds[by_count], seeded, grow):
             seeded[s] = True
             tried += 1
-            res = grow_line(xyz, tree, xyz[s].copy(), dir_of[s], p.tol, gap)
             if res is None:
                 continue
             run, c, d, t0, t1 = res
             if len(run) < p.min_points or t1 - t0 < p.min_length:
                 continue
-            if gap < p.far_gap:  # a line found is followed on across the longer gaps (a stretch seen thinly)
-                longer = grow_line(xyz, tree, c, d, p.tol, p.far_gap, iterations=1)
-                if longer is not None and np.isin(run, longer[0]).all():
-                    run, c, d, t0, t1 = longer
+            # a line found is followed on across the longer gaps (a stretch seen thinly)
+            if longer is not None and np.isin(run, longer[0]).all():
+                run, c, d, t0, t1 = longer
             fresh = owner[run] < 0
             if fresh.sum() < max(p.min_points / 2.0, p.new_share * len(run)):
                 continue

@@ -168,18 +168,73 @@ def line_scores(z, v, z0, z1, sign, delta, offs, ref, weight=None) -> tuple[np.n
     m = (z >= z0) & (z <= z1)
     if not m.any() or not len(offs):
         return slopes, S
-    zz, vv = z[m], v[m]
-    sid = np.floor((zz - z0) / COUNT_SLICE).astype(np.int64)
-    ns = int(sid.max()) + 1
     w = OUTSIDE_WEIGHT if weight is None else weight
-    for i, s in enumerate(slopes):
-        r = sign * (vv[None, :] - (offs[:, None] + s * (zz[None, :] - ref)))
-        li, pi = np.nonzero(np.abs(r) < delta)
-        near = np.bincount(np.unique(li * ns + sid[pi]) // ns, minlength=len(offs))
-        li, pi = np.nonzero(r > OUTSIDE)
-        out = np.bincount(np.unique(li * ns + sid[pi]) // ns, minlength=len(offs))
-        S[i] = near - w * out
+    for rows, near, out in _slice_flags(z[m], v[m], z0, sign, delta, np.asarray(offs), ref, slopes):
+        S[rows] = near.sum(axis=2) - w * out.sum(axis=2)
     return slopes, S
+
+
+#: the line searches look at this many (slope, point, offset) triples at a time at most
+TRIPLES_AT_ONCE = 1_000_000
+
+
+def _slice_flags(zz, vv, z0, sign, delta, offs, ref, slopes, counts_outside=None):
+    """For the lines ``v = offs + slope (z - ref)`` (every slope x offset) and the points (zz, vv), per
+    COUNT_SLICE slice from ``z0`` holding a point: whether a point lies within ``delta`` of the line and
+    whether one lies more than OUTSIDE outside it (``sign``: the outer side; only the points
+    ``counts_outside`` marks count there, default all).  Yields (slope rows, near, out) a few slopes at a
+    time, near and out (slopes, offsets, slices held) boolean; :func:`slices_held` names those slices.
+
+    A point's signed distance beyond the line, ``sign (v - (offset + slope (z - ref)))``, falls as the
+    offset grows: on evenly spaced offsets the lines it lies near are a run of a few offsets, those it lies
+    outside of all offsets below one (or above one, on the minus side).  Each distance is worked out as
+    written here only for the offsets about those ends (where the offsets are evenly spaced), so that the
+    flags are those of every pair."""
+    sid = np.floor((zz - z0) / COUNT_SLICE).astype(np.int64)
+    o = np.argsort(sid, kind="stable")  # by slice: each slice's points together (the order changes no figure)
+    zz, vv, sid = zz[o], vv[o], sid[o]
+    starts = np.flatnonzero(np.r_[True, sid[1:] != sid[:-1]])
+    counts = np.ones(len(zz), dtype=bool) if counts_outside is None else counts_outside[o]
+    n_off, n_held = len(offs), len(starts)
+    if n_off > 1 and (np.diff(offs) < 0).any():
+        raise ValueError("the face search's offsets must be ascending")
+    step = (offs[-1] - offs[0]) / (n_off - 1) if n_off > 1 else OFFSET_STEP
+    even = n_off < 3 or (step > 0 and bool(np.allclose(np.diff(offs), step, rtol=0.0, atol=1e-9 * step)))
+    near_span = min(n_off, int(np.ceil(2.0 * delta / step)) + 4) if even else n_off
+    end_span = min(n_off, 4) if even else n_off
+    dz = zz[None, :] - ref
+    per = max(1, TRIPLES_AT_ONCE // max(1, len(zz) * (near_span + end_span)))
+    held = np.arange(n_off)[None, :, None]
+    for a in range(0, len(slopes), per):
+        rows = slice(a, min(a + per, len(slopes)))
+        along = slopes[rows, None] * dz  # (slopes, points)
+        about = vv[None, :] - along  # where the lines through the points cross z = ref (only to place the runs)
+
+        def beyond(first, span):
+            """(offsets, signed distances beyond them) for the ``span`` offsets from ``first`` (kept in range)."""
+            first = np.clip(first, 0, n_off - span)[..., None] + np.arange(span)
+            return first, sign * (vv[None, :, None] - (offs[first] + along[..., None]))
+
+        j, r = beyond(np.floor((about - delta - offs[0]) / step).astype(np.int64) - 1, near_span)
+        s_i, p_i, k_i = np.nonzero(np.abs(r) < delta)
+        near = np.zeros((rows.stop - rows.start, n_off, n_held), dtype=bool)
+        near[s_i, j[s_i, p_i, k_i], np.searchsorted(starts, p_i, side="right") - 1] = True
+        edge = about - sign * OUTSIDE  # the offset where a point passes from outside the line to inside
+        j, r = beyond(np.floor((edge - offs[0]) / step).astype(np.int64) - 1, end_span)
+        out_here = r > OUTSIDE
+        if sign > 0:  # outside the lines of the offsets below the first it is not outside of
+            first_in = np.where(counts, j[..., 0] + out_here.sum(axis=2), 0)
+            out = held < np.maximum.reduceat(first_in, starts, axis=1)[:, None, :]
+        else:  # outside the lines of the offsets from the first it is outside of
+            first_out = np.where(counts, j[..., 0] + (~out_here).sum(axis=2), n_off)
+            out = held >= np.minimum.reduceat(first_out, starts, axis=1)[:, None, :]
+        yield rows, near, out
+
+
+def slices_held(zz, z0) -> np.ndarray:
+    """The COUNT_SLICE slices from ``z0`` holding a point of ``zz`` (ascending): the last axis of
+    :func:`_slice_flags`."""
+    return np.unique(np.floor((zz - z0) / COUNT_SLICE).astype(np.int64))
 
 
 def side_offsets(v: np.ndarray, sign: float, side=None) -> np.ndarray:
@@ -226,16 +281,15 @@ def _support_table(z, v, z0, z1, sign, delta, free_below=None):
     zm = 0.5 * (z0 + z1)
     offs = side_offsets(vv, sign)
     slopes = face_slopes(sign)
-    sid = np.floor((zz - z0) / COUNT_SLICE).astype(np.int64)
     ns = int(np.floor((z1 - z0) / COUNT_SLICE)) + 1
     near = np.zeros((len(slopes), len(offs), ns), dtype=np.int32)
     out = np.zeros_like(near)
-    for i, s in enumerate(slopes):
-        r = sign * (vv[None, :] - (offs[:, None] + s * (zz[None, :] - zm)))
-        li, pi = np.nonzero(np.abs(r) < delta)
-        near[i, li, sid[pi]] = 1
-        li, pi = np.nonzero((r > OUTSIDE) & (zz[None, :] >= (z0 if free_below is None else free_below)))
-        out[i, li, sid[pi]] = 1
+    if len(zz):
+        held = slices_held(zz, z0)
+        counts = zz >= (z0 if free_below is None else free_below)
+        for rows, n_flag, o_flag in _slice_flags(zz, vv, z0, sign, delta, offs, zm, slopes, counts):
+            near[rows, :, held] = n_flag
+            out[rows, :, held] = o_flag
     return offs, zm, slopes, np.cumsum(near - OUTSIDE_WEIGHT * out, axis=2)
 
 
