@@ -422,3 +422,18 @@ def test_inspect_lists_the_items_run_appliances_lists():
     assert insp["counts"] == run["counts"] and sum(run["counts"].values()) >= 30
     for a, b in zip(insp["items"], run["items"]):
         assert a["type"] == b["type"] and a["centre"] == pytest.approx(b["centre"], abs=1e-9)
+
+
+def test_a_leg_inferred_in_part_says_how_many_of_its_members():
+    from towerskel.core.inspection.legs import find_legs
+
+    lat = _prism(tilt_deg=0.8)
+    one_leg = list(find_legs(lat).leg_edges[0])
+    origin = np.array(["measured"] * lat.n_edges, dtype=object)
+    origin[one_leg[:1]] = "template"  # the points show that leg but one of its members
+    lat.edge_attrs = {"origin": origin}
+    reason = inspect_tower(lat)["plumb"]["reason"]
+    assert f"leg 0: 1 of {len(one_leg)} members inferred: 1 template" in reason, reason
+    origin[one_leg] = "template"
+    reason = inspect_tower(lat)["plumb"]["reason"]
+    assert f"leg 0: all {len(one_leg)} members inferred: {len(one_leg)} template" in reason, reason

@@ -7,7 +7,7 @@
   nothing there (too few points along it) has no position: the level is not
   measured (``not_measured``), never filled in from the lattice.  Without a
   cloud the positions are the lattice's own (``model``: no uncertainty, not
-  a measurement), none when the lattice infers a leg (:func:`inferred_legs`).
+  a measurement), none when the lattice infers members of a leg (:func:`inferred_legs`: how many of each leg's).
 * **Level centre**: the mean of the legs' positions, at levels where every
   leg is measured.  The vertical is the cloud's z axis.  The base is the
   lowest measured level (warnings when it is not the legs' foot, or the top
@@ -113,17 +113,28 @@ def _status(value: float, limit: float, sigma: float) -> str:
 
 
 def inferred_legs(lattice, legs: TowerLegs) -> dict:
-    """Legs whose members the lattice itself marks as not measured (``edge_attrs["origin"]`` other than
-    "measured"), and legs it lacks (completed from the others, :mod:`.legs`): leg index -> the reasons."""
+    """Legs with members the lattice itself marks as not measured (``edge_attrs["origin"]`` other than
+    "measured"), and legs it lacks (completed from the others, :mod:`.legs`): leg index -> the reasons, the
+    first saying how many of the leg's members are inferred ("9 of 22 members inferred: template,
+    unsupported"): a leg the points show in part is not an inferred leg."""
     out = {i: ["the lattice has no such leg: completed from the other three"] for i in legs.completed}
     origin = (lattice.edge_attrs or {}).get("origin")
     if origin is None:
         return out
     for i, eids in enumerate(legs.leg_edges):
-        why = sorted({str(origin[k]) for k in eids if str(origin[k]) not in ("measured", "")})
-        if why:
-            out[i] = why
+        mine = [str(origin[k]) for k in eids]
+        inferred = [o for o in mine if o not in ("measured", "")]
+        if inferred:
+            counts = {o: inferred.count(o) for o in sorted(set(inferred))}
+            many = "all" if len(inferred) == len(mine) else f"{len(inferred)} of"
+            out[i] = [f"{many} {len(mine)} member{'s' if len(mine) != 1 else ''} inferred: " +
+                      ", ".join(f"{n} {o}" for o, n in counts.items())]
     return out
+
+
+def inferred_legs_words(inferred: dict) -> str:
+    """``inferred`` (:func:`inferred_legs`) in words: "leg 0: 9 of 22 members inferred: 9 template; leg 2: ..."."""
+    return "; ".join(f"leg {i}: {', '.join(v)}" for i, v in inferred.items())
 
 
 def _levels_table(lattice, pos, sig, limits: Limits, with_sigma: bool) -> tuple[list[dict], np.ndarray, np.ndarray]:
@@ -205,9 +216,9 @@ def measure_levels(lattice, legs: TowerLegs, fits: PanelFits | None, limits: Lim
            "vertical": "the cloud's z axis (a cloud that is not levelled gives a false plumb)", "warnings": []}
     if not from_cloud:
         if inferred:
-            names = ", ".join(f"leg {i} ({'; '.join(v)})" for i, v in inferred.items())
-            out.update(measured=False, reason=f"plumb and twist cannot be measured: the lattice's {names} are "
-                                              "not measured, only inferred, and no cloud was given to measure them")
+            out.update(measured=False, reason="plumb and twist cannot be measured: the lattice infers members of "
+                                              f"its legs ({inferred_legs_words(inferred)}) and no cloud was given "
+                                              "to measure them")
             return out
         rows, centre, _ = _levels_table(lattice, pos, sig, limits, with_sigma=False)
         out.update(measured=False,
@@ -236,7 +247,7 @@ def measure_levels(lattice, legs: TowerLegs, fits: PanelFits | None, limits: Lim
                           f"{'them' if len(gaps) != 1 else 'it'} at the others (at most {most} points between the "
                           f"joints of a leg panel within {LEG_RADIUS_M:g} m of it; a leg's centreline needs "
                           f"{MIN_FIT_POINTS} along {100 * MIN_FIT_COVER:.0f} % of the panel)" +
-                          (f"; the lattice infers {', '.join(f'leg {i}' for i in inferred)}" if inferred else ""))
+                          (f"; of the lattice's legs, {inferred_legs_words(inferred)}" if inferred else ""))
         return out
     idx = np.flatnonzero(complete)
     rows, centre, sig_c = _levels_table(lattice, pos[idx], sig[idx], limits, with_sigma=True)

@@ -37,7 +37,7 @@ def measure_straightness(lattice, legs: TowerLegs, fits: PanelFits | None) -> di
         inferred = inferred_legs(lattice, legs)
         rows = [r for r in rows if r["leg"] not in inferred]
         per_leg = [x for x in per_leg if x["leg"] not in inferred]
-        why = (f"; legs {', '.join(map(str, inferred))} are inferred by the lattice: no bow at all"
+        why = (f"; legs {', '.join(map(str, inferred))} have members the lattice infers: no bow of them at all"
                if inferred else "")
         return {"measured": False, "from": fits.source,
                 "reason": "leg straightness not measured: no cloud was given (--cloud CLOUD)" + why,
