@@ -318,3 +318,22 @@ def test_the_lateral_load_goes_on_the_legs_tops_not_on_a_mast_above_them():
     peak = [(x, y, 0.0) for x, y in base] + [(2.0, 2.0, 12.0)]  # four legs meeting at a peak
     feet, top = feet_and_top(np.array(peak, float), np.array([(k, 4) for k in range(4)]), ["leg"] * 4)
     assert top.tolist() == [4]
+
+
+def test_a_self_weight_case_moving_beyond_a_share_of_the_height_is_said_suspect():
+    import dataclasses
+
+    from towerskel.core.structural.analysis import SELF_WEIGHT_SHARE, percent_words
+
+    model = build_frame_model(_panel_tower(False, False, False))
+    sound = analyse(model)["self_weight"]
+    assert sound["converged"] and "warning" not in sound and sound["max_displacement_mm"] < 0.1
+    model.steel = dataclasses.replace(model.steel, E=model.steel.E / 1e4)  # a broken model: 1e4 times as soft
+    res = analyse(model)
+    sw = res["self_weight"]
+    assert sw["max_displacement_mm"] > 1e3 * SELF_WEIGHT_SHARE * 3.0
+    assert "near-mechanism or a broken model" in sw["warning"]
+    line = next(x for x in summary_lines(res) if x.startswith("self weight"))
+    assert line.startswith("self weight: solved but suspect: nodes move up to") and "converged" not in line
+    assert "e+00 %" not in line and "difference below 1e-7 %" in line
+    assert percent_words(-0.0) == "difference below 1e-7 %" and percent_words(0.01234) == "+0.0123 %"

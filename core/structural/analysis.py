@@ -27,6 +27,13 @@ under a huge load moves as a whole); a case failing either is reported as not
 solved ("did not converge": singular model), with the numbers and the
 nodes that moved most, never as converged.
 
+A case that passes may still be a near-mechanism or a broken model: a
+steel lattice tower under its own weight moves millimetres (its legs
+shorten by about a ten-thousandth of the height), so a self-weight case
+whose nodes move more than :data:`SELF_WEIGHT_SHARE` of the model's height is
+reported solved but suspect (``warning``: how far, against what), not as a
+sound result.
+
 The result is a JSON-ready dict (:func:`summary_lines` prints it).
 """
 
@@ -51,6 +58,9 @@ EQUILIBRIUM_TOL = 1e-6
 MAX_DISPLACEMENT_SHARE = 0.1
 LOCAL_RATIO = 50.0
 BLOWUP_RATIO = 1e4
+#: a self-weight case whose nodes move more than this share of the model's height is suspect: a near-mechanism
+#: or a broken model (a sound steel lattice tower's legs shorten by about 1e-4 of it under its own weight)
+SELF_WEIGHT_SHARE = 1e-3
 
 
 def solution_problems(applied, scale, reactions, norms, size, node_ids) -> list:
@@ -94,6 +104,32 @@ NOT_SOLVED = "the stiffness matrix is singular or nearly so (a mechanism): "
 NOT_SOLVED_HINT = ". The mechanisms below say where; --bracing frame holds joints that truss members alone do not"
 
 
+def self_weight_warning(model: FrameModel, displacements: np.ndarray) -> str:
+    """Why a solved self-weight case of ``model`` is suspect (its nodes move more than :data:`SELF_WEIGHT_SHARE`
+    of the model's height: a near-mechanism or a broken model), "" when it is not."""
+    norms = np.linalg.norm(np.asarray(displacements, dtype=np.float64).reshape(-1, 3), axis=1)
+    height = float(np.ptp(model.nodes[:, 2])) if model.n_nodes else 0.0
+    if not len(norms) or height <= 0:
+        return ""
+    worst = int(np.argmax(norms))
+    if norms[worst] <= SELF_WEIGHT_SHARE * height:
+        return ""
+    return (f"nodes move up to {norms[worst] * 1e3:.1f} mm under the model's own weight (node "
+            f"{int(model.node_of[worst])}), more than {SELF_WEIGHT_SHARE:g} of its {height:.1f} m height "
+            f"({SELF_WEIGHT_SHARE * height * 1e3:.1f} mm; a sound steel tower moves millimetres): a near-mechanism "
+            f"or a broken model -- its figures are not a tower's")
+
+
+def percent_words(pct) -> str:
+    """A relative difference in per cent as printed: "difference below 1e-7 %" below what the figure holds (it is
+    rounded to 1e-9 %; "-0.0e+00 %" said nothing), else three significant figures with a sign."""
+    if pct is None:
+        return "no weight to compare"
+    if abs(pct) < 1e-7:
+        return "difference below 1e-7 %"
+    return f"{pct:+.3g} %"
+
+
 def _kn(v) -> list[float]:
     return [round(float(x) / 1e3, 6) for x in v]
 
@@ -131,6 +167,9 @@ def analyse(model: FrameModel, lateral_force: float = LATERAL_FORCE_N, azimuth_d
         case.update({"reaction_kN": _kn(r), "difference_pct": round(100.0 * (r[2] - weight) / weight, 9) if weight else None,
                      "top_displacement_mm": _mm(top),
                      "max_displacement_mm": round(float(np.linalg.norm(sw.displacements, axis=1).max()) * 1e3, 6)})
+        warning = self_weight_warning(sub, sw.displacements)
+        if warning:
+            case["warning"] = warning
     else:
         case["message"] = sw.message
     out["self_weight"] = case
@@ -175,9 +214,10 @@ def summary_lines(result: dict, name: str = "") -> list[str]:
         lines.append(f"left out of the analysis: {len(left)} member(s) no support holds "
                      f"({m['weight_kN'] - sw['weight_kN']:.3f} kN of the {m['weight_kN']:.3f} kN)")
     if sw["converged"]:
-        lines.append(f"self weight: converged; vertical reactions {sw['reaction_kN'][2]:.3f} kN for a weight of "
+        said = f"solved but suspect: {sw['warning']}; " if sw.get("warning") else "converged; "
+        lines.append(f"self weight: {said}vertical reactions {sw['reaction_kN'][2]:.3f} kN for a weight of "
                      f"{sw['weight_kN']:.3f} kN{' (the part analysed)' if left else ''} "
-                     f"({sw['difference_pct']:+.1e} %); top displacement "
+                     f"({percent_words(sw['difference_pct'])}); top displacement "
                      f"{sw['top_displacement_mm'][2]:.3f} mm vertical")
     else:
         lines.append(f"self weight: did not converge: {sw['message']}")
