@@ -102,6 +102,13 @@ def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseP
         return voxel_clean
     from .connect import keep_connected
 
+    sampled_along = False  # a scan sampling its members along their length, showing more than the fitted pylon
+    if "framed" in candidates:
+        from ..evidence import cloud_coverage
+        from .inferred import samples_along
+
+        fit_cov = cloud_coverage(candidates["structure"], pts, tol)["coverage"] if "structure" in candidates else None
+        sampled_along = samples_along(spacing, tol, fit_cov)
     for name in ("traced", "framed"):  # what the raw graph held together stays together (as bridges)
         if name in candidates:
             r = float(candidates[name].meta.get("resolution") or 0.5)
@@ -110,10 +117,10 @@ def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseP
             lat.meta.update({"bridges": bridges, "stray_parts_dropped": dropped})
             if name == "traced":  # its joints where its members' points put them, and the braces they show
                 lat = member_true(lat, trace_pts, trace.tol, spacing)
-            else:  # the framed lattice's legs and arms are lines through their own points: the braces only
+            else:  # the framed lattice's braces (on a UAV scan its joints fitted and the free braces too)
                 from .framed import braces_shown
 
-                lat = braces_shown(lat, trace_pts, trace.tol, spacing)
+                lat = braces_shown(lat, trace_pts, trace.tol, spacing, sampled_along)
             candidates[name] = lat
     body = None
     if "structure" in candidates:
@@ -155,8 +162,9 @@ def member_true(lat, pts, line_tol: float, spacing: float):
     """A traced lattice made truer to its points (``pts``, its local coordinates; ``line_tol`` the trace's
     tolerance): its joints moved to where its members' own points put them (:func:`.joints_fit.fit_joints`),
     its members' free ends carried on along their lines to the joint they head for (:func:`.backed.extend_ends`),
-    the braces traced in the points no member explains and carried to the lattice at both ends
-    (:func:`.free_lines.trace_free_braces`: a joint where one meets a member between its joints), the braces
+    the braces traced in the points no member explains and carried to the lattice at both ends, or at one when
+    the points show them plainly (:func:`.free_lines.trace_free_braces`: a joint where one meets a member
+    between its joints), the braces
     the points show between its joints added (:func:`.backed.find_braces`: X crossings split at a joint), the
     joints fitted again with them; ``meta["member_true"]`` says what changed."""
     from .backed import extend_ends, find_braces

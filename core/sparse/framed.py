@@ -401,19 +401,35 @@ def framed_lattice(trace, fit: Lattice, pts: np.ndarray, offset, tol: float, cle
     return lat
 
 
-def braces_shown(lat: Lattice, pts: np.ndarray, line_tol: float, spacing: float) -> Lattice:
+def braces_shown(lat: Lattice, pts: np.ndarray, line_tol: float, spacing: float,
+                 sampled_along: bool = False) -> Lattice:
     """The framed lattice with the braces its points show between its joints (:func:`.backed.find_braces`, as on
     the traced lattice: X crossings split at a joint); ``pts`` its local points, ``line_tol`` the trace's
-    tolerance.  Its joints are not moved (:mod:`.joints_fit`): its legs and arms are lines refitted through
-    their own points already, and on an airborne scan's few points a joint pulled towards its braces' points
-    takes the leg off its own (recall 0.008-0.04 lower on 7 of 23 generated airborne scans' framed lattices).
+    tolerance.  On a scan that samples its members along their length and shows more than the fitted pylon
+    (``sampled_along``: :func:`.inferred.samples_along`, a UAV scan), first, as on the traced lattice
+    (:func:`towerskel.core.sparse.member_true`), its joints are moved to where its members' points put them
+    (:func:`.joints_fit.fit_joints`) and the braces traced in the points no member explains are carried to it
+    (:func:`.free_lines.trace_free_braces`: a cross-arm's web diagonals and the waist's K-bracing, whose chords
+    and legs the fitted frame draws without a joint for them, or a few decimetres off their points), the joints
+    fitted again at the end.  Else its joints are not moved: its legs and arms are lines refitted through their
+    own points already, and on an airborne scan's few points a joint pulled towards its braces' points takes
+    the leg off its own (recall 0.008-0.04 lower on 7 of 23 generated airborne scans' framed lattices).
     ``meta["braces_shown"]`` says what was found."""
     from .backed import find_braces
 
     if lat is None or lat.n_edges == 0 or not (line_tol > 0 and spacing > 0):
         return lat
-    lat, found = find_braces(lat, pts, line_tol, spacing)
-    lat.meta["braces_shown"] = {"braces_found": found, "tolerance_m": round(float(line_tol), 4)}
+    report = {"tolerance_m": round(float(line_tol), 4)}
+    if sampled_along:
+        from .free_lines import trace_free_braces
+        from .joints_fit import fit_joints
+
+        lat, report["joints_moved"] = fit_joints(lat, pts, line_tol)
+        lat, report["free_braces"] = trace_free_braces(lat, pts, line_tol, spacing)
+    lat, report["braces_found"] = find_braces(lat, pts, line_tol, spacing)
+    if sampled_along:
+        lat, report["joints_moved_again"] = fit_joints(lat, pts, line_tol)
+    lat.meta["braces_shown"] = report
     return lat
 
 

@@ -1,4 +1,4 @@
-"""Braces traced in the points no member explains, carried to the lattice at both ends.
+"""Braces traced in the points no member explains, carried to the lattice at both ends (or at one, seen plainly).
 
 :mod:`.backed` tests braces between two joints the lattice holds; a brace seen in a few points whose
 ends meet a leg or another brace where the lattice has no joint (the traced leg runs through, the brace
@@ -13,6 +13,11 @@ it meets was not traced either) is missed there.  Here the brace is found from i
   line, or the first member the line meets within the tolerance -- at most the trace's gap beyond its
   last point (a brace's last points lie a tolerance or two short of the member it meets); a member met
   between its joints is split there, at a new joint;
+* a line that reaches the lattice at one end only is still a member when the points show it plainly --
+  :data:`ONE_END_POINTS` points at least, over :data:`ONE_END_LENGTHS` times the trace's shortest member
+  (a web diagonal of a cross-arm truss whose chord the fitted frame draws a few decimetres off its points,
+  a K-brace meeting another brace the lattice does not hold): it ends at its last point, a free end; a
+  line reaching the lattice at neither end is left out (it would be a part of its own);
 * the segment between the two ends is then tested as :mod:`.backed` tests a brace between joints (the
   points cover :data:`.backed.COVERED` of it, no hole longer than the gap, one point per
   :data:`.backed.SPACINGS_PER_POINT` spacings, their principal axis along it); its points back no other
@@ -35,6 +40,10 @@ MIN_POINTS = 3
 AGREE_COS = math.cos(math.radians(20.0))
 #: a line is carried on to the lattice at most this many gaps beyond its last point
 REACH_GAPS = 1.0
+#: a line reaching the lattice at one end only is a member when it holds this many points (4 x MIN_POINTS) ...
+ONE_END_POINTS = 12
+#: ... and is at least this many times the trace's shortest member long
+ONE_END_LENGTHS = 2.0
 
 
 def _landing(x, u, reach, nodes, edges, tol, skip=()):
@@ -59,8 +68,12 @@ def _landing(x, u, reach, nodes, edges, tol, skip=()):
     return best
 
 
-def _land(best, nodes, edges, parent):
-    """The node index of a landing (a new joint splitting the edge met when it lands between joints)."""
+def _land(best, x, nodes, edges, parent):
+    """The node index of a landing (a new joint splitting the edge met when it lands between joints; no landing,
+    ``best`` None: a new free end at ``x``)."""
+    if best is None:
+        nodes.append(np.asarray(x, dtype=np.float64))
+        return len(nodes) - 1
     _, node, edge, frac = best
     if node is not None:
         return node
@@ -104,13 +117,14 @@ def trace_free_braces(lat: Lattice, pts: np.ndarray, tol: float, spacing: float)
         run = run[~used[run]]
         if len(run) < MIN_POINTS:
             continue
-        ends = []
-        for x, u in ((c + t1 * d, d), (c + t0 * d, -d)):
-            ends.append(_landing(x, u, reach, nodes, edges, tol))
-        if ends[0] is None or ends[1] is None:
+        ends = [_landing(x, u, reach, nodes, edges, tol) for x, u in ((c + t1 * d, d), (c + t0 * d, -d))]
+        if ends[0] is None and ends[1] is None:
             continue
-        xa = c + (t1 + ends[0][0]) * d
-        xb = c + (t0 - ends[1][0]) * d
+        if (ends[0] is None or ends[1] is None) and not (
+                len(run) >= ONE_END_POINTS and t1 - t0 >= ONE_END_LENGTHS * p.min_length):
+            continue  # one end in the air: only a line the points show plainly
+        xa = c + (t1 + (ends[0][0] if ends[0] else 0.0)) * d  # a free end at the line's last point
+        xb = c + (t0 - (ends[1][0] if ends[1] else 0.0)) * d
         if np.linalg.norm(xa - xb) < max(backed.MIN_LENGTH, 3.0 * spacing):
             continue
         # the brace between its landings, tested as a brace between joints
@@ -119,8 +133,8 @@ def trace_free_braces(lat: Lattice, pts: np.ndarray, tol: float, spacing: float)
         ok, backing = backed._test(tl, np.array([(len(nodes), len(nodes) + 1)]), F, tree, tol, spacing, gap)
         if not ok[0] or used[backing[0]].mean() > 1.0 - backed.COVERED:
             continue
-        ia = _land(ends[0], nodes, edges, parent)
-        ib = _land(ends[1], nodes, edges, parent)
+        ia = _land(ends[0], xa, nodes, edges, parent)
+        ib = _land(ends[1], xb, nodes, edges, parent)
         if ia == ib or any(e is not None and set(e) == {ia, ib} for e in edges):
             continue
         edges.append((ia, ib))
