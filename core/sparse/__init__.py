@@ -129,11 +129,17 @@ def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseP
     best, figures = choose(candidates, pts, tol, body)
     from .unbacked import split_unbacked
 
-    lat, unbacked = split_unbacked(candidates[best], pts, tol)  # what the points do not show: members of its own
-    lat.meta["unbacked_stretches"] = unbacked
     from .inferred import needed_inferred, samples_along
 
     fitted = figures.get("structure", {}).get("coverage")  # the share of the points the fitted pylon explains
+    lat = candidates[best]
+    if best in ("traced", "framed") and samples_along(spacing, tol, fitted):  # members made apart along one steel
+        from .overlaps import cut_overlaps
+
+        lat, cut = cut_overlaps(lat, trace.tol)
+        lat.meta["overlaps_cut"] = cut
+    lat, unbacked = split_unbacked(lat, pts, tol)  # what the points do not show: members of its own
+    lat.meta["unbacked_stretches"] = unbacked
     if samples_along(spacing, tol, fitted):  # the points show more than a template: of the stretches no point
         lat, _ = needed_inferred(lat, pts, tol, STRAY_SHARE)  # shows, only what the structure needs
         if lat.meta.get("inferred_needed", {}).get("left_out"):
