@@ -72,6 +72,13 @@ MAX_SLICES = 60
 DENSE_SLICE = 1.35
 #: a slice counts for the coverage, and its median is fitted, when it has this many points
 MIN_SLICE_POINTS = 3
+#: a sparse scan's backing test: a middle slice is backed when the middle's slices within a window of this many
+#: of the scan's point spacings along its members (:func:`member_spacing`) about it hold MIN_SLICE_POINTS points
+#: (a member seen as well as the scan's best put twice that many there; a dense scan's window is the slice itself)
+BACKING_SPACINGS = 2 * MIN_SLICE_POINTS
+#: the scan's spacing along its members is read on the members it shows best: this percentile of their points
+#: per metre
+SPACING_QUANTILE = 75
 #: the fit is repeated IRLS_PASSES times with Tukey's biweight (constant BIWEIGHT_C robust standard
 #: deviations) on the slice medians' residuals
 IRLS_PASSES = 4
@@ -512,6 +519,56 @@ def measure(grid: ChordGrid, xyz: np.ndarray, transform=None, voxels=None) -> Ev
     return Evidence(points=points.round().astype(np.int64), fit_points=fit_points, coverage=coverage, coef=coef,
                     cov=cov, s2=np.where(bad, np.nan, 1.0), rms=rms, t_ends=np.stack([grid.margin, 1.0 - grid.margin], axis=1),
                     slices=Slices(medz, cnt, med_var, ~dense & (cnt >= MIN_SLICE_POINTS), own, tc, mid))
+
+
+def member_spacing(ev: Evidence, lengths: np.ndarray) -> float:
+    """The scan's point spacing along its members (m): one over the points per metre of the members' middles that
+    the scan shows best (the upper quartile, of the members with :data:`MIN_SLICE_POINTS` middle points or more:
+    a UAV scan's members crossing its scan lines hold a point per line, those lying in them many); NaN without
+    slices."""
+    sl = ev.slices
+    if sl is None:
+        return float("nan")
+    K = len(ev.points)
+    n_mid = middle_points(ev)
+    share = np.bincount(sl.own, weights=sl.mid, minlength=K) / np.maximum(np.bincount(sl.own, minlength=K), 1)
+    mid_len = np.asarray(lengths, dtype=np.float64) * share
+    ok = (n_mid >= MIN_SLICE_POINTS) & (mid_len > 0)
+    if not ok.any():
+        return float("nan")
+    return float(1.0 / np.percentile(n_mid[ok] / mid_len[ok], SPACING_QUANTILE))
+
+
+def middle_points(ev: Evidence) -> np.ndarray:
+    """(K,) the points in each member's middle slices (NaN without slices)."""
+    sl = ev.slices
+    if sl is None:
+        return np.full(len(ev.points), np.nan)
+    return np.bincount(sl.own, weights=np.where(sl.mid, sl.cnt, 0.0), minlength=len(ev.points))
+
+
+def backed_coverage(ev: Evidence, lengths: np.ndarray, spacing: float) -> np.ndarray:
+    """(K,) the share of each member's middle slices backed in the scan's own spacing: a middle slice is backed
+    when the middle slices within :data:`BACKING_SPACINGS` x ``spacing`` about it (at least the slice itself) hold
+    :data:`MIN_SLICE_POINTS` points.  With a spacing under a slice's length / :data:`BACKING_SPACINGS` this is
+    :attr:`Evidence.coverage` (each slice on its own)."""
+    sl = ev.slices
+    K = len(ev.points)
+    if sl is None or not np.isfinite(spacing) or spacing <= 0:
+        return ev.coverage
+    own, mid = sl.own, sl.mid
+    ns = np.bincount(own, minlength=K)
+    first = np.cumsum(ns) - ns
+    slice_len = np.asarray(lengths, dtype=np.float64) / np.maximum(ns, 1)
+    half = np.ceil(np.maximum(BACKING_SPACINGS * spacing / np.maximum(slice_len, 1e-12) - 1.0, 0.0) / 2.0)
+    half = np.minimum(half, ns).astype(np.int64)
+    idx = np.arange(len(own))
+    lo = np.maximum(idx - half[own], first[own])
+    hi = np.minimum(idx + half[own], first[own] + ns[own] - 1)
+    c = np.concatenate([[0.0], np.cumsum(np.where(mid, sl.cnt, 0.0))])
+    window = c[hi + 1] - c[lo]
+    n_mid = np.bincount(own, weights=mid, minlength=K)
+    return np.bincount(own, weights=mid & (window >= MIN_SLICE_POINTS), minlength=K) / np.maximum(n_mid, 1)
 
 
 def change_fit(ea: Evidence, eb: Evidence) -> Evidence:

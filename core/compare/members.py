@@ -54,12 +54,12 @@ and most members of a tower do not change.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from ..lattice import Lattice
-from .evidence import Chords, Evidence, change_fit
+from .evidence import Chords, Evidence, backed_coverage, change_fit, member_spacing, middle_points
 
 STRUCTURAL = ("leg", "diagonal", "horizontal", "plan")
 ID_PREFIX = {"leg": "L", "diagonal": "D", "horizontal": "H", "plan": "P"}
@@ -83,6 +83,23 @@ def present_share() -> float:
     from ..evidence import MEASURED_SHARE
 
     return float(MEASURED_SHARE)
+
+
+def fewer_points(n_from: np.ndarray, n_to: np.ndarray, ratio: float, n_tests: int,
+                 alpha: float = FAMILY_ALPHA) -> np.ndarray:
+    """(K,) True where a member's middle holds significantly fewer points in one survey (``n_to``) than in the
+    other (``n_from``), for scans of ``ratio`` (to / from) as many points near the members: the conditional test of
+    two Poisson counts (given their sum ``n``, ``n_to`` is binomial with ``p = ratio / (1 + ratio)``), at the
+    family level ``alpha / n_tests`` (``n_tests`` members tested together).  A sparse scan's member of a few
+    points cannot be found gone: its points are as few in the other survey by chance."""
+    from scipy.stats import binom
+
+    n_from = np.nan_to_num(np.asarray(n_from, dtype=np.float64))
+    n_to = np.nan_to_num(np.asarray(n_to, dtype=np.float64))
+    if not np.isfinite(ratio) or ratio <= 0:
+        ratio = 1.0
+    n = np.round(n_from + n_to)
+    return binom.cdf(np.round(n_to), n, ratio / (1.0 + ratio)) < alpha / max(int(n_tests), 1)
 
 
 def detection_k(n: int, alpha: float = FAMILY_ALPHA) -> float:
@@ -279,8 +296,18 @@ def decide(model: Model, ea: Evidence, eb: Evidence, align, min_bow_ratio: float
     ch = model.chords
     K = len(ch)
     pres, absent = present_share(), ABSENT_SHARE
+    # both surveys' middles backed in the sparser scan's spacing (a sparse UAV scan's 0.1 m slice holds a point or
+    # two of a member: slice by slice its middle would look neither there nor gone)
+    spacing = float(np.nanmax([member_spacing(ea, ch.length), member_spacing(eb, ch.length), 0.0]))
+    ea = replace(ea, coverage=backed_coverage(ea, ch.length, spacing))
+    eb = replace(eb, coverage=backed_coverage(eb, ch.length, spacing))
     pa, pb = ea.coverage >= pres, eb.coverage >= pres
-    aa, ab = ea.coverage < absent, eb.coverage < absent
+    # gone (or new) also takes a middle with significantly fewer points than the other survey's, for the two
+    # scans' densities near the members (their middles' points in all)
+    na, nb = middle_points(ea), middle_points(eb)
+    ratio = float(np.nansum(nb) / max(np.nansum(na), 1.0))
+    aa = (ea.coverage < absent) & fewer_points(nb, na, 1.0 / ratio, int((model.from_later & pb).sum()), alpha)
+    ab = (eb.coverage < absent) & fewer_points(na, nb, ratio, int((~model.from_later & pa).sum()), alpha)
     both = ea.fitted & eb.fitted & pa & pb
     n_tests = int(both.sum())
     k = detection_k(n_tests, alpha)
