@@ -14,6 +14,14 @@ tolerance) is not backed, and is kept, inferred, only where the structure needs 
   ends, those two at least as long as it together (a leg or a chord through the shadow of the body: the
   points show the line on both sides, and at least half of it -- not two stubs at the joints of a
   template horizontal across a face); or
+* a *leg gap* -- a ``leg`` member on a walk up a leg (:func:`.targets.leg_chains`: the leg as one line through
+  its joints, bends and all; the walks that qualified the lattice as a pylon's, :mod:`.choice`) in a run of
+  that walk's unbacked members with points showing the walk within the run's length beyond each of its two
+  ends, whatever the run's length: a leg is a member the structure needs continuous, so a leg the scan loses
+  for a stretch of the body is drawn through it, inferred, joint by joint (the line-gap rule above takes one
+  member at a time, in line within its angle, and asks for backed members as long as it: on a UAV scan's
+  legs, cut at every joint and a few decimetres off their points, it cut them); a leg carried on past the
+  points' last show of it is not a gap; or
 * an *end carried to a joint* -- it carries on a backed member at least as long as it at one end and
   meets a backed member at the other (a brace's end the points lose before the joint it heads for,
   :func:`.backed.extend_ends`); or
@@ -86,6 +94,47 @@ def _ends(lat: Lattice, backed: np.ndarray, cos_line: float) -> tuple[np.ndarray
     return carried, meets
 
 
+def _leg_gaps(lat: Lattice, share: np.ndarray, backed: np.ndarray) -> np.ndarray:
+    """Per member: whether it is in a leg gap (module doc) -- an unbacked ``leg`` member on a walk up a leg, in
+    a run of the walk's unbacked members (``backed``: per member) with points showing the walk within the
+    run's length beyond each of its ends (``share``: each member's share of its length with points within the
+    tolerance, taken as spread evenly along it)."""
+    from .targets import leg_chains
+
+    out = np.zeros(lat.n_edges, dtype=bool)
+    if not lat.n_edges:
+        return out
+    legs = np.flatnonzero(np.asarray(lat.edge_class, dtype=object) == "leg")
+    ab = lat.edges[legs].astype(np.int64)
+    key = ab.min(axis=1) * lat.n_nodes + ab.max(axis=1)
+    order = legs[np.argsort(key, kind="stable")]
+    key = np.sort(key, kind="stable")
+    L = lat.edge_lengths()
+    for chain in leg_chains(lat):
+        c = np.asarray(chain, dtype=np.int64)
+        if len(c) < 3:
+            continue
+        k = np.minimum(c[:-1], c[1:]) * lat.n_nodes + np.maximum(c[:-1], c[1:])
+        e = order[np.searchsorted(key, k)]  # the walk's members, foot to top
+        length, shown = L[e], share[e] * L[e]
+        at = np.r_[0.0, np.cumsum(length)]  # the walk's length at each of its nodes
+        cum = np.r_[0.0, np.cumsum(shown)]
+
+        def shown_to(x):  # the length the points show along the walk from its foot to x (even within a member)
+            x = np.clip(x, 0.0, at[-1])
+            i = np.clip(np.searchsorted(at, x, "right") - 1, 0, len(e) - 1)
+            return cum[i] + shown[i] * (x - at[i]) / np.maximum(length[i], 1e-12)
+
+        unb = ~backed[e]
+        flips = np.flatnonzero(np.diff(np.r_[0, unb.astype(np.int8), 0]))
+        for s0, s1 in zip(flips[::2], flips[1::2]):  # runs s0..s1-1 of the walk's unbacked members
+            a, b = at[s0], at[s1]
+            run = b - a
+            if shown_to(a) - shown_to(a - run) > 0 and shown_to(b + run) - shown_to(b) > 0:
+                out[e[s0:s1]] = True
+    return out & ~backed
+
+
 def samples_along(spacing: float, tol: float, fitted_coverage: float | None = None) -> bool:
     """Whether a scan of point spacing ``spacing`` samples its members along their length and shows more than
     the fitted pylon (``fitted_coverage``: the share of its points the structure fit explains, None: no fit;
@@ -96,16 +145,18 @@ def samples_along(spacing: float, tol: float, fitted_coverage: float | None = No
 
 def needed_inferred(lat: Lattice, pts: np.ndarray, tol: float, stray_share: float) -> tuple[Lattice, dict]:
     """``lat`` with its unbacked members kept only where the structure needs them (module doc: the caller
-    asks :func:`samples_along` first), and the counts: ``unbacked``, ``kept_line_gaps``, ``kept_links``,
+    asks :func:`samples_along` first), and the counts: ``unbacked``, ``kept_line_gaps`` (of them
+    ``kept_leg_gaps``: along a walk up a leg), ``kept_links``,
     ``kept_to_joints``, ``left_out``, ``left_out_m``."""
     from ..components import component_labels
 
-    report = {"unbacked": 0, "kept_line_gaps": 0, "kept_to_joints": 0, "kept_links": 0, "left_out": 0,
-              "left_out_m": 0.0}
+    report = {"unbacked": 0, "kept_line_gaps": 0, "kept_leg_gaps": 0, "kept_to_joints": 0, "kept_links": 0,
+              "left_out": 0, "left_out_m": 0.0}
     if lat is None or lat.n_edges == 0 or not len(pts) or not tol > 0:
         return lat, report
     pts = np.asarray(pts, dtype=np.float64)
-    backed = backed_share(lat, pts, tol) >= SHOWN_SHARE
+    share = backed_share(lat, pts, tol)
+    backed = share >= SHOWN_SHARE
     report["unbacked"] = int((~backed).sum())
     if backed.all():
         return lat, report
@@ -117,6 +168,8 @@ def needed_inferred(lat: Lattice, pts: np.ndarray, tol: float, stray_share: floa
     unb = ~backed & inside
     shown = carried / (carried + L[:, None])  # the share of the line, this member and those it carries on, shown
     gap = unb & (carried > 0).all(axis=1) & (carried.sum(axis=1) / (carried.sum(axis=1) + L) >= SHOWN_SHARE)
+    leg_gap = unb & ~gap & _leg_gaps(lat, share, backed)
+    gap |= leg_gap
     carried_on = shown >= SHOWN_SHARE
     to_joint = unb & ~gap & ((carried_on[:, 0] & meets[:, 1]) | (carried_on[:, 1] & meets[:, 0]))
     keep = backed | gap | to_joint
@@ -142,7 +195,8 @@ def needed_inferred(lat: Lattice, pts: np.ndarray, tol: float, stray_share: floa
             parent[ra] = rb
             keep[e] = True
             links += 1
-    report.update(kept_line_gaps=int(gap.sum()), kept_to_joints=int(to_joint.sum()), kept_links=links,
+    report.update(kept_line_gaps=int(gap.sum()), kept_leg_gaps=int(leg_gap.sum()),
+                  kept_to_joints=int(to_joint.sum()), kept_links=links,
                   left_out=int((~keep).sum()), left_out_m=round(float(L[~keep].sum()), 2))
     out = lat.select_edges(keep)
     out.meta["inferred_needed"] = report
