@@ -15,11 +15,12 @@ from towerskel.core.structural.analysis import analyse
 
 
 def _box(lift: float) -> Lattice:
-    """A 2 x 2 x 3 m box of four legs, its top a square of horizontals with one more node 1 m along a side,
-    ``lift`` metres above it, held only by three horizontals in the top's plane: with truss bracing nothing
-    holds that node up but the lift (a mechanism the solver factors when the lift is not zero)."""
-    nodes = [(x, y, z) for z in (0.0, 3.0) for x, y in ((0, 0), (2, 0), (2, 2), (0, 2))] + [(1.0, 0.0, 3.0 + lift)]
-    edges = [(i, i + 4) for i in range(4)] + [(5, 6), (6, 7), (7, 4), (4, 8), (8, 5), (8, 7)] + \
+    """A 2 x 2 x 3 m box of four legs, its top a square of horizontals with one more node 0.5 m off the top's
+    diagonal, ``lift`` metres above the top, held only by two horizontals from the diagonal's ends, 30 degrees
+    out of line (no member runs straight through it): with truss bracing nothing holds that node up but the
+    lift (a mechanism the solver factors when the lift is not zero)."""
+    nodes = [(x, y, z) for z in (0.0, 3.0) for x, y in ((0, 0), (2, 0), (2, 2), (0, 2))] + [(1.0, 0.5, 3.0 + lift)]
+    edges = [(i, i + 4) for i in range(4)] + [(4, 5), (5, 6), (6, 7), (7, 4), (4, 8), (8, 6)] + \
         [(0, 5), (1, 6), (2, 7), (3, 4)]
     return Lattice(nodes=np.array(nodes), edges=np.array(edges),
                    edge_class=["leg"] * 4 + ["horizontal"] * 6 + ["diagonal"] * 4)

@@ -211,10 +211,11 @@ def _crossed_panel(levels=3, jitter=0.0):
 def test_a_singular_truss_model_is_not_called_converged():
     """The banded solver returns for a stiffness matrix singular to rounding (crossing joints nothing holds
     across): reactions that do not balance the loads and displacements of 1e18 mm.  That is no solution."""
-    exact = analyse(build_frame_model(_crossed_panel(), bracing="truss"), lateral_force=10e3)
+    # without the braces made continuous through the crossings (continuous=False) nothing holds them across
+    exact = analyse(build_frame_model(_crossed_panel(), bracing="truss", continuous=False), lateral_force=10e3)
     assert not exact["self_weight"]["converged"] and "singular" in exact["self_weight"]["message"]  # OpenSees says
     lat = _crossed_panel(jitter=0.002)  # joints 2 mm off: the factorization goes through, nearly singular
-    truss = analyse(build_frame_model(lat, bracing="truss"), lateral_force=10e3)
+    truss = analyse(build_frame_model(lat, bracing="truss", continuous=False), lateral_force=10e3)
     lat_case = truss["lateral"]
     assert not lat_case["converged"] and "singular or nearly so" in lat_case["message"]
     assert "nodes move up to" in lat_case["message"] or "do not balance" in lat_case["message"]
@@ -254,8 +255,9 @@ def test_cli_analyse_refuses_an_absurd_lateral_load(tmp_path, capsys):
     write_lattice_text(_crossed_panel(), tmp_path / "x.txt")
     assert main(["analyse", str(tmp_path / "x.txt"), "--lateral", "1e308", "-q"]) == 2
     assert "--lateral must be a force in kN from 0 to" in capsys.readouterr().err
-    assert main(["analyse", str(tmp_path / "x.txt"), "--bracing", "truss", "-q"]) == 1  # not solved: status 1
-    assert "did not converge" in capsys.readouterr().out
+    assert main(["analyse", str(tmp_path / "x.txt"), "--bracing", "truss", "-q"]) == 0  # the braces hold the crossings
+    out = capsys.readouterr().out
+    assert "truss bracing: 12 joint(s)" in out and "did not converge" not in out
 
 
 # ------------------------------------------------------------------ STAAD

@@ -18,8 +18,9 @@ joints, one 3-D frame element per member (--bracing truss: diagonals,
 horizontals and plan braces as truss elements), the estimated sections
 (--cloud: measured in the point cloud; an .ifc input: its profiles; else
 class defaults), steel S355, pinned or fixed supports at the leg feet.  List
-its mechanisms (parts no support holds, members with a free end, joints
-with no stiffness across their truss members, nodes that nearly coincide),
+its mechanisms (parts no support holds, members with a free end, pieces
+that hang on one node, joints with no stiffness across their truss members,
+nodes that nearly coincide),
 then solve two linear static load cases in OpenSees (openseespy) on the
 part that supports hold:
   1. self weight: the reactions must add up to the model's weight;
@@ -47,6 +48,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--json", metavar="FILE", help="write the analysis report (JSON) to FILE")
     parser.add_argument("--opensees", metavar="FILE", help="also write the model as a runnable OpenSees script (.py)")
     parser.add_argument("--std", metavar="FILE", help="also write the model as STAAD.Pro input (.std)")
+    parser.add_argument("--leave-out-hanging", action="store_true",
+                        help="analyse without the pieces that hang on one node and the members with a free end "
+                             "(they are listed as mechanisms either way; the written files hold them)")
     parser.add_argument("--force", action="store_true", help="overwrite the files even if edited by hand")
 
 
@@ -79,7 +83,7 @@ def run(args) -> int:
     title = Path(args.lattice).name
     measures = member_measures(lat, cloud)
     model = frame_model(lat, measures, options, crs=crs, title=title)
-    result = analyse(model, options.lateral_kn * 1e3, options.azimuth_deg)
+    result = analyse(model, options.lateral_kn * 1e3, options.azimuth_deg, leave_out_hanging=args.leave_out_hanging)
     result["members"] = measures.summary(lat.edge_class)
     for line in summary_lines(result, title):
         summary.out(line)

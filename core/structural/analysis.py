@@ -44,7 +44,7 @@ import statistics
 
 import numpy as np
 
-from .mechanisms import analysed_part, find_mechanisms
+from .mechanisms import analysed_part, dangling_mask, find_mechanisms
 from .model import FRAME, FrameModel, inferred_words
 from .opensees import run_case
 
@@ -102,6 +102,9 @@ def check_solution(model: FrameModel, loads: np.ndarray, case) -> str:
 #: how a case that is no solution is said (the written OpenSees script says it so too)
 NOT_SOLVED = "the stiffness matrix is singular or nearly so (a mechanism): "
 NOT_SOLVED_HINT = ". The mechanisms below say where; --bracing frame holds joints that truss members alone do not"
+#: added when a truss model that does not solve has members with a free end or pieces hanging on one node
+LOOSE_HINT = ("; in a truss model a member with a free end or a piece hanging on one node (listed below) is a "
+              "mechanism: join them to the lattice or delete them, or analyse without them (--leave-out-hanging)")
 
 
 def self_weight_warning(model: FrameModel, displacements: np.ndarray) -> str:
@@ -145,15 +148,34 @@ def model_summary(model: FrameModel) -> dict:
             "bracing": model.bracing, "top_nodes": len(model.top_nodes), "weight_kN": round(model.weight() / 1e3, 6),
             "steel": model.steel.as_dict(), "sections": [s.as_dict() for s in model.sections],
             "offset": [float(v) for v in model.offset], "crs": model.crs,
-            "inferred_elements": int(model.inferred().sum()), "inferred_by_origin": model.inferred_origins()}
+            "inferred_elements": int(model.inferred().sum()), "inferred_by_origin": model.inferred_origins(),
+            "continuous_joints": len(model.continuous_nodes),
+            "continuous_nodes": [int(model.node_of[i]) for i in model.continuous_nodes],
+            "rigid_joints": [int(model.node_of[i]) for i in model.rigid_joints]}
 
 
-def analyse(model: FrameModel, lateral_force: float = LATERAL_FORCE_N, azimuth_deg: float = 0.0) -> dict:
-    """Mechanisms, then the self-weight and lateral cases of the supported part of ``model``."""
+def analyse(model: FrameModel, lateral_force: float = LATERAL_FORCE_N, azimuth_deg: float = 0.0,
+            leave_out_hanging: bool = False) -> dict:
+    """Mechanisms, then the self-weight and lateral cases of the supported part of ``model``; with
+    ``leave_out_hanging`` without the pieces that hang on one node and the members with a free end
+    (:func:`.mechanisms.dangling_mask`), listed in ``analysed.left_out_hanging`` and said in a warning."""
     mechanisms = find_mechanisms(model)
     sub, left_out = analysed_part(model)
     out = {"model": model_summary(model), "mechanisms": [m.as_dict() for m in mechanisms],
            "analysed": {"elements": sub.n_elements, "left_out_members": left_out}}
+    if leave_out_hanging:
+        hanging = dangling_mask(sub)
+        if hanging.any():
+            weight = sub.weight()
+            out["analysed"]["left_out_hanging"] = [int(e) for e in sub.edge_of[hanging]]
+            sub = sub.subset(~hanging)
+            out["analysed"]["elements"] = sub.n_elements
+            out["analysed"]["warning"] = (
+                f"left out of the analysis as asked: {int(hanging.sum())} member(s) hanging on one node or with a "
+                f"free end ({(weight - sub.weight()) / 1e3:.3f} kN): the figures are the rest's, the written "
+                "files hold them")
+    # a truss member's free end, or a piece on one node, is a mechanism no solver gets past: say how to leave it out
+    loose = (LOOSE_HINT if sub.bracing == "truss" and not leave_out_hanging and dangling_mask(sub).any() else "")
     weight = sub.weight()
     sw_loads = sub.self_weight_loads()
     sw = run_case(sub, sw_loads)
@@ -171,7 +193,7 @@ def analyse(model: FrameModel, lateral_force: float = LATERAL_FORCE_N, azimuth_d
         if warning:
             case["warning"] = warning
     else:
-        case["message"] = sw.message
+        case["message"] = sw.message + loose
     out["self_weight"] = case
     direction = np.array([np.cos(np.radians(azimuth_deg)), np.sin(np.radians(azimuth_deg)), 0.0])
     lat_loads = sub.lateral_loads(lateral_force, azimuth_deg)
@@ -192,7 +214,7 @@ def analyse(model: FrameModel, lateral_force: float = LATERAL_FORCE_N, azimuth_d
                      "max_top_displacement_mm": round(float(np.linalg.norm(top, axis=1).max()) * 1e3, 6),
                      "stiffness_kN_per_mm": round(lateral_force / 1e3 / (along * 1e3), 6) if along > 0 else None})
     else:
-        case["message"] = lat.message
+        case["message"] = lat.message + ("" if nowhere else loose)
         if nowhere:
             case["not_analysed"] = True
     out["lateral"] = case
@@ -213,10 +235,20 @@ def summary_lines(result: dict, name: str = "") -> list[str]:
     if left:  # the weight analysed is then less than the model's: say by how much, so the two figures add up
         lines.append(f"left out of the analysis: {len(left)} member(s) no support holds "
                      f"({m['weight_kN'] - sw['weight_kN']:.3f} kN of the {m['weight_kN']:.3f} kN)")
+    if result["analysed"].get("warning"):
+        lines.append(f"warning: {result['analysed']['warning']}")
+    if m.get("continuous_joints") or m.get("rigid_joints"):
+        rigid = m.get("rigid_joints") or []
+        lines.append(f"truss bracing: {m['continuous_joints']} joint(s) that truss members alone meet in one plane or "
+                     "on one line are held by the member running straight through them (frame elements there, "
+                     "pin-ended at their other ends)"
+                     + (f"; {len(rigid)} with three members or more, none in line, made rigid (node "
+                        f"{', '.join(str(v) for v in rigid[:6])}{' ...' if len(rigid) > 6 else ''})" if rigid else ""))
+    part = bool(left or result["analysed"].get("left_out_hanging"))
     if sw["converged"]:
         said = f"solved but suspect: {sw['warning']}; " if sw.get("warning") else "converged; "
         lines.append(f"self weight: {said}vertical reactions {sw['reaction_kN'][2]:.3f} kN for a weight of "
-                     f"{sw['weight_kN']:.3f} kN{' (the part analysed)' if left else ''} "
+                     f"{sw['weight_kN']:.3f} kN{' (the part analysed)' if part else ''} "
                      f"({percent_words(sw['difference_pct'])}); top displacement "
                      f"{sw['top_displacement_mm'][2]:.3f} mm vertical")
     else:

@@ -10,6 +10,12 @@ Blender):
 * ``free end`` — a member end that meets nothing and is not a support (a
   dangling member: a cantilever in a frame model, a mechanism as a truss),
   in a part that a support holds;
+* ``hangs on one node`` — a piece of two members or more (a dangling chain, a
+  cross-arm or a top joined by one joint only) that the rest of a supported
+  part holds at one node alone (:func:`.pieces.hanging_pieces`): in a truss model
+  it turns about that node, in a frame model only the bending of the
+  members at that joint holds it -- a near-mechanism (a leg's loose top
+  chain of the AHN pylon moved 16 m under its own weight);
 * ``zero stiffness`` — a joint that only truss elements meet, all on one line
   or in one plane: nothing holds it across them (in a frame model, rigid
   joints never have this);
@@ -31,14 +37,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..components import component_labels
-from .model import FRAME, TRUSS, FrameModel
+from .model import FRAME, RANK_TOL, TRUSS, FrameModel, rank_gap
+from .pieces import hanging_pieces
 
 #: nodes closer than this (m) but not the same node are reported as unmerged joints
 MERGE_TOL = 1e-3
-#: a set of member directions whose smallest singular value is below this share of the largest spans less
-#: than the three dimensions (about 3 degrees out of line or plane)
-RANK_TOL = 0.05
-KINDS = ("unconnected", "free end", "zero stiffness", "unmerged joints", "unstable supports", "zero length")
+KINDS = ("unconnected", "free end", "hangs on one node", "zero stiffness", "unmerged joints", "unstable supports",
+         "zero length")
 
 
 @dataclass
@@ -61,15 +66,6 @@ def _where(model: FrameModel, i: int) -> str:
 
 def _list(names: list[str], most: int = 6) -> str:
     return ", ".join(names[:most]) + (f" and {len(names) - most} more" if len(names) > most else "")
-
-
-def _rank_gap(dirs: np.ndarray) -> int:
-    """How many of the three directions a set of unit vectors leaves free."""
-    if len(dirs) == 0:
-        return 3
-    s = np.linalg.svd(dirs, compute_uv=False)
-    s = np.concatenate([s, np.zeros(3 - len(s))]) if len(s) < 3 else s
-    return int((s < RANK_TOL * s[0]).sum())
 
 
 def find_mechanisms(model: FrameModel, merge_tol: float = MERGE_TOL) -> list[Mechanism]:
@@ -97,13 +93,22 @@ def find_mechanisms(model: FrameModel, merge_tol: float = MERGE_TOL) -> list[Mec
         k = int(np.flatnonzero((el == i).any(axis=1))[0])
         out.append(Mechanism("free end", f"{names[k]} has a free end at {_where(model, i)}: it meets no other member",
                              [int(model.node_of[i])], [int(model.edge_of[k])]))
+    for hinge, piece, members in hanging_pieces(n, el, model.support_nodes):
+        z = model.nodes[piece, 2] + model.offset[2]
+        far = int(piece[np.argmax(np.linalg.norm(model.nodes[piece] - model.nodes[hinge], axis=1))])
+        out.append(Mechanism("hangs on one node", f"{len(members)} members hang on {_where(model, hinge)} alone "
+                             f"(z {z.min():.1f} to {z.max():.1f} m, out to node {int(model.node_of[far])}): "
+                             f"{_list([names[k] for k in members])}; join them to the lattice at a second joint, "
+                             "or delete them",
+                             [int(model.node_of[hinge])] + [int(model.node_of[i]) for i in piece],
+                             [int(model.edge_of[k]) for k in members]))
     frame_node = model.frame_nodes()
     types = np.array(model.element_type, dtype=object)
     d = model.nodes[el[:, 1]] - model.nodes[el[:, 0]] if len(el) else np.zeros((0, 3))
     d = d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-300)
     for i in np.flatnonzero(~frame_node & (deg >= 2) & ~supported):
         ks = np.flatnonzero((el == i).any(axis=1) & (types == TRUSS))
-        gap = _rank_gap(d[ks])
+        gap = rank_gap(d[ks])
         if gap:
             how = "on one line" if gap >= 2 else "in one plane"
             out.append(Mechanism("zero stiffness", f"{_where(model, i)}: its {len(ks)} truss members lie {how}, "
@@ -154,3 +159,24 @@ def analysed_part(model: FrameModel) -> tuple[FrameModel, list[int]]:
     keep = supported_mask(model)
     left_out = [int(e) for e in model.edge_of[~keep]]
     return (model if keep.all() else model.subset(keep)), left_out
+
+
+def dangling_mask(model: FrameModel) -> np.ndarray:
+    """(E,) bool: the elements of the pieces that hang on one node and of the members with a free end, again
+    until none is left (a chain's next member once its tip is gone): what ``analyse --leave-out-hanging``
+    leaves out.  Supports are never free ends."""
+    out = np.zeros(model.n_elements, dtype=bool)
+    supported = np.zeros(model.n_nodes, dtype=bool)
+    supported[model.support_nodes] = True
+    while True:
+        live = np.flatnonzero(~out)
+        el = model.elements[live]
+        drop = np.zeros(len(live), dtype=bool)
+        for _, _, members in hanging_pieces(model.n_nodes, el, model.support_nodes):
+            drop[members] = True
+        deg = np.bincount(el.ravel(), minlength=model.n_nodes)
+        free = (deg == 1) & ~supported
+        drop |= free[el].any(axis=1)
+        if not drop.any():
+            return out
+        out[live[drop]] = True

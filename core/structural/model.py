@@ -11,7 +11,17 @@ writer, the mechanism finder and the IFC structural view all read:
   (:data:`ELEMENT_BY_CLASS`): with ``bracing="frame"`` (the default) every
   member is a 3-D elastic frame element (rigid joints); with
   ``bracing="truss"`` diagonals, horizontals and plan braces are pin-ended
-  truss elements and legs and other members stay frames;
+  truss elements and legs and other members stay frames; a joint that
+  truss members alone meet, all in one plane or on one line (the crossing
+  of X bracing, a brace's or a horizontal's mid-joint), is held by the
+  member running straight through it (:func:`continuous_through`: the two
+  truss members at the joint within :data:`STRAIGHT_DEG` of one line become
+  frame elements, continuous there and pin-ended -- bending released -- at
+  their other ends), as a lattice's brace is one angle bolted through the
+  crossing; without it nothing holds the joint across its members and the
+  stiffness matrix is singular (a joint of three members or more with no
+  straight pair is made rigid, as its gusset holds them; two at an angle, a
+  V's apex, stay a mechanism, listed as ``zero stiffness``);
 * **origin**: each element's member origin (``measured``, or why it is
   inferred: template, bridge, unsupported, ...; :mod:`towerskel.core.evidence`),
   so the OpenSees script, the STAAD file and the ``analyse`` printout name
@@ -36,6 +46,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ParameterError
+from .pieces import hanging_pieces
 from .sections import Section
 from .steel import DEFAULT_STEEL, Steel
 
@@ -53,6 +64,12 @@ ELEMENT_BY_CLASS = {
 BASE_BAND = 0.2
 #: members shorter than this (m) have no element (zero length: listed as mechanisms)
 MIN_LENGTH = 1e-6
+#: with truss bracing, two truss members at a joint within this angle (degrees) of one line are one member
+#: running through it (a fitted lattice's brace halves are a few degrees off; a K-brace's two legs are ~60)
+STRAIGHT_DEG = 10.0
+#: a set of member directions whose smallest singular value is below this share of the largest spans less
+#: than the three dimensions (about 3 degrees out of line or plane)
+RANK_TOL = 0.05
 
 
 @dataclass
@@ -78,6 +95,15 @@ class FrameModel:
     skipped_edges: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))  # zero length
     extra_fix: dict = field(default_factory=dict)  # node index -> 6 bools held besides the supports
     origin: list = field(default_factory=list)  # (E,) the member's origin: "measured" or why it is inferred
+    #: (E, 2) bool: bending released at the element's first / second end (a frame pin-ended there); empty: none
+    released: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=bool))
+    #: node indices of the joints held by a member made continuous through them (truss bracing)
+    continuous_nodes: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    #: truss bracing's members made continuous through the joints nothing else holds (:func:`continuous_through`);
+    #: a subset works them out afresh (a member left out may leave a joint held by one half only)
+    continuous: bool = False
+    #: node indices of the joints made rigid (truss bracing: three members or more, none running straight through)
+    rigid_joints: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     @property
     def n_nodes(self) -> int:
@@ -120,13 +146,20 @@ class FrameModel:
             loads[self.top_nodes, 1] = force * np.sin(a) / len(self.top_nodes)
         return loads
 
+    def end_released(self) -> np.ndarray:
+        """(E, 2) bool: bending released at each element's two ends (all False when none is)."""
+        if len(self.released) == self.n_elements:
+            return np.asarray(self.released, dtype=bool)
+        return np.zeros((self.n_elements, 2), dtype=bool)
+
     def restraints(self) -> np.ndarray:
-        """(N, 6) bool: the degrees of freedom held (supports; rotations of nodes only trusses meet)."""
+        """(N, 6) bool: the degrees of freedom held (supports; rotations of nodes that no frame element meets
+        with its bending held: only trusses, or only pin-ended frame ends)."""
         fix = np.zeros((self.n_nodes, 6), dtype=bool)
         fix[self.support_nodes, :3] = True
         if self.support == "fixed":
             fix[self.support_nodes, 3:] = True
-        fix[~self.frame_nodes(), 3:] = True  # no element gives them rotational stiffness
+        fix[~self.rigid_nodes(), 3:] = True  # no element gives them rotational stiffness
         for i, held in self.extra_fix.items():
             fix[i] |= np.asarray(held, dtype=bool)
         return fix
@@ -136,6 +169,15 @@ class FrameModel:
         out = np.zeros(self.n_nodes, dtype=bool)
         frames = np.array([t == FRAME for t in self.element_type], dtype=bool)
         out[self.elements[frames].ravel()] = True
+        return out
+
+    def rigid_nodes(self) -> np.ndarray:
+        """(N,) bool: nodes that a frame element meets with its bending held there (not released)."""
+        out = np.zeros(self.n_nodes, dtype=bool)
+        frames = np.array([t == FRAME for t in self.element_type], dtype=bool)
+        held = ~self.end_released()
+        for end in (0, 1):
+            out[self.elements[frames & held[:, end], end]] = True
         return out
 
     def vecxz(self) -> np.ndarray:
@@ -154,15 +196,28 @@ class FrameModel:
         remap = -np.ones(self.n_nodes, dtype=np.int64)
         remap[used] = np.arange(len(used))
         keep_nodes = lambda idx: remap[idx][remap[idx] >= 0]  # noqa: E731
-        return FrameModel(nodes=self.nodes[used], offset=self.offset.copy(), elements=remap[self.elements[sel]],
-                          element_type=[self.element_type[k] for k in sel],
-                          member_class=[self.member_class[k] for k in sel], section_of=self.section_of[sel],
-                          sections=list(self.sections), edge_of=self.edge_of[sel], node_of=self.node_of[used],
-                          support_nodes=keep_nodes(self.support_nodes), support=self.support, bracing=self.bracing,
-                          steel=self.steel, top_nodes=keep_nodes(self.top_nodes), crs=self.crs, source=self.source,
-                          skipped_edges=self.skipped_edges.copy(),
-                          extra_fix={int(remap[i]): v for i, v in self.extra_fix.items() if remap[i] >= 0},
-                          origin=[self.origin[k] for k in sel] if len(self.origin) == self.n_elements else [])
+        sub = FrameModel(nodes=self.nodes[used], offset=self.offset.copy(), elements=remap[self.elements[sel]],
+                         element_type=[self.element_type[k] for k in sel],
+                         member_class=[self.member_class[k] for k in sel], section_of=self.section_of[sel],
+                         sections=list(self.sections), edge_of=self.edge_of[sel], node_of=self.node_of[used],
+                         support_nodes=keep_nodes(self.support_nodes), support=self.support, bracing=self.bracing,
+                         steel=self.steel, top_nodes=keep_nodes(self.top_nodes), crs=self.crs, source=self.source,
+                         skipped_edges=self.skipped_edges.copy(),
+                         extra_fix={int(remap[i]): v for i, v in self.extra_fix.items() if remap[i] >= 0},
+                         origin=[self.origin[k] for k in sel] if len(self.origin) == self.n_elements else [],
+                         released=self.end_released()[sel], continuous_nodes=keep_nodes(self.continuous_nodes),
+                         rigid_joints=keep_nodes(self.rigid_joints),
+                         continuous=self.continuous)
+        return sub.with_continuity() if self.continuous else sub
+
+    def with_continuity(self) -> "FrameModel":
+        """This truss model with its members made continuous afresh through the joints nothing else holds
+        (:func:`continuous_through`, from the element types its member classes give)."""
+        types = [ELEMENT_BY_CLASS[self.bracing].get(c, FRAME) for c in self.member_class]
+        self.element_type, self.released, self.continuous_nodes, self.rigid_joints = continuous_through(
+            self.nodes, self.elements, types, self.support_nodes)
+        self.continuous = True
+        return self
 
     def inferred(self) -> np.ndarray:
         """(E,) bool: the elements whose member the points do not back (origin not ``measured``)."""
@@ -225,10 +280,76 @@ def _top_band(z: np.ndarray, cand: np.ndarray, band: float, n_feet: int) -> np.n
     return cand[z[cand] >= z[cand].max() - band]
 
 
+def rank_gap(dirs: np.ndarray) -> int:
+    """How many of the three directions a set of unit vectors leaves free (3 for none; :data:`RANK_TOL`)."""
+    if len(dirs) == 0:
+        return 3
+    s = np.linalg.svd(dirs, compute_uv=False)
+    s = np.concatenate([s, np.zeros(3 - len(s))]) if len(s) < 3 else s
+    return int((s < RANK_TOL * s[0]).sum())
+
+
+def continuous_through(nodes: np.ndarray, elements: np.ndarray, types: list, supports) -> tuple:
+    """(types, released, held, rigid): the truss model's joints that truss members alone meet, all in one plane
+    or on one line (nothing holds them across their members: a singular stiffness), or truss members and a frame
+    piece that hangs on them alone (:func:`.pieces.hanging_pieces`: nothing holds the piece's turn), held by the
+    member running straight through each -- its two truss members there most nearly on one line, within
+    :data:`STRAIGHT_DEG` -- made frame elements, continuous at the joint and pin-ended (bending released) at their
+    other ends unless continuous there too.  A joint of three members or more with no such pair (a triangular
+    tower's plan brace centre) is made rigid: all of them continuous there, as a gusset plate holds them; two
+    members at an angle (the apex of a V of braces) are left as they are: a mechanism, said as one.  ``types``
+    the new element types, ``released`` (E, 2) bool, ``held`` and ``rigid`` the two kinds of joints' node
+    indices."""
+    types = list(types)
+    n, ne = len(nodes), len(elements)
+    is_truss = np.array([t == TRUSS for t in types], dtype=bool)
+    # a frame piece that hangs on one joint (a pole on the plan bracing's crossing) does not hold that joint: it
+    # turns with it, so the joint needs the member through it as much as a joint of truss members alone
+    in_piece = np.zeros(ne, dtype=bool)
+    hinge = np.zeros(n, dtype=bool)
+    for v, _, members in hanging_pieces(n, elements, supports, min_members=1):
+        in_piece[members] = True
+        hinge[v] = (~is_truss[members] & (elements[members] == v).any(axis=1)).any()
+    frame_node = np.zeros(n, dtype=bool)
+    frame_node[elements[~is_truss & ~in_piece].ravel()] = True
+    frame_node[np.asarray(supports, dtype=np.int64)] = True
+    d = nodes[elements[:, 1]] - nodes[elements[:, 0]]
+    d = d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-300)
+    continuous_end = np.zeros((ne, 2), dtype=bool)
+    held, rigid = [], []
+    cos_straight = np.cos(np.radians(STRAIGHT_DEG))
+    deg = np.bincount(elements[is_truss].ravel(), minlength=n)
+    for i in np.flatnonzero(~frame_node & (deg >= 2)):
+        ks = np.flatnonzero(is_truss & (elements == i).any(axis=1))
+        if not hinge[i] and not rank_gap(d[ks]):
+            continue
+        out = np.where((elements[ks, 0] == i)[:, None], d[ks], -d[ks])  # each member's direction away from i
+        cos = out @ out.T
+        np.fill_diagonal(cos, 1.0)
+        a, b = np.unravel_index(int(np.argmin(cos)), cos.shape)
+        if cos[a, b] <= -cos_straight:
+            through = (ks[a], ks[b])
+            held.append(int(i))
+        elif len(ks) >= 3:  # a gusset of three or more, none in line (a triangular tower's plan brace centre)
+            through = ks
+            rigid.append(int(i))
+        else:  # two members at an angle: a V's apex, a mechanism
+            continue
+        for k in through:
+            continuous_end[k, 0 if elements[k, 0] == i else 1] = True
+    made = continuous_end.any(axis=1)
+    for k in np.flatnonzero(made):
+        types[k] = FRAME
+    released = made[:, None] & ~continuous_end
+    return types, released, np.array(held, dtype=np.int64), np.array(rigid, dtype=np.int64)
+
+
 def build_frame_model(lattice, measures=None, support: str = "pinned", bracing: str = FRAME,
                       steel: Steel = DEFAULT_STEEL, base_band: float = BASE_BAND, crs: str | None = None,
-                      source: str = "") -> FrameModel:
-    """The :class:`FrameModel` of ``lattice`` (see the module doc); ``measures`` None: class defaults."""
+                      source: str = "", continuous: bool = True) -> FrameModel:
+    """The :class:`FrameModel` of ``lattice`` (see the module doc); ``measures`` None: class defaults;
+    ``continuous`` False: truss bracing without the members made continuous through the joints nothing else
+    holds (:func:`continuous_through`; the model is then singular at them)."""
     from ..evidence import origins
     from .measure import MemberMeasures
 
@@ -253,13 +374,14 @@ def build_frame_model(lattice, measures=None, support: str = "pinned", bracing: 
     # the sections actually used, renumbered
     s_used, s_of = np.unique(sec_of[keep], return_inverse=True) if len(keep) else (np.zeros(0, np.int64),
                                                                                   np.zeros(0, np.int64))
-    return FrameModel(nodes=nodes, offset=lattice.offset.copy(), elements=elements, element_type=types,
+    model = FrameModel(nodes=nodes, offset=lattice.offset.copy(), elements=elements, element_type=types,
                       member_class=classes, section_of=np.asarray(s_of, dtype=np.int64).reshape(-1),
                       sections=[sections[i] for i in s_used], edge_of=keep.astype(np.int64),
                       node_of=used.astype(np.int64), support_nodes=feet, support=support, bracing=bracing,
                       steel=steel, top_nodes=top, crs=crs if crs is not None else lattice.meta.get("crs"),
                       source=source, skipped_edges=np.flatnonzero(lengths < MIN_LENGTH).astype(np.int64),
                       origin=[str(v) for v in origins(lattice)[keep].tolist()])
+    return model.with_continuity() if bracing == TRUSS and continuous and len(elements) else model
 
 
 def describe_section(section: Section) -> str:

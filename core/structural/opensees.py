@@ -8,10 +8,11 @@ script a modeller runs is the model the ``analyse`` command checked.
 
 The model: ``model basic -ndm 3 -ndf 6``; nodes tagged 1..N in local
 coordinates; supports ``fix``-ed (pinned: translations, fixed: all six);
-nodes that only truss elements meet have their rotations fixed (no element
-gives them rotational stiffness); frames are ``elasticBeamColumn`` elements
-(A, E, G, J, Iy = Iz = I of the estimated section) on ``Linear``
-transformations, trusses ``Truss`` elements of an ``Elastic`` material; the
+nodes that no frame element meets with its bending held have their rotations
+fixed (no element gives them rotational stiffness); frames are
+``elasticBeamColumn`` elements (A, E, G, J, Iy = Iz = I of the estimated
+section; ``-releasez``/``-releasey`` at an end pin-ended there, the truss
+model's continuous braces) on ``Linear`` transformations, trusses ``Truss`` elements of an ``Elastic`` material; the
 loads are nodal (the self weight lumped half to each end of every member);
 one linear static step (``Plain`` constraints, ``RCM`` numbering,
 ``BandGeneral`` system, ``Linear`` algorithm, ``LoadControl`` 1).
@@ -90,12 +91,14 @@ def model_commands(model: FrameModel) -> list[tuple[str, tuple]]:
     cmds += [("geomTransf", ("Linear", tag, *v)) for v, tag in transf.items()]
     st = model.steel
     cmds.append(("uniaxialMaterial", ("Elastic", MATERIAL_TAG, float(st.E))))
+    release = model.end_released() @ np.array([1, 2])  # OpenSees' code: 1 the first end, 2 the second, 3 both
     for k, (a, b) in enumerate(model.elements):
         s = model.sections[model.section_of[k]]
         if model.element_type[k] == FRAME:
             t = transf[tuple(float(c) for c in vec[k])]
+            pins = ("-releasez", int(release[k]), "-releasey", int(release[k])) if release[k] else ()
             cmds.append(("element", ("elasticBeamColumn", k + 1, int(a) + 1, int(b) + 1, float(s.area), float(st.E),
-                                     float(st.G), float(s.torsion), float(s.inertia), float(s.inertia), t)))
+                                     float(st.G), float(s.torsion), float(s.inertia), float(s.inertia), t, *pins)))
         else:
             cmds.append(("element", ("Truss", k + 1, int(a) + 1, int(b) + 1, float(s.area), MATERIAL_TAG)))
     return cmds

@@ -13,6 +13,8 @@ writer uses its long-stable core commands only::
     CONSTANTS / MATERIAL <name> ALL
     SUPPORTS                         list PINNED | FIXED   (the leg feet)
     MEMBER TRUSS                     list   (with bracing = truss)
+    MEMBER RELEASE                   list START|END MY MZ   (truss bracing's braces continuous through a
+                                     joint, pin-ended at their other ends)
     LOAD 1 LOADTYPE DEAD TITLE SELF WEIGHT / SELFWEIGHT Z -1
     LOAD 2 LOADTYPE WIND TITLE LATERAL AT THE TOP / JOINT LOAD: list FX fx FY fy
     PERFORM ANALYSIS / FINISH
@@ -139,6 +141,13 @@ def staad_lines(model: FrameModel, lateral_force: float, azimuth_deg: float = 0.
     if truss:
         lines.append("MEMBER TRUSS")
         lines += _wrap(_ranges(truss))
+    released = model.end_released()
+    if released.any():
+        lines.append("MEMBER RELEASE")
+        for end, word in ((0, "START"), (1, "END")):
+            ids = np.flatnonzero(released[:, end]) + 1
+            if len(ids):
+                lines += _wrap(_ranges(ids), [word, "MY", "MZ"])
     lines += ["LOAD 1 LOADTYPE DEAD TITLE SELF WEIGHT", "SELFWEIGHT Z -1",
               "LOAD 2 LOADTYPE WIND TITLE LATERAL AT THE TOP"]
     loads = model.lateral_loads(lateral_force, azimuth_deg)
@@ -178,6 +187,7 @@ class StaadModel:
     properties: dict = field(default_factory=dict)  # member id -> {"AX": .., "IX": .., "IY": .., "IZ": ..}
     supports: dict = field(default_factory=dict)  # joint id -> "PINNED" | "FIXED"
     truss: set = field(default_factory=set)  # member ids
+    releases: dict = field(default_factory=dict)  # member id -> {"START": {"MY", "MZ"}, "END": ...}
     materials: dict = field(default_factory=dict)  # name -> {"E": .., "POISSON": .., "DENSITY": .., ...}
     loads: dict = field(default_factory=dict)  # load number -> {"title": .., "selfweight": (axis, f), "joint": {id: {..}}}
     units: tuple = ("METER", "KN")
@@ -221,7 +231,7 @@ def _records(text: str) -> list[str]:
     return out
 
 
-_SECTIONS = ("JOINT COORDINATES", "MEMBER INCIDENCES", "MEMBER PROPERTY", "SUPPORTS", "MEMBER TRUSS",
+_SECTIONS = ("JOINT COORDINATES", "MEMBER INCIDENCES", "MEMBER PROPERTY", "SUPPORTS", "MEMBER TRUSS", "MEMBER RELEASE",
              "DEFINE MATERIAL START", "CONSTANTS", "JOINT LOAD")
 
 
@@ -296,6 +306,12 @@ def read_staad(path) -> StaadModel:
             elif section == "MEMBER TRUSS":
                 ids, _ = _ids(words)
                 st.truss.update(ids)
+            elif section == "MEMBER RELEASE":
+                ids, rest = _ids(words)
+                if not rest or rest[0].upper() not in ("START", "END"):
+                    raise ValueError("a release is START or END")
+                for m in ids:
+                    st.releases.setdefault(m, {}).setdefault(rest[0].upper(), set()).update(w.upper() for w in rest[1:])
             elif section == "JOINT LOAD" and load is not None:
                 ids, rest = _ids(words)
                 vals = {rest[i].upper(): float(rest[i + 1]) for i in range(0, len(rest) - 1, 2)}
