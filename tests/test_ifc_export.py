@@ -177,7 +177,9 @@ def test_cli_run_convert_analyse(tmp_path, capsys):
     code = main(["analyse", str(txt), "--json", str(tmp_path / "a.json"), "--opensees", str(tmp_path / "a.py")])
     out = capsys.readouterr().out
     assert code == 1  # the arm's tip is a free end: listed, and the status says so
-    assert "self weight: converged" in out and "free end: other 15" in out
+    # the pole and arm hang on the plan braces' centre alone: solved, but said to be no tower's figures
+    assert "self weight: solved but suspect" in out and "free end: other 15" in out
+    assert "hangs on one node: 2 members hang on node 8" in out
     rep = json.loads((tmp_path / "a.json").read_text())
     assert rep["mechanisms"][0]["kind"] == "free end" and (tmp_path / "a.py").is_file()
     # formats of the clean lattice without --clean: one line, before any work
