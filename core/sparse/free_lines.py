@@ -8,7 +8,10 @@ it meets was not traced either) is missed there.  Here the brace is found from i
   best local line over the trace's far reach (:func:`towerskel.core.clean.trace.local_lines`: a brace
   sampled every half metre has few neighbours near a point but many along its line), best first;
 * the line is followed through those points while no gap along it exceeds the trace's gap
-  (:func:`towerskel.core.clean.trace.grow_line`), at least :data:`MIN_POINTS` points;
+  (:func:`towerskel.core.clean.trace.grow_line`), at least :data:`MIN_POINTS` points; the seeds are grown
+  several at a time ahead of their turn (:func:`~towerskel.core.clean.trace.in_turn`,
+  :func:`~towerskel.core.clean.trace.grow_lines`), those a line followed before their turn passed over: the
+  braces are those one seed at a time gives;
 * each end is carried on along the line to the lattice -- the first joint within the tolerance of the
   line, or the first member the line meets within the tolerance -- at most the trace's gap beyond its
   last point (a brace's last points lie a tolerance or two short of the member it meets); a member met
@@ -29,9 +32,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ..lattice import Lattice
+from ..spatial import cKDTree
 from . import backed
 
 #: a line is followed from this many free points at least
@@ -46,21 +49,26 @@ ONE_END_POINTS = 12
 ONE_END_LENGTHS = 2.0
 
 
-def _landing(x, u, reach, nodes, edges, tol, skip=()):
-    """Where the ray from ``x`` along ``u`` first meets the lattice within ``reach``: (distance, node or
-    None, edge or None, fraction along the edge) or None."""
+def _arrays(nodes: list, edges: list) -> tuple:
+    """The lists being rebuilt as arrays for :func:`_landing`: (nodes (n, 3), the live edges' indices, their
+    first and second ends' positions)."""
     N = np.asarray(nodes)
+    live = [j for j, e in enumerate(edges) if e is not None]
+    E = np.array([edges[j] for j in live], dtype=np.int64).reshape(-1, 2)
+    return N, live, N[E[:, 0]], N[E[:, 1]]
+
+
+def _landing(x, u, reach, arrays, tol):
+    """Where the ray from ``x`` along ``u`` first meets the lattice (:func:`_arrays`) within ``reach``:
+    (distance, node or None, edge or None, fraction along the edge) or None."""
+    N, live, A, B = arrays
     rel = N - x
     t = rel @ u
     side = np.linalg.norm(rel - np.outer(t, u), axis=1)
     ok = (t > -tol) & (t <= reach) & (side <= tol)
-    if skip:
-        ok[list(skip)] = False
     best = (float(t[ok].min()), int(np.flatnonzero(ok)[np.argmin(t[ok])]), None, None) if ok.any() else None
-    live = [j for j, e in enumerate(edges) if e is not None]
     if live:
-        E = np.array([edges[j] for j in live])
-        s, f, hit = backed._seg_hits(x, u, reach, N[E[:, 0]], N[E[:, 1]], tol, lo=-tol)
+        s, f, hit = backed._seg_hits(x, u, reach, A, B, tol, lo=-tol)
         if hit.any():
             i = int(np.argmin(np.where(hit, s, np.inf)))
             if best is None or s[i] < best[0] - tol:
@@ -83,7 +91,7 @@ def _land(best, x, nodes, edges, parent):
 def trace_free_braces(lat: Lattice, pts: np.ndarray, tol: float, spacing: float) -> tuple[Lattice, dict]:
     """``lat`` with the braces traced in its unexplained ``pts`` and carried to it (module doc), and what was
     found; the new members are measured, split with the members they cross at crossing joints."""
-    from ..clean.trace import TraceParams, grow_line, local_lines
+    from ..clean.trace import TraceParams, grow_lines, in_turn, local_lines
 
     report = {"members_found": 0, "length_m": 0.0}
     if lat is None or lat.n_edges == 0 or len(pts) < MIN_POINTS or not (tol > 0 and spacing > 0):
@@ -100,24 +108,29 @@ def trace_free_braces(lat: Lattice, pts: np.ndarray, tol: float, spacing: float)
     nodes = [x for x in lat.nodes]
     edges = [tuple(e) for e in lat.edges.tolist()]
     parent = list(range(len(edges)))
+    arrays = None  # nodes and edges as arrays, built again after they change
     used = np.zeros(len(F), dtype=bool)  # the points backing a brace found
-    tried = np.zeros(len(F), dtype=bool)  # the points along a line followed already
+    passed = np.zeros(len(F), dtype=bool)  # those and the points along a line followed already: seed nothing
     new = []
     reach = REACH_GAPS * gap
-    for s in np.argsort(-count, kind="stable").tolist():
-        if count[s] < MIN_POINTS - 1:
-            break
-        if used[s] or tried[s]:
-            continue
-        res = grow_line(F, tree, F[s].copy(), dirs[s], tol, gap)
+    order = np.argsort(-count, kind="stable")
+    order = order[count[order] >= MIN_POINTS - 1]  # the rest seed nothing
+
+    def grow(batch):
+        """The lines grown from the seeds ``batch`` (ahead of their turn: :func:`~..clean.trace.in_turn`)."""
+        return grow_lines(F, tree, F[batch], dirs[batch], tol, gap)
+
+    for s, res in in_turn(order, passed, grow):
         if res is None:
             continue
         run, c, d, t0, t1 = res
-        tried[run[np.abs(dirs[run] @ d) >= AGREE_COS]] = True  # their own lines run along it: followed
+        passed[run[np.abs(dirs[run] @ d) >= AGREE_COS]] = True  # their own lines run along it: followed
         run = run[~used[run]]
         if len(run) < MIN_POINTS:
             continue
-        ends = [_landing(x, u, reach, nodes, edges, tol) for x, u in ((c + t1 * d, d), (c + t0 * d, -d))]
+        if arrays is None:
+            arrays = _arrays(nodes, edges)
+        ends = [_landing(x, u, reach, arrays, tol) for x, u in ((c + t1 * d, d), (c + t0 * d, -d))]
         if ends[0] is None and ends[1] is None:
             continue
         if (ends[0] is None or ends[1] is None) and not (
@@ -128,11 +141,11 @@ def trace_free_braces(lat: Lattice, pts: np.ndarray, tol: float, spacing: float)
         if np.linalg.norm(xa - xb) < max(backed.MIN_LENGTH, 3.0 * spacing):
             continue
         # the brace between its landings, tested as a brace between joints
-        trial = np.array(nodes + [xa, xb])
-        tl = Lattice(nodes=trial, edges=np.array([(len(nodes), len(nodes) + 1)]))
-        ok, backing = backed._test(tl, np.array([(len(nodes), len(nodes) + 1)]), F, tree, tol, spacing, gap)
+        tl = Lattice(nodes=np.array([xa, xb]), edges=np.array([(0, 1)]))
+        ok, backing = backed._test(tl, tl.edges, F, tree, tol, spacing, gap)
         if not ok[0] or used[backing[0]].mean() > 1.0 - backed.COVERED:
             continue
+        arrays = None
         ia = _land(ends[0], xa, nodes, edges, parent)
         ib = _land(ends[1], xb, nodes, edges, parent)
         if ia == ib or any(e is not None and set(e) == {ia, ib} for e in edges):
@@ -142,6 +155,8 @@ def trace_free_braces(lat: Lattice, pts: np.ndarray, tol: float, spacing: float)
         new.append(len(edges) - 1)
         used[backing[0]] = True
         used[run] = True
+        passed[backing[0]] = True
+        passed[run] = True
         report["members_found"] += 1
         report["length_m"] += float(np.linalg.norm(nodes[ia] - nodes[ib]))
     if not new:
