@@ -106,3 +106,22 @@ def test_a_leg_seen_along_its_length_is_unchanged():
     lat = _lattice()
     out, report = needed_inferred(lat, pts, TOL, STRAY_SHARE)
     assert report["unbacked"] == 0 and report["kept_leg_gaps"] == 0 and out.n_edges == lat.n_edges
+
+
+def test_a_template_leg_with_no_joint_for_longer_than_any_shown_member_is_left_out():
+    """A leg member spanning an unseen stretch with no joint on it, longer than every member of its walk the
+    points show, is a template leg across open space (a cat-head's window), not a leg in a shadow."""
+    rng = np.random.default_rng(14)
+    pts = _points(rng)
+    left, right = _leg_nodes(0.0), _leg_nodes(4.0)
+    keep = [i for i in range(len(left)) if i not in (4, 5, 6)]  # no joint from 3 m to 7 m on the left leg
+    nodes = [left[i] for i in keep] + right
+    n, m = len(keep), len(right)
+    edges = [[i, i + 1] for i in range(n - 1)] + [[n + i, n + i + 1] for i in range(m - 1)]
+    edges += [[1, n + 1], [n - 1, n + m - 1]]  # horizontals at the feet and the tops: no link needs the leg
+    cls = ["leg"] * (n - 1 + m - 1) + ["horizontal"] * 2
+    pts = np.vstack([pts, _line(left[-1], right[-1], rng)])
+    lat = _split_in_shadow(Lattice(nodes=np.array(nodes), edges=np.array(edges), edge_class=cls), 3.2, 6.8)
+    out, report = needed_inferred(lat, pts, TOL, STRAY_SHARE)
+    assert report["kept_leg_gaps"] == 0
+    assert not any(np.allclose(sorted(out.nodes[e, 2]), [3.2, 6.8]) for e in out.edges)

@@ -21,7 +21,8 @@ tolerance) is not backed, and is kept, inferred, only where the structure needs 
   for a stretch of the body is drawn through it, inferred, joint by joint (the line-gap rule above takes one
   member at a time, in line within its angle, and asks for backed members as long as it: on a UAV scan's
   legs, cut at every joint and a few decimetres off their points, it cut them); a leg carried on past the
-  points' last show of it is not a gap; or
+  points' last show of it is not a gap, nor is a run with a member longer than every member of the walk
+  the points show (no joint for a panel's length: a template leg across a head's open window); or
 * an *end carried to a joint* -- it carries on a backed member at least as long as it at one end and
   meets a backed member at the other (a brace's end the points lose before the joint it heads for,
   :func:`.backed.extend_ends`); or
@@ -126,10 +127,15 @@ def _leg_gaps(lat: Lattice, share: np.ndarray, backed: np.ndarray) -> np.ndarray
             return cum[i] + shown[i] * (x - at[i]) / np.maximum(length[i], 1e-12)
 
         unb = ~backed[e]
+        if unb.all():
+            continue
+        longest = length[~unb].max()  # a member of the walk between joints the points show
         flips = np.flatnonzero(np.diff(np.r_[0, unb.astype(np.int8), 0]))
         for s0, s1 in zip(flips[::2], flips[1::2]):  # runs s0..s1-1 of the walk's unbacked members
             a, b = at[s0], at[s1]
             run = b - a
+            if length[s0:s1].max() > longest:  # no joint for a panel's length: a template leg across open space
+                continue
             if shown_to(a) - shown_to(a - run) > 0 and shown_to(b + run) - shown_to(b) > 0:
                 out[e[s0:s1]] = True
     return out & ~backed
