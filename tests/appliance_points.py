@@ -39,3 +39,31 @@ def pipe_points(rng, a, b, d, rho=RHO, noise=NOISE):
     t, phi = rng.uniform(0, L, n), rng.uniform(0, 2 * np.pi, n)
     p = a + np.outer(t, ax) + 0.5 * d * (np.outer(np.cos(phi), u) + np.outer(np.sin(phi), v))
     return p + rng.normal(0, noise, p.shape)
+
+
+def busy_tower_item(look: str, item_id: str, seed: int = 10, half: float = 1.5):
+    """The generated busy tower (layout ``seed``, the ``look`` preset's cloud, 2 M points as in
+    scripts/benchmark_appliances.py) cut to ``half`` metres about its appliance ``item_id``: the truth lattice, that
+    item's truth record and the cropped points (at the truth's local origin)."""
+    from dataclasses import replace
+
+    from towerskel.core.synthetic import build_tower, get_preset, sample_cloud
+    from towerskel.core.synthetic.appliances import appliance_records
+    from towerskel.core.synthetic.tower import CLOUD_FIELDS
+
+    spec = get_preset("default", appliances="busy", appliance_seed=seed)
+    look_spec = get_preset(look)
+    truth = build_tower(replace(spec, **{f: getattr(look_spec, f) for f in CLOUD_FIELDS}))
+    xyz = sample_cloud(truth, 2_000_000, seed=7).xyz_at(truth.offset)
+    want = [w for w in appliance_records(truth) if w.id == item_id]
+    assert len(want) == 1, item_id
+    c = np.asarray(want[0].centre) - truth.offset
+    return truth, want[0], xyz[np.all(np.abs(xyz - c) <= half, axis=1)]
+
+
+def item_score(truth, crop, want, kind: str) -> dict:
+    """The inventory of ``crop`` scored against the one truth record ``want``, for its type ``kind``."""
+    from towerskel.core.inventory import score_inventory, take_inventory
+
+    recs = take_inventory(truth, crop)["records"]
+    return score_inventory([want], [r for r in recs if r.type == kind])[kind]

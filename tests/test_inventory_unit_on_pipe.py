@@ -4,11 +4,10 @@ unit (``detect._measure`` of a "cut")."""
 
 from __future__ import annotations
 
-from dataclasses import replace
 
 import numpy as np
 
-from appliance_points import box_points, pipe_points
+from appliance_points import box_points, busy_tower_item, item_score, pipe_points
 from towerskel.core.inventory import detect as D
 from towerskel.core.inventory.segment import cut_at_step
 
@@ -71,23 +70,11 @@ def test_a_unit_behind_its_panel_on_the_pole_is_found(monkeypatch):
     """The generated busy tower (layout seed 10, default noise, 2 M points as in scripts/benchmark_appliances.py), the
     cloud cut to 1.5 m about the radio unit R02 behind its 1.4 m panel on an arm of the pole: found within 5 cm of its
     centre and 10 % of its size; without the cut the piece's box keeps the pipe and the unit is missed."""
-    from towerskel.core.inventory import score_inventory, take_inventory
-    from towerskel.core.synthetic import build_tower, get_preset, sample_cloud
-    from towerskel.core.synthetic.appliances import appliance_records
-    from towerskel.core.synthetic.tower import CLOUD_FIELDS
-
-    spec = get_preset("default", appliances="busy", appliance_seed=10)
-    look = get_preset("default")
-    truth = build_tower(replace(spec, **{f: getattr(look, f) for f in CLOUD_FIELDS}))
-    xyz = sample_cloud(truth, 2_000_000, seed=7).xyz_at(truth.offset)
-    want = [w for w in appliance_records(truth) if w.id == "R02"]
-    assert len(want) == 1 and want[0].type == "rru" and "behind its panel" in str(want[0].mount_ref)
-    c = np.asarray(want[0].centre) - truth.offset
-    crop = xyz[np.all(np.abs(xyz - c) <= 1.5, axis=1)]
+    truth, want, crop = busy_tower_item("default", "R02")
+    assert want.type == "rru" and "behind its panel" in str(want.mount_ref)
 
     def found():
-        recs = take_inventory(truth, crop)["records"]
-        return score_inventory(want, [r for r in recs if r.type == "rru"])["rru"]
+        return item_score(truth, crop, want, "rru")
 
     s = found()
     assert s["matched"] == 1 and s["centre_m_max"] <= 0.05 and s["size_rel_max"] <= 0.10, s
