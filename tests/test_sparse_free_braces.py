@@ -8,13 +8,12 @@ each member, 2 cm noise."""
 from __future__ import annotations
 
 import numpy as np
-from scanned_members import scan_members
+from scanned_members import covered, scan_members
 
 from towerskel.core.lattice import Lattice
 from towerskel.core.sparse import member_true
 from towerskel.core.sparse.backed import extend_ends, find_braces
 from towerskel.core.sparse.free_lines import trace_free_braces
-from towerskel.core.sparse.support import sample_segments
 
 TOL = 0.12  # the trace's tolerance on such a scan (3 x the scatter)
 SPACING = 0.15
@@ -40,14 +39,6 @@ def _legs_only():
 FRAME = [((-1, 0, 0), (-1, 0, 4)), ((1, 0, 0), (1, 0, 4)), ((-1, 0, 0), (1, 0, 0)), ((-1, 0, 4), (1, 0, 4))]
 
 
-def _covered(lat, a, b, tol=0.1):
-    """The share of the segment a -> b within ``tol`` of the lattice's members."""
-    s, _ = sample_segments(np.array([a], float), np.array([b], float), 0.02)
-    m, _ = sample_segments(lat.nodes[lat.edges[:, 0]], lat.nodes[lat.edges[:, 1]], 0.01)
-    d = np.min(np.linalg.norm(s[:, None, :] - m[None, :, :], axis=2), axis=1)
-    return float((d <= tol).mean())
-
-
 def test_a_brace_meeting_the_legs_between_their_joints_is_traced_with_joints_on_the_legs():
     rng = np.random.default_rng(21)
     lat = _legs_only()
@@ -57,7 +48,7 @@ def test_a_brace_meeting_the_legs_between_their_joints_is_traced_with_joints_on_
     assert found["members_found"] == 0  # no pair of joints holds it: the search between joints cannot
     out, report = trace_free_braces(lat, pts, TOL, SPACING)
     assert report["members_found"] == 1
-    assert _covered(out, *brace) > 0.95
+    assert covered(out, *brace) > 0.95
     for end in brace:  # the legs split at a new joint where the brace meets them
         k = int(np.argmin(np.linalg.norm(out.nodes - np.asarray(end, float), axis=1)))
         assert np.linalg.norm(out.nodes[k] - end) < 0.1 and np.bincount(out.edges.ravel())[k] == 3
@@ -74,7 +65,7 @@ def test_an_x_of_braces_between_the_legs_is_traced_with_its_crossing_joint():
     assert report["members_found"] == 2 and report["crossings"] == 1
     centre = int(np.argmin(np.linalg.norm(out.nodes - [0, 0, 2], axis=1)))
     assert np.linalg.norm(out.nodes[centre] - [0, 0, 2]) < 0.1 and np.bincount(out.edges.ravel())[centre] == 4
-    assert all(_covered(out, *b) > 0.95 for b in x)
+    assert all(covered(out, *b) > 0.95 for b in x)
 
 
 def test_no_brace_is_traced_in_a_few_stray_points_or_a_line_that_meets_nothing():
@@ -100,7 +91,7 @@ def test_a_free_end_is_carried_on_to_the_joint_it_heads_for():
     pts = _points(FRAME + [((0, 0, 2), (-0.55, 0, 0.9)), ((0, 0, 2), (1, 0, 4))], SPACING, rng)
     out, report = extend_ends(lat, pts, TOL, SPACING)
     assert report["ends_extended"] == 1
-    assert _covered(out, (-1, 0, 0), (0, 0, 2)) > 0.95  # the whole diagonal, foot to crossing
+    assert covered(out, (-1, 0, 0), (0, 0, 2)) > 0.95  # the whole diagonal, foot to crossing
     assert np.bincount(out.edges.ravel()).min() >= 2  # no free end left
     assert out.n_nodes == lat.n_nodes - 1  # the mid-brace end is no joint any more
 
@@ -121,5 +112,5 @@ def test_member_true_finds_the_brace_the_legs_hold_no_joints_for():
     brace = ((-1, 0, 1), (1, 0, 3))
     pts = np.r_[_points(FRAME, SPACING, rng), _points([brace], 0.35, rng)]
     out = member_true(lat, pts, TOL, SPACING)
-    assert _covered(out, *brace) > 0.95
+    assert covered(out, *brace) > 0.95
     assert out.meta["member_true"]["free_braces"]["members_found"] == 1

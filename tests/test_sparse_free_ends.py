@@ -9,13 +9,12 @@ noise (real UAV scans of lattice towers: 7-9 cm)."""
 from __future__ import annotations
 
 import numpy as np
-from scanned_members import scan_members
+from scanned_members import covered, scan_members
 
 from towerskel.core.lattice import Lattice
 from towerskel.core.sparse.backed import find_braces
 from towerskel.core.sparse.framed import braces_shown
 from towerskel.core.sparse.free_lines import trace_free_braces
-from towerskel.core.sparse.support import sample_segments
 
 TOL = 0.12  # the trace's tolerance on such a scan
 SPACING = 0.08
@@ -36,14 +35,6 @@ def _legs_only():
                    edge_attrs={"origin": np.array(["measured"] * 4, dtype=object)})
 
 
-def _covered(lat, a, b, tol=0.1):
-    """The share of the segment a -> b within ``tol`` of the lattice's members."""
-    s, _ = sample_segments(np.array([a], float), np.array([b], float), 0.02)
-    m, _ = sample_segments(lat.nodes[lat.edges[:, 0]], lat.nodes[lat.edges[:, 1]], 0.01)
-    d = np.min(np.linalg.norm(s[:, None, :] - m[None, :, :], axis=2), axis=1)
-    return float((d <= tol).mean())
-
-
 def test_a_brace_seen_plainly_that_meets_nothing_the_lattice_holds_at_its_upper_end_is_traced_with_a_free_end():
     rng = np.random.default_rng(41)
     lat = _legs_only()
@@ -53,7 +44,7 @@ def test_a_brace_seen_plainly_that_meets_nothing_the_lattice_holds_at_its_upper_
     pts = np.r_[_points(FRAME, rng), _points([brace], rng)]  # the brace in 21 points
     out, report = trace_free_braces(lat, pts, TOL, SPACING)
     assert report["members_found"] == 1
-    assert _covered(out, (-1, 0, 1), (0.1, 0, 2.1)) > 0.95
+    assert covered(out, (-1, 0, 1), (0.1, 0, 2.1)) > 0.95
     deg = np.bincount(out.edges.ravel(), minlength=out.n_nodes)
     foot = int(np.argmin(np.linalg.norm(out.nodes - [-1, 0, 1], axis=1)))
     assert np.linalg.norm(out.nodes[foot] - [-1, 0, 1]) < 0.1 and deg[foot] == 3  # a new joint on the leg
@@ -83,7 +74,7 @@ def test_the_framed_lattice_of_a_uav_scan_gets_a_brace_meeting_its_legs_between_
     assert found["members_found"] == 0  # no pair of its joints holds it
     out = braces_shown(lat, pts, TOL, SPACING, sampled_along=True)
     assert out.meta["braces_shown"]["free_braces"]["members_found"] == 1
-    assert _covered(out, *brace) > 0.95
+    assert covered(out, *brace) > 0.95
     assert np.abs(out.nodes[:4] - lat.nodes).max() < TOL  # the frame's joints stay on their members' points
     # a scan that does not sample its members along their length (airborne): the joints and the search as before
     out = braces_shown(lat, pts, TOL, SPACING)
