@@ -38,6 +38,11 @@ def scipy_module(name: str):
     mod = _DONE.get(name)
     if mod is not None:
         return mod
+    # scipy's own __init__ first, before any module lock is held: the file's imports need it anyway, and an
+    # ``import scipy.spatial`` in another thread running that __init__ while this thread held a module's lock
+    # could meet it in a lock cycle, which Python breaks by handing one thread a partly run module
+    import scipy  # noqa: F401
+
     with _LOCK:  # one load at a time: a Cython module registers itself in sys.modules before it is run
         mod = _DONE.get(name)
         if mod is None:
