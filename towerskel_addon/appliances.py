@@ -24,7 +24,7 @@ import math
 
 import bpy
 import numpy as np
-from bpy.props import EnumProperty, PointerProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, PointerProperty, StringProperty
 
 from ..core.errors import TowerSkelError
 from .jobs import error_text
@@ -52,6 +52,10 @@ class TowerSkelApplianceProps(bpy.types.PropertyGroup):
                                     "or NPY in UTM), e.g. EPSG:32631: the azimuths are then from true north")
     summary: StringProperty(default="")
     add_type: EnumProperty(name="Type", items=TYPES, default="panel")
+    replace_edited: BoolProperty(name="Replace edited",
+                                 description="Find Appliances replaces the appliances you moved, resized, retyped "
+                                             "or added too (off: it refuses while there are any, naming them)",
+                                 default=False)
 
 
 # ------------------------------------------------------------------ meshes and objects
@@ -177,6 +181,24 @@ def _geometry(obj, kind: str) -> list:
     return [round(float(x), 9) for x in m.ravel()] + [round(float(x), 9) for x in v.ravel()]
 
 
+#: how far (metres, or a share of a unit) the object's matrix or mesh may differ from where Find Appliances put it
+#: and still be as found: Blender keeps the matrix as location, rotation and scale in single precision, so the
+#: matrix read back after the next update differs from the one set by ~1e-8 (a tilted panel), and a location
+#: tens of metres from the origin is held to ~4e-6 m
+PLACED_TOLERANCE = 1e-5
+
+
+def moved_by_hand(obj, kind: str) -> bool:
+    """Whether ``obj`` was moved, turned, scaled or its mesh edited since it was made (an object without the
+    record of where it was put, or with another count of vertices, was)."""
+    try:
+        placed = np.asarray(json.loads(obj.get("towerskel_placed") or "[]"), dtype=np.float64)
+    except (TypeError, ValueError):
+        return True
+    now = np.asarray(_geometry(obj, kind), dtype=np.float64)
+    return placed.shape != now.shape or not np.allclose(now, placed, rtol=0.0, atol=PLACED_TOLERANCE)
+
+
 def record_of_object(obj):
     """The appliance as the modeller left it (global coordinates): geometry from the object, the rest from its
     record; ``source`` "hand" once it was moved, turned, scaled or its mesh edited."""
@@ -211,7 +233,7 @@ def record_of_object(obj):
         up, bs = z, y
     else:
         up, bs = z, y
-    edited = json.dumps(_geometry(obj, kind)) != obj.get("towerskel_placed", "")
+    edited = moved_by_hand(obj, kind)
     fields = {k: v for k, v in stored.items() if k not in ("type",)}
     if edited:
         fields["source"] = "hand"
@@ -240,6 +262,38 @@ def records_of_lattice(lattice_obj) -> list:
     return [record_of_object(o) for o in appliance_objects(lattice_obj)]
 
 
+def edited_by_hand(obj) -> bool:
+    """Whether the modeller changed ``obj``: moved, turned, resized or its mesh edited, retyped, or added by hand."""
+    stored = json.loads(obj.get(RECORD_KEY) or "{}")
+    return stored.get("source") == "hand" or moved_by_hand(obj, stored.get("type", "other"))
+
+
+def retype(context, obj, kind: str):
+    """``obj`` as an appliance of type ``kind`` where it is now, its size and record kept (the record's ``source``
+    "hand"); a new object in its place when the shape changes (box, cylinder, disc).  Returns the object."""
+    from dataclasses import replace
+
+    from .cloud_object import linked
+
+    rec = record_of_object(obj)
+    if rec.type == kind:
+        return obj
+    m = np.array([list(r) for r in obj.matrix_world], dtype=np.float64)[:3, :3]
+    bs = m[:, 1] / max(np.linalg.norm(m[:, 1]), 1e-12)  # the object's local y: the boresight of every shape
+    rec = replace(rec, type=kind, source="hand", boresight=None if kind == "omni" else tuple(bs),
+                  id=rec.id or f"{kind[0].upper()}H")
+    offset = np.array([float(x) for x in obj[OFFSET_KEY]], dtype=np.float64)
+    lattice_obj = linked(obj, LINK_KEY)
+    base = obj.get(BASE_KEY)
+    name = obj.name
+    bpy.data.objects.remove(obj, do_unlink=True)
+    new = create_appliance_object(context, rec, offset, lattice_obj)
+    if base is not None:
+        new[BASE_KEY] = base
+    new.name = f"{rec.id} {kind}" if name.split()[:1] == [rec.id] else name
+    return new
+
+
 def add_to_dxf_export(lattice_obj, dxf_path) -> int:
     """Add the lattice's appliances to the DXF just exported (a layer per type); returns how many."""
     recs = records_of_lattice(lattice_obj)
@@ -261,9 +315,11 @@ def add_to_ifc_export(lattice_obj, ifc_path) -> int:
 
 
 # ------------------------------------------------------------------ operators
-def find_appliances(context, lattice_obj, contract: str = "", crs: str = ""):
+def find_appliances(context, lattice_obj, contract: str = "", crs: str = "", replace_edited: bool = False):
     """Replace the lattice's appliance objects by the inventory of its cloud; returns the section.  ``crs``: the
-    cloud's CRS as the panel gives it (the command line's --crs), else the one its file names."""
+    cloud's CRS as the panel gives it (the command line's --crs), else the one its file names.  Appliances the
+    modeller changed (:func:`edited_by_hand`) are replaced only with ``replace_edited``: else refused before
+    any work, naming them."""
     from ..core.crs import check_crs
     from ..core.inventory.report import appliance_section, records_of
     from . import cloud_object as co
@@ -275,6 +331,13 @@ def find_appliances(context, lattice_obj, contract: str = "", crs: str = ""):
         raise TowerSkelError(f"lattice '{lattice_obj.name}' has no linked cloud: the appliances are found in its "
                              "points (run TowerSkel on an imported cloud)")
     given = check_crs(crs, "CRS")  # a bad one is refused in one line before the search
+    edited = [o.name for o in appliance_objects(lattice_obj) if edited_by_hand(o)]
+    if edited and not replace_edited:
+        shown = ", ".join(f"'{n}'" for n in edited[:4]) + (f" and {len(edited) - 4} more" if len(edited) > 4 else "")
+        raise TowerSkelError(f"{len(edited)} appliance(s) of '{lattice_obj.name}' were edited or added by hand "
+                             f"({shown}): Find Appliances would replace them; tick 'Replace edited' in the "
+                             "Appliances panel to find them again anyway, or move the edited ones out of the "
+                             f"'{COLLECTION}' collection to keep them")
     cloud = co.cloud_from_object(cloud_obj)
     path = bpy.path.abspath(contract) if contract else None
     section = appliance_section(lattice, cloud.xyz_at(lattice.offset), None, given or cloud.crs, None, path)
@@ -318,13 +381,17 @@ class TOWERSKEL_OT_find_appliances(bpy.types.Operator):
     bl_label = "Find Appliances"
     bl_options = {"REGISTER", "UNDO"}
 
+    replace_edited: BoolProperty(name="Replace edited", default=False, options={"SKIP_SAVE"},
+                                 description="Replace the appliances edited or added by hand too")
+
     def execute(self, context):
         from .ops_export import active_lattice
 
         try:
             obj = active_lattice(context)
             props = context.scene.towerskel_appliances
-            section = find_appliances(context, obj, props.contract_path, props.crs)
+            section = find_appliances(context, obj, props.contract_path, props.crs,
+                                      self.replace_edited or props.replace_edited)
         except Exception as ex:  # noqa: BLE001 - one line for the user
             self.report({"ERROR"}, error_text(ex))
             return {"CANCELLED"}
@@ -363,6 +430,35 @@ class TOWERSKEL_OT_add_appliance(bpy.types.Operator):
             self.report({"ERROR"}, error_text(ex))
             return {"CANCELLED"}
         self.report({"INFO"}, f"added {new.name}")
+        return {"FINISHED"}
+
+
+class TOWERSKEL_OT_set_appliance_type(bpy.types.Operator):
+    """Give the selected appliances the chosen type (where they are, their size kept): exported, checked and
+    counted as that type, marked as changed by hand"""
+
+    bl_idname = "towerskel.set_appliance_type"
+    bl_label = "Set Type of Selected"
+    bl_options = {"REGISTER", "UNDO"}
+
+    kind: EnumProperty(name="Type", items=TYPES, default="panel")
+
+    def execute(self, context):
+        objs = [o for o in context.selected_objects if is_appliance(o)]
+        if not objs and is_appliance(context.active_object):
+            objs = [context.active_object]
+        if not objs:
+            self.report({"ERROR"}, f"select the appliances to retype first (objects of the '{COLLECTION}' "
+                                   "collection)")
+            return {"CANCELLED"}
+        try:
+            done = [retype(context, o, self.kind) for o in objs]
+        except Exception as ex:  # noqa: BLE001
+            self.report({"ERROR"}, error_text(ex))
+            return {"CANCELLED"}
+        for o in done:
+            o.select_set(True)
+        self.report({"INFO"}, f"{len(done)} appliance(s) now {self.kind}: {', '.join(o.name for o in done)}")
         return {"FINISHED"}
 
 
@@ -408,10 +504,13 @@ class TOWERSKEL_PT_appliances(bpy.types.Panel):
         s = context.scene.towerskel_appliances
         layout = self.layout
         layout.prop(s, "crs")
-        layout.operator("towerskel.find_appliances", icon="VIEWZOOM")
+        row = layout.row(align=True)
+        row.operator("towerskel.find_appliances", icon="VIEWZOOM")
+        row.prop(s, "replace_edited", toggle=True)
         row = layout.row(align=True)
         row.prop(s, "add_type", text="")
         row.operator("towerskel.add_appliance", icon="ADD").kind = s.add_type
+        row.operator("towerskel.set_appliance_type", text="Set Type").kind = s.add_type
         col = layout.column(align=True)
         col.prop(s, "contract_path", text="")
         col.operator("towerskel.check_contract", icon="CHECKMARK")
@@ -422,6 +521,7 @@ class TOWERSKEL_PT_appliances(bpy.types.Panel):
 
 
 classes = (TowerSkelApplianceProps, TOWERSKEL_OT_find_appliances, TOWERSKEL_OT_add_appliance,
+           TOWERSKEL_OT_set_appliance_type,
            TOWERSKEL_OT_check_contract, TOWERSKEL_PT_appliances)
 
 

@@ -51,6 +51,15 @@ def panel_crs(context) -> str | None:
     return check_crs(getattr(props, "crs", "") or "", "CRS (Appliances panel)")
 
 
+def crs_source(obj) -> str:
+    """Where the CRS of ``obj``'s IFC comes from (its ``IfcProjectedCRS.Description``): the cloud's file, else
+    the Appliances panel (it said 'from the point cloud' of a PLY that names none)."""
+    cloud_obj = co.linked(obj, "towerskel_cloud")
+    if cloud_obj is not None and cloud_obj.get("towerskel_crs"):
+        return "from the point cloud's file"
+    return "given in Blender's Appliances panel (the point cloud's file names none)"
+
+
 def _cloud_and_crs(context, obj, measure: bool):
     cloud_obj = co.linked(obj, "towerskel_cloud")
     if cloud_obj is None or not co.is_cloud(cloud_obj):
@@ -128,7 +137,8 @@ def export_bim(context, obj, outputs: dict, options, measure: bool = True, chose
     written = {}
     try:
         cloud, crs, note = _cloud_and_crs(context, obj, measure)
-        written, summary = write_bim_outputs(lat, outputs, cloud=cloud, crs=crs, options=options, title=obj.name)
+        written, summary = write_bim_outputs(lat, outputs, cloud=cloud, crs=crs, options=options, title=obj.name,
+                                             crs_source=crs_source(obj) if crs else "")
         if "ifc" in written:
             from .appliances import add_to_ifc_export
 

@@ -1,0 +1,20 @@
+"""Defects found by the fifth user trial (the owner's job, the add-on end to end), in real headless Blender
+(trial5_scenarios.py)."""
+
+from blender_helpers import HERE, run_scenario
+
+SCRIPT = HERE / "trial5_scenarios.py"
+
+
+def test_appliances_edited_by_hand_are_told_apart_retyped_and_never_replaced_unasked(tmp_path):
+    info = run_scenario("hand_edits_of_appliances", tmp_path, script=SCRIPT)
+    # untouched items are as found after Blender's update (every one read 'hand': the export said so)
+    assert info["as_found"] == {"P01": "measured", "R01": "measured", "D01": "measured", "O01": "measured"}, info
+    assert info["sources"]["R01"] == "measured" and info["sources"]["P01"] == "hand", info
+    assert info["retyped"] == ["rru", "hand"] and "D01 rru" in info["names"], info
+    refused = info["refused"]
+    assert "2 appliance(s)" in refused and "'P01 panel'" in refused and "'D01 rru'" in refused, refused
+    assert "Replace edited" in refused and "\n" not in refused, refused
+    assert len(info["names"]) == 4 and "P01 panel" in info["names"], info  # nothing replaced
+    # the PLY names no CRS: an IFC's CRS would come from the Appliances panel, not 'from the point cloud'
+    assert info["crs_source"].startswith("given in Blender's Appliances panel"), info

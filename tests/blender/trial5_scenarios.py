@@ -1,0 +1,69 @@
+"""Blender scenarios of defects found by the fifth user trial (tests/blender/test_blender_trial5.py).
+
+    TOWERSKEL_SCENARIO_RESULT=out.json python tests/blender/trial5_scenarios.py NAME WORKDIR
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from appliance_scenarios import _records
+from blender_helpers import run_scenario_main
+from scenarios import UTM, fresh_scene, register, small_cloud
+
+
+def scenario_hand_edits_of_appliances(workdir: Path):
+    """Appliances as found are 'measured' after Blender's next update (a tilted panel's matrix read back from
+    its location, rotation and scale differs in the last bits: every item was exported 'hand'); Set Type
+    retypes a box where it is; Find Appliances refuses to replace items edited by hand unless told to (it
+    deleted a moved panel and a retyped dish without a word)."""
+    import bpy
+
+    from towerskel.towerskel_addon import appliances as ap
+    from towerskel.towerskel_addon.ops_bim import crs_source
+
+    from towerskel.core.synthetic import build_tower, get_preset
+    from towerskel.towerskel_addon import lattice_object as lo
+    from towerskel.towerskel_addon.cloud_object import set_link
+
+    fresh_scene()
+    register()
+    assert bpy.ops.towerskel.import_cloud(filepath=str(small_cloud(workdir, shift=UTM))) == {"FINISHED"}
+    cloud = bpy.context.active_object
+    truth = build_tower(get_preset("default", origin=tuple(UTM)))
+    lat = lo.create_lattice_object(bpy.context, truth, "tower clean", include_paths=False)
+    set_link(lat, "towerskel_cloud", cloud)  # as a run links them
+    offset = truth.offset
+    recs = _records(offset)
+    for r in recs:
+        ap.create_appliance_object(bpy.context, r, offset, lat)
+    bpy.context.view_layer.update()
+    as_found = {r.id: r.source for r in ap.records_of_lattice(lat)}
+    objs = {o.name.split()[0]: o for o in ap.appliance_objects(lat)}
+    objs["P01"].location.z += 0.5
+    bpy.ops.object.select_all(action="DESELECT")
+    objs["D01"].select_set(True)
+    assert bpy.ops.towerskel.set_appliance_type(kind="rru") == {"FINISHED"}
+    bpy.context.view_layer.update()
+    got = {r.id: r for r in ap.records_of_lattice(lat)}
+    dish = next(r for r in recs if r.id == "D01")
+    retyped = got["D01"]
+    assert np.abs(np.subtract(retyped.centre, dish.centre)).max() < 1e-5, (retyped.centre, dish.centre)
+    assert np.abs(np.subtract(retyped.size, dish.size)).max() < 1e-5, (retyped.size, dish.size)
+    bpy.context.view_layer.objects.active = lat
+    try:
+        bpy.ops.towerskel.find_appliances()
+    except RuntimeError as ex:
+        refused = str(ex).strip()
+    else:
+        raise AssertionError("Find Appliances replaced the appliances edited by hand")
+    kept = sorted(o.name for o in ap.appliance_objects(lat))
+    return {"as_found": as_found, "retyped": [retyped.type, retyped.source], "names": kept,
+            "sources": {k: r.source for k, r in got.items()}, "refused": refused,
+            "crs_source": crs_source(lat)}
+
+
+if __name__ == "__main__":
+    run_scenario_main(globals())
