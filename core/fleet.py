@@ -133,8 +133,13 @@ def expand_inputs(items) -> list[str]:
                 and not (p / "sparse").is_dir() and not (p / "dense").is_dir():
             found = sorted(str(q) for q in p.iterdir()
                            if q.is_file() and q.suffix.lower() in SUPPORTED_EXTENSIONS and not _is_lattice_text(q))
-            if not found:
-                raise ParameterError("the folder holds no point cloud file", p)
+            if not found:  # a folder per site: say how to name the clouds in its subfolders
+                deeper = [q for q in p.rglob("*") if q.is_file() and q.suffix.lower() in SUPPORTED_EXTENSIONS
+                          and not _is_lattice_text(q)]
+                patterns = " ".join(f"'{p}/**/*{ext}'" for ext in sorted({q.suffix for q in deeper}))
+                raise ParameterError("the folder holds no point cloud file" + (
+                    f" (it has {len(deeper)} cloud{'s' if len(deeper) != 1 else ''} in its subfolders: give "
+                    f"{patterns} to run them, quoted)" if deeper else ""), p)
             out.extend(found)
             continue
         out.append(item)

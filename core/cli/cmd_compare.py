@@ -122,6 +122,7 @@ def run(args) -> int:
             arguments.check_cloud_path(p)
     _not_itself(args.earlier, args.later)
     _not_its_own_run(args.earlier, args.later, args.cloud_a, args.cloud_b)
+    _one_crs(args.earlier, args.later, args.cloud_a, args.cloud_b)
     if args.html:
         from ..plots.canvas import have_matplotlib
         from ..survey.plots import MISSING
@@ -213,6 +214,33 @@ def _not_its_own_run(a, b, cloud_a=None, cloud_b=None) -> None:
     if same:
         raise InputFileError("both surveys are of this one cloud: a survey compared with itself shows no change "
                              "whatever happened to the tower; give the later survey's cloud or run folder", cb)
+
+
+def _file_crs(path) -> str | None:
+    """The CRS a LAS/LAZ file's header names ("EPSG:N"), else None (other formats name none); header only."""
+    if not path or Path(path).suffix.lower() not in (".las", ".laz") or not Path(path).is_file():
+        return None
+    from ..errors import TowerSkelError
+    from ..io.las import _crs, open_header
+
+    try:
+        return _crs(open_header(os.fspath(path))[0])
+    except TowerSkelError:
+        return None  # a bad header: the survey's own reading says why
+
+
+def _one_crs(a, b, cloud_a=None, cloud_b=None) -> None:
+    """Refuse before any work two surveys whose clouds' files name different CRSs: their coordinates are read
+    as they are, so a tower in EPSG:32632 and the same numbers in EPSG:32633 (500 km apart) were compared as
+    one place, with no word of it."""
+    from ..errors import InputFileError
+
+    ca, cb = _survey_cloud(a, cloud_a), _survey_cloud(b, cloud_b)
+    crs_a, crs_b = _file_crs(ca), _file_crs(cb)
+    if crs_a and crs_b and crs_a != crs_b:
+        raise InputFileError(f"the surveys' clouds are in different CRSs: {ca} in {crs_a}, this one in {crs_b}; "
+                             "their coordinates are compared as they are: reproject one into the other's CRS "
+                             "(e.g. PDAL's filters.reprojection) and compare again", cb)
 
 
 def _pair_workers(args) -> int:

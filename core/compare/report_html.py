@@ -115,7 +115,7 @@ def elevations(cmp, xa, xb) -> bytes:
             ax.set_xlabel(axis_label(origin, i), fontsize=8)
             if v == 0 and col == 0:
                 ax.set_ylabel(axis_label(origin, 2), fontsize=8)
-            ax.set_title(f"{name}: looking {'north' if i == 0 else 'west'}", fontsize=9)
+            ax.set_title(f"{name}: {view_name(cmp.report, i)}", fontsize=9)
             ax.tick_params(labelsize=7)
             if v == 1:
                 handles, _ = ax.get_legend_handles_labels()
@@ -124,6 +124,37 @@ def elevations(cmp, xa, xb) -> bytes:
                 ax.legend(handles=handles + ([square] if marked else []), loc="upper right", fontsize=7,
                           framealpha=0.85)
     return _png(fig)
+
+
+def _crs(rep: dict) -> str | None:
+    """The CRS the comparison's frame is in: the earlier survey's (B is put in A's frame), else the later's."""
+    return rep.get("earlier", {}).get("crs") or rep.get("later", {}).get("crs")
+
+
+def view_name(rep: dict, i: int) -> str:
+    """An elevation's title: along the frame's +y (drawing x) or -x (drawing y), named north / west only when
+    a CRS says +y is grid north (a PLY's +y is any direction the modeller chose: 'looking north' was a guess)."""
+    if _crs(rep):
+        return "looking grid north (+y)" if i == 0 else "looking grid west (-x)"
+    return "looking +y" if i == 0 else "looking -x"  # the words of the inspection report's views
+
+
+def elevations_caption(rep: dict) -> str:
+    """What the elevations show, in words: the points, the lines, the axes and which way is north."""
+    crs = _crs(rep)
+    north = (f"+y is grid north of {crs}; true north differs from it by the meridian convergence at the tower"
+             if crs else "the clouds' files name no CRS, so +y is the clouds' own axis, not known to be north")
+    return ("Grey: each survey's points, darker where denser (the later survey's put in the earlier's frame); "
+            "lines: the members of the model (the earlier lattice's and the later one's new ones), coloured by "
+            "their change, dashed where a survey does not have them; squares: appliances that changed. Heights z "
+            "in metres; along the ground the real-world x or y in metres less the round origin under each axis; "
+            f"{north}.")
+
+
+#: under a bent or displaced member's close view: what its two plots show
+MEMBER_CLOSE_CAPTION = ("Each survey's points within the measuring radius of the member: their offset across it "
+                        "(cm, in the direction of the change) against the distance along it (m); the line joins "
+                        "the median of each slice.")
 
 
 def _member_close(cmp, row):
@@ -279,7 +310,8 @@ def write_compare_html(cmp, path, figures: bool = True, elevation_png=None):
 
         require_matplotlib()
         png = elevation_png.result() if elevation_png is not None else elevations_of(cmp)
-        parts.append("<h2>Before / after</h2>" + image(png, "elevations of both surveys"))
+        parts.append("<h2>Before / after</h2>" + image(png, "elevations of both surveys")
+                     + f"<p>{_e(elevations_caption(rep))}</p>")
         close = []
         rows = {r["id"]: r for r in cmp.members.rows if r["state"] != "merged"}
         for c in rep["changes"][:MAX_CLOSE_VIEWS]:
@@ -288,8 +320,9 @@ def write_compare_html(cmp, path, figures: bool = True, elevation_png=None):
             else:
                 arow = next(r for r in cmp.appliances["rows"] if r["id"] == c["id"])
                 png = _appliance_close(cmp, arow)
+            caption = f"<p>{_e(MEMBER_CLOSE_CAPTION)}</p>" if c["kind"] in ("bent", "displaced") else ""
             close.append(f"<h3>{_e(c['kind'])}: {_e(c['what'])} {_e(c['id'])} ({_e(c['class'])})</h3>"
-                         f"<p>{_e(change_text(c))}</p>" + image(png, f"{c['kind']} {c['id']}"))
+                         f"<p>{_e(change_text(c))}</p>" + image(png, f"{c['kind']} {c['id']}") + caption)
         if close:
             parts.append("<h2>The changes, close</h2>" + "".join(close))
     if rep["changes"]:
@@ -306,7 +339,11 @@ def write_compare_html(cmp, path, figures: bool = True, elevation_png=None):
         acols = [("id", "id"), ("type", "type"), ("state", "state"), ("change", "change"), ("move_m", "move m"),
                  ("move_sigma_m", "sigma m"), ("azimuth_change_deg", "Δ azimuth °"), ("azimuth_sigma_deg", "sigma °"),
                  ("tilt_change_deg", "Δ tilt °"), ("tilt_sigma_deg", "sigma °"), ("note", "note")]
-        parts.append("<h2>Appliances</h2>" + table(arows, acols, digits=4))
+        method = rep["appliances"].get("method") or ""
+        north = method[method.find("(azimuths from ") + 1:-1] if "(azimuths from " in method else ""
+        parts.append("<h2>Appliances</h2>" + (f"<p>{_e(north[0].upper() + north[1:])}: Δ azimuth is the "
+                                              "turn about the vertical, clockwise seen from above.</p>"
+                                              if north else "") + table(arows, acols, digits=4))
     elif rep["appliances"].get("reason"):
         parts.append(f"<h2>Appliances</h2><p>{_e(rep['appliances']['reason'])}</p>")
     title = f"Changes between two surveys: {cmp.earlier.name} → {cmp.later.name}"

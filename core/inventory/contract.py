@@ -76,10 +76,14 @@ class Declaration:
                 "sector_deg": list(self.sector) if self.sector else None, "max_size_m": list(self.max_size)}
 
 
-def _number(text: str, what: str, row: int, path) -> float | None:
+def _number(text: str, what: str, row: int, path, decimal_comma: bool = False) -> float | None:
+    """The cell as a number (None when empty); ``decimal_comma``: a file separated by ';' or tabs, as a
+    spreadsheet saves it where the decimal mark is a comma ('32,5')."""
     t = text.strip()
     if not t:
         return None
+    if decimal_comma and t.count(",") == 1 and "." not in t:
+        t = t.replace(",", ".")
     try:
         v = float(t)
     except ValueError:
@@ -95,7 +99,9 @@ def read_contract(path) -> list[Declaration]:
     if not path.is_file():
         raise InputFileError("no such contract file" if not path.exists() else "is not a file", path)
     try:
-        text = path.read_text(encoding="utf-8-sig")
+        raw = path.read_bytes()
+        # UTF-8 (with or without a byte order mark), or UTF-16 with its mark (a spreadsheet's 'Unicode text')
+        text = raw.decode("utf-16") if raw[:2] in (b"\xff\xfe", b"\xfe\xff") else raw.decode("utf-8-sig")
     except UnicodeDecodeError:
         raise InputFileError("is not a text (UTF-8) file", path) from None
     except OSError as exc:
@@ -117,6 +123,17 @@ def read_contract(path) -> list[Declaration]:
         raise InputFileError(f"row {row}: not a CSV line ({exc}): a quote (\") opened in it is never closed?",
                              path) from None
     header = [h.strip().lower().replace(" ", "_") for h in rows[0]]
+    # columns without a name (a spreadsheet's trailing separator, 'operator,type,count,'): dropped when empty
+    for k in [k for k, h in enumerate(header) if not h][::-1]:
+        filled = next(((row, cells[k]) for (row, _), cells in zip(lines[1:], rows[1:])
+                       if k < len(cells) and cells[k].strip()), None)
+        if filled:
+            raise InputFileError(f"row {lines[0][0]}: column {k + 1} has no name but row {filled[0]} has "
+                                 f"{filled[1].strip()!r} in it; name it (the columns are {', '.join(COLUMNS)})",
+                                 path)
+        del header[k]
+        rows = [cells[:k] + cells[k + 1:] for cells in rows]
+    decimal_comma = getattr(dialect, "delimiter", ",") != ","
     twice = sorted({h for h in header if header.count(h) > 1})
     if twice:
         raise InputFileError(f"row {lines[0][0]}: column(s) {', '.join(map(repr, twice))} given more than once", path)
@@ -142,25 +159,26 @@ def read_contract(path) -> list[Declaration]:
             kind = normalise_type(d["type"])
         except Exception as exc:  # ParameterError: name the row
             raise InputFileError(f"row {row}: {exc}", path) from None
-        count = _number(d["count"], "count", row, path)
+        count = _number(d["count"], "count", row, path, decimal_comma)
         if count is None or count < 0 or count != int(count):
             raise InputFileError(f"row {row}: count must be a whole number >= 0, got {d['count']!r}", path)
         if count > MAX_COUNT:
             raise InputFileError(f"row {row}: count {d['count']} is more than one declaration can allow (at most "
                                  f"{MAX_COUNT:,})", path)
-        lo = _number(d.get("height_min_m", ""), "height_min_m", row, path)
-        hi = _number(d.get("height_max_m", ""), "height_max_m", row, path)
+        lo = _number(d.get("height_min_m", ""), "height_min_m", row, path, decimal_comma)
+        hi = _number(d.get("height_max_m", ""), "height_max_m", row, path, decimal_comma)
         lo = -math.inf if lo is None else lo
         hi = math.inf if hi is None else hi
         if lo > hi:
             raise InputFileError(f"row {row}: height_min_m {lo:g} is above height_max_m {hi:g}", path)
-        a = _number(d.get("azimuth_from_deg", ""), "azimuth_from_deg", row, path)
-        b = _number(d.get("azimuth_to_deg", ""), "azimuth_to_deg", row, path)
+        a = _number(d.get("azimuth_from_deg", ""), "azimuth_from_deg", row, path, decimal_comma)
+        b = _number(d.get("azimuth_to_deg", ""), "azimuth_to_deg", row, path, decimal_comma)
         if (a is None) != (b is None):
             raise InputFileError(f"row {row}: a sector needs both azimuth_from_deg and azimuth_to_deg", path)
         if a is not None and kind == "omni":
             raise InputFileError(f"row {row}: an omni antenna has no boresight: leave its sector empty", path)
-        sizes = tuple(_number(d.get(k, ""), k, row, path) for k in ("max_length_m", "max_width_m", "max_depth_m"))
+        sizes = tuple(_number(d.get(k, ""), k, row, path, decimal_comma)
+                      for k in ("max_length_m", "max_width_m", "max_depth_m"))
         if any(v is not None and v <= 0 for v in sizes):
             raise InputFileError(f"row {row}: a maximum size must be positive", path)
         # a sector of a full turn or more (0 to 360) is every azimuth: taken modulo 360 it was 0 to 0, north only
