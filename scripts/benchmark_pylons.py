@@ -8,6 +8,11 @@
     .venv/bin/python scripts/benchmark_pylons.py --real --seeds 0 1 2 3 4 --held-out 3 4 --scans uav
                                       # the "<family>+real" variants (as scanned 500 kV towers look) beside
                                       # (--angles: also with angle sections)
+    .venv/bin/python scripts/benchmark_pylons.py --heavy --by-path --families wineglass cathead double delta \
+        --seeds 0 1 2 3 4 --held-out 3 4 --scans uav
+                                      # the "<family>+heavy" variants alone (the +real ones with a heavy body
+                                      # and built-up legs: the framed path chosen as on real towers), figures
+                                      # by chosen path with the cloud's judge against the truth's
 
 Every cloud is what a delivery's pylon class holds (class 15: the pylon, a few metres of wire and the
 insulator strings labelled with it), run through the one job (``run_job``, as ``towerskel run CLOUD
@@ -36,6 +41,10 @@ insulator strings labelled with it), run through the one job (``run_job``, as ``
   and with the cloud as the yardstick, as on a real tower (tolerance 0.25 m): ``inv cloud`` the members
   with less than half their length within 0.25 m of a point, ``unexpl`` the share of the points farther
   than 0.25 m from every member;
+* ``judge`` (by class): the lattice members invented by both judges / by the cloud only (a true member the
+  points do not back) / by the truth only (a false member on points); ``--by-path`` sums them per scan kind
+  and chosen path, tuned and held-out seeds apart, into the cloud judge's precision and recall against the
+  truth, beside the medians of the truth and cloud-yardstick figures of the group;
 * ``chose``: the candidate the sparse path chose; with ``--candidates`` every candidate's recall / precision
   (the structure fit's were the default's before the lattice choice); with ``--unclassified`` each UAV scan
   also whole, without its classes (ground, trees, every wire: what an unprocessed delivery holds).
@@ -171,7 +180,11 @@ def _class_figures(lat, truth, cloud: PointCloud, tol: float) -> dict:
     # the cloud as the yardstick (global coordinates to the lattice's frame)
     P = cloud.xyz + cloud.offset - lat.offset
     A0, B0 = lat.nodes[lat.edges[:, 0]], lat.nodes[lat.edges[:, 1]]
-    out["inv cloud"] = int((_near_share(A0, B0, P, P, CLOUD_TOL) < 0.5).sum())
+    inv_cloud = _near_share(A0, B0, P, P, CLOUD_TOL) < 0.5
+    out["inv cloud"] = int(inv_cloud.sum())
+    # the cloud's judge against the truth's, member by member: invented by both, by the cloud only (a true
+    # member the points do not back: the judge's false alarm), by the truth only (a false member on points)
+    out["judge"] = (int((inv & inv_cloud).sum()), int((inv_cloud & ~inv).sum()), int((inv & ~inv_cloud).sum()))
     if lat.n_edges:
         from towerskel.core.sparse.support import sample_segments
 
@@ -218,6 +231,9 @@ def run_case(label: str, cloud: PointCloud, truth=None, tol: float = 0.2, voxel:
         row["chose"] = ch.get("chosen", lat.meta.get("stage", ""))
         fit = (ch.get("candidates") or {}).get("structure")
         row["fit score"] = fit["score"] if fit else None
+        traced = (ch.get("candidates") or {}).get("traced") or {}
+        row["traced legs"] = traced.get("legs")  # why a framed lattice was made and chosen: the traced one's legs
+        row["framed made"] = "framed" in (ch.get("candidates") or {})
         if truth is not None:
             sc = score_lattice(truth, lat, tolerance=tol)
             row.update({"rec": sc["recall"], "prec": sc["precision"], "joints": sc["joints_found"],
@@ -239,15 +255,17 @@ def run_case(label: str, cloud: PointCloud, truth=None, tol: float = 0.2, voxel:
     return rows
 
 
-COLUMNS = ("case", "run", "points", "chose", "rec", "rec seen", "prec", "joints", "seen", "sup", "sup70", "body", "unsup",
+COLUMNS = ("case", "run", "points", "chose", "traced legs", "rec", "rec seen", "prec", "joints", "seen", "sup", "sup70", "body", "unsup",
            "inf", "far", "legs seen", "legs0.2", "truth legs0.2", "s")
 CLASS_COLUMNS = ("rec leg", "rec diag", "rec hor", "rec plan", "rec arm", "pieces", "inv", "inv by cls", "inv leg", "dups",
-                 "inv cloud", "unexpl")
+                 "inv cloud", "unexpl", "judge")
 
 
 def _fmt(v) -> str:
     if v is None:
         return "-"
+    if isinstance(v, tuple):
+        return "/".join(map(str, v))
     if isinstance(v, float):
         return f"{v:.2f}" if abs(v) < 100 else f"{v:.0f}"
     return str(v)
@@ -291,8 +309,46 @@ def summary(rows: list[dict], kind: str, seeds=None, label: str = "") -> None:
             _rank_corr([r["sup"] for r in truth], [r["prec"] for r in truth])))
 
 
+#: the by-path table's figures (median per group) and its judge's columns
+PATH_FIGURES = ("traced legs", "rec", "prec", "rec leg", "rec diag", "rec hor", "rec plan", "rec arm", "inv", "dups",
+                "inv cloud", "unexpl")
+
+
+def by_path(rows: list[dict], held_out=()) -> None:
+    """Per scan kind and chosen path (traced / framed / structure / voxel), tuned seeds and ``held_out`` apart:
+    the runs, the median of the truth and cloud-yardstick figures, and the cloud's judge against the truth's
+    over all the group's lattice members -- ``both`` invented by both, ``cloud only`` (a true member the points
+    do not back), ``truth only`` (a false member lying on points); ``judge prec`` = both / (both + cloud only):
+    how often "invented by the cloud" is false by the truth; ``judge rec`` = both / (both + truth only): the
+    share of the false members the cloud finds."""
+    sel = [r for r in rows if r["run"] == "default" and r.get("rec") is not None]
+    if not sel:
+        return
+    kinds = sorted({r["case"].split()[0] for r in sel})
+    print("\nby chosen path (median per group; judge: the cloud's 'invented' against the truth's, members summed)")
+    head = ("kind", "path", "seeds", "runs") + PATH_FIGURES + ("both", "cloud only", "truth only", "judge prec", "judge rec")
+    print("| " + " | ".join(head) + " |")
+    print("|" + "---|" * len(head))
+    for kind in kinds:
+        for path in ("traced", "framed", "structure", "voxel"):
+            for label, keep in (("tuned", lambda s: s not in held_out), ("held out", lambda s: s in held_out)):
+                g = [r for r in sel if r["case"].split()[0] == kind and r.get("chose") == path and keep(r.get("seed"))]
+                if not g:
+                    continue
+                med = []
+                for k in PATH_FIGURES:
+                    v = [r[k] for r in g if r.get(k) is not None]
+                    med.append(_fmt(float(np.median(v))) if v else "-")
+                j = np.array([r["judge"] for r in g if r.get("judge")], dtype=float).reshape(-1, 3).sum(axis=0)
+                jp = j[0] / (j[0] + j[1]) if j[0] + j[1] else float("nan")
+                jr = j[0] / (j[0] + j[2]) if j[0] + j[2] else float("nan")
+                seeds = " ".join(str(s) for s in sorted({r.get("seed") for r in g}))
+                print("| " + " | ".join([kind, path, f"{label} {seeds}", str(len(g))] + med +
+                                        [f"{int(j[0])}", f"{int(j[1])}", f"{int(j[2])}", f"{jp:.2f}", f"{jr:.2f}"]) + " |")
+
+
 def main(argv=None) -> int:
-    from towerskel.core.synthetic.pylon_families import FAMILIES, REAL_SUFFIX
+    from towerskel.core.synthetic.pylon_families import FAMILIES, HEAVY_SUFFIX, REAL_SUFFIX
     from towerskel.core.synthetic.pylons import PYLON_TYPES, pylon_spec, sample_pylon
     from towerskel.core.synthetic.uav import sample_uav_pylon, uav_pylon_spec
 
@@ -312,15 +368,22 @@ def main(argv=None) -> int:
     ap.add_argument("--real", action="store_true",
                     help="the families' <family>+real variants (as scanned 500 kV towers look, dense flight) beside "
                          "them, with the by-class figures")
+    ap.add_argument("--heavy", action="store_true",
+                    help="the families' <family>+heavy variants (the +real ones with a heavy body: 1.5-2x as wide, "
+                         "legs built up of four angles), with the by-class figures")
     ap.add_argument("--angles", action="store_true",
                     help="with --real: the variants also with angle sections (members as L angles: two flanges)")
     ap.add_argument("--by-class", action="store_true",
                     help="recall by class, pieces, invented members and duplicates (and the cloud-yardstick figures)")
+    ap.add_argument("--by-path", action="store_true",
+                    help="with the by-class figures: a table per chosen path (traced / framed / ...), held-out seeds "
+                         "apart, with the cloud's judge of invented members against the truth's")
     ap.add_argument("--candidates", action="store_true",
                     help="also score every candidate of the sparse path (the structure fit: the default before)")
+    ap.add_argument("--rows-json", metavar="FILE", help="also write every run's figures to FILE (JSON lines)")
     a = ap.parse_args(argv)
     global CANDIDATES, BY_CLASS_FIGURES
-    BY_CLASS_FIGURES = a.by_class or a.real
+    BY_CLASS_FIGURES = a.by_class or a.real or a.heavy or a.by_path
     if a.candidates:
         CANDIDATES = _Candidates()
     if a.quick:
@@ -328,16 +391,19 @@ def main(argv=None) -> int:
     print(" | ".join(COLUMNS + (CLASS_COLUMNS if BY_CLASS_FIGURES else ())))
     rows = []
     if "uav" in a.scans:
-        variants = [(f, "uav", {}) for f in a.families]
+        variants = [] if a.heavy and not a.real else [(f, "uav", {}) for f in a.families]
         if a.real:
             variants += [(f + REAL_SUFFIX, "uav+real", {}) for f in a.families if f != "portal"]
             if a.angles:
                 variants += [(f + REAL_SUFFIX, "uav+real+angles", {"angle_sections": True}) for f in a.families
                              if f != "portal"]
+        if a.heavy:
+            variants += [(f + HEAVY_SUFFIX, "uav+heavy", {}) for f in a.families if f != "portal"]
         for fam, prefix, changes in variants:
             for seed in a.seeds:
                 cloud, truth, _ = sample_uav_pylon(uav_pylon_spec(fam, seed, **changes), seed)
-                rows += run_case(f"{prefix} {fam.replace(REAL_SUFFIX, '')} s{seed}", _pylon_class(cloud), truth, a.tol,
+                name = fam.replace(REAL_SUFFIX, "").replace(HEAVY_SUFFIX, "")
+                rows += run_case(f"{prefix} {name} s{seed}", _pylon_class(cloud), truth, a.tol,
                                  a.voxel)
                 if a.unclassified:  # the whole scan, no classes: ground, trees, every wire
                     rows += run_case(f"uav-all {fam} s{seed}", PointCloud(cloud.xyz, offset=cloud.offset),
@@ -358,13 +424,21 @@ def main(argv=None) -> int:
             print(f"(the AHN pylon is not at {AHN}: skipped)")
     for r in rows:
         r["seed"] = next((int(w[1:]) for w in r["case"].split() if w[:1] == "s" and w[1:].isdigit()), None)
+    if a.rows_json:
+        import json
+
+        with open(a.rows_json, "w") as fh:
+            for r in rows:
+                fh.write(json.dumps(r, default=lambda v: v.item() if hasattr(v, "item") else str(v)) + "\n")
     tuned = [s for s in a.seeds if s not in a.held_out]
-    for kind in ("uav ", "uav+real ", "uav+real+angles", "uav-all", "airborne", "ahn"):
+    for kind in ("uav ", "uav+real ", "uav+real+angles", "uav+heavy", "uav-all", "airborne", "ahn"):
         if a.held_out and kind != "ahn":
             summary(rows, kind, tuned, f", seeds {' '.join(map(str, tuned))}")
             summary(rows, kind, a.held_out, f", held-out seeds {' '.join(map(str, a.held_out))}")
         else:
             summary(rows, kind)
+    if a.by_path:
+        by_path(rows, set(a.held_out))
     if POOL:
         P = np.array([[np.nan if v is None else v for v in r] for r in POOL], dtype=float)
         f1 = 2 * P[:, 3] * P[:, 4] / np.maximum(P[:, 3] + P[:, 4], 1e-12)

@@ -37,7 +37,9 @@ faces zig-zagged too), plan bracing as a diaphragm of K-frames (:attr:`FamilySpe
 ``diamond``: the midpoints of a level's four horizontals joined) and angle sections
 (:attr:`FamilySpec.angle_sections`: ``meta["member_flanges"]``, the L's two flanges off the member's line,
 which the UAV scanner sees instead of a round member).  ``"<family>+real"`` (any family but
-the portal) draws them with long X panels and no horizontals between (:func:`real_like`).
+the portal) draws them with long X panels and no horizontals between (:func:`real_like`);
+``"<family>+heavy"`` adds the scanned towers' heavy body: 1.5-2 times as wide, legs built up of four
+angles in a cross (:attr:`FamilySpec.leg_cross`, :func:`heavy_like`).
 
 :func:`family_spec` gives the nominal pylon of a family, or with a seed its sizes, body shape,
 knee, bracing, horizontals and plan levels drawn; :func:`build_family` its truth :class:`Lattice`
@@ -71,8 +73,15 @@ CHEVRON_STEP = 2.0
 ARM_WEBS = ("pratt", "warren")
 PLAN_STYLES = ("X", "diamond")
 #: the options scanned towers show, with the values that leave a family as it was (see :func:`real_like`)
-REAL_OPTIONS = {"leg_extension": 0.0, "arm_web": "pratt", "plan_style": "X", "angle_sections": False}
+REAL_OPTIONS = {"leg_extension": 0.0, "arm_web": "pratt", "plan_style": "X", "angle_sections": False,
+                "leg_cross": 0.0}
 REAL_SUFFIX = "+real"
+#: ``"<family>+heavy"``: the ``+real`` variant with a heavy body (:func:`heavy_like`)
+HEAVY_SUFFIX = "+heavy"
+#: a heavy body's plan widths (foot, waist, top) are the family's times a factor drawn in this range
+HEAVY_WIDTHS = (1.5, 2.0)
+#: ... and its legs built up of four angles in a cross, each flange drawn this wide (m)
+HEAVY_LEG_FLANGE = (0.08, 0.14)
 #: a joint on a chord this close in height (m) to another one on it is that one (no stubs of a few mm)
 SNAP = 0.15
 HEAD_STYLES = ("cathead", "wineglass", "delta", "portal")
@@ -160,6 +169,7 @@ class FamilySpec(PylonSpec):
     arm_web: str = "pratt"  # the trusses' web: pratt (verticals and diagonals) | warren (zig-zag, no verticals)
     plan_style: str = "X"  # plan bracing: X (the corners to the axis) | diamond (K-frames: midpoints joined)
     angle_sections: bool = False  # members as L angles (two flanges of the member's width off its heel line)
+    leg_cross: float = 0.0  # legs built up of four angles back to back in a cross: each flange this wide (m; 0: none)
 
     def __post_init__(self):
         self.arms = tuple(a if isinstance(a, FamilyArm) else
@@ -182,6 +192,9 @@ class FamilySpec(PylonSpec):
             raise ParameterError(f"plan_style is one of {', '.join(PLAN_STYLES)}, not {self.plan_style!r}")
         self.leg_extension = float(self.leg_extension)
         self.angle_sections = bool(self.angle_sections)
+        self.leg_cross = float(self.leg_cross)
+        if not (math.isfinite(self.leg_cross) and 0.0 <= self.leg_cross <= 0.5):
+            raise ParameterError(f"leg_cross (a built-up leg's flange width) must be 0-0.5 m, got {self.leg_cross:g}")
         if not (math.isfinite(self.leg_extension) and 0.0 <= self.leg_extension <= self.waist_height - 1.0):
             raise ParameterError(f"leg_extension must be 0 (none) up to 1 m below the waist "
                                  f"({self.waist_height:g} m), got {self.leg_extension:g}")
@@ -264,18 +277,43 @@ def family_spec(kind: str = "donau", seed: int | None = None, **changes) -> Fami
     horizontals and the plan levels drawn, and the airborne scan's geometry varied (as
     :func:`.pylons.pylon_spec`)."""
     key = str(kind).strip().lower().replace("-", "").replace("_", "")
+    heavy = key.endswith(HEAVY_SUFFIX)
+    key = key[:-len(HEAVY_SUFFIX)] + REAL_SUFFIX if heavy else key
     real = key.endswith(REAL_SUFFIX)
     key = key[:-len(REAL_SUFFIX)] if real else key
     key = {"cat": "cathead", "glass": "wineglass", "drytype": "tension", "dry": "tension"}.get(key, key)
     if key not in FAMILIES:
         raise ParameterError(f"unknown pylon family {kind!r}; choose one of {', '.join(FAMILIES)}"
-                             f" (each but portal also as <family>{REAL_SUFFIX})")
+                             f" (each but portal also as <family>{REAL_SUFFIX} or <family>{HEAVY_SUFFIX})")
     s = _nominal(key)
     if seed is not None:
         s = _drawn(s, int(seed))
     if real:
         s = real_like(s, 0 if seed is None else int(seed))
+    if heavy:
+        s = heavy_like(s, 0 if seed is None else int(seed))
     return replace(s, **changes) if changes else s
+
+
+def is_scanned_like(kind: str) -> bool:
+    """Whether ``kind`` names a ``+real`` or ``+heavy`` variant (scanned under the dense flight)."""
+    key = str(kind).strip().lower().replace("-", "").replace("_", "")
+    return key.endswith(REAL_SUFFIX) or key.endswith(HEAVY_SUFFIX)
+
+
+def heavy_like(s: FamilySpec, seed: int = 0) -> FamilySpec:
+    """``s`` (a :func:`real_like` pylon) with the heavy body of the scanned 500 kV towers: its plan widths at
+    the foot, the waist and the top :data:`HEAVY_WIDTHS` times the family's (a body about a quarter as wide
+    as it is tall at the foot, a head on a neck several metres wide) and legs built up of four angles back to
+    back in a cross (:attr:`FamilySpec.leg_cross`, flanges :data:`HEAVY_LEG_FLANGE` wide: a UAV scan shows a
+    leg as a band of points some decimetres across, not a line).  Drawn from ``seed``; the truth's members
+    are the pylon's lines as ever (a leg one member along its axis)."""
+    rng = np.random.default_rng([int(seed), 70607, FAMILIES.index(s.kind)])
+    k = float(rng.uniform(*HEAVY_WIDTHS))
+    flange = float(rng.uniform(*HEAVY_LEG_FLANGE))
+    xy = lambda v: (round(v[0] * k, 3), round(v[1] * k, 3))  # noqa: E731
+    return replace(s, base=xy(s.base), waist=xy(s.waist), top=xy(s.top),
+                   peak_top=s.peak_top if s.head is not None else xy(s.peak_top), leg_cross=round(flange, 3))
 
 
 def real_like(s: FamilySpec, seed: int = 0) -> FamilySpec:
@@ -1139,6 +1177,10 @@ def build_family(spec: FamilySpec | str = "donau") -> tuple[Lattice, list[Wire]]
                       "knee": bool(spec.knee), "window": window, "levels": [float(z) for z in zl_info]}}
     if spec.angle_sections:
         meta["member_flanges"] = np.round(_angle_flanges(pos, members) @ R.T, 6).tolist()
+    if spec.leg_cross > 0:  # built-up legs: the scanner sees four flanges from the leg's line, each way in its faces
+        legs_e = np.flatnonzero([m.cls == "leg" for m in members])
+        F = _angle_flanges(pos, [members[i] for i in legs_e]) @ R.T
+        meta["leg_cross"] = {"edges": legs_e.tolist(), "flanges": np.round(F, 6).tolist(), "width": spec.leg_cross}
     lat = Lattice(nodes=nodes, edges=edges, offset=np.array(spec.origin), node_kind=kind,
                   edge_class=[m.cls for m in members], meta=meta)
     lat.validate()

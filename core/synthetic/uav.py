@@ -229,11 +229,12 @@ def uav_pylon_spec(kind: str = "donau", seed: int | None = None, **changes) -> U
     :func:`.pylons.pylon_spec` draws them, the passes, speed, rates, tilt, noise and vegetation).
 
     ``kind`` is any of :data:`.pylon_families.FAMILIES`, or ``"<family>+real"``: the family as scanned
-    500 kV towers look (:func:`.pylon_families.real_like`) under a dense low flight (:func:`dense_scan`).
+    500 kV towers look (:func:`.pylon_families.real_like`) under a dense low flight (:func:`dense_scan`), or
+    ``"<family>+heavy"``: that with their heavy body and built-up legs (:func:`.pylon_families.heavy_like`).
     ``changes`` named like a :class:`UavScan` field
     change the scan (``passes``, ``speed``, ``noise``, ``mislabel``, ...), the others the pylon
     (``height``, ``panel``, ``bracing``, ...); ``pylon=`` / ``scan=`` give either whole."""
-    from .pylon_families import REAL_SUFFIX, family_spec
+    from .pylon_families import family_spec, is_scanned_like
 
     pylon = changes.pop("pylon", None)
     scan = changes.pop("scan", None)
@@ -242,7 +243,7 @@ def uav_pylon_spec(kind: str = "donau", seed: int | None = None, **changes) -> U
         pylon = family_spec(kind, seed, **changes)
     elif changes:
         pylon = replace(pylon, **changes)
-    if scan is None and str(kind).strip().lower().endswith(REAL_SUFFIX):
+    if scan is None and is_scanned_like(kind):
         scan = dense_scan(seed)
     if scan is None:
         scan = _random_scan(seed) if seed is not None else UavScan()
@@ -258,7 +259,9 @@ FLANGE_RODS = 3
 
 def _targets(truth, wires):
     """Segments (P0, P1), radii, labels and reflectivity of the members and the wires' pieces (members with
-    ``meta["member_flanges"]``: each flange FLANGE_RODS rods side by side from the heel line out)."""
+    ``meta["member_flanges"]``: each flange FLANGE_RODS rods side by side from the heel line out; the legs in
+    ``meta["leg_cross"]``, built up of four angles: four flanges of its ``width`` from the leg's line, both
+    ways along its two faces, besides the leg itself)."""
     P0, P1 = [truth.nodes[truth.edges[:, 0]]], [truth.nodes[truth.edges[:, 1]]]
     width = truth.meta.get("member_width")
     radius = [0.5 * (np.asarray(width, dtype=np.float64) if width is not None else np.full(truth.n_edges, 0.1))]
@@ -276,6 +279,20 @@ def _targets(truth, wires):
                 P1.append(b + off)
                 radius.append(w / (2 * FLANGE_RODS))
                 label.append(np.arange(truth.n_edges))
+    cross = truth.meta.get("leg_cross")
+    if cross:  # a built-up leg: four flanges from its line, both ways along its two faces
+        e = np.asarray(cross["edges"], dtype=np.int64)
+        F = np.asarray(cross["flanges"], dtype=np.float64).reshape(len(e), 2, 3)
+        w = float(cross["width"])
+        a, b = truth.nodes[truth.edges[e, 0]], truth.nodes[truth.edges[e, 1]]
+        for f in range(2):
+            for sign in (1.0, -1.0):
+                for i in range(FLANGE_RODS):
+                    off = sign * F[:, f] * (w * (i + 0.5) / FLANGE_RODS)
+                    P0.append(a + off)
+                    P1.append(b + off)
+                    radius.append(np.full(len(e), w / (2 * FLANGE_RODS)))
+                    label.append(e)
     for w in wires or ():
         p = np.asarray(w.points, dtype=np.float64)
         P0.append(p[:-1])
