@@ -189,6 +189,10 @@ class TOWERSKEL_OT_compare(bpy.types.Operator):
                 raise TowerSkelError("name the earlier survey first (a cloud, a clean lattice or a comparison folder)")
             later, obj = _later_survey(context)
             cloud_a = bpy.path.abspath(s.earlier_cloud) if s.earlier_cloud else None
+            from ..core.cli.cmd_compare import refuse_other_crs, survey_crs
+
+            refuse_other_crs(*survey_crs(bpy.path.abspath(s.earlier_path), cloud_a), later.cloud_source,
+                             later.cloud.crs)  # before any work
             cmp = compare_surveys(bpy.path.abspath(s.earlier_path), later,
                                   CompareParams(georef_accuracy=s.georef_accuracy, appliances=s.appliances),
                                   cloud_a=cloud_a)

@@ -229,18 +229,26 @@ def _file_crs(path) -> str | None:
         return None  # a bad header: the survey's own reading says why
 
 
-def _one_crs(a, b, cloud_a=None, cloud_b=None) -> None:
-    """Refuse before any work two surveys whose clouds' files name different CRSs: their coordinates are read
-    as they are, so a tower in EPSG:32632 and the same numbers in EPSG:32633 (500 km apart) were compared as
-    one place, with no word of it."""
+def survey_crs(source, cloud=None) -> tuple[str | None, str | None]:
+    """(the cloud file a survey stands for, the CRS its LAS/LAZ header names), from names and headers only."""
+    path = _survey_cloud(source, cloud)
+    return path, _file_crs(path)
+
+
+def refuse_other_crs(cloud_a, crs_a, cloud_b, crs_b) -> None:
+    """Refuse two surveys whose clouds name different CRSs: their coordinates are compared as they are, so a
+    tower in EPSG:32632 and the same numbers in EPSG:32633 (500 km apart) were compared as one place, with no
+    word of it (the command line and Blender's Compare both ask, before any work)."""
     from ..errors import InputFileError
 
-    ca, cb = _survey_cloud(a, cloud_a), _survey_cloud(b, cloud_b)
-    crs_a, crs_b = _file_crs(ca), _file_crs(cb)
     if crs_a and crs_b and crs_a != crs_b:
-        raise InputFileError(f"the surveys' clouds are in different CRSs: {ca} in {crs_a}, this one in {crs_b}; "
-                             "their coordinates are compared as they are: reproject one into the other's CRS "
-                             "(e.g. PDAL's filters.reprojection) and compare again", cb)
+        raise InputFileError(f"the surveys' clouds are in different CRSs: {cloud_a} in {crs_a}, this one in "
+                             f"{crs_b}; their coordinates are compared as they are: reproject one into the "
+                             "other's CRS (e.g. PDAL's filters.reprojection) and compare again", cloud_b)
+
+
+def _one_crs(a, b, cloud_a=None, cloud_b=None) -> None:
+    refuse_other_crs(*survey_crs(a, cloud_a), *survey_crs(b, cloud_b))
 
 
 def _pair_workers(args) -> int:

@@ -18,3 +18,10 @@ def test_appliances_edited_by_hand_are_told_apart_retyped_and_never_replaced_una
     assert len(info["names"]) == 4 and "P01 panel" in info["names"], info  # nothing replaced
     # the PLY names no CRS: an IFC's CRS would come from the Appliances panel, not 'from the point cloud'
     assert info["crs_source"].startswith("given in Blender's Appliances panel"), info
+
+
+def test_compare_surveys_refuses_clouds_in_different_crss(tmp_path):
+    info = run_scenario("compare_refuses_another_crs", tmp_path, script=SCRIPT)
+    assert info["crs"] == "EPSG:32633", info
+    refused = info["refused"]
+    assert "different CRSs" in refused and "EPSG:32632" in refused and "\n" not in refused, refused

@@ -65,5 +65,49 @@ def scenario_hand_edits_of_appliances(workdir: Path):
             "crs_source": crs_source(lat)}
 
 
+def _las_with_crs(path: Path, crs: str) -> Path:
+    """The small synthetic tower at UTM coordinates as a LAS file naming ``crs``."""
+    import laspy
+    import pyproj
+
+    from towerskel.core.synthetic import build_tower, get_preset, sample_cloud
+
+    g = sample_cloud(build_tower(get_preset("default")), 20_000, seed=3).global_xyz() + UTM
+    h = laspy.LasHeader(point_format=6, version="1.4")
+    h.offsets, h.scales = g.min(axis=0), [0.001] * 3
+    h.add_crs(pyproj.CRS(crs))
+    las = laspy.LasData(h)
+    las.x, las.y, las.z = g[:, 0], g[:, 1], g[:, 2]
+    las.write(path)
+    return path
+
+
+def scenario_compare_refuses_another_crs(workdir: Path):
+    """Compare Surveys with the earlier survey's LAS in EPSG:32632 and the later one's in EPSG:32633 (the same
+    numbers 500 km apart) compared them as one place, with no word of the CRSs."""
+    import bpy
+
+    from towerskel.core.synthetic import build_tower, get_preset
+    from towerskel.towerskel_addon import lattice_object as lo
+    from towerskel.towerskel_addon.cloud_object import set_link
+
+    fresh_scene()
+    register()
+    earlier = _las_with_crs(workdir / "y2025.las", "EPSG:32632")
+    assert bpy.ops.towerskel.import_cloud(filepath=str(_las_with_crs(workdir / "y2026.las", "EPSG:32633"))) \
+        == {"FINISHED"}
+    cloud = bpy.context.active_object
+    lat = lo.create_lattice_object(bpy.context, build_tower(get_preset("default", origin=tuple(UTM))),
+                                   "y2026 clean", include_paths=False)
+    set_link(lat, "towerskel_cloud", cloud)
+    bpy.context.view_layer.objects.active = lat
+    bpy.context.scene.towerskel_compare.earlier_path = str(earlier)
+    try:
+        bpy.ops.towerskel.compare()
+    except RuntimeError as ex:
+        return {"crs": cloud.get("towerskel_crs"), "refused": str(ex).strip()}
+    raise AssertionError("two surveys in different CRSs were compared")
+
+
 if __name__ == "__main__":
     run_scenario_main(globals())
