@@ -548,6 +548,9 @@ def attach_evidence(lattice, xyz, tol: float, measured_share: float = MEASURED_S
     summary = evidence_summary(lattice, ev, cov, origin, measured_share)
     if how:
         summary["tolerance_how"] = how
+    from .evidence_review import review
+
+    summary.update(review(lattice, pts, asg.edge >= 0, ev, origin))  # missed candidates, unbacked members
     summary["seconds"] = round(time.perf_counter() - t0, 4)
     lattice.meta["evidence"] = summary
     return lattice

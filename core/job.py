@@ -283,7 +283,7 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
         preload(*modules)
 
     measuring = None  # the evidence tolerance's measurements, taken in a thread (_measure_beside)
-    evidence_ahead = {}  # the evidence's points, tree and order, made beside the graph and clean stages
+    evidence_ahead = {}  # the evidence's points, tree and order, made beside the clean and quality stages
     if spec.raw is not None:
         result, measuring = _clean_raw(spec, params, stages)
     else:
@@ -317,11 +317,11 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
                               progress=lambda f: stages.progress("voxelize", f))
         start_evidence = None
         if spec.clean:
-            def start_evidence():  # called by the pipeline once the skeleton is made (_evidence_beside)
-                if auto is None:  # given parameters: the tolerance's measurements, beside the graph and clean
+            def start_evidence():  # called by the pipeline once the raw graph is made (_evidence_beside)
+                if auto is None:  # given parameters: the tolerance's measurements, beside the clean and quality
                     evidence_ahead["measuring"] = _measure_beside(cloud)  # stages (not beside the thinning)
                 evidence_ahead["points"] = _evidence_beside(cloud, auto, evidence_ahead.get("measuring"))
-        pr = run_pipeline(cloud, params.validate(), progress=stages.progress, grid=grid, after_skeleton=start_evidence)
+        pr = run_pipeline(cloud, params.validate(), progress=stages.progress, grid=grid, after_graph=start_evidence)
         measuring = evidence_ahead.get("measuring")  # None without a skeleton: the evidence stage measures
         if auto is not None:
             auto.grid = None  # the pipeline result holds it
@@ -345,6 +345,9 @@ def run_job(spec: JobSpec, progress: ProgressFn | None = None) -> JobResult:
         stages.run("evidence", _attach_evidence, result, measuring, evidence_ahead.get("points"))
     if inventory is not None:
         result.appliances = stages.run("appliances", inventory_stage.run, result, inventory, spec.crs)
+        from .quality import without_appliance_candidates  # an appliance's points are no missed member
+
+        result.quality = without_appliance_candidates(result.quality, result.clean, result.appliances)
     result.timings = stages.timings
     if not spec.outputs:
         result.report = build_report(spec, result)
@@ -421,8 +424,9 @@ def _measure_beside(cloud: PointCloud):
     (:func:`towerskel.core.evidence.measure_tolerance`), measured in a thread
     (:class:`~towerskel.core.background.Background`) when no automatic choice measures them (the
     parameters were given): the same function on the same points, so the same figures.  A pipeline run
-    starts it once the skeleton is made, beside the graph and clean stages, whose second core is idle
-    otherwise: beside the voxel passes and the two Lee thinnings (both cores) it slowed them -- the
+    starts it once the raw graph is made, beside the clean and quality stages, whose second core is idle
+    but for the fit cells' end (beside the graph stage it would share the interpreter with it and the fit
+    cells); beside the voxel passes and the two Lee thinnings (both cores) it slowed them -- the
     kernel takes the GIL for every candidate voxel, and a thread running Python beside it made one
     thinning 1.6 times as long.  The evidence stage takes its result (or its error).  None when the run
     has one core (:func:`towerskel.core.cpus.usable_cpus`)."""
@@ -576,7 +580,7 @@ def _clean_output(spec: JobSpec, result: JobResult):
 
 def _evidence_beside(cloud: PointCloud, auto, measuring):
     """The evidence's points, their KD-tree and their order (:class:`towerskel.core.evidence.EvidencePoints`)
-    made in a thread beside the graph and clean stages when a second core is free, for the tolerance the
+    made in a thread beside the clean and quality stages when a second core is free, for the tolerance the
     evidence stage will take from the automatic choice's measurements (or from those measured beside the
     pipeline, :func:`_measure_beside`); None otherwise.  The evidence stage uses them only when they are for
     its points, tolerance and offset (a sparse cloud's evidence is measured on other points)."""

@@ -133,8 +133,9 @@ def assess(raw, clean, resolution: float, rejected_points: int, points: int, aut
 def with_evidence(quality: dict | None, clean) -> dict | None:
     """``quality`` with the clean lattice's evidence (:mod:`towerskel.core.evidence`, ``meta["evidence"]``):
     the measured and inferred members counted apart (``measured_members``, ``inferred_members``,
-    ``inferred_by_origin``), the median support and the body coverage, and a sentence saying so appended to
-    the verdict's text -- inferred members are never mixed in silently with the measured ones."""
+    ``inferred_by_origin``), the median support and the body coverage, the missed candidates and unbacked
+    members counted (:mod:`towerskel.core.evidence_review`), and a sentence saying so appended to the verdict's
+    text -- inferred members are never mixed in silently with the measured ones."""
     ev = (clean.meta.get("evidence") if clean is not None else None) or {}
     if quality is None or not ev:
         return quality
@@ -157,6 +158,34 @@ def with_evidence(quality: dict | None, clean) -> dict | None:
         text = f"the lattice has no members for the points to back{cover}"
     else:
         text = f"every member is backed by the points (within {ev['tolerance_m']:.2f} m){cover}"
+    from .evidence_review import review_text
+
+    listed = review_text(ev)  # the two lists a modeller checks: missed candidates, unbacked members
+    if listed:
+        text = f"{text}; {listed}"
+        q.update({"missed_candidates": ev["missed"]["count"], "missed_length_m": ev["missed"]["length_m"],
+                  "unbacked_members": ev["unbacked"]["count"], "unbacked_length_m": ev["unbacked"]["length_m"]})
     q["evidence_text"] = text
     q["verdict_text"] = f"{q.get('verdict_text', '')}. Evidence: {text}".lstrip(". ")
+    return q
+
+
+def without_appliance_candidates(quality: dict | None, clean, section: dict | None) -> dict | None:
+    """``quality`` once the missed candidates along the appliances the inventory ``section`` found are left
+    out of the clean lattice's evidence (:func:`towerskel.core.evidence_review.drop_appliance_candidates`):
+    its counts and sentence say the rest."""
+    from .evidence_review import drop_appliance_candidates, review_text
+
+    ev = (clean.meta.get("evidence") if clean is not None else None) or {}
+    if not ev.get("missed") or not section:
+        return quality
+    before = review_text(ev)
+    if not drop_appliance_candidates(clean, section) or quality is None:
+        return quality
+    after = review_text(ev)
+    q = dict(quality)
+    for key in ("evidence_text", "verdict_text"):
+        if isinstance(q.get(key), str):
+            q[key] = q[key].replace(before, after)
+    q.update({"missed_candidates": ev["missed"]["count"], "missed_length_m": ev["missed"]["length_m"]})
     return q

@@ -170,6 +170,13 @@ def print_quality(job) -> None:
         out(f"quality: {q['verdict_text']}")
     else:
         warn(f"quality: {q['verdict_text']}")
+    clean = getattr(job, "clean", None)
+    ev = (clean.meta.get("evidence") if clean is not None else None) or {}
+    from ..evidence_review import review_table
+
+    for table in review_table(ev):  # the largest missed candidates and unbacked members (all in the JSON report)
+        out()
+        out(table)
 
 
 def inferred_text(lattice) -> str:

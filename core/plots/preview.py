@@ -30,6 +30,24 @@ INFERRED_DASHES = (3.0, 2.0)  # on, off: multiples of the line width
 LEG_WIDTH, MEMBER_WIDTH, BEAM_WIDTH, INFERRED_WIDTH = 1.6, 1.1, 0.8, 1.4
 #: a cloud point's and a node's diameter (pixels)
 CLOUD_DOT, NODE_DOT = 0.5, 2.6
+#: the two lists a modeller checks (:mod:`towerskel.core.evidence_review`): a missed candidate (a straight run
+#: of points no member explains) as a thick chartreuse line along its fitted axis, an unbacked member (points
+#: along under half its length) dashed in dark red over its own colour
+MISSED_COLOUR, MISSED_WIDTH = "#9acd00", 2.6
+UNBACKED_COLOUR, UNBACKED_WIDTH, UNBACKED_DASHES = "#7a0010", 1.2, (1.5, 1.5)
+
+
+def _review(lattice) -> tuple[np.ndarray, np.ndarray, dict]:
+    """(the missed candidates' segments (n, 2, 3), real-world; the unbacked members' mask; the evidence)."""
+    ev = lattice.meta.get("evidence") or {}
+    cands = (ev.get("missed") or {}).get("candidates") or []
+    seg = np.array([[c["a"], c["b"]] for c in cands], dtype=np.float64).reshape(-1, 2, 3)
+    bad = np.zeros(lattice.n_edges, dtype=bool)
+    if ev.get("unbacked") is not None and "support" in lattice.edge_attrs:
+        from ..evidence_review import UNBACKED_SHARE
+
+        bad = np.asarray(lattice.edge_attrs["support"], dtype=np.float64) < UNBACKED_SHARE
+    return seg, bad, ev
 
 
 def _inferred(lattice) -> np.ndarray:
@@ -80,6 +98,13 @@ def legend_entries(lattice, cloud=None) -> list[tuple]:
             why[o] = why.get(o, 0) + 1
         reasons = ", ".join(f"{n:,} {o}" for o, n in sorted(why.items(), key=lambda kv: -kv[1]))
         out.append(("line", INFERRED_COLOUR, f"inferred ({int(inferred.sum()):,}: {reasons})", 2.5, INFERRED_DASHES))
+    seg, bad, ev = _review(lattice)
+    if bad.any():
+        out.append(("line", UNBACKED_COLOUR, f"unbacked, < 50 % ({int(bad.sum()):,})", 2.5, UNBACKED_DASHES))
+    if ev.get("missed") is not None:
+        m = ev["missed"]
+        shown = f", {len(seg):,} drawn" if len(seg) < m["count"] else ""
+        out.append(("line", MISSED_COLOUR, f"missed candidates ({m['count']:,}{shown})", 3.0, None))
     lone = lattice.degree() == 0 if not classified else np.zeros(lattice.n_nodes, dtype=bool)
     out.append(("dot", NODE_COLOUR, f"nodes ({lattice.n_nodes - lone.sum():,})", 4.0, None))
     if lone.any():
@@ -94,7 +119,8 @@ def write_preview(path, lattice, cloud=None, title: str = "") -> Path:
     """Draw ``lattice`` (clean members coloured by class; a raw graph's beams along their paths) over
     every k-th point of ``cloud`` in front, side and plan view, and write it as PNG to ``path``.  Inferred
     members (the evidence's ``origin`` not ``measured``) are drawn dashed in :data:`INFERRED_COLOUR` and
-    counted apart in the legend, with their reasons."""
+    counted apart in the legend, with their reasons; the unbacked members dashed in :data:`UNBACKED_COLOUR` over
+    them and the missed candidates in :data:`MISSED_COLOUR` (the evidence's two lists, when it has them)."""
     W, H = int(SIZE[0] * DPI), int(SIZE[1] * DPI)
     pic = Raster(W, H)
     gnodes = lattice.nodes + np.asarray(lattice.offset, dtype=np.float64)
@@ -108,6 +134,8 @@ def write_preview(path, lattice, cloud=None, title: str = "") -> Path:
     inferred = _inferred(lattice)
     lone = lattice.degree() == 0 if not classified else np.zeros(lattice.n_nodes, dtype=bool)
     big = lattice.n_nodes > 2000
+    missed, bad, _ = _review(lattice)
+    ub = beam_segments(lattice, paths=False)[0][bad] if bad.any() else None  # node to node, real-world
     if classified:
         seg, beam = beam_segments(lattice, paths=False)
         cls = np.array(lattice.edge_class, dtype=object)[beam]
@@ -139,6 +167,10 @@ def write_preview(path, lattice, cloud=None, title: str = "") -> Path:
             sel = inferred[beam] if classified else inferred
             s = seg[sel] if classified else seg[inferred]
             panel.segments(s[:, :, [h, v]] - off[[h, v]], INFERRED_COLOUR, INFERRED_WIDTH, dashes=INFERRED_DASHES)
+        if bad.any():
+            panel.segments(ub[:, :, [h, v]] - off[[h, v]], UNBACKED_COLOUR, UNBACKED_WIDTH, dashes=UNBACKED_DASHES)
+        if len(missed):
+            panel.segments(missed[:, :, [h, v]] - off[[h, v]], MISSED_COLOUR, MISSED_WIDTH)
         on = ~lone
         panel.points(gnodes[on, h] - off[h], gnodes[on, v] - off[v], NODE_COLOUR,
                      NODE_DOT if classified else (0.9 if big else 1.7))
