@@ -28,8 +28,10 @@ Mesh attributes (all written in bulk):
   ``member_origin`` (INT: 0 none, k+1 for ``evidence.ORIGINS[k]`` --
   measured, symmetry, template, bridge, extrapolated, unsupported, hand;
   the names are on the object as ``towerskel_origins``), ``inferred``
-  (BOOLEAN: Select by Attribute finds them) and ``evidence_colour`` (INT,
-  what Colour by Evidence draws, :func:`display.evidence_codes`).  An export
+  (BOOLEAN: Select by Attribute finds them), ``evidence_colour`` (INT,
+  what Colour by Evidence draws, :func:`display.evidence_codes`) and ``unbacked``
+  (BOOLEAN: points along under half its length; the missed candidates are an
+  object of their own, :mod:`.review_object`).  An export
   keeps the evidence of every member that came from the run and stays where
   the run put it; an edge drawn by hand, and a member with a vertex moved, is
   a member of origin ``hand`` (its evidence was measured where it no longer is)
@@ -122,7 +124,7 @@ def lattice_mesh_arrays(lat: Lattice, include_paths: bool):
 EVIDENCE_ATTRS = {"support": ("support", "FLOAT"), "support_points": ("support_points", "INT"),
                   "residual": ("residual", "FLOAT"), "longest_gap": ("longest_gap", "FLOAT"),
                   "member_origin": ("origin", "INT"), "inferred": (None, "BOOLEAN"),
-                  "evidence_colour": (None, "INT")}
+                  "evidence_colour": (None, "INT"), "unbacked": (None, "BOOLEAN")}
 
 
 def _origin_code(origin: str) -> int:
@@ -150,6 +152,10 @@ def _evidence_columns(lat: Lattice) -> dict:
             values = inferred
         elif name == "evidence_colour":
             values = display.evidence_codes(support, inferred)
+        elif name == "unbacked":  # points along under half its length (towerskel.core.evidence_review)
+            from ..core.evidence_review import UNBACKED_SHARE
+
+            values = support < UNBACKED_SHARE
         elif attr in a:
             values = np.asarray(a[attr])
         else:
@@ -283,6 +289,9 @@ def create_lattice_object(context, lat: Lattice, name: str, *, include_paths: bo
     if replace_obj is not None:
         obj.matrix_world.identity()  # nodes are in the scene frame (the cloud's transform applied)
     obj[FINGERPRINT_KEY] = mesh_fingerprint(obj)
+    from .review_object import sync_candidates
+
+    sync_candidates(context, obj, lat)  # the points no member explains: edges to keep or delete
     return obj
 
 
