@@ -115,3 +115,14 @@ def test_compare_refuses_two_clouds_in_different_crss_before_any_work(tmp_path, 
     err = capsys.readouterr().err
     assert rc == 2 and "different CRSs" in err and "EPSG:32632" in err and "EPSG:32633" in err, err
     assert len(err.strip().splitlines()) == 1 and not (tmp_path / "out").exists(), err
+
+
+def test_generate_counts_the_appliances_in_the_words_of_run_and_inspect(tmp_path, capsys):
+    """generate printed 'appliances 'light' (seed 1): 3 panel, 3 rru, 1 dish, 1 omni of 1 operators' where run
+    --appliances on its cloud says '3 panels, 2 radio units, ...'."""
+    from towerskel.core.cli import main
+
+    assert main(["generate", "--appliances", "light", "--seed", "1", "--points", "20000", "--no-dxf", "-q",
+                 "-o", str(tmp_path / "g")]) == 0
+    out = capsys.readouterr().out
+    assert "appliances 'light' (seed 1): 3 panels, 3 radio units, 1 dish, 1 omni antenna of 1 operator\n" in out, out

@@ -325,13 +325,16 @@ def run(args) -> int:
     if spec.appliances:
         from collections import Counter
 
+        from ..inventory.report import counts_text
         from ..synthetic.appliances import appliance_records
 
         recs = appliance_records(truth)
         kinds = Counter(r.type for r in recs)
+        n_ops = len({r.operator for r in recs})
+        # the words run --appliances, inspect and batch use ('3 panel, 3 rru ... of 1 operators' before)
         summary.out(f"appliances '{spec.appliances}' (seed {spec.appliance_seed}): "
-                    + ", ".join(f"{kinds[k]} {k}" for k in ("panel", "rru", "dish", "omni", "other") if kinds[k])
-                    + f" of {len({r.operator for r in recs})} operators")
+                    + counts_text({k: kinds[k] for k in ("panel", "rru", "dish", "omni", "other")})
+                    + f" of {n_ops} operator{'s' if n_ops != 1 else ''}")
     summary.out(f"cloud: {res['n_points']:,} points, noise {spec.noise:g} m")
     sec = res["seconds"]
     summary.out("seconds: " + ", ".join(f"{k} {v:.2f}" for k, v in sec.items())
