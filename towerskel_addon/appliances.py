@@ -257,6 +257,13 @@ def appliance_objects(lattice_obj=None) -> list:
     return [o for o in objs if linked(o, LINK_KEY) in (None, lattice_obj)]
 
 
+def linked_appliances(lattice_obj) -> list:
+    """The appliance objects linked to ``lattice_obj`` itself (not the unlinked ones any lattice exports)."""
+    from .cloud_object import linked
+
+    return [o for o in appliance_objects() if linked(o, LINK_KEY) == lattice_obj]
+
+
 def records_of_lattice(lattice_obj) -> list:
     """The records of the appliances exported with ``lattice_obj`` (see the module doc)."""
     return [record_of_object(o) for o in appliance_objects(lattice_obj)]

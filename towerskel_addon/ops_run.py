@@ -208,8 +208,13 @@ class TOWERSKEL_OT_run(JobOperator, bpy.types.Operator):
             _show(obj)
             if kept is not None:
                 co.set_link(edited, "towerskel_superseded_by", obj)
+                from .appliances import linked_appliances
+
+                items = linked_appliances(edited)
                 warnings.append(f"'{kept}' was edited by hand: kept as it is and hidden (the eye in the Outliner "
-                                f"shows it); the new {stage} is '{obj.name}'")
+                                f"shows it); the new {stage} is '{obj.name}'" + (
+                                    f"; its {len(items)} appliance(s) stay with '{kept}' (the new one exports "
+                                    "none until Find Appliances)" if items else ""))
             if cloud_obj is not None:
                 co.set_link(cloud_obj, key, obj)
             made.append(obj)

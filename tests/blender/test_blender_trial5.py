@@ -1,7 +1,9 @@
 """Defects found by the fifth user trial (the owner's job, the add-on end to end), in real headless Blender
 (trial5_scenarios.py)."""
 
-from blender_helpers import HERE, run_scenario
+import json
+
+from blender_helpers import HERE, RESULT_ENV, run_py, run_scenario
 
 SCRIPT = HERE / "trial5_scenarios.py"
 
@@ -25,3 +27,15 @@ def test_compare_surveys_refuses_clouds_in_different_crss(tmp_path):
     assert info["crs"] == "EPSG:32633", info
     refused = info["refused"]
     assert "different CRSs" in refused and "EPSG:32632" in refused and "\n" not in refused, refused
+
+
+def test_a_rerun_that_keeps_an_edited_lattice_says_its_appliances_stay_with_it(tmp_path):
+    result = tmp_path / "result.json"
+    res = run_py([SCRIPT, "rerun_says_where_the_appliances_stay", tmp_path], env={RESULT_ENV: str(result)})
+    out = res.stdout + res.stderr
+    assert res.returncode == 0 and result.is_file(), out[-6000:]
+    info = json.loads(result.read_text())
+    assert info["with_kept"] == 4 and info["with_new"] == 0, info
+    assert (f"Warning: '{info['kept']}' was edited by hand: kept as it is and hidden" in out
+            and f"its 4 appliance(s) stay with '{info['kept']}' (the new one exports none until Find "
+                "Appliances)" in out), out[-3000:]

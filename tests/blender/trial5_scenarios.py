@@ -109,5 +109,29 @@ def scenario_compare_refuses_another_crs(workdir: Path):
     raise AssertionError("two surveys in different CRSs were compared")
 
 
+def scenario_rerun_says_where_the_appliances_stay(workdir: Path):
+    """Run again over a clean lattice edited by hand: the edited one is kept and a new one made, and the
+    appliances stay linked to the kept (hidden) one; the warning said nothing of them, so the new lattice was
+    exported without its appliances with no word why."""
+    import bpy
+
+    from scenarios import import_and_run
+    from towerskel.towerskel_addon import appliances as ap
+
+    fresh_scene()
+    register()
+    bpy.context.scene.towerskel.output_raw = False
+    cloud, lat = import_and_run(small_cloud(workdir), 0.08, 1, output_clean=True, replace=True)
+    offset = np.array([float(x) for x in lat["towerskel_offset"]])
+    for r in _records(offset):
+        ap.create_appliance_object(bpy.context, r, offset, lat)
+    lat.data.vertices[0].co.z += 0.2  # a hand edit
+    bpy.context.view_layer.objects.active = cloud
+    assert bpy.ops.towerskel.run() == {"FINISHED"}
+    new = cloud["towerskel_clean"]
+    return {"kept": lat.name, "new": new.name, "with_kept": len(ap.linked_appliances(lat)),
+            "with_new": len(ap.linked_appliances(new))}
+
+
 if __name__ == "__main__":
     run_scenario_main(globals())
