@@ -59,6 +59,8 @@ def test_a_contract_saved_with_a_trailing_separator_or_decimal_commas_reads(tmp_
     'unknown column(s) ''', and a semicolon file with decimal commas ('32,5') as not a number."""
     d = read_contract(_contract(tmp_path, "operator,type,count,height_min_m,\nOP-A,panel,3,32,\n"))
     assert [(x.operator, x.type, x.count, x.height[0]) for x in d] == [("OP-A", "panel", 3, 32.0)]
+    d = read_contract(_contract(tmp_path, "operator,type,count\nOP-A,panel,3,,\n"))  # on the rows only
+    assert [(x.operator, x.count) for x in d] == [("OP-A", 3)]
     d = read_contract(_contract(tmp_path, "\ufeffoperator;type;count;height_min_m;height_max_m\r\n"
                                           "OP-A;panel;3;32,5;35\r\n"))
     assert d[0].height == (32.5, 35.0)

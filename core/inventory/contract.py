@@ -147,6 +147,8 @@ def read_contract(path) -> list[Declaration]:
                              f"{', '.join(REQUIRED)})", path)
     out = []
     for (row, _), cells in zip(lines[1:], rows[1:]):
+        if len(cells) > len(header) and not any(c.strip() for c in cells[len(header):]):
+            cells = cells[:len(header)]  # empty cells after the last column (a trailing separator) say nothing
         if len(cells) > len(header):
             raise InputFileError(f"row {row}: {len(cells)} cells for {len(header)} columns", path)
         if any("\n" in c for c in cells):  # a quote opened and never closed swallowed the lines after it
