@@ -270,19 +270,22 @@ def _voxelize(cloud: PointCloud, resolution) -> VoxelGrid:
 
 def run_pipeline(cloud: PointCloud, params: PipelineParams | None = None,
                  progress: ProgressFn | None = None, grid: VoxelGrid | None = None,
-                 after_skeleton=None) -> PipelineResult:
+                 after_skeleton=None, after_graph=None) -> PipelineResult:
     """Run voxelize -> filter -> skeletonize -> graph on ``cloud``.
 
     ``grid``: the cloud's grid at ``params.resolution`` when the caller has it already (the automatic
     parameter choice makes one); it is used only when its resolution is the parameters'.
     ``after_skeleton()``: called once the skeleton is made (the caller starts work beside the graph and the
-    clean stage: the job, the evidence's points).
+    clean stage); ``after_graph()``: called once the raw graph is made, before the clean stage (the job starts
+    the evidence's points there: they are needed after the clean and quality stages only, and a thread
+    started with the graph stage shares the interpreter with it beside the clean stage's fit cells).  Neither
+    is called when no voxel is kept (no skeleton).
     """
     with about(cloud.source):
-        return _run_pipeline(cloud, params, progress, grid, after_skeleton)
+        return _run_pipeline(cloud, params, progress, grid, after_skeleton, after_graph)
 
 
-def _run_pipeline(cloud, params, progress, grid, after_skeleton=None) -> PipelineResult:
+def _run_pipeline(cloud, params, progress, grid, after_skeleton=None, after_graph=None) -> PipelineResult:
     params = (params or PipelineParams()).validate()
     check_cloud(cloud)
     stages = StageTimer(progress)
@@ -319,6 +322,8 @@ def _run_pipeline(cloud, params, progress, grid, after_skeleton=None) -> Pipelin
             after_skeleton()
 
     st = run_stages(grid, params, stages, cloud.offset, cloud.source, after_skeleton=start_beside)
+    if after_graph is not None and st.skeleton is not None:
+        after_graph()
     cleaned = None
     ahead = beside.get("cells")
     if params.clean:

@@ -1,5 +1,5 @@
 """A run given its resolution and threshold measures the evidence tolerance (spacing, noise, member width)
-in a thread started once the skeleton is made (towerskel.core.job._measure_beside; not beside the voxel
+in a thread started once the raw graph is made (towerskel.core.job._measure_beside; not beside the voxel
 passes and the thinnings): the figures are those of measure_tolerance on the same cloud, the thread is done
 when the job returns, and a run with the automatic choice takes the choice's measurements instead."""
 
@@ -53,6 +53,7 @@ def test_explicit_run_measures_after_the_thinning(cloud, monkeypatch):
                   progress=lambda stage, fraction: stages.append(stage) if stage not in stages else None)
     assert job.report["evidence"]["tolerance_m"] == round(measure_tolerance(cloud)[0], 4)
     assert len(started) == 1 and "skeletonize" in started[0] and "clean" not in started[0]
+    assert "graph" in started[0]  # after the graph stage, not beside it (with the fit cells)
 
 
 def test_automatic_run_takes_the_choices_measurements(cloud):

@@ -72,6 +72,33 @@ def test_an_error_made_ahead_surfaces_in_the_clean_stage(tower):
         clean_lattice(raw, cloud, CleanParams(resolution=0.05), ahead=Background(broken))
 
 
+def test_the_chains_are_built_before_the_cells_are_waited_for(tower, monkeypatch):
+    # the cells made beside the graph stage are taken only where the fits need them: the chains and their
+    # split (which need no cloud points) run first, so the thread has them to overlap with
+    import threading
+
+    from towerskel.core.clean import clean as clean_module
+
+    cloud, raw = tower
+    cp = CleanParams(resolution=0.05)
+    base = clean_lattice(raw, cloud, cp)
+    split_done = threading.Event()
+    split = clean_module.split_chains
+
+    def split_then_say(*a, **k):
+        out = split(*a, **k)
+        split_done.set()
+        return out
+
+    def cells_after_the_split():
+        if not split_done.wait(10):
+            raise AssertionError("the clean stage waited for the cells before splitting its chains")
+        return FitCells(cloud, cp.resolved(0.05), raw.offset)
+
+    monkeypatch.setattr(clean_module, "split_chains", split_then_say)
+    _same(base, clean_lattice(raw, cloud, cp, ahead=Background(cells_after_the_split)))
+
+
 def test_noise_removal_takes_the_threshold_parts_again():
     cloud, _ = default_tower(n_points=200_000, seed=2, spec="default")
     ap = choose_parameters(cloud)

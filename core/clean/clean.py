@@ -123,12 +123,6 @@ def clean_lattice(raw: Lattice, cloud: PointCloud | None, params: CleanParams | 
     stats = {"raw_nodes": raw.n_nodes, "raw_edges": raw.n_edges}
     check_raw_fits(raw.n_edges, sum(len(q) for q in raw.edge_paths),
                    min(len(cloud), p.max_fit_points) if cloud is not None else 0)
-    if ahead is not None and not isinstance(ahead, FitCells):
-        ahead = ahead.result()  # its error, if it failed, is raised here, as the clean stage's own
-    if ahead is not None and cloud is not None and ahead.cloud is cloud and ahead.key == _cells_key(p, raw.offset):
-        xyz, cells = ahead.xyz, ahead.cells
-    else:
-        xyz, cells = fit_points(cloud, p, raw.offset), None
     prog("clean", 0.0)
 
     def tick(name, frac):
@@ -145,6 +139,7 @@ def clean_lattice(raw: Lattice, cloud: PointCloud | None, params: CleanParams | 
                                    enabled=p.split_bends)
     hub_degree = np.bincount(np.concatenate([pieces.hub_a, pieces.hub_b]), minlength=len(hub_pos)) if len(pieces) else np.zeros(len(hub_pos), dtype=np.int64)
     stats["pieces"] = len(pieces)
+    xyz, cells = _fit_points_and_cells(cloud, p, raw.offset, ahead)  # the chains above need neither
     fit_pieces(pieces, hub_pos, hub_degree, xyz, p, use_cloud=p.fit_lines, cells=cells)
     tick("fit", 0.5)
     members = merge_pieces(pieces, hub_pos, hub_degree, p)
@@ -182,6 +177,18 @@ def clean_lattice(raw: Lattice, cloud: PointCloud | None, params: CleanParams | 
     meta["clean_seconds"] = round(time.perf_counter() - t0, 4)
     return Lattice(nodes=nodes, edges=edges, offset=raw.offset.copy(), node_kind=kind,
                    edge_class=classes, meta=meta)
+
+
+def _fit_points_and_cells(cloud, p: CleanParams, offset, ahead) -> tuple:
+    """The fit points and their cells: ``ahead``'s (a :class:`FitCells`, or the
+    :class:`~towerskel.core.background.Background` making them beside the graph stage and the chains, waited
+    for here) when made of this cloud for these parameters and this offset, else the fit points (the cells
+    made by :func:`.pieces.fit_pieces`) -- the same either way."""
+    if ahead is not None and not isinstance(ahead, FitCells):
+        ahead = ahead.result()  # its error, if it failed, is raised here, as the clean stage's own
+    if ahead is not None and cloud is not None and ahead.cloud is cloud and ahead.key == _cells_key(p, offset):
+        return ahead.xyz, ahead.cells
+    return fit_points(cloud, p, offset), None
 
 
 def _build(members, keep, p, xyz, stats, tick, splices=()):
