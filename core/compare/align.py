@@ -144,7 +144,7 @@ def align_surveys(lat_a: Lattice, nodes_b: np.ndarray, lat_b: Lattice, accuracy:
                   names=("earlier", "later")) -> Alignment:
     """The transform of ``nodes_b`` (the later lattice's nodes in the earlier one's local frame) onto
     ``lat_a`` (see the module doc). ``accuracy``: the stated georeference accuracy (m) of the surveys."""
-    from scipy.spatial import cKDTree
+    from ..spatial import cKDTree
 
     from ..survey.similarity import fit_similarity
 

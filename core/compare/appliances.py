@@ -225,7 +225,11 @@ class SlabIndex:
         self.xyz = xyz
         z = xyz[:, 2]
         self.z0 = float(z.min()) if len(z) else 0.0
-        slab = np.clip(np.floor((z - self.z0) / SLAB_M), 0, 32000).astype(np.int16)
+        slab = np.subtract(z, self.z0)  # floor((z - z0) / SLAB_M) clipped, in place: one temporary, not four
+        slab /= SLAB_M
+        np.floor(slab, out=slab)
+        np.clip(slab, 0, 32000, out=slab)
+        slab = slab.astype(np.int16)
         self.order = np.argsort(slab, kind="stable")
         self.starts = np.r_[0, np.cumsum(np.bincount(slab, minlength=int(slab.max(initial=0)) + 1))]
         self._slab_rows = {}  # slab -> its points (rows of xyz in the slab's order), gathered when first asked
@@ -299,19 +303,72 @@ def _rigid(src: np.ndarray, dst: np.ndarray):
     return R, cd - R @ cs
 
 
+class Nearest:
+    """The nearest ``dst`` point of each of a set of points as it moves (an ICP's rounds), each as
+    ``tree.query(points)`` gives it -- the same index and the same distance, to the last bit -- with the query
+    asked again only for the points that may have a new nearest one.  Each query also keeps the second nearest
+    distance: a point that moved by ``delta`` since its last query keeps its nearest point while
+    ``d1 + delta < d2 - delta`` (no other point can have come closer), its distance then computed here the way
+    the tree does (the sum of the squared coordinate differences in axis order, its root).  Late in a
+    registration the steps are a fraction of the points' spacing and few points are asked again."""
+
+    #: how much closer than the bound the second point must stay (m): the distances' own rounding
+    MARGIN = 1e-9
+
+    def __init__(self, tree, dst: np.ndarray):
+        self.tree, self.dst = tree, dst
+        self.at = None  # where each point was last queried, its nearest index and distance, the second distance
+
+    def query(self, moved: np.ndarray):
+        """(distance, index) of each row's nearest ``dst`` point: ``tree.query(moved, workers=1)``'s."""
+        if self.at is None or len(self.at[0]) != len(moved):
+            self.at = self._ask(moved)
+            return self.at[2].copy(), self.at[1].copy()
+        at, j, d1, d2 = self.at
+        step = moved - at
+        delta = np.sqrt(step[:, 0] * step[:, 0] + step[:, 1] * step[:, 1] + step[:, 2] * step[:, 2])
+        again = ~(d1 + 2.0 * delta + self.MARGIN < d2)
+        out_j = j.copy()
+        diff = moved - self.dst[out_j]
+        out_d = np.sqrt(diff[:, 0] * diff[:, 0] + diff[:, 1] * diff[:, 1] + diff[:, 2] * diff[:, 2])
+        if again.any():
+            rows = np.flatnonzero(again)
+            a_at, a_j, a_d1, a_d2 = self._ask(moved[rows])
+            at[rows], j[rows], d1[rows], d2[rows] = a_at, a_j, a_d1, a_d2
+            out_j[rows], out_d[rows] = a_j, a_d1
+        return out_d, out_j
+
+    def _ask(self, pts: np.ndarray):
+        """(the points, nearest index, its distance, the second distance) from the tree; where the two nearest
+        tie, the nearest as the one-neighbour query names it."""
+        d, j = self.tree.query(pts, k=2, workers=1)
+        if d.ndim == 1 or d.shape[1] < 2:  # a tree of one point
+            d = np.column_stack([d.reshape(-1), np.full(len(pts), np.inf)])
+            j = j.reshape(-1, 1)
+        d1, j1 = d[:, 0].copy(), j[:, 0].astype(np.int64)
+        tie = ~(d1 < d[:, 1])
+        if tie.any():
+            rows = np.flatnonzero(tie)
+            d1[rows], jj = self.tree.query(pts[rows], workers=1)
+            j1[rows] = jj
+        return pts.copy(), j1, d1, d[:, 1].copy()
+
+
 def icp(src: np.ndarray, dst: np.ndarray, tol: float, init=None, iterations: int | None = None, tree=None):
     """A trimmed rigid ICP of ``src`` onto ``dst`` (both about the item's centre): (R, t, rms of the kept
-    pairs, share of ``src`` within ``tol`` of a ``dst`` point, kept pairs); ``tree``: ``dst``'s cKDTree."""
-    from scipy.spatial import cKDTree
+    pairs, share of ``src`` within ``tol`` of a ``dst`` point, kept pairs); ``tree``: ``dst``'s cKDTree.  Each
+    round's nearest points are the tree's (:class:`Nearest`: asked again only where they may have changed)."""
+    from ..spatial import cKDTree
 
     R, t = (np.eye(3), np.zeros(3)) if init is None else init
     if len(dst) < MIN_POINTS or len(src) < MIN_POINTS:
         return R, t, np.inf, 0.0, 0
     tree = tree if tree is not None else cKDTree(dst, leafsize=ICP_LEAF_SIZE)
+    nearest = Nearest(tree, dst)
     rms, kept = np.inf, 0
     for _ in range(iterations or ICP_ITERATIONS):
         moved = src @ R.T + t
-        d, j = tree.query(moved, workers=1)
+        d, j = nearest.query(moved)
         lim = np.quantile(d, TRIM)
         k = d <= lim
         R2, t2 = _rigid(src[k], dst[j[k]])
@@ -320,7 +377,7 @@ def icp(src: np.ndarray, dst: np.ndarray, tol: float, init=None, iterations: int
         rms, kept = float(np.sqrt(np.mean(d[k] ** 2))), int(k.sum())
         if step < 1e-5:
             break
-    d, _ = tree.query(src @ R.T + t, workers=1)
+    d, _ = nearest.query(src @ R.T + t)
     return R, t, rms, float(np.mean(d <= tol)), kept
 
 
@@ -380,7 +437,7 @@ def _register(rec, fa: Frame, fb: Frame, offset, structural, tol: float, partner
     dst = _rec_box(fb, rec, offset, grow=SEARCH_M)
     dst = dst[~(structural(dst) | _in_boxes(dst, near, offset))] if len(dst) else dst
     dst = dst - c
-    from scipy.spatial import cKDTree
+    from ..spatial import cKDTree
 
     coarse = src[:: max(1, len(src) // COARSE_POINTS)]
     tree = cKDTree(dst, leafsize=ICP_LEAF_SIZE) if len(dst) >= MIN_POINTS else None
@@ -476,7 +533,7 @@ def _explained(rec, fr: Frame, other: Frame, offset, c: np.ndarray, R: np.ndarra
     dst = dst[~(structural(dst) | _in_boxes(dst, near, offset))] if len(dst) else dst
     if len(dst) < MIN_POINTS:
         return 0.0
-    from scipy.spatial import cKDTree
+    from ..spatial import cKDTree
 
     d, _ = cKDTree(dst, leafsize=ICP_LEAF_SIZE).query(back, workers=1)
     return float(np.mean(d <= tol))
@@ -547,8 +604,6 @@ def _front(fr: Frame, centre: np.ndarray, axes: np.ndarray, half: np.ndarray, to
 
 
 def _pair(recs_a: list, recs_b: list) -> list[tuple[int, int]]:
-    from scipy.optimize import linear_sum_assignment
-
     if not recs_a or not recs_b:
         return []
     ca = np.array([r.centre for r in recs_a])
@@ -561,8 +616,16 @@ def _pair(recs_a: list, recs_b: list) -> list[tuple[int, int]]:
     tb = np.array([r.type for r in recs_b], dtype=object)
     ok = (d <= gate) & (ta[:, None] == tb[None])
     cost = np.where(ok, d, 1e6)
-    rows, cols = linear_sum_assignment(cost)
+    rows, cols = _linear_sum_assignment()(cost)
     return [(int(i), int(j)) for i, j in zip(rows, cols) if ok[i, j]]
+
+
+def _linear_sum_assignment():
+    """scipy's ``linear_sum_assignment`` (the Hungarian method), loaded from its own extension module without
+    the rest of scipy.optimize (about 0.2 s of CPU: :func:`towerskel.core.spatial.scipy_module`)."""
+    from ..spatial import scipy_module
+
+    return scipy_module("scipy.optimize._lsap").linear_sum_assignment
 
 
 def compare_appliances(recs_a: list, recs_b: list, fa: Frame, fb: Frame, offset, align,

@@ -31,10 +31,12 @@ from .survey import Survey, SurveyOptions, _same_file, check_source, load_survey
 RADIUS_VOXELS = 3.0
 #: ... or this (m) when the resolution is not known
 DEFAULT_RADIUS_M = 0.15
-#: what the comparison itself imports once the surveys are loaded (the alignment's and the registrations'
-#: KD-trees, the chords' cells, the items' pairing: about 1 s on a loaded machine), imported beside the surveys'
-#: loading -- a run's folder is a lattice and a cloud read, numpy and file work that leaves the interpreter free
-PRELOAD = ("scipy.spatial", "scipy.ndimage", "scipy.optimize")
+#: what the comparison itself imports once the surveys are loaded (the alignment's, the chords' and the
+#: registrations' KD-tree alone, :mod:`towerskel.core.spatial`; scipy.special's binomial for the members' points),
+#: imported beside the surveys' loading -- a run's folder is a lattice and a cloud read, numpy and file work that
+#: leaves the interpreter free.  Not the packages scipy.spatial, scipy.ndimage, scipy.optimize and scipy.stats:
+#: nothing of the comparison needs more of them than it loads itself (0.8 s of CPU together)
+PRELOAD = ("towerskel.core.spatial:cKDTree", "scipy.special._ufuncs")
 #: a later survey whose georeference differs from the earlier one's by more than this many stated accuracies
 #: (after the structural fit) gets a warning
 GEOREF_WARN_FACTOR = 3.0
@@ -438,8 +440,9 @@ def _appliances(a: Survey, b: Survey, align, off, ea, eb, alpha, progress, frame
     _stage(progress, "appliances", 0.8)
     t0 = time.perf_counter()
     rb_a = to_earlier_frame(rb, align, off)
-    fa = Frame(xyz[0])
-    fb = Frame(xyz[1], align.inverse_apply, align.rotation.T, align.apply)
+    # both clouds' height indexes, side by side in two threads with two workers (numpy sorts without the GIL)
+    (fa, _), (fb, _) = _both(workers, None, lambda _: Frame(xyz[0]),
+                             lambda _: Frame(xyz[1], align.inverse_apply, align.rotation.T, align.apply))
     frames["earlier"], frames["later"] = fa, fb
 
     def structural(p):

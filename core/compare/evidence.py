@@ -248,8 +248,6 @@ class ChordGrid:
         """(lower corner, cell size, shape, chord of each cell) of the cells within reach of a chord."""
         if self._cells is not None:
             return self._cells
-        from scipy.ndimage import binary_dilation
-
         ch, radius = self.chords, self.radius
         cell = 0.5 * radius
         if len(ch) == 0:
@@ -263,7 +261,7 @@ class ChordGrid:
         near[tuple(np.clip(np.floor((samples - lo) / cell).astype(np.int64), 0, shape - 1).T)] = True
         reach = int(np.ceil(radius / cell))
         ball = np.linalg.norm(np.stack(np.meshgrid(*[np.arange(-reach, reach + 1)] * 3, indexing="ij")), axis=0)
-        near = binary_dilation(near, structure=ball <= reach + 0.5)
+        near = dilate(near, ball <= reach + 0.5)
         flat = np.flatnonzero(near.ravel())
         centres = (np.stack(np.unravel_index(flat, shape), axis=1) + 0.5) * cell + lo
         table = np.full(int(np.prod(shape)), -1, dtype=np.int32)
@@ -273,7 +271,7 @@ class ChordGrid:
 
     def nearest(self, centres: np.ndarray, size: float) -> np.ndarray:
         """(n,) the chord nearest each of ``centres`` (boxes of side ``size``) within reach, else -1."""
-        from scipy.spatial import cKDTree
+        from ..spatial import cKDTree
 
         from ..cpus import query_workers
 
@@ -320,6 +318,20 @@ class ChordGrid:
         t, d = out[:, 0], out[:, 1:]
         keep = (t >= 0.0) & (t <= 1.0) & (np.einsum("ij,ij->i", d, d) <= r * r)
         return sel[keep], m[keep], t[keep], d[keep]
+
+
+def dilate(mask: np.ndarray, structure: np.ndarray) -> np.ndarray:
+    """``scipy.ndimage.binary_dilation(mask, structure)`` of a sparse 3-D mask and a centred, symmetric
+    ``structure`` (odd sides): each set cell's neighbours at the structure's offsets set, outside the grid
+    nothing -- the same cells, without importing scipy.ndimage (about 0.15 s of CPU)."""
+    shape = np.asarray(mask.shape)
+    on = np.argwhere(mask)
+    out = np.zeros(mask.shape, dtype=bool)
+    for off in np.argwhere(structure) - np.asarray(structure.shape) // 2:
+        q = on + off
+        q = q[np.all((q >= 0) & (q < shape), axis=1)]
+        out[q[:, 0], q[:, 1], q[:, 2]] = True
+    return out
 
 
 def _hist_median(hist: np.ndarray, lo: float, width: float) -> np.ndarray:

@@ -92,14 +92,26 @@ def fewer_points(n_from: np.ndarray, n_to: np.ndarray, ratio: float, n_tests: in
     two Poisson counts (given their sum ``n``, ``n_to`` is binomial with ``p = ratio / (1 + ratio)``), at the
     family level ``alpha / n_tests`` (``n_tests`` members tested together).  A sparse scan's member of a few
     points cannot be found gone: its points are as few in the other survey by chance."""
-    from scipy.stats import binom
-
     n_from = np.nan_to_num(np.asarray(n_from, dtype=np.float64))
     n_to = np.nan_to_num(np.asarray(n_to, dtype=np.float64))
     if not np.isfinite(ratio) or ratio <= 0:
         ratio = 1.0
     n = np.round(n_from + n_to)
-    return binom.cdf(np.round(n_to), n, ratio / (1.0 + ratio)) < alpha / max(int(n_tests), 1)
+    return binomial_cdf(np.round(n_to), n, ratio / (1.0 + ratio)) < alpha / max(int(n_tests), 1)
+
+
+def binomial_cdf(k: np.ndarray, n: np.ndarray, p: float) -> np.ndarray:
+    """``scipy.stats.binom.cdf(k, n, p)`` for whole counts ``0 <= k`` and ``n``, ``0 < p < 1``: the same
+    function of scipy.special (its ``_binom_cdf``, what ``binom`` calls below ``n``; 1 from ``n`` on), without
+    importing scipy.stats (about 0.35 s of CPU, its distributions' docstrings parsed)."""
+    import scipy.special._ufuncs as ufuncs
+
+    k = np.asarray(k, dtype=np.float64)
+    n = np.broadcast_to(np.asarray(n, dtype=np.float64), k.shape)
+    out = np.ones(k.shape)
+    below = k < n
+    out[below] = np.clip(ufuncs._binom_cdf(np.floor(k[below]), n[below], p), 0.0, 1.0)
+    return out
 
 
 def detection_k(n: int, alpha: float = FAMILY_ALPHA) -> float:
