@@ -523,8 +523,9 @@ def attach_evidence(lattice, xyz, tol: float, measured_share: float = MEASURED_S
                     ahead=None):
     """Measure the evidence of ``lattice``'s members in ``xyz`` and write it on the lattice (in place, and
     returned): ``edge_attrs`` ``support``, ``support_points``, ``residual``, ``longest_gap``, ``origin``
-    (:func:`decide_origins`) and the summary :func:`evidence_summary` in ``meta["evidence"]`` (``how``: how the
-    tolerance was chosen, in words).  ``ahead``: the points' :class:`EvidencePoints` made before the lattice
+    (:func:`decide_origins`) and the summary :func:`evidence_summary` in ``meta["evidence"]``, with the missed
+    candidates and unbacked members (``missed``, ``unbacked``: :func:`towerskel.core.evidence_review.review`)
+    (``how``: how the tolerance was chosen, in words).  ``ahead``: the points' :class:`EvidencePoints` made before the lattice
     existed (or the :class:`~towerskel.core.background.Background` making them), used when made for this
     cloud's points, tolerance, spacing and the lattice's offset."""
     t0 = time.perf_counter()
