@@ -4,7 +4,11 @@
   several times the plan area of the layer 3-6 m up, or holds five times its
   points: an airborne scan's returns are mostly ground) gets a ground plane, robustly fitted through the lowest point of each 2 m cell;
   points within ``ground_band`` of it are dropped and heights are measured
-  from it;
+  from it -- when they cover a surface: in cells of three times their plan
+  spacing, most occupied cells have six of their eight neighbours occupied
+  (ground, in every scan); a lattice's lowest face (chords and braces, a
+  girder's bottom lying on the cloud's floor) fills only lines of cells and is
+  steel, not ground;
 * **body track** -- when there is ground (so vegetation may stand beside the
   body), from 40 % of the height down, slice by slice, the body's plan box is
   the robust extent (3-97 %) of the points inside the box above grown by
@@ -38,6 +42,10 @@ EXTENT_Q = (3.0, 97.0)
 #: faces, are wires running on along the line: no arm reaches that far (a 60 m pylon's longest arms end
 #: about 20 m from its axis); at least FAR_POINTS of them, twice as many as along the other axis
 FAR_M, FAR_SHARE, FAR_POINTS = 20.0, 0.6, 20
+#: the ground's points cover a surface: in cells of SURFACE_CELL times their plan spacing, at least
+#: SURFACE_SHARE of the occupied cells have SURFACE_NEIGHBOURS of their 8 neighbours occupied (ground 0.95-0.98
+#: on every generated scan; a lattice face's chords and braces 0.2-0.3)
+SURFACE_CELL, SURFACE_NEIGHBOURS, SURFACE_SHARE = 3.0, 6, 0.5
 
 
 @dataclass
@@ -66,8 +74,29 @@ def _area(xy: np.ndarray) -> float:
     return float(np.prod(np.maximum(hi - lo, 0.5)))
 
 
+def covers_surface(xy: np.ndarray) -> bool:
+    """Whether plan points ``xy`` cover a surface, not lines (see :data:`SURFACE_CELL`)."""
+    from scipy.spatial import cKDTree
+
+    if len(xy) < 20:
+        return True
+    d, _ = cKDTree(xy).query(xy, k=2)
+    cell = SURFACE_CELL * max(float(np.median(d[:, 1])), 1e-3)
+    ij = np.floor((xy - xy.min(axis=0)) / cell).astype(np.int64) + 1
+    width = int(ij[:, 1].max()) + 2
+    keys = np.unique(ij[:, 0] * width + ij[:, 1])
+    near = np.zeros(len(keys), dtype=np.int64)
+    for du in (-1, 0, 1):
+        for dt in (-1, 0, 1):
+            if du or dt:
+                q = keys + du * width + dt
+                k = np.clip(np.searchsorted(keys, q), 0, len(keys) - 1)
+                near += keys[k] == q
+    return bool((near >= SURFACE_NEIGHBOURS).mean() >= SURFACE_SHARE)
+
+
 def find_ground(xyz: np.ndarray, band: float) -> tuple[np.ndarray | None, np.ndarray]:
-    """The ground plane (or None) and the mask of the points on it."""
+    """The ground plane (or None) and the mask of the points on it (when they cover a surface)."""
     z = xyz[:, 2]
     z0 = float(np.percentile(z, 0.5))
     low = z < z0 + 1.0
@@ -91,7 +120,10 @@ def find_ground(xyz: np.ndarray, band: float) -> tuple[np.ndarray | None, np.nda
         scale = max(1.4826 * np.median(np.abs(r)), 0.05)
         w = np.clip(1 - (r / (4.0 * scale)) ** 2, 0, None) ** 2
     h = z - (coef[0] + coef[1] * xyz[:, 0] + coef[2] * xyz[:, 1])
-    return coef, h < band
+    on = h < band
+    if not covers_surface(xyz[on, :2]):  # a lattice's lowest face: steel on lines, no ground
+        return None, np.zeros(len(xyz), dtype=bool)
+    return coef, on
 
 
 def track_body(xyz: np.ndarray, foot: float, top: float, slice_height: float) -> np.ndarray:
