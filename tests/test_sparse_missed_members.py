@@ -1,5 +1,5 @@
 """Members the points show that were missed on real UAV towers: a lattice's lowest face taken for the ground
-(and dropped with it).
+(and dropped with it), and braces whose last points stop a little aside of the chord or leg they meet.
 
 Small hand-built lattices scanned as a UAV scan samples members: a point every 7-8 cm along each member, 1.5 cm
 noise (real UAV scans of lattice towers: 7-9 cm)."""
@@ -7,9 +7,11 @@ noise (real UAV scans of lattice towers: 7-9 cm)."""
 from __future__ import annotations
 
 import numpy as np
-from scanned_members import scan_members
+from scanned_members import covered, scan_members
 
+from towerskel.core.lattice import Lattice
 from towerskel.core.sparse.frame import covers_surface, find_ground
+from towerskel.core.sparse.free_lines import trace_free_braces
 
 SPACING = 0.07
 
@@ -50,3 +52,31 @@ def test_covers_surface_tells_a_sparse_ground_from_lines_at_any_spacing():
         assert covers_surface(ground)
         lines = scan_members([((0, y, 0), (30, y + 5, 0)) for y in range(0, 30, 3)], step, rng, noise=0.01)[:, :2]
         assert not covers_surface(lines)
+
+
+def test_a_brace_stopping_aside_of_the_chord_it_meets_lands_on_it():
+    rng = np.random.default_rng(7)
+    tol = 0.15
+    # a face's two chords along x, drawn where their points are (the points themselves explained by them)
+    chords = [((-3, 0, 0), (9, 0, 0)), ((-3, 0, 3), (9, 0, 3))]
+    lat = Lattice(nodes=np.array([c for s in chords for c in s], float), edges=np.array([(0, 1), (2, 3)]),
+                  edge_class=["horizontal", "horizontal"],
+                  edge_attrs={"origin": np.array(["measured"] * 2, dtype=object)})
+    # a 25-degree web diagonal from the upper chord down; its points stop 0.28 m above the lower chord (the
+    # ray along it meets the chord 0.66 m on, beyond the trace's gap of 0.6 m: the scan lost its last metre)
+    a = np.radians(25.0)
+    d = np.array([np.cos(a), 0, -np.sin(a)])
+    top = np.array([0.0, 0, 3.0])
+    last = top + d * (3.0 - 0.28) / np.sin(a)
+    pts = np.r_[scan_members(chords, SPACING, rng, noise=0.015), scan_members([(top, last)], SPACING, rng, 0.015)]
+    out, report = trace_free_braces(lat, pts, tol, SPACING)
+    assert report["members_found"] == 1
+    deg = np.bincount(out.edges.ravel(), minlength=out.n_nodes)
+    low = int(np.argmin(np.linalg.norm(out.nodes - (top + d * 3.0 / np.sin(a)), axis=1)))
+    assert abs(out.nodes[low, 2]) < 0.02 and deg[low] == 3  # a new joint on the lower chord, not a free end
+    assert np.linalg.norm(out.nodes[low] - (top + d * 3.0 / np.sin(a))) < tol  # where the brace's line meets it
+    assert covered(out, top, last) > 0.95
+    # a line running along a chord, 0.25 m beside it, is not met so (no duplicate of the chord)
+    along = scan_members([((-1, 0, 0.25), (2, 0, 0.25))], SPACING, rng, noise=0.01)
+    out, report = trace_free_braces(lat, np.r_[scan_members(chords, SPACING, rng, 0.015), along], tol, SPACING)
+    assert report["members_found"] == 0 and out.n_edges == lat.n_edges

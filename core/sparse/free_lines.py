@@ -16,6 +16,12 @@ it meets was not traced either) is missed there.  Here the brace is found from i
   line, or the first member the line meets within the tolerance -- at most the trace's gap beyond its
   last point (a brace's last points lie a tolerance or two short of the member it meets); a member met
   between its joints is split there, at a new joint;
+* an end of a line the points show plainly (below) that the ray does not carry to the lattice so lands where
+  the ray first passes within :data:`NEAR_TOLS` tolerances of a joint, or of a member it crosses at
+  :data:`NEAR_ANGLE` or more (on the member, where it passes nearest), within :data:`NEAR_GAPS` gaps: a
+  brace whose last points stop short of, or a little aside of, the chord or the leg it meets -- drawn a few
+  decimetres off its points, or the scan losing the brace's last metre (on the real UAV towers most lines
+  that met nothing ended 0.2-0.4 m from a member); a member running along it is not met so (no duplicate);
 * a line that reaches the lattice at one end only is still a member when the points show it plainly --
   :data:`ONE_END_POINTS` points at least, over :data:`ONE_END_LENGTHS` times the trace's shortest member
   (a web diagonal of a cross-arm truss whose chord the fitted frame draws a few decimetres off its points,
@@ -47,6 +53,10 @@ REACH_GAPS = 1.0
 ONE_END_POINTS = 12
 #: ... and is at least this many times the trace's shortest member long
 ONE_END_LENGTHS = 2.0
+#: an end of a line shown plainly that the ray does not carry to the lattice lands where the ray first passes
+#: within NEAR_TOLS tolerances of a joint, or of a member it crosses at NEAR_ANGLE degrees or more, within
+#: NEAR_GAPS gaps beyond its last point
+NEAR_TOLS, NEAR_ANGLE, NEAR_GAPS = 2.0, 20.0, 2.0
 
 
 def _arrays(nodes: list, edges: list) -> tuple:
@@ -73,6 +83,31 @@ def _landing(x, u, reach, arrays, tol):
             i = int(np.argmin(np.where(hit, s, np.inf)))
             if best is None or s[i] < best[0] - tol:
                 best = (float(s[i]), None, live[i], float(f[i]))
+    return best
+
+
+def _near_landing(x, u, reach, arrays, near):
+    """Where the ray from ``x`` along ``u`` first passes within ``near`` of a joint, or of a member it crosses at
+    :data:`NEAR_ANGLE` or more, within ``reach``: (distance along the ray, node or None, edge or None, fraction
+    along the edge, the landing point: the joint, or the member's point nearest the ray) or None."""
+    N, live, A, B = arrays
+    rel = N - x
+    t = rel @ u
+    side = np.linalg.norm(rel - np.outer(t, u), axis=1)
+    ok = (t > -near) & (t <= reach) & (side <= near)
+    best = None
+    if ok.any():
+        k = int(np.flatnonzero(ok)[np.argmin(t[ok])])
+        best = (float(t[k]), k, None, None, N[k])
+    if live:
+        s, f, hit = backed._seg_hits(x, u, reach, A, B, near, lo=-near)
+        D = B - A
+        crossing = np.abs(D @ u) <= math.cos(math.radians(NEAR_ANGLE)) * np.maximum(np.linalg.norm(D, axis=1), 1e-12)
+        hit &= crossing
+        if hit.any():
+            i = int(np.argmin(np.where(hit, s, np.inf)))
+            if best is None or s[i] < best[0] - near:
+                best = (float(s[i]), None, live[i], float(f[i]), A[i] + f[i] * D[i])
     return best
 
 
@@ -130,21 +165,36 @@ def trace_free_braces(lat: Lattice, pts: np.ndarray, tol: float, spacing: float)
             continue
         if arrays is None:
             arrays = _arrays(nodes, edges)
-        ends = [_landing(x, u, reach, arrays, tol) for x, u in ((c + t1 * d, d), (c + t0 * d, -d))]
-        if ends[0] is None and ends[1] is None:
+        last = ((c + t1 * d, d), (c + t0 * d, -d))
+        ends = [_landing(x, u, reach, arrays, tol) for x, u in last]
+        plain = len(run) >= ONE_END_POINTS and t1 - t0 >= ONE_END_LENGTHS * p.min_length
+        at = [None if e is None else x + e[0] * u for e, (x, u) in zip(ends, last)]
+        tries = [(ends, at)]
+        if plain and (ends[0] is None or ends[1] is None):  # an end stopping short, or aside, of the member it
+            near = [_near_landing(x, u, NEAR_GAPS * gap, arrays, NEAR_TOLS * tol) if e is None else None  # meets
+                    for e, (x, u) in zip(ends, last)]
+            if any(n is not None for n in near):
+                tries.insert(0, ([e if n is None else n[:4] for e, n in zip(ends, near)],
+                                 [a if n is None else n[4] for a, n in zip(at, near)]))
+        found = None
+        for ends, at in tries:  # landed near first; if the points do not back that, as the ray carries it
+            if ends[0] is None and ends[1] is None:
+                continue
+            if (ends[0] is None or ends[1] is None) and not plain:
+                continue  # one end in the air: only a line the points show plainly
+            xa = at[0] if ends[0] else c + t1 * d  # a free end at the line's last point
+            xb = at[1] if ends[1] else c + t0 * d
+            if np.linalg.norm(xa - xb) < max(backed.MIN_LENGTH, 3.0 * spacing):
+                continue
+            # the brace between its landings, tested as a brace between joints
+            tl = Lattice(nodes=np.array([xa, xb]), edges=np.array([(0, 1)]))
+            ok, backing = backed._test(tl, tl.edges, F, tree, tol, spacing, gap)
+            if ok[0] and used[backing[0]].mean() <= 1.0 - backed.COVERED:
+                found = ends, xa, xb, backing
+                break
+        if found is None:
             continue
-        if (ends[0] is None or ends[1] is None) and not (
-                len(run) >= ONE_END_POINTS and t1 - t0 >= ONE_END_LENGTHS * p.min_length):
-            continue  # one end in the air: only a line the points show plainly
-        xa = c + (t1 + (ends[0][0] if ends[0] else 0.0)) * d  # a free end at the line's last point
-        xb = c + (t0 - (ends[1][0] if ends[1] else 0.0)) * d
-        if np.linalg.norm(xa - xb) < max(backed.MIN_LENGTH, 3.0 * spacing):
-            continue
-        # the brace between its landings, tested as a brace between joints
-        tl = Lattice(nodes=np.array([xa, xb]), edges=np.array([(0, 1)]))
-        ok, backing = backed._test(tl, tl.edges, F, tree, tol, spacing, gap)
-        if not ok[0] or used[backing[0]].mean() > 1.0 - backed.COVERED:
-            continue
+        ends, xa, xb, backing = found
         arrays = None
         ia = _land(ends[0], xa, nodes, edges, parent)
         ib = _land(ends[1], xb, nodes, edges, parent)
