@@ -81,6 +81,7 @@ def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseP
         candidates["voxel"] = voxel_clean
     tol = evidence_tolerance(spacing if spacing > 0 else measurements.get("spacing", 0.2), measurements.get("noise"))
     wires = {}
+    trace = None
     if len(pts) >= MIN_TRACE_POINTS and spacing > 0:
         from .framed import framed_lattice
         from .wire_members import drop_wire_members
@@ -138,6 +139,13 @@ def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseP
 
         lat, cut = cut_overlaps(lat, trace.tol)
         lat.meta["overlaps_cut"] = cut
+    if trace is not None and samples_along(spacing, tol, fitted):
+        # the braces its unexplained points show plainly, traced again on the chosen lattice as it now stands
+        # (joints fitted, braces between them found: lines that met nothing before land now); on the voxel
+        # lattice, chosen where no pylon is fitted, the only time
+        from .free_lines import trace_free_braces
+
+        lat, lat.meta["free_braces_chosen"] = trace_free_braces(lat, trace_pts, trace.tol, spacing)
     lat, unbacked = split_unbacked(lat, pts, tol)  # what the points do not show: members of its own
     lat.meta["unbacked_stretches"] = unbacked
     if samples_along(spacing, tol, fitted):  # the points show more than a template: of the stretches no point
