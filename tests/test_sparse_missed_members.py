@@ -1,5 +1,6 @@
 """Members the points show that were missed on real UAV towers: a lattice's lowest face taken for the ground
-(and dropped with it), and braces whose last points stop a little aside of the chord or leg they meet.
+(and dropped with it), braces whose last points stop short of, or a little aside of, the chord or leg they meet,
+and braces of an upper leg outside the lower body's width taken for insulator strings.
 
 Small hand-built lattices scanned as a UAV scan samples members: a point every 7-8 cm along each member, 1.5 cm
 noise (real UAV scans of lattice towers: 7-9 cm)."""
@@ -80,3 +81,23 @@ def test_a_brace_stopping_aside_of_the_chord_it_meets_lands_on_it():
     along = scan_members([((-1, 0, 0.25), (2, 0, 0.25))], SPACING, rng, noise=0.01)
     out, report = trace_free_braces(lat, np.r_[scan_members(chords, SPACING, rng, 0.015), along], tol, SPACING)
     assert report["members_found"] == 0 and out.n_edges == lat.n_edges
+
+
+def test_a_string_hangs_free_at_its_lower_end_a_brace_lost_upwards_is_steel():
+    from towerskel.core.sparse.wire_members import wire_mask
+
+    legs = [[-1, -1], [1, -1], [1, 1], [-1, 1]]
+    nodes = [[x, y, 0.0] for x, y in legs] + [[x, y, 20.0] for x, y in legs]
+    edges, cls = [[k, k + 4] for k in range(4)], ["leg"] * 4
+    # an arm along u at the top out to u = 8; a member of an upper leg spreading out beyond the body's width
+    nodes += [[1, 0, 20], [5, 0, 20], [7, 0, 20], [8, 0, 20], [1, 0, 10], [3, 0, 15]]
+    arm, up = [8, 9, 10, 11], [12, 13, 9]
+    edges += [[arm[i], arm[i + 1]] for i in range(3)] + [[up[0], up[1]], [up[1], up[2]]]
+    cls += ["horizontal"] * 3 + ["other"] * 2
+    nodes += [[7, 0, 16], [3.5, 0, 18]]
+    edges += [[10, 14], [13, 15]]  # an insulator string hanging from the arm; a brace from the leg, lost upwards
+    cls += ["other", "other"]
+    lat = Lattice(np.array(nodes, float), np.array(edges), edge_class=cls)
+    mask = wire_mask(lat, 0.0, lat)
+    assert mask[-2] and not mask[-1] and mask.sum() == 1
+

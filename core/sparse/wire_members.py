@@ -11,8 +11,10 @@ along t), with the body's section from the structure fit's legs (else the lattic
   along the line by :data:`BEYOND_M`;
 * an **insulator** member (a string, or one leg of a V string) is steep (over
   :data:`STEEP_ANGLE`), no longer than :data:`STRING_M`, outside the body's width along
-  the arms by :data:`OUTSIDE_M`, no leg, and one of its ends is free: no other member
-  meets it there but wires (found by turns, so a V's two strings free each other, and the
+  the arms by :data:`OUTSIDE_M`, no leg, and its lower end is free: no other member
+  meets it there but wires (a string hangs from its arm; a brace of a wine glass's or a V
+  body's upper legs, outside the lower body's width, that the trace lost at its upper end
+  stays; found by turns, so a V's two strings free each other, and the
   level stub of conductor at a string's foot -- along the line, outside the body's width --
   frees the string above it; an arm's tip, joined to its chords at both ends, stays).
 
@@ -115,11 +117,14 @@ def wire_mask(lat: Lattice, angle: float, body: Lattice | None = None) -> np.nda
     for k, (a, b) in enumerate(lat.edges.tolist()):
         inc.setdefault(a, []).append(k)
         inc.setdefault(b, []).append(k)
+    # a string hangs from its arm: a steep one is free at its lower end (a brace of a wine glass's or a
+    # V body's upper legs, outside the lower body's width, may end free upwards where the trace lost it)
+    lower = np.where(A[:, 2] <= B[:, 2], lat.edges[:, 0], lat.edges[:, 1])
     changed = True
     while changed:  # freed by turns: a stub frees the string above it, a V's two strings each other
         changed = False
         for k in np.flatnonzero(cand & ~out):
-            for end in lat.edges[k]:
+            for end in (lower[k],) if steep[k] else lat.edges[k]:
                 others = [j for j in inc[int(end)] if j != k]
                 if all(out[j] for j in others):
                     out[k] = True
