@@ -18,7 +18,8 @@ it meets was not traced either) is missed there.  Here the brace is found from i
   between its joints is split there, at a new joint;
 * an end of a line the points show plainly (below) that the ray does not carry to the lattice so lands where
   the ray first passes within :data:`NEAR_TOLS` tolerances of a joint, or of a member it crosses at
-  :data:`NEAR_ANGLE` or more (on the member, where it passes nearest), within :data:`NEAR_GAPS` gaps: a
+  :data:`NEAR_ANGLE` or more (on the member, where it passes nearest), within :data:`NEAR_GAPS` gaps (both
+  ends so first; if the points do not back that, one end so and the other free; else as before): a
   brace whose last points stop short of, or a little aside of, the chord or the leg it meets -- drawn a few
   decimetres off its points, or the scan losing the brace's last metre (on the real UAV towers most lines
   that met nothing ended 0.2-0.4 m from a member); a member running along it is not met so (no duplicate);
@@ -27,6 +28,9 @@ it meets was not traced either) is missed there.  Here the brace is found from i
   (a web diagonal of a cross-arm truss whose chord the fitted frame draws a few decimetres off its points,
   a K-brace meeting another brace the lattice does not hold): it ends at its last point, a free end; a
   line reaching the lattice at neither end is left out (it would be a part of its own);
+* a segment between the two ends that runs along a member (parallel within :data:`ALONG_DEG`, its middle within
+  the tolerance of it: a member drawn beside its own points, which were free, the line landed onto it) is
+  not drawn again;
 * the segment between the two ends is then tested as :mod:`.backed` tests a brace between joints (the
   points cover :data:`.backed.COVERED` of it, no hole longer than the gap, one point per
   :data:`.backed.SPACINGS_PER_POINT` spacings, their principal axis along it); its points back no other
@@ -57,6 +61,9 @@ ONE_END_LENGTHS = 2.0
 #: within NEAR_TOLS tolerances of a joint, or of a member it crosses at NEAR_ANGLE degrees or more, within
 #: NEAR_GAPS gaps beyond its last point
 NEAR_TOLS, NEAR_ANGLE, NEAR_GAPS = 2.0, 20.0, 2.0
+#: a brace between its landings running along a member (parallel within this, its middle within the tolerance of
+#: it) is that member's steel again -- drawn beside its points, so they were free -- and not drawn twice
+ALONG_DEG = 6.0
 
 
 def _arrays(nodes: list, edges: list) -> tuple:
@@ -109,6 +116,24 @@ def _near_landing(x, u, reach, arrays, near):
             if best is None or s[i] < best[0] - near:
                 best = (float(s[i]), None, live[i], float(f[i]), A[i] + f[i] * D[i])
     return best
+
+
+def _along_member(xa, xb, arrays, tol) -> bool:
+    """Whether the segment ``xa`` -> ``xb`` runs along a member of the lattice (:func:`_arrays`): parallel within
+    :data:`ALONG_DEG` degrees, its middle within ``tol`` of it."""
+    _, _, A, B = arrays
+    if not len(A):
+        return False
+    d = xb - xa
+    L = float(np.linalg.norm(d))
+    D = B - A
+    LD = np.linalg.norm(D, axis=1)
+    par = np.abs(D @ d) >= math.cos(math.radians(ALONG_DEG)) * np.maximum(LD, 1e-12) * max(L, 1e-12)
+    if not par.any():
+        return False
+    m = 0.5 * (xa + xb)
+    f = np.clip(((m - A[par]) * D[par]).sum(axis=1) / np.maximum(LD[par] ** 2, 1e-12), 0.0, 1.0)
+    return bool((np.linalg.norm(A[par] + f[:, None] * D[par] - m, axis=1) <= tol).any())
 
 
 def _land(best, x, nodes, edges, parent):
@@ -173,11 +198,15 @@ def trace_free_braces(lat: Lattice, pts: np.ndarray, tol: float, spacing: float)
         if plain and (ends[0] is None or ends[1] is None):  # an end stopping short, or aside, of the member it
             near = [_near_landing(x, u, NEAR_GAPS * gap, arrays, NEAR_TOLS * tol) if e is None else None  # meets
                     for e, (x, u) in zip(ends, last)]
+            for k in (0, 1):  # each end landed near alone (the other as the ray leaves it), then both
+                if near[k] is not None and ends[1 - k] is None:
+                    tries.insert(0, ([near[0][:4], None] if k == 0 else [None, near[1][:4]],
+                                     [near[0][4], None] if k == 0 else [None, near[1][4]]))
             if any(n is not None for n in near):
                 tries.insert(0, ([e if n is None else n[:4] for e, n in zip(ends, near)],
                                  [a if n is None else n[4] for a, n in zip(at, near)]))
-        found = None
-        for ends, at in tries:  # landed near first; if the points do not back that, as the ray carries it
+        found = None  # landed near first; if the points do not back that, one end so, then as the ray carries it
+        for ends, at in tries:
             if ends[0] is None and ends[1] is None:
                 continue
             if (ends[0] is None or ends[1] is None) and not plain:
@@ -186,6 +215,8 @@ def trace_free_braces(lat: Lattice, pts: np.ndarray, tol: float, spacing: float)
             xb = at[1] if ends[1] else c + t0 * d
             if np.linalg.norm(xa - xb) < max(backed.MIN_LENGTH, 3.0 * spacing):
                 continue
+            if _along_member(xa, xb, arrays, tol):
+                continue  # landed onto a member drawn beside its own points: the same steel drawn twice
             # the brace between its landings, tested as a brace between joints
             tl = Lattice(nodes=np.array([xa, xb]), edges=np.array([(0, 1)]))
             ok, backing = backed._test(tl, tl.edges, F, tree, tol, spacing, gap)
