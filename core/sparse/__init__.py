@@ -134,11 +134,6 @@ def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseP
 
     fitted = figures.get("structure", {}).get("coverage")  # the share of the points the fitted pylon explains
     lat = candidates[best]
-    if best in ("traced", "framed") and samples_along(spacing, tol, fitted):  # members made apart along one steel
-        from .overlaps import cut_overlaps
-
-        lat, cut = cut_overlaps(lat, trace.tol)
-        lat.meta["overlaps_cut"] = cut
     if trace is not None and samples_along(spacing, tol, fitted):
         # the braces its unexplained points show plainly, traced again on the chosen lattice as it now stands
         # (joints fitted, braces between them found: lines that met nothing before land now); on the voxel
@@ -146,6 +141,11 @@ def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseP
         from .free_lines import trace_free_braces
 
         lat, lat.meta["free_braces_chosen"] = trace_free_braces(lat, trace_pts, trace.tol, spacing)
+    if best in ("traced", "framed") and samples_along(spacing, tol, fitted):  # members made apart along one steel
+        from .overlaps import cut_overlaps
+
+        lat, cut = cut_overlaps(lat, trace.tol)
+        lat.meta["overlaps_cut"] = cut
     lat, unbacked = split_unbacked(lat, pts, tol)  # what the points do not show: members of its own
     lat.meta["unbacked_stretches"] = unbacked
     if samples_along(spacing, tol, fitted):  # the points show more than a template: of the stretches no point
