@@ -41,7 +41,9 @@ def test_a_heavy_pylon_is_its_real_variant_widened_with_built_up_legs(family, se
 
 
 def test_heavy_variants_are_scanned_under_the_dense_flight_and_the_portal_has_none():
-    assert uav_pylon_spec("delta+heavy", 4).scan == dense_scan(4)
+    from towerskel.core.synthetic.uav import heavy_scan
+
+    assert uav_pylon_spec("delta+heavy", 4).scan == heavy_scan(dense_scan(4), 4)
     with pytest.raises(ParameterError, match="portal"):
         family_spec("portal+heavy", 0)
     for bad in (-0.1, 0.6, float("nan")):
@@ -97,3 +99,35 @@ def test_the_benchmark_sums_the_clouds_judge_per_chosen_path_held_out_seeds_apar
     held = by[("framed", "held out 3")]
     assert held[-5:-2] == ["0", "4", "0"] and held[-2] == "0.00"
     assert by[("traced", "tuned 0")][-2:] == ["1.00", "0.50"]
+
+
+def test_gaps_along_members_take_out_whole_stretches_and_nothing_else():
+    from towerskel.core.synthetic.uav import HEAVY_GAP_LENGTH, HEAVY_GAPS, MAX_GAPS, heavy_scan
+
+    flight = UavScan(passes=((14.0, 12.0),), ground=False, vegetation=0, bushes=0)
+    pylon = family_spec("single", 2)
+    full, truth, _, lab0 = sample_uav_pylon(uav_pylon_spec("single", pylon=pylon, scan=flight), 3, with_labels=True)
+    gapped = replace(flight, gaps=0.1, gap_length=1.5)
+    part, _, _, lab1 = sample_uav_pylon(uav_pylon_spec("single", pylon=pylon, scan=gapped), 3, with_labels=True)
+    a, b = full.xyz + full.offset, part.xyz + part.offset
+    d, idx = cKDTree(a).query(b)
+    assert d.max() < 1e-9 and np.array_equal(lab0[idx], lab1)  # the same points, fewer of them
+    gone = np.ones(len(a), dtype=bool)
+    gone[idx] = False
+    assert (lab0[gone] >= 0).all() and 0.02 < gone.mean() < 0.5  # only members' points, some of them
+    p = a - truth.offset
+    A, B = truth.nodes[truth.edges[:, 0]], truth.nodes[truth.edges[:, 1]]
+    for e in np.unique(lab0[gone])[:40]:  # each member's lost points: at most MAX_GAPS stretches of a gap's length
+        u = (B[e] - A[e]) / np.linalg.norm(B[e] - A[e])
+        t_gone = np.sort((p[gone & (lab0 == e)] - A[e]) @ u)
+        t_kept = (p[~gone & (lab0 == e)] - A[e]) @ u
+        runs = np.split(t_gone, np.flatnonzero(np.diff(t_gone) > 0.3) + 1)
+        assert len(runs) <= MAX_GAPS
+        for r in runs:
+            assert r[-1] - r[0] <= 1.5 * 1.5 * MAX_GAPS + 1e-9
+            assert not ((t_kept > r[0] + 1e-6) & (t_kept < r[-1] - 1e-6)).any()  # nothing kept inside a gap
+    s = heavy_scan(dense_scan(7), 7)
+    assert HEAVY_GAPS[0] <= s.gaps <= HEAVY_GAPS[1] and HEAVY_GAP_LENGTH[0] <= s.gap_length <= HEAVY_GAP_LENGTH[1]
+    assert uav_pylon_spec("delta+heavy", 7).scan == s and uav_pylon_spec("delta+real", 7).scan.gaps == 0.0
+    with pytest.raises(ParameterError, match="gaps"):
+        UavScan(gaps=0.9)

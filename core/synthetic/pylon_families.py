@@ -295,6 +295,11 @@ def family_spec(kind: str = "donau", seed: int | None = None, **changes) -> Fami
     return replace(s, **changes) if changes else s
 
 
+def is_heavy(kind: str) -> bool:
+    """Whether ``kind`` names a ``+heavy`` variant."""
+    return str(kind).strip().lower().replace("-", "").replace("_", "").endswith(HEAVY_SUFFIX)
+
+
 def is_scanned_like(kind: str) -> bool:
     """Whether ``kind`` names a ``+real`` or ``+heavy`` variant (scanned under the dense flight)."""
     key = str(kind).strip().lower().replace("-", "").replace("_", "")

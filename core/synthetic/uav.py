@@ -98,6 +98,8 @@ class UavScan:
     bushes: int = 2  # bushes at that many of the feet
     margin: float = 6.0  # the scan keeps the pylon's plan box grown by this (m)
     reach: float | None = None  # ... and this far along the line each way (m; None: the wires' reach)
+    gaps: float = 0.0  # stretches of a member no pass shows (a plate, a member in front), per metre of member
+    gap_length: float = 1.5  # their mean length (m; each drawn 0.5-1.5 times it)
 
     def __post_init__(self):
         try:
@@ -115,7 +117,7 @@ class UavScan:
                   ("pitch", -45.0, 45.0), ("yaw", -45.0, 45.0), ("noise", 0.0, 1.0), ("jitter", 0.0, 0.01),
                   ("divergence", 0.0, 0.01), ("dropout", 0.0, 0.95), ("separation", 0.0, 10.0),
                   ("mislabel", 0.0, 1.0), ("mislabel_reach", 0.0, 1000.0), ("relief", 0.0, 5.0),
-                  ("margin", 0.0, 100.0))
+                  ("margin", 0.0, 100.0), ("gaps", 0.0, 0.5), ("gap_length", 0.1, 5.0))
         for name, lo, hi in checks:
             v = float(getattr(self, name))
             if not (math.isfinite(v) and lo <= v <= hi):
@@ -146,6 +148,9 @@ class UavScan:
     def to_dict(self) -> dict:
         d = asdict(self)
         d["passes"] = [list(p) for p in self.passes]
+        if not self.gaps:  # a scan without gaps described as before they were an option
+            d.pop("gaps")
+            d.pop("gap_length")
         return d
 
 
@@ -224,6 +229,23 @@ def dense_scan(seed: int | None = None) -> UavScan:
                    vegetation=int(rng.integers(2, 7)))
 
 
+#: a ``+heavy`` pylon's flight leaves gaps along its members: this many per metre of member (drawn in the range) ...
+HEAVY_GAPS = (0.03, 0.08)
+#: ... this long on the mean (m, drawn in the range)
+HEAVY_GAP_LENGTH = (1.0, 2.0)
+
+
+def heavy_scan(scan: UavScan, seed: int | None = None) -> UavScan:
+    """``scan`` with the gaps along members the scanned heavy towers show (:data:`HEAVY_GAPS`,
+    :data:`HEAVY_GAP_LENGTH`; a leg seen with one to three stretches of a metre or two missing), drawn from
+    ``seed`` (None: the middle values)."""
+    if seed is None:
+        return replace(scan, gaps=round(float(np.mean(HEAVY_GAPS)), 3), gap_length=float(np.mean(HEAVY_GAP_LENGTH)))
+    rng = np.random.default_rng([int(seed), 52301])
+    return replace(scan, gaps=round(float(rng.uniform(*HEAVY_GAPS)), 3),
+                   gap_length=round(float(rng.uniform(*HEAVY_GAP_LENGTH)), 2))
+
+
 def uav_pylon_spec(kind: str = "donau", seed: int | None = None, **changes) -> UavPylonSpec:
     """The pylon of ``kind`` and a UAV flight over it; with ``seed`` both drawn (the pylon's sizes as
     :func:`.pylons.pylon_spec` draws them, the passes, speed, rates, tilt, noise and vegetation).
@@ -234,7 +256,7 @@ def uav_pylon_spec(kind: str = "donau", seed: int | None = None, **changes) -> U
     ``changes`` named like a :class:`UavScan` field
     change the scan (``passes``, ``speed``, ``noise``, ``mislabel``, ...), the others the pylon
     (``height``, ``panel``, ``bracing``, ...); ``pylon=`` / ``scan=`` give either whole."""
-    from .pylon_families import family_spec, is_scanned_like
+    from .pylon_families import family_spec, is_heavy, is_scanned_like
 
     pylon = changes.pop("pylon", None)
     scan = changes.pop("scan", None)
@@ -245,6 +267,8 @@ def uav_pylon_spec(kind: str = "donau", seed: int | None = None, **changes) -> U
         pylon = replace(pylon, **changes)
     if scan is None and is_scanned_like(kind):
         scan = dense_scan(seed)
+        if is_heavy(kind):
+            scan = heavy_scan(scan, seed)
     if scan is None:
         scan = _random_scan(seed) if seed is not None else UavScan()
     if scan_changes:
@@ -551,6 +575,31 @@ def _returns(rng, scan: UavScan, pid, rho, share, reflect):
     return order[seen]
 
 
+#: a member has at most this many gaps (:attr:`UavScan.gaps`)
+MAX_GAPS = 4
+
+
+def _in_gaps(truth, xyz: np.ndarray, lab: np.ndarray, scan: UavScan, seed: int) -> np.ndarray:
+    """Which points (``xyz`` in the truth's frame, ``lab`` their labels) lie in a gap of their member: per
+    member a Poisson number (mean ``scan.gaps`` x its length, at most :data:`MAX_GAPS`) of stretches centred
+    anywhere along it, each 0.5-1.5 times ``scan.gap_length`` long."""
+    rng = np.random.default_rng([int(seed), 90001])
+    n = truth.n_edges
+    A, B = truth.nodes[truth.edges[:, 0]], truth.nodes[truth.edges[:, 1]]
+    L = np.linalg.norm(B - A, axis=1)
+    count = np.minimum(rng.poisson(scan.gaps * L), MAX_GAPS)
+    centre = rng.random((n, MAX_GAPS)) * L[:, None]
+    half = 0.5 * scan.gap_length * rng.uniform(0.5, 1.5, (n, MAX_GAPS))
+    half = np.where(np.arange(MAX_GAPS)[None, :] < count[:, None], half, -1.0)  # no gap: nothing within
+    out = np.zeros(len(lab), dtype=bool)
+    own = np.flatnonzero((lab >= 0) & (lab < n))
+    e = lab[own]
+    u = (B[e] - A[e]) / np.maximum(L[e], 1e-12)[:, None]
+    t = ((xyz[own] - A[e]) * u).sum(axis=1)
+    out[own] = (np.abs(t[:, None] - centre[e]) <= half[e]).any(axis=1)
+    return out
+
+
 def scan_uav(truth, wires, scan: UavScan, seed: int = 0, source: str = "synthetic UAV scan",
              origin=None) -> tuple[PointCloud, np.ndarray]:
     """The UAV scan of ``truth`` (its members' widths from ``meta["member_width"]``, its frame from
@@ -602,6 +651,9 @@ def scan_uav(truth, wires, scan: UavScan, seed: int = 0, source: str = "syntheti
     x, y = xyz @ ux, xyz @ uy
     inside = (np.abs(x) <= hx) & (np.abs(y) <= hy)
     xyz, lab, y = xyz[inside], lab[inside], y[inside]
+    if scan.gaps > 0:  # stretches of members no pass shows: their own random stream (the rest as without them)
+        keep = ~_in_gaps(truth, xyz, lab, scan, seed)
+        xyz, lab, y = xyz[keep], lab[keep], y[keep]
     cls = np.select([lab >= 0, lab == LABEL_GROUND, lab == LABEL_LOW_VEG, lab == LABEL_HIGH_VEG],
                     [CLASS_PYLON, CLASS_GROUND, CLASS_LOW_VEGETATION, CLASS_HIGH_VEGETATION], CLASS_WIRE)
     is_wire = np.isin(lab, list(_WIRE_LABELS.values()))
