@@ -311,8 +311,10 @@ def structure_quality(quality: dict, clean) -> dict:
         text += f"{CANDIDATE_WORDS[ch['chosen']]}: " + choice_words(ch)
         need = clean.meta.get("inferred_needed") or {}
         if need.get("left_out"):
+            beside = need.get("beside_left_out") or 0
             text += (f"; {_count(need['left_out'], 'member')} the points do not back left out ({need['left_out_m']:.0f} m: the "
-                     f"structure does not need them; kept inferred: {need['kept_line_gaps']} where a line goes on "
+                     f"structure does not need them{f', {beside} of them drawn beside a member the points back' if beside else ''}"
+                     f"; kept inferred: {need['kept_line_gaps']} where a line goes on "
                      f"through a gap, {need['kept_to_joints']} carrying a member on to a joint, {need['kept_links']} "
                      f"holding parts together)")
         wires = ch.get("wire_members_left_out") or {}

@@ -29,6 +29,11 @@ tolerance) is not backed, and is kept, inferred, only where the structure needs 
 * a *link* -- without it, parts of the lattice that each hold :data:`~towerskel.core.sparse.STRAY_SHARE`
   of its length at least would fall apart (the shortest such members are kept, one per link).
 
+A line gap or an end carried to a joint (no ``leg``) that runs *beside* a member the points back -- within
+:data:`BESIDE_DEG` of it, :data:`BESIDE_SHARE` of its length within :data:`BESIDE_TOLS` tolerances of it, with
+no node in common, or from a common joint running the same way -- is the steel that member draws on its points
+drawn a second time a few decimetres off them: it is left out (``beside_left_out``) unless the parts it joins
+would fall apart without it (any parts: the lattice's pieces stay as many).
 No unbacked member with an end beyond the points' box (grown by the tolerance) is needed.  Everything
 else unbacked is left out; a member the points show along half its length or more but less than
 :data:`towerskel.core.evidence.MEASURED_SHARE` stays (inferred: it explains points of its own).  On an
@@ -52,6 +57,55 @@ SHOWN_SHARE = 0.5
 SAMPLED_ALONG = 0.5
 #: an unbacked member carries on a backed one when their directions differ by at most this (degrees)
 LINE_DEG = 10.0
+#: an unbacked member runs beside a backed one when, within this angle (degrees) ...
+BESIDE_DEG = 15.0
+#: ... this many tolerances of the backed member hold this share of its length
+BESIDE_TOLS, BESIDE_SHARE = 2.0, 0.7
+
+
+def _beside(lat: Lattice, backed: np.ndarray, tol: float) -> np.ndarray:
+    """Per member: whether it is unbacked and runs beside a backed member (``backed``: per member) -- within
+    :data:`BESIDE_DEG` of it, :data:`BESIDE_SHARE` of its length within :data:`BESIDE_TOLS` tolerances of it,
+    sharing no node with it, or one joint and running the same way from there: the steel the backed member
+    draws on its points, drawn a second time a few decimetres off them."""
+    from .support import sample_segments
+
+    out = np.zeros(lat.n_edges, dtype=bool)
+    bk, unb = np.flatnonzero(backed), np.flatnonzero(~backed)
+    if not len(bk) or not len(unb):
+        return out
+    A, B = lat.nodes[lat.edges[:, 0]], lat.nodes[lat.edges[:, 1]]
+    L = np.linalg.norm(B - A, axis=1)
+    u = (B - A) / np.maximum(L, 1e-12)[:, None]
+    reach = BESIDE_TOLS * tol
+    s, own = sample_segments(A[bk], B[bk], tol / 2.0)
+    tree = cKDTree(s)
+    q, qown = sample_segments(A[unb], B[unb], tol / 2.0)
+    near = tree.query_ball_point(q, reach)
+    cos_b = np.cos(np.radians(BESIDE_DEG))
+    starts = np.searchsorted(qown, np.arange(len(unb)))
+    ends = np.searchsorted(qown, np.arange(len(unb)), side="right")
+    for i, k in enumerate(unb.tolist()):
+        hits = [j for row in near[starts[i]:ends[i]] for j in row]
+        if not hits:
+            continue
+        for m in np.unique(bk[own[np.asarray(hits)]]).tolist():
+            shared = set(lat.edges[m].tolist()) & set(lat.edges[k].tolist())
+            if len(shared) == 1:  # from one joint: beside it only running the same way from there
+                n = shared.pop()
+                out_k = u[k] if lat.edges[k, 0] == n else -u[k]
+                out_m = u[m] if lat.edges[m, 0] == n else -u[m]
+                if out_k @ out_m < cos_b:
+                    continue
+            elif shared or abs(u[m] @ u[k]) < cos_b:
+                continue
+            r = q[starts[i]:ends[i]] - A[m]
+            t = np.clip(r @ u[m], 0.0, L[m])
+            d = np.linalg.norm(r - t[:, None] * u[m], axis=1)
+            if (d <= reach).mean() >= BESIDE_SHARE:
+                out[k] = True
+                break
+    return out
 
 
 def backed_share(lat: Lattice, pts: np.ndarray, tol: float) -> np.ndarray:
@@ -141,6 +195,26 @@ def _leg_gaps(lat: Lattice, share: np.ndarray, backed: np.ndarray) -> np.ndarray
     return out & ~backed
 
 
+def _joining(lab: np.ndarray, edges: np.ndarray, order: np.ndarray) -> np.ndarray:
+    """Of the members ``order`` (taken in turn), those joining two parts not joined yet (``lab``: each node's
+    part without them)."""
+    parent = np.arange(int(lab.max()) + 1 if len(lab) else 0)
+
+    def root(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    out = []
+    for e in order.tolist():
+        ra, rb = root(lab[edges[e, 0]]), root(lab[edges[e, 1]])
+        if ra != rb:
+            parent[ra] = rb
+            out.append(e)
+    return np.asarray(out, dtype=np.int64)
+
+
 def samples_along(spacing: float, tol: float, fitted_coverage: float | None = None) -> bool:
     """Whether a scan of point spacing ``spacing`` samples its members along their length and shows more than
     the fitted pylon (``fitted_coverage``: the share of its points the structure fit explains, None: no fit;
@@ -153,11 +227,12 @@ def needed_inferred(lat: Lattice, pts: np.ndarray, tol: float, stray_share: floa
     """``lat`` with its unbacked members kept only where the structure needs them (module doc: the caller
     asks :func:`samples_along` first), and the counts: ``unbacked``, ``kept_line_gaps`` (of them
     ``kept_leg_gaps``: along a walk up a leg), ``kept_links``,
-    ``kept_to_joints``, ``left_out``, ``left_out_m``."""
+    ``kept_to_joints``, ``left_out``, ``left_out_m`` and ``beside_left_out`` (of those left out, the ones a
+    backed member beside them draws, :func:`_beside`)."""
     from ..components import component_labels
 
     report = {"unbacked": 0, "kept_line_gaps": 0, "kept_leg_gaps": 0, "kept_to_joints": 0, "kept_links": 0,
-              "left_out": 0, "left_out_m": 0.0}
+              "left_out": 0, "left_out_m": 0.0, "beside_left_out": 0}
     if lat is None or lat.n_edges == 0 or not len(pts) or not tol > 0:
         return lat, report
     pts = np.asarray(pts, dtype=np.float64)
@@ -179,6 +254,14 @@ def needed_inferred(lat: Lattice, pts: np.ndarray, tol: float, stray_share: floa
     carried_on = shown >= SHOWN_SHARE
     to_joint = unb & ~gap & ((carried_on[:, 0] & meets[:, 1]) | (carried_on[:, 1] & meets[:, 0]))
     keep = backed | gap | to_joint
+    beside = keep & ~backed & (np.asarray(lat.edge_class, dtype=object) != "leg") & _beside(lat, backed, tol)
+    keep &= ~beside  # the steel a backed member beside it draws: out, unless the parts it joins fall apart
+    lab = component_labels(lat.n_nodes, lat.edges[keep]) if keep.any() else np.arange(lat.n_nodes)
+    joins = _joining(lab, lat.edges, np.flatnonzero(beside)[np.argsort(L[beside], kind="stable")])
+    keep[joins] = True
+    gap &= keep
+    leg_gap &= keep
+    to_joint &= keep
     # links: unbacked members without which parts holding stray_share of the length each fall apart
     lab = component_labels(lat.n_nodes, lat.edges[keep]) if keep.any() else np.arange(lat.n_nodes)
     per = np.bincount(lab[lat.edges[keep, 0]], weights=L[keep], minlength=lat.n_nodes)
@@ -201,7 +284,8 @@ def needed_inferred(lat: Lattice, pts: np.ndarray, tol: float, stray_share: floa
             parent[ra] = rb
             keep[e] = True
             links += 1
-    report.update(kept_line_gaps=int(gap.sum()), kept_leg_gaps=int(leg_gap.sum()),
+    report.update(beside_left_out=int(beside.sum() - len(joins)), kept_line_gaps=int(gap.sum()),
+                  kept_leg_gaps=int(leg_gap.sum()),
                   kept_to_joints=int(to_joint.sum()), kept_links=links,
                   left_out=int((~keep).sum()), left_out_m=round(float(L[~keep].sum()), 2))
     out = lat.select_edges(keep)
