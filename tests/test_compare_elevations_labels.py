@@ -17,7 +17,8 @@ def test_elevations_name_a_round_origin_heights_and_the_appliance_marks(monkeypa
     rows = [{"state": "matched", "change": "", "from": offset + [0, 0, 0], "to": offset + [0, 0, 10]},
             {"state": "matched", "change": "bent", "from": offset + [2, 0, 0], "to": offset + [2, 2, 10]}]
     app = [{"change": "moved", "earlier_centre": offset + [1, 1, 8], "later_centre": offset + [1, 1, 8.3]}]
-    cmp = SimpleNamespace(members=SimpleNamespace(rows=rows), offset=offset, appliances={"rows": app})
+    cmp = SimpleNamespace(members=SimpleNamespace(rows=rows), offset=offset, appliances={"rows": app},
+                          report={})  # the report's surveys name no CRS: the views' titles say +y / -x
     pts = np.random.default_rng(0).uniform([0, 0, 0], [2, 2, 10], (2000, 3))
     figures = []
     monkeypatch.setattr(plots, "_png", lambda fig: figures.append(fig) or b"png")
@@ -25,6 +26,7 @@ def test_elevations_name_a_round_origin_heights_and_the_appliance_marks(monkeypa
     axes = figures[0].axes
     assert [ax.get_xlabel() for ax in axes] == ["x (m) \u2212 499,900", "y (m) \u2212 5,800,000"] * 2
     assert axes[0].get_ylabel() == "z (m)"
+    assert [ax.get_title() for ax in axes[:2]] == ["earlier: looking +y", "earlier: looking -x"]
     ax = axes[0]
     ax.figure.canvas.draw()
     shown = [float(t.get_text()) for t in ax.get_xticklabels() if t.get_text()]
