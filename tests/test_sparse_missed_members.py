@@ -92,8 +92,8 @@ def test_a_string_hangs_free_at_its_lower_end_a_brace_lost_upwards_is_steel():
     # an arm along u at the top out to u = 8; a member of an upper leg spreading out beyond the body's width
     nodes += [[1, 0, 20], [5, 0, 20], [7, 0, 20], [8, 0, 20], [1, 0, 10], [3, 0, 15]]
     arm, up = [8, 9, 10, 11], [12, 13, 9]
-    edges += [[arm[i], arm[i + 1]] for i in range(3)] + [[up[0], up[1]], [up[1], up[2]]]
-    cls += ["horizontal"] * 3 + ["other"] * 2
+    edges += [[5, 8]] + [[arm[i], arm[i + 1]] for i in range(3)] + [[up[0], up[1]], [up[1], up[2]]]
+    cls += ["horizontal"] * 4 + ["other"] * 2
     nodes += [[7, 0, 16], [3.5, 0, 18]]
     edges += [[10, 14], [13, 15]]  # an insulator string hanging from the arm; a brace from the leg, lost upwards
     cls += ["other", "other"]
@@ -101,3 +101,21 @@ def test_a_string_hangs_free_at_its_lower_end_a_brace_lost_upwards_is_steel():
     mask = wire_mask(lat, 0.0, lat)
     assert mask[-2] and not mask[-1] and mask.sum() == 1
 
+    # the same string with its top lost, hanging apart from the body with a second one (a V): wires, both
+    nodes2 = nodes + [[6.5, 0, 19.5], [7.5, 0, 19.5]]
+    lat2 = Lattice(np.array(nodes2, float), np.array(edges + [[14, 16], [14, 17]]), edge_class=cls + ["other"] * 2)
+    lat2 = lat2.select_edges(np.array([k != len(edges) - 2 for k in range(len(edges) + 2)]))  # no string to the arm
+    mask = wire_mask(lat2, 0.0, lat2)
+    assert mask[-2:].all() and not mask[-3]
+
+
+def test_a_v_strings_two_legs_meeting_at_a_conductor_stub_are_wires():
+    from towerskel.core.sparse.wire_members import wire_mask
+
+    legs = [[-1, -1], [1, -1], [1, 1], [-1, 1]]
+    nodes = [[x, y, 0.0] for x, y in legs] + [[x, y, 20.0] for x, y in legs]
+    nodes += [[1, 0, 20], [5, 0, 20], [7, 0, 20], [6, 0, 16.5], [6, 1.2, 16.5]]
+    edges = [[k, k + 4] for k in range(4)] + [[5, 8], [8, 9], [9, 10], [9, 11], [10, 11], [11, 12]]
+    cls = ["leg"] * 4 + ["horizontal"] * 3 + ["other"] * 3  # an arm; a V string hanging from it, a stub at its foot
+    lat = Lattice(np.array(nodes, float), np.array(edges), edge_class=cls)
+    assert wire_mask(lat, 0.0, lat).tolist() == [False] * 7 + [True] * 3

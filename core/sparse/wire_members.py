@@ -14,7 +14,9 @@ along t), with the body's section from the structure fit's legs (else the lattic
   the arms by :data:`OUTSIDE_M`, no leg, and its lower end is free: no other member
   meets it there but wires (a string hangs from its arm; a brace of a wine glass's or a V
   body's upper legs, outside the lower body's width, that the trace lost at its upper end
-  stays; found by turns, so a V's two strings free each other, and the
+  stays -- in a part of the lattice holding no leg, apart from the body, either end free
+  will do; a V's other string meeting it at its foot does not hold it there when a wire
+  meets it there too; found by turns, so a V's two strings free each other, and the
   level stub of conductor at a string's foot -- along the line, outside the body's width --
   frees the string above it; an arm's tip, joined to its chords at both ends, stays).
 
@@ -120,13 +122,19 @@ def wire_mask(lat: Lattice, angle: float, body: Lattice | None = None) -> np.nda
     # a string hangs from its arm: a steep one is free at its lower end (a brace of a wine glass's or a
     # V body's upper legs, outside the lower body's width, may end free upwards where the trace lost it)
     lower = np.where(A[:, 2] <= B[:, 2], lat.edges[:, 0], lat.edges[:, 1])
+    from ..components import component_labels  # a part holding no leg hangs apart from the body: either end
+
+    part = component_labels(lat.n_nodes, lat.edges)[lat.edges[:, 0]]
+    on_body = np.isin(part, part[cls == "leg"])
     changed = True
     while changed:  # freed by turns: a stub frees the string above it, a V's two strings each other
         changed = False
         for k in np.flatnonzero(cand & ~out):
-            for end in (lower[k],) if steep[k] else lat.edges[k]:
+            for end in (lower[k],) if steep[k] and on_body[k] else lat.edges[k]:
                 others = [j for j in inc[int(end)] if j != k]
-                if all(out[j] for j in others):
+                # a V's other string meets this one at its foot: freed together, by the stub there
+                rest = [j for j in others if not (steep[k] and cand[j] and steep[j] and lower[j] == end)]
+                if all(out[j] for j in rest) and (not others or any(out[j] for j in rest)):
                     out[k] = True
                     changed = True
                     break
