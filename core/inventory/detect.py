@@ -20,8 +20,10 @@ For the points no structural member explains (:mod:`.segment`):
    panels, the antenna pole and the handrail posts are held at their ends;
 6. every item is **measured again** on the whole cloud's points inside its
    box (:mod:`.measure`) and **typed** by its shape and size
-   (:func:`classify_box`); a panel or radio unit whose centre lies inside a
-   larger one's box is a piece of it, dropped (:func:`_outside_others`).
+   (:func:`classify_box`), and is two faces apart (:func:`_one_layer`: a
+   ladder blurred by the noise into one sheet is none); a panel or radio
+   unit whose centre lies inside a larger one's box is a piece of it,
+   dropped (:func:`_outside_others`).
 
 Returns the items in the lattice's local frame, with their points and a
 confidence from them; :mod:`.inventory` turns them into records.
@@ -661,7 +663,24 @@ def _measure(kind: str, p: np.ndarray, box: Box, xyz, zorder, sigma: float, body
         dish = _dish_about(m, xyz, zorder, sigma, body, cell)
         if dish is not None:
             return dish
+    if _one_layer(_refine_points(xyz, zorder, Box(m.centre, m.axes, m.size / 2), 0.02), m):
+        return None
     return Found(kind, m.centre, m.axes, m.size, m.points, fill, m.faces, m.residual)
+
+
+#: the points of a panel's or a radio unit's box spread in depth over at least this many times its front face's
+#: residual (the RMS distance of the front's points to its plane): one face blurred by the noise spreads as its own
+#: scatter -- a ladder's rails and rungs, a strip of a member's flange, in 3 cm noise 1.12-1.38 times; panels whose
+#: back the noise hid, measured 6-7 cm deep, 1.47 and more (the middle of the two)
+LAYER_SPREAD = 1.45
+
+
+def _one_layer(p: np.ndarray, m) -> bool:
+    """Whether the points ``p`` of measured box ``m`` (those inside it, 2 cm grown) are one face blurred by the noise,
+    not two faces apart: their spread in depth under :data:`LAYER_SPREAD` x the front face's residual."""
+    if not np.isfinite(m.residual) or m.residual <= 0 or len(p) < 30:
+        return False
+    return float(np.std((p - m.centre) @ m.axes[2])) < LAYER_SPREAD * float(m.residual)
 
 
 #: a body cut off its pipe (:func:`.segment.cut_at_step`) seen along the pipe over at least this share of its width
