@@ -206,3 +206,14 @@ def test_alignment_recovers_a_known_rigid_motion(tower):
     assert np.allclose(al.apply(moved), tower.nodes, atol=1e-9)
     assert al.rms < 1e-9
 
+
+
+def test_python_compare_refuses_clouds_in_different_crss(earlier):
+    """The Python call (and ``compare --pairs``, which makes it) refuses two clouds whose files name different
+    CRSs, as the command line does: their coordinates would be compared as one place."""
+    import dataclasses
+
+    a = dataclasses.replace(earlier, crs="EPSG:32632")
+    b = dataclasses.replace(earlier, crs="EPSG:32633", source="later")
+    with pytest.raises(TowerSkelError, match="different CRSs"):
+        compare_surveys(a, b, CompareParams(appliances=False))

@@ -189,7 +189,8 @@ class TOWERSKEL_OT_compare(bpy.types.Operator):
                 raise TowerSkelError("name the earlier survey first (a cloud, a clean lattice or a comparison folder)")
             later, obj = _later_survey(context)
             cloud_a = bpy.path.abspath(s.earlier_cloud) if s.earlier_cloud else None
-            from ..core.cli.cmd_compare import refuse_other_crs, survey_crs
+            from ..core.cli.cmd_compare import survey_crs
+            from ..core.compare.survey import refuse_other_crs
 
             refuse_other_crs(*survey_crs(bpy.path.abspath(s.earlier_path), cloud_a), later.cloud_source,
                              later.cloud.crs)  # before any work

@@ -235,19 +235,9 @@ def survey_crs(source, cloud=None) -> tuple[str | None, str | None]:
     return path, _file_crs(path)
 
 
-def refuse_other_crs(cloud_a, crs_a, cloud_b, crs_b) -> None:
-    """Refuse two surveys whose clouds name different CRSs: their coordinates are compared as they are, so a
-    tower in EPSG:32632 and the same numbers in EPSG:32633 (500 km apart) were compared as one place, with no
-    word of it (the command line and Blender's Compare both ask, before any work)."""
-    from ..errors import InputFileError
-
-    if crs_a and crs_b and crs_a != crs_b:
-        raise InputFileError(f"the surveys' clouds are in different CRSs: {cloud_a} in {crs_a}, this one in "
-                             f"{crs_b}; their coordinates are compared as they are: reproject one into the "
-                             "other's CRS (e.g. PDAL's filters.reprojection) and compare again", cloud_b)
-
-
 def _one_crs(a, b, cloud_a=None, cloud_b=None) -> None:
+    from ..compare.survey import refuse_other_crs
+
     refuse_other_crs(*survey_crs(a, cloud_a), *survey_crs(b, cloud_b))
 
 

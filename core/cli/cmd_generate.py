@@ -79,7 +79,8 @@ def _default_passes():
 
 
 def _pylon_kind(text: str) -> str:
-    """--pylon's value: a family of :data:`.pylon_families.FAMILIES`, or ``<family>+real`` (not the portal)."""
+    """--pylon's value: a family of :data:`.pylon_families.FAMILIES`, or ``<family>+real`` / ``+heavy`` (not the
+    portal)."""
     import argparse
 
     from ..errors import ParameterError
@@ -94,7 +95,7 @@ def _pylon_kind(text: str) -> str:
 
 def add_arguments(parser) -> None:
     from ..synthetic.presets import PRESET_NOTES, PRESETS
-    from ..synthetic.pylon_families import BRACINGS, FAMILIES, FAMILY_NOTES, REAL_SUFFIX
+    from ..synthetic.pylon_families import BRACINGS, FAMILIES, FAMILY_NOTES, HEAVY_SUFFIX, REAL_SUFFIX
 
     width = max(len(n) for n in PRESETS)
     parser.description = DESCRIPTION.format(
@@ -175,7 +176,8 @@ def add_arguments(parser) -> None:
                    help=f"a laser scan of a transmission pylon: {', '.join(FAMILIES)}, or any but portal as "
                         f"TYPE{REAL_SUFFIX} (as scanned 500 kV towers look: a chevron leg extension, long X panels "
                         "without horizontals, K-frame diaphragms, Warren arm webs; with --scan uav a dense low "
-                        "flight) (with --random-tower its sizes, body shape, knee, bracing, horizontals and plan "
+                        f"flight) or TYPE{HEAVY_SUFFIX} (that with a body 1.5-2x as wide and legs of four angles in "
+                        "a cross, seen as four flanges; gaps along members) (with --random-tower its sizes, body shape, knee, bracing, horizontals and plan "
                         "levels, and a UAV scan's flight, drawn by --seed)")
     a.add_argument("--density", metavar="D", type=arguments.number,
                    help="pulses per square metre of the airborne scan (default 20; 10-40 is typical)")

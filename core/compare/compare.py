@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputFileError, ParameterError
-from .survey import Survey, SurveyOptions, _same_file, check_source, load_survey
+from .survey import Survey, SurveyOptions, _same_file, check_source, load_survey, refuse_other_crs
 
 #: the measuring radius about a member is this many voxels of the run's resolution ...
 RADIUS_VOXELS = 3.0
@@ -167,6 +167,24 @@ def collector_paused():
             gc.enable()
 
 
+def _refuse_other_crs(a, b) -> None:
+    """Two surveys whose clouds name different CRSs are refused (their coordinates are compared as they are):
+    the command line and Blender ask the files' headers before any work; ``--pairs`` and the Python call learn
+    it here, once both clouds are read."""
+    refuse_other_crs(*_named_crs(a), *_named_crs(b))
+
+
+def _named_crs(s) -> tuple[str, str | None]:
+    """(what a survey or a cloud is called, the CRS its cloud names or None)."""
+    from ..cloud import PointCloud
+
+    if isinstance(s, PointCloud):
+        return str(s.source or "the cloud"), s.crs
+    if isinstance(s, Survey):
+        return str(s.cloud_source or s.source or s.name), (s.cloud.crs if s.cloud is not None else None)
+    return str(s), None  # a path: its header is asked by the command line and Blender before any work
+
+
 def _compare_surveys(earlier, later, params, cloud_a, cloud_b, progress, imports) -> Comparison:
     from .align import align_surveys
     from .evidence import ChordGrid, measure
@@ -177,6 +195,7 @@ def _compare_surveys(earlier, later, params, cloud_a, cloud_b, progress, imports
         raise ParameterError("the earlier and the later survey are the same survey")
     check_source(earlier, cloud_a)
     check_source(later, cloud_b)
+    _refuse_other_crs(earlier, later)  # clouds given as such: before any work
     seconds = {}
     t0 = time.perf_counter()
     a, b, found = _load_both(earlier, later, cloud_a, cloud_b, params, progress, seconds, imports)
@@ -188,6 +207,7 @@ def _compare_surveys(earlier, later, params, cloud_a, cloud_b, progress, imports
         raise InputFileError("both surveys are of this one cloud: a survey compared with itself shows no change "
                              "whatever happened to the tower; give the later survey's cloud or run folder",
                              a.cloud_source)
+    _refuse_other_crs(a, b)
     _stage(progress, "align", 0.0)
     t0 = time.perf_counter()
     off = a.lattice.offset.copy()

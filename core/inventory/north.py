@@ -66,8 +66,8 @@ def north_of(crs: str | None, x: float = 0.0, y: float = 0.0) -> North:
         from ..crs import GEOREF_M
 
         if max(abs(x), abs(y)) > GEOREF_M:  # map-grid coordinates whose file names no CRS (a PLY in UTM)
-            return North("the cloud's +y axis (its file names no CRS: give it, --crs or Blender's Appliances "
-                         "panel CRS, for true north)", 0.0)
+            return North("the cloud's +y axis: its file names no CRS; for true north name one with --crs (run, "
+                         "inventory, batch) or in Blender's Appliances panel", 0.0)
         return North("the cloud's +y axis (the cloud is not georeferenced)", 0.0)
     try:
         import pyproj
