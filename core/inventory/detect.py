@@ -758,7 +758,9 @@ def _dish_about(m, xyz, zorder, sigma: float, body: TowerBody, cell: float) -> F
 def _outside_others(items: list[Found]) -> list[Found]:
     """The measured items less each panel or radio unit whose centre lies inside a larger one's measured box: two
     appliances do not fill the same space, so it is a piece of that one measured on its own (a slice of a panel's
-    end that a sparse cloud's occlusion cut off in depth); a radio unit behind or below its panel lies outside it."""
+    end that a sparse cloud's occlusion cut off in depth); a radio unit behind or below its panel lies outside it.
+    Less also each panel behind another one's back, inside its outline and facing the same way
+    (:data:`BEHIND_M`): a panel radiates through its front, so that is its pipe and brackets measured apart."""
     boxed = [k for k, f in enumerate(items) if f.kind in ("panel", "rru")]
     drop = set()
     for k in boxed:
@@ -769,7 +771,26 @@ def _outside_others(items: list[Found]) -> list[Found]:
                     and inside(np.asarray(f.centre)[None], Box(g.centre, g.axes, g.size / 2), 0.0)[0]:
                 drop.add(k)
                 break
+    panels = [k for k in boxed if items[k].kind == "panel" and k not in drop]
+    cos = np.cos(np.radians(BEHIND_ANGLE_DEG))
+    for k in panels:
+        f = items[k]
+        for j in panels:
+            g = items[j]
+            if j == k or j in drop or abs(float(f.axes[2] @ g.axes[2])) < cos:
+                continue
+            q = (np.asarray(f.centre) - g.centre) @ g.axes.T
+            if abs(q[0]) <= g.size[0] / 2 and abs(q[1]) <= g.size[1] / 2 and -BEHIND_M <= q[2] < -g.size[2] / 2:
+                drop.add(k)
+                break
     return [f for k, f in enumerate(items) if k not in drop]
+
+
+#: a panel radiates through its front: a panel whose centre lies behind another's back (within this, m), inside its
+#: outline seen along its boresight and facing the same way (within :data:`BEHIND_ANGLE_DEG`) is its pipe and brackets
+#: (or its back) measured apart
+BEHIND_M = 0.5
+BEHIND_ANGLE_DEG = 30.0
 
 
 #: a measured box refused whose length is under this many times its width is turned onto its outline
