@@ -52,7 +52,7 @@ def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseP
     evidence to be measured on the same points."""
     from ..clean.trace import trace_clean_params, trace_members, traced_lattice
     from ..evidence import evidence_tolerance
-    from .choice import TRACED_COVERAGE, choose, has_four_legs
+    from .choice import choose, framed_needed
     from ..autoparams import measure_spacing
     from .fit import fitted_mask
 
@@ -91,18 +91,20 @@ def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseP
         body = candidates.get("structure")  # its legs give the body's section
         candidates["traced"], wires["traced"] = drop_wire_members(
             traced_lattice(pts, cloud.offset, spacing, trace=trace), angle, body)
+        traced_structure = candidates["traced"]  # as traced: where the structure stands, for the framed legs
+        candidates["traced"] = _traced_as_judged(candidates["traced"], raw, trace_pts, trace.tol, spacing)
         explained = float((trace.point_member >= 0).mean()) if len(pts) else 0.0
-        if body is not None and (explained < TRACED_COVERAGE or not has_four_legs(  # the fit's frame added:
-                candidates["traced"], float(body.meta["structure"]["body"]["height_m"]))):  # a sparse scan, no legs
+        if body is not None and framed_needed(explained, candidates["traced"],  # the fit's frame added: a sparse
+                                              float(body.meta["structure"]["body"]["height_m"])):  # scan, no legs
             candidates["framed"], wires["framed"] = drop_wire_members(
                 framed_lattice(trace, candidates["structure"], trace_pts, cloud.offset, tol,
-                               trace_clean_params(trace, spacing), structure=candidates["traced"]), angle, body)
+                               trace_clean_params(trace, spacing), structure=traced_structure), angle, body)
+        elif body is not None:
+            notes["framed"] = "not made: the traced members explain the points and have four legs"
         if "voxel" in candidates:
             candidates["voxel"], wires["voxel"] = drop_wire_members(candidates["voxel"], angle, body)
     if not candidates:
         return voxel_clean
-    from .connect import keep_connected
-
     sampled_along = False  # a scan sampling its members along their length, showing more than the fitted pylon
     if "framed" in candidates:
         from ..evidence import cloud_coverage
@@ -110,19 +112,11 @@ def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseP
 
         fit_cov = cloud_coverage(candidates["structure"], pts, tol)["coverage"] if "structure" in candidates else None
         sampled_along = samples_along(spacing, tol, fit_cov)
-    for name in ("traced", "framed"):  # what the raw graph held together stays together (as bridges)
-        if name in candidates:
-            r = float(candidates[name].meta.get("resolution") or 0.5)
-            lat, bridges = keep_connected(candidates[name], raw, tol=max(2.0 * r, 0.5))
-            lat, dropped = drop_stray_parts(lat)
-            lat.meta.update({"bridges": bridges, "stray_parts_dropped": dropped})
-            if name == "traced":  # its joints where its members' points put them, and the braces they show
-                lat = member_true(lat, trace_pts, trace.tol, spacing)
-            else:  # the framed lattice's braces (on a UAV scan its joints fitted and the free braces too)
-                from .framed import braces_shown
+    if "framed" in candidates:  # what the raw graph held together stays together (as bridges), and the braces
+        from .framed import braces_shown  # (on a UAV scan its joints fitted and the free braces too)
 
-                lat = braces_shown(lat, trace_pts, trace.tol, spacing, sampled_along)
-            candidates[name] = lat
+        lat = _kept_together(candidates["framed"], raw)
+        candidates["framed"] = braces_shown(lat, trace_pts, trace.tol, spacing, sampled_along)
     body = None
     if "structure" in candidates:
         b = candidates["structure"].meta["structure"]["body"]
@@ -170,6 +164,24 @@ def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseP
                 "tolerance) and coverage (the share of the points within the tolerance of one of its members)",
         "seconds": round(time.perf_counter() - t0, 3)}
     return lat
+
+
+def _kept_together(lat, raw):
+    """``lat`` bridged wherever the ``raw`` graph held together what it splits (:func:`.connect.keep_connected`),
+    its stray parts dropped (:func:`drop_stray_parts`)."""
+    from .connect import keep_connected
+
+    r = float(lat.meta.get("resolution") or 0.5)
+    lat, bridges = keep_connected(lat, raw, tol=max(2.0 * r, 0.5))
+    lat, dropped = drop_stray_parts(lat)
+    lat.meta.update({"bridges": bridges, "stray_parts_dropped": dropped})
+    return lat
+
+
+def _traced_as_judged(lat, raw, pts, line_tol: float, spacing: float):
+    """The traced lattice as the choice judges it: kept together (:func:`_kept_together`), its joints where its
+    members' points put them and the braces they show (:func:`member_true`)."""
+    return member_true(_kept_together(lat, raw), pts, line_tol, spacing)
 
 
 def member_true(lat, pts, line_tol: float, spacing: float):

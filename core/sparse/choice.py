@@ -110,6 +110,16 @@ def has_four_legs(lattice: Lattice | None, body_height: float) -> bool:
     return lattice is not None and lattice.n_edges > 0 and _four_legs(leg_walks(lattice), body_height)
 
 
+def framed_needed(explained: float, traced: Lattice | None, body_height: float) -> bool:
+    """Whether the ``framed`` candidate is made (it costs seconds on a real tower): on a scan whose traced members
+    explain less than :data:`TRACED_COVERAGE` of the points (``explained``), or whose traced lattice lacks a
+    pylon's four legs (:func:`has_four_legs` of ``body_height``) -- ``traced`` as the choice judges it, its
+    joints fitted and its braces found (:func:`towerskel.core.sparse.member_true`): those steps move and split
+    its leg members, and a lattice that had four legs as traced may have lost them (the framed lattice is then
+    the only one with four)."""
+    return explained < TRACED_COVERAGE or not has_four_legs(traced, body_height)
+
+
 def choose(candidates: dict, pts: np.ndarray, tol: float, body_height: float | None = None) -> tuple[str, dict]:
     """(the name of the candidate the points back best, the figures of each) -- see the module doc;
     ``body_height``: the pylon's (for the legs' figure), None: not a pylon."""
