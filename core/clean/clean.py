@@ -14,8 +14,8 @@ from .budget import check_raw_fits
 from .chains import build_chain_graph, remove_spurs
 from .classify import classify_members
 from .geometry import cell_moments
-from .joints import (absorb_fragments, build_edges, dissolve_straight, drop_duplicates, find_joints, prune,
-                     trim_extensions)
+from .joints import (absorb_fragments, build_edges, dissolve_straight, drop_duplicates, drop_joints_in_air,
+                     find_joints, prune, trim_extensions)
 from .legfill import fill_leg_gaps, splice
 from .members import merge_pieces
 from .params import CleanParams
@@ -191,12 +191,17 @@ def _fit_points_and_cells(cloud, p: CleanParams, offset, ahead) -> tuple:
     return fit_points(cloud, p, offset), None
 
 
-def _build(members, keep, p, xyz, stats, tick, splices=()):
+def _build(members, keep, p, xyz, stats, tick, splices=(), air_joints=True):
     """Joints, straight edges and classes from the kept members: (nodes, node kinds, edges, classes,
     classification info; with ``_emem``, the member of each edge, and ``_detail``, what the
-    classification found, for :func:`.legfill.fill_leg_gaps`)."""
+    classification found, for :func:`.legfill.fill_leg_gaps`).  ``air_joints``: drop the joints the
+    points say are not there (:func:`.joints.drop_joints_in_air`)."""
     jpos, jsets = find_joints(members, keep, p)
     jpos, jsets = trim_extensions(members, jpos, jsets, p)
+    if air_joints and p.drop_air_joints:
+        n_joints = len(jpos)
+        jpos, jsets = drop_joints_in_air(members, jpos, jsets, xyz, p)
+        stats["joints_in_air_dropped"] = n_joints - len(jpos)
     if len(splices):
         jpos, jsets = splice(jpos, jsets, splices, p)
     stats["joints"] = len(jpos)
@@ -237,7 +242,7 @@ def lattice_from_members(members, keep, params: CleanParams, xyz: np.ndarray, of
     each member's class where it is known ("" or None: the classification's; :data:`NOT_LEG`: the
     classification's, "other" where that says leg -- the legs are known), given to its edges."""
     stats = {} if stats is None else stats
-    nodes, kind, edges, classes, info = _build(members, keep, params, xyz, stats, None)
+    nodes, kind, edges, classes, info = _build(members, keep, params, xyz, stats, None, air_joints=False)
     info.pop("_detail", None)
     emem = info.pop("_emem", None)
     meta = dict(meta or {})

@@ -542,3 +542,49 @@ def prune(nodes, edges, emem, spur_length, min_component_length, remove_spurs=Tr
     remap = -np.ones(len(nodes), dtype=np.int64)
     remap[used] = np.arange(len(used))
     return used, remap[edges] if len(edges) else edges, emem, removed
+
+
+#: a joint every member of which reaches from beyond its end holds fewer points than this share of those
+#: about its members' own ends: it is in the air (:func:`drop_joints_in_air`)
+AIR_JOINT_SHARE = 0.2
+
+
+def _points_near(xyz: np.ndarray, x: np.ndarray, radius: float) -> int:
+    """How many of ``xyz`` lie within ``radius`` of ``x`` (a slab on z first: a few per lattice)."""
+    near = np.flatnonzero(np.abs(xyz[:, 2] - x[2]) <= radius)
+    return int((np.linalg.norm(xyz[near] - x, axis=1) <= radius).sum())
+
+
+def drop_joints_in_air(members: Members, pos: np.ndarray, sets: list, xyz: np.ndarray, params):
+    """Drop the joints the points say are not there: every member reaches the joint from more than
+    ``joint_radius`` beyond its end (none has its points there), and the cloud within ``point_radius``
+    of it holds under :data:`AIR_JOINT_SHARE` of the points within that of its members' own ends (the
+    median).  Such a joint is where lines extended across open space meet -- arms on three faces of
+    a tower top whose lines cross in the middle of the tower, no member there.  Its members then end
+    at their own points (:func:`build_edges`).  A joint is kept when one of its members has no other
+    joint and is shorter than ``min_component_length``: left alone it would be pruned as a small part
+    (a narrow mast's short arm).  Without fit points nothing is dropped."""
+    if len(pos) == 0 or xyz is None or len(xyz) == 0:
+        return pos, sets
+    R, rad = params.joint_radius, params.point_radius
+    keep = np.ones(len(pos), dtype=bool)
+    n_joints = np.zeros(len(members), dtype=np.int64)  # joints on each member
+    for s in sets:
+        n_joints[list(s)] += 1
+    for j, s in enumerate(sets):
+        ms = np.fromiter(s, dtype=np.int64)
+        alone = ms[n_joints[ms] < 2]
+        if ((members.tmax[alone] - members.tmin[alone]) < params.min_component_length).any():
+            continue  # a member left with no joint would be pruned as a small part (:func:`prune`)
+        t = ((pos[j] - members.centre[ms]) * members.dir[ms]).sum(axis=1)
+        past_hi, past_lo = t - members.tmax[ms], members.tmin[ms] - t
+        if not (np.maximum(past_hi, past_lo) > R).all():
+            continue
+        ends = [members.point(m, members.tmax[m] if ph > 0 else members.tmin[m]) for m, ph in zip(ms, past_hi)]
+        reference = float(np.median([_points_near(xyz, e, rad) for e in ends]))
+        if _points_near(xyz, pos[j], rad) < AIR_JOINT_SHARE * reference:
+            keep[j] = False
+            n_joints[ms] -= 1
+    if keep.all():
+        return pos, sets
+    return pos[keep], [s for s, k in zip(sets, keep) if k]

@@ -153,6 +153,9 @@ class CleanParams:
     #: short pieces, dropped as fragments) where the cloud shows the leg along its line, and build
     #: the lattice again with them (needs ``bridge_gaps`` and ``classify``)
     fill_legs: bool = True
+    #: drop a joint where every member reaches from beyond its end and the cloud holds next to no points
+    #: (lines extended across open space meeting there: :func:`.joints.drop_joints_in_air`)
+    drop_air_joints: bool = True
     #: a stretch is filled in when the points of its line cover at least this share of it ...
     leg_fill_coverage: float = 0.8
     #: ... in steps of this length (m); None: 5 x resolution
