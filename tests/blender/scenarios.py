@@ -910,7 +910,10 @@ def scenario_doubled_beams_and_undo(workdir: Path):
     before = objects_state()
     assert bpy.ops.towerskel.run("EXEC_DEFAULT", True) == {"FINISHED"}  # as from the UI: with its undo push
     after = objects_state()
-    assert len(after[0]) == len(before[0]) + 2, (before, after)
+    made = sorted(set(after[0]) - set(before[0]))
+    # the raw and the clean lattice, and the clean lattice's missed candidates when its evidence found any
+    candidates = [n for n in made if n.endswith(" missed candidates")]
+    assert len(made) == 2 + len(candidates) and len(candidates) <= 1, (before, after)
     bpy.ops.ed.undo()
     assert objects_state() == before, objects_state()
     bpy.ops.ed.redo()
@@ -930,7 +933,7 @@ def scenario_doubled_beams_and_undo(workdir: Path):
     clean = bpy.context.active_object
     assert clean.mode == "EDIT" and not lo.is_edited(clean)
     bpy.ops.object.mode_set(mode="OBJECT")
-    return {"objects_per_run": len(after[0]) - len(before[0])}
+    return {"objects_per_run": len(made) - len(candidates), "candidate_objects": len(candidates)}
 
 
 def scenario_installed_extension(workdir: Path):
