@@ -10,6 +10,7 @@ from towerskel.core.export import dxf, dxf_fast
 from towerskel.core.export.text_format import SIGNATURE, read_lattice_text, write_lattice_text
 from towerskel.core.errors import InputFileError
 from towerskel.core.lattice import Lattice
+from scanned_members import box_tower_frame
 
 OFFSET = np.array([155000.0, 463000.0, 2.0])
 
@@ -29,20 +30,8 @@ def _cloud_along(lat, skip=(), per_metre=150, seed=0):
 def evidence_lattice() -> Lattice:
     """A 2 x 2 x 6 m tower: four legs, horizontals at 0, 3 and 6 m, a diagonal per face in the lower panel;
     the points miss the top horizontal of face 0 (unsupported) and a leg placed by symmetry."""
-    nodes, edges, cls = [], [], []
-    corners = np.array([[0, 0], [2, 0], [2, 2], [0, 2]], float)
-    for z in (0.0, 3.0, 6.0):
-        for c in corners:
-            nodes.append([c[0], c[1], z])
-    for leg in range(4):
-        for lev in range(2):
-            edges.append((lev * 4 + leg, (lev + 1) * 4 + leg)); cls.append("leg")
-    for lev in range(3):
-        for f in range(4):
-            edges.append((lev * 4 + f, lev * 4 + (f + 1) % 4)); cls.append("horizontal")
-    for f in range(4):
-        edges.append((f, 4 + (f + 1) % 4)); cls.append("diagonal")
-    lat = Lattice(np.array(nodes), edges, offset=OFFSET, edge_class=cls)
+    nodes, edges, cls = box_tower_frame()
+    lat = Lattice(nodes, edges, offset=OFFSET, edge_class=cls)
     origin = ["measured"] * lat.n_edges
     origin[7] = "symmetry"  # leg 3's upper piece
     lat.edge_attrs["origin"] = origin

@@ -34,6 +34,8 @@ RESULT_ENV = "TOWERSKEL_SCENARIO_RESULT"
 
 if str(ROOT / "scripts") not in sys.path:
     sys.path.append(str(ROOT / "scripts"))
+if str(ROOT / "tests") not in sys.path:  # the test helpers the scenarios share with the other tests
+    sys.path.append(str(ROOT / "tests"))
 
 from find_addon import find_towerskel  # noqa: E402,F401  (the scenarios import it from here)
 

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from blender_helpers import run_scenario_main
+from scanned_members import box_tower_frame
 from scenarios import UTM, import_and_run, register, small_cloud
 
 
@@ -31,19 +32,8 @@ def _evidence_lattice():
     from towerskel.core.evidence import attach_evidence
     from towerskel.core.lattice import Lattice
 
-    nodes, edges, cls = [], [], []
-    for z in (0.0, 3.0, 6.0):
-        for x, y in ((0, 0), (2, 0), (2, 2), (0, 2)):
-            nodes.append([x, y, z])
-    for leg in range(4):
-        for lev in range(2):
-            edges.append((lev * 4 + leg, (lev + 1) * 4 + leg)); cls.append("leg")
-    for lev in range(3):
-        for f in range(4):
-            edges.append((lev * 4 + f, lev * 4 + (f + 1) % 4)); cls.append("horizontal")
-    for f in range(4):
-        edges.append((f, 4 + (f + 1) % 4)); cls.append("diagonal")
-    lat = Lattice(np.array(nodes, float), edges, offset=UTM, edge_class=cls)
+    nodes, edges, cls = box_tower_frame()
+    lat = Lattice(nodes, edges, offset=UTM, edge_class=cls)
     origin = np.array(["measured"] * lat.n_edges, dtype=object)
     origin[7] = "symmetry"
     lat.edge_attrs["origin"] = origin

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from blender_helpers import run_scenario_main
+from scanned_members import box_tower_frame
 from scenarios import UTM, register
 
 
@@ -24,17 +25,7 @@ def _review_lattice():
     from towerskel.core.evidence import attach_evidence
     from towerskel.core.lattice import Lattice
 
-    nodes, edges, cls = [], [], []
-    for z in (0.0, 3.0, 6.0):
-        for x, y in ((0, 0), (2, 0), (2, 2), (0, 2)):
-            nodes.append([x, y, z])
-    for leg in range(4):
-        for lev in range(2):
-            edges.append((lev * 4 + leg, (lev + 1) * 4 + leg)); cls.append("leg")
-    for lev in range(3):
-        for f in range(4):
-            edges.append((lev * 4 + f, lev * 4 + (f + 1) % 4)); cls.append("horizontal")
-    nodes = np.array(nodes, float)
+    nodes, edges, cls = box_tower_frame(diagonals=False)
     lat = Lattice(nodes, edges, offset=UTM, edge_class=cls)
     rng = np.random.default_rng(0)
     missing = (nodes[1], nodes[6])  # face 1's diagonal, bottom to middle level
