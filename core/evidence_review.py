@@ -228,15 +228,31 @@ def review_text(ev: dict) -> str:
     tol = ev.get("tolerance_m") or 0.0
     parts = []
     if m["count"]:
-        parts.append(f"the points show {m['count']} straight run(s) of {m['min_points']}+ points, "
+        runs = "straight run" if m["count"] == 1 else "straight runs"
+        parts.append(f"the points show {m['count']} {runs} of {m['min_points']}+ points, "
                      f"{m['length_m']:.1f} m in all, that no member explains (missed candidates: check them)")
     else:
         parts.append(f"no straight run of {m['min_points']}+ points over {m['min_length_m']:g} m lies "
                      f"beyond {tol:.2f} m of every member")
     if u["count"]:
-        parts.append(f"{u['count']} member(s), {u['length_m']:.1f} m, have points within {tol:.2f} m along "
-                     f"under {100 * u['share_under']:.0f} % of their length (unbacked: check them)")
+        one = u["count"] == 1
+        parts.append(f"{_unbacked_who(u)}, {u['length_m']:.1f} m, {'has' if one else 'have'} "
+                     f"points within {tol:.2f} m along under {100 * u['share_under']:.0f} % of "
+                     f"{'its' if one else 'their'} length (unbacked: check {'it' if one else 'them'})")
     return "; ".join(parts)
+
+
+def _unbacked_who(u: dict) -> str:
+    """Which members the unbacked are: "12 members", or of the inferred when every one of them is inferred (the
+    evidence's own list, at its own share, holds them), with the measured ones named apart."""
+    n = u["count"]
+    measured = int((u.get("by_origin") or {}).get("measured", 0))
+    noun = "member" if n == 1 else "members"
+    if measured == 0:
+        return f"{n} of the inferred members" if u.get("by_origin") else f"{n} {noun}"
+    if measured == n:
+        return f"{n} measured {noun}"
+    return f"{n} {noun} ({measured} measured, {n - measured} inferred)"
 
 
 def review_table(ev: dict, rows: int = 8) -> list[str]:

@@ -157,7 +157,7 @@ def test_sentence_table_header_and_preview_say_both_lists(tmp_path):
     attach_evidence(lat, pts, TOL)
     ev = lat.meta["evidence"]
     text = review_text(ev)
-    assert "1 straight run(s)" in text and "1 member(s)" in text and "unbacked" in text
+    assert "1 straight run of" in text and "1 of the inferred members, " in text and " has points" in text and "unbacked" in text
     q = with_evidence({"verdict": "ok", "verdict_text": "ok"}, lat)
     assert q["missed_candidates"] == 1 and q["unbacked_members"] == 1 and text in q["verdict_text"]
     missed_table, unbacked_table = review_table(ev)
@@ -184,10 +184,10 @@ def test_a_run_along_an_appliance_the_inventory_found_is_no_missed_member():
     pts = np.vstack([_points(lat.nodes, lat.edges, rng)] + [r + rng.normal(0, NOISE, r.shape) for r in runs])
     attach_evidence(lat, pts, TOL)
     q = with_evidence({"verdict": "ok", "verdict_text": "ok"}, lat)
-    assert lat.meta["evidence"]["missed"]["count"] == 2 and "2 straight run(s)" in q["verdict_text"]
+    assert lat.meta["evidence"]["missed"]["count"] == 2 and "2 straight runs" in q["verdict_text"]
     item = ApplianceRecord("panel", tuple(panel + OFFSET), 1.6, 0.3, 0.12, up=(0, 0, 1), boresight=(1, 0, 0))
     q2 = without_appliance_candidates(q, lat, {"items": [item.to_dict()]})
     m = lat.meta["evidence"]["missed"]
     assert m["count"] == 1 and m["appliances"] == 1 and m["candidates"][0]["direction"] == "horizontal"
-    assert q2["missed_candidates"] == 1 and "1 straight run(s)" in q2["verdict_text"]
-    assert "2 straight run(s)" not in q2["verdict_text"] and "2 straight run(s)" not in q2["evidence_text"]
+    assert q2["missed_candidates"] == 1 and "1 straight run of" in q2["verdict_text"]
+    assert "2 straight runs" not in q2["verdict_text"] and "2 straight runs" not in q2["evidence_text"]
