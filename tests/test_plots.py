@@ -258,3 +258,21 @@ def test_preview_with_pillows_bitmap_font(tmp_path, monkeypatch):
     img = _image(write_preview(tmp_path / "b.png", lat, _cloud(lat), title="tower.ply"))
     _not_blank(img)
     assert _pixels_of(img, CLASS_COLOURS["leg"]) > 200
+
+
+def test_the_preview_s_panels_end_above_a_three_row_legend():
+    """With the missed candidates and the unbacked members the legend has three rows: the panels' bottom (and
+    the two text lines of tick labels and axis label under it) stays above the legend's top row -- the plan
+    view's 'x (m)' lay under 'missed candidates' before."""
+    from towerskel.core.plots.canvas import DPI
+    from towerskel.core.plots.preview import LEGEND_COLUMNS, LEGEND_POINTS, SIZE, panel_margins
+    from towerskel.core.plots.raster import px
+    from towerskel.core.plots.views import cells
+
+    H = SIZE[1] * DPI
+    row = 1.5 * px(LEGEND_POINTS)
+    for n in (4, 8, 12, 16):
+        rows = -(-n // LEGEND_COLUMNS)
+        legend_top = H - px(LEGEND_POINTS) * 0.9 - rows * row
+        bottom = cells(SIZE[0] * DPI, H, [1, 2, 1], panel_margins(n, H))[0][3]
+        assert bottom + 2 * row <= legend_top + 1e-6, (n, bottom, legend_top)

@@ -14,7 +14,10 @@ from ..lattice import MEMBER_CLASSES
 from ..palette import INFERRED
 from .canvas import CLASS_COLOURS, CLOUD_COLOUR, DPI
 from .raster import Panel, Raster, legend, px
-from .views import CLOUD_POINTS, VIEWS, axis_label, beam_segments, cells, extent, frame
+from .views import CLOUD_POINTS, FIXED_MARGINS, VIEWS, axis_label, beam_segments, cells, extent, frame
+
+#: the legend's type size (points) and its most columns
+LEGEND_POINTS, LEGEND_COLUMNS = 10, 4
 
 #: what drawing the preview imports, for a job to load beside its first stages (towerskel.core.preload)
 MODULES = ("PIL.Image", "PIL.ImageDraw", "PIL.ImageFont", "PIL.PngImagePlugin")
@@ -71,6 +74,15 @@ def _cloud_points(cloud):
 
 def _class_order(lattice) -> list[str]:
     return list(MEMBER_CLASSES) + sorted(set(lattice.edge_class) - set(MEMBER_CLASSES) - {""}) + [""]
+
+
+def panel_margins(n_entries: int, height: float) -> dict:
+    """The panels' margins above a legend of ``n_entries``: each legend row past two (the missed candidates and
+    the unbacked members add one) takes one row's height more of the bottom margin, so no axis label lies under
+    the legend."""
+    rows = -(-n_entries // LEGEND_COLUMNS)
+    extra = max(0, rows - 2) * 1.5 * px(LEGEND_POINTS) / height
+    return dict(FIXED_MARGINS, bottom=FIXED_MARGINS["bottom"] + extra)
 
 
 def legend_entries(lattice, cloud=None) -> list[tuple]:
@@ -151,8 +163,10 @@ def write_preview(path, lattice, cloud=None, title: str = "") -> Path:
         seg = beam_segments(lattice, paths=False)[0] if inferred.any() else None
         layers = []
     off = origin
+    entries = legend_entries(lattice, cloud)
+    margins = panel_margins(len(entries), H)
     for k, (name, h, v) in enumerate(VIEWS):
-        panel = Panel(pic, cells(W, H, ratios)[k], (lo[h], hi[h]), (lo[v], hi[v]))
+        panel = Panel(pic, cells(W, H, ratios, margins)[k], (lo[h], hi[h]), (lo[v], hi[v]))
         panel.grid()
         if xyz is not None:
             panel.points(xyz[:, h] - off[h], xyz[:, v] - off[v], CLOUD_COLOUR, CLOUD_DOT)
@@ -175,7 +189,7 @@ def write_preview(path, lattice, cloud=None, title: str = "") -> Path:
         panel.points(gnodes[on, h] - off[h], gnodes[on, v] - off[v], NODE_COLOUR,
                      NODE_DOT if classified else (0.9 if big else 1.7))
         panel.finish(name, axis_label(origin, h), axis_label(origin, v))
-    legend(pic, legend_entries(lattice, cloud), H - px(10) * 0.9, points=10, columns=4)
+    legend(pic, entries, H - px(LEGEND_POINTS) * 0.9, points=LEGEND_POINTS, columns=LEGEND_COLUMNS)
     what = "clean lattice" if classified else "raw skeleton graph"
     pic.text((W / 2, 0.02 * H), f"{title + ': ' if title else ''}{what}, {lattice.n_nodes:,} nodes, "
              f"{lattice.n_edges:,} beams", 12, anchor="mt")
