@@ -23,7 +23,9 @@ For the points no structural member explains (:mod:`.segment`):
    (:func:`classify_box`), and is two faces apart (:func:`_one_layer`: a
    ladder blurred by the noise into one sheet is none); a panel or radio
    unit whose centre lies inside a larger one's box is a piece of it,
-   dropped (:func:`_outside_others`).
+   dropped (:func:`_outside_others`); one appliance found twice (same type,
+   facing the same way, centres closer than half its width) is one item
+   (:func:`one_per_appliance`).
 
 Returns the items in the lattice's local frame, with their points and a
 confidence from them; :mod:`.inventory` turns them into records.
@@ -603,7 +605,7 @@ def detect(xyz: np.ndarray, lattice, widths=None, noise: float | None = None, ma
         f = _measure(kind, p, box, pts, zorder, sigma, body, max(0.04, cube))
         if f is not None:
             items.append(f)
-    items = _outside_others(items)
+    items = one_per_appliance(_outside_others(items))
     seconds["measure"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     items += find_omnis(pts, fine, rod, is_body, body, xyz, _LazyOrder(xyz),  # sorted only if a rod needs it
@@ -784,6 +786,32 @@ def _outside_others(items: list[Found]) -> list[Found]:
                 drop.add(k)
                 break
     return [f for k, f in enumerate(items) if k not in drop]
+
+
+def one_per_appliance(items: list[Found]) -> list[Found]:
+    """The items less each one found again: two items of the same type facing the same way (boresights within
+    :data:`SAME_FACING_DEG`) whose centres lie closer than :data:`SAME_CENTRE_SHARE` x the narrower one's width are
+    one appliance measured twice (a radome dish found as a disc and again as a box of its cover and shroud's back,
+    the centres 0.13 m apart); the one on more points is kept.  Two real ones side by side do not overlap: their
+    centres lie at least the narrower one's width apart.  Omnis (no boresight) are joined in :func:`find_omnis`."""
+    cos = np.cos(np.radians(SAME_FACING_DEG))
+    order = sorted(range(len(items)), key=lambda k: -items[k].points)
+    kept: list[int] = []
+    for k in order:
+        f = items[k]
+        if f.kind != "omni" and any(
+                g.kind == f.kind and float(f.axes[2] @ g.axes[2]) >= cos
+                and np.linalg.norm(np.asarray(f.centre) - g.centre) < SAME_CENTRE_SHARE * min(f.size[1], g.size[1])
+                for g in (items[j] for j in kept)):
+            continue
+        kept.append(k)
+    return [items[k] for k in sorted(kept)]
+
+
+#: one appliance found twice (:func:`one_per_appliance`): centres closer than this share of the narrower one's width,
+#: boresights within this angle (deg)
+SAME_CENTRE_SHARE = 0.5
+SAME_FACING_DEG = 30.0
 
 
 #: a panel radiates through its front: a panel whose centre lies behind another's back (within this, m), inside its
