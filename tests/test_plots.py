@@ -276,3 +276,21 @@ def test_the_preview_s_panels_end_above_a_three_row_legend():
         legend_top = H - px(LEGEND_POINTS) * 0.9 - rows * row
         bottom = cells(SIZE[0] * DPI, H, [1, 2, 1], panel_margins(n, H))[0][3]
         assert bottom + 2 * row <= legend_top + 1e-6, (n, bottom, legend_top)
+
+
+def test_a_narrow_panel_s_tick_labels_stand_apart():
+    """A real tower's front view is about 80 pixels wide for 6.5 m: its ticks -2.5, 0.0 and 2.5 ran into one
+    another ("-2.50.0 2.5"); every second one is left out until the labels stand apart, and the labels keep
+    the decimals their own values need."""
+    from towerskel.core.plots.raster import Panel, Raster, px, tick_labels
+
+    pic = Raster(400, 400)
+    for width in (60, 80, 120, 300):
+        panel = Panel(pic, (10, 10, 10 + width, 390), (-3.2, 3.3), (0.0, 20.0))
+        l, _, r, _ = panel.box
+        labels = tick_labels(panel.xticks)
+        x = (panel.xticks - panel.xlim[0]) * (r - l) / (panel.xlim[1] - panel.xlim[0])
+        w = np.array([pic.text_width(t, 8) for t in labels])
+        assert len(panel.xticks) >= 2, (width, panel.xticks)
+        assert np.all(np.diff(x) >= (w[:-1] + w[1:]) / 2 + px(4) - 1e-9) or len(panel.xticks) == 2, (width, labels)
+        assert all(float(t.replace("\u2212", "-")) == v for t, v in zip(labels, panel.xticks)), labels

@@ -120,7 +120,10 @@ def tick_labels(ticks: np.ndarray) -> list[str]:
         return [minus(f"{t:g}") for t in ticks]
     step = float(np.min(np.diff(ticks)))
     decimals = 0
-    while decimals < 6 and abs(step * 10 ** decimals - round(step * 10 ** decimals)) > 1e-6 * 10 ** decimals:
+    # the step's decimals, and the ticks' own (every second of 2.5 m ticks: -2.5 and 2.5 are 5 m apart)
+    while decimals < 6 and (abs(step * 10 ** decimals - round(step * 10 ** decimals)) > 1e-6 * 10 ** decimals
+                            or np.any(np.abs(ticks * 10 ** decimals - np.round(ticks * 10 ** decimals))
+                                      > 1e-6 * 10 ** decimals)):
         decimals += 1
     return [minus(f"{0.0 if abs(t) < step * 1e-9 else t:.{decimals}f}") for t in ticks]
 
@@ -197,8 +200,21 @@ class Panel:
         self._arr = np.full((self.size[1], self.size[0], 3), 255, dtype=np.uint8)  # marks stamped with numpy
         self._img = None  # ... or drawn by Pillow: one of the two holds the layer
         self._draw = None
-        self.xticks = nice_ticks(*self.xlim, max(1, min(9, int((r - l) / (px(8) * 3)))))
+        self.xticks = self._apart(nice_ticks(*self.xlim, max(1, min(9, int((r - l) / (px(8) * 3))))))
         self.yticks = nice_ticks(*self.ylim, max(1, min(9, int((b - t) / (px(8) * 2)))))
+
+    def _apart(self, ticks: np.ndarray) -> np.ndarray:
+        """x ticks whose labels stand apart: every second one left out while two neighbours' labels would touch
+        (a narrow panel's "-2.5", "0.0", "2.5" ran into one another); at least two are kept."""
+        l, _, r, _ = self.box
+        per_unit = (r - l) / (self.xlim[1] - self.xlim[0])
+        while len(ticks) > 2:
+            widths = np.array([self.raster.text_width(t, 8) for t in tick_labels(ticks)])
+            room = np.diff(ticks) * per_unit
+            if np.all(room >= (widths[:-1] + widths[1:]) / 2 + px(4)):
+                break
+            ticks = ticks[::2]
+        return ticks
 
     # ---------------------------------------------------------------- coordinates
     def to_layer(self, x, y) -> tuple[np.ndarray, np.ndarray]:
