@@ -80,15 +80,10 @@ def _groups(U: np.ndarray, tol: float) -> np.ndarray:
 
 def _fit(P: np.ndarray, lab: np.ndarray, n_groups: int, weight: np.ndarray | None = None):
     """Per group (vectorized): (mean (C,3), axis (C,3), eigenvalues ascending (C,3), points (C,))."""
+    from .clean.geometry import group_cov
+
     w = np.ones(len(P)) if weight is None else weight.astype(np.float64)
-    n = np.bincount(lab, weights=w, minlength=n_groups)
-    nn = np.maximum(n, 1e-12)
-    mean = np.stack([np.bincount(lab, weights=w * P[:, k], minlength=n_groups) for k in range(3)], axis=1) / nn[:, None]
-    D = P - mean[lab]
-    cov = np.empty((n_groups, 3, 3))
-    for i in range(3):
-        for j in range(i, 3):
-            cov[:, i, j] = cov[:, j, i] = np.bincount(lab, weights=w * D[:, i] * D[:, j], minlength=n_groups) / nn
+    n, mean, cov, _ = group_cov(P, lab, w, n_groups)
     vals, vecs = np.linalg.eigh(cov)
     return mean, vecs[:, :, 2], vals, n
 

@@ -136,7 +136,9 @@ def _quad(cov6: np.ndarray, d: np.ndarray) -> np.ndarray:
     return np.einsum("ij,ij->i", cov6, dd)
 
 
-def _group_cov(xyz, labels, w, n, inner=None):
+def group_cov(xyz, labels, w, n, inner=None):
+    """Per group of ``labels`` (``n`` groups), weighted by ``w``: (weight sums (n,), means (n, 3), covariances
+    (n, 3, 3), each point less its group's mean); ``inner``: packed covariances within each point (cells)."""
     cnt = np.bincount(labels, weights=w, minlength=n)
     safe = np.where(cnt > 0, cnt, 1.0)
     mean = np.stack([np.bincount(labels, weights=w * xyz[:, k], minlength=n) for k in range(3)], axis=1) / safe[:, None]
@@ -175,7 +177,7 @@ def fit_lines_grouped(xyz: np.ndarray, labels: np.ndarray, n: int, iterations: i
     cnt = np.zeros(n)
     for it in range(iterations + 1):
         ww = w if mult is None else w * mult
-        cnt, mean, cov, c = _group_cov(xyz, labels, ww, n, inner)
+        cnt, mean, cov, c = group_cov(xyz, labels, ww, n, inner)
         vals, vecs = np.linalg.eigh(cov)
         d = vecs[:, :, 2]
         centre, direction = mean, d
