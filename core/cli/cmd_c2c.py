@@ -46,7 +46,7 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from ..errors import ParameterError
+    from ..errors import InputFileError, ParameterError
     from ..export.outputs import OutputSet
     from ..io import read_cloud
     from ..report import write_json_report
@@ -77,6 +77,18 @@ def run(args) -> int:
     if len(set(names)) < len(names):
         names = list(args.clouds)
     print(f"read {len(clouds)} clouds ({sum(len(c) for c in clouds):,} points) in {t_read:.1f} s")
+    from ..survey.c2c import pair_problems, strip_pairs
+
+    told = set()  # pairs a warning already explains
+    for i, j in strip_pairs(len(clouds), args.closed):
+        a, b = clouds[i], clouds[j]
+        problems = pair_problems(a, b, names[i], names[j])
+        if problems:
+            told.add(f"{i + 1}-{j + 1}")
+        if a.crs and b.crs and a.crs != b.crs:  # one place's distances in two grids measure nothing
+            raise InputFileError(f"the strips are in different CRSs: {problems[0]}", args.clouds[j])
+        for w in problems:
+            print(f"warning: pair {i + 1}-{j + 1}: {w}", file=sys.stderr)
     kept: list = [] if args.html else None
     rows = compare_strips(clouds, names=names, closed=args.closed, max_dist=args.max_dist, both=args.both,
                           signed=args.signed, clamp=args.clamp, keep=kept)
@@ -93,7 +105,8 @@ def run(args) -> int:
               "points farther than M)")
     for r in rows:
         if r["overlap"] == 0:
-            hint = "" if args.max_dist else "; strips that are flat or thin along an axis need --max-dist M"
+            hint = ("" if args.max_dist or r["pair"] in told else
+                    "; strips that are flat or thin along an axis need --max-dist M")
             print(f"warning: pair {r['pair']}: no point of {r['compared']} is in the overlap with {r['reference']}"
                   f" (statistics are empty){hint}", file=sys.stderr)
     if args.csv:

@@ -154,6 +154,40 @@ def strip_pairs(n: int, closed: bool = False) -> list[tuple[int, int]]:
     return pairs
 
 
+#: two strips' sizes in this ratio (within 3 %) are one cloud in metres and the other in this unit
+SIZE_SLIPS = ((1000.0, "millimetres"), (100.0, "centimetres"), (1 / 0.3048, "feet"))
+
+
+def pair_problems(a: PointCloud, b: PointCloud, name_a: str, name_b: str) -> list[str]:
+    """What makes a pair of strips no pair, in words: their files name different CRSs (refused by the caller),
+    their boxes lie apart (another place or frame), or their sizes differ as metres and another unit do.
+    Empty when none of these."""
+    if a.crs and b.crs and a.crs != b.crs:
+        return [f"{name_a} is in {a.crs}, {name_b} in {b.crs}: their coordinates are compared as they are; "
+                "reproject one into the other's CRS (e.g. PDAL's filters.reprojection)"]
+    problems = []
+    ga, gb = a.global_xyz(), b.global_xyz()
+    if not (len(ga) and len(gb)):
+        return problems
+    (la, ha), (lb, hb) = _bbox(ga), _bbox(gb)
+    gap = np.maximum(0.0, np.maximum(la - hb, lb - ha))
+    size_a, size_b = float(np.linalg.norm(ha - la)), float(np.linalg.norm(hb - lb))
+    if float(np.linalg.norm(gap)) > max(size_a, size_b):
+        problems.append(f"their boxes lie {float(np.linalg.norm(gap)):,.1f} m apart (each {size_a:,.1f} and "
+                        f"{size_b:,.1f} m across): not strips of one place in one frame -- another CRS, or "
+                        "one not yet georeferenced?")
+    if min(size_a, size_b) > 0:
+        ratio = max(size_a, size_b) / min(size_a, size_b)
+        for factor, unit in SIZE_SLIPS:
+            if abs(ratio / factor - 1) < 0.03:
+                big, small = (name_a, name_b) if size_a > size_b else (name_b, name_a)
+                problems.append(f"{big} is {ratio:,.1f} x the size of {small} ({max(size_a, size_b):,.1f} "
+                                f"against {min(size_a, size_b):,.1f} across): is it in {unit}? "
+                                "(convert it to metres)")
+                break
+    return problems
+
+
 def compare_strips(clouds: list[PointCloud], names: list[str] | None = None, closed: bool = False,
                    max_dist: float | None = None, both: bool = False, progress=None, signed: bool = False,
                    clamp: bool = False, keep: list | None = None) -> list[dict]:

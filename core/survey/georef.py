@@ -154,9 +154,33 @@ def check_accuracy(surveyed: ControlPoints, measured: ControlPoints, transform: 
         how = ("the transform does not take them into the survey's frame" if transform is not None else
                "are they in the cloud's frame? give --transform (from towerskel georef --save-transform) or pick "
                "them in the georeferenced cloud")
+        hint = other_frame_hint(p, pairs.surveyed)
         raise TowerSkelError(f"the measured points lie a median {far:,.1f} m from the surveyed ones of the same id "
-                             f"({surveyed.path or 'the surveyed file'}): {how}", measured.path or None)
+                             f"({surveyed.path or 'the surveyed file'}): {hint or how}", measured.path or None)
     return pairs, accuracy_report(pairs, p, used=used)
+
+
+#: what a point file's coordinates may be, read as metres, when they are not: (factor to metres, words)
+UNIT_SLIPS = ((0.001, "millimetres"), (0.01, "centimetres"), (0.3048, "international feet"),
+              (1200 / 3937, "US survey feet"))
+
+
+def other_frame_hint(measured: np.ndarray, surveyed: np.ndarray) -> str:
+    """Why measured points lie far from their surveyed ones when it is a slip the numbers show: another unit
+    (millimetres, feet), or x and y given the other way round; '' when neither brings them within a metre."""
+    def off(p):
+        return float(np.median(np.linalg.norm(p - surveyed, axis=1)))
+
+    for factor, words in UNIT_SLIPS:
+        d = off(measured * factor)
+        if d < 1.0:
+            return (f"read in {words} (x {factor:g}) they lie a median {d * 100:.1f} cm from them: the file is in "
+                    f"{words}, not metres; give its coordinates in metres")
+    d = off(measured[:, [1, 0, 2]])
+    if d < 1.0:
+        return (f"with x and y swapped they lie a median {d * 100:.1f} cm from them: its columns are y, x "
+                "(northing before easting); swap them, or name them in a header line 'id,x,y,z'")
+    return ""
 
 
 #: measured points a median farther than this (m) from their surveyed ones are in another frame, not off by an error

@@ -143,9 +143,16 @@ def _header_columns(fields: list[str], path, row: int) -> dict[str, int]:
                 break
     missing = [c for c in ("id", "x", "y", "z") if c not in cols]
     if missing:
+        keys = {f.strip().lower().lstrip("#").strip() for f in fields}
+        geographic = ("; latitude and longitude are degrees: give the points in the survey's map grid (metres, "
+                      "projected to its CRS)" if keys & GEOGRAPHIC_NAMES and {"x", "y"} & set(missing) else "")
         raise InputFileError(f"row {row}: header {', '.join(fields)!r} has no column for {', '.join(missing)} "
-                             f"(expected id, x, y, z [, role] [, strip])", path)
+                             f"(expected id, x, y, z [, role] [, strip]){geographic}", path)
     return cols
+
+
+#: header names of geographic coordinates (degrees), which no column of a point file takes
+GEOGRAPHIC_NAMES = {"lat", "lon", "long", "lng", "latitude", "longitude", "phi", "lambda"}
 
 
 def read_text_file(path: str | os.PathLike, what: str) -> str:
