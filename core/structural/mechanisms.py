@@ -42,6 +42,9 @@ from .pieces import hanging_pieces
 
 #: nodes closer than this (m) but not the same node are reported as unmerged joints
 MERGE_TOL = 1e-3
+#: a free end this close (m) to another member's line is named with it: a joint the lattice did not make
+#: (the AHN pylon's traced braces stop 0.2-0.45 m short of the template legs they reach)
+NEAR_FREE_END_M = 0.5
 KINDS = ("unconnected", "free end", "hangs on one node", "zero stiffness", "unmerged joints", "unstable supports",
          "zero length")
 
@@ -68,6 +71,29 @@ def _list(names: list[str], most: int = 6) -> str:
     return ", ".join(names[:most]) + (f" and {len(names) - most} more" if len(names) > most else "")
 
 
+def nearest_member_words(model: FrameModel, i: int, k: int, names: list[str], reach: float = NEAR_FREE_END_M) -> str:
+    """Where free end ``i`` (of element ``k``) could be joined: the nearest other member within ``reach``, as
+    words (its name and the node, or the stretch between two nodes, its line passes); '' when none is."""
+    el = model.elements
+    own = el[k]
+    other = int(own[1] if own[0] == i else own[0])
+    a, b = model.nodes[el[:, 0]], model.nodes[el[:, 1]]
+    d = b - a
+    t = np.clip(((model.nodes[i] - a) * d).sum(axis=1) / np.maximum((d * d).sum(axis=1), 1e-300), 0.0, 1.0)
+    dist = np.linalg.norm(a + t[:, None] * d - model.nodes[i], axis=1)
+    dist[(el == i).any(axis=1) | (el == other).any(axis=1)] = np.inf  # its own member and those it meets
+    j = int(np.argmin(dist)) if len(dist) else -1
+    if j < 0 or not dist[j] <= reach:
+        return ""
+    length = float(np.linalg.norm(d[j]))
+    if min(t[j], 1 - t[j]) * length < 0.1:  # at the other member's end: its joint
+        where = f"its joint at node {int(model.node_of[el[j, 0] if t[j] < 0.5 else el[j, 1]])}"
+    else:
+        where = (f"its line between nodes {int(model.node_of[el[j, 0]])} and {int(model.node_of[el[j, 1]])}, "
+                 f"{t[j] * length:.2f} m from node {int(model.node_of[el[j, 0]])}")
+    return f" ({dist[j]:.2f} m from {names[j]}, {where}: join it there, or delete it)"
+
+
 def find_mechanisms(model: FrameModel, merge_tol: float = MERGE_TOL) -> list[Mechanism]:
     """Every mechanism :mod:`this module <.mechanisms>` knows, in the order of :data:`KINDS`."""
     from scipy.spatial import cKDTree
@@ -91,7 +117,8 @@ def find_mechanisms(model: FrameModel, merge_tol: float = MERGE_TOL) -> list[Mec
     deg = np.bincount(el.ravel(), minlength=n) if len(el) else np.zeros(n, dtype=np.int64)
     for i in np.flatnonzero((deg == 1) & ~supported & held):  # a floating part is listed once, above
         k = int(np.flatnonzero((el == i).any(axis=1))[0])
-        out.append(Mechanism("free end", f"{names[k]} has a free end at {_where(model, i)}: it meets no other member",
+        out.append(Mechanism("free end", f"{names[k]} has a free end at {_where(model, i)}: it meets no other member"
+                             + nearest_member_words(model, i, k, names),
                              [int(model.node_of[i])], [int(model.edge_of[k])]))
     for hinge, piece, members in hanging_pieces(n, el, model.support_nodes):
         z = model.nodes[piece, 2] + model.offset[2]

@@ -1,0 +1,37 @@
+"""The sixth user trial, a structural engineer's: a free end a few decimetres from another member names that
+member and where its line passes, so the modeller knows the joint to make (the AHN pylon's clean lattice has
+98 free ends, 42 of them within 0.5 m of a member -- its traced braces stop 0.2-0.45 m short of the template
+legs -- and 'analyse' said only 'it meets no other member')."""
+
+from __future__ import annotations
+
+from towerskel.core.lattice import Lattice
+from towerskel.core.structural import build_frame_model
+from towerskel.core.structural.mechanisms import find_mechanisms
+
+
+def _cube_with(extra_nodes, extra_edges, extra_cls):
+    nodes = [(0, 0, 0), (2, 0, 0), (2, 2, 0), (0, 2, 0), (0, 0, 3), (2, 0, 3), (2, 2, 3), (0, 2, 3)]
+    edges = [(0, 4), (1, 5), (2, 6), (3, 7), (4, 5), (5, 6), (6, 7), (7, 4), (0, 5), (1, 4), (1, 6), (2, 5),
+             (2, 7), (3, 6), (3, 4), (0, 7), (4, 6)]
+    cls = ["leg"] * 4 + ["horizontal"] * 4 + ["diagonal"] * 8 + ["plan"]
+    return Lattice(nodes=nodes + extra_nodes, edges=edges + extra_edges, offset=[155000.0, 463000.0, 2.0],
+                   edge_class=cls + extra_cls)
+
+
+def _free_texts(lat):
+    return [m.text for m in find_mechanisms(build_frame_model(lat)) if m.kind == "free end"]
+
+
+def test_a_free_end_near_a_members_line_names_it_and_where():
+    # a brace from foot 3 stopping 0.25 m short of leg 2-6, half way up it
+    (text,) = _free_texts(_cube_with([(1.75, 2.0, 1.5)], [(3, 8)], ["diagonal"]))
+    assert "it meets no other member (0.25 m from leg 2, its line between nodes 2 and 6, 1.50 m from node 2: " \
+           "join it there, or delete it)" in text, text
+
+
+def test_a_free_end_near_a_joint_names_the_joint_and_a_far_one_nothing():
+    (near,) = _free_texts(_cube_with([(2.0, 2.15, 3.1)], [(7, 8)], ["horizontal"]))
+    assert "(0.18 m from " in near and "its joint at node 6" in near, near
+    (far,) = _free_texts(_cube_with([(1.0, 1.0, 4.5)], [(6, 8)], ["other"]))
+    assert far.endswith("it meets no other member"), far
