@@ -35,3 +35,22 @@ def test_a_free_end_near_a_joint_names_the_joint_and_a_far_one_nothing():
     assert "(0.18 m from " in near and "its joint at node 6" in near, near
     (far,) = _free_texts(_cube_with([(1.0, 1.0, 4.5)], [(6, 8)], ["other"]))
     assert far.endswith("it meets no other member"), far
+
+
+def test_a_frame_model_that_does_not_solve_is_not_told_to_use_frame_bracing():
+    # a generated pylon's clean lattice (all frames) did not solve under its own weight and was told
+    # '--bracing frame holds joints that truss members alone do not': it has no truss member
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from towerskel.core.structural.analysis import check_solution
+
+    lat = _cube_with([], [], [])
+    loads = np.zeros((8, 3))
+    loads[4:, 2] = -1000.0
+    broken = SimpleNamespace(reactions=np.zeros((8, 3)), displacements=np.zeros((8, 3)))  # balances nothing
+    frame = check_solution(build_frame_model(lat), loads, broken)
+    assert frame.startswith("the stiffness matrix is singular") and "--bracing" not in frame, frame
+    truss = check_solution(build_frame_model(lat, bracing="truss"), loads, broken)
+    assert "--bracing frame holds joints that truss members alone do not" in truss, truss

@@ -45,7 +45,7 @@ import statistics
 import numpy as np
 
 from .mechanisms import analysed_part, dangling_mask, find_mechanisms
-from .model import FRAME, FrameModel, inferred_words
+from .model import FRAME, TRUSS, FrameModel, inferred_words
 from .opensees import run_case
 
 #: the lateral check's default load: 10 kN at the top (the order of an antenna platform's wind load)
@@ -96,12 +96,15 @@ def check_solution(model: FrameModel, loads: np.ndarray, case) -> str:
                                  [int(v) for v in model.node_of])
     if not problems:
         return ""
-    return NOT_SOLVED + "; ".join(problems) + NOT_SOLVED_HINT
+    trusses = TRUSS in model.element_type  # a frame model's joints are held already: no word of --bracing frame
+    return NOT_SOLVED + "; ".join(problems) + (NOT_SOLVED_HINT + TRUSS_HINT if trusses else NOT_SOLVED_HINT)
 
 
 #: how a case that is no solution is said (the written OpenSees script says it so too)
 NOT_SOLVED = "the stiffness matrix is singular or nearly so (a mechanism): "
-NOT_SOLVED_HINT = ". The mechanisms below say where; --bracing frame holds joints that truss members alone do not"
+NOT_SOLVED_HINT = ". The mechanisms below say where"
+#: added for a model with truss elements (a frame model's joints are all rigid: the advice would be wrong there)
+TRUSS_HINT = "; --bracing frame holds joints that truss members alone do not"
 #: added when a truss model that does not solve has members with a free end or pieces hanging on one node
 LOOSE_HINT = ("; in a truss model a member with a free end or a piece hanging on one node (listed below) is a "
               "mechanism: join them to the lattice or delete them, or analyse without them (--leave-out-hanging)")
