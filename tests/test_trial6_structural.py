@@ -54,3 +54,23 @@ def test_a_frame_model_that_does_not_solve_is_not_told_to_use_frame_bracing():
     assert frame.startswith("the stiffness matrix is singular") and "--bracing" not in frame, frame
     truss = check_solution(build_frame_model(lat, bracing="truss"), loads, broken)
     assert "--bracing frame holds joints that truss members alone do not" in truss, truss
+
+
+def test_the_lattice_text_says_in_its_header_how_many_beams_are_inferred(tmp_path):
+    # the AHN pylon's clean text said it only in the evidence JSON and the 'origin' column of 293 attr rows
+    import numpy as np
+
+    from towerskel.core import read_lattice_text, write_lattice_text
+
+    lat = _cube_with([], [], [])
+    origin = np.array(["measured"] * lat.n_edges, dtype=object)
+    origin[[0, 3]] = "template"
+    origin[5] = "unsupported"
+    lat.edge_attrs["origin"] = origin
+    path = write_lattice_text(lat, tmp_path / "t.txt")
+    head = path.read_text().splitlines()[:6]
+    assert ("# 3 of the 17 beams are inferred (2 template, 1 unsupported), the points do not back them: their attr "
+            "rows' origin is not 'measured'; check them before any analysis.") in head, head
+    assert list(read_lattice_text(path).edge_attrs["origin"]) == list(origin)
+    lat.edge_attrs["origin"][:] = "measured"
+    assert not any("inferred" in line for line in write_lattice_text(lat, tmp_path / "m.txt").read_text().splitlines()[:6])

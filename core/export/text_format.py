@@ -172,6 +172,7 @@ def write_lattice_text(lattice: Lattice, path, header: dict | None = None, inclu
         SIGNATURE,
         "# TowerSkel lattice: nodes (joints) and beams (members). Specification: docs/formats.md (towerskel).",
         "# Coordinates are real-world (global) metres; local = global - offset.",
+        *inferred_comment(lat),
         f"#: format = {_dumps(FORMAT_NAME)}",
         f"#: version = {FORMAT_VERSION}",
         '#: units = "m"',
@@ -221,6 +222,24 @@ def write_lattice_text(lattice: Lattice, path, header: dict | None = None, inclu
         fh.write("\n".join(lines))
         fh.write("\n")
     return path
+
+
+def inferred_comment(lat) -> list[str]:
+    """The header's plain words for the beams the points do not back (one comment line, none when every beam is
+    measured or the lattice carries no evidence): which rows say so, to check before any analysis."""
+    if "origin" not in lat.edge_attrs or not lat.n_edges:
+        return []
+    from ..evidence import inferred_mask, origins
+
+    inferred = inferred_mask(lat)
+    if not inferred.any():
+        return []
+    why: dict = {}
+    for o in origins(lat)[inferred].tolist():
+        why[o] = why.get(o, 0) + 1
+    kinds = ", ".join(f"{n} {o}" for o, n in sorted(why.items(), key=lambda kv: (-kv[1], kv[0])))
+    return [f"# {int(inferred.sum())} of the {lat.n_edges} beams are inferred ({kinds}), the points do not back "
+            "them: their attr rows' origin is not 'measured'; check them before any analysis."]
 
 
 # ------------------------------------------------------------------ reader
