@@ -74,3 +74,14 @@ def test_the_lattice_text_says_in_its_header_how_many_beams_are_inferred(tmp_pat
     assert list(read_lattice_text(path).edge_attrs["origin"]) == list(origin)
     lat.edge_attrs["origin"][:] = "measured"
     assert not any("inferred" in line for line in write_lattice_text(lat, tmp_path / "m.txt").read_text().splitlines()[:6])
+
+
+def test_the_ifc_warning_without_a_crs_names_a_national_grid_beside_utm(tmp_path):
+    # the AHN pylon (RD New coordinates, its LAZ names no CRS) was told 'give --crs (e.g. EPSG:32631)', a UTM zone
+    from towerskel.core.export.bim import write_bim_outputs
+
+    lat = _cube_with([], [], [])
+    lat.offset[:] = [228903.0, 578611.0, 6.0]
+    _, summary = write_bim_outputs(lat, {"ifc": tmp_path / "t.ifc"})
+    (warning,) = [w for w in summary["warnings"] if "no CRS is known" in w]
+    assert "EPSG:28992 RD New" in warning and "EPSG:32631 UTM zone 31N" in warning, warning

@@ -153,7 +153,8 @@ def write_bim_outputs(lattice, outputs: dict, cloud=None, crs: str | None = None
             c = g.mean(axis=0)
             warnings.append(f"the lattice lies at map-grid coordinates ({round(c[0])}, {round(c[1])}) but no CRS is "
                             "known (the cloud's file names none): the IFC has no IfcMapConversion, its site is placed "
-                            "at those coordinates in an unnamed frame; give --crs (e.g. EPSG:32631) to georeference it")
+                            "at those coordinates in an unnamed frame; give --crs, the EPSG code of the cloud's map grid "
+                            "(e.g. EPSG:28992 RD New, EPSG:32631 UTM zone 31N), to georeference it")
     if "ifc" in outputs and crs and lattice.n_nodes:
         misfit = crs_misfit(crs, lattice.global_nodes().mean(axis=0))
         if misfit:
