@@ -133,6 +133,14 @@ def clean_words(clean, report: dict) -> str:
     return text
 
 
+def show_chosen(settings, params) -> None:
+    """The panel's fields set to the values a job chose on its points (its resolution, threshold and noise
+    removal), still the automatic choice: the next Run chooses again, as the command line does."""
+    settings.resolution, settings.threshold = float(params.resolution), int(params.threshold)
+    settings.min_part = float(params.min_part_extent or 0.0)
+    settings.params_chosen = True  # last: setting the values above clears it
+
+
 class TOWERSKEL_OT_run(JobOperator, bpy.types.Operator):
     """Voxelize, filter, skeletonize and graph the active cloud, clean it, and build the lattice objects (one undo step)"""
 
@@ -226,6 +234,8 @@ class TOWERSKEL_OT_run(JobOperator, bpy.types.Operator):
         for obj in made:
             obj.select_set(True)
         context.view_layer.objects.active = made[-1]
+        if self._params.resolution is None:  # the job chose them: the fields show what it ran at
+            show_chosen(settings, result.params)
         lat = result.lattice
         msg = (f"{lat.n_nodes} nodes, {lat.n_edges} beams (r={result.params.resolution:g} m, "
                f"threshold {result.params.threshold}) in {sum(job.timings.values()):.1f} s")

@@ -104,6 +104,9 @@ class TOWERSKEL_PT_params(bpy.types.Panel):
         col.operator("towerskel.auto_params", icon="AUTO")
         if s.params_chosen:  # Run lets the job choose them as the command line's run does
             col.label(text="Chosen from the cloud: Run chooses as the command line does", icon="INFO")
+        else:  # typed or a preset: the method's skeleton at these values, as 'run -r R -t T'
+            col.label(text="As typed: Run uses these values (Choose Parameters: as the command line)",
+                      icon="INFO")
         col.prop(s, "points_source")
         col.separator()
         col.label(text="Outputs")

@@ -71,8 +71,7 @@ def _auto_update(self, context):
 
 def _params_typed(self, context):
     """A resolution, threshold or noise removal typed (or set by a preset): no longer Choose Parameters' choice."""
-    if self.params_chosen:
-        self.params_chosen = False
+    self.params_chosen = False  # stored even when already off (the property's default is on)
 
 
 def _unit_items() -> list:
@@ -186,10 +185,11 @@ class TOWERSKEL_PG_settings(bpy.types.PropertyGroup):
     )
     params_chosen: BoolProperty(
         name="Chosen from the cloud",
-        description=("The parameters are Choose Parameters' automatic choice: Run lets the job choose them "
-                     "on its points as the command line's run does (a sparse scan then gets the lattice the "
-                     "points back best, not the voxels' skeleton); typing a value turns this off"),
-        default=False,
+        description=("The parameters are the automatic choice (the default, or Choose Parameters): Run lets the "
+                     "job choose them on its points as the command line's run does (a sparse scan then gets "
+                     "the lattice the points back best, not the voxels' skeleton) and shows the values it "
+                     "chose; typing a value or picking a preset turns this off"),
+        default=True,  # a new scene runs as 'towerskel run --clean' does, not at the fields' 5 cm
     )
     min_branch_length: IntProperty(
         name="Branch pruning",
