@@ -85,3 +85,29 @@ def test_the_ifc_warning_without_a_crs_names_a_national_grid_beside_utm(tmp_path
     _, summary = write_bim_outputs(lat, {"ifc": tmp_path / "t.ifc"})
     (warning,) = [w for w in summary["warnings"] if "no CRS is known" in w]
     assert "EPSG:28992 RD New" in warning and "EPSG:32631 UTM zone 31N" in warning, warning
+
+
+def test_a_lattice_read_from_its_ifc_keeps_its_node_ids(tmp_path):
+    # 'analyse tower_clean.ifc' named node 31 what 'analyse tower_clean.txt' (and Blender) call node 94: the IFC
+    # reader numbered the joints in the order it met the members' ends
+    import numpy as np
+
+    from towerskel.core.export.ifc import read_ifc, write_ifc
+
+    lat = _cube_with([(1.0, 1.0, 4.5), (9.0, 9.0, 9.0)], [(6, 8)], ["other"])  # node 9 carries no member
+    order = np.random.default_rng(3).permutation(lat.n_edges)
+    lat = Lattice(nodes=lat.nodes, edges=lat.edges[order], offset=lat.offset,
+                  edge_class=[lat.edge_class[k] for k in order])
+    write_ifc(lat, tmp_path / "t.ifc")
+    back = read_ifc(tmp_path / "t.ifc")
+    assert np.array_equal(back.edges, lat.edges) and "node_ids" not in back.meta
+    assert np.abs(back.global_nodes() - lat.global_nodes()[:9]).max() < 1e-6
+    # a gap in the ids (the last joint's members deleted): the others keep their ids in the model
+    gap = Lattice(nodes=lat.nodes, edges=lat.edges[[k for k in range(lat.n_edges) if 0 not in lat.edges[k]]],
+                  offset=lat.offset)
+    write_ifc(gap, tmp_path / "g.ifc")
+    back = read_ifc(tmp_path / "g.ifc")
+    assert back.meta["node_ids"] == list(range(1, 9))
+    assert sorted(build_frame_model(back).node_of.tolist()) == list(range(1, 9))
+    (free,) = _free_texts(back)
+    assert "at node 8 " in free, free

@@ -679,16 +679,14 @@ def read_ifc_members(path) -> IfcMembers:
     mc = _map_conversion(f, unit)
     rows = []
     for m in f.by_type("IfcMember"):
-        axis = next((r for r in (m.Representation.Representations if m.Representation else ())
-                     if r.RepresentationIdentifier == "Axis"), None)
-        if axis is None or not axis.Items or not axis.Items[0].is_a("IfcPolyline"):
+        try:
+            ends = _axis_ends(m, unit)
+        except (AttributeError, TypeError, ValueError, IndexError, RuntimeError) as exc:  # a damaged entity
+            raise InputFileError(f"IfcMember #{m.id()} ({m.Name or 'no name'}): its axis or placement cannot be read "
+                                 f"({' '.join(str(exc).split())[:120] or type(exc).__name__}): a damaged file",
+                                 path) from None
+        if ends is None:
             continue
-        pts = [p.Coordinates for p in axis.Items[0].Points]
-        matrix = ifcopenshell.util.placement.get_local_placement(m.ObjectPlacement)
-        ends = []
-        for p in (pts[0], pts[-1]):
-            q = np.array([*p, *([0.0] * (3 - len(p))), 1.0], dtype=np.float64)
-            ends.append((matrix @ q)[:3] * unit)
         psets = ifcopenshell.util.element.get_psets(m)
         ours = psets.get(PSET, {})
         cls = ours.get("Class") or m.ObjectType or CLASS_OF_TYPE.get(getattr(m, "PredefinedType", None) or "", "")
@@ -754,7 +752,16 @@ def read_ifc(path, tol: float = 1e-6) -> Lattice:
     remap = np.searchsorted(uniq, label)
     k = len(im)
     edges = np.column_stack([remap[:k], remap[k:]])
-    meta = {"source": str(path), "crs": im.crs, "ifc_schema": im.schema,
+    ids = lattice_node_ids(im.psets, edges, len(nodes))
+    extra = {}
+    if ids is not None:  # numbered as the lattice the file was written from (its text file, Blender, analyse)
+        order = np.argsort(ids, kind="stable")
+        rank = np.empty_like(order)
+        rank[order] = np.arange(len(order))
+        nodes, edges, ids = nodes[order], rank[edges], ids[order]
+        if not np.array_equal(ids, np.arange(len(ids))):  # nodes of no member left gaps: name them by id
+            extra["node_ids"] = ids.tolist()
+    meta = {"source": str(path), "crs": im.crs, "ifc_schema": im.schema, **extra,
             "member_profiles": [{"kind": kd, "width": float(wd), "thickness": float(th), "name": nm}
                                 for kd, wd, th, nm in zip(im.profile_kind, im.profile_width, im.profile_thickness,
                                                           im.profile_name)]}
@@ -764,6 +771,40 @@ def read_ifc(path, tol: float = 1e-6) -> Lattice:
     if loops.any():
         raise InputFileError(f"{int(loops.sum())} member(s) shorter than {tol:g} m: their ends are one node", path)
     return lat
+
+
+def _axis_ends(m, unit: float):
+    """The two ends (m, in the file's world frame) of member ``m``'s Axis polyline, placements composed; None
+    when it has no Axis polyline.  A damaged entity (a list or a point left empty) raises what it raises."""
+    import ifcopenshell.util.placement
+
+    reps = m.Representation.Representations if m.Representation else ()
+    axis = next((r for r in (reps or ()) if r.RepresentationIdentifier == "Axis"), None)
+    if axis is None or not axis.Items or not axis.Items[0].is_a("IfcPolyline"):
+        return None
+    pts = [p.Coordinates for p in axis.Items[0].Points]
+    matrix = ifcopenshell.util.placement.get_local_placement(m.ObjectPlacement)
+    ends = []
+    for p in (pts[0], pts[-1]):
+        q = np.array([*p, *([0.0] * (3 - len(p))), 1.0], dtype=np.float64)
+        ends.append((matrix @ q)[:3] * unit)
+    return ends
+
+
+def lattice_node_ids(psets: list, edges: np.ndarray, n_nodes: int):
+    """(n_nodes,) the lattice node id of each node, from the members' ``StartNode`` / ``EndNode``, or None when
+    a member lacks them (added in a BIM tool) or they disagree with the end points (two ids at one node, one
+    id at two nodes: the file was edited)."""
+    ids = np.full(n_nodes, -1, dtype=np.int64)
+    for (a, b), p in zip(edges.tolist(), psets):
+        for node, key in ((a, "StartNode"), (b, "EndNode")):
+            v = p.get(key)
+            if not isinstance(v, int) or isinstance(v, bool) or v < 0 or ids[node] not in (-1, v):
+                return None
+            ids[node] = v
+    if (ids < 0).any() or len(np.unique(ids)) != n_nodes:
+        return None
+    return ids
 
 
 def _evidence_attrs(evidence: list) -> dict:

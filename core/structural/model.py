@@ -344,6 +344,15 @@ def continuous_through(nodes: np.ndarray, elements: np.ndarray, types: list, sup
     return types, released, np.array(held, dtype=np.int64), np.array(rigid, dtype=np.int64)
 
 
+def lattice_node_of(lattice, used: np.ndarray) -> np.ndarray:
+    """The lattice node id of each model node: its index, or the id an IFC file gave it when the lattice read
+    from it left gaps (``meta['node_ids']``, :func:`towerskel.core.export.ifc.read_ifc`)."""
+    ids = (lattice.meta or {}).get("node_ids")
+    if ids is not None and len(ids) == lattice.n_nodes:
+        return np.asarray(ids, dtype=np.int64)[used]
+    return used.astype(np.int64)
+
+
 def build_frame_model(lattice, measures=None, support: str = "pinned", bracing: str = FRAME,
                       steel: Steel = DEFAULT_STEEL, base_band: float = BASE_BAND, crs: str | None = None,
                       source: str = "", continuous: bool = True) -> FrameModel:
@@ -377,7 +386,7 @@ def build_frame_model(lattice, measures=None, support: str = "pinned", bracing: 
     model = FrameModel(nodes=nodes, offset=lattice.offset.copy(), elements=elements, element_type=types,
                       member_class=classes, section_of=np.asarray(s_of, dtype=np.int64).reshape(-1),
                       sections=[sections[i] for i in s_used], edge_of=keep.astype(np.int64),
-                      node_of=used.astype(np.int64), support_nodes=feet, support=support, bracing=bracing,
+                      node_of=lattice_node_of(lattice, used), support_nodes=feet, support=support, bracing=bracing,
                       steel=steel, top_nodes=top, crs=crs if crs is not None else lattice.meta.get("crs"),
                       source=source, skipped_edges=np.flatnonzero(lengths < MIN_LENGTH).astype(np.int64),
                       origin=[str(v) for v in origins(lattice)[keep].tolist()])
