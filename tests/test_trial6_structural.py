@@ -111,3 +111,23 @@ def test_a_lattice_read_from_its_ifc_keeps_its_node_ids(tmp_path):
     assert sorted(build_frame_model(back).node_of.tolist()) == list(range(1, 9))
     (free,) = _free_texts(back)
     assert "at node 8 " in free, free
+
+
+def test_analyse_names_the_inferred_legs_to_check_first():
+    # 'analyse' of the AHN pylon counted 49 inferred elements and named none: 38 of them legs, 79 m of load path
+    import numpy as np
+
+    from towerskel.core.structural.analysis import analyse, model_summary, summary_lines
+
+    lat = _cube_with([], [], [])
+    origin = np.array(["measured"] * lat.n_edges, dtype=object)
+    origin[[1, 2, 9]] = "template"  # legs 1 and 2 (3 m each), diagonal 9
+    lat.edge_attrs["origin"] = origin
+    lat.nodes[6, 2] = 3.5  # leg 2 the longer one now
+    model = build_frame_model(lat)
+    summary = model_summary(model)
+    assert [d["member"] for d in summary["inferred_legs"]] == [2, 1], summary["inferred_legs"]
+    line = summary_lines(analyse(model))[1]
+    assert line.startswith("inferred: 3 of the 17 elements") and line.endswith(
+        "; 2 of them legs, 6.5 m of the tower's load path: check them first, longest first: leg 2 (3.50 m), "
+        "leg 1 (3.00 m)"), line

@@ -144,6 +144,21 @@ def _mm(v) -> list[float]:
     return [round(float(x) * 1e3, 6) for x in v]
 
 
+def inferred_legs(model: FrameModel) -> list[dict]:
+    """The inferred elements classed leg, longest first (``[{"member": 38, "name": "leg 38 inferred (template)",
+    "length_m": 7.448}, ...]``): the tower's load path the points do not show, the members to check first."""
+    inf = model.inferred()
+    names = model.names()
+    el = model.elements
+    out = []
+    for k in np.flatnonzero(inf):
+        if model.member_class[k] != "leg":
+            continue
+        length = float(np.linalg.norm(model.nodes[el[k, 1]] - model.nodes[el[k, 0]]))
+        out.append({"member": int(model.edge_of[k]), "name": names[k], "length_m": round(length, 3)})
+    return sorted(out, key=lambda d: -d["length_m"])
+
+
 def model_summary(model: FrameModel) -> dict:
     frames = sum(1 for t in model.element_type if t == FRAME)
     return {"nodes": model.n_nodes, "elements": model.n_elements, "frames": frames,
@@ -152,6 +167,7 @@ def model_summary(model: FrameModel) -> dict:
             "steel": model.steel.as_dict(), "sections": [s.as_dict() for s in model.sections],
             "offset": [float(v) for v in model.offset], "crs": model.crs,
             "inferred_elements": int(model.inferred().sum()), "inferred_by_origin": model.inferred_origins(),
+            "inferred_legs": inferred_legs(model),
             "continuous_joints": len(model.continuous_nodes),
             "continuous_nodes": [int(model.node_of[i]) for i in model.continuous_nodes],
             "rigid_joints": [int(model.node_of[i]) for i in model.rigid_joints]}
@@ -233,6 +249,12 @@ def summary_lines(result: dict, name: str = "") -> list[str]:
     if m.get("inferred_elements"):  # members the points do not back are analysed too: never as if measured
         lines.append(f"inferred: {m['inferred_elements']} of the {m['elements']} elements are members the points do "
                      f"not back ({inferred_words(m['inferred_by_origin'])}): the analysis assumes them")
+        legs = m.get("inferred_legs") or []
+        if legs:  # the load path the points do not show: what to check before trusting a figure
+            shown = ", ".join(f"{d['name'].split(' inferred')[0]} ({d['length_m']:.2f} m)" for d in legs[:6])
+            lines[-1] += (f"; {len(legs)} of them legs, {sum(d['length_m'] for d in legs):.1f} m of the tower's load "
+                          f"path: check them first, longest first: {shown}"
+                          + (f" and {len(legs) - 6} more" if len(legs) > 6 else ""))
     left = result["analysed"]["left_out_members"]
     sw = result["self_weight"]
     if left:  # the weight analysed is then less than the model's: say by how much, so the two figures add up
