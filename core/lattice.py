@@ -25,8 +25,10 @@ from typing import Any
 
 import numpy as np
 
-#: Member classes, in the order used for DXF layers and Blender colours.
-MEMBER_CLASSES = ("leg", "diagonal", "horizontal", "plan", "other")
+#: Member classes, in the order used for DXF layers and Blender colours (Blender stores k + 1 for
+#: ``MEMBER_CLASSES[k]``: a class added goes last, so that a saved file's codes keep their meaning).
+#: ``arm``: a pylon's cross-arms and beam, a mount held out from the body (:mod:`.clean.classify`).
+MEMBER_CLASSES = ("leg", "diagonal", "horizontal", "plan", "other", "arm")
 
 #: Node kinds stored in :attr:`Lattice.node_kind`.
 NODE_OTHER, NODE_END, NODE_JUNCTION, NODE_JOINT = 0, 1, 2, 3

@@ -9,6 +9,8 @@ they take :func:`linear_rgba` of the sRGB colour.
 * other: teal -- a saturated hue of its own between green and blue, so it reads over the grey-blue cloud and on a
   white background alike (grey, its colour before in the pictures, the DXF and the IFC, was the tone of the
   cloud and of the light background; Blender drew it cyan).
+* arm (a pylon's cross-arms and beam): purple -- between the diagonals' blue and the plan magenta, 40 degrees of
+  hue or more from every other entry.
 * unclassified (a raw skeleton's beams, a member drawn by hand): charcoal, a neutral -- no class, no colour.
   It is dark, so it reads over the cloud's grey-blue and on white, as Blender draws a plain mesh's edges dark
   on its grey viewport; every saturated hue near it is a class's or the inferred orange's (it was cyan in the
@@ -47,6 +49,7 @@ CLASS_SWATCHES = {
     "horizontal": Swatch("green", "#2ca02c", 3),
     "plan": Swatch("magenta", "#c71585", 6),
     "other": Swatch("teal", "#0fa3b1", 4),
+    "arm": Swatch("purple", "#6a3d9a", 192),
     "": Swatch("charcoal", "#2f2f2f", 8),
 }
 #: the members the points do not back (:mod:`towerskel.core.evidence`), whatever their class

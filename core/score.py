@@ -37,7 +37,12 @@ Metrics, for a tolerance ``tol`` (metres):
     edge is the nearest piece of that member within ``tol`` (see pieces),
     else the nearest lattice edge; ``None`` when the
     lattice carries no classes.  ``class_confusion[truth][lattice]`` gives
-    the covered length (m) per pair, ancillary (``other``) included.
+    the covered length (m) per pair, ancillary (``other``) and a generated
+    pylon's cross-arms and beams (``arm``) included.
+``arm_class_accuracy``
+    share of the covered length of the truth's ``arm`` members (a pylon's
+    cross-arms and beams: ancillary for recall) whose matching lattice edge
+    is of class ``arm``; ``None`` without arm members or classes.
 """
 
 from __future__ import annotations
@@ -52,6 +57,8 @@ from .errors import ParameterError
 from .lattice import Lattice
 
 STRUCTURAL = ("leg", "diagonal", "horizontal", "plan")
+#: the order of the classes in the confusion (a truth's other classes after them)
+CLASS_ORDER = STRUCTURAL + ("arm", "other")
 DEFAULT_TOLERANCE = 0.05
 COVERED_SHARE = 0.8
 
@@ -334,13 +341,16 @@ def _class_metrics(m: _Matching, cov: np.ndarray, piece_of: np.ndarray, tol: flo
     sh = hit & m.t_struct
     covered = t_w[sh].sum()
     conf: dict = {}
-    for c in STRUCTURAL + ("other",):
+    for c in CLASS_ORDER + tuple(sorted(set(tc[hit].tolist()) - set(CLASS_ORDER))):
         sel = hit & (tc == c)
         if sel.any():
             labels, inv = np.unique(lc[sel], return_inverse=True)
             lengths = np.bincount(inv, weights=t_w[sel])
             conf[c] = {(str(lab) or "-"): round(float(x), 3) for lab, x in zip(labels, lengths)}
+    arm = hit & (tc == "arm")
+    arm_len = t_w[arm].sum()
     return {"class_accuracy": float(t_w[sh & (lc == tc)].sum() / covered) if covered > 0 else None,
+            "arm_class_accuracy": float(t_w[arm & (lc == "arm")].sum() / arm_len) if arm_len > 0 else None,
             "class_confusion": conf}
 
 
@@ -360,7 +370,7 @@ def _metrics(m: _Matching, tol: float) -> dict:
     if m.has_classes:
         out.update(_class_metrics(m, cov, piece_of, tol))
     else:
-        out["class_accuracy"] = None
+        out["class_accuracy"] = out["arm_class_accuracy"] = None
     return out
 
 
@@ -411,6 +421,7 @@ _ROWS = (
     ("pieces_per_member", "lattice pieces per member", "x"),
     ("members_with_pieces", "members with a piece", "share"),
     ("class_accuracy", "class accuracy (covered length)", "share"),
+    ("arm_class_accuracy", "arm class accuracy (covered arm length)", "share"),
     ("ancillary_recall", "ancillary items covered", "share"),
 )
 
@@ -452,7 +463,7 @@ def format_score(result: dict) -> str:
     conf = result.get("class_confusion")
     if conf:
         got = sorted({c for row in conf.values() for c in row} | set(conf),
-                     key=lambda c: (STRUCTURAL + ("other",)).index(c) if c in STRUCTURAL + ("other",) else 99)
+                     key=lambda c: CLASS_ORDER.index(c) if c in CLASS_ORDER else 99)
         lines.append("")
         lines.append(f"class confusion at {100 * result['tolerance']:.1f} cm (covered metres; rows: truth, columns: lattice)")
         w = max(10, *(len(c) for c in got))

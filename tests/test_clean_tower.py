@@ -31,7 +31,7 @@ def test_small_tower_meets_loose_targets(preset):
     # the clean lattice is far better than the raw graph where the raw graph is weak
     assert s["joints_found"] > raw_s["joints_found"] + 0.2
     assert s["pieces_per_member"] < raw_s["pieces_per_member"]
-    assert set(clean.edge_class) <= {"leg", "diagonal", "horizontal", "plan", "other"}
+    assert set(clean.edge_class) <= {"leg", "diagonal", "horizontal", "plan", "other", "arm"}  # arm: the antennas' arms
     assert clean.meta["classification"]["legs"] == (3 if preset == "triangular" else 4)
 
 

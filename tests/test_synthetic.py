@@ -29,7 +29,7 @@ def test_default_tower_matches_the_case_study():
     spec = get_preset("default")
     z = np.array(t.meta["levels_z"])
     assert len(z) == 10 and z[0] == 0 and z[-1] == pytest.approx(35.0)  # 9 levels
-    assert set(t.edge_class) == set(MEMBER_CLASSES)
+    assert set(t.edge_class) == set(MEMBER_CLASSES) - {"arm"}  # a pylon's cross-arms: no telecom tower's
     legs = _by_class(t, "leg")
     assert legs.sum() == 4 * 9  # 4 legs split at each of the 9 level joints
     # ground section 4 x 3.57 m, top section 1.80 m, constant over the four upper levels

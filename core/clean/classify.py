@@ -41,8 +41,29 @@ Rules (angles in degrees, lengths in metres; the tuning is in :class:`CleanParam
    height), else a *diagonal*.
 4. **Plan**: a member across the axis (within ``horizontal_angle``) inside the
    section whose line passes near the axis (``plan_axis_share``) or ends at a leg.
-5. **Other**: everything else: above the legs' top, below their foot,
-   outside the section or not in a face (pole, arms, antennas, ladder, cables).
+5. **Arm**: a member neither leg nor in a face whose middle lies outside the
+   section by more than ``face_tolerance`` (above the legs' top: outside their
+   section at the top), above the lowest quarter of the legs' height
+   (:data:`ARM_LOW_SHARE`; low down, outside the section, stand the ground's
+   skeleton and the fence), in a part of such members (joined at their nodes)
+   reaching :data:`ARM_REACH` or more beyond the section: a pylon's cross-arms
+   and beam (a telecom tower's mounts and platforms reach less).  Where more
+   than :data:`OUTSIDE_LOW_MAX` of the members' length in the legs' lowest
+   quarter lies outside the section, the legs found do not outline the body
+   (three legs of four make a triangle) and no member is an arm for lying
+   outside it.
+6. **Other**: everything else: above the legs' top inside their section, below
+   their foot, or inside the section but not in a face (pole, peak, antennas,
+   ladder, cables).
+
+A finished lattice whose legs are known (the sparse path's: the legs of the
+fitted pylon, braces added after the classification and labelled by their
+slope alone) gets its classes again (:func:`lattice_classes`): the legs found
+among its leg members and every member near the axis (the axis of the
+finished lattice), then rules 3-6; above the legs' top a member its slope
+classed keeps that class (no face judges it there: the braces of a wine-glass
+head's columns), and where the legs found do not outline the body every class
+stays as it was.
 
 The ground's skeleton at the legs' foot is dropped afterwards, by the cleaning
 (``drop_ground``), from the classes and the legs' height range found here.
@@ -50,8 +71,11 @@ The ground's skeleton at the legs' foot is dropped afterwards, by the cleaning
 
 from __future__ import annotations
 
+from dataclasses import fields
+
 import numpy as np
 
+from ..components import component_labels
 from .frame import TowerFrame, edge_directions, tower_frame
 from .geometry import unit
 from .legs import Legs, axis_points, find_legs, side_by_side
@@ -62,6 +86,18 @@ from .params import CleanParams
 _MIN_CLOUD_POINTS = 100
 #: fewer points than this give no principal direction worth taking (the z axis is the first guess)
 _MIN_AXIS_POINTS = 10
+#: an arm member's middle lies above this share of the legs' height range (a conductor hangs well clear of
+#: the ground: the lowest arms of the generated families stand at 0.43-0.89 of the height; outside the
+#: section lower down stand the ground's skeleton, trees and the fence round the base)
+ARM_LOW_SHARE = 0.25
+#: an arm reaches at least this far beyond the body's section (m): a conductor's cross-arm holds its phase
+#: clear of the body (the generated pylons' shortest, a barrel's earth-wire arm, reaches 2.4 m); a telecom
+#: tower's mounts, side arms and platforms (the busy-telecom preset's reach 1.9 m at most) stay other
+ARM_REACH = 2.2
+#: more than this share of the members low down outside the legs' section: the legs found do not outline the
+#: body, and no member is called an arm for lying outside it
+OUTSIDE_LOW_MAX = 0.25
+_NO_ARMS = "the legs found leave members low down outside their section: no arms"
 _NO_FACES = "fewer than 3 legs found: faces not built"
 _NO_SECTION = "fewer than 3 legs side by side: faces not built"
 
@@ -126,17 +162,23 @@ def _in_face(legs: Legs, ha, Pa, hb, Pb, tol):
     return in_face
 
 
-def _inside_section(legs: Legs, hh, pp, tol):
-    """Points (heights hh, plan pp) within the polygon of the legs at their height, plus ``tol``."""
+def _beyond_section(legs: Legs, hh, pp):
+    """How far points (heights hh, plan pp) lie outside the polygon of the legs at their height (m; negative
+    inside): the most any face's line has them on its outer side."""
     # legs are sorted by increasing azimuth: the polygon is counter-clockwise, interior on the left
-    res = np.ones(len(hh), dtype=bool)
+    out = np.full(len(hh), -np.inf)
     for f in range(legs.n):
         A, B = legs.at(f, hh), legs.at((f + 1) % legs.n, hh)
         s = B - A
         rel = pp - A
         cross = s[:, 0] * rel[:, 1] - s[:, 1] * rel[:, 0]
-        res &= cross >= -tol * np.linalg.norm(s, axis=1)
-    return res
+        out = np.maximum(out, -cross / np.maximum(np.linalg.norm(s, axis=1), 1e-12))
+    return out
+
+
+def _inside_section(legs: Legs, hh, pp, tol):
+    """Points (heights hh, plan pp) within the polygon of the legs at their height, plus ``tol``."""
+    return _beyond_section(legs, hh, pp) <= tol
 
 
 def _plan_line(legs: Legs, ha, Pa, hb, Pb, ends_at_leg, p: CleanParams):
@@ -171,7 +213,80 @@ def _classify_braces(edges, fr: TowerFrame, legs: Legs, rest, leg_edges, leg_h_l
     return np.where(inside_h & ~in_face & flat & ins & plan_line, "plan", cls)
 
 
+def _arms(edges, fr: TowerFrame, legs: Legs, cand, leg_h_lo, leg_h_hi, tol):
+    """Which of the edges ``cand`` are arm members (rule 5): the middle outside the section by more than ``tol``
+    (above the legs' top, their section at the top), above the lowest part of the legs' height, in a part of
+    such edges (joined at their nodes) that reaches :data:`ARM_REACH` or more beyond the section."""
+    hm = fr.hm[cand]
+    clip = (leg_h_lo, leg_h_hi)
+    out = ~_inside_section(legs, np.clip(hm, *clip), fr.Pm[cand], tol)
+    out &= hm >= leg_h_lo + ARM_LOW_SHARE * (leg_h_hi - leg_h_lo)
+    if not out.any():
+        return out
+    nid, inv = np.unique(edges[cand[out]].ravel(), return_inverse=True)
+    pairs = inv.reshape(-1, 2)
+    part = component_labels(len(nid), pairs)
+    reach = np.full(part.max() + 1, -np.inf)
+    np.maximum.at(reach, part, _beyond_section(legs, np.clip(fr.h[nid], *clip), fr.P[nid]))
+    out[np.flatnonzero(out)] = reach[part[pairs[:, 0]]] >= ARM_REACH
+    return out
+
+
+def _outside_low(fr: TowerFrame, legs: Legs, rest, leg_h_lo, leg_h_hi, tol) -> float:
+    """Share of the length of the edges ``rest`` in the legs' lowest part (:data:`ARM_LOW_SHARE`, above the
+    ground band ``tol``) whose middle lies outside the section by more than ``tol``: near 0 where the legs
+    found outline the body, large where a leg is missing (three legs of four make a triangle half a face
+    of the body lies outside)."""
+    hm = fr.hm[rest]
+    low = (hm > leg_h_lo + tol) & (hm < leg_h_lo + ARM_LOW_SHARE * (leg_h_hi - leg_h_lo))
+    if not low.any():
+        return 0.0
+    out = ~_inside_section(legs, hm[low], fr.Pm[rest][low], tol)
+    L = fr.L[rest][low]
+    return float(L[out].sum() / max(L.sum(), 1e-12))
+
+
+def _body_classes(edges, fr: TowerFrame, legs: Legs, classes, leg_edges, p: CleanParams, info: dict):
+    """``classes`` with the non-leg edges classed from the legs ``legs`` (made of ``leg_edges``): rules 3-6
+    (``info`` receives the legs' height range and the share outside the section low down).  Returns the
+    classes."""
+    leg_h = fr.h[edges[leg_edges]]
+    leg_h_lo, leg_h_hi = float(leg_h.min()), float(leg_h.max())
+    info["legs_height"] = [leg_h_lo, leg_h_hi]
+    rest = np.flatnonzero(classes != "leg")
+    classes[rest] = _classify_braces(edges, fr, legs, rest, leg_edges, leg_h_lo, leg_h_hi, p)
+    low = _outside_low(fr, legs, rest, leg_h_lo, leg_h_hi, p.face_tolerance)
+    info["outside_low"] = round(low, 3)
+    if low <= OUTSIDE_LOW_MAX:
+        other = rest[classes[rest] == "other"]
+        classes[other[_arms(edges, fr, legs, other, leg_h_lo, leg_h_hi, p.face_tolerance)]] = "arm"
+    else:
+        info["arms_note"] = _NO_ARMS
+    return classes
+
+
 # ------------------------------------------------------------------ all together
+def _section(edges, fr: TowerFrame, idx, points, p: CleanParams, info: dict, along: bool = True):
+    """The legs among the near-axis edges ``idx`` (rule 2; ``points``: :func:`.legs.axis_points`) and their
+    edges, with ``along`` every near-axis edge along a leg among them (a piece left out of its chains); the
+    legs None when fewer than three stand side by side (no faces: ``info["note"]`` says why).
+    ``info["legs"]``: how many."""
+    leg_sets = find_legs(edges, fr, idx, points, p)
+    info["legs"] = len(leg_sets)
+    if not leg_sets:
+        return None, np.zeros(0, dtype=np.int64)
+    leg_edges = np.concatenate(leg_sets)
+    if len(leg_sets) < 3:
+        info["note"] = _NO_FACES
+        return None, leg_edges
+    spans = np.array([[fr.h[edges[ks]].min(), fr.h[edges[ks]].max()] for ks in leg_sets])
+    if side_by_side(spans, 3) < p.leg_span_share * float(np.ptp(spans, axis=1).max()):
+        info["note"] = _NO_SECTION  # pieces of one skeleton line up a narrow body, say
+        return None, leg_edges
+    legs = Legs.of(edges, fr, leg_sets, p)
+    return legs, np.union1d(leg_edges, idx[legs.along(edges, fr, idx, p.face_tolerance)]) if along else leg_edges
+
+
 def classify_members(nodes, edges, emem, members, cloud_xyz=None, params=None, detail=None):
     """Class of every output edge, and a dict describing the tower found.
 
@@ -184,29 +299,63 @@ def classify_members(nodes, edges, emem, members, cloud_xyz=None, params=None, d
     idx = np.flatnonzero(np.abs(fr.u @ a) > np.cos(np.radians(params.leg_angle)))
     if len(idx) == 0:
         return list(classes), info
-    leg_sets = find_legs(edges, fr, idx, axis_points(nodes, edges, fr, cloud_xyz), params)
-    info["legs"] = len(leg_sets)
-    if not leg_sets:
-        return list(classes), info
-    leg_edges = np.concatenate(leg_sets)
+    legs, leg_edges = _section(edges, fr, idx, axis_points(nodes, edges, fr, cloud_xyz), params, info)
     classes[leg_edges] = "leg"
-    if len(leg_sets) < 3:
-        info["note"] = _NO_FACES
+    if legs is None:
         return list(classes), info
-    spans = np.array([[fr.h[edges[ks]].min(), fr.h[edges[ks]].max()] for ks in leg_sets])
-    if side_by_side(spans, 3) < params.leg_span_share * float(np.ptp(spans, axis=1).max()):
-        info["note"] = _NO_SECTION  # pieces of one skeleton line up a narrow body, say
-        return list(classes), info
-    legs = Legs.of(edges, fr, leg_sets, params)
-    # every near-axis edge along a leg is part of it (a piece left out of its chains)
-    leg_edges = np.union1d(leg_edges, idx[legs.along(edges, fr, idx, params.face_tolerance)])
-    classes[leg_edges] = "leg"
-    leg_h = fr.h[edges[leg_edges]]
-    leg_h_lo, leg_h_hi = float(leg_h.min()), float(leg_h.max())
-    info["legs_height"] = [leg_h_lo, leg_h_hi]
-    rest = np.flatnonzero(classes != "leg")
-    classes[rest] = _classify_braces(edges, fr, legs, rest, leg_edges, leg_h_lo, leg_h_hi, params)
+    classes = _body_classes(edges, fr, legs, classes, leg_edges, params, info)
+    leg_h_lo, leg_h_hi = info["legs_height"]
     info["faces"] = legs.n
     if detail is not None:
         detail.update(frame=fr, legs=legs, legs_height=(leg_h_lo, leg_h_hi))
     return list(classes), info
+
+
+def lattice_classes(nodes, edges, classes, cloud_xyz=None, params=None):
+    """The classes of a finished lattice whose legs are known (its ``leg`` edges; the sparse path's, with braces
+    added after its classification and labelled by their slope): the legs found among its leg members and the
+    members near the axis, then rules 3-6 (the module's last paragraph); every leg member stays a leg.  Returns
+    (classes, a dict: ``legs`` found, ``faces``, ``legs_height``, ``outside_low``, ``arms``); the classes
+    unchanged when fewer than three legs stand side by side or the legs found do not outline the body."""
+    p = params or CleanParams()
+    cls = np.array(list(classes), dtype=object)
+    if not (cls == "leg").any():
+        return list(cls), {"legs": 0}
+    a = _tower_axis(nodes, edges, cloud_xyz, p)
+    fr = tower_frame(nodes, edges, a)
+    # the legs known and every member near the axis: a leg the first classification missed (its axis tilted by
+    # the members then) is found with the axis of the lattice as finished
+    idx = np.flatnonzero((cls == "leg") | (np.abs(fr.u @ a) > np.cos(np.radians(p.leg_angle))))
+    info = {}
+    legs, leg_edges = _section(edges, fr, idx, axis_points(nodes, edges, fr, cloud_xyz), p, info, along=False)
+    if legs is None:
+        return list(cls), info
+    given = cls.copy()
+    cls[leg_edges] = "leg"
+    cls = _body_classes(edges, fr, legs, cls, leg_edges, p, info)
+    if info.get("arms_note"):  # the legs found do not outline the body: the classes as they were
+        return list(given), info
+    # above the legs' top no face judges a member: one classed by its own slope keeps that class (the braces
+    # of a wine-glass head's columns), one with none is an arm outside the section
+    above = (fr.hm > info["legs_height"][1] + p.face_tolerance) & ~np.isin(given, ("other", "", "leg"))
+    cls[above] = given[above]
+    info.update(faces=legs.n, arms=int((cls == "arm").sum()))
+    return list(cls), info
+
+
+def classify_lattice(lattice, cloud_xyz=None):
+    """``lattice`` (changed in place and returned) with the classes of :func:`lattice_classes`, its tuning the
+    lattice's own (``meta["clean_params"]``, else the defaults); what was found goes to
+    ``meta["classification"]["from_legs"]``.  ``cloud_xyz``: the points it was drawn from, local to it."""
+    if lattice.n_edges == 0 or not any(c == "leg" for c in lattice.edge_class):
+        return lattice
+    given = dict(lattice.meta.get("clean_params") or {})
+    known = {f.name for f in fields(CleanParams)}
+    p = CleanParams(**{k: (tuple(v) if isinstance(v, list) and k != "axis" else v)
+                       for k, v in given.items() if k in known})
+    if p.face_tolerance is None:
+        p = p.resolved(float(lattice.meta.get("resolution") or p.resolution or 0.5))
+    classes, info = lattice_classes(lattice.nodes, lattice.edges, lattice.edge_class, cloud_xyz, p)
+    lattice.edge_class = classes
+    lattice.meta["classification"] = dict(lattice.meta.get("classification") or {}, from_legs=info)
+    return lattice

@@ -16,7 +16,7 @@ Turn the raw skeleton graph into straight members meeting at joints:
 fit each chain with a robust line on its cloud points, split where it bends,
 merge collinear pieces (also through junction clusters), place joints at the
 least-squares intersection of the members that meet, remove spurs and noise,
-bridge gaps, and classify members (leg, diagonal, horizontal, plan, other).
+bridge gaps, and classify members (leg, diagonal, horizontal, plan, arm, other).
 
 Either give a CLOUD (the pipeline runs first, resolution and threshold
 automatic unless -r/-t are given) or --raw LATTICE (a raw lattice in the

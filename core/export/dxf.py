@@ -21,10 +21,10 @@ Layers
     palette's unclassified neutral; it was 4, cyan, before 2026-12-25) --
     every beam when the lattice is unclassified (or ``by_class=False``),
     otherwise only the beams without a class.
-``BEAMS_LEG``, ``BEAMS_DIAGONAL``, ``BEAMS_HORIZONTAL``, ``BEAMS_PLAN``, ``BEAMS_OTHER``
+``BEAMS_LEG``, ``BEAMS_DIAGONAL``, ``BEAMS_HORIZONTAL``, ``BEAMS_PLAN``, ``BEAMS_OTHER``, ``BEAMS_ARM``
     with ``by_class=True`` and a classified lattice, the LINE of each beam goes
     on the layer of its member class (leg 1 red, diagonal 5 blue,
-    horizontal 3 green, plan 6 magenta, other 4 cyan: the hues of
+    horizontal 3 green, plan 6 magenta, other 4 cyan, arm 192 purple: the hues of
     :mod:`towerskel.core.palette`; other was 8, grey, before 2026-12-25); a
     class outside :data:`MEMBER_CLASSES` gets ``BEAMS_<CLASS>`` in other's colour.
 ``<BEAM LAYER>_INFERRED`` (``BEAMS_LEG_INFERRED``, ..., ``BEAMS_INFERRED``)

@@ -79,7 +79,7 @@ DEFAULT_SCHEMA = "IFC4X3_ADD2"
 IFC_PIN = "ifcopenshell==0.9.0.post1"
 #: IfcMemberTypeEnum by member class
 PREDEFINED_TYPE = {"leg": "CHORD", "diagonal": "BRACE", "horizontal": "STRUT", "plan": "BRACE", "other": "MEMBER",
-                   "": "NOTDEFINED"}
+                   "arm": "USERDEFINED", "": "NOTDEFINED"}  # USERDEFINED: the ObjectType (the class) says "arm"
 #: the class a member without our property set gets from its predefined type
 CLASS_OF_TYPE = {"CHORD": "leg", "BRACE": "diagonal", "STRUT": "horizontal", "MEMBER": "other"}
 #: the TowerSkel property set of every member

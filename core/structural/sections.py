@@ -35,6 +35,7 @@ CLASS_DEFAULTS = {
     "horizontal": (0.07, ANGLE),
     "plan": (0.05, ANGLE),
     "other": (0.06, TUBE),
+    "arm": (0.07, ANGLE),  # a cross-arm's chords and web: angles, as the body's horizontals
     "": (0.06, ANGLE),
 }
 
