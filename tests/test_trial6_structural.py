@@ -131,3 +131,21 @@ def test_analyse_names_the_inferred_legs_to_check_first():
     assert line.startswith("inferred: 3 of the 17 elements") and line.endswith(
         "; 2 of them legs, 6.5 m of the tower's load path: check them first, longest first: leg 2 (3.50 m), "
         "leg 1 (3.00 m)"), line
+
+
+def test_an_appliance_whose_up_was_found_pointing_down_is_placed_upright_in_the_ifc(tmp_path):
+    # the default tower's panel P01 (generate --points 1000000 --seed 3, run --clean --appliances) was found
+    # with up (-0.01, -0.0006, -1.0): its IfcCommunicationsAppliance stood on its head (placement z down)
+    import numpy as np
+
+    from towerskel.core.export.ifc import write_ifc
+    from towerskel.core.export.ifc_appliances import read_ifc_appliances
+    from towerskel.core.inventory.record import ApplianceRecord
+
+    rec = ApplianceRecord(type="panel", centre=(155001.0, 463001.0, 30.0), length_m=1.3, width_m=0.3, depth_m=0.1,
+                          up=(-0.01, 0.0, -1.0), boresight=(0.0, 1.0, 0.0), id="P01")
+    lat = _cube_with([], [], [])
+    (got,) = read_ifc_appliances(write_ifc(lat, tmp_path / "t.ifc", appliances=[rec]))
+    assert got.up[2] > 0.99, got.up
+    assert np.abs(np.subtract(got.centre, rec.centre)).max() < 1e-6 and np.allclose(got.size, rec.size)
+    assert abs(got.azimuth_deg - rec.azimuth_deg) < 1e-6 and abs(got.tilt_deg - rec.tilt_deg) < 1e-6

@@ -39,6 +39,8 @@ def _frame(r) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     c = np.asarray(r.centre, dtype=np.float64)
     if r.type == "dish":  # a disc extruded from its back to its front face along the boresight
         return c - ax[2] * r.depth_m, ax[2], ax[0], r.depth_m
+    if ax[0][2] < 0:  # a length axis found pointing down: the same box with its z up (its boresight kept)
+        ax = np.stack([-ax[0], -ax[1], ax[2]])
     return c - ax[0] * 0.5 * r.length_m, ax[0], ax[1], r.length_m
 
 
