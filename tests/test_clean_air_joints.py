@@ -94,3 +94,23 @@ def test_arms_not_drawn_through_the_tower_top():
     arms = at_arm & (reach > 1.8) & (inner < 1.3)
     assert arms.sum() >= 3
     assert on.n_edges >= off.n_edges - 3  # nothing else lost
+
+
+def test_points_near_counted_from_the_slabs_as_from_every_point():
+    """The counts about the joints and their members' ends are taken from one pass over the points (their
+    queries' slabs, sorted by height): each the count over every point, also for queries a radius above or
+    below a point (the slab's face) and a ground's worth of points at one height."""
+    from towerskel.core.clean.joints import _PointsNear, _points_near
+
+    rng = np.random.default_rng(3)
+    for trial in range(60):
+        n = int(rng.integers(1, 4000))
+        xyz = rng.normal(size=(n, 3)) * rng.uniform(0.1, 20.0)
+        if trial % 3 == 0:
+            xyz[: n // 2, 2] = rng.choice([0.0, 1.5])  # flat ground
+        q = xyz[rng.integers(0, n, int(rng.integers(1, 25)))] + rng.normal(size=3) * rng.choice([0.0, 0.05, 1.0])
+        radius = float(rng.uniform(0.01, 2.0))
+        face = rng.random(len(q)) < 0.4
+        q[face, 2] = xyz[rng.integers(0, n, int(face.sum())), 2] + radius * rng.choice([-1.0, 1.0], int(face.sum()))
+        near = _PointsNear(xyz, q[:, 2], radius)
+        assert [near.count(x) for x in q] == [_points_near(xyz, x, radius) for x in q]

@@ -555,6 +555,40 @@ def _points_near(xyz: np.ndarray, x: np.ndarray, radius: float) -> int:
     return int((np.linalg.norm(xyz[near] - x, axis=1) <= radius).sum())
 
 
+class _PointsNear:
+    """:func:`_points_near` for many query points whose heights are known up front: on the first count one
+    pass over the points keeps those in the queries' slabs (z within ``radius`` of a query's, and some more),
+    sorted by z, so a count looks at its own slab only, and in it at the points within ``radius`` in x --
+    the same counts (each point's test is its own), where a pass over a million fit points per count cost
+    6-7 ms (a site's 35 counts with its ground in the lowest slabs: 0.3-0.5 s)."""
+
+    def __init__(self, xyz: np.ndarray, heights, radius: float):
+        self._all, self.heights, self.radius = xyz, np.asarray(heights, dtype=np.float64), radius
+        self.xyz = None
+
+    def _slabs(self) -> None:
+        h, r = self.heights, self.radius
+        z0 = float(h.min()) - 2.0 * r
+        n = int((float(h.max()) - z0) / r) + 4  # bins of ``radius``; bin n: outside every slab
+        slab = np.zeros(n + 1, dtype=bool)
+        for b in ((h - z0) / r).astype(np.int64):  # a bin more on each side: the rounding at the faces
+            slab[max(b - 2, 0):min(b + 3, n)] = True
+        t = self._all[:, 2] - z0
+        t *= 1.0 / r
+        np.clip(t, -1.0, float(n), out=t)  # -1 and n: bin n (indexes -1 and n are the same bin)
+        near = self._all.take(np.flatnonzero(slab[t.astype(np.intp)]), axis=0)
+        self.xyz = near.take(np.argsort(near[:, 2], kind="stable"), axis=0)
+        self.z = np.ascontiguousarray(self.xyz[:, 2])
+
+    def count(self, x: np.ndarray) -> int:
+        if self.xyz is None:
+            self._slabs()
+        pad = self.radius * (1.0 + 1e-9) + 1e-9 * max(abs(float(x[2])), abs(float(x[0])), 1.0)  # a hair more
+        i, j = np.searchsorted(self.z, [x[2] - pad, x[2] + pad])
+        block = self.xyz[i:j]
+        return _points_near(block.take(np.flatnonzero(np.abs(block[:, 0] - x[0]) <= pad), axis=0), x, self.radius)
+
+
 def drop_joints_in_air(members: Members, pos: np.ndarray, sets: list, xyz: np.ndarray, params):
     """Drop the joints the points say are not there: every member reaches the joint from more than
     ``joint_radius`` beyond its end (none has its points there), and the cloud within ``point_radius``
@@ -571,18 +605,31 @@ def drop_joints_in_air(members: Members, pos: np.ndarray, sets: list, xyz: np.nd
     n_joints = np.zeros(len(members), dtype=np.int64)  # joints on each member
     for s in sets:
         n_joints[list(s)] += 1
-    for j, s in enumerate(sets):
-        ms = np.fromiter(s, dtype=np.int64)
+    # the joints every member of which reaches from beyond its end, all joints' members at once (an empty
+    # set: no member to judge, kept)
+    sizes = np.fromiter((len(s) for s in sets), dtype=np.int64, count=len(sets))
+    ms_all = np.fromiter((m for s in sets for m in s), dtype=np.int64, count=int(sizes.sum()))
+    t = ((pos[np.repeat(np.arange(len(sets)), sizes)] - members.centre[ms_all]) * members.dir[ms_all]).sum(axis=1)
+    past_hi = t - members.tmax[ms_all]
+    beyond = np.maximum(past_hi, members.tmin[ms_all] - t) > R
+    starts = np.cumsum(sizes) - sizes
+    far = np.zeros(len(sets), dtype=bool)
+    has = sizes > 0
+    far[has] = np.logical_and.reduceat(beyond, starts[has]) if has.any() else far[has]
+    reached = []  # (joint, its members, their ends)
+    for j in np.flatnonzero(far).tolist():
+        ms, ph = ms_all[starts[j]:starts[j] + sizes[j]], past_hi[starts[j]:starts[j] + sizes[j]]
+        reached.append((j, ms, [members.point(m, members.tmax[m] if p > 0 else members.tmin[m])
+                                for m, p in zip(ms, ph)]))
+    if not reached:
+        return pos, sets
+    near = _PointsNear(xyz, [x[2] for j, _, ends in reached for x in [pos[j], *ends]], rad)
+    for j, ms, ends in reached:  # in the joints' order: a joint dropped leaves its members' others alone
         alone = ms[n_joints[ms] < 2]
         if ((members.tmax[alone] - members.tmin[alone]) < params.min_component_length).any():
             continue  # a member left with no joint would be pruned as a small part (:func:`prune`)
-        t = ((pos[j] - members.centre[ms]) * members.dir[ms]).sum(axis=1)
-        past_hi, past_lo = t - members.tmax[ms], members.tmin[ms] - t
-        if not (np.maximum(past_hi, past_lo) > R).all():
-            continue
-        ends = [members.point(m, members.tmax[m] if ph > 0 else members.tmin[m]) for m, ph in zip(ms, past_hi)]
-        reference = float(np.median([_points_near(xyz, e, rad) for e in ends]))
-        if _points_near(xyz, pos[j], rad) < AIR_JOINT_SHARE * reference:
+        reference = float(np.median([near.count(e) for e in ends]))
+        if near.count(pos[j]) < AIR_JOINT_SHARE * reference:
             keep[j] = False
             n_joints[ms] -= 1
     if keep.all():
