@@ -300,24 +300,44 @@ class ChordGrid:
         of their chord (``chord``: each row's, -1 for none; default: its cell's); in passes of
         :data:`ASSIGN_PASS` points."""
         if len(xyz) <= ASSIGN_PASS:
-            return self._assign(xyz, self.chords_of(xyz) if chord is None else chord)
+            row, m, o = self._assign(xyz, self.chords_of(xyz) if chord is None else chord)
+            return row, m, o[:, 0], o[:, 1:]
         parts = []
         for s in range(0, len(xyz), ASSIGN_PASS):
             part = xyz[s:s + ASSIGN_PASS]
-            row, m, t, d = self._assign(part, self.chords_of(part) if chord is None else chord[s:s + ASSIGN_PASS])
-            parts.append((row + s, m, t, d))
-        return tuple(np.concatenate([p[i] for p in parts]) for i in range(4))
+            row, m, o = self._assign(part, self.chords_of(part) if chord is None else chord[s:s + ASSIGN_PASS])
+            parts.append((row + s, m, o))
+        row, m, o = (np.concatenate([p[i] for p in parts]) for i in range(3))
+        return row, m, o[:, 0], o[:, 1:]
 
-    def _assign(self, xyz: np.ndarray, m: np.ndarray):
+    def assign_into(self, xyz: np.ndarray, chord: np.ndarray, member: np.ndarray, tdd: np.ndarray) -> int:
+        """:meth:`assign` of ``xyz`` (each point's chord given) written into ``member`` and ``tdd`` (rows: t and
+        the two across offsets) from their start, pass by pass: no arrays of a block's size made anew (what
+        :func:`measure` reuses block after block); returns how many points it wrote."""
+        n = 0
+        for s in range(0, len(xyz), ASSIGN_PASS):
+            _, m, o = self._assign(xyz[s:s + ASSIGN_PASS], chord[s:s + ASSIGN_PASS], rows=False)
+            k = len(m)
+            member[n:n + k] = m
+            tdd[n:n + k] = o
+            n += k
+        return n
+
+    def _assign(self, xyz: np.ndarray, m: np.ndarray, rows: bool = True):
+        """(rows, members, (t, d1, d2) per point) of one pass; ``rows`` False: None for the rows.  The points'
+        figures are the same operations on the same numbers whatever gathers them (``np.take``, faster than
+        fancy indexing on rows)."""
         ch, r = self.chords, self.radius
         sel = np.flatnonzero(m >= 0)
-        m = m[sel].astype(np.int64)
+        m = np.take(m, sel).astype(np.int64)
         if self._frame is None:  # per chord: (t per metre, e1, e2) as the rows of one 3 x 3
             self._frame = np.stack([ch.u / np.maximum(ch.length, 1e-12)[:, None], ch.e1, ch.e2], axis=1)
-        out = np.einsum("nij,nj->ni", self._frame[m], xyz[sel] - ch.a[m])
+        v = np.take(xyz, sel, axis=0)
+        v -= np.take(ch.a, m, axis=0)
+        out = np.einsum("nij,nj->ni", np.take(self._frame, m, axis=0), v)
         t, d = out[:, 0], out[:, 1:]
-        keep = (t >= 0.0) & (t <= 1.0) & (np.einsum("ij,ij->i", d, d) <= r * r)
-        return sel[keep], m[keep], t[keep], d[keep]
+        keep = np.flatnonzero((t >= 0.0) & (t <= 1.0) & (np.einsum("ij,ij->i", d, d) <= r * r))
+        return (np.take(sel, keep) if rows else None), np.take(m, keep), np.take(out, keep, axis=0)
 
 
 def dilate(mask: np.ndarray, structure: np.ndarray) -> np.ndarray:
@@ -488,26 +508,38 @@ def measure(grid: ChordGrid, xyz: np.ndarray, transform=None, voxels=None) -> Ev
     each point's voxel (N,)) -- the survey's own voxel grid, looked up once per voxel instead of per point."""
     ch, r = grid.chords, grid.radius
     K, S, nb = len(ch), grid.n_slices, grid.nbins
-    points = np.zeros(K)
-    cnt = np.zeros(S)
+    # counts as integers (added block by block, exact), the float sums block by block in the points' order
+    points = np.zeros(K, dtype=np.int64)
+    cnt = np.zeros(S, dtype=np.int64)
     sums = np.zeros((S, 2))
     sq = np.zeros(S)
-    hist = np.zeros((2, S * nb))
+    hist = np.zeros((2, S * nb), dtype=np.int64)
     vox_chord = grid.nearest(voxels[0], voxels[1]) if voxels is not None and transform is None else None
+    size = min(BLOCK, len(xyz))
+    member, tdd = np.empty(size, dtype=np.int64), np.empty((size, 3))  # one block's points, reused
     for start in range(0, len(xyz), BLOCK):
         block = xyz[start:start + BLOCK]
         if transform is not None:
             block = transform(block)
-        chord = vox_chord[voxels[2][start:start + BLOCK]] if vox_chord is not None else None
-        _, m, t, d = grid.assign(block, chord)
+        chord = np.take(vox_chord, voxels[2][start:start + BLOCK]) if vox_chord is not None else \
+            grid.chords_of(block)
+        n = grid.assign_into(block, chord, member, tdd)
+        m, t, d = member[:n], tdd[:n, 0], tdd[:n, 1:]
         points += np.bincount(m, minlength=K)
-        key = grid.first[m] + np.minimum((t * grid.ns[m]).astype(np.int64), grid.ns[m] - 1)
+        ns = np.take(grid.ns, m)
+        key = np.take(grid.first, m)
+        key += np.minimum((t * ns).astype(np.int64), ns - 1)
         cnt += np.bincount(key, minlength=S)
+        at = key * nb
         for c in range(2):
-            sums[:, c] += np.bincount(key, weights=d[:, c], minlength=S)
-            b = np.clip(((d[:, c] + r) * (1.0 / BIN_M)).astype(np.int64), 0, nb - 1)
-            hist[c] += np.bincount(key * nb + b, minlength=S * nb)
+            dc = np.ascontiguousarray(d[:, c])
+            sums[:, c] += np.bincount(key, weights=dc, minlength=S)
+            b = ((dc + r) * (1.0 / BIN_M)).astype(np.int64)
+            np.clip(b, 0, nb - 1, out=b)
+            b += at
+            hist[c] += np.bincount(b, minlength=S * nb)
         sq += np.bincount(key, weights=(d * d).sum(axis=1), minlength=S)
+    points, cnt, hist = points.astype(np.float64), cnt.astype(np.float64), hist.astype(np.float64)
     own, mid, tc = grid.own, grid.mid, grid.tc
     n_mid = np.bincount(own, weights=mid, minlength=K)
     coverage = np.bincount(own, weights=mid & (cnt >= MIN_SLICE_POINTS), minlength=K) / np.maximum(n_mid, 1)
