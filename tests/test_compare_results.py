@@ -59,12 +59,44 @@ def test_run_folders_give_the_clouds_report_without_searching_again(runs):
     # the members measured on the voxels the run had: the cloud's grid at its resolution, the job's exactly
     va, vb = clouds.earlier.voxels(clouds.offset), results.earlier.voxels(results.offset)
     assert vb is not None and np.array_equal(va[0], vb[0]) and va[1] == vb[1] and np.array_equal(va[2], vb[2])
-    # the later folder read in a second process, its cloud and voxels handed back as files: the same report
-    two = compare_surveys(str(d / "run_a"), str(d / "run_b"), CompareParams(workers=2))
+    # with two workers the two folders are read side by side in two threads (nothing to run, nothing to search:
+    # no second process, no cloud handed over as files): the same report
+    import towerskel.core.compare.handover as handover
+
+    folders = []
+    make_folder = handover.make_folder
+    handover.make_folder = lambda: folders.append(make_folder()) or folders[-1]
+    try:
+        two = compare_surveys(str(d / "run_a"), str(d / "run_b"), CompareParams(workers=2))
+    finally:
+        handover.make_folder = make_folder
+    assert folders == []
     assert two.report["later"]["inventory_from"].endswith("b_appliances.json")
     assert _plain(two.report) == _plain(results.report)
     va, vb = results.later.voxels(results.offset), two.later.voxels(two.offset)
     assert vb is not None and np.array_equal(va[0], vb[0]) and np.array_equal(va[2], vb[2])
+
+
+def test_surveys_only_read_are_told_from_their_names(runs, tmp_path):
+    # what compare reads in a thread rather than a second process: a lattice and its cloud, with the inventory its
+    # run wrote when the appliances are compared -- not a cloud (a job), not a folder whose inventory is missing
+    from towerskel.core.compare.survey import read_only
+
+    d = runs
+    assert read_only(str(d / "run_a")) and read_only(str(d / "run_a" / "a_clean.txt"))
+    assert not read_only(str(d / "a.ply")) and not read_only(str(d / "a.ply"), appliances=False)
+    lattice = str(d / "run_a" / "a_clean.txt")  # given with a cloud: the run's inventory is not of it
+    assert not read_only(lattice, str(d / "b.ply")) and read_only(lattice, str(d / "b.ply"), appliances=False)
+    _run(d / "a.ply", tmp_path / "plain", appliances=False)
+    assert not read_only(str(tmp_path / "plain")) and read_only(str(tmp_path / "plain"), appliances=False)
+    assert not read_only(str(tmp_path / "missing")) and not read_only(str(tmp_path))  # no lattice: not read here
+    s = load_survey(str(tmp_path / "plain"))
+    assert s.inventory is None and not read_only(s) and read_only(s, appliances=False)
+    assert read_only(load_survey(str(d / "run_b")))
+    # a folder without its inventory compared with one that has it: the second process as before, the same report
+    two = compare_surveys(str(tmp_path / "plain"), str(d / "run_b"), CompareParams(workers=2))
+    one = compare_surveys(str(tmp_path / "plain"), str(d / "run_b"), CompareParams(workers=1))
+    assert "inventory_from" not in two.report["earlier"] and _plain(two.report) == _plain(one.report)
 
 
 def test_a_stored_inventory_not_of_the_lattice_is_not_used(runs, tmp_path):

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputFileError, ParameterError
-from .survey import Survey, SurveyOptions, _same_file, check_source, load_survey, refuse_other_crs
+from .survey import Survey, SurveyOptions, _same_file, check_source, load_survey, read_only, refuse_other_crs
 
 #: the measuring radius about a member is this many voxels of the run's resolution ...
 RADIUS_VOXELS = 3.0
@@ -338,6 +338,17 @@ def _load_both(earlier, later, cloud_a, cloud_b, params: CompareParams, progress
 
     found = {}
     nothing_to_do = isinstance(later, Survey) and (not params.appliances or later.inventory is not None)
+    if params.workers >= 2 and not nothing_to_do and read_only(earlier, cloud_a, params.appliances) \
+            and read_only(later, cloud_b, params.appliances):
+        # two run folders with their inventories: each read, with its voxel grid, in a thread beside the other's
+        preload(*PRELOAD, *imports)
+
+        def read(source, cloud, role):
+            return lambda pr: load_survey(source, cloud, params.survey, pr, role=role).prepare_voxels()
+
+        (a, seconds["earlier"]), (b, seconds["later"]) = _both(2, progress, read(earlier, cloud_a, "earlier"),
+                                                               read(later, cloud_b, "later"))
+        return a, b, found
     if params.workers < 2 or nothing_to_do:
         preload(*PRELOAD, *imports)
         (a, seconds["earlier"]), (b, seconds["later"]) = _both(

@@ -109,11 +109,13 @@ class Survey:
 
                 self._voxel_grid = Background(self._voxelize, name="towerskel-compare-voxels")
 
-    def prepare_voxels(self) -> None:
+    def prepare_voxels(self) -> "Survey":
         """Make the voxels its measurement uses now (a lattice read with its cloud, :meth:`_grid`; a job's survey
-        has its job's): while the comparison waits for the other survey's second process."""
+        has its job's): while the comparison waits for the other survey's second process or thread.  Returns
+        the survey."""
         if self.job is None:
             self._grid()
+        return self
 
     def _can_grid(self) -> bool:
         return self.cloud is not None and not self.cloud.is_sample and bool(self.resolution)
@@ -322,7 +324,8 @@ def _run(cloud, options: SurveyOptions, progress, name: str, source: str, t0: fl
 def _lattice_survey(path: Path, cloud, options: SurveyOptions, name: str, source: str, t0: float) -> Survey:
     import time
 
-    from ..job import _load_cloud, _load_raw
+    from ..io import read_cloud
+    from ..job import _load_raw
 
     lattice = _load_raw(os.fspath(path))
     if lattice.n_edges == 0:
@@ -337,7 +340,9 @@ def _lattice_survey(path: Path, cloud, options: SurveyOptions, name: str, source
         classes = options.classes
         if classes is None and cloud is None and lattice.meta.get("classes"):
             classes = list(lattice.meta["classes"])  # the run's own cloud, as the run read it (--classes 15 of a tile)
-        pc = _load_cloud(csrc, classes, options.units)
+        # mapped from its file where it is a plain binary PLY (read_cloud's ``mapped``): the comparison only reads
+        # the points, and the file's pages are the page cache's, not 150 MB of new memory for 6 M points
+        pc = read_cloud(csrc, classes=classes, units=options.units, mapped=True)
     from ..job import _check_same_place
 
     class _Spec:  # the job's check names the lattice it was given
@@ -366,11 +371,8 @@ def stored_inventory(path: Path, lattice: Lattice, cloud: PointCloud, cloud_sour
     exactly), so a comparison of earlier results does not search the clouds again."""
     from ..export.outputs import written_in_one_run
 
-    stem = path.name[: -len(path.suffix)] if path.suffix else path.name
-    if not stem.endswith("_clean") or cloud is None or cloud.is_sample:
-        return None, ""
-    inv = path.parent / f"{stem[:-len('_clean')]}_appliances.json"
-    if not inv.is_file() or not written_in_one_run(path, inv):
+    inv = _inventory_beside(path)
+    if inv is None or cloud is None or cloud.is_sample or not written_in_one_run(path, inv):
         return None, ""
     try:
         data = json.loads(inv.read_text(encoding="utf-8"))
@@ -386,6 +388,40 @@ def stored_inventory(path: Path, lattice: Lattice, cloud: PointCloud, cloud_sour
     except (OSError, ValueError, TypeError, KeyError, AttributeError):
         return None, ""
     return (records, f"towerskel.core.inventory (azimuths from {data.get('north')})"), os.fspath(inv)
+
+
+def _inventory_beside(path: Path) -> Path | None:
+    """The appliance inventory a run wrote beside its clean lattice ``path`` (``NAME_appliances.json`` next to
+    ``NAME_clean.txt``), if there is one (whether it can be used: :func:`stored_inventory`)."""
+    stem = path.name[: -len(path.suffix)] if path.suffix else path.name
+    if not stem.endswith("_clean"):
+        return None
+    inv = path.parent / f"{stem[:-len('_clean')]}_appliances.json"
+    return inv if inv.is_file() else None
+
+
+def read_only(source, cloud=None, appliances: bool = True) -> bool:
+    """Whether :func:`load_survey` of ``source`` only reads: a lattice (a file, a run's or a comparison's folder)
+    and its cloud, and with ``appliances`` the inventory its run wrote beside it (or a :class:`Survey` loaded
+    with its inventory) -- no job and no inventory search, file and numpy work that a thread beside the other
+    survey's does without a second process and without handing the cloud over (:func:`.compare._load_both`).
+    False for anything it cannot tell so from the names (a cloud, a folder that is not a lattice's, a lattice
+    given with a cloud of its own when the appliances are compared: the run's inventory is of the run's cloud)."""
+    if isinstance(source, Survey):
+        return not appliances or source.inventory is not None
+    if isinstance(source, PointCloud) or (appliances and cloud is not None):
+        return False
+    try:
+        path = Path(os.fspath(source))
+        if path.is_dir():
+            if _looks_like_colmap(path):
+                return False
+            path = _folder_lattice(path)
+        if not (path.is_file() and _is_lattice(path)):
+            return False
+    except (InputFileError, OSError, TypeError):
+        return False
+    return not appliances or _inventory_beside(path) is not None
 
 
 def _beside(src: str, lattice_path: Path) -> str:

@@ -47,6 +47,7 @@ class RawCloud:
     float_bits: int = 0  # the file stores x, y, z as floats of this many mantissa bits (23 single, 10 half; 0: not)
     unit: str | None = None  # the length unit the file's CRS declares (towerskel.core.units key; None: metres)
     class_problem: str | None = None  # why the file's classification was left out (values that are not codes)
+    mapped: bool = False  # xyz is the file's bytes mapped copy-on-write (private: ours to change in place)
 
 
 def class_codes(path, values, name: str = "classification"):
@@ -227,7 +228,7 @@ def finish(path, raw: RawCloud, classes=None, max_points: int | None = None,
     # same offset rule as PointCloud.from_global, computed from the bounds already known,
     # subtracted in place (the reader's array is ours): one pass less over millions of points
     xyz = raw.xyz
-    if xyz.dtype != np.float64 or not xyz.flags.c_contiguous or not xyz.flags.owndata:
+    if xyz.dtype != np.float64 or not xyz.flags.c_contiguous or not (xyz.flags.owndata or raw.mapped):
         xyz = np.array(xyz, dtype=np.float64, order="C")
     offset = choose_offset(np.stack([lo, hi]))
     if offset.any():

@@ -383,11 +383,13 @@ def _is_number(tok: bytes) -> bool:
         return False
 
 
-def _read_plain_xyz(path, f, size: int, head: bytes) -> RawCloud | None:
+def _read_plain_xyz(path, f, size: int, head: bytes, mapped: bool = False) -> RawCloud | None:
     """The common big file -- binary, native byte order, one ``vertex`` element of
     exactly ``double x, y, z`` -- read straight into its (N, 3) float64 array
-    (no intermediate buffer, no column copies).  ``None`` when the file is not
-    like that (or is damaged: the general reader then words the error)."""
+    (no intermediate buffer, no column copies); ``mapped``: the file's bytes
+    mapped copy-on-write instead (private and writable, nothing read into new
+    memory until a page is written).  ``None`` when the file is not like that
+    (or is damaged: the general reader then words the error)."""
     if END_HEADER.search(head[:MAX_HEADER_BYTES]) is None:
         return None
     try:
@@ -405,6 +407,12 @@ def _read_plain_xyz(path, f, size: int, head: bytes) -> RawCloud | None:
     extra = size - hdr.data_start - el.count * 24
     if el.count == 0 or extra < 0 or extra >= 24:  # truncated or overlong: let the general reader say so
         return None
+    if mapped:
+        import mmap
+
+        view = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_COPY)
+        xyz = np.frombuffer(view, dtype=np.float64, count=3 * el.count, offset=hdr.data_start).reshape(-1, 3)
+        return RawCloud(xyz=xyz, mapped=True)
     xyz = np.empty((el.count, 3), dtype=np.float64)
     f.seek(hdr.data_start)
     if f.readinto(memoryview(xyz).cast("B")) != xyz.nbytes:
@@ -412,14 +420,15 @@ def _read_plain_xyz(path, f, size: int, head: bytes) -> RawCloud | None:
     return RawCloud(xyz=xyz)
 
 
-def read_ply(path: str | os.PathLike) -> RawCloud:
-    """Read the vertex element of a PLY file (ascii or binary)."""
+def read_ply(path: str | os.PathLike, mapped: bool = False) -> RawCloud:
+    """Read the vertex element of a PLY file (ascii or binary); ``mapped``: the common big file (binary
+    ``double x, y, z``, :func:`_read_plain_xyz`) mapped copy-on-write, not read."""
     p = os.fspath(path)
     try:
         with open(p, "rb") as f:
             size = os.fstat(f.fileno()).st_size
             head = f.read(min(size, 1 << 16))
-            raw = _read_plain_xyz(p, f, size, head) if size > len(head) else None
+            raw = _read_plain_xyz(p, f, size, head, mapped) if size > len(head) else None
             if raw is not None:
                 return raw
             f.seek(0)

@@ -76,7 +76,7 @@ def probe_cloud(path: str | os.PathLike) -> None:
 
 
 def read_cloud(path: str | os.PathLike, classes=None, max_points: int | None = None,
-               min_points: int = MIN_POINTS, units: str | None = None) -> PointCloud:
+               min_points: int = MIN_POINTS, units: str | None = None, mapped: bool = False) -> PointCloud:
     """Read a point cloud file (or COLMAP folder) into a :class:`PointCloud`.
 
     ``classes``: keep only points whose classification code is listed (LAS/LAZ,
@@ -86,6 +86,9 @@ def read_cloud(path: str | os.PathLike, classes=None, max_points: int | None = N
     ``min_points``: refuse clouds with fewer points (default 5).
     ``units``: the coordinates' length unit (``towerskel.core.units.UNITS``: m, cm, mm, ft, us-ft, in),
     scaled to metres; None: what a LAS/LAZ file's CRS declares, else metres.
+    ``mapped``: a binary PLY of ``double x, y, z`` (what TowerSkel writes) is mapped from the file copy-on-write,
+    not read into new memory (for a caller that only reads the points while the file stays as it is: the
+    comparison of run folders).
     Every problem is an :class:`InputFileError` naming the file.
     """
     from ..units import check_units
@@ -98,7 +101,7 @@ def read_cloud(path: str | os.PathLike, classes=None, max_points: int | None = N
         ext = p.suffix or "(none)"
         raise fail(p, f"unknown file type '{ext}': supported are {supported_formats_text()}")
     try:
-        raw = reader(p)
+        raw = reader(p, mapped=True) if mapped and p.suffix.lower() == ".ply" and not p.is_dir() else reader(p)
         return finish(p, raw, classes=classes, max_points=max_points, min_points=min_points, units=units)
     except InputFileError:
         raise
