@@ -60,9 +60,10 @@ A finished lattice whose legs are known (the sparse path's: the legs of the
 fitted pylon, braces added after the classification and labelled by their
 slope alone) gets its classes again (:func:`lattice_classes`): the legs found
 among its leg members and every member near the axis (the axis of the
-finished lattice), then rules 3-6; above the legs' top a member its slope
-classed keeps that class (no face judges it there: the braces of a wine-glass
-head's columns), and where the legs found do not outline the body every class
+finished lattice), then rules 3-6; above the legs' top and below their foot
+a member its slope classed keeps that class (no face judges it there: the
+braces of a wine-glass head's columns, the body below legs found from
+half-way up), and where the legs found do not outline the body every class
 stays as it was.
 
 The ground's skeleton at the legs' foot is dropped afterwards, by the cleaning
@@ -335,10 +336,13 @@ def lattice_classes(nodes, edges, classes, cloud_xyz=None, params=None):
     cls = _body_classes(edges, fr, legs, cls, leg_edges, p, info)
     if info.get("arms_note"):  # the legs found do not outline the body: the classes as they were
         return list(given), info
-    # above the legs' top no face judges a member: one classed by its own slope keeps that class (the braces
-    # of a wine-glass head's columns), one with none is an arm outside the section
-    above = (fr.hm > info["legs_height"][1] + p.face_tolerance) & ~np.isin(given, ("other", "", "leg"))
-    cls[above] = given[above]
+    # above the legs' top and below their foot no face judges a member: one classed by its own slope keeps that
+    # class (the braces of a wine-glass head's columns; of a body whose legs are found from half-way up only),
+    # one with none is an arm outside the section (above) or other
+    lo, hi = info["legs_height"]
+    beyond = (fr.hm > hi + p.face_tolerance) | (fr.hm < lo - p.face_tolerance)
+    keep = beyond & ~np.isin(given, ("other", "", "leg"))
+    cls[keep] = given[keep]
     info.update(faces=legs.n, arms=int((cls == "arm").sum()))
     return list(cls), info
 
