@@ -75,6 +75,7 @@ def test_each_type_found_and_measured_against_its_truth(each_type):
     assert by_type["panel"].tilt_deg == pytest.approx(4.0, abs=1.0)  # the mechanical downtilt, positive down
     assert {r.extra.get("radome") for r in inv["records"] if r.type == "dish"} == {True, False}
     assert all(0 < r.confidence <= 1 and r.points > 100 for r in inv["records"])
+    assert all(r.up[2] > 0 for r in inv["records"]), [(r.type, r.up) for r in inv["records"]]  # up is skywards
     assert [r.id for r in inv["records"]] == sorted({r.id for r in inv["records"]}, key=[r.id for r in
                                                                                            inv["records"]].index)
     assert inv["north"].startswith("the cloud's +y axis")

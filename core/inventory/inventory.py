@@ -57,6 +57,9 @@ def take_inventory(lattice, xyz_local: np.ndarray, crs: str | None = None, width
     records = []
     for f in res["items"]:
         bs = None if f.kind == "omni" else f.axes[2]
+        up = np.asarray(f.axes[0], dtype=np.float64)
+        if up[2] < 0:  # a fitted box's long axis has no sign of its own: an appliance's up points skywards
+            up = -up
         centre = np.asarray(f.centre) + lattice.offset
         extra = {"fill": round(float(f.fill), 3), "faces_measured": int(f.faces)}
         if f.radome is not None:
@@ -64,7 +67,7 @@ def take_inventory(lattice, xyz_local: np.ndarray, crs: str | None = None, width
         if np.isfinite(f.residual):
             extra["face_residual_m"] = round(float(f.residual), 4)
         records.append(ApplianceRecord(type=f.kind, centre=tuple(centre), length_m=float(f.size[0]),
-                                       width_m=float(f.size[1]), depth_m=float(f.size[2]), up=tuple(f.axes[0]),
+                                       width_m=float(f.size[1]), depth_m=float(f.size[2]), up=tuple(up),
                                        boresight=None if bs is None else tuple(bs),
                                        rad_height_m=float(f.centre[2] - base_z), confidence=_confidence(f),
                                        points=int(f.points), north=north.name, north_offset_deg=north.offset_deg,
