@@ -136,14 +136,22 @@ def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseP
 
         lat, lat.meta["free_braces_chosen"] = trace_free_braces(lat, trace_pts, trace.tol, spacing)
     if best in ("traced", "framed") and samples_along(spacing, tol, fitted):  # members made apart along one steel
-        from .overlaps import cut_overlaps
+        from .overlaps import cut_overlaps, merge_twins
 
         lat, cut = cut_overlaps(lat, trace.tol)
         lat.meta["overlaps_cut"] = cut
-    lat, unbacked = split_unbacked(lat, pts, tol)  # what the points do not show: members of its own
+        lat, lat.meta["members_drawn_twice"] = merge_twins(lat, trace.tol)
+    along = trace is not None and samples_along(spacing, tol, fitted)
+    # a hole the trace follows a line across (its far gap between two points) is the scan's sampling there
+    hole = max(0.0, trace.params.far_gap - 2.0 * tol) if along else 0.0
+    lat, unbacked = split_unbacked(lat, pts, tol, hole)  # what the points do not show: members of its own
     lat.meta["unbacked_stretches"] = unbacked
     if samples_along(spacing, tol, fitted):  # the points show more than a template: of the stretches no point
         lat, _ = needed_inferred(lat, pts, tol, STRAY_SHARE)  # shows, only what the structure needs
+        if along:  # the pieces of a straight member no third member meets any more: one member
+            from .straight import join_straight
+
+            lat, lat.meta["unbacked_stretches"]["joints_dissolved"] = join_straight(lat, pts, tol, hole)
         if lat.meta.get("inferred_needed", {}).get("left_out"):
             from .choice import candidate_figures  # the chosen candidate's figures: those of the lattice drawn
 

@@ -9,6 +9,10 @@ ends: the steel is drawn once, and every joint keeps its members (nothing is mer
 ends of two members between the same joints moved joints and cost recall on generated UAV pylons).  Legs are
 left whole (a leg's stretch cut off and drawn along the shorter member broke its walk from foot to top: one of
 a generated portal pylon's four legs no longer seen).
+
+A member drawn twice between one pair of joints -- the same two joints, or a joint made twice a few centimetres
+apart (by the trace and by a brace landed on it), which the cut above leaves -- is one member
+(:func:`merge_twins`): only such twin joints merge, within half the trace's tolerance.
 """
 
 from __future__ import annotations
@@ -69,3 +73,72 @@ def cut_overlaps(lat: Lattice, tol: float) -> tuple[Lattice, int]:
                   edge_class=lat.edge_class, meta=dict(lat.meta), edge_attrs=lat.edge_attrs)
     out.node_kind = np.where(out.degree() >= 2, NODE_JOINT, NODE_END).astype(np.int8)
     return out, cut
+
+
+#: two ends of members drawn twice are one joint when they lie within this many tolerances of each other
+TWIN_TOLS = 0.5
+
+
+def merge_twins(lat: Lattice, tol: float) -> tuple[Lattice, int]:
+    """``lat`` with each member drawn twice made one: two members parallel within :data:`PARALLEL_DEG` whose
+    ends pair up -- each pair one joint, or two joints within :data:`TWIN_TOLS` tolerances (a few centimetres:
+    the same joint made twice, by the trace and by a brace landed on it) -- are one member between one pair
+    of joints; of two joints merged the one with a leg, else with more members, stays where it is and the
+    other's members end there.  Returns the lattice and how many members went."""
+    if lat is None or lat.n_edges < 2 or not tol > 0:
+        return lat, 0
+    nodes, edges = lat.nodes, lat.edges
+    A, B = nodes[edges[:, 0]], nodes[edges[:, 1]]
+    L = np.linalg.norm(B - A, axis=1)
+    u = (B - A) / np.maximum(L, 1e-12)[:, None]
+    r = TWIN_TOLS * tol
+    cos_par = np.cos(np.radians(PARALLEL_DEG))
+    mid = 0.5 * (A + B)
+    deg = lat.degree()
+    cls = list(lat.edge_class)
+    on_leg = np.zeros(lat.n_nodes, dtype=bool)
+    leg = np.array([c == "leg" for c in cls], dtype=bool)
+    on_leg[edges[leg].ravel()] = True
+    rank = on_leg.astype(np.int64) * (deg.max() + 1) + deg  # which of two merged joints stays
+    root = np.arange(lat.n_nodes)
+
+    def find(x):
+        while root[x] != x:
+            root[x] = root[root[x]]
+            x = root[x]
+        return x
+
+    pairs = cKDTree(mid).query_pairs(r, output_type="ndarray")  # twins' midpoints lie within r too
+    merged = 0
+    for i, j in pairs.tolist():
+        if abs(u[i] @ u[j]) < cos_par:
+            continue
+        a, b = (find(int(x)) for x in edges[i])
+        c, d = (find(int(x)) for x in edges[j])
+        if u[i] @ u[j] < 0:
+            c, d = d, c
+        if a == b or c == d:
+            continue
+        if np.linalg.norm(nodes[a] - nodes[c]) > r or np.linalg.norm(nodes[b] - nodes[d]) > r:
+            continue
+        for x, y in ((a, c), (b, d)):
+            if x != y:
+                keep, go = (x, y) if rank[x] >= rank[y] else (y, x)
+                root[go] = keep
+        merged += 1
+    if not merged:
+        return lat, 0
+    ids = np.array([find(x) for x in range(lat.n_nodes)])
+    E = ids[edges]
+    order = np.lexsort((-L, ~leg))  # of one member drawn twice a leg stays, else the longer as drawn
+    key = np.sort(E[order], axis=1)
+    _, first = np.unique(key, axis=0, return_index=True)
+    keep = np.zeros(lat.n_edges, dtype=bool)
+    keep[order[first]] = True
+    keep &= E[:, 0] != E[:, 1]
+    paths = [lat.edge_paths[k] if (E[k] == edges[k]).all() else nodes[E[k]] for k in range(lat.n_edges)]
+    out = Lattice(nodes=nodes, edges=E, offset=lat.offset, node_points=lat.node_points, node_kind=lat.node_kind,
+                  edge_paths=paths, edge_voxels=lat.edge_voxels, edge_class=lat.edge_class,
+                  meta=dict(lat.meta), edge_attrs=lat.edge_attrs).select_edges(keep)
+    out.node_kind = np.where(out.degree() >= 2, NODE_JOINT, NODE_END).astype(np.int8)
+    return out, int(lat.n_edges - keep.sum())

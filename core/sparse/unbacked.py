@@ -9,7 +9,9 @@ point within the tolerance is cut out as a member of its own, between nodes wher
 start again; the evidence then finds that piece unsupported (inferred, with the member's own reason when
 it had one: ``template`` for a fitted leg) and the pieces the points back measured.  A backed piece
 shorter than a gap stays with the gaps beside it (a point or two inside a shadow backs no member); a
-hole shorter than a gap, or than :data:`GAP_SHARE` of the member's length, is the scan's sampling.
+hole shorter than a gap, or than :data:`GAP_SHARE` of the member's length, is the scan's sampling; so, on a
+scan sampling its members along their length, is a hole the member's line is backed on both sides of when the
+trace follows a line across it (``interior_gap``).
 """
 
 from __future__ import annotations
@@ -27,10 +29,12 @@ MIN_GAP = 0.3
 GAP_SHARE = 0.1
 
 
-def _cuts(covered: np.ndarray, t: np.ndarray, min_len: float, min_backed: float) -> list[tuple[float, float, bool]]:
+def _cuts(covered: np.ndarray, t: np.ndarray, min_len: float, min_backed: float,
+          interior_gap: float = 0.0) -> list[tuple[float, float, bool]]:
     """The pieces (t0, t1, backed) of a member tested at ``t`` (ascending, from 0 to its length): the
     stretches without a point at least ``min_len`` long are unbacked pieces; backed pieces shorter than
-    ``min_backed`` join the unbacked ones beside them."""
+    ``min_backed`` join the unbacked ones beside them; a stretch without a point between two backed pieces
+    and shorter than ``interior_gap`` is the scan's sampling (the member's line shown on both sides of it)."""
     n = len(t)
     if n < 2:
         return [(float(t[0]) if n else 0.0, float(t[-1]) if n else 0.0, True)]
@@ -47,6 +51,10 @@ def _cuts(covered: np.ndarray, t: np.ndarray, min_len: float, min_backed: float)
         if r[2] and r[1] - r[0] < min_backed:
             r[2] = False
     merged = _merged(runs)
+    for k in range(1, len(merged) - 1):  # a hole with the member's line shown on both sides of it
+        if not merged[k][2] and merged[k][1] - merged[k][0] < interior_gap:
+            merged[k][2] = True
+    merged = _merged(merged)
     if any(not r[2] for r in merged) and any(r[2] for r in merged):
         return [tuple(r) for r in merged]
     return [(0.0, float(t[-1]), bool(covered.mean() >= 0.5))]
@@ -63,36 +71,52 @@ def _merged(runs: list) -> list:
     return out
 
 
-def split_unbacked(lat: Lattice, pts: np.ndarray, tol: float) -> tuple[Lattice, dict]:
-    """``lat`` with each member's stretches the points (local coordinates) do not show cut out as members of
-    their own (module doc), and what was cut: ``members_split``, ``pieces_unbacked``, ``length_unbacked_m``."""
-    report = {"members_split": 0, "pieces_unbacked": 0, "length_unbacked_m": 0.0}
-    if lat is None or lat.n_edges == 0 or not len(pts) or not tol > 0:
-        return lat, report
-    tree = cKDTree(np.asarray(pts, dtype=np.float64))
+def member_pieces(tree: cKDTree, A: np.ndarray, B: np.ndarray, tol: float,
+                  interior_gap: float = 0.0) -> list[list[tuple[float, float, bool]]]:
+    """Per member ``A[k]`` -> ``B[k]``: its pieces (t0, t1, backed), metres along it from ``A[k]`` -- one piece
+    when it is not split (module doc; ``interior_gap``: :func:`_cuts`)."""
     min_len = max(MIN_GAP, GAP_TOLS * tol)
-    A, B = lat.nodes[lat.edges[:, 0]], lat.nodes[lat.edges[:, 1]]
     L = np.linalg.norm(B - A, axis=1)
+    if not len(L):
+        return []
     step = tol / 2.0
     n = np.maximum(2, np.ceil(L / step).astype(np.int64) + 1)
-    owner = np.repeat(np.arange(lat.n_edges), n)
+    owner = np.repeat(np.arange(len(L)), n)
     k = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)
     t = k / np.repeat(n - 1, n) * L[owner]
     q = A[owner] + (B - A)[owner] * (t / np.maximum(L[owner], 1e-12))[:, None]
     d, _ = tree.query(q, distance_upper_bound=tol)
     hit = np.isfinite(d)
     starts = np.r_[0, np.cumsum(n)[:-1]]
+    out = []
+    for e in range(len(L)):
+        if L[e] < 2 * min_len:
+            out.append([(0.0, float(L[e]), True)])
+            continue
+        s = slice(starts[e], starts[e] + n[e])
+        gap = max(min_len, GAP_SHARE * L[e])
+        out.append(_cuts(hit[s], t[s], gap, gap, interior_gap))
+    return out
+
+
+def split_unbacked(lat: Lattice, pts: np.ndarray, tol: float,
+                   interior_gap: float = 0.0) -> tuple[Lattice, dict]:
+    """``lat`` with each member's stretches the points (local coordinates) do not show cut out as members of
+    their own (module doc), and what was cut: ``members_split``, ``pieces_unbacked``, ``length_unbacked_m``.
+    ``interior_gap``: a stretch without a point shorter than this, the member's line backed on both sides of
+    it, stays in its member (:func:`_cuts`)."""
+    report = {"members_split": 0, "pieces_unbacked": 0, "length_unbacked_m": 0.0}
+    if lat is None or lat.n_edges == 0 or not len(pts) or not tol > 0:
+        return lat, report
+    tree = cKDTree(np.asarray(pts, dtype=np.float64))
+    A, B = lat.nodes[lat.edges[:, 0]], lat.nodes[lat.edges[:, 1]]
+    L = np.linalg.norm(B - A, axis=1)
+    cuts = member_pieces(tree, A, B, tol, interior_gap)
     nodes = [p for p in lat.nodes]
     edges, parent = [], []
     for e in range(lat.n_edges):
         a, b = (int(x) for x in lat.edges[e])
-        if L[e] < 2 * min_len:
-            edges.append((a, b))
-            parent.append(e)
-            continue
-        s = slice(starts[e], starts[e] + n[e])
-        gap = max(min_len, GAP_SHARE * L[e])
-        pieces = _cuts(hit[s], t[s], gap, gap)
+        pieces = cuts[e]
         if len(pieces) == 1:
             edges.append((a, b))
             parent.append(e)
