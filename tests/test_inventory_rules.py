@@ -170,7 +170,8 @@ def test_a_radio_unit_with_its_pipe_in_one_piece_is_kept(monkeypatch):
     """A piece holding a radio unit, its bracket and the pipe behind it (a little beyond its ends) is almost twice
     the unit's depth and less than half covered; the box measured from the unit's own faces (its depth and one
     more axis between two faces, :data:`detect.PIECE_RRU_FACES`) covers its surface and is kept, as deep and as
-    wide as the unit.  Without the rule the piece is dropped."""
+    wide as the unit.  Without the rule (and without the cut where the section narrows to the pipe beyond the
+    unit's ends, which would keep the unit's part another way) the piece is dropped."""
     from towerskel.core.inventory.shapes import robust_box
 
     for seed in (4, 6):
@@ -184,4 +185,5 @@ def test_a_radio_unit_with_its_pipe_in_one_piece_is_kept(monkeypatch):
         assert 2 * half[2] == pytest.approx(0.16, abs=0.02) and 2 * half[1] == pytest.approx(0.32, rel=0.1)
         with monkeypatch.context() as mp:
             mp.setattr(D, "PIECE_RRU_FACES", 99)
+            mp.setattr(D, "section_runs", lambda *a: None)
             assert D._filled(raw, 0.04, NOISE, _Body()) == []

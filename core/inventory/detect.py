@@ -40,7 +40,8 @@ import numpy as np
 from .body import TowerBody
 from .faces import face_boxes, inside
 from .measure import measure_box, measure_cylinder, measure_dish
-from .segment import body_cubes, candidates, clusters, cube_size, cut_at_step, split_projections, surface_density
+from .segment import (body_cubes, candidates, clusters, cube_size, cut_at_step, section_runs, split_projections,
+                      surface_density)
 from .shapes import Box, box_fill, fit_box, frame, robust_box, squared_to_outline
 from .voxels import components_26, voxelize
 
@@ -316,14 +317,17 @@ def _in_line(c: np.ndarray, boxes: list) -> bool:
     return False
 
 
-def _filled(raw: list, cell: float, noise: float = 0.015, body: TowerBody | None = None) -> list:
+def _filled(raw: list, cell: float, noise: float = 0.015, body: TowerBody | None = None,
+            sections: bool = True) -> list:
     """The raw items, pieces kept only when their box's surface is covered (:data:`MIN_PART_FILL`): the box
     measured from its faces (:func:`.measure.measure_box`), so that the pipe or the brackets behind a panel
     do not make it a deep, half-empty box -- nor the pipe behind a radio unit below its panel, with the bracket
     between them (a piece 0.25-0.29 m deep for a 0.12-0.16 m unit): a radio unit's box is
     kept so when its depth and one more axis were measured between two of its own faces
     (:data:`PIECE_RRU_FACES`).  A piece whose width points away from the tower more than its depth is measured
-    turned so that its depth does first, and kept so as a panel only (:func:`_piece_frames`)."""
+    turned so that its depth does first, and kept so as a panel only (:func:`_piece_frames`).  A piece refused so is
+    cut where its section narrows (:func:`_section_parts`: a unit below its panel with the pipe and bracket up to the
+    panel in its piece, 0.73 m long for 0.45 m) and its bodies judged alone, once (``sections``)."""
     out = []
     for item in raw:
         kind, p, box = item[:3]
@@ -346,9 +350,35 @@ def _filled(raw: list, cell: float, noise: float = 0.015, body: TowerBody | None
             if fill < MIN_PART_FILL:
                 if len(item) > 3:  # a join that makes no box is undone: its members judged one by one
                     out += _filled(item[3], cell, noise, body)
+                elif sections:  # a body and its pipe, clamp or bracket beyond its end: each body judged alone
+                    out += _filled(_section_parts(p, item[2]), cell, noise, body, sections=False)
                 continue
-            kind = "box"
+            kind = "box" if sections else "section"
         out.append((kind, p, box))
+    return out
+
+
+#: a run of slices cut off by :func:`.segment.section_runs` is judged as an item of its own when this long (m): a
+#: radio unit's length and more; a refused piece's runs only up to a unit's length (:data:`SECTION_MAX_PIECE_M`): the
+#: rest of a panel's piece cut so is no panel of its own (in noise, a 1.34 m "panel" off a 2.6 m panel's pipe)
+SECTION_MIN_RUN_M = RRU_MIN_LENGTH_M + 0.05
+SECTION_MAX_PIECE_M = PANEL_MIN_LENGTH_M + 0.05
+#: ... and a radio unit so cut off is this wide (m): a platform's rail or grating cut off its posts measures 0.21 m
+SECTION_MIN_WIDTH_M = 0.25
+
+
+def _section_parts(p: np.ndarray, box: Box) -> list:
+    """The pieces (raw items) of points ``p`` in ``box``'s frame cut where its section narrows to a pipe's, a clamp's
+    or a bracket's (:func:`.segment.section_runs`), each run :data:`SECTION_MIN_RUN_M` to :data:`SECTION_MAX_PIECE_M`
+    long (a radio unit's); none when it does not narrow so."""
+    runs = section_runs(p, box.centre, box.axes)
+    out = []
+    for r in runs or []:
+        q = p[r]
+        if len(q) < 50 or not SECTION_MIN_RUN_M <= float(np.ptp((q - box.centre) @ box.axes[0])) <= SECTION_MAX_PIECE_M:
+            continue
+        b, keep = robust_box(q)
+        out.append(("piece", q[keep], _sorted_box(b)))
     return out
 
 
@@ -602,9 +632,7 @@ def detect(xyz: np.ndarray, lattice, widths=None, noise: float | None = None, ma
     seconds["segment"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     for kind, p, box in raw:
-        f = _measure(kind, p, box, pts, zorder, sigma, body, max(0.04, cube))
-        if f is not None:
-            items.append(f)
+        items += _measure_all(kind, p, box, pts, zorder, sigma, body, max(0.04, cube))
     items = one_per_appliance(_outside_others(items))
     seconds["measure"] = time.perf_counter() - t0
     t0 = time.perf_counter()
@@ -633,6 +661,7 @@ def _measure(kind: str, p: np.ndarray, box: Box, xyz, zorder, sigma: float, body
         axes = np.stack([up, np.cross(b, up), b])
         return Found("dish", centre, axes, np.array([D, D, depth]), len(full), 1.0, 3, radome=radome)
     cut = kind == "cut"  # a body cut off the pipe it stands on: its own points (the pipe's beside it left out)
+    section = kind == "section"  # a body cut off a refused piece where its section narrows (_section_parts)
     typed = _cut_kind if cut else classify_box
     full = p if cut else _refine_points(xyz, zorder, box, 0.04)
     if len(full) < 50:
@@ -659,7 +688,7 @@ def _measure(kind: str, p: np.ndarray, box: Box, xyz, zorder, sigma: float, body
             fill2 = _judged(m2, k2, v, cell)
             if fill2 is not None:
                 m, kind, fill = m2, k2, fill2
-    if fill is None:
+    if fill is None or (section and m.size[1] < SECTION_MIN_WIDTH_M):
         return None
     if kind == "rru":
         dish = _dish_about(m, xyz, zorder, sigma, body, cell)
@@ -668,6 +697,54 @@ def _measure(kind: str, p: np.ndarray, box: Box, xyz, zorder, sigma: float, body
     if _one_layer(_refine_points(xyz, zorder, Box(m.centre, m.axes, m.size / 2), 0.02), m):
         return None
     return Found(kind, m.centre, m.axes, m.size, m.points, fill, m.faces, m.residual)
+
+
+def _measure_all(kind: str, p: np.ndarray, box: Box, xyz, zorder, sigma: float, body: TowerBody,
+                 cell: float = 0.04) -> list[Found]:
+    """The items measured from one raw item (:func:`_measure`): a panel whose points, along its measured box, narrow
+    to a pipe's, a clamp's or a bracket's section between two bodies (:func:`.segment.section_runs`) is a panel and
+    the radio unit below (or above) it on one pipe measured as one (2.0-2.6 m for a 1.4-2.0 m panel): each body is
+    measured and judged alone, kept so when one of them is a panel, the others below it and not of its section
+    (:func:`_one_body`)."""
+    f = _measure(kind, p, box, xyz, zorder, sigma, body, cell)
+    if f is None or f.kind != "panel":
+        return [] if f is None else [f]
+    full = _refine_points(xyz, zorder, Box(f.centre, f.axes, f.size / 2), 0.02)
+    runs = section_runs(full, np.asarray(f.centre), np.asarray(f.axes))
+    if runs is None or len(runs) < 2:
+        return [f]
+    parts = []
+    for r in runs:
+        q = full[r]
+        t = (q - f.centre) @ f.axes[0]
+        if len(q) < 50 or float(np.ptp(t)) < SECTION_MIN_RUN_M:
+            continue
+        half = np.array([0.5 * float(np.ptp(t)), 0.5 * f.size[1], 0.5 * f.size[2]])
+        g = _measure("box", q, Box(f.centre + 0.5 * float(t.min() + t.max()) * f.axes[0], f.axes, half), xyz,
+                     zorder, sigma, body, cell)
+        if g is not None:
+            parts.append(g)
+    panels = [g for g in parts if g.kind == "panel"]
+    if not panels or _one_body(parts):
+        return [f]
+    # the other bodies hang below the panel (a unit with its jumpers up to it): a panel's top end parted from the
+    # rest by an occlusion is no unit
+    low = min(float(g.centre[2] - 0.5 * g.size[0] * abs(g.axes[0][2])) for g in panels)
+    if any(g.kind != "panel" and float(g.centre[2]) > low for g in parts):
+        return [f]
+    return parts
+
+
+def _one_body(parts: list[Found]) -> bool:
+    """Whether measured ``parts`` along one box are of one body: every two as wide (:data:`JOIN_ALIKE`) with their
+    fronts and backs in the same planes (:data:`JOIN_FLUSH_M`) -- a long panel whose middle an arm or a platform's
+    rail hid, its pipe seen there -- where a radio unit on its own bracket stands off its panel, or is of another
+    section."""
+    for a, b in zip(parts[:-1], parts[1:]):
+        if min(a.size[1], b.size[1]) < JOIN_ALIKE * max(a.size[1], b.size[1]) \
+                or not _flush(Box(a.centre, a.axes, a.size / 2), Box(b.centre, b.axes, b.size / 2)):
+            return False
+    return True
 
 
 #: the points of a panel's or a radio unit's box spread in depth over at least this many times its front face's

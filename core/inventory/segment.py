@@ -19,6 +19,10 @@
 5. **Steps**: an upright part cut along its length where its section steps
    from a pipe's to a body's (:func:`cut_at_step`): a radio unit behind its
    panel in one piece with the pipe it stands on.
+6. **Sections**: a box's points cut along its length where their section
+   narrows to a pipe's, a clamp's or a bracket's (:func:`section_runs`): a
+   panel and the radio unit below it on one pipe in one box, or a unit with
+   the pipe and bracket beyond its end.
 """
 
 from __future__ import annotations
@@ -447,3 +451,62 @@ def cut_at_step(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[np.ndarra
     body_axes = np.stack([up, np.cross(depth, up), depth])
     below = ~body & (b < k0)
     return np.flatnonzero(body), body_axes, [np.flatnonzero(m) for m in (below, ~body & ~below) if m.any()]
+
+
+#: a box's points cut along its length where its section narrows (:func:`section_runs`): slices along it (m) ...
+SECTION_SLICE_M = 0.05
+#: ... a slice is narrow when its spread across (5th-95th percentile) is under this share of the widest slices'
+#: (the 80th percentile of the slices' spreads): a pipe, a clamp or a bracket between two bodies on one pipe, or
+#: beyond one's end ...
+SECTION_NARROW = 0.55
+#: ... holding at least this many points (an occlusion leaves a slice empty or sparse: not narrow, not wide) ...
+SECTION_MIN_POINTS = 8
+#: ... narrow over at least this (m) along the box: where the section steps from a body to its pipe
+SECTION_GAP_M = 0.1
+
+
+def section_runs(pts: np.ndarray, centre: np.ndarray, axes: np.ndarray) -> list[np.ndarray] | None:
+    """The indexes of ``pts`` in each run of wide slices along ``axes[0]`` (rows length, width, depth; about
+    ``centre``), where the run is parted from the next, or from the box's end, by :data:`SECTION_GAP_M` of narrow
+    slices (:data:`SECTION_NARROW`): a panel and the radio unit below it on one pipe, with the pipe and the brackets
+    between them, in one box (2.0-2.6 m for a 1.4-2.0 m panel), or a unit with the pipe and bracket beyond its end.
+    The narrow slices' points are in no run.  None when the section never narrows so (one body, or the halves of one
+    cut by an occlusion: their slices are empty, not narrow)."""
+    if len(pts) < 60:
+        return None
+    q = (pts - centre) @ axes.T
+    t = q[:, 0]
+    b = np.floor((t - t.min()) / SECTION_SLICE_M).astype(np.int64)
+    nb = int(b.max()) + 1
+    if nb < 4:
+        return None
+    order = np.argsort(b, kind="stable")
+    starts = np.searchsorted(b[order], np.arange(nb + 1))
+    w = np.full(nb, np.nan)
+    for k in range(nb):
+        s = order[starts[k]:starts[k + 1]]
+        if len(s) >= SECTION_MIN_POINTS:
+            lo, hi = np.percentile(q[s, 1], [5, 95])
+            w[k] = float(hi - lo)
+    ok = np.isfinite(w)
+    if ok.sum() < 4:
+        return None
+    full = float(np.percentile(w[ok], 80))
+    narrow = ok & (w < SECTION_NARROW * full)
+    wide = ok & ~narrow
+    need = int(round(SECTION_GAP_M / SECTION_SLICE_M))
+    at = np.flatnonzero(wide)
+    if len(at) == 0:
+        return None
+    runs, start = [], int(at[0])  # runs of wide slices: parted where the slices between two hold `need` narrow ones
+    for prev, k in zip(at[:-1], at[1:]):
+        if narrow[prev + 1:k].sum() >= need:
+            runs.append((start, int(prev)))
+            start = int(k)
+    runs.append((start, int(at[-1])))
+    if not runs:
+        return None
+    cut = len(runs) > 1 or narrow[:runs[0][0]].sum() >= need or narrow[runs[-1][1] + 1:].sum() >= need
+    if not cut:
+        return None
+    return [np.flatnonzero((b >= k0) & (b <= k1)) for k0, k1 in runs]
