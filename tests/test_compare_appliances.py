@@ -175,6 +175,47 @@ def test_a_unit_still_where_it_was_does_not_jump_onto_the_body_above_it():
         assert reg["t"][2] == pytest.approx(0.45, abs=0.03) and not reg["ambiguous"], (seed, reg["t"])
 
 
+def test_a_panel_whose_top_the_later_scan_missed_does_not_slide_down_over_the_gap():
+    """A 1.36 m panel, unchanged, 0.16 m above a radio unit, the later scan missing its upper 0.2 m (an occluder):
+    slid 0.3 m down its pipe, over the gap and into the unit's box (whose points are left out), the fit finds
+    more of it than where it was -- a 15-30 cm 'move' (the default drone pair's false 14.9 cm slide of P01).  A
+    body moved along its length runs past where its end was in the later cloud; this one's lower end is where it
+    was, so it is measured unmoved.  The panel truly moved 0.3 m down is still moved."""
+    from towerskel.core.compare.appliances import _register
+    from towerskel.core.inventory.record import ApplianceRecord
+
+    size, usize = (1.36, 0.31, 0.10), (0.44, 0.28, 0.12)
+    up, b = np.array([0.0, 0.0, 1.0]), np.array([0.0, 1.0, 0.0])
+    axes = np.array([up, np.cross(up, b), b])
+    centre = np.array([0.0, 0.0, 30.0])
+    below = centre - [0.0, 0.0, 0.5 * size[0] + 0.16 + 0.5 * usize[0]]
+    rec = ApplianceRecord(type="panel", centre=tuple(centre), length_m=size[0], width_m=size[1], depth_m=size[2],
+                          up=tuple(up), boresight=tuple(b))
+    unit = ApplianceRecord(type="rru", centre=tuple(below), length_m=usize[0], width_m=usize[1], depth_m=usize[2],
+                           up=tuple(up), boresight=tuple(b))
+    none = lambda p: np.zeros(len(p), dtype=bool)  # noqa: E731
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+
+        def scan(at, n, hide_top=0.0):
+            p = _panel_cloud(rng, at, axes, size, 0.015, n)
+            p = p[p[:, 2] < at[2] + 0.5 * size[0] - hide_top]
+            return np.vstack([p, _box_cloud(rng, below, usize, 0.015, n // 4)])
+
+        earlier, hidden, lower = scan(centre, 12_000), scan(centre, 9000, 0.2), scan(centre - [0.0, 0.0, 0.3], 9000)
+        same = _register(rec, Frame(earlier), Frame(hidden), np.zeros(3), none, 0.05, others=[unit])
+        assert same["unbacked"] and abs(same["t"] @ up) > 0.1, (seed, same["t"])  # the slide, kept for _decide
+        moved = _register(rec, Frame(earlier), Frame(lower), np.zeros(3), none, 0.05, others=[unit])
+        assert moved["t"] @ up == pytest.approx(-0.3, abs=0.02) and not moved["unbacked"], (seed, moved["t"])
+        align = Alignment(cov=np.diag([1e-6] * 3 + [1e-9] * 3), sigma0=0.0015, pairs=80)
+        for later, change in ((hidden, ""), (lower, "moved")):
+            out = compare_appliances([rec, unit], [], Frame(earlier), Frame(later), np.zeros(3), align,
+                                     structural=none, tol=0.05)
+            row = next(r for r in out["rows"] if r["type"] == "panel")
+            assert row["change"] == change and "_slid" not in row, (seed, row)
+            assert row["move_m"] < 0.02 if not change else row["move_along_length_m"] == pytest.approx(-0.3, abs=0.02)
+
+
 def _measured(items):
     """(row, z) of registered items as compare_appliances measures them: (id, type, move in m, z of each kind)."""
     return [({"id": i, "type": t, "move_m": m}, z) for i, t, m, z in items]

@@ -54,7 +54,9 @@ the later cloud still shows it where it was).  A registration that moves the ite
 than the resolution without finding more of it than where it was -- half of
 what such a move leaves of the body where it was (a 2.6 m panel moved 0.3 m
 down its pipe leaves 12 %: 6 %), at least 3 %, at most :data:`SHARE_GAIN` --
-slid along its own shape (a bowl, a long box) and is taken as unmoved.  An earlier item the later
+slid along its own shape (a bowl, a long box) and is taken as unmoved; so is a move mostly along its length whose
+leading end the other cloud does not show past where it was (:func:`_lead_unbacked`: an end hidden in one cloud
+lets a panel slide over the gap to the unit below), unless what that slide reads is a replacement.  An earlier item the later
 cloud does not show is **removed** when that cloud holds, in its box, under
 :data:`towerskel.core.compare.members.ABSENT_SHARE` of the points the earlier
 one does (scaled by the clouds' density ratio); a later item no earlier one
@@ -109,6 +111,9 @@ INIT_STEPS_M = (-0.45, -0.3, -0.15, 0.0, 0.15, 0.3, 0.45)
 #: the panel above, a unit the other inventory missed); a true jump starts from where the other inventory found it
 SLIDE_REACH = 0.5
 WIDTH_STEP_M = 0.3
+#: a registration's move is a slide along the length, whose leading end the other cloud must show
+#: (_lead_unbacked), when at least this share of it runs along the length
+LEAD_ALONG = 0.7
 #: the errors are calibrated on this many registered items (of a type, else of all) or more
 MIN_CALIBRATE = 3
 #: ... the fewest of them its median keeps when it leaves out changed ones (_unchanged_factor): the median of one
@@ -455,8 +460,39 @@ def _register(rec, fa: Frame, fb: Frame, offset, structural, tol: float, partner
     if ambiguous:  # it fits where it was about as well: a slide along its own shape, not a move
         R, t = np.eye(3), np.zeros(3)
         share = still
+    # a slide whose leading end the other cloud does not show: unmoved too, unless it is another item on the mount
+    # that the earlier one slid onto (the replaced rule reads that from the slide: kept here, decided in _decide)
+    unbacked = not ambiguous and _lead_unbacked(rec, fa, fb, offset, structural, tol, t, near)
     return {"R": R, "t": t, "rms": rms, "share": share, "kept": kept, "src": src, "unmoved_share": still,
-            "ambiguous": bool(ambiguous)}
+            "ambiguous": bool(ambiguous), "unbacked": bool(unbacked)}
+
+
+def _lead_unbacked(rec, fa: Frame, fb: Frame, offset, structural, tol: float, t: np.ndarray, near: list) -> bool:
+    """Whether a registration that slides ``rec`` along its length by ``t`` finds no body beyond its leading end:
+    a body moved by ``s`` along its length runs past where its end was by ``s`` in the other cloud (its span,
+    :func:`length_change`'s, binned by ``2 tol``), unless another item's body lies there.  A slide onto its
+    own shape where one end is hidden in the other cloud (an occluder over the upper 0.2 m of a panel: the fit
+    slides down 15 cm over the gap to the unit below) reaches no further than the end was.  Only a move mostly
+    along the length (:data:`LEAD_ALONG`), of at least one bin, with a bin's room before another item's body (its
+    points left out: a body moved into it shows only up to it)."""
+    ax = rec.axes()
+    s = float(np.asarray(t) @ ax[0])
+    step = max(2.0 * tol, 0.02)
+    if abs(s) < step or abs(s) < LEAD_ALONG * float(np.linalg.norm(t)):
+        return False
+    sign = 1.0 if s > 0 else -1.0
+    c = np.asarray(rec.centre) - offset
+    ahead = np.arange(0.0, abs(s) + 1e-9, 0.5 * tol)  # the strip the end moves over, along the face
+    probe = c + np.outer(sign * (0.5 * rec.length_m + ahead), ax[0]) + 0.25 * rec.depth_m * ax[2]
+    blocked = _in_boxes(probe, near, offset, BOX_MARGIN_M)
+    if blocked.any() and ahead[np.argmax(blocked)] < step:
+        return False  # its end runs into another item's body (whose points are left out) within a bin
+    lc = length_change(rec, rec, fa, fb, offset, structural, near, tol, s)
+    if lc is None:
+        return False
+    (e0, e1), (l0, l1) = lc["earlier_span"], lc["later_span"]
+    advance = (l1 - e1) if s > 0 else (e0 - l0)  # how far the other cloud's body runs past the end
+    return bool(advance < 0.5 * step)
 
 
 def _span(x: np.ndarray, edges: np.ndarray) -> tuple[float, float] | None:
@@ -671,6 +707,20 @@ def compare_appliances(recs_a: list, recs_b: list, fa: Frame, fb: Frame, offset,
                 return row, reg, "partial"
             row.update(aim, state="measured", note=row["note"] + "; its aim measured on its front face where it was")
             return row, reg, z
+        out, z = motion_of(rec, src_fr, dst_fr, sign, c, reg)
+        if reg["unbacked"]:
+            # measured unmoved, as a slide; the slide's own reading kept for the replaced rule (_decide)
+            still = dict(reg, R=np.eye(3), t=np.zeros(3), share=reg["unmoved_share"])
+            slid = (out, z)
+            out, z = motion_of(rec, src_fr, dst_fr, sign, c, still)
+            out["note"] = ("its registration slid along its length, but the other survey shows no body past its "
+                           "leading end: slid along its own shape, taken as unmoved")
+            out["_slid"] = slid
+        row.update(out)
+        return row, reg, z
+
+    def motion_of(rec, src_fr, dst_fr, sign, c, reg):
+        """(the row's figures, their changes in units of their errors) of a registration ``reg`` of ``rec``."""
         R, t = reg["R"], reg["t"]
         if sign < 0:  # registered later -> earlier: the change is the inverse motion
             R, t = R.T, -R.T @ t
@@ -690,8 +740,7 @@ def compare_appliances(recs_a: list, recs_b: list, fa: Frame, fb: Frame, offset,
         aim, z_aim = aim_of(rec, src_fr, dst_fr, sign, c, move, R)
         out.update(aim)
         z.update(z_aim)
-        row.update(out)
-        return row, reg, z
+        return out, z
 
     def _length(row, a, b, reg) -> None:
         """The paired ``a`` (earlier) and ``b`` (later): their bodies' spans along the length in the two clouds
@@ -831,13 +880,14 @@ def _decide(measured: list, k: float, cal: dict, tol: float) -> None:
     calibration factors ``cal`` (:func:`_calibration`); the errors in the row scaled likewise."""
     for row, z in measured:
         f = cal.get(row["type"], cal["all"])
-        changes = []
-        if "move" in z and z["move"] > k * f["move"] and row["move_m"] > tol:  # beyond what the surfaces resolve
-            changes.append("moved")
-        if "azimuth" in z and z["azimuth"] > k * f["azimuth"]:
-            changes.append("re-aimed")
-        if "tilt" in z and z["tilt"] > k * f["tilt"]:
-            changes.append("re-tilted")
+        slid = row.pop("_slid", None)
+        if slid is not None:  # a slide taken as unmoved (_lead_unbacked): unless its slide is another item's
+            slid_row = dict(row, **slid[0])
+            slid_changes = _changes(slid[1], slid_row, k, f, tol)
+            if slid_changes and _replaced(slid_row, slid_changes):
+                row.update(slid[0])
+                z = slid[1]
+        changes = _changes(z, row, k, f, tol)
         if changes and _replaced(row, changes):
             # the earlier item registered onto part of another one: its "motion" is no change of it
             changes = ["replaced"]
@@ -852,6 +902,19 @@ def _decide(measured: list, k: float, cal: dict, tol: float) -> None:
             row["tilt_sigma_deg"] *= f["tilt"]
         row["threshold_sigmas"] = k
         row["calibration"] = f
+
+
+def _changes(z: dict, row: dict, k: float, f: dict, tol: float) -> list:
+    """The changes a registered item's ``z`` (its changes in units of their errors) read at ``k`` of its errors
+    scaled by ``f``: a move also beyond what the surfaces resolve (``tol``)."""
+    changes = []
+    if "move" in z and z["move"] > k * f["move"] and row["move_m"] > tol:
+        changes.append("moved")
+    if "azimuth" in z and z["azimuth"] > k * f["azimuth"]:
+        changes.append("re-aimed")
+    if "tilt" in z and z["tilt"] > k * f["tilt"]:
+        changes.append("re-tilted")
+    return changes
 
 
 def _replaced(row: dict, changes: list) -> bool:
