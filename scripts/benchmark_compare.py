@@ -25,7 +25,10 @@ the earlier one.  A planted change is *found* when the comparison reports a
 change of its kind at its place (a member within 0.3 m, an appliance within
 0.5 m); every other reported change is a *false* one.  The table gives, per
 preset and noise kind, how often each planted change was found, the unchanged
-pairs with no false change, and the false changes in the changed and replaced pairs.
+pairs with no false change, and the false changes in the changed and replaced pairs; a second table counts
+the missed planted moves, re-aims and added items by where they were lost (:func:`lost_where`: an inventory did
+not find the item or mis-sized it, too few of its points registered, its registration slid, or it read under
+the level), each case's line saying what the comparison read.
 
 ``--timing`` also times, in fresh processes taking turns, ``towerskel run
 EARLIER --clean`` against ``towerskel compare EARLIER LATER`` (with each
@@ -210,6 +213,70 @@ def score(report: dict, planted: list) -> dict:
     return {"found": found, "false": [c for i, c in enumerate(changes) if i not in used]}
 
 
+#: the planted appliance changes whose misses :func:`lost_where` sorts by cause
+LOST_KINDS = ("moved", "re-aimed", "added")
+#: an inventory's box this much (a share) longer or shorter than the item drew it mis-sized
+MIS_SIZED = 0.25
+
+
+def lost_where(report: dict, rec: dict, truth_apps: list) -> str:
+    """Where a missed planted move, turn or addition ``rec`` (a ``planted_changes`` record) was lost, from the
+    comparison's appliance rows (``report["appliances"]["rows"]``): ``"inventory: ..."`` (the earlier inventory --
+    the later one for an added item -- did not find it within 0.5 m, or drew its box 25 % or more longer or
+    shorter than the item), ``"not measured: ..."`` (found, but registered on too few of its points, its aim not
+    measured), ``"registration slid: ..."`` (a move taken for a slide along its own shape, unmoved) or ``"under the
+    level: ..."`` (measured, read under the level of detection or the resolution); the text after the colon says
+    what the row read."""
+    rows = [r for r in report.get("appliances", {}).get("rows", []) if r["type"] == rec["type"]]
+    _, at = _where(rec)
+
+    def near(r, tag):
+        c = r.get(f"{tag}_centre")
+        return c is not None and np.linalg.norm(np.asarray(c, dtype=float) - at) <= FOUND_M["appliance"]
+
+    if rec["kind"] == "add":
+        later = [r for r in rows if not r["earlier_id"] and near(r, "later")]
+        if not later:
+            return "inventory: the later inventory holds no such item there"
+        r = later[0]
+        return f"under the level: {r['state']}, {r['change'] or 'no change'} ({r['note'][:60]})"
+    truth = next((d for d in truth_apps if d.get("id") == rec["appliance"]), None)
+    earlier = [r for r in rows if r["earlier_id"] and near(r, "earlier")]
+    if not earlier:
+        later = [r for r in rows if not r["earlier_id"] and near(r, "later")]
+        return "inventory: the earlier inventory holds no such item there" + \
+            (f" (the later one does: {later[0]['state']}, {later[0]['change'] or 'no change'})" if later else "")
+    r = min(earlier, key=lambda w: np.linalg.norm(np.asarray(w["earlier_centre"], dtype=float) - at))
+    if truth is not None and abs(r["earlier_size_m"][0] - truth["length_m"]) > MIS_SIZED * truth["length_m"]:
+        return f"inventory: the earlier box {r['earlier_size_m'][0]:.2f} m long for {truth['length_m']:.2f} m"
+    share = r.get("found_share", float("nan"))
+    if rec["kind"] == "move":
+        if "move_m" not in r:
+            return f"not measured: {r['state']}, {100 * share:.0f} % of its points registered"
+        if "slid" in r.get("note", ""):
+            return f"registration slid: {100 * r['move_m']:.1f} cm, taken as unmoved"
+        return f"under the level: read {100 * r['move_m']:.1f} cm ({r['change'] or 'no change'})"
+    if "azimuth_change_deg" not in r:
+        return f"not measured: {r['state']}, {100 * share:.0f} % of its points registered, its aim not measured"
+    level = r["azimuth_sigma_deg"] * r.get("threshold_sigmas", float("nan"))
+    return f"under the level: read {r['azimuth_change_deg']:+.2f} deg, level {level:.2f} deg"
+
+
+def causes_table(results: list) -> str:
+    """The missed planted moves, re-aims and added items of ``results`` counted by where they were lost
+    (:func:`lost_where`'s words before the colon)."""
+    counts: dict = {}
+    for r in results:
+        for kind, why in r.get("lost", {}).items():
+            cause = why.split(":")[0]
+            counts.setdefault(cause, {k: 0 for k in LOST_KINDS})[kind] += 1
+    lines = ["| lost where | " + " | ".join(f"{k} (missed)" for k in LOST_KINDS) + " |",
+             "|---|" + "---|" * len(LOST_KINDS)]
+    for cause in sorted(counts):
+        lines.append(f"| {cause} | " + " | ".join(str(counts[cause][k]) for k in LOST_KINDS) + " |")
+    return "\n".join(lines)
+
+
 def _surveys_of(clouds: dict, appliances: bool) -> dict:
     """Each cloud's survey (its job's clean lattice) with its appliance inventory taken: what a comparison starts
     from, before its own rules."""
@@ -280,6 +347,8 @@ def run_case(preset: str, seed: int, kind: str, points: int, accuracy: float, ap
     s_same = score(rows["unchanged"]["report"], [])
     s_chg = score(rows["changed"]["report"], planted_truth.meta["planted_changes"])
     found, replaced_false, planted = dict(s_chg["found"]), [], list(planted_truth.meta["planted_changes"])
+    lost = {KIND_OF[p["kind"]]: lost_where(rows["changed"]["report"], p, truth.meta.get("appliances", []))
+            for p in planted if KIND_OF.get(p["kind"]) in LOST_KINDS and not found.get(KIND_OF[p["kind"]])}
     if replaced_truth is not None:
         swapped = _as_replaced(replaced_truth.meta["planted_changes"])
         s_rep = score(rows["replaced"]["report"], swapped)
@@ -288,7 +357,7 @@ def run_case(preset: str, seed: int, kind: str, points: int, accuracy: float, ap
         planted += swapped
     return {"preset": preset, "seed": seed, "kind": kind, "points": points,
             "unchanged_false": [_brief(c) for c in s_same["false"]], "found": found,
-            "changed_false": [_brief(c) for c in s_chg["false"]], "replaced_false": replaced_false,
+            "changed_false": [_brief(c) for c in s_chg["false"]], "replaced_false": replaced_false, "lost": lost,
             "planted": planted, "seconds": {"generate": t_gen, "earlier_job": t_a,
                                                                           "unchanged": rows["unchanged"]["seconds"],
                                                                           "changed": rows["changed"]["seconds"]},
@@ -445,9 +514,13 @@ def main(argv=None) -> int:
                       f"{r['unchanged_false'] or 'none'}; false (changed) {r['changed_false'] or 'none'}; "
                       f"false (replaced) {r['replaced_false'] or 'none'}; "
                       f"{r['seconds']['changed']:.1f} s", flush=True)
+                for kind, why in r["lost"].items():
+                    print(f"    {kind} lost -- {why}")
     if results:
         print()
         print(table(results))
+        print()
+        print(causes_table(results))
     out = {"results": results}
     if args.timing:
         out["timing"] = timing(int(args.points), args.timing, args.accuracy, args.timing_workers, args.timing_results)
