@@ -514,8 +514,8 @@ def main(argv=None) -> int:
                       f"{r['unchanged_false'] or 'none'}; false (changed) {r['changed_false'] or 'none'}; "
                       f"false (replaced) {r['replaced_false'] or 'none'}; "
                       f"{r['seconds']['changed']:.1f} s", flush=True)
-                for kind, why in r["lost"].items():
-                    print(f"    {kind} lost -- {why}")
+                for lost, why in r["lost"].items():  # not ``kind``: the loop's noise kind
+                    print(f"    {lost} lost -- {why}")
     if results:
         print()
         print(table(results))

@@ -71,3 +71,19 @@ def test_the_causes_table_counts_each_cause_per_kind():
     table = BC.causes_table(results).splitlines()
     assert table[0].startswith("| lost where | moved (missed) | re-aimed (missed) | added (missed) |")
     assert "| inventory | 1 | 0 | 1 |" in table and "| under the level | 0 | 2 | 0 |" in table
+
+
+def test_the_cases_lines_leave_the_noise_kinds_as_they_are(monkeypatch, capsys):
+    # each case's 'lost' lines once reused the loop's name for the noise kind: the next case ran kind 'added'
+    asked = []
+
+    def run_case(preset, seed, kind, *args):
+        asked.append(kind)
+        return {"found": {"added": False}, "lost": {"added": "inventory: none there"}, "unchanged_false": [],
+                "changed_false": [], "replaced_false": [], "seconds": {"changed": 1.0}, "preset": preset,
+                "seed": seed, "kind": kind}
+
+    monkeypatch.setattr(BC, "run_case", run_case)
+    assert BC.main(["--presets", "default", "--seeds", "0", "1", "--kinds", "drone", "blurred"]) == 0
+    assert asked == ["drone", "drone", "blurred", "blurred"]
+    assert "    added lost -- inventory: none there" in capsys.readouterr().out
