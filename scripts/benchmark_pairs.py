@@ -9,7 +9,8 @@ Each pair is a process of each tree (``PYTHONPATH`` to a folder holding a ``towe
 under ``/usr/bin/time -v``, the tree that goes first alternating pair by pair; one untimed pair first fills
 the bytecode cache (under ``--workdir``, nothing written into the source trees).  The command is
 ``towerskel run CLOUD ARGS -o OUT -q`` (ARGS after ``--``; default ``--clean``: the default run).  Printed:
-each tree's median wall seconds, CPU seconds (user + system, every thread) and peak memory, the ratio of
+each tree's median wall seconds, CPU seconds (user + system, every thread), peak memory and minor page faults
+(fresh memory; with transparent huge pages one fault may be 2 MB), the ratio of
 the medians, and the median of the pairs' own ratios -- on a machine other jobs keep busy, the pairs see the
 same load and the CPU seconds move less than the wall-clock ones.  The two trees' outputs are compared
 (lattice text and DXF files but for dates, handles and seconds; the JSON reports but for seconds and paths).
@@ -30,7 +31,8 @@ from pathlib import Path
 _TIME = {"wall": re.compile(r"Elapsed \(wall clock\) time \(h:mm:ss or m:ss\): (?:(\d+):)?(\d+):([\d.]+)"),
          "user": re.compile(r"User time \(seconds\): ([\d.]+)"),
          "sys": re.compile(r"System time \(seconds\): ([\d.]+)"),
-         "peak": re.compile(r"Maximum resident set size \(kbytes\): (\d+)")}
+         "peak": re.compile(r"Maximum resident set size \(kbytes\): (\d+)"),
+         "minor": re.compile(r"Minor \(reclaiming a frame\) page faults: (\d+)")}
 
 
 def _env(code: str | None, workdir: Path) -> dict:
@@ -51,7 +53,8 @@ def one(env: dict, cloud: str, args: list[str], out: str) -> dict:
     m = {k: rx.search(p.stderr) for k, rx in _TIME.items()}
     h, mi, s = m["wall"].groups()
     return {"wall": int(h or 0) * 3600 + int(mi) * 60 + float(s),
-            "cpu": float(m["user"].group(1)) + float(m["sys"].group(1)), "peak": int(m["peak"].group(1)) / 1024}
+            "cpu": float(m["user"].group(1)) + float(m["sys"].group(1)), "peak": int(m["peak"].group(1)) / 1024,
+            "minor": int(m["minor"].group(1))}
 
 
 _VOLATILE = re.compile(r"^\s*(24\d{5}\.\d+|\{?[0-9A-F]{8}-[0-9A-F]{4}-.*)\s*$"  # DXF dates and handles
@@ -118,10 +121,10 @@ def main(argv=None) -> int:
     load1 = os.getloadavg()
     print(f"towerskel run {a.cloud} {' '.join(args)}: {a.pairs} pairs of fresh processes in turn, "
           f"load {load0[0]:.1f} before, {load1[0]:.1f} after")
-    print(f"{'tree':<10} {'wall s (median)':>16} {'CPU s (median)':>15} {'peak MB (median)':>17}")
-    med = {k: {m: statistics.median(r[m] for r in rows[k]) for m in ("wall", "cpu", "peak")} for k in rows}
+    print(f"{'tree':<10} {'wall s (median)':>16} {'CPU s (median)':>15} {'peak MB (median)':>17} {'minor faults':>13}")
+    med = {k: {m: statistics.median(r[m] for r in rows[k]) for m in ("wall", "cpu", "peak", "minor")} for k in rows}
     for k, label in (("compare", "compare"), ("code", "code")):
-        print(f"{label:<10} {med[k]['wall']:>16.3f} {med[k]['cpu']:>15.3f} {med[k]['peak']:>17.0f}")
+        print(f"{label:<10} {med[k]['wall']:>16.3f} {med[k]['cpu']:>15.3f} {med[k]['peak']:>17.0f} {med[k]['minor']:>13.0f}")
     pw = statistics.median(c["wall"] / o["wall"] for c, o in zip(rows["code"], rows["compare"]))
     pc = statistics.median(c["cpu"] / o["cpu"] for c, o in zip(rows["code"], rows["compare"]))
     print(f"code / compare: wall {med['code']['wall'] / med['compare']['wall']:.3f} (pairs' median {pw:.3f}), "
