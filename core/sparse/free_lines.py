@@ -67,29 +67,55 @@ ALONG_DEG = 6.0
 
 
 def _arrays(nodes: list, edges: list) -> tuple:
-    """The lists being rebuilt as arrays for :func:`_landing`: (nodes (n, 3), the live edges' indices, their
-    first and second ends' positions)."""
+    """The lists being rebuilt as arrays for :func:`_landing`: (nodes (n, 3), the live edges' indices (an
+    array), their first and second ends' positions, the live edges' boxes' least and greatest corners)."""
     N = np.asarray(nodes)
-    live = [j for j, e in enumerate(edges) if e is not None]
+    live = np.array([j for j, e in enumerate(edges) if e is not None], dtype=np.int64)
     E = np.array([edges[j] for j in live], dtype=np.int64).reshape(-1, 2)
-    return N, live, N[E[:, 0]], N[E[:, 1]]
+    A, B = N[E[:, 0]], N[E[:, 1]]
+    return N, live, A, B, np.minimum(A, B), np.maximum(A, B)
+
+
+#: the boxes about a ray's reach are widened by this (m) against rounding: a row left out could not have met it
+BOX_MARGIN = 1e-3
+
+
+def _about(x, radius, arrays) -> tuple[np.ndarray, np.ndarray]:
+    """The rows of the nodes and of the live edges of ``arrays`` (:func:`_arrays`) whose boxes come within
+    ``radius`` of ``x`` in each coordinate (all a ray from ``x`` can meet within ``radius``), each at least two
+    rows long when the lattice has two (a one-row product is worked out otherwise than a row of a longer one:
+    the rows kept give the numbers all the rows give)."""
+    N, _, _, _, lo, hi = arrays
+    r = radius + BOX_MARGIN
+    nodes = np.flatnonzero((np.abs(N - x) <= r).all(axis=1))
+    edges = np.flatnonzero(((lo - r <= x) & (x <= hi + r)).all(axis=1))
+    return _two(nodes, len(N)), _two(edges, len(lo))
+
+
+def _two(rows: np.ndarray, n: int) -> np.ndarray:
+    """``rows`` (increasing) with a row put in beside a lone one, when there are ``n`` >= 2."""
+    if len(rows) != 1 or n < 2:
+        return rows
+    return np.array([0, rows[0]] if rows[0] else [0, 1], dtype=np.int64)
 
 
 def _landing(x, u, reach, arrays, tol):
     """Where the ray from ``x`` along ``u`` first meets the lattice (:func:`_arrays`) within ``reach``:
-    (distance, node or None, edge or None, fraction along the edge) or None."""
-    N, live, A, B = arrays
-    rel = N - x
+    (distance, node or None, edge or None, fraction along the edge) or None.  Only the nodes and edges within
+    the ray's reach are looked at (:func:`_about`): the same landing as over them all."""
+    N, live, A, B, _, _ = arrays
+    kn, ke = _about(x, max(reach, tol) + tol, arrays)
+    rel = N[kn] - x
     t = rel @ u
     side = np.linalg.norm(rel - np.outer(t, u), axis=1)
     ok = (t > -tol) & (t <= reach) & (side <= tol)
-    best = (float(t[ok].min()), int(np.flatnonzero(ok)[np.argmin(t[ok])]), None, None) if ok.any() else None
-    if live:
-        s, f, hit = backed._seg_hits(x, u, reach, A, B, tol, lo=-tol)
+    best = (float(t[ok].min()), int(kn[np.flatnonzero(ok)[np.argmin(t[ok])]]), None, None) if ok.any() else None
+    if len(ke):
+        s, f, hit = backed._seg_hits(x, u, reach, A[ke], B[ke], tol, lo=-tol)
         if hit.any():
             i = int(np.argmin(np.where(hit, s, np.inf)))
             if best is None or s[i] < best[0] - tol:
-                best = (float(s[i]), None, live[i], float(f[i]))
+                best = (float(s[i]), None, int(live[ke[i]]), float(f[i]))
     return best
 
 
@@ -97,16 +123,18 @@ def _near_landing(x, u, reach, arrays, near):
     """Where the ray from ``x`` along ``u`` first passes within ``near`` of a joint, or of a member it crosses at
     :data:`NEAR_ANGLE` or more, within ``reach``: (distance along the ray, node or None, edge or None, fraction
     along the edge, the landing point: the joint, or the member's point nearest the ray) or None."""
-    N, live, A, B = arrays
-    rel = N - x
+    N, live, A, B, _, _ = arrays
+    kn, ke = _about(x, max(reach, near) + near, arrays)  # all the ray can pass near (as in _landing)
+    rel = N[kn] - x
     t = rel @ u
     side = np.linalg.norm(rel - np.outer(t, u), axis=1)
     ok = (t > -near) & (t <= reach) & (side <= near)
     best = None
     if ok.any():
-        k = int(np.flatnonzero(ok)[np.argmin(t[ok])])
-        best = (float(t[k]), k, None, None, N[k])
-    if live:
+        j = int(np.flatnonzero(ok)[np.argmin(t[ok])])
+        best = (float(t[j]), int(kn[j]), None, None, N[kn[j]])
+    if len(ke):
+        A, B = A[ke], B[ke]
         s, f, hit = backed._seg_hits(x, u, reach, A, B, near, lo=-near)
         D = B - A
         crossing = np.abs(D @ u) <= math.cos(math.radians(NEAR_ANGLE)) * np.maximum(np.linalg.norm(D, axis=1), 1e-12)
@@ -114,14 +142,14 @@ def _near_landing(x, u, reach, arrays, near):
         if hit.any():
             i = int(np.argmin(np.where(hit, s, np.inf)))
             if best is None or s[i] < best[0] - near:
-                best = (float(s[i]), None, live[i], float(f[i]), A[i] + f[i] * D[i])
+                best = (float(s[i]), None, int(live[ke[i]]), float(f[i]), A[i] + f[i] * D[i])
     return best
 
 
 def _along_member(xa, xb, arrays, tol) -> bool:
     """Whether the segment ``xa`` -> ``xb`` runs along a member of the lattice (:func:`_arrays`): parallel within
     :data:`ALONG_DEG` degrees, its middle within ``tol`` of it."""
-    _, _, A, B = arrays
+    _, _, A, B, _, _ = arrays
     if not len(A):
         return False
     d = xb - xa
