@@ -363,7 +363,8 @@ def _filled(raw: list, cell: float, noise: float = 0.015, body: TowerBody | None
 #: rest of a panel's piece cut so is no panel of its own (in noise, a 1.34 m "panel" off a 2.6 m panel's pipe)
 SECTION_MIN_RUN_M = RRU_MIN_LENGTH_M + 0.05
 SECTION_MAX_PIECE_M = PANEL_MIN_LENGTH_M + 0.05
-#: ... and a radio unit so cut off is this wide (m): a platform's rail or grating cut off its posts measures 0.21 m
+#: ... and a radio unit so cut off is this wide (m: a platform's rail or grating cut off its posts measures 0.21 m),
+#: its depth and one more axis measured between two faces (:data:`PIECE_RRU_FACES`, as a body cut off its pipe)
 SECTION_MIN_WIDTH_M = 0.25
 
 
@@ -688,7 +689,8 @@ def _measure(kind: str, p: np.ndarray, box: Box, xyz, zorder, sigma: float, body
             fill2 = _judged(m2, k2, v, cell)
             if fill2 is not None:
                 m, kind, fill = m2, k2, fill2
-    if fill is None or (section and m.size[1] < SECTION_MIN_WIDTH_M):
+    if fill is None or (section and (m.size[1] < SECTION_MIN_WIDTH_M or not m.depth_faces
+                                     or m.faces < PIECE_RRU_FACES)):
         return None
     if kind == "rru":
         dish = _dish_about(m, xyz, zorder, sigma, body, cell)
