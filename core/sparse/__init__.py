@@ -159,6 +159,9 @@ def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseP
             figures[best] = dict(candidate_figures(lat, pts, tol, body), score_chosen_by=chosen["score"])
             if "four_legs" in chosen:
                 figures[best].update(four_legs_when_chosen=chosen["four_legs"], legs_when_chosen=chosen["legs"])
+    from .tie import tie_structure
+
+    lat, _ = tie_structure(lat, tol, pts)  # one structure: free ends and hanging pieces joined within the tolerance
     from ..clean.classify import classify_lattice
 
     lat = classify_lattice(lat, pts)  # its classes from its legs again: the braces added since, the arms
