@@ -159,9 +159,12 @@ def structure_clean(cloud, voxel_clean, raw, measurements: dict, params: SparseP
             figures[best] = dict(candidate_figures(lat, pts, tol, body), score_chosen_by=chosen["score"])
             if "four_legs" in chosen:
                 figures[best].update(four_legs_when_chosen=chosen["four_legs"], legs_when_chosen=chosen["legs"])
-    from .tie import tie_structure
+    if not samples_along(spacing, tol, fitted):
+        # an airborne scan's lattice tied into one structure (:mod:`.tie`); a scan sampling its members along
+        # their length (UAV) has its ends carried on to their joints by member_true, and ties cost it precision
+        from .tie import tie_structure
 
-    lat, _ = tie_structure(lat, tol, pts)  # one structure: free ends and hanging pieces joined within the tolerance
+        lat, _ = tie_structure(lat, tol, pts)
     from ..clean.classify import classify_lattice
 
     lat = classify_lattice(lat, pts)  # its classes from its legs again: the braces added since, the arms
