@@ -1,4 +1,4 @@
-"""The sparse path's clean lattice tied into one structure (core/sparse/tie.py): free ends joined to the member
+"""The sparse path's clean lattice tied into one structure (core/sparse/tie.py): free ends tied to the member
 they stop short of, pieces hanging on one node held at a second, free leg tops tied -- within the tolerance."""
 
 from __future__ import annotations
@@ -62,8 +62,12 @@ def test_free_ends_joined_and_pieces_held_within_the_tolerance():
     # the arm's end joined onto leg 0 between its joints: that leg split there, a joint at z 5.2
     z = out.nodes[:, 2]
     assert np.any((np.abs(out.nodes[:, 0]) < 1e-9) & (np.abs(out.nodes[:, 1]) < 1e-9) & (np.abs(z - 5.2) < 1e-9))
-    # no joint moved more than the tolerance: every node is one of the input's or on a member of it
-    assert out.n_nodes <= lat.n_nodes + 2
+    # no member moved: the members other than the ties are the input's, split (the same length), and each tie
+    # (origin bridge) is at most the tolerance long
+    origin = np.asarray(out.edge_attrs["origin"], dtype=object)
+    length = out.edge_lengths()
+    assert abs(length[origin != "bridge"].sum() - lat.edge_lengths().sum()) < 1e-9
+    assert (origin == "bridge").any() and length[origin == "bridge"].max() <= 0.4 + 1e-9
 
 
 def test_nothing_joined_beyond_the_tolerance():
@@ -82,7 +86,11 @@ def test_a_free_leg_top_is_tied_to_the_next_leg_as_an_inferred_member():
     out, report = tie_structure(bare, 0.4)
     assert report["leg_tops_tied"] == 1
     origin = np.asarray(out.edge_attrs["origin"], dtype=object)
-    assert (origin == "bridge").sum() == 1
+    assert (origin == "bridge").sum() == sum(report[k] for k in ("free_ends_joined", "pieces_held", "pieces_tied",
+                                                                 "leg_tops_tied"))
+    top = [k for k, (a, b) in enumerate(out.edges.tolist()) if origin[k] == "bridge"
+           and {tuple(out.nodes[a]), tuple(out.nodes[b])} & {(0.0, 2.0, 6.0)}]
+    assert len(top) == 1 and abs(out.edge_lengths()[top[0]] - 2.0) < 1e-9  # to leg 0's or leg 2's top, 2 m off
     assert _kinds(out).get("free end", 0) == 0
 
 

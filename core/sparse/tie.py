@@ -10,21 +10,23 @@ only the joints the points allow, all within the run's tolerance ``tol`` (the
 evidence tolerance: a member's points lie that close to its line):
 
 1. **free ends joined**: a member end that meets nothing (not a foot) and
-   lies within ``tol`` of another member is moved onto it -- onto that
-   member's joint when it is near one (:data:`AT_JOINT`), else onto a new
-   joint splitting that member there;
+   lies within ``tol`` of another member is tied to it by a member of its
+   own (origin ``bridge``, at most ``tol`` long) -- to that member's joint
+   when it is near one (:data:`AT_JOINT`), else to a new joint splitting
+   that member there; the member itself stays where its points put it;
 2. **pieces held at a second node**: a piece the rest holds at one node alone
    (:func:`towerskel.core.structural.pieces.hanging_pieces`, a cross-arm, a
    leg's top chain) whose node lies within ``tol`` of a member of the rest
-   is joined there the same way;
+   is tied there the same way;
 3. **free leg tops tied**: a leg's free top (a template leg's chain ending in
    the air) near the legs' top is joined by one member of origin ``bridge``
    (inferred: the evidence keeps it inferred unless points back it) to the
    nearest node of another leg within :data:`TOP_BAND_SHARE` of the body's
    height of it -- the body's top frame, or the peak.
 
-No member is added but the leg-top ties, and no joint moves farther than
-``tol``.  ``meta["tied"]`` says what was joined.
+No member or joint moves; the ties are the only members added, each
+inferred (``bridge``) until the evidence finds points along it.
+``meta["tied"]`` says what was joined.
 """
 
 from __future__ import annotations
@@ -81,8 +83,8 @@ class _Work:
         return float(dist[j]), cand[j], float(t[j])
 
     def join(self, i: int, edge: int, t: float) -> int:
-        """Node ``i`` joined onto ``edge`` at fraction ``t``: onto its end joint when within :data:`AT_JOINT`, else
-        onto a new joint splitting it; the joint's index (``i``'s edges now end there)."""
+        """Node ``i`` joined to ``edge`` at fraction ``t`` by a tie (:meth:`link`): to its end joint when within
+        :data:`AT_JOINT`, else to a new joint splitting it; the joint's index."""
         a, b = self.edges[edge]
         length = float(np.linalg.norm(self.nodes[b] - self.nodes[a]))
         if t * length <= AT_JOINT:
@@ -91,22 +93,14 @@ class _Work:
             target = b
         else:
             target = split_edge(self.nodes, self.edges, self.parent, edge, t)
-        self.merge(i, target)
+        self.link(i, target)
         return target
 
-    def merge(self, i: int, target: int) -> None:
-        """Node ``i``'s edges moved onto ``target``; an edge made of zero length or a duplicate is dropped."""
-        seen = set()
-        for k, e in enumerate(self.edges):
-            if e is None:
-                continue
-            e = tuple(target if v == i else v for v in e)
-            key = frozenset(e)
-            if e[0] == e[1] or key in seen:
-                self.edges[k] = None
-                continue
-            seen.add(key)
-            self.edges[k] = e
+    def link(self, i: int, j: int) -> None:
+        """A member of its own from node ``i`` to node ``j`` (a tie: origin ``bridge``)."""
+        if i != j:
+            self.edges.append((i, j))
+            self.parent.append(-1)
 
 
 def _feet(lat: Lattice) -> tuple[np.ndarray, float, float]:
@@ -212,8 +206,7 @@ def _tie_pieces(w: _Work, feet: np.ndarray, tree, tol: float) -> list[tuple[int,
                     break
                 i, j = int(own[a]), int(rest[b])
                 if _backed(N[i], N[j], tree, tol) >= TIE_BACKED:
-                    w.edges.append((i, j))
-                    w.parent.append(-1)
+                    w.link(i, j)
                     ties.append((i, j))
                     done = True
                     break
@@ -261,8 +254,7 @@ def _tie_leg_tops(w: _Work, leg_edge: list[bool], lo: float, hi: float) -> list[
             continue
         d = np.linalg.norm(N[cand] - N[i], axis=1)
         j = int(cand[np.argmin(d)])
-        w.edges.append((i, j))
-        w.parent.append(-1)
+        w.link(i, j)
         ties.append((i, j))
     return ties
 
