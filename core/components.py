@@ -29,3 +29,12 @@ def component_labels(n: int, pairs) -> np.ndarray:
     # holds one byte per pair
     graph = coo_matrix((np.ones(len(pairs), dtype=bool), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
     return connected_components(graph, directed=False)[1].astype(np.int64)
+
+
+def find_root(parent: np.ndarray, i: int) -> int:
+    """The root of item ``i`` in the union-find forest ``parent`` (``parent[r] == r`` at a root), halving the
+    path on the way: the one copy of this loop for the places that join items one pair at a time."""
+    while parent[i] != i:
+        parent[i] = parent[parent[i]]
+        i = parent[i]
+    return i

@@ -49,6 +49,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..components import find_root
 from ..lattice import Lattice
 
 #: a member the points show along less than this share of its length (within the tolerance) is not backed
@@ -201,10 +202,7 @@ def _joining(lab: np.ndarray, edges: np.ndarray, order: np.ndarray) -> np.ndarra
     parent = np.arange(int(lab.max()) + 1 if len(lab) else 0)
 
     def root(i):
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
+        return find_root(parent, i)
 
     out = []
     for e in order.tolist():
@@ -269,10 +267,7 @@ def needed_inferred(lat: Lattice, pts: np.ndarray, tol: float, stray_share: floa
     parent = np.arange(lat.n_nodes)
 
     def root(i):
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
+        return find_root(parent, i)
 
     links = 0
     for e in np.flatnonzero(~keep & inside)[np.argsort(L[~keep & inside], kind="stable")]:

@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..components import find_root
 from ..lattice import NODE_END, NODE_JOINT, Lattice
 
 #: two members run along each other when their directions differ by at most this (degrees)
@@ -103,10 +104,7 @@ def merge_twins(lat: Lattice, tol: float) -> tuple[Lattice, int]:
     root = np.arange(lat.n_nodes)
 
     def find(x):
-        while root[x] != x:
-            root[x] = root[root[x]]
-            x = root[x]
-        return x
+        return find_root(root, x)
 
     pairs = cKDTree(mid).query_pairs(r, output_type="ndarray")  # twins' midpoints lie within r too
     merged = 0
