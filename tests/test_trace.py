@@ -140,7 +140,8 @@ def test_an_unclassified_scans_evidence_is_measured_on_the_points_its_lattice_wa
     chosen = ch["candidates"][ch["chosen"]]
     # the same points (the fit's wires and the trees a conductor joined to the tower left out) give the same
     # figures: the report's body coverage is the one the lattice was chosen by, not that of every point
+    # (the ties made after the choice, meta["tied"], may explain a few points more: 0.9403 -> 0.9413 here)
     assert ev["points"] == ch["points_measured"] < len(cloud) // 4
-    assert ev["body_coverage"] == pytest.approx(chosen["body_coverage"], abs=1e-3)
-    assert ev["coverage"] == pytest.approx(chosen["coverage"], abs=1e-3)
+    assert 0 <= ev["body_coverage"] - chosen["body_coverage"] <= 3e-3
+    assert 0 <= ev["coverage"] - chosen["coverage"] <= 3e-3
     assert ev["body_coverage"] >= 0.8
