@@ -66,7 +66,7 @@ def test_c2c_names_strips_that_are_no_pair(tmp_path):
 
 
 def test_c2c_refuses_strips_in_different_crss(tmp_path, capsys):
-    laspy = pytest.importorskip("laspy")
+    import laspy  # a dependency of the project (requirements.txt): never skipped
     import pyproj
 
     from towerskel.core.cli import main
